@@ -1,0 +1,60 @@
+cmake_minimum_required(VERSION 3.25)
+project(qcar VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: the simulator's speed targets and the fit's timing are
+# stated for optimized builds.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# qcar is built from source on the machine that runs it, so by default it uses
+# that machine's instruction set (FMA for double-double arithmetic in the fit,
+# SIMD width for the batched simulator). Turn off for portable binaries.
+option(QCAR_NATIVE "Optimize for the building machine (-march=native)" ON)
+if(QCAR_NATIVE)
+  add_compile_options(-march=native)
+endif()
+option(QCAR_WERROR "Treat warnings in qcar's own code as errors" OFF)
+set(QCAR_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(QCAR_WERROR)
+  list(APPEND QCAR_WARNINGS -Werror)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(OpenSSL REQUIRED)
+
+# QD (double-double arithmetic) ships no CMake config in Debian.
+find_path(QD_INCLUDE_DIR qd/dd_real.h REQUIRED)
+find_library(QD_LIBRARY qd REQUIRED)
+add_library(qd::qd UNKNOWN IMPORTED)
+set_target_properties(qd::qd PROPERTIES IMPORTED_LOCATION "${QD_LIBRARY}"
+                      INTERFACE_INCLUDE_DIRECTORIES "${QD_INCLUDE_DIR}")
+
+configure_file(model/version.h.in ${CMAKE_BINARY_DIR}/generated/model/version.h @ONLY)
+
+# Every target includes headers as "model/x.h", "fit/x.h", "sim/x.h".
+function(qcar_target_defaults target)
+  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+  target_compile_options(${target} PRIVATE ${QCAR_WARNINGS})
+endfunction()
+
+add_subdirectory(model)
+add_subdirectory(fit)
+add_subdirectory(sim)
+add_subdirectory(tools)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

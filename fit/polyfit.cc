@@ -1,0 +1,475 @@
+#include "fit/polyfit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+#include <thread>
+
+#include <Eigen/Dense>
+#include <boost/math/distributions/students_t.hpp>
+#include "model/double_double.h"
+
+namespace qcar::fit {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr int kMaxDegree = 10;
+
+// The points that carry weight, in the scaled variable. z is exact: center is
+// a double and scale a power of two, so z = (x - center) / scale needs only
+// one exact two_diff and a power-of-two multiplication.
+struct ScaledPoints {
+  std::vector<dd_real> z;
+  std::vector<dd_real> target;  // y, less the fixed intercept if any
+  std::vector<double> w;
+  std::vector<double> x;        // the raw x of the same points (for CV)
+  std::vector<double> y;
+};
+
+model::Scaling ChooseScaling(double lo, double hi, bool centred) {
+  model::Scaling scaling;
+  scaling.center = centred ? lo + (hi - lo) / 2 : 0.0;
+  const double half = std::max(std::fabs(lo - scaling.center), std::fabs(hi - scaling.center));
+  if (half > 0 && std::isfinite(half)) {
+    scaling.scale = std::ldexp(1.0, std::ilogb(half));
+    if (scaling.scale < half) scaling.scale *= 2;
+  }
+  return scaling;
+}
+
+// Column j of the design holds z^(first_power + j).
+int FirstPower(const PolynomialFitOptions& options) {
+  return (options.through_origin || options.fixed_intercept) ? 1 : 0;
+}
+
+// Contiguous fold f of n points: [FoldBegin(f), FoldBegin(f + 1)).
+int FoldBegin(int n, int folds, int f) {
+  return static_cast<int>(static_cast<long long>(n) * f / folds);
+}
+
+// Refinement stops when a step changes the coefficients by less than this
+// relative amount: far below double resolution, so that the expansion into
+// raw powers (which can cancel) still rounds correctly.
+constexpr double kConvergedStep = 1e-26;
+
+// What one sweep over the data yields for coefficients a: the gradient
+// g = A^T W r and the SSE = r^T W r, with r = target - sum_j a_j z^(first + j),
+// all in double-double.
+struct ResidualPass {
+  std::vector<dd_real> gradient;
+  dd_real sse = 0.0;
+};
+
+ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>& a, int first,
+                          int begin, int end) {
+  const int p = static_cast<int>(a.size());
+  ResidualPass pass;
+  pass.gradient.assign(p, dd_real(0.0));
+  for (int i = begin; i < end; ++i) {
+    const dd_real& z = points.z[i];
+    dd_real fitted = 0.0;
+    for (int j = p - 1; j >= 0; --j) fitted = fitted * z + a[j];
+    if (first == 1) fitted *= z;
+    const dd_real r = points.target[i] - fitted;
+    dd_real term = r * points.w[i];
+    pass.sse += term * r;
+    if (first == 1) term *= z;
+    for (int j = 0; j < p; ++j) {
+      pass.gradient[j] += term;
+      term *= z;
+    }
+  }
+  return pass;
+}
+
+// The sweep in fixed blocks, run on up to hardware_concurrency threads and
+// summed in block order, so the result does not depend on the thread count.
+ResidualPass ComputeResidualPass(const ScaledPoints& points, const std::vector<dd_real>& a,
+                                 int first) {
+  const int n = static_cast<int>(points.z.size());
+  constexpr int kBlocks = 64;
+  constexpr int kParallelFrom = 20000;  // below this, threads cost more than they save
+  std::vector<ResidualPass> blocks(kBlocks);
+  auto run_blocks = [&](int from, int stride) {
+    for (int b = from; b < kBlocks; b += stride) {
+      blocks[b] = PassOverRows(points, a, first, FoldBegin(n, kBlocks, b), FoldBegin(n, kBlocks, b + 1));
+    }
+  };
+  const int threads = n < kParallelFrom ? 1 : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> workers;
+  for (int t = 1; t < threads; ++t) workers.emplace_back(run_blocks, t, threads);
+  run_blocks(0, threads);
+  for (auto& worker : workers) worker.join();
+  ResidualPass total = blocks[0];
+  for (int b = 1; b < kBlocks; ++b) {
+    total.sse += blocks[b].sse;
+    for (std::size_t j = 0; j < total.gradient.size(); ++j) total.gradient[j] += blocks[b].gradient[j];
+  }
+  return total;
+}
+
+void CheckInputs(const std::vector<double>& x, const std::vector<double>& y,
+                 const std::vector<double>& w, const PolynomialFitOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) throw std::invalid_argument("invalid fit options: " + error);
+  if (x.size() != y.size()) throw std::invalid_argument("x and y differ in length");
+  if (!w.empty() && w.size() != x.size()) throw std::invalid_argument("w and x differ in length");
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
+      throw std::invalid_argument("non-finite data at index " + std::to_string(i));
+    }
+    if (!w.empty() && (!std::isfinite(w[i]) || w[i] < 0)) {
+      throw std::invalid_argument("weight at index " + std::to_string(i) + " is not finite and >= 0");
+    }
+  }
+}
+
+ScaledPoints ScalePoints(const std::vector<double>& x, const std::vector<double>& y,
+                         const std::vector<double>& w, const PolynomialFitOptions& options,
+                         model::Scaling* scaling, std::array<double, 2>* domain) {
+  ScaledPoints points;
+  points.x.reserve(x.size());
+  points.y.reserve(x.size());
+  points.w.reserve(x.size());
+  double lo = std::numeric_limits<double>::infinity();
+  double hi = -lo;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double wi = w.empty() ? 1.0 : w[i];
+    if (wi == 0) continue;
+    points.x.push_back(x[i]);
+    points.y.push_back(y[i]);
+    points.w.push_back(wi);
+    lo = std::min(lo, x[i]);
+    hi = std::max(hi, x[i]);
+  }
+  if (points.x.empty()) throw std::invalid_argument("no point carries weight");
+  *domain = {lo, hi};
+  *scaling = ChooseScaling(lo, hi, FirstPower(options) == 0);
+  const double inverse_scale = 1.0 / scaling->scale;  // exact: scale is a power of two
+  const double intercept = options.fixed_intercept.value_or(0.0);
+  points.z.resize(points.x.size());
+  points.target.resize(points.x.size());
+  for (std::size_t i = 0; i < points.x.size(); ++i) {
+    points.z[i] = mul_pwr2(dd_real::sub(points.x[i], scaling->center), inverse_scale);
+    points.target[i] = dd_real::sub(points.y[i], intercept);
+  }
+  return points;
+}
+
+// Solves (A^T W A) d = g given A P = Q R, i.e. d = P R^-1 R^-T P^T g.
+Eigen::VectorXd SolveSemiNormal(const Eigen::MatrixXd& r_factor,
+                                const Eigen::PermutationMatrix<Eigen::Dynamic>& permutation,
+                                const Eigen::VectorXd& g) {
+  Eigen::VectorXd v = permutation.transpose() * g;
+  r_factor.triangularView<Eigen::Upper>().transpose().solveInPlace(v);
+  r_factor.triangularView<Eigen::Upper>().solveInPlace(v);
+  return permutation * v;
+}
+
+double StudentTQuantile975(int dof) {
+  if (dof <= 0) return kNaN;
+  boost::math::students_t distribution(static_cast<double>(dof));
+  return boost::math::quantile(boost::math::complement(distribution, 0.025));
+}
+
+// The upper-triangular factor R of the weighted, augmented design
+// [sqrt(w) z^first .. sqrt(w) z^degree | sqrt(w) target] over rows [begin, end).
+// Rows are generated chunk by chunk and folded into a running R (a TSQR
+// sweep), so the n x p design is never stored and each QR stays in cache. The
+// last column carries Q^T b; its last entry is the residual norm.
+Eigen::MatrixXd AugmentedFactor(const ScaledPoints& points, int first, int p, int begin, int end) {
+  constexpr int kChunk = 512;
+  const int q = p + 1;
+  Eigen::MatrixXd stack = Eigen::MatrixXd::Zero(q + kChunk, q);
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr;
+  for (int chunk = begin; chunk < end; chunk += kChunk) {
+    const int rows = std::min(kChunk, end - chunk);
+    for (int r = 0; r < rows; ++r) {
+      const int i = chunk + r;
+      const double sw = std::sqrt(points.w[i]);
+      const double z = to_double(points.z[i]);
+      double power = first == 0 ? sw : sw * z;
+      for (int j = 0; j < p; ++j) {
+        stack(q + r, j) = power;
+        power *= z;
+      }
+      stack(q + r, p) = sw * to_double(points.target[i]);
+    }
+    qr.compute(stack.topRows(q + rows));
+    stack.topRows(q) = qr.matrixQR().topRows(q).triangularView<Eigen::Upper>();
+  }
+  return stack.topRows(q);
+}
+
+// Folds a list of augmented factors into the factor of all their rows.
+Eigen::MatrixXd MergeFactors(const std::vector<Eigen::MatrixXd>& factors, int skip) {
+  const int q = static_cast<int>(factors.front().cols());
+  Eigen::MatrixXd stack(q * static_cast<int>(factors.size()), q);
+  int rows = 0;
+  for (int f = 0; f < static_cast<int>(factors.size()); ++f) {
+    if (f == skip) continue;
+    stack.middleRows(rows, q) = factors[f];
+    rows += q;
+  }
+  if (rows == q) return stack.topRows(q);
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(stack.topRows(rows));
+  return qr.matrixQR().topRows(q).triangularView<Eigen::Upper>();
+}
+
+// Held-out error on contiguous folds: each training solution comes from the
+// merged factors of the other folds, so cross-validation costs one extra
+// pass over the data. Double precision: CV needs a few digits, not sixteen.
+double CrossValidatedRmse(const ScaledPoints& points, const std::vector<Eigen::MatrixXd>& factors,
+                          int first, double rank_tolerance, std::vector<std::string>* warnings) {
+  const int n = static_cast<int>(points.z.size());
+  const int folds = static_cast<int>(factors.size());
+  const int p = static_cast<int>(factors.front().cols()) - 1;
+  double weighted_sse = 0, weight_sum = 0;
+  for (int f = 0; f < folds; ++f) {
+    const Eigen::MatrixXd train = MergeFactors(factors, f);
+    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(p, p);
+    qr.setThreshold(rank_tolerance);
+    qr.compute(train.topLeftCorner(p, p));
+    if (qr.rank() < p) {
+      warnings->push_back("cross-validation skipped: the training set without fold " +
+                          std::to_string(f + 1) + " cannot determine all coefficients");
+      return kNaN;
+    }
+    const Eigen::VectorXd a = qr.solve(train.col(p).head(p));
+    for (int i = FoldBegin(n, folds, f); i < FoldBegin(n, folds, f + 1); ++i) {
+      const double z = to_double(points.z[i]);
+      double predicted = 0;
+      for (int j = p - 1; j >= 0; --j) predicted = predicted * z + a(j);
+      if (first == 1) predicted *= z;
+      const double e = to_double(points.target[i]) - predicted;
+      weighted_sse += points.w[i] * e * e;
+      weight_sum += points.w[i];
+    }
+  }
+  return std::sqrt(weighted_sse / weight_sum);
+}
+
+std::string FormatShort(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g", v);
+  return buffer;
+}
+
+}  // namespace
+
+bool PolynomialFitOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& message) {
+    if (error) *error = message;
+    return false;
+  };
+  if (degree < 0 || degree > kMaxDegree) return fail("degree must be in 0..10");
+  if (through_origin && fixed_intercept) return fail("through_origin excludes fixed_intercept");
+  if ((through_origin || fixed_intercept) && degree == 0) {
+    return fail("degree 0 with no free constant term estimates nothing");
+  }
+  if (fixed_intercept && !std::isfinite(*fixed_intercept)) return fail("fixed intercept is not finite");
+  if (cv_folds == 1 || cv_folds < 0) return fail("cv_folds must be 0 (off) or at least 2");
+  if (!(rank_tolerance > 0 && rank_tolerance < 1)) return fail("rank_tolerance must be in (0, 1)");
+  if (max_refinement_iterations < 0) return fail("max_refinement_iterations must be >= 0");
+  if (!(ill_conditioning_threshold > 1)) return fail("ill_conditioning_threshold must be > 1");
+  return true;
+}
+
+int EstimatedCoefficientCount(const PolynomialFitOptions& options) {
+  return options.degree + 1 - FirstPower(options);
+}
+
+int CountDistinct(const std::vector<double>& x, const std::vector<double>& w) {
+  std::vector<double> used;
+  used.reserve(x.size());
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (w.empty() || w[i] > 0) used.push_back(x[i]);
+  }
+  std::sort(used.begin(), used.end());
+  return static_cast<int>(std::unique(used.begin(), used.end()) - used.begin());
+}
+
+double PolynomialFit::operator()(double x) const {
+  return model::EvaluatePolynomial(scaled_coefficients, scaling.ToScaled(x));
+}
+
+PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<double>& y,
+                            const std::vector<double>& w, const PolynomialFitOptions& options) {
+  CheckInputs(x, y, w, options);
+  PolynomialFit fit;
+  fit.degree = options.degree;
+  const ScaledPoints points = ScalePoints(x, y, w, options, &fit.scaling, &fit.domain);
+  const int n = static_cast<int>(points.x.size());
+  const int first = FirstPower(options);
+  const int p = EstimatedCoefficientCount(options);
+  fit.distinct_x = CountDistinct(points.x, {});
+  if (fit.distinct_x < p) {
+    throw std::invalid_argument("fewer distinct x values (" + std::to_string(fit.distinct_x) +
+                                ") than coefficients to estimate (" + std::to_string(p) + ")");
+  }
+
+  // Factor by contiguous folds (one block when CV is off), then merge: the
+  // fold factors serve cross-validation too. The merged R0 is then factored
+  // again with column pivoting, which reveals the rank: A P = Q R.
+  const int folds = options.cv_folds > 0 && options.cv_folds <= n ? options.cv_folds : 1;
+  std::vector<Eigen::MatrixXd> fold_factors;
+  for (int f = 0; f < folds; ++f) {
+    fold_factors.push_back(
+        AugmentedFactor(points, first, p, FoldBegin(n, folds, f), FoldBegin(n, folds, f + 1)));
+  }
+  const Eigen::MatrixXd augmented = MergeFactors(fold_factors, -1);
+  const Eigen::MatrixXd r0 = augmented.topLeftCorner(p, p);
+  const Eigen::VectorXd qtb = augmented.col(p).head(p);
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(p, p);
+  qr.setThreshold(options.rank_tolerance);
+  qr.compute(r0);
+  fit.stats.rank = static_cast<int>(qr.rank());
+  const bool full_rank = fit.stats.rank == p;
+  const Eigen::MatrixXd r_factor = qr.matrixR().topLeftCorner(p, p).triangularView<Eigen::Upper>();
+
+  std::vector<dd_real> a(p, dd_real(0.0));
+  if (full_rank) {
+    const Eigen::VectorXd a0 = qr.solve(qtb);
+    for (int j = 0; j < p; ++j) a[j] = a0(j);
+  } else {
+    fit.warnings.push_back("rank deficient: the scaled design has rank " +
+                           std::to_string(fit.stats.rank) + " of " + std::to_string(p) +
+                           "; the minimum-norm solution is returned");
+    const Eigen::VectorXd a0 = r0.completeOrthogonalDecomposition().solve(qtb);
+    for (int j = 0; j < p; ++j) a[j] = a0(j);
+  }
+
+  // Corrected semi-normal refinement: g = A^T W r in double-double. A step
+  // at double-double resolution means converged; a step that no longer
+  // shrinks is the limit of what the residuals resolve and is not applied.
+  ResidualPass pass = ComputeResidualPass(points, a, first);
+  double previous_step = std::numeric_limits<double>::infinity();
+  for (int it = 0; full_rank && it < options.max_refinement_iterations; ++it) {
+    Eigen::VectorXd g(p);
+    for (int j = 0; j < p; ++j) g(j) = to_double(pass.gradient[j]);
+    const Eigen::VectorXd step = SolveSemiNormal(r_factor, qr.colsPermutation(), g);
+    double size = 0;
+    for (int j = 0; j < p; ++j) size = std::max(size, std::fabs(to_double(a[j])));
+    const double step_norm = step.lpNorm<Eigen::Infinity>();
+    if (step_norm <= kConvergedStep * size) {
+      fit.refinement_converged = true;
+      break;
+    }
+    if (step_norm > 0.5 * previous_step) break;
+    for (int j = 0; j < p; ++j) a[j] += step(j);
+    ++fit.refinement_iterations;
+    pass = ComputeResidualPass(points, a, first);
+    previous_step = step_norm;
+  }
+  if (full_rank && options.max_refinement_iterations > 0 && !fit.refinement_converged) {
+    fit.warnings.push_back("iterative refinement did not converge to double-double accuracy "
+                           "(the design is too ill-conditioned); coefficients may carry fewer digits");
+  }
+
+  // Coefficients in both forms (the fixed constant enters as the z^0 term,
+  // exact because center = 0 then).
+  std::vector<double> hi(options.degree + 1, 0.0), lo(options.degree + 1, 0.0);
+  if (options.fixed_intercept) hi[0] = *options.fixed_intercept;
+  for (int j = 0; j < p; ++j) {
+    hi[first + j] = a[j].x[0];
+    lo[first + j] = a[j].x[1];
+  }
+  fit.scaled_coefficients = hi;
+  fit.coefficients = model::ScaledToRaw(hi, lo, fit.scaling);
+
+  // Statistics.
+  model::FitStatistics& s = fit.stats;
+  s.n = n;
+  s.dof = n - s.rank;
+  const dd_real sse = pass.sse;
+  dd_real weight_sum = 0.0, weighted_y = 0.0;
+  double log_weight_sum = 0;
+  for (int i = 0; i < n; ++i) {
+    weight_sum += points.w[i];
+    weighted_y += dd_real::mul(points.y[i], points.w[i]);
+    log_weight_sum += std::log(points.w[i]);
+  }
+  const bool centred = first == 0 || options.fixed_intercept.has_value();
+  const dd_real mean = centred ? weighted_y / weight_sum : dd_real(0.0);
+  dd_real sst = 0.0;
+  for (int i = 0; i < n; ++i) sst += sqr(dd_real(points.y[i]) - mean) * points.w[i];
+  s.sse = to_double(sse);
+  s.sst = to_double(sst);
+  if (s.sst > 0) {
+    s.r2 = to_double(1.0 - sse / sst);
+  } else {
+    s.r2 = kNaN;
+    fit.warnings.push_back("the response is constant: R^2 is undefined");
+  }
+  s.error_pct = 100.0 * (1.0 - s.r2);
+  const int centring = centred ? 1 : 0;
+  if (s.dof > 0) {
+    s.rmse = std::sqrt(s.sse / s.dof);
+    s.adj_r2 = 1.0 - (1.0 - s.r2) * (n - centring) / s.dof;
+  } else {
+    s.rmse = kNaN;
+    s.adj_r2 = kNaN;
+    fit.warnings.push_back("no degrees of freedom left: the polynomial interpolates the data");
+  }
+
+  // Gaussian log-likelihood at the ML variance, as R's logLik() for lm. The
+  // SSE is floored at the data's rounding level so that an exact fit keeps a
+  // finite AIC/BIC.
+  double y_max = 0;
+  for (double yi : points.y) y_max = std::max(y_max, std::fabs(yi));
+  const double sse_floor = n * std::pow(std::numeric_limits<double>::epsilon() * std::max(y_max, 1e-300), 2);
+  const double log_likelihood =
+      0.5 * log_weight_sum -
+      0.5 * n * (std::log(2 * std::numbers::pi) + 1 - std::log(static_cast<double>(n)) +
+                 std::log(std::max(s.sse, sse_floor)));
+  const int parameters = s.rank + 1;  // coefficients and the variance
+  s.aic = -2 * log_likelihood + 2.0 * parameters;
+  s.bic = -2 * log_likelihood + parameters * std::log(static_cast<double>(n));
+
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(r_factor);
+  const Eigen::VectorXd sigma = svd.singularValues();
+  s.cond = sigma(sigma.size() - 1) > 0 ? sigma(0) / sigma(sigma.size() - 1) : kNaN;
+  if (!(s.cond < options.ill_conditioning_threshold)) {
+    fit.warnings.push_back("ill-conditioned: the scaled design has condition number " +
+                           (std::isfinite(s.cond) ? FormatShort(s.cond) : std::string("infinite")));
+  }
+
+  // Covariance of the scaled coefficients, carried to raw ones: cov = T C T^T.
+  const int m = options.degree + 1;
+  s.stderr_raw.assign(m, kNaN);
+  s.ci95.assign(m, {kNaN, kNaN});
+  if (full_rank && s.dof > 0) {
+    const double variance = s.sse / s.dof;
+    Eigen::MatrixXd cov_scaled = Eigen::MatrixXd::Zero(m, m);
+    for (int j = 0; j < p; ++j) {
+      Eigen::VectorXd e = Eigen::VectorXd::Unit(p, j);
+      const Eigen::VectorXd column = SolveSemiNormal(r_factor, qr.colsPermutation(), e);
+      for (int k = 0; k < p; ++k) cov_scaled(first + k, first + j) = variance * column(k);
+    }
+    const auto t_rows = model::ScaledToRawMatrix(options.degree, fit.scaling);
+    Eigen::MatrixXd t(m, m);
+    for (int r = 0; r < m; ++r) {
+      for (int c = 0; c < m; ++c) t(r, c) = t_rows[r][c];
+    }
+    const Eigen::MatrixXd cov_raw = t * cov_scaled * t.transpose();
+    const double t975 = StudentTQuantile975(s.dof);
+    for (int k = 0; k < m; ++k) {
+      s.stderr_raw[k] = std::sqrt(std::max(cov_raw(k, k), 0.0));
+      s.ci95[k] = {fit.coefficients[k] - t975 * s.stderr_raw[k],
+                   fit.coefficients[k] + t975 * s.stderr_raw[k]};
+    }
+  }
+
+  s.cv_rmse = kNaN;
+  if (options.cv_folds > n) {
+    fit.warnings.push_back("cross-validation skipped: " + std::to_string(options.cv_folds) +
+                           " folds need at least as many points, have " + std::to_string(n));
+  } else if (options.cv_folds > 0) {
+    s.cv_rmse = CrossValidatedRmse(points, fold_factors, first, options.rank_tolerance, &fit.warnings);
+  }
+  return fit;
+}
+
+}  // namespace qcar::fit

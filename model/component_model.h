@@ -1,0 +1,116 @@
+#pragma once
+// The component model file: the contract between `qcar fit`, `qcar sim` and
+// `qcar identify`, and what scripts read. Schema "qcar.component_model",
+// version 1. Field names at the top level are fixed (see README, "The JSON
+// model file"); the reader rejects unknown and missing fields, so a typo in a
+// hand-edited file is reported instead of silently ignored.
+//
+// Units: `coefficients`, `scaling`, `scaled_coefficients`, `domain` and the
+// error statistics are in the units of `input.unit` / `output.unit` as the
+// data were given; `coefficients_si` and `domain_si` are in SI.
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "model/polynomial.h"
+
+namespace qcar::model {
+
+inline constexpr const char* kComponentModelSchema = "qcar.component_model";
+inline constexpr int kComponentModelVersion = 1;
+
+enum class ComponentKind { kSpring, kDamper, kTire, kGeneric };
+const char* ToString(ComponentKind kind);
+ComponentKind ParseComponentKind(const std::string& text, const std::string& context);
+
+// A physical quantity at one side of a law.
+struct Quantity {
+  std::string name;        // e.g. "deflection", or the CSV column name
+  std::string unit;        // unit symbol, e.g. "mm" (see model/units.h)
+  std::string convention;  // sign convention in words, e.g. "compression positive"
+};
+
+// Statistics of one fitted degree (all errors in output units as given).
+struct FitStatistics {
+  int n = 0;           // points used
+  int dof = 0;         // n - number of estimated coefficients
+  double sse = 0;      // (weighted) residual sum of squares
+  double sst = 0;      // (weighted) total sum of squares about the mean (about 0 through origin)
+  double r2 = 0;
+  double adj_r2 = 0;
+  double rmse = 0;     // sqrt(sse / dof): the residual standard deviation
+  double error_pct = 0;  // 100 (1 - r2), the paper's "level of fitting error"
+  double aic = 0;
+  double bic = 0;
+  double cond = 0;     // 2-norm condition number of the scaled design
+  int rank = 0;        // numerical rank of the scaled design
+  double cv_rmse = 0;  // k-fold contiguous cross-validated RMSE (NaN if not computed)
+  std::vector<double> stderr_raw;              // standard errors of `coefficients`
+  std::vector<std::array<double, 2>> ci95;     // 95 % t-intervals of `coefficients`
+};
+
+// One line of the degree table.
+struct DegreeSummary {
+  int degree = 0;
+  double r2 = 0, adj_r2 = 0, rmse = 0, error_pct = 0, aic = 0, bic = 0, cv_rmse = 0;
+};
+
+struct Provenance {
+  std::string file;     // input file as given
+  std::string sha256;   // of its bytes
+  nlohmann::json columns = nlohmann::json::object();  // {"x": ..., "y": ..., "w": ...}
+  nlohmann::json options = nlohmann::json::object();  // fit options used
+  std::string version;  // qcar version that wrote the file
+};
+
+struct ComponentModel {
+  ComponentKind component = ComponentKind::kGeneric;
+  Quantity input;
+  Quantity output;
+  int degree = 0;
+  std::vector<double> coefficients;         // ascending powers, given units
+  std::vector<double> coefficients_si;      // ascending powers, SI
+  Scaling scaling;                          // in input units
+  std::vector<double> scaled_coefficients;  // ascending powers of (x - center)/scale
+  std::array<double, 2> domain{0, 0};       // [min, max] of the data, input units
+  std::array<double, 2> domain_si{0, 0};    // the same in SI
+  FitStatistics stats;
+  std::vector<DegreeSummary> degrees;       // every degree tried
+  std::string selection;                    // how `degree` was chosen, e.g. "elbow(1)"
+  std::vector<std::string> warnings;        // fit warnings, verbatim
+  Provenance provenance;
+};
+
+// JSON conversion. Numbers are written so that they read back bit for bit
+// (nlohmann's shortest round-trip form, at most 17 significant digits).
+// Statistics (FitStatistics and DegreeSummary doubles, stderr, ci95) that are
+// not finite are written as null and read back as NaN: NaN means "not known"
+// (cv_rmse not computed, a law transcribed from a paper), and an infinite one
+// (cond of a singular design, aic of an exact fit) has no JSON form either.
+// A top-level "units" object spells out the units of each field for readers;
+// ComponentModelFromJson requires it to be an object and ignores its content.
+nlohmann::json ToJson(const ComponentModel& model);
+
+// Validates and converts. `source` names the file for messages. Throws
+// InputError for a wrong schema name, an unknown version, a missing or unknown
+// field, a value of the wrong type, a non-finite number or inconsistent sizes
+// (coefficients not degree + 1 long, domain min > max, scale <= 0). Also
+// rejected: an input/output unit that ParseUnit does not know, a negative
+// degree, stats.n or stats.rank, and a provenance.sha256 that is neither ""
+// nor 64 lower-case hex digits. Messages read "FILE: 'stats.rmse': ...".
+ComponentModel ComponentModelFromJson(const nlohmann::json& json, const std::string& source);
+
+// File I/O: the writer is atomic (model/atomic_file.h); the reader reports JSON
+// syntax errors (and numbers beyond the range of double) with their line, and
+// rejects duplicate keys, naming their path. The writer first checks the model
+// as the reader would and throws InputError instead of writing a file that
+// could not be read back (a NaN coefficient, a size mismatch); bytes in
+// strings that are not UTF-8 are written as U+FFFD.
+void WriteComponentModel(const std::string& path, const ComponentModel& model);
+ComponentModel ReadComponentModel(const std::string& path);
+
+}  // namespace qcar::model

@@ -1,0 +1,34 @@
+#pragma once
+// One exception type for bad input, so that every command can turn it into the
+// same kind of message ("FILE:LINE: column 'x': ...") and exit code 2.
+
+#include <stdexcept>
+#include <string>
+
+namespace qcar::model {
+
+// Thrown for anything wrong with what a user handed us: a file that is not
+// there, a malformed CSV cell, an unknown unit, a JSON field of the wrong type,
+// a simulation that diverges. The location parts are optional; what() always
+// holds the full, human-readable message.
+class InputError : public std::runtime_error {
+ public:
+  // file: path as the user gave it ("" when not from a file).
+  // line: 1-based line number (0 when not applicable).
+  // field: column name, JSON field path or option name ("" when not applicable).
+  InputError(std::string file, int line, std::string field, const std::string& what);
+
+  const std::string& file() const { return file_; }
+  int line() const { return line_; }
+  const std::string& field() const { return field_; }
+
+ private:
+  std::string file_;
+  int line_;
+  std::string field_;
+};
+
+// "FILE:LINE: field 'F': message", leaving out the parts that are empty.
+std::string FormatLocation(const std::string& file, int line, const std::string& field);
+
+}  // namespace qcar::model

@@ -1,0 +1,8 @@
+# Tests for fit/.
+qcar_add_test(test_fit SOURCES test_nist.cc test_polyfit.cc LIBS qcar_fit)
+
+# Speed of the fit (not run by ctest): build/tests/fit/bench_fit
+find_package(benchmark REQUIRED)
+add_executable(bench_fit bench_fit.cc)
+qcar_target_defaults(bench_fit)
+target_link_libraries(bench_fit PRIVATE qcar_fit benchmark::benchmark)

@@ -1,0 +1,24 @@
+#pragma once
+// The `qcar` program is one binary with subcommands. Each subcommand lives in
+// its own cmd_*.cc, registers its options on the CLI11 app, and sets the
+// action that main() runs after parsing. Actions return the exit code
+// (kExitOk); bad input is thrown as model::InputError and main() turns it into
+// a message and kExitBadInput.
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace qcar::tools {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitUsage = 1;
+inline constexpr int kExitBadInput = 2;
+
+using CommandAction = std::function<int()>;
+
+void AddFitCommand(CLI::App& app, CommandAction& action);
+// `qcar sim` and `qcar compare` (tools/cmd_sim.cc).
+void AddSimCommands(CLI::App& app, CommandAction& action);
+
+}  // namespace qcar::tools
