@@ -18,6 +18,11 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(QCAR_NATIVE "Optimize for the building machine (-march=native)" ON)
 if(QCAR_NATIVE)
   add_compile_options(-march=native)
+  # GCC 12 reports false "uninitialized" warnings inside Eigen's AVX-512
+  # kernels; AVX2 + FMA is kept, AVX-512 is left out with that compiler.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    add_compile_options(-mno-avx512f)
+  endif()
 endif()
 option(QCAR_WERROR "Treat warnings in qcar's own code as errors" OFF)
 set(QCAR_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)

@@ -28,7 +28,7 @@ SelectionPolicy ParseSelectionPolicy(const std::string& text);
 struct DegreeSelectionOptions {
   int min_degree = 1;
   int max_degree = 10;
-  SelectionPolicy policy = SelectionPolicy::kElbow;
+  SelectionPolicy policy = SelectionPolicy::kBic;
   double elbow_threshold_pct = 1.0;
   PolynomialFitOptions fit;  // its degree is ignored
 

@@ -25,6 +25,14 @@ std::string ShellQuote(const std::string& s) {
   return out + "'";
 }
 
+// Debian's python3 (which has python3-matplotlib) rather than whatever python3
+// comes first on PATH, unless $QCAR_PYTHON says otherwise.
+std::string PythonInterpreter() {
+  if (const char* env = std::getenv("QCAR_PYTHON"); env && *env) return env;
+  if (std::filesystem::exists("/usr/bin/python3")) return "/usr/bin/python3";
+  return "python3";
+}
+
 }  // namespace
 
 std::string ToolsDirectory() {
@@ -55,7 +63,7 @@ void RunPlotScript(const std::string& script, const std::vector<std::string>& ar
   }
   const std::string temp = MakeTemporaryDirectory();
   const std::string err_path = temp + "/stderr.txt";
-  std::string command = "python3 " + ShellQuote(script_path.string());
+  std::string command = ShellQuote(PythonInterpreter()) + " " + ShellQuote(script_path.string());
   for (const auto& a : args) command += " " + ShellQuote(a);
   command += " 2>" + ShellQuote(err_path) + " >&2";
   const int status = std::system(command.c_str());

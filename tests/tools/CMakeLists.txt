@@ -1,1 +1,3 @@
-# Tests for tools/.
+# End-to-end tests of the qcar command line.
+qcar_add_test(test_cli_fit SOURCES test_cli_fit.cc LIBS qcar_fit qcar_model)
+add_dependencies(test_cli_fit qcar)

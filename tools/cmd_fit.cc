@@ -1,0 +1,312 @@
+// `qcar fit`: least-squares polynomial fit of one test curve, with the
+// statistics of every degree tried, degree selection, a JSON model file and
+// an optional plot.
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <string>
+
+#include "fit/polyfit.h"
+#include "fit/select.h"
+#include "model/atomic_file.h"
+#include "model/component_model.h"
+#include "model/error.h"
+#include "model/table.h"
+#include "model/units.h"
+#include "model/version.h"
+#include "tools/commands.h"
+#include "tools/plotting.h"
+
+namespace qcar::tools {
+namespace {
+
+struct FitArguments {
+  std::string data;
+  std::string x_column, y_column, w_column;
+  std::string x_unit, y_unit;
+  std::string component = "generic";
+  std::string x_convention, y_convention;
+  int degree = -1;
+  int min_degree = 1;
+  int max_degree = 10;
+  std::string select = "bic";
+  double elbow_threshold = 1.0;
+  bool through_origin = false;
+  std::optional<double> fixed_intercept;
+  int cv_folds = 5;
+  std::string json_out;
+  std::string plot_out;
+  bool quiet = false;
+};
+
+// What each component's axes measure, and their default sign conventions.
+struct ComponentAxes {
+  std::optional<model::Dimension> x, y;
+  std::string x_name, y_name, x_convention, y_convention;
+};
+
+ComponentAxes AxesOf(model::ComponentKind kind) {
+  using model::Dimension;
+  switch (kind) {
+    case model::ComponentKind::kSpring:
+      return {Dimension::kLength, Dimension::kForce, "deflection", "force",
+              "compression positive (the spring shortens)", "compressive force positive"};
+    case model::ComponentKind::kTire:
+      return {Dimension::kLength, Dimension::kForce, "deflection", "force",
+              "compression positive (the tire is squeezed)", "compressive contact force positive"};
+    case model::ComponentKind::kDamper:
+      return {Dimension::kVelocity, Dimension::kForce, "velocity", "force",
+              "extension (rebound) positive", "force resisting extension positive"};
+    case model::ComponentKind::kGeneric:
+      break;
+  }
+  return {std::nullopt, std::nullopt, "x", "y", "as measured", "as measured"};
+}
+
+std::optional<std::string> Optional(const std::string& s) {
+  return s.empty() ? std::nullopt : std::optional<std::string>(s);
+}
+
+std::string Format(double v, const char* format = "%.6g") {
+  if (!std::isfinite(v)) return "-";
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, format, v);
+  return buffer;
+}
+
+// "N/mm^2" for the coefficient of x^k.
+std::string CoefficientUnit(const std::string& y_unit, const std::string& x_unit, int k) {
+  const std::string y = y_unit.empty() ? "1" : y_unit;
+  if (k == 0 || x_unit.empty()) return y;
+  std::string x = x_unit.find('/') != std::string::npos ? "(" + x_unit + ")" : x_unit;
+  return y + "/" + x + (k > 1 ? "^" + std::to_string(k) : "");
+}
+
+void PrintDegreeTable(const fit::DegreeSelection& selection, std::ostream& out) {
+  out << "  degree        R2    adj R2          RMSE   error %           AIC           BIC       CV-RMSE\n";
+  for (std::size_t i = 0; i < selection.fits.size(); ++i) {
+    const auto& s = selection.fits[i].stats;
+    char line[256];
+    std::snprintf(line, sizeof line, "%s %5d %9s %9s %13s %9s %13s %13s %13s\n",
+                  static_cast<int>(i) == selection.chosen ? "*" : " ", selection.fits[i].degree,
+                  Format(s.r2, "%.5f").c_str(), Format(s.adj_r2, "%.5f").c_str(),
+                  Format(s.rmse).c_str(), Format(s.error_pct, "%.3f").c_str(),
+                  Format(s.aic, "%.2f").c_str(), Format(s.bic, "%.2f").c_str(),
+                  Format(s.cv_rmse).c_str());
+    out << line;
+  }
+}
+
+void PrintChosen(const fit::PolynomialFit& chosen, const std::string& rule,
+                 const model::NumericColumn& x, const model::NumericColumn& y, std::ostream& out) {
+  const auto& s = chosen.stats;
+  out << "\nchosen: degree " << chosen.degree << " (" << rule << "), n = " << s.n
+      << ", dof = " << s.dof << ", R2 = " << Format(s.r2, "%.6f") << ", RMSE = " << Format(s.rmse)
+      << " " << y.unit.symbol << ", cond = " << Format(s.cond, "%.3g") << "\n";
+  out << "domain: [" << Format(chosen.domain[0]) << ", " << Format(chosen.domain[1]) << "] "
+      << x.unit.symbol << "\n";
+  out << "  power     coefficient        std error        95 % interval                      unit\n";
+  for (int k = 0; k <= chosen.degree; ++k) {
+    char line[256];
+    std::snprintf(line, sizeof line, "  x^%-3d %16.9e %16.4e   [%16.9e, %16.9e]  %s\n", k,
+                  chosen.coefficients[k], s.stderr_raw[k], s.ci95[k][0], s.ci95[k][1],
+                  CoefficientUnit(y.unit.symbol, x.unit.symbol, k).c_str());
+    out << line;
+  }
+}
+
+model::ComponentModel BuildModel(const FitArguments& args, model::ComponentKind kind,
+                                 const fit::DegreeSelection& selection,
+                                 const model::NumericColumn& x, const model::NumericColumn& y,
+                                 const std::string& file_bytes) {
+  const ComponentAxes axes = AxesOf(kind);
+  const fit::PolynomialFit& chosen = selection.Chosen();
+  model::ComponentModel m;
+  m.component = kind;
+  m.input = {x.name.empty() ? axes.x_name : x.name, x.unit.symbol,
+             args.x_convention.empty() ? axes.x_convention : args.x_convention};
+  m.output = {y.name.empty() ? axes.y_name : y.name, y.unit.symbol,
+              args.y_convention.empty() ? axes.y_convention : args.y_convention};
+  m.degree = chosen.degree;
+  m.coefficients = chosen.coefficients;
+  m.coefficients_si = model::ConvertPolynomialUnits(chosen.coefficients, x.unit.to_si, y.unit.to_si);
+  m.scaling = chosen.scaling;
+  m.scaled_coefficients = chosen.scaled_coefficients;
+  m.domain = chosen.domain;
+  m.domain_si = {chosen.domain[0] * x.unit.to_si, chosen.domain[1] * x.unit.to_si};
+  m.stats = chosen.stats;
+  for (const auto& f : selection.fits) {
+    const auto& s = f.stats;
+    m.degrees.push_back({f.degree, s.r2, s.adj_r2, s.rmse, s.error_pct, s.aic, s.bic, s.cv_rmse});
+  }
+  m.selection = selection.rule;
+  m.warnings = selection.warnings;
+  m.warnings.insert(m.warnings.end(), chosen.warnings.begin(), chosen.warnings.end());
+  m.provenance.file = args.data;
+  m.provenance.sha256 = model::Sha256Hex(file_bytes);
+  m.provenance.columns = {{"x", x.name}, {"y", y.name},
+                          {"w", args.w_column.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.w_column)},
+                          {"x_unit", x.unit.symbol}, {"y_unit", y.unit.symbol}};
+  nlohmann::json options = {{"select", args.degree >= 0 ? "fixed" : args.select},
+                            {"through_origin", args.through_origin},
+                            {"cv_folds", args.cv_folds},
+                            {"weights", "w multiplies the squared residual (w = 1/sigma^2)"}};
+  if (args.degree >= 0) {
+    options["degree"] = args.degree;
+  } else {
+    options["min_degree"] = args.min_degree;
+    options["max_degree"] = args.max_degree;
+    options["elbow_threshold_pct"] = args.elbow_threshold;
+  }
+  options["fixed_intercept"] = args.fixed_intercept ? nlohmann::json(*args.fixed_intercept) : nlohmann::json(nullptr);
+  m.provenance.options = options;
+  m.provenance.version = kVersion;
+  return m;
+}
+
+void Plot(const FitArguments& args, const fit::PolynomialFit& chosen, const model::NumericColumn& x,
+          const model::NumericColumn& y) {
+  const std::string dir = MakeTemporaryDirectory();
+  std::ofstream data(dir + "/data.csv"), curve(dir + "/curve.csv");
+  data.precision(17);
+  curve.precision(17);
+  data << "x,y,fitted,residual\n";
+  for (std::size_t i = 0; i < x.values.size(); ++i) {
+    const double fitted = chosen(x.values[i]);
+    data << x.values[i] << "," << y.values[i] << "," << fitted << "," << y.values[i] - fitted << "\n";
+  }
+  curve << "x,fitted\n";
+  constexpr int kCurvePoints = 400;
+  for (int i = 0; i < kCurvePoints; ++i) {
+    const double xi = chosen.domain[0] + (chosen.domain[1] - chosen.domain[0]) * i / (kCurvePoints - 1);
+    curve << xi << "," << chosen(xi) << "\n";
+  }
+  data.close();
+  curve.close();
+  const std::string title = args.data + ": degree " + std::to_string(chosen.degree) +
+                            ", R2 = " + Format(chosen.stats.r2, "%.4f");
+  try {
+    RunPlotScript("plot_fit.py", {"--data", dir + "/data.csv", "--curve", dir + "/curve.csv",
+                                  "--out", args.plot_out, "--xlabel", x.name + " [" + x.unit.symbol + "]",
+                                  "--ylabel", y.name + " [" + y.unit.symbol + "]", "--title", title});
+  } catch (...) {
+    RemoveDirectory(dir);
+    throw;
+  }
+  RemoveDirectory(dir);
+}
+
+int RunFit(const FitArguments& args) {
+  const model::ComponentKind kind = model::ParseComponentKind(args.component, "--component");
+  const ComponentAxes axes = AxesOf(kind);
+  const std::string bytes = model::ReadFile(args.data);
+  const model::Table table = model::ParseTable(bytes, args.data);
+  const model::NumericColumn x = model::SelectColumn(table, args.x_column, Optional(args.x_unit), axes.x);
+  const model::NumericColumn y = model::SelectColumn(table, args.y_column, Optional(args.y_unit), axes.y);
+  std::vector<double> w;
+  if (!args.w_column.empty()) {
+    const model::NumericColumn weights =
+        model::SelectColumn(table, args.w_column, std::nullopt, model::Dimension::kDimensionless);
+    for (std::size_t i = 0; i < weights.values.size(); ++i) {
+      if (weights.values[i] < 0) {
+        throw model::InputError(args.data, weights.line_numbers[i], weights.name,
+                                "weight " + Format(weights.values[i]) + " is negative (weights are 1/sigma^2 >= 0)");
+      }
+    }
+    w = weights.values;
+  }
+
+  fit::DegreeSelectionOptions options;
+  options.fit.through_origin = args.through_origin;
+  options.fit.fixed_intercept = args.fixed_intercept;
+  options.fit.cv_folds = args.cv_folds;
+  if (args.degree >= 0) {
+    options.min_degree = options.max_degree = args.degree;
+  } else {
+    options.min_degree = args.min_degree;
+    options.max_degree = args.max_degree;
+    try {
+      options.policy = fit::ParseSelectionPolicy(args.select);
+    } catch (const std::invalid_argument& e) {
+      throw CLI::ValidationError("--select", e.what());
+    }
+    options.elbow_threshold_pct = args.elbow_threshold;
+  }
+  if (std::string error; !options.IsValid(&error)) throw CLI::ValidationError("fit options", error);
+
+  // Too few distinct points is the data's fault: say where the data end.
+  fit::PolynomialFitOptions lowest = options.fit;
+  lowest.degree = options.min_degree;
+  const int needed = fit::EstimatedCoefficientCount(lowest);
+  const int distinct = fit::CountDistinct(x.values, w);
+  if (distinct < needed) {
+    throw model::InputError(args.data, x.line_numbers.empty() ? 0 : x.line_numbers.back(), x.name,
+                            "only " + std::to_string(distinct) + " distinct values (with weight > 0); degree " +
+                                std::to_string(options.min_degree) + " needs at least " + std::to_string(needed));
+  }
+
+  const fit::DegreeSelection selection = fit::SelectDegree(x.values, y.values, w, options);
+  const fit::PolynomialFit& chosen = selection.Chosen();
+  for (const auto& warning : selection.warnings) std::cerr << "qcar fit: warning: " << warning << "\n";
+  for (const auto& warning : chosen.warnings) std::cerr << "qcar fit: warning: " << warning << "\n";
+
+  if (!args.quiet) {
+    std::cout << args.data << ": " << y.name << " [" << y.unit.symbol << "] vs " << x.name << " ["
+              << x.unit.symbol << "], " << chosen.stats.n << " points, " << ToString(kind) << "\n\n";
+    PrintDegreeTable(selection, std::cout);
+    PrintChosen(chosen, selection.rule, x, y, std::cout);
+  }
+  if (!args.json_out.empty()) {
+    model::WriteComponentModel(args.json_out, BuildModel(args, kind, selection, x, y, bytes));
+    if (!args.quiet) std::cout << "\nwrote " << args.json_out << "\n";
+  }
+  if (!args.plot_out.empty()) {
+    Plot(args, chosen, x, y);
+    if (!args.quiet) std::cout << "wrote " << args.plot_out << "\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddFitCommand(CLI::App& app, CommandAction& action) {
+  auto args = std::make_shared<FitArguments>();
+  CLI::App* cmd = app.add_subcommand("fit", "Fit a least-squares polynomial to a test curve");
+  cmd->add_option("data", args->data, "CSV file (header optional; comma, semicolon or tab)")->required();
+  cmd->add_option("--x", args->x_column, "input column: name, or 1-based index")->required();
+  cmd->add_option("--y", args->y_column, "output column: name, or 1-based index")->required();
+  cmd->add_option("--w", args->w_column, "weight column (w = 1/sigma^2, multiplies the squared residual)");
+  cmd->add_option("--x-unit", args->x_unit, "unit of x (overrides a header unit; default SI)");
+  cmd->add_option("--y-unit", args->y_unit, "unit of y (overrides a header unit; default SI)");
+  cmd->add_option("--component", args->component, "spring, damper, tire or generic")
+      ->check(CLI::IsMember({"spring", "damper", "tire", "generic"}));
+  cmd->add_option("--x-convention", args->x_convention, "sign convention of x, in words");
+  cmd->add_option("--y-convention", args->y_convention, "sign convention of y, in words");
+  auto* degree = cmd->add_option("--degree", args->degree, "fit this degree only")->check(CLI::Range(0, 10));
+  auto* max_degree = cmd->add_option("--max-degree", args->max_degree, "highest degree tried (default 10)")
+                         ->check(CLI::Range(0, 10));
+  auto* min_degree = cmd->add_option("--min-degree", args->min_degree, "lowest degree tried (default 1)")
+                         ->check(CLI::Range(0, 10));
+  auto* select = cmd->add_option("--select", args->select, "degree selection: bic (default), aic, cv, or elbow (the paper's rule)")
+                     ->check(CLI::IsMember({"elbow", "bic", "aic", "cv"}));
+  auto* threshold = cmd->add_option("--elbow-threshold", args->elbow_threshold,
+                                    "elbow rule threshold in percentage points of error % (default 1)")
+                        ->check(CLI::NonNegativeNumber);
+  degree->excludes(max_degree)->excludes(min_degree)->excludes(select)->excludes(threshold);
+  auto* origin = cmd->add_flag("--through-origin", args->through_origin, "no constant term");
+  auto* intercept = cmd->add_option("--fixed-intercept", args->fixed_intercept,
+                                    "fix the constant term (output units)");
+  origin->excludes(intercept);
+  cmd->add_option("--cv-folds", args->cv_folds, "contiguous cross-validation folds (0: off; default 5)")
+      ->check(CLI::Range(0, 1000));
+  cmd->add_option("--json", args->json_out, "write the model file (schema qcar.component_model)");
+  cmd->add_option("--plot", args->plot_out, "draw data, fit and residuals to a PNG");
+  cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
+  cmd->callback([&action, args] { action = [args] { return RunFit(*args); }; });
+}
+
+}  // namespace qcar::tools

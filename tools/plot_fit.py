@@ -1,0 +1,63 @@
+#!/usr/bin/env python3
+"""Draws a `qcar fit` result: data and fitted curve above, residuals below.
+
+Called by `qcar fit --plot`; reads the CSV files qcar writes to a temporary
+directory and writes the PNG atomically (temporary name, then rename).
+"""
+import argparse
+import csv
+import os
+import tempfile
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def read_columns(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {key: [float(r[key]) for r in rows] for key in rows[0]}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--data", required=True)
+    parser.add_argument("--curve", required=True)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--xlabel", default="x")
+    parser.add_argument("--ylabel", default="y")
+    parser.add_argument("--title", default="")
+    args = parser.parse_args()
+
+    data = read_columns(args.data)
+    curve = read_columns(args.curve)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7), sharex=True,
+                                      gridspec_kw={"height_ratios": [3, 1.4]})
+    top.plot(data["x"], data["y"], ".", ms=3, color="0.35", label="data")
+    top.plot(curve["x"], curve["fitted"], "-", lw=1.8, color="C3", label="fit")
+    top.set_ylabel(args.ylabel)
+    top.set_title(args.title, fontsize=10)
+    top.legend(loc="best")
+    top.grid(alpha=0.3)
+    bottom.axhline(0, color="0.5", lw=0.8)
+    bottom.plot(data["x"], data["residual"], ".", ms=3, color="C0")
+    bottom.set_xlabel(args.xlabel)
+    bottom.set_ylabel("residual")
+    bottom.grid(alpha=0.3)
+    fig.tight_layout()
+
+    out_dir = os.path.dirname(os.path.abspath(args.out))
+    fd, tmp = tempfile.mkstemp(prefix=".plot-", suffix=".png", dir=out_dir)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=120)
+        os.replace(tmp, args.out)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+if __name__ == "__main__":
+    main()
