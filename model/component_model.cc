@@ -1,0 +1,645 @@
+#include "model/component_model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <initializer_list>
+#include <limits>
+#include <string_view>
+#include <utility>
+
+#include "model/atomic_file.h"
+#include "model/error.h"
+#include "model/units.h"
+
+namespace qcar::model {
+namespace {
+
+using nlohmann::json;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+constexpr std::array kComponentKinds{ComponentKind::kSpring, ComponentKind::kDamper,
+                                     ComponentKind::kTire, ComponentKind::kGeneric};
+
+std::optional<ComponentKind> FindComponentKind(const std::string& text) {
+  for (ComponentKind kind : kComponentKinds) {
+    if (text == ToString(kind)) return kind;
+  }
+  return std::nullopt;
+}
+
+std::string ComponentKindList() {
+  std::string list;
+  for (ComponentKind kind : kComponentKinds) {
+    list += (list.empty() ? "" : ", ") + std::string(ToString(kind));
+  }
+  return list;
+}
+
+std::string Member(const std::string& path, std::string_view key) {
+  return path.empty() ? std::string(key) : path + "." + std::string(key);
+}
+
+std::string Element(const std::string& path, std::size_t index) {
+  return path + "[" + std::to_string(index) + "]";
+}
+
+// ---------------------------------------------------------------- writing
+
+// JSON has no NaN or infinity; an unknown statistic (NaN) is written as null.
+// So is an infinite one (cond of a singular design, aic of an exact fit),
+// which therefore reads back as NaN.
+json StatisticJson(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
+
+json StatisticArrayJson(const std::vector<double>& values) {
+  json array = json::array();
+  for (double value : values) array.push_back(StatisticJson(value));
+  return array;
+}
+
+json QuantityJson(const Quantity& quantity) {
+  return {{"name", quantity.name}, {"unit", quantity.unit}, {"convention", quantity.convention}};
+}
+
+json StatsJson(const FitStatistics& stats) {
+  json intervals = json::array();
+  for (const auto& [low, high] : stats.ci95) {
+    intervals.push_back(json::array({StatisticJson(low), StatisticJson(high)}));
+  }
+  return {{"n", stats.n},
+          {"dof", stats.dof},
+          {"sse", StatisticJson(stats.sse)},
+          {"sst", StatisticJson(stats.sst)},
+          {"r2", StatisticJson(stats.r2)},
+          {"adj_r2", StatisticJson(stats.adj_r2)},
+          {"rmse", StatisticJson(stats.rmse)},
+          {"error_pct", StatisticJson(stats.error_pct)},
+          {"aic", StatisticJson(stats.aic)},
+          {"bic", StatisticJson(stats.bic)},
+          {"cond", StatisticJson(stats.cond)},
+          {"rank", stats.rank},
+          {"cv_rmse", StatisticJson(stats.cv_rmse)},
+          {"stderr", StatisticArrayJson(stats.stderr_raw)},
+          {"ci95", std::move(intervals)}};
+}
+
+json DegreeJson(const DegreeSummary& summary) {
+  return {{"degree", summary.degree},
+          {"r2", StatisticJson(summary.r2)},
+          {"adj_r2", StatisticJson(summary.adj_r2)},
+          {"rmse", StatisticJson(summary.rmse)},
+          {"error_pct", StatisticJson(summary.error_pct)},
+          {"aic", StatisticJson(summary.aic)},
+          {"bic", StatisticJson(summary.bic)},
+          {"cv_rmse", StatisticJson(summary.cv_rmse)}};
+}
+
+json ProvenanceJson(const Provenance& provenance) {
+  return {{"file", provenance.file},
+          {"sha256", provenance.sha256},
+          {"columns", provenance.columns},
+          {"options", provenance.options},
+          {"version", provenance.version}};
+}
+
+// "" is how a unit-less column is written; "1" reads better in a formula.
+std::string ShownSymbol(const std::string& symbol) { return symbol.empty() ? "1" : symbol; }
+
+std::string SiSymbolOf(const std::string& symbol) {
+  const std::optional<Unit> unit = LookupUnit(symbol);
+  return unit ? SiSymbol(unit->dimension) : "SI unit of '" + symbol + "'";
+}
+
+// "mm^k", but "(mm/s)^k": a compound symbol needs brackets under a power.
+std::string Power(const std::string& symbol, const std::string& exponent) {
+  const bool compound = symbol.find_first_of("/*.^") != std::string::npos;
+  return (compound ? "(" + symbol + ")" : symbol) + "^" + exponent;
+}
+
+// For people and scripts reading the file; the reader ignores it.
+json UnitsJson(const ComponentModel& model) {
+  const std::string in = ShownSymbol(model.input.unit);
+  const std::string out = ShownSymbol(model.output.unit);
+  const std::string in_si = SiSymbolOf(model.input.unit);
+  const std::string out_si = SiSymbolOf(model.output.unit);
+  const std::string per_power = " for the coefficient of x^k";
+  return {{"coefficients", out + " / " + Power(in, "k") + per_power},
+          {"coefficients_si", out_si + " / " + Power(in_si, "k") + per_power},
+          {"scaling", in},
+          {"scaled_coefficients", out},
+          {"domain", in},
+          {"domain_si", in_si},
+          {"stats", "rmse, cv_rmse: " + out + "; sse, sst: " + Power(out, "2") +
+                        "; stderr, ci95: as coefficients; the rest dimensionless"},
+          {"degrees", "rmse, cv_rmse: " + out + "; the rest dimensionless"}};
+}
+
+// ---------------------------------------------------------------- reading
+
+// What was found instead, for messages: "null", "the string \"5\"", ...
+std::string Describe(const json& value) {
+  if (value.is_number_float() && !std::isfinite(value.get<double>())) return "a non-finite number";
+  if (value.is_number()) return "the number " + value.dump();
+  if (value.is_string()) return "the string " + value.dump();
+  return value.type_name();
+}
+
+// Typed access to JSON values; every error names the source and field path.
+class FieldReader {
+ public:
+  explicit FieldReader(std::string source) : source_(std::move(source)) {}
+
+  [[noreturn]] void Fail(const std::string& path, const std::string& message) const {
+    throw InputError(source_, 0, path, message);
+  }
+
+  // Checks that `object` is an object holding exactly `fields`. Unknown fields
+  // are reported first: a misspelt one would otherwise show up as missing.
+  const json& Object(const json& object, const std::string& path,
+                     std::initializer_list<std::string_view> fields) const {
+    if (!object.is_object()) Fail(path, "expected an object, found " + Describe(object));
+    for (const auto& [key, value] : object.items()) {
+      if (std::find(fields.begin(), fields.end(), key) == fields.end()) {
+        Fail(Member(path, key), "unknown field (expected one of: " + List(fields) + ")");
+      }
+    }
+    for (std::string_view field : fields) {
+      if (!object.contains(std::string(field))) Fail(Member(path, field), "missing required field");
+    }
+    return object;
+  }
+
+  double Finite(const json& value, const std::string& path) const {
+    if (!value.is_number() || !std::isfinite(value.get<double>())) {
+      Fail(path, "expected a finite number, found " + Describe(value));
+    }
+    return value.get<double>();
+  }
+
+  // A statistic: a finite number, or null for "not known" (read as NaN).
+  double Statistic(const json& value, const std::string& path) const {
+    if (value.is_null()) return kNaN;
+    if (!value.is_number() || !std::isfinite(value.get<double>())) {
+      Fail(path, "expected a number or null, found " + Describe(value));
+    }
+    return value.get<double>();
+  }
+
+  int Integer(const json& value, const std::string& path) const {
+    if (!value.is_number_integer()) Fail(path, "expected an integer, found " + Describe(value));
+    // nlohmann keeps non-negative integers unsigned, negative ones signed.
+    const bool fits = value.is_number_unsigned()
+                          ? value.get<std::uint64_t>() <= std::numeric_limits<int>::max()
+                          : value.get<std::int64_t>() >= std::numeric_limits<int>::min() &&
+                                value.get<std::int64_t>() <= std::numeric_limits<int>::max();
+    if (!fits) Fail(path, "integer " + value.dump() + " is out of range");
+    return value.get<int>();
+  }
+
+  int NonNegativeInteger(const json& value, const std::string& path) const {
+    const int number = Integer(value, path);
+    if (number < 0) Fail(path, "must not be negative, found " + std::to_string(number));
+    return number;
+  }
+
+  std::string String(const json& value, const std::string& path) const {
+    if (!value.is_string()) Fail(path, "expected a string, found " + Describe(value));
+    return value.get<std::string>();
+  }
+
+  const json& Array(const json& value, const std::string& path) const {
+    if (!value.is_array()) Fail(path, "expected an array, found " + Describe(value));
+    return value;
+  }
+
+  std::vector<double> FiniteArray(const json& value, const std::string& path) const {
+    const json& array = Array(value, path);
+    std::vector<double> numbers;
+    for (std::size_t i = 0; i < array.size(); ++i) {
+      numbers.push_back(Finite(array[i], Element(path, i)));
+    }
+    return numbers;
+  }
+
+  std::vector<double> StatisticArray(const json& value, const std::string& path) const {
+    const json& array = Array(value, path);
+    std::vector<double> numbers;
+    for (std::size_t i = 0; i < array.size(); ++i) {
+      numbers.push_back(Statistic(array[i], Element(path, i)));
+    }
+    return numbers;
+  }
+
+  void RequireSize(std::size_t size, std::size_t expected, const std::string& path,
+                   const std::string& why) const {
+    if (size != expected) {
+      Fail(path, "has " + std::to_string(size) + " entries, expected " + why + " = " +
+                     std::to_string(expected));
+    }
+  }
+
+ private:
+  static std::string List(std::initializer_list<std::string_view> fields) {
+    std::string list;
+    for (std::string_view field : fields) list += (list.empty() ? "" : ", ") + std::string(field);
+    return list;
+  }
+
+  std::string source_;
+};
+
+Quantity ReadQuantity(const FieldReader& reader, const json& value, const std::string& path) {
+  const json& object = reader.Object(value, path, {"name", "unit", "convention"});
+  Quantity quantity;
+  quantity.name = reader.String(object["name"], Member(path, "name"));
+  quantity.unit = reader.String(object["unit"], Member(path, "unit"));
+  quantity.convention = reader.String(object["convention"], Member(path, "convention"));
+  // The simulator converts with this unit, so an unknown one is caught here.
+  try {
+    ParseUnit(quantity.unit);
+  } catch (const InputError& error) {
+    reader.Fail(Member(path, "unit"), error.what());
+  }
+  return quantity;
+}
+
+// [min, max] with min <= max.
+std::array<double, 2> ReadInterval(const FieldReader& reader, const json& value,
+                                   const std::string& path) {
+  const std::vector<double> bounds = reader.FiniteArray(value, path);
+  reader.RequireSize(bounds.size(), 2, path, "[min, max]");
+  if (bounds[0] > bounds[1]) {
+    reader.Fail(path,
+                "min " + json(bounds[0]).dump() + " is greater than max " + json(bounds[1]).dump());
+  }
+  return {bounds[0], bounds[1]};
+}
+
+Scaling ReadScaling(const FieldReader& reader, const json& value) {
+  const json& object = reader.Object(value, "scaling", {"center", "scale"});
+  Scaling scaling;
+  scaling.center = reader.Finite(object["center"], "scaling.center");
+  scaling.scale = reader.Finite(object["scale"], "scaling.scale");
+  if (!(scaling.scale > 0)) {
+    reader.Fail("scaling.scale", "must be > 0, found " + object["scale"].dump());
+  }
+  return scaling;
+}
+
+// Per-coefficient arrays are either absent (empty) or one entry per coefficient.
+void RequireEmptyOrCoefficientCount(const FieldReader& reader, std::size_t size, int degree,
+                                    const std::string& path) {
+  const auto expected = static_cast<std::size_t>(degree) + 1;
+  if (size != 0 && size != expected) {
+    reader.Fail(path, "has " + std::to_string(size) +
+                          " entries, expected 0 or degree + 1 = " + std::to_string(expected));
+  }
+}
+
+FitStatistics ReadStats(const FieldReader& reader, const json& value, int degree) {
+  const json& object = reader.Object(value, "stats",
+                                     {"n", "dof", "sse", "sst", "r2", "adj_r2", "rmse", "error_pct",
+                                      "aic", "bic", "cond", "rank", "cv_rmse", "stderr", "ci95"});
+  const auto statistic = [&](const char* key) {
+    return reader.Statistic(object[key], Member("stats", key));
+  };
+  FitStatistics stats;
+  stats.n = reader.NonNegativeInteger(object["n"], "stats.n");
+  stats.dof = reader.Integer(object["dof"], "stats.dof");
+  stats.sse = statistic("sse");
+  stats.sst = statistic("sst");
+  stats.r2 = statistic("r2");
+  stats.adj_r2 = statistic("adj_r2");
+  stats.rmse = statistic("rmse");
+  stats.error_pct = statistic("error_pct");
+  stats.aic = statistic("aic");
+  stats.bic = statistic("bic");
+  stats.cond = statistic("cond");
+  stats.rank = reader.NonNegativeInteger(object["rank"], "stats.rank");
+  stats.cv_rmse = statistic("cv_rmse");
+
+  stats.stderr_raw = reader.StatisticArray(object["stderr"], "stats.stderr");
+  RequireEmptyOrCoefficientCount(reader, stats.stderr_raw.size(), degree, "stats.stderr");
+
+  const json& intervals = reader.Array(object["ci95"], "stats.ci95");
+  RequireEmptyOrCoefficientCount(reader, intervals.size(), degree, "stats.ci95");
+  for (std::size_t i = 0; i < intervals.size(); ++i) {
+    const std::string path = Element("stats.ci95", i);
+    const std::vector<double> bounds = reader.StatisticArray(intervals[i], path);
+    reader.RequireSize(bounds.size(), 2, path, "[low, high]");
+    stats.ci95.push_back({bounds[0], bounds[1]});
+  }
+  return stats;
+}
+
+DegreeSummary ReadDegreeSummary(const FieldReader& reader, const json& value,
+                                const std::string& path) {
+  const json& object = reader.Object(
+      value, path, {"degree", "r2", "adj_r2", "rmse", "error_pct", "aic", "bic", "cv_rmse"});
+  const auto statistic = [&](const char* key) {
+    return reader.Statistic(object[key], Member(path, key));
+  };
+  DegreeSummary summary;
+  summary.degree = reader.NonNegativeInteger(object["degree"], Member(path, "degree"));
+  summary.r2 = statistic("r2");
+  summary.adj_r2 = statistic("adj_r2");
+  summary.rmse = statistic("rmse");
+  summary.error_pct = statistic("error_pct");
+  summary.aic = statistic("aic");
+  summary.bic = statistic("bic");
+  summary.cv_rmse = statistic("cv_rmse");
+  return summary;
+}
+
+bool IsSha256Hex(const std::string& text) {
+  return text.size() == 64 && std::all_of(text.begin(), text.end(), [](char c) {
+           return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+         });
+}
+
+Provenance ReadProvenance(const FieldReader& reader, const json& value) {
+  const json& object =
+      reader.Object(value, "provenance", {"file", "sha256", "columns", "options", "version"});
+  Provenance provenance;
+  provenance.file = reader.String(object["file"], "provenance.file");
+  provenance.sha256 = reader.String(object["sha256"], "provenance.sha256");
+  // Empty for a law that was not fitted from a file (transcribed from a paper).
+  if (!provenance.sha256.empty() && !IsSha256Hex(provenance.sha256)) {
+    reader.Fail("provenance.sha256", "expected 64 lower-case hex digits or \"\"");
+  }
+  for (const char* key : {"columns", "options"}) {
+    if (!object[key].is_object()) {
+      reader.Fail(Member("provenance", key), "expected an object, found " + Describe(object[key]));
+    }
+  }
+  provenance.columns = object["columns"];
+  provenance.options = object["options"];
+  provenance.version = reader.String(object["version"], "provenance.version");
+  return provenance;
+}
+
+// Schema name and version come first: a file of another kind or version
+// would otherwise be reported as a list of unknown fields.
+void CheckSchema(const FieldReader& reader, const json& root) {
+  if (!root.is_object()) {
+    reader.Fail("", "expected a JSON object at the top level, found " + Describe(root));
+  }
+  if (!root.contains("schema")) {
+    reader.Fail("schema",
+                std::string("missing required field (expected \"") + kComponentModelSchema + "\")");
+  }
+  const std::string schema = reader.String(root["schema"], "schema");
+  if (schema != kComponentModelSchema) {
+    reader.Fail("schema", "not a component model: expected \"" +
+                              std::string(kComponentModelSchema) + "\", found \"" + schema + "\"");
+  }
+  if (!root.contains("version")) reader.Fail("version", "missing required field");
+  const int version = reader.Integer(root["version"], "version");
+  if (version != kComponentModelVersion) {
+    reader.Fail("version", "unsupported schema version " + std::to_string(version) +
+                               " (this qcar reads version " +
+                               std::to_string(kComponentModelVersion) + ")");
+  }
+}
+
+// Builds a json value like nlohmann's own parser, but keeps the byte position
+// of any error (number overflow included, which the stock parser throws
+// without one) and rejects duplicate keys, which it would silently resolve to
+// the last. Implements nlohmann's SAX interface.
+class StrictJsonBuilder {
+ public:
+  bool null() { return Add(nullptr); }
+  bool boolean(bool value) { return Add(value); }
+  bool number_integer(json::number_integer_t value) { return Add(value); }
+  bool number_unsigned(json::number_unsigned_t value) { return Add(value); }
+  bool number_float(json::number_float_t value, const std::string& /*text*/) { return Add(value); }
+  bool string(std::string& value) { return Add(std::move(value)); }
+  bool binary(json::binary_t& value) { return Add(json::binary(std::move(value))); }
+  bool start_object(std::size_t /*size*/) { return Open(json::object()); }
+  bool start_array(std::size_t /*size*/) { return Open(json::array()); }
+  bool end_object() { return Close(); }
+  bool end_array() { return Close(); }
+
+  bool key(std::string& name) {
+    Container& object = open_.back();
+    if (object.value->contains(name)) {
+      duplicate_key_ = Member(object.path, name);
+      return false;
+    }
+    object.key = name;
+    return true;
+  }
+
+  bool parse_error(std::size_t position, const std::string& /*token*/,
+                   const json::exception& error) {
+    error_position_ = position;
+    error_message_ = error.what();
+    return false;
+  }
+
+  json& root() { return root_; }
+  const std::string& duplicate_key() const { return duplicate_key_; }
+  std::size_t error_position() const { return error_position_; }
+  const std::string& error_message() const { return error_message_; }
+
+ private:
+  struct Container {
+    json* value;
+    std::string path;
+    std::string key;  // the object key whose value comes next
+  };
+
+  std::string NextPath() const {
+    if (open_.empty()) return "";
+    const Container& parent = open_.back();
+    return parent.value->is_array() ? Element(parent.path, parent.value->size())
+                                    : Member(parent.path, parent.key);
+  }
+
+  // Pointers stay valid: only the innermost open container grows.
+  json* Insert(json value) {
+    if (open_.empty()) {
+      root_ = std::move(value);
+      return &root_;
+    }
+    Container& parent = open_.back();
+    if (parent.value->is_array()) {
+      parent.value->push_back(std::move(value));
+      return &parent.value->back();
+    }
+    return &((*parent.value)[parent.key] = std::move(value));
+  }
+
+  bool Add(json value) {
+    Insert(std::move(value));
+    return true;
+  }
+
+  bool Open(json container) {
+    std::string path = NextPath();
+    open_.push_back({Insert(std::move(container)), std::move(path), ""});
+    return true;
+  }
+
+  bool Close() {
+    open_.pop_back();
+    return true;
+  }
+
+  json root_;
+  std::vector<Container> open_;
+  std::string duplicate_key_;
+  std::size_t error_position_ = 0;
+  std::string error_message_;
+};
+
+// nlohmann reports 1-based byte positions; people want lines.
+int LineOfPosition(const std::string& text, std::size_t position) {
+  const std::size_t end = std::min(position == 0 ? 0 : position - 1, text.size());
+  return 1 + static_cast<int>(
+                 std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(end), '\n'));
+}
+
+// "[json.exception.parse_error.101] parse error at line 3, column 1: syntax
+// error ..." -> "syntax error ...": the location is reported our way.
+std::string JsonErrorText(std::string message) {
+  const std::size_t tag_end = message.find("] ");
+  if (message.rfind("[json.exception.", 0) == 0 && tag_end != std::string::npos) {
+    message.erase(0, tag_end + 2);
+  }
+  if (message.rfind("parse error at line ", 0) == 0) {
+    const std::size_t colon = message.find(": ");
+    if (colon != std::string::npos) message.erase(0, colon + 2);
+  }
+  return message;
+}
+
+json ParseJsonStrictly(const std::string& text, const std::string& path) {
+  StrictJsonBuilder builder;
+  if (json::sax_parse(text, &builder)) return std::move(builder.root());
+  if (!builder.duplicate_key().empty()) {
+    throw InputError(path, 0, builder.duplicate_key(), "duplicate field");
+  }
+  throw InputError(path, LineOfPosition(text, builder.error_position()), "",
+                   "invalid JSON: " + JsonErrorText(builder.error_message()));
+}
+
+// The message of an InputError without its "FILE:LINE: 'field': " prefix.
+std::string BareMessage(const InputError& error) {
+  const std::string where = FormatLocation(error.file(), error.line(), error.field());
+  const std::string what = error.what();
+  return where.empty() ? what : what.substr(std::min(what.size(), where.size() + 2));
+}
+
+}  // namespace
+
+const char* ToString(ComponentKind kind) {
+  switch (kind) {
+    case ComponentKind::kSpring: return "spring";
+    case ComponentKind::kDamper: return "damper";
+    case ComponentKind::kTire: return "tire";
+    case ComponentKind::kGeneric: return "generic";
+  }
+  return "generic";  // unreachable for valid enumerators
+}
+
+ComponentKind ParseComponentKind(const std::string& text, const std::string& context) {
+  if (std::optional<ComponentKind> kind = FindComponentKind(text)) return *kind;
+  throw InputError(
+      "", 0, context,
+      "unknown component kind '" + text + "' (expected one of: " + ComponentKindList() + ")");
+}
+
+json ToJson(const ComponentModel& model) {
+  json degrees = json::array();
+  for (const DegreeSummary& summary : model.degrees) degrees.push_back(DegreeJson(summary));
+  return {{"schema", kComponentModelSchema},
+          {"version", kComponentModelVersion},
+          {"component", ToString(model.component)},
+          {"input", QuantityJson(model.input)},
+          {"output", QuantityJson(model.output)},
+          {"degree", model.degree},
+          {"coefficients", model.coefficients},
+          {"coefficients_si", model.coefficients_si},
+          {"scaling", {{"center", model.scaling.center}, {"scale", model.scaling.scale}}},
+          {"scaled_coefficients", model.scaled_coefficients},
+          {"domain", model.domain},
+          {"domain_si", model.domain_si},
+          {"stats", StatsJson(model.stats)},
+          {"degrees", std::move(degrees)},
+          {"selection", model.selection},
+          {"warnings", model.warnings},
+          {"provenance", ProvenanceJson(model.provenance)},
+          {"units", UnitsJson(model)}};
+}
+
+ComponentModel ComponentModelFromJson(const json& json_value, const std::string& source) {
+  const FieldReader reader(source);
+  CheckSchema(reader, json_value);
+  const json& root =
+      reader.Object(json_value, "",
+                    {"schema", "version", "component", "input", "output", "degree", "coefficients",
+                     "coefficients_si", "scaling", "scaled_coefficients", "domain", "domain_si",
+                     "stats", "degrees", "selection", "warnings", "provenance", "units"});
+
+  ComponentModel model;
+  const std::string component = reader.String(root["component"], "component");
+  try {
+    model.component = ParseComponentKind(component, "");
+  } catch (const InputError& error) {
+    reader.Fail("component", error.what());
+  }
+  model.input = ReadQuantity(reader, root["input"], "input");
+  model.output = ReadQuantity(reader, root["output"], "output");
+
+  model.degree = reader.NonNegativeInteger(root["degree"], "degree");
+  const std::size_t coefficient_count = static_cast<std::size_t>(model.degree) + 1;
+  for (const auto& [field, target] :
+       {std::pair{"coefficients", &model.coefficients},
+        std::pair{"coefficients_si", &model.coefficients_si},
+        std::pair{"scaled_coefficients", &model.scaled_coefficients}}) {
+    *target = reader.FiniteArray(root[field], field);
+    reader.RequireSize(target->size(), coefficient_count, field, "degree + 1");
+  }
+  model.scaling = ReadScaling(reader, root["scaling"]);
+  model.domain = ReadInterval(reader, root["domain"], "domain");
+  model.domain_si = ReadInterval(reader, root["domain_si"], "domain_si");
+  model.stats = ReadStats(reader, root["stats"], model.degree);
+
+  const json& degrees = reader.Array(root["degrees"], "degrees");
+  for (std::size_t i = 0; i < degrees.size(); ++i) {
+    model.degrees.push_back(ReadDegreeSummary(reader, degrees[i], Element("degrees", i)));
+  }
+  model.selection = reader.String(root["selection"], "selection");
+  const json& warnings = reader.Array(root["warnings"], "warnings");
+  for (std::size_t i = 0; i < warnings.size(); ++i) {
+    model.warnings.push_back(reader.String(warnings[i], Element("warnings", i)));
+  }
+  model.provenance = ReadProvenance(reader, root["provenance"]);
+  if (!root["units"].is_object()) {
+    reader.Fail("units", "expected an object, found " + Describe(root["units"]));
+  }
+  return model;
+}
+
+void WriteComponentModel(const std::string& path, const ComponentModel& model) {
+  const json document = ToJson(model);
+  // Never write a file that ReadComponentModel would reject (a NaN
+  // coefficient, a size mismatch): fail now, while the cause is at hand.
+  try {
+    ComponentModelFromJson(document, path);
+  } catch (const InputError& error) {
+    throw InputError(error.file(), 0, error.field(),
+                     "refusing to write an invalid model: " + BareMessage(error));
+  }
+  // Column names come from user files that may not be UTF-8; replace bad
+  // bytes rather than fail after the whole fit.
+  WriteFileAtomically(path, document.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
+}
+
+ComponentModel ReadComponentModel(const std::string& path) {
+  return ComponentModelFromJson(ParseJsonStrictly(ReadFile(path), path), path);
+}
+
+}  // namespace qcar::model
