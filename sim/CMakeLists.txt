@@ -1,3 +1,9 @@
-# The quarter-car simulator (issue 3). Depends on model/ only.
-add_library(qcar_sim INTERFACE)
-target_link_libraries(qcar_sim INTERFACE qcar_model)
+# The quarter-car simulator (issue 3). Depends on model/ only, never on fit/.
+add_library(qcar_sim
+  equilibrium.cc
+  iso2631.cc
+  road.cc
+  simulator.cc
+)
+qcar_target_defaults(qcar_sim)
+target_link_libraries(qcar_sim PUBLIC qcar_model)

@@ -1,6 +1,7 @@
 add_executable(qcar
   main.cc
   cmd_fit.cc
+  cmd_eval.cc
   cmd_sim.cc
   plotting.cc
 )

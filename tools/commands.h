@@ -18,6 +18,7 @@ inline constexpr int kExitBadInput = 2;
 using CommandAction = std::function<int()>;
 
 void AddFitCommand(CLI::App& app, CommandAction& action);
+void AddEvalCommand(CLI::App& app, CommandAction& action);
 // `qcar sim` and `qcar compare` (tools/cmd_sim.cc).
 void AddSimCommands(CLI::App& app, CommandAction& action);
 

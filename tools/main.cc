@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
 
   CommandAction action;
   AddFitCommand(app, action);
+  AddEvalCommand(app, action);
   AddSimCommands(app, action);
 
   try {

@@ -1,1 +1,13 @@
-# Tests for sim/.
+# Tests for sim/ (and the model/ pieces the simulator adds: force laws,
+# similarity scaling, vehicle files). The default suite runs in seconds.
+qcar_add_test(sim_verification_test SOURCES verification_test.cc LIBS qcar_sim)
+qcar_add_test(sim_unit_test SOURCES force_law_test.cc vehicle_test.cc road_test.cc iso2631_test.cc
+              LIBS qcar_sim)
+qcar_add_test(sim_cli_test SOURCES cli_test.cc LIBS qcar_sim)
+
+# Speed of the per-step path (Google Benchmark; not run by ctest):
+#   cmake --build BUILD --target bench_sim && BUILD/tests/sim/bench_sim
+find_package(benchmark REQUIRED)
+add_executable(bench_sim bench_sim.cc)
+qcar_target_defaults(bench_sim)
+target_link_libraries(bench_sim PRIVATE qcar_sim benchmark::benchmark)

@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
+#include <cmath>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -177,6 +179,33 @@ TEST_F(FitCli, AFailedRunLeavesNoModelFileBehind) {
   const RunResult run = RunFit(good + " --x 1 --y 2 --json " + (dir_ / "no/such/dir/m.json").string());
   EXPECT_EQ(run.exit_code, 2) << run.output;
   EXPECT_NE(run.output.find("no/such/dir"), std::string::npos) << run.output;
+}
+
+TEST_F(FitCli, EvalReproducesTheFitAndWarnsOutsideTheDomain) {
+  const std::string data = Write("spring.csv", SpringCsv());
+  const std::string json = (dir_ / "m.json").string();
+  ASSERT_EQ(RunFit(data + " --x 1 --y 2 --degree 2 --json " + json).exit_code, 0);
+  const model::ComponentModel m = model::ReadComponentModel(json);
+  // Inside the domain [10, 205] mm: no warning, values from the raw coefficients.
+  const RunResult inside = RunQcar("eval " + json + " 10 100 205");
+  ASSERT_EQ(inside.exit_code, 0) << inside.output;
+  EXPECT_EQ(inside.output.find("warning"), std::string::npos) << inside.output;
+  std::istringstream lines(inside.output);
+  std::string line;
+  std::getline(lines, line);  // header comment
+  for (double x : {10.0, 100.0, 205.0}) {
+    ASSERT_TRUE(std::getline(lines, line));
+    const double y = std::stod(line.substr(line.find(',') + 1));
+    const double expected = m.coefficients[0] + m.coefficients[1] * x + m.coefficients[2] * x * x;
+    EXPECT_NEAR(y, expected, 1e-10 * std::fabs(expected)) << line;
+  }
+  // 0.3 m = 300 mm is outside: flagged on the line and warned about.
+  const RunResult outside = RunQcar("eval " + json + " 0.3 --unit m");
+  ASSERT_EQ(outside.exit_code, 0) << outside.output;
+  EXPECT_NE(outside.output.find("300,"), std::string::npos) << outside.output;
+  EXPECT_NE(outside.output.find("outside the fitted domain"), std::string::npos) << outside.output;
+  EXPECT_EQ(RunQcar("eval " + json + " 1 --unit N").exit_code, 1);
+  EXPECT_EQ(RunQcar("eval " + data + " 1").exit_code, 2);  // not a model file
 }
 
 TEST_F(FitCli, PlotWritesAPng) {

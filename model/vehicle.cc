@@ -1,0 +1,449 @@
+#include "model/vehicle.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include "model/atomic_file.h"
+#include "model/builtin_files.h"
+#include "model/component_model.h"
+#include "model/error.h"
+#include "model/units.h"
+
+namespace qcar::model {
+namespace {
+
+constexpr const char* kBuiltinPrefix = "builtin:";
+
+using nlohmann::json;
+
+std::string Join(const std::vector<std::string>& items) {
+  std::string out;
+  for (const auto& item : items) out += (out.empty() ? "" : ", ") + item;
+  return out;
+}
+
+std::string Number(double value) {
+  std::ostringstream out;
+  out.precision(6);
+  out << value;
+  return out.str();
+}
+
+// Reads one JSON object strictly: every key must be asked for, and Finish()
+// reports any key nobody asked for. `path` is the object's field path.
+class ObjectReader {
+ public:
+  ObjectReader(const json& object, std::string file, std::string path)
+      : object_(object), file_(std::move(file)), path_(std::move(path)) {
+    if (!object_.is_object()) Fail(path_, "must be a JSON object");
+  }
+
+  const json* Optional(const std::string& key) {
+    known_.insert(key);
+    auto it = object_.find(key);
+    return it == object_.end() ? nullptr : &*it;
+  }
+
+  const json& Required(const std::string& key) {
+    const json* value = Optional(key);
+    if (value == nullptr) Fail(Field(key), "missing required field");
+    return *value;
+  }
+
+  double Number(const std::string& key) { return AsNumber(Required(key), key); }
+
+  std::optional<double> OptionalNumber(const std::string& key) {
+    const json* value = Optional(key);
+    if (value == nullptr) return std::nullopt;
+    return AsNumber(*value, key);
+  }
+
+  std::string String(const std::string& key) { return AsString(Required(key), key); }
+
+  double AsNumber(const json& value, const std::string& key) const {
+    if (!value.is_number()) Fail(Field(key), "must be a number");
+    const double number = value.get<double>();
+    if (!std::isfinite(number)) Fail(Field(key), "must be finite");
+    return number;
+  }
+
+  std::string AsString(const json& value, const std::string& key) const {
+    if (!value.is_string()) Fail(Field(key), "must be a string");
+    return value.get<std::string>();
+  }
+
+  void Finish() const {
+    for (auto it = object_.begin(); it != object_.end(); ++it) {
+      if (!known_.count(it.key())) {
+        std::vector<std::string> allowed(known_.begin(), known_.end());
+        Fail(Field(it.key()), "unknown field (allowed here: " + Join(allowed) + ")");
+      }
+    }
+  }
+
+  std::string Field(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  [[noreturn]] void Fail(const std::string& field, const std::string& message) const {
+    throw InputError(file_, 0, field, message);
+  }
+
+  const std::string& file() const { return file_; }
+
+ private:
+  const json& object_;
+  std::string file_;
+  std::string path_;
+  std::set<std::string> known_;
+};
+
+bool IsBuiltin(const std::string& name) { return name.rfind(kBuiltinPrefix, 0) == 0; }
+
+LawReference ParseLaw(const json& value, const std::string& file, const std::string& field,
+                      const std::string& base_dir) {
+  LawReference law;
+  if (value.is_string()) {
+    const std::string name = value.get<std::string>();
+    if (name.empty()) throw InputError(file, 0, field, "empty file name");
+    if (IsBuiltin(name)) {
+      BuiltinFile(name.substr(std::char_traits<char>::length(kBuiltinPrefix)));  // validates
+      law.file = name;
+    } else if (IsBuiltin(base_dir)) {
+      BuiltinFile(name);
+      law.file = kBuiltinPrefix + name;
+    } else {
+      const std::filesystem::path path(name);
+      law.file = path.is_absolute() || base_dir.empty()
+                     ? path.string()
+                     : (std::filesystem::path(base_dir) / path).string();
+    }
+    return law;
+  }
+  ObjectReader reader(value, file, field);
+  const json& coefficients = reader.Required("coefficients_si");
+  if (!coefficients.is_array() || coefficients.empty()) {
+    reader.Fail(reader.Field("coefficients_si"), "must be a non-empty array of numbers");
+  }
+  for (const json& c : coefficients) law.coefficients_si.push_back(reader.AsNumber(c, "coefficients_si"));
+  if (law.coefficients_si.size() > static_cast<std::size_t>(kMaxLawDegree + 1)) {
+    reader.Fail(reader.Field("coefficients_si"),
+                "at most " + std::to_string(kMaxLawDegree + 1) + " coefficients");
+  }
+  if (const json* domain = reader.Optional("domain_si")) {
+    if (!domain->is_array() || domain->size() != 2) {
+      reader.Fail(reader.Field("domain_si"), "must be [lower, upper]");
+    }
+    law.lower = reader.AsNumber((*domain)[0], "domain_si");
+    law.upper = reader.AsNumber((*domain)[1], "domain_si");
+    if (law.lower > law.upper) reader.Fail(reader.Field("domain_si"), "lower bound exceeds upper bound");
+  }
+  if (const json* sense = reader.Optional("sense")) {
+    const std::string text = reader.AsString(*sense, "sense");
+    if (text == "compression") law.sense = Sense::kCompression;
+    else if (text == "extension") law.sense = Sense::kExtension;
+    else reader.Fail(reader.Field("sense"), "must be \"compression\" or \"extension\"");
+  }
+  reader.Finish();
+  return law;
+}
+
+ScalingSpec ParseScaling(const json& value, const std::string& file, const std::string& field,
+                         bool is_damper) {
+  ObjectReader reader(value, file, field);
+  ScalingSpec spec;
+  const std::string method = reader.String("method");
+  auto positive = [&](const std::string& key, double number) {
+    if (!(number > 0)) reader.Fail(reader.Field(key), "must be positive");
+    return number;
+  };
+  if (method == "none") {
+    spec.method = ScalingSpec::Method::kNone;
+  } else if (method == "factors") {
+    spec.method = ScalingSpec::Method::kFactors;
+    spec.force_scale = positive("force_scale", reader.Number("force_scale"));
+    spec.input_scale = positive("input_scale", reader.Number("input_scale"));
+  } else if (method == "similarity") {
+    spec.method = ScalingSpec::Method::kSimilarity;
+    spec.rate = positive("rate", reader.Number("rate"));
+    spec.operating_point = reader.OptionalNumber("operating_point");
+    if (is_damper) {
+      if (auto b = reader.OptionalNumber("input_scale")) spec.input_scale = positive("input_scale", *b);
+    } else {
+      spec.load = reader.OptionalNumber("load");
+      if (spec.load) positive("load", *spec.load);
+    }
+  } else {
+    reader.Fail(reader.Field("method"),
+                "unknown scaling method '" + method + "' (use none, factors or similarity)");
+  }
+  reader.Finish();
+  return spec;
+}
+
+ComponentSpec ParseComponent(const json& value, const std::string& file, const std::string& role,
+                             const std::string& base_dir) {
+  ObjectReader reader(value, file, role);
+  ComponentSpec component;
+  component.law = ParseLaw(reader.Required("law"), file, role + ".law", base_dir);
+  if (const json* linear = reader.Optional("linear_fit")) {
+    component.linear_fit = ParseLaw(*linear, file, role + ".linear_fit", base_dir);
+  }
+  if (const json* scaling = reader.Optional("scaling")) {
+    component.scaling = ParseScaling(*scaling, file, role + ".scaling", role == "damper");
+  }
+  reader.Finish();
+  return component;
+}
+
+// A law as read, before scaling, in compression coordinates and SI.
+struct RigLaw {
+  ForceLaw law;
+  std::string note;
+  std::string source;
+  Sense sense = Sense::kCompression;
+  std::string input_unit;
+  double input_to_si = 1.0;
+};
+
+RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std::string& field) {
+  RigLaw rig;
+  if (reference.file.empty()) {
+    rig.source = "inline";
+    rig.sense = reference.sense;
+    rig.input_unit = role == "damper" ? "m/s" : "m";
+    rig.law = ForceLaw(reference.coefficients_si, reference.lower, reference.upper, field);
+  } else {
+    ComponentModel component;
+    if (IsBuiltin(reference.file)) {
+      const std::string name = reference.file.substr(std::char_traits<char>::length(kBuiltinPrefix));
+      json parsed;
+      try {
+        parsed = json::parse(BuiltinFile(name));
+      } catch (const json::parse_error& e) {
+        throw InputError(reference.file, 0, "", std::string("built-in file is not valid JSON: ") + e.what());
+      }
+      component = ComponentModelFromJson(parsed, reference.file);
+    } else {
+      component = ReadComponentModel(reference.file);
+    }
+    const Dimension expected = role == "damper" ? Dimension::kVelocity : Dimension::kLength;
+    const Unit input = ParseUnit(component.input.unit, reference.file + ": input.unit");
+    const Unit output = ParseUnit(component.output.unit, reference.file + ": output.unit");
+    if (input.dimension != expected) {
+      throw InputError(reference.file, 0, "input.unit",
+                       "a " + role + " law needs an input in " + SiSymbol(expected) +
+                           " (or a unit of the same dimension), got '" + component.input.unit + "'");
+    }
+    if (output.dimension != Dimension::kForce) {
+      throw InputError(reference.file, 0, "output.unit",
+                       "a " + role + " law needs a force output, got '" + component.output.unit + "'");
+    }
+    rig.source = reference.file;
+    try {
+      rig.sense = ParseSense(component.input.convention, reference.file + ": input.convention");
+    } catch (const InputError&) {
+      if (role == "damper") throw;
+      rig.sense = Sense::kCompression;
+      rig.note = reference.file + ": input.convention '" + component.input.convention +
+                 "' names no sense; taken as compression positive";
+    }
+    rig.input_unit = component.input.unit;
+    rig.input_to_si = input.to_si;
+    rig.law = ForceLaw(component.coefficients_si, component.domain_si[0], component.domain_si[1],
+                       reference.file + ": coefficients_si");
+  }
+  if (role == "tire" && rig.sense != Sense::kCompression) {
+    throw InputError(rig.source, 0, field, "a tire law must count compression positive");
+  }
+  if (rig.sense == Sense::kExtension) rig.law = rig.law.Reversed();
+  return rig;
+}
+
+// Operating point in compression coordinates, SI, from the spec (given in the
+// law file's input unit and sense) or the default.
+double OperatingPoint(const ScalingSpec& spec, const RigLaw& rig, bool is_damper) {
+  if (spec.operating_point) {
+    const double si = *spec.operating_point * rig.input_to_si;
+    return rig.sense == Sense::kExtension ? -si : si;
+  }
+  if (!rig.law.bounded()) return 0.0;
+  if (is_damper && rig.law.Contains(0.0)) return 0.0;
+  return 0.5 * (rig.law.lower() + rig.law.upper());
+}
+
+ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& role,
+                               const VehicleDefinition& definition, double damper_force_at_rest) {
+  const std::string field = role + ".scaling";
+  const RigLaw rig = LoadLaw(spec.law, role, role + ".law");
+  ComponentLaws out;
+  out.role = role;
+  out.source = rig.source;
+  out.rig_sense = rig.sense;
+  out.rig_input_unit = rig.input_unit;
+  out.rig_input_to_si = rig.input_to_si;
+  if (!rig.note.empty()) out.notes.push_back(rig.note);
+  const bool is_damper = role == "damper";
+
+  switch (spec.scaling.method) {
+    case ScalingSpec::Method::kNone:
+      out.scaling = "none";
+      break;
+    case ScalingSpec::Method::kFactors:
+      out.scaling = "factors";
+      out.scale = {spec.scaling.force_scale, spec.scaling.input_scale};
+      break;
+    case ScalingSpec::Method::kSimilarity: {
+      out.scaling = "similarity";
+      const double x0 = OperatingPoint(spec.scaling, rig, is_damper);
+      if (rig.law.bounded() && !rig.law.Contains(x0)) {
+        throw InputError(definition.source, 0, field + ".operating_point",
+                         "operating point " + Number(x0) + " (SI) lies outside the law's domain [" +
+                             Number(rig.law.lower()) + ", " + Number(rig.law.upper()) + "] (SI) of " +
+                             rig.source);
+      }
+      if (is_damper) {
+        out.scale = SimilarityForRate(rig.law, x0, spec.scaling.rate, spec.scaling.input_scale,
+                                      definition.source + ": " + field);
+      } else {
+        const double weight = role == "spring"
+                                  ? definition.sprung_mass * definition.gravity - damper_force_at_rest
+                                  : (definition.sprung_mass + definition.unsprung_mass) * definition.gravity;
+        const double load = spec.scaling.load.value_or(weight);
+        out.scale = SimilarityForLoadAndRate(rig.law, x0, load, spec.scaling.rate,
+                                             definition.source + ": " + field);
+      }
+      break;
+    }
+  }
+  out.law = rig.law.Scaled(out.scale.force, out.scale.input);
+
+  if (spec.linear_fit) {
+    const RigLaw linear = LoadLaw(*spec.linear_fit, role, role + ".linear_fit");
+    if (linear.law.degree() > 1) {
+      throw InputError(definition.source, 0, role + ".linear_fit",
+                       linear.source + " has degree " + std::to_string(linear.law.degree()) +
+                           "; a linear fit must have degree 1");
+    }
+    out.linear_fit = linear.law.Scaled(out.scale.force, out.scale.input);
+    out.linear_fit_source = linear.source;
+    out.has_linear_fit = true;
+    if (!linear.note.empty()) out.notes.push_back(linear.note);
+  } else if (out.law.degree() <= 1) {
+    out.linear_fit = out.law;
+    out.linear_fit_source = "the law itself (it is linear)";
+    out.has_linear_fit = true;
+  } else if (out.law.bounded()) {
+    out.linear_fit = out.law.LeastSquaresLine();
+    out.linear_fit_source = "least-squares line of " + out.source + " over its domain";
+    out.has_linear_fit = true;
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::string> BuiltinFileNames() {
+  std::vector<std::string> names;
+  for (const auto& entry : kBuiltinFiles) names.emplace_back(entry.name);
+  return names;
+}
+
+const std::string& BuiltinFile(const std::string& name) {
+  static const std::vector<std::pair<std::string, std::string>> files = [] {
+    std::vector<std::pair<std::string, std::string>> out;
+    for (const auto& entry : kBuiltinFiles) out.emplace_back(entry.name, entry.text);
+    return out;
+  }();
+  for (const auto& [file_name, text] : files) {
+    if (file_name == name) return text;
+  }
+  throw InputError(std::string(kBuiltinPrefix) + name, 0, "",
+                   "no such built-in file (built in: " + Join(BuiltinFileNames()) + ")");
+}
+
+std::vector<std::string> PresetNames() { return {"light", "heavy"}; }
+
+VehicleDefinition VehicleDefinitionFromJson(const json& value, const std::string& source,
+                                            const std::string& base_dir) {
+  ObjectReader reader(value, source, "");
+  VehicleDefinition definition;
+  definition.source = source;
+  const std::string schema = reader.String("schema");
+  if (schema != kVehicleSchema) {
+    reader.Fail("schema", "expected \"" + std::string(kVehicleSchema) + "\", got \"" + schema + "\"");
+  }
+  const json& version = reader.Required("version");
+  if (!version.is_number_integer() || version.get<int>() != kVehicleVersion) {
+    reader.Fail("version", "unsupported version (this qcar reads version " +
+                               std::to_string(kVehicleVersion) + ")");
+  }
+  definition.name = reader.String("name");
+  if (const json* description = reader.Optional("description")) {
+    definition.description = reader.AsString(*description, "description");
+  }
+  if (const json* sources = reader.Optional("sources")) {
+    if (!sources->is_array()) reader.Fail("sources", "must be an array of strings");
+    for (const json& s : *sources) definition.sources.push_back(reader.AsString(s, "sources"));
+  }
+  auto positive = [&](const std::string& key) {
+    const double number = reader.Number(key);
+    if (!(number > 0)) reader.Fail(key, "must be positive");
+    return number;
+  };
+  definition.sprung_mass = positive("sprung_mass");
+  definition.unsprung_mass = positive("unsprung_mass");
+  definition.gravity = positive("gravity");
+  definition.spring = ParseComponent(reader.Required("spring"), source, "spring", base_dir);
+  definition.damper = ParseComponent(reader.Required("damper"), source, "damper", base_dir);
+  definition.tire = ParseComponent(reader.Required("tire"), source, "tire", base_dir);
+  reader.Finish();
+  return definition;
+}
+
+VehicleDefinition LoadVehicleDefinition(const std::string& preset_or_path) {
+  const auto presets = PresetNames();
+  if (std::find(presets.begin(), presets.end(), preset_or_path) != presets.end()) {
+    const std::string name = preset_or_path + ".json";
+    const std::string source = std::string(kBuiltinPrefix) + name;
+    return VehicleDefinitionFromJson(json::parse(BuiltinFile(name)), source, kBuiltinPrefix);
+  }
+  const std::string text = ReadFile(preset_or_path);
+  json parsed;
+  try {
+    parsed = json::parse(text);
+  } catch (const json::parse_error& e) {
+    // nlohmann reports a byte offset; turn it into a line for the message.
+    const std::size_t offset = std::min<std::size_t>(e.byte, text.size());
+    const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(offset), '\n'));
+    throw InputError(preset_or_path, line, "", std::string("not valid JSON: ") + e.what());
+  }
+  const std::string base = std::filesystem::path(preset_or_path).parent_path().string();
+  return VehicleDefinitionFromJson(parsed, preset_or_path, base);
+}
+
+void OverrideComponentLaw(ComponentSpec& component, const std::string& path) {
+  component.law = LawReference{};
+  component.law.file = path;
+  component.linear_fit.reset();
+}
+
+Vehicle ResolveVehicle(const VehicleDefinition& definition) {
+  Vehicle vehicle;
+  vehicle.source = definition.source;
+  vehicle.name = definition.name;
+  vehicle.description = definition.description;
+  vehicle.sources = definition.sources;
+  vehicle.sprung_mass = definition.sprung_mass;
+  vehicle.unsprung_mass = definition.unsprung_mass;
+  vehicle.gravity = definition.gravity;
+  // The damper first: its force at rest (a gas-charged damper pushes out) is
+  // part of what holds the body up, so the spring's static load depends on it.
+  vehicle.damper = ResolveComponent(definition.damper, "damper", definition, 0.0);
+  vehicle.spring = ResolveComponent(definition.spring, "spring", definition, vehicle.damper.law(0.0));
+  vehicle.tire = ResolveComponent(definition.tire, "tire", definition, 0.0);
+  return vehicle;
+}
+
+}  // namespace qcar::model

@@ -1,0 +1,377 @@
+#include "sim/simulator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "model/error.h"
+#include "sim/iso2631.h"
+
+namespace qcar::sim {
+namespace {
+
+using Method = ClassicRk4;
+constexpr int kStages = Method::kStages;
+constexpr std::int64_t kBlock = 1024;  // steps per road tabulation
+
+std::string Number(double value, int precision = 6) {
+  std::ostringstream out;
+  out.precision(precision);
+  out << value;
+  return out.str();
+}
+
+const model::ForceLaw& Pick(const model::ComponentLaws& component, ModelKind kind) {
+  if (kind != ModelKind::kLinearFit) return component.law;
+  if (!component.has_linear_fit) {
+    throw model::InputError("", 0, component.role + ".linear_fit",
+                            "--model linear-fit needs a linear fit for the " + component.role +
+                                " (give linear_fit in the vehicle file)");
+  }
+  return component.linear_fit;
+}
+
+// Watches one law input against its domain after every step.
+class DomainMonitor {
+ public:
+  DomainMonitor(std::string component, std::string quantity, const model::ForceLaw& law,
+                bool stop_outside)
+      : stop_outside_(stop_outside) {
+    excursion_.component = std::move(component);
+    excursion_.quantity = std::move(quantity);
+    excursion_.lower = law.lower();
+    excursion_.upper = law.upper();
+    excursion_.min_value = std::numeric_limits<double>::infinity();
+    excursion_.max_value = -std::numeric_limits<double>::infinity();
+  }
+
+  void Observe(double value, double t, double dt) {
+    excursion_.min_value = std::min(excursion_.min_value, value);
+    excursion_.max_value = std::max(excursion_.max_value, value);
+    const double beyond = value < excursion_.lower ? excursion_.lower - value
+                          : value > excursion_.upper ? value - excursion_.upper
+                                                     : 0.0;
+    if (beyond <= 0.0) return;
+    if (excursion_.first_time < 0) excursion_.first_time = t;
+    excursion_.time_outside += dt;
+    excursion_.max_beyond = std::max(excursion_.max_beyond, beyond);
+    if (stop_outside_) {
+      throw model::InputError("", 0, "--extrapolate",
+                              excursion_.component + " left its fitted domain [" + Number(excursion_.lower) +
+                                  ", " + Number(excursion_.upper) + "] (" + excursion_.quantity +
+                                  ") at t = " + Number(t) + " s with " + Number(value) +
+                                  "; the policy is 'error' (use --extrapolate linear or polynomial to go on)");
+    }
+  }
+
+  const DomainExcursion& excursion() const { return excursion_; }
+  DomainExcursion& excursion() { return excursion_; }
+
+ private:
+  DomainExcursion excursion_;
+  bool stop_outside_;
+};
+
+double RoundDownNice(double value) {
+  const double decade = std::pow(10.0, std::floor(std::log10(value)));
+  for (double mantissa : {5.0, 2.0, 1.0}) {
+    if (mantissa * decade <= value * (1 + 1e-12)) return mantissa * decade;
+  }
+  return decade;
+}
+
+}  // namespace
+
+const char* ToString(ModelKind kind) {
+  switch (kind) {
+    case ModelKind::kNonlinear: return "nonlinear";
+    case ModelKind::kLinearFit: return "linear-fit";
+    case ModelKind::kTangentLinear: return "tangent-linear";
+  }
+  return "?";
+}
+
+ModelKind ParseModelKind(const std::string& text, const std::string& context) {
+  if (text == "nonlinear") return ModelKind::kNonlinear;
+  if (text == "linear-fit") return ModelKind::kLinearFit;
+  if (text == "tangent-linear") return ModelKind::kTangentLinear;
+  throw model::InputError("", 0, context,
+                          "unknown model '" + text + "' (use nonlinear, linear-fit or tangent-linear)");
+}
+
+QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
+                                model::Extrapolation extrapolation) {
+  QuarterCarSetup setup;
+  setup.kind = kind;
+  for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
+    setup.warnings.insert(setup.warnings.end(), c->notes.begin(), c->notes.end());
+  }
+  QuarterCarParameters& p = setup.parameters;
+  p.sprung_mass = vehicle.sprung_mass;
+  p.unsprung_mass = vehicle.unsprung_mass;
+  p.gravity = vehicle.gravity;
+  const ModelKind source = kind == ModelKind::kTangentLinear ? ModelKind::kNonlinear : kind;
+  p.spring = Pick(vehicle.spring, source);
+  p.damper = Pick(vehicle.damper, source);
+  p.tire = Pick(vehicle.tire, source);
+  for (model::ForceLaw* law : {&p.spring, &p.damper, &p.tire}) law->set_extrapolation(extrapolation);
+
+  setup.equilibrium = SolveStaticEquilibrium(p);
+  p.spring_static_compression = setup.equilibrium.spring_compression;
+  p.tire_static_compression = setup.equilibrium.tire_compression;
+  if (kind == ModelKind::kTangentLinear) {
+    p.spring = p.spring.TangentAt(p.spring_static_compression);
+    p.damper = p.damper.TangentAt(0.0);
+    p.tire = p.tire.TangentAt(p.tire_static_compression);
+  }
+  setup.effective = Linearize(p);
+
+  auto check_static = [&](const std::string& role, const model::ForceLaw& law, double q, const char* what) {
+    if (law.Contains(q)) return;
+    const std::string message = role + ": the static " + what + " " + Number(q) +
+                                " m lies outside the law's fitted domain [" + Number(law.lower()) + ", " +
+                                Number(law.upper()) + "] m";
+    if (extrapolation == model::Extrapolation::kError) {
+      throw model::InputError("", 0, "--extrapolate", message + "; the policy is 'error'");
+    }
+    setup.warnings.push_back(message);
+  };
+  check_static("spring", p.spring, p.spring_static_compression, "compression");
+  check_static("damper", p.damper, 0.0, "shortening rate");
+  check_static("tire", p.tire, p.tire_static_compression, "compression");
+  return setup;
+}
+
+std::string SimulationOptions::Validate() const {
+  if (!(t_end > 0) || !std::isfinite(t_end)) return "--t-end must be a positive number of seconds";
+  if (dt < 0 || !std::isfinite(dt)) return "--dt must be positive (or omitted)";
+  if (dt > 0 && dt > t_end) return "--dt must not exceed --t-end";
+  if (every < 1) return "--every must be at least 1";
+  if (!(divergence_limit > 0)) return "the divergence limit must be positive";
+  return "";
+}
+
+double DefaultTimeStep(const EffectiveParameters& effective, const Road& road) {
+  double dt = 1e-3;
+  const double f_max = effective.natural_frequencies_hz[1];
+  if (f_max > 0) dt = std::min(dt, 1.0 / (50.0 * f_max));
+  if (road.highest_frequency() > 0) dt = std::min(dt, 1.0 / (20.0 * road.highest_frequency()));
+  return RoundDownNice(dt);
+}
+
+SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const SimulationOptions& options) {
+  if (const std::string why = options.Validate(); !why.empty()) {
+    throw model::InputError("", 0, "", why);
+  }
+  SimulationSummary out;
+  out.kind = setup.kind;
+  out.equilibrium = setup.equilibrium;
+  out.effective = setup.effective;
+  out.warnings = setup.warnings;
+  out.t_end = options.t_end;
+
+  const double requested = options.dt > 0 ? options.dt : DefaultTimeStep(setup.effective, road);
+  // A whole number of steps reaches t_end exactly.
+  const auto steps = static_cast<std::int64_t>(std::ceil(options.t_end / requested - 1e-9));
+  const double h = options.t_end / static_cast<double>(steps);
+  out.dt = h;
+  out.steps = steps;
+  if (1.0 / h < 400.0) {
+    out.warnings.push_back("dt = " + Number(h) + " s samples below 400 Hz: the Wk weighting (band limit "
+                           "100 Hz) is approximate; use a smaller --dt for comfort metrics");
+  }
+
+  const QuarterCarParameters& p = setup.parameters;
+  const QuarterCar model(p);
+  const bool stop_outside = p.spring.extrapolation() == model::Extrapolation::kError;
+  DomainMonitor spring_domain("spring", "compression [m]", p.spring, stop_outside);
+  DomainMonitor damper_domain("damper", "shortening rate [m/s]", p.damper, stop_outside);
+  DomainMonitor tire_domain("tire", "compression [m]", p.tire, stop_outside);
+  spring_domain.excursion().static_point_outside = !p.spring.Contains(p.spring_static_compression);
+  damper_domain.excursion().static_point_outside = !p.damper.Contains(0.0);
+  tire_domain.excursion().static_point_outside = !p.tire.Contains(p.tire_static_compression);
+
+  const double static_tire_force = setup.equilibrium.tire_force;
+  const std::optional<StepRoad> step = road.step();
+  Metrics& m = out.metrics;
+  m.is_step = step.has_value();
+  WkFilter wk(1.0 / h);
+  double sum_xs2 = 0, sum_as2 = 0, sum_wk2 = 0, sum_xu2 = 0, sum_dt2 = 0;
+  double travel_min = std::numeric_limits<double>::infinity();
+  double travel_max = -std::numeric_limits<double>::infinity();
+  double step_peak = -std::numeric_limits<double>::infinity();
+  double last_outside_band = -1;
+  bool in_contact = true;
+  std::int64_t airborne_steps = 0;
+
+  TimeSeries& series = out.series;
+  if (options.keep_series) {
+    const auto kept = static_cast<std::size_t>(steps / options.every + 1);
+    for (auto* column : {&series.t, &series.road, &series.x_s, &series.v_s, &series.a_s, &series.x_u, &series.v_u,
+                         &series.a_u, &series.susp_travel, &series.tire_force}) {
+      column->reserve(kept);
+    }
+  }
+
+  // Observes the state at step n (time t) with its derivative.
+  auto observe = [&](std::int64_t n, double t, double r, const State& y, const State& dydt) {
+    const QuarterCarForces f = model.Forces(y, r);
+    const double a_s = dydt[kSprungVelocity];
+    const double a_u = dydt[kUnsprungVelocity];
+    const double travel = y[kSprungPosition] - y[kUnsprungPosition];
+    m.sprung_displacement_peak = std::max(m.sprung_displacement_peak, std::abs(y[kSprungPosition]));
+    m.sprung_acceleration_peak = std::max(m.sprung_acceleration_peak, std::abs(a_s));
+    m.unsprung_displacement_peak = std::max(m.unsprung_displacement_peak, std::abs(y[kUnsprungPosition]));
+    sum_xs2 += y[kSprungPosition] * y[kSprungPosition];
+    sum_xu2 += y[kUnsprungPosition] * y[kUnsprungPosition];
+    sum_as2 += a_s * a_s;
+    const double weighted = wk(a_s);
+    sum_wk2 += weighted * weighted;
+    travel_min = std::min(travel_min, travel);
+    travel_max = std::max(travel_max, travel);
+    const double dynamic = f.tire_force - static_tire_force;
+    sum_dt2 += dynamic * dynamic;
+    const bool contact = f.tire_force > 0.0;
+    if (!contact) {
+      ++airborne_steps;
+      if (in_contact) {
+        ++m.lift_off_events;
+        if (m.first_lift_off < 0) m.first_lift_off = t;
+      }
+    }
+    in_contact = contact;
+    if (step) {
+      const double sign = step->height > 0 ? 1.0 : -1.0;
+      step_peak = std::max(step_peak, sign * y[kSprungPosition]);
+      if (std::abs(y[kSprungPosition] - step->height) > 0.02 * std::abs(step->height)) last_outside_band = t;
+    }
+    spring_domain.Observe(f.spring_compression, t, h);
+    damper_domain.Observe(f.damper_rate, t, h);
+    if (contact) tire_domain.Observe(f.tire_compression, t, h);
+    if (options.keep_series && n % options.every == 0) {
+      series.t.push_back(t);
+      series.road.push_back(r);
+      series.x_s.push_back(y[kSprungPosition]);
+      series.v_s.push_back(y[kSprungVelocity]);
+      series.a_s.push_back(a_s);
+      series.x_u.push_back(y[kUnsprungPosition]);
+      series.v_u.push_back(y[kUnsprungVelocity]);
+      series.a_u.push_back(a_u);
+      series.susp_travel.push_back(travel);
+      series.tire_force.push_back(f.tire_force);
+    }
+  };
+
+  auto diverged = [&](const State& y) {
+    for (double v : y) {
+      if (!std::isfinite(v)) return true;
+    }
+    return !(std::abs(y[kSprungPosition]) < options.divergence_limit &&
+             std::abs(y[kUnsprungPosition]) < options.divergence_limit);
+  };
+  auto fail_divergence = [&](double t, const State& y, const char* which) {
+    throw model::InputError(
+        "", 0, "", std::string("the simulation diverged") + which + " at t = " + Number(t) + " s (x_s = " +
+                       Number(y[kSprungPosition]) + " m, x_u = " + Number(y[kUnsprungPosition]) +
+                       " m; limit " + Number(options.divergence_limit) +
+                       " m or NaN). Reduce --dt (now " + Number(h) +
+                       " s) or bound the laws outside their domain with --extrapolate linear");
+  };
+
+  State y{0, 0, 0, 0};
+  State fine{0, 0, 0, 0};
+  State derivative, fine_derivative;
+  ErrorEstimate& error = out.error;
+  error.computed = options.estimate_error;
+  const double richardson = 16.0 / 15.0;
+  std::vector<double> coarse_inputs(static_cast<std::size_t>(kBlock * kStages));
+  std::vector<double> fine_inputs(options.estimate_error ? static_cast<std::size_t>(2 * kBlock * kStages) : 0);
+  std::vector<double> step_roads(static_cast<std::size_t>(kBlock));
+  const double half = 0.5 * h;
+
+  for (std::int64_t block_start = 0; block_start < steps; block_start += kBlock) {
+    const std::int64_t block_end = std::min(steps, block_start + kBlock);
+    // Road at every stage time of the block, outside the per-step loop.
+    for (std::int64_t n = block_start; n < block_end; ++n) {
+      const double t = static_cast<double>(n) * h;
+      const auto i = static_cast<std::size_t>(n - block_start);
+      step_roads[i] = road(t);
+      for (int s = 0; s < kStages; ++s) {
+        coarse_inputs[i * kStages + static_cast<std::size_t>(s)] = s == 0 ? step_roads[i] : road(t + Method::C[s] * h);
+      }
+      if (options.estimate_error) {
+        for (int part = 0; part < 2; ++part) {
+          for (int s = 0; s < kStages; ++s) {
+            fine_inputs[(2 * i + static_cast<std::size_t>(part)) * kStages + static_cast<std::size_t>(s)] =
+                road(t + (part + Method::C[s]) * half);
+          }
+        }
+      }
+    }
+    for (std::int64_t n = block_start; n < block_end; ++n) {
+      const auto i = static_cast<std::size_t>(n - block_start);
+      const double t = static_cast<double>(n) * h;
+      const State before = y;
+      RungeKuttaStep<Method>(model, &coarse_inputs[i * kStages], h, y, derivative);
+      observe(n, t, step_roads[i], before, derivative);
+      if (diverged(y)) fail_divergence(t + h, y, "");
+      if (options.estimate_error) {
+        RungeKuttaStep<Method>(model, &fine_inputs[2 * i * kStages], half, fine, fine_derivative);
+        RungeKuttaStep<Method>(model, &fine_inputs[(2 * i + 1) * kStages], half, fine, fine_derivative);
+        if (diverged(fine)) fail_divergence(t + h, fine, " (in the dt/2 error-estimate run)");
+        error.x_s = std::max(error.x_s, richardson * std::abs(y[0] - fine[0]));
+        error.v_s = std::max(error.v_s, richardson * std::abs(y[1] - fine[1]));
+        error.x_u = std::max(error.x_u, richardson * std::abs(y[2] - fine[2]));
+        error.v_u = std::max(error.v_u, richardson * std::abs(y[3] - fine[3]));
+      }
+    }
+  }
+  {
+    const double r = road(options.t_end);
+    model(y, r, derivative);
+    observe(steps, options.t_end, r, y, derivative);
+  }
+
+  const double samples = static_cast<double>(steps + 1);
+  m.sprung_displacement_rms = std::sqrt(sum_xs2 / samples);
+  m.unsprung_displacement_rms = std::sqrt(sum_xu2 / samples);
+  m.sprung_acceleration_rms = std::sqrt(sum_as2 / samples);
+  m.sprung_acceleration_wk_rms = std::sqrt(sum_wk2 / samples);
+  m.suspension_travel_peak_to_peak = travel_max - travel_min;
+  m.dynamic_tire_load_rms_ratio = static_tire_force > 0 ? std::sqrt(sum_dt2 / samples) / static_tire_force : 0.0;
+  m.lift_off_time = static_cast<double>(airborne_steps) * h;
+  if (step) {
+    const double height = std::abs(step->height);
+    m.overshoot_percent = std::max(0.0, 100.0 * (step_peak - height) / height);
+    const double final_error = std::abs(y[kSprungPosition] - step->height);
+    if (final_error <= 0.02 * height) {
+      m.settling_time = std::max(0.0, (last_outside_band < 0 ? 0.0 : last_outside_band + h) - step->start);
+    } else {
+      out.warnings.push_back("x_s has not settled within 2 % of the step height by t_end = " +
+                             Number(options.t_end) + " s: no settling time");
+    }
+  }
+  if (options.estimate_error && m.sprung_displacement_peak > 0) {
+    error.x_s_relative = error.x_s / m.sprung_displacement_peak;
+  }
+  if (m.lift_off_events > 0) {
+    out.warnings.push_back("the tire lifted off " + std::to_string(m.lift_off_events) + " time(s), " +
+                           Number(m.lift_off_time) + " s in total (first at t = " + Number(m.first_lift_off) +
+                           " s)");
+  }
+
+  for (const DomainMonitor* monitor : {&spring_domain, &damper_domain, &tire_domain}) {
+    const DomainExcursion& e = monitor->excursion();
+    out.domains.push_back(e);
+    if (e.time_outside > 0) {
+      out.warnings.push_back(e.component + " outside its fitted domain [" + Number(e.lower) + ", " +
+                             Number(e.upper) + "] (" + e.quantity + ") for " + Number(e.time_outside) + " s (" +
+                             Number(100.0 * e.time_outside / options.t_end, 3) + " % of the run), at most " +
+                             Number(e.max_beyond) + " beyond it, first at t = " + Number(e.first_time) + " s");
+    }
+  }
+  return out;
+}
+
+}  // namespace qcar::sim
