@@ -57,15 +57,16 @@ void RemoveDirectory(const std::string& path) {
 void RunPlotScript(const std::string& script, const std::vector<std::string>& args) {
   const std::filesystem::path script_path = std::filesystem::path(ToolsDirectory()) / script;
   if (!std::filesystem::exists(script_path)) {
-    throw model::InputError("", 0, "--plot",
-                            "plot script " + script_path.string() +
-                                " not found (set QCAR_TOOLS_DIR to qcar's tools/ directory)");
+    std::string message = "plot script ";
+    message.append(script_path.string()).append(" not found (set QCAR_TOOLS_DIR to qcar's tools/ directory)");
+    throw model::InputError("", 0, "--plot", message);
   }
   const std::string temp = MakeTemporaryDirectory();
   const std::string err_path = temp + "/stderr.txt";
-  std::string command = ShellQuote(PythonInterpreter()) + " " + ShellQuote(script_path.string());
-  for (const auto& a : args) command += " " + ShellQuote(a);
-  command += " 2>" + ShellQuote(err_path) + " >&2";
+  std::string command = ShellQuote(PythonInterpreter());
+  command.append(" ").append(ShellQuote(script_path.string()));
+  for (const auto& a : args) command.append(" ").append(ShellQuote(a));
+  command.append(" 2>").append(ShellQuote(err_path)).append(" >&2");
   const int status = std::system(command.c_str());
   std::ifstream err(err_path);
   std::stringstream err_text;
