@@ -57,6 +57,7 @@ endfunction()
 add_subdirectory(model)
 add_subdirectory(fit)
 add_subdirectory(sim)
+add_subdirectory(experiments)
 add_subdirectory(tools)
 
 include(CTest)

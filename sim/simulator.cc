@@ -1,5 +1,7 @@
 #include "sim/simulator.h"
 
+#include <cstdio>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -372,6 +374,20 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
     }
   }
   return out;
+}
+
+std::string TimeSeriesCsv(const TimeSeries& series) {
+  std::string text =
+      "t [s],road [m],x_s [m],v_s [m/s],a_s [m/s^2],x_u [m],v_u [m/s],a_u [m/s^2],susp_travel [m],tire_force [N]\n";
+  text.reserve(text.size() + series.size() * 160);
+  char line[512];
+  for (std::size_t i = 0; i < series.size(); ++i) {
+    std::snprintf(line, sizeof line, "%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g\n", series.t[i],
+                  series.road[i], series.x_s[i], series.v_s[i], series.a_s[i], series.x_u[i], series.v_u[i],
+                  series.a_u[i], series.susp_travel[i], series.tire_force[i]);
+    text += line;
+  }
+  return text;
 }
 
 }  // namespace qcar::sim

@@ -70,6 +70,10 @@ struct TimeSeries {
   std::size_t size() const { return t.size(); }
 };
 
+// The time series as CSV with units in the header (the `qcar sim --out`
+// format): t, road, x_s, v_s, a_s, x_u, v_u, a_u, susp_travel, tire_force.
+std::string TimeSeriesCsv(const TimeSeries& series);
+
 // Time spent outside a law's fitted domain (vehicle scale, SI).
 struct DomainExcursion {
   std::string component;   // "spring", "damper", "tire"

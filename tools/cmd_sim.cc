@@ -152,20 +152,6 @@ json SummaryJson(const sim::SimulationSummary& s, const model::Vehicle& vehicle)
   };
 }
 
-std::string SeriesCsv(const sim::TimeSeries& series) {
-  std::string text =
-      "t [s],road [m],x_s [m],v_s [m/s],a_s [m/s^2],x_u [m],v_u [m/s],a_u [m/s^2],susp_travel [m],tire_force [N]\n";
-  text.reserve(text.size() + series.size() * 160);
-  char line[512];
-  for (std::size_t i = 0; i < series.size(); ++i) {
-    std::snprintf(line, sizeof line, "%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g\n", series.t[i],
-                  series.road[i], series.x_s[i], series.v_s[i], series.a_s[i], series.x_u[i], series.v_u[i],
-                  series.a_u[i], series.susp_travel[i], series.tire_force[i]);
-    text += line;
-  }
-  return text;
-}
-
 // "ts.csv" + "linear-fit" -> "ts-linear-fit.csv".
 std::string WithSuffix(const std::string& path, const std::string& suffix) {
   const std::filesystem::path p(path);
@@ -214,7 +200,7 @@ void Plot(const std::string& output, const std::vector<std::pair<std::string, co
     std::vector<std::string> args = {"--out", output, "--title", title};
     for (std::size_t i = 0; i < runs.size(); ++i) {
       const std::string csv = temp + "/run" + std::to_string(i) + ".csv";
-      model::WriteFileAtomically(csv, SeriesCsv(*runs[i].second));
+      model::WriteFileAtomically(csv, sim::TimeSeriesCsv(*runs[i].second));
       args.push_back(runs[i].first + "=" + csv);
     }
     RunPlotScript("plot_sim.py", args);
@@ -240,7 +226,7 @@ int RunSim(const SimArguments& a) {
               Format(s.error.x_s_relative, 3).c_str(), Format(s.error.x_u, 3).c_str());
   PrintWarnings(s.warnings, "");
 
-  if (!a.out.empty()) model::WriteFileAtomically(a.out, SeriesCsv(s.series));
+  if (!a.out.empty()) model::WriteFileAtomically(a.out, sim::TimeSeriesCsv(s.series));
   if (!a.json_path.empty()) {
     json document = {{"schema", "qcar.sim_metrics"},
                      {"version", 1},
@@ -310,7 +296,7 @@ int RunCompare(const SimArguments& a) {
 
   if (!a.out.empty()) {
     for (std::size_t i = 0; i < runs.size(); ++i) {
-      model::WriteFileAtomically(WithSuffix(a.out, sim::ToString(kinds[i])), SeriesCsv(runs[i].series));
+      model::WriteFileAtomically(WithSuffix(a.out, sim::ToString(kinds[i])), sim::TimeSeriesCsv(runs[i].series));
     }
   }
   if (!a.json_path.empty()) {

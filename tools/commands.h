@@ -19,7 +19,9 @@ using CommandAction = std::function<int()>;
 
 void AddFitCommand(CLI::App& app, CommandAction& action);
 void AddEvalCommand(CLI::App& app, CommandAction& action);
+void AddPaperCommand(CLI::App& app, CommandAction& action);
 // `qcar sim` and `qcar compare` (tools/cmd_sim.cc).
 void AddSimCommands(CLI::App& app, CommandAction& action);
+// `qcar identify` (tools/cmd_identify.cc).
 
 }  // namespace qcar::tools

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   CommandAction action;
   AddFitCommand(app, action);
   AddEvalCommand(app, action);
+  AddPaperCommand(app, action);
   AddSimCommands(app, action);
 
   try {

@@ -1,0 +1,56 @@
+#!/usr/bin/env python3
+"""Draws a reconstructed test curve and its fits for `qcar paper`.
+
+The CSV's first column is x, the second the data (drawn as points), every
+further column a fitted curve (drawn as lines, labelled by its header).
+Writes the PNG atomically (temporary name, then rename).
+"""
+import argparse
+import csv
+import os
+import tempfile
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--data", required=True)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--xlabel", default="x")
+    parser.add_argument("--ylabel", default="y")
+    parser.add_argument("--title", default="")
+    args = parser.parse_args()
+
+    with open(args.data, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        rows = [[float(v) for v in row] for row in reader]
+    columns = list(zip(*rows))
+    order = sorted(range(len(rows)), key=lambda i: columns[0][i])
+    fig, ax = plt.subplots(figsize=(8, 5))
+    ax.plot(columns[0], columns[1], ".", ms=3, color="0.45", label=header[1])
+    for k in range(2, len(header)):
+        ax.plot([columns[0][i] for i in order], [columns[k][i] for i in order], "-", lw=1.8, label=header[k])
+    ax.set_xlabel(args.xlabel)
+    ax.set_ylabel(args.ylabel)
+    ax.set_title(args.title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best")
+    fig.tight_layout()
+    out_dir = os.path.dirname(os.path.abspath(args.out))
+    fd, tmp = tempfile.mkstemp(prefix=".plot-", suffix=".png", dir=out_dir)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, args.out)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+if __name__ == "__main__":
+    main()
