@@ -329,6 +329,20 @@ TEST(PolynomialFit, WarnsAboutIllConditioningAndRejectsTooFewPoints) {
   EXPECT_FALSE(bad.IsValid(nullptr));
 }
 
+TEST(PolynomialFit, NearlyCoincidentPointsAreReportedRankDeficient) {
+  // Six distinct x, but three pairs closer than the design can resolve at
+  // degree 5: the pivoted QR must see rank 5, warn, and still fit the data.
+  const std::vector<double> x = {0, 1e-7, 2e-7, 1, 1 + 1e-7, 2};
+  const std::vector<double> y = {1, 2, 3, 4, 5, 6};
+  const PolynomialFit fit = FitPolynomial(x, y, {}, Degree(5));
+  EXPECT_EQ(fit.stats.rank, 5);
+  EXPECT_EQ(fit.stats.dof, 1);
+  bool warned = false;
+  for (const auto& w : fit.warnings) warned |= w.find("rank deficient") != std::string::npos;
+  EXPECT_TRUE(warned);
+  for (std::size_t i = 0; i < x.size(); ++i) EXPECT_NEAR(fit(x[i]), y[i], 1.0) << i;
+}
+
 // ---------------------------------------------------------------------------
 // Degree selection.
 
