@@ -6,12 +6,8 @@ directory and writes the PNG atomically (temporary name, then rename).
 """
 import argparse
 import csv
-import os
-import tempfile
+from qcar_plot import save_atomically
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
@@ -48,16 +44,7 @@ def main():
     bottom.grid(alpha=0.3)
     fig.tight_layout()
 
-    out_dir = os.path.dirname(os.path.abspath(args.out))
-    fd, tmp = tempfile.mkstemp(prefix=".plot-", suffix=".png", dir=out_dir)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=120)
-        os.replace(tmp, args.out)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
+    save_atomically(fig, args.out, dpi=120)
 
 if __name__ == "__main__":
     main()

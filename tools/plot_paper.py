@@ -7,12 +7,8 @@ Writes the PNG atomically (temporary name, then rename).
 """
 import argparse
 import csv
-import os
-import tempfile
+from qcar_plot import save_atomically
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
@@ -41,16 +37,7 @@ def main():
     ax.grid(alpha=0.3)
     ax.legend(loc="best")
     fig.tight_layout()
-    out_dir = os.path.dirname(os.path.abspath(args.out))
-    fd, tmp = tempfile.mkstemp(prefix=".plot-", suffix=".png", dir=out_dir)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, args.out)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
+    save_atomically(fig, args.out, dpi=110)
 
 if __name__ == "__main__":
     main()

@@ -10,6 +10,8 @@ import argparse
 import csv
 import sys
 
+from qcar_plot import save_atomically
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -60,7 +62,7 @@ def main():
     if args.title:
         fig.suptitle(args.title)
     fig.tight_layout()
-    fig.savefig(args.out, dpi=120)
+    save_atomically(fig, args.out, dpi=120)
     return 0
 
 
