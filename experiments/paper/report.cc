@@ -137,6 +137,18 @@ void WriteDegreeStudies(const std::vector<DegreeStudy>& studies, const std::stri
         "evidence against the number of coefficients, picks the published degree for all three.\n\n";
 }
 
+// The compression below which the published spring's stiffness dF/dx is
+// negative: the root of dF/dx in [0, 50] mm, by bisection.
+double NegativeStiffnessBelow(const Published& published) {
+  const auto slope = model::DifferentiatePolynomial(published.Equation("spring_nonlinear").coefficients);
+  double lo = 0, hi = 50;
+  for (int it = 0; it < 100; ++it) {
+    const double mid = (lo + hi) / 2;
+    (model::EvaluatePolynomial(slope, mid) < 0 ? lo : hi) = mid;
+  }
+  return (lo + hi) / 2;
+}
+
 // R^2 of the least-squares line through the noise-free published curve on a
 // uniform grid: the share of the curve's own variance a straight line explains.
 double LinearShareOfCurve(const Published& published, const std::string& component) {
@@ -191,7 +203,8 @@ void WriteErrata(const std::vector<RegeneratedTable>& tables, const Published& p
         "files carry both (`coefficients`, `coefficients_si`) and simulate in SI.\n"
         "7. **The nonlinear spring is only valid about its test range.** Its linear term is "
         "negative (−3.1 N/mm): the stiffness dF/dx = −3.1 + 0.162 x − 0.00132 x² + 3.12e-6 x³ "
-        "is negative below about 24 mm. The law describes 50–350 mm of compression, i.e. a "
+        "is negative below x = " << Fixed(NegativeStiffnessBelow(published), 1) << " mm (qcar's root of dF/dx). "
+        "The law describes 50–350 mm of compression, i.e. a "
         "preloaded spring, not deflections about zero as equations (13)–(18) use it. qcar "
         "evaluates it at static compression plus the dynamic compression, warns when the "
         "response leaves the fitted domain, and offers `--extrapolate polynomial|linear|error`.\n"
