@@ -87,8 +87,32 @@ CaseResult RunCase(const SimulationCase& spec, int max_samples) {
   sim::SimulationOptions options;
   options.t_end = spec.t_end;
   options.dt = dt;
-  options.every = std::max(1, static_cast<int>(std::ceil(spec.t_end / dt / max_samples)));
-  for (const auto& setup : setups) result.runs.push_back(sim::Simulate(setup, road, options));
+  const std::size_t every = std::max(1, static_cast<int>(std::ceil(spec.t_end / dt / max_samples)));
+  for (const auto& setup : setups) {
+    sim::SimulationSummary run = sim::Simulate(setup, road, options);
+    double peak = 0, sum_sq = 0;
+    for (double a : run.series.a_u) {
+      peak = std::max(peak, std::fabs(a));
+      sum_sq += a * a;
+    }
+    result.unsprung_acceleration_peak.push_back(peak);
+    result.unsprung_acceleration_rms.push_back(std::sqrt(sum_sq / static_cast<double>(std::max<std::size_t>(run.series.size(), 1))));
+    sim::TimeSeries thinned;
+    for (std::size_t i = 0; i < run.series.size(); i += every) {
+      thinned.t.push_back(run.series.t[i]);
+      thinned.road.push_back(run.series.road[i]);
+      thinned.x_s.push_back(run.series.x_s[i]);
+      thinned.v_s.push_back(run.series.v_s[i]);
+      thinned.a_s.push_back(run.series.a_s[i]);
+      thinned.x_u.push_back(run.series.x_u[i]);
+      thinned.v_u.push_back(run.series.v_u[i]);
+      thinned.a_u.push_back(run.series.a_u[i]);
+      thinned.susp_travel.push_back(run.series.susp_travel[i]);
+      thinned.tire_force.push_back(run.series.tire_force[i]);
+    }
+    run.series = std::move(thinned);
+    result.runs.push_back(std::move(run));
+  }
   return result;
 }
 
@@ -144,6 +168,14 @@ void WriteSimulationStudy(const Published& /*published*/, const std::string& out
       md << "| " << row.name << " (" << row.unit << ") | " << General(a) << " | " << General(b) << " | "
          << General(c) << " | " << Percent(a, b) << " | " << Percent(a, c) << " |\n";
     }
+    md << "| unsprung acceleration, peak (m/s²) | " << General(result.unsprung_acceleration_peak[0]) << " | "
+       << General(result.unsprung_acceleration_peak[1]) << " | " << General(result.unsprung_acceleration_peak[2])
+       << " | " << Percent(result.unsprung_acceleration_peak[0], result.unsprung_acceleration_peak[1]) << " | "
+       << Percent(result.unsprung_acceleration_peak[0], result.unsprung_acceleration_peak[2]) << " |\n";
+    md << "| unsprung acceleration, RMS (m/s²) | " << General(result.unsprung_acceleration_rms[0]) << " | "
+       << General(result.unsprung_acceleration_rms[1]) << " | " << General(result.unsprung_acceleration_rms[2])
+       << " | " << Percent(result.unsprung_acceleration_rms[0], result.unsprung_acceleration_rms[1]) << " | "
+       << Percent(result.unsprung_acceleration_rms[0], result.unsprung_acceleration_rms[2]) << " |\n";
     if (nonlinear.metrics.is_step) {
       auto settle = [](const sim::SimulationSummary& s) {
         return s.metrics.settling_time ? General(*s.metrics.settling_time) : std::string("not settled");

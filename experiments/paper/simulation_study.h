@@ -28,10 +28,13 @@ std::vector<SimulationCase> PaperSimulationCases();
 struct CaseResult {
   SimulationCase spec;
   std::vector<sim::SimulationSummary> runs;  // nonlinear, linear-fit, tangent-linear
+  // The simulator's metrics have no unsprung acceleration; the study takes
+  // its peak and RMS from every step of the time series.
+  std::vector<double> unsprung_acceleration_peak, unsprung_acceleration_rms;  // m/s^2
 };
 
-// Runs one case with a common dt for the three models (time series thinned
-// to at most `max_samples` points).
+// Runs one case with a common dt for the three models; the kept time series
+// are then thinned to at most `max_samples` points (for the figures).
 CaseResult RunCase(const SimulationCase& spec, int max_samples = 2000);
 
 // The section "Simulation study" of the report: tables, conclusions and the
