@@ -138,9 +138,29 @@ void WriteSimulationStudy(const Published& /*published*/, const std::string& out
         "vibration. Below, that conclusion **holds** for a case when the nonlinear model shows "
         "less of all three of the paper's measures (peak sprung displacement, RMS sprung "
         "acceleration, peak unsprung displacement) than the reference.\n\n";
+  std::vector<CaseResult> results;
+  for (const auto& spec : PaperSimulationCases()) results.push_back(RunCase(spec));
+  md << "| case | vs linear-fit | vs tangent-linear |\n|---|---|---|\n";
+  for (const auto& r : results) {
+    md << "| " << r.spec.vehicle << ", " << r.spec.road_label << " | " << Verdict(r.runs[0].metrics, r.runs[1].metrics)
+       << " | " << Verdict(r.runs[0].metrics, r.runs[2].metrics) << " |\n";
+  }
+  auto tally = [&](int reference) {
+    int holds = 0, mixed = 0, fails = 0;
+    for (const auto& r : results) {
+      const std::string v = Verdict(r.runs[0].metrics, r.runs[reference].metrics);
+      (v.rfind("**holds**", 0) == 0 ? holds : v.rfind("**mixed**", 0) == 0 ? mixed : fails) += 1;
+    }
+    return std::to_string(holds) + " holds, " + std::to_string(mixed) + " mixed, " + std::to_string(fails) +
+           " does not hold";
+  };
+  md << "\nOf " << results.size() << " cases: against linear-fit " << tally(1) << "; against tangent-linear "
+     << tally(2) << ". The linear fits have other small-signal rates than the nonlinear laws at the operating "
+        "point (tables below), so the paper's comparison mixes a change of rates with the nonlinearity; the "
+        "tangent-linear column shows the nonlinearity alone. Details per case follow.\n\n";
   std::string current_vehicle;
-  for (const auto& spec : PaperSimulationCases()) {
-    const CaseResult result = RunCase(spec);
+  for (const CaseResult& result : results) {
+    const SimulationCase& spec = result.spec;
     const auto& nonlinear = result.runs[0];
     const auto& linear_fit = result.runs[1];
     const auto& tangent = result.runs[2];
