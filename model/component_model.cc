@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "model/atomic_file.h"
+#include "model/effects/registry.h"
 #include "model/error.h"
 #include "model/units.h"
 
@@ -101,6 +102,40 @@ json ProvenanceJson(const Provenance& provenance) {
           {"columns", provenance.columns},
           {"options", provenance.options},
           {"version", provenance.version}};
+}
+
+json EffectJson(const EffectTerm& effect) {
+  json parameters = json::object(), units = json::object(), intervals = json::object();
+  for (std::size_t i = 0; i < effect.parameters.size(); ++i) {
+    const std::string& name = effect.parameter_names.at(i);
+    parameters[name] = effect.parameters[i];
+    units[name] = effect.parameter_units.at(i);
+    const bool known = i < effect.intervals.size();
+    intervals[name] = json::array({StatisticJson(known ? effect.intervals[i][0] : kNaN),
+                                   StatisticJson(known ? effect.intervals[i][1] : kNaN)});
+  }
+  json settings = json::object(), settings_units = json::object();
+  for (std::size_t i = 0; i < effect.settings.size(); ++i) {
+    settings[effect.setting_names.at(i)] = effect.settings[i];
+    settings_units[effect.setting_names.at(i)] = effect.setting_units.at(i);
+  }
+  std::string stage = "additive";
+  int state_size = 0;
+  if (const auto index = effects::FindEffectType(effect.type)) {
+    effects::VisitEffect(*index, [&](auto e) {
+      stage = effects::ToString(decltype(e)::kStage);
+      state_size = decltype(e)::kStateSize;
+      return 0;
+    });
+  }
+  return {{"type", effect.type},
+          {"stage", stage},
+          {"state_size", state_size},
+          {"parameters", std::move(parameters)},
+          {"units", std::move(units)},
+          {"intervals", std::move(intervals)},
+          {"settings", std::move(settings)},
+          {"settings_units", std::move(settings_units)}};
 }
 
 // "" is how a unit-less column is written; "1" reads better in a formula.
@@ -379,9 +414,83 @@ Provenance ReadProvenance(const FieldReader& reader, const json& value) {
   return provenance;
 }
 
+// One entry of `effects`: a registered type, exactly its parameters and
+// settings (by name), finite values, unit strings, and intervals that are
+// [low, high] pairs of numbers or nulls.
+EffectTerm ReadEffect(const FieldReader& reader, const json& value, const std::string& path) {
+  const json& object = reader.Object(value, path,
+                                     {"type", "stage", "state_size", "parameters", "units",
+                                      "intervals", "settings", "settings_units"});
+  EffectTerm effect;
+  effect.type = reader.String(object["type"], Member(path, "type"));
+  const std::optional<int> index = effects::FindEffectType(effect.type);
+  if (!index) {
+    std::string known;
+    for (const std::string& name : effects::EffectTypeNames()) known += (known.empty() ? "" : ", ") + name;
+    reader.Fail(Member(path, "type"), "unknown effect type '" + effect.type + "' (expected one of: " + known + ")");
+  }
+  std::vector<std::string> parameter_names, setting_names;
+  std::string stage;
+  int state_size = 0;
+  effects::VisitEffect(*index, [&](auto e) {
+    using E = decltype(e);
+    for (const auto& spec : E::Parameters(effects::RecordTraits{})) parameter_names.push_back(spec.name);
+    for (const auto& setting : E::Settings(effects::RecordTraits{})) setting_names.push_back(setting.name);
+    stage = effects::ToString(E::kStage);
+    state_size = E::kStateSize;
+    return 0;
+  });
+  if (reader.String(object["stage"], Member(path, "stage")) != stage) {
+    reader.Fail(Member(path, "stage"), "a " + effect.type + " effect has stage \"" + stage + "\"");
+  }
+  if (reader.Integer(object["state_size"], Member(path, "state_size")) != state_size) {
+    reader.Fail(Member(path, "state_size"),
+                "a " + effect.type + " effect has " + std::to_string(state_size) + " states");
+  }
+  // Each of these objects must hold exactly the expected names.
+  const auto named = [&](const char* key, const std::vector<std::string>& names) -> const json& {
+    const std::string object_path = Member(path, key);
+    const json& map = object[key];
+    if (!map.is_object()) reader.Fail(object_path, "expected an object, found " + Describe(map));
+    for (const auto& [name, ignored] : map.items()) {
+      if (std::find(names.begin(), names.end(), name) == names.end()) {
+        std::string list;
+        for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+        reader.Fail(Member(object_path, name), "unknown field (a " + effect.type + " effect has: " +
+                                                   (list.empty() ? std::string("none") : list) + ")");
+      }
+    }
+    for (const auto& name : names) {
+      if (!map.contains(name)) reader.Fail(Member(object_path, name), "missing required field");
+    }
+    return map;
+  };
+  const json& parameters = named("parameters", parameter_names);
+  const json& units = named("units", parameter_names);
+  const json& intervals = named("intervals", parameter_names);
+  for (const std::string& name : parameter_names) {
+    effect.parameter_names.push_back(name);
+    effect.parameters.push_back(reader.Finite(parameters[name], Member(Member(path, "parameters"), name)));
+    effect.parameter_units.push_back(reader.String(units[name], Member(Member(path, "units"), name)));
+    const std::string interval_path = Member(Member(path, "intervals"), name);
+    const std::vector<double> bounds = reader.StatisticArray(intervals[name], interval_path);
+    reader.RequireSize(bounds.size(), 2, interval_path, "[low, high]");
+    effect.intervals.push_back({bounds[0], bounds[1]});
+  }
+  const json& settings = named("settings", setting_names);
+  const json& settings_units = named("settings_units", setting_names);
+  for (const std::string& name : setting_names) {
+    effect.setting_names.push_back(name);
+    effect.settings.push_back(reader.Finite(settings[name], Member(Member(path, "settings"), name)));
+    effect.setting_units.push_back(
+        reader.String(settings_units[name], Member(Member(path, "settings_units"), name)));
+  }
+  return effect;
+}
+
 // Schema name and version come first: a file of another kind or version
 // would otherwise be reported as a list of unknown fields.
-void CheckSchema(const FieldReader& reader, const json& root) {
+int CheckSchema(const FieldReader& reader, const json& root) {
   if (!root.is_object()) {
     reader.Fail("", "expected a JSON object at the top level, found " + Describe(root));
   }
@@ -396,11 +505,13 @@ void CheckSchema(const FieldReader& reader, const json& root) {
   }
   if (!root.contains("version")) reader.Fail("version", "missing required field");
   const int version = reader.Integer(root["version"], "version");
-  if (version != kComponentModelVersion) {
+  if (version != kComponentModelVersion && version != kComponentModelEffectsVersion) {
     reader.Fail("version", "unsupported schema version " + std::to_string(version) +
-                               " (this qcar reads version " +
-                               std::to_string(kComponentModelVersion) + ")");
+                               " (this qcar reads versions " +
+                               std::to_string(kComponentModelVersion) + " and " +
+                               std::to_string(kComponentModelEffectsVersion) + ")");
   }
+  return version;
 }
 
 // Builds a json value like nlohmann's own parser, but keeps the byte position
@@ -554,8 +665,9 @@ ComponentKind ParseComponentKind(const std::string& text, const std::string& con
 json ToJson(const ComponentModel& model) {
   json degrees = json::array();
   for (const DegreeSummary& summary : model.degrees) degrees.push_back(DegreeJson(summary));
-  return {{"schema", kComponentModelSchema},
-          {"version", kComponentModelVersion},
+  const bool has_effects = !model.effects.empty();
+  json document = {{"schema", kComponentModelSchema},
+          {"version", has_effects ? kComponentModelEffectsVersion : kComponentModelVersion},
           {"component", ToString(model.component)},
           {"input", QuantityJson(model.input)},
           {"output", QuantityJson(model.output)},
@@ -572,16 +684,33 @@ json ToJson(const ComponentModel& model) {
           {"warnings", model.warnings},
           {"provenance", ProvenanceJson(model.provenance)},
           {"units", UnitsJson(model)}};
+  if (has_effects) {
+    json list = json::array();
+    for (const EffectTerm& effect : model.effects) list.push_back(EffectJson(effect));
+    document["effects"] = std::move(list);
+    document["units"]["effects"] =
+        "each effect's parameters and settings are SI, in the units listed beside them; the "
+        "force is the polynomial plus the effects, combined by stage: additive terms, then "
+        "filter (lag), scale (drift), bound (lift_off)";
+  }
+  return document;
 }
 
 ComponentModel ComponentModelFromJson(const json& json_value, const std::string& source) {
   const FieldReader reader(source);
-  CheckSchema(reader, json_value);
-  const json& root =
-      reader.Object(json_value, "",
-                    {"schema", "version", "component", "input", "output", "degree", "coefficients",
-                     "coefficients_si", "scaling", "scaled_coefficients", "domain", "domain_si",
-                     "stats", "degrees", "selection", "warnings", "provenance", "units"});
+  const int version = CheckSchema(reader, json_value);
+  const json& root = version == kComponentModelVersion
+                         ? reader.Object(json_value, "",
+                                         {"schema", "version", "component", "input", "output",
+                                          "degree", "coefficients", "coefficients_si", "scaling",
+                                          "scaled_coefficients", "domain", "domain_si", "stats",
+                                          "degrees", "selection", "warnings", "provenance", "units"})
+                         : reader.Object(json_value, "",
+                                         {"schema", "version", "component", "input", "output",
+                                          "degree", "coefficients", "coefficients_si", "scaling",
+                                          "scaled_coefficients", "domain", "domain_si", "stats",
+                                          "degrees", "selection", "warnings", "provenance", "units",
+                                          "effects"});
 
   ComponentModel model;
   const std::string component = reader.String(root["component"], "component");
@@ -619,6 +748,12 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
   model.provenance = ReadProvenance(reader, root["provenance"]);
   if (!root["units"].is_object()) {
     reader.Fail("units", "expected an object, found " + Describe(root["units"]));
+  }
+  if (version == kComponentModelEffectsVersion) {
+    const json& list = reader.Array(root["effects"], "effects");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      model.effects.push_back(ReadEffect(reader, list[i], Element("effects", i)));
+    }
   }
   return model;
 }

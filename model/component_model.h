@@ -1,7 +1,9 @@
 #pragma once
 // The component model file: the contract between `qcar fit`, `qcar sim` and
 // `qcar identify`, and what scripts read. Schema "qcar.component_model",
-// version 1. Field names at the top level are fixed (see README, "The JSON
+// version 1 (a polynomial) or version 2 (a polynomial plus `effects`, written
+// by `qcar identify`). A file is written as version 1 when it has no effects,
+// so every version-1 reader keeps reading what `qcar fit` writes. Field names at the top level are fixed (see README, "The JSON
 // model file"); the reader rejects unknown and missing fields, so a typo in a
 // hand-edited file is reported instead of silently ignored.
 //
@@ -21,7 +23,8 @@
 namespace qcar::model {
 
 inline constexpr const char* kComponentModelSchema = "qcar.component_model";
-inline constexpr int kComponentModelVersion = 1;
+inline constexpr int kComponentModelVersion = 1;          // polynomial only
+inline constexpr int kComponentModelEffectsVersion = 2;   // with `effects`
 
 enum class ComponentKind { kSpring, kDamper, kTire, kGeneric };
 const char* ToString(ComponentKind kind);
@@ -67,6 +70,23 @@ struct Provenance {
   std::string version;  // qcar version that wrote the file
 };
 
+// An effect added to the polynomial by `qcar identify` (model/effects/*.h,
+// registered in model/effects/registry.h). Parameters and settings are SI,
+// in the order the effect's header lists them; their units are SI symbols.
+// The model's force is the polynomial plus its effects, combined by stage
+// (model/effects/effect.h), so `coefficients` of a model with effects are the
+// polynomial part of a joint fit, not a polynomial fit on its own.
+struct EffectTerm {
+  std::string type;                          // e.g. "coulomb_friction"
+  std::vector<std::string> parameter_names;
+  std::vector<double> parameters;            // SI
+  std::vector<std::string> parameter_units;  // SI symbols
+  std::vector<std::array<double, 2>> intervals;  // 95 % intervals; NaN when unknown (or empty)
+  std::vector<std::string> setting_names;    // fixed values chosen when the effect was added
+  std::vector<double> settings;
+  std::vector<std::string> setting_units;
+};
+
 struct ComponentModel {
   ComponentKind component = ComponentKind::kGeneric;
   Quantity input;
@@ -83,6 +103,7 @@ struct ComponentModel {
   std::string selection;                    // how `degree` was chosen, e.g. "elbow(1)"
   std::vector<std::string> warnings;        // fit warnings, verbatim
   Provenance provenance;
+  std::vector<EffectTerm> effects;          // empty: a version-1 polynomial model
 };
 
 // JSON conversion. Numbers are written so that they read back bit for bit
@@ -95,8 +116,10 @@ struct ComponentModel {
 // ComponentModelFromJson requires it to be an object and ignores its content.
 nlohmann::json ToJson(const ComponentModel& model);
 
-// Validates and converts. `source` names the file for messages. Throws
-// InputError for a wrong schema name, an unknown version, a missing or unknown
+// Validates and converts. `source` names the file for messages. Reads
+// versions 1 and 2; `effects` must be absent in version 1 and present in
+// version 2, with known types and exactly their parameters and settings.
+// Throws InputError for a wrong schema name, an unknown version, a missing or unknown
 // field, a value of the wrong type, a non-finite number or inconsistent sizes
 // (coefficients not degree + 1 long, domain min > max, scale <= 0). Also
 // rejected: an input/output unit that ParseUnit does not know, a negative

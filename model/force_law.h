@@ -65,11 +65,23 @@ class ForceLaw {
   // not belong on the per-step path).
   double operator()(double q) const {
     if (extrapolation_ == Extrapolation::kLinear) {
-      if (q < lower_) return value_at_lower_ + slope_at_lower_ * (q - lower_);
-      if (q > upper_) return value_at_upper_ + slope_at_upper_ * (q - upper_);
+      if (q < lower_) return LinearContinuation(value_at_lower_, slope_at_lower_, q, lower_);
+      if (q > upper_) return LinearContinuation(value_at_upper_, slope_at_upper_, q, upper_);
     }
     return Polynomial(q);
   }
+
+  // The straight line through (end, value) with `slope`, at q: the kLinear
+  // rule. The batched engine (sim/batch.h) evaluates it for every lane and
+  // selects per lane instead of branching, with this same arithmetic.
+  static double LinearContinuation(double value, double slope, double q, double end) {
+    return value + slope * (q - end);
+  }
+  // The value and slope the kLinear rule continues with at each end.
+  double value_at_lower() const { return value_at_lower_; }
+  double slope_at_lower() const { return slope_at_lower_; }
+  double value_at_upper() const { return value_at_upper_; }
+  double slope_at_upper() const { return slope_at_upper_; }
 
   // dF/dq under the same policy.
   double Slope(double q) const;

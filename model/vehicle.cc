@@ -228,6 +228,16 @@ RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std
     } else {
       component = ReadComponentModel(reference.file);
     }
+    // A version-2 model (qcar identify) adds effects to its polynomial; the
+    // simulator runs polynomials only so far, and dropping the effects
+    // silently would simulate another law than the file states.
+    if (!component.effects.empty()) {
+      throw InputError(reference.file, 0, "effects",
+                       "this model adds " + std::to_string(component.effects.size()) + " effect(s) (first: " +
+                           component.effects.front().type +
+                           ") to its polynomial, which qcar sim cannot simulate yet; use a polynomial "
+                           "model (qcar fit --json)");
+    }
     const Dimension expected = role == "damper" ? Dimension::kVelocity : Dimension::kLength;
     const Unit input = ParseUnit(component.input.unit, reference.file + ": input.unit");
     const Unit output = ParseUnit(component.output.unit, reference.file + ": output.unit");

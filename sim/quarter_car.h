@@ -65,8 +65,13 @@ class QuarterCar {
 
   static double ContactForce(const model::ForceLaw& tire, double compression) {
     if (!(compression > 0.0)) return 0.0;
-    const double force = tire(compression);
-    return force > 0.0 ? force : 0.0;
+    return ContactFromLaw(compression, tire(compression));
+  }
+  // The contact rule given the law's value `force` at `compression`, as one
+  // select: the branch-free form the batched engine (sim/batch.h) runs per
+  // lane. Zero when the wheel is off the ground or the law would pull.
+  static double ContactFromLaw(double compression, double force) {
+    return (compression > 0.0 && force > 0.0) ? force : 0.0;
   }
 
   QuarterCarForces Forces(const State& y, double road) const {

@@ -12,7 +12,10 @@
 //     void system(const State& y, double input, State& dydt) const
 //
 // where `input` is the exogenous signal (the road height) at the stage time,
-// supplied by the caller in `stage_inputs[0 .. kStages)`. Keeping the road out
+// supplied by the caller in `stage_inputs[0 .. kStages)`. The state and input
+// types are the caller's: a batched engine (sim/batch.h) runs the same step on
+// an array holding many systems' states side by side, with one input per
+// system, so that RK4 is written once for both paths. Keeping the road out
 // of the system lets a driver tabulate it once per block of steps, and lets a
 // batched engine share one road sample across many systems.
 
@@ -80,8 +83,8 @@ inline void AddStageTerm(const std::array<Stages<N>, S>& k, Stages<N>& acc) {
 }
 
 // Evaluates stage I: k[I] = f(y + h sum_{j<I} A[I][j] k[j], input[I]).
-template <class Method, std::size_t I, std::size_t N, std::size_t S, class System, std::size_t... J>
-inline void Stage(const System& system, const double* stage_inputs, double h, const Stages<N>& y,
+template <class Method, std::size_t I, std::size_t N, std::size_t S, class System, class Input, std::size_t... J>
+inline void Stage(const System& system, const Input* stage_inputs, double h, const Stages<N>& y,
                   std::array<Stages<N>, S>& k, std::index_sequence<J...>) {
   if constexpr (I == 0) {
     system(y, stage_inputs[0], k[0]);
@@ -94,8 +97,8 @@ inline void Stage(const System& system, const double* stage_inputs, double h, co
   }
 }
 
-template <class Method, std::size_t N, std::size_t S, class System, std::size_t... I>
-inline void AllStages(const System& system, const double* stage_inputs, double h, const Stages<N>& y,
+template <class Method, std::size_t N, std::size_t S, class System, class Input, std::size_t... I>
+inline void AllStages(const System& system, const Input* stage_inputs, double h, const Stages<N>& y,
                       std::array<Stages<N>, S>& k, std::index_sequence<I...>) {
   (Stage<Method, I>(system, stage_inputs, h, y, k, std::make_index_sequence<I>{}), ...);
 }
@@ -118,8 +121,8 @@ inline void Combine(const std::array<Stages<N>, S>& k, double h, Stages<N>& y, s
 // One step of `Method` from y(t) to y(t + h), in place. stage_inputs[i] is the
 // input at t + C[i] h. On return `derivative_at_start` holds f(y(t)), the first
 // stage, which a driver reuses as the derivative at the step's start point.
-template <class Method, std::size_t N, class System>
-inline void RungeKuttaStep(const System& system, const double* stage_inputs, double h,
+template <class Method, std::size_t N, class System, class Input>
+inline void RungeKuttaStep(const System& system, const Input* stage_inputs, double h,
                            std::array<double, N>& y, std::array<double, N>& derivative_at_start) {
   constexpr std::size_t kStages = Method::kStages;
   std::array<std::array<double, N>, kStages> k;

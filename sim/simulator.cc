@@ -34,47 +34,6 @@ const model::ForceLaw& Pick(const model::ComponentLaws& component, ModelKind kin
   return component.linear_fit;
 }
 
-// Watches one law input against its domain after every step.
-class DomainMonitor {
- public:
-  DomainMonitor(std::string component, std::string quantity, const model::ForceLaw& law,
-                bool stop_outside)
-      : stop_outside_(stop_outside) {
-    excursion_.component = std::move(component);
-    excursion_.quantity = std::move(quantity);
-    excursion_.lower = law.lower();
-    excursion_.upper = law.upper();
-    excursion_.min_value = std::numeric_limits<double>::infinity();
-    excursion_.max_value = -std::numeric_limits<double>::infinity();
-  }
-
-  void Observe(double value, double t, double dt) {
-    excursion_.min_value = std::min(excursion_.min_value, value);
-    excursion_.max_value = std::max(excursion_.max_value, value);
-    const double beyond = value < excursion_.lower ? excursion_.lower - value
-                          : value > excursion_.upper ? value - excursion_.upper
-                                                     : 0.0;
-    if (beyond <= 0.0) return;
-    if (excursion_.first_time < 0) excursion_.first_time = t;
-    excursion_.time_outside += dt;
-    excursion_.max_beyond = std::max(excursion_.max_beyond, beyond);
-    if (stop_outside_) {
-      throw model::InputError("", 0, "--extrapolate",
-                              excursion_.component + " left its fitted domain [" + Number(excursion_.lower) +
-                                  ", " + Number(excursion_.upper) + "] (" + excursion_.quantity +
-                                  ") at t = " + Number(t) + " s with " + Number(value) +
-                                  "; the policy is 'error' (use --extrapolate linear or polynomial to go on)");
-    }
-  }
-
-  const DomainExcursion& excursion() const { return excursion_; }
-  DomainExcursion& excursion() { return excursion_; }
-
- private:
-  DomainExcursion excursion_;
-  bool stop_outside_;
-};
-
 double RoundDownNice(double value) {
   const double decade = std::pow(10.0, std::floor(std::log10(value)));
   for (double mantissa : {5.0, 2.0, 1.0}) {
@@ -162,6 +121,14 @@ double DefaultTimeStep(const EffectiveParameters& effective, const Road& road) {
   return RoundDownNice(dt);
 }
 
+StepGrid ChooseStepGrid(double t_end, double requested) {
+  // A whole number of steps reaches t_end exactly.
+  StepGrid grid;
+  grid.steps = static_cast<std::int64_t>(std::ceil(t_end / requested - 1e-9));
+  grid.h = t_end / static_cast<double>(grid.steps);
+  return grid;
+}
+
 SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const SimulationOptions& options) {
   if (const std::string why = options.Validate(); !why.empty()) {
     throw model::InputError("", 0, "", why);
@@ -174,9 +141,9 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
   out.t_end = options.t_end;
 
   const double requested = options.dt > 0 ? options.dt : DefaultTimeStep(setup.effective, road);
-  // A whole number of steps reaches t_end exactly.
-  const auto steps = static_cast<std::int64_t>(std::ceil(options.t_end / requested - 1e-9));
-  const double h = options.t_end / static_cast<double>(steps);
+  const StepGrid grid = ChooseStepGrid(options.t_end, requested);
+  const std::int64_t steps = grid.steps;
+  const double h = grid.h;
   out.dt = h;
   out.steps = steps;
   if (1.0 / h < 400.0) {
@@ -186,26 +153,9 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
 
   const QuarterCarParameters& p = setup.parameters;
   const QuarterCar model(p);
-  const bool stop_outside = p.spring.extrapolation() == model::Extrapolation::kError;
-  DomainMonitor spring_domain("spring", "compression [m]", p.spring, stop_outside);
-  DomainMonitor damper_domain("damper", "shortening rate [m/s]", p.damper, stop_outside);
-  DomainMonitor tire_domain("tire", "compression [m]", p.tire, stop_outside);
-  spring_domain.excursion().static_point_outside = !p.spring.Contains(p.spring_static_compression);
-  damper_domain.excursion().static_point_outside = !p.damper.Contains(0.0);
-  tire_domain.excursion().static_point_outside = !p.tire.Contains(p.tire_static_compression);
-
-  const double static_tire_force = setup.equilibrium.tire_force;
   const std::optional<StepRoad> step = road.step();
-  Metrics& m = out.metrics;
-  m.is_step = step.has_value();
-  WkFilter wk(1.0 / h);
-  double sum_xs2 = 0, sum_as2 = 0, sum_wk2 = 0, sum_xu2 = 0, sum_dt2 = 0;
-  double travel_min = std::numeric_limits<double>::infinity();
-  double travel_max = -std::numeric_limits<double>::infinity();
-  double step_peak = -std::numeric_limits<double>::infinity();
-  double last_outside_band = -1;
-  bool in_contact = true;
-  std::int64_t airborne_steps = 0;
+  out.metrics.is_step = step.has_value();
+  MetricsObserver observer(p, setup.equilibrium.tire_force, step, h);
 
   TimeSeries& series = out.series;
   if (options.keep_series) {
@@ -219,66 +169,24 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
   // Observes the state at step n (time t) with its derivative.
   auto observe = [&](std::int64_t n, double t, double r, const State& y, const State& dydt) {
     const QuarterCarForces f = model.Forces(y, r);
-    const double a_s = dydt[kSprungVelocity];
-    const double a_u = dydt[kUnsprungVelocity];
-    const double travel = y[kSprungPosition] - y[kUnsprungPosition];
-    m.sprung_displacement_peak = std::max(m.sprung_displacement_peak, std::abs(y[kSprungPosition]));
-    m.sprung_acceleration_peak = std::max(m.sprung_acceleration_peak, std::abs(a_s));
-    m.unsprung_displacement_peak = std::max(m.unsprung_displacement_peak, std::abs(y[kUnsprungPosition]));
-    sum_xs2 += y[kSprungPosition] * y[kSprungPosition];
-    sum_xu2 += y[kUnsprungPosition] * y[kUnsprungPosition];
-    sum_as2 += a_s * a_s;
-    const double weighted = wk(a_s);
-    sum_wk2 += weighted * weighted;
-    travel_min = std::min(travel_min, travel);
-    travel_max = std::max(travel_max, travel);
-    const double dynamic = f.tire_force - static_tire_force;
-    sum_dt2 += dynamic * dynamic;
-    const bool contact = f.tire_force > 0.0;
-    if (!contact) {
-      ++airborne_steps;
-      if (in_contact) {
-        ++m.lift_off_events;
-        if (m.first_lift_off < 0) m.first_lift_off = t;
-      }
-    }
-    in_contact = contact;
-    if (step) {
-      const double sign = step->height > 0 ? 1.0 : -1.0;
-      step_peak = std::max(step_peak, sign * y[kSprungPosition]);
-      if (std::abs(y[kSprungPosition] - step->height) > 0.02 * std::abs(step->height)) last_outside_band = t;
-    }
-    spring_domain.Observe(f.spring_compression, t, h);
-    damper_domain.Observe(f.damper_rate, t, h);
-    if (contact) tire_domain.Observe(f.tire_compression, t, h);
+    observer.Observe(t, y, dydt, f);
     if (options.keep_series && n % options.every == 0) {
       series.t.push_back(t);
       series.road.push_back(r);
       series.x_s.push_back(y[kSprungPosition]);
       series.v_s.push_back(y[kSprungVelocity]);
-      series.a_s.push_back(a_s);
+      series.a_s.push_back(dydt[kSprungVelocity]);
       series.x_u.push_back(y[kUnsprungPosition]);
       series.v_u.push_back(y[kUnsprungVelocity]);
-      series.a_u.push_back(a_u);
-      series.susp_travel.push_back(travel);
+      series.a_u.push_back(dydt[kUnsprungVelocity]);
+      series.susp_travel.push_back(y[kSprungPosition] - y[kUnsprungPosition]);
       series.tire_force.push_back(f.tire_force);
     }
   };
 
-  auto diverged = [&](const State& y) {
-    for (double v : y) {
-      if (!std::isfinite(v)) return true;
-    }
-    return !(std::abs(y[kSprungPosition]) < options.divergence_limit &&
-             std::abs(y[kUnsprungPosition]) < options.divergence_limit);
-  };
+  auto diverged = [&](const State& y) { return Diverged(y, options.divergence_limit); };
   auto fail_divergence = [&](double t, const State& y, const char* which) {
-    throw model::InputError(
-        "", 0, "", std::string("the simulation diverged") + which + " at t = " + Number(t) + " s (x_s = " +
-                       Number(y[kSprungPosition]) + " m, x_u = " + Number(y[kUnsprungPosition]) +
-                       " m; limit " + Number(options.divergence_limit) +
-                       " m or NaN). Reduce --dt (now " + Number(h) +
-                       " s) or bound the laws outside their domain with --extrapolate linear");
+    throw model::InputError("", 0, "", DivergenceMessage(t, y, options.divergence_limit, h, which));
   };
 
   State y{0, 0, 0, 0};
@@ -335,43 +243,9 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
     observe(steps, options.t_end, r, y, derivative);
   }
 
-  const double samples = static_cast<double>(steps + 1);
-  m.sprung_displacement_rms = std::sqrt(sum_xs2 / samples);
-  m.unsprung_displacement_rms = std::sqrt(sum_xu2 / samples);
-  m.sprung_acceleration_rms = std::sqrt(sum_as2 / samples);
-  m.sprung_acceleration_wk_rms = std::sqrt(sum_wk2 / samples);
-  m.suspension_travel_peak_to_peak = travel_max - travel_min;
-  m.dynamic_tire_load_rms_ratio = static_tire_force > 0 ? std::sqrt(sum_dt2 / samples) / static_tire_force : 0.0;
-  m.lift_off_time = static_cast<double>(airborne_steps) * h;
-  if (step) {
-    const double height = std::abs(step->height);
-    m.overshoot_percent = std::max(0.0, 100.0 * (step_peak - height) / height);
-    const double final_error = std::abs(y[kSprungPosition] - step->height);
-    if (final_error <= 0.02 * height) {
-      m.settling_time = std::max(0.0, (last_outside_band < 0 ? 0.0 : last_outside_band + h) - step->start);
-    } else {
-      out.warnings.push_back("x_s has not settled within 2 % of the step height by t_end = " +
-                             Number(options.t_end) + " s: no settling time");
-    }
-  }
-  if (options.estimate_error && m.sprung_displacement_peak > 0) {
-    error.x_s_relative = error.x_s / m.sprung_displacement_peak;
-  }
-  if (m.lift_off_events > 0) {
-    out.warnings.push_back("the tire lifted off " + std::to_string(m.lift_off_events) + " time(s), " +
-                           Number(m.lift_off_time) + " s in total (first at t = " + Number(m.first_lift_off) +
-                           " s)");
-  }
-
-  for (const DomainMonitor* monitor : {&spring_domain, &damper_domain, &tire_domain}) {
-    const DomainExcursion& e = monitor->excursion();
-    out.domains.push_back(e);
-    if (e.time_outside > 0) {
-      out.warnings.push_back(e.component + " outside its fitted domain [" + Number(e.lower) + ", " +
-                             Number(e.upper) + "] (" + e.quantity + ") for " + Number(e.time_outside) + " s (" +
-                             Number(100.0 * e.time_outside / options.t_end, 3) + " % of the run), at most " +
-                             Number(e.max_beyond) + " beyond it, first at t = " + Number(e.first_time) + " s");
-    }
+  observer.Finish(y, options.t_end, steps + 1, out.metrics, out.domains, out.warnings);
+  if (options.estimate_error && out.metrics.sprung_displacement_peak > 0) {
+    error.x_s_relative = error.x_s / out.metrics.sprung_displacement_peak;
   }
   return out;
 }

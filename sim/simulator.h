@@ -16,6 +16,7 @@
 #include "model/force_law.h"
 #include "model/vehicle.h"
 #include "sim/equilibrium.h"
+#include "sim/metrics.h"
 #include "sim/quarter_car.h"
 #include "sim/road.h"
 #include "sim/runge_kutta.h"
@@ -64,6 +65,14 @@ struct SimulationOptions {
 // times a power of ten.
 double DefaultTimeStep(const EffectiveParameters& effective, const Road& road);
 
+// The grid Simulate integrates on: the whole number of steps that reaches
+// t_end exactly with h <= requested (h = t_end / steps).
+struct StepGrid {
+  std::int64_t steps = 0;
+  double h = 0.0;  // s
+};
+StepGrid ChooseStepGrid(double t_end, double requested);
+
 // The whole response, in SI, displacements from static equilibrium.
 struct TimeSeries {
   std::vector<double> t, road, x_s, v_s, a_s, x_u, v_u, a_u, susp_travel, tire_force;
@@ -74,33 +83,7 @@ struct TimeSeries {
 // format): t, road, x_s, v_s, a_s, x_u, v_u, a_u, susp_travel, tire_force.
 std::string TimeSeriesCsv(const TimeSeries& series);
 
-// Time spent outside a law's fitted domain (vehicle scale, SI).
-struct DomainExcursion {
-  std::string component;   // "spring", "damper", "tire"
-  std::string quantity;    // "compression [m]" or "shortening rate [m/s]"
-  double lower = 0.0, upper = 0.0;  // the domain
-  bool static_point_outside = false;
-  double time_outside = 0.0;        // s
-  double max_beyond = 0.0;          // how far past the nearer bound, SI
-  double first_time = -1.0;         // s, -1 if never
-  double min_value = 0.0, max_value = 0.0;  // range the input covered
-};
-
-struct Metrics {
-  double sprung_displacement_peak = 0, sprung_displacement_rms = 0;    // m
-  double sprung_acceleration_peak = 0, sprung_acceleration_rms = 0;    // m/s^2
-  double sprung_acceleration_wk_rms = 0;                               // m/s^2, ISO 2631-1 Wk
-  double unsprung_displacement_peak = 0, unsprung_displacement_rms = 0;  // m
-  double suspension_travel_peak_to_peak = 0;                           // m
-  double dynamic_tire_load_rms_ratio = 0;  // RMS(F_t - F_static) / F_static
-  double lift_off_time = 0;                // s with zero contact force
-  int lift_off_events = 0;
-  double first_lift_off = -1;              // s, -1 if none
-  // Steps only.
-  bool is_step = false;
-  double overshoot_percent = 0;            // of x_s above the step height
-  std::optional<double> settling_time;     // s after the step starts, 2 % band
-};
+// DomainExcursion and Metrics: sim/metrics.h.
 
 // Step doubling: the run is repeated at dt/2 in lockstep and the RK4 error of
 // the dt solution estimated as |y_dt - y_dt/2| 2^4 / (2^4 - 1) (Richardson).

@@ -1,9 +1,12 @@
 add_executable(qcar
   main.cc
   cmd_fit.cc
+  cmd_identify.cc
   cmd_eval.cc
   cmd_paper.cc
   cmd_sim.cc
+  cmd_sweep.cc
+  cmd_bench.cc
   plotting.cc
 )
 qcar_target_defaults(qcar)

@@ -23,5 +23,10 @@ void AddPaperCommand(CLI::App& app, CommandAction& action);
 // `qcar sim` and `qcar compare` (tools/cmd_sim.cc).
 void AddSimCommands(CLI::App& app, CommandAction& action);
 // `qcar identify` (tools/cmd_identify.cc).
+void AddIdentifyCommand(CLI::App& app, CommandAction& action);
+// `qcar sweep` and `qcar sweep merge` (tools/cmd_sweep.cc).
+void AddSweepCommand(CLI::App& app, CommandAction& action);
+// `qcar bench` (tools/cmd_bench.cc).
+void AddBenchCommand(CLI::App& app, CommandAction& action);
 
 }  // namespace qcar::tools

@@ -19,6 +19,9 @@ int main(int argc, char** argv) {
   AddEvalCommand(app, action);
   AddPaperCommand(app, action);
   AddSimCommands(app, action);
+  AddSweepCommand(app, action);
+  AddBenchCommand(app, action);
+  AddIdentifyCommand(app, action);
 
   try {
     app.parse(argc, argv);

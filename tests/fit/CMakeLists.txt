@@ -6,3 +6,7 @@ find_package(benchmark REQUIRED)
 add_executable(bench_fit bench_fit.cc)
 qcar_target_defaults(bench_fit)
 target_link_libraries(bench_fit PRIVATE qcar_fit benchmark::benchmark)
+
+# Identification (issue 5): effects, joint fit, the loop on synthetic records.
+qcar_add_test(test_identify SOURCES test_identify.cc LIBS qcar_fit)
+qcar_add_test(test_identify_parts SOURCES test_identify_parts.cc LIBS qcar_fit Ceres::ceres)

@@ -422,7 +422,8 @@ TEST(ComponentModelReader, RejectsWrongSchemaAndVersion) {
   ExpectRejected({
       {"/schema", json("qcar.vehicle"), "schema", "not a component model"},
       {"/schema", json(1), "schema", "expected a string"},
-      {"/version", json(2), "version", "unsupported schema version 2 (this qcar reads version 1)"},
+      {"/version", json(3), "version",
+       "unsupported schema version 3 (this qcar reads versions 1 and 2)"},
       {"/version", json(0), "version", "unsupported schema version 0"},
       {"/version", json("1"), "version", "expected an integer"},
       {"/version", json(1.0), "version", "expected an integer"},
@@ -432,11 +433,11 @@ TEST(ComponentModelReader, RejectsWrongSchemaAndVersion) {
 TEST(ComponentModelReader, VersionIsCheckedBeforeFields) {
   // A newer file may have new fields; the message must be about the version.
   json document = ToJson(MakeFittedModel());
-  document["version"] = 2;
-  document["new_in_version_2"] = true;
+  document["version"] = 3;
+  document["new_in_version_3"] = true;
   document.erase("stats");
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(document, "spring.json"); }),
-                "spring.json", 0, "version", "unsupported schema version 2");
+                "spring.json", 0, "version", "unsupported schema version 3");
 }
 
 TEST(ComponentModelReader, RejectsNonObjectDocument) {

@@ -1,3 +1,6 @@
 # End-to-end tests of the qcar command line.
 qcar_add_test(test_cli_fit SOURCES test_cli_fit.cc LIBS qcar_fit qcar_model)
 add_dependencies(test_cli_fit qcar)
+# `qcar identify` end to end (issue 5).
+qcar_add_test(test_cli_identify SOURCES test_cli_identify.cc LIBS qcar_fit qcar_model)
+add_dependencies(test_cli_identify qcar)

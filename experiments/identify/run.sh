@@ -1,0 +1,39 @@
+#!/bin/sh
+# Regenerates experiments/identify/report.md and its figures from the data
+# copied under experiments/identify/data/. One command, from the repository top:
+#
+#   sh experiments/identify/run.sh [BUILD_DIR]     (default: build)
+#
+# Needs a built qcar in BUILD_DIR and Debian's python3 with numpy/matplotlib.
+set -eu
+here=$(cd "$(dirname "$0")" && pwd)
+build=${1:-build}
+qcar="$build/qcar"
+work="$build/identify-work"
+mkdir -p "$work"
+python=/usr/bin/python3
+[ -x "$python" ] || python=python3
+
+# EMPS: force [N] = gtau * vir, gtau = 35.15065188 N/V (SOURCE.md); the
+# position qm is the input, differentiated by qcar (--x-is-position).
+for set in DATA_EMPS DATA_EMPS_PULSES; do
+  awk -F, 'NR == 1 { print "t_s,qm_m,force_N"; next } { printf "%s,%s,%.12g\n", $1, $2, 35.15065188 * $4 }' \
+    "$here/data/emps/$set.csv" > "$work/$set.force.csv"
+done
+
+emps="$work/DATA_EMPS.force.csv --x qm_m --x-unit m --x-is-position --y force_N --y-unit N --t t_s --component generic --sg-window 21 --smooth-y --validate $work/DATA_EMPS_PULSES.force.csv"
+# 1. The benchmark's law is linear in velocity: the loop must find the rest.
+"$qcar" identify $emps --max-degree 1 --report "$work/emps_linear.json" --residual-out "$work/emps_linear.csv" \
+  --plot "$here/emps_linear.png" > "$work/emps_linear.txt"
+# 2. The same with the polynomial degree chosen freely (1..10, BIC).
+"$qcar" identify $emps --report "$work/emps_free.json" --plot "$here/emps_free.png" > "$work/emps_free.txt"
+
+# Labcontrol MR damper, test 4.1 (12.375 mm, 0.8403 Hz), the test the authors'
+# Dahl parameters in maincode.m were fitted for.
+lab="$here/data/mr_damper_labcontrol/data_simulation_4.1_MRdamper.csv"
+"$qcar" identify "$lab" --x velocity_mm_s --x-unit mm/s --y force_N --y-unit N --t t_s \
+  --aux displacement_mm --aux-unit mm --component damper --report "$work/labcontrol.json" \
+  --residual-out "$work/labcontrol.csv" --plot "$here/labcontrol.png" > "$work/labcontrol.txt"
+
+"$python" "$here/make_report.py" --work "$work" --lab "$lab" --out "$here/report.md"
+echo "wrote $here/report.md"

@@ -1,0 +1,407 @@
+#include "fit/joint_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+
+#include <Eigen/Dense>
+#include <ceres/ceres.h>
+#include <nlopt.hpp>
+
+namespace qcar::fit {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// sign(e) sqrt(rho(e^2)) for the chosen loss (see joint_fit.h).
+template <typename T>
+T TransformResidual(const T& e, RobustLoss loss, double scale) {
+  using std::abs;
+  using std::log1p;
+  using std::sqrt;
+  switch (loss) {
+    case RobustLoss::kSquared:
+      return e;
+    case RobustLoss::kHuber: {
+      if (abs(e) <= T(scale)) return e;
+      const T magnitude = sqrt(2.0 * scale * abs(e) - scale * scale);
+      return e > T(0) ? magnitude : -magnitude;
+    }
+    case RobustLoss::kCauchy: {
+      if (abs(e) < T(1e-8 * scale)) return e;
+      const T u = e / scale;
+      const T magnitude = scale * sqrt(log1p(u * u));
+      return e > T(0) ? magnitude : -magnitude;
+    }
+  }
+  return e;
+}
+
+class JointResidual {
+ public:
+  JointResidual(const ModelStructure& structure, const Record& record, const std::vector<int>& rows,
+                RobustLoss loss, double scale)
+      : structure_(structure), record_(record), rows_(rows), loss_(loss), scale_(scale) {}
+
+  template <typename T>
+  bool operator()(T const* const* parameters, T* residuals) const {
+    std::vector<T> predicted(record_.samples.size());
+    Predict(structure_, parameters[0], record_.samples, predicted.data());
+    for (std::size_t i = 0; i < rows_.size(); ++i) {
+      const int row = rows_[i];
+      residuals[i] = TransformResidual(T(record_.y[row]) - predicted[row], loss_, scale_);
+    }
+    return true;
+  }
+
+ private:
+  const ModelStructure& structure_;
+  const Record& record_;
+  const std::vector<int>& rows_;
+  RobustLoss loss_;
+  double scale_;
+};
+
+using JointCost = ceres::DynamicAutoDiffCostFunction<JointResidual, 8>;
+
+std::unique_ptr<JointCost> MakeCost(const ModelStructure& structure, const Record& record,
+                                    const std::vector<int>& rows, RobustLoss loss, double scale) {
+  auto cost = std::make_unique<JointCost>(new JointResidual(structure, record, rows, loss, scale));
+  cost->AddParameterBlock(structure.ParameterCount());
+  cost->SetNumResiduals(static_cast<int>(rows.size()));
+  return cost;
+}
+
+struct Bounds {
+  std::vector<double> lower, upper;
+};
+
+Bounds BoundsOf(const ModelStructure& structure) {
+  const int count = structure.ParameterCount();
+  Bounds b{std::vector<double>(count, -std::numeric_limits<double>::infinity()),
+           std::vector<double>(count, std::numeric_limits<double>::infinity())};
+  for (std::size_t e = 0; e < structure.effects.size(); ++e) {
+    const int offset = structure.EffectOffset(static_cast<int>(e));
+    const auto& specs = structure.effects[e].parameters;
+    for (std::size_t j = 0; j < specs.size(); ++j) {
+      b.lower[offset + j] = specs[j].lower;
+      b.upper[offset + j] = specs[j].upper;
+    }
+  }
+  return b;
+}
+
+// ------------------------------------------------------------ initializer
+
+bool LogCoordinate(const model::effects::ParameterSpec& spec) {
+  return spec.lower > 0 && spec.upper > 100 * spec.lower;
+}
+
+double ToSearch(const model::effects::ParameterSpec& spec, double value) {
+  return LogCoordinate(spec) ? std::log(value) : value;
+}
+double FromSearch(const model::effects::ParameterSpec& spec, double value) {
+  return LogCoordinate(spec) ? std::exp(value) : value;
+}
+
+// Runs DIRECT-L then BOBYQA on objective(point) over the box of `specs`
+// (search coordinates); returns the best point found (in parameter values).
+template <typename Objective>
+std::vector<double> Search(const std::vector<model::effects::ParameterSpec>& specs,
+                           const Objective& objective, int evaluations_per_dimension,
+                           double* best_value) {
+  const unsigned dim = static_cast<unsigned>(specs.size());
+  std::vector<double> lower(dim), upper(dim), start(dim);
+  for (unsigned i = 0; i < dim; ++i) {
+    lower[i] = ToSearch(specs[i], specs[i].lower);
+    upper[i] = ToSearch(specs[i], specs[i].upper);
+    start[i] = std::clamp(ToSearch(specs[i], specs[i].initial), lower[i], upper[i]);
+  }
+  struct State {
+    const Objective* objective;
+    const std::vector<model::effects::ParameterSpec>* specs;
+    double best = std::numeric_limits<double>::infinity();
+    std::vector<double> best_point;
+  } state{&objective, &specs, std::numeric_limits<double>::infinity(), start};
+  const auto function = [](unsigned n, const double* x, double*, void* data) -> double {
+    auto* s = static_cast<State*>(data);
+    std::vector<double> values(n);
+    for (unsigned i = 0; i < n; ++i) values[i] = FromSearch((*s->specs)[i], x[i]);
+    const double f = (*s->objective)(values);
+    if (std::isfinite(f) && f < s->best) {
+      s->best = f;
+      s->best_point.assign(x, x + n);
+    }
+    return std::isfinite(f) ? f : std::numeric_limits<double>::max();
+  };
+  for (nlopt::algorithm algorithm : {nlopt::GN_DIRECT_L, nlopt::LN_BOBYQA}) {
+    nlopt::opt opt(algorithm, dim);
+    opt.set_lower_bounds(lower);
+    opt.set_upper_bounds(upper);
+    opt.set_min_objective(function, &state);
+    opt.set_maxeval(evaluations_per_dimension * static_cast<int>(dim));
+    opt.set_xtol_rel(1e-6);
+    std::vector<double> x = algorithm == nlopt::GN_DIRECT_L ? start : state.best_point;
+    double value = 0;
+    try {
+      opt.optimize(x, value);
+    } catch (const std::exception&) {
+      // Roundoff or a stopped search: the best point seen is kept.
+    }
+  }
+  std::vector<double> best(dim);
+  for (unsigned i = 0; i < dim; ++i) best[i] = FromSearch(specs[i], state.best_point[i]);
+  *best_value = state.best;
+  return best;
+}
+
+double SumOfSquaresOn(const std::vector<double>& predicted, const Record& record,
+                      const std::vector<int>& rows) {
+  double sse = 0;
+  for (int row : rows) {
+    const double e = record.y[row] - predicted[row];
+    sse += e * e;
+  }
+  return sse;
+}
+
+bool AllAdditive(const ModelStructure& structure) {
+  for (const auto& e : structure.effects) {
+    if (e.stage() != model::effects::Stage::kAdditive) return false;
+  }
+  return true;
+}
+
+// Variable projection for an additive effect added to an additive law.
+EffectStart InitializeAdditive(const EffectInstance& instance, const ModelStructure& structure,
+                               const std::vector<double>& parameters, const Record& record,
+                               const std::vector<int>& rows, const JointFitOptions& options) {
+  const int d = structure.degree;
+  const auto n = static_cast<Eigen::Index>(rows.size());
+  // target = y - (the law without its polynomial).
+  std::vector<double> no_polynomial = parameters;
+  std::fill(no_polynomial.begin(), no_polynomial.begin() + d + 1, 0.0);
+  const std::vector<double> others = PredictAll(structure, no_polynomial, record.samples);
+  Eigen::MatrixXd basis(n, d + 1);
+  Eigen::VectorXd target(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int row = rows[i];
+    const double z = structure.scaling.ToScaled(record.samples[row].x);
+    double power = 1;
+    for (int k = 0; k <= d; ++k, power *= z) basis(i, k) = power;
+    target(i) = record.y[row] - others[row];
+  }
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(basis);
+  const Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(n, d + 1);
+  const Eigen::VectorXd target_perp = target - q * (q.transpose() * target);
+  const double target_norm2 = target_perp.squaredNorm();
+
+  // The effect alone, gain 1.
+  ModelStructure alone;
+  alone.degree = 0;
+  alone.effects = {instance};
+  const auto& specs = instance.parameters;
+  const double gain_lower = specs[0].lower, gain_upper = specs[0].upper;
+
+  struct Fit {
+    double sse, gain;
+    Eigen::VectorXd shape;
+  };
+  const auto fit_shape = [&](const std::vector<double>& shape_parameters) {
+    std::vector<double> p = {0.0, 1.0};
+    p.insert(p.end(), shape_parameters.begin(), shape_parameters.end());
+    const std::vector<double> shape_all = PredictAll(alone, p, record.samples);
+    Eigen::VectorXd g(n);
+    for (Eigen::Index i = 0; i < n; ++i) g(i) = shape_all[rows[i]];
+    const Eigen::VectorXd g_perp = g - q * (q.transpose() * g);
+    const double gg = g_perp.squaredNorm(), gr = g_perp.dot(target_perp);
+    double gain = gg > 0 ? gr / gg : 0.0;
+    gain = std::clamp(gain, gain_lower, gain_upper);
+    return Fit{target_norm2 - 2 * gain * gr + gain * gain * gg, gain, g};
+  };
+
+  std::vector<model::effects::ParameterSpec> shape_specs(specs.begin() + 1, specs.end());
+  std::vector<double> shape;
+  if (!shape_specs.empty()) {
+    double best = 0;
+    shape = Search(shape_specs, [&](const std::vector<double>& s) { return fit_shape(s).sse; },
+                   options.initializer_evaluations, &best);
+  }
+  const Fit best = fit_shape(shape);
+  // Polynomial re-solved with the gain fixed.
+  const Eigen::VectorXd coefficients = qr.solve(target - best.gain * best.shape);
+
+  EffectStart start;
+  start.instance = instance;
+  start.parameters = parameters;
+  for (int k = 0; k <= d; ++k) start.parameters[k] = coefficients(k);
+  start.parameters.push_back(best.gain);
+  start.parameters.insert(start.parameters.end(), shape.begin(), shape.end());
+  ModelStructure with = structure;
+  with.effects.push_back(instance);
+  start.sse = SumOfSquares(with, start.parameters, record, rows);
+  return start;
+}
+
+// Search over all of the effect's parameters, the rest held.
+EffectStart InitializeHeld(const EffectInstance& instance, const ModelStructure& structure,
+                           const std::vector<double>& parameters, const Record& record,
+                           const std::vector<int>& rows, const JointFitOptions& options) {
+  ModelStructure with = structure;
+  with.effects.push_back(instance);
+  const auto objective = [&](const std::vector<double>& effect_parameters) {
+    std::vector<double> p = parameters;
+    p.insert(p.end(), effect_parameters.begin(), effect_parameters.end());
+    return SumOfSquares(with, p, record, rows);
+  };
+  double best = 0;
+  const std::vector<double> found =
+      Search(instance.parameters, objective, options.initializer_evaluations, &best);
+  EffectStart start;
+  start.instance = instance;
+  start.parameters = parameters;
+  start.parameters.insert(start.parameters.end(), found.begin(), found.end());
+  start.sse = objective(found);
+  return start;
+}
+
+}  // namespace
+
+const char* ToString(RobustLoss loss) {
+  switch (loss) {
+    case RobustLoss::kSquared: return "squared";
+    case RobustLoss::kHuber: return "huber";
+    case RobustLoss::kCauchy: return "cauchy";
+  }
+  return "squared";
+}
+
+RobustLoss ParseRobustLoss(const std::string& text) {
+  if (text == "squared") return RobustLoss::kSquared;
+  if (text == "huber") return RobustLoss::kHuber;
+  if (text == "cauchy") return RobustLoss::kCauchy;
+  throw std::invalid_argument("unknown loss '" + text + "' (expected squared, huber or cauchy)");
+}
+
+bool JointFitOptions::IsValid(std::string* error) const {
+  const auto fail = [&](const std::string& message) {
+    if (error) *error = message;
+    return false;
+  };
+  if (loss != RobustLoss::kSquared && !(loss_scale > 0)) return fail("a robust loss needs a scale > 0");
+  if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  if (initializer_evaluations < 10) return fail("initializer_evaluations must be >= 10");
+  return true;
+}
+
+double SumOfSquares(const ModelStructure& structure, const std::vector<double>& parameters,
+                    const Record& record, const std::vector<int>& rows) {
+  return SumOfSquaresOn(PredictAll(structure, parameters, record.samples), record, rows);
+}
+
+JointFitSummary FitJointly(const ModelStructure& structure, const Record& record,
+                           const std::vector<int>& rows, const std::vector<double>& initial,
+                           const JointFitOptions& options) {
+  if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
+  if (static_cast<int>(initial.size()) != structure.ParameterCount()) {
+    throw std::invalid_argument("FitJointly: wrong number of parameters");
+  }
+  JointFitSummary summary;
+  summary.parameters = initial;
+  const Bounds bounds = BoundsOf(structure);
+  for (std::size_t i = 0; i < initial.size(); ++i) {
+    summary.parameters[i] = std::clamp(summary.parameters[i], bounds.lower[i], bounds.upper[i]);
+  }
+  ceres::Problem problem;
+  problem.AddResidualBlock(
+      MakeCost(structure, record, rows, options.loss, options.loss_scale).release(), nullptr,
+      summary.parameters.data());
+  for (std::size_t i = 0; i < initial.size(); ++i) {
+    const int index = static_cast<int>(i);
+    if (std::isfinite(bounds.lower[i])) problem.SetParameterLowerBound(summary.parameters.data(), index, bounds.lower[i]);
+    if (std::isfinite(bounds.upper[i])) problem.SetParameterUpperBound(summary.parameters.data(), index, bounds.upper[i]);
+  }
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::DENSE_QR;
+  solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  solver.max_num_iterations = options.max_iterations;
+  solver.function_tolerance = options.function_tolerance;
+  solver.parameter_tolerance = options.parameter_tolerance;
+  solver.logging_type = ceres::SILENT;
+  solver.minimizer_progress_to_stdout = false;
+  solver.num_threads = 1;
+  ceres::Solver::Summary result;
+  ceres::Solve(solver, &problem, &result);
+  summary.cost = result.final_cost;
+  summary.iterations = static_cast<int>(result.iterations.size());
+  summary.usable = result.IsSolutionUsable();
+  summary.report = result.BriefReport();
+  if (!summary.usable) summary.parameters = initial;
+  return summary;
+}
+
+std::vector<double> StandardErrors(const ModelStructure& structure,
+                                   const std::vector<double>& parameters, const Record& record,
+                                   const std::vector<int>& rows) {
+  const int k = structure.ParameterCount();
+  const int n = static_cast<int>(rows.size());
+  std::vector<double> errors(k, kNaN);
+  if (n <= k) return errors;
+  auto cost = MakeCost(structure, record, rows, RobustLoss::kSquared, 0);
+  std::vector<double> residuals(n);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jacobian(n, k);
+  const double* parameter_blocks[] = {parameters.data()};
+  double* jacobians[] = {jacobian.data()};
+  if (!cost->Evaluate(parameter_blocks, residuals.data(), jacobians)) return errors;
+  double sse = 0;
+  for (double r : residuals) sse += r * r;
+  const double variance = sse / (n - k);
+  // Column scaling keeps the eigen-decomposition meaningful across units.
+  Eigen::VectorXd scale(k);
+  for (int j = 0; j < k; ++j) {
+    const double norm = jacobian.col(j).norm();
+    scale(j) = norm > 0 ? 1 / norm : 0;
+  }
+  const Eigen::MatrixXd scaled = jacobian * scale.asDiagonal();
+  const Eigen::MatrixXd normal = scaled.transpose() * scaled;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(normal);
+  const Eigen::VectorXd values = eigen.eigenvalues();
+  const double largest = values.maxCoeff();
+  Eigen::VectorXd inverse_values(k);
+  for (int j = 0; j < k; ++j) inverse_values(j) = values(j) > 1e-12 * largest ? 1 / values(j) : 0;
+  const Eigen::MatrixXd covariance =
+      eigen.eigenvectors() * inverse_values.asDiagonal() * eigen.eigenvectors().transpose();
+  for (int j = 0; j < k; ++j) {
+    if (scale(j) > 0 && covariance(j, j) > 0) errors[j] = std::sqrt(variance * covariance(j, j)) * scale(j);
+  }
+  return errors;
+}
+
+EffectStart InitializeEffect(int kind, const ModelStructure& structure,
+                             const std::vector<double>& parameters, const Record& record,
+                             const std::vector<int>& rows, const JointFitOptions& options) {
+  EffectInstance instance = MakeEffectInstance(kind, record.traits);
+  std::vector<EffectInstance> variants = {instance};
+  // A bump stop may sit at either end: try both.
+  if (instance.type() == model::effects::BumpStop::kType) {
+    EffectInstance lower = instance;
+    lower.settings[0].value = -1;
+    lower.parameters = model::effects::BumpStop::ParametersForSide(record.traits, -1);
+    variants.push_back(lower);
+  }
+  EffectStart best;
+  best.sse = std::numeric_limits<double>::infinity();
+  for (const EffectInstance& variant : variants) {
+    const bool projectable =
+        variant.stage() == model::effects::Stage::kAdditive && AllAdditive(structure);
+    EffectStart start = projectable
+                            ? InitializeAdditive(variant, structure, parameters, record, rows, options)
+                            : InitializeHeld(variant, structure, parameters, record, rows, options);
+    if (start.sse < best.sse) best = std::move(start);
+  }
+  return best;
+}
+
+}  // namespace qcar::fit

@@ -1,0 +1,89 @@
+#pragma once
+// Fitting a polynomial and its effects jointly (Ceres), and starting a new
+// effect's parameters where the joint fit can find the right optimum
+// (NLopt).
+//
+// Joint fit. All parameters of a ModelStructure are one Ceres parameter
+// block; the residuals y_i - F(x_i) over the chosen rows are computed by one
+// functor in time order (states such as a lag's need the whole sequence), and
+// differentiated by automatic differentiation (ceres::DynamicAutoDiffCostFunction).
+// Levenberg-Marquardt with dense QR; effect parameters are kept inside the
+// bounds their headers give. A robust loss is optional. Because one functor
+// returns all residuals, Ceres' LossFunction (which acts on a residual
+// block's squared norm) cannot be used per point; instead each residual e is
+// replaced by sign(e) sqrt(rho(e^2)), whose square is rho(e^2): the same
+// objective as a per-point loss, and exact for Huber (e unchanged within
+// the scale) and Cauchy.
+//
+// Initializer. A candidate effect is added to the current law with the
+// current parameters held. For an additive effect F += g * shape(theta) the
+// gain g enters linearly: for each theta the gain and the polynomial are
+// re-solved by linear least squares (variable projection), so the search
+// runs over the shape parameters only (a smoothing velocity, a Dahl rho, a
+// bump stop's threshold and power). Other effects (lag, drift, lift_off) are
+// searched over all their parameters with the rest of the law held. The
+// search is NLopt's DIRECT-L (global, derivative-free, on the bounded box,
+// in log coordinates for parameters spanning more than two decades),
+// polished by BOBYQA. A bump stop tries both ends. The joint fit then starts
+// from the best point.
+
+#include <string>
+#include <vector>
+
+#include "fit/effect_model.h"
+#include "fit/record.h"
+
+namespace qcar::fit {
+
+enum class RobustLoss { kSquared, kHuber, kCauchy };
+const char* ToString(RobustLoss loss);
+RobustLoss ParseRobustLoss(const std::string& text);  // throws std::invalid_argument
+
+struct JointFitOptions {
+  RobustLoss loss = RobustLoss::kSquared;
+  double loss_scale = 0;  // SI output; required > 0 for a robust loss
+  int max_iterations = 100;
+  double function_tolerance = 1e-10;
+  double parameter_tolerance = 1e-10;
+  int initializer_evaluations = 150;  // per searched dimension (DIRECT-L), plus as many for BOBYQA
+
+  bool IsValid(std::string* error) const;
+};
+
+struct JointFitSummary {
+  std::vector<double> parameters;
+  double cost = 0;       // 0.5 * sum of (transformed) squared residuals at the end
+  int iterations = 0;
+  bool usable = false;   // Ceres returned a usable solution
+  std::string report;    // Ceres' brief report
+};
+
+// Fits every parameter of `structure` to record.y on `rows`, from `initial`.
+JointFitSummary FitJointly(const ModelStructure& structure, const Record& record,
+                           const std::vector<int>& rows, const std::vector<double>& initial,
+                           const JointFitOptions& options);
+
+// Sum of squared residuals (SI) of the law on `rows`.
+double SumOfSquares(const ModelStructure& structure, const std::vector<double>& parameters,
+                    const Record& record, const std::vector<int>& rows);
+
+// Gauss-Newton covariance of the parameters, sigma^2 (J^T J)^+ with
+// sigma^2 = SSE / (n - k), from the Jacobian on `rows` (squared loss).
+// Returns standard errors (NaN for directions the data do not determine).
+std::vector<double> StandardErrors(const ModelStructure& structure,
+                                   const std::vector<double>& parameters, const Record& record,
+                                   const std::vector<int>& rows);
+
+struct EffectStart {
+  EffectInstance instance;
+  std::vector<double> parameters;  // the whole law's, with the new effect's appended
+  double sse = 0;                  // on the rows, at the start (SI)
+};
+
+// Adds effect `kind` to `structure` (with `parameters`) and returns the best
+// start found on `rows` by the initializer described above.
+EffectStart InitializeEffect(int kind, const ModelStructure& structure,
+                             const std::vector<double>& parameters, const Record& record,
+                             const std::vector<int>& rows, const JointFitOptions& options);
+
+}  // namespace qcar::fit

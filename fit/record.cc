@@ -1,0 +1,201 @@
+#include "fit/record.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace qcar::fit {
+
+bool RecordOptions::IsValid(std::string* error) const {
+  if (!differentiator.IsValid(error)) return false;
+  if (!(gap_factor > 1)) {
+    if (error) *error = "gap factor must be > 1";
+    return false;
+  }
+  if (holdout_blocks < 2) {
+    if (error) *error = "holdout blocks must be >= 2";
+    return false;
+  }
+  return true;
+}
+
+std::vector<int> Record::TrainingRows() const {
+  std::vector<int> rows;
+  for (int i = 0; i < size(); ++i) {
+    if (!holdout[i]) rows.push_back(i);
+  }
+  return rows;
+}
+
+std::vector<int> Record::HoldoutRows() const {
+  std::vector<int> rows;
+  for (int i = 0; i < size(); ++i) {
+    if (holdout[i]) rows.push_back(i);
+  }
+  return rows;
+}
+
+std::vector<int> Record::AllRows() const {
+  std::vector<int> rows(y.size());
+  for (int i = 0; i < size(); ++i) rows[i] = i;
+  return rows;
+}
+
+std::vector<double> Record::X() const {
+  std::vector<double> x;
+  x.reserve(samples.size());
+  for (const auto& s : samples) x.push_back(s.x);
+  return x;
+}
+
+namespace {
+
+double Median(std::vector<double> values) {
+  if (values.empty()) return 0;
+  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), middle, values.end());
+  return *middle;
+}
+
+std::vector<double> Slice(const std::vector<double>& v, int begin, int end) {
+  return {v.begin() + begin, v.begin() + end};
+}
+
+}  // namespace
+
+Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
+  if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
+  const int n = static_cast<int>(in.x.size());
+  if (in.y.size() != in.x.size() || (!in.t.empty() && in.t.size() != in.x.size()) ||
+      (!in.displacement.empty() && in.displacement.size() != in.x.size())) {
+    throw std::invalid_argument("BuildRecord: columns of different lengths");
+  }
+  if (n < 2) throw std::invalid_argument("BuildRecord: fewer than 2 samples");
+  if (in.x_is_position && in.t.empty()) {
+    throw std::invalid_argument("BuildRecord: a position input needs time");
+  }
+  const bool has_time = !in.t.empty();
+
+  Record record;
+  record.y = in.y;
+  record.output_to_si = in.output_to_si;
+  record.samples.resize(n);
+
+  // Segments.
+  double dt_median = 0;
+  record.segment_starts = {0};
+  if (has_time) {
+    std::vector<double> steps;
+    for (int i = 1; i < n; ++i) steps.push_back(in.t[i] - in.t[i - 1]);
+    std::vector<double> positive;
+    for (double s : steps) {
+      if (s > 0) positive.push_back(s);
+    }
+    dt_median = Median(positive);
+    for (int i = 1; i < n; ++i) {
+      const double step = in.t[i] - in.t[i - 1];
+      if (!(step > 0) || step > options.gap_factor * dt_median) record.segment_starts.push_back(i);
+    }
+  }
+  std::vector<int> bounds = record.segment_starts;
+  bounds.push_back(n);
+
+  std::vector<double> x(n), rate(n, 0.0), position(n, 0.0);
+  for (std::size_t seg = 0; seg + 1 < bounds.size(); ++seg) {
+    const int begin = bounds[seg], end = bounds[seg + 1];
+    double dt = 0;
+    if (has_time) {
+      std::vector<double> steps;
+      for (int i = begin + 1; i < end; ++i) steps.push_back(in.t[i] - in.t[i - 1]);
+      dt = steps.empty() ? dt_median : Median(steps);
+    }
+    const std::vector<double> raw = Slice(in.x, begin, end);
+    std::vector<double> value = raw, derivative(raw.size(), 0.0);
+    if (in.x_is_position) {
+      value = SavitzkyGolay(raw, dt, 1, options.differentiator);
+      derivative = SavitzkyGolay(raw, dt, 2, options.differentiator);
+    } else if (has_time) {
+      derivative = SavitzkyGolay(raw, dt, 1, options.differentiator);
+    }
+    for (int i = begin; i < end; ++i) {
+      x[i] = value[i - begin];
+      rate[i] = derivative[i - begin];
+    }
+    if (options.smooth_output && has_time) {
+      const std::vector<double> smoothed =
+          SavitzkyGolay(Slice(in.y, begin, end), dt, 0, options.differentiator);
+      for (int i = begin; i < end; ++i) record.y[i] = smoothed[i - begin];
+    }
+    for (int i = begin; i < end; ++i) {
+      auto& s = record.samples[i];
+      s.segment_start = i == begin;
+      s.t = has_time ? in.t[i] : 0;
+      s.dt = (has_time && i > begin) ? in.t[i] - in.t[i - 1] : 0;
+    }
+    // Displacement.
+    if (!in.displacement.empty()) {
+      for (int i = begin; i < end; ++i) position[i] = in.displacement[i];
+    } else if (in.x_is_position || in.input != model::Dimension::kVelocity) {
+      for (int i = begin; i < end; ++i) position[i] = in.x[i];
+    } else if (has_time) {
+      double sum = 0;
+      for (int i = begin + 1; i < end; ++i) {
+        position[i] = position[i - 1] + 0.5 * (x[i] + x[i - 1]) * (in.t[i] - in.t[i - 1]);
+      }
+      for (int i = begin; i < end; ++i) sum += position[i];
+      const double mean = sum / (end - begin);
+      for (int i = begin; i < end; ++i) position[i] -= mean;
+    }
+  }
+
+  const model::Dimension input = in.x_is_position ? model::Dimension::kVelocity : in.input;
+  const bool velocity_input = input == model::Dimension::kVelocity;
+  for (int i = 0; i < n; ++i) {
+    auto& s = record.samples[i];
+    s.x = x[i];
+    s.rate = rate[i];
+    s.motion = velocity_input ? x[i] : rate[i];
+    s.motion_previous = s.segment_start ? s.motion : record.samples[i - 1].motion;
+    s.displacement = position[i];
+    s.y = record.y[i];
+  }
+
+  // Traits.
+  auto& tr = record.traits;
+  tr.component = in.component;
+  tr.input = input;
+  tr.has_time = has_time;
+  tr.has_motion = velocity_input || has_time;
+  tr.has_displacement = !in.displacement.empty() || !velocity_input || has_time;
+  tr.x_min = *std::min_element(x.begin(), x.end());
+  tr.x_max = *std::max_element(x.begin(), x.end());
+  tr.y_min = *std::min_element(record.y.begin(), record.y.end());
+  tr.y_max = *std::max_element(record.y.begin(), record.y.end());
+  for (int i = 0; i < n; ++i) {
+    tr.motion_scale = std::max(tr.motion_scale, std::abs(record.samples[i].motion));
+    tr.rate_scale = std::max(tr.rate_scale, std::abs(rate[i]));
+  }
+  for (std::size_t seg = 0; seg + 1 < bounds.size(); ++seg) {
+    const auto [lo, hi] = std::minmax_element(position.begin() + bounds[seg], position.begin() + bounds[seg + 1]);
+    tr.displacement_scale = std::max(tr.displacement_scale, 0.5 * (*hi - *lo));
+  }
+  if (has_time) {
+    tr.t_min = *std::min_element(in.t.begin(), in.t.end());
+    tr.t_max = *std::max_element(in.t.begin(), in.t.end());
+    tr.dt_median = dt_median;
+  }
+
+  // Held-out blocks.
+  record.holdout.assign(n, 0);
+  const int blocks = options.holdout_blocks;
+  for (std::size_t seg = 0; seg + 1 < bounds.size(); ++seg) {
+    const int begin = bounds[seg], length = bounds[seg + 1] - bounds[seg];
+    const int block = static_cast<int>((seg + 2) % blocks);
+    const int from = begin + static_cast<int>(static_cast<long>(length) * block / blocks);
+    const int to = begin + static_cast<int>(static_cast<long>(length) * (block + 1) / blocks);
+    for (int i = from; i < to; ++i) record.holdout[i] = 1;
+  }
+  return record;
+}
+
+}  // namespace qcar::fit

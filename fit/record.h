@@ -1,0 +1,71 @@
+#pragma once
+// A component test record prepared for identification: the samples the
+// effects see (model/effects/effect.h), in SI, with the derived signals
+// (rate, velocity, displacement), the test segments and the held-out blocks.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fit/differentiate.h"
+#include "model/component_model.h"
+#include "model/effects/effect.h"
+#include "model/units.h"
+
+namespace qcar::fit {
+
+// What a record is made of, SI. x is the model input; with
+// `x_is_position` it is a position column and the model input becomes its
+// time derivative (a velocity), with the position kept as displacement.
+struct RecordInput {
+  model::ComponentKind component = model::ComponentKind::kGeneric;
+  model::Dimension input = model::Dimension::kDimensionless;  // of the model input
+  std::vector<double> t;             // s; empty when there is no time column
+  std::vector<double> x;
+  std::vector<double> y;             // N (or the output's SI unit)
+  std::vector<double> displacement;  // m, optional auxiliary column
+  bool x_is_position = false;
+  double output_to_si = 1;           // errors are reported in the output's given unit
+};
+
+struct RecordOptions {
+  SavitzkyGolayOptions differentiator;
+  // A time step larger than gap_factor times the median step, or a step
+  // that is not positive (time restarts), starts a new segment.
+  double gap_factor = 1.5;
+  int holdout_blocks = 5;  // each segment is cut into this many contiguous blocks
+  // Smooth the output with the same Savitzky-Golay filter (derivative 0) the
+  // rates are taken with, per segment ("parallel filtering" of identification
+  // practice: the force and the derived accelerations then see the same
+  // filter, so its lag and attenuation do not show up as a model error).
+  bool smooth_output = false;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct Record {
+  std::vector<model::effects::Sample> samples;
+  std::vector<double> y;                // SI
+  model::effects::RecordTraits traits;
+  std::vector<int> segment_starts;      // first sample of each segment, ascending
+  std::vector<char> holdout;            // 1: the sample is held out for validation
+  double output_to_si = 1;
+
+  int size() const { return static_cast<int>(y.size()); }
+  std::vector<int> TrainingRows() const;
+  std::vector<int> HoldoutRows() const;
+  std::vector<int> AllRows() const;
+  std::vector<double> X() const;
+};
+
+// Builds the record: segments from gaps and restarts in t; per segment the
+// rate (and, with x_is_position, the velocity and its rate) by Savitzky-Golay
+// at the segment's median step; the displacement from the auxiliary column,
+// else x (length input), else the velocity integrated by the trapezoid rule
+// with each segment's mean removed. Held out: in each segment s, block
+// (s + 2) mod holdout_blocks of its holdout_blocks contiguous blocks, so that
+// every segment is both trained on and validated on, never by random points.
+// Throws std::invalid_argument for inconsistent sizes (callers check data).
+Record BuildRecord(const RecordInput& input, const RecordOptions& options);
+
+}  // namespace qcar::fit

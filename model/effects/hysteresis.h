@@ -1,0 +1,76 @@
+#pragma once
+// hysteresis: rate-independent hysteresis with an internal state, the Dahl
+// model (as the Labcontrol MR-damper authors use):
+//   F += k_w z,   dz/dt = rho (v - |v| z),   |z| <= 1,
+// with v the component's velocity. z moves towards sign(v) exponentially in
+// the distance travelled, over about 1/rho metres after each reversal, so the
+// loop it draws depends on displacement, not on speed (unlike the tanh of
+// coulomb_friction). In terms of the distance travelled, dz/ds = rho (sign(v)
+// - z), so the update is exact for a velocity linear over each step:
+//   z_k = s + (z_{k-1} - s) exp(-rho * distance),  s = sign(v),
+// with the distance |v_{k-1} + v_k| dt / 2, and the step split at the zero
+// crossing when v changes sign within it. z = 0 at each segment start.
+// Simulator state: z (dimensionless).
+// Bouc-Wen's extra shape exponents are left out: with n = 1 and beta = gamma
+// Bouc-Wen is this model, and the extra parameters are rarely identifiable
+// from dyno loops.
+
+#include <string>
+#include <vector>
+
+#include "model/effects/effect.h"
+
+namespace qcar::model::effects {
+
+struct Hysteresis {
+  static constexpr const char* kType = "hysteresis";
+  static constexpr const char* kDescription = "Dahl hysteresis, state z, dz/dt = rho (v - |v| z)";
+  static constexpr const char* kSignatureName = "Dahl state at rho = 5 / displacement scale";
+  static constexpr Stage kStage = Stage::kAdditive;
+  static constexpr int kStateSize = 1;
+  static constexpr int kWorkspaceSize = 1;
+
+  static bool Applicable(const RecordTraits& r, std::string* why_not) {
+    const bool ok = r.has_time && r.has_motion && r.displacement_scale > 0;
+    if (!ok && why_not) *why_not = "needs a time column and a known velocity";
+    return ok;
+  }
+  static std::vector<ParameterSpec> Parameters(const RecordTraits& r) {
+    const double f = r.YRange();
+    const double d = std::max(r.displacement_scale, 1e-300);
+    return {{"force", r.OutputSi(), r.SignedConventions() ? 0.0 : -f, f, 0.0},
+            {"rho", "1/m", 0.3 / d, 1000 / d, 5 / d}};
+  }
+  static std::vector<Setting> Settings(const RecordTraits&) { return {}; }
+
+  template <typename T>
+  static T State(const T& rho, const Sample& s, T* z) {
+    using std::exp;
+    if (s.segment_start) {
+      z[0] = T(0);
+      return z[0];
+    }
+    const double v0 = s.motion_previous, v1 = s.motion;
+    const auto relax = [&](double target, double distance) {
+      if (target != 0 && distance > 0) z[0] = target + (z[0] - target) * exp(-rho * distance);
+    };
+    if (v0 * v1 >= 0) {
+      relax(Sign(v0 + v1), 0.5 * std::abs(v0 + v1) * s.dt);
+    } else {
+      const double crossing = v0 / (v0 - v1);  // fraction of the step before v = 0
+      relax(Sign(v0), 0.5 * std::abs(v0) * crossing * s.dt);
+      relax(Sign(v1), 0.5 * std::abs(v1) * (1 - crossing) * s.dt);
+    }
+    return z[0];
+  }
+  static double Signature(const Sample& s, const RecordTraits& r, double* z) {
+    return State(5 / std::max(r.displacement_scale, 1e-300), s, z);
+  }
+
+  template <typename T>
+  static T Apply(const double*, const T* p, const Sample& s, T* state, const T& force) {
+    return force + p[0] * State(p[1], s, state);
+  }
+};
+
+}  // namespace qcar::model::effects

@@ -1,0 +1,75 @@
+#pragma once
+// The effect library, registered in one place. Adding an effect means writing
+// its header (see model/effects/effect.h for the interface) and adding it to
+// EffectTypes below; the loop, the diagnostics, the model file and the
+// reports pick it up from here. The order is the order candidates are tried
+// and listed in tables.
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <tuple>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "model/effects/asymmetry.h"
+#include "model/effects/bump_stop.h"
+#include "model/effects/coulomb_friction.h"
+#include "model/effects/drift.h"
+#include "model/effects/effect.h"
+#include "model/effects/hysteresis.h"
+#include "model/effects/lag.h"
+#include "model/effects/lift_off.h"
+#include "model/effects/position_dependence.h"
+#include "model/effects/rate_dependence.h"
+
+namespace qcar::model::effects {
+
+using EffectTypes = std::tuple<Asymmetry, CoulombFriction, Lag, Hysteresis, BumpStop, LiftOff,
+                               RateDependence, PositionDependence, Drift>;
+
+inline constexpr int kEffectCount = static_cast<int>(std::tuple_size_v<EffectTypes>);
+
+namespace internal {
+template <typename F, std::size_t... I>
+decltype(auto) VisitEffectImpl(int index, F&& f, std::index_sequence<I...>) {
+  using Result = decltype(f(std::tuple_element_t<0, EffectTypes>{}));
+  if constexpr (std::is_void_v<Result>) {
+    ((static_cast<int>(I) == index ? (f(std::tuple_element_t<I, EffectTypes>{}), true) : false) || ...);
+  } else {
+    Result result{};
+    ((static_cast<int>(I) == index ? (result = f(std::tuple_element_t<I, EffectTypes>{}), true) : false) ||
+     ...);
+    return result;
+  }
+}
+}  // namespace internal
+
+// Calls f(Effect{}) for the effect with registry index `index` (0..kEffectCount-1)
+// and returns its result; f must return the same type for every effect.
+template <typename F>
+decltype(auto) VisitEffect(int index, F&& f) {
+  return internal::VisitEffectImpl(index, std::forward<F>(f),
+                                   std::make_index_sequence<std::tuple_size_v<EffectTypes>>{});
+}
+
+inline std::string EffectTypeName(int index) {
+  return VisitEffect(index, [](auto e) { return std::string(decltype(e)::kType); });
+}
+
+// The registry index of a type name, or nullopt.
+inline std::optional<int> FindEffectType(std::string_view type) {
+  for (int i = 0; i < kEffectCount; ++i) {
+    if (EffectTypeName(i) == type) return i;
+  }
+  return std::nullopt;
+}
+
+inline std::vector<std::string> EffectTypeNames() {
+  std::vector<std::string> names;
+  for (int i = 0; i < kEffectCount; ++i) names.push_back(EffectTypeName(i));
+  return names;
+}
+
+}  // namespace qcar::model::effects

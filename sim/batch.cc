@@ -1,0 +1,219 @@
+#include "sim/batch.h"
+
+#include <algorithm>
+#include <atomic>
+#include <exception>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <tuple>
+
+#include "model/error.h"
+
+namespace qcar::sim {
+namespace {
+
+using Method = ClassicRk4;
+constexpr int kStages = Method::kStages;
+constexpr int W = kBatchLanes;
+constexpr std::int64_t kBlock = 64;  // steps per road tabulation (64 x 4 x 16 doubles = 32 KiB)
+
+// Runs up to W members that share h and steps, in lockstep.
+void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* const> results) {
+  const int count = static_cast<int>(lanes.size());
+  const BatchRun& first = *lanes[0];
+  const double h = first.h;
+  const std::int64_t steps = first.steps;
+
+  std::array<const QuarterCarParameters*, W> parameters;
+  std::array<int, W> road_source;  // the first lane with the same road: evaluate once, copy
+  for (int l = 0; l < W; ++l) {
+    const BatchRun& run = *lanes[static_cast<std::size_t>(l < count ? l : 0)];
+    parameters[static_cast<std::size_t>(l)] = run.parameters;
+    road_source[static_cast<std::size_t>(l)] = l;
+    for (int j = 0; j < l; ++j) {
+      if (lanes[static_cast<std::size_t>(j < count ? j : 0)]->road == run.road) {
+        road_source[static_cast<std::size_t>(l)] = j;
+        break;
+      }
+    }
+  }
+  const BatchQuarterCar<W> car(std::span<const QuarterCarParameters* const>(parameters.data(), W));
+
+  std::vector<std::optional<MetricsObserver>> observers(static_cast<std::size_t>(count));
+  std::array<bool, W> alive{};
+  for (int l = 0; l < count; ++l) {
+    const BatchRun& run = *lanes[static_cast<std::size_t>(l)];
+    observers[static_cast<std::size_t>(l)].emplace(*run.parameters, run.static_tire_force, run.road->step(), h);
+    alive[static_cast<std::size_t>(l)] = true;
+  }
+  int living = count;
+
+  BatchState<W> y{};
+  BatchState<W> before, derivative;
+  BatchForces<W> forces;
+  std::vector<Lanes<W>> inputs(static_cast<std::size_t>(kBlock * kStages));
+  std::vector<Lanes<W>> step_roads(static_cast<std::size_t>(kBlock));
+
+  auto kill = [&](int l, std::string why) {
+    alive[static_cast<std::size_t>(l)] = false;
+    results[static_cast<std::size_t>(l)]->ok = false;
+    results[static_cast<std::size_t>(l)]->error = std::move(why);
+    SetLaneState<W>(y, l, State{0, 0, 0, 0});  // keeps the dead lane's arithmetic finite
+    --living;
+  };
+  // The sample at step n for every living lane (state `at`, derivative there).
+  auto observe = [&](double t, const BatchState<W>& at, const Lanes<W>& road, const BatchState<W>& dydt) {
+    car.Forces(at, road, forces);
+    for (int l = 0; l < count; ++l) {
+      if (!alive[static_cast<std::size_t>(l)]) continue;
+      try {
+        observers[static_cast<std::size_t>(l)]->Observe(t, LaneState<W>(at, l), LaneState<W>(dydt, l),
+                                                         forces.Lane(l));
+      } catch (const model::InputError& e) {
+        kill(l, e.what());
+      }
+    }
+  };
+
+  for (std::int64_t block_start = 0; block_start < steps && living > 0; block_start += kBlock) {
+    const std::int64_t block_end = std::min(steps, block_start + kBlock);
+    for (std::int64_t n = block_start; n < block_end; ++n) {
+      const double t = static_cast<double>(n) * h;
+      const auto i = static_cast<std::size_t>(n - block_start);
+      for (int l = 0; l < W; ++l) {
+        const auto lane = static_cast<std::size_t>(l);
+        const auto source = static_cast<std::size_t>(road_source[lane]);
+        if (source != lane) {
+          step_roads[i][lane] = step_roads[i][source];
+          for (int s = 0; s < kStages; ++s) {
+            inputs[i * kStages + static_cast<std::size_t>(s)][lane] = inputs[i * kStages + static_cast<std::size_t>(s)][source];
+          }
+          continue;
+        }
+        const Road& road = *lanes[static_cast<std::size_t>(l < count ? l : 0)]->road;
+        // The same time expressions as Simulate, so the same heights.
+        step_roads[i][lane] = road(t);
+        for (int s = 0; s < kStages; ++s) {
+          inputs[i * kStages + static_cast<std::size_t>(s)][lane] = s == 0 ? step_roads[i][lane] : road(t + Method::C[s] * h);
+        }
+      }
+    }
+    for (std::int64_t n = block_start; n < block_end && living > 0; ++n) {
+      const auto i = static_cast<std::size_t>(n - block_start);
+      const double t = static_cast<double>(n) * h;
+      before = y;
+      RungeKuttaStep<Method>(car, &inputs[i * kStages], h, y, derivative);
+      observe(t, before, step_roads[i], derivative);
+      for (int l = 0; l < count; ++l) {
+        if (!alive[static_cast<std::size_t>(l)]) continue;
+        const State lane = LaneState<W>(y, l);
+        const double limit = lanes[static_cast<std::size_t>(l)]->divergence_limit;
+        if (Diverged(lane, limit)) kill(l, DivergenceMessage(t + h, lane, limit, h, ""));
+      }
+    }
+  }
+  if (living > 0) {
+    Lanes<W> road_end;
+    for (int l = 0; l < W; ++l) {
+      road_end[static_cast<std::size_t>(l)] = (*lanes[static_cast<std::size_t>(l < count ? l : 0)]->road)(first.t_end);
+    }
+    car(y, road_end, derivative);
+    observe(first.t_end, y, road_end, derivative);
+  }
+  for (int l = 0; l < count; ++l) {
+    if (!alive[static_cast<std::size_t>(l)]) continue;
+    BatchResult& r = *results[static_cast<std::size_t>(l)];
+    r.ok = true;
+    r.error.clear();
+    r.domains.clear();
+    r.warnings.clear();
+    observers[static_cast<std::size_t>(l)]->Finish(LaneState<W>(y, l), first.t_end, steps + 1, r.metrics, r.domains,
+                                                   r.warnings);
+  }
+}
+
+}  // namespace
+
+BatchState<kBatchLanes> IntegrateBatchFixedStep(std::span<const QuarterCarParameters* const> lanes,
+                                                const std::function<double(double)>& road, double t0, double h,
+                                                std::int64_t steps, const BatchState<kBatchLanes>& y0) {
+  std::array<const QuarterCarParameters*, W> all;
+  for (int l = 0; l < W; ++l) all[static_cast<std::size_t>(l)] = lanes[static_cast<std::size_t>(l) < lanes.size() ? static_cast<std::size_t>(l) : 0];
+  const BatchQuarterCar<W> car(std::span<const QuarterCarParameters* const>(all.data(), W));
+  return IntegrateBatchFixedStepT<Method>(car, road, t0, h, steps, y0);
+}
+
+int ResolveThreads(int threads) {
+  if (threads > 0) return threads;
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+void ParallelFor(std::size_t count, int threads, const std::function<void(std::size_t)>& task) {
+  const int n = std::min(ResolveThreads(threads), static_cast<int>(std::max<std::size_t>(count, 1)));
+  if (n <= 1) {
+    for (std::size_t i = 0; i < count; ++i) task(i);
+    return;
+  }
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto worker = [&] {
+    for (std::size_t i = next++; i < count; i = next++) {
+      try {
+        task(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+        next = count;  // stop handing out work
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(static_cast<std::size_t>(n - 1));
+  for (int i = 1; i < n; ++i) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, int threads,
+                const std::function<void(std::span<const std::size_t>)>& done) {
+  if (results.size() != runs.size()) throw std::invalid_argument("RunBatches: one result per run");
+  // Lockstep needs one h and one step count; equal degrees keep every lane on
+  // exactly its own arithmetic (no zero padding).
+  using Key = std::tuple<double, std::int64_t, int, int, int>;
+  std::map<Key, std::vector<std::size_t>> groups;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const BatchRun& r = runs[i];
+    groups[{r.h, r.steps, r.parameters->spring.degree(), r.parameters->damper.degree(), r.parameters->tire.degree()}]
+        .push_back(i);
+  }
+  std::vector<std::vector<std::size_t>> batches;
+  for (auto& [key, members] : groups) {
+    for (std::size_t start = 0; start < members.size(); start += W) {
+      const std::size_t end = std::min(members.size(), start + W);
+      batches.emplace_back(members.begin() + static_cast<std::ptrdiff_t>(start),
+                           members.begin() + static_cast<std::ptrdiff_t>(end));
+    }
+  }
+  std::mutex done_mutex;
+  ParallelFor(batches.size(), threads, [&](std::size_t b) {
+    const std::vector<std::size_t>& members = batches[b];
+    std::vector<const BatchRun*> lanes;
+    std::vector<BatchResult*> out;
+    for (std::size_t i : members) {
+      lanes.push_back(&runs[i]);
+      out.push_back(&results[i]);
+    }
+    RunLockstep(lanes, out);
+    if (done) {
+      std::lock_guard<std::mutex> lock(done_mutex);
+      done(members);
+    }
+  });
+}
+
+}  // namespace qcar::sim

@@ -1,0 +1,285 @@
+#pragma once
+// The batched engine: many quarter cars integrated in lockstep, for sweeps.
+//
+// Layout. W sweep members ("lanes") are held as a structure of arrays: the
+// batch state is one std::array<double, 4 W> with component s of lane l at
+// [s W + l], and every law coefficient, mass and static compression is an
+// array over the lanes. Every loop in the right-hand side runs over the lanes
+// with no dependence between them, which the compiler turns into SIMD
+// instructions (-O3 -march=native, plus AVX-512 for sim/batch.cc where the
+// CPU has it: 8 lanes per instruction, so W = 16 keeps two independent chains
+// in flight per Horner step; with AVX2 four).
+//
+// One RK4. The step itself is sim/runge_kutta.h's RungeKuttaStep, unchanged:
+// its loops over "the N state components" simply run over 4 W of them, and
+// the system is BatchQuarterCar below. The road enters as one height per lane
+// per stage (Lanes<W>), tabulated outside the step loop; members that share a
+// road share its evaluations.
+//
+// Same numbers as the scalar path. Each lane performs exactly the operations
+// of QuarterCar (sim/quarter_car.h) in the same order: the same Horner
+// recurrences (a degree-4 law is c0 + q (c1 + q (c2 + q (c3 + q c4))) in both),
+// the same contact rule and the same linear continuation, written once as
+// scalar functions (QuarterCar::ContactFromLaw, ForceLaw::LinearContinuation)
+// and evaluated here for every lane followed by a per-lane select instead of a
+// branch. GCC may fuse a * b + c into one FMA (it does by default, also in ISO
+// mode), and it fuses the lane loops here as it fuses the scalar code, so the
+// states agree bitwise with GCC 12 here; the metrics are accumulated by one
+// out-of-line function for both paths. tests/sweep/batch_test.cc checks
+// bitwise agreement, or within 1e-12 relative (the standard) should
+// another compiler fuse differently.
+//
+// Degrees. A law's degree is a template parameter of its Horner loop (0..10),
+// chosen once per law evaluation by a switch on the batch's degree, so every
+// degree the fits produce runs fully unrolled. Lanes of one batch may differ
+// in degree (the shorter laws are padded with zero coefficients, which leaves
+// a finite result unchanged), but the sweep groups members by degree anyway.
+//
+// No allocation and no virtual call happens per step; the metrics are the
+// scalar MetricsObserver (sim/metrics.h) per lane, so that a metric is
+// defined once.
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "model/force_law.h"
+#include "sim/metrics.h"
+#include "sim/quarter_car.h"
+#include "sim/road.h"
+#include "sim/runge_kutta.h"
+
+namespace qcar::sim {
+
+// Lanes per batch (see the layout note above; measured in bench_batch).
+inline constexpr int kBatchLanes = 16;
+
+template <int W>
+using Lanes = std::array<double, W>;
+// Component s of lane l at [s W + l] (s as in StateIndex).
+template <int W>
+using BatchState = std::array<double, 4 * W>;
+
+// One force law per lane, coefficients by power then lane.
+template <int W>
+struct BatchLaw {
+  alignas(64) double c[model::kMaxLawDegree + 1][W] = {};
+  int degree = 0;
+  bool linear = false;  // some lane continues linearly outside its domain
+  // The kLinear rule per lane; lanes without it hold an unbounded domain, so
+  // that their select never fires.
+  alignas(64) double lower[W], upper[W], value_lower[W], slope_lower[W], value_upper[W], slope_upper[W];
+
+  BatchLaw() {
+    for (int l = 0; l < W; ++l) {
+      lower[l] = -std::numeric_limits<double>::infinity();
+      upper[l] = std::numeric_limits<double>::infinity();
+      value_lower[l] = slope_lower[l] = value_upper[l] = slope_upper[l] = 0.0;
+    }
+  }
+
+  void Set(int lane, const model::ForceLaw& law) {
+    for (int k = 0; k <= model::kMaxLawDegree; ++k) c[k][lane] = law.coefficients()[static_cast<std::size_t>(k)];
+    degree = std::max(degree, law.degree());
+    if (law.extrapolation() == model::Extrapolation::kLinear) {
+      linear = true;
+      lower[lane] = law.lower();
+      upper[lane] = law.upper();
+      value_lower[lane] = law.value_at_lower();
+      slope_lower[lane] = law.slope_at_lower();
+      value_upper[lane] = law.value_at_upper();
+      slope_upper[lane] = law.slope_at_upper();
+    }
+  }
+
+  // out[l] = F_l(q[l]) for every lane, as ForceLaw::operator() computes it.
+  void operator()(const double* q, double* out) const {
+    switch (degree) {
+      case 0: Horner<0>(q, out); break;
+      case 1: Horner<1>(q, out); break;
+      case 2: Horner<2>(q, out); break;
+      case 3: Horner<3>(q, out); break;
+      case 4: Horner<4>(q, out); break;
+      case 5: Horner<5>(q, out); break;
+      case 6: Horner<6>(q, out); break;
+      case 7: Horner<7>(q, out); break;
+      case 8: Horner<8>(q, out); break;
+      case 9: Horner<9>(q, out); break;
+      default: Horner<10>(q, out); break;
+    }
+    if (linear) {
+      for (int l = 0; l < W; ++l) {
+        const double below = model::ForceLaw::LinearContinuation(value_lower[l], slope_lower[l], q[l], lower[l]);
+        const double above = model::ForceLaw::LinearContinuation(value_upper[l], slope_upper[l], q[l], upper[l]);
+        out[l] = q[l] < lower[l] ? below : (q[l] > upper[l] ? above : out[l]);
+      }
+    }
+  }
+
+ private:
+  static_assert(model::kMaxLawDegree == 10, "extend the degree switch");
+  template <int D>
+  void Horner(const double* q, double* out) const {
+    for (int l = 0; l < W; ++l) {
+      double sum = c[D][l];
+      for (int k = D - 1; k >= 0; --k) sum = sum * q[l] + c[k][l];
+      out[l] = sum;
+    }
+  }
+};
+
+// The law inputs and forces of every lane (the batched QuarterCarForces).
+template <int W>
+struct BatchForces {
+  alignas(64) double spring_compression[W], damper_rate[W], tire_compression[W];
+  alignas(64) double spring_force[W], damper_force[W], tire_force[W];
+
+  QuarterCarForces Lane(int l) const {
+    return {spring_compression[l], damper_rate[l], tire_compression[l],
+            spring_force[l],       damper_force[l], tire_force[l]};
+  }
+};
+
+// W quarter cars as one system for RungeKuttaStep.
+template <int W>
+class BatchQuarterCar {
+ public:
+  // Lane l runs lanes[l]; lanes past lanes.size() repeat lanes[0] (their
+  // results are not used). 1 <= lanes.size() <= W.
+  explicit BatchQuarterCar(std::span<const QuarterCarParameters* const> lanes) {
+    for (int l = 0; l < W; ++l) {
+      const QuarterCarParameters& p = *lanes[static_cast<std::size_t>(l) < lanes.size() ? static_cast<std::size_t>(l) : 0];
+      inverse_sprung_[l] = 1.0 / p.sprung_mass;
+      inverse_unsprung_[l] = 1.0 / p.unsprung_mass;
+      gravity_[l] = p.gravity;
+      spring_static_[l] = p.spring_static_compression;
+      tire_static_[l] = p.tire_static_compression;
+      spring_.Set(l, p.spring);
+      damper_.Set(l, p.damper);
+      tire_.Set(l, p.tire);
+    }
+  }
+
+  void Forces(const BatchState<W>& y, const Lanes<W>& road, BatchForces<W>& f) const {
+    Inputs(y, road, f.spring_compression, f.damper_rate, f.tire_compression);
+    spring_(f.spring_compression, f.spring_force);
+    damper_(f.damper_rate, f.damper_force);
+    tire_(f.tire_compression, f.tire_force);
+    for (int l = 0; l < W; ++l) f.tire_force[l] = QuarterCar::ContactFromLaw(f.tire_compression[l], f.tire_force[l]);
+  }
+
+  // dy/dt of every lane, lane l with road height road[l].
+  void operator()(const BatchState<W>& y, const Lanes<W>& road, BatchState<W>& dydt) const {
+    alignas(64) double z[W], zdot[W], e[W], fs[W], fd[W], ft[W];
+    Inputs(y, road, z, zdot, e);
+    spring_(z, fs);
+    damper_(zdot, fd);
+    tire_(e, ft);
+    for (int l = 0; l < W; ++l) {
+      const double suspension = fs[l] + fd[l];
+      const double tire = QuarterCar::ContactFromLaw(e[l], ft[l]);
+      dydt[kSprungPosition * W + l] = y[kSprungVelocity * W + l];
+      dydt[kSprungVelocity * W + l] = suspension * inverse_sprung_[l] - gravity_[l];
+      dydt[kUnsprungPosition * W + l] = y[kUnsprungVelocity * W + l];
+      dydt[kUnsprungVelocity * W + l] = (tire - suspension) * inverse_unsprung_[l] - gravity_[l];
+    }
+  }
+
+ private:
+  void Inputs(const BatchState<W>& y, const Lanes<W>& road, double* z, double* zdot, double* e) const {
+    for (int l = 0; l < W; ++l) {
+      z[l] = spring_static_[l] + (y[kUnsprungPosition * W + l] - y[kSprungPosition * W + l]);
+      zdot[l] = y[kUnsprungVelocity * W + l] - y[kSprungVelocity * W + l];
+      e[l] = tire_static_[l] + (road[l] - y[kUnsprungPosition * W + l]);
+    }
+  }
+
+  BatchLaw<W> spring_, damper_, tire_;
+  alignas(64) double inverse_sprung_[W], inverse_unsprung_[W], gravity_[W], spring_static_[W], tire_static_[W];
+};
+
+// Lane l of a batch state, and back.
+template <int W>
+State LaneState(const BatchState<W>& y, int l) {
+  return {y[static_cast<std::size_t>(l)], y[static_cast<std::size_t>(W + l)], y[static_cast<std::size_t>(2 * W + l)],
+          y[static_cast<std::size_t>(3 * W + l)]};
+}
+template <int W>
+void SetLaneState(BatchState<W>& y, int l, const State& s) {
+  for (int i = 0; i < 4; ++i) y[static_cast<std::size_t>(i * W + l)] = s[static_cast<std::size_t>(i)];
+}
+
+// The batched IntegrateFixedStep (sim/simulator.h): every lane over the same
+// road function, evaluated at the stage times exactly as the scalar loop
+// does, with the integration alone (no observers). Returns y(t0 + steps h).
+template <class Method, int W, class RoadFunction>
+BatchState<W> IntegrateBatchFixedStepT(const BatchQuarterCar<W>& system, const RoadFunction& road, double t0, double h,
+                                      std::int64_t steps, BatchState<W> y) {
+  BatchState<W> derivative;
+  Lanes<W> inputs[Method::kStages];
+  for (std::int64_t n = 0; n < steps; ++n) {
+    const double t = t0 + static_cast<double>(n) * h;
+    for (int i = 0; i < Method::kStages; ++i) {
+      if (i > 0 && Method::C[i] == Method::C[i - 1]) {
+        inputs[i] = inputs[i - 1];  // same stage time, same height
+      } else {
+        inputs[i].fill(road(t + Method::C[i] * h));
+      }
+    }
+    RungeKuttaStep<Method>(system, inputs, h, y, derivative);
+  }
+  return y;
+}
+
+// The engine's compiled entry point: IntegrateBatchFixedStepT with classic
+// RK4 and kBatchLanes lanes (lanes[l] in lane l; at most kBatchLanes), what
+// the benchmark drives. It lives in sim/batch.cc, the one translation unit
+// built with AVX-512 where the CPU has it (sim/CMakeLists.txt), so callers
+// get the wide kernel whatever their own flags. `road` is called once per
+// distinct stage time and shared by all lanes.
+BatchState<kBatchLanes> IntegrateBatchFixedStep(std::span<const QuarterCarParameters* const> lanes,
+                                                const std::function<double(double)>& road, double t0, double h,
+                                                std::int64_t steps, const BatchState<kBatchLanes>& y0);
+
+// One sweep member for the metrics runner.
+struct BatchRun {
+  const QuarterCarParameters* parameters = nullptr;  // static compressions filled in
+  double static_tire_force = 0.0;                    // N, the equilibrium's
+  const Road* road = nullptr;                        // members may share one
+  double h = 0.0;                                    // s, the step actually taken
+  std::int64_t steps = 0;                            // t_end = steps h (as Simulate)
+  double t_end = 0.0;                                // s
+  double divergence_limit = 10.0;                    // m
+};
+
+struct BatchResult {
+  bool ok = false;
+  std::string error;  // why not ok: divergence, or a domain excursion under kError
+  Metrics metrics;
+  std::vector<DomainExcursion> domains;
+  std::vector<std::string> warnings;  // from the run itself (not the setup's)
+};
+
+// Runs the members with the same metrics, divergence test and messages as
+// Simulate (without the step-doubling error estimate and the time series),
+// results[i] for runs[i]. Members are grouped by (h, steps) and by law
+// degrees, cut into batches of kBatchLanes, and the batches are spread over
+// `threads` threads (0: all hardware threads). `done(first, count)` is called
+// (from a worker thread, serialized) after each batch with the indices that
+// batch finished; results of those indices are final then.
+void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, int threads,
+                const std::function<void(std::span<const std::size_t>)>& done = {});
+
+// Runs task(i) for i in [0, count) on `threads` threads (0: all hardware
+// threads), each thread taking the next unclaimed index.
+void ParallelFor(std::size_t count, int threads, const std::function<void(std::size_t)>& task);
+
+// The number of threads `threads` means (0: std::thread::hardware_concurrency()).
+int ResolveThreads(int threads);
+
+}  // namespace qcar::sim

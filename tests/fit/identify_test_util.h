@@ -1,0 +1,82 @@
+#pragma once
+// Runs the identification loop on a synthetic record as the command line
+// would: the generator's SI record is written as CSV text in the units a
+// test chooses, read back by name with those units (fit/record_io.h), and
+// identified. Nothing about the effect inside is passed on.
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "fit/identify.h"
+#include "fit/record.h"
+#include "fit/record_io.h"
+#include "fit/synthetic.h"
+#include "model/table.h"
+#include "model/units.h"
+
+namespace qcar::testing_identify {
+
+struct CsvUnits {
+  std::string x = "m", y = "N", t = "s", displacement = "m";
+  bool units_in_header = true;  // else passed as overrides
+  bool with_time = true;
+  bool with_displacement = false;
+};
+
+inline std::string FormatNumber(double v) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.10g", v);
+  return buffer;
+}
+
+inline std::string ToCsv(const fit::SyntheticRecord& r, const CsvUnits& u) {
+  const double fx = model::ParseUnit(u.x).to_si, fy = model::ParseUnit(u.y).to_si;
+  const double ft = model::ParseUnit(u.t).to_si, fd = model::ParseUnit(u.displacement).to_si;
+  const auto head = [&](const std::string& name, const std::string& unit) {
+    return u.units_in_header ? name + " [" + unit + "]" : name;
+  };
+  std::string csv;
+  if (u.with_time) csv += head("time", u.t) + ",";
+  csv += head("input", u.x) + "," + head("force", u.y);
+  if (u.with_displacement) csv += "," + head("travel", u.displacement);
+  csv += "\n";
+  for (std::size_t i = 0; i < r.x.size(); ++i) {
+    if (u.with_time) csv += FormatNumber(r.t[i] / ft) + ",";
+    csv += FormatNumber(r.x[i] / fx) + "," + FormatNumber(r.y[i] / fy);
+    if (u.with_displacement) csv += "," + FormatNumber(r.displacement[i] / fd);
+    csv += "\n";
+  }
+  return csv;
+}
+
+inline fit::Record RecordFromCsv(const std::string& csv, model::ComponentKind kind, const CsvUnits& u) {
+  const model::Table table = model::ParseTable(csv, "synthetic.csv");
+  fit::RecordColumns columns;
+  columns.x = "input";
+  columns.y = "force";
+  if (u.with_time) columns.t = "time";
+  if (u.with_displacement) columns.aux = {"travel"};
+  if (!u.units_in_header) {
+    columns.x_unit = u.x;
+    columns.y_unit = u.y;
+    columns.t_unit = u.t;
+    if (u.with_displacement) columns.aux_units = {u.displacement};
+  }
+  columns.component = kind;
+  return fit::BuildRecord(fit::ReadRecordInput(table, columns), fit::RecordOptions{});
+}
+
+inline fit::IdentifySummary IdentifySynthetic(const fit::SyntheticSpec& spec, const CsvUnits& units,
+                                              fit::IdentifyOptions options = {}) {
+  const fit::Record record = RecordFromCsv(ToCsv(fit::GenerateRecord(spec), units), spec.component, units);
+  return fit::Identify(record, options);
+}
+
+inline std::vector<std::string> AddedTypes(const fit::IdentifySummary& s) {
+  std::vector<std::string> types;
+  for (const auto& e : s.effects_added) types.push_back(e.type);
+  return types;
+}
+
+}  // namespace qcar::testing_identify

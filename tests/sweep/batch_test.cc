@@ -1,0 +1,186 @@
+// The batched engine against the scalar path: same final states and same
+// metrics, bitwise, for members that exercise every branch the scalar code
+// has (linear extrapolation on both sides, lift-off, steps, every degree 0..10)
+// and for diverging members, whose errors must match Simulate's message.
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+#include <gtest/gtest.h>
+
+#include "model/error.h"
+#include "model/vehicle.h"
+#include "sim/batch.h"
+#include "sim/batch_benchmark.h"
+#include "sim/simulator.h"
+
+namespace qcar::sim {
+namespace {
+
+constexpr int W = kBatchLanes;
+
+QuarterCarSetup Light(model::Extrapolation extrapolation = model::Extrapolation::kPolynomial) {
+  const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
+  return BuildQuarterCar(light, ModelKind::kNonlinear, extrapolation);
+}
+
+// Values compared, and how many of them were not bitwise equal.
+int compared = 0, not_bitwise = 0;
+
+// The standard: bitwise, or within 1e-12 relative. Non-bitwise
+// agreements are counted and printed, and BitwiseSummary expects none with
+// this compiler.
+void ExpectSame(double a, double b, const std::string& what) {
+  ++compared;
+  if (std::memcmp(&a, &b, sizeof a) == 0) return;
+  ++not_bitwise;
+  std::printf("not bitwise: %s: %.17g vs %.17g\n", what.c_str(), a, b);
+  EXPECT_LE(std::abs(a - b), 1e-12 * std::max(std::abs(a), std::abs(b))) << what << ": " << a << " vs " << b;
+}
+
+TEST(BatchLaw, EveryDegreeMatchesForceLawBitwise) {
+  // A law of each degree 0..10 in lanes 0..10, random-ish coefficients, and
+  // inputs inside and on both sides of a domain with linear continuation.
+  std::vector<model::ForceLaw> laws;
+  for (int d = 0; d <= model::kMaxLawDegree; ++d) {
+    std::vector<double> c;
+    for (int k = 0; k <= d; ++k) c.push_back(std::sin(1.0 + 3.7 * k + d) * std::pow(3.0, -k));
+    model::ForceLaw law(c, -0.5, 0.75);
+    law.set_extrapolation(d % 2 == 0 ? model::Extrapolation::kLinear : model::Extrapolation::kPolynomial);
+    laws.push_back(law);
+  }
+  for (int d = 0; d <= model::kMaxLawDegree; ++d) {
+    // 8 lanes: not the engine's instantiation (this file has its own flags).
+    constexpr int L = 8;
+    BatchLaw<L> batch;
+    for (int l = 0; l < L; ++l) batch.Set(l, laws[static_cast<std::size_t>(d)]);
+    ASSERT_EQ(batch.degree, d);
+    for (double q : {-2.0, -0.5, -0.4999, 0.0, 0.3, 0.75, 0.7501, 3.0}) {
+      double in[L], out[L];
+      for (int l = 0; l < L; ++l) in[l] = q + 1e-3 * l;
+      batch(in, out);
+      for (int l = 0; l < L; ++l) {
+        ExpectSame(out[l], laws[static_cast<std::size_t>(d)](in[l]),
+                   "degree " + std::to_string(d) + " at q = " + std::to_string(in[l]));
+      }
+    }
+  }
+}
+
+TEST(BatchEngine, FinalStatesMatchIntegrateFixedStepBitwise) {
+  const bench::Workload w = bench::PaperWorkload(W + 3, 3000);  // a full batch and a partial one
+  for (std::size_t b = 0; b < 2; ++b) {
+    std::vector<const QuarterCarParameters*> lanes;
+    for (std::size_t i = b * W; i < std::min(w.members.size(), (b + 1) * W); ++i) lanes.push_back(&w.members[i]);
+    const BatchState<W> y = IntegrateBatchFixedStep(lanes, bench::SineRoad, 0.0, w.h, w.steps, {});
+    for (std::size_t l = 0; l < lanes.size(); ++l) {
+      const State scalar = IntegrateFixedStep<ClassicRk4>(QuarterCar(*lanes[l]), bench::SineRoad, 0.0, w.h, w.steps,
+                                                          State{0, 0, 0, 0});
+      const State lane = LaneState<W>(y, static_cast<int>(l));
+      ASSERT_NE(scalar[0], 0.0);  // the car moved
+      for (int s = 0; s < 4; ++s) ExpectSame(lane[s], scalar[s], "member " + std::to_string(l) + " component " + std::to_string(s));
+    }
+  }
+}
+
+// A sweep member and what Simulate says about it.
+struct Member {
+  QuarterCarSetup setup;
+  std::shared_ptr<Road> road;
+  SimulationOptions options;
+};
+
+BatchRun ToRun(const Member& m) {
+  BatchRun run;
+  run.parameters = &m.setup.parameters;
+  run.static_tire_force = m.setup.equilibrium.tire_force;
+  run.road = m.road.get();
+  const StepGrid grid = ChooseStepGrid(m.options.t_end, m.options.dt);
+  run.h = grid.h;
+  run.steps = grid.steps;
+  run.t_end = m.options.t_end;
+  run.divergence_limit = m.options.divergence_limit;
+  return run;
+}
+
+void ExpectSameMetrics(const Metrics& a, const Metrics& b, const std::string& who) {
+  for (const MetricDefinition& d : MetricDefinitions()) {
+    const auto va = d.value(a), vb = d.value(b);
+    ASSERT_EQ(va.has_value(), vb.has_value()) << who << " " << d.key;
+    if (va) ExpectSame(*va, *vb, who + " " + d.key);
+  }
+}
+
+TEST(BatchRunner, MetricsMatchSimulateBitwiseAndDivergenceIsRecorded) {
+  std::vector<Member> members;
+  auto add = [&](QuarterCarSetup setup, const std::string& road, double t_end, double dt) {
+    Member m{std::move(setup), std::make_shared<Road>(Road::Parse(road, t_end)), {}};
+    m.options.t_end = t_end;
+    m.options.dt = dt;
+    m.options.keep_series = false;
+    m.options.estimate_error = false;
+    members.push_back(std::move(m));
+  };
+  // Shared roads and distinct ones, in one group (same h, steps, degrees).
+  const std::shared_ptr<Road> shared = std::make_shared<Road>(Road::Parse("iso8608:class=D,speed=20,seed=3", 2.0));
+  for (int i = 0; i < 20; ++i) {
+    QuarterCarSetup s = Light(i % 3 == 0 ? model::Extrapolation::kLinear : model::Extrapolation::kPolynomial);
+    s.parameters.sprung_mass *= 1.0 + 0.02 * i;  // equilibrium kept: starts slightly off, moves at once
+    Member m{s, i % 2 == 0 ? shared : std::make_shared<Road>(Road::Parse("sine:amplitude=0.03,frequency=" +
+                                                                          std::to_string(1 + i) , 2.0)), {}};
+    m.options.t_end = 2.0;
+    m.options.dt = 1e-3;
+    m.options.keep_series = false;
+    m.options.estimate_error = false;
+    members.push_back(std::move(m));
+  }
+  // A violent bump: lift-off (the contact select), linear extrapolation far out.
+  add(Light(model::Extrapolation::kLinear), "bump:height=0.12,length=0.5,speed=15", 1.0, 5e-4);
+  add(Light(), "step:height=0.05,rise=0.05", 3.0, 1e-3);  // overshoot and settling time
+  // Diverges: h = 0.1 s is far beyond RK4's stability limit for the 11 Hz
+  // wheel hop (omega h = 7 against about 2.8).
+  add(Light(), "sine:amplitude=0.01,frequency=1", 5.0, 0.1);
+  // Stops at the first domain excursion under kError.
+  add(Light(model::Extrapolation::kError), "bump:height=0.12,length=0.5,speed=15", 1.0, 5e-4);
+
+  compared = not_bitwise = 0;
+  std::vector<BatchRun> runs;
+  for (const Member& m : members) runs.push_back(ToRun(m));
+  std::vector<BatchResult> results(runs.size());
+  std::vector<int> seen(runs.size(), 0);
+  RunBatches(runs, results, 2, [&](std::span<const std::size_t> done) {
+    for (std::size_t i : done) ++seen[i];
+  });
+
+  int failures = 0, lift_offs = 0;
+  for (std::size_t i = 0; i < members.size(); ++i) {
+    EXPECT_EQ(seen[i], 1) << "member " << i << " reported once";
+    const std::string who = "member " + std::to_string(i);
+    try {
+      const SimulationSummary s = Simulate(members[i].setup, *members[i].road, members[i].options);
+      ASSERT_TRUE(results[i].ok) << who << ": " << results[i].error;
+      ExpectSameMetrics(results[i].metrics, s.metrics, who);
+      ASSERT_EQ(results[i].domains.size(), s.domains.size());
+      for (std::size_t d = 0; d < s.domains.size(); ++d) {
+        ExpectSame(results[i].domains[d].time_outside, s.domains[d].time_outside, who + " domain time");
+        ExpectSame(results[i].domains[d].max_value, s.domains[d].max_value, who + " domain max");
+      }
+      if (s.metrics.lift_off_events > 0) ++lift_offs;
+    } catch (const model::InputError& e) {
+      ++failures;
+      std::printf("%s fails as expected: %s\n", who.c_str(), e.what());
+      EXPECT_FALSE(results[i].ok) << who;
+      EXPECT_EQ(results[i].error, e.what()) << who;
+    }
+  }
+  EXPECT_EQ(failures, 2) << "the diverging member and the kError member";
+  EXPECT_GE(lift_offs, 1) << "the bump should lift the wheel off";
+  // With GCC 12 -O3 -march=native every value above agrees bitwise.
+  EXPECT_GT(compared, 300);  // 22 finished members, every metric and domain
+  EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values (all within 1e-12 relative)";
+}
+
+}  // namespace
+}  // namespace qcar::sim

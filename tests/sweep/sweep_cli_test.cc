@@ -1,0 +1,323 @@
+// `qcar sweep` through the binary: spec validation (file and field named,
+// exit 2), grid/LHS/random sampling, divergence recorded as a row, shards and
+// merge, the tty-only progress bar, and resumption after a real SIGKILL.
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "tests/sim/test_util.h"
+
+namespace qcar::sim {
+namespace {
+
+using testing::ReadText;
+using testing::RunQcar;
+using testing::TempDir;
+using testing::WriteText;
+
+namespace fs = std::filesystem;
+
+// Double-quoted for the shell (built with append: GCC 12 warns falsely on
+// "x" + std::string + "x").
+std::string Q(const fs::path& p) {
+  std::string quoted(1, '"');
+  quoted.append(p.string());
+  quoted.push_back('"');
+  return quoted;
+}
+
+std::vector<std::string> DataRows(const std::string& csv) {
+  std::vector<std::string> rows;
+  std::stringstream in(csv);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    if (++n > 3) rows.push_back(line);  // identity, units note, column header
+  }
+  return rows;
+}
+
+std::vector<std::string> Cells(const std::string& row) {
+  std::vector<std::string> cells;
+  std::string cell;
+  bool quoted = false;
+  for (char c : row) {
+    if (c == '"') quoted = !quoted;
+    else if (c == ',' && !quoted) cells.push_back(cell), cell.clear();
+    else cell += c;
+  }
+  cells.push_back(cell);
+  return cells;
+}
+
+const char* kSmallSpec = R"({
+  "schema": "qcar.sweep", "version": 1, "vehicle": "light",
+  "road": "sine:amplitude=0.02,frequency=1.5", "t_end": 1.0, "dt": 0.001,
+  "axes": [{"parameter": "damper.rate_scale", "range": [0.5, 2], "count": 3},
+           {"parameter": "sprung_mass", "values": [250, 300]},
+           {"parameter": "road.frequency", "values": [1, 3, 9]}],
+  "metrics": ["sprung_acceleration_wk_rms", "dynamic_tire_load_rms_ratio"]
+})";
+
+TEST(SweepSpec, ValidationErrorsNameFileAndFieldAndExitTwo) {
+  const fs::path dir = TempDir("sweep-validate");
+  struct Case {
+    std::string axes, field, words;
+  };
+  const std::vector<Case> cases = {
+      {R"([{"parameter": "spring.stiffness", "values": [1]}])", "axes[0].parameter", "unknown parameter path"},
+      {R"([{"parameter": "sprung_mass", "values": []}])", "axes[0].values", "empty axis"},
+      {R"([{"parameter": "sprung_mass", "range": [400, 200], "count": 3}])", "axes[0].range", "bad range"},
+      {R"([{"parameter": "sprung_mass", "range": [200, 400]}])", "axes[0].count", "count"},
+      {R"([{"parameter": "road.class", "values": ["A"]}])", "axes[0].parameter", "has no key 'class'"},
+      {R"([])", "axes", "non-empty"},
+  };
+  for (const Case& c : cases) {
+    const fs::path spec = dir / "bad.json";
+    WriteText(spec, R"({"schema": "qcar.sweep", "version": 1, "vehicle": "light",
+      "road": "sine:amplitude=0.02,frequency=1.5", "t_end": 1.0, "axes": )" + c.axes + "}");
+    const auto r = RunQcar("sweep " + Q(spec) + " --out " + Q(dir / "out.csv"));
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("bad.json"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("'" + c.field + "'"), std::string::npos) << c.field << ": " << r.output;
+    EXPECT_NE(r.output.find(c.words), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir / "out.csv"));
+  }
+  // An unknown metric and an unknown top-level field.
+  WriteText(dir / "bad.json", R"({"schema": "qcar.sweep", "version": 1, "vehicle": "light", "road": "sine:amplitude=0.02,frequency=1.5",
+    "t_end": 1.0, "axes": [{"parameter": "sprung_mass", "values": [300]}], "metrics": ["comfort"]})");
+  auto r = RunQcar("sweep " + Q(dir / "bad.json") + " --out " + Q(dir / "out.csv"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("'metrics[0]'"), std::string::npos) << r.output;
+  WriteText(dir / "bad.json", R"({"schema": "qcar.sweep", "version": 1, "vehicle": "light", "road": "sine:amplitude=0.02,frequency=1.5",
+    "t_end": 1.0, "tend": 2, "axes": [{"parameter": "sprung_mass", "values": [300]}]})");
+  r = RunQcar("sweep " + Q(dir / "bad.json") + " --out " + Q(dir / "out.csv"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("'tend'"), std::string::npos) << r.output;
+}
+
+TEST(Sweep, GridRowsUnitsAndDeterminism) {
+  const fs::path dir = TempDir("sweep-grid");
+  WriteText(dir / "s.json", kSmallSpec);
+  const auto r = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "a.csv") + " --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output.find('\r'), std::string::npos) << "no progress bar when stderr is not a tty";
+  const std::string csv = ReadText(dir / "a.csv");
+  EXPECT_NE(csv.find("run,damper.rate_scale [1],sprung_mass [kg],road.frequency [Hz],sprung_acceleration_wk_rms "
+                     "[m/s^2],dynamic_tire_load_rms_ratio [1],status,error\n"),
+            std::string::npos)
+      << csv;
+  const auto rows = DataRows(csv);
+  ASSERT_EQ(rows.size(), 18u);
+  // First axis slowest, last fastest.
+  EXPECT_EQ(Cells(rows[0])[1], "0.5");
+  EXPECT_EQ(Cells(rows[5])[1], "0.5");
+  EXPECT_EQ(Cells(rows[6])[1], "1.25");
+  EXPECT_EQ(Cells(rows[1])[3], "3");
+  EXPECT_EQ(Cells(rows[3])[2], "300");
+  std::set<std::string> comfort;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto cells = Cells(rows[i]);
+    EXPECT_EQ(cells[0], std::to_string(i));
+    EXPECT_EQ(cells[6], "ok");
+    comfort.insert(cells[4]);
+  }
+  EXPECT_EQ(comfort.size(), rows.size()) << "every run differs";
+  // More damping, less body acceleration at the 9 Hz input... and the same bytes on 1 thread.
+  const auto again = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "b.csv") + " --threads 1");
+  ASSERT_EQ(again.exit_code, 0);
+  EXPECT_EQ(ReadText(dir / "b.csv"), csv);
+}
+
+TEST(Sweep, LatinHypercubeStratifiesAndRandomIsSeeded) {
+  const fs::path dir = TempDir("sweep-lhs");
+  auto spec = [](const std::string& method, int seed) {
+    return R"({"schema": "qcar.sweep", "version": 1, "vehicle": "light", "road": "sine:amplitude=0.02,frequency=1.5",
+      "t_end": 0.2, "dt": 0.001, "sampling": {"method": ")" + method + R"(", "samples": 10, "seed": )" +
+           std::to_string(seed) + R"(},
+      "axes": [{"parameter": "sprung_mass", "range": [200, 400]}, {"parameter": "road.speed_unused_check", "range": [0, 1]}]})";
+  };
+  // (An unknown road key is rejected even under lhs.)
+  WriteText(dir / "s.json", spec("lhs", 1));
+  EXPECT_EQ(RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "x.csv")).exit_code, 2);
+
+  auto good = [](const std::string& method, int seed) {
+    return R"({"schema": "qcar.sweep", "version": 1, "vehicle": "light", "road": "sine:amplitude=0.02,frequency=1.5",
+      "t_end": 0.2, "dt": 0.001, "sampling": {"method": ")" + method + R"(", "samples": 10, "seed": )" +
+           std::to_string(seed) + R"(},
+      "axes": [{"parameter": "sprung_mass", "range": [200, 400]}, {"parameter": "damper.force_scale", "range": [0.5, 2], "spacing": "log"}]})";
+  };
+  WriteText(dir / "s.json", good("lhs", 7));
+  ASSERT_EQ(RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "l.csv")).exit_code, 0);
+  std::set<int> mass_strata, damper_strata;
+  for (const std::string& row : DataRows(ReadText(dir / "l.csv"))) {
+    const auto cells = Cells(row);
+    const double m = std::stod(cells[1]), d = std::stod(cells[2]);
+    mass_strata.insert(static_cast<int>((m - 200) / 20));
+    damper_strata.insert(static_cast<int>(10 * std::log(d / 0.5) / std::log(4.0)));
+  }
+  EXPECT_EQ(mass_strata.size(), 10u) << "one sample in each tenth of the range";
+  EXPECT_EQ(damper_strata.size(), 10u) << "one sample in each tenth of the log range";
+
+  WriteText(dir / "s.json", good("random", 3));
+  ASSERT_EQ(RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "r1.csv")).exit_code, 0);
+  ASSERT_EQ(RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "r2.csv")).exit_code, 0);
+  EXPECT_EQ(ReadText(dir / "r1.csv"), ReadText(dir / "r2.csv"));
+  WriteText(dir / "s.json", good("random", 4));
+  ASSERT_EQ(RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "r3.csv")).exit_code, 0);
+  EXPECT_NE(DataRows(ReadText(dir / "r1.csv")), DataRows(ReadText(dir / "r3.csv")));
+}
+
+TEST(Sweep, DivergingRunIsRecordedAndTheSweepGoesOn) {
+  const fs::path dir = TempDir("sweep-diverge");
+  WriteText(dir / "s.json", R"({"schema": "qcar.sweep", "version": 1, "vehicle": "light",
+    "road": "sine:amplitude=0.01,frequency=1", "t_end": 3,
+    "axes": [{"parameter": "dt", "values": [0.001, 0.1, 0.002]}]})");
+  const auto r = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "d.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto rows = DataRows(ReadText(dir / "d.csv"));
+  ASSERT_EQ(rows.size(), 3u);
+  const auto bad = Cells(rows[1]);
+  EXPECT_EQ(bad[bad.size() - 2], "diverged");
+  EXPECT_NE(bad.back().find("the simulation diverged at t ="), std::string::npos) << rows[1];
+  EXPECT_EQ(bad[2], "") << "no metrics for a diverged run";
+  EXPECT_EQ(Cells(rows[0])[Cells(rows[0]).size() - 2], "ok");
+  EXPECT_EQ(Cells(rows[2])[Cells(rows[2]).size() - 2], "ok");
+}
+
+TEST(Sweep, ShardsMergeToTheFullRunAndMergeChecks) {
+  const fs::path dir = TempDir("sweep-shards");
+  WriteText(dir / "s.json", kSmallSpec);
+  ASSERT_EQ(RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "all.csv")).exit_code, 0);
+  std::set<std::string> seen;
+  std::size_t total = 0;
+  for (int i = 0; i < 4; ++i) {
+    const fs::path out = dir / ("s" + std::to_string(i) + ".csv");
+    const auto r = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(out) + " --shard " + std::to_string(i) + "/4");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    for (const std::string& row : DataRows(ReadText(out))) {
+      EXPECT_EQ(std::stoi(Cells(row)[0]) % 4, i) << "round-robin shards";
+      seen.insert(row);
+      ++total;
+    }
+  }
+  EXPECT_EQ(total, 18u);
+  EXPECT_EQ(seen.size(), 18u);
+  const auto m = RunQcar("sweep merge " + Q(dir / "s2.csv") + " " + Q(dir / "s0.csv") + " " + Q(dir / "s3.csv") + " " +
+                         Q(dir / "s1.csv") + " --out " + Q(dir / "merged.csv"));
+  ASSERT_EQ(m.exit_code, 0) << m.output;
+  EXPECT_EQ(ReadText(dir / "merged.csv"), ReadText(dir / "all.csv"));
+
+  // A missing shard.
+  auto r = RunQcar("sweep merge " + Q(dir / "s0.csv") + " " + Q(dir / "s1.csv") + " " + Q(dir / "s3.csv") + " --out " +
+                   Q(dir / "bad.csv"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("incomplete: 4 of 18 runs missing"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("shards not given: 2/4"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "bad.csv"));
+  // A duplicated row inside a shard file.
+  std::string dup = ReadText(dir / "s1.csv");
+  dup += DataRows(dup)[0] + "\n";
+  WriteText(dir / "s1dup.csv", dup);
+  r = RunQcar("sweep merge " + Q(dir / "s0.csv") + " " + Q(dir / "s1dup.csv") + " " + Q(dir / "s2.csv") + " " +
+              Q(dir / "s3.csv") + " --out " + Q(dir / "bad.csv"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("duplicate: run 1"), std::string::npos) << r.output;
+  // The same shard twice.
+  r = RunQcar("sweep merge " + Q(dir / "s0.csv") + " " + Q(dir / "s0.csv") + " --out " + Q(dir / "bad.csv"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("given twice"), std::string::npos) << r.output;
+}
+
+// Starts qcar with `args`, stdout/stderr to /dev/null; returns the pid.
+pid_t Spawn(const std::vector<std::string>& args) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    std::string binary = QCAR_BINARY;
+    argv.push_back(binary.data());
+    std::vector<std::string> copy = args;
+    for (std::string& a : copy) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    std::freopen("/dev/null", "w", stdout);
+    std::freopen("/dev/null", "w", stderr);
+    execv(QCAR_BINARY, argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+TEST(Sweep, ResumeAfterSigkillEqualsAnUninterruptedRun) {
+  const fs::path dir = TempDir("sweep-kill");
+  // 192 runs of 20 s at 0.25 ms: about 2 s on one thread with metrics.
+  WriteText(dir / "s.json", R"({"schema": "qcar.sweep", "version": 1, "vehicle": "light",
+    "road": "sine:amplitude=0.02,frequency=1.5", "t_end": 20, "dt": 0.00025,
+    "axes": [{"parameter": "damper.rate_scale", "range": [0.5, 2], "count": 12},
+             {"parameter": "road.frequency", "range": [0.5, 12], "count": 16}],
+    "metrics": ["sprung_acceleration_wk_rms", "dynamic_tire_load_rms_ratio", "suspension_travel_peak_to_peak"]})");
+  const auto full = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "full.csv") + " --threads 1");
+  ASSERT_EQ(full.exit_code, 0) << full.output;
+  const std::string expected = ReadText(dir / "full.csv");
+  ASSERT_EQ(DataRows(expected).size(), 192u);
+
+  const fs::path out = dir / "killed.csv";
+  const fs::path partial = dir / "killed.csv.partial";
+  const pid_t pid = Spawn({"sweep", (dir / "s.json").string(), "--out", out.string(), "--threads", "1"});
+  ASSERT_GT(pid, 0);
+  // Wait for a checkpoint with some rows, then kill -9 mid-sweep.
+  std::size_t rows_at_kill = 0;
+  for (int i = 0; i < 2000; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    if (fs::exists(partial)) {
+      rows_at_kill = DataRows(ReadText(partial)).size();
+      if (rows_at_kill >= 16) break;
+    }
+  }
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the sweep finished before it could be killed";
+  ASSERT_TRUE(fs::exists(partial));
+  ASSERT_FALSE(fs::exists(out)) << "no final file from a killed sweep";
+  const std::size_t checkpointed = DataRows(ReadText(partial)).size();
+  EXPECT_GE(checkpointed, 16u);
+  EXPECT_LT(checkpointed, 192u) << "killed midway";
+  // A torn last row, as a kill during a write would leave.
+  {
+    std::ofstream torn(partial, std::ios::app);
+    torn << "191,2,12,0.12";
+  }
+  // Without --resume the checkpoint is protected.
+  const auto refused = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(out));
+  EXPECT_EQ(refused.exit_code, 2);
+  EXPECT_NE(refused.output.find("--resume"), std::string::npos) << refused.output;
+
+  const auto resumed = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(out) + " --resume --threads 2");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find(std::to_string(checkpointed) + " of 192 runs already done"), std::string::npos)
+      << resumed.output;
+  EXPECT_EQ(ReadText(out), expected) << "no loss, no duplicates, same bytes";
+  EXPECT_FALSE(fs::exists(partial));
+
+  // A checkpoint from another spec is not resumed.
+  WriteText(partial, "# qcar sweep: spec=s.json sha256=00 runs=1 shard=0/1\n");
+  const auto other = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(out) + " --resume");
+  EXPECT_EQ(other.exit_code, 2);
+  EXPECT_NE(other.output.find("another spec"), std::string::npos) << other.output;
+}
+
+}  // namespace
+}  // namespace qcar::sim

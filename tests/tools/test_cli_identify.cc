@@ -1,0 +1,185 @@
+// End-to-end tests of `qcar identify`: a run on a generated damper record
+// with undeclared friction writes the report fields the issue fixes and a
+// version-2 model that reads back; every error path gives the documented
+// exit code and names the file, line and column or option.
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "fit/synthetic.h"
+#include "model/component_model.h"
+
+namespace qcar {
+namespace {
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;
+};
+
+RunResult RunQcar(const std::string& arguments) {
+  const std::string command = std::string(QCAR_BINARY) + " " + arguments + " 2>&1";
+  RunResult result;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return result;
+  char buffer[4096];
+  while (std::fgets(buffer, sizeof buffer, pipe)) result.output += buffer;
+  const int status = pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+class IdentifyCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("qcar-identify-cli-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::string Write(const std::string& name, const std::string& content) {
+    const std::string path = (dir_ / name).string();
+    std::ofstream(path) << content;
+    return path;
+  }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+
+  // A damper dyno record in mm/s and N with 60 N of undeclared friction.
+  std::string DamperCsv() {
+    fit::SyntheticSpec spec;
+    spec.component = model::ComponentKind::kDamper;
+    spec.polynomial = {0, 1800, 0, 500};
+    spec.frequencies = {0.6, 1.5};
+    spec.amplitudes = {0.04, 0.03};
+    spec.effects = {{"coulomb_friction", {60, 0.02}}};
+    spec.noise_sigma = 6;
+    spec.seed = 31;
+    const fit::SyntheticRecord r = fit::GenerateRecord(spec);
+    std::string csv = "time [s],velocity [mm/s],force [N],travel [mm]\n";
+    char line[160];
+    for (std::size_t i = 0; i < r.x.size(); ++i) {
+      std::snprintf(line, sizeof line, "%.6f,%.6f,%.6f,%.6f\n", r.t[i], 1000 * r.x[i], r.y[i],
+                    1000 * r.displacement[i]);
+      csv += line;
+    }
+    return csv;
+  }
+
+  std::filesystem::path dir_;
+};
+
+TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
+  const std::string data = Write("damper.csv", DamperCsv());
+  const RunResult run = RunQcar("identify " + data +
+                                " --x velocity --y force --t time --aux travel --component damper --report " +
+                                Path("r.json") + " --model-out " + Path("m.json") + " --residual-out " +
+                                Path("res.csv"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("coulomb_friction"), std::string::npos);
+  EXPECT_NE(run.output.find("Ljung-Box"), std::string::npos);
+
+  std::ifstream in(Path("r.json"));
+  const nlohmann::json report = nlohmann::json::parse(in);
+  for (const char* part : {"baseline", "final"}) {
+    for (const char* field : {"rmse", "r2", "error_pct", "bic", "holdout_rmse"}) {
+      EXPECT_TRUE(report[part][field].is_number()) << part << "." << field;
+    }
+  }
+  ASSERT_EQ(report["effects_added"].size(), 1u) << report["effects_added"].dump();
+  const auto& effect = report["effects_added"][0];
+  EXPECT_EQ(effect["type"], "coulomb_friction");
+  EXPECT_NEAR(effect["parameters"]["force"].get<double>(), 60, 3);
+  EXPECT_TRUE(effect["intervals"]["force"].is_array());
+  EXPECT_LT(effect["holdout_rmse_after"].get<double>(), report["baseline"]["holdout_rmse"].get<double>());
+  EXPECT_TRUE(report["residual"]["white"].is_boolean());
+  EXPECT_EQ(report["input"]["segments"], 2);
+  EXPECT_EQ(report["input"]["differentiator"]["method"], "Savitzky-Golay");
+  // Errors are in the output column's unit (N here): near the 6 N noise.
+  EXPECT_LT(report["final"]["rmse"].get<double>(), 1.3 * 6);
+
+  const model::ComponentModel m = model::ReadComponentModel(Path("m.json"));
+  ASSERT_EQ(m.effects.size(), 1u);
+  EXPECT_EQ(m.effects[0].type, "coulomb_friction");
+  EXPECT_EQ(m.input.unit, "mm/s");
+  // The polynomial part is the true one (1.8 N/(mm/s) linear term).
+  EXPECT_NEAR(m.coefficients[1], 1.8, 0.05);
+  EXPECT_TRUE(std::filesystem::exists(Path("res.csv")));
+
+  // qcar sim does not run effects yet: it must refuse the file, not drop them.
+  const RunResult sim = RunQcar("sim --vehicle light --damper " + Path("m.json") +
+                                " --road sine:amplitude=0.01,frequency=1 --t-end 0.1");
+  EXPECT_EQ(sim.exit_code, 2) << sim.output;
+  EXPECT_NE(sim.output.find("coulomb_friction"), std::string::npos) << sim.output;
+  EXPECT_NE(sim.output.find("'effects'"), std::string::npos) << sim.output;
+}
+
+TEST_F(IdentifyCli, UsageErrorsExitWith1) {
+  const std::string data = Write("damper.csv", DamperCsv());
+  const std::string base = "identify " + data + " --x velocity --y force ";
+  EXPECT_EQ(RunQcar(base).exit_code, 1);  // --report missing
+  EXPECT_EQ(RunQcar(base + "--component wheel --report " + Path("r.json")).exit_code, 1);
+  RunResult run = RunQcar(base + "--x-is-position --report " + Path("r.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("--x-is-position"), std::string::npos) << run.output;
+  run = RunQcar(base + "--t time --effects coulomb,lag --report " + Path("r.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("unknown effect type 'coulomb'"), std::string::npos) << run.output;
+  EXPECT_EQ(RunQcar(base + "--sg-window 10 --t time --report " + Path("r.json")).exit_code, 1);
+  EXPECT_FALSE(std::filesystem::exists(Path("r.json")));
+}
+
+TEST_F(IdentifyCli, BadInputExitsWith2NamingFileLineAndColumn) {
+  std::string csv = DamperCsv();
+  // Line 5 of the file (header is line 1): a NaN force.
+  std::size_t pos = 0;
+  for (int line = 1; line < 5; ++line) pos = csv.find('\n', pos) + 1;
+  const std::size_t end = csv.find('\n', pos);
+  csv.replace(pos, end - pos, "0.015000,1.0,nan,0.1");
+  const std::string bad = Write("bad.csv", csv);
+  RunResult run = RunQcar("identify " + bad + " --x velocity --y force --t time --report " + Path("r.json"));
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("bad.csv:5:"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("'force'"), std::string::npos) << run.output;
+
+  const std::string good = Write("damper.csv", DamperCsv());
+  run = RunQcar("identify " + good + " --x speed --y force --report " + Path("r.json"));
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("speed"), std::string::npos) << run.output;
+
+  run = RunQcar("identify " + Path("missing.csv") + " --x velocity --y force --report " + Path("r.json"));
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("missing.csv"), std::string::npos) << run.output;
+
+  // A damper's input must be a velocity; a length unit is bad input.
+  run = RunQcar("identify " + good + " --x velocity --x-unit mm --y force --component damper --report " +
+                Path("r.json"));
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("velocity"), std::string::npos) << run.output;
+
+  // The displacement column must be a length.
+  run = RunQcar("identify " + good + " --x velocity --y force --t time --aux travel --aux-unit N --report " +
+                Path("r.json"));
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("travel"), std::string::npos) << run.output;
+
+  // Time that never increases.
+  const std::string frozen = Write("frozen.csv", "t,x,y\n0,1,2\n0,2,3\n0,3,5\n0,4,4\n0,5,6\n0,6,7\n0,7,9\n0,8,8\n0,9,10\n");
+  run = RunQcar("identify " + frozen + " --x x --y y --t t --report " + Path("r.json"));
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("frozen.csv"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("'t'"), std::string::npos) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(Path("r.json")));
+}
+
+}  // namespace
+}  // namespace qcar
