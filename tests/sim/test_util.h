@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "model/vehicle.h"
+#include "tests/qcar_cli.h"
 
 namespace qcar::sim::testing {
 
@@ -36,24 +37,9 @@ inline model::Vehicle LinearVehicle(double ms, double mus, double k, double c, d
   return model::ResolveVehicle(model::VehicleDefinitionFromJson(json, "test", ""));
 }
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-// Runs the qcar binary with `arguments` (already shell-quoted where needed).
-inline CommandResult RunQcar(const std::string& arguments) {
-  const std::string command = std::string("\"") + QCAR_BINARY + "\" " + arguments + " 2>&1";
-  CommandResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer;
-  std::size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.output.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
+// The shared CLI runner (tests/qcar_cli.h).
+using qcar::testing::CommandResult;
+using qcar::testing::RunQcar;
 
 // A fresh directory under the system temp dir for one test's files.
 inline std::filesystem::path TempDir(const std::string& name) {

@@ -16,26 +16,13 @@
 
 #include "fit/polyfit.h"
 #include "model/component_model.h"
+#include "tests/qcar_cli.h"
 
 namespace qcar {
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr together
-};
-
-RunResult RunQcar(const std::string& arguments) {
-  const std::string command = std::string(QCAR_BINARY) + " " + arguments + " 2>&1";
-  RunResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return result;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) result.output += buffer;
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
+using qcar::testing::RunQcar;
+using RunResult = qcar::testing::CommandResult;
 
 RunResult RunFit(const std::string& arguments) { return RunQcar("fit " + arguments); }
 

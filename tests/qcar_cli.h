@@ -1,0 +1,32 @@
+#pragma once
+// Running the qcar binary from a test: one helper for every CLI test suite.
+// QCAR_BINARY is defined for each test target by tests/CMakeLists.txt.
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <string>
+
+namespace qcar::testing {
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+// Runs `qcar ARGUMENTS` (already shell-quoted where needed) and waits.
+inline CommandResult RunQcar(const std::string& arguments) {
+  const std::string command = std::string("\"") + QCAR_BINARY + "\" " + arguments + " 2>&1";
+  CommandResult result;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return result;
+  std::array<char, 4096> buffer;
+  std::size_t n;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.output.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+}  // namespace qcar::testing
