@@ -68,4 +68,14 @@ std::vector<double> SavitzkyGolay(const std::vector<double>& values, double dt, 
   return out;
 }
 
+std::vector<double> CentralDifference(const std::vector<double>& values, double dt) {
+  const std::size_t n = values.size();
+  std::vector<double> d(n, 0.0);
+  if (n < 2) return d;
+  for (std::size_t i = 1; i + 1 < n; ++i) d[i] = (values[i + 1] - values[i - 1]) / (2 * dt);
+  d[0] = (values[1] - values[0]) / dt;
+  d[n - 1] = (values[n - 1] - values[n - 2]) / dt;
+  return d;
+}
+
 }  // namespace qcar::fit

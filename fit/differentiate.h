@@ -38,4 +38,12 @@ struct SavitzkyGolayOptions {
 std::vector<double> SavitzkyGolay(const std::vector<double>& values, double dt, int derivative,
                                   const SavitzkyGolayOptions& options);
 
+// Central differences, as the IDIM reference scripts differentiate: interior
+// (v[i+1] - v[i-1]) / (2 dt), one-sided first differences at the two ends
+// (numpy.gradient's rule). Exact for polynomials of degree <= 2 in the
+// interior; a second derivative is taken by applying it twice, which is the
+// stencil (v[i+2] - 2 v[i] + v[i-2]) / (4 dt^2) in the interior. Fewer than
+// 2 samples give zeros.
+std::vector<double> CentralDifference(const std::vector<double>& values, double dt);
+
 }  // namespace qcar::fit

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace qcar::fit {
 
@@ -14,6 +15,22 @@ bool RecordOptions::IsValid(std::string* error) const {
   }
   if (holdout_blocks < 2) {
     if (error) *error = "holdout blocks must be >= 2";
+    return false;
+  }
+  if (!(lowpass_hz >= 0) || !std::isfinite(lowpass_hz)) {
+    if (error) *error = "low-pass cutoff must be >= 0 Hz";
+    return false;
+  }
+  if (lowpass_order < 1 || lowpass_order > 12) {
+    if (error) *error = "low-pass order must be 1..12";
+    return false;
+  }
+  if (trim_edges < 0) {
+    if (error) *error = "trimmed edge samples must be >= 0";
+    return false;
+  }
+  if (decimate < 1) {
+    if (error) *error = "decimation factor must be >= 1";
     return false;
   }
   return true;
@@ -65,7 +82,7 @@ std::vector<double> Slice(const std::vector<double>& v, int begin, int end) {
 
 Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
   if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
-  const int n = static_cast<int>(in.x.size());
+  int n = static_cast<int>(in.x.size());
   if (in.y.size() != in.x.size() || (!in.t.empty() && in.t.size() != in.x.size()) ||
       (!in.displacement.empty() && in.displacement.size() != in.x.size())) {
     throw std::invalid_argument("BuildRecord: columns of different lengths");
@@ -75,6 +92,9 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
     throw std::invalid_argument("BuildRecord: a position input needs time");
   }
   const bool has_time = !in.t.empty();
+  if ((options.lowpass_hz > 0 || options.decimate > 1 || options.trim_edges > 0) && !has_time) {
+    throw std::invalid_argument("BuildRecord: low-pass filtering, decimation and edge trimming need time");
+  }
 
   Record record;
   record.y = in.y;
@@ -109,11 +129,28 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
       for (int i = begin + 1; i < end; ++i) steps.push_back(in.t[i] - in.t[i - 1]);
       dt = steps.empty() ? dt_median : Median(steps);
     }
-    const std::vector<double> raw = Slice(in.x, begin, end);
+    std::vector<double> raw = Slice(in.x, begin, end);
+    if (options.lowpass_hz > 0) {
+      const double cutoff = options.lowpass_hz * dt;
+      if (!(cutoff < 0.5)) {
+        throw std::invalid_argument("low-pass cutoff " + std::to_string(options.lowpass_hz) +
+                                    " Hz is not below half the sampling frequency (" +
+                                    std::to_string(0.5 / dt) + " Hz)");
+      }
+      const LowPassFilter filter = ButterworthLowPass(options.lowpass_order, cutoff);
+      raw = FiltFilt(filter, raw);
+      const std::vector<double> filtered_y = FiltFilt(filter, Slice(in.y, begin, end));
+      for (int i = begin; i < end; ++i) record.y[i] = filtered_y[i - begin];
+    }
     std::vector<double> value = raw, derivative(raw.size(), 0.0);
-    if (in.x_is_position) {
+    if (in.x_is_position && options.central_differences) {
+      value = CentralDifference(raw, dt);
+      derivative = CentralDifference(value, dt);
+    } else if (in.x_is_position) {
       value = SavitzkyGolay(raw, dt, 1, options.differentiator);
       derivative = SavitzkyGolay(raw, dt, 2, options.differentiator);
+    } else if (has_time && options.central_differences) {
+      derivative = CentralDifference(raw, dt);
     } else if (has_time) {
       derivative = SavitzkyGolay(raw, dt, 1, options.differentiator);
     }
@@ -123,14 +160,8 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
     }
     if (options.smooth_output && has_time) {
       const std::vector<double> smoothed =
-          SavitzkyGolay(Slice(in.y, begin, end), dt, 0, options.differentiator);
+          SavitzkyGolay(Slice(record.y, begin, end), dt, 0, options.differentiator);
       for (int i = begin; i < end; ++i) record.y[i] = smoothed[i - begin];
-    }
-    for (int i = begin; i < end; ++i) {
-      auto& s = record.samples[i];
-      s.segment_start = i == begin;
-      s.t = has_time ? in.t[i] : 0;
-      s.dt = (has_time && i > begin) ? in.t[i] - in.t[i - 1] : 0;
     }
     // Displacement.
     if (!in.displacement.empty()) {
@@ -145,6 +176,50 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
       for (int i = begin; i < end; ++i) sum += position[i];
       const double mean = sum / (end - begin);
       for (int i = begin; i < end; ++i) position[i] -= mean;
+    }
+  }
+
+  std::vector<double> t = in.t;
+  if (options.decimate > 1 || options.trim_edges > 0) {
+    const int k = options.decimate, trim = options.trim_edges;
+    std::vector<double> t2, x2, rate2, position2, y2;
+    std::vector<int> starts;
+    for (std::size_t seg = 0; seg + 1 < bounds.size(); ++seg) {
+      const int begin = bounds[seg] + trim, end = bounds[seg + 1] - trim;
+      if (end - begin < 2) {
+        throw std::invalid_argument("trimming " + std::to_string(trim) + " samples at each end leaves segment " +
+                                    std::to_string(seg + 1) + " with fewer than 2 samples");
+      }
+      starts.push_back(static_cast<int>(y2.size()));
+      const auto append = [&](std::vector<double>& out, const std::vector<double>& v) {
+        const std::vector<double> d = Decimate(Slice(v, begin, end), k);
+        out.insert(out.end(), d.begin(), d.end());
+      };
+      append(x2, x);
+      append(rate2, rate);
+      append(position2, position);
+      append(y2, record.y);
+      for (int i = begin; i < end; i += k) t2.push_back(in.t[i]);
+    }
+    t = std::move(t2);
+    x = std::move(x2);
+    rate = std::move(rate2);
+    position = std::move(position2);
+    record.y = std::move(y2);
+    record.segment_starts = starts;
+    n = static_cast<int>(record.y.size());
+    bounds = starts;
+    bounds.push_back(n);
+    record.samples.assign(static_cast<std::size_t>(n), {});
+    dt_median *= k;
+  }
+  for (std::size_t seg = 0; seg + 1 < bounds.size(); ++seg) {
+    const int begin = bounds[seg], end = bounds[seg + 1];
+    for (int i = begin; i < end; ++i) {
+      auto& s = record.samples[i];
+      s.segment_start = i == begin;
+      s.t = has_time ? t[i] : 0;
+      s.dt = (has_time && i > begin) ? t[i] - t[i - 1] : 0;
     }
   }
 
@@ -180,8 +255,8 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
     tr.displacement_scale = std::max(tr.displacement_scale, 0.5 * (*hi - *lo));
   }
   if (has_time) {
-    tr.t_min = *std::min_element(in.t.begin(), in.t.end());
-    tr.t_max = *std::max_element(in.t.begin(), in.t.end());
+    tr.t_min = *std::min_element(t.begin(), t.end());
+    tr.t_max = *std::max_element(t.begin(), t.end());
     tr.dt_median = dt_median;
   }
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "fit/differentiate.h"
+#include "fit/lowpass.h"
 #include "model/component_model.h"
 #include "model/effects/effect.h"
 #include "model/units.h"
@@ -39,6 +40,25 @@ struct RecordOptions {
   // practice: the force and the derived accelerations then see the same
   // filter, so its lag and attenuation do not show up as a model error).
   bool smooth_output = false;
+  // Zero-phase Butterworth low-pass (fit/lowpass.h), per segment, applied to
+  // the raw x column before it is differentiated and, in parallel, to the
+  // output: lowpass_hz the cutoff (0: none), lowpass_order the order.
+  double lowpass_hz = 0;
+  int lowpass_order = 4;
+  // Decimation by this factor (1: none), per segment, after the rates are
+  // taken: the anti-alias filter of fit/lowpass.h (Butterworth order 8 at
+  // 0.8 x the new Nyquist frequency, zero phase) is applied identically to
+  // the output, the model input, its rate and the displacement, then every
+  // factor-th sample is kept (the first of each segment included). Errors are
+  // then computed on the decimated samples.
+  int decimate = 1;
+  // Rates by central differences (fit/differentiate.h: CentralDifference,
+  // twice for a second derivative) instead of Savitzky-Golay.
+  bool central_differences = false;
+  // Samples dropped at both ends of every segment after filtering and
+  // differentiation, before decimation (where filters and derivatives have
+  // their edge effects). Each segment must keep at least 2 samples.
+  int trim_edges = 0;
 
   bool IsValid(std::string* error) const;
 };
@@ -65,7 +85,10 @@ struct Record {
 // with each segment's mean removed. Held out: in each segment s, block
 // (s + 2) mod holdout_blocks of its holdout_blocks contiguous blocks, so that
 // every segment is both trained on and validated on, never by random points.
-// Throws std::invalid_argument for inconsistent sizes (callers check data).
+// With lowpass_hz or decimate (both need time) the signals are filtered as
+// RecordOptions says; segments and held-out blocks are those of the
+// decimated samples. Throws std::invalid_argument for inconsistent sizes, or
+// a cutoff not below half the sampling frequency (callers check data).
 Record BuildRecord(const RecordInput& input, const RecordOptions& options);
 
 }  // namespace qcar::fit

@@ -205,6 +205,7 @@ struct RigLaw {
   Sense sense = Sense::kCompression;
   std::string input_unit;
   double input_to_si = 1.0;
+  std::vector<EffectTerm> effects;
 };
 
 RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std::string& field) {
@@ -228,16 +229,9 @@ RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std
     } else {
       component = ReadComponentModel(reference.file);
     }
-    // A version-2 model (qcar identify) adds effects to its polynomial; the
-    // simulator runs polynomials only so far, and dropping the effects
-    // silently would simulate another law than the file states.
-    if (!component.effects.empty()) {
-      throw InputError(reference.file, 0, "effects",
-                       "this model adds " + std::to_string(component.effects.size()) + " effect(s) (first: " +
-                           component.effects.front().type +
-                           ") to its polynomial, which qcar sim cannot simulate yet; use a polynomial "
-                           "model (qcar fit --json)");
-    }
+    // A version-2 model (qcar identify) adds effects to its polynomial; they
+    // travel with the law and the simulator runs them (model/law_effects.h).
+    rig.effects = component.effects;
     const Dimension expected = role == "damper" ? Dimension::kVelocity : Dimension::kLength;
     const Unit input = ParseUnit(component.input.unit, reference.file + ": input.unit");
     const Unit output = ParseUnit(component.output.unit, reference.file + ": output.unit");
@@ -294,6 +288,7 @@ ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& rol
   out.rig_input_unit = rig.input_unit;
   out.rig_input_to_si = rig.input_to_si;
   if (!rig.note.empty()) out.notes.push_back(rig.note);
+  out.effects = rig.effects;
   const bool is_damper = role == "damper";
 
   switch (spec.scaling.method) {
@@ -329,6 +324,10 @@ ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& rol
   }
   out.law = rig.law.Scaled(out.scale.force, out.scale.input);
 
+  if (!out.effects.empty() && spec.scaling.method == ScalingSpec::Method::kSimilarity) {
+    out.notes.push_back(rig.source + ": the similarity factors are computed from the polynomial part of the "
+                        "law; its effects are scaled with the same factors");
+  }
   if (spec.linear_fit) {
     const RigLaw linear = LoadLaw(*spec.linear_fit, role, role + ".linear_fit");
     if (linear.law.degree() > 1) {
@@ -336,17 +335,22 @@ ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& rol
                        linear.source + " has degree " + std::to_string(linear.law.degree()) +
                            "; a linear fit must have degree 1");
     }
+    if (!linear.effects.empty()) {
+      throw InputError(definition.source, 0, role + ".linear_fit",
+                       linear.source + " has effects; a linear fit must be a plain polynomial");
+    }
     out.linear_fit = linear.law.Scaled(out.scale.force, out.scale.input);
     out.linear_fit_source = linear.source;
     out.has_linear_fit = true;
     if (!linear.note.empty()) out.notes.push_back(linear.note);
-  } else if (out.law.degree() <= 1) {
+  } else if (out.law.degree() <= 1 && out.effects.empty()) {
     out.linear_fit = out.law;
     out.linear_fit_source = "the law itself (it is linear)";
     out.has_linear_fit = true;
   } else if (out.law.bounded()) {
     out.linear_fit = out.law.LeastSquaresLine();
-    out.linear_fit_source = "least-squares line of " + out.source + " over its domain";
+    out.linear_fit_source = "least-squares line of " + out.source + " over its domain" +
+                            (out.effects.empty() ? "" : " (its polynomial part; effects ignored)");
     out.has_linear_fit = true;
   }
   return out;

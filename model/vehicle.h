@@ -46,6 +46,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/component_model.h"
 #include "model/force_law.h"
 #include "model/similarity.h"
 
@@ -104,6 +105,10 @@ struct ComponentLaws {
   std::string rig_input_unit;             // the file's input unit, e.g. "mm"
   double rig_input_to_si = 1.0;
   std::vector<std::string> notes;         // assumptions made while loading, for warnings
+  // Effects of a version-2 file (qcar identify), in the file's coordinates
+  // and scale; `law` is their polynomial part. The simulator maps them with
+  // the file's sense and `scale` (model/law_effects.h).
+  std::vector<EffectTerm> effects;
 };
 
 struct Vehicle {
@@ -123,7 +128,8 @@ VehicleDefinition LoadVehicleDefinition(const std::string& preset_or_path);
 
 // Replaces a component's law by a component model file (qcar sim --spring J).
 // Its linear-fit reference becomes the least-squares line of the new law over
-// its domain, since the data behind J are not at hand; the scaling is kept.
+// its domain (of its polynomial part when J has effects), since the data
+// behind J are not at hand; the scaling is kept.
 void OverrideComponentLaw(ComponentSpec& component, const std::string& path);
 
 // Reads the law files and applies the scaling. A spring or tire file whose

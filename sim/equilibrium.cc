@@ -26,7 +26,8 @@ std::string Number(double value) {
 }
 
 // First sign change of F - load with F increasing, scanning [lo, hi].
-std::optional<std::array<double, 2>> FindBracket(const model::ForceLaw& law, double load, double lo,
+template <class Law>
+std::optional<std::array<double, 2>> FindBracket(const Law& law, double load, double lo,
                                                  double hi, int intervals) {
   double q_prev = lo;
   double g_prev = law(lo) - load;
@@ -42,7 +43,8 @@ std::optional<std::array<double, 2>> FindBracket(const model::ForceLaw& law, dou
 }
 
 // Newton inside [a, b] (F(a) < load <= F(b)), bisecting when Newton would leave.
-Root SolveInBracket(const model::ForceLaw& law, double load, double a, double b,
+template <class Law>
+Root SolveInBracket(const Law& law, double load, double a, double b,
                     const EquilibriumOptions& options) {
   Root root;
   double q = 0.5 * (a + b);
@@ -61,7 +63,8 @@ Root SolveInBracket(const model::ForceLaw& law, double load, double a, double b,
   return root;
 }
 
-Root SolveLaw(const model::ForceLaw& law, double load, double min_q, const std::string& what,
+template <class Law>
+Root SolveLaw(const Law& law, double load, double min_q, const std::string& what,
               const EquilibriumOptions& options) {
   constexpr int kIntervals = 512;
   double lo = law.bounded() ? law.lower() : -1.0;
@@ -108,6 +111,40 @@ StaticEquilibrium SolveStaticEquilibrium(const QuarterCarParameters& p, const Eq
   eq.spring_inside_domain = spring.inside_domain;
   eq.tire_inside_domain = tire.inside_domain;
   return eq;
+}
+
+StaticEquilibrium SolveStaticEquilibrium(const QuarterCarParameters& p, const EffectLaws& effects,
+                                         const EquilibriumOptions& options) {
+  if (!effects.any()) return SolveStaticEquilibrium(p, options);
+  const StaticLaw spring_law(p.spring, effects.spring), damper_law(p.damper, effects.damper),
+      tire_law(p.tire, effects.tire);
+  StaticEquilibrium eq;
+  eq.damper_force = damper_law(0.0);
+  const double body_weight = p.sprung_mass * p.gravity;
+  const double corner_weight = (p.sprung_mass + p.unsprung_mass) * p.gravity;
+  const Root spring = SolveLaw(spring_law, body_weight - eq.damper_force,
+                               -std::numeric_limits<double>::infinity(), "spring", options);
+  const Root tire = SolveLaw(tire_law, corner_weight, 0.0, "tire", options);
+  eq.spring_compression = spring.q;
+  eq.tire_compression = tire.q;
+  eq.spring_force = spring_law(spring.q);
+  eq.tire_force = QuarterCar::ContactFromLaw(tire.q, tire_law(tire.q));
+  eq.iterations = spring.iterations + tire.iterations;
+  eq.spring_inside_domain = spring.inside_domain;
+  eq.tire_inside_domain = tire.inside_domain;
+  return eq;
+}
+
+EffectiveParameters Linearize(const QuarterCarParameters& p, const EffectLaws& effects) {
+  if (!effects.any()) return Linearize(p);
+  EffectiveParameters e;
+  e.ms = p.sprung_mass;
+  e.mus = p.unsprung_mass;
+  e.ks = StaticLaw(p.spring, effects.spring).Slope(p.spring_static_compression);
+  e.cs = p.damper.Slope(0.0);
+  e.kt = StaticLaw(p.tire, effects.tire).Slope(p.tire_static_compression);
+  e.natural_frequencies_hz = NaturalFrequencies(e.ms, e.mus, e.ks, e.kt);
+  return e;
 }
 
 std::array<double, 2> NaturalFrequencies(double ms, double mus, double ks, double kt) {

@@ -17,6 +17,7 @@
 #include <string>
 
 #include "sim/quarter_car.h"
+#include "sim/quarter_car_effects.h"
 
 namespace qcar::sim {
 
@@ -42,6 +43,14 @@ struct StaticEquilibrium {
 StaticEquilibrium SolveStaticEquilibrium(const QuarterCarParameters& parameters,
                                          const EquilibriumOptions& options = {});
 
+// The same with the laws' effects (sim/quarter_car_effects.h): each law's
+// force at rest is its polynomial plus its effects' static contributions,
+// with every rate zero and every stateful effect at rest (lag F = F_in,
+// Dahl z = 0; drift as at the start of the test). Equal to the overload
+// above when there are no effects.
+StaticEquilibrium SolveStaticEquilibrium(const QuarterCarParameters& parameters, const EffectLaws& effects,
+                                         const EquilibriumOptions& options = {});
+
 // The linear quarter car that has the same small-signal behaviour at rest.
 struct EffectiveParameters {
   double ms = 0.0, mus = 0.0;  // kg
@@ -51,6 +60,10 @@ struct EffectiveParameters {
   std::array<double, 2> natural_frequencies_hz{0, 0};  // undamped, ascending
 };
 EffectiveParameters Linearize(const QuarterCarParameters& parameters);
+// With effects: ks and kt are slopes of the static laws (StaticLaw); cs is
+// the damper polynomial's slope at rest (the effects' velocity dependence,
+// friction and hysteresis, has no small-signal slope worth the name).
+EffectiveParameters Linearize(const QuarterCarParameters& parameters, const EffectLaws& effects);
 
 // Undamped natural frequencies (Hz) of a linear quarter car, ascending.
 std::array<double, 2> NaturalFrequencies(double ms, double mus, double ks, double kt);

@@ -34,6 +34,54 @@ const model::ForceLaw& Pick(const model::ComponentLaws& component, ModelKind kin
   return component.linear_fit;
 }
 
+// The effect chains of the vehicle's laws (model/law_effects.h).
+EffectLaws BuildEffectLaws(const model::Vehicle& vehicle) {
+  auto build = [](const model::ComponentLaws& c, bool velocity_input, bool rate_known) {
+    const double sign = c.rig_sense == model::Sense::kExtension ? -1.0 : 1.0;
+    return model::LawEffects::Build(c.effects, c.source, velocity_input, rate_known, sign, c.scale.force,
+                                    c.scale.input);
+  };
+  EffectLaws e;
+  e.spring = build(vehicle.spring, false, true);
+  e.damper = build(vehicle.damper, true, true);
+  e.tire = build(vehicle.tire, false, false);
+  if (!e.Place()) {
+    throw model::InputError(vehicle.source, 0, "effects",
+                            "the laws' effects have " + std::to_string(e.state_count()) +
+                                " states together; qcar sim runs at most " + std::to_string(kMaxEffectStates));
+  }
+  return e;
+}
+
+// The tangent of a law with effects at q0, on the polynomial's domain.
+model::ForceLaw Tangent(const StaticLaw& law, const model::ForceLaw& polynomial, double q0) {
+  const double slope = law.Slope(q0);
+  const double c[2] = {law(q0) - slope * q0, slope};
+  model::ForceLaw out(c, polynomial.lower(), polynomial.upper(), "tangent");
+  out.set_extrapolation(polynomial.extrapolation());
+  return out;
+}
+
+// The 4-state path and the path with effect states share one driver; these
+// overloads are all that differs (for State they are the identity, so the
+// 4-state path runs the same arithmetic as before effects existed).
+inline const State& Mechanical(const State& y) { return y; }
+inline State Mechanical(const EffectState& y) { return {y[0], y[1], y[2], y[3]}; }
+inline QuarterCarForces ForcesOf(const QuarterCar& model, const State& y, double road) {
+  return model.Forces(y, road);
+}
+inline QuarterCarForces ForcesOf(const QuarterCarWithEffects& model, const EffectState& y, double road) {
+  EffectState scratch;
+  return model.Forces(y, road, scratch);
+}
+inline bool DivergedState(const State& y, double limit) { return Diverged(y, limit); }
+inline bool DivergedState(const EffectState& y, double limit) {
+  for (double v : y) {
+    if (!std::isfinite(v)) return true;
+  }
+  return Diverged(Mechanical(y), limit);
+}
+
 double RoundDownNice(double value) {
   const double decade = std::pow(10.0, std::floor(std::log10(value)));
   for (double mantissa : {5.0, 2.0, 1.0}) {
@@ -78,15 +126,43 @@ QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
   p.tire = Pick(vehicle.tire, source);
   for (model::ForceLaw* law : {&p.spring, &p.damper, &p.tire}) law->set_extrapolation(extrapolation);
 
-  setup.equilibrium = SolveStaticEquilibrium(p);
+  const bool has_effects =
+      !vehicle.spring.effects.empty() || !vehicle.damper.effects.empty() || !vehicle.tire.effects.empty();
+  EffectLaws effects;
+  if (has_effects && kind == ModelKind::kLinearFit) {
+    setup.warnings.push_back("--model linear-fit runs the linear fits, which carry none of the laws' effects");
+  } else if (has_effects) {
+    effects = BuildEffectLaws(vehicle);
+    for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
+      for (const model::EffectTerm& term : c->effects) {
+        if (term.type == "drift") {
+          setup.warnings.push_back(c->source + ": drift runs as at the start of its test record (t = 0); the "
+                                               "simulation has no test time");
+        }
+      }
+    }
+  }
+
+  setup.equilibrium = SolveStaticEquilibrium(p, effects);
   p.spring_static_compression = setup.equilibrium.spring_compression;
   p.tire_static_compression = setup.equilibrium.tire_compression;
   if (kind == ModelKind::kTangentLinear) {
-    p.spring = p.spring.TangentAt(p.spring_static_compression);
-    p.damper = p.damper.TangentAt(0.0);
-    p.tire = p.tire.TangentAt(p.tire_static_compression);
+    if (effects.any()) {
+      p.spring = Tangent(StaticLaw(p.spring, effects.spring), p.spring, p.spring_static_compression);
+      p.damper = Tangent(StaticLaw(p.damper, effects.damper), p.damper, 0.0);
+      p.tire = Tangent(StaticLaw(p.tire, effects.tire), p.tire, p.tire_static_compression);
+      setup.warnings.push_back("--model tangent-linear linearises each law with its memoryless effects at the "
+                               "static point; stateful effects (lag, hysteresis) are taken at rest and their "
+                               "dynamics ignored");
+      effects = EffectLaws{};
+    } else {
+      p.spring = p.spring.TangentAt(p.spring_static_compression);
+      p.damper = p.damper.TangentAt(0.0);
+      p.tire = p.tire.TangentAt(p.tire_static_compression);
+    }
   }
-  setup.effective = Linearize(p);
+  setup.effective = Linearize(p, effects);
+  setup.effects = effects;
 
   auto check_static = [&](const std::string& role, const model::ForceLaw& law, double q, const char* what) {
     if (law.Contains(q)) return;
@@ -129,30 +205,14 @@ StepGrid ChooseStepGrid(double t_end, double requested) {
   return grid;
 }
 
-SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const SimulationOptions& options) {
-  if (const std::string why = options.Validate(); !why.empty()) {
-    throw model::InputError("", 0, "", why);
-  }
-  SimulationSummary out;
-  out.kind = setup.kind;
-  out.equilibrium = setup.equilibrium;
-  out.effective = setup.effective;
-  out.warnings = setup.warnings;
-  out.t_end = options.t_end;
+namespace {
 
-  const double requested = options.dt > 0 ? options.dt : DefaultTimeStep(setup.effective, road);
-  const StepGrid grid = ChooseStepGrid(options.t_end, requested);
-  const std::int64_t steps = grid.steps;
-  const double h = grid.h;
-  out.dt = h;
-  out.steps = steps;
-  if (1.0 / h < 400.0) {
-    out.warnings.push_back("dt = " + Number(h) + " s samples below 400 Hz: the Wk weighting (band limit "
-                           "100 Hz) is approximate; use a smaller --dt for comfort metrics");
-  }
-
+// The integration loop of Simulate for either system: QuarterCar on State,
+// or QuarterCarWithEffects on EffectState.
+template <class System, class StateT>
+void Run(const QuarterCarSetup& setup, const System& model, const StateT& y0, const Road& road,
+         const SimulationOptions& options, std::int64_t steps, double h, SimulationSummary& out) {
   const QuarterCarParameters& p = setup.parameters;
-  const QuarterCar model(p);
   const std::optional<StepRoad> step = road.step();
   out.metrics.is_step = step.has_value();
   MetricsObserver observer(p, setup.equilibrium.tire_force, step, h);
@@ -167,9 +227,9 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
   }
 
   // Observes the state at step n (time t) with its derivative.
-  auto observe = [&](std::int64_t n, double t, double r, const State& y, const State& dydt) {
-    const QuarterCarForces f = model.Forces(y, r);
-    observer.Observe(t, y, dydt, f);
+  auto observe = [&](std::int64_t n, double t, double r, const StateT& y, const StateT& dydt) {
+    const QuarterCarForces f = ForcesOf(model, y, r);
+    observer.Observe(t, Mechanical(y), Mechanical(dydt), f);
     if (options.keep_series && n % options.every == 0) {
       series.t.push_back(t);
       series.road.push_back(r);
@@ -184,14 +244,14 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
     }
   };
 
-  auto diverged = [&](const State& y) { return Diverged(y, options.divergence_limit); };
-  auto fail_divergence = [&](double t, const State& y, const char* which) {
-    throw model::InputError("", 0, "", DivergenceMessage(t, y, options.divergence_limit, h, which));
+  auto diverged = [&](const StateT& y) { return DivergedState(y, options.divergence_limit); };
+  auto fail_divergence = [&](double t, const StateT& y, const char* which) {
+    throw model::InputError("", 0, "", DivergenceMessage(t, Mechanical(y), options.divergence_limit, h, which));
   };
 
-  State y{0, 0, 0, 0};
-  State fine{0, 0, 0, 0};
-  State derivative, fine_derivative;
+  StateT y = y0;
+  StateT fine = y0;
+  StateT derivative, fine_derivative;
   ErrorEstimate& error = out.error;
   error.computed = options.estimate_error;
   const double richardson = 16.0 / 15.0;
@@ -222,7 +282,7 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
     for (std::int64_t n = block_start; n < block_end; ++n) {
       const auto i = static_cast<std::size_t>(n - block_start);
       const double t = static_cast<double>(n) * h;
-      const State before = y;
+      const StateT before = y;
       RungeKuttaStep<Method>(model, &coarse_inputs[i * kStages], h, y, derivative);
       observe(n, t, step_roads[i], before, derivative);
       if (diverged(y)) fail_divergence(t + h, y, "");
@@ -243,9 +303,49 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
     observe(steps, options.t_end, r, y, derivative);
   }
 
-  observer.Finish(y, options.t_end, steps + 1, out.metrics, out.domains, out.warnings);
+  observer.Finish(Mechanical(y), options.t_end, steps + 1, out.metrics, out.domains, out.warnings);
   if (options.estimate_error && out.metrics.sprung_displacement_peak > 0) {
     error.x_s_relative = error.x_s / out.metrics.sprung_displacement_peak;
+  }
+}
+
+
+}  // namespace
+
+SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const SimulationOptions& options) {
+  if (const std::string why = options.Validate(); !why.empty()) {
+    throw model::InputError("", 0, "", why);
+  }
+  SimulationSummary out;
+  out.kind = setup.kind;
+  out.equilibrium = setup.equilibrium;
+  out.effective = setup.effective;
+  out.warnings = setup.warnings;
+  out.t_end = options.t_end;
+
+  const double requested = options.dt > 0 ? options.dt : DefaultTimeStep(setup.effective, road);
+  const StepGrid grid = ChooseStepGrid(options.t_end, requested);
+  const std::int64_t steps = grid.steps;
+  const double h = grid.h;
+  out.dt = h;
+  out.steps = steps;
+  if (1.0 / h < 400.0) {
+    out.warnings.push_back("dt = " + Number(h) + " s samples below 400 Hz: the Wk weighting (band limit "
+                           "100 Hz) is approximate; use a smaller --dt for comfort metrics");
+  }
+
+  if (setup.effects.any()) {
+    // RK4 is stable for a lag only while h/tau stays below about 2.78.
+    const double tau = setup.effects.ShortestLag();
+    if (h > 2.5 * tau) {
+      out.warnings.push_back("dt = " + Number(h) + " s exceeds 2.5 times the shortest lag time constant (" +
+                             Number(tau) + " s): RK4 is near or past its stability limit; use a smaller --dt");
+    }
+    const QuarterCarWithEffects model(setup.parameters, setup.effects);
+    Run(setup, model, model.InitialState(), road, options, steps, h, out);
+  } else {
+    const QuarterCar model(setup.parameters);
+    Run(setup, model, State{0, 0, 0, 0}, road, options, steps, h, out);
   }
   return out;
 }

@@ -6,7 +6,9 @@
 // The per-step path (sim/quarter_car.h + sim/runge_kutta.h) does no allocation
 // and no virtual dispatch: the road is tabulated at the stage times once per
 // block of steps, outside it, and the observers (metrics, time series, domain
-// monitors) are plain inline code in the loop.
+// monitors) are plain inline code in the loop. Laws with effects run on a
+// separate system with extra states (sim/quarter_car_effects.h) through the
+// same loop; without effects the 4-state QuarterCar runs exactly as before.
 
 #include <cstdint>
 #include <optional>
@@ -18,6 +20,7 @@
 #include "sim/equilibrium.h"
 #include "sim/metrics.h"
 #include "sim/quarter_car.h"
+#include "sim/quarter_car_effects.h"
 #include "sim/road.h"
 #include "sim/runge_kutta.h"
 
@@ -40,8 +43,18 @@ struct QuarterCarSetup {
   StaticEquilibrium equilibrium;
   EffectiveParameters effective;
   std::vector<std::string> warnings;
+  // The laws' effects (version-2 component models), only for kNonlinear.
+  // When any() the run uses QuarterCarWithEffects (sim/quarter_car_effects.h);
+  // otherwise the 4-state QuarterCar, as before effects existed.
+  EffectLaws effects;
 };
 
+// With effects: kNonlinear runs them (stateful ones as extra states);
+// kLinearFit runs the linear fits, which have none (a warning says so);
+// kTangentLinear linearises each law with its memoryless effects at the
+// static point, stateful effects taken at rest and their dynamics ignored
+// (a warning says so). A law with a `drift` effect runs with the drift at
+// the start of its test record (t = 0), with a warning.
 // Throws InputError when the kind needs a linear fit the vehicle lacks, or
 // there is no static equilibrium (or it lies outside a law's domain under
 // Extrapolation::kError).

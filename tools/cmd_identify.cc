@@ -42,6 +42,11 @@ struct IdentifyArguments {
   std::string component = "generic";
   bool x_is_position = false;
   bool smooth_y = false;
+  double lowpass_hz = 0;
+  int lowpass_order = 4;
+  int decimate = 1;
+  bool central_differences = false;
+  int trim_edges = 0;
   std::string report_out, model_out, plot_out, residual_out, validate;
   int sg_window = 11, sg_order = 3;
   int holdout_blocks = 5;
@@ -226,8 +231,21 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
             {"differentiator",
              args.t_column.empty()
                  ? json(nullptr)
-                 : json{{"method", "Savitzky-Golay"}, {"window", args.sg_window}, {"order", args.sg_order},
-                        {"output_smoothed", args.smooth_y}}}}},
+                 : json{{"method", args.central_differences ? "central differences" : "Savitzky-Golay"},
+                        {"window", args.central_differences ? json(nullptr) : json(args.sg_window)},
+                        {"order", args.central_differences ? json(nullptr) : json(args.sg_order)},
+                        {"trim_edges", args.trim_edges},
+                        {"output_smoothed", args.smooth_y},
+                        {"lowpass_hz", args.lowpass_hz > 0 ? json(args.lowpass_hz) : json(nullptr)},
+                        {"lowpass", args.lowpass_hz > 0
+                                        ? json("zero-phase Butterworth order " + std::to_string(args.lowpass_order) +
+                                               " on x (before differentiation) and y")
+                                        : json(nullptr)},
+                        {"decimate", args.decimate},
+                        {"decimation_filter",
+                         args.decimate > 1 ? json("zero-phase Butterworth order 8 at 0.8 x the new Nyquist "
+                                                  "frequency, on y, the input, its rate and the displacement")
+                                           : json(nullptr)}}}}},
           {"validation",
            {{"method", "contiguous held-out blocks: block (s + 2) mod K of K in each segment s"},
             {"blocks", args.holdout_blocks},
@@ -318,6 +336,11 @@ model::ComponentModel BuildModel(const IdentifyArguments& args, const fit::Recor
                           {"sg_window", args.sg_window},
                           {"sg_order", args.sg_order},
                           {"smooth_y", args.smooth_y},
+                          {"lowpass_hz", args.lowpass_hz},
+                          {"lowpass_order", args.lowpass_order},
+                          {"decimate", args.decimate},
+                          {"central_differences", args.central_differences},
+                          {"trim_edges", args.trim_edges},
                           {"holdout_blocks", args.holdout_blocks},
                           {"min_delta_bic", args.min_delta_bic},
                           {"loss", args.loss},
@@ -425,6 +448,29 @@ void Plot(const IdentifyArguments& args, const fit::Record& record, const fit::I
   RemoveDirectory(dir);
 }
 
+// BuildRecord's complaints about the data (a low-pass cutoff at or above
+// half a segment's sampling frequency, a decimation that leaves too few
+// samples) name the file and the option.
+fit::Record BuildRecordOrThrow(const fit::RecordInput& input, const fit::RecordOptions& options,
+                               const std::string& file) {
+  fit::Record record;
+  try {
+    record = fit::BuildRecord(input, options);
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    const std::string field = what.find("trimming") != std::string::npos   ? "--trim-edges"
+                              : what.find("low-pass") != std::string::npos ? "--lowpass-hz"
+                                                                            : "--decimate";
+    throw model::InputError(file, 0, field, what);
+  }
+  if (options.decimate > 1 && record.size() < 16) {
+    throw model::InputError(file, 0, "--decimate",
+                            "only " + std::to_string(record.size()) + " samples are left after decimation by " +
+                                std::to_string(options.decimate));
+  }
+  return record;
+}
+
 int RunIdentify(const IdentifyArguments& args) {
   // Ceres logs a stopped trust-region search at ERROR level; the report
   // carries the fit's outcome, so the terminal stays clean.
@@ -450,6 +496,16 @@ int RunIdentify(const IdentifyArguments& args) {
   record_options.holdout_blocks = args.holdout_blocks;
   record_options.gap_factor = args.gap_factor;
   record_options.smooth_output = args.smooth_y;
+  record_options.lowpass_hz = args.lowpass_hz;
+  record_options.lowpass_order = args.lowpass_order;
+  record_options.decimate = args.decimate;
+  record_options.central_differences = args.central_differences;
+  record_options.trim_edges = args.trim_edges;
+  if (args.t_column.empty()) {
+    if (args.lowpass_hz > 0) throw CLI::ValidationError("--lowpass-hz", "needs a time column (--t)");
+    if (args.decimate > 1) throw CLI::ValidationError("--decimate", "needs a time column (--t)");
+    if (args.trim_edges > 0) throw CLI::ValidationError("--trim-edges", "needs a time column (--t)");
+  }
   if (std::string error; !record_options.IsValid(&error)) throw CLI::ValidationError("record options", error);
 
   fit::IdentifyOptions options;
@@ -481,7 +537,7 @@ int RunIdentify(const IdentifyArguments& args) {
                             "only " + std::to_string(distinct) + " distinct values; degree " +
                                 std::to_string(options.baseline.min_degree) + " needs more");
   }
-  const fit::Record record = fit::BuildRecord(input, record_options);
+  const fit::Record record = BuildRecordOrThrow(input, record_options, args.data);
   if (record.HoldoutRows().size() < 4 || record.TrainingRows().size() < 8) {
     throw model::InputError(args.data, 0, units.x_name, "too few rows for held-out validation");
   }
@@ -497,7 +553,8 @@ int RunIdentify(const IdentifyArguments& args) {
   json validation = nullptr;
   if (!args.validate.empty()) {
     const model::Table other_table = model::ParseTable(model::ReadFile(args.validate), args.validate);
-    const fit::Record other = fit::BuildRecord(fit::ReadRecordInput(other_table, columns), record_options);
+    const fit::Record other = BuildRecordOrThrow(fit::ReadRecordInput(other_table, columns), record_options,
+                                                 args.validate);
     validation = {{"file", args.validate},
                   {"baseline", RecordScoreJson(summary.baseline_structure, summary.baseline_parameters, other)},
                   {"final", RecordScoreJson(summary.final_structure, summary.final_parameters, other)}};
@@ -560,6 +617,20 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                 "x is a position: the input is its time derivative (a velocity), its rate the second");
   cmd->add_flag("--smooth-y", args->smooth_y,
                 "smooth the output with the same Savitzky-Golay filter as the rates (needs --t)");
+  cmd->add_option("--lowpass-hz", args->lowpass_hz,
+                  "zero-phase Butterworth low-pass [Hz] on x before differentiation and on y (needs --t)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--lowpass-order", args->lowpass_order, "order of the --lowpass-hz filter (default 4)")
+      ->check(CLI::Range(1, 12));
+  cmd->add_option("--decimate", args->decimate,
+                  "keep every K-th sample after a zero-phase anti-alias low-pass applied in parallel to y and "
+                  "to the input, its rate and the displacement (needs --t; default 1)")
+      ->check(CLI::Range(1, 10000));
+  cmd->add_flag("--central-differences", args->central_differences,
+                "rates by central differences (twice for a second derivative) instead of Savitzky-Golay");
+  cmd->add_option("--trim-edges", args->trim_edges,
+                  "drop N samples at both ends of every segment after filtering and differentiation (needs --t)")
+      ->check(CLI::Range(0, 100000000));
   cmd->add_option("--report", args->report_out, "write the JSON report")->required();
   cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2)");
   cmd->add_option("--plot", args->plot_out, "draw the residual before and after to a PNG");

@@ -121,7 +121,10 @@ json SummaryJson(const sim::SimulationSummary& s, const model::Vehicle& vehicle)
                        {"range", {d.min_value, d.max_value}}});
   }
   auto component = [](const model::ComponentLaws& c) {
+    json effects = json::array();  // the effect types the law carries (version-2 files)
+    for (const model::EffectTerm& e : c.effects) effects.push_back(e.type);
     return json{{"source", c.source},
+                {"effects", effects},
                 {"linear_fit_source", c.linear_fit_source},
                 {"scaling", c.scaling},
                 {"force_scale", c.scale.force},

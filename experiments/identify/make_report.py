@@ -90,21 +90,81 @@ def main():
     out.append(f"Residual: {lab['residual']['statement']}.\n")
     out.append("![Labcontrol residuals](labcontrol.png)\n")
     # EMPS
+    sym, asym, sgr, notrim = load("emps_sym"), load("emps_asym"), load("emps_sg"), load("emps_notrim")
+    try:
+        ref = json.load(open(f"{a.work}/idim_reference.json"))
+    except OSError:
+        ref = None
+    rel = lambda r: r["final"]["relative_error_pct"]
+    test = lambda r: r["validation_record"]["final"]["relative_error_pct"]
     out.append("## EMPS (nonlinearbenchmark.org)\n")
     out.append("Training record DATA_EMPS, test record DATA_EMPS_PULSES; force = gtau·vir (gtau = 35.15065188 N/V). "
-               "The input is the velocity, derived from the motor position qm by Savitzky–Golay (window 21, order 3, "
-               "1 kHz), its rate (the acceleration) likewise; the force is smoothed by the same filter (`--smooth-y`, "
-               "parallel filtering as in IDIM practice). Published (EMPS_Description.pdf, IDIM-LS): symmetric "
-               "Coulomb + viscous 4.0834 % on DATA_EMPS, 5.9824 % on DATA_EMPS_PULSES; asymmetric 3.1117 % on "
-               "DATA_EMPS; M = 95.1089 kg (symmetric), 95.1540 kg (asymmetric).\n")
-    for title, r in (("Polynomial limited to degree 1 (the benchmark's viscous term)", lin),
-                     ("Polynomial degree chosen freely (BIC, 1..10)", free)):
+               "Published (EMPS_Description.pdf, IDIM-LS): symmetric Coulomb + viscous 4.0834 % on DATA_EMPS, "
+               "5.9824 % on DATA_EMPS_PULSES; asymmetric 3.1117 % on DATA_EMPS; M = 95.1089 kg (symmetric), "
+               "95.1540 kg (asymmetric).\n")
+    out.append("**Protocol, and how the settings were chosen.** All the settings are those of the benchmark's "
+               "reference IDIM script (EMPS.zip), each taken at the script's value; none was chosen by the figure "
+               "it gives on either record. (History, for honesty: a first run with these filters but "
+               "Savitzky–Golay (3, 2) rates and no edge trimming gave 3.47 % / 5.48 %; the scipy re-do below, "
+               "on both records, showed the script's differences and edge trimming to matter, and qcar gained "
+               "`--central-differences` and `--trim-edges` to follow the script exactly.) The settings: the position qm through a 4th-order Butterworth low-pass at 100 Hz, forward and backward "
+               "(`--lowpass-hz 100`; qcar filters the force the same way, which changes nothing below the 40 Hz "
+               "decimation cutoff); velocity and acceleration by central differences (`--central-differences`); "
+               "50 samples dropped at the edges (`--trim-edges 50`; the script drops 49 at the start only, qcar "
+               "drops 50 at both ends); decimation by round(0.8·500/40) = 10 (`--decimate 10`), with a zero-phase "
+               "anti-alias low-pass (qcar: Butterworth order 8 at 40 Hz; MATLAB's decimate: Chebyshev I order 8) "
+               "applied in parallel to the force and to the signals the law is evaluated on. Every error below, "
+               "training and test, is on those filtered, decimated samples (2475 per record), as in the "
+               "benchmark. The test record is scored once, with the law fitted on the training record.\n")
+    out.append("| run (degree 1) | effects | DATA_EMPS relative error % | DATA_EMPS_PULSES relative error % | M [kg] |")
+    out.append("|---|---|---|---|---|")
+    mass = lambda r: next((e["parameters"]["coefficient"] for e in r["effects_added"]
+                           if e["type"] == "rate_dependence"), float("nan"))
+    names = lambda r: ", ".join(e["type"] for e in r["effects_added"]) or "none"
+    for label, r in (("benchmark's symmetric law (`--effects rate_dependence,coulomb_friction`)", sym),
+                     ("benchmark's asymmetric law (`+ asymmetry`)", asym),
+                     ("the loop, free to choose (section below)", lin)):
+        out.append(f"| {label} | {names(r)} | {rel(r):.4g} | {test(r):.4g} | {mass(r):.5g} |")
+    out.append("| published, symmetric | | 4.0834 | 5.9824 | 95.1089 |")
+    out.append("| published, asymmetric | | 3.1117 | – | 95.1540 |\n")
+    out.append("**What the earlier gap was made of** (the loop, degree 1, on each protocol; errors on each "
+               "protocol's own samples):\n")
+    out.append("| protocol | DATA_EMPS % | DATA_EMPS_PULSES % |")
+    out.append("|---|---|---|")
+    out.append(f"| Savitzky–Golay window 21 on position and force, 1 kHz, no decimation (the previous report) | "
+               f"{rel(sgr):.4g} | {test(sgr):.4g} |")
+    out.append(f"| IDIM filtering and decimation, no edge trimming | {rel(notrim):.4g} | {test(notrim):.4g} |")
+    out.append(f"| IDIM protocol as above (with `--trim-edges 50`) | {rel(lin):.4g} | {test(lin):.4g} |\n")
+    if ref:
+        out.append("The reference protocol itself, re-done in scipy (`idim_reference.py`; linear least squares "
+                   "on the benchmark's regressors), and with qcar's two remaining differences:\n")
+        out.append("| law | decimation filter | sign(qd) | DATA_EMPS % | DATA_EMPS_PULSES % | M [kg] |")
+        out.append("|---|---|---|---|---|---|")
+        for row in ref:
+            out.append(f"| {row['law']} | {row['decimation_filter']} | {row['sign']} | {row['train_pct']:.4g} | "
+                       f"{row['test_pct']:.4g} | {row['mass_kg']:.5g} |")
+        out.append("")
+    out.append("Reading. The relative error is the same definition (100 ‖e‖/‖y‖) throughout; what changed "
+               "is which samples it is computed on and how the rates are taken. Filtering at 40 Hz and "
+               "decimating (second row) is what brings the test record from about 8 % to below the published "
+               "figure: at 1 kHz the error is dominated by content above 40 Hz (differentiated encoder noise), "
+               "which the benchmark's figure never sees. Dropping the edge samples (third row) removes the "
+               "filters' and differences' start-up transients, which weigh on the training figure. The scipy "
+               "re-do shows the remaining protocol differences are small: the published protocol itself gives "
+               "3.21 % here (the PDF prints 3.1117 %; its script's exact edge and decimation-phase details are "
+               "not reproduced), and evaluating sign(qd) on the decimated velocity (as qcar's effects are "
+               "evaluated, rather than decimating the sign column) costs about 0.1–0.15 points. With only the "
+               "benchmark's asymmetric law qcar gives the figure of the second table row; the loop's further "
+               "effects (position dependence, a small Dahl hysteresis), accepted on held-out RMSE and BIC, "
+               "bring the training figure to the published one and lower the test figure too.\n")
+    for title, r in (("The loop, polynomial limited to degree 1 (the benchmark's viscous term)", lin),
+                     ("The loop, polynomial degree chosen freely (BIC, 1..10)", free)):
         out.append(f"### {title}\n")
         out.append(HEAD)
         out.append(score_row("baseline polynomial", r["baseline"]))
         out.append(score_row("final", r["final"]))
         v = r["validation_record"]
-        out.append(f"\nTest record DATA_EMPS_PULSES (fitted law applied unchanged): relative error "
+        out.append(f"\nTest record DATA_EMPS_PULSES (fitted law applied unchanged, same protocol): relative error "
                    f"{v['baseline']['relative_error_pct']:.4g} % (baseline) → {v['final']['relative_error_pct']:.4g} % "
                    f"(final); published 5.9824 % (symmetric IDIM).\n")
         out.append(effects_table(r) + "\n")

@@ -21,12 +21,39 @@ for set in DATA_EMPS DATA_EMPS_PULSES; do
     "$here/data/emps/$set.csv" > "$work/$set.force.csv"
 done
 
-emps="$work/DATA_EMPS.force.csv --x qm_m --x-unit m --x-is-position --y force_N --y-unit N --t t_s --component generic --sg-window 21 --smooth-y --validate $work/DATA_EMPS_PULSES.force.csv"
+# The IDIM protocol of the benchmark's reference script (EMPS.zip, IDIM-LS;
+# Janot, Gautier, Brunot 2019), taken as stated, not tuned on either record:
+# qm through a 4th-order Butterworth at 100 Hz forward and backward
+# (--lowpass-hz 100; qcar applies it to the force too), velocity and
+# acceleration by central differences (--central-differences), 50 edge
+# samples dropped (--trim-edges 50), decimation by round(0.8 fnyq / 40) = 10
+# with an anti-alias low-pass applied in parallel to the force and to the
+# signals the law is evaluated on (--decimate 10); errors on those samples.
+emps_in="$work/DATA_EMPS.force.csv --x qm_m --x-unit m --x-is-position --y force_N --y-unit N --t t_s --component generic --validate $work/DATA_EMPS_PULSES.force.csv"
+idim="--lowpass-hz 100 --lowpass-order 4 --central-differences --trim-edges 50 --decimate 10"
+emps="$emps_in $idim"
 # 1. The benchmark's law is linear in velocity: the loop must find the rest.
 "$qcar" identify $emps --max-degree 1 --report "$work/emps_linear.json" --residual-out "$work/emps_linear.csv" \
   --plot "$here/emps_linear.png" > "$work/emps_linear.txt"
 # 2. The same with the polynomial degree chosen freely (1..10, BIC).
 "$qcar" identify $emps --report "$work/emps_free.json" --plot "$here/emps_free.png" > "$work/emps_free.txt"
+# 3. The benchmark's own laws, for comparison with its figures: symmetric
+#    (inertia, Coulomb, viscous, offset) and asymmetric (+ a viscous kink).
+"$qcar" identify $emps --max-degree 1 --effects rate_dependence,coulomb_friction --quiet --report "$work/emps_sym.json"
+"$qcar" identify $emps --max-degree 1 --effects rate_dependence,coulomb_friction,asymmetry --quiet \
+  --report "$work/emps_asym.json"
+# 4. What the gap to the published figures was made of: the earlier protocol
+#    (Savitzky-Golay window 21 on position and force, no decimation), then the
+#    IDIM filtering without the edge trimming.
+"$qcar" identify $emps_in --max-degree 1 --sg-window 21 --smooth-y --quiet --report "$work/emps_sg.json"
+"$qcar" identify $emps_in --max-degree 1 --lowpass-hz 100 --central-differences --decimate 10 --quiet \
+  --report "$work/emps_notrim.json"
+# The reference protocol itself in scipy (optional: skipped without scipy).
+if "$python" -c "import scipy" 2>/dev/null; then
+  "$python" "$here/idim_reference.py" --data "$here/data/emps" --out "$work/idim_reference.json"
+else
+  rm -f "$work/idim_reference.json"
+fi
 
 # Labcontrol MR damper, test 4.1 (12.375 mm, 0.8403 Hz), the test the authors'
 # Dahl parameters in maincode.m were fitted for.

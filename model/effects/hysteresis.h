@@ -67,10 +67,29 @@ struct Hysteresis {
     return State(5 / std::max(r.displacement_scale, 1e-300), s, z);
   }
 
+  // The force term given the state: one definition for the fit and the simulator.
+  template <typename T>
+  static T Combine(const T& k_w, const T& z, const T& force) {
+    return force + k_w * z;
+  }
+
   template <typename T>
   static T Apply(const double*, const T* p, const Sample& s, T* state, const T& force) {
-    return force + p[0] * State(p[1], s, state);
+    return Combine(p[0], State(p[1], s, state), force);
   }
+
+  // Simulator form (sim/quarter_car_effects.h): dz/dt = rho (v - |v| z), the
+  // ODE State() solves exactly per sample, integrated with the mechanical
+  // states by the same RK step; v = s.motion. z = 0 at rest (assumed: a real
+  // damper left at rest after a stroke may hold z != 0).
+  static double SimForce(const double*, const double* p, const double* state, const Sample&, double force) {
+    return Combine(p[0], state[0], force);
+  }
+  static void SimDerivative(const double*, const double* p, const double* state, const Sample& s, double,
+                            double* derivative) {
+    derivative[0] = p[1] * (s.motion - std::abs(s.motion) * state[0]);
+  }
+  static void SimRest(const double*, const double*, double, double* state) { state[0] = 0.0; }
 };
 
 }  // namespace qcar::model::effects

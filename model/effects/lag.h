@@ -46,6 +46,18 @@ struct Lag {
     state[1] = force;
     return state[0];
   }
+
+  // Simulator form (sim/quarter_car_effects.h): the ODE the recursion above
+  // solves exactly, integrated with the mechanical states by the same RK
+  // step. The state is F in the law file's own sign and scale; at rest F = F_in.
+  static double SimForce(const double*, const double*, const double* state, const Sample&, double) {
+    return state[0];
+  }
+  static void SimDerivative(const double*, const double* p, const double* state, const Sample&, double force,
+                            double* derivative) {
+    derivative[0] = (force - state[0]) / p[0];
+  }
+  static void SimRest(const double*, const double*, double force, double* state) { state[0] = force; }
 };
 
 }  // namespace qcar::model::effects

@@ -9,4 +9,4 @@ target_link_libraries(bench_fit PRIVATE qcar_fit benchmark::benchmark)
 
 # Identification (issue 5): effects, joint fit, the loop on synthetic records.
 qcar_add_test(test_identify SOURCES test_identify.cc LIBS qcar_fit)
-qcar_add_test(test_identify_parts SOURCES test_identify_parts.cc LIBS qcar_fit Ceres::ceres)
+qcar_add_test(test_identify_parts SOURCES test_identify_parts.cc test_lowpass.cc LIBS qcar_fit Ceres::ceres)

@@ -4,6 +4,8 @@ qcar_add_test(sim_verification_test SOURCES verification_test.cc LIBS qcar_sim)
 qcar_add_test(sim_unit_test SOURCES force_law_test.cc vehicle_test.cc road_test.cc iso2631_test.cc
               LIBS qcar_sim)
 qcar_add_test(sim_cli_test SOURCES cli_test.cc LIBS qcar_sim)
+# Laws with effects (version-2 component models) in the simulator.
+qcar_add_test(sim_effects_test SOURCES effects_test.cc LIBS qcar_sim)
 
 # Speed of the per-step path (Google Benchmark; not run by ctest):
 #   cmake --build BUILD --target bench_sim && BUILD/tests/sim/bench_sim

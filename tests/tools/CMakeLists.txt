@@ -4,3 +4,6 @@ add_dependencies(test_cli_fit qcar)
 # `qcar identify` end to end (issue 5).
 qcar_add_test(test_cli_identify SOURCES test_cli_identify.cc LIBS qcar_fit qcar_model)
 add_dependencies(test_cli_identify qcar)
+# `qcar identify --lowpass-hz / --decimate` end to end.
+qcar_add_test(test_cli_identify_filter SOURCES test_cli_identify_filter.cc LIBS qcar_fit qcar_model)
+add_dependencies(test_cli_identify_filter qcar)

@@ -115,12 +115,89 @@ TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
   EXPECT_NEAR(m.coefficients[1], 1.8, 0.05);
   EXPECT_TRUE(std::filesystem::exists(Path("res.csv")));
 
-  // qcar sim does not run effects yet: it must refuse the file, not drop them.
+  // qcar sim runs the model with its effect (the friction as a memoryless
+  // term of the damper law) and writes its metrics.
   const RunResult sim = RunQcar("sim --vehicle light --damper " + Path("m.json") +
+                                " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " +
+                                Path("metrics.json"));
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  std::ifstream metrics_in(Path("metrics.json"));
+  const nlohmann::json metrics = nlohmann::json::parse(metrics_in);
+  EXPECT_GT(metrics["metrics"]["sprung_acceleration_rms"].get<double>(), 0) << metrics.dump();
+  // The same run without the effect differs: the effect is not dropped.
+  model::ComponentModel plain = m;
+  plain.effects.clear();
+  model::WriteComponentModel(Path("plain.json"), plain);
+  const RunResult sim_plain = RunQcar("sim --vehicle light --damper " + Path("plain.json") +
+                                      " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " +
+                                      Path("metrics_plain.json"));
+  ASSERT_EQ(sim_plain.exit_code, 0) << sim_plain.output;
+  std::ifstream plain_in(Path("metrics_plain.json"));
+  const nlohmann::json metrics_plain = nlohmann::json::parse(plain_in);
+  EXPECT_NE(metrics["metrics"]["sprung_acceleration_rms"].get<double>(),
+            metrics_plain["metrics"]["sprung_acceleration_rms"].get<double>());
+  // qcar compare runs all three models with the effect file.
+  const RunResult compare = RunQcar("compare --vehicle light --damper " + Path("m.json") +
+                                    " --road sine:amplitude=0.01,frequency=1 --t-end 0.5");
+  EXPECT_EQ(compare.exit_code, 0) << compare.output;
+
+  // What the simulator cannot run exits 2 naming the file and the field: a
+  // damper force proportional to the rate of its velocity input.
+  model::ComponentModel inertia = m;
+  inertia.effects[0] = model::EffectTerm{"rate_dependence", {"coefficient"}, {0.5}, {"kg"}, {}, {}, {}, {}};
+  model::WriteComponentModel(Path("inertia.json"), inertia);
+  const RunResult bad = RunQcar("sim --vehicle light --damper " + Path("inertia.json") +
                                 " --road sine:amplitude=0.01,frequency=1 --t-end 0.1");
-  EXPECT_EQ(sim.exit_code, 2) << sim.output;
-  EXPECT_NE(sim.output.find("coulomb_friction"), std::string::npos) << sim.output;
-  EXPECT_NE(sim.output.find("'effects'"), std::string::npos) << sim.output;
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("inertia.json"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("effects[0].type"), std::string::npos) << bad.output;
+}
+
+// A spring record with an undeclared first-order lag: qcar identify writes a
+// model with the lag, and qcar sim runs it with the lag as a simulator state.
+TEST_F(IdentifyCli, SpringModelWithALagRunsInSim) {
+  fit::SyntheticSpec spec;
+  spec.component = model::ComponentKind::kSpring;
+  spec.polynomial = {0, 30000, 20000};
+  spec.x_low = 0.15;  // around the light preset's spring operating point, 200 mm
+  spec.x_high = 0.25;
+  spec.frequencies = {0.5, 1.0};
+  spec.effects = {{"lag", {0.02}}};
+  spec.noise_sigma = 5;
+  spec.seed = 7;
+  const fit::SyntheticRecord r = fit::GenerateRecord(spec);
+  std::string csv = "time [s],deflection [mm],force [N]\n";
+  char line[160];
+  for (std::size_t i = 0; i < r.x.size(); ++i) {
+    std::snprintf(line, sizeof line, "%.6f,%.6f,%.6f\n", r.t[i], 1000 * r.x[i], r.y[i]);
+    csv += line;
+  }
+  const std::string data = Write("spring.csv", csv);
+  const RunResult run = RunQcar("identify " + data + " --x deflection --y force --t time --component spring " +
+                                "--report " + Path("r.json") + " --model-out " + Path("m.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const model::ComponentModel m = model::ReadComponentModel(Path("m.json"));
+  bool has_lag = false;
+  for (const auto& e : m.effects) has_lag = has_lag || e.type == "lag";
+  ASSERT_TRUE(has_lag) << run.output;
+  const RunResult sim = RunQcar("sim --vehicle light --spring " + Path("m.json") +
+                                " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " + Path("metrics.json"));
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  std::ifstream in(Path("metrics.json"));
+  const nlohmann::json metrics = nlohmann::json::parse(in);
+  EXPECT_GT(metrics["metrics"]["sprung_displacement_peak"].get<double>(), 0) << metrics.dump();
+  // Without the lag the run differs: the state is simulated, not dropped.
+  model::ComponentModel plain = m;
+  plain.effects.clear();
+  model::WriteComponentModel(Path("plain.json"), plain);
+  const RunResult sim_plain = RunQcar("sim --vehicle light --spring " + Path("plain.json") +
+                                      " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " +
+                                      Path("plain_metrics.json"));
+  ASSERT_EQ(sim_plain.exit_code, 0) << sim_plain.output;
+  std::ifstream plain_in(Path("plain_metrics.json"));
+  const nlohmann::json plain_metrics = nlohmann::json::parse(plain_in);
+  EXPECT_NE(metrics["metrics"]["sprung_acceleration_rms"].get<double>(),
+            plain_metrics["metrics"]["sprung_acceleration_rms"].get<double>());
 }
 
 TEST_F(IdentifyCli, UsageErrorsExitWith1) {

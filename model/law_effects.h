@@ -1,0 +1,200 @@
+#pragma once
+// The effects of a component model (model/effects/*.h) as the simulator runs
+// them: a fixed-size chain evaluated on the per-step path without allocation
+// or virtual calls, through the effect headers themselves (their Apply for a
+// memoryless term, their Sim* functions for a stateful one), so each effect's
+// force has one definition for the fit and for the simulator.
+//
+// Coordinates. The effects were fitted in the law file's own coordinates
+// (its input sense, SI, rig scale). The simulator holds the law in
+// compression coordinates at vehicle scale (model/force_law.h):
+//   P_veh(q) = a s P_rig(s q / b),   s = -1 for an extension-positive file, else +1,
+// with a, b the force and input scales of the vehicle mapping. The chain is
+// therefore run in the file's coordinates and mapped back the same way:
+//   x_rig = s q / b, rate_rig = s qdot / b, motion_rig = s v / b,
+//   displacement_rig = s d / b,  F_veh = a s chain(P_rig(x_rig), ...).
+// Under the damper flip F_c(q) = -F_ext(-q) every input, rate and
+// displacement changes sign and so does the force; the internal states (the
+// lag's F, Dahl's z) are held in the file's sign and scale, so their ODEs are
+// literally those the fit used.
+//
+// Stages (model/effects/effect.h): the chain is sorted by stage once, when it
+// is built (stable within a stage), so additive terms, then the lag, then
+// drift, then lift_off (last) apply in the fixed order whatever order the
+// file lists them in.
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "model/component_model.h"
+#include "model/effects/registry.h"
+#include "model/error.h"
+
+namespace qcar::model {
+
+inline constexpr int kMaxLawEffects = 6;
+inline constexpr int kMaxEffectValues = 4;  // parameters or settings per effect
+
+// Where the law's input and its motion are at one instant, compression
+// coordinates, vehicle scale, SI.
+struct LawMotion {
+  double q = 0;             // the law's input
+  double rate = 0;          // dq/dt (springs, tires); unused for a damper
+  double displacement = 0;  // the component's compression from static (dampers)
+};
+
+struct LawEffect {
+  int type = -1;         // registry index (model/effects/registry.h)
+  int state_offset = 0;  // first of its states in the law's state block
+  std::array<double, kMaxEffectValues> parameters{};
+  std::array<double, kMaxEffectValues> settings{};
+};
+
+class LawEffects {
+ public:
+  LawEffects() = default;
+
+  // The chain of `terms` (from `file`) for a law whose input is a velocity
+  // (dampers) or a length, with sign s and scales a, b as above. rate_known:
+  // whether the law's input rate is available to the integrator (false for
+  // the tire: the road's slope is not an input of the step). Throws
+  // InputError naming the file and the field for what cannot be simulated:
+  // rate_dependence on a velocity input (its rate is an acceleration, which
+  // would make the equations of motion implicit), an effect needing the rate
+  // where it is unknown, more than kMaxLawEffects effects.
+  static LawEffects Build(const std::vector<EffectTerm>& terms, const std::string& file, bool velocity_input,
+                          bool rate_known, double sign, double force_scale, double input_scale) {
+    LawEffects out;
+    out.velocity_input_ = velocity_input;
+    out.sign_ = sign;
+    out.force_scale_ = force_scale;
+    out.input_scale_ = input_scale;
+    if (terms.size() > static_cast<std::size_t>(kMaxLawEffects)) {
+      throw InputError(file, 0, "effects",
+                       "qcar sim runs at most " + std::to_string(kMaxLawEffects) + " effects per law");
+    }
+    std::vector<std::pair<int, LawEffect>> staged;
+    for (std::size_t i = 0; i < terms.size(); ++i) {
+      const EffectTerm& term = terms[i];
+      const std::string field = "effects[" + std::to_string(i) + "]";
+      const auto index = effects::FindEffectType(term.type);
+      if (!index) throw InputError(file, 0, field + ".type", "unknown effect type '" + term.type + "'");
+      if (term.parameters.size() > kMaxEffectValues || term.settings.size() > kMaxEffectValues) {
+        throw InputError(file, 0, field, "too many parameters for the simulator");
+      }
+      if (term.type == "rate_dependence" && velocity_input) {
+        throw InputError(file, 0, field + ".type",
+                         "rate_dependence on a velocity input is a force proportional to an acceleration "
+                         "(added inertia); qcar sim does not run it, since it would make the equations of "
+                         "motion implicit");
+      }
+      const bool needs_rate = term.type == "rate_dependence" ||
+                              (!velocity_input && (term.type == "coulomb_friction" || term.type == "hysteresis"));
+      if (needs_rate && !rate_known) {
+        throw InputError(file, 0, field + ".type",
+                         term.type + " needs the rate of the law's input, which qcar sim does not have for "
+                                     "this component (the tire's rate needs the road's slope)");
+      }
+      LawEffect e;
+      e.type = *index;
+      std::copy(term.parameters.begin(), term.parameters.end(), e.parameters.begin());
+      std::copy(term.settings.begin(), term.settings.end(), e.settings.begin());
+      const int stage = effects::VisitEffect(*index, [](auto x) { return static_cast<int>(decltype(x)::kStage); });
+      staged.emplace_back(stage, e);
+    }
+    std::stable_sort(staged.begin(), staged.end(), [](const auto& l, const auto& r) { return l.first < r.first; });
+    for (const auto& [stage, e] : staged) {
+      LawEffect placed = e;
+      placed.state_offset = out.state_count_;
+      out.state_count_ += effects::VisitEffect(e.type, [](auto x) { return decltype(x)::kStateSize; });
+      out.effects_[static_cast<std::size_t>(out.count_++)] = placed;
+    }
+    return out;
+  }
+
+  int count() const { return count_; }
+  int state_count() const { return state_count_; }
+  bool empty() const { return count_ == 0; }
+  const LawEffect& effect(int i) const { return effects_[static_cast<std::size_t>(i)]; }
+
+  // The force at `m` given the polynomial's value there (vehicle scale,
+  // compression coordinates): runs the chain on `state` (the law's block of
+  // effect states) and writes the states' time derivatives to `derivative`.
+  double Force(double polynomial, const LawMotion& m, const double* state, double* derivative) const {
+    const effects::Sample s = ToSample(m);
+    double f = sign_ * polynomial / force_scale_;
+    for (int i = 0; i < count_; ++i) {
+      const LawEffect& e = effects_[static_cast<std::size_t>(i)];
+      f = effects::VisitEffect(e.type, [&](auto x) {
+        using E = decltype(x);
+        if constexpr (E::kStateSize == 0) {
+          return E::template Apply<double>(e.settings.data(), e.parameters.data(), s, nullptr, f);
+        } else {
+          const double* z = state + e.state_offset;
+          E::SimDerivative(e.settings.data(), e.parameters.data(), z, s, f, derivative + e.state_offset);
+          return E::SimForce(e.settings.data(), e.parameters.data(), z, s, f);
+        }
+      });
+    }
+    return force_scale_ * sign_ * f;
+  }
+
+  // The force at rest at input q (rate 0, displacement 0, drift as at the
+  // start of the test) with every stateful effect at its rest state; writes
+  // those rest states to `rest_state` when it is not null.
+  double StaticForce(double polynomial, double q, double* rest_state = nullptr) const {
+    LawMotion m;
+    m.q = q;
+    const effects::Sample s = ToSample(m);
+    std::array<double, 2 * kMaxLawEffects> local{};
+    double f = sign_ * polynomial / force_scale_;
+    for (int i = 0; i < count_; ++i) {
+      const LawEffect& e = effects_[static_cast<std::size_t>(i)];
+      f = effects::VisitEffect(e.type, [&](auto x) {
+        using E = decltype(x);
+        if constexpr (E::kStateSize == 0) {
+          return E::template Apply<double>(e.settings.data(), e.parameters.data(), s, nullptr, f);
+        } else {
+          double* z = local.data() + e.state_offset;
+          E::SimRest(e.settings.data(), e.parameters.data(), f, z);
+          return E::SimForce(e.settings.data(), e.parameters.data(), z, s, f);
+        }
+      });
+    }
+    if (rest_state) std::copy(local.begin(), local.begin() + state_count_, rest_state);
+    return force_scale_ * sign_ * f;
+  }
+
+ private:
+  // The sample in the file's coordinates. t = 0: drift runs as at the start
+  // of the test record (the simulator has no test time).
+  effects::Sample ToSample(const LawMotion& m) const {
+    effects::Sample s;
+    s.t = 0;
+    s.segment_start = false;
+    const double k = sign_ / input_scale_;
+    s.x = k * m.q;
+    if (velocity_input_) {
+      s.rate = 0;
+      s.motion = s.x;
+      s.displacement = k * m.displacement;
+    } else {
+      s.rate = k * m.rate;
+      s.motion = s.rate;
+      s.displacement = s.x;
+    }
+    s.motion_previous = s.motion;
+    return s;
+  }
+
+  std::array<LawEffect, kMaxLawEffects> effects_{};
+  int count_ = 0;
+  int state_count_ = 0;
+  bool velocity_input_ = false;
+  double sign_ = 1, force_scale_ = 1, input_scale_ = 1;
+};
+
+}  // namespace qcar::model

@@ -1,0 +1,151 @@
+#pragma once
+// The quarter car whose laws carry effects (version-2 component models from
+// `qcar identify`): the same mechanics as sim/quarter_car.h, plus the
+// effects' internal states (the lag's force, Dahl's z) as extra simulator
+// states integrated by the same RK step (sim/runge_kutta.h) together with
+// the four mechanical ones.
+//
+// A separate type, used only when a law has effects, so that the 4-state
+// path (QuarterCar, and the batched engine of sim/batch.h) is untouched and
+// exactly as fast. The state size is fixed (4 + kMaxEffectStates); slots no
+// effect uses have zero derivative and stay at zero. No allocation and no
+// virtual call per step: the effect chains are fixed-size values and each
+// effect is reached through the registry's compile-time visitor.
+//
+// Inputs of the effects, compression coordinates:
+//   spring: q = z = z0 + x_u - x_s, rate = zdot = v_u - v_s
+//   damper: q = zdot; displacement = x_u - x_s, the compression from the
+//           static point (assumed to be the rig's displacement zero)
+//   tire:   q = e = e0 + r - x_u; its rate needs the road's slope, which the
+//           step does not have, so rate-dependent tire effects are rejected
+//           when the chain is built (model/law_effects.h).
+// The tire contact rule (no pull, no force off the ground) applies to the
+// tire's force after its effects, lift_off included.
+
+#include <algorithm>
+#include <array>
+#include <limits>
+
+#include "model/law_effects.h"
+#include "sim/quarter_car.h"
+
+namespace qcar::sim {
+
+inline constexpr int kMaxEffectStates = 4;  // all three laws together
+using EffectState = std::array<double, 4 + kMaxEffectStates>;
+
+// The effect chains of the three laws and where their states sit in
+// EffectState (after the four mechanical states).
+struct EffectLaws {
+  model::LawEffects spring, damper, tire;
+  int spring_offset = 4, damper_offset = 4, tire_offset = 4;
+
+  bool any() const { return !spring.empty() || !damper.empty() || !tire.empty(); }
+  int state_count() const { return spring.state_count() + damper.state_count() + tire.state_count(); }
+  // The shortest lag time constant of the three laws (infinity without a lag):
+  // an explicit step must stay well below it.
+  double ShortestLag() const {
+    double tau = std::numeric_limits<double>::infinity();
+    const auto lag = model::effects::FindEffectType(model::effects::Lag::kType);
+    for (const model::LawEffects* law : {&spring, &damper, &tire}) {
+      for (int i = 0; i < law->count(); ++i) {
+        if (law->effect(i).type == lag) tau = std::min(tau, law->effect(i).parameters[0]);
+      }
+    }
+    return tau;
+  }
+  // Places the state blocks; false when they do not fit in kMaxEffectStates.
+  bool Place() {
+    spring_offset = 4;
+    damper_offset = spring_offset + spring.state_count();
+    tire_offset = damper_offset + damper.state_count();
+    return state_count() <= kMaxEffectStates;
+  }
+};
+
+// A law with its effects at rest: F(q) = chain at rate 0, states at rest.
+// What static equilibrium and the tangent-linear model use. The slope is a
+// central difference (the effects have no analytic derivative here); the
+// domain is the polynomial's.
+class StaticLaw {
+ public:
+  StaticLaw(const model::ForceLaw& law, const model::LawEffects& effects) : law_(law), effects_(effects) {}
+  double operator()(double q) const { return effects_.StaticForce(law_(q), q); }
+  double Slope(double q) const {
+    if (effects_.empty()) return law_.Slope(q);
+    const double h = 1e-6 * (law_.bounded() ? std::max(law_.upper() - law_.lower(), 1e-6) : 1.0);
+    return ((*this)(q + h) - (*this)(q - h)) / (2 * h);
+  }
+  bool bounded() const { return law_.bounded(); }
+  double lower() const { return law_.lower(); }
+  double upper() const { return law_.upper(); }
+
+ private:
+  const model::ForceLaw& law_;
+  const model::LawEffects& effects_;
+};
+
+class QuarterCarWithEffects {
+ public:
+  QuarterCarWithEffects(const QuarterCarParameters& parameters, const EffectLaws& effects)
+      : p_(parameters),
+        e_(effects),
+        inverse_sprung_(1.0 / parameters.sprung_mass),
+        inverse_unsprung_(1.0 / parameters.unsprung_mass) {}
+
+  // The mechanical forces; `derivative` (may be the caller's dydt) receives
+  // the effect states' derivatives.
+  QuarterCarForces Forces(const EffectState& y, double road, EffectState& derivative) const {
+    QuarterCarForces f;
+    f.spring_compression = p_.spring_static_compression + (y[kUnsprungPosition] - y[kSprungPosition]);
+    f.damper_rate = y[kUnsprungVelocity] - y[kSprungVelocity];
+    f.tire_compression = p_.tire_static_compression + (road - y[kUnsprungPosition]);
+    for (int i = 4; i < 4 + kMaxEffectStates; ++i) derivative[static_cast<std::size_t>(i)] = 0.0;
+    const double* state = y.data();
+    double* d = derivative.data();
+    model::LawMotion spring{f.spring_compression, f.damper_rate, 0.0};
+    f.spring_force = e_.spring.Force(p_.spring(f.spring_compression), spring, state + e_.spring_offset,
+                                     d + e_.spring_offset);
+    model::LawMotion damper{f.damper_rate, 0.0, y[kUnsprungPosition] - y[kSprungPosition]};
+    f.damper_force = e_.damper.Force(p_.damper(f.damper_rate), damper, state + e_.damper_offset,
+                                     d + e_.damper_offset);
+    model::LawMotion tire{f.tire_compression, 0.0, 0.0};
+    const double tire_law = e_.tire.Force(p_.tire(f.tire_compression), tire, state + e_.tire_offset,
+                                          d + e_.tire_offset);
+    f.tire_force = QuarterCar::ContactFromLaw(f.tire_compression, tire_law);
+    return f;
+  }
+
+  // dy/dt at state y with road height `road`.
+  void operator()(const EffectState& y, double road, EffectState& dydt) const {
+    const QuarterCarForces f = Forces(y, road, dydt);
+    const double suspension = f.spring_force + f.damper_force;
+    dydt[kSprungPosition] = y[kSprungVelocity];
+    dydt[kSprungVelocity] = suspension * inverse_sprung_ - p_.gravity;
+    dydt[kUnsprungPosition] = y[kUnsprungVelocity];
+    dydt[kUnsprungVelocity] = (f.tire_force - suspension) * inverse_unsprung_ - p_.gravity;
+  }
+
+  // Static equilibrium: mechanical states 0, each effect at its rest state
+  // (lag F = F_in, Dahl z = 0) at the static compressions.
+  EffectState InitialState() const {
+    EffectState y{};
+    e_.spring.StaticForce(p_.spring(p_.spring_static_compression), p_.spring_static_compression,
+                          y.data() + e_.spring_offset);
+    e_.damper.StaticForce(p_.damper(0.0), 0.0, y.data() + e_.damper_offset);
+    e_.tire.StaticForce(p_.tire(p_.tire_static_compression), p_.tire_static_compression,
+                        y.data() + e_.tire_offset);
+    return y;
+  }
+
+  const QuarterCarParameters& parameters() const { return p_; }
+  const EffectLaws& effects() const { return e_; }
+
+ private:
+  QuarterCarParameters p_;
+  EffectLaws e_;
+  double inverse_sprung_;
+  double inverse_unsprung_;
+};
+
+}  // namespace qcar::sim

@@ -1,0 +1,277 @@
+// The simulator running laws with effects (sim/quarter_car_effects.h,
+// model/law_effects.h): the 4-state path is unchanged, a lag converges to
+// the plain law as tau -> 0, a Dahl damper dissipates and its state matches
+// an independent integration, RK4 keeps its order with an effect state, and
+// what cannot be simulated is rejected naming the file and the field.
+
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "model/error.h"
+#include "model/vehicle.h"
+#include "sim/quarter_car_effects.h"
+#include "sim/runge_kutta.h"
+#include "sim/simulator.h"
+#include "tests/sim/test_util.h"
+
+namespace qcar::sim {
+namespace {
+
+model::EffectTerm Lag(double tau) {
+  model::EffectTerm t;
+  t.type = "lag";
+  t.parameter_names = {"time_constant"};
+  t.parameters = {tau};
+  t.parameter_units = {"s"};
+  return t;
+}
+
+model::EffectTerm Dahl(double force, double rho) {
+  model::EffectTerm t;
+  t.type = "hysteresis";
+  t.parameter_names = {"force", "rho"};
+  t.parameters = {force, rho};
+  t.parameter_units = {"N", "1/m"};
+  return t;
+}
+
+model::Vehicle Car() { return testing::LinearVehicle(300, 40, 18000, 1200, 180000); }
+
+SimulationOptions Options(double t_end, double dt) {
+  SimulationOptions o;
+  o.t_end = t_end;
+  o.dt = dt;
+  o.estimate_error = false;
+  return o;
+}
+
+// (1) A model without effects runs bit for bit as before effects existed:
+// the metrics of the light preset equal those the pre-effects build printed
+// (qcar sim --vehicle light --road sine:amplitude=0.01,frequency=2 --t-end 1
+// --dt 0.001), and the final state equals the untouched 4-state engine's.
+TEST(SimEffects, NoEffectsIsBitIdenticalToBefore) {
+  const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
+  const QuarterCarSetup setup = BuildQuarterCar(light, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
+  ASSERT_FALSE(setup.effects.any());
+  SimulationOptions options;
+  options.t_end = 1;
+  options.dt = 0.001;
+  const Road road = Road::Parse("sine:amplitude=0.01,frequency=2", 1.0);
+  const SimulationSummary run = Simulate(setup, road, options);
+  EXPECT_EQ(run.metrics.sprung_acceleration_rms, 0.8191929100437587);
+  EXPECT_EQ(run.metrics.sprung_acceleration_wk_rms, 0.4596508708828774);
+  EXPECT_EQ(run.metrics.sprung_displacement_rms, 0.006413492776680493);
+  EXPECT_EQ(run.metrics.suspension_travel_peak_to_peak, 0.03198972620752594);
+  EXPECT_EQ(run.metrics.dynamic_tire_load_rms_ratio, 0.0733429968934367);
+
+  const QuarterCar model(setup.parameters);
+  const State y = IntegrateFixedStep<ClassicRk4>(model, road, 0.0, run.dt, run.steps, State{0, 0, 0, 0});
+  EXPECT_EQ(run.series.x_s.back(), y[kSprungPosition]);
+  EXPECT_EQ(run.series.v_u.back(), y[kUnsprungVelocity]);
+}
+
+double MaxAbsDifference(const std::vector<double>& a, const std::vector<double>& b) {
+  double m = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::abs(a[i] - b[i]));
+  return m;
+}
+double MaxAbs(const std::vector<double>& a) {
+  double m = 0;
+  for (double v : a) m = std::max(m, std::abs(v));
+  return m;
+}
+
+// (2) tau -> 0: a lag on the damper reproduces the plain law; a large tau
+// changes the response.
+TEST(SimEffects, LagWithTinyTauReproducesThePlainLaw) {
+  const Road road = Road::Parse("sine:amplitude=0.01,frequency=2", 1.0);
+  const SimulationOptions options = Options(1.0, 2e-5);
+  model::Vehicle plain = Car();
+  const SimulationSummary base = Simulate(BuildQuarterCar(plain, ModelKind::kNonlinear, {}), road, options);
+
+  model::Vehicle fast = Car();
+  fast.damper.effects = {Lag(2e-5)};
+  const QuarterCarSetup fast_setup = BuildQuarterCar(fast, ModelKind::kNonlinear, {});
+  ASSERT_TRUE(fast_setup.effects.any());
+  EXPECT_EQ(fast_setup.effects.state_count(), 1);
+  const SimulationSummary lagged = Simulate(fast_setup, road, options);
+  const double peak = MaxAbs(base.series.x_s);
+  RecordProperty("tiny_tau_relative_x_s_difference",
+                 std::to_string(MaxAbsDifference(base.series.x_s, lagged.series.x_s) / peak));
+  EXPECT_LT(MaxAbsDifference(base.series.x_s, lagged.series.x_s), 1e-3 * peak);
+  EXPECT_LT(MaxAbsDifference(base.series.a_s, lagged.series.a_s), 2e-3 * MaxAbs(base.series.a_s));
+
+  // Near RK4's stability limit for the lag (h / tau = 2.56 < 2.785): it runs, with a warning.
+  model::Vehicle edge = Car();
+  edge.damper.effects = {Lag(3.9e-5)};
+  const SimulationSummary edge_run =
+      Simulate(BuildQuarterCar(edge, ModelKind::kNonlinear, {}), road, Options(0.2, 1e-4));
+  bool warned = false;
+  for (const std::string& w : edge_run.warnings) warned = warned || w.find("lag time constant") != std::string::npos;
+  EXPECT_TRUE(warned);
+  EXPECT_FALSE(lagged.warnings.size() > base.warnings.size());
+
+  model::Vehicle slow = Car();
+  slow.damper.effects = {Lag(0.05)};
+  const SimulationSummary slow_run = Simulate(BuildQuarterCar(slow, ModelKind::kNonlinear, {}), road, options);
+  RecordProperty("large_tau_relative_x_s_difference",
+                 std::to_string(MaxAbsDifference(base.series.x_s, slow_run.series.x_s) / peak));
+  EXPECT_GT(MaxAbsDifference(base.series.x_s, slow_run.series.x_s), 0.05 * peak);
+}
+
+// A lag at rest passes its input: the static point is that of the plain law.
+TEST(SimEffects, StaticEquilibriumTakesEffectsAtRest) {
+  model::Vehicle v = Car();
+  v.spring.effects = {Lag(0.01)};
+  const QuarterCarSetup plain = BuildQuarterCar(Car(), ModelKind::kNonlinear, {});
+  const QuarterCarSetup lagged = BuildQuarterCar(v, ModelKind::kNonlinear, {});
+  EXPECT_NEAR(lagged.equilibrium.spring_compression, plain.equilibrium.spring_compression, 1e-12);
+  const QuarterCarWithEffects model(lagged.parameters, lagged.effects);
+  const EffectState y0 = model.InitialState();
+  EXPECT_NEAR(y0[4], 300 * 9.80665, 1e-6);  // the lag's state: the spring force at rest
+  EffectState d;
+  model(y0, 0.0, d);
+  for (double x : d) EXPECT_NEAR(x, 0.0, 1e-9);
+}
+
+// (3) A Dahl damper: the hysteretic force dissipates energy over a cycle,
+// and its state follows an independent integration of dz/dt = rho (v - |v| z)
+// for the same velocity history.
+TEST(SimEffects, HysteresisDamperDissipatesAndMatchesDahl) {
+  const double k_w = 150, rho = 400;
+  model::Vehicle v = Car();
+  v.damper.effects = {Dahl(k_w, rho)};
+  const QuarterCarSetup setup = BuildQuarterCar(v, ModelKind::kNonlinear, {});
+  const QuarterCarWithEffects model(setup.parameters, setup.effects);
+  const double h = 1e-4, f = 2;
+  const auto road = [&](double t) { return 0.01 * std::sin(2 * std::numbers::pi * f * t); };
+  const int steps = 20000;  // 2 s, 4 cycles
+  EffectState y = model.InitialState(), derivative;
+  std::vector<double> rate, force_h, z_sim;
+  for (int n = 0; n <= steps; ++n) {
+    const double t = n * h;
+    EffectState scratch;
+    const QuarterCarForces forces = model.Forces(y, road(t), scratch);
+    rate.push_back(forces.damper_rate);
+    force_h.push_back(forces.damper_force - 1200 * forces.damper_rate);  // the hysteretic part
+    z_sim.push_back(y[4]);
+    if (n == steps) break;
+    const double inputs[4] = {road(t), road(t + 0.5 * h), road(t + 0.5 * h), road(t + h)};
+    RungeKuttaStep<ClassicRk4>(model, inputs, h, y, derivative);
+  }
+  // Energy into the hysteresis over the last two cycles (trapezoid of F v dt).
+  const int from = steps / 2;
+  double energy = 0;
+  for (int n = from; n < steps; ++n) {
+    energy += 0.5 * h * (force_h[n] * rate[n] + force_h[n + 1] * rate[n + 1]);
+  }
+  RecordProperty("hysteresis_energy_two_cycles_J", std::to_string(energy));
+  EXPECT_GT(energy, 0.0);
+  EXPECT_NEAR(force_h[steps], k_w * z_sim[steps], 1e-9 * k_w);
+
+  // Independent Dahl integration: forward Euler with 100 substeps per step,
+  // v interpolated linearly.
+  double z = 0, max_error = 0;
+  const int sub = 100;
+  for (int n = 0; n < steps; ++n) {
+    for (int j = 0; j < sub; ++j) {
+      const double vv = rate[n] + (rate[n + 1] - rate[n]) * (j + 0.5) / sub;
+      z += (h / sub) * rho * (vv - std::abs(vv) * z);
+    }
+    max_error = std::max(max_error, std::abs(z - z_sim[n + 1]));
+  }
+  RecordProperty("dahl_max_state_error", std::to_string(max_error));
+  EXPECT_LT(max_error, 1e-3);
+  EXPECT_GT(MaxAbs(z_sim), 0.5);  // the loop is not trivial: z saturates towards +-1
+}
+
+// (5) RK4 keeps its order with an effect state (a lag on the spring and one
+// on the damper: smooth, so the order is the method's).
+TEST(SimEffects, Rk4OrderWithAnEffectState) {
+  model::Vehicle v = Car();
+  v.spring.effects = {Lag(0.02)};
+  v.damper.effects = {Lag(0.01)};
+  const QuarterCarSetup setup = BuildQuarterCar(v, ModelKind::kNonlinear, {});
+  ASSERT_EQ(setup.effects.state_count(), 2);
+  const QuarterCarWithEffects model(setup.parameters, setup.effects);
+  const auto road = [](double t) { return 0.01 * std::sin(2 * std::numbers::pi * 3 * t); };
+  const double t_end = 0.5;
+  auto run = [&](int steps) {
+    const double h = t_end / steps;
+    EffectState y = model.InitialState(), d;
+    for (int n = 0; n < steps; ++n) {
+      const double t = n * h;
+      const double inputs[4] = {road(t), road(t + 0.5 * h), road(t + 0.5 * h), road(t + h)};
+      RungeKuttaStep<ClassicRk4>(model, inputs, h, y, d);
+    }
+    return y;
+  };
+  const EffectState reference = run(64 * 400);
+  auto error = [&](const EffectState& y) {
+    return std::abs(y[kSprungPosition] - reference[kSprungPosition]) +
+           std::abs(y[4] - reference[4]) / 1e5;
+  };
+  const double e1 = error(run(400)), e2 = error(run(800)), e3 = error(run(1600));
+  const double p1 = std::log2(e1 / e2), p2 = std::log2(e2 / e3);
+  RecordProperty("observed_orders", std::to_string(p1) + " " + std::to_string(p2));
+  EXPECT_NEAR(p1, 4.0, 0.3) << e1 << " " << e2;
+  EXPECT_NEAR(p2, 4.0, 0.3) << e2 << " " << e3;
+}
+
+// (6) What cannot be simulated is rejected, naming the file and the field.
+TEST(SimEffects, RejectsWhatItCannotSimulate) {
+  model::Vehicle v = Car();
+  model::EffectTerm inertia;
+  inertia.type = "rate_dependence";
+  inertia.parameter_names = {"coefficient"};
+  inertia.parameters = {2.0};
+  v.damper.effects = {inertia};
+  v.damper.source = "damper.json";
+  try {
+    BuildQuarterCar(v, ModelKind::kNonlinear, {});
+    FAIL() << "rate_dependence on a damper must be rejected";
+  } catch (const model::InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("damper.json"), std::string::npos) << what;
+    EXPECT_NE(what.find("effects[0].type"), std::string::npos) << what;
+    EXPECT_NE(what.find("acceleration"), std::string::npos) << what;
+  }
+  model::Vehicle t = Car();
+  t.tire.effects = {Dahl(10, 100)};
+  t.tire.source = "tire.json";
+  EXPECT_THROW(BuildQuarterCar(t, ModelKind::kNonlinear, {}), model::InputError);
+  // The linear fit carries no effects: it runs on the 4-state path, with a warning.
+  const QuarterCarSetup linear = BuildQuarterCar(t, ModelKind::kLinearFit, {});
+  EXPECT_FALSE(linear.effects.any());
+  EXPECT_FALSE(linear.warnings.empty());
+}
+
+// The extension-positive flip: a damper file counting extension positive
+// runs the same physical law as the compression-positive one.
+TEST(SimEffects, ExtensionSenseFlipsEffectInputsAndForce) {
+  model::Vehicle compression = Car();
+  compression.damper.effects = {Dahl(100, 300)};
+  model::Vehicle extension = Car();
+  extension.damper.effects = {Dahl(100, 300)};
+  extension.damper.rig_sense = model::Sense::kExtension;  // same law counted the other way
+  const QuarterCarSetup a = BuildQuarterCar(compression, ModelKind::kNonlinear, {});
+  const QuarterCarSetup b = BuildQuarterCar(extension, ModelKind::kNonlinear, {});
+  const QuarterCarWithEffects ma(a.parameters, a.effects), mb(b.parameters, b.effects);
+  EffectState y = ma.InitialState();
+  y[kUnsprungVelocity] = 0.3;  // shortening at 0.3 m/s
+  y[4] = 0.5;                  // z counted in compression
+  EffectState yb = y;
+  yb[4] = -0.5;                // the same z counted in extension
+  EffectState da, db;
+  const QuarterCarForces fa = ma.Forces(y, 0.0, da), fb = mb.Forces(yb, 0.0, db);
+  EXPECT_NEAR(fa.damper_force, fb.damper_force, 1e-9);
+  EXPECT_NEAR(da[4], -db[4], 1e-9);
+  EXPECT_GT(da[4], 0.0);
+}
+
+}  // namespace
+}  // namespace qcar::sim
