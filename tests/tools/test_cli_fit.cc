@@ -26,24 +26,7 @@ using RunResult = qcar::testing::CommandResult;
 
 RunResult RunFit(const std::string& arguments) { return RunQcar("fit " + arguments); }
 
-class FitCli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("qcar-cli-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-
-  std::string Write(const std::string& name, const std::string& content) {
-    const std::string path = (dir_ / name).string();
-    std::ofstream(path) << content;
-    return path;
-  }
-
-  std::filesystem::path dir_;
-};
+class FitCli : public qcar::testing::TempDirTest {};
 
 // A spring curve in mm and N with noise (truth: 20 + 3 x + 0.01 x^2).
 std::string SpringCsv(int n = 40) {

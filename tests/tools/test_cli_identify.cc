@@ -16,44 +16,16 @@
 
 #include "fit/synthetic.h"
 #include "model/component_model.h"
+#include "tests/qcar_cli.h"
 
 namespace qcar {
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;
-};
+using qcar::testing::RunQcar;
+using RunResult = qcar::testing::CommandResult;
 
-RunResult RunQcar(const std::string& arguments) {
-  const std::string command = std::string(QCAR_BINARY) + " " + arguments + " 2>&1";
-  RunResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return result;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) result.output += buffer;
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
-
-class IdentifyCli : public ::testing::Test {
+class IdentifyCli : public qcar::testing::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("qcar-identify-cli-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-
-  std::string Write(const std::string& name, const std::string& content) {
-    const std::string path = (dir_ / name).string();
-    std::ofstream(path) << content;
-    return path;
-  }
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-
   // A damper dyno record in mm/s and N with 60 N of undeclared friction.
   std::string DamperCsv() {
     fit::SyntheticSpec spec;

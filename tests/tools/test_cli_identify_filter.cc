@@ -15,33 +15,18 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/qcar_cli.h"
+
 namespace qcar {
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;
-};
+using qcar::testing::RunQcar;
+using RunResult = qcar::testing::CommandResult;
 
-RunResult RunQcar(const std::string& arguments) {
-  const std::string command = std::string(QCAR_BINARY) + " " + arguments + " 2>&1";
-  RunResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return result;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) result.output += buffer;
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
-
-class IdentifyFilterCli : public ::testing::Test {
+class IdentifyFilterCli : public qcar::testing::TempDirTest {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("qcar-identify-filter-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::create_directories(dir_);
+    TempDirTest::SetUp();
     // An axis record at 1 kHz: position [m] and force [N] = 90 a + 200 v + 20 sign(v).
     std::string csv = "t_s,q_m,force_N\n";
     char line[128];
@@ -55,10 +40,6 @@ class IdentifyFilterCli : public ::testing::Test {
     data_ = (dir_ / "axis.csv").string();
     std::ofstream(data_) << csv;
   }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-
-  std::filesystem::path dir_;
   std::string data_;
 };
 
