@@ -249,19 +249,20 @@ class FieldReader {
   }
 
   std::vector<double> FiniteArray(const json& value, const std::string& path) const {
-    const json& array = Array(value, path);
-    std::vector<double> numbers;
-    for (std::size_t i = 0; i < array.size(); ++i) {
-      numbers.push_back(Finite(array[i], Element(path, i)));
-    }
-    return numbers;
+    return NumberArray(value, path, &FieldReader::Finite);
   }
 
   std::vector<double> StatisticArray(const json& value, const std::string& path) const {
+    return NumberArray(value, path, &FieldReader::Statistic);
+  }
+
+  // An array whose every element is read by `element` (finite, or statistic).
+  std::vector<double> NumberArray(const json& value, const std::string& path,
+                                  double (FieldReader::*element)(const json&, const std::string&) const) const {
     const json& array = Array(value, path);
     std::vector<double> numbers;
     for (std::size_t i = 0; i < array.size(); ++i) {
-      numbers.push_back(Statistic(array[i], Element(path, i)));
+      numbers.push_back((this->*element)(array[i], Element(path, i)));
     }
     return numbers;
   }
