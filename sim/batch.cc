@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <exception>
 #include <map>
 #include <memory>
@@ -9,8 +10,10 @@
 #include <optional>
 #include <thread>
 #include <tuple>
+#include <type_traits>
 
 #include "model/error.h"
+#include "sim/simulator.h"
 
 namespace qcar::sim {
 namespace {
@@ -20,8 +23,12 @@ constexpr int kStages = Method::kStages;
 constexpr int W = kBatchLanes;
 constexpr std::int64_t kBlock = 64;  // steps per road tabulation (64 x 4 x 16 doubles = 32 KiB)
 
-// Runs up to W members that share h and steps, in lockstep.
+// Runs up to W members that share h and steps, in lockstep: Effects false on
+// BatchQuarterCar (no lane has effects), true on BatchQuarterCarWithEffects.
+template <bool Effects>
 void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* const> results) {
+  using Car = std::conditional_t<Effects, BatchQuarterCarWithEffects<W>, BatchQuarterCar<W>>;
+  using StateT = std::conditional_t<Effects, BatchEffectState<W>, BatchState<W>>;
   const int count = static_cast<int>(lanes.size());
   const BatchRun& first = *lanes[0];
   const double h = first.h;
@@ -40,7 +47,18 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
       }
     }
   }
-  const BatchQuarterCar<W> car(std::span<const QuarterCarParameters* const>(parameters.data(), W));
+  const Car car = [&] {
+    if constexpr (Effects) {
+      std::array<const EffectLaws*, W> effects;
+      for (int l = 0; l < W; ++l) {
+        effects[static_cast<std::size_t>(l)] = lanes[static_cast<std::size_t>(l < count ? l : 0)]->effects;
+      }
+      return Car(std::span<const QuarterCarParameters* const>(parameters.data(), W),
+                 std::span<const EffectLaws* const>(effects.data(), W));
+    } else {
+      return Car(std::span<const QuarterCarParameters* const>(parameters.data(), W));
+    }
+  }();
 
   std::vector<std::optional<MetricsObserver>> observers(static_cast<std::size_t>(count));
   std::array<bool, W> alive{};
@@ -51,8 +69,17 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
   }
   int living = count;
 
-  BatchState<W> y{};
-  BatchState<W> before, derivative;
+  for (BatchResult* r : results) r->warnings.clear();
+  StateT y{};
+  if constexpr (Effects) {
+    y = car.InitialState();
+    // As Simulate warns: RK4 is stable for a lag only while h/tau < ~2.78.
+    for (int l = 0; l < count; ++l) {
+      std::string why = LagStepWarning(*lanes[static_cast<std::size_t>(l)]->effects, h);
+      if (!why.empty()) results[static_cast<std::size_t>(l)]->warnings.push_back(std::move(why));
+    }
+  }
+  StateT before, derivative;
   BatchForces<W> forces;
   std::vector<Lanes<W>> inputs(static_cast<std::size_t>(kBlock * kStages));
   std::vector<Lanes<W>> step_roads(static_cast<std::size_t>(kBlock));
@@ -61,11 +88,16 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
     alive[static_cast<std::size_t>(l)] = false;
     results[static_cast<std::size_t>(l)]->ok = false;
     results[static_cast<std::size_t>(l)]->error = std::move(why);
-    SetLaneState<W>(y, l, State{0, 0, 0, 0});  // keeps the dead lane's arithmetic finite
+    // Keeps the dead lane's arithmetic finite.
+    if constexpr (Effects) {
+      BatchQuarterCarWithEffects<W>::Scatter(y, l, EffectState{});
+    } else {
+      SetLaneState<W>(y, l, State{0, 0, 0, 0});
+    }
     --living;
   };
   // The sample at step n for every living lane (state `at`, derivative there).
-  auto observe = [&](double t, const BatchState<W>& at, const Lanes<W>& road, const BatchState<W>& dydt) {
+  auto observe = [&](double t, const StateT& at, const Lanes<W>& road, const StateT& dydt) {
     car.Forces(at, road, forces);
     for (int l = 0; l < count; ++l) {
       if (!alive[static_cast<std::size_t>(l)]) continue;
@@ -111,7 +143,13 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
         if (!alive[static_cast<std::size_t>(l)]) continue;
         const State lane = LaneState<W>(y, l);
         const double limit = lanes[static_cast<std::size_t>(l)]->divergence_limit;
-        if (Diverged(lane, limit)) kill(l, DivergenceMessage(t + h, lane, limit, h, ""));
+        bool diverged = Diverged(lane, limit);
+        if constexpr (Effects) {  // as Simulate: every state finite
+          for (int c = 4; c < kEffectStateSize; ++c) {
+            diverged = diverged || !std::isfinite(y[static_cast<std::size_t>(c * W + l)]);
+          }
+        }
+        if (diverged) kill(l, DivergenceMessage(t + h, lane, limit, h, ""));
       }
     }
   }
@@ -129,7 +167,13 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
     r.ok = true;
     r.error.clear();
     r.domains.clear();
-    r.warnings.clear();
+    if constexpr (Effects) {
+      r.final_state = BatchQuarterCarWithEffects<W>::Gather(y, l);
+    } else {
+      const State mechanical = LaneState<W>(y, l);
+      r.final_state = EffectState{};
+      std::copy(mechanical.begin(), mechanical.end(), r.final_state.begin());
+    }
     observers[static_cast<std::size_t>(l)]->Finish(LaneState<W>(y, l), first.t_end, steps + 1, r.metrics, r.domains,
                                                    r.warnings);
   }
@@ -184,19 +228,25 @@ void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, 
   if (results.size() != runs.size()) throw std::invalid_argument("RunBatches: one result per run");
   // Lockstep needs one h and one step count; equal degrees keep every lane on
   // exactly its own arithmetic (no zero padding).
-  using Key = std::tuple<double, std::int64_t, int, int, int>;
+  // Members with effects run on their own kernel (BatchQuarterCarWithEffects),
+  // so they never share a batch with the 4-state ones.
+  auto has_effects = [](const BatchRun& r) { return r.effects != nullptr && r.effects->any(); };
+  using Key = std::tuple<bool, double, std::int64_t, int, int, int>;
   std::map<Key, std::vector<std::size_t>> groups;
   for (std::size_t i = 0; i < runs.size(); ++i) {
     const BatchRun& r = runs[i];
-    groups[{r.h, r.steps, r.parameters->spring.degree(), r.parameters->damper.degree(), r.parameters->tire.degree()}]
+    groups[{has_effects(r), r.h, r.steps, r.parameters->spring.degree(), r.parameters->damper.degree(),
+            r.parameters->tire.degree()}]
         .push_back(i);
   }
   std::vector<std::vector<std::size_t>> batches;
+  std::vector<bool> batch_effects;
   for (auto& [key, members] : groups) {
     for (std::size_t start = 0; start < members.size(); start += W) {
       const std::size_t end = std::min(members.size(), start + W);
       batches.emplace_back(members.begin() + static_cast<std::ptrdiff_t>(start),
                            members.begin() + static_cast<std::ptrdiff_t>(end));
+      batch_effects.push_back(std::get<0>(key));
     }
   }
   std::mutex done_mutex;
@@ -208,7 +258,11 @@ void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, 
       lanes.push_back(&runs[i]);
       out.push_back(&results[i]);
     }
-    RunLockstep(lanes, out);
+    if (batch_effects[b]) {
+      RunLockstep<true>(lanes, out);
+    } else {
+      RunLockstep<false>(lanes, out);
+    }
     if (done) {
       std::lock_guard<std::mutex> lock(done_mutex);
       done(members);

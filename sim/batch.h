@@ -35,6 +35,10 @@
 // in degree (the shorter laws are padded with zero coefficients, which leaves
 // a finite result unchanged), but the sweep groups members by degree anyway.
 //
+// Effects. Members whose laws carry effects (version-2 models) run on
+// BatchQuarterCarWithEffects below, in batches of their own, so this 4-state
+// kernel is unchanged by them.
+//
 // No allocation and no virtual call happens per step; the metrics are the
 // scalar MetricsObserver (sim/metrics.h) per lane, so that a metric is
 // defined once.
@@ -51,6 +55,7 @@
 #include "model/force_law.h"
 #include "sim/metrics.h"
 #include "sim/quarter_car.h"
+#include "sim/quarter_car_effects.h"
 #include "sim/road.h"
 #include "sim/runge_kutta.h"
 
@@ -203,14 +208,88 @@ class BatchQuarterCar {
   alignas(64) double inverse_sprung_[W], inverse_unsprung_[W], gravity_[W], spring_static_[W], tire_static_[W];
 };
 
-// Lane l of a batch state, and back.
+// W quarter cars whose laws carry effects (sim/quarter_car_effects.h), as
+// one system for RungeKuttaStep. The state holds every lane's EffectState,
+// component s of lane l at [s W + l] (the four mechanical components first,
+// as in BatchState, then the effect states). Each lane's derivative is
+// QuarterCarWithEffects itself on that lane's gathered state: the same
+// LawEffects chain and the same arithmetic as the scalar path (one
+// definition of every effect), so the lanes agree with Simulate; only the
+// RK combination runs over the lanes. Used only for members with effects,
+// which RunBatches groups apart, so BatchQuarterCar above is untouched.
+inline constexpr int kEffectStateSize = 4 + kMaxEffectStates;
 template <int W>
-State LaneState(const BatchState<W>& y, int l) {
+using BatchEffectState = std::array<double, kEffectStateSize * W>;
+
+template <int W>
+class BatchQuarterCarWithEffects {
+ public:
+  // Lane l runs lanes[l] with effects[l]; lanes past lanes.size() repeat
+  // lane 0. 1 <= lanes.size() == effects.size() <= W.
+  BatchQuarterCarWithEffects(std::span<const QuarterCarParameters* const> lanes,
+                             std::span<const EffectLaws* const> effects) {
+    cars_.reserve(W);
+    for (int l = 0; l < W; ++l) {
+      const std::size_t i = static_cast<std::size_t>(l) < lanes.size() ? static_cast<std::size_t>(l) : 0;
+      cars_.emplace_back(*lanes[i], *effects[i]);
+    }
+  }
+
+  static EffectState Gather(const BatchEffectState<W>& y, int l) {
+    EffectState out;
+    for (int s = 0; s < kEffectStateSize; ++s) {
+      out[static_cast<std::size_t>(s)] = y[static_cast<std::size_t>(s * W + l)];
+    }
+    return out;
+  }
+  static void Scatter(BatchEffectState<W>& y, int l, const EffectState& lane) {
+    for (int s = 0; s < kEffectStateSize; ++s) {
+      y[static_cast<std::size_t>(s * W + l)] = lane[static_cast<std::size_t>(s)];
+    }
+  }
+
+  void Forces(const BatchEffectState<W>& y, const Lanes<W>& road, BatchForces<W>& f) const {
+    for (int l = 0; l < W; ++l) {
+      EffectState scratch;
+      const QuarterCarForces q =
+          cars_[static_cast<std::size_t>(l)].Forces(Gather(y, l), road[static_cast<std::size_t>(l)], scratch);
+      f.spring_compression[l] = q.spring_compression;
+      f.damper_rate[l] = q.damper_rate;
+      f.tire_compression[l] = q.tire_compression;
+      f.spring_force[l] = q.spring_force;
+      f.damper_force[l] = q.damper_force;
+      f.tire_force[l] = q.tire_force;
+    }
+  }
+
+  void operator()(const BatchEffectState<W>& y, const Lanes<W>& road, BatchEffectState<W>& dydt) const {
+    for (int l = 0; l < W; ++l) {
+      EffectState d;
+      cars_[static_cast<std::size_t>(l)](Gather(y, l), road[static_cast<std::size_t>(l)], d);
+      Scatter(dydt, l, d);
+    }
+  }
+
+  // Every lane at its static equilibrium with its effects at rest.
+  BatchEffectState<W> InitialState() const {
+    BatchEffectState<W> y{};
+    for (int l = 0; l < W; ++l) Scatter(y, l, cars_[static_cast<std::size_t>(l)].InitialState());
+    return y;
+  }
+
+ private:
+  std::vector<QuarterCarWithEffects> cars_;  // built once per batch, not per step
+};
+
+// Lane l of a batch state (its mechanical components), and back.
+template <int W, std::size_t N>
+State LaneState(const std::array<double, N>& y, int l) {
+  static_assert(N >= 4 * W);
   return {y[static_cast<std::size_t>(l)], y[static_cast<std::size_t>(W + l)], y[static_cast<std::size_t>(2 * W + l)],
           y[static_cast<std::size_t>(3 * W + l)]};
 }
-template <int W>
-void SetLaneState(BatchState<W>& y, int l, const State& s) {
+template <int W, std::size_t N>
+void SetLaneState(std::array<double, N>& y, int l, const State& s) {
   for (int i = 0; i < 4; ++i) y[static_cast<std::size_t>(i * W + l)] = s[static_cast<std::size_t>(i)];
 }
 
@@ -255,6 +334,9 @@ struct BatchRun {
   std::int64_t steps = 0;                            // t_end = steps h (as Simulate)
   double t_end = 0.0;                                // s
   double divergence_limit = 10.0;                    // m
+  // The laws' effects (QuarterCarSetup::effects); null or empty: none. Members
+  // with effects run on BatchQuarterCarWithEffects, batched apart.
+  const EffectLaws* effects = nullptr;
 };
 
 struct BatchResult {
@@ -263,13 +345,16 @@ struct BatchResult {
   Metrics metrics;
   std::vector<DomainExcursion> domains;
   std::vector<std::string> warnings;  // from the run itself (not the setup's)
+  // The state at t_end when ok: the four mechanical states, then the effect
+  // states (zeros without effects).
+  EffectState final_state{};
 };
 
 // Runs the members with the same metrics, divergence test and messages as
 // Simulate (without the step-doubling error estimate and the time series),
-// results[i] for runs[i]. Members are grouped by (h, steps) and by law
-// degrees, cut into batches of kBatchLanes, and the batches are spread over
-// `threads` threads (0: all hardware threads). `done(first, count)` is called
+// results[i] for runs[i]. Members are grouped by (h, steps), by law
+// degrees and by whether their laws carry effects (BatchRun::effects), cut
+// into batches of kBatchLanes, and the batches are spread over `threads` threads (0: all hardware threads). `done(first, count)` is called
 // (from a worker thread, serialized) after each batch with the indices that
 // batch finished; results of those indices are final then.
 void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, int threads,

@@ -312,6 +312,14 @@ void Run(const QuarterCarSetup& setup, const System& model, const StateT& y0, co
 
 }  // namespace
 
+std::string LagStepWarning(const EffectLaws& effects, double h) {
+  // RK4 is stable for a lag only while h/tau stays below about 2.78.
+  const double tau = effects.ShortestLag();
+  if (!(h > 2.5 * tau)) return "";
+  return "dt = " + Number(h) + " s exceeds 2.5 times the shortest lag time constant (" + Number(tau) +
+         " s): RK4 is near or past its stability limit; use a smaller --dt";
+}
+
 SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const SimulationOptions& options) {
   if (const std::string why = options.Validate(); !why.empty()) {
     throw model::InputError("", 0, "", why);
@@ -335,12 +343,7 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
   }
 
   if (setup.effects.any()) {
-    // RK4 is stable for a lag only while h/tau stays below about 2.78.
-    const double tau = setup.effects.ShortestLag();
-    if (h > 2.5 * tau) {
-      out.warnings.push_back("dt = " + Number(h) + " s exceeds 2.5 times the shortest lag time constant (" +
-                             Number(tau) + " s): RK4 is near or past its stability limit; use a smaller --dt");
-    }
+    if (std::string why = LagStepWarning(setup.effects, h); !why.empty()) out.warnings.push_back(std::move(why));
     const QuarterCarWithEffects model(setup.parameters, setup.effects);
     Run(setup, model, model.InitialState(), road, options, steps, h, out);
   } else {

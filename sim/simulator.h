@@ -120,6 +120,10 @@ struct SimulationSummary {
   TimeSeries series;
 };
 
+// The warning Simulate gives when step h is too long for the shortest lag of
+// `effects` (RK4's stability limit), or "" (shared with sim/batch.cc).
+std::string LagStepWarning(const EffectLaws& effects, double h);
+
 // Throws InputError for invalid options, a diverging or NaN solution, or the
 // first excursion out of a law's domain under Extrapolation::kError.
 SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const SimulationOptions& options);

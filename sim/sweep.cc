@@ -212,6 +212,10 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& path) {
     }
     try {
       spec.vehicle = model::LoadVehicleDefinition(vehicle);
+      // Reads the component model files (their effects included) once, so a
+      // broken file stops the sweep here (exit 2, naming the file and field)
+      // rather than failing every run.
+      (void)model::ResolveVehicle(spec.vehicle);
     } catch (const model::InputError& e) {
       Fail(path, "vehicle", e.what());
     }
@@ -460,13 +464,6 @@ SweepBuilder::Run SweepBuilder::Build(const std::vector<SweepValue>& values) {
   if (!(t_end > 0)) throw model::InputError("", 0, "t_end", "must be positive");
   Run run;
   run.setup = BuildQuarterCar(car, spec_.model, spec_.extrapolation);
-  // The batched engine (sim/batch.h) runs the 4-state quarter car only;
-  // running a law with effects there would silently drop them.
-  if (run.setup.effects.any()) {
-    throw model::InputError("", 0, "base.vehicle",
-                            "a law of this vehicle has effects (a qcar identify model); qcar sweep runs "
-                            "polynomial laws only, use qcar sim for it");
-  }
   const std::string road_text = road.Text();
   const std::string road_key = road_text + "|" + FormatSweepValue(t_end);
   auto& shared = roads_[road_key];

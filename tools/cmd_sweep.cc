@@ -306,6 +306,7 @@ int RunSweep(const SweepArguments& a) {
       r.steps = built[k].grid.steps;
       r.t_end = built[k].t_end;
       r.divergence_limit = spec.divergence_limit;
+      r.effects = &built[k].setup.effects;  // members with effects run on their own batched kernel
     }
     std::vector<sim::BatchResult> results(runs.size());
     sim::RunBatches(runs, results, a.threads, [&](std::span<const std::size_t> finished) {

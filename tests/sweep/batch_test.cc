@@ -182,5 +182,90 @@ TEST(BatchRunner, MetricsMatchSimulateBitwiseAndDivergenceIsRecorded) {
   EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values (all within 1e-12 relative)";
 }
 
+model::EffectTerm Lag(double tau) {
+  model::EffectTerm t;
+  t.type = "lag";
+  t.parameter_names = {"time_constant"};
+  t.parameters = {tau};
+  t.parameter_units = {"s"};
+  return t;
+}
+
+model::EffectTerm Dahl(double force, double rho) {
+  model::EffectTerm t;
+  t.type = "hysteresis";
+  t.parameter_names = {"force", "rho"};
+  t.parameters = {force, rho};
+  t.parameter_units = {"N", "1/m"};
+  return t;
+}
+
+// Members whose laws carry effects (a lag, a Dahl hysteresis damper, both)
+// run on the batched effects kernel, mixed in one RunBatches call with
+// plain members, and agree with Simulate (metrics) and with the scalar
+// QuarterCarWithEffects integration (final state, effect states included).
+TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
+  const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
+  std::vector<Member> members;
+  const std::shared_ptr<Road> shared = std::make_shared<Road>(Road::Parse("iso8608:class=C,speed=20,seed=5", 1.5));
+  for (int i = 0; i < 21; ++i) {
+    model::Vehicle v = light;
+    v.sprung_mass *= 1.0 + 0.03 * i;
+    switch (i % 4) {
+      case 0: v.damper.effects = {Lag(0.004 + 0.001 * i)}; break;
+      case 1: v.damper.effects = {Dahl(100 + 10 * i, 300)}; break;
+      case 2: v.spring.effects = {Lag(0.01)}; v.damper.effects = {Dahl(150, 400)}; break;
+      default: break;  // no effects: the 4-state kernel, batched apart
+    }
+    const std::string sine = "sine:amplitude=0.02,frequency=" + std::to_string(1 + i % 5);
+    Member m{BuildQuarterCar(v, ModelKind::kNonlinear, model::Extrapolation::kLinear),
+             i % 2 == 0 ? shared : std::make_shared<Road>(Road::Parse(sine, 1.5)), {}};
+    m.options.t_end = 1.5;
+    m.options.dt = 1e-3;
+    m.options.keep_series = false;
+    m.options.estimate_error = false;
+    members.push_back(std::move(m));
+  }
+  compared = not_bitwise = 0;
+  std::vector<BatchRun> runs;
+  for (const Member& m : members) {
+    runs.push_back(ToRun(m));
+    runs.back().effects = &m.setup.effects;
+  }
+  std::vector<BatchResult> results(runs.size());
+  RunBatches(runs, results, 2);
+
+  int with_effects = 0;
+  for (std::size_t i = 0; i < members.size(); ++i) {
+    const std::string who = "member " + std::to_string(i);
+    const Member& m = members[i];
+    const SimulationSummary s = Simulate(m.setup, *m.road, m.options);
+    ASSERT_TRUE(results[i].ok) << who << ": " << results[i].error;
+    ExpectSameMetrics(results[i].metrics, s.metrics, who);
+    ASSERT_EQ(results[i].domains.size(), s.domains.size()) << who;
+    if (!m.setup.effects.any()) continue;
+    ++with_effects;
+    // The scalar loop of Simulate, for the final state.
+    const QuarterCarWithEffects car(m.setup.parameters, m.setup.effects);
+    EffectState y = car.InitialState(), derivative;
+    double inputs[ClassicRk4::kStages];
+    for (std::int64_t n = 0; n < runs[i].steps; ++n) {
+      const double t = static_cast<double>(n) * runs[i].h;
+      for (int k = 0; k < ClassicRk4::kStages; ++k) inputs[k] = (*m.road)(t + ClassicRk4::C[k] * runs[i].h);
+      RungeKuttaStep<ClassicRk4>(car, inputs, runs[i].h, y, derivative);
+    }
+    const int states = 4 + m.setup.effects.state_count();
+    ASSERT_GT(states, 4);
+    ASSERT_NE(y[4], 0.0) << who << ": the effect state moved";
+    for (int c = 0; c < kEffectStateSize; ++c) {
+      ExpectSame(results[i].final_state[static_cast<std::size_t>(c)], y[static_cast<std::size_t>(c)],
+                 who + " final state " + std::to_string(c));
+    }
+  }
+  EXPECT_EQ(with_effects, 16);
+  EXPECT_GT(compared, 300);  // 21 members, every metric; 16 final states
+  EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values (all within 1e-12 relative)";
+}
+
 }  // namespace
 }  // namespace qcar::sim

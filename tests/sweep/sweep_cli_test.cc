@@ -17,7 +17,9 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
+#include "model/component_model.h"
 #include "tests/sim/test_util.h"
 
 namespace qcar::sim {
@@ -317,6 +319,80 @@ TEST(Sweep, ResumeAfterSigkillEqualsAnUninterruptedRun) {
   const auto other = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(out) + " --resume");
   EXPECT_EQ(other.exit_code, 2);
   EXPECT_NE(other.output.find("another spec"), std::string::npos) << other.output;
+}
+
+// Laws with effects (version-2 component models: a lagged spring, a Dahl
+// hysteresis damper) run through the batched engine, and every row equals
+// `qcar sim` for the same member.
+TEST(Sweep, LawsWithEffectsRunAndEqualQcarSim) {
+  const fs::path dir = TempDir("sweep-effects");
+  const fs::path presets = fs::path(QCAR_SOURCE_DIR) / "model/presets";
+  model::ComponentModel spring = model::ReadComponentModel((presets / "paper_spring_nonlinear.json").string());
+  model::EffectTerm lag;
+  lag.type = "lag";
+  lag.parameter_names = {"time_constant"};
+  lag.parameters = {0.01};
+  lag.parameter_units = {"s"};
+  spring.effects = {lag};
+  model::WriteComponentModel((dir / "spring_fx.json").string(), spring);
+  model::ComponentModel damper = model::ReadComponentModel((presets / "paper_damper_nonlinear.json").string());
+  model::EffectTerm dahl;
+  dahl.type = "hysteresis";
+  dahl.parameter_names = {"force", "rho"};
+  dahl.parameters = {150.0, 400.0};
+  dahl.parameter_units = {"N", "1/m"};
+  damper.effects = {dahl};
+  model::WriteComponentModel((dir / "damper_fx.json").string(), damper);
+  ASSERT_NE(ReadText(dir / "damper_fx.json").find("\"version\": 2"), std::string::npos);
+
+  nlohmann::json vehicle = nlohmann::json::parse(ReadText(presets / "light.json"));
+  for (const char* c : {"spring", "damper", "tire"}) {
+    vehicle[c]["law"] = (presets / vehicle[c]["law"].get<std::string>()).string();
+    vehicle[c]["linear_fit"] = (presets / vehicle[c]["linear_fit"].get<std::string>()).string();
+  }
+  vehicle["spring"]["law"] = (dir / "spring_fx.json").string();
+  vehicle["damper"]["law"] = (dir / "damper_fx.json").string();
+  WriteText(dir / "car.json", vehicle.dump(2));
+  WriteText(dir / "s.json", R"({"schema": "qcar.sweep", "version": 1, "vehicle": "car.json",
+    "road": "sine:amplitude=0.02,frequency=1.5", "t_end": 1.0, "dt": 0.001,
+    "axes": [{"parameter": "road.frequency", "values": [1.5, 4, 9]}],
+    "metrics": ["sprung_acceleration_wk_rms", "dynamic_tire_load_rms_ratio", "suspension_travel_peak_to_peak"]})");
+  const auto r = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "fx.csv") + " --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto rows = DataRows(ReadText(dir / "fx.csv"));
+  ASSERT_EQ(rows.size(), 3u);
+  const char* keys[] = {"sprung_acceleration_wk_rms", "dynamic_tire_load_rms_ratio", "suspension_travel_peak_to_peak"};
+  std::set<std::string> distinct;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto cells = Cells(rows[i]);
+    ASSERT_EQ(cells[5], "ok") << rows[i];
+    distinct.insert(cells[2]);
+    const fs::path json = dir / ("m" + std::to_string(i) + ".json");
+    const auto sim = RunQcar("sim --vehicle " + Q(dir / "car.json") + " --road sine:amplitude=0.02,frequency=" +
+                             cells[1] + " --t-end 1 --dt 0.001 --json " + Q(json));
+    ASSERT_EQ(sim.exit_code, 0) << sim.output;
+    const nlohmann::json m = nlohmann::json::parse(ReadText(json))["metrics"];
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double swept = std::stod(cells[2 + k]), simulated = m[keys[k]].get<double>();
+      EXPECT_NEAR(swept, simulated, 1e-12 * std::abs(simulated)) << "row " << i << " " << keys[k];
+    }
+  }
+  EXPECT_EQ(distinct.size(), 3u);
+  // The effects are really run: the plain light vehicle gives other numbers.
+  const auto plain = RunQcar("sim --vehicle light --road sine:amplitude=0.02,frequency=9 --t-end 1 --dt 0.001 --json " +
+                             Q(dir / "plain.json"));
+  ASSERT_EQ(plain.exit_code, 0) << plain.output;
+  const double wk = nlohmann::json::parse(ReadText(dir / "plain.json"))["metrics"]["sprung_acceleration_wk_rms"];
+  EXPECT_NE(std::stod(Cells(rows[2])[2]), wk);
+
+  // A broken effect in the model file: exit 2, naming the file and the field.
+  nlohmann::json broken = nlohmann::json::parse(ReadText(dir / "damper_fx.json"));
+  broken["effects"][0]["type"] = "no_such_effect";
+  WriteText(dir / "damper_fx.json", broken.dump(2));
+  const auto bad = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "bad.csv"));
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("damper_fx.json"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("effects[0].type"), std::string::npos) << bad.output;
 }
 
 }  // namespace
