@@ -21,23 +21,8 @@
 namespace qcar::sim {
 namespace {
 
-model::EffectTerm Lag(double tau) {
-  model::EffectTerm t;
-  t.type = "lag";
-  t.parameter_names = {"time_constant"};
-  t.parameters = {tau};
-  t.parameter_units = {"s"};
-  return t;
-}
-
-model::EffectTerm Dahl(double force, double rho) {
-  model::EffectTerm t;
-  t.type = "hysteresis";
-  t.parameter_names = {"force", "rho"};
-  t.parameters = {force, rho};
-  t.parameter_units = {"N", "1/m"};
-  return t;
-}
+using testing::Dahl;
+using testing::Lag;
 
 model::Vehicle Car() { return testing::LinearVehicle(300, 40, 18000, 1200, 180000); }
 

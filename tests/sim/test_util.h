@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/component_model.h"
 #include "model/vehicle.h"
 #include "tests/qcar_cli.h"
 
@@ -35,6 +36,25 @@ inline model::Vehicle LinearVehicle(double ms, double mus, double k, double c, d
       {"tire", {{"law", {{"coefficients_si", {0.0, kt}}}}}},
   };
   return model::ResolveVehicle(model::VehicleDefinitionFromJson(json, "test", ""));
+}
+
+// Effect terms as `qcar identify` writes them, for models with effects.
+inline model::EffectTerm Lag(double tau) {
+  model::EffectTerm t;
+  t.type = "lag";
+  t.parameter_names = {"time_constant"};
+  t.parameters = {tau};
+  t.parameter_units = {"s"};
+  return t;
+}
+
+inline model::EffectTerm Dahl(double force, double rho) {
+  model::EffectTerm t;
+  t.type = "hysteresis";
+  t.parameter_names = {"force", "rho"};
+  t.parameters = {force, rho};
+  t.parameter_units = {"N", "1/m"};
+  return t;
 }
 
 // The shared CLI runner (tests/qcar_cli.h).

@@ -13,11 +13,15 @@
 #include "model/error.h"
 #include "model/vehicle.h"
 #include "sim/batch.h"
+#include "tests/sim/test_util.h"
 #include "sim/batch_benchmark.h"
 #include "sim/simulator.h"
 
 namespace qcar::sim {
 namespace {
+
+using testing::Dahl;
+using testing::Lag;
 
 constexpr int W = kBatchLanes;
 
@@ -180,24 +184,6 @@ TEST(BatchRunner, MetricsMatchSimulateBitwiseAndDivergenceIsRecorded) {
   // With GCC 12 -O3 -march=native every value above agrees bitwise.
   EXPECT_GT(compared, 300);  // 22 finished members, every metric and domain
   EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values (all within 1e-12 relative)";
-}
-
-model::EffectTerm Lag(double tau) {
-  model::EffectTerm t;
-  t.type = "lag";
-  t.parameter_names = {"time_constant"};
-  t.parameters = {tau};
-  t.parameter_units = {"s"};
-  return t;
-}
-
-model::EffectTerm Dahl(double force, double rho) {
-  model::EffectTerm t;
-  t.type = "hysteresis";
-  t.parameter_names = {"force", "rho"};
-  t.parameters = {force, rho};
-  t.parameter_units = {"N", "1/m"};
-  return t;
 }
 
 // Members whose laws carry effects (a lag, a Dahl hysteresis damper, both)
