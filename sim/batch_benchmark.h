@@ -6,8 +6,8 @@
 //   the paper's nonlinear quarter car (the light preset: spring degree 4,
 //   damper degree 3, tire degree 2, similarity-scaled), sine road
 //   r = 0.05 sin(6 t) m evaluated at every stage time, h = 1 ms, from rest;
-//   member i has sprung mass m_s + 0.01 i kg (as the yardstick kernel
-//   ../shared/bench/reference_rk4.cpp varies its members).
+//   member i has sprung mass m_s + 0.01 i kg (as
+//   the reference_rk4.cpp yardstick varies its members).
 //
 // Four ways through it: the scalar path (IntegrateFixedStep, one member at a
 // time), the batched engine on one thread and on several, and Boost.Odeint's

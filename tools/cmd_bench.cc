@@ -3,7 +3,7 @@
 // Boost.Odeint's runge_kutta4, on the workload of sim/batch_benchmark.h.
 // With --reference PATH (or $QCAR_REFERENCE_RK4) it also runs a yardstick
 // binary that prints "MODE msteps_per_s=X ..." (e.g. a build of
-// ../shared/bench/reference_rk4.cpp), interleaved with ours in the same run;
+// reference_rk4.cpp, not part of qcar), interleaved with ours in the same run;
 // without one that part is skipped.
 
 #include <algorithm>
