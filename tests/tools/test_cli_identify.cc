@@ -26,6 +26,17 @@ using RunResult = qcar::testing::CommandResult;
 
 class IdentifyCli : public qcar::testing::TempDirTest {
  protected:
+  // Runs `qcar sim` on the light preset with the `role` law replaced by
+  // `model_file` and reads its metrics JSON into `metrics`.
+  void SimMetrics(const std::string& role, const std::string& model_file, const std::string& json_name,
+                  nlohmann::json* metrics) {
+    const RunResult sim = RunQcar("sim --vehicle light --" + role + " " + model_file +
+                                  " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " + Path(json_name));
+    ASSERT_EQ(sim.exit_code, 0) << sim.output;
+    std::ifstream in(Path(json_name));
+    *metrics = nlohmann::json::parse(in);
+  }
+
   // A damper dyno record in mm/s and N with 60 N of undeclared friction.
   std::string DamperCsv() {
     fit::SyntheticSpec spec;
@@ -89,23 +100,15 @@ TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
 
   // qcar sim runs the model with its effect (the friction as a memoryless
   // term of the damper law) and writes its metrics.
-  const RunResult sim = RunQcar("sim --vehicle light --damper " + Path("m.json") +
-                                " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " +
-                                Path("metrics.json"));
-  ASSERT_EQ(sim.exit_code, 0) << sim.output;
-  std::ifstream metrics_in(Path("metrics.json"));
-  const nlohmann::json metrics = nlohmann::json::parse(metrics_in);
+  nlohmann::json metrics;
+  ASSERT_NO_FATAL_FAILURE(SimMetrics("damper", Path("m.json"), "metrics.json", &metrics));
   EXPECT_GT(metrics["metrics"]["sprung_acceleration_rms"].get<double>(), 0) << metrics.dump();
   // The same run without the effect differs: the effect is not dropped.
   model::ComponentModel plain = m;
   plain.effects.clear();
   model::WriteComponentModel(Path("plain.json"), plain);
-  const RunResult sim_plain = RunQcar("sim --vehicle light --damper " + Path("plain.json") +
-                                      " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " +
-                                      Path("metrics_plain.json"));
-  ASSERT_EQ(sim_plain.exit_code, 0) << sim_plain.output;
-  std::ifstream plain_in(Path("metrics_plain.json"));
-  const nlohmann::json metrics_plain = nlohmann::json::parse(plain_in);
+  nlohmann::json metrics_plain;
+  ASSERT_NO_FATAL_FAILURE(SimMetrics("damper", Path("plain.json"), "metrics_plain.json", &metrics_plain));
   EXPECT_NE(metrics["metrics"]["sprung_acceleration_rms"].get<double>(),
             metrics_plain["metrics"]["sprung_acceleration_rms"].get<double>());
   // qcar compare runs all three models with the effect file.
@@ -152,22 +155,15 @@ TEST_F(IdentifyCli, SpringModelWithALagRunsInSim) {
   bool has_lag = false;
   for (const auto& e : m.effects) has_lag = has_lag || e.type == "lag";
   ASSERT_TRUE(has_lag) << run.output;
-  const RunResult sim = RunQcar("sim --vehicle light --spring " + Path("m.json") +
-                                " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " + Path("metrics.json"));
-  ASSERT_EQ(sim.exit_code, 0) << sim.output;
-  std::ifstream in(Path("metrics.json"));
-  const nlohmann::json metrics = nlohmann::json::parse(in);
+  nlohmann::json metrics;
+  ASSERT_NO_FATAL_FAILURE(SimMetrics("spring", Path("m.json"), "metrics.json", &metrics));
   EXPECT_GT(metrics["metrics"]["sprung_displacement_peak"].get<double>(), 0) << metrics.dump();
   // Without the lag the run differs: the state is simulated, not dropped.
   model::ComponentModel plain = m;
   plain.effects.clear();
   model::WriteComponentModel(Path("plain.json"), plain);
-  const RunResult sim_plain = RunQcar("sim --vehicle light --spring " + Path("plain.json") +
-                                      " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " +
-                                      Path("plain_metrics.json"));
-  ASSERT_EQ(sim_plain.exit_code, 0) << sim_plain.output;
-  std::ifstream plain_in(Path("plain_metrics.json"));
-  const nlohmann::json plain_metrics = nlohmann::json::parse(plain_in);
+  nlohmann::json plain_metrics;
+  ASSERT_NO_FATAL_FAILURE(SimMetrics("spring", Path("plain.json"), "plain_metrics.json", &plain_metrics));
   EXPECT_NE(metrics["metrics"]["sprung_acceleration_rms"].get<double>(),
             plain_metrics["metrics"]["sprung_acceleration_rms"].get<double>());
 }
