@@ -38,6 +38,10 @@ find_package(CLI11 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(OpenSSL REQUIRED)
+# libmatio (MATLAB .mat files, v4, v5 and v7.3 through HDF5) ships a
+# pkg-config file, no CMake config, in Debian.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 
 # QD (double-double arithmetic) ships no CMake config in Debian.
 find_path(QD_INCLUDE_DIR qd/dd_real.h REQUIRED)

@@ -30,9 +30,9 @@ std::optional<model::Dimension> ExpectedOutput(const RecordColumns& c) {
 }  // namespace
 
 RecordUnits ReadRecordUnits(const model::Table& table, const RecordColumns& c) {
-  const model::ColumnChoice x = model::ResolveColumn(table, {c.x, Optional(c.x_unit), ExpectedInput(c)});
-  const model::ColumnChoice y = model::ResolveColumn(table, {c.y, Optional(c.y_unit), ExpectedOutput(c)});
-  return {x.unit, y.unit, x.name, y.name};
+  const model::ColumnChoice x = model::ResolveColumn(table, {c.x, Optional(c.x_unit), ExpectedInput(c), "--x-unit"});
+  const model::ColumnChoice y = model::ResolveColumn(table, {c.y, Optional(c.y_unit), ExpectedOutput(c), "--y-unit"});
+  return {x.unit, y.unit, x.name, y.name, x.unit_source, y.unit_source};
 }
 
 RecordInput ReadRecordInput(const model::Table& table, const RecordColumns& c) {
@@ -45,12 +45,13 @@ RecordInput ReadRecordInput(const model::Table& table, const RecordColumns& c) {
   // One pass over the rows for every column: x, y, then t and the auxiliary
   // columns if given. The first auxiliary column is the displacement; others
   // are read (so that bad cells are reported) but not used by any effect yet.
-  std::vector<model::ColumnRequest> requests = {{c.x, Optional(c.x_unit), ExpectedInput(c)},
-                                                {c.y, Optional(c.y_unit), ExpectedOutput(c)}};
-  if (!c.t.empty()) requests.push_back({c.t, Optional(c.t_unit), model::Dimension::kTime});
+  std::vector<model::ColumnRequest> requests = {{c.x, Optional(c.x_unit), ExpectedInput(c), "--x-unit"},
+                                                {c.y, Optional(c.y_unit), ExpectedOutput(c), "--y-unit"}};
+  if (!c.t.empty()) requests.push_back({c.t, Optional(c.t_unit), model::Dimension::kTime, "--t-unit"});
   for (std::size_t i = 0; i < c.aux.size(); ++i) {
     requests.push_back({c.aux[i], Optional(c.aux_units.empty() ? "" : c.aux_units[i]),
-                        i == 0 ? std::optional<model::Dimension>(model::Dimension::kLength) : std::nullopt});
+                        i == 0 ? std::optional<model::Dimension>(model::Dimension::kLength) : std::nullopt,
+                        "--aux-unit"});
   }
   std::vector<model::NumericColumn> columns = model::SelectColumns(table, requests);
   const int last_line = table.LineOfRow(table.RowCount() - 1);

@@ -21,7 +21,8 @@ struct RecordColumns {
 };
 
 // The input to BuildRecord. Units: a --*-unit override, else the header's
-// bracketed unit, else SI. Spring and tire inputs must be lengths, damper
+// unit (model::SplitHeaderCell), else an error naming the option, unless the
+// table was read with --assume-si (model::CsvOptions): then SI. Spring and tire inputs must be lengths, damper
 // inputs velocities (a position with x_is_position), outputs forces; a
 // generic record takes the dimensions of the units given. Time must be in a
 // time unit and needs at least 2 increasing steps; the displacement column
@@ -32,6 +33,7 @@ RecordInput ReadRecordInput(const model::Table& table, const RecordColumns& colu
 struct RecordUnits {
   model::Unit x, y;
   std::string x_name, y_name;
+  model::UnitSource x_source = model::UnitSource::kHeader, y_source = model::UnitSource::kHeader;
 };
 RecordUnits ReadRecordUnits(const model::Table& table, const RecordColumns& columns);
 

@@ -2,15 +2,18 @@ add_library(qcar_model
   atomic_file.cc
   component_model.cc
   error.cc
+  matlab_file.cc
   output_file.cc
+  plausibility.cc
   polynomial.cc
   strict_json.cc
+  suggest.cc
   table.cc
   units.cc
 )
 qcar_target_defaults(qcar_model)
 target_link_libraries(qcar_model PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-                      PRIVATE qd::qd OpenSSL::Crypto)
+                      PRIVATE qd::qd OpenSSL::Crypto PkgConfig::MATIO)
 
 # --- Force laws, vehicle definitions and the built-in presets (issue 3) ---
 target_sources(qcar_model PRIVATE force_law.cc similarity.cc vehicle.cc)

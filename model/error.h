@@ -28,6 +28,15 @@ class InputError : public std::runtime_error {
   std::string field_;
 };
 
+// Bad input that is the value of a command-line option rather than a file's
+// content: a unit flag of the wrong dimension, an unknown unit symbol given
+// as `--x-unit`. The qcar binary reports it as a usage error (exit 1, as for
+// any bad option value); `field` names the option.
+class OptionValueError : public InputError {
+ public:
+  using InputError::InputError;
+};
+
 // "FILE:LINE: field 'F': message", leaving out the parts that are empty.
 std::string FormatLocation(const std::string& file, int line, const std::string& field);
 

@@ -258,11 +258,6 @@ std::string NumberErrorMessage(NumberStatus status, const RawCell& cell, bool de
 
 // ------------------------------------------------------------ header
 
-struct HeaderCell {
-  std::string name;
-  std::string unit;
-};
-
 std::string_view TrimBlanks(std::string_view text) {
   constexpr std::string_view kBlanks = " \t\r\f\v";
   const std::size_t first = text.find_first_not_of(kBlanks);
@@ -270,18 +265,15 @@ std::string_view TrimBlanks(std::string_view text) {
   return text.substr(first, text.find_last_not_of(kBlanks) - first + 1);
 }
 
-// "x [mm]" and "force (kN)" carry their unit; anything else is only a name.
-HeaderCell SplitHeaderCell(const std::string& raw) {
-  const std::string cell(TrimBlanks(raw));
-  if (cell.empty()) return {};
-  const char close = cell.back();
-  const char open = close == ']' ? '[' : close == ')' ? '(' : '\0';
-  if (open == '\0') return {cell, ""};
-  const std::size_t start = cell.rfind(open);
-  if (start == std::string::npos) return {cell, ""};
-  const std::string_view text = cell;
-  return {std::string(TrimBlanks(text.substr(0, start))),
-          std::string(TrimBlanks(text.substr(start + 1, text.size() - start - 2)))};
+// A unit symbol a header may end in: known, and not dimensionless.
+bool IsHeaderUnit(const std::string& symbol) {
+  const std::optional<Unit> unit = LookupUnit(symbol);
+  return unit && unit->dimension != Dimension::kDimensionless;
+}
+
+// The "_" spelling leaves out symbols that read as words in column names.
+bool IsSuffixUnit(const std::string& symbol) {
+  return IsHeaderUnit(symbol) && symbol != "in" && symbol != "in/s" && symbol != "t";
 }
 
 bool EqualsIgnoringCase(std::string_view a, std::string_view b) {
@@ -435,12 +427,65 @@ char ParseDelimiterName(std::string_view text) {
 std::string CsvFormat::DelimiterText() const { return std::string(1, delimiter); }
 
 std::string CsvFormat::Describe() const {
+  if (IsMatlab()) return "MATLAB " + matlab_version + " MAT-file" + (matlab_version == "7.3" ? " (HDF5)" : "");
   std::string text = single_column ? std::string("one column (no delimiter)")
                                    : "delimiter " + Quoted(delimiter) +
                                          (delimiter_detected ? " (detected)" : " (given)");
   if (trailing_delimiter) text += ", trailing delimiter";
   text += decimal_comma ? ", decimal comma" : ", decimal point";
   return text;
+}
+
+// ------------------------------------------------------------ header cells
+
+HeaderCell SplitHeaderCell(std::string_view raw) {
+  const std::string cell(TrimBlanks(raw));
+  if (cell.empty()) return {};
+  const char close = cell.back();
+  const char open = close == ']' ? '[' : close == ')' ? '(' : '\0';
+  if (open != '\0') {
+    const std::size_t start = cell.rfind(open);
+    if (start != std::string::npos) {
+      const std::string_view text = cell;
+      return {std::string(TrimBlanks(text.substr(0, start))),
+              std::string(TrimBlanks(text.substr(start + 1, text.size() - start - 2)))};
+    }
+    return {cell, ""};
+  }
+  // "force in kN"
+  if (const std::size_t in = cell.rfind(" in "); in != std::string::npos) {
+    const std::string unit(TrimBlanks(std::string_view(cell).substr(in + 4)));
+    const std::string name(TrimBlanks(std::string_view(cell).substr(0, in)));
+    if (!name.empty() && IsHeaderUnit(unit)) return {name, unit};
+  }
+  // "x_mm", "velocity_mm_s" (mm/s), "a_m_s2" (m/s^2), "c_N_s_m" (N*s/m).
+  std::vector<std::string_view> parts;
+  for (std::size_t from = 0;;) {
+    const std::size_t underscore = cell.find('_', from);
+    parts.push_back(std::string_view(cell).substr(from, underscore == std::string::npos ? underscore : underscore - from));
+    if (underscore == std::string::npos) break;
+    from = underscore + 1;
+  }
+  for (std::size_t k = std::min<std::size_t>(3, parts.size() - 1); k >= 1; --k) {
+    std::vector<std::string> tokens(parts.end() - static_cast<std::ptrdiff_t>(k), parts.end());
+    if (tokens.back() == "s2") tokens.back() = "s^2";
+    const std::string symbol = k == 1   ? tokens[0]
+                               : k == 2 ? tokens[0] + "/" + tokens[1]
+                                        : tokens[0] + "*" + tokens[1] + "/" + tokens[2];
+    const std::size_t name_size = static_cast<std::size_t>(parts[parts.size() - k].data() - cell.data()) - 1;
+    if (name_size > 0 && IsSuffixUnit(symbol)) return {cell.substr(0, name_size), symbol, true};
+  }
+  return {cell, ""};
+}
+
+const char* ToString(UnitSource source) {
+  switch (source) {
+    case UnitSource::kHeader: return "header";
+    case UnitSource::kOption: return "option";
+    case UnitSource::kAssumedSi: return "assumed SI";
+    case UnitSource::kDimensionless: return "dimensionless";
+  }
+  return "unknown";
 }
 
 // ------------------------------------------------------------ Table
@@ -480,6 +525,48 @@ struct TableAccess {
     }
   };
 
+  // A .mat file: its columns, named by their variables (units from a name
+  // suffix as in a header, "qm_m"); no data is read yet.
+  static Table ParseMatlab(InputBytes bytes_in, std::string name, const CsvOptions& options) {
+    Table table;
+    table.path_ = std::move(name);
+    table.bytes_ = std::move(bytes_in);
+    table.assume_si_ = options.assume_si;
+    MatlabDirectory directory = ReadMatlabDirectory(table.path_);
+    table.format_.matlab_version = directory.version;
+    table.format_.delimiter_detected = false;
+    table.has_header_ = true;
+    for (const MatlabColumn& column : directory.columns) {
+      HeaderCell header = SplitHeaderCell(column.label);
+      if (!header.from_suffix) header = {column.label, "", false};  // "a(:,2)" is no unit
+      table.names_.push_back(std::move(header.name));
+      table.units_.push_back(std::move(header.unit));
+      table.unit_from_suffix_.push_back(header.from_suffix);
+      table.headers_.push_back(column.label);
+      if (column.length > static_cast<std::size_t>(INT_MAX)) ThrowTooManyLines(table.path_);
+      table.row_count_ = std::max(table.row_count_, static_cast<int>(column.length));
+    }
+    table.field_count_ = static_cast<int>(table.names_.size());
+    table.matlab_columns_ = std::move(directory.columns);
+    table.matlab_others_ = std::move(directory.others);
+    if (table.matlab_columns_.empty()) {
+      std::string others;
+      for (const MatlabOther& other : table.matlab_others_) {
+        others += (others.empty() ? "" : ", ") + other.variable + " (" + other.what + ")";
+      }
+      throw InputError(table.path_, 0, "",
+                       "no numeric vector or matrix in this .mat file" + (others.empty() ? "" : ": " + others));
+    }
+    return table;
+  }
+
+  static bool IsMatlab(const Table& table) { return table.format_.IsMatlab(); }
+  static const std::vector<MatlabColumn>& MatlabColumns(const Table& table) { return table.matlab_columns_; }
+  static const std::vector<MatlabOther>& MatlabOthers(const Table& table) { return table.matlab_others_; }
+  static bool UnitFromSuffix(const Table& table, int index) {
+    return table.unit_from_suffix_[static_cast<std::size_t>(index)];
+  }
+
   static Table Parse(InputBytes bytes_in, std::string name, const CsvOptions& options) {
     if (options.delimiter != '\0' && ParseDelimiterName(std::string_view(&options.delimiter, 1)) == '\0') {
       throw InputError(name, 0, "--delimiter",
@@ -488,6 +575,7 @@ struct TableAccess {
     Table table;
     table.path_ = std::move(name);
     table.bytes_ = std::move(bytes_in);
+    table.assume_si_ = options.assume_si;
     const std::string_view bytes = table.bytes_.view();
     const std::size_t begin = bytes.substr(0, kUtf8Bom.size()) == kUtf8Bom ? kUtf8Bom.size() : 0;
     table.format_ = DetectFormat(bytes, begin, options, table.path_);
@@ -505,15 +593,20 @@ struct TableAccess {
     if (table.has_header_) {
       table.header_line_ = first.line;
       for (const RawCell& cell : first.cells) {
-        HeaderCell header = SplitHeaderCell(Unquote(cell));
+        const std::string text = Unquote(cell);
+        HeaderCell header = SplitHeaderCell(text);
         table.names_.push_back(std::move(header.name));
         table.units_.push_back(std::move(header.unit));
+        table.unit_from_suffix_.push_back(header.from_suffix);
+        table.headers_.emplace_back(TrimBlanks(text));
       }
       table.body_begin_ = after_first.offset;
       table.body_first_line_ = after_first.line;
     } else {
       for (int i = 0; i < table.field_count_; ++i) table.names_.push_back(std::to_string(i + 1));
       table.units_.assign(first.cells.size(), "");
+      table.unit_from_suffix_.assign(first.cells.size(), false);
+      table.headers_ = table.names_;
       table.body_begin_ = begin;
       table.body_first_line_ = 1;
     }
@@ -527,6 +620,8 @@ struct TableAccess {
       table.format_.trailing_delimiter = true;
       table.names_.pop_back();
       table.units_.pop_back();
+      table.unit_from_suffix_.pop_back();
+      table.headers_.pop_back();
     }
     return table;
   }
@@ -587,8 +682,19 @@ std::string AvailableColumns(const Table& table) {
   std::string list;
   for (int i = 0; i < table.ColumnCount(); ++i) {
     if (!list.empty()) list += ", ";
+    if (TableAccess::IsMatlab(table)) {
+      list += "'" + table.headers()[i] + "'";
+      continue;
+    }
     list += std::to_string(i + 1);
-    if (table.has_header()) list += " '" + table.names()[i] + "'";
+    if (table.has_header()) list += " '" + table.headers()[i] + "'";
+  }
+  if (TableAccess::IsMatlab(table)) {
+    std::string others;
+    for (const MatlabOther& other : TableAccess::MatlabOthers(table)) {
+      others += (others.empty() ? "" : ", ") + ("'" + other.variable + "' (" + other.what + ")");
+    }
+    if (!others.empty()) list += "; not numeric: " + others;
   }
   return list;
 }
@@ -597,39 +703,137 @@ template <typename Matches>
 std::vector<int> MatchingColumns(const Table& table, Matches matches) {
   std::vector<int> found;
   for (int i = 0; i < table.ColumnCount(); ++i) {
-    if (matches(table.names()[i])) found.push_back(i);
+    if (matches(table.names()[i]) || matches(table.headers()[i])) found.push_back(i);
   }
   return found;
 }
 
-// The unit of a selected column, checked against the dimension asked for.
-Unit ResolveUnit(const Table& table, int index, const std::optional<std::string>& unit_override,
-                 std::optional<Dimension> expected) {
-  const std::string label = table.ColumnLabel(index);
-  const std::string& header_unit = table.units()[index];
-  const bool from_header = !unit_override && !header_unit.empty();
-  const int line = from_header ? table.header_line() : 0;
-  const std::string origin = unit_override ? "unit given for the column" : "unit in the header";
-
-  const Unit unit = [&] {
-    if (!unit_override && !from_header) {
-      const Dimension si = expected.value_or(Dimension::kDimensionless);
-      return Unit{SiSymbol(si), si, 1.0};
+// "m/s^2" as a header suffix: "m_s2".
+std::string SuffixSpelling(const std::string& symbol) {
+  std::string text;
+  for (std::size_t i = 0; i < symbol.size(); ++i) {
+    if (symbol[i] == '/' || symbol[i] == '*') {
+      text += '_';
+    } else if (symbol[i] != '^') {
+      text += symbol[i];
     }
+  }
+  return text;
+}
+
+// Why a column has no unit, and how to give one.
+std::string MissingUnitMessage(const Table& table, int index, const ColumnRequest& request) {
+  const std::string option = request.unit_option.empty() ? "the command's unit option" : request.unit_option;
+  const std::string unit = request.expected ? SiSymbol(*request.expected) : "UNIT";
+  const std::string& name = table.names()[static_cast<std::size_t>(index)];
+  std::string where;
+  if (TableAccess::IsMatlab(table)) {
+    where = "a .mat variable carries none (unless its name ends in one, as '" + name + "_" + SuffixSpelling(unit) +
+            "')";
+  } else if (table.has_header()) {
+    where = "the header gives none ('" + name + " [" + unit + "]', '" + name + " (" + unit + ")', '" + name + "_" +
+            SuffixSpelling(unit) + "' or '" + name + " in " + unit + "' would)";
+  } else {
+    where = "the file has no header";
+  }
+  std::string message = "no unit: " + where + "; give " + option;
+  if (!request.unit_option.empty()) message += " (e.g. " + option + " " + unit + ")";
+  message += ", or --assume-si to read it in SI";
+  if (request.expected) message += std::string(" (") + SiSymbol(*request.expected) + ")";
+  return message + "; units are never guessed";
+}
+
+// The unit of a selected column, checked against the dimension asked for.
+ColumnChoice ResolveUnit(const Table& table, int index, const ColumnRequest& request) {
+  const std::string label = table.ColumnLabel(index);
+  const std::string& header_unit = table.units()[static_cast<std::size_t>(index)];
+  const std::optional<Dimension> expected = request.expected;
+  ColumnChoice choice;
+  choice.index = index;
+  choice.name = table.names()[static_cast<std::size_t>(index)];
+
+  if (request.unit_override) {
+    const std::string option = request.unit_option.empty() ? "unit option" : request.unit_option;
+    const std::optional<Unit> unit = LookupUnit(*request.unit_override);
+    if (!unit) {
+      try {
+        ParseUnit(*request.unit_override, option);
+      } catch (const InputError& error) {
+        throw OptionValueError(table.path(), 0, option, "for column '" + label + "': " + error.what());
+      }
+    }
+    if (expected && unit->dimension != *expected) {
+      throw OptionValueError(table.path(), 0, option,
+                             "for column '" + label + "': '" + unit->symbol + "' measures " +
+                                 DimensionName(unit->dimension) + ", expected a unit of " + DimensionName(*expected) +
+                                 " such as '" + SiSymbol(*expected) + "'");
+    }
+    choice.unit = *unit;
+    choice.unit_source = UnitSource::kOption;
+    return choice;
+  }
+  if (header_unit.empty()) {
+    if (expected == Dimension::kDimensionless) {
+      choice.unit = Unit{SiSymbol(Dimension::kDimensionless), Dimension::kDimensionless, 1.0};
+      choice.unit_source = UnitSource::kDimensionless;
+      return choice;
+    }
+    if (!table.assume_si()) throw InputError(table.path(), ColumnLine(table), label, MissingUnitMessage(table, index, request));
+    const Dimension si = expected.value_or(Dimension::kDimensionless);
+    choice.unit = Unit{SiSymbol(si), si, 1.0};
+    choice.unit_source = UnitSource::kAssumedSi;
+    return choice;
+  }
+  const int line = table.header_line();
+  const bool suffix = TableAccess::UnitFromSuffix(table, index);
+  const std::string origin = suffix ? "unit '" + header_unit + "' from the name '" + table.headers()[index] + "'"
+                                    : std::string("unit in the header");
+  const std::string option_hint =
+      request.unit_option.empty() ? "" : "; give " + request.unit_option + " to state the column's unit";
+  const Unit unit = [&] {
     try {
-      return ParseUnit(unit_override ? *unit_override : header_unit);
+      return ParseUnit(header_unit);
     } catch (const InputError& error) {
-      throw InputError(table.path(), line, label, origin + ": " + error.what());
+      throw InputError(table.path(), line, label, origin + ": " + error.what() + option_hint);
     }
   }();
-
   if (expected && unit.dimension != *expected) {
     throw InputError(table.path(), line, label,
                      origin + ": '" + unit.symbol + "' measures " + DimensionName(unit.dimension) +
-                         ", expected a unit of " + DimensionName(*expected) + " such as '" +
-                         SiSymbol(*expected) + "'");
+                         ", expected a unit of " + DimensionName(*expected) + " such as '" + SiSymbol(*expected) +
+                         "'" + option_hint);
   }
-  return unit;
+  choice.unit = unit;
+  choice.unit_source = UnitSource::kHeader;
+  return choice;
+}
+
+// A .mat file's selected columns: read, checked for equal length and
+// finite values.
+void ConvertMatlab(const Table& table, const std::vector<int>& indices, std::vector<std::vector<double>*> outputs) {
+  const std::vector<MatlabColumn>& all = TableAccess::MatlabColumns(table);
+  std::vector<MatlabColumn> wanted;
+  for (int index : indices) wanted.push_back(all[static_cast<std::size_t>(index)]);
+  for (std::size_t i = 1; i < wanted.size(); ++i) {
+    if (wanted[i].length != wanted[0].length) {
+      throw InputError(table.path(), 0, wanted[i].label,
+                       "has " + std::to_string(wanted[i].length) + " elements but '" + wanted[0].label + "' has " +
+                           std::to_string(wanted[0].length) +
+                           ": the variables chosen must be vectors of equal length");
+    }
+  }
+  std::vector<std::vector<double>> values =
+      ReadMatlabColumns(table.path(), wanted, CurrentInputLimits().max_data_bytes);
+  for (std::size_t c = 0; c < wanted.size(); ++c) {
+    for (std::size_t i = 0; i < values[c].size(); ++i) {
+      if (!std::isfinite(values[c][i])) {
+        throw InputError(table.path(), 0, wanted[c].label,
+                         "element " + std::to_string(i + 1) + " is " + (std::isnan(values[c][i]) ? "NaN" : "infinite") +
+                             "; only finite numbers are accepted");
+      }
+    }
+    *outputs[c] = std::move(values[c]);
+  }
 }
 
 }  // namespace
@@ -643,11 +847,15 @@ int Table::LineOfRow(int row) const {
 }
 
 std::string Table::ColumnLabel(int index) const {
+  if (format_.IsMatlab() && index < ColumnCount()) return headers_[index];
   if (has_header_ && index < ColumnCount() && !names_[index].empty()) return names_[index];
   return ColumnNumber(index);
 }
 
-std::vector<std::string> Table::TextColumn(int index) const { return TableAccess::Texts(*this, index); }
+std::vector<std::string> Table::TextColumn(int index) const {
+  if (format_.IsMatlab()) throw InputError(path_, 0, ColumnLabel(index), "a .mat file holds no text columns");
+  return TableAccess::Texts(*this, index);
+}
 
 int Table::FindColumn(const std::string& spec) const {
   const auto unique = [&](const std::vector<int>& found) {
@@ -668,7 +876,18 @@ int Table::FindColumn(const std::string& spec) const {
   if (index && *index <= ColumnCount()) return *index - 1;
 
   std::string problem;
-  if (index) {
+  if (format_.IsMatlab()) {
+    problem = "no numeric variable of that name";
+    for (const MatlabOther& other : matlab_others_) {
+      if (other.variable == spec) problem = "is " + other.what + ", not a numeric vector";
+    }
+    for (const MatlabColumn& column : matlab_columns_) {
+      if (column.variable == spec && column.label != spec) {
+        problem = "is a matrix: select one of its columns, e.g. '" + column.label + "'";
+        break;
+      }
+    }
+  } else if (index) {
     problem = "no column " + spec + ": the table has " + std::to_string(ColumnCount()) + " columns";
   } else if (has_header_) {
     problem = "no column of that name";
@@ -684,7 +903,9 @@ Table ParseTable(std::string text, std::string name, const CsvOptions& options) 
 }
 
 Table ReadTable(const std::string& path, const CsvOptions& options) {
-  return TableAccess::Parse(MapFile(path, InputKind::kData), path, options);
+  InputBytes bytes = MapFile(path, InputKind::kData);
+  if (IsMatlabFile(bytes.view(), path)) return TableAccess::ParseMatlab(std::move(bytes), path, options);
+  return TableAccess::Parse(std::move(bytes), path, options);
 }
 
 std::vector<double> NumericColumn::ToSi() const& {
@@ -699,11 +920,7 @@ std::vector<double> NumericColumn::ToSi() && {
 }
 
 ColumnChoice ResolveColumn(const Table& table, const ColumnRequest& request) {
-  ColumnChoice choice;
-  choice.index = table.FindColumn(request.spec);
-  choice.name = table.names()[static_cast<std::size_t>(choice.index)];
-  choice.unit = ResolveUnit(table, choice.index, request.unit_override, request.expected);
-  return choice;
+  return ResolveUnit(table, table.FindColumn(request.spec), request);
 }
 
 std::vector<NumericColumn> SelectColumns(const Table& table, const std::vector<ColumnRequest>& requests) {
@@ -711,20 +928,27 @@ std::vector<NumericColumn> SelectColumns(const Table& table, const std::vector<C
   // Each field is converted once, into the first request that names it.
   std::vector<int> slot_of_field(static_cast<std::size_t>(table.ColumnCount()), -1);
   std::vector<std::vector<double>*> outputs;
+  std::vector<int> converted;  // the field of each output
   for (std::size_t r = 0; r < requests.size(); ++r) {
     NumericColumn& column = columns[r];
     ColumnChoice choice = ResolveColumn(table, requests[r]);
     column.index = choice.index;
     column.name = std::move(choice.name);
     column.unit = choice.unit;
+    column.unit_source = choice.unit_source;
     int& slot = slot_of_field[static_cast<std::size_t>(column.index)];
     if (slot < 0) {
       slot = static_cast<int>(outputs.size());
-      column.values.reserve(static_cast<std::size_t>(table.RowCount()));
+      if (!table.format().IsMatlab()) column.values.reserve(static_cast<std::size_t>(table.RowCount()));
       outputs.push_back(&column.values);
+      converted.push_back(column.index);
     }
   }
-  TableAccess::Convert(table, slot_of_field, outputs);
+  if (table.format().IsMatlab()) {
+    ConvertMatlab(table, converted, outputs);
+  } else {
+    TableAccess::Convert(table, slot_of_field, outputs);
+  }
   for (std::size_t r = 0; r < requests.size(); ++r) {
     const int slot = slot_of_field[static_cast<std::size_t>(columns[r].index)];
     if (outputs[static_cast<std::size_t>(slot)] != &columns[r].values) {

@@ -17,12 +17,15 @@
 #include <vector>
 
 #include "model/atomic_file.h"
+#include "model/matlab_file.h"
 #include "model/units.h"
 
 namespace qcar::model {
 
-// How cells are separated and how numbers are written. The defaults read
-// what most tools write; the options exist for what detection cannot decide.
+// How a table file is read: how cells are separated and how numbers are
+// written (delimited text only; the defaults read what most tools write, the
+// options exist for what detection cannot decide), and whether a column with
+// no stated unit may be taken as SI.
 struct CsvOptions {
   // ',', ';', '\t' or '|'; '\0' detects it (below).
   char delimiter = '\0';
@@ -30,6 +33,10 @@ struct CsvOptions {
   // holding a point is then an error, since "1.234" could be a thousands
   // separator; commas are not delimiter candidates unless given.
   bool decimal_comma = false;
+  // Units are never guessed: a selected column whose unit neither the header
+  // nor a unit option gives is an error (ResolveColumn). With assume_si
+  // (`--assume-si`) it is taken in the SI unit of the quantity expected.
+  bool assume_si = false;
 };
 
 // `--delimiter` values: ",", ";", "|", "tab" (or a tab, or "\t"), and the
@@ -38,14 +45,18 @@ char ParseDelimiterName(std::string_view text);
 
 // What a table was read with, to be stated in output and provenance.
 struct CsvFormat {
+  // "" for delimited text; "4", "5.0" or "7.3" for a MATLAB .mat file (the
+  // fields below then do not apply).
+  std::string matlab_version;
   char delimiter = ',';
   bool delimiter_detected = true;  // false: given by the user
   bool single_column = false;      // no delimiter occurs, so none was needed
   bool decimal_comma = false;
   bool trailing_delimiter = false;  // every line ended with one (dropped)
 
-  // "delimiter ';' (detected), decimal comma".
+  // "delimiter ';' (detected), decimal comma"; "MATLAB 7.3 MAT-file (HDF5)".
   std::string Describe() const;
+  bool IsMatlab() const { return !matlab_version.empty(); }
   // "," or "\t"; "tab" is spelled out in Describe().
   std::string DelimiterText() const;
 };
@@ -75,10 +86,15 @@ struct CsvFormat {
 //    only by 1-based index (WebPlotDigitizer's CSV export is like that).
 //    Empty cells and "nan"/"inf" count as numbers here, so that a bad first
 //    data row is reported as a bad value rather than taken for a header;
-//  - a header cell may carry its unit in brackets or parentheses:
-//    "x [mm]", "force (kN)", also quoted ("\"deflection (mm)\""). The name is
-//    the text before the bracket, trimmed. The unit is checked only when the
-//    column is selected.
+//  - a header cell may carry its unit (see SplitHeaderCell below): "x [mm]",
+//    "force (kN)", "x_mm", "velocity_mm_s", "x in mm", also quoted
+//    ("\"deflection (mm)\""). The unit is checked only when the column is
+//    selected.
+// A MATLAB .mat file (model/matlab_file.h; recognised by its header text, or
+// a version 4 file by its extension) is read as a table too: its numeric
+// vectors (and the columns of its matrices) are the columns, named by their
+// variables, with no header line and no units unless a variable's name
+// carries one ("qm_m"); the CSV options do not apply.
 // Numbers: an optional sign, digits with an optional decimal mark, an
 // optional exponent ("-1.5", "+2", ".5", "3e-4"), quoted or not; nothing may
 // follow ("1.5abc" is an error). The decimal mark is the point, or with
@@ -92,8 +108,13 @@ class Table {
   int header_line() const { return header_line_; }  // 1-based file line; 0 without header
   const std::vector<std::string>& names() const { return names_; }  // "1", "2"... without header
   const std::vector<std::string>& units() const { return units_; }  // from the header, "" if none
+  // The header cells as written, unquoted and trimmed ("x [mm]", "x_mm"); a
+  // column is selected by its name or by this text. "1", "2"... without header.
+  const std::vector<std::string>& headers() const { return headers_; }
   const CsvFormat& format() const { return format_; }
+  bool assume_si() const { return assume_si_; }  // CsvOptions::assume_si it was read with
   int ColumnCount() const { return static_cast<int>(names_.size()); }
+  // Data rows; for a .mat file the length of its longest column.
   int RowCount() const { return row_count_; }
 
   // The 1-based file line where data row `row` (0-based) starts: exact under
@@ -103,8 +124,9 @@ class Table {
   // The file's bytes as read (for its hash in provenance records).
   std::string_view text() const { return bytes_.view(); }
 
-  // Index of a column chosen by name (exact, then case-insensitive) or, when
-  // `spec` is a positive integer and no column has that name, by 1-based index.
+  // Index of a column chosen by name or by its header text (exact, then
+  // case-insensitive: "x" and "x_mm" both select "x_mm") or, when `spec` is a
+  // positive integer and no column has that name, by 1-based index.
   // Throws InputError naming the file and listing the available columns, also
   // when a name matches several columns (select those by index).
   int FindColumn(const std::string& spec) const;
@@ -126,8 +148,14 @@ class Table {
   int body_first_line_ = 1;     // its 1-based line number
   CsvFormat format_;
   bool has_header_ = false;
+  bool assume_si_ = false;
   int header_line_ = 0;
-  std::vector<std::string> names_, units_;
+  std::vector<std::string> names_, units_, headers_;
+  std::vector<bool> unit_from_suffix_;  // the unit came from a name suffix ("x_mm")
+  // A .mat file: the columns it offers (parallel to names_) and the other
+  // variables, for messages.
+  std::vector<MatlabColumn> matlab_columns_;
+  std::vector<MatlabOther> matlab_others_;
   int field_count_ = 0;  // cells per line as written: ColumnCount() + 1 with a trailing delimiter
   int row_count_ = 0;
   // (row, line) wherever a row does not start on the line after the previous
@@ -138,7 +166,8 @@ class Table {
 };
 
 // Reads a file (model::MapFile: regular files under the data cap, mapped
-// rather than copied). Throws
+// rather than copied): a .mat file (IsMatlabFile) through libmatio, anything
+// else as delimited text. Throws
 // InputError when the file cannot be read, is empty (no data rows), is
 // malformed (an unclosed quote, text after a closing quote, an ambiguous
 // delimiter), or has a row whose number of cells differs from the header's
@@ -148,11 +177,39 @@ Table ReadTable(const std::string& path, const CsvOptions& options = {});
 // Parses text held in memory, as ReadTable would the file `name`.
 Table ParseTable(std::string text, std::string name, const CsvOptions& options = {});
 
+// Where a selected column's unit came from, for provenance records.
+enum class UnitSource {
+  kHeader,         // the header cell (or a .mat variable's name)
+  kOption,         // a unit option (ColumnRequest::unit_override)
+  kAssumedSi,      // CsvOptions::assume_si
+  kDimensionless,  // a dimensionless quantity (weights) needs none
+};
+// "header", "option", "assumed SI", "dimensionless".
+const char* ToString(UnitSource source);
+
+// Splits a header cell into its name and unit. Recognised spellings, the
+// unit always at the end:
+//   "x [mm]", "x (mm)"   brackets or parentheses (any text: checked when used);
+//   "x in mm"            " in " and a known unit symbol (model/units.h);
+//   "x_mm"               "_" and a known unit symbol; a symbol holding "/"
+//                        is written with "_" ("velocity_mm_s" is mm/s,
+//                        "stiffness_N_mm" N/mm, "a_m_s2" m/s^2). Not for
+//                        the symbols that read as words in names: "in"
+//                        ("force_in" is an input), "in/s", "t" and "1".
+// Anything else is a name with no unit. `from_suffix` tells the "_" form.
+struct HeaderCell {
+  std::string name;
+  std::string unit;
+  bool from_suffix = false;
+};
+HeaderCell SplitHeaderCell(std::string_view cell);
+
 // One numeric column, converted to SI or left in its units.
 struct NumericColumn {
   std::string name;            // the column's name in the table
   int index = 0;               // 0-based column index
   Unit unit;                   // the unit its values are in (see SelectColumns)
+  UnitSource unit_source = UnitSource::kHeader;
   std::vector<double> values;  // one per data row, in `unit` (not converted)
 
   std::vector<double> ToSi() const&;
@@ -160,13 +217,19 @@ struct NumericColumn {
 };
 
 // A column to convert: chosen by `spec` (see Table::FindColumn). The unit is
-// `unit_override` if given, else the header's bracketed unit, else SI for
-// `expected` (or dimensionless when expected is not given). When `expected` is
-// given, a unit of another dimension is an error.
+// `unit_override` if given, else the header's unit. Units are never guessed:
+// with neither, the column is an error naming the column and `unit_option`,
+// unless `expected` is dimensionless (a weight needs no unit) or the table
+// was read with CsvOptions::assume_si (then SI for `expected`, dimensionless
+// when expected is not given). When `expected` is given, a unit of another
+// dimension is an error. Problems with `unit_override` (an unknown symbol, the
+// wrong dimension) are OptionValueError, naming `unit_option`: the value of a
+// command-line option is wrong, not the file.
 struct ColumnRequest {
   std::string spec;
   std::optional<std::string> unit_override;
   std::optional<Dimension> expected;
+  std::string unit_option;  // the option that gives this column's unit, e.g. "--x-unit"
 };
 
 // The column and unit a request resolves to, without converting a cell.
@@ -175,13 +238,16 @@ struct ColumnChoice {
   int index = 0;
   std::string name;
   Unit unit;
+  UnitSource unit_source = UnitSource::kHeader;
 };
 ColumnChoice ResolveColumn(const Table& table, const ColumnRequest& request);
 
 // Converts the requested columns in one pass over the rows. Every cell of
 // them must be a finite number: an empty cell, text, NaN or Inf throws
 // InputError with file, line and column name (the first such cell in file
-// order). Cells of other columns are not looked at.
+// order). Cells of other columns are not looked at. From a .mat file the
+// selected columns must be of equal length (else InputError naming the file
+// and both variables), and every value finite (naming the element).
 std::vector<NumericColumn> SelectColumns(const Table& table, const std::vector<ColumnRequest>& requests);
 
 // One column, as SelectColumns.

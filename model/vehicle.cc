@@ -11,6 +11,7 @@
 #include "model/component_model.h"
 #include "model/error.h"
 #include "model/strict_json.h"
+#include "model/suggest.h"
 #include "model/units.h"
 
 namespace qcar::model {
@@ -417,6 +418,13 @@ VehicleDefinition LoadVehicleDefinition(const std::string& preset_or_path) {
     const std::string name = preset_or_path + ".json";
     const std::string source = std::string(kBuiltinPrefix) + name;
     return VehicleDefinitionFromJson(ParseJsonStrictly(BuiltinFile(name), source), source, kBuiltinPrefix);
+  }
+  std::error_code ignored;
+  if (!std::filesystem::exists(std::filesystem::symlink_status(preset_or_path, ignored))) {
+    std::string list;
+    for (const std::string& preset : presets) list += (list.empty() ? "" : ", ") + preset;
+    throw InputError(preset_or_path, 0, "", "neither a preset (" + list + ") nor a vehicle file" +
+                                                DidYouMean(preset_or_path, presets));
   }
   const json parsed = ParseJsonStrictly(ReadFile(preset_or_path, InputKind::kDocument), preset_or_path);
   const std::string base = std::filesystem::path(preset_or_path).parent_path().string();

@@ -4,6 +4,7 @@ add_library(qcar_tools STATIC
   outputs.cc
   plotting.cc
   process.cc
+  usage.cc
 )
 qcar_target_defaults(qcar_tools)
 target_link_libraries(qcar_tools PUBLIC qcar_model CLI11::CLI11)

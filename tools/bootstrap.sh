@@ -7,7 +7,7 @@ set -euo pipefail
 packages=(
   build-essential cmake pkg-config
   libeigen3-dev libceres-dev libnlopt-cxx-dev nlohmann-json3-dev libcli11-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libboost-dev libqd-dev libssl-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libboost-dev libqd-dev libssl-dev libmatio-dev
   python3 python3-numpy python3-matplotlib
 )
 

@@ -2,6 +2,8 @@
 // statistics of every degree tried, degree selection, a JSON model file and
 // an optional plot.
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -16,12 +18,14 @@
 #include "model/atomic_file.h"
 #include "model/component_model.h"
 #include "model/error.h"
+#include "model/plausibility.h"
 #include "model/table.h"
 #include "model/units.h"
 #include "model/version.h"
 #include "tools/commands.h"
 #include "tools/input_options.h"
 #include "tools/outputs.h"
+#include "tools/usage.h"
 #include "tools/plotting.h"
 
 namespace qcar::tools {
@@ -106,12 +110,18 @@ void PrintDegreeTable(const fit::DegreeSelection& selection, std::ostream& out) 
   }
 }
 
+// The one-line result, printed also with --quiet.
+std::string ChosenLine(const fit::PolynomialFit& chosen, const std::string& rule, const model::NumericColumn& y) {
+  const auto& s = chosen.stats;
+  return "chosen: degree " + std::to_string(chosen.degree) + " (" + rule + "), n = " + std::to_string(s.n) +
+         ", dof = " + std::to_string(s.dof) + ", R2 = " + Format(s.r2, "%.6f") + ", RMSE = " + Format(s.rmse) +
+         " " + y.unit.symbol + ", cond = " + Format(s.cond, "%.3g") + "\n";
+}
+
 void PrintChosen(const fit::PolynomialFit& chosen, const std::string& rule,
                  const model::NumericColumn& x, const model::NumericColumn& y, std::ostream& out) {
   const auto& s = chosen.stats;
-  out << "\nchosen: degree " << chosen.degree << " (" << rule << "), n = " << s.n
-      << ", dof = " << s.dof << ", R2 = " << Format(s.r2, "%.6f") << ", RMSE = " << Format(s.rmse)
-      << " " << y.unit.symbol << ", cond = " << Format(s.cond, "%.3g") << "\n";
+  out << "\n" << ChosenLine(chosen, rule, y);
   out << "domain: [" << Format(chosen.domain[0]) << ", " << Format(chosen.domain[1]) << "] "
       << x.unit.symbol << "\n";
   out << "  power     coefficient        std error        95 % interval                      unit\n";
@@ -133,12 +143,18 @@ struct FitData {
   int last_line = 0;      // the file line of the last data row
   std::string sha256;
   model::CsvFormat format;
+  std::vector<std::string> plausibility;  // model::PlausibilityWarnings of the record
 };
 
-FitData ReadFitData(const FitArguments& args, const ComponentAxes& axes) {
+std::array<double, 2> RangeSi(const model::NumericColumn& column) {
+  const auto [low, high] = std::minmax_element(column.values.begin(), column.values.end());
+  return {*low * column.unit.to_si, *high * column.unit.to_si};
+}
+
+FitData ReadFitData(const FitArguments& args, model::ComponentKind kind, const ComponentAxes& axes) {
   const model::Table table = model::ReadTable(args.data, args.csv);
-  std::vector<model::ColumnRequest> requests = {{args.x_column, Optional(args.x_unit), axes.x},
-                                                {args.y_column, Optional(args.y_unit), axes.y}};
+  std::vector<model::ColumnRequest> requests = {{args.x_column, Optional(args.x_unit), axes.x, "--x-unit"},
+                                                {args.y_column, Optional(args.y_unit), axes.y, "--y-unit"}};
   if (!args.w_column.empty()) {
     requests.push_back({args.w_column, std::nullopt, model::Dimension::kDimensionless});
   }
@@ -154,6 +170,10 @@ FitData ReadFitData(const FitArguments& args, const ComponentAxes& axes) {
       }
     }
     data.w = std::move(columns[2].values);
+  }
+  if (!data.x.values.empty()) {
+    data.plausibility = model::PlausibilityWarnings(kind, RangeSi(data.x), RangeSi(data.y), data.x.name,
+                                                    data.x.unit.symbol, data.y.name, data.y.unit.symbol);
   }
   return data;
 }
@@ -185,11 +205,14 @@ model::ComponentModel BuildModel(const FitArguments& args, model::ComponentKind 
   m.selection = selection.rule;
   m.warnings = selection.warnings;
   m.warnings.insert(m.warnings.end(), chosen.warnings.begin(), chosen.warnings.end());
+  m.warnings.insert(m.warnings.end(), data.plausibility.begin(), data.plausibility.end());
   m.provenance.file = args.data;
   m.provenance.sha256 = data.sha256;
   m.provenance.columns = {{"x", x.name}, {"y", y.name},
                           {"w", args.w_column.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.w_column)},
-                          {"x_unit", x.unit.symbol}, {"y_unit", y.unit.symbol}};
+                          {"x_unit", x.unit.symbol}, {"y_unit", y.unit.symbol},
+                          {"x_unit_source", model::ToString(x.unit_source)},
+                          {"y_unit_source", model::ToString(y.unit_source)}};
   nlohmann::json options = {{"select", args.degree >= 0 ? "fixed" : args.select},
                             {"through_origin", args.through_origin},
                             {"cv_folds", args.cv_folds},
@@ -203,6 +226,7 @@ model::ComponentModel BuildModel(const FitArguments& args, model::ComponentKind 
   }
   options["fixed_intercept"] = args.fixed_intercept ? nlohmann::json(*args.fixed_intercept) : nlohmann::json(nullptr);
   options["csv"] = CsvFormatJson(data.format);
+  options["assume_si"] = args.csv.assume_si;
   m.provenance.options = options;
   m.provenance.version = kVersion;
   return m;
@@ -251,7 +275,7 @@ void Plot(const FitArguments& args, const ComponentAxes& axes, const fit::Polyno
 int RunFit(const FitArguments& args) {
   const model::ComponentKind kind = model::ParseComponentKind(args.component, "--component");
   const ComponentAxes axes = AxesOf(kind);
-  const FitData data = ReadFitData(args, axes);
+  const FitData data = ReadFitData(args, kind, axes);
   if (!args.plot_out.empty()) FigureExtension(args.plot_out, "--plot");
   CheckOutputs({{"--json", args.json_out, ""}, {"--plot", args.plot_out, ""}}, args.force);
   const model::NumericColumn& x = data.x;
@@ -297,8 +321,11 @@ int RunFit(const FitArguments& args) {
   const fit::PolynomialFit& chosen = selection.Chosen();
   for (const auto& warning : selection.warnings) std::cerr << "qcar fit: warning: " << warning << "\n";
   for (const auto& warning : chosen.warnings) std::cerr << "qcar fit: warning: " << warning << "\n";
+  for (const auto& warning : data.plausibility) std::cerr << "qcar fit: warning: " << warning << "\n";
 
-  if (!args.quiet) {
+  if (args.quiet) {
+    std::cout << ChosenLine(chosen, selection.rule, y);
+  } else {
     std::cout << args.data << ": " << y.name << " [" << y.unit.symbol << "] vs " << x.name << " ["
               << x.unit.symbol << "], " << chosen.stats.n << " points, " << ToString(kind) << "\n"
               << "csv: " << data.format.Describe() << "\n\n";
@@ -325,10 +352,12 @@ void AddFitCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--x", args->x_column, "input column: name, or 1-based index")->required();
   cmd->add_option("--y", args->y_column, "output column: name, or 1-based index")->required();
   cmd->add_option("--w", args->w_column, "weight column (w = 1/sigma^2, multiplies the squared residual)");
-  cmd->add_option("--x-unit", args->x_unit, "unit of x (overrides a header unit; default SI)");
-  cmd->add_option("--y-unit", args->y_unit, "unit of y (overrides a header unit; default SI)");
+  AddUnitOption(*cmd, "--x-unit", args->x_unit,
+                "unit of x (overrides a header unit; needed when the header gives none, unless --assume-si)");
+  AddUnitOption(*cmd, "--y-unit", args->y_unit,
+                "unit of y (overrides a header unit; needed when the header gives none, unless --assume-si)");
   cmd->add_option("--component", args->component, "spring, damper, tire or generic")
-      ->check(CLI::IsMember({"spring", "damper", "tire", "generic"}));
+      ->check(OneOf({"spring", "damper", "tire", "generic"}));
   cmd->add_option("--x-convention", args->x_convention, "sign convention of x, in words");
   cmd->add_option("--y-convention", args->y_convention, "sign convention of y, in words");
   auto* degree = cmd->add_option("--degree", args->degree, "fit this degree only")->check(CLI::Range(0, 10));
@@ -337,7 +366,7 @@ void AddFitCommand(CLI::App& app, CommandAction& action) {
   auto* min_degree = cmd->add_option("--min-degree", args->min_degree, "lowest degree tried (default 1)")
                          ->check(CLI::Range(0, 10));
   auto* select = cmd->add_option("--select", args->select, "degree selection: bic (default), aic, cv, or elbow (the paper's rule)")
-                     ->check(CLI::IsMember({"elbow", "bic", "aic", "cv"}));
+                     ->check(OneOf({"elbow", "bic", "aic", "cv"}));
   auto* threshold = cmd->add_option("--elbow-threshold", args->elbow_threshold,
                                     "elbow rule threshold in percentage points of error % (default 1)")
                         ->check(CLI::NonNegativeNumber);
@@ -351,7 +380,7 @@ void AddFitCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--json", args->json_out, "write the model file (schema qcar.component_model; - for stdout)");
   cmd->add_option("--plot", args->plot_out, "draw data, fit and residuals (PNG, or PDF/SVG by extension; - for stdout)");
   AddForceFlag(*cmd, args->force);
-  cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
+  cmd->add_flag("--quiet", args->quiet, "print only the one-line result (chosen degree, n, R2, RMSE), warnings and errors");
   AddCsvOptions(*cmd, args->csv, "DATA.csv");
   cmd->callback([&action, args] { action = [args] { return RunFit(*args); }; });
 }

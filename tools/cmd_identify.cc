@@ -4,6 +4,7 @@
 // (schema version 2, with `effects`) and a plot of the residuals.
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -25,11 +26,13 @@
 #include "model/component_model.h"
 #include "model/error.h"
 #include "model/table.h"
+#include "model/plausibility.h"
 #include "model/units.h"
 #include "model/version.h"
 #include "tools/commands.h"
 #include "tools/input_options.h"
 #include "tools/outputs.h"
+#include "tools/usage.h"
 #include "tools/plotting.h"
 
 namespace qcar::tools {
@@ -236,6 +239,9 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
             {"aux", args.aux_columns},
             {"x_unit", units.x.symbol},
             {"y_unit", units.y.symbol},
+            {"x_unit_source", model::ToString(units.x_source)},
+            {"y_unit_source", model::ToString(units.y_source)},
+            {"assume_si", args.csv.assume_si},
             {"model_input_unit", input_unit.symbol},
             {"x_is_position", args.x_is_position},
             {"component", args.component},
@@ -343,7 +349,9 @@ model::ComponentModel BuildModel(const IdentifyArguments& args, const fit::Recor
   m.provenance.sha256 = data.sha256;
   m.provenance.columns = {{"x", units.x_name}, {"y", units.y_name},
                           {"t", args.t_column.empty() ? json(nullptr) : json(args.t_column)},
-                          {"aux", args.aux_columns}, {"x_unit", units.x.symbol}, {"y_unit", units.y.symbol}};
+                          {"aux", args.aux_columns}, {"x_unit", units.x.symbol}, {"y_unit", units.y.symbol},
+                          {"x_unit_source", model::ToString(units.x_source)},
+                          {"y_unit_source", model::ToString(units.y_source)}};
   m.provenance.options = {{"command", "identify"},
                           {"x_is_position", args.x_is_position},
                           {"sg_window", args.sg_window},
@@ -358,9 +366,31 @@ model::ComponentModel BuildModel(const IdentifyArguments& args, const fit::Recor
                           {"min_delta_bic", args.min_delta_bic},
                           {"loss", args.loss},
                           {"select", args.select},
-                          {"csv", CsvFormatJson(data.format)}};
+                          {"csv", CsvFormatJson(data.format)},
+                          {"assume_si", args.csv.assume_si}};
   m.provenance.version = kVersion;
   return m;
+}
+
+// model::PlausibilityWarnings on the model's input and the output.
+std::vector<std::string> PlausibilityOf(const fit::Record& record, model::ComponentKind kind,
+                                        const fit::RecordUnits& units, const InputUnit& input_unit) {
+  if (record.samples.empty()) return {};
+  std::array<double, 2> input{record.samples.front().x, record.samples.front().x};
+  for (const auto& sample : record.samples) input = {std::min(input[0], sample.x), std::max(input[1], sample.x)};
+  const auto [low, high] = std::minmax_element(record.y.begin(), record.y.end());
+  return model::PlausibilityWarnings(kind, input, {*low, *high}, units.x_name, input_unit.symbol, units.y_name,
+                                     units.y.symbol);
+}
+
+// The one-line result, printed also with --quiet.
+std::string ResultLine(const fit::IdentifySummary& s, const std::string& unit) {
+  std::string effects;
+  for (const auto& e : s.effects_added) effects += (effects.empty() ? "" : ", ") + e.type;
+  return "result: " + (effects.empty() ? std::string("no effect added") : "added " + effects) +
+         "; holdout RMSE " + Format(s.baseline.holdout_rmse) + " -> " + Format(s.final.holdout_rmse) + " " +
+         unit + ", degree " + std::to_string(s.baseline_structure.degree) + " -> " +
+         std::to_string(s.final_structure.degree);
 }
 
 void PrintSummary(const fit::IdentifySummary& s, const fit::Record& record, const fit::RecordUnits& units,
@@ -579,16 +609,21 @@ int RunIdentify(const IdentifyArguments& args) {
   if (record.HoldoutRows().size() < 4 || record.TrainingRows().size() < 8) {
     throw model::InputError(args.data, 0, units.x_name, "too few rows for held-out validation");
   }
-  const fit::IdentifySummary summary = [&] {
+  fit::IdentifySummary summary = [&] {
     try {
       return fit::Identify(record, options);
     } catch (...) {
       model::RethrowAsInputError(args.data, "");
     }
   }();
+  for (const std::string& warning : PlausibilityOf(record, columns.component, units, input_unit)) {
+    summary.warnings.push_back(warning);
+  }
   for (const auto& warning : summary.warnings) std::cerr << "qcar identify: warning: " << warning << "\n";
 
-  if (!args.quiet) {
+  if (args.quiet) {
+    std::cout << ResultLine(summary, units.y.symbol) << "\n";
+  } else {
     std::cout << args.data << ": " << units.y_name << " [" << units.y.symbol << "] vs " << units.x_name
               << (args.x_is_position ? " rate" : "") << " [" << input_unit.symbol << "], " << record.size()
               << " points, " << record.segment_starts.size() << " segment(s), " << args.component << "\n"
@@ -611,9 +646,11 @@ int RunIdentify(const IdentifyArguments& args) {
   if (!args.residual_out.empty()) {
     std::ostringstream csv;
     csv.precision(10);
-    csv << "# qcar identify residuals of " << args.data << "; x in " << input_unit.symbol << ", the rest in "
-        << units.y.symbol << "; t in s (sample index without time)\n";
-    csv << "t,x,y,baseline,final,residual_before,residual_after,holdout\n";
+    // Header first, units in brackets (numpy and pandas read it as it is);
+    // what the rows came from is in the report.
+    const std::string y = " [" + units.y.symbol + "]";
+    csv << (record.traits.has_time ? "t [s]" : "sample [1]") << ",x [" << input_unit.symbol << "],y" << y
+        << ",baseline" << y << ",final" << y << ",residual_before" << y << ",residual_after" << y << ",holdout [1]\n";
     const double uy = record.output_to_si;
     for (int i = 0; i < record.size(); ++i) {
       const auto& smp = record.samples[i];
@@ -653,12 +690,15 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--y", args->y_column, "output column (force): name or 1-based index")->required();
   cmd->add_option("--t", args->t_column, "time column; rates are derived from it (Savitzky-Golay)");
   cmd->add_option("--aux", args->aux_columns, "auxiliary columns; the first is the displacement")->delimiter(',');
-  cmd->add_option("--x-unit", args->x_unit, "unit of x (overrides a header unit; default SI)");
-  cmd->add_option("--y-unit", args->y_unit, "unit of y (overrides a header unit; default SI)");
-  cmd->add_option("--t-unit", args->t_unit, "unit of t (default s)");
+  AddUnitOption(*cmd, "--x-unit", args->x_unit,
+                "unit of x (overrides a header unit; needed when the header gives none, unless --assume-si)");
+  AddUnitOption(*cmd, "--y-unit", args->y_unit,
+                "unit of y (overrides a header unit; needed when the header gives none, unless --assume-si)");
+  AddUnitOption(*cmd, "--t-unit", args->t_unit,
+                "unit of t (overrides a header unit; needed when the header gives none, unless --assume-si)");
   cmd->add_option("--aux-unit", args->aux_units, "units of the --aux columns, in order")->delimiter(',');
   cmd->add_option("--component", args->component, "spring, damper, tire or generic")
-      ->check(CLI::IsMember({"spring", "damper", "tire", "generic"}));
+      ->check(OneOf({"spring", "damper", "tire", "generic"}));
   cmd->add_flag("--x-is-position", args->x_is_position,
                 "x is a position: the input is its time derivative (a velocity), its rate the second");
   cmd->add_flag("--smooth-y", args->smooth_y,
@@ -696,16 +736,17 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--max-effects", args->max_effects, "most effects added (default 6)")->check(CLI::Range(0, 20));
   cmd->add_option("--effects", args->effects, "effect types to try (default: all)")->delimiter(',');
   cmd->add_option("--loss", args->loss, "squared (default), huber or cauchy")
-      ->check(CLI::IsMember({"squared", "huber", "cauchy"}));
+      ->check(OneOf({"squared", "huber", "cauchy"}));
   cmd->add_option("--loss-scale", args->loss_scale, "robust loss scale, output units")->check(CLI::NonNegativeNumber);
   cmd->add_option("--min-degree", args->min_degree, "lowest degree tried (default 1)")->check(CLI::Range(0, 10));
   cmd->add_option("--max-degree", args->max_degree, "highest degree tried (default 10)")->check(CLI::Range(0, 10));
   cmd->add_option("--select", args->select, "baseline degree selection: bic (default), aic, cv, elbow")
-      ->check(CLI::IsMember({"elbow", "bic", "aic", "cv"}));
+      ->check(OneOf({"elbow", "bic", "aic", "cv"}));
   cmd->add_option("--lb-lags", args->lb_lags, "Ljung-Box lags (default 20)")->check(CLI::Range(1, 10000));
   cmd->add_option("--lb-level", args->lb_level, "Ljung-Box significance level (default 0.01)")
       ->check(CLI::Range(1e-12, 0.5));
-  cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
+  cmd->add_flag("--quiet", args->quiet,
+                "print only the one-line result (effects added, holdout RMSE before and after), warnings and errors");
   AddCsvOptions(*cmd, args->csv, "DATA.csv and --validate");
   cmd->callback([&action, args] { action = [args] { return RunIdentify(*args); }; });
 }

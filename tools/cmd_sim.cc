@@ -21,6 +21,7 @@
 #include "tools/commands.h"
 #include "tools/input_options.h"
 #include "tools/outputs.h"
+#include "tools/usage.h"
 #include "tools/plotting.h"
 
 namespace qcar::tools {
@@ -58,7 +59,7 @@ void AddCommonOptions(CLI::App& command, SimArguments& a) {
   command.add_option("--dt", a.dt, "RK4 step [s] (default: from the highest natural frequency)");
   command.add_option("--extrapolate", a.extrapolate,
                      "outside a law's fitted domain: polynomial (default), linear or error")
-      ->check(CLI::IsMember({"polynomial", "linear", "error"}));
+      ->check(OneOf({"polynomial", "linear", "error"}));
   command.add_option("--every", a.every, "write every K-th step to --out (default 1)")
       ->check(CLI::Validator(
           [](const std::string& text) -> std::string {
@@ -435,7 +436,7 @@ void AddSimCommands(CLI::App& app, CommandAction& action) {
   CLI::App* sim = app.add_subcommand("sim", "Simulate the quarter car over a road");
   AddCommonOptions(*sim, sim_arguments);
   sim->add_option("--model", sim_arguments.model, "nonlinear (default), linear-fit or tangent-linear")
-      ->check(CLI::IsMember({"nonlinear", "linear-fit", "tangent-linear"}));
+      ->check(OneOf({"nonlinear", "linear-fit", "tangent-linear"}));
   sim->callback([&action] { action = [] { return RunSim(sim_arguments); }; });
 
   static SimArguments compare_arguments;

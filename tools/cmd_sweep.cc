@@ -11,7 +11,10 @@
 // duplicate rows and refuses differing ones). A torn last line (a kill in the
 // middle of a write) is cut off on --resume. When every run is in, the rows
 // are sorted by run index and written to RESULTS.csv atomically
-// (model/output_file.h), and the partial file is removed. Runs are generated
+// (model/output_file.h), its identity (spec, hash, runs, shard, units) in
+// the JSON sidecar RESULTS.csv.json, and the partial file is removed; the
+// results file starts with its column header, so numpy and pandas read it
+// with no options. Runs are generated
 // on demand from their index (sim/sweep.h, SweepPoint). Because
 // each run's result depends only on the spec and its index (the engine's lanes
 // agree bitwise with the scalar path whatever batch a run lands in), a
@@ -27,14 +30,20 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "model/atomic_file.h"
 #include "model/error.h"
 #include "model/output_file.h"
+#include "model/strict_json.h"
+#include "model/table.h"
+#include "model/version.h"
 #include "sim/batch.h"
 #include "sim/sweep.h"
 #include "tools/commands.h"
@@ -84,8 +93,8 @@ Shard ParseShard(const std::string& text) {
   return s;
 }
 
-// The first line of every output file: what the rows belong to. Resume and
-// merge compare it.
+// The first line of the checkpoint: what its rows belong to. Resume compares
+// it (the finished file's sidecar holds the same, for merge).
 std::string IdentityLine(const sim::SweepSpec& spec, const Shard& shard) {
   return "# qcar sweep: spec=" + std::filesystem::path(spec.source).filename().string() + " sha256=" + spec.sha256 +
          " runs=" + std::to_string(spec.RunCount()) + " shard=" + std::to_string(shard.index) + "/" +
@@ -105,13 +114,49 @@ std::string Preamble(const sim::SweepSpec& spec, const Shard& shard) {
          Header(spec);
 }
 
-std::string Quote(const std::string& text) {
-  std::string q = "\"";
-  for (char c : text) {
-    if (c == '"') q += '"';
-    q += c == '\n' ? ' ' : c;
+// The ERROR cell: the message with no delimiter, quote or line break in
+// it, so that the cell needs no quoting (numpy.genfromtxt knows no quotes).
+std::string ErrorCell(const std::string& text) {
+  std::string cell;
+  for (char c : text) cell += c == ',' ? ';' : c == '"' ? '\'' : (c == '\n' || c == '\r') ? ' ' : c;
+  return cell;
+}
+
+// The JSON sidecar of a results file: what the rows belong to. Merge and
+// scripts read it; the CSV itself starts with its header.
+std::string SidecarPath(const std::string& results) { return results + ".json"; }
+
+struct SweepIdentity {
+  std::string spec, spec_sha256;
+  std::int64_t runs = 0;
+  Shard shard;
+};
+
+std::string SidecarText(const SweepIdentity& id, const std::string& results, const std::string& text) {
+  const std::vector<std::string> lines = SplitLines(text);
+  nlohmann::json columns = nlohmann::json::array();
+  if (!lines.empty()) {
+    std::stringstream header(lines[0]);
+    for (std::string cell; std::getline(header, cell, ',');) {
+      const model::HeaderCell split = model::SplitHeaderCell(cell);
+      columns.push_back({{"name", split.name}, {"unit", split.unit.empty() ? nlohmann::json(nullptr) : nlohmann::json(split.unit)}});
+    }
   }
-  return q + "\"";
+  const nlohmann::json sidecar = {
+      {"schema", "qcar.sweep_results"},
+      {"version", 1},
+      {"results", std::filesystem::path(results).filename().string()},
+      {"results_sha256", model::Sha256Hex(text)},
+      {"rows", lines.empty() ? 0 : static_cast<std::int64_t>(lines.size()) - 1},
+      {"spec", id.spec},
+      {"spec_sha256", id.spec_sha256},
+      {"runs", id.runs},
+      {"shard", {{"index", id.shard.index}, {"count", id.shard.count}}},
+      {"columns", columns},
+      {"units", "SI, in brackets in the header: [1] dimensionless, [-] text"},
+      {"status", "ok | diverged | failed; error: the message of a run that did not finish (commas as ';')"},
+      {"qcar_version", kVersion}};
+  return sidecar.dump(2) + "\n";
 }
 
 std::string Row(std::int64_t run, const std::vector<sim::SweepValue>& values, const sim::SweepSpec& spec,
@@ -126,7 +171,7 @@ std::string Row(std::int64_t run, const std::vector<sim::SweepValue>& values, co
   }
   const std::string why = result != nullptr && !result->ok ? result->error : error;
   const char* status = ok ? "ok" : why.rfind("the simulation diverged", 0) == 0 ? "diverged" : "failed";
-  row += std::string(",") + status + "," + (ok ? "" : Quote(why));
+  row += std::string(",") + status + "," + (ok ? "" : ErrorCell(why));
   return row + "\n";
 }
 
@@ -178,7 +223,8 @@ int RunSweep(const SweepArguments& a) {
   const sim::SweepSpec spec = sim::ParseSweepSpec(model::ReadFile(a.spec, model::InputKind::kDocument), a.spec, a.max_steps);
   // The spec, its vehicle and law files and a road file are read: check the
   // output now, not after the sweep.
-  CheckOutputs({{"--out", a.out, "the sweep keeps a checkpoint (OUT.partial) beside its output; write to a file"}},
+  CheckOutputs({{"--out", a.out, "the sweep keeps a checkpoint (OUT.partial) beside its output; write to a file"},
+                {"--out (its sidecar)", SidecarPath(a.out), ""}},
                a.force);
   const std::string preamble = Preamble(spec, shard);
   const std::string partial = a.out + ".partial";
@@ -271,68 +317,94 @@ int RunSweep(const SweepArguments& a) {
 
   // Every run of the shard exactly once, sorted, written atomically; the
   // counts come from the file, so a resumed sweep counts the earlier rows too.
-  const StatusCounts counts = checkpoint.Finish(a.out, runs, {a.force, "--out"});
+  const SweepIdentity identity{std::filesystem::path(spec.source).filename().string(), spec.sha256, spec.RunCount(),
+                               shard};
+  const StatusCounts counts = checkpoint.Finish(
+      a.out, runs, Header(spec),
+      [&](const std::string& text) {
+        model::WriteOutputFile(SidecarPath(a.out), SidecarText(identity, a.out, text), {a.force, "--out (its sidecar)"});
+      },
+      {a.force, "--out"});
   std::cerr << "qcar: " << in_shard << " runs (" << counts.ok << " ok, " << counts.failed << " failed, "
             << counts.diverged << " diverged) -> " << a.out << "\n";
   return kExitOk;
 }
 
-// "# qcar sweep: spec=... sha256=H runs=N shard=i/n" -> its fields.
-std::map<std::string, std::string> IdentityFields(const std::string& line, const std::string& file) {
-  const std::string prefix = "# qcar sweep: ";
-  if (line.rfind(prefix, 0) != 0) throw model::InputError(file, 1, "", "not a qcar sweep result file");
-  std::map<std::string, std::string> fields;
-  std::stringstream stream(line.substr(prefix.size()));
-  std::string item;
-  while (stream >> item) {
-    const std::size_t eq = item.find('=');
-    if (eq != std::string::npos) fields[item.substr(0, eq)] = item.substr(eq + 1);
+// A shard's identity, from the sidecar beside it, checked against the file.
+SweepIdentity ReadSidecar(const std::string& file, const std::string& text) {
+  const std::string path = SidecarPath(file);
+  if (!SweepCheckpoint::Exists(path)) {
+    throw model::InputError(path, 0, "",
+                            "missing: the sidecar that qcar sweep writes beside " + file +
+                                " (its spec, hash and shard) is needed to merge it");
   }
-  for (const char* key : {"spec", "sha256", "runs", "shard"}) {
-    if (!fields.count(key)) throw model::InputError(file, 1, key, "missing in the identity line");
+  const nlohmann::json sidecar = model::ParseJsonStrictly(model::ReadFile(path, model::InputKind::kDocument), path);
+  const auto field = [&](const char* key) -> const nlohmann::json& {
+    if (!sidecar.is_object() || !sidecar.contains(key)) throw model::InputError(path, 0, key, "missing");
+    return sidecar.at(key);
+  };
+  if (field("schema") != "qcar.sweep_results" || field("version") != 1) {
+    throw model::InputError(path, 0, "schema", "not a qcar.sweep_results sidecar of version 1");
   }
-  return fields;
+  if (field("results_sha256") != model::Sha256Hex(text)) {
+    throw model::InputError(path, 0, "results_sha256",
+                            "does not match " + file + ": the results file changed after qcar wrote it, or the sidecar "
+                                "belongs to another run; run the shard again");
+  }
+  try {
+    SweepIdentity id;
+    id.spec = field("spec").get<std::string>();
+    id.spec_sha256 = field("spec_sha256").get<std::string>();
+    id.runs = field("runs").get<std::int64_t>();
+    id.shard.index = field("shard").at("index").get<std::int64_t>();
+    id.shard.count = field("shard").at("count").get<std::int64_t>();
+    if (id.runs < 0 || id.shard.count < 1 || id.shard.index < 0 || id.shard.index >= id.shard.count) {
+      throw model::InputError(path, 0, "shard", "bad run or shard count");
+    }
+    return id;
+  } catch (...) {
+    model::RethrowAsInputError(path, "");
+  }
 }
 
 int RunMerge(const SweepArguments& a) {
   if (a.merge_out.empty()) throw CLI::ValidationError("--out", "qcar sweep merge needs --out ALL.csv");
   if (a.merge_inputs.empty()) throw CLI::ValidationError("merge", "give the shard files to merge");
-  std::map<std::string, std::string> identity;
-  std::vector<std::string> rest;  // preamble lines after the identity line
+  std::optional<SweepIdentity> identity;
+  std::string header;
   std::map<std::int64_t, std::pair<std::string, std::string>> rows;  // run -> (row, file)
-  std::int64_t shard_count = 0;
   std::set<std::int64_t> shards_seen;
   for (const std::string& file : a.merge_inputs) {
     const std::string text = model::ReadFile(file);
     std::size_t complete = 0;
     const std::vector<std::string> lines = SplitLines(text, &complete);
     if (complete != text.size()) throw model::InputError(file, static_cast<int>(lines.size() + 1), "", "torn last line");
-    if (lines.size() < 3) throw model::InputError(file, 1, "", "not a qcar sweep result file");
-    auto fields = IdentityFields(lines[0], file);
-    const Shard shard = ParseShard(fields["shard"]);
-    if (identity.empty()) {
-      identity = fields;
-      rest = {lines[1], lines[2]};
-      shard_count = shard.count;
+    if (lines.empty()) throw model::InputError(file, 1, "", "not a qcar sweep result file: no header");
+    const SweepIdentity shard = ReadSidecar(file, text);
+    const std::string shard_text = std::to_string(shard.shard.index) + "/" + std::to_string(shard.shard.count);
+    if (!identity) {
+      identity = shard;
+      header = lines[0];
     } else {
-      for (const char* key : {"sha256", "runs"}) {
-        if (fields[key] != identity[key]) {
-          throw model::InputError(file, 1, key, "differs from " + a.merge_inputs[0] + " ('" + fields[key] + "' vs '" +
-                                                    identity[key] + "'): not shards of the same sweep");
-        }
+      const std::string first = SidecarPath(a.merge_inputs[0]);
+      if (shard.spec_sha256 != identity->spec_sha256 || shard.runs != identity->runs) {
+        throw model::InputError(SidecarPath(file), 0, shard.spec_sha256 != identity->spec_sha256 ? "spec_sha256" : "runs",
+                                "differs from " + first + ": not shards of the same sweep");
       }
-      if (shard.count != shard_count) throw model::InputError(file, 1, "shard", "shard count differs from the first file's");
-      if (lines[2] != rest[1]) throw model::InputError(file, 3, "", "column header differs from the first file's");
+      if (shard.shard.count != identity->shard.count) {
+        throw model::InputError(SidecarPath(file), 0, "shard", "shard count differs from " + first + "'s");
+      }
+      if (lines[0] != header) throw model::InputError(file, 1, "", "column header differs from the first file's");
     }
-    if (!shards_seen.insert(shard.index).second) {
-      throw model::InputError(file, 1, "shard", "shard " + fields["shard"] + " given twice");
+    if (!shards_seen.insert(shard.shard.index).second) {
+      throw model::InputError(file, 0, "shard", "shard " + shard_text + " given twice");
     }
-    for (std::size_t i = 3; i < lines.size(); ++i) {
+    for (std::size_t i = 1; i < lines.size(); ++i) {
       const std::int64_t run = RowIndex(lines[i]);
       if (run < 0) throw model::InputError(file, static_cast<int>(i + 1), "run", "not a result row");
-      if (run % shard.count != shard.index) {
+      if (run % shard.shard.count != shard.shard.index) {
         throw model::InputError(file, static_cast<int>(i + 1), "run",
-                                "run " + std::to_string(run) + " does not belong to shard " + fields["shard"]);
+                                "run " + std::to_string(run) + " does not belong to shard " + shard_text);
       }
       auto [it, inserted] = rows.emplace(run, std::make_pair(lines[i] + "\n", file));
       if (!inserted) {
@@ -341,33 +413,38 @@ int RunMerge(const SweepArguments& a) {
       }
     }
   }
-  std::int64_t total = 0;
-  try {
-    total = std::stoll(identity["runs"]);
-  } catch (const std::exception&) {
-    throw model::InputError(a.merge_inputs[0], 1, "runs", "expected a run count, found '" + identity["runs"] + "'");
-  }
+  const std::int64_t total = identity->runs;
   std::vector<std::int64_t> missing;
-  for (std::int64_t i = 0; i < total; ++i) {
+  for (std::int64_t i = 0; i < total && missing.size() <= 10; ++i) {
     if (!rows.count(i)) missing.push_back(i);
   }
-  if (!missing.empty()) {
+  if (!missing.empty() || static_cast<std::int64_t>(rows.size()) != total) {
+    const std::int64_t missing_count = total - static_cast<std::int64_t>(rows.size());
     std::string list;
     for (std::size_t k = 0; k < std::min<std::size_t>(missing.size(), 10); ++k) list += (k ? ", " : "") + std::to_string(missing[k]);
     std::string shards;
-    for (std::int64_t s = 0; s < shard_count; ++s) {
-      if (!shards_seen.count(s)) shards += (shards.empty() ? "" : ", ") + std::to_string(s) + "/" + std::to_string(shard_count);
+    for (std::int64_t s = 0; s < identity->shard.count; ++s) {
+      if (!shards_seen.count(s)) {
+        shards += (shards.empty() ? "" : ", ") + std::to_string(s) + "/" + std::to_string(identity->shard.count);
+      }
     }
     throw model::InputError(a.merge_out, 0, "run",
-                            "incomplete: " + std::to_string(missing.size()) + " of " + std::to_string(total) +
-                                " runs missing (" + list + (missing.size() > 10 ? ", ..." : "") + ")" +
+                            "incomplete: " + std::to_string(missing_count) + " of " + std::to_string(total) +
+                                " runs missing (" + list + (missing_count > 10 ? ", ..." : "") + ")" +
                                 (shards.empty() ? "" : "; shards not given: " + shards));
   }
-  CheckOutputs({{"--out", a.merge_out, ""}}, a.force);
-  std::string output = "# qcar sweep: spec=" + identity["spec"] + " sha256=" + identity["sha256"] +
-                       " runs=" + identity["runs"] + " shard=0/1\n" + rest[0] + "\n" + rest[1] + "\n";
+  const bool to_stdout = model::IsStandardOutput(a.merge_out);
+  CheckOutputs({{"--out", a.merge_out, ""}, {"--out (its sidecar)", to_stdout ? "" : SidecarPath(a.merge_out), ""}},
+               a.force);
+  std::string output = header + "\n";
   for (const auto& [run, row] : rows) output += row.first;
   model::WriteOutputFile(a.merge_out, output, {a.force, "--out"});
+  if (!to_stdout) {
+    SweepIdentity merged = *identity;
+    merged.shard = Shard{};
+    model::WriteOutputFile(SidecarPath(a.merge_out), SidecarText(merged, a.merge_out, output),
+                           {a.force, "--out (its sidecar)"});
+  }
   std::cerr << "qcar: merged " << a.merge_inputs.size() << " shard(s), " << total << " runs -> " << a.merge_out << "\n";
   return kExitOk;
 }

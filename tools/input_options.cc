@@ -1,6 +1,9 @@
 #include "tools/input_options.h"
 
+#include <map>
+
 #include "model/atomic_file.h"
+#include "model/units.h"
 
 namespace qcar::tools {
 namespace {
@@ -50,10 +53,57 @@ void AddCsvOptions(CLI::App& command, model::CsvOptions& options, const std::str
       ->type_name("CHAR");
   command.add_flag("--decimal-comma", options.decimal_comma,
                    "numbers in " + what + " are written with a decimal comma (1,5); ',' is then not a delimiter");
+  command.add_flag("--assume-si", options.assume_si,
+                   "read columns of " + what +
+                       " whose unit neither the header nor a unit option gives as SI (recorded in the provenance); "
+                       "without it such a column is an error");
+  const std::string footer = command.get_footer();
+  if (footer.find("Units (") == std::string::npos) {
+    command.footer(footer + (footer.empty() ? "" : "\n\n") + UnitHelp());
+  }
+}
+
+CLI::Option* AddUnitOption(CLI::App& command, const std::string& name, std::string& unit,
+                           const std::string& description) {
+  return command
+      .add_option_function<std::string>(
+          name,
+          [&unit, name](const std::string& symbol) {
+            if (!model::LookupUnit(symbol)) {
+              std::string known;
+              for (const std::string& s : model::KnownUnitSymbols()) {
+                if (!s.empty()) known += (known.empty() ? "" : " ") + s;
+              }
+              throw CLI::ValidationError(name, "unknown unit '" + symbol + "' (accepted: " + known + ")");
+            }
+            unit = symbol;
+          },
+          description)
+      ->type_name("UNIT");
+}
+
+std::string UnitHelp() {
+  std::vector<model::Dimension> order;
+  std::map<model::Dimension, std::string> symbols;
+  for (const std::string& symbol : model::KnownUnitSymbols()) {
+    const model::Unit unit = *model::LookupUnit(symbol);
+    if (symbol.empty()) continue;
+    std::string& list = symbols[unit.dimension];
+    if (list.empty()) order.push_back(unit.dimension);
+    list += " " + symbol;
+  }
+  std::string text = "Units (everything is SI inside; a column's unit comes from its header, 'x [mm]', 'x (mm)', "
+                     "'x_mm' or 'x in mm', or from a unit option, and is never guessed):";
+  for (model::Dimension dimension : order) {
+    text += std::string("\n  ") + model::DimensionName(dimension) + ":" + symbols[dimension];
+  }
+  return text;
 }
 
 nlohmann::json CsvFormatJson(const model::CsvFormat& format) {
-  return {{"delimiter", format.single_column ? nlohmann::json(nullptr) : nlohmann::json(format.DelimiterText())},
+  if (format.IsMatlab()) return {{"format", "mat"}, {"mat_version", format.matlab_version}};
+  return {{"format", "csv"},
+          {"delimiter", format.single_column ? nlohmann::json(nullptr) : nlohmann::json(format.DelimiterText())},
           {"delimiter_detected", format.delimiter_detected},
           {"decimal_mark", format.decimal_comma ? "," : "."},
           {"trailing_delimiter", format.trailing_delimiter}};

@@ -1,8 +1,9 @@
 #pragma once
 // Options about reading input, the same on every command: the size caps
 // (global, `qcar --max-input-size SIZE` / `--max-json-size SIZE`, also
-// accepted after the subcommand) and the CSV dialect (`--delimiter`,
-// `--decimal-comma`, on each command that reads CSV).
+// accepted after the subcommand), the CSV dialect (`--delimiter`,
+// `--decimal-comma`) and `--assume-si`, on each command that reads a table
+// (CSV or .mat), and the unit options (`--x-unit U`...).
 
 #include <string>
 
@@ -25,13 +26,24 @@ void AddInputLimitOptions(CLI::App& app, InputLimitArguments& arguments);
 // a usage error (CLI::ValidationError naming the option).
 void ApplyInputLimits(const InputLimitArguments& arguments);
 
-// Registers `--delimiter` and `--decimal-comma` on a command; `what` names
-// the CSV files they apply to in the help text.
+// Registers `--delimiter`, `--decimal-comma` and `--assume-si` on a command
+// that reads tables; `what` names the files they apply to in the help text.
+// The command's help footer then lists the accepted units (UnitHelp).
 void AddCsvOptions(CLI::App& command, model::CsvOptions& options, const std::string& what);
 
+// Registers a unit option (`--x-unit U`). A symbol that model/units.h does
+// not know is a usage error at once, listing the accepted ones.
+CLI::Option* AddUnitOption(CLI::App& command, const std::string& name, std::string& unit,
+                           const std::string& description);
+
+// The accepted unit symbols by dimension, generated from model/units.h, and
+// the header spellings that carry a unit: for help footers.
+std::string UnitHelp();
+
 // The format a table was read with, for provenance records:
-// {"delimiter": ";", "delimiter_detected": true, "decimal_mark": ",",
-//  "trailing_delimiter": false} ("delimiter": null for a single column).
+// {"format": "csv", "delimiter": ";", "delimiter_detected": true,
+//  "decimal_mark": ",", "trailing_delimiter": false} ("delimiter": null for a
+// single column); {"format": "mat", "mat_version": "7.3"} for a .mat file.
 nlohmann::json CsvFormatJson(const model::CsvFormat& format);
 
 }  // namespace qcar::tools

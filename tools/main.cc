@@ -3,28 +3,35 @@
 
 #include <exception>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include "model/error.h"
 #include "model/output_file.h"
 #include "model/version.h"
 #include "tools/commands.h"
 #include "tools/input_options.h"
+#include "tools/usage.h"
 
 namespace {
 
 // The boundary: every exception becomes a message and an exit code. Bad
 // input - our InputError, and the library exceptions that bad input can
-// cause (model::RethrowAsInputError) - exits 2; a usage error 1; anything
-// else is a bug in qcar and exits 3.
+// cause (model::RethrowAsInputError) - exits 2; a usage error (a bad option
+// value, also one found late, model::OptionValueError) 1; anything else is
+// a bug in qcar and exits 3. Every message starts "qcar: error:".
 int ReportFailure() {
   using namespace qcar::tools;
   try {
     qcar::model::RethrowAsInputError("", "");
+  } catch (const qcar::model::OptionValueError& e) {
+    std::cerr << "qcar: error: " << e.what() << "\n";
+    return kExitUsage;
   } catch (const qcar::model::InputError& e) {
     std::cerr << "qcar: error: " << e.what() << "\n";
     return kExitBadInput;
   } catch (const CLI::ParseError& e) {
-    std::cerr << "qcar: usage error: " << e.what() << "\n";
+    std::cerr << "qcar: error: " << e.what() << "\n";
     return kExitUsage;
   } catch (const std::exception& e) {
     std::cerr << "qcar: internal error (a bug in qcar; please report it with the command line): " << e.what()
@@ -65,7 +72,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
+    std::cerr << "qcar: error: " << UsageErrorMessage(app, e, std::vector<std::string>(argv + 1, argv + argc)) << "\n";
     return kExitUsage;
   }
 

@@ -31,9 +31,10 @@ def main():
     columns = list(zip(*rows))
     order = sorted(range(len(rows)), key=lambda i: columns[0][i])
     fig, ax = plt.subplots(figsize=(8, 5))
-    ax.plot(columns[0], columns[1], ".", ms=3, color="0.45", label=header[1])
+    names = [cell.split(" [")[0] for cell in header]  # legend words without the header's units
+    ax.plot(columns[0], columns[1], ".", ms=3, color="0.45", label=names[1])
     for k in range(2, len(header)):
-        ax.plot([columns[0][i] for i in order], [columns[k][i] for i in order], "-", lw=1.8, label=header[k])
+        ax.plot([columns[0][i] for i in order], [columns[k][i] for i in order], "-", lw=1.8, label=names[k])
     ax.set_xlabel(axis_label(quantity_words(args.x_name, args.x_unit), args.x_unit))
     ax.set_ylabel(axis_label(quantity_words(args.y_name, args.y_unit), args.y_unit))
     ax.grid(alpha=0.3)

@@ -368,7 +368,8 @@ void SweepCheckpoint::Flush() {
   last_flush_ns_ = NowNs();
 }
 
-StatusCounts SweepCheckpoint::Finish(const std::string& out, const ShardRuns& shard,
+StatusCounts SweepCheckpoint::Finish(const std::string& out, const ShardRuns& shard, const std::string& header,
+                                     const std::function<void(const std::string& text)>& written,
                                      const model::OutputOptions& options) {
   Flush();
   const Scan scan = ScanRows(fd_, path_, preamble_, shard);
@@ -384,9 +385,10 @@ StatusCounts SweepCheckpoint::Finish(const std::string& out, const ShardRuns& sh
                                 " runs missing (" + list + (missing.size() > 10 ? ", ..." : "") + ")" +
                                 (scan.torn ? " and a torn last row" : ""));
   }
-  std::string output = preamble_;
+  std::string output = header;
   for (const std::int64_t offset : scan.first) output.append(ReadLineAt(fd_, offset)).push_back('\n');
   model::WriteOutputFile(out, output, options);
+  if (written) written(output);
   ::unlink(path_.c_str());
   ::unlink(OwnerPath(path_).c_str());
   ::close(fd_);

@@ -1,7 +1,9 @@
 #pragma once
 // The checkpoint of a running sweep, RESULTS.csv.partial: a preamble (the
 // sweep's identity, units note and column header) and one row per finished
-// run, appended as runs finish.
+// run, appended as runs finish. The checkpoint is qcar's own working file;
+// the finished RESULTS.csv starts with its column header instead, its
+// identity in a JSON sidecar (tools/cmd_sweep.cc).
 //
 // One writer. The process that writes the checkpoint holds an exclusive
 // flock(2) on it from the moment it appears until it is removed, and names
@@ -26,6 +28,7 @@
 // in run order: about the file's size).
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -73,12 +76,15 @@ class SweepCheckpoint {
   void Append(const std::string& rows);
   void Flush();
 
-  // Every run of `shard` exactly once: writes the rows sorted by run after
-  // the preamble to `out` (model::WriteOutputFile with `options`), removes
-  // the checkpoint and its owner file, and returns the counts by status, read
-  // from the file. Throws InputError when a run is missing or held twice with
-  // different content.
-  StatusCounts Finish(const std::string& out, const ShardRuns& shard, const model::OutputOptions& options = {});
+  // Every run of `shard` exactly once: writes `header` and then the rows
+  // sorted by run to `out` (model::WriteOutputFile with `options`), calls
+  // `written` with that text (to write what describes it, before the
+  // checkpoint goes), removes the checkpoint and its owner file, and returns
+  // the counts by status, read from the file. Throws InputError when a run is
+  // missing or held twice with different content.
+  StatusCounts Finish(const std::string& out, const ShardRuns& shard, const std::string& header,
+                      const std::function<void(const std::string& text)>& written,
+                      const model::OutputOptions& options = {});
 
  private:
   SweepCheckpoint(std::string path, int fd, std::string preamble);

@@ -117,7 +117,7 @@ void WriteDegreeStudies(const std::vector<DegreeStudy>& studies, const PaperRepo
     const std::string csv_name = "reconstruction_" + s.component + ".csv";
     std::ostringstream csv;
     csv.precision(10);
-    csv << "x,data,degree 1,degree " << s.paper_degree << "\n";
+    csv << "x [" << unit << "],data [N],degree 1 [N],degree " << s.paper_degree << " [N]\n";
     for (std::size_t i = 0; i < s.record.x.size(); ++i) {
       csv << s.record.x[i] << "," << s.record.y[i] << "," << s.fits[0](s.record.x[i]) << ","
           << s.fits[s.paper_degree - 1](s.record.x[i]) << "\n";

@@ -3,6 +3,8 @@ qcar_add_test(test_model_io
   SOURCES test_units.cc test_table.cc test_read_file.cc test_atomic_file.cc test_output_file.cc test_strict_json.cc test_error.cc
           test_component_model.cc
   LIBS qcar_model)
+# MATLAB .mat files (libmatio writes the test files).
+qcar_add_test(test_matlab SOURCES test_matlab.cc LIBS qcar_model PkgConfig::MATIO)
 # Version 2 of the model file, with effects (issue 5).
 qcar_add_test(test_model_effects SOURCES test_component_model_effects.cc LIBS qcar_model)
 

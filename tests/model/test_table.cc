@@ -688,5 +688,135 @@ TEST(Table, ErrorsFromFilesNameThePath) {
                 3, "y", "'oops' is not a number");
 }
 
+// ------------------------------------------------------------ units
+
+TEST(HeaderUnits, EverySpelling) {
+  struct Case {
+    const char* cell;
+    const char* name;
+    const char* unit;
+    bool from_suffix;
+  };
+  const Case cases[] = {
+      {"x [mm]", "x", "mm", false},
+      {"x (mm)", "x", "mm", false},
+      {"x_mm", "x", "mm", true},
+      {"x in mm", "x", "mm", false},
+      {"velocity_mm_s", "velocity", "mm/s", true},
+      {"velocity in mm/s", "velocity", "mm/s", false},
+      {"a_m_s2", "a", "m/s^2", true},
+      {"k_N_mm", "k", "N/mm", true},
+      {"c_N_s_m", "c", "N*s/m", true},
+      {"sprung_mass_kg", "sprung_mass", "kg", true},
+      {"t_s", "t", "s", true},
+      {"force_N", "force", "N", true},
+      {"Kraft in kN", "Kraft", "kN", false},
+      // Not units: the name stays whole.
+      {"x_s_u", "x_s_u", "", false},     // 'u' is no unit
+      {"force_in", "force_in", "", false},  // an input, not inches
+      {"x_t", "x_t", "", false},            // not tonnes
+      {"x_1", "x_1", "", false},            // dimensionless is no unit
+      {"plain", "plain", "", false},
+      {"_mm", "_mm", "", false},            // no name before it
+      {"check in", "check in", "", false},
+      {"joined in box", "joined in box", "", false},
+      {"x [weird]", "x", "weird", false},  // brackets carry any text: checked when used
+  };
+  for (const Case& c : cases) {
+    const HeaderCell cell = SplitHeaderCell(c.cell);
+    EXPECT_EQ(cell.name, c.name) << c.cell;
+    EXPECT_EQ(cell.unit, c.unit) << c.cell;
+    EXPECT_EQ(cell.from_suffix, c.from_suffix) << c.cell;
+  }
+}
+
+TEST(HeaderUnits, BothNameFormsSelectTheColumn) {
+  const Table table = ParseTable("t_s,velocity_mm_s,force in kN\n0,5,1\n0.01,6,2\n", "lab.csv");
+  EXPECT_EQ(table.names(), (std::vector<std::string>{"t", "velocity", "force"}));
+  EXPECT_EQ(table.headers(), (std::vector<std::string>{"t_s", "velocity_mm_s", "force in kN"}));
+  for (const char* spec : {"velocity", "velocity_mm_s", "VELOCITY_MM_S"}) {
+    const NumericColumn v = SelectColumn(table, spec, kNoOverride, Dimension::kVelocity);
+    EXPECT_EQ(v.unit.symbol, "mm/s") << spec;
+    EXPECT_EQ(v.unit_source, UnitSource::kHeader);
+    EXPECT_EQ(v.ToSi(), (std::vector<double>{0.005, 0.006})) << spec;
+  }
+  EXPECT_EQ(SelectColumn(table, "force in kN", kNoOverride, Dimension::kForce).ToSi(),
+            (std::vector<double>{1000, 2000}));
+}
+
+TEST(HeaderUnits, MissingUnitIsAnErrorNamingTheColumnAndTheOption) {
+  const Table table = ParseTable("# rig 3\nvelocity,force [N]\n1,2\n", "damper.csv");
+  const InputError error = CatchInputError(
+      [&] { SelectColumns(table, {{"velocity", kNoOverride, Dimension::kVelocity, "--x-unit"}}); });
+  ExpectErrorAt(error, "damper.csv", 2, "velocity", "no unit");
+  EXPECT_TRUE(Contains(error.what(), "--x-unit m/s")) << error.what();
+  EXPECT_TRUE(Contains(error.what(), "'velocity [m/s]'")) << error.what();
+  EXPECT_TRUE(Contains(error.what(), "'velocity_m_s'")) << error.what();
+  EXPECT_TRUE(Contains(error.what(), "--assume-si")) << error.what();
+  // A headerless file says so.
+  ExpectErrorAt(CatchInputError([] {
+                  SelectColumns(ParseTable("1,2\n3,4\n", "wpd.csv"),
+                                {{"1", kNoOverride, Dimension::kLength, "--x-unit"}});
+                }),
+                "wpd.csv", 1, "column 1", "the file has no header; give --x-unit");
+  // A generic column (no dimension expected) needs one too.
+  ExpectErrorAt(CatchInputError([&] { SelectColumns(table, {{"velocity", kNoOverride, {}, "--x-unit"}}); }),
+                "damper.csv", 2, "velocity", "no unit");
+}
+
+TEST(HeaderUnits, AssumeSiTakesTheSiUnitAndSaysSo) {
+  CsvOptions options;
+  options.assume_si = true;
+  const Table table = ParseTable("velocity,force\n1,2\n", "damper.csv", options);
+  const NumericColumn v = SelectColumn(table, "velocity", kNoOverride, Dimension::kVelocity);
+  EXPECT_EQ(v.unit.symbol, "m/s");
+  EXPECT_EQ(v.unit_source, UnitSource::kAssumedSi);
+  const NumericColumn f = SelectColumn(table, "force", kNoOverride, {});
+  EXPECT_EQ(f.unit.symbol, "1");
+  // A unit the header does give is still used.
+  const Table mixed = ParseTable("velocity_mm_s,force\n1,2\n", "damper.csv", options);
+  EXPECT_EQ(SelectColumn(mixed, "velocity", kNoOverride, Dimension::kVelocity).unit.symbol, "mm/s");
+}
+
+TEST(HeaderUnits, WeightsNeedNoUnit) {
+  const NumericColumn w = SelectColumn(ParseTable("x [m],w\n1,2\n", "d.csv"), "w", kNoOverride,
+                                       Dimension::kDimensionless);
+  EXPECT_EQ(w.unit_source, UnitSource::kDimensionless);
+}
+
+TEST(HeaderUnits, BadUnitOptionIsAnOptionError) {
+  const Table table = ParseTable("x [mm],F [N]\n1,2\n", "d.csv");
+  const auto select = [&](const char* unit) {
+    SelectColumns(table, {{"x", std::string(unit), Dimension::kLength, "--x-unit"}});
+  };
+  try {
+    select("N");
+    ADD_FAILURE() << "no error";
+  } catch (const OptionValueError& error) {
+    EXPECT_EQ(error.field(), "--x-unit");
+    EXPECT_TRUE(Contains(error.what(), "measures force, expected a unit of length")) << error.what();
+  }
+  try {
+    select("furlong");
+    ADD_FAILURE() << "no error";
+  } catch (const OptionValueError& error) {
+    EXPECT_EQ(error.field(), "--x-unit");
+    EXPECT_TRUE(Contains(error.what(), "unknown unit 'furlong'")) << error.what();
+  }
+}
+
+TEST(HeaderUnits, SuffixOfTheWrongDimensionNamesTheOption) {
+  // "x_s": a time by its suffix, where a length is expected.
+  const InputError error = CatchInputError([] {
+    SelectColumns(ParseTable("x_s,F [N]\n1,2\n", "d.csv"), {{"x_s", kNoOverride, Dimension::kLength, "--x-unit"}});
+  });
+  ExpectErrorAt(error, "d.csv", 1, "x", "unit 's' from the name 'x_s' measures time");
+  EXPECT_TRUE(Contains(error.what(), "give --x-unit")) << error.what();
+  // The option overrides it.
+  EXPECT_EQ(SelectColumn(ParseTable("x_s,F [N]\n1,2\n", "d.csv"), "x_s", std::string("m"), Dimension::kLength)
+                .unit.symbol,
+            "m");
+}
+
 }  // namespace
 }  // namespace qcar::model

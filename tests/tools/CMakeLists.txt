@@ -15,3 +15,21 @@ add_dependencies(test_cli_hardening qcar)
 # Reading inputs: CSV dialects, their options, caps and non-regular files.
 qcar_add_test(test_cli_input SOURCES test_cli_input.cc LIBS qcar_fit qcar_model)
 add_dependencies(test_cli_input qcar)
+
+# Python-side checks of the binary (Debian's python3 with numpy, as the tools use):
+# every output CSV reads with numpy.genfromtxt and the csv module; every README
+# example runs verbatim.
+if(EXISTS /usr/bin/python3)
+  set(QCAR_TOOLS_TEST_PYTHON /usr/bin/python3)
+else()
+  find_program(QCAR_TOOLS_TEST_PYTHON python3 REQUIRED)
+endif()
+foreach(script test_output_csv test_readme_examples)
+  add_test(NAME tools.${script}
+           COMMAND ${QCAR_TOOLS_TEST_PYTHON} -m unittest -v ${script}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(tools.${script} PROPERTIES
+    LABELS cli
+    TIMEOUT 600
+    ENVIRONMENT "QCAR=$<TARGET_FILE:qcar>;QCAR_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
+endforeach()
