@@ -1,6 +1,8 @@
 add_library(qcar_fit
   polyfit.cc
   select.cc
+  bands.cc
+  robust.cc
 )
 qcar_target_defaults(qcar_fit)
 target_link_libraries(qcar_fit PUBLIC qcar_model Eigen3::Eigen PRIVATE qd::qd Boost::headers Threads::Threads)

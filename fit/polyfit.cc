@@ -8,7 +8,7 @@
 #include <thread>
 
 #include <Eigen/Dense>
-#include <boost/math/distributions/students_t.hpp>
+#include "fit/bands.h"
 #include "model/double_double.h"
 
 namespace qcar::fit {
@@ -146,7 +146,7 @@ ScaledPoints ScalePoints(const std::vector<double>& x, const std::vector<double>
   }
   if (points.x.empty()) throw std::invalid_argument("no point carries weight");
   *domain = {lo, hi};
-  *scaling = ChooseScaling(lo, hi, FirstPower(options) == 0);
+  *scaling = options.scaling ? *options.scaling : ChooseScaling(lo, hi, FirstPower(options) == 0);
   const double inverse_scale = 1.0 / scaling->scale;  // exact: scale is a power of two
   const double intercept = options.fixed_intercept.value_or(0.0);
   points.z.resize(points.x.size());
@@ -166,12 +166,6 @@ Eigen::VectorXd SolveSemiNormal(const Eigen::MatrixXd& r_factor,
   r_factor.triangularView<Eigen::Upper>().transpose().solveInPlace(v);
   r_factor.triangularView<Eigen::Upper>().solveInPlace(v);
   return permutation * v;
-}
-
-double StudentTQuantile975(int dof) {
-  if (dof <= 0) return kNaN;
-  boost::math::students_t distribution(static_cast<double>(dof));
-  return boost::math::quantile(boost::math::complement(distribution, 0.025));
 }
 
 // The upper-triangular factor R of the weighted, augmented design
@@ -274,7 +268,27 @@ bool PolynomialFitOptions::IsValid(std::string* error) const {
   if (!(rank_tolerance > 0 && rank_tolerance < 1)) return fail("rank_tolerance must be in (0, 1)");
   if (max_refinement_iterations < 0) return fail("max_refinement_iterations must be >= 0");
   if (!(ill_conditioning_threshold > 1)) return fail("ill_conditioning_threshold must be > 1");
+  if (scaling) {
+    int exponent = 0;
+    if (!std::isfinite(scaling->center) || !(scaling->scale > 0) || !std::isfinite(scaling->scale) ||
+        std::frexp(scaling->scale, &exponent) != 0.5) {
+      return fail("a given scaling needs a finite center and a power-of-two scale");
+    }
+    if (FirstPower(*this) == 1 && scaling->center != 0) {
+      return fail("without a free constant term the scaling must be centred at 0");
+    }
+  }
   return true;
+}
+
+void SetInformationCriteria(int n, int coefficients, double sse, double log_weight_sum,
+                            model::FitStatistics* stats) {
+  const double log_likelihood =
+      0.5 * log_weight_sum -
+      0.5 * n * (std::log(2 * std::numbers::pi) + 1 - std::log(static_cast<double>(n)) + std::log(sse));
+  const int parameters = coefficients + 1;  // coefficients and the variance
+  stats->aic = -2 * log_likelihood + 2.0 * parameters;
+  stats->bic = -2 * log_likelihood + parameters * std::log(static_cast<double>(n));
 }
 
 int EstimatedCoefficientCount(const PolynomialFitOptions& options) {
@@ -420,13 +434,7 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   double y_max = 0;
   for (double yi : points.y) y_max = std::max(y_max, std::fabs(yi));
   const double sse_floor = n * std::pow(std::numeric_limits<double>::epsilon() * std::max(y_max, 1e-300), 2);
-  const double log_likelihood =
-      0.5 * log_weight_sum -
-      0.5 * n * (std::log(2 * std::numbers::pi) + 1 - std::log(static_cast<double>(n)) +
-                 std::log(std::max(s.sse, sse_floor)));
-  const int parameters = s.rank + 1;  // coefficients and the variance
-  s.aic = -2 * log_likelihood + 2.0 * parameters;
-  s.bic = -2 * log_likelihood + parameters * std::log(static_cast<double>(n));
+  SetInformationCriteria(n, s.rank, std::max(s.sse, sse_floor), log_weight_sum, &s);
 
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(r_factor);
   const Eigen::VectorXd sigma = svd.singularValues();
@@ -436,30 +444,18 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
                            (std::isfinite(s.cond) ? FormatShort(s.cond) : std::string("infinite")));
   }
 
-  // Covariance of the scaled coefficients, carried to raw ones: cov = T C T^T.
+  // Covariance and coefficient intervals from the unpivoted factor R0
+  // (R0^T R0 = A^T W A), one code path for every fit (fit/bands.h).
+  fit.first_power = first;
+  fit.r_factor = r0;
   const int m = options.degree + 1;
   s.stderr_raw.assign(m, kNaN);
   s.ci95.assign(m, {kNaN, kNaN});
-  if (full_rank && s.dof > 0) {
-    const double variance = s.sse / s.dof;
-    Eigen::MatrixXd cov_scaled = Eigen::MatrixXd::Zero(m, m);
-    for (int j = 0; j < p; ++j) {
-      Eigen::VectorXd e = Eigen::VectorXd::Unit(p, j);
-      const Eigen::VectorXd column = SolveSemiNormal(r_factor, qr.colsPermutation(), e);
-      for (int k = 0; k < p; ++k) cov_scaled(first + k, first + j) = variance * column(k);
-    }
-    const auto t_rows = model::ScaledToRawMatrix(options.degree, fit.scaling);
-    Eigen::MatrixXd t(m, m);
-    for (int r = 0; r < m; ++r) {
-      for (int c = 0; c < m; ++c) t(r, c) = t_rows[r][c];
-    }
-    const Eigen::MatrixXd cov_raw = t * cov_scaled * t.transpose();
-    const double t975 = StudentTQuantile975(s.dof);
-    for (int k = 0; k < m; ++k) {
-      s.stderr_raw[k] = std::sqrt(std::max(cov_raw(k, k), 0.0));
-      s.ci95[k] = {fit.coefficients[k] - t975 * s.stderr_raw[k],
-                   fit.coefficients[k] + t975 * s.stderr_raw[k]};
-    }
+  if (full_rank) {
+    fit.uncertainty = UncertaintyFromFactor(r0, options.degree, first, s.rmse, s.dof, "least squares");
+  }
+  if (fit.uncertainty) {
+    RawCoefficientIntervals(*fit.uncertainty, fit.scaling, fit.coefficients, 0.95, &s.stderr_raw, &s.ci95);
   }
 
   s.cv_rmse = kNaN;

@@ -25,11 +25,17 @@
 // Weights. w_i multiplies the squared residual: minimise sum w_i r_i^2, i.e.
 // w_i = 1 / sigma_i^2 for independent errors of standard deviation sigma_i (as
 // R's lm() and MATLAB's fit). Points with w_i = 0 do not count in n.
+//
+// Uncertainty. The covariance of the coefficients, the standard errors and
+// the confidence and prediction bands come from the triangular factor of the
+// weighted scaled design through fit/bands.h (one place for all fit paths).
 
 #include <array>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "model/component_model.h"
 #include "model/polynomial.h"
@@ -62,6 +68,13 @@ struct PolynomialFitOptions {
   // Condition number of the scaled design above which a warning is issued.
   double ill_conditioning_threshold = 1e10;
 
+  // The scaled variable to fit in, instead of the one chosen from the data
+  // (the midpoint and the power of two at or above the half range). Its
+  // scale must be a power of two, so that z stays exact; |z| <= 1 over the
+  // data keeps the accuracy stated above. fit/robust.h fixes it so that every
+  // reweighted fit shares one basis even when a weight drops an end point.
+  std::optional<model::Scaling> scaling;
+
   bool IsValid(std::string* error) const;
 };
 
@@ -77,6 +90,21 @@ struct PolynomialFit {
   bool refinement_converged = false;
   int distinct_x = 0;             // distinct x values among points with w > 0
 
+  // The upper-triangular factor R of sqrt(W) A, A's columns z^first_power ..
+  // z^degree (R^T R = A^T W A), and the first power (1 through the origin or
+  // with a fixed intercept, else 0): what the covariance and bands come from.
+  Eigen::MatrixXd r_factor;
+  int first_power = 0;
+  // Covariance of scaled_coefficients and what the bands need (fit/bands.h);
+  // none when rank deficient or dof = 0.
+  std::optional<model::CoefficientUncertainty> uncertainty;
+
+  // Set by FitRobustPolynomial (fit/robust.h): how the IRLS converged, and
+  // the final robust weights, one per input point (0 where the prior weight
+  // is 0). The weights used for `stats` are prior weight x robust weight.
+  std::optional<model::RobustSummary> robust;
+  std::vector<double> robust_weights;
+
   // Evaluates the fitted polynomial in the scaled form (the accurate one).
   double operator()(double x) const;
 };
@@ -88,6 +116,12 @@ struct PolynomialFit {
 // estimated coefficients when the intercept is fixed) carry weight.
 PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<double>& y,
                             const std::vector<double>& w, const PolynomialFitOptions& options);
+
+// AIC and BIC from the Gaussian log-likelihood at the ML variance sse / n,
+// as R's logLik() for lm: 0.5 sum log w - 0.5 n (log 2 pi + 1 - log n +
+// log sse), with k = coefficients + 1 (the variance counts). Sets stats->aic, bic.
+void SetInformationCriteria(int n, int coefficients, double sse, double log_weight_sum,
+                            model::FitStatistics* stats);
 
 // Number of coefficients the fit estimates (degree + 1, less the constant when
 // it is fixed or zero).

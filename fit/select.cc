@@ -35,6 +35,7 @@ bool DegreeSelectionOptions::IsValid(std::string* error) const {
   if (policy == SelectionPolicy::kCv && fit.cv_folds == 0) {
     return fail("selection by cv needs cross-validation (cv_folds >= 2)");
   }
+  if (robust && !robust->IsValid(error)) return false;
   PolynomialFitOptions probe = fit;
   probe.degree = std::max(min_degree, 1);
   return probe.IsValid(error);
@@ -63,6 +64,10 @@ DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<dou
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
   DegreeSelection selection;
   const int distinct = CountDistinct(x, w);
+  const auto fit_degree = [&](const PolynomialFitOptions& fit_options) {
+    return options.robust ? FitRobustPolynomial(x, y, w, fit_options, *options.robust)
+                          : FitPolynomial(x, y, w, fit_options);
+  };
   for (int degree = options.min_degree; degree <= options.max_degree; ++degree) {
     PolynomialFitOptions fit_options = options.fit;
     fit_options.degree = degree;
@@ -72,7 +77,7 @@ DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<dou
                                    std::to_string(distinct) + " distinct x values)");
       break;
     }
-    selection.fits.push_back(FitPolynomial(x, y, w, fit_options));
+    selection.fits.push_back(fit_degree(fit_options));
   }
   if (selection.fits.empty()) {
     throw std::invalid_argument("no degree in " + std::to_string(options.min_degree) + ".." +
@@ -91,6 +96,9 @@ DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<dou
   }
   selection.chosen = ApplySelectionPolicy(options.policy, error_pct, criterion,
                                           options.elbow_threshold_pct);
+  for (int i = 0; i < static_cast<int>(selection.fits.size()); ++i) {
+    if (i != selection.chosen) std::vector<double>().swap(selection.fits[i].robust_weights);
+  }
   char rule[64];
   if (options.policy == SelectionPolicy::kElbow) {
     std::snprintf(rule, sizeof rule, "elbow(%g pp)", options.elbow_threshold_pct);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "fit/polyfit.h"
+#include "fit/robust.h"
 
 namespace qcar::fit {
 
@@ -31,6 +32,9 @@ struct DegreeSelectionOptions {
   SelectionPolicy policy = SelectionPolicy::kBic;
   double elbow_threshold_pct = 1.0;
   PolynomialFitOptions fit;  // its degree is ignored
+  // Fit every degree robustly (fit/robust.h): the policies then compare the
+  // statistics of each degree's final weighted fit, as that header defines them.
+  std::optional<RobustOptions> robust;
 
   bool IsValid(std::string* error) const;
 };
@@ -46,6 +50,7 @@ struct DegreeSelection {
 
 // Fits min_degree..max_degree. Degrees that would need more distinct x values
 // than the data have are skipped with a warning ("degree >= distinct points").
+// Under `robust` only the chosen fit keeps its robust_weights (memory).
 // Throws std::invalid_argument when not even min_degree can be fitted.
 DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<double>& y,
                              const std::vector<double>& w, const DegreeSelectionOptions& options);

@@ -138,6 +138,33 @@ json EffectJson(const EffectTerm& effect) {
           {"settings_units", std::move(settings_units)}};
 }
 
+json UncertaintyJson(const std::optional<CoefficientUncertainty>& uncertainty) {
+  if (!uncertainty) return nullptr;
+  return {{"method", uncertainty->method},
+          {"covariance", uncertainty->covariance},
+          {"parameters", uncertainty->parameters},
+          {"dof", uncertainty->dof},
+          {"sigma", uncertainty->sigma}};
+}
+
+json RobustJson(const std::optional<RobustSummary>& robust) {
+  if (!robust) return nullptr;
+  return {{"method", robust->method},
+          {"tuning", robust->tuning},
+          {"scale", robust->scale},
+          {"ols_sigma", robust->ols_sigma},
+          {"robust_sigma", StatisticJson(robust->robust_sigma)},
+          {"sigma", robust->sigma},
+          {"iterations", robust->iterations},
+          {"max_iterations", robust->max_iterations},
+          {"tolerance", robust->tolerance},
+          {"converged", robust->converged},
+          {"points", robust->points},
+          {"downweighted", robust->downweighted},
+          {"rejected", robust->rejected},
+          {"min_weight", robust->min_weight}};
+}
+
 // "" is how a unit-less column is written; "1" reads better in a formula.
 std::string ShownSymbol(const std::string& symbol) { return symbol.empty() ? "1" : symbol; }
 
@@ -167,7 +194,11 @@ json UnitsJson(const ComponentModel& model) {
           {"domain_si", in_si},
           {"stats", "rmse, cv_rmse: " + out + "; sse, sst: " + Power(out, "2") +
                         "; stderr, ci95: as coefficients; the rest dimensionless"},
-          {"degrees", "rmse, cv_rmse: " + out + "; the rest dimensionless"}};
+          {"degrees", "rmse, cv_rmse: " + out + "; the rest dimensionless"},
+          {"uncertainty", "covariance: " + Power(out, "2") +
+                              ", of scaled_coefficients (basis z = (x - center) / scale); sigma: " + out +
+                              " at unit weight (a new observation of weight w has variance sigma^2 / w)"},
+          {"robust", "scale, ols_sigma, robust_sigma, sigma: " + out + " at unit weight; weights dimensionless"}};
 }
 
 // ---------------------------------------------------------------- reading
@@ -192,7 +223,7 @@ class FieldReader {
   // Checks that `object` is an object holding exactly `fields`. Unknown fields
   // are reported first: a misspelt one would otherwise show up as missing.
   const json& Object(const json& object, const std::string& path,
-                     std::initializer_list<std::string_view> fields) const {
+                     const std::vector<std::string_view>& fields) const {
     if (!object.is_object()) Fail(path, "expected an object, found " + Describe(object));
     for (const auto& [key, value] : object.items()) {
       if (std::find(fields.begin(), fields.end(), key) == fields.end()) {
@@ -276,7 +307,7 @@ class FieldReader {
   }
 
  private:
-  static std::string List(std::initializer_list<std::string_view> fields) {
+  static std::string List(const std::vector<std::string_view>& fields) {
     std::string list;
     for (std::string_view field : fields) list += (list.empty() ? "" : ", ") + std::string(field);
     return list;
@@ -415,6 +446,82 @@ Provenance ReadProvenance(const FieldReader& reader, const json& value) {
   return provenance;
 }
 
+// The covariance must be what a covariance is: square, symmetric (it is
+// written symmetric, so exactly), with a non-negative diagonal.
+CoefficientUncertainty ReadUncertainty(const FieldReader& reader, const json& value, int degree) {
+  const json& object =
+      reader.Object(value, "uncertainty", {"method", "covariance", "parameters", "dof", "sigma"});
+  CoefficientUncertainty uncertainty;
+  uncertainty.method = reader.String(object["method"], "uncertainty.method");
+  const auto size = static_cast<std::size_t>(degree) + 1;
+  const json& rows = reader.Array(object["covariance"], "uncertainty.covariance");
+  reader.RequireSize(rows.size(), size, "uncertainty.covariance", "degree + 1");
+  for (std::size_t i = 0; i < size; ++i) {
+    const std::string path = Element("uncertainty.covariance", i);
+    uncertainty.covariance.push_back(reader.FiniteArray(rows[i], path));
+    reader.RequireSize(uncertainty.covariance[i].size(), size, path, "degree + 1");
+  }
+  for (std::size_t i = 0; i < size; ++i) {
+    const std::string diagonal = Element(Element("uncertainty.covariance", i), i);
+    if (uncertainty.covariance[i][i] < 0) reader.Fail(diagonal, "a variance must not be negative");
+    for (std::size_t j = 0; j < i; ++j) {
+      if (uncertainty.covariance[i][j] != uncertainty.covariance[j][i]) {
+        reader.Fail(Element(Element("uncertainty.covariance", i), j),
+                    "the covariance is not symmetric (differs from [" + std::to_string(j) + "][" +
+                        std::to_string(i) + "])");
+      }
+    }
+  }
+  uncertainty.parameters = reader.Integer(object["parameters"], "uncertainty.parameters");
+  if (uncertainty.parameters < 1 || uncertainty.parameters > degree + 1) {
+    reader.Fail("uncertainty.parameters", "must be in 1..degree + 1 = " + std::to_string(degree + 1) +
+                                              ", found " + std::to_string(uncertainty.parameters));
+  }
+  uncertainty.dof = reader.Integer(object["dof"], "uncertainty.dof");
+  if (uncertainty.dof < 1) {
+    reader.Fail("uncertainty.dof", "must be >= 1, found " + std::to_string(uncertainty.dof));
+  }
+  uncertainty.sigma = reader.Finite(object["sigma"], "uncertainty.sigma");
+  if (uncertainty.sigma < 0) reader.Fail("uncertainty.sigma", "must not be negative");
+  return uncertainty;
+}
+
+RobustSummary ReadRobust(const FieldReader& reader, const json& value) {
+  const json& object = reader.Object(
+      value, "robust",
+      {"method", "tuning", "scale", "ols_sigma", "robust_sigma", "sigma", "iterations", "max_iterations",
+       "tolerance", "converged", "points", "downweighted", "rejected", "min_weight"});
+  const auto finite = [&](const char* key) { return reader.Finite(object[key], Member("robust", key)); };
+  const auto count = [&](const char* key) {
+    return reader.NonNegativeInteger(object[key], Member("robust", key));
+  };
+  RobustSummary robust;
+  robust.method = reader.String(object["method"], "robust.method");
+  if (robust.method != "bisquare" && robust.method != "huber") {
+    reader.Fail("robust.method", "expected \"bisquare\" or \"huber\", found \"" + robust.method + "\"");
+  }
+  robust.tuning = finite("tuning");
+  robust.scale = finite("scale");
+  robust.ols_sigma = finite("ols_sigma");
+  robust.robust_sigma = reader.Statistic(object["robust_sigma"], "robust.robust_sigma");
+  robust.sigma = finite("sigma");
+  robust.iterations = count("iterations");
+  robust.max_iterations = count("max_iterations");
+  robust.tolerance = finite("tolerance");
+  if (!object["converged"].is_boolean()) {
+    reader.Fail("robust.converged", "expected true or false, found " + Describe(object["converged"]));
+  }
+  robust.converged = object["converged"].get<bool>();
+  robust.points = count("points");
+  robust.downweighted = count("downweighted");
+  robust.rejected = count("rejected");
+  robust.min_weight = finite("min_weight");
+  if (!(robust.min_weight >= 0 && robust.min_weight <= 1)) {
+    reader.Fail("robust.min_weight", "must be in [0, 1]");
+  }
+  return robust;
+}
+
 // One entry of `effects`: a registered type, exactly its parameters and
 // settings (by name), finite values, unit strings, and intervals that are
 // [low, high] pairs of numbers or nulls.
@@ -506,11 +613,13 @@ int CheckSchema(const FieldReader& reader, const json& root) {
   }
   if (!root.contains("version")) reader.Fail("version", "missing required field");
   const int version = reader.Integer(root["version"], "version");
-  if (version != kComponentModelVersion && version != kComponentModelEffectsVersion) {
+  if (version != kComponentModelVersion && version != kComponentModelEffectsVersion &&
+      version != kComponentModelUncertaintyVersion) {
     reader.Fail("version", "unsupported schema version " + std::to_string(version) +
                                " (this qcar reads versions " +
-                               std::to_string(kComponentModelVersion) + " and " +
-                               std::to_string(kComponentModelEffectsVersion) + ")");
+                               std::to_string(kComponentModelVersion) + ", " +
+                               std::to_string(kComponentModelEffectsVersion) + " and " +
+                               std::to_string(kComponentModelUncertaintyVersion) + ")");
   }
   return version;
 }
@@ -668,7 +777,7 @@ json ToJson(const ComponentModel& model) {
   for (const DegreeSummary& summary : model.degrees) degrees.push_back(DegreeJson(summary));
   const bool has_effects = !model.effects.empty();
   json document = {{"schema", kComponentModelSchema},
-          {"version", has_effects ? kComponentModelEffectsVersion : kComponentModelVersion},
+          {"version", has_effects ? kComponentModelEffectsVersion : kComponentModelUncertaintyVersion},
           {"component", ToString(model.component)},
           {"input", QuantityJson(model.input)},
           {"output", QuantityJson(model.output)},
@@ -685,7 +794,10 @@ json ToJson(const ComponentModel& model) {
           {"warnings", model.warnings},
           {"provenance", ProvenanceJson(model.provenance)},
           {"units", UnitsJson(model)}};
-  if (has_effects) {
+  if (!has_effects) {
+    document["uncertainty"] = UncertaintyJson(model.uncertainty);
+    document["robust"] = RobustJson(model.robust);
+  } else {
     json list = json::array();
     for (const EffectTerm& effect : model.effects) list.push_back(EffectJson(effect));
     document["effects"] = std::move(list);
@@ -700,18 +812,17 @@ json ToJson(const ComponentModel& model) {
 ComponentModel ComponentModelFromJson(const json& json_value, const std::string& source) {
   const FieldReader reader(source);
   const int version = CheckSchema(reader, json_value);
-  const json& root = version == kComponentModelVersion
-                         ? reader.Object(json_value, "",
-                                         {"schema", "version", "component", "input", "output",
-                                          "degree", "coefficients", "coefficients_si", "scaling",
-                                          "scaled_coefficients", "domain", "domain_si", "stats",
-                                          "degrees", "selection", "warnings", "provenance", "units"})
-                         : reader.Object(json_value, "",
-                                         {"schema", "version", "component", "input", "output",
-                                          "degree", "coefficients", "coefficients_si", "scaling",
-                                          "scaled_coefficients", "domain", "domain_si", "stats",
-                                          "degrees", "selection", "warnings", "provenance", "units",
-                                          "effects"});
+  const auto fields_of = [&](std::initializer_list<std::string_view> extra) -> const json& {
+    std::vector<std::string_view> fields = {
+        "schema",  "version",  "component", "input", "output", "degree", "coefficients", "coefficients_si",
+        "scaling", "scaled_coefficients", "domain", "domain_si", "stats", "degrees", "selection",
+        "warnings", "provenance", "units"};
+    fields.insert(fields.end(), extra.begin(), extra.end());
+    return reader.Object(json_value, "", fields);
+  };
+  const json& root = version == kComponentModelVersion          ? fields_of({})
+                     : version == kComponentModelEffectsVersion ? fields_of({"effects"})
+                                                                : fields_of({"uncertainty", "robust"});
 
   ComponentModel model;
   const std::string component = reader.String(root["component"], "component");
@@ -756,10 +867,19 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
       model.effects.push_back(ReadEffect(reader, list[i], Element("effects", i)));
     }
   }
+  if (version == kComponentModelUncertaintyVersion) {
+    if (!root["uncertainty"].is_null()) model.uncertainty = ReadUncertainty(reader, root["uncertainty"], model.degree);
+    if (!root["robust"].is_null()) model.robust = ReadRobust(reader, root["robust"]);
+  }
   return model;
 }
 
 void WriteComponentModel(const std::string& path, const ComponentModel& model) {
+  if (!model.effects.empty() && (model.uncertainty || model.robust)) {
+    throw InputError(path, 0, "uncertainty",
+                     "refusing to write an invalid model: no schema version holds both effects and an "
+                     "uncertainty or robust summary");
+  }
   const json document = ToJson(model);
   // Never write a file that ReadComponentModel would reject (a NaN
   // coefficient, a size mismatch): fail now, while the cause is at hand.

@@ -1,9 +1,15 @@
 #pragma once
 // The component model file: the contract between `qcar fit`, `qcar sim` and
-// `qcar identify`, and what scripts read. Schema "qcar.component_model",
-// version 1 (a polynomial) or version 2 (a polynomial plus `effects`, written
-// by `qcar identify`). A file is written as version 1 when it has no effects,
-// so every version-1 reader keeps reading what `qcar fit` writes. Field names at the top level are fixed (see README, "The JSON
+// `qcar identify`, and what scripts read. Schema "qcar.component_model":
+//   version 1: a polynomial (what older qcar wrote; the paper's presets);
+//   version 2: a polynomial plus `effects` (written by `qcar identify`);
+//   version 3: a polynomial plus `uncertainty` (the coefficient covariance
+//              that `qcar eval --interval` needs) and `robust` (the IRLS
+//              summary of `qcar fit --robust`), each an object or null.
+// A model without effects is written as version 3, one with effects as
+// version 2; all three are read. A newer field gets a new version rather than
+// an optional field, so an older qcar says "unsupported schema version"
+// instead of "unknown field". Field names are fixed (see README, "The JSON
 // model file"); the reader rejects unknown and missing fields, so a typo in a
 // hand-edited file is reported instead of silently ignored.
 //
@@ -23,8 +29,9 @@
 namespace qcar::model {
 
 inline constexpr const char* kComponentModelSchema = "qcar.component_model";
-inline constexpr int kComponentModelVersion = 1;          // polynomial only
-inline constexpr int kComponentModelEffectsVersion = 2;   // with `effects`
+inline constexpr int kComponentModelVersion = 1;             // polynomial only
+inline constexpr int kComponentModelEffectsVersion = 2;      // with `effects`
+inline constexpr int kComponentModelUncertaintyVersion = 3;  // with `uncertainty`, `robust`
 
 enum class ComponentKind { kSpring, kDamper, kTire, kGeneric };
 const char* ToString(ComponentKind kind);
@@ -87,6 +94,44 @@ struct EffectTerm {
   std::vector<std::string> setting_units;
 };
 
+// What confidence and prediction intervals of the law need (fit/bands.h),
+// in the basis the fit was computed in: the scaled variable z of `scaling`.
+// The covariance rather than a triangular factor is stored because it does
+// not depend on how the weights were scaled (w and 10 w give the same
+// covariance) and because scripts can use it directly: Var(yhat(x)) =
+// a^T C a with a = [1, z, ..., z^degree].
+struct CoefficientUncertainty {
+  // covariance[j][k] = Cov(scaled_coefficients[j], scaled_coefficients[k]),
+  // (degree + 1) square, in output unit^2. The rows and columns of a term that
+  // was not estimated (the constant through the origin or when fixed) are 0.
+  std::vector<std::vector<double>> covariance;
+  int parameters = 0;  // coefficients estimated: p in dof = n - p and in Working-Hotelling
+  int dof = 0;         // residual degrees of freedom of the t and F quantiles
+  // Residual scale at unit weight: a new observation of weight w has variance
+  // sigma^2 / w. Output units for an unweighted fit; for a robust fit the
+  // robust scale behind the covariance (RobustSummary::sigma).
+  double sigma = 0;
+  std::string method;  // "least squares" or "robust (bisquare)", ...
+};
+
+// How `qcar fit --robust` converged (fit/robust.h states the method).
+struct RobustSummary {
+  std::string method;          // "bisquare" or "huber"
+  double tuning = 0;           // 4.685 or 1.345
+  double scale = 0;            // MAD / 0.6745 of the final adjusted residuals (output unit)
+  double ols_sigma = 0;        // RMSE of the least-squares start
+  double robust_sigma = 0;     // DuMouchel-O'Brien estimate
+  double sigma = 0;            // the sigma the covariance uses
+  int iterations = 0;
+  int max_iterations = 0;
+  double tolerance = 0;        // relative coefficient change that counts as converged
+  bool converged = false;
+  int points = 0;              // points with a prior weight > 0
+  int downweighted = 0;        // of them, robust weight < 0.5
+  int rejected = 0;            // of them, robust weight 0 (bisquare only)
+  double min_weight = 1;       // smallest robust weight
+};
+
 struct ComponentModel {
   ComponentKind component = ComponentKind::kGeneric;
   Quantity input;
@@ -103,7 +148,9 @@ struct ComponentModel {
   std::string selection;                    // how `degree` was chosen, e.g. "elbow(1)"
   std::vector<std::string> warnings;        // fit warnings, verbatim
   Provenance provenance;
-  std::vector<EffectTerm> effects;          // empty: a version-1 polynomial model
+  std::vector<EffectTerm> effects;          // empty: a polynomial model (version 1 or 3)
+  std::optional<CoefficientUncertainty> uncertainty;  // none: not known (older file, dof 0, rank deficient)
+  std::optional<RobustSummary> robust;                // none: a least-squares fit
 };
 
 // JSON conversion. Numbers are written so that they read back bit for bit
@@ -117,8 +164,11 @@ struct ComponentModel {
 nlohmann::json ToJson(const ComponentModel& model);
 
 // Validates and converts. `source` names the file for messages. Reads
-// versions 1 and 2; `effects` must be absent in version 1 and present in
-// version 2, with known types and exactly their parameters and settings.
+// versions 1, 2 and 3; `effects` must be present in version 2 only, with
+// known types and exactly their parameters and settings; `uncertainty` and
+// `robust` must be present (object or null) in version 3 only. An
+// uncertainty must be square (degree + 1), symmetric, with a non-negative
+// diagonal, sigma >= 0, 1 <= parameters <= degree + 1, dof >= 1.
 // Throws InputError for a wrong schema name, an unknown version, a missing or unknown
 // field, a value of the wrong type, a non-finite number or inconsistent sizes
 // (coefficients not degree + 1 long, domain min > max, scale <= 0). Also
@@ -131,7 +181,8 @@ ComponentModel ComponentModelFromJson(const nlohmann::json& json, const std::str
 // syntax errors (and numbers beyond the range of double) with their line, and
 // rejects duplicate keys, naming their path. The writer first checks the model
 // as the reader would and throws InputError instead of writing a file that
-// could not be read back (a NaN coefficient, a size mismatch); bytes in
+// could not be read back (a NaN coefficient, a size mismatch, effects
+// together with an uncertainty, which no version holds); bytes in
 // strings that are not UTF-8 are written as U+FFFD.
 void WriteComponentModel(const std::string& path, const ComponentModel& model);
 ComponentModel ReadComponentModel(const std::string& path);

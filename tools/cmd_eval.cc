@@ -1,5 +1,7 @@
 // `qcar eval`: evaluates a model file at given inputs, in the model's units,
-// and warns for inputs outside the domain the model was fitted on.
+// and warns for inputs outside the domain the model was fitted on. With
+// --interval it adds the confidence band or prediction interval (fit/bands.h)
+// from the covariance the file carries.
 
 #include <cmath>
 #include <cstdio>
@@ -8,7 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "fit/bands.h"
 #include "model/component_model.h"
+#include "model/error.h"
 #include "model/units.h"
 #include "tools/commands.h"
 
@@ -19,6 +23,8 @@ struct EvalArguments {
   std::string model;
   std::vector<double> inputs;
   std::string unit;  // unit of the inputs; default: the model's input unit
+  std::string interval;  // "", "confidence" or "prediction"
+  fit::IntervalOptions interval_options;
 };
 
 int RunEval(const EvalArguments& args) {
@@ -29,16 +35,37 @@ int RunEval(const EvalArguments& args) {
     throw CLI::ValidationError("--unit", "'" + args.unit + "' does not measure the model's input (" +
                                              m.input.unit + ")");
   }
+  fit::IntervalOptions interval = args.interval_options;
+  if (!args.interval.empty()) {
+    interval.kind = fit::ParseIntervalKind(args.interval);
+    if (std::string error; !interval.IsValid(&error)) throw CLI::ValidationError("--level/--weight", error);
+    if (!m.uncertainty) {
+      throw model::InputError(args.model, 0, "uncertainty",
+                              "the model carries no coefficient covariance, so it has no " + args.interval +
+                                  " interval (a version-1 or -2 file, a law transcribed from a paper, or a fit "
+                                  "without degrees of freedom); refit with qcar fit --json");
+    }
+  }
   std::printf("# %s [%s] -> %s [%s]\n", m.input.name.c_str(), m.input.unit.c_str(),
               m.output.name.c_str(), m.output.unit.c_str());
+  if (m.uncertainty && !args.interval.empty()) {
+    std::printf("# %s, %s; columns x,y,low,high\n",
+                fit::DescribeInterval(interval, m.uncertainty->parameters, m.uncertainty->dof).c_str(),
+                m.uncertainty->method.c_str());
+  }
   int outside = 0;
   for (double value : args.inputs) {
     const double x = value * given.to_si / model_unit.to_si;
-    // The scaled form is the accurate one (see fit/polyfit.h).
-    const double y = model::EvaluatePolynomial(m.scaled_coefficients, m.scaling.ToScaled(x));
     const bool inside = x >= m.domain[0] && x <= m.domain[1];
     outside += !inside;
-    std::printf("%.17g,%.17g%s\n", x, y, inside ? "" : ",outside");
+    if (args.interval.empty()) {
+      // The scaled form is the accurate one (see fit/polyfit.h).
+      const double y = model::EvaluatePolynomial(m.scaled_coefficients, m.scaling.ToScaled(x));
+      std::printf("%.17g,%.17g%s\n", x, y, inside ? "" : ",outside");
+    } else {
+      const fit::Interval band = fit::EvaluateIntervals(m.scaled_coefficients, m.scaling, *m.uncertainty, {x}, interval)[0];
+      std::printf("%.17g,%.17g,%.17g,%.17g%s\n", x, band.fitted, band.low, band.high, inside ? "" : ",outside");
+    }
   }
   if (outside > 0) {
     std::cerr << "qcar eval: warning: " << outside << " of " << args.inputs.size()
@@ -56,6 +83,17 @@ void AddEvalCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("model", args->model, "model file (qcar.component_model)")->required();
   cmd->add_option("inputs", args->inputs, "input values")->required();
   cmd->add_option("--unit", args->unit, "unit of the inputs (default: the model's input unit)");
+  auto* interval = cmd->add_option("--interval", args->interval,
+                  "add low,high: the confidence band of the curve or the prediction interval of a new observation")
+      ->check(CLI::IsMember({"confidence", "prediction"}));
+  cmd->add_option("--level", args->interval_options.level, "confidence level of --interval, in (0, 1) (default 0.95)")
+      ->needs(interval);
+  cmd->add_flag("--simultaneous", args->interval_options.simultaneous,
+                "simultaneous interval (Working-Hotelling/Scheffe) instead of a pointwise one")
+      ->needs(interval);
+  cmd->add_option("--weight", args->interval_options.new_weight,
+                  "prediction: weight of the new observation, in the fit's weight units (default 1)")
+      ->needs(interval);
   cmd->callback([&action, args] { action = [args] { return RunEval(*args); }; });
 }
 

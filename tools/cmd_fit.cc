@@ -1,6 +1,7 @@
 // `qcar fit`: least-squares polynomial fit of one test curve, with the
-// statistics of every degree tried, degree selection, a JSON model file and
-// an optional plot.
+// statistics of every degree tried, degree selection, confidence and
+// prediction bands (fit/bands.h), an optional robust fit (fit/robust.h), a
+// JSON model file and an optional plot.
 
 #include <cmath>
 #include <cstdio>
@@ -10,8 +11,11 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <vector>
 
+#include "fit/bands.h"
 #include "fit/polyfit.h"
+#include "fit/robust.h"
 #include "fit/select.h"
 #include "model/atomic_file.h"
 #include "model/component_model.h"
@@ -39,8 +43,12 @@ struct FitArguments {
   bool through_origin = false;
   std::optional<double> fixed_intercept;
   int cv_folds = 5;
+  std::string robust;       // "", "bisquare" or "huber"
+  double level = 0.95;      // of the bands
+  bool simultaneous = false;
   std::string json_out;
   std::string plot_out;
+  std::string weights_out;
   bool quiet = false;
 };
 
@@ -120,6 +128,67 @@ void PrintChosen(const fit::PolynomialFit& chosen, const std::string& rule,
   }
 }
 
+void PrintRobust(const model::RobustSummary& r, const std::string& unit, std::ostream& out) {
+  out << "robust: " << r.method << " (tuning " << Format(r.tuning, "%.4g") << "), " << r.iterations
+      << (r.iterations == 1 ? " iteration, " : " iterations, ")
+      << (r.converged ? "converged" : "NOT converged") << " (tolerance " << Format(r.tolerance, "%.2g")
+      << ", limit " << r.max_iterations << "); scale MAD/0.6745 = " << Format(r.scale, "%.5g") << " " << unit
+      << ", sigma = " << Format(r.sigma, "%.5g") << " " << unit << " (least squares "
+      << Format(r.ols_sigma, "%.5g") << "); of " << r.points << " points " << r.downweighted
+      << " down-weighted below 0.5, " << r.rejected << " rejected (weight 0)\n";
+}
+
+fit::IntervalOptions BandOptions(const FitArguments& args, fit::IntervalKind kind) {
+  fit::IntervalOptions options;
+  options.kind = kind;
+  options.level = args.level;
+  options.simultaneous = args.simultaneous;
+  return options;
+}
+
+// The bands at five points across the domain; `qcar eval --interval` gives
+// them anywhere.
+void PrintBands(const FitArguments& args, const fit::PolynomialFit& chosen, const model::NumericColumn& y,
+                std::ostream& out) {
+  if (!chosen.uncertainty) {
+    out << "bands: not available (the fit has no degree of freedom or is rank deficient)\n";
+    return;
+  }
+  const model::CoefficientUncertainty& u = *chosen.uncertainty;
+  const fit::IntervalOptions confidence = BandOptions(args, fit::IntervalKind::kConfidence);
+  const fit::IntervalOptions prediction = BandOptions(args, fit::IntervalKind::kPrediction);
+  out << "bands (" << u.method << "): " << fit::DescribeInterval(confidence, u.parameters, u.dof) << ";\n  "
+      << fit::DescribeInterval(prediction, u.parameters, u.dof) << "\n";
+  std::vector<double> at;
+  for (int i = 0; i <= 4; ++i) at.push_back(chosen.domain[0] + (chosen.domain[1] - chosen.domain[0]) * i / 4);
+  const auto c = fit::EvaluateIntervals(chosen.scaled_coefficients, chosen.scaling, u, at, confidence);
+  const auto p = fit::EvaluateIntervals(chosen.scaled_coefficients, chosen.scaling, u, at, prediction);
+  out << "               x          fitted        confidence band                    prediction interval      ["
+      << y.unit.symbol << "]\n";
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    char line[256];
+    std::snprintf(line, sizeof line, "  %14.7g  %14.7g   [%14.7g, %14.7g]   [%14.7g, %14.7g]\n", at[i], c[i].fitted,
+                  c[i].low, c[i].high, p[i].low, p[i].high);
+    out << line;
+  }
+}
+
+// One row per data row: where it is in the file, its weights and residual.
+void WriteWeights(const FitArguments& args, const fit::PolynomialFit& chosen, const model::NumericColumn& x,
+                  const model::NumericColumn& y, const std::vector<double>& prior) {
+  std::ostringstream csv;
+  csv.precision(17);
+  csv << "line,x [" << x.unit.symbol << "],y [" << y.unit.symbol << "],prior_weight,robust_weight,weight,residual ["
+      << y.unit.symbol << "]\n";
+  for (std::size_t i = 0; i < x.values.size(); ++i) {
+    const double w0 = prior.empty() ? 1.0 : prior[i];
+    const double robust = chosen.robust_weights.empty() ? 1.0 : chosen.robust_weights[i];
+    csv << x.line_numbers[i] << "," << x.values[i] << "," << y.values[i] << "," << w0 << "," << robust << ","
+        << w0 * robust << "," << y.values[i] - chosen(x.values[i]) << "\n";
+  }
+  model::WriteFileAtomically(args.weights_out, csv.str());
+}
+
 model::ComponentModel BuildModel(const FitArguments& args, model::ComponentKind kind,
                                  const fit::DegreeSelection& selection,
                                  const model::NumericColumn& x, const model::NumericColumn& y,
@@ -140,6 +209,8 @@ model::ComponentModel BuildModel(const FitArguments& args, model::ComponentKind 
   m.domain = chosen.domain;
   m.domain_si = {chosen.domain[0] * x.unit.to_si, chosen.domain[1] * x.unit.to_si};
   m.stats = chosen.stats;
+  m.uncertainty = chosen.uncertainty;
+  m.robust = chosen.robust;
   for (const auto& f : selection.fits) {
     const auto& s = f.stats;
     m.degrees.push_back({f.degree, s.r2, s.adj_r2, s.rmse, s.error_pct, s.aic, s.bic, s.cv_rmse});
@@ -164,6 +235,7 @@ model::ComponentModel BuildModel(const FitArguments& args, model::ComponentKind 
     options["elbow_threshold_pct"] = args.elbow_threshold;
   }
   options["fixed_intercept"] = args.fixed_intercept ? nlohmann::json(*args.fixed_intercept) : nlohmann::json(nullptr);
+  options["robust"] = args.robust.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.robust);
   m.provenance.options = options;
   m.provenance.version = kVersion;
   return m;
@@ -178,29 +250,51 @@ void Plot(const FitArguments& args, const ComponentAxes& axes, const fit::Polyno
   std::ofstream data(dir + "/data.csv"), curve(dir + "/curve.csv");
   data.precision(17);
   curve.precision(17);
-  data << "x,y,fitted,residual\n";
+  data << "x,y,fitted,residual,robust_weight\n";
   for (std::size_t i = 0; i < x.values.size(); ++i) {
     const double fitted = chosen(x.values[i]);
-    data << x.values[i] << "," << y.values[i] << "," << fitted << "," << y.values[i] - fitted << "\n";
+    data << x.values[i] << "," << y.values[i] << "," << fitted << "," << y.values[i] - fitted << ","
+         << (chosen.robust_weights.empty() ? 1.0 : chosen.robust_weights[i]) << "\n";
   }
-  curve << "x,fitted\n";
   constexpr int kCurvePoints = 400;
+  std::vector<double> grid;
   for (int i = 0; i < kCurvePoints; ++i) {
-    const double xi = chosen.domain[0] + (chosen.domain[1] - chosen.domain[0]) * i / (kCurvePoints - 1);
-    curve << xi << "," << chosen(xi) << "\n";
+    grid.push_back(chosen.domain[0] + (chosen.domain[1] - chosen.domain[0]) * i / (kCurvePoints - 1));
+  }
+  std::vector<std::string> band_args;
+  if (chosen.uncertainty) {
+    const auto c = fit::EvaluateIntervals(chosen.scaled_coefficients, chosen.scaling, *chosen.uncertainty, grid,
+                                          BandOptions(args, fit::IntervalKind::kConfidence));
+    const auto p = fit::EvaluateIntervals(chosen.scaled_coefficients, chosen.scaling, *chosen.uncertainty, grid,
+                                          BandOptions(args, fit::IntervalKind::kPrediction));
+    curve << "x,fitted,confidence_low,confidence_high,prediction_low,prediction_high\n";
+    for (std::size_t i = 0; i < grid.size(); ++i) {
+      curve << grid[i] << "," << c[i].fitted << "," << c[i].low << "," << c[i].high << "," << p[i].low << ","
+            << p[i].high << "\n";
+    }
+    const std::string level = Format(100 * args.level, "%.4g") + " %" + (args.simultaneous ? " simultaneous" : "");
+    band_args = {"--confidence-label", level + " confidence band", "--prediction-label",
+                 level + " prediction interval"};
+  } else {
+    curve << "x,fitted\n";
+    for (double xi : grid) curve << xi << "," << chosen(xi) << "\n";
   }
   data.close();
   curve.close();
   const std::string title = std::filesystem::path(args.data).filename().string() + ": degree " +
-                            std::to_string(chosen.degree) + ", R² = " +
-                            Format(chosen.stats.r2, "%.4f") + ", RMSE = " + Format(chosen.stats.rmse, "%.4g") +
-                            " " + y.unit.symbol;
+                            std::to_string(chosen.degree) +
+                            (chosen.robust ? ", robust (" + chosen.robust->method + ")" : std::string()) +
+                            ", R² = " + Format(chosen.stats.r2, "%.4f") + ", " +
+                            (chosen.robust ? "sigma = " : "RMSE = ") + Format(chosen.stats.rmse, "%.4g") + " " +
+                            y.unit.symbol;
   const bool generic = !axes.x.has_value();
+  std::vector<std::string> plot_args = {"--data", dir + "/data.csv", "--curve", dir + "/curve.csv", "--out", args.plot_out,
+                                        "--x-name", generic ? x.name : axes.x_name, "--x-unit", x.unit.symbol,
+                                        "--y-name", generic ? y.name : axes.y_name, "--y-unit", y.unit.symbol,
+                                        "--title", title};
+  plot_args.insert(plot_args.end(), band_args.begin(), band_args.end());
   try {
-    RunPlotScript("plot_fit.py", {"--data", dir + "/data.csv", "--curve", dir + "/curve.csv", "--out", args.plot_out,
-                                  "--x-name", generic ? x.name : axes.x_name, "--x-unit", x.unit.symbol,
-                                  "--y-name", generic ? y.name : axes.y_name, "--y-unit", y.unit.symbol,
-                                  "--title", title});
+    RunPlotScript("plot_fit.py", plot_args);
   } catch (...) {
     RemoveDirectory(dir);
     throw;
@@ -244,6 +338,15 @@ int RunFit(const FitArguments& args) {
     }
     options.elbow_threshold_pct = args.elbow_threshold;
   }
+  if (std::string error; !BandOptions(args, fit::IntervalKind::kConfidence).IsValid(&error)) {
+    throw CLI::ValidationError("--level", error);
+  }
+  if (!args.robust.empty()) {
+    options.robust = fit::RobustOptions{};
+    options.robust->weight_function = fit::ParseRobustWeightFunction(args.robust);
+  } else if (!args.weights_out.empty()) {
+    throw CLI::ValidationError("--weights-out", "needs --robust (without it every weight is the prior one)");
+  }
   if (std::string error; !options.IsValid(&error)) throw CLI::ValidationError("fit options", error);
 
   // Too few distinct points is the data's fault: say where the data end.
@@ -267,10 +370,16 @@ int RunFit(const FitArguments& args) {
               << x.unit.symbol << "], " << chosen.stats.n << " points, " << ToString(kind) << "\n\n";
     PrintDegreeTable(selection, std::cout);
     PrintChosen(chosen, selection.rule, x, y, std::cout);
+    if (chosen.robust) PrintRobust(*chosen.robust, y.unit.symbol, std::cout);
+    PrintBands(args, chosen, y, std::cout);
   }
   if (!args.json_out.empty()) {
     model::WriteComponentModel(args.json_out, BuildModel(args, kind, selection, x, y, bytes));
     if (!args.quiet) std::cout << "\nwrote " << args.json_out << "\n";
+  }
+  if (!args.weights_out.empty()) {
+    WriteWeights(args, chosen, x, y, w);
+    if (!args.quiet) std::cout << "wrote " << args.weights_out << "\n";
   }
   if (!args.plot_out.empty()) {
     Plot(args, axes, chosen, x, y);
@@ -311,8 +420,17 @@ void AddFitCommand(CLI::App& app, CommandAction& action) {
   origin->excludes(intercept);
   cmd->add_option("--cv-folds", args->cv_folds, "contiguous cross-validation folds (0: off; default 5)")
       ->check(CLI::Range(0, 1000));
+  cmd->add_option("--robust", args->robust,
+                  "robust fit by iteratively reweighted least squares: bisquare (tuning 4.685) or huber (1.345), "
+                  "as MATLAB robustfit")
+      ->check(CLI::IsMember({"bisquare", "huber"}));
+  cmd->add_option("--level", args->level, "confidence level of the printed and plotted bands, in (0, 1) (default 0.95)");
+  cmd->add_flag("--simultaneous", args->simultaneous,
+                "simultaneous bands (Working-Hotelling/Scheffe) instead of pointwise ones");
   cmd->add_option("--json", args->json_out, "write the model file (schema qcar.component_model)");
-  cmd->add_option("--plot", args->plot_out, "draw data, fit and residuals to a PNG");
+  cmd->add_option("--weights-out", args->weights_out,
+                  "with --robust: write each row's file line, x, y, prior, robust and final weight and residual (CSV)");
+  cmd->add_option("--plot", args->plot_out, "draw data, fit, bands and residuals to a PNG");
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
   cmd->callback([&action, args] { action = [args] { return RunFit(*args); }; });
 }

@@ -22,6 +22,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 from matplotlib import ticker  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
 # Words for the names qcar itself writes: the metrics of `qcar sim --json`
 # and `qcar sweep` (sim/metrics.cc) and the sweep parameters (sim/sweep.h).
@@ -145,7 +146,8 @@ def finish(fig, title="", legend=None, legend_title=None, marker_size=6):
     row with the figure's one legend (the axes' labelled artists unless
     `legend` = (handles, labels) is given; none when empty), then the axes,
     fitted with tight_layout into what is left. Legend markers are drawn at
-    `marker_size` points whatever their size in the plot."""
+    `marker_size` points whatever their size in the plot, and opaque; shaded
+    areas keep their transparency."""
     renderer = fig.canvas.get_renderer()
     height = fig.bbox.height
     margin = 0.02 * fig.bbox.width
@@ -167,8 +169,8 @@ def finish(fig, title="", legend=None, legend_title=None, marker_size=6):
                     handle.set_markersize(marker_size)
                 elif hasattr(handle, "set_sizes"):
                     handle.set_sizes([marker_size ** 2])
-                if hasattr(handle, "set_alpha"):
-                    handle.set_alpha(1.0)
+                if hasattr(handle, "set_alpha") and not isinstance(handle, Patch):
+                    handle.set_alpha(1.0)  # markers drawn faint stay legible; shaded bands keep their shade
             if box.get_window_extent(renderer).width <= fig.bbox.width - 2 * margin or columns == 1:
                 break
             box.remove()
