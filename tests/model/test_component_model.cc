@@ -69,6 +69,33 @@ ComponentModel MakeFittedModel() {
   model.provenance.columns = {{"x", "v"}, {"y", "F"}, {"w", nullptr}};
   model.provenance.options = {{"max_degree", 6}, {"nested", {{"list", {1, 2.5, "three"}}}}};
   model.provenance.version = "0.1.0";
+
+  CoefficientUncertainty uncertainty;
+  uncertainty.covariance = {{0.1, 1.0 / 3.0, -1e-5, 0.0},
+                            {1.0 / 3.0, 2.0, std::nextafter(0.5, 1.0), 1e-300},
+                            {-1e-5, std::nextafter(0.5, 1.0), 7.25, -0.125},
+                            {0.0, 1e-300, -0.125, 5e-324}};
+  uncertainty.parameters = 4;
+  uncertainty.dof = 496;
+  uncertainty.sigma = std::sqrt(2.0);
+  uncertainty.method = "robust (bisquare)";
+  model.uncertainty = uncertainty;
+  RobustSummary robust;
+  robust.method = "bisquare";
+  robust.tuning = 4.685;
+  robust.scale = 1.0 / 3.0;
+  robust.ols_sigma = 2.5;
+  robust.robust_sigma = std::sqrt(2.0);
+  robust.sigma = std::sqrt(2.0);
+  robust.iterations = 7;
+  robust.max_iterations = 50;
+  robust.tolerance = 1.4901161193847656e-8;
+  robust.converged = true;
+  robust.points = 500;
+  robust.downweighted = 12;
+  robust.rejected = 3;
+  robust.min_weight = 0.0;
+  model.robust = robust;
   return model;
 }
 
@@ -169,6 +196,35 @@ void ExpectSameModel(const ComponentModel& expected, const ComponentModel& actua
   EXPECT_EQ(expected.provenance.columns, actual.provenance.columns);
   EXPECT_EQ(expected.provenance.options, actual.provenance.options);
   EXPECT_EQ(expected.provenance.version, actual.provenance.version);
+
+  ASSERT_EQ(expected.uncertainty.has_value(), actual.uncertainty.has_value());
+  if (expected.uncertainty) {
+    const CoefficientUncertainty& eu = *expected.uncertainty;
+    const CoefficientUncertainty& au = *actual.uncertainty;
+    ASSERT_EQ(eu.covariance.size(), au.covariance.size());
+    for (std::size_t i = 0; i < eu.covariance.size(); ++i) {
+      ExpectSameBits(eu.covariance[i], au.covariance[i], "covariance[" + std::to_string(i) + "]");
+    }
+    EXPECT_EQ(eu.parameters, au.parameters);
+    EXPECT_EQ(eu.dof, au.dof);
+    ExpectSameBits(eu.sigma, au.sigma, "uncertainty.sigma");
+    EXPECT_EQ(eu.method, au.method);
+  }
+  ASSERT_EQ(expected.robust.has_value(), actual.robust.has_value());
+  if (expected.robust) {
+    const RobustSummary& er = *expected.robust;
+    const RobustSummary& ar = *actual.robust;
+    EXPECT_EQ(er.method, ar.method);
+    ExpectSameBits({er.tuning, er.scale, er.ols_sigma, er.robust_sigma, er.sigma, er.tolerance, er.min_weight},
+                   {ar.tuning, ar.scale, ar.ols_sigma, ar.robust_sigma, ar.sigma, ar.tolerance, ar.min_weight},
+                   "robust");
+    EXPECT_EQ(er.iterations, ar.iterations);
+    EXPECT_EQ(er.max_iterations, ar.max_iterations);
+    EXPECT_EQ(er.converged, ar.converged);
+    EXPECT_EQ(er.points, ar.points);
+    EXPECT_EQ(er.downweighted, ar.downweighted);
+    EXPECT_EQ(er.rejected, ar.rejected);
+  }
 }
 
 std::set<std::string> KeysOf(const json& object) {
@@ -254,9 +310,9 @@ TEST(ComponentModel, FileTextUsesTheDocumentedFieldNames) {
             (std::set<std::string>{"schema", "version", "component", "input", "output", "degree",
                                    "coefficients", "coefficients_si", "scaling",
                                    "scaled_coefficients", "domain", "domain_si", "stats", "degrees",
-                                   "selection", "warnings", "provenance", "units"}));
+                                   "selection", "warnings", "provenance", "units", "uncertainty", "robust"}));
   EXPECT_EQ(document["schema"], "qcar.component_model");
-  EXPECT_EQ(document["version"], 1);
+  EXPECT_EQ(document["version"], 3);
   EXPECT_EQ(document["component"], "damper");
   EXPECT_EQ(KeysOf(document["input"]), (std::set<std::string>{"name", "unit", "convention"}));
   EXPECT_EQ(KeysOf(document["scaling"]), (std::set<std::string>{"center", "scale"}));
@@ -268,6 +324,13 @@ TEST(ComponentModel, FileTextUsesTheDocumentedFieldNames) {
                                    "cv_rmse"}));
   EXPECT_EQ(KeysOf(document["provenance"]),
             (std::set<std::string>{"file", "sha256", "columns", "options", "version"}));
+  EXPECT_EQ(KeysOf(document["uncertainty"]),
+            (std::set<std::string>{"method", "covariance", "parameters", "dof", "sigma"}));
+  EXPECT_EQ(KeysOf(document["robust"]),
+            (std::set<std::string>{"method", "tuning", "scale", "ols_sigma", "robust_sigma", "sigma", "iterations",
+                                   "max_iterations", "tolerance", "converged", "points", "downweighted",
+                                   "rejected", "min_weight"}));
+  EXPECT_EQ(document["uncertainty"]["covariance"][2][3], -0.125);
   EXPECT_EQ(document["domain"], json::array({-1.5, 2.25}));
   EXPECT_EQ(document["stats"]["ci95"][1], json::array({0.25, 0.75}));
 }
@@ -360,8 +423,17 @@ TEST(ComponentModelReader, RejectsMissingFields) {
   for (const char* field :
        {"schema", "version", "component", "input", "output", "degree", "coefficients",
         "coefficients_si", "scaling", "scaled_coefficients", "domain", "domain_si", "stats",
-        "degrees", "selection", "warnings", "provenance", "units"}) {
+        "degrees", "selection", "warnings", "provenance", "units", "uncertainty", "robust"}) {
     mutations.push_back({std::string("/") + field, std::nullopt, field, missing});
+  }
+  for (const char* field : {"method", "covariance", "parameters", "dof", "sigma"}) {
+    mutations.push_back(
+        {std::string("/uncertainty/") + field, std::nullopt, std::string("uncertainty.") + field, missing});
+  }
+  for (const char* field : {"method", "tuning", "scale", "ols_sigma", "robust_sigma", "sigma", "iterations",
+                            "max_iterations", "tolerance", "converged", "points", "downweighted", "rejected",
+                            "min_weight"}) {
+    mutations.push_back({std::string("/robust/") + field, std::nullopt, std::string("robust.") + field, missing});
   }
   for (const char* field : {"name", "unit", "convention"}) {
     mutations.push_back(
@@ -422,8 +494,8 @@ TEST(ComponentModelReader, RejectsWrongSchemaAndVersion) {
   ExpectRejected({
       {"/schema", json("qcar.vehicle"), "schema", "not a component model"},
       {"/schema", json(1), "schema", "expected a string"},
-      {"/version", json(3), "version",
-       "unsupported schema version 3 (this qcar reads versions 1 and 2)"},
+      {"/version", json(4), "version",
+       "unsupported schema version 4 (this qcar reads versions 1, 2 and 3)"},
       {"/version", json(0), "version", "unsupported schema version 0"},
       {"/version", json("1"), "version", "expected an integer"},
       {"/version", json(1.0), "version", "expected an integer"},
@@ -433,11 +505,11 @@ TEST(ComponentModelReader, RejectsWrongSchemaAndVersion) {
 TEST(ComponentModelReader, VersionIsCheckedBeforeFields) {
   // A newer file may have new fields; the message must be about the version.
   json document = ToJson(MakeFittedModel());
-  document["version"] = 3;
-  document["new_in_version_3"] = true;
+  document["version"] = 4;
+  document["new_in_version_4"] = true;
   document.erase("stats");
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(document, "spring.json"); }),
-                "spring.json", 0, "version", "unsupported schema version 3");
+                "spring.json", 0, "version", "unsupported schema version 4");
 }
 
 TEST(ComponentModelReader, RejectsNonObjectDocument) {
@@ -531,6 +603,70 @@ TEST(ComponentModelReader, RejectsBadSizesAndRanges) {
       {"/scaling/scale", json(0), "scaling.scale", "must be > 0"},
       {"/scaling/scale", json(-1.5), "scaling.scale", "must be > 0"},
   });
+}
+
+TEST(ComponentModelReader, RejectsAnUncertaintyThatIsNoCovariance) {
+  ExpectRejected({
+      {"/uncertainty", json("none"), "uncertainty", "expected an object"},
+      {"/uncertainty/covariance", json::array({json::array({1, 0, 0, 0})}), "uncertainty.covariance",
+       "has 1 entries, expected degree + 1 = 4"},
+      {"/uncertainty/covariance/1", json::array({0, 1, 0}), "uncertainty.covariance[1]", "has 3 entries"},
+      {"/uncertainty/covariance/1/2", json(nullptr), "uncertainty.covariance[1][2]", "expected a finite number"},
+      {"/uncertainty/covariance/2/2", json(-1.0), "uncertainty.covariance[2][2]", "a variance must not be negative"},
+      {"/uncertainty/covariance/3/0", json(1e-3), "uncertainty.covariance[3][0]", "not symmetric"},
+      {"/uncertainty/parameters", json(5), "uncertainty.parameters", "must be in 1..degree + 1 = 4"},
+      {"/uncertainty/parameters", json(0), "uncertainty.parameters", "must be in 1..degree + 1"},
+      {"/uncertainty/dof", json(0), "uncertainty.dof", "must be >= 1"},
+      {"/uncertainty/sigma", json(-0.5), "uncertainty.sigma", "must not be negative"},
+      {"/uncertainty/sigma", json(nullptr), "uncertainty.sigma", "expected a finite number"},
+      {"/uncertainty/method", json(1), "uncertainty.method", "expected a string"},
+      {"/uncertainty/extra", json(1), "uncertainty.extra", "unknown field"},
+      {"/robust/method", json("cauchy"), "robust.method", "expected \"bisquare\" or \"huber\""},
+      {"/robust/converged", json(1), "robust.converged", "expected true or false"},
+      {"/robust/iterations", json(-1), "robust.iterations", "must not be negative"},
+      {"/robust/min_weight", json(1.5), "robust.min_weight", "must be in [0, 1]"},
+      {"/robust/tuning", json(nullptr), "robust.tuning", "expected a finite number"},
+      {"/robust/weights", json::array(), "robust.weights", "unknown field"},
+  });
+}
+
+TEST(ComponentModelReader, NullMeansNoUncertaintyOrLeastSquares) {
+  json document = ToJson(MakeFittedModel());
+  document["uncertainty"] = nullptr;
+  document["robust"] = nullptr;
+  const ComponentModel model = ComponentModelFromJson(document, "spring.json");
+  EXPECT_FALSE(model.uncertainty);
+  EXPECT_FALSE(model.robust);
+  EXPECT_TRUE(ToJson(model)["uncertainty"].is_null());
+}
+
+// A file older qcar wrote (version 1) reads on, without an uncertainty; a
+// version-1 file holding one is malformed.
+TEST(ComponentModelReader, Version1FilesStayReadable) {
+  json document = ToJson(MakeFittedModel());
+  document["version"] = 1;
+  document.erase("uncertainty");
+  document.erase("robust");
+  const ComponentModel model = ComponentModelFromJson(document, "old.json");
+  EXPECT_FALSE(model.uncertainty);
+  EXPECT_EQ(model.degree, 3);
+  document["uncertainty"] = nullptr;
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(document, "old.json"); }), "old.json", 0,
+                "uncertainty", "unknown field");
+}
+
+TEST(ComponentModel, WriterRefusesEffectsWithAnUncertainty) {
+  const ScratchDir dir;
+  ComponentModel model = MakeFittedModel();
+  EffectTerm lag;
+  lag.type = "lag";
+  lag.parameter_names = {"time_constant"};
+  lag.parameters = {0.02};
+  lag.parameter_units = {"s"};
+  model.effects = {lag};
+  ExpectErrorAt(CatchInputError([&] { WriteComponentModel(dir.File("m.json"), model); }), dir.File("m.json"), 0,
+                "uncertainty", "no schema version holds both effects and an uncertainty");
+  EXPECT_TRUE(dir.Entries().empty());
 }
 
 TEST(ComponentModelReader, AcceptsEmptyUncertaintiesAndIntegerNumbers) {

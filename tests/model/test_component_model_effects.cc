@@ -61,10 +61,11 @@ ComponentModel ModelWithEffects() {
   return m;
 }
 
-TEST(ComponentModelEffects, WithoutEffectsTheFileStaysVersion1) {
+TEST(ComponentModelEffects, WithoutEffectsTheFileIsVersion3) {
   const json document = ToJson(PolynomialModel());
-  EXPECT_EQ(document["version"], 1);
+  EXPECT_EQ(document["version"], 3);
   EXPECT_FALSE(document.contains("effects"));
+  EXPECT_TRUE(document["uncertainty"].is_null());
 }
 
 TEST(ComponentModelEffects, EffectsMakeVersion2AndRoundTripBitExactly) {
@@ -106,9 +107,20 @@ TEST(ComponentModelEffects, StatefulEffectsDeclareTheirSimulatorStates) {
 
 TEST(ComponentModelEffects, Version1MustNotCarryEffectsAndVersion2MustCarryThem) {
   json v1 = ToJson(PolynomialModel());
+  v1["version"] = 1;
+  v1.erase("uncertainty");
+  v1.erase("robust");
   v1["effects"] = json::array();
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v1, "m.json"); }), "m.json", 0, "effects",
                 "unknown field");
+  json v3 = ToJson(PolynomialModel());
+  v3["effects"] = json::array();
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v3, "m.json"); }), "m.json", 0, "effects",
+                "unknown field");
+  json v2_with_uncertainty = ToJson(ModelWithEffects());
+  v2_with_uncertainty["uncertainty"] = nullptr;
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v2_with_uncertainty, "m.json"); }), "m.json", 0,
+                "uncertainty", "unknown field");
   json v2 = ToJson(ModelWithEffects());
   v2.erase("effects");
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v2, "m.json"); }), "m.json", 0, "effects",
