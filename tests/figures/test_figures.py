@@ -196,6 +196,22 @@ class FitFigure(QcarFigures):
                   "--plot", os.path.join(self.dir, "fit.png"))
         (record,) = self.audits(1)
         self.assertIn("spring_rig.csv: degree", " ".join(record["texts"]))
+        self.assertIn("95 % confidence band", record["texts"])
+        self.assertIn("95 % prediction interval", record["texts"])
+
+    def test_robust_fit_shows_the_down_weighted_points(self):
+        rng = random.Random(4)
+        rows = [(x, 60 - 3.1 * x + 0.081 * x * x - 4.4e-4 * x ** 3 + 7.8e-7 * x ** 4 + rng.gauss(0, 6)
+                 + (250 if i % 25 == 24 else 0))
+                for i, x in enumerate(50 + 300 * i / 299 for i in range(300))]
+        path = self.write_csv("spiky_rig.csv", ["deflection [mm]", "force [N]"], rows)
+        self.qcar("fit", path, "--x", "deflection", "--y", "force", "--component", "spring", "--robust",
+                  "bisquare", "--simultaneous", "--plot", os.path.join(self.dir, "robust.png"))
+        (record,) = self.audits(1)
+        texts = record["texts"]
+        self.assertIn("down-weighted (robust weight < 0.5)", texts)
+        self.assertIn("95 % simultaneous confidence band", texts)
+        self.assertTrue(any("robust (bisquare)" in t for t in texts), texts)
 
     def test_generic_fit_labels_column_names_as_words(self):
         rng = random.Random(2)

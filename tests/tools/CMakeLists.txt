@@ -7,3 +7,6 @@ add_dependencies(test_cli_identify qcar)
 # `qcar identify --lowpass-hz / --decimate` end to end.
 qcar_add_test(test_cli_identify_filter SOURCES test_cli_identify_filter.cc LIBS qcar_fit qcar_model)
 add_dependencies(test_cli_identify_filter qcar)
+# `qcar fit` bands and robust fits, `qcar eval --interval`.
+qcar_add_test(test_cli_fit_bands SOURCES test_cli_fit_bands.cc LIBS qcar_fit qcar_model)
+add_dependencies(test_cli_fit_bands qcar)
