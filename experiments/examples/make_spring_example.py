@@ -15,7 +15,12 @@ The friction is deliberately not a polynomial in x: a fit explains the mean
 curve and leaves the loading/unloading gap in its residual, which is what
 `qcar identify` is for.
 
-Run: python3 experiments/examples/make_spring_example.py  (rewrites the CSV)
+It also writes spring_rig_spikes.csv: the same record with a load-cell spike
+of +250 N on every 25th sample (12 of 302), the kind of gross outlier a
+robust fit (`qcar fit --robust`) is for. The spikes use no random numbers, so
+spring_rig.csv is the same with or without them.
+
+Run: python3 experiments/examples/make_spring_example.py  (rewrites both CSVs)
 """
 import os
 import random
@@ -24,6 +29,8 @@ SEED = 20261213
 FRICTION_N = 12.0
 NOISE_N = 6.0
 SAMPLES_PER_BRANCH = 151
+SPIKE_N = 250.0
+SPIKE_EVERY = 25
 
 
 def spring_force(x_mm):
@@ -42,18 +49,25 @@ def main():
             f = spring_force(x) + direction * FRICTION_N + rng.gauss(0, NOISE_N)
             rows.append((t, x, f))
             t += 0.1
-    path = os.path.join(here, "spring_rig.csv")
+    write(os.path.join(here, "spring_rig.csv"), rows, [])
+    spikes = [(t, x, f + SPIKE_N if (i + 1) % SPIKE_EVERY == 0 else f) for i, (t, x, f) in enumerate(rows)]
+    write(os.path.join(here, "spring_rig_spikes.csv"), spikes,
+          ["Load-cell spikes: +%.0f N on every %dth sample (the robust-fit example)." % (SPIKE_N, SPIKE_EVERY)])
+
+
+def write(path, rows, notes):
     tmp = path + ".tmp"
     with open(tmp, "w") as out:
         out.write("# Synthetic coil-spring rig record made by make_spring_example.py (seed %d).\n" % SEED)
         out.write("# Truth: the paper's quartic spring law + %.0f N friction opposing the stroke + N(0, %.0f N) noise.\n"
                   % (FRICTION_N, NOISE_N))
+        for note in notes:
+            out.write("# " + note + "\n")
         out.write("# Sign convention: deflection is compression (mm, positive shortening); force is compressive (N).\n")
         out.write("time [s],deflection [mm],force [N]\n")
         for t, x, f in rows:
             out.write("%.1f,%.3f,%.3f\n" % (t, x, f))
     os.replace(tmp, path)
-
 
 if __name__ == "__main__":
     main()
