@@ -20,10 +20,12 @@
 #include "model/atomic_file.h"
 #include "model/component_model.h"
 #include "model/error.h"
+#include "model/output_file.h"
 #include "model/table.h"
 #include "model/units.h"
 #include "model/version.h"
 #include "tools/commands.h"
+#include "tools/outputs.h"
 #include "tools/plotting.h"
 
 namespace qcar::tools {
@@ -49,6 +51,7 @@ struct FitArguments {
   std::string json_out;
   std::string plot_out;
   std::string weights_out;
+  bool force = false;
   bool quiet = false;
 };
 
@@ -186,7 +189,7 @@ void WriteWeights(const FitArguments& args, const fit::PolynomialFit& chosen, co
     csv << x.line_numbers[i] << "," << x.values[i] << "," << y.values[i] << "," << w0 << "," << robust << ","
         << w0 * robust << "," << y.values[i] - chosen(x.values[i]) << "\n";
   }
-  model::WriteFileAtomically(args.weights_out, csv.str());
+  model::WriteOutputFile(args.weights_out, csv.str(), {args.force, "--weights-out"});
 }
 
 model::ComponentModel BuildModel(const FitArguments& args, model::ComponentKind kind,
@@ -273,8 +276,8 @@ void Plot(const FitArguments& args, const ComponentAxes& axes, const fit::Polyno
             << p[i].high << "\n";
     }
     const std::string level = Format(100 * args.level, "%.4g") + " %" + (args.simultaneous ? " simultaneous" : "");
-    band_args = {"--confidence-label", level + " confidence band", "--prediction-label",
-                 level + " prediction interval"};
+    band_args = {"--confidence-label=" + level + " confidence band",
+                 "--prediction-label=" + level + " prediction interval"};
   } else {
     curve << "x,fitted\n";
     for (double xi : grid) curve << xi << "," << chosen(xi) << "\n";
@@ -288,13 +291,13 @@ void Plot(const FitArguments& args, const ComponentAxes& axes, const fit::Polyno
                             (chosen.robust ? "sigma = " : "RMSE = ") + Format(chosen.stats.rmse, "%.4g") + " " +
                             y.unit.symbol;
   const bool generic = !axes.x.has_value();
-  std::vector<std::string> plot_args = {"--data", dir + "/data.csv", "--curve", dir + "/curve.csv", "--out", args.plot_out,
-                                        "--x-name", generic ? x.name : axes.x_name, "--x-unit", x.unit.symbol,
-                                        "--y-name", generic ? y.name : axes.y_name, "--y-unit", y.unit.symbol,
-                                        "--title", title};
+  std::vector<std::string> plot_args = {"--data=" + dir + "/data.csv", "--curve=" + dir + "/curve.csv",
+                                        "--x-name=" + (generic ? x.name : axes.x_name), "--x-unit=" + x.unit.symbol,
+                                        "--y-name=" + (generic ? y.name : axes.y_name), "--y-unit=" + y.unit.symbol,
+                                        "--title=" + title};
   plot_args.insert(plot_args.end(), band_args.begin(), band_args.end());
   try {
-    RunPlotScript("plot_fit.py", plot_args);
+    DrawFigure("plot_fit.py", args.plot_out, plot_args, {args.force, "--plot"});
   } catch (...) {
     RemoveDirectory(dir);
     throw;
@@ -307,6 +310,9 @@ int RunFit(const FitArguments& args) {
   const ComponentAxes axes = AxesOf(kind);
   const std::string bytes = model::ReadFile(args.data);
   const model::Table table = model::ParseTable(bytes, args.data);
+  if (!args.plot_out.empty()) FigureExtension(args.plot_out, "--plot");
+  CheckOutputs({{"--json", args.json_out, ""}, {"--plot", args.plot_out, ""}, {"--weights-out", args.weights_out, ""}},
+               args.force);
   const model::NumericColumn x = model::SelectColumn(table, args.x_column, Optional(args.x_unit), axes.x);
   const model::NumericColumn y = model::SelectColumn(table, args.y_column, Optional(args.y_unit), axes.y);
   std::vector<double> w;
@@ -360,7 +366,13 @@ int RunFit(const FitArguments& args) {
                                 std::to_string(options.min_degree) + " needs at least " + std::to_string(needed));
   }
 
-  const fit::DegreeSelection selection = fit::SelectDegree(x.values, y.values, w, options);
+  const fit::DegreeSelection selection = [&] {
+    try {
+      return fit::SelectDegree(x.values, y.values, w, options);
+    } catch (...) {
+      model::RethrowAsInputError(args.data, "");
+    }
+  }();
   const fit::PolynomialFit& chosen = selection.Chosen();
   for (const auto& warning : selection.warnings) std::cerr << "qcar fit: warning: " << warning << "\n";
   for (const auto& warning : chosen.warnings) std::cerr << "qcar fit: warning: " << warning << "\n";
@@ -374,7 +386,7 @@ int RunFit(const FitArguments& args) {
     PrintBands(args, chosen, y, std::cout);
   }
   if (!args.json_out.empty()) {
-    model::WriteComponentModel(args.json_out, BuildModel(args, kind, selection, x, y, bytes));
+    model::WriteComponentModel(args.json_out, BuildModel(args, kind, selection, x, y, bytes), {args.force, "--json"});
     if (!args.quiet) std::cout << "\nwrote " << args.json_out << "\n";
   }
   if (!args.weights_out.empty()) {
@@ -427,10 +439,13 @@ void AddFitCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--level", args->level, "confidence level of the printed and plotted bands, in (0, 1) (default 0.95)");
   cmd->add_flag("--simultaneous", args->simultaneous,
                 "simultaneous bands (Working-Hotelling/Scheffe) instead of pointwise ones");
-  cmd->add_option("--json", args->json_out, "write the model file (schema qcar.component_model)");
+  cmd->add_option("--json", args->json_out, "write the model file (schema qcar.component_model; - for stdout)");
   cmd->add_option("--weights-out", args->weights_out,
-                  "with --robust: write each row's file line, x, y, prior, robust and final weight and residual (CSV)");
-  cmd->add_option("--plot", args->plot_out, "draw data, fit, bands and residuals to a PNG");
+                  "with --robust: write each row's file line, x, y, prior, robust and final weight and residual "
+                  "(CSV; - for stdout)");
+  cmd->add_option("--plot", args->plot_out,
+                  "draw data, fit, bands and residuals (PNG, or PDF/SVG by extension; - for stdout)");
+  AddForceFlag(*cmd, args->force);
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
   cmd->callback([&action, args] { action = [args] { return RunFit(*args); }; });
 }

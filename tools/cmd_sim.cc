@@ -11,14 +11,15 @@
 
 #include <nlohmann/json.hpp>
 
-#include "model/atomic_file.h"
 #include "model/error.h"
 #include "model/force_law.h"
+#include "model/output_file.h"
 #include "model/vehicle.h"
 #include "model/version.h"
 #include "sim/road.h"
 #include "sim/simulator.h"
 #include "tools/commands.h"
+#include "tools/outputs.h"
 #include "tools/plotting.h"
 
 namespace qcar::tools {
@@ -32,10 +33,13 @@ struct SimArguments {
   std::string model = "nonlinear";
   std::string road;
   double t_end = 0.0;
-  double dt = 0.0;
+  std::optional<double> dt;  // unset: the default step
   int every = 1;
+  std::int64_t max_steps = sim::kDefaultMaxSteps;
+  std::int64_t max_rows = sim::kDefaultMaxSeriesRows;
   std::string extrapolate = "polynomial";
   std::string out, json_path, plot;
+  bool force = false;
 };
 
 void AddCommonOptions(CLI::App& command, SimArguments& a) {
@@ -53,10 +57,28 @@ void AddCommonOptions(CLI::App& command, SimArguments& a) {
   command.add_option("--extrapolate", a.extrapolate,
                      "outside a law's fitted domain: polynomial (default), linear or error")
       ->check(CLI::IsMember({"polynomial", "linear", "error"}));
-  command.add_option("--every", a.every, "write every K-th step to --out (default 1)")->check(CLI::PositiveNumber);
-  command.add_option("--out", a.out, "time series CSV (SI, units in the header)");
-  command.add_option("--json", a.json_path, "metrics JSON");
-  command.add_option("--plot", a.plot, "figure of the responses (PNG/PDF/SVG, via matplotlib)");
+  command.add_option("--every", a.every, "write every K-th step to --out (default 1)")
+      ->check(CLI::Validator(
+          [](const std::string& text) -> std::string {
+            int k = 0;
+            std::size_t used = 0;
+            try {
+              k = std::stoi(text, &used);
+            } catch (const std::exception&) {
+              used = 0;
+            }
+            if (used == 0 || used != text.size() || k < 1) {
+              return "must be a whole number of steps, at least 1 (keep every K-th step), got '" + text + "'";
+            }
+            return "";
+          },
+          "K >= 1"));
+  command.add_option("--max-steps", a.max_steps, "most RK4 steps the run may take (default 100000000)");
+  command.add_option("--max-rows", a.max_rows, "most time-series rows kept for --out/--plot (default 5000000)");
+  command.add_option("--out", a.out, "time series CSV (SI, units in the header; - for stdout)");
+  command.add_option("--json", a.json_path, "metrics JSON (- for stdout)");
+  command.add_option("--plot", a.plot, "figure of the responses (PNG/PDF/SVG, via matplotlib; - for stdout)");
+  AddForceFlag(command, a.force);
 }
 
 model::Vehicle LoadVehicle(const SimArguments& a) {
@@ -104,6 +126,36 @@ std::vector<MetricRow> MetricRows(const sim::SimulationSummary& s) {
 
 json OptionalJson(const std::optional<double>& value) { return value ? json(*value) : json(nullptr); }
 
+// The step-doubling estimate: states and forces (max over the run, SI) and
+// every metric's own estimate (sim/simulator.h, ErrorEstimate).
+json ErrorJson(const sim::ErrorEstimate& e) {
+  if (!e.computed) return json(nullptr);
+  json metrics = json::object();
+  for (const sim::MetricError& m : e.metrics) {
+    const bool finite = std::isfinite(m.relative);
+    metrics[m.metric->key] = {{"estimate", finite ? json(m.estimate) : json(nullptr)},
+                              {"relative", finite ? json(m.relative) : json(nullptr)},
+                              {"at_dt", OptionalJson(m.at_dt)},
+                              {"at_half_dt", OptionalJson(m.at_half_dt)}};
+  }
+  return {{"method", "step doubling (dt/2), Richardson factor 16/15"},
+          {"units", "states and forces in SI (m, m/s, N), max over the run; metrics in their own units; "
+                    "relative: of the metric's value, forces of their static load"},
+          {"x_s", e.x_s},
+          {"v_s", e.v_s},
+          {"x_u", e.x_u},
+          {"v_u", e.v_u},
+          {"x_s_relative", e.x_s_relative},
+          {"suspension_force", e.suspension_force},
+          {"suspension_force_relative", e.suspension_force_relative},
+          {"tire_force", e.tire_force},
+          {"tire_force_relative", e.tire_force_relative},
+          {"metrics", metrics},
+          {"worst", {{"what", e.worst}, {"relative", std::isfinite(e.worst_relative) ? json(e.worst_relative)
+                                                                                     : json(nullptr)}}},
+          {"warning_level", sim::kErrorWarningLevel}};
+}
+
 json SummaryJson(const sim::SimulationSummary& s, const model::Vehicle& vehicle) {
   json metrics = json::object();
   for (const MetricRow& row : MetricRows(s)) metrics[row.key] = OptionalJson(row.value);
@@ -144,9 +196,7 @@ json SummaryJson(const sim::SimulationSummary& s, const model::Vehicle& vehicle)
                   {"spring_force", s.equilibrium.spring_force},
                   {"damper_force", s.equilibrium.damper_force},
                   {"tire_force", s.equilibrium.tire_force}}},
-      {"error_estimate", {{"method", "step doubling (dt/2), Richardson factor 16/15"},
-                          {"x_s", s.error.x_s}, {"v_s", s.error.v_s}, {"x_u", s.error.x_u},
-                          {"v_u", s.error.v_u}, {"x_s_relative", s.error.x_s_relative}}},
+      {"error_estimate", ErrorJson(s.error)},
       {"metrics", metrics},
       {"domains", domains},
       {"components", {{"spring", component(vehicle.spring)}, {"damper", component(vehicle.damper)},
@@ -186,14 +236,32 @@ struct RunInputs {
 RunInputs Prepare(const SimArguments& a, bool keep_series) {
   sim::SimulationOptions options;
   options.t_end = a.t_end;
-  options.dt = a.dt;
+  if (a.dt && !(*a.dt > 0)) {
+    throw CLI::ValidationError("--dt", "must be a positive step in seconds, got " + Format(*a.dt) +
+                                           " (omit --dt for the default step)");
+  }
+  options.dt = a.dt.value_or(0.0);
   options.every = a.every;
+  options.max_steps = a.max_steps;
+  options.max_series_rows = a.max_rows;
   options.keep_series = keep_series;
   if (const std::string why = options.Validate(); !why.empty()) throw CLI::ValidationError(why);
   const model::Extrapolation extrapolation = model::ParseExtrapolation(a.extrapolate, "--extrapolate");
+  if (!a.plot.empty()) FigureExtension(a.plot, "--plot");
   model::Vehicle vehicle = LoadVehicle(a);
   sim::Road road = sim::Road::Parse(a.road, a.t_end);
   return {std::move(vehicle), std::move(road), extrapolation, options};
+}
+
+// Every input is read by now (the vehicle, its law files, a road file):
+// check the outputs before simulating.
+// `series_files` are the --out files: one for sim, one per model for compare.
+void CheckSimOutputs(const SimArguments& a, const std::vector<std::string>& series_files, bool compare) {
+  std::vector<PlannedOutput> outputs = {{"--json", a.json_path, ""}, {"--plot", a.plot, ""}};
+  for (const std::string& file : series_files) {
+    outputs.push_back({"--out", file, compare ? "qcar compare writes one series per model (OUT-MODEL.csv)" : ""});
+  }
+  CheckOutputs(outputs, a.force);
 }
 
 // The figure's title: the vehicle and the road, a profile file by its name
@@ -209,17 +277,17 @@ std::string PlotTitle(const model::Vehicle& vehicle, const std::string& road) {
   return vehicle.name + " vehicle, road " + shown;
 }
 
-void Plot(const std::string& output, const std::vector<std::pair<std::string, const sim::TimeSeries*>>& runs,
+void Plot(const SimArguments& a, const std::vector<std::pair<std::string, const sim::TimeSeries*>>& runs,
           const std::string& title) {
   const std::string temp = MakeTemporaryDirectory();
   try {
-    std::vector<std::string> args = {"--out", output, "--title", title};
+    std::vector<std::string> args = {"--title=" + title, "--"};
     for (std::size_t i = 0; i < runs.size(); ++i) {
       const std::string csv = temp + "/run" + std::to_string(i) + ".csv";
-      model::WriteFileAtomically(csv, sim::TimeSeriesCsv(*runs[i].second));
+      model::WriteOutputFile(csv, sim::TimeSeriesCsv(*runs[i].second));
       args.push_back(runs[i].first + "=" + csv);
     }
-    RunPlotScript("plot_sim.py", args);
+    DrawFigure("plot_sim.py", a.plot, args, {a.force, "--plot"});
   } catch (...) {
     RemoveDirectory(temp);
     throw;
@@ -229,6 +297,7 @@ void Plot(const std::string& output, const std::vector<std::pair<std::string, co
 
 int RunSim(const SimArguments& a) {
   RunInputs in = Prepare(a, !a.out.empty() || !a.plot.empty());
+  CheckSimOutputs(a, {a.out}, false);
   const sim::ModelKind kind = sim::ParseModelKind(a.model, "--model");
   const sim::QuarterCarSetup setup = sim::BuildQuarterCar(in.vehicle, kind, in.extrapolation);
   const sim::SimulationSummary s = sim::Simulate(setup, in.road, in.options);
@@ -238,11 +307,15 @@ int RunSim(const SimArguments& a) {
     std::printf("  %-32s %14s %s\n", row.label, row.value ? Format(*row.value).c_str() : "-", row.unit);
   }
   std::printf("  %-32s %14s\n", "lift-off events", std::to_string(s.metrics.lift_off_events).c_str());
-  std::printf("error estimate (step doubling): x_s %s m (%s of its peak), x_u %s m\n", Format(s.error.x_s, 3).c_str(),
-              Format(s.error.x_s_relative, 3).c_str(), Format(s.error.x_u, 3).c_str());
+  std::printf("error estimate (step doubling): x_s %s m (%s of its peak), x_u %s m; suspension force %s N, "
+              "tire force %s N (%s of the static load); worst relative %s (%s)\n",
+              Format(s.error.x_s, 3).c_str(), Format(s.error.x_s_relative, 3).c_str(), Format(s.error.x_u, 3).c_str(),
+              Format(s.error.suspension_force, 3).c_str(), Format(s.error.tire_force, 3).c_str(),
+              Format(s.error.tire_force_relative, 3).c_str(), Format(s.error.worst_relative, 3).c_str(),
+              s.error.worst.empty() ? "-" : s.error.worst.c_str());
   PrintWarnings(s.warnings, "");
 
-  if (!a.out.empty()) model::WriteFileAtomically(a.out, sim::TimeSeriesCsv(s.series));
+  if (!a.out.empty()) model::WriteOutputFile(a.out, sim::TimeSeriesCsv(s.series), {a.force, "--out"});
   if (!a.json_path.empty()) {
     json document = {{"schema", "qcar.sim_metrics"},
                      {"version", 1},
@@ -252,10 +325,10 @@ int RunSim(const SimArguments& a) {
                      {"road", a.road},
                      {"extrapolate", model::ToString(in.extrapolation)}};
     document.update(SummaryJson(s, in.vehicle));
-    model::WriteFileAtomically(a.json_path, document.dump(2) + "\n");
+    model::WriteOutputFile(a.json_path, document.dump(2) + "\n", {a.force, "--json"});
   }
   if (!a.plot.empty()) {
-    Plot(a.plot, {{sim::ToString(kind), &s.series}}, PlotTitle(in.vehicle, a.road));
+    Plot(a, {{sim::ToString(kind), &s.series}}, PlotTitle(in.vehicle, a.road));
   }
   return kExitOk;
 }
@@ -264,6 +337,13 @@ int RunCompare(const SimArguments& a) {
   RunInputs in = Prepare(a, !a.out.empty() || !a.plot.empty());
   const std::vector<sim::ModelKind> kinds = {sim::ModelKind::kNonlinear, sim::ModelKind::kLinearFit,
                                              sim::ModelKind::kTangentLinear};
+  std::vector<std::string> series_files;
+  if (model::IsStandardOutput(a.out)) {
+    series_files = {a.out};  // refused as such
+  } else if (!a.out.empty()) {
+    for (sim::ModelKind kind : kinds) series_files.push_back(WithSuffix(a.out, sim::ToString(kind)));
+  }
+  CheckSimOutputs(a, series_files, true);
   std::vector<sim::QuarterCarSetup> setups;
   for (sim::ModelKind kind : kinds) setups.push_back(sim::BuildQuarterCar(in.vehicle, kind, in.extrapolation));
   // One dt for all three, so that differences are the models', not the grids'.
@@ -312,7 +392,7 @@ int RunCompare(const SimArguments& a) {
 
   if (!a.out.empty()) {
     for (std::size_t i = 0; i < runs.size(); ++i) {
-      model::WriteFileAtomically(WithSuffix(a.out, sim::ToString(kinds[i])), sim::TimeSeriesCsv(runs[i].series));
+      model::WriteOutputFile(series_files[i], sim::TimeSeriesCsv(runs[i].series), {a.force, "--out"});
     }
   }
   if (!a.json_path.empty()) {
@@ -328,12 +408,12 @@ int RunCompare(const SimArguments& a) {
     json models = json::object();
     for (std::size_t i = 0; i < runs.size(); ++i) models[sim::ToString(kinds[i])] = SummaryJson(runs[i], in.vehicle);
     document["models"] = models;
-    model::WriteFileAtomically(a.json_path, document.dump(2) + "\n");
+    model::WriteOutputFile(a.json_path, document.dump(2) + "\n", {a.force, "--json"});
   }
   if (!a.plot.empty()) {
     std::vector<std::pair<std::string, const sim::TimeSeries*>> series;
     for (std::size_t i = 0; i < runs.size(); ++i) series.push_back({sim::ToString(kinds[i]), &runs[i].series});
-    Plot(a.plot, series, PlotTitle(in.vehicle, a.road));
+    Plot(a, series, PlotTitle(in.vehicle, a.road));
   }
   return kExitOk;
 }
