@@ -13,6 +13,7 @@
 #include "model/component_model.h"
 #include "model/error.h"
 #include "model_test_util.h"
+#include "tests/sim/test_util.h"
 
 namespace qcar::model {
 namespace {
@@ -658,12 +659,7 @@ TEST(ComponentModelReader, Version1FilesStayReadable) {
 TEST(ComponentModel, WriterRefusesEffectsWithAnUncertainty) {
   const ScratchDir dir;
   ComponentModel model = MakeFittedModel();
-  EffectTerm lag;
-  lag.type = "lag";
-  lag.parameter_names = {"time_constant"};
-  lag.parameters = {0.02};
-  lag.parameter_units = {"s"};
-  model.effects = {lag};
+  model.effects = {sim::testing::Lag(0.02)};
   ExpectErrorAt(CatchInputError([&] { WriteComponentModel(dir.File("m.json"), model); }), dir.File("m.json"), 0,
                 "uncertainty", "no schema version holds both effects and an uncertainty");
   EXPECT_TRUE(dir.Entries().empty());
