@@ -130,11 +130,15 @@ PolynomialFit FitRobustPolynomial(const std::vector<double>& x, const std::vecto
                                   const RobustOptions& robust) {
   std::string error;
   if (!robust.IsValid(&error)) throw std::invalid_argument("invalid robust options: " + error);
+  // The steps need a few digits of the weights, not sixteen of the
+  // coefficients: plain QR, no cross-validation. The final fit below is the
+  // full one.
   PolynomialFitOptions step_options = options;
   step_options.cv_folds = 0;
+  step_options.max_refinement_iterations = 0;
   PolynomialFit start = FitPolynomial(x, y, w, step_options);
   if (!start.uncertainty) {
-    if (options.cv_folds > 0) start = FitPolynomial(x, y, w, options);
+    start = FitPolynomial(x, y, w, options);
     start.warnings.push_back("robust fit skipped at degree " + std::to_string(options.degree) +
                              ": it needs full rank and a degree of freedom; this is the least-squares fit");
     return start;
@@ -184,13 +188,9 @@ PolynomialFit FitRobustPolynomial(const std::vector<double>& x, const std::vecto
       break;
     }
   }
-  PolynomialFit fit = options.cv_folds > 0
-                          ? FitPolynomial(x, y, combined, [&] {
-                              PolynomialFitOptions final_options = options;
-                              final_options.scaling = start.scaling;
-                              return final_options;
-                            }())
-                          : std::move(current);
+  PolynomialFitOptions final_options = options;
+  final_options.scaling = start.scaling;
+  PolynomialFit fit = FitPolynomial(x, y, combined, final_options);
 
   // DuMouchel & O'Brien's sigma at the final residuals.
   const std::vector<double> e = AdjustedResiduals(points, x, y, fit);

@@ -1,7 +1,10 @@
 #pragma once
 // Robust polynomial fits: iteratively reweighted least squares (IRLS) with
-// Tukey's bisquare or Huber's weights, as MATLAB's robustfit computes them,
-// each step an ordinary weighted fit of fit/polyfit.h (same accuracy).
+// Tukey's bisquare or Huber's weights, as MATLAB's robustfit computes them.
+// Every step is a weighted fit of fit/polyfit.h: the steps by its plain QR
+// (the weights need a few digits), the final one, with the converged
+// weights, with its double-double refinement, so the coefficients are as
+// accurate as those of a least-squares fit with the same weights.
 //
 // Method (MATLAB robustfit; DuMouchel & O'Brien 1989; Holland & Welsch 1977):
 //  1. The least-squares fit with the prior weights w gives the start, the
