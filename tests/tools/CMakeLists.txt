@@ -15,6 +15,9 @@ add_dependencies(test_cli_hardening qcar)
 # Reading inputs: CSV dialects, their options, caps and non-regular files.
 qcar_add_test(test_cli_input SOURCES test_cli_input.cc LIBS qcar_fit qcar_model)
 add_dependencies(test_cli_input qcar)
+# `qcar fit` bands and robust fits, `qcar eval --interval`.
+qcar_add_test(test_cli_fit_bands SOURCES test_cli_fit_bands.cc LIBS qcar_fit qcar_model)
+add_dependencies(test_cli_fit_bands qcar)
 
 # Python-side checks of the binary (Debian's python3 with numpy, as the tools use):
 # every output CSV reads with numpy.genfromtxt and the csv module; every README
