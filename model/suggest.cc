@@ -25,6 +25,20 @@ std::size_t Distance(std::string_view a, std::string_view b) {
   return d[n][m];
 }
 
+// The name without leading dashes ("x-unit" for "--x-unit").
+std::string_view Core(std::string_view name) {
+  const std::size_t first = name.find_first_not_of('-');
+  return first == std::string_view::npos ? std::string_view() : name.substr(first);
+}
+
+// How many leading letters of the two cores agree (letter case ignored).
+std::size_t CommonStart(std::string_view a, std::string_view b) {
+  const std::string_view x = Core(a), y = Core(b);
+  std::size_t n = 0;
+  while (n < x.size() && n < y.size() && Lower(x[n]) == Lower(y[n])) ++n;
+  return n;
+}
+
 }  // namespace
 
 std::string NearestName(std::string_view given, const std::vector<std::string>& candidates) {
@@ -39,7 +53,9 @@ std::string NearestName(std::string_view given, const std::vector<std::string>& 
     const bool prefix = given.size() >= 3 && candidate.size() > given.size() &&
                         std::equal(given.begin(), given.end(), candidate.begin(),
                                    [](char x, char y) { return Lower(x) == Lower(y); });
-    if (distance > allowed && !prefix) continue;
+    // "lite" for "light": a short name misspelt by sound keeps its first letters.
+    const bool same_start = distance <= 3 && distance < Core(given).size() && CommonStart(given, candidate) >= 2;
+    if (distance > allowed && !prefix && !same_start) continue;
     if (prefix) distance = std::min(distance, allowed);
     if (best.empty() || distance < best_distance) {
       best = candidate;

@@ -13,7 +13,9 @@ namespace qcar::model {
 // letter case ignored), when it is close enough to be a slip: at most 1 edit
 // for names up to 4 characters, else at most a third of the longer name's
 // length, and never more than 3. A candidate that starts with `given`
-// ("--x" for "--x-unit") also counts when `given` has 3 characters or more.
+// ("--x" for "--x-unit") also counts when `given` has 3 characters or more,
+// and so does one within 3 edits that starts with the same two letters
+// (leading dashes aside: "lite" for "light").
 // "" when none is close. Ties go to the first candidate.
 std::string NearestName(std::string_view given, const std::vector<std::string>& candidates);
 

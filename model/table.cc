@@ -723,7 +723,7 @@ std::string SuffixSpelling(const std::string& symbol) {
 
 // Why a column has no unit, and how to give one.
 std::string MissingUnitMessage(const Table& table, int index, const ColumnRequest& request) {
-  const std::string option = request.unit_option.empty() ? "the command's unit option" : request.unit_option;
+  const std::string& option = request.unit_option;
   const std::string unit = request.expected ? SiSymbol(*request.expected) : "UNIT";
   const std::string& name = table.names()[static_cast<std::size_t>(index)];
   std::string where;
@@ -736,9 +736,12 @@ std::string MissingUnitMessage(const Table& table, int index, const ColumnReques
   } else {
     where = "the file has no header";
   }
-  std::string message = "no unit: " + where + "; give " + option;
-  if (!request.unit_option.empty()) message += " (e.g. " + option + " " + unit + ")";
-  message += ", or --assume-si to read it in SI";
+  std::string message = "no unit: " + where + "; ";
+  if (request.unit_option.empty()) {
+    message += "write one there, or give --assume-si to read it in SI";
+  } else {
+    message += "give " + option + " (e.g. " + option + " " + unit + "), or --assume-si to read it in SI";
+  }
   if (request.expected) message += std::string(" (") + SiSymbol(*request.expected) + ")";
   return message + "; units are never guessed";
 }

@@ -229,7 +229,7 @@ struct ColumnRequest {
   std::string spec;
   std::optional<std::string> unit_override;
   std::optional<Dimension> expected;
-  std::string unit_option;  // the option that gives this column's unit, e.g. "--x-unit"
+  std::string unit_option = "";  // the option that gives this column's unit, e.g. "--x-unit"
 };
 
 // The column and unit a request resolves to, without converting a cell.

@@ -153,7 +153,7 @@ struct FitData {
   std::vector<int> lines; // the file line of each row; only for --weights-out
   std::string sha256;
   model::CsvFormat format;
-  std::vector<std::string> plausibility;  // model::PlausibilityWarnings of the record
+  std::vector<std::string> plausibility = {};  // model::PlausibilityWarnings of the record
 };
 
 std::array<double, 2> RangeSi(const model::NumericColumn& column) {
@@ -438,7 +438,7 @@ int RunFit(const FitArguments& args) {
   } else {
     std::cout << args.data << ": " << y.name << " [" << y.unit.symbol << "] vs " << x.name << " ["
               << x.unit.symbol << "], " << chosen.stats.n << " points, " << ToString(kind) << "\n"
-              << "csv: " << data.format.Describe() << "\n\n";
+              << (data.format.IsMatlab() ? "file: " : "csv: ") << data.format.Describe() << "\n\n";
     PrintDegreeTable(selection, std::cout);
     PrintChosen(chosen, selection.rule, x, y, std::cout);
     if (chosen.robust) PrintRobust(*chosen.robust, y.unit.symbol, std::cout);

@@ -627,7 +627,7 @@ int RunIdentify(const IdentifyArguments& args) {
     std::cout << args.data << ": " << units.y_name << " [" << units.y.symbol << "] vs " << units.x_name
               << (args.x_is_position ? " rate" : "") << " [" << input_unit.symbol << "], " << record.size()
               << " points, " << record.segment_starts.size() << " segment(s), " << args.component << "\n"
-              << "csv: " << data.format.Describe() << "\n\n";
+              << (data.format.IsMatlab() ? "file: " : "csv: ") << data.format.Describe() << "\n\n";
     PrintSummary(summary, record, units, input_unit, std::cout);
   }
   json validation = nullptr;

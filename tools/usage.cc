@@ -42,6 +42,20 @@ std::vector<std::string> SubcommandNames(const CLI::App& command) {
   return names;
 }
 
+// The first argument that is neither an option nor an option's value: with no
+// subcommand matched, a misspelt command ("qcar fitt").
+std::string FirstWord(const CLI::App& app, const std::vector<std::string>& args) {
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (arg.empty()) continue;
+    if (arg[0] != '-') return arg;
+    if (arg.find('=') != std::string::npos) continue;
+    const CLI::Option* option = app.get_option_no_throw(arg);
+    if (option != nullptr && option->get_type_size() > 0) ++i;  // its value
+  }
+  return "";
+}
+
 std::string CommandName(const std::vector<const CLI::App*>& chain) {
   std::string name = "qcar";
   for (std::size_t i = 1; i < chain.size(); ++i) name += " " + chain[i]->get_name();
@@ -83,16 +97,15 @@ std::string UsageErrorMessage(const CLI::App& app, const CLI::ParseError& error,
       unknown += (unknown.empty() ? "" : "; ") + ("unknown option '" + name + "'" + model::DidYouMean(name, known));
     }
     if (!unknown.empty()) return command + ": " + unknown + help;
-    if (chain.size() == 1) {
-      for (const std::string& arg : args) {
-        if (arg.empty() || arg[0] == '-') continue;
-        return "unknown command '" + arg + "'" + model::DidYouMean(arg, SubcommandNames(app)) + " (commands: " +
-               JoinChoices(SubcommandNames(app)) + ")" + help;
-      }
-    }
   }
-  if (dynamic_cast<const CLI::RequiredError*>(&error) != nullptr && chain.size() == 1) {
-    return "give a command: " + JoinChoices(SubcommandNames(app)) + help;
+  if (chain.size() == 1) {
+    if (const std::string word = FirstWord(app, args); !word.empty()) {
+      return "unknown command '" + word + "'" + model::DidYouMean(word, SubcommandNames(app)) + " (commands: " +
+             JoinChoices(SubcommandNames(app)) + ")" + help;
+    }
+    if (dynamic_cast<const CLI::RequiredError*>(&error) != nullptr) {
+      return "give a command: " + JoinChoices(SubcommandNames(app)) + help;
+    }
   }
   return command + ": " + Lowercase(error.what()) + help;
 }

@@ -1,6 +1,6 @@
 # Tests for model/.
 qcar_add_test(test_model_io
-  SOURCES test_units.cc test_table.cc test_read_file.cc test_atomic_file.cc test_output_file.cc test_strict_json.cc test_error.cc
+  SOURCES test_units.cc test_table.cc test_read_file.cc test_atomic_file.cc test_output_file.cc test_strict_json.cc test_error.cc test_suggest.cc
           test_component_model.cc
   LIBS qcar_model)
 # MATLAB .mat files (libmatio writes the test files).
