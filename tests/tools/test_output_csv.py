@@ -87,7 +87,7 @@ class OutputCsvTest(unittest.TestCase):
             "--component", "damper", "--effects", "coulomb_friction", "--max-degree", "3", "--quiet",
             "--report", self.path("r.json"), "--residual-out", self.path("res.csv"))
         header, _ = self.check_csv(self.path("res.csv"), numeric=["t [s]", "x [m/s]", "y [N]", "residual_after [N]"])
-        self.assertIn("holdout", header)
+        self.assertEqual(header[-1], "holdout [1]")
 
     def test_sweep_results_shards_and_merge(self):
         spec = os.path.join(EXAMPLES, "damper_sweep.json")
@@ -95,7 +95,8 @@ class OutputCsvTest(unittest.TestCase):
         header, body = self.check_csv(self.path("all.csv"),
                                       numeric=["run", "damper.rate_scale [1]", "sprung_acceleration_peak [m/s^2]"])
         self.assertEqual(len(body), 12)
-        sidecar = json.load(open(self.path("all.csv.json")))
+        with open(self.path("all.csv.json")) as f:
+            sidecar = json.load(f)
         self.assertEqual(sidecar["schema"], "qcar.sweep_results")
         self.assertEqual(sidecar["runs"], 12)
         self.assertEqual([c["name"] for c in sidecar["columns"]][:2], ["run", "damper.rate_scale"])
@@ -108,17 +109,18 @@ class OutputCsvTest(unittest.TestCase):
             self.assertEqual(merged.read(), whole.read())
 
     def test_sweep_failed_runs_keep_the_row_width(self):
-        # A run whose damper scale is 0 cannot be set up: its error message is a cell with no comma.
+        # A step of 0.2 s (under one step per wheel-hop period) diverges: the error message,
+        # which holds commas as written, becomes a cell with none.
         spec = self.path("failing.json")
         with open(spec, "w") as f:
             json.dump({"schema": "qcar.sweep", "version": 1, "vehicle": "light",
-                       "road": "sine:amplitude=0.01,frequency=1", "t_end": 0.5, "dt": 0.001,
-                       "axes": [{"parameter": "spring.coefficient[9]", "values": [0, 1e30]}]}, f)
+                       "road": "sine:amplitude=0.01,frequency=1", "t_end": 2, "dt": 0.001,
+                       "axes": [{"parameter": "dt", "values": [0.001, 0.2]}]}, f)
         run("sweep", spec, "--out", self.path("failing.csv"), "--threads", "1")
         header, body = self.check_csv(self.path("failing.csv"), numeric=["run"])
         statuses = [row[header.index("status")] for row in body]
-        self.assertIn("ok", statuses)
-        self.assertTrue(any(s != "ok" for s in statuses), statuses)
+        self.assertEqual(statuses, ["ok", "diverged"])
+        self.assertIn("diverged at t", body[1][header.index("error")])
 
     def test_paper_csvs(self):
         run("paper", "--out", self.path("paper"), "--no-figures")
