@@ -68,6 +68,15 @@ void WriteRecord(MatWriter& file) {
   file.Doubles("k", 1, 1, {7.0});
 }
 
+// Writes WriteRecord's record to `path`; false when this libmatio cannot
+// create a file of `version`.
+bool WriteRecordFile(const std::string& path, enum mat_ft version) {
+  MatWriter file(path, version);
+  if (!file.ok()) return false;
+  WriteRecord(file);
+  return true;
+}
+
 CsvOptions AssumeSi() {
   CsvOptions options;
   options.assume_si = true;
@@ -97,11 +106,7 @@ void CheckRecord(const std::string& path, const std::string& version) {
 TEST(Matlab, Version5ThroughTheTableInterface) {
   ScratchDir dir;
   const std::string path = dir.File("record.mat");
-  {
-    MatWriter file(path, MAT_FT_MAT5);
-    ASSERT_TRUE(file.ok());
-    WriteRecord(file);
-  }
+  ASSERT_TRUE(WriteRecordFile(path, MAT_FT_MAT5));
   CheckRecord(path, "5.0");
   EXPECT_EQ(ReadTable(path).format().Describe(), "MATLAB 5.0 MAT-file");
 }
@@ -114,10 +119,8 @@ TEST(Matlab, Version5ThroughTheTableInterface) {
 TEST(Matlab, Version73ThroughHdf5) {
   ScratchDir dir;
   const std::string path = dir.File("record73.mat");
-  {
-    MatWriter file(path, MAT_FT_MAT73);
-    if (!file.ok()) GTEST_SKIP() << "this libmatio has no HDF5: version 7.3 files are not supported";
-    WriteRecord(file);
+  if (!WriteRecordFile(path, MAT_FT_MAT73)) {
+    GTEST_SKIP() << "this libmatio has no HDF5: version 7.3 files are not supported";
   }
   CheckRecord(path, "7.3");
   EXPECT_EQ(ReadTable(path).format().Describe(), "MATLAB 7.3 MAT-file (HDF5)");
@@ -126,11 +129,7 @@ TEST(Matlab, Version73ThroughHdf5) {
 TEST(Matlab, DetectedByContentNotOnlyByExtension) {
   ScratchDir dir;
   const std::string path = dir.File("record.dat");
-  {
-    MatWriter file(path, MAT_FT_MAT5);
-    ASSERT_TRUE(file.ok());
-    WriteRecord(file);
-  }
+  ASSERT_TRUE(WriteRecordFile(path, MAT_FT_MAT5));
   EXPECT_TRUE(ReadTable(path, AssumeSi()).format().IsMatlab());
 }
 
@@ -169,11 +168,7 @@ TEST(Matlab, ErrorsNameTheFileAndTheVariable) {
 TEST(Matlab, UnitsAreNeverGuessed) {
   ScratchDir dir;
   const std::string path = dir.File("record.mat");
-  {
-    MatWriter file(path, MAT_FT_MAT5);
-    ASSERT_TRUE(file.ok());
-    WriteRecord(file);
-  }
+  ASSERT_TRUE(WriteRecordFile(path, MAT_FT_MAT5));
   const Table table = ReadTable(path);
   const InputError error =
       CatchInputError([&] { SelectColumns(table, {{"x", std::nullopt, Dimension::kLength, "--x-unit"}}); });

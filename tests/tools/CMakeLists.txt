@@ -27,7 +27,7 @@ if(EXISTS /usr/bin/python3)
 else()
   find_program(QCAR_TOOLS_TEST_PYTHON python3 REQUIRED)
 endif()
-foreach(script test_output_csv test_readme_examples)
+foreach(script test_output_csv test_readme_examples test_cli_units)
   add_test(NAME tools.${script}
            COMMAND ${QCAR_TOOLS_TEST_PYTHON} -m unittest -v ${script}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
