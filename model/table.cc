@@ -760,7 +760,7 @@ ColumnChoice ResolveUnit(const Table& table, int index, const ColumnRequest& req
     const std::optional<Unit> unit = LookupUnit(*request.unit_override);
     if (!unit) {
       try {
-        ParseUnit(*request.unit_override, option);
+        ParseUnit(*request.unit_override);
       } catch (const InputError& error) {
         throw OptionValueError(table.path(), 0, option, "for column '" + label + "': " + error.what());
       }

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "model/error.h"
@@ -21,6 +22,20 @@ using Rows = std::vector<std::vector<std::string>>;
 using Lines = std::vector<int>;
 
 const std::optional<std::string> kNoOverride;
+
+// The reader tests below are about cells, quotes and delimiters, not units:
+// they read with --assume-si, so that a column without a unit is taken in SI
+// (units are never guessed otherwise; see the HeaderUnits tests).
+CsvOptions WithAssumeSi(CsvOptions options) {
+  options.assume_si = true;
+  return options;
+}
+Table ParseSiTable(std::string text, std::string name, const CsvOptions& options = {}) {
+  return ParseTable(std::move(text), std::move(name), WithAssumeSi(options));
+}
+Table ReadSiTable(const std::string& path, const CsvOptions& options = {}) {
+  return ReadTable(path, WithAssumeSi(options));
+}
 
 // Every cell as text, row by row (through the column accessor).
 Rows Cells(const Table& table) {
@@ -43,7 +58,7 @@ NumericColumn Select(const std::string& text, const std::string& spec,
                      std::optional<Dimension> expected = std::nullopt,
                      const std::optional<std::string>& unit_override = kNoOverride,
                      const CsvOptions& options = {}) {
-  return SelectColumn(ParseTable(text, "data.csv", options), spec, unit_override, expected);
+  return SelectColumn(ParseSiTable(text, "data.csv", options), spec, unit_override, expected);
 }
 
 InputError SelectError(const std::string& text, const std::string& spec,
@@ -56,7 +71,7 @@ InputError SelectError(const std::string& text, const std::string& spec,
 // ------------------------------------------------------------ format
 
 TEST(Table, CommaSeparatedWithHeaderAndUnits) {
-  const Table table = ParseTable("x [mm],force (kN),note\n1,2,a\n3,4,b\n", "data.csv");
+  const Table table = ParseSiTable("x [mm],force (kN),note\n1,2,a\n3,4,b\n", "data.csv");
   EXPECT_EQ(table.path(), "data.csv");
   EXPECT_TRUE(table.has_header());
   EXPECT_EQ(table.header_line(), 1);
@@ -69,26 +84,26 @@ TEST(Table, CommaSeparatedWithHeaderAndUnits) {
 }
 
 TEST(Table, SemicolonSeparated) {
-  const Table table = ParseTable("x;y\n1.5;2\n", "data.csv");
+  const Table table = ParseSiTable("x;y\n1.5;2\n", "data.csv");
   EXPECT_EQ(table.names(), (std::vector<std::string>{"x", "y"}));
   EXPECT_EQ(Cells(table), (Rows{{"1.5", "2"}}));
 }
 
 TEST(Table, TabSeparatedWithCommasInsideCells) {
-  const Table table = ParseTable("x\tforce, measured [N]\n1\t2\n", "data.tsv");
+  const Table table = ParseSiTable("x\tforce, measured [N]\n1\t2\n", "data.tsv");
   EXPECT_EQ(table.names(), (std::vector<std::string>{"x", "force, measured"}));
   EXPECT_EQ(table.units(), (std::vector<std::string>{"", "N"}));
   EXPECT_EQ(Cells(table), (Rows{{"1", "2"}}));
 }
 
 TEST(Table, SingleColumnHasNoDelimiter) {
-  const Table table = ParseTable("force\n1\n2\n", "data.csv");
+  const Table table = ParseSiTable("force\n1\n2\n", "data.csv");
   EXPECT_EQ(table.names(), (std::vector<std::string>{"force"}));
   EXPECT_EQ(Cells(table), (Rows{{"1"}, {"2"}}));
 }
 
 TEST(Table, CrlfLineEndingsAndByteOrderMark) {
-  const Table table = ParseTable("\xEF\xBB\xBFx [mm],y\r\n1,2\r\n3,4\r\n", "data.csv");
+  const Table table = ParseSiTable("\xEF\xBB\xBFx [mm],y\r\n1,2\r\n3,4\r\n", "data.csv");
   EXPECT_EQ(table.names(), (std::vector<std::string>{"x", "y"}));
   EXPECT_EQ(table.units(), (std::vector<std::string>{"mm", ""}));
   EXPECT_EQ(Cells(table), (Rows{{"1", "2"}, {"3", "4"}}));
@@ -96,7 +111,7 @@ TEST(Table, CrlfLineEndingsAndByteOrderMark) {
 }
 
 TEST(Table, ByteOrderMarkBeforeDataWithoutHeader) {
-  const Table table = ParseTable(
+  const Table table = ParseSiTable(
       "\xEF\xBB\xBF"
       "1,2\n",
       "data.csv");
@@ -105,7 +120,7 @@ TEST(Table, ByteOrderMarkBeforeDataWithoutHeader) {
 }
 
 TEST(Table, CommentsAndBlankLinesAreSkippedButCounted) {
-  const Table table = ParseTable(
+  const Table table = ParseSiTable(
       "# rig 4, run 2\n\n   # indented comment\nx,y\n\n1,2\n  \t \n# mid\n3,4", "data.csv");
   EXPECT_EQ(table.header_line(), 4);
   EXPECT_EQ(Cells(table), (Rows{{"1", "2"}, {"3", "4"}}));
@@ -113,7 +128,7 @@ TEST(Table, CommentsAndBlankLinesAreSkippedButCounted) {
 }
 
 TEST(Table, BlanksAroundCellsAreTrimmed) {
-  const Table table = ParseTable("  x [ mm ] ,  y \n 1 , 2\t\n", "data.csv");
+  const Table table = ParseSiTable("  x [ mm ] ,  y \n 1 , 2\t\n", "data.csv");
   EXPECT_EQ(table.names(), (std::vector<std::string>{"x", "y"}));
   EXPECT_EQ(table.units(), (std::vector<std::string>{"mm", ""}));
   EXPECT_EQ(Cells(table), (Rows{{"1", "2"}}));
@@ -121,7 +136,7 @@ TEST(Table, BlanksAroundCellsAreTrimmed) {
 
 TEST(Table, WithoutHeaderColumnsAreNumbered) {
   // WebPlotDigitizer's export: numbers from the first line on.
-  const Table table = ParseTable("0.5,10\n1.0,20\n", "wpd.csv");
+  const Table table = ParseSiTable("0.5,10\n1.0,20\n", "wpd.csv");
   EXPECT_FALSE(table.has_header());
   EXPECT_EQ(table.header_line(), 0);
   EXPECT_EQ(table.names(), (std::vector<std::string>{"1", "2"}));
@@ -136,18 +151,18 @@ TEST(Table, WithoutHeaderColumnsAreNumbered) {
 
 TEST(Table, BadNumberInFirstRowIsReportedNotTakenForHeader) {
   const std::string text = "1,nan\n2,3\n";
-  EXPECT_FALSE(ParseTable(text, "data.csv").has_header());
+  EXPECT_FALSE(ParseSiTable(text, "data.csv").has_header());
   ExpectErrorAt(SelectError(text, "2"), "data.csv", 1, "column 2", "NaN");
 }
 
 TEST(Table, EmptyCellInFirstRowDoesNotMakeAHeader) {
   const std::string text = "1,\n2,3\n";
-  EXPECT_FALSE(ParseTable(text, "data.csv").has_header());
+  EXPECT_FALSE(ParseSiTable(text, "data.csv").has_header());
   ExpectErrorAt(SelectError(text, "2"), "data.csv", 1, "column 2", "empty cell");
 }
 
 TEST(Table, HeaderCellLabels) {
-  const Table table = ParseTable("x,,y\n1,2,3\n", "data.csv");
+  const Table table = ParseSiTable("x,,y\n1,2,3\n", "data.csv");
   EXPECT_EQ(table.ColumnLabel(0), "x");
   EXPECT_EQ(table.ColumnLabel(1), "column 2");  // unnamed
 }
@@ -157,21 +172,21 @@ TEST(Table, HeaderCellLabels) {
 TEST(Table, SemicolonHeaderSettlesTheDelimiterAndDecimalCommaIsExplained) {
   // The header holds no comma, so only ';' splits every row evenly.
   const std::string text = "x;y\n1,5;2,5\n";
-  const Table table = ParseTable(text, "data.csv");
+  const Table table = ParseSiTable(text, "data.csv");
   EXPECT_EQ(table.format().delimiter, ';');
   EXPECT_EQ(Cells(table), (Rows{{"1,5", "2,5"}}));
   ExpectErrorAt(SelectError(text, "x"), "data.csv", 2, "x", "give --decimal-comma");
 }
 
 TEST(Table, TabWinsOverSemicolon) {
-  const Table table = ParseTable("a;b\tc\n1\t2\n", "data.csv");
+  const Table table = ParseSiTable("a;b\tc\n1\t2\n", "data.csv");
   EXPECT_EQ(table.names(), (std::vector<std::string>{"a;b", "c"}));
 }
 
 // ------------------------------------------------------------ columns
 
 TEST(Table, FindColumnExactThenCaseInsensitive) {
-  const Table table = ParseTable("x,X,Force\n1,2,3\n", "data.csv");
+  const Table table = ParseSiTable("x,X,Force\n1,2,3\n", "data.csv");
   EXPECT_EQ(table.FindColumn("x"), 0);
   EXPECT_EQ(table.FindColumn("X"), 1);
   EXPECT_EQ(table.FindColumn("force"), 2);
@@ -180,28 +195,28 @@ TEST(Table, FindColumnExactThenCaseInsensitive) {
 }
 
 TEST(Table, NameTakesPrecedenceOverIndex) {
-  const Table table = ParseTable("2,a,b\n1,2,3\n", "data.csv");
+  const Table table = ParseSiTable("2,a,b\n1,2,3\n", "data.csv");
   ASSERT_TRUE(table.has_header());
   EXPECT_EQ(table.FindColumn("2"), 0);
   EXPECT_EQ(table.FindColumn("3"), 2);
 }
 
 TEST(Table, MissingColumnListsAvailableOnes) {
-  const Table table = ParseTable("# note\nx [mm],force\n1,2\n", "data.csv");
+  const Table table = ParseSiTable("# note\nx [mm],force\n1,2\n", "data.csv");
   const InputError error = CatchInputError([&] { table.FindColumn("speed"); });
   ExpectErrorAt(error, "data.csv", 2, "speed", "no column");
-  EXPECT_TRUE(Contains(error.what(), "1 'x'")) << error.what();
+  EXPECT_TRUE(Contains(error.what(), "1 'x [mm]'")) << error.what();  // the header as written
   EXPECT_TRUE(Contains(error.what(), "2 'force'")) << error.what();
 }
 
 TEST(Table, MissingColumnWithoutHeaderSuggestsIndices) {
-  const Table table = ParseTable("\n1,2\n", "wpd.csv");
+  const Table table = ParseSiTable("\n1,2\n", "wpd.csv");
   ExpectErrorAt(CatchInputError([&] { table.FindColumn("x"); }), "wpd.csv", 2, "x",
                 "select by index");
 }
 
 TEST(Table, ColumnIndexOutOfRange) {
-  const Table table = ParseTable("1,2\n", "wpd.csv");
+  const Table table = ParseSiTable("1,2\n", "wpd.csv");
   for (const char* spec : {"3", "0", "-1", "1.0"}) {
     ExpectErrorAt(CatchInputError([&] { table.FindColumn(spec); }), "wpd.csv", 1, spec,
                   "available: 1, 2");
@@ -211,10 +226,10 @@ TEST(Table, ColumnIndexOutOfRange) {
 }
 
 TEST(Table, AmbiguousNamesAskForAnIndex) {
-  const Table duplicate = ParseTable("x,y,x\n1,2,3\n", "data.csv");
+  const Table duplicate = ParseSiTable("x,y,x\n1,2,3\n", "data.csv");
   ExpectErrorAt(CatchInputError([&] { duplicate.FindColumn("x"); }), "data.csv", 1, "x",
                 "matches columns 1, 3");
-  const Table by_case = ParseTable("Force,FORCE\n1,2\n", "data.csv");
+  const Table by_case = ParseSiTable("Force,FORCE\n1,2\n", "data.csv");
   ExpectErrorAt(CatchInputError([&] { by_case.FindColumn("force"); }), "data.csv", 1, "force",
                 "select one by index");
   EXPECT_EQ(by_case.FindColumn("FORCE"), 1);  // an exact match is not ambiguous
@@ -223,27 +238,27 @@ TEST(Table, AmbiguousNamesAskForAnIndex) {
 // ------------------------------------------------------------ structure errors
 
 TEST(Table, RaggedRowNamesLineAndMissingColumn) {
-  const InputError error = CatchInputError([] { ParseTable("x,y,z\n1,2,3\n4,5\n", "data.csv"); });
+  const InputError error = CatchInputError([] { ParseSiTable("x,y,z\n1,2,3\n4,5\n", "data.csv"); });
   ExpectErrorAt(error, "data.csv", 3, "z", "missing cell");
   EXPECT_TRUE(Contains(error.what(), "has 2 cells but the header (line 1) has 3")) << error.what();
 }
 
 TEST(Table, RaggedRowWithExtraCell) {
   const InputError error =
-      CatchInputError([] { ParseTable("1,2\r\n3,4\r\n5,6,7\r\n", "wpd.csv"); });
+      CatchInputError([] { ParseSiTable("1,2\r\n3,4\r\n5,6,7\r\n", "wpd.csv"); });
   ExpectErrorAt(error, "wpd.csv", 3, "column 3", "extra cell");
   EXPECT_TRUE(Contains(error.what(), "the first row (line 1)")) << error.what();
 }
 
 TEST(Table, EmptyFileIsAnError) {
   for (const char* text : {"", "\n\n", "\xEF\xBB\xBF", "# only a comment\n", "\r\n  \r\n"}) {
-    ExpectErrorAt(CatchInputError([&] { ParseTable(text, "empty.csv"); }), "empty.csv", 0, "",
+    ExpectErrorAt(CatchInputError([&] { ParseSiTable(text, "empty.csv"); }), "empty.csv", 0, "",
                   "no data rows");
   }
 }
 
 TEST(Table, HeaderWithoutDataIsAnError) {
-  ExpectErrorAt(CatchInputError([] { ParseTable("# c\nx,y\n# nothing else\n", "data.csv"); }),
+  ExpectErrorAt(CatchInputError([] { ParseSiTable("# c\nx,y\n# nothing else\n", "data.csv"); }),
                 "data.csv", 2, "", "no data rows");
 }
 
@@ -301,7 +316,7 @@ TEST(Table, BadCellsNameFileLineAndColumn) {
 
 TEST(Table, DecimalCommaInCommaFileGivesRaggedRow) {
   // "1,5" splits into two cells: a ragged row, not a silent 1.
-  ExpectErrorAt(CatchInputError([] { ParseTable("x,y\n1,5,2\n", "data.csv"); }), "data.csv", 2,
+  ExpectErrorAt(CatchInputError([] { ParseSiTable("x,y\n1,5,2\n", "data.csv"); }), "data.csv", 2,
                 "column 3", "extra cell");
 }
 
@@ -327,7 +342,7 @@ TEST(Table, OverrideBeatsHeaderUnit) {
   EXPECT_EQ(x.ToSi(), (std::vector<double>{10 * 0.01}));
 }
 
-TEST(Table, NoUnitMeansSiForTheExpectedDimension) {
+TEST(Table, AssumedSiIsTheSiUnitOfTheExpectedDimension) {
   const NumericColumn v = Select("v,F\n0.5,1\n", "v", Dimension::kVelocity);
   EXPECT_EQ(v.unit.symbol, "m/s");
   EXPECT_EQ(v.unit.dimension, Dimension::kVelocity);
@@ -335,7 +350,7 @@ TEST(Table, NoUnitMeansSiForTheExpectedDimension) {
   EXPECT_EQ(v.ToSi(), (std::vector<double>{0.5}));
 }
 
-TEST(Table, NoUnitAndNoExpectationIsDimensionless) {
+TEST(Table, AssumedSiWithNoExpectationIsDimensionless) {
   const NumericColumn v = Select("v,F\n0.5,1\n", "v");
   EXPECT_EQ(v.unit.dimension, Dimension::kDimensionless);
   EXPECT_EQ(v.unit.to_si, 1.0);
@@ -348,9 +363,13 @@ TEST(Table, HeaderUnitOfWrongDimension) {
                 "'mm/s' measures velocity, expected a unit of length");
 }
 
+// A unit given as an option is the option's fault, not the file's: the field
+// is the option (here the generic "unit option", as no name was given), the
+// column is in the message.
 TEST(Table, OverrideOfWrongDimension) {
-  ExpectErrorAt(SelectError("x [mm],F\n1,2\n", "x", Dimension::kLength, std::string("kN")),
-                "data.csv", 0, "x", "'kN' measures force");
+  const InputError error = SelectError("x [mm],F\n1,2\n", "x", Dimension::kLength, std::string("kN"));
+  ExpectErrorAt(error, "data.csv", 0, "unit option", "'kN' measures force");
+  EXPECT_TRUE(Contains(error.what(), "for column 'x'")) << error.what();
 }
 
 TEST(Table, UnknownHeaderUnitNamesLineAndColumn) {
@@ -364,8 +383,9 @@ TEST(Table, UnknownHeaderUnitNamesLineAndColumn) {
 }
 
 TEST(Table, UnknownOverrideUnit) {
-  ExpectErrorAt(SelectError("x,F\n1,2\n", "F", Dimension::kForce, std::string("kgf")), "data.csv",
-                0, "F", "unknown unit 'kgf'");
+  const InputError error = SelectError("x,F\n1,2\n", "F", Dimension::kForce, std::string("kgf"));
+  ExpectErrorAt(error, "data.csv", 0, "unit option", "unknown unit 'kgf'");
+  EXPECT_TRUE(Contains(error.what(), "for column 'F'")) << error.what();
 }
 
 // ------------------------------------------------------------ RFC 4180 quoting
@@ -374,7 +394,7 @@ TEST(Table, UnknownOverrideUnit) {
 
 TEST(TableRfc4180, QuotedHeaderAndCellsLikeExcelAndQuoteAll) {
   // Python's csv.QUOTE_ALL and R's write.csv quote every field, numbers too.
-  const Table table = ParseTable("\"deflection (mm)\",\"force [N]\"\r\n\"1.5\",\"-2\"\r\n\"3\",\"4e1\"\r\n",
+  const Table table = ParseSiTable("\"deflection (mm)\",\"force [N]\"\r\n\"1.5\",\"-2\"\r\n\"3\",\"4e1\"\r\n",
                                  "data.csv");
   EXPECT_TRUE(table.has_header());
   EXPECT_EQ(table.names(), (std::vector<std::string>{"deflection", "force"}));
@@ -386,28 +406,28 @@ TEST(TableRfc4180, QuotedHeaderAndCellsLikeExcelAndQuoteAll) {
 }
 
 TEST(TableRfc4180, QuotedNumbersInTheFirstRowMakeNoHeader) {
-  const Table table = ParseTable("\"1\",\"2\"\n\"3\",\"4\"\n", "data.csv");
+  const Table table = ParseSiTable("\"1\",\"2\"\n\"3\",\"4\"\n", "data.csv");
   EXPECT_FALSE(table.has_header());
   EXPECT_EQ(SelectColumn(table, "2", kNoOverride, {}).values, (std::vector<double>{2, 4}));
 }
 
 TEST(TableRfc4180, DelimiterInsideQuotesIsText) {
-  const Table table = ParseTable("name,value\n\"Smith, J.\",3\n\"a,b,c\",4\n", "data.csv");
+  const Table table = ParseSiTable("name,value\n\"Smith, J.\",3\n\"a,b,c\",4\n", "data.csv");
   EXPECT_EQ(table.format().delimiter, ',');
   EXPECT_EQ(Cells(table), (Rows{{"Smith, J.", "3"}, {"a,b,c", "4"}}));
 }
 
 TEST(TableRfc4180, DoubledQuotesStandForOneQuote) {
-  const Table table = ParseTable("note,v\n\"say \"\"hi\"\"\",1\n\"\"\"\",2\n", "data.csv");
+  const Table table = ParseSiTable("note,v\n\"say \"\"hi\"\"\",1\n\"\"\"\",2\n", "data.csv");
   EXPECT_EQ(Cells(table), (Rows{{"say \"hi\"", "1"}, {"\"", "2"}}));
   // A header cell with quotes inside still yields its name.
-  EXPECT_EQ(ParseTable("\"the \"\"x\"\" [mm]\",y\n1,2\n", "d.csv").names(),
+  EXPECT_EQ(ParseSiTable("\"the \"\"x\"\" [mm]\",y\n1,2\n", "d.csv").names(),
             (std::vector<std::string>{"the \"x\"", "y"}));
 }
 
 TEST(TableRfc4180, LineBreaksInsideQuotesKeepLineNumbersExact) {
   const std::string text = "note,v\n\"two\nlines\",1\n\"crlf\r\ninside\",2\nplain,oops\n";
-  const Table table = ParseTable(text, "data.csv");
+  const Table table = ParseSiTable(text, "data.csv");
   EXPECT_EQ(Cells(table), (Rows{{"two\nlines", "1"}, {"crlf\r\ninside", "2"}, {"plain", "oops"}}));
   EXPECT_EQ(LinesOf(table), (Lines{2, 4, 6}));
   ExpectErrorAt(SelectError(text, "v"), "data.csv", 6, "v", "'oops' is not a number");
@@ -415,34 +435,34 @@ TEST(TableRfc4180, LineBreaksInsideQuotesKeepLineNumbersExact) {
 
 TEST(TableRfc4180, EmptyQuotedCellIsEmpty) {
   const std::string text = "x,y\n1,\"\"\n";
-  EXPECT_EQ(Cells(ParseTable(text, "data.csv")), (Rows{{"1", ""}}));
+  EXPECT_EQ(Cells(ParseSiTable(text, "data.csv")), (Rows{{"1", ""}}));
   ExpectErrorAt(SelectError(text, "y"), "data.csv", 2, "y", "empty cell");
 }
 
 TEST(TableRfc4180, BlanksOutsideQuotesAreIgnoredInsideKept) {
-  const Table table = ParseTable("a,b\n  \" x \"  ,\" 2\"\n", "data.csv");
+  const Table table = ParseSiTable("a,b\n  \" x \"  ,\" 2\"\n", "data.csv");
   EXPECT_EQ(Cells(table), (Rows{{" x ", " 2"}}));
 }
 
 TEST(TableRfc4180, QuoteInsideAnUnquotedCellIsAnOrdinaryCharacter) {
-  const Table table = ParseTable("size,v\n12\" wheel,1\n", "data.csv");
+  const Table table = ParseSiTable("size,v\n12\" wheel,1\n", "data.csv");
   EXPECT_EQ(Cells(table), (Rows{{"12\" wheel", "1"}}));
 }
 
 TEST(TableRfc4180, LastRowWithoutLineBreak) {
-  const Table table = ParseTable("\"x\",\"y\"\r\n1,2\r\n3,\"4\"", "data.csv");
+  const Table table = ParseSiTable("\"x\",\"y\"\r\n1,2\r\n3,\"4\"", "data.csv");
   EXPECT_EQ(Cells(table), (Rows{{"1", "2"}, {"3", "4"}}));
 }
 
 TEST(TableRfc4180, UnclosedQuoteNamesTheLineWhereItOpened) {
   const InputError error =
-      CatchInputError([] { ParseTable("x,y\n1,2\n3,\"4\n5,6\n7,8\n", "data.csv"); });
+      CatchInputError([] { ParseSiTable("x,y\n1,2\n3,\"4\n5,6\n7,8\n", "data.csv"); });
   ExpectErrorAt(error, "data.csv", 3, "column 2", "never closed");
 }
 
 TEST(TableRfc4180, TextAfterAClosingQuoteIsAnError) {
   const InputError error = CatchInputError(
-      [] { ParseTable("x,y\n1,2\n\"3\"4,5\n", "data.csv"); });
+      [] { ParseSiTable("x,y\n1,2\n\"3\"4,5\n", "data.csv"); });
   ExpectErrorAt(error, "data.csv", 3, "column 1", "after a closing quote");
 }
 
@@ -451,7 +471,7 @@ TEST(TableRfc4180, TextAfterAClosingQuoteIsAnError) {
 
 TEST(TableRealFormats, SilverboxQuotedHeaderAndTrailingDelimiter) {
   // SNLS80mV.csv: "V1","V2", then rows such as 0.0057756,0.009397,
-  const Table table = ParseTable("\"V1\",\"V2\",\n0.0057756,0.009397,\n0.0066102,0.012971,\n", "sb.csv");
+  const Table table = ParseSiTable("\"V1\",\"V2\",\n0.0057756,0.009397,\n0.0066102,0.012971,\n", "sb.csv");
   EXPECT_TRUE(table.format().trailing_delimiter);
   EXPECT_EQ(table.names(), (std::vector<std::string>{"V1", "V2"}));
   EXPECT_EQ(table.ColumnCount(), 2);
@@ -463,7 +483,7 @@ TEST(TableRealFormats, SilverboxSchroederWithEmptyUnusedColumns) {
   const std::string text =
       "\"Ovld2\",\"Ovld1\",\"V1\",\"V2\",\n0,0,0.0058855,0.033315,\n,,0.0060811,0.040618,\n"
       ",,0.0065579,0.028894,\n";
-  const Table table = ParseTable(text, "schroeder.csv");
+  const Table table = ParseSiTable(text, "schroeder.csv");
   EXPECT_EQ(table.ColumnCount(), 4);
   const std::vector<NumericColumn> columns =
       SelectColumns(table, {{"V1", kNoOverride, {}}, {"V2", kNoOverride, {}}});
@@ -481,7 +501,7 @@ TEST(TableRealFormats, DykeNeesMrDamperRecord) {
       "0,-32.3798,0.021147,2.2551,3004.8,7.8095,946.961,\n"
       "0.0003328,-31.0326,0.023891,2.2554,,7.5231,945.2964,\n"
       "0.0006656,-29.5357,0.026439,2.2554,,7.3596,943.2157,\n";
-  const Table table = ParseTable(text, "ranran.csv");
+  const Table table = ParseSiTable(text, "ranran.csv");
   EXPECT_EQ(table.names(), (std::vector<std::string>{"t", "A", "D", "Y", "fs", "V", "F"}));
   EXPECT_EQ(LinesOf(table), (Lines{2, 3, 4}));
   const std::vector<NumericColumn> columns = SelectColumns(
@@ -495,7 +515,7 @@ TEST(TableRealFormats, GermanExcelExportWithDecimalComma) {
   const std::string text = "\xEF\xBB\xBF\"Weg (mm)\";\"Kraft [N]\";Bemerkung\r\n1,5;-2,25;\"erste; Messung\"\r\n"
                            "10;3,125e2;\r\n";
   const CsvOptions german{'\0', true};
-  const Table table = ParseTable(text, "de.csv", german);
+  const Table table = ParseSiTable(text, "de.csv", german);
   EXPECT_EQ(table.format().delimiter, ';');
   EXPECT_TRUE(table.format().delimiter_detected);
   EXPECT_TRUE(table.format().decimal_comma);
@@ -517,14 +537,14 @@ TEST(TableDecimalComma, APointIsRefusedBecauseItCouldGroupThousands) {
 }
 
 TEST(TableDecimalComma, QuotedCellsAllowACommaDelimiterToo) {
-  const Table table = ParseTable("\"1,5\",\"-0,25\"\n\"2\",\"1e-1\"\n", "q.csv", CsvOptions{',', true});
+  const Table table = ParseSiTable("\"1,5\",\"-0,25\"\n\"2\",\"1e-1\"\n", "q.csv", CsvOptions{',', true});
   EXPECT_FALSE(table.has_header());
   EXPECT_EQ(SelectColumn(table, "1", kNoOverride, {}).values, (std::vector<double>{1.5, 2}));
   EXPECT_EQ(SelectColumn(table, "2", kNoOverride, {}).values, (std::vector<double>{-0.25, 0.1}));
 }
 
 TEST(TableDecimalComma, FirstRowOfDecimalCommaNumbersIsNotAHeader) {
-  const Table table = ParseTable("1,5;2\n3;4,75\n", "q.csv", CsvOptions{'\0', true});
+  const Table table = ParseSiTable("1,5;2\n3;4,75\n", "q.csv", CsvOptions{'\0', true});
   EXPECT_FALSE(table.has_header());
   EXPECT_EQ(SelectColumn(table, "2", kNoOverride, {}).values, (std::vector<double>{2, 4.75}));
 }
@@ -534,13 +554,13 @@ TEST(TableDecimalComma, FirstRowOfDecimalCommaNumbersIsNotAHeader) {
 TEST(TableDelimiter, AmbiguityIsAnErrorNamingTheOption) {
   // Commas split every row into 3, semicolons into 2: which was meant?
   const std::string text = "1,5;2,5\n3,5;4,5\n";
-  const InputError error = CatchInputError([&] { ParseTable(text, "data.csv"); });
+  const InputError error = CatchInputError([&] { ParseSiTable(text, "data.csv"); });
   ExpectErrorAt(error, "data.csv", 0, "--delimiter", "cannot tell the delimiter");
   EXPECT_TRUE(Contains(error.what(), "',' and ';'")) << error.what();
   EXPECT_TRUE(Contains(error.what(), "--decimal-comma")) << error.what();
   // Either option settles it.
-  EXPECT_EQ(ParseTable(text, "data.csv", CsvOptions{'\0', true}).format().delimiter, ';');
-  const Table by_comma = ParseTable(text, "data.csv", CsvOptions{',', false});
+  EXPECT_EQ(ParseSiTable(text, "data.csv", CsvOptions{'\0', true}).format().delimiter, ';');
+  const Table by_comma = ParseSiTable(text, "data.csv", CsvOptions{',', false});
   EXPECT_FALSE(by_comma.format().delimiter_detected);
   EXPECT_EQ(by_comma.ColumnCount(), 3);
   // "5;2" is not a number, so the first row is then a header.
@@ -549,33 +569,33 @@ TEST(TableDelimiter, AmbiguityIsAnErrorNamingTheOption) {
 }
 
 TEST(TableDelimiter, GivenDelimiterIsUsedAsIs) {
-  const Table table = ParseTable("a|b,c\n1|2\n", "p.csv", CsvOptions{'|', false});
+  const Table table = ParseSiTable("a|b,c\n1|2\n", "p.csv", CsvOptions{'|', false});
   EXPECT_EQ(table.names(), (std::vector<std::string>{"a", "b,c"}));
   EXPECT_EQ(table.format().Describe(), "delimiter '|' (given), decimal point");
-  EXPECT_EQ(ParseTable("a\tb\n1\t2\n", "t.tsv", CsvOptions{'\t', false}).format().Describe(),
+  EXPECT_EQ(ParseSiTable("a\tb\n1\t2\n", "t.tsv", CsvOptions{'\t', false}).format().Describe(),
             "delimiter tab (given), decimal point");
 }
 
 TEST(TableDelimiter, QuotedDelimitersDoNotCount) {
   // Semicolons sit only inside quotes; commas split evenly.
-  const Table table = ParseTable("\"a;b\",\"c;d\"\n\"1;\",2\n", "data.csv");
+  const Table table = ParseSiTable("\"a;b\",\"c;d\"\n\"1;\",2\n", "data.csv");
   EXPECT_EQ(table.format().delimiter, ',');
   EXPECT_EQ(table.names(), (std::vector<std::string>{"a;b", "c;d"}));
 }
 
 TEST(TableDelimiter, OnlyOneOccursInTheFirstRowThenTheRaggedRowIsNamed) {
-  const InputError error = CatchInputError([] { ParseTable("x;y\n1;2\n3;4;5\n", "data.csv"); });
+  const InputError error = CatchInputError([] { ParseSiTable("x;y\n1;2\n3;4;5\n", "data.csv"); });
   ExpectErrorAt(error, "data.csv", 3, "column 3", "extra cell");
 }
 
 TEST(TableDelimiter, SingleColumnIsStated) {
-  const Table table = ParseTable("force (N)\n1\n2\n", "data.csv");
+  const Table table = ParseSiTable("force (N)\n1\n2\n", "data.csv");
   EXPECT_TRUE(table.format().single_column);
   EXPECT_EQ(table.format().Describe(), "one column (no delimiter), decimal point");
 }
 
 TEST(TableDelimiter, UnsupportedDelimiterIsRefused) {
-  ExpectErrorAt(CatchInputError([] { ParseTable("a b\n1 2\n", "data.csv", CsvOptions{' ', false}); }), "data.csv",
+  ExpectErrorAt(CatchInputError([] { ParseSiTable("a b\n1 2\n", "data.csv", CsvOptions{' ', false}); }), "data.csv",
                 0, "--delimiter", "unsupported delimiter");
   EXPECT_EQ(ParseDelimiterName("tab"), '\t');
   EXPECT_EQ(ParseDelimiterName("\\t"), '\t');
@@ -588,25 +608,25 @@ TEST(TableDelimiter, UnsupportedDelimiterIsRefused) {
 // ------------------------------------------------------------ trailing delimiter
 
 TEST(TableTrailingDelimiter, AnEmptyLastColumnEverywhereIsDropped) {
-  const Table table = ParseTable("x,y,\r\n1,2,\r\n3,4,\r\n", "data.csv");
+  const Table table = ParseSiTable("x,y,\r\n1,2,\r\n3,4,\r\n", "data.csv");
   EXPECT_TRUE(table.format().trailing_delimiter);
   EXPECT_EQ(table.names(), (std::vector<std::string>{"x", "y"}));
   EXPECT_EQ(Cells(table), (Rows{{"1", "2"}, {"3", "4"}}));
   // Without a header too.
-  const Table bare = ParseTable("1;2;\n3;4;\n", "bare.csv");
+  const Table bare = ParseSiTable("1;2;\n3;4;\n", "bare.csv");
   EXPECT_EQ(bare.ColumnCount(), 2);
   EXPECT_EQ(SelectColumn(bare, "2", kNoOverride, {}).values, (std::vector<double>{2, 4}));
 }
 
 TEST(TableTrailingDelimiter, ALastColumnWithAValueIsKept) {
-  const Table table = ParseTable("x,y,\n1,2,\n3,4,5\n", "data.csv");
+  const Table table = ParseSiTable("x,y,\n1,2,\n3,4,5\n", "data.csv");
   EXPECT_FALSE(table.format().trailing_delimiter);
   EXPECT_EQ(table.ColumnCount(), 3);
   EXPECT_EQ(table.ColumnLabel(2), "column 3");
 }
 
 TEST(TableTrailingDelimiter, ARowWithoutItIsRagged) {
-  ExpectErrorAt(CatchInputError([] { ParseTable("x,y,\n1,2,\n3,4\n", "data.csv"); }), "data.csv", 3,
+  ExpectErrorAt(CatchInputError([] { ParseSiTable("x,y,\n1,2,\n3,4\n", "data.csv"); }), "data.csv", 3,
                 "column 3", "missing cell");
 }
 
@@ -614,7 +634,7 @@ TEST(TableTrailingDelimiter, ARowWithoutItIsRagged) {
 
 TEST(TableSelect, OnePassReportsTheFirstBadCellInFileOrder) {
   const std::string text = "a,b,c\n1,2,3\n4,5,x\n6,y,7\n";
-  const Table table = ParseTable(text, "data.csv");
+  const Table table = ParseSiTable(text, "data.csv");
   ExpectErrorAt(CatchInputError([&] {
                   SelectColumns(table, {{"a", kNoOverride, {}}, {"b", kNoOverride, {}}, {"c", kNoOverride, {}}});
                 }),
@@ -628,7 +648,7 @@ TEST(TableSelect, OnePassReportsTheFirstBadCellInFileOrder) {
 }
 
 TEST(TableSelect, ResolveColumnReadsNoCell) {
-  const Table table = ParseTable("x [mm],F\nnot a number,1\n", "data.csv");
+  const Table table = ParseSiTable("x [mm],F\nnot a number,1\n", "data.csv");
   const ColumnChoice choice = ResolveColumn(table, {"x", kNoOverride, Dimension::kLength});
   EXPECT_EQ(choice.index, 0);
   EXPECT_EQ(choice.unit.symbol, "mm");
@@ -661,7 +681,7 @@ TEST(TableSelect, CellsOfEveryLengthSplitAtTheRightByte) {
     text += left + ";" + right + "\n";
     expected.push_back({left, right});
   }
-  const Table table = ParseTable(text, "lengths.csv");
+  const Table table = ParseSiTable(text, "lengths.csv");
   EXPECT_EQ(table.format().delimiter, ';');
   EXPECT_EQ(Cells(table), expected);
 }
@@ -672,11 +692,11 @@ TEST(Table, ReadTableFromFile) {
   const ScratchDir dir;
   const std::string path = dir.File("rig.csv");
   std::ofstream(path, std::ios::binary) << "\xEF\xBB\xBF# exported\r\nx [mm];F [N]\r\n1;2\r\n";
-  const Table table = ReadTable(path);
+  const Table table = ReadSiTable(path);
   EXPECT_EQ(table.path(), path);
   EXPECT_EQ(table.names(), (std::vector<std::string>{"x", "F"}));
   EXPECT_EQ(LinesOf(table), (Lines{3}));
-  ExpectErrorAt(CatchInputError([&] { ReadTable(path + ".missing"); }), path + ".missing", 0, "",
+  ExpectErrorAt(CatchInputError([&] { ReadSiTable(path + ".missing"); }), path + ".missing", 0, "",
                 "cannot open");
 }
 
@@ -684,7 +704,7 @@ TEST(Table, ErrorsFromFilesNameThePath) {
   const ScratchDir dir;
   const std::string path = dir.File("bad.csv");
   std::ofstream(path, std::ios::binary) << "x,y\n1,2\n3,oops\n";
-  ExpectErrorAt(CatchInputError([&] { SelectColumn(ReadTable(path), "y", kNoOverride, {}); }), path,
+  ExpectErrorAt(CatchInputError([&] { SelectColumn(ReadSiTable(path), "y", kNoOverride, {}); }), path,
                 3, "y", "'oops' is not a number");
 }
 
@@ -810,7 +830,7 @@ TEST(HeaderUnits, SuffixOfTheWrongDimensionNamesTheOption) {
   const InputError error = CatchInputError([] {
     SelectColumns(ParseTable("x_s,F [N]\n1,2\n", "d.csv"), {{"x_s", kNoOverride, Dimension::kLength, "--x-unit"}});
   });
-  ExpectErrorAt(error, "d.csv", 1, "x", "unit 's' from the name 'x_s' measures time");
+  ExpectErrorAt(error, "d.csv", 1, "x", "unit 's' from the name 'x_s': 's' measures time");
   EXPECT_TRUE(Contains(error.what(), "give --x-unit")) << error.what();
   // The option overrides it.
   EXPECT_EQ(SelectColumn(ParseTable("x_s,F [N]\n1,2\n", "d.csv"), "x_s", std::string("m"), Dimension::kLength)
