@@ -351,20 +351,29 @@ SweepIdentity ReadSidecar(const std::string& file, const std::string& text) {
                             "does not match " + file + ": the results file changed after qcar wrote it, or the sidecar "
                                 "belongs to another run; run the shard again");
   }
-  try {
-    SweepIdentity id;
-    id.spec = field("spec").get<std::string>();
-    id.spec_sha256 = field("spec_sha256").get<std::string>();
-    id.runs = field("runs").get<std::int64_t>();
-    id.shard.index = field("shard").at("index").get<std::int64_t>();
-    id.shard.count = field("shard").at("count").get<std::int64_t>();
-    if (id.runs < 0 || id.shard.count < 1 || id.shard.index < 0 || id.shard.index >= id.shard.count) {
-      throw model::InputError(path, 0, "shard", "bad run or shard count");
+  // Each value names its own field when it has the wrong type.
+  const auto read = [&]<typename T>(const nlohmann::json& value, const std::string& name, T* target) {
+    try {
+      *target = value.get<T>();
+    } catch (...) {
+      model::RethrowAsInputError(path, name);
     }
-    return id;
-  } catch (...) {
-    model::RethrowAsInputError(path, "");
+  };
+  SweepIdentity id;
+  read(field("spec"), "spec", &id.spec);
+  read(field("spec_sha256"), "spec_sha256", &id.spec_sha256);
+  read(field("runs"), "runs", &id.runs);
+  const nlohmann::json& shard = field("shard");
+  if (!shard.is_object() || !shard.contains("index") || !shard.contains("count")) {
+    throw model::InputError(path, 0, "shard", "expected {\"index\": I, \"count\": N}");
   }
+  read(shard["index"], "shard.index", &id.shard.index);
+  read(shard["count"], "shard.count", &id.shard.count);
+  if (id.runs < 0) throw model::InputError(path, 0, "runs", "negative run count");
+  if (id.shard.count < 1 || id.shard.index < 0 || id.shard.index >= id.shard.count) {
+    throw model::InputError(path, 0, "shard", "not a shard i/N with 0 <= i < N");
+  }
+  return id;
 }
 
 int RunMerge(const SweepArguments& a) {

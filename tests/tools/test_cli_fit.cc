@@ -110,19 +110,18 @@ TEST_P(FitCliBadInput, ExitsTwoAndSaysWhere) {
 INSTANTIATE_TEST_SUITE_P(
     Errors, FitCliBadInput,
     ::testing::Values(
-        BadInput{"NonNumeric", "x,y\n1,2\n2,abc\n3,4\n", "--x x --y y", ":3: 'y'"},
-        BadInput{"NaN", "x,y\n1,2\n2,nan\n3,4\n", "--x x --y y", ":3: 'y'"},
-        BadInput{"Inf", "x,y\n1,2\n2,3\ninf,4\n", "--x x --y y", ":4: 'x'"},
-        BadInput{"MissingColumn", "x,y\n1,2\n2,3\n", "--x x --y force", "force"},
+        BadInput{"NonNumeric", "x [mm],y [N]\n1,2\n2,abc\n3,4\n", "--x x --y y", ":3: 'y'"},
+        BadInput{"NaN", "x [mm],y [N]\n1,2\n2,nan\n3,4\n", "--x x --y y", ":3: 'y'"},
+        BadInput{"Inf", "x [mm],y [N]\n1,2\n2,3\ninf,4\n", "--x x --y y", ":4: 'x'"},
+        BadInput{"MissingColumn", "x [mm],y [N]\n1,2\n2,3\n", "--x x --y force", "force"},
         BadInput{"Empty", "", "--x x --y y", "bad.csv"},
-        BadInput{"HeaderOnly", "x,y\n", "--x x --y y", "bad.csv"},
-        BadInput{"RaggedRow", "x,y\n1,2\n2\n3,4\n", "--x x --y y", ":3"},
-        BadInput{"TooFewDistinct", "x,y\n1,2\n1,3\n2,4\n2,5\n", "--x x --y y --degree 2", "distinct"},
-        BadInput{"NegativeWeight", "x,y,w\n1,2,1\n2,3,-1\n3,4,1\n", "--x x --y y --w w --degree 1",
+        BadInput{"HeaderOnly", "x [mm],y [N]\n", "--x x --y y", "bad.csv"},
+        BadInput{"RaggedRow", "x [mm],y [N]\n1,2\n2\n3,4\n", "--x x --y y", ":3"},
+        BadInput{"TooFewDistinct", "x [mm],y [N]\n1,2\n1,3\n2,4\n2,5\n", "--x x --y y --degree 2", "distinct"},
+        BadInput{"NegativeWeight", "x [mm],y [N],w\n1,2,1\n2,3,-1\n3,4,1\n", "--x x --y y --w w --degree 1",
                  ":3: 'w'"},
         BadInput{"WrongDimension", "x [mm/s],y [N]\n1,2\n2,3\n3,5\n", "--x x --y y --component spring",
-                 "'x'"},
-        BadInput{"UnknownUnit", "x,y\n1,2\n2,3\n3,5\n", "--x x --y y --x-unit furlong", "furlong"}),
+                 "'x'"}),
     [](const ::testing::TestParamInfo<BadInput>& param) { return std::string(param.param.name); });
 
 TEST_F(FitCli, MissingFileIsBadInputAndUsageErrorsExitOne) {
@@ -137,6 +136,11 @@ TEST_F(FitCli, MissingFileIsBadInputAndUsageErrorsExitOne) {
   EXPECT_EQ(RunFit(data + " --x 1 --y 2 --select best").exit_code, 1);
   EXPECT_EQ(RunFit(data + " --x 1 --y 2 --cv-folds 1").exit_code, 1);
   EXPECT_EQ(RunQcar("").exit_code, 1);  // no subcommand
+  // A unit option the table does not know is a bad option, named with the unit.
+  const RunResult unknown_unit = RunFit(data + " --x 1 --y 2 --x-unit furlong");
+  EXPECT_EQ(unknown_unit.exit_code, 1) << unknown_unit.output;
+  EXPECT_NE(unknown_unit.output.find("--x-unit"), std::string::npos) << unknown_unit.output;
+  EXPECT_NE(unknown_unit.output.find("furlong"), std::string::npos) << unknown_unit.output;
 }
 
 TEST_F(FitCli, AFailedRunLeavesNoModelFileBehind) {

@@ -230,10 +230,17 @@ TEST_F(Hardening, LibraryExceptionsOnBadInputExitTwo) {
     "road": "sine:amplitude=0.02,frequency=1.5", "t_end": 0.5, "sampling": {"method": "lhs", "samples": 1099511627776},
     "axes": [{"parameter": "sprung_mass", "range": [250, 300]}]})");
   ExpectRefused(RunQcarArgv({"sweep", lhs, "--out", Path("lhs.csv")}), 2, "qcar: error:");
-  // A shard file whose run count is not a number (std::invalid_argument).
-  const std::string shard = Write("shard.csv", "# qcar sweep: spec=s.json sha256=abc runs=many shard=0/1\n# note\nrun,x\n");
+  // A shard whose sidecar gives its run count as text (nlohmann's type_error):
+  // the CSV is the sweep's own, so only the sidecar field is wrong.
+  const std::string shard = Path("shard.csv");
+  ASSERT_EQ(RunQcarArgv({"sweep", Write("spec.json", kSpec), "--out", shard}).exit_code, 0);
+  nlohmann::json sidecar = nlohmann::json::parse(Slurp(shard + ".json"));
+  ASSERT_TRUE(sidecar["runs"].is_number_integer()) << sidecar.dump();
+  sidecar["runs"] = "many";
+  Write("shard.csv.json", sidecar.dump());
   ExpectRefused(RunQcarArgv({"sweep", "merge", shard, "--out", Path("all.csv")}), 2,
-                shard + ":1: 'runs': expected a run count, found 'many'");
+                shard + ".json: 'runs': unexpected JSON content: type must be number, but is string");
+  EXPECT_FALSE(fs::exists(Path("all.csv")));
 }
 
 // ---------------------------------------------------- 4. protected files
@@ -407,7 +414,11 @@ TEST_F(Hardening, DashIsStandardOutput) {
     r = RunQcarArgv(command, {}, dir_.string());
     ASSERT_EQ(r.exit_code, 0) << option << r.err;
     if (std::string(option) == "--residual-out") {
-      EXPECT_EQ(r.out.rfind("# qcar identify residuals", 0), 0u) << r.out.substr(0, 200);
+      EXPECT_EQ(r.out.rfind("t [s],x [m/s],y [N],baseline [N],final [N],residual_before [N],residual_after [N],"
+                            "holdout [1]\n",
+                            0),
+                0u)
+          << r.out.substr(0, 200);
     } else {
       EXPECT_NO_THROW(nlohmann::json::parse(r.out)) << option;
     }

@@ -57,8 +57,6 @@ class IdentifyCli : public qcar::testing::TempDirTest {
     }
     return csv;
   }
-
-  std::filesystem::path dir_;
 };
 
 TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
@@ -180,6 +178,21 @@ TEST_F(IdentifyCli, UsageErrorsExitWith1) {
   EXPECT_EQ(run.exit_code, 1) << run.output;
   EXPECT_NE(run.output.find("unknown effect type 'coulomb'"), std::string::npos) << run.output;
   EXPECT_EQ(RunQcar(base + "--sg-window 10 --t time --report " + Path("r.json")).exit_code, 1);
+
+  // A damper's input must be a velocity: a length unit given by option is a
+  // bad option value (exit 1, README "Exit codes"), named with its column.
+  run = RunQcar("identify " + data + " --x velocity --x-unit mm --y force --component damper --report " +
+                Path("r.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("--x-unit"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("velocity"), std::string::npos) << run.output;
+
+  // The displacement column must be a length.
+  run = RunQcar("identify " + data + " --x velocity --y force --t time --aux travel --aux-unit N --report " +
+                Path("r.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("--aux-unit"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("travel"), std::string::npos) << run.output;
   EXPECT_FALSE(std::filesystem::exists(Path("r.json")));
 }
 
@@ -205,20 +218,9 @@ TEST_F(IdentifyCli, BadInputExitsWith2NamingFileLineAndColumn) {
   EXPECT_EQ(run.exit_code, 2) << run.output;
   EXPECT_NE(run.output.find("missing.csv"), std::string::npos) << run.output;
 
-  // A damper's input must be a velocity; a length unit is bad input.
-  run = RunQcar("identify " + good + " --x velocity --x-unit mm --y force --component damper --report " +
-                Path("r.json"));
-  EXPECT_EQ(run.exit_code, 2) << run.output;
-  EXPECT_NE(run.output.find("velocity"), std::string::npos) << run.output;
-
-  // The displacement column must be a length.
-  run = RunQcar("identify " + good + " --x velocity --y force --t time --aux travel --aux-unit N --report " +
-                Path("r.json"));
-  EXPECT_EQ(run.exit_code, 2) << run.output;
-  EXPECT_NE(run.output.find("travel"), std::string::npos) << run.output;
-
   // Time that never increases.
-  const std::string frozen = Write("frozen.csv", "t,x,y\n0,1,2\n0,2,3\n0,3,5\n0,4,4\n0,5,6\n0,6,7\n0,7,9\n0,8,8\n0,9,10\n");
+  const std::string frozen =
+      Write("frozen.csv", "t [s],x [mm],y [N]\n0,1,2\n0,2,3\n0,3,5\n0,4,4\n0,5,6\n0,6,7\n0,7,9\n0,8,8\n0,9,10\n");
   run = RunQcar("identify " + frozen + " --x x --y y --t t --report " + Path("r.json"));
   EXPECT_EQ(run.exit_code, 2) << run.output;
   EXPECT_NE(run.output.find("frozen.csv"), std::string::npos) << run.output;

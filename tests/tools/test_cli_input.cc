@@ -122,10 +122,14 @@ TEST_F(InputCli, AmbiguousDelimiterNamesTheOptionAndTheOptionSettlesIt) {
   EXPECT_TRUE(Has(ambiguous.output, "'--delimiter': cannot tell the delimiter")) << ambiguous.output;
 
   const std::string json = Path("bare.json");
-  const RunResult given = RunQcar("fit " + file + " --x 1 --y 2 --degree 2 --delimiter ';' --decimal-comma --json " + json);
+  // No header, so no units in it: the unit options give them.
+  const RunResult given = RunQcar("fit " + file + " --x 1 --y 2 --x-unit mm --y-unit N --degree 2 --delimiter ';'"
+                                  " --decimal-comma --json " + json);
   ASSERT_EQ(given.exit_code, 0) << given.output;
   EXPECT_TRUE(Has(given.output, "delimiter ';' (given), decimal comma")) << given.output;
-  EXPECT_EQ(model::ReadComponentModel(json).provenance.options["csv"]["delimiter_detected"], false);
+  const model::ComponentModel bare = model::ReadComponentModel(json);
+  EXPECT_EQ(bare.provenance.options["csv"]["delimiter_detected"], false);
+  EXPECT_EQ(bare.coefficients, PlainReference().coefficients);
 
   EXPECT_EQ(RunQcar("fit " + file + " --x 1 --y 2 --delimiter x").exit_code, 1);
 }
@@ -160,7 +164,7 @@ TEST_F(InputCli, IdentifyReadsTheDykeNeesLayoutAndReportsTheFormat) {
   }
   const std::string report_path = Path("report.json");
   const RunResult run = RunQcar("identify " + Write("dyke.csv", csv) +
-                                " --x V --y F --t t --x-unit m/s --y-unit N --component damper"
+                                " --x V --y F --t t --x-unit m/s --y-unit N --t-unit s --component damper"
                                 " --effects coulomb_friction --report " + report_path);
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_TRUE(Has(run.output, "csv: delimiter ',' (detected), trailing delimiter, decimal point")) << run.output;
@@ -169,7 +173,8 @@ TEST_F(InputCli, IdentifyReadsTheDykeNeesLayoutAndReportsTheFormat) {
   EXPECT_EQ(report["input"]["csv"]["trailing_delimiter"], true);
   EXPECT_EQ(report["input"]["n"], r.x.size());
   // The unused column's empty cells are no error, but selecting it is.
-  const RunResult fs = RunQcar("identify " + Path("dyke.csv") + " --x fs --y F --t t --report " + Path("r2.json"));
+  const RunResult fs =
+      RunQcar("identify " + Path("dyke.csv") + " --x fs --y F --t t --assume-si --report " + Path("r2.json"));
   EXPECT_EQ(fs.exit_code, 2) << fs.output;
   EXPECT_TRUE(Has(fs.output, "dyke.csv:3: 'fs': empty cell")) << fs.output;
 }
