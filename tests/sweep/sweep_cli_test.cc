@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -41,15 +42,55 @@ std::string Q(const fs::path& p) {
   return quoted;
 }
 
-std::vector<std::string> DataRows(const std::string& csv) {
+// The lines of `text` after its first `skip` lines.
+std::vector<std::string> LinesAfter(const std::string& text, int skip) {
   std::vector<std::string> rows;
-  std::stringstream in(csv);
+  std::stringstream in(text);
   std::string line;
   int n = 0;
   while (std::getline(in, line)) {
-    if (++n > 3) rows.push_back(line);  // identity, units note, column header
+    if (++n > skip) rows.push_back(line);
   }
   return rows;
+}
+
+// The rows of a results file, which starts with its column header (README
+// "Output format"), so that numpy and pandas read it with no options.
+std::vector<std::string> DataRows(const std::string& csv) {
+  EXPECT_EQ(csv.rfind("run,", 0), 0u) << "the results start with their header: " << csv.substr(0, 200);
+  return LinesAfter(csv, 1);
+}
+
+// The rows of a checkpoint `.partial`: identity line, units note, header.
+std::vector<std::string> CheckpointRows(const std::string& partial) {
+  EXPECT_EQ(partial.rfind("# qcar sweep: ", 0), 0u) << partial.substr(0, 200);
+  return LinesAfter(partial, 3);
+}
+
+// The JSON sidecar that says what a results file's rows belong to.
+nlohmann::json Sidecar(const fs::path& results) {
+  const fs::path path = results.string() + ".json";
+  EXPECT_TRUE(fs::exists(path)) << path;
+  return nlohmann::json::parse(ReadText(path));
+}
+
+// SHA-256 of a file's bytes by coreutils' sha256sum, not by qcar's code.
+std::string Sha256Sum(const fs::path& file) {
+  const std::string command = "sha256sum \"" + file.string() + "\"";
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return "";
+  char digest[65] = {};
+  const std::size_t n = std::fread(digest, 1, 64, pipe);
+  pclose(pipe);
+  return std::string(digest, n);
+}
+
+// A sidecar without its file's own name and hash: what two results files of
+// the same sweep (and shard) have in common.
+nlohmann::json Identity(nlohmann::json sidecar) {
+  sidecar.erase("results");
+  sidecar.erase("results_sha256");
+  return sidecar;
 }
 
 std::vector<std::string> Cells(const std::string& row) {
@@ -118,12 +159,28 @@ TEST(Sweep, GridRowsUnitsAndDeterminism) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(r.output.find('\r'), std::string::npos) << "no progress bar when stderr is not a tty";
   const std::string csv = ReadText(dir / "a.csv");
-  EXPECT_NE(csv.find("run,damper.rate_scale [1],sprung_mass [kg],road.frequency [Hz],sprung_acceleration_wk_rms "
-                     "[m/s^2],dynamic_tire_load_rms_ratio [1],status,error\n"),
-            std::string::npos)
+  EXPECT_EQ(csv.rfind("run,damper.rate_scale [1],sprung_mass [kg],road.frequency [Hz],sprung_acceleration_wk_rms "
+                      "[m/s^2],dynamic_tire_load_rms_ratio [1],status,error\n",
+                      0),
+            0u)
       << csv;
   const auto rows = DataRows(csv);
   ASSERT_EQ(rows.size(), 18u);
+  // What the rows belong to is in the sidecar: the spec by name and hash, the
+  // run count, the shard, and the hash of the CSV's bytes.
+  const nlohmann::json sidecar = Sidecar(dir / "a.csv");
+  EXPECT_EQ(sidecar["schema"], "qcar.sweep_results");
+  EXPECT_EQ(sidecar["version"], 1);
+  EXPECT_EQ(sidecar["results"], "a.csv");
+  EXPECT_EQ(sidecar["results_sha256"], Sha256Sum(dir / "a.csv"));
+  EXPECT_EQ(sidecar["spec"], "s.json");
+  EXPECT_EQ(sidecar["spec_sha256"], Sha256Sum(dir / "s.json"));
+  EXPECT_EQ(sidecar["runs"], 18);
+  EXPECT_EQ(sidecar["rows"], 18);
+  EXPECT_EQ(sidecar["shard"], nlohmann::json({{"index", 0}, {"count", 1}}));
+  ASSERT_EQ(sidecar["columns"].size(), 8u) << sidecar.dump();
+  EXPECT_EQ(sidecar["columns"][2], nlohmann::json({{"name", "sprung_mass"}, {"unit", "kg"}}));
+  EXPECT_EQ(sidecar["columns"][6], nlohmann::json({{"name", "status"}, {"unit", nullptr}}));
   // First axis slowest, last fastest.
   EXPECT_EQ(Cells(rows[0])[1], "0.5");
   EXPECT_EQ(Cells(rows[5])[1], "0.5");
@@ -142,6 +199,7 @@ TEST(Sweep, GridRowsUnitsAndDeterminism) {
   const auto again = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "b.csv") + " --threads 1");
   ASSERT_EQ(again.exit_code, 0);
   EXPECT_EQ(ReadText(dir / "b.csv"), csv);
+  EXPECT_EQ(Identity(Sidecar(dir / "b.csv")), Identity(sidecar));
 }
 
 TEST(Sweep, LatinHypercubeStratifiesAndRandomIsSeeded) {
@@ -212,6 +270,11 @@ TEST(Sweep, ShardsMergeToTheFullRunAndMergeChecks) {
     const fs::path out = dir / name;
     const auto r = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(out) + " --shard " + std::to_string(i) + "/4");
     ASSERT_EQ(r.exit_code, 0) << r.output;
+    const nlohmann::json sidecar = Sidecar(out);
+    EXPECT_EQ(sidecar["shard"], nlohmann::json({{"index", i}, {"count", 4}}));
+    EXPECT_EQ(sidecar["runs"], 18) << "the whole sweep's run count";
+    EXPECT_EQ(sidecar["rows"], DataRows(ReadText(out)).size());
+    EXPECT_EQ(sidecar["spec_sha256"], Sidecar(dir / "all.csv")["spec_sha256"]);
     for (const std::string& row : DataRows(ReadText(out))) {
       EXPECT_EQ(std::stoi(Cells(row)[0]) % 4, i) << "round-robin shards";
       seen.insert(row);
@@ -224,6 +287,9 @@ TEST(Sweep, ShardsMergeToTheFullRunAndMergeChecks) {
                          Q(dir / "s1.csv") + " --out " + Q(dir / "merged.csv"));
   ASSERT_EQ(m.exit_code, 0) << m.output;
   EXPECT_EQ(ReadText(dir / "merged.csv"), ReadText(dir / "all.csv"));
+  // The merged file's sidecar is the unsharded sweep's.
+  EXPECT_EQ(Identity(Sidecar(dir / "merged.csv")), Identity(Sidecar(dir / "all.csv")));
+  EXPECT_EQ(Sidecar(dir / "merged.csv")["results_sha256"], Sha256Sum(dir / "merged.csv"));
 
   // A missing shard.
   auto r = RunQcar("sweep merge " + Q(dir / "s0.csv") + " " + Q(dir / "s1.csv") + " " + Q(dir / "s3.csv") + " --out " +
@@ -232,14 +298,37 @@ TEST(Sweep, ShardsMergeToTheFullRunAndMergeChecks) {
   EXPECT_NE(r.output.find("incomplete: 4 of 18 runs missing"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("shards not given: 2/4"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "bad.csv"));
-  // A duplicated row inside a shard file.
+  // A duplicated row inside a shard file. Without a sidecar it is not merged;
+  // with shard 1's sidecar the hash no longer matches the rows; with the hash
+  // of the changed file the duplicate itself is found.
   std::string dup = ReadText(dir / "s1.csv");
   dup += DataRows(dup)[0] + "\n";
   WriteText(dir / "s1dup.csv", dup);
-  r = RunQcar("sweep merge " + Q(dir / "s0.csv") + " " + Q(dir / "s1dup.csv") + " " + Q(dir / "s2.csv") + " " +
-              Q(dir / "s3.csv") + " --out " + Q(dir / "bad.csv"));
+  const std::string with_dup = "sweep merge " + Q(dir / "s0.csv") + " " + Q(dir / "s1dup.csv") + " " +
+                               Q(dir / "s2.csv") + " " + Q(dir / "s3.csv") + " --out " + Q(dir / "bad.csv");
+  r = RunQcar(with_dup);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("s1dup.csv.json: missing: the sidecar"), std::string::npos) << r.output;
+  nlohmann::json dup_sidecar = Sidecar(dir / "s1.csv");
+  WriteText(dir / "s1dup.csv.json", dup_sidecar.dump());
+  r = RunQcar(with_dup);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("s1dup.csv.json: 'results_sha256': does not match"), std::string::npos) << r.output;
+  dup_sidecar["results_sha256"] = Sha256Sum(dir / "s1dup.csv");
+  WriteText(dir / "s1dup.csv.json", dup_sidecar.dump());
+  r = RunQcar(with_dup);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("duplicate: run 1"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "bad.csv"));
+  // A shard of another spec (its sidecar's spec hash differs).
+  nlohmann::json other_sidecar = Sidecar(dir / "s1.csv");
+  other_sidecar["spec_sha256"] = Sha256Sum(dir / "all.csv");
+  fs::copy_file(dir / "s1.csv", dir / "s1other.csv");
+  WriteText(dir / "s1other.csv.json", other_sidecar.dump());
+  r = RunQcar("sweep merge " + Q(dir / "s0.csv") + " " + Q(dir / "s1other.csv") + " --out " + Q(dir / "bad.csv"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("s1other.csv.json: 'spec_sha256': differs from"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("not shards of the same sweep"), std::string::npos) << r.output;
   // The same shard twice.
   r = RunQcar("sweep merge " + Q(dir / "s0.csv") + " " + Q(dir / "s0.csv") + " --out " + Q(dir / "bad.csv"));
   EXPECT_EQ(r.exit_code, 2);
@@ -286,7 +375,7 @@ TEST(Sweep, ResumeAfterSigkillEqualsAnUninterruptedRun) {
   for (int i = 0; i < 2000; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
     if (fs::exists(partial)) {
-      rows_at_kill = DataRows(ReadText(partial)).size();
+      rows_at_kill = LinesAfter(ReadText(partial), 3).size();
       if (rows_at_kill >= 16) break;
     }
   }
@@ -296,7 +385,12 @@ TEST(Sweep, ResumeAfterSigkillEqualsAnUninterruptedRun) {
   ASSERT_TRUE(WIFSIGNALED(status)) << "the sweep finished before it could be killed";
   ASSERT_TRUE(fs::exists(partial));
   ASSERT_FALSE(fs::exists(out)) << "no final file from a killed sweep";
-  const std::size_t checkpointed = DataRows(ReadText(partial)).size();
+  const std::string checkpoint = ReadText(partial);
+  const std::size_t checkpointed = CheckpointRows(checkpoint).size();
+  // The checkpoint's identity line names what the finished file's sidecar does.
+  const nlohmann::json full_sidecar = Sidecar(dir / "full.csv");
+  EXPECT_EQ(checkpoint.substr(0, checkpoint.find('\n')),
+            "# qcar sweep: spec=s.json sha256=" + full_sidecar["spec_sha256"].get<std::string>() + " runs=192 shard=0/1");
   EXPECT_GE(checkpointed, 16u);
   EXPECT_LT(checkpointed, 192u) << "killed midway";
   // A torn last row, as a kill during a write would leave.
@@ -314,6 +408,7 @@ TEST(Sweep, ResumeAfterSigkillEqualsAnUninterruptedRun) {
   EXPECT_NE(resumed.output.find(std::to_string(checkpointed) + " of 192 runs already done"), std::string::npos)
       << resumed.output;
   EXPECT_EQ(ReadText(out), expected) << "no loss, no duplicates, same bytes";
+  EXPECT_EQ(Identity(Sidecar(out)), Identity(full_sidecar));
   EXPECT_FALSE(fs::exists(partial));
 
   // A checkpoint from another spec is not resumed.
@@ -399,12 +494,20 @@ TEST(Sweep, LawsWithEffectsRunAndEqualQcarSim) {
 
 // ---------------------------------------------------------------- issue 9
 
-// The first `keep` data rows of a result file with its preamble, plus `extra`
-// lines: a checkpoint as an interrupted (or doubly written) sweep leaves it.
-std::string Checkpoint(const std::string& full, std::size_t keep, const std::vector<std::string>& extra) {
-  std::stringstream in(full);
-  std::string line, out;
-  for (std::size_t n = 0; n < 3 + keep && std::getline(in, line); ++n) out += line + "\n";
+// A checkpoint as an interrupted (or doubly written) sweep leaves it: the
+// preamble (README: identity line, units note, header), with the identity
+// taken from the finished results file's sidecar, then the first `keep` data
+// rows of that file, then `extra` lines.
+std::string Checkpoint(const fs::path& results, std::size_t keep, const std::vector<std::string>& extra) {
+  const nlohmann::json id = Sidecar(results);
+  std::string out = "# qcar sweep: spec=" + id["spec"].get<std::string>() +
+                    " sha256=" + id["spec_sha256"].get<std::string>() + " runs=" + std::to_string(id["runs"].get<int>()) +
+                    " shard=" + std::to_string(id["shard"]["index"].get<int>()) + "/" +
+                    std::to_string(id["shard"]["count"].get<int>()) + "\n" +
+                    "# one row per run; SI units in brackets ([1]: dimensionless, [-]: text); status ok|diverged|failed\n";
+  std::stringstream in(ReadText(results));
+  std::string line;
+  for (std::size_t n = 0; n < 1 + keep && std::getline(in, line); ++n) out += line + "\n";
   for (const std::string& e : extra) out += e + "\n";
   return out;
 }
@@ -498,18 +601,19 @@ TEST(SweepCheckpoint, ResumeRepairsIdenticalDuplicatesAndRefusesDifferingOnes) {
   // Two sweeps resumed the same checkpoint before locking existed: runs 3 and
   // 5 twice, the same bytes each time (and a torn last row).
   const fs::path out = dir / "r.csv";
-  WriteText(dir / "r.csv.partial", Checkpoint(full, 10, {rows[3], rows[5], rows[10]}) + "11,1.25,30");
+  WriteText(dir / "r.csv.partial", Checkpoint(dir / "full.csv", 10, {rows[3], rows[5], rows[10]}) + "11,1.25,30");
   auto r = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(out) + " --resume");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("dropped 2 duplicate row(s) of identical content (run 3, 5)"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("11 of 18 runs already done"), std::string::npos) << r.output;
   EXPECT_EQ(ReadText(out), full) << "repaired, completed, the same bytes as one uninterrupted sweep";
+  EXPECT_EQ(Identity(Sidecar(out)), Identity(Sidecar(dir / "full.csv")));
 
   // Run 4 twice with different results: refused, naming both lines, and the
   // checkpoint is left as it was.
   std::string changed = rows[4];
   changed.replace(changed.find(",ok,"), 4, ",failed,");
-  const std::string bad = Checkpoint(full, 10, {changed});
+  const std::string bad = Checkpoint(dir / "full.csv", 10, {changed});
   WriteText(dir / "r.csv.partial", bad);
   fs::remove(out);
   r = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(out) + " --resume");
@@ -532,7 +636,7 @@ TEST(SweepCheckpoint, TheSummaryCountsTheFilesFailuresAfterAResume) {
   EXPECT_NE(r.output.find("6 runs (2 ok, 2 failed, 2 diverged)"), std::string::npos) << r.output;
   // Interrupted after runs 0-3 (one diverged, two failed): the resumed sweep
   // runs only 4 and 5, and still counts all six.
-  WriteText(dir / "r.csv.partial", Checkpoint(ReadText(dir / "full.csv"), 4, {}));
+  WriteText(dir / "r.csv.partial", Checkpoint(dir / "full.csv", 4, {}));
   r = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "r.csv") + " --resume");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("4 of 6 runs already done"), std::string::npos) << r.output;
