@@ -30,6 +30,37 @@ if(QCAR_WERROR)
   list(APPEND QCAR_WARNINGS -Werror)
 endif()
 
+# Fuzzing (tests/fuzz/, driven by tools/fuzz.sh in a build directory of its
+# own): with clang and libFuzzer, every target is compiled with coverage
+# instrumentation and ASan+UBSan, and each harness links libFuzzer. Any other
+# compiler, or QCAR_FUZZ off, builds only the plain replay drivers, which the
+# default suite runs over the saved corpus.
+option(QCAR_FUZZ "Build the libFuzzer harnesses (clang with libclang_rt.fuzzer; see tools/fuzz.sh)" OFF)
+set(QCAR_FUZZ_ACTIVE OFF)
+if(QCAR_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(STATUS "qcar: fuzz harnesses skipped: QCAR_FUZZ needs clang, this is ${CMAKE_CXX_COMPILER_ID} "
+                 "(tools/fuzz.sh configures a clang build); the corpus replay is built")
+elseif(QCAR_FUZZ)
+  include(CheckCXXSourceCompiles)
+  set(CMAKE_REQUIRED_LINK_OPTIONS -fsanitize=fuzzer)
+  check_cxx_source_compiles("#include <cstddef>\n#include <cstdint>\nextern \"C\" int LLVMFuzzerTestOneInput(const std::uint8_t*, std::size_t) { return 0; }"
+                            QCAR_HAVE_LIBFUZZER)
+  unset(CMAKE_REQUIRED_LINK_OPTIONS)
+  if(QCAR_HAVE_LIBFUZZER)
+    set(QCAR_FUZZ_ACTIVE ON)
+    add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                        -fno-omit-frame-pointer -g)
+    add_link_options(-fsanitize=address,undefined)
+    message(STATUS "qcar: fuzz harnesses built with libFuzzer, ASan and UBSan")
+  else()
+    message(STATUS "qcar: fuzz harnesses skipped: ${CMAKE_CXX_COMPILER} cannot link -fsanitize=fuzzer "
+                   "(Debian: apt-get install libclang-rt-dev); the corpus replay is built")
+  endif()
+else()
+  message(STATUS "qcar: fuzz harnesses not built (QCAR_FUZZ=OFF; tools/fuzz.sh builds them with clang); "
+                 "the corpus replay is part of the default suite")
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(NLopt REQUIRED)

@@ -2,6 +2,8 @@
 # Installs what qcar needs to build, test and plot on Debian 12, as root.
 # Non-interactive and idempotent: packages already present are not touched,
 # and apt-get runs only when something is missing.
+#   bash tools/bootstrap.sh          what the build, the tests and CI need
+#   bash tools/bootstrap.sh --fuzz   also clang and libFuzzer, for tools/fuzz.sh
 set -euo pipefail
 
 packages=(
@@ -10,6 +12,9 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev libboost-dev libqd-dev libssl-dev
   python3 python3-numpy python3-matplotlib
 )
+if [[ "${1:-}" == "--fuzz" ]]; then
+  packages+=(clang libclang-rt-dev)
+fi
 
 missing=()
 for p in "${packages[@]}"; do
