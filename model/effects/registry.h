@@ -36,11 +36,11 @@ template <typename F, std::size_t... I>
 decltype(auto) VisitEffectImpl(int index, F&& f, std::index_sequence<I...>) {
   using Result = decltype(f(std::tuple_element_t<0, EffectTypes>{}));
   if constexpr (std::is_void_v<Result>) {
-    ((static_cast<int>(I) == index ? (f(std::tuple_element_t<I, EffectTypes>{}), true) : false) || ...);
+    (void)((static_cast<int>(I) == index ? (f(std::tuple_element_t<I, EffectTypes>{}), true) : false) || ...);
   } else {
     Result result{};
-    ((static_cast<int>(I) == index ? (result = f(std::tuple_element_t<I, EffectTypes>{}), true) : false) ||
-     ...);
+    (void)((static_cast<int>(I) == index ? (result = f(std::tuple_element_t<I, EffectTypes>{}), true) : false) ||
+           ...);
     return result;
   }
 }

@@ -33,6 +33,7 @@ function(qcar_add_fuzz_target name)
 endfunction()
 
 qcar_add_fuzz_target(table LIBS qcar_model)
+qcar_add_fuzz_target(record LIBS qcar_fit)
 qcar_add_fuzz_target(component_model LIBS qcar_model)
 qcar_add_fuzz_target(vehicle LIBS qcar_sim)
 qcar_add_fuzz_target(sweep_spec LIBS qcar_sim)

@@ -81,6 +81,21 @@ TEST_F(CliCorpusTest, TablesAsFitData) {
   }
 }
 
+TEST_F(CliCorpusTest, RecordsInIdentify) {
+  // The layouts of tests/fuzz/fuzz_record.cc: time, input, output, displacement.
+  const std::string report = Path("report.json");
+  for (const fs::path& file : CorpusFiles("record")) {
+    const std::string data = file.string();
+    ExpectHandled(file, {"identify", data, "--t", "1", "--x", "2", "--y", "3", "--component", "spring", "--report",
+                         report, "--max-effects", "1", "--max-degree", "3", "--force", "--quiet"});
+    ExpectHandled(file, {"identify", data, "--t", "1", "--x", "2", "--y", "3", "--aux", "4", "--component", "damper",
+                         "--x-is-position", "--smooth-y", "--lowpass-hz", "20", "--decimate", "2", "--report", report,
+                         "--max-effects", "1", "--max-degree", "3", "--force", "--quiet"});
+    ExpectHandled(file, {"identify", data, "--x", "1", "--y", "2", "--report", report, "--max-effects", "1",
+                         "--max-degree", "3", "--force", "--quiet"});
+  }
+}
+
 TEST_F(CliCorpusTest, ComponentModelsInEvalAndAsLaws) {
   for (const fs::path& file : CorpusFiles("component_model")) {
     ExpectHandled(file, {"eval", file.string(), "0", "1", "-1"});

@@ -1,6 +1,7 @@
 // Fuzz harness: the component model reader (model/component_model.h), as
 // qcar eval, sim --spring/--damper/--tire and identify read a model file:
-// the strict JSON parse, the schema checks of versions 1 and 2 (effects),
+// the strict JSON parse, the schema checks of versions 1, 2 (effects) and 3
+// (uncertainty),
 // evaluation, the writer's round trip, and the file as a vehicle's law.
 
 #include <string>

@@ -80,6 +80,8 @@ def models(qcar):
     with tempfile.TemporaryDirectory() as tmp:
         rig = os.path.join(ROOT, "experiments/examples/spring_rig.csv")
         runs = {
+            "fit_robust.json": [qcar, "fit", rig, "--x", "deflection", "--y", "force", "--component", "spring",
+                                "--robust", "bisquare", "--json", os.path.join(tmp, "fit_robust.json")],
             "fit_spring.json": [qcar, "fit", rig, "--x", "deflection", "--y", "force", "--component", "spring",
                                 "--json", os.path.join(tmp, "fit_spring.json")],
             "fit_degree2_origin.json": [qcar, "fit", rig, "--x", "deflection", "--y", "force", "--degree", "2",
@@ -163,9 +165,33 @@ def roads():
     seed("road", "file_semicolon", "file:road.csv\n# profile\nt;z [cm]\n0;0\n0.5;1\n1;0\n")
 
 
+def records():
+    # Columns as tests/fuzz/fuzz_record.cc reads them: time, input, output,
+    # displacement.
+    seed("record", "spring_rig.csv", read("experiments/examples/spring_rig.csv", 60))
+    mr = read("experiments/identify/data/mr_damper_labcontrol/data_simulation_4.1_MRdamper.csv", 121).decode()
+    rows = ["t [s],x [mm],force [N],displacement [mm]"]
+    for line in mr.splitlines()[1:]:
+        t, d, _, f = line.split(",")
+        rows.append(",".join([t, d, f, d]))
+    seed("record", "mr_damper_position.csv", "\n".join(rows) + "\n")
+    seed("record", "emps.csv", read("experiments/identify/data/emps/DATA_EMPS.csv", 60))
+    # Two segments (a gap, then time restarting) of a known linear spring,
+    # F = 20 N/mm x, x = 10 mm sin(2 pi t).
+    import math
+    rows = ["time [ms],deflection [mm],force [N]"]
+    for start, count in [(0.0, 25), (900.0, 25), (0.0, 20)]:
+        for k in range(count):
+            t = start + 10.0 * k
+            x = 10.0 * math.sin(2 * math.pi * t / 1000.0)
+            rows.append("%g,%.4f,%.3f" % (t, x, 20.0 * x))
+    seed("record", "segments.csv", "\n".join(rows) + "\n")
+
+
 def main():
     qcar = sys.argv[1] if len(sys.argv) > 1 else None
     tables()
+    records()
     models(qcar)
     vehicles()
     sweeps()
