@@ -169,9 +169,10 @@ def records():
     # Columns as tests/fuzz/fuzz_record.cc reads them: time, input, output,
     # displacement.
     seed("record", "spring_rig.csv", read("experiments/examples/spring_rig.csv", 60))
-    mr = read("experiments/identify/data/mr_damper_labcontrol/data_simulation_4.1_MRdamper.csv", 121).decode()
+    # Rows 500-619 (t = 4.99-6.18 s), where the damper strokes.
+    mr = read("experiments/identify/data/mr_damper_labcontrol/data_simulation_4.1_MRdamper.csv", 620).decode()
     rows = ["t [s],x [mm],force [N],displacement [mm]"]
-    for line in mr.splitlines()[1:]:
+    for line in mr.splitlines()[500:]:
         t, d, _, f = line.split(",")
         rows.append(",".join([t, d, f, d]))
     seed("record", "mr_damper_position.csv", "\n".join(rows) + "\n")
