@@ -11,6 +11,13 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# The libraries are linked into the qcar binary and into the Python module (a
+# shared object), so they are position independent. -fno-semantic-interposition
+# keeps GCC inlining calls within a library as it does without -fPIC.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-fno-semantic-interposition)
+endif()
 
 # qcar is built from source on the machine that runs it, so by default it uses
 # that machine's instruction set (FMA for double-double arithmetic in the fit,
@@ -59,6 +66,7 @@ add_subdirectory(fit)
 add_subdirectory(sim)
 add_subdirectory(experiments)
 add_subdirectory(tools)
+add_subdirectory(python)
 
 include(CTest)
 if(BUILD_TESTING)

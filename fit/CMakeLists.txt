@@ -1,4 +1,5 @@
 add_library(qcar_fit
+  component_fit.cc
   polyfit.cc
   select.cc
 )
@@ -7,5 +8,5 @@ target_link_libraries(qcar_fit PUBLIC qcar_model Eigen3::Eigen PRIVATE qd::qd Bo
 
 # --- Identification: effects, joint fit, the loop, the synthetic generator (issue 5) ---
 target_sources(qcar_fit PRIVATE differentiate.cc record.cc effect_model.cc joint_fit.cc
-               diagnostics.cc identify.cc record_io.cc synthetic.cc lowpass.cc)
+               diagnostics.cc identify.cc identify_report.cc record_io.cc synthetic.cc lowpass.cc)
 target_link_libraries(qcar_fit PRIVATE Ceres::ceres NLopt::nlopt)

@@ -1,5 +1,6 @@
 #include "fit/record_io.h"
 
+#include <cmath>
 #include <optional>
 
 #include "model/error.h"
@@ -27,7 +28,82 @@ std::optional<model::Dimension> ExpectedOutput(const RecordColumns& c) {
   return model::Dimension::kForce;
 }
 
+// The checks every record gets, wherever its columns came from: time that
+// increases, enough rows. `last_line` is the file line of the last row (0
+// without a file).
+void CheckRecordInput(const RecordInput& in, const std::string& file, int last_line, const std::string& x_name,
+                      const std::string& t_name) {
+  if (!in.t.empty()) {
+    int increasing = 0;
+    for (std::size_t i = 1; i < in.t.size() && increasing < 2; ++i) increasing += in.t[i] > in.t[i - 1] ? 1 : 0;
+    if (increasing < 2) {
+      throw model::InputError(file, last_line, t_name, "time never increases: at least 2 increasing steps are needed");
+    }
+  }
+  if (in.x.size() < 8) {
+    throw model::InputError(file, last_line, x_name,
+                            "only " + std::to_string(in.x.size()) + " rows; identify needs at least 8");
+  }
+}
+
+std::vector<double> ToSi(std::span<const double> values, const model::Unit& unit) {
+  std::vector<double> si(values.begin(), values.end());
+  for (double& v : si) v *= unit.to_si;
+  return si;
+}
+
 }  // namespace
+
+RecordInput RecordInputFromArrays(const RecordArrays& a, RecordUnits* units) {
+  RecordColumns c;
+  c.component = a.component;
+  c.x_is_position = a.x_is_position;
+  const std::string given = "unit given";
+  const model::Unit x_unit = model::ResolveUnit(a.x_unit, ExpectedInput(c), "", 0, "x_unit", given);
+  const model::Unit y_unit = model::ResolveUnit(a.y_unit, ExpectedOutput(c), "", 0, "y_unit", given);
+  if (units) *units = {x_unit, y_unit, a.x_name, a.y_name};
+  const auto check_length = [&](std::span<const double> values, const std::string& name) {
+    if (values.size() != a.x.size()) {
+      throw model::InputError("", 0, name,
+                              std::to_string(values.size()) + " values, but x has " + std::to_string(a.x.size()));
+    }
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      if (!std::isfinite(values[i])) {
+        throw model::InputError("", 0, name + "[" + std::to_string(i) + "]", "not a finite number");
+      }
+    }
+  };
+  check_length(a.x, "x");
+  check_length(a.y, "y");
+  if (a.x_is_position && a.t.empty()) {
+    throw model::InputError("", 0, "t", "a position input (x_is_position) needs a time array");
+  }
+  if (!a.aux_units.empty() && a.aux_units.size() != a.aux.size()) {
+    throw model::InputError("", 0, "aux_units", "give one unit per aux array");
+  }
+  RecordInput in;
+  in.component = a.component;
+  in.input = x_unit.dimension;
+  in.x = ToSi(a.x, x_unit);
+  in.y = ToSi(a.y, y_unit);
+  in.output_to_si = y_unit.to_si;
+  in.x_is_position = a.x_is_position;
+  if (!a.t.empty()) {
+    check_length(a.t, "t");
+    in.t = ToSi(a.t, model::ResolveUnit(a.t_unit, model::Dimension::kTime, "", 0, "t_unit", given));
+  }
+  for (std::size_t i = 0; i < a.aux.size(); ++i) {
+    const std::string name = "aux[" + std::to_string(i) + "]";
+    check_length(a.aux[i], name);
+    const model::Unit unit = model::ResolveUnit(
+        a.aux_units.empty() ? std::nullopt : a.aux_units[i],
+        i == 0 ? std::optional<model::Dimension>(model::Dimension::kLength) : std::nullopt, "", 0,
+        "aux_units[" + std::to_string(i) + "]", given);
+    if (i == 0) in.displacement = ToSi(a.aux[i], unit);
+  }
+  CheckRecordInput(in, "", 0, "x", "t");
+  return in;
+}
 
 RecordUnits ReadRecordUnits(const model::Table& table, const RecordColumns& c) {
   const model::NumericColumn x = model::SelectColumn(table, c.x, Optional(c.x_unit), ExpectedInput(c));
@@ -52,12 +128,6 @@ RecordInput ReadRecordInput(const model::Table& table, const RecordColumns& c) {
     const model::NumericColumn t =
         model::SelectColumn(table, c.t, Optional(c.t_unit), model::Dimension::kTime);
     in.t = t.ToSi();
-    int increasing = 0;
-    for (std::size_t i = 1; i < in.t.size(); ++i) increasing += in.t[i] > in.t[i - 1] ? 1 : 0;
-    if (increasing < 2) {
-      throw model::InputError(table.path, t.line_numbers.back(), t.name,
-                              "time never increases: at least 2 increasing steps are needed");
-    }
   }
   if (c.aux_units.size() > c.aux.size() || (!c.aux_units.empty() && c.aux_units.size() != c.aux.size())) {
     throw model::InputError(table.path, 0, "--aux-unit", "give one unit per --aux column");
@@ -71,10 +141,8 @@ RecordInput ReadRecordInput(const model::Table& table, const RecordColumns& c) {
         i == 0 ? std::optional<model::Dimension>(model::Dimension::kLength) : std::nullopt);
     if (i == 0) in.displacement = aux.ToSi();
   }
-  if (in.x.size() < 8) {
-    throw model::InputError(table.path, x.line_numbers.empty() ? 0 : x.line_numbers.back(), x.name,
-                            "only " + std::to_string(in.x.size()) + " rows; identify needs at least 8");
-  }
+  const std::string t_name = c.t.empty() ? "" : table.names[static_cast<std::size_t>(table.FindColumn(c.t))];
+  CheckRecordInput(in, table.path, x.line_numbers.empty() ? 0 : x.line_numbers.back(), x.name, t_name);
   return in;
 }
 

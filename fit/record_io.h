@@ -3,6 +3,8 @@
 // names and units, as `qcar identify` does. Every problem is a
 // model::InputError naming the file, the line and the column or option.
 
+#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -34,5 +36,20 @@ struct RecordUnits {
   std::string x_name, y_name;
 };
 RecordUnits ReadRecordUnits(const model::Table& table, const RecordColumns& columns);
+
+// A record a script holds as arrays (the Python module's qcar.identify):
+// the same unit rules (a symbol, else SI; dimensions as above) and checks as
+// ReadRecordInput, with messages naming the argument ("t", "x", "aux[0]").
+// The arrays are in the units given and are converted to SI.
+struct RecordArrays {
+  std::span<const double> x, y, t;              // t empty: no time
+  std::vector<std::span<const double>> aux;     // the first is the displacement
+  std::optional<std::string> x_unit, y_unit, t_unit;
+  std::vector<std::optional<std::string>> aux_units;  // one per aux array, or empty
+  std::string x_name = "x", y_name = "y";       // quantity names for reports
+  model::ComponentKind component = model::ComponentKind::kGeneric;
+  bool x_is_position = false;
+};
+RecordInput RecordInputFromArrays(const RecordArrays& arrays, RecordUnits* units);
 
 }  // namespace qcar::fit

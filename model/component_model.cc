@@ -635,19 +635,52 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
   return model;
 }
 
-void WriteComponentModel(const std::string& path, const ComponentModel& model, const OutputOptions& options) {
+std::string ComponentModelText(const ComponentModel& model, const std::string& name) {
   const json document = ToJson(model);
   // Never write a file that ReadComponentModel would reject (a NaN
   // coefficient, a size mismatch): fail now, while the cause is at hand.
   try {
-    ComponentModelFromJson(document, path);
+    ComponentModelFromJson(document, name);
   } catch (const InputError& error) {
     throw InputError(error.file(), 0, error.field(),
                      "refusing to write an invalid model: " + BareMessage(error));
   }
   // Column names come from user files that may not be UTF-8; replace bad
   // bytes rather than fail after the whole fit.
-  WriteOutputFile(path, document.dump(2, ' ', false, json::error_handler_t::replace) + "\n", options);
+  return document.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
+}
+
+void WriteComponentModel(const std::string& path, const ComponentModel& model, const OutputOptions& options) {
+  WriteOutputFile(path, ComponentModelText(model, path), options);
+}
+
+double EvaluateModel(const ComponentModel& model, double x) {
+  return EvaluatePolynomial(model.scaled_coefficients, model.scaling.ToScaled(x));
+}
+
+bool InModelDomain(const ComponentModel& model, double x) { return x >= model.domain[0] && x <= model.domain[1]; }
+
+namespace {
+
+double UnitFactor(const std::string& model_symbol, const std::string& side, const std::string& unit,
+                  const std::string& context) {
+  const Unit own = ParseUnit(model_symbol, side + ".unit");
+  if (unit.empty()) return 1.0;
+  const Unit given = ParseUnit(unit, context);
+  if (given.dimension != own.dimension) {
+    throw InputError("", 0, context, "'" + unit + "' does not measure the model's " + side + " (" + model_symbol + ")");
+  }
+  return given.to_si / own.to_si;
+}
+
+}  // namespace
+
+double InputUnitFactor(const ComponentModel& model, const std::string& unit, const std::string& context) {
+  return UnitFactor(model.input.unit, "input", unit, context);
+}
+
+double OutputUnitFactor(const ComponentModel& model, const std::string& unit, const std::string& context) {
+  return UnitFactor(model.output.unit, "output", unit, context);
 }
 
 ComponentModel ReadComponentModel(const std::string& path) {

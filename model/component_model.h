@@ -138,6 +138,22 @@ ComponentModel ComponentModelFromJson(const nlohmann::json& json, const std::str
 // strings that are not UTF-8 are written as U+FFFD.
 void WriteComponentModel(const std::string& path, const ComponentModel& model,
                          const OutputOptions& options = {});
+// The bytes WriteComponentModel writes (checked the same way; `name` names
+// the model in the error).
+std::string ComponentModelText(const ComponentModel& model, const std::string& name);
+
+// The polynomial at x (input units), from the accurate scaled form (see
+// fit/polyfit.h). A version-2 model's effects are not included: they need a
+// record's rates and time. `qcar eval` and the Python module evaluate here.
+double EvaluateModel(const ComponentModel& model, double x);
+// Whether x (input units) lies in the fitted domain.
+bool InModelDomain(const ComponentModel& model, double x);
+// The factors that take a value in `unit` to the model's own input or output
+// unit (value_in_model_unit = value * factor); the model's unit when `unit`
+// is empty. Throws InputError naming `context` when `unit` is unknown or
+// measures something else.
+double InputUnitFactor(const ComponentModel& model, const std::string& unit, const std::string& context);
+double OutputUnitFactor(const ComponentModel& model, const std::string& unit, const std::string& context);
 ComponentModel ReadComponentModel(const std::string& path);
 
 }  // namespace qcar::model

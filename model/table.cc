@@ -220,25 +220,9 @@ Unit ResolveUnit(const Table& table, int index, const std::optional<std::string>
   const int line = from_header ? table.header_line : 0;
   const std::string origin = unit_override ? "unit given for the column" : "unit in the header";
 
-  const Unit unit = [&] {
-    if (!unit_override && !from_header) {
-      const Dimension si = expected.value_or(Dimension::kDimensionless);
-      return Unit{SiSymbol(si), si, 1.0};
-    }
-    try {
-      return ParseUnit(unit_override ? *unit_override : table.units[index]);
-    } catch (const InputError& error) {
-      throw InputError(table.path, line, label, origin + ": " + error.what());
-    }
-  }();
-
-  if (expected && unit.dimension != *expected) {
-    throw InputError(table.path, line, label,
-                     origin + ": '" + unit.symbol + "' measures " + DimensionName(unit.dimension) +
-                         ", expected a unit of " + DimensionName(*expected) + " such as '" +
-                         SiSymbol(*expected) + "'");
-  }
-  return unit;
+  const std::optional<std::string> symbol =
+      unit_override ? unit_override : from_header ? std::optional<std::string>(table.units[index]) : std::nullopt;
+  return model::ResolveUnit(symbol, expected, table.path, line, label, origin);
 }
 
 }  // namespace

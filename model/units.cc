@@ -73,6 +73,28 @@ std::optional<Unit> LookupUnit(const std::string& symbol) {
   return std::nullopt;
 }
 
+Unit ResolveUnit(const std::optional<std::string>& symbol, std::optional<Dimension> expected, const std::string& file,
+                 int line, const std::string& field, const std::string& origin) {
+  const Unit unit = [&] {
+    if (!symbol) {
+      const Dimension si = expected.value_or(Dimension::kDimensionless);
+      return Unit{SiSymbol(si), si, 1.0};
+    }
+    try {
+      return ParseUnit(*symbol);
+    } catch (const InputError& error) {
+      throw InputError(file, line, field, origin + ": " + error.what());
+    }
+  }();
+  if (expected && unit.dimension != *expected) {
+    throw InputError(file, line, field,
+                     origin + ": '" + unit.symbol + "' measures " + DimensionName(unit.dimension) +
+                         ", expected a unit of " + DimensionName(*expected) + " such as '" + SiSymbol(*expected) +
+                         "'");
+  }
+  return unit;
+}
+
 Unit ParseUnit(const std::string& symbol, const std::string& context) {
   if (std::optional<Unit> unit = LookupUnit(symbol)) return *unit;
   throw InputError("", 0, context,

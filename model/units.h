@@ -40,6 +40,15 @@ Unit ParseUnit(const std::string& symbol, const std::string& context = "");
 // (a CSV header names its file and line). nullopt when unknown.
 std::optional<Unit> LookupUnit(const std::string& symbol);
 
+// The unit of a column: `symbol` when given (checked to measure `expected`
+// when that is given), else the SI unit of `expected` (dimensionless without
+// it). `origin` says where the symbol came from ("unit in the header",
+// "unit given for the column"); errors are InputError(file, line, field,
+// origin + ": ..."), e.g. "'mm/s' measures velocity, expected a unit of
+// length such as 'm'". Shared by the CSV reader and the Python module.
+Unit ResolveUnit(const std::optional<std::string>& symbol, std::optional<Dimension> expected, const std::string& file,
+                 int line, const std::string& field, const std::string& origin);
+
 // The SI symbol of a dimension ("m", "m/s", "N", ...; "1" for dimensionless).
 // Every SI symbol is itself accepted by ParseUnit, with to_si == 1.
 const char* SiSymbol(Dimension dimension);

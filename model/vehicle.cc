@@ -122,6 +122,11 @@ LawReference ParseLaw(const json& value, const std::string& file, const std::str
     }
     return law;
   }
+  if (value.is_object() && value.contains("schema")) {  // a whole component model, inlined
+    law.label = file + ": " + field;
+    law.model = std::make_shared<const ComponentModel>(ComponentModelFromJson(value, law.label));
+    return law;
+  }
   ObjectReader reader(value, file, field);
   const json& coefficients = reader.Required("coefficients_si");
   if (!coefficients.is_array() || coefficients.empty()) {
@@ -211,14 +216,17 @@ struct RigLaw {
 
 RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std::string& field) {
   RigLaw rig;
-  if (reference.file.empty()) {
+  if (reference.file.empty() && !reference.model) {
     rig.source = "inline";
     rig.sense = reference.sense;
     rig.input_unit = role == "damper" ? "m/s" : "m";
     rig.law = ForceLaw(reference.coefficients_si, reference.lower, reference.upper, field);
   } else {
     ComponentModel component;
-    if (IsBuiltin(reference.file)) {
+    const std::string name_of_law = reference.model ? reference.label : reference.file;
+    if (reference.model) {
+      component = *reference.model;
+    } else if (IsBuiltin(reference.file)) {
       const std::string name = reference.file.substr(std::char_traits<char>::length(kBuiltinPrefix));
       component = ComponentModelFromJson(ParseJsonStrictly(BuiltinFile(name), reference.file), reference.file);
     } else {
@@ -228,30 +236,30 @@ RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std
     // travel with the law and the simulator runs them (model/law_effects.h).
     rig.effects = component.effects;
     const Dimension expected = role == "damper" ? Dimension::kVelocity : Dimension::kLength;
-    const Unit input = ParseUnit(component.input.unit, reference.file + ": input.unit");
-    const Unit output = ParseUnit(component.output.unit, reference.file + ": output.unit");
+    const Unit input = ParseUnit(component.input.unit, name_of_law + ": input.unit");
+    const Unit output = ParseUnit(component.output.unit, name_of_law + ": output.unit");
     if (input.dimension != expected) {
-      throw InputError(reference.file, 0, "input.unit",
+      throw InputError(name_of_law, 0, "input.unit",
                        "a " + role + " law needs an input in " + SiSymbol(expected) +
                            " (or a unit of the same dimension), got '" + component.input.unit + "'");
     }
     if (output.dimension != Dimension::kForce) {
-      throw InputError(reference.file, 0, "output.unit",
+      throw InputError(name_of_law, 0, "output.unit",
                        "a " + role + " law needs a force output, got '" + component.output.unit + "'");
     }
-    rig.source = reference.file;
+    rig.source = name_of_law;
     try {
-      rig.sense = ParseSense(component.input.convention, reference.file + ": input.convention");
+      rig.sense = ParseSense(component.input.convention, name_of_law + ": input.convention");
     } catch (const InputError&) {
       if (role == "damper") throw;
       rig.sense = Sense::kCompression;
-      rig.note = reference.file + ": input.convention '" + component.input.convention +
+      rig.note = name_of_law + ": input.convention '" + component.input.convention +
                  "' names no sense; taken as compression positive";
     }
     rig.input_unit = component.input.unit;
     rig.input_to_si = input.to_si;
     rig.law = ForceLaw(component.coefficients_si, component.domain_si[0], component.domain_si[1],
-                       reference.file + ": coefficients_si");
+                       name_of_law + ": coefficients_si");
   }
   if (role == "tire" && rig.sense != Sense::kCompression) {
     throw InputError(rig.source, 0, field, "a tire law must count compression positive");
@@ -427,6 +435,66 @@ void OverrideComponentLaw(ComponentSpec& component, const std::string& path) {
   component.law = LawReference{};
   component.law.file = path;
   component.linear_fit.reset();
+}
+
+void OverrideComponentLaw(ComponentSpec& component, const ComponentModel& model, const std::string& label) {
+  component.law = LawReference{};
+  component.law.model = std::make_shared<const ComponentModel>(model);
+  component.law.label = label;
+  component.linear_fit.reset();
+}
+
+namespace {
+
+json LawJson(const LawReference& law) {
+  if (law.model) return ToJson(*law.model);
+  if (!law.file.empty()) {
+    return IsBuiltin(law.file) ? law.file : std::filesystem::absolute(law.file).lexically_normal().string();
+  }
+  json inline_law = {{"coefficients_si", law.coefficients_si},
+                     {"sense", law.sense == Sense::kCompression ? "compression" : "extension"}};
+  if (law.lower != -ForceLaw::kUnbounded || law.upper != ForceLaw::kUnbounded) {
+    inline_law["domain_si"] = {law.lower, law.upper};
+  }
+  return inline_law;
+}
+
+json ScalingJson(const ScalingSpec& spec, bool is_damper) {
+  switch (spec.method) {
+    case ScalingSpec::Method::kNone:
+      return {{"method", "none"}};
+    case ScalingSpec::Method::kFactors:
+      return {{"method", "factors"}, {"force_scale", spec.force_scale}, {"input_scale", spec.input_scale}};
+    case ScalingSpec::Method::kSimilarity:
+      break;
+  }
+  json scaling = {{"method", "similarity"}, {"rate", spec.rate}};
+  if (spec.operating_point) scaling["operating_point"] = *spec.operating_point;
+  if (is_damper) scaling["input_scale"] = spec.input_scale;
+  if (!is_damper && spec.load) scaling["load"] = *spec.load;
+  return scaling;
+}
+
+json ComponentJson(const ComponentSpec& component, bool is_damper) {
+  json out = {{"law", LawJson(component.law)}, {"scaling", ScalingJson(component.scaling, is_damper)}};
+  if (component.linear_fit) out["linear_fit"] = LawJson(*component.linear_fit);
+  return out;
+}
+
+}  // namespace
+
+json VehicleDefinitionToJson(const VehicleDefinition& d) {
+  return {{"schema", kVehicleSchema},
+          {"version", kVehicleVersion},
+          {"name", d.name},
+          {"description", d.description},
+          {"sources", d.sources},
+          {"sprung_mass", d.sprung_mass},
+          {"unsprung_mass", d.unsprung_mass},
+          {"gravity", d.gravity},
+          {"spring", ComponentJson(d.spring, false)},
+          {"damper", ComponentJson(d.damper, true)},
+          {"tire", ComponentJson(d.tire, false)}};
 }
 
 Vehicle ResolveVehicle(const VehicleDefinition& definition) {

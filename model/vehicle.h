@@ -24,6 +24,9 @@
 //       | {"coefficients_si": [c0, c1, ...],   ascending powers, SI, N
 //          "domain_si": [lo, hi],              optional (default unbounded)
 //          "sense": "compression"|"extension"} optional (default compression)
+//       | {"schema": "qcar.component_model", ...}   a whole component model
+//                                inlined (what qcar fit --json writes), read
+//                                and checked like a model file
 //   SCALING = {"method": "none"}
 //           | {"method": "factors", "force_scale": a, "input_scale": b}
 //           | {"method": "similarity",
@@ -40,6 +43,7 @@
 // The presets "light" and "heavy" are JSON files in model/presets/, compiled
 // into the binary so that an installed qcar needs no source tree.
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -55,9 +59,13 @@ namespace qcar::model {
 inline constexpr const char* kVehicleSchema = "qcar.vehicle";
 inline constexpr int kVehicleVersion = 1;
 
-// Where a law comes from: a component model file or inline coefficients.
+// Where a law comes from: a component model file, a component model held
+// in memory (inlined in the vehicle file, or handed in by a script), or
+// inline coefficients.
 struct LawReference {
-  std::string file;                     // resolved path, or "builtin:NAME.json"; "" when inline
+  std::string file;                     // resolved path, or "builtin:NAME.json"; "" otherwise
+  std::shared_ptr<const ComponentModel> model;  // in memory; `label` names it
+  std::string label;                    // how messages name an in-memory model
   std::vector<double> coefficients_si;  // inline law, ascending powers
   double lower = -ForceLaw::kUnbounded;  // inline domain (SI)
   double upper = ForceLaw::kUnbounded;
@@ -131,6 +139,15 @@ VehicleDefinition LoadVehicleDefinition(const std::string& preset_or_path);
 // its domain (of its polynomial part when J has effects), since the data
 // behind J are not at hand; the scaling is kept.
 void OverrideComponentLaw(ComponentSpec& component, const std::string& path);
+
+// The same with a component model in memory (a script's fit), named
+// `label` in messages and in the vehicle's `source` fields.
+void OverrideComponentLaw(ComponentSpec& component, const ComponentModel& model, const std::string& label);
+
+// The definition as a vehicle file would hold it (VehicleDefinitionFromJson
+// reads it back): file laws as their resolved paths, made absolute, so the
+// document does not depend on where it is read; in-memory models inlined.
+nlohmann::json VehicleDefinitionToJson(const VehicleDefinition& definition);
 
 // Reads the law files and applies the scaling. A spring or tire file whose
 // input.convention names no sense (e.g. written by qcar fit without one) is

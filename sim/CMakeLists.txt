@@ -5,7 +5,10 @@ add_library(qcar_sim
   iso2631.cc
   metrics.cc
   road.cc
+  report.cc
   simulator.cc
+  sweep_file.cc
+  sweep_run.cc
   sweep.cc
 )
 qcar_target_defaults(qcar_sim)

@@ -171,6 +171,17 @@ std::string CheckPath(const std::string& path, const model::VehicleDefinition& v
 // with every multiplication checked (4 axes of 65536 values would wrap a
 // 64-bit count to 0).
 std::int64_t CountRuns(const SweepSpec& spec, const std::string& path) {
+  if (spec.sampling == SamplingMethod::kList) {
+    const std::int64_t n = spec.axes.front().GridSize();
+    for (std::size_t i = 0; i < spec.axes.size(); ++i) {
+      if (spec.axes[i].GridSize() != n) {
+        Fail(path, "axes[" + std::to_string(i) + "].values",
+             "list sampling needs every axis to list as many values (" + std::to_string(n) + " in axes[0], " +
+                 std::to_string(spec.axes[i].GridSize()) + " here)");
+      }
+    }
+    return n;
+  }
   if (spec.sampling != SamplingMethod::kGrid) return spec.samples;
   std::int64_t n = 1;
   std::string product;
@@ -290,23 +301,28 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& path, std::
               {"model", "extrapolate", "dt", "sampling", "metrics", "divergence_limit", "description"});
   if (j["schema"] != kSchema) Fail(path, "schema", std::string("expected \"") + kSchema + "\"");
   if (j["version"] != kVersion) Fail(path, "version", "expected 1");
-  if (!j["vehicle"].is_string()) Fail(path, "vehicle", "expected a preset name or a vehicle file path");
-  {
-    std::string vehicle = j["vehicle"].get<std::string>();
-    const auto presets = model::PresetNames();
-    if (std::find(presets.begin(), presets.end(), vehicle) == presets.end() &&
-        std::filesystem::path(vehicle).is_relative()) {
-      vehicle = (std::filesystem::path(path).parent_path() / vehicle).string();
-    }
-    try {
+  if (!j["vehicle"].is_string() && !j["vehicle"].is_object()) {
+    Fail(path, "vehicle", "expected a preset name, a vehicle file path or a vehicle object");
+  }
+  try {
+    if (j["vehicle"].is_object()) {  // inline: its law files are relative to the spec
+      spec.vehicle = model::VehicleDefinitionFromJson(j["vehicle"], path + ": vehicle",
+                                                      std::filesystem::path(path).parent_path().string());
+    } else {
+      std::string vehicle = j["vehicle"].get<std::string>();
+      const auto presets = model::PresetNames();
+      if (std::find(presets.begin(), presets.end(), vehicle) == presets.end() &&
+          std::filesystem::path(vehicle).is_relative()) {
+        vehicle = (std::filesystem::path(path).parent_path() / vehicle).string();
+      }
       spec.vehicle = model::LoadVehicleDefinition(vehicle);
-      // Reads the component model files (their effects included) once, so a
-      // broken file stops the sweep here (exit 2, naming the file and field)
-      // rather than failing every run.
-      (void)model::ResolveVehicle(spec.vehicle);
-    } catch (const model::InputError& e) {
-      Fail(path, "vehicle", e.what());
     }
+    // Reads the component model files (their effects included) once, so a
+    // broken file stops the sweep here (exit 2, naming the file and field)
+    // rather than failing every run.
+    (void)model::ResolveVehicle(spec.vehicle);
+  } catch (const model::InputError& e) {
+    Fail(path, "vehicle", e.what());
   }
   try {
     if (j.contains("model")) spec.model = ParseModelKind(j["model"].get<std::string>(), "model");
@@ -360,8 +376,11 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& path, std::
         if (!s["seed"].is_number_unsigned()) Fail(path, "sampling.seed", "expected a non-negative integer");
         spec.seed = s["seed"].get<std::uint64_t>();
       }
+    } else if (method == "list") {
+      spec.sampling = SamplingMethod::kList;
+      if (s.contains("samples")) Fail(path, "sampling.samples", "a list has no sample count (its values are the runs)");
     } else {
-      Fail(path, "sampling.method", "expected \"grid\", \"lhs\" or \"random\"");
+      Fail(path, "sampling.method", "expected \"grid\", \"lhs\", \"random\" or \"list\"");
     }
   }
 
@@ -412,7 +431,9 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& path, std::
       if (MustBePositive(axis.parameter) && !(axis.lower > 0)) {
         Fail(path, field + ".range[0]", "'" + axis.parameter + "' must be positive");
       }
-      if (spec.sampling == SamplingMethod::kGrid) {
+      if (spec.sampling == SamplingMethod::kList) {
+        Fail(path, field + ".range", "list sampling takes listed values, not a range");
+      } else if (spec.sampling == SamplingMethod::kGrid) {
         if (!a.contains("count") || !a["count"].is_number_integer() || a["count"].get<std::int64_t>() < 1) {
           Fail(path, field + ".count", "a grid range needs a positive integer count");
         }
@@ -447,6 +468,10 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& path, std::
 
 std::vector<SweepValue> SweepPoint(const SweepSpec& spec, std::int64_t run) {
   std::vector<SweepValue> point(spec.axes.size());
+  if (spec.sampling == SamplingMethod::kList) {
+    for (std::size_t a = 0; a < spec.axes.size(); ++a) point[a] = spec.axes[a].values[static_cast<std::size_t>(run)];
+    return point;
+  }
   if (spec.sampling == SamplingMethod::kGrid) {
     std::int64_t rest = run;
     for (std::size_t a = spec.axes.size(); a-- > 0;) {  // last axis varies fastest

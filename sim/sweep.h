@@ -7,7 +7,8 @@
 //
 //   {
 //     "schema": "qcar.sweep", "version": 1,
-//     "vehicle": "light",               preset or vehicle JSON file (relative to the spec)
+//     "vehicle": "light",               preset or vehicle JSON file (relative to the spec),
+//                                       or a vehicle object (schema qcar.vehicle, inline)
 //     "model": "nonlinear",             optional: nonlinear | linear-fit | tangent-linear
 //     "extrapolate": "polynomial",      optional: polynomial | linear | error
 //     "road": "iso8608:class=C,speed=20",  the base road (qcar sim --road syntax, SI)
@@ -16,6 +17,8 @@
 //     "sampling": {"method": "grid"}    full factorial
 //               | {"method": "lhs", "samples": N, "seed": S}     Latin hypercube
 //               | {"method": "random", "samples": N, "seed": S}  independent uniform
+//               | {"method": "list"}    run i takes the i-th of every axis's
+//                                       values (all axes list as many)
 //     "axes": [ AXIS, ... ],
 //     "metrics": ["sprung_acceleration_wk_rms", ...]   optional (default: all)
 //   }
@@ -93,7 +96,9 @@ struct SweepAxis {
   SweepValue SampleValue(double u) const;
 };
 
-enum class SamplingMethod { kGrid, kLatinHypercube, kRandom };
+// kList: run i takes the i-th value of every axis (all axes list the same
+// number of values): a table of members, one per row, as a script has them.
+enum class SamplingMethod { kGrid, kLatinHypercube, kRandom, kList };
 
 struct SweepSpec {
   std::string source;  // file name, for messages

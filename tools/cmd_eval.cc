@@ -23,20 +23,14 @@ struct EvalArguments {
 
 int RunEval(const EvalArguments& args) {
   const model::ComponentModel m = model::ReadComponentModel(args.model);
-  const model::Unit model_unit = model::ParseUnit(m.input.unit, args.model + ": input.unit");
-  const model::Unit given = args.unit.empty() ? model_unit : model::ParseUnit(args.unit, "--unit");
-  if (given.dimension != model_unit.dimension) {
-    throw CLI::ValidationError("--unit", "'" + args.unit + "' does not measure the model's input (" +
-                                             m.input.unit + ")");
-  }
+  const double factor = model::InputUnitFactor(m, args.unit, "--unit");
   std::printf("# %s [%s] -> %s [%s]\n", m.input.name.c_str(), m.input.unit.c_str(),
               m.output.name.c_str(), m.output.unit.c_str());
   int outside = 0;
   for (double value : args.inputs) {
-    const double x = value * given.to_si / model_unit.to_si;
-    // The scaled form is the accurate one (see fit/polyfit.h).
-    const double y = model::EvaluatePolynomial(m.scaled_coefficients, m.scaling.ToScaled(x));
-    const bool inside = x >= m.domain[0] && x <= m.domain[1];
+    const double x = value * factor;
+    const double y = model::EvaluateModel(m, x);
+    const bool inside = model::InModelDomain(m, x);
     outside += !inside;
     std::printf("%.17g,%.17g%s\n", x, y, inside ? "" : ",outside");
   }

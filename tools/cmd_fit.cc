@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string>
 
+#include "fit/component_fit.h"
 #include "fit/polyfit.h"
 #include "fit/select.h"
 #include "model/atomic_file.h"
@@ -46,30 +47,6 @@ struct FitArguments {
   bool quiet = false;
 };
 
-// What each component's axes measure, and their default sign conventions.
-struct ComponentAxes {
-  std::optional<model::Dimension> x, y;
-  std::string x_name, y_name, x_convention, y_convention;
-};
-
-ComponentAxes AxesOf(model::ComponentKind kind) {
-  using model::Dimension;
-  switch (kind) {
-    case model::ComponentKind::kSpring:
-      return {Dimension::kLength, Dimension::kForce, "deflection", "force",
-              "compression positive (the spring shortens)", "compressive force positive"};
-    case model::ComponentKind::kTire:
-      return {Dimension::kLength, Dimension::kForce, "deflection", "force",
-              "compression positive (the tire is squeezed)", "compressive contact force positive"};
-    case model::ComponentKind::kDamper:
-      return {Dimension::kVelocity, Dimension::kForce, "velocity", "force",
-              "extension (rebound) positive", "force resisting extension positive"};
-    case model::ComponentKind::kGeneric:
-      break;
-  }
-  return {std::nullopt, std::nullopt, "x", "y", "as measured", "as measured"};
-}
-
 std::optional<std::string> Optional(const std::string& s) {
   return s.empty() ? std::nullopt : std::optional<std::string>(s);
 }
@@ -81,100 +58,10 @@ std::string Format(double v, const char* format = "%.6g") {
   return buffer;
 }
 
-// "N/mm^2" for the coefficient of x^k.
-std::string CoefficientUnit(const std::string& y_unit, const std::string& x_unit, int k) {
-  const std::string y = y_unit.empty() ? "1" : y_unit;
-  if (k == 0 || x_unit.empty()) return y;
-  std::string x = x_unit.find('/') != std::string::npos ? "(" + x_unit + ")" : x_unit;
-  return y + "/" + x + (k > 1 ? "^" + std::to_string(k) : "");
-}
-
-void PrintDegreeTable(const fit::DegreeSelection& selection, std::ostream& out) {
-  out << "  degree        R2    adj R2          RMSE   error %           AIC           BIC       CV-RMSE\n";
-  for (std::size_t i = 0; i < selection.fits.size(); ++i) {
-    const auto& s = selection.fits[i].stats;
-    char line[256];
-    std::snprintf(line, sizeof line, "%s %5d %9s %9s %13s %9s %13s %13s %13s\n",
-                  static_cast<int>(i) == selection.chosen ? "*" : " ", selection.fits[i].degree,
-                  Format(s.r2, "%.5f").c_str(), Format(s.adj_r2, "%.5f").c_str(),
-                  Format(s.rmse).c_str(), Format(s.error_pct, "%.3f").c_str(),
-                  Format(s.aic, "%.2f").c_str(), Format(s.bic, "%.2f").c_str(),
-                  Format(s.cv_rmse).c_str());
-    out << line;
-  }
-}
-
-void PrintChosen(const fit::PolynomialFit& chosen, const std::string& rule,
-                 const model::NumericColumn& x, const model::NumericColumn& y, std::ostream& out) {
-  const auto& s = chosen.stats;
-  out << "\nchosen: degree " << chosen.degree << " (" << rule << "), n = " << s.n
-      << ", dof = " << s.dof << ", R2 = " << Format(s.r2, "%.6f") << ", RMSE = " << Format(s.rmse)
-      << " " << y.unit.symbol << ", cond = " << Format(s.cond, "%.3g") << "\n";
-  out << "domain: [" << Format(chosen.domain[0]) << ", " << Format(chosen.domain[1]) << "] "
-      << x.unit.symbol << "\n";
-  out << "  power     coefficient        std error        95 % interval                      unit\n";
-  for (int k = 0; k <= chosen.degree; ++k) {
-    char line[256];
-    std::snprintf(line, sizeof line, "  x^%-3d %16.9e %16.4e   [%16.9e, %16.9e]  %s\n", k,
-                  chosen.coefficients[k], s.stderr_raw[k], s.ci95[k][0], s.ci95[k][1],
-                  CoefficientUnit(y.unit.symbol, x.unit.symbol, k).c_str());
-    out << line;
-  }
-}
-
-model::ComponentModel BuildModel(const FitArguments& args, model::ComponentKind kind,
-                                 const fit::DegreeSelection& selection,
-                                 const model::NumericColumn& x, const model::NumericColumn& y,
-                                 const std::string& file_bytes) {
-  const ComponentAxes axes = AxesOf(kind);
-  const fit::PolynomialFit& chosen = selection.Chosen();
-  model::ComponentModel m;
-  m.component = kind;
-  m.input = {x.name.empty() ? axes.x_name : x.name, x.unit.symbol,
-             args.x_convention.empty() ? axes.x_convention : args.x_convention};
-  m.output = {y.name.empty() ? axes.y_name : y.name, y.unit.symbol,
-              args.y_convention.empty() ? axes.y_convention : args.y_convention};
-  m.degree = chosen.degree;
-  m.coefficients = chosen.coefficients;
-  m.coefficients_si = model::ConvertPolynomialUnits(chosen.coefficients, x.unit.to_si, y.unit.to_si);
-  m.scaling = chosen.scaling;
-  m.scaled_coefficients = chosen.scaled_coefficients;
-  m.domain = chosen.domain;
-  m.domain_si = {chosen.domain[0] * x.unit.to_si, chosen.domain[1] * x.unit.to_si};
-  m.stats = chosen.stats;
-  for (const auto& f : selection.fits) {
-    const auto& s = f.stats;
-    m.degrees.push_back({f.degree, s.r2, s.adj_r2, s.rmse, s.error_pct, s.aic, s.bic, s.cv_rmse});
-  }
-  m.selection = selection.rule;
-  m.warnings = selection.warnings;
-  m.warnings.insert(m.warnings.end(), chosen.warnings.begin(), chosen.warnings.end());
-  m.provenance.file = args.data;
-  m.provenance.sha256 = model::Sha256Hex(file_bytes);
-  m.provenance.columns = {{"x", x.name}, {"y", y.name},
-                          {"w", args.w_column.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.w_column)},
-                          {"x_unit", x.unit.symbol}, {"y_unit", y.unit.symbol}};
-  nlohmann::json options = {{"select", args.degree >= 0 ? "fixed" : args.select},
-                            {"through_origin", args.through_origin},
-                            {"cv_folds", args.cv_folds},
-                            {"weights", "w multiplies the squared residual (w = 1/sigma^2)"}};
-  if (args.degree >= 0) {
-    options["degree"] = args.degree;
-  } else {
-    options["min_degree"] = args.min_degree;
-    options["max_degree"] = args.max_degree;
-    options["elbow_threshold_pct"] = args.elbow_threshold;
-  }
-  options["fixed_intercept"] = args.fixed_intercept ? nlohmann::json(*args.fixed_intercept) : nlohmann::json(nullptr);
-  m.provenance.options = options;
-  m.provenance.version = kVersion;
-  return m;
-}
-
 // Axes are labelled with the component's quantities ("deflection", "force")
 // or, for a generic fit, the column names; the title names the data file
 // without its directories.
-void Plot(const FitArguments& args, const ComponentAxes& axes, const fit::PolynomialFit& chosen,
+void Plot(const FitArguments& args, const fit::ComponentAxes& axes, const fit::PolynomialFit& chosen,
           const model::NumericColumn& x, const model::NumericColumn& y) {
   const std::string dir = MakeTemporaryDirectory();
   std::ofstream data(dir + "/data.csv"), curve(dir + "/curve.csv");
@@ -213,74 +100,58 @@ void Plot(const FitArguments& args, const ComponentAxes& axes, const fit::Polyno
 
 int RunFit(const FitArguments& args) {
   const model::ComponentKind kind = model::ParseComponentKind(args.component, "--component");
-  const ComponentAxes axes = AxesOf(kind);
+  const fit::ComponentAxes axes = fit::AxesOf(kind);
   const std::string bytes = model::ReadFile(args.data);
   const model::Table table = model::ParseTable(bytes, args.data);
   if (!args.plot_out.empty()) FigureExtension(args.plot_out, "--plot");
   CheckOutputs({{"--json", args.json_out, ""}, {"--plot", args.plot_out, ""}}, args.force);
   const model::NumericColumn x = model::SelectColumn(table, args.x_column, Optional(args.x_unit), axes.x);
   const model::NumericColumn y = model::SelectColumn(table, args.y_column, Optional(args.y_unit), axes.y);
-  std::vector<double> w;
+  std::optional<model::NumericColumn> w;
   if (!args.w_column.empty()) {
-    const model::NumericColumn weights =
-        model::SelectColumn(table, args.w_column, std::nullopt, model::Dimension::kDimensionless);
-    for (std::size_t i = 0; i < weights.values.size(); ++i) {
-      if (weights.values[i] < 0) {
-        throw model::InputError(args.data, weights.line_numbers[i], weights.name,
-                                "weight " + Format(weights.values[i]) + " is negative (weights are 1/sigma^2 >= 0)");
-      }
-    }
-    w = weights.values;
+    w = model::SelectColumn(table, args.w_column, std::nullopt, model::Dimension::kDimensionless);
   }
 
-  fit::DegreeSelectionOptions options;
-  options.fit.through_origin = args.through_origin;
-  options.fit.fixed_intercept = args.fixed_intercept;
-  options.fit.cv_folds = args.cv_folds;
-  if (args.degree >= 0) {
-    options.min_degree = options.max_degree = args.degree;
-  } else {
-    options.min_degree = args.min_degree;
-    options.max_degree = args.max_degree;
-    try {
-      options.policy = fit::ParseSelectionPolicy(args.select);
-    } catch (const std::invalid_argument& e) {
-      throw CLI::ValidationError("--select", e.what());
-    }
-    options.elbow_threshold_pct = args.elbow_threshold;
-  }
-  if (std::string error; !options.IsValid(&error)) throw CLI::ValidationError("fit options", error);
-
-  // Too few distinct points is the data's fault: say where the data end.
-  fit::PolynomialFitOptions lowest = options.fit;
-  lowest.degree = options.min_degree;
-  const int needed = fit::EstimatedCoefficientCount(lowest);
-  const int distinct = fit::CountDistinct(x.values, w);
-  if (distinct < needed) {
-    throw model::InputError(args.data, x.line_numbers.empty() ? 0 : x.line_numbers.back(), x.name,
-                            "only " + std::to_string(distinct) + " distinct values (with weight > 0); degree " +
-                                std::to_string(options.min_degree) + " needs at least " + std::to_string(needed));
+  fit::ComponentFitOptions options;
+  options.component = kind;
+  options.x_convention = args.x_convention;
+  options.y_convention = args.y_convention;
+  options.degree = args.degree;
+  options.min_degree = args.min_degree;
+  options.max_degree = args.max_degree;
+  options.select = args.select;
+  options.elbow_threshold = args.elbow_threshold;
+  options.through_origin = args.through_origin;
+  options.fixed_intercept = args.fixed_intercept;
+  options.cv_folds = args.cv_folds;
+  {
+    fit::DegreeSelectionOptions selection;
+    if (std::string error; !options.ToSelection(&selection, &error)) throw CLI::ValidationError("fit options", error);
   }
 
-  const fit::DegreeSelection selection = [&] {
-    try {
-      return fit::SelectDegree(x.values, y.values, w, options);
-    } catch (...) {
-      model::RethrowAsInputError(args.data, "");
-    }
-  }();
-  const fit::PolynomialFit& chosen = selection.Chosen();
-  for (const auto& warning : selection.warnings) std::cerr << "qcar fit: warning: " << warning << "\n";
+  fit::ComponentFitData data;
+  data.x = x.values;
+  data.y = y.values;
+  if (w) data.w = w->values;
+  data.x_unit = x.unit;
+  data.y_unit = y.unit;
+  data.x_name = x.name;
+  data.y_name = y.name;
+  data.w_name = args.w_column;
+  data.file = args.data;
+  data.sha256 = model::Sha256Hex(bytes);
+  data.line_of_row = [&x](std::size_t row) { return x.line_numbers[row]; };
+  const fit::ComponentFit result = fit::FitComponent(data, options);
+  const fit::PolynomialFit& chosen = result.selection.Chosen();
+  for (const auto& warning : result.selection.warnings) std::cerr << "qcar fit: warning: " << warning << "\n";
   for (const auto& warning : chosen.warnings) std::cerr << "qcar fit: warning: " << warning << "\n";
 
   if (!args.quiet) {
-    std::cout << args.data << ": " << y.name << " [" << y.unit.symbol << "] vs " << x.name << " ["
-              << x.unit.symbol << "], " << chosen.stats.n << " points, " << ToString(kind) << "\n\n";
-    PrintDegreeTable(selection, std::cout);
-    PrintChosen(chosen, selection.rule, x, y, std::cout);
+    std::cout << fit::FitHeadline(result, data) << "\n\n"
+              << fit::DegreeTableText(result.selection) << fit::ChosenModelText(result);
   }
   if (!args.json_out.empty()) {
-    model::WriteComponentModel(args.json_out, BuildModel(args, kind, selection, x, y, bytes), {args.force, "--json"});
+    model::WriteComponentModel(args.json_out, result.model, {args.force, "--json"});
     if (!args.quiet) std::cout << "\nwrote " << args.json_out << "\n";
   }
   if (!args.plot_out.empty()) {

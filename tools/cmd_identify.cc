@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fit/identify.h"
+#include "fit/identify_report.h"
 #include "fit/record.h"
 #include "fit/record_io.h"
 #include "model/atomic_file.h"
@@ -44,30 +45,11 @@ struct IdentifyArguments {
   std::vector<std::string> aux_units;
   std::string component = "generic";
   bool x_is_position = false;
-  bool smooth_y = false;
-  double lowpass_hz = 0;
-  int lowpass_order = 4;
-  int decimate = 1;
-  bool central_differences = false;
-  int trim_edges = 0;
   std::string report_out, model_out, plot_out, residual_out, validate;
-  int sg_window = 11, sg_order = 3;
-  int holdout_blocks = 5;
-  double gap_factor = 1.5;
-  double min_delta_bic = 10;
-  int max_effects = 6;
-  std::vector<std::string> effects;
-  std::string loss = "squared";
-  double loss_scale = 0;
-  int min_degree = 1, max_degree = 10;
-  std::string select = "bic";
-  int lb_lags = 20;
-  double lb_level = 0.01;
+  fit::IdentifySettings settings;  // the loop's options (component and x_is_position set from the above)
   bool force = false;
   bool quiet = false;
 };
-
-json Number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 std::string Format(double v, const char* format = "%.6g") {
   if (!std::isfinite(v)) return "-";
@@ -76,364 +58,13 @@ std::string Format(double v, const char* format = "%.6g") {
   return buffer;
 }
 
-// The model input's unit as reported: the x column's, or for a position
-// column its derivative (SI m/s, since not every length unit has one).
-struct InputUnit {
-  std::string symbol;
-  double to_si;
-};
-
-InputUnit ModelInputUnit(const IdentifyArguments& args, const fit::RecordUnits& units) {
-  if (args.x_is_position) return {"m/s", 1.0};
-  return {units.x.symbol, units.x.to_si};
-}
-
-// The EMPS benchmark's figure: 100 ||y - F|| / ||y||.
-double RelativeErrorPct(const std::vector<double>& residual, const std::vector<double>& y) {
-  double e = 0, n = 0;
-  for (std::size_t i = 0; i < y.size(); ++i) {
-    e += residual[i] * residual[i];
-    n += y[i] * y[i];
-  }
-  return n > 0 ? 100 * std::sqrt(e / n) : std::nan("");
-}
-
-// A law's errors on a record (output units).
-json RecordScoreJson(const fit::ModelStructure& law, const std::vector<double>& parameters,
-                     const fit::Record& record) {
-  const std::vector<double> predicted = fit::PredictAll(law, parameters, record.samples);
-  std::vector<double> residual(predicted.size());
-  double sse = 0, mean = 0, sst = 0;
-  for (std::size_t i = 0; i < residual.size(); ++i) {
-    residual[i] = record.y[i] - predicted[i];
-    sse += residual[i] * residual[i];
-    mean += record.y[i];
-  }
-  mean /= static_cast<double>(record.y.size());
-  for (double v : record.y) sst += (v - mean) * (v - mean);
-  const double u = record.output_to_si;
-  return {{"n", record.size()},
-          {"rms_error", Number(std::sqrt(sse / static_cast<double>(record.y.size())) / u)},
-          {"r2", Number(sst > 0 ? 1 - sse / sst : std::nan(""))},
-          {"relative_error_pct", Number(RelativeErrorPct(residual, record.y))}};
-}
-
-json ScoreJson(const fit::ModelScore& s, int degree) {
-  return {{"degree", degree},
-          {"n", s.n},
-          {"parameters", s.parameters},
-          {"rmse", Number(s.rmse)},
-          {"r2", Number(s.r2)},
-          {"error_pct", Number(s.error_pct)},
-          {"bic", Number(s.bic)},
-          {"holdout_rmse", Number(s.holdout_rmse)},
-          {"training_bic", Number(s.training_bic)},
-          {"sse", Number(s.sse)}};
-}
-
-json Extend(json object, const std::string& key, json value) {
-  object[key] = std::move(value);
-  return object;
-}
-
-json WhitenessJson(const fit::WhitenessTest& w) {
-  return {{"test", "Ljung-Box"}, {"q", Number(w.q)},          {"lags", w.lags},
-          {"p_value", Number(w.p_value)}, {"level", w.level}, {"white", w.white}};
-}
-
-json ReportJson(const IdentifyArguments& args, const fit::Record& record, const fit::IdentifySummary& s,
-                const fit::RecordUnits& units, const InputUnit& input_unit, const std::string& bytes,
-                const json& validation) {
-  const std::string y_unit = units.y.symbol.empty() ? "1" : units.y.symbol;
-  json effects = json::array();
-  for (const auto& e : s.effects_added) {
-    json parameters = json::object(), parameter_units = json::object(), intervals = json::object();
-    for (std::size_t j = 0; j < e.names.size(); ++j) {
-      parameters[e.names[j]] = Number(e.values[j]);
-      parameter_units[e.names[j]] = e.units[j];
-      intervals[e.names[j]] = json::array({Number(e.intervals[j][0]), Number(e.intervals[j][1])});
-    }
-    json settings = json::object();
-    for (const auto& setting : e.settings) settings[setting.name] = {{"value", setting.value}, {"unit", setting.unit}};
-    effects.push_back({{"type", e.type},
-                       {"parameters", parameters},
-                       {"units", parameter_units},
-                       {"intervals", intervals},
-                       {"settings", settings},
-                       {"holdout_rmse_after", Number(e.holdout_rmse_after)},
-                       {"delta_bic", Number(e.delta_bic)}});
-  }
-  json steps = json::array();
-  for (const auto& trials : s.steps) {
-    json list = json::array();
-    for (const auto& t : trials) {
-      json entry = {{"type", t.type}, {"applicable", t.applicable}};
-      if (!t.applicable) {
-        entry["why_not"] = t.why_not;
-      } else {
-        entry["holdout_rmse"] = Number(t.holdout_rmse);
-        entry["delta_bic"] = Number(t.delta_bic);
-        entry["qualifies"] = t.qualifies;
-        entry["added"] = t.added;
-      }
-      list.push_back(entry);
-    }
-    steps.push_back(list);
-  }
-  json correlations = json::array();
-  for (std::size_t i = 0; i < s.residual_before.correlations.size(); ++i) {
-    const auto& before = s.residual_before.correlations[i];
-    correlations.push_back({{"type", before.type},
-                            {"signature", before.signature},
-                            {"applicable", before.applicable},
-                            {"before", Number(before.correlation)},
-                            {"after", Number(s.residual_after.correlations[i].correlation)}});
-  }
-  const auto where = [&](const fit::ResidualDiagnostics& d) {
-    return json{{"dominant_frequency_hz", Number(d.where.dominant_frequency_hz)},
-                {"frequency_power_fraction", Number(d.where.frequency_power_fraction)},
-                {"input_range", json::array({Number(d.where.input_low / input_unit.to_si),
-                                             Number(d.where.input_high / input_unit.to_si)})},
-                {"input_range_rms_ratio", Number(d.where.range_rms_ratio)}};
-  };
-  json residual = {{"white", s.residual_after.whiteness.white},
-                   {"whiteness", WhitenessJson(s.residual_after.whiteness)},
-                   {"rms", Number(s.residual_after.rms / record.output_to_si)},
-                   {"where", where(s.residual_after)},
-                   {"structure_left_unexplained", s.structure_left_unexplained},
-                   {"statement", s.structure_left_unexplained ? s.unexplained_text : "the residual is white"},
-                   {"before", {{"white", s.residual_before.whiteness.white},
-                               {"whiteness", WhitenessJson(s.residual_before.whiteness)},
-                               {"rms", Number(s.residual_before.rms / record.output_to_si)},
-                               {"where", where(s.residual_before)}}},
-                   {"correlations", correlations}};
-  json degree_changes = json::array();
-  for (const auto& c : s.degree_changes) degree_changes.push_back({{"after", c.after}, {"from", c.from}, {"to", c.to}});
-  const int holdout_rows = static_cast<int>(record.HoldoutRows().size());
-  return {{"schema", "qcar.identify_report"},
-          {"version", 1},
-          {"units",
-           {{"errors", "rmse, holdout_rmse, rms, sse: in the output column's unit (" + y_unit +
-                           "; sse in its square); bic dimensionless, from SSE in that unit"},
-            {"effects", "parameters, intervals and settings in SI, in the units listed with each"},
-            {"input_range", input_unit.symbol},
-            {"frequency", "Hz"}}},
-          {"input",
-           {{"file", args.data},
-            {"sha256", model::Sha256Hex(bytes)},
-            {"x", units.x_name},
-            {"y", units.y_name},
-            {"t", args.t_column.empty() ? json(nullptr) : json(args.t_column)},
-            {"aux", args.aux_columns},
-            {"x_unit", units.x.symbol},
-            {"y_unit", units.y.symbol},
-            {"model_input_unit", input_unit.symbol},
-            {"x_is_position", args.x_is_position},
-            {"component", args.component},
-            {"n", record.size()},
-            {"segments", static_cast<int>(record.segment_starts.size())},
-            {"differentiator",
-             args.t_column.empty()
-                 ? json(nullptr)
-                 : json{{"method", args.central_differences ? "central differences" : "Savitzky-Golay"},
-                        {"window", args.central_differences ? json(nullptr) : json(args.sg_window)},
-                        {"order", args.central_differences ? json(nullptr) : json(args.sg_order)},
-                        {"trim_edges", args.trim_edges},
-                        {"output_smoothed", args.smooth_y},
-                        {"lowpass_hz", args.lowpass_hz > 0 ? json(args.lowpass_hz) : json(nullptr)},
-                        {"lowpass", args.lowpass_hz > 0
-                                        ? json("zero-phase Butterworth order " + std::to_string(args.lowpass_order) +
-                                               " on x (before differentiation) and y")
-                                        : json(nullptr)},
-                        {"decimate", args.decimate},
-                        {"decimation_filter",
-                         args.decimate > 1 ? json("zero-phase Butterworth order 8 at 0.8 x the new Nyquist "
-                                                  "frequency, on y, the input, its rate and the displacement")
-                                           : json(nullptr)}}}}},
-          {"validation",
-           {{"method", "contiguous held-out blocks: block (s + 2) mod K of K in each segment s"},
-            {"blocks", args.holdout_blocks},
-            {"training_rows", record.size() - holdout_rows},
-            {"holdout_rows", holdout_rows},
-            {"acceptance", "delta BIC (training) > " + Format(args.min_delta_bic) +
-                               " and a lower held-out RMSE; the largest held-out improvement is added"}}},
-          {"baseline", Extend(ScoreJson(s.baseline, s.baseline_structure.degree), "relative_error_pct",
-                              Number(RelativeErrorPct(s.baseline_residual, record.y)))},
-          {"final", Extend(ScoreJson(s.final, s.final_structure.degree), "relative_error_pct",
-                           Number(RelativeErrorPct(s.final_residual, record.y)))},
-          {"validation_record", validation},
-          {"effects_added", effects},
-          {"degree_changes", degree_changes},
-          {"steps", steps},
-          {"residual", residual},
-          {"warnings", s.warnings},
-          {"qcar_version", kVersion}};
-}
-
-model::ComponentModel BuildModel(const IdentifyArguments& args, const fit::Record& record,
-                                 const fit::IdentifySummary& s, const fit::RecordUnits& units,
-                                 const InputUnit& input_unit, const std::string& bytes) {
-  model::ComponentModel m;
-  m.component = model::ParseComponentKind(args.component, "--component");
-  m.input = {args.x_is_position ? units.x_name + " rate" : units.x_name, input_unit.symbol,
-             args.x_is_position ? "the derivative of the position column, as measured" : "as measured"};
-  if (m.component == model::ComponentKind::kDamper) m.input.convention = "extension (rebound) positive";
-  if (m.component == model::ComponentKind::kSpring || m.component == model::ComponentKind::kTire) {
-    m.input.convention = "compression positive";
-  }
-  m.output = {units.y_name, units.y.symbol,
-              m.component == model::ComponentKind::kGeneric ? "as measured" : "force resisting the input positive"};
-  const fit::ModelStructure& law = s.final_structure;
-  const std::vector<double> scaled_si(s.final_parameters.begin(), s.final_parameters.begin() + law.degree + 1);
-  const double y_to_si = record.output_to_si;
-  m.degree = law.degree;
-  m.scaling = {law.scaling.center / input_unit.to_si, law.scaling.scale / input_unit.to_si};
-  for (double c : scaled_si) m.scaled_coefficients.push_back(c / y_to_si);
-  m.coefficients = model::ScaledToRaw(m.scaled_coefficients, m.scaling);
-  m.coefficients_si = model::ScaledToRaw(scaled_si, law.scaling);
-  m.domain_si = {record.traits.x_min, record.traits.x_max};
-  m.domain = {record.traits.x_min / input_unit.to_si, record.traits.x_max / input_unit.to_si};
-  const fit::ModelScore& f = s.final;
-  m.stats.n = f.n;
-  m.stats.dof = f.n - f.parameters;
-  m.stats.sse = f.sse;
-  m.stats.sst = f.sse / std::max(1e-300, 1 - f.r2);
-  m.stats.r2 = f.r2;
-  m.stats.adj_r2 = 1 - (1 - f.r2) * (f.n - 1) / std::max(1, f.n - f.parameters);
-  m.stats.rmse = f.rmse;
-  m.stats.error_pct = f.error_pct;
-  m.stats.aic = f.bic - (f.parameters + 1) * std::log(static_cast<double>(f.n)) + 2.0 * (f.parameters + 1);
-  m.stats.bic = f.bic;
-  m.stats.cond = std::nan("");
-  m.stats.rank = f.parameters;
-  m.stats.cv_rmse = std::nan("");
-  for (const auto& fitted : s.degree_selection.fits) {
-    const auto& st = fitted.stats;
-    m.degrees.push_back({fitted.degree, st.r2, st.adj_r2, st.rmse / y_to_si, st.error_pct, st.aic, st.bic,
-                         st.cv_rmse / y_to_si});
-  }
-  m.selection = "identify: baseline degree by " + args.select + ", effects by held-out RMSE and delta BIC > " +
-                Format(args.min_delta_bic);
-  m.warnings = s.warnings;
-  for (std::size_t e = 0; e < law.effects.size(); ++e) {
-    const auto& added = s.effects_added[e];
-    model::EffectTerm term;
-    term.type = added.type;
-    term.parameter_names = added.names;
-    term.parameters = added.values;
-    term.parameter_units = added.units;
-    term.intervals = added.intervals;
-    for (const auto& setting : added.settings) {
-      term.setting_names.push_back(setting.name);
-      term.settings.push_back(setting.value);
-      term.setting_units.push_back(setting.unit);
-    }
-    m.effects.push_back(term);
-  }
-  m.provenance.file = args.data;
-  m.provenance.sha256 = model::Sha256Hex(bytes);
-  m.provenance.columns = {{"x", units.x_name}, {"y", units.y_name},
-                          {"t", args.t_column.empty() ? json(nullptr) : json(args.t_column)},
-                          {"aux", args.aux_columns}, {"x_unit", units.x.symbol}, {"y_unit", units.y.symbol}};
-  m.provenance.options = {{"command", "identify"},
-                          {"x_is_position", args.x_is_position},
-                          {"sg_window", args.sg_window},
-                          {"sg_order", args.sg_order},
-                          {"smooth_y", args.smooth_y},
-                          {"lowpass_hz", args.lowpass_hz},
-                          {"lowpass_order", args.lowpass_order},
-                          {"decimate", args.decimate},
-                          {"central_differences", args.central_differences},
-                          {"trim_edges", args.trim_edges},
-                          {"holdout_blocks", args.holdout_blocks},
-                          {"min_delta_bic", args.min_delta_bic},
-                          {"loss", args.loss},
-                          {"select", args.select}};
-  m.provenance.version = kVersion;
-  return m;
-}
-
-void PrintSummary(const fit::IdentifySummary& s, const fit::Record& record, const fit::RecordUnits& units,
-                  const InputUnit& input_unit, std::ostream& out) {
-  const std::string u = units.y.symbol;
-  out << "  step  effect               applicable  holdout RMSE      dBIC  result\n";
-  for (std::size_t step = 0; step < s.steps.size(); ++step) {
-    for (const auto& t : s.steps[step]) {
-      char line[256];
-      if (!t.applicable) {
-        std::snprintf(line, sizeof line, "  %4zu  %-20s  no (%s)\n", step + 1, t.type.c_str(), t.why_not.c_str());
-      } else {
-        std::snprintf(line, sizeof line, "  %4zu  %-20s  yes  %14s %9s  %s\n", step + 1, t.type.c_str(),
-                      Format(t.holdout_rmse).c_str(), Format(t.delta_bic, "%.1f").c_str(),
-                      t.added ? "ADDED" : (t.qualifies ? "qualifies" : "-"));
-      }
-      out << line;
-    }
-  }
-  out << "\n              degree        RMSE          R2   error %           BIC  holdout RMSE  [" << u << "]\n";
-  const auto row = [&](const char* name, const fit::ModelScore& m, int degree) {
-    char line[256];
-    std::snprintf(line, sizeof line, "  %-10s  %6d %11s %11s %9s %13s %13s\n", name, degree, Format(m.rmse).c_str(),
-                  Format(m.r2, "%.6f").c_str(), Format(m.error_pct, "%.4f").c_str(), Format(m.bic, "%.2f").c_str(),
-                  Format(m.holdout_rmse).c_str());
-    out << line;
-  };
-  row("baseline", s.baseline, s.baseline_structure.degree);
-  row("final", s.final, s.final_structure.degree);
-  out << "\neffects added:";
-  if (s.effects_added.empty()) out << " none";
-  out << "\n";
-  for (const auto& e : s.effects_added) {
-    out << "  " << e.type << " (holdout RMSE after " << Format(e.holdout_rmse_after) << " " << u << ")\n";
-    for (std::size_t j = 0; j < e.names.size(); ++j) {
-      out << "      " << e.names[j] << " = " << Format(e.values[j], "%.6g") << " " << e.units[j] << "  [95 %: "
-          << Format(e.intervals[j][0]) << ", " << Format(e.intervals[j][1]) << "]\n";
-    }
-  }
-  out << "\nresidual signatures (correlation with the residual, polynomial projected out):\n";
-  out << "  effect               signature                                   before     after\n";
-  for (std::size_t i = 0; i < s.residual_before.correlations.size(); ++i) {
-    const auto& b = s.residual_before.correlations[i];
-    char line[256];
-    std::snprintf(line, sizeof line, "  %-20s %-42s %7s %9s\n", b.type.c_str(), b.signature.c_str(),
-                  Format(b.correlation, "%.3f").c_str(),
-                  Format(s.residual_after.correlations[i].correlation, "%.3f").c_str());
-    out << line;
-  }
-  const auto& w = s.residual_after.whiteness;
-  out << "\nwhiteness (Ljung-Box, " << w.lags << " lags, level " << Format(w.level) << "): before p = "
-      << Format(s.residual_before.whiteness.p_value, "%.3g") << ", after p = " << Format(w.p_value, "%.3g") << " -> "
-      << (w.white ? "white" : "NOT white") << "\n";
-  if (s.structure_left_unexplained) {
-    const auto& where = s.residual_after.where;
-    out << "structure left unexplained:";
-    if (std::isfinite(where.dominant_frequency_hz)) {
-      out << " dominant frequency " << Format(where.dominant_frequency_hz, "%.4g") << " Hz ("
-          << Format(100 * where.frequency_power_fraction, "%.0f") << " % of the residual power);";
-    }
-    out << " largest residual for input in [" << Format(where.input_low / input_unit.to_si) << ", "
-        << Format(where.input_high / input_unit.to_si) << "] " << input_unit.symbol << " ("
-        << Format(where.range_rms_ratio, "%.2f") << " x the overall RMS)\n";
-  }
-  (void)record;
-}
-
-void Plot(const IdentifyArguments& args, const fit::Record& record, const fit::IdentifySummary& s,
-          const fit::RecordUnits& units, const InputUnit& input_unit) {
+void Plot(const IdentifyArguments& args, const fit::Identification& identification) {
+  const fit::Record& record = identification.record;
+  const fit::IdentifySummary& s = identification.summary;
+  const fit::RecordUnits& units = identification.units;
+  const fit::InputUnit& input_unit = identification.input_unit;
   const std::string dir = MakeTemporaryDirectory();
-  {
-    std::ofstream data(dir + "/residual.csv");
-    data.precision(10);
-    data << "t,x,y,baseline,final,residual_before,residual_after,holdout\n";
-    const double uy = record.output_to_si;
-    for (int i = 0; i < record.size(); ++i) {
-      const auto& smp = record.samples[i];
-      data << (record.traits.has_time ? smp.t : i) << "," << smp.x / input_unit.to_si << "," << record.y[i] / uy << ","
-           << (record.y[i] - s.baseline_residual[i]) / uy << "," << (record.y[i] - s.final_residual[i]) / uy << ","
-           << s.baseline_residual[i] / uy << "," << s.final_residual[i] / uy << ","
-           << static_cast<int>(record.holdout[i]) << "\n";
-    }
-  }
+  model::WriteOutputFile(dir + "/residual.csv", fit::ResidualCsv(identification));
   // The title names the data file without its directories and the effects
   // in words ("coulomb friction").
   std::string effects;
@@ -460,29 +91,6 @@ void Plot(const IdentifyArguments& args, const fit::Record& record, const fit::I
   RemoveDirectory(dir);
 }
 
-// BuildRecord's complaints about the data (a low-pass cutoff at or above
-// half a segment's sampling frequency, a decimation that leaves too few
-// samples) name the file and the option.
-fit::Record BuildRecordOrThrow(const fit::RecordInput& input, const fit::RecordOptions& options,
-                               const std::string& file) {
-  fit::Record record;
-  try {
-    record = fit::BuildRecord(input, options);
-  } catch (const std::invalid_argument& e) {
-    const std::string what = e.what();
-    const std::string field = what.find("trimming") != std::string::npos   ? "--trim-edges"
-                              : what.find("low-pass") != std::string::npos ? "--lowpass-hz"
-                                                                            : "--decimate";
-    throw model::InputError(file, 0, field, what);
-  }
-  if (options.decimate > 1 && record.size() < 16) {
-    throw model::InputError(file, 0, "--decimate",
-                            "only " + std::to_string(record.size()) + " samples are left after decimation by " +
-                                std::to_string(options.decimate));
-  }
-  return record;
-}
-
 int RunIdentify(const IdentifyArguments& args) {
   // Ceres logs a stopped trust-region search at ERROR level; the report
   // carries the fit's outcome, so the terminal stays clean.
@@ -498,42 +106,16 @@ int RunIdentify(const IdentifyArguments& args) {
   columns.aux_units = args.aux_units;
   columns.component = model::ParseComponentKind(args.component, "--component");
   columns.x_is_position = args.x_is_position;
-  if (args.x_is_position && args.t_column.empty()) {
-    throw CLI::ValidationError("--x-is-position", "needs a time column (--t)");
-  }
-
+  fit::IdentifySettings settings = args.settings;
+  settings.component = columns.component;
+  settings.x_is_position = args.x_is_position;
   fit::RecordOptions record_options;
-  record_options.differentiator.window = args.sg_window;
-  record_options.differentiator.order = args.sg_order;
-  record_options.holdout_blocks = args.holdout_blocks;
-  record_options.gap_factor = args.gap_factor;
-  record_options.smooth_output = args.smooth_y;
-  record_options.lowpass_hz = args.lowpass_hz;
-  record_options.lowpass_order = args.lowpass_order;
-  record_options.decimate = args.decimate;
-  record_options.central_differences = args.central_differences;
-  record_options.trim_edges = args.trim_edges;
-  if (args.t_column.empty()) {
-    if (args.lowpass_hz > 0) throw CLI::ValidationError("--lowpass-hz", "needs a time column (--t)");
-    if (args.decimate > 1) throw CLI::ValidationError("--decimate", "needs a time column (--t)");
-    if (args.trim_edges > 0) throw CLI::ValidationError("--trim-edges", "needs a time column (--t)");
-  }
-  if (std::string error; !record_options.IsValid(&error)) throw CLI::ValidationError("record options", error);
-
   fit::IdentifyOptions options;
-  options.baseline.min_degree = args.min_degree;
-  options.baseline.max_degree = args.max_degree;
-  try {
-    options.baseline.policy = fit::ParseSelectionPolicy(args.select);
-    options.joint.loss = fit::ParseRobustLoss(args.loss);
-  } catch (const std::invalid_argument& e) {
-    throw CLI::ValidationError("options", e.what());
+  std::string option, error;
+  // Checked once without the output unit (the file is not read yet), again with it.
+  if (!settings.ToOptions(!args.t_column.empty(), 1.0, &record_options, &options, &option, &error)) {
+    throw CLI::ValidationError(option, error);
   }
-  options.min_delta_bic = args.min_delta_bic;
-  options.max_effects = args.max_effects;
-  options.allowed = args.effects;
-  options.whiteness.lags = args.lb_lags;
-  options.whiteness.level = args.lb_level;
 
   const std::string bytes = model::ReadFile(args.data);
   const model::Table table = model::ParseTable(bytes, args.data);
@@ -549,42 +131,28 @@ int RunIdentify(const IdentifyArguments& args) {
                args.force);
   const fit::RecordInput input = fit::ReadRecordInput(table, columns);
   const fit::RecordUnits units = fit::ReadRecordUnits(table, columns);
-  const InputUnit input_unit = ModelInputUnit(args, units);
-  options.joint.loss_scale = args.loss_scale * input.output_to_si;
-  if (std::string error; !options.IsValid(&error)) throw CLI::ValidationError("identify options", error);
-
-  const int distinct = fit::CountDistinct(input.x, {});
-  if (distinct < options.baseline.min_degree + 2) {
-    throw model::InputError(args.data, 0, units.x_name,
-                            "only " + std::to_string(distinct) + " distinct values; degree " +
-                                std::to_string(options.baseline.min_degree) + " needs more");
+  if (!settings.ToOptions(!args.t_column.empty(), input.output_to_si, &record_options, &options, &option, &error)) {
+    throw CLI::ValidationError(option, error);
   }
-  const fit::Record record = BuildRecordOrThrow(input, record_options, args.data);
-  if (record.HoldoutRows().size() < 4 || record.TrainingRows().size() < 8) {
-    throw model::InputError(args.data, 0, units.x_name, "too few rows for held-out validation");
-  }
-  const fit::IdentifySummary summary = [&] {
-    try {
-      return fit::Identify(record, options);
-    } catch (...) {
-      model::RethrowAsInputError(args.data, "");
-    }
-  }();
+  const fit::IdentifySource source{args.data, model::Sha256Hex(bytes), args.t_column, args.aux_columns};
+  const fit::Identification identification =
+      fit::RunIdentification(input, units, settings, record_options, options, args.data);
+  const fit::Record& record = identification.record;
+  const fit::IdentifySummary& summary = identification.summary;
   for (const auto& warning : summary.warnings) std::cerr << "qcar identify: warning: " << warning << "\n";
 
   if (!args.quiet) {
     std::cout << args.data << ": " << units.y_name << " [" << units.y.symbol << "] vs " << units.x_name
-              << (args.x_is_position ? " rate" : "") << " [" << input_unit.symbol << "], " << record.size()
-              << " points, " << record.segment_starts.size() << " segment(s), " << args.component << "\n\n";
-    PrintSummary(summary, record, units, input_unit, std::cout);
+              << (args.x_is_position ? " rate" : "") << " [" << identification.input_unit.symbol << "], "
+              << record.size() << " points, " << record.segment_starts.size() << " segment(s), " << args.component
+              << "\n\n"
+              << fit::IdentifySummaryText(identification);
   }
-  json validation = nullptr;
+  nlohmann::json validation = nullptr;
   if (!args.validate.empty()) {
-    const fit::Record other = BuildRecordOrThrow(fit::ReadRecordInput(*other_table, columns), record_options,
-                                                 args.validate);
-    validation = {{"file", args.validate},
-                  {"baseline", RecordScoreJson(summary.baseline_structure, summary.baseline_parameters, other)},
-                  {"final", RecordScoreJson(summary.final_structure, summary.final_parameters, other)}};
+    const fit::Record other =
+        fit::BuildRecordOrThrow(fit::ReadRecordInput(*other_table, columns), record_options, args.validate);
+    validation = fit::ValidationJson(args.validate, summary, other);
     if (!args.quiet) {
       std::cout << "\nvalidation record " << args.validate << ": relative error "
                 << Format(validation["baseline"]["relative_error_pct"].get<double>(), "%.4g") << " % -> "
@@ -592,34 +160,25 @@ int RunIdentify(const IdentifyArguments& args) {
     }
   }
   if (!args.residual_out.empty()) {
-    std::ostringstream csv;
-    csv.precision(10);
-    csv << "# qcar identify residuals of " << args.data << "; x in " << input_unit.symbol << ", the rest in "
-        << units.y.symbol << "; t in s (sample index without time)\n";
-    csv << "t,x,y,baseline,final,residual_before,residual_after,holdout\n";
-    const double uy = record.output_to_si;
-    for (int i = 0; i < record.size(); ++i) {
-      const auto& smp = record.samples[i];
-      csv << (record.traits.has_time ? smp.t : i) << "," << smp.x / input_unit.to_si << "," << record.y[i] / uy
-          << "," << (record.y[i] - summary.baseline_residual[i]) / uy << ","
-          << (record.y[i] - summary.final_residual[i]) / uy << "," << summary.baseline_residual[i] / uy << ","
-          << summary.final_residual[i] / uy << "," << static_cast<int>(record.holdout[i]) << "\n";
-    }
-    model::WriteOutputFile(args.residual_out, csv.str(), {args.force, "--residual-out"});
+    const std::string comment = "# qcar identify residuals of " + args.data + "; x in " +
+                                identification.input_unit.symbol + ", the rest in " + units.y.symbol +
+                                "; t in s (sample index without time)\n";
+    model::WriteOutputFile(args.residual_out, comment + fit::ResidualCsv(identification),
+                           {args.force, "--residual-out"});
   }
   model::WriteOutputFile(args.report_out,
-                         ReportJson(args, record, summary, units, input_unit, bytes, validation)
-                                 .dump(2, ' ', false, json::error_handler_t::replace) +
+                         fit::IdentifyReportJson(identification, settings, source, validation)
+                                 .dump(2, ' ', false, nlohmann::json::error_handler_t::replace) +
                              "\n",
                          {args.force, "--report"});
   if (!args.quiet) std::cout << "\nwrote " << args.report_out << "\n";
   if (!args.model_out.empty()) {
-    model::WriteComponentModel(args.model_out, BuildModel(args, record, summary, units, input_unit, bytes),
+    model::WriteComponentModel(args.model_out, fit::IdentifiedModel(identification, settings, source),
                                {args.force, "--model-out"});
     if (!args.quiet) std::cout << "wrote " << args.model_out << "\n";
   }
   if (!args.plot_out.empty()) {
-    Plot(args, record, summary, units, input_unit);
+    Plot(args, identification);
     if (!args.quiet) std::cout << "wrote " << args.plot_out << "\n";
   }
   return kExitOk;
@@ -644,20 +203,20 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
       ->check(CLI::IsMember({"spring", "damper", "tire", "generic"}));
   cmd->add_flag("--x-is-position", args->x_is_position,
                 "x is a position: the input is its time derivative (a velocity), its rate the second");
-  cmd->add_flag("--smooth-y", args->smooth_y,
+  cmd->add_flag("--smooth-y", args->settings.smooth_y,
                 "smooth the output with the same Savitzky-Golay filter as the rates (needs --t)");
-  cmd->add_option("--lowpass-hz", args->lowpass_hz,
+  cmd->add_option("--lowpass-hz", args->settings.lowpass_hz,
                   "zero-phase Butterworth low-pass [Hz] on x before differentiation and on y (needs --t)")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--lowpass-order", args->lowpass_order, "order of the --lowpass-hz filter (default 4)")
+  cmd->add_option("--lowpass-order", args->settings.lowpass_order, "order of the --lowpass-hz filter (default 4)")
       ->check(CLI::Range(1, 12));
-  cmd->add_option("--decimate", args->decimate,
+  cmd->add_option("--decimate", args->settings.decimate,
                   "keep every K-th sample after a zero-phase anti-alias low-pass applied in parallel to y and "
                   "to the input, its rate and the displacement (needs --t; default 1)")
       ->check(CLI::Range(1, 10000));
-  cmd->add_flag("--central-differences", args->central_differences,
+  cmd->add_flag("--central-differences", args->settings.central_differences,
                 "rates by central differences (twice for a second derivative) instead of Savitzky-Golay");
-  cmd->add_option("--trim-edges", args->trim_edges,
+  cmd->add_option("--trim-edges", args->settings.trim_edges,
                   "drop N samples at both ends of every segment after filtering and differentiation (needs --t)")
       ->check(CLI::Range(0, 100000000));
   cmd->add_option("--report", args->report_out, "write the JSON report (- for stdout)")->required();
@@ -668,25 +227,25 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   AddForceFlag(*cmd, args->force);
   cmd->add_option("--validate", args->validate,
                   "another record (same columns and units) to score the baseline and final laws on");
-  cmd->add_option("--sg-window", args->sg_window, "Savitzky-Golay window, samples (odd; default 11)")
+  cmd->add_option("--sg-window", args->settings.sg_window, "Savitzky-Golay window, samples (odd; default 11)")
       ->check(CLI::Range(3, 100001));
-  cmd->add_option("--sg-order", args->sg_order, "Savitzky-Golay order (default 3)")->check(CLI::Range(1, 6));
-  cmd->add_option("--holdout-blocks", args->holdout_blocks, "contiguous blocks per segment, one held out (default 5)")
+  cmd->add_option("--sg-order", args->settings.sg_order, "Savitzky-Golay order (default 3)")->check(CLI::Range(1, 6));
+  cmd->add_option("--holdout-blocks", args->settings.holdout_blocks, "contiguous blocks per segment, one held out (default 5)")
       ->check(CLI::Range(2, 1000));
-  cmd->add_option("--gap-factor", args->gap_factor, "a time step this many times the median starts a segment (1.5)");
-  cmd->add_option("--min-delta-bic", args->min_delta_bic, "BIC drop an addition needs (default 10)")
+  cmd->add_option("--gap-factor", args->settings.gap_factor, "a time step this many times the median starts a segment (1.5)");
+  cmd->add_option("--min-delta-bic", args->settings.min_delta_bic, "BIC drop an addition needs (default 10)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--max-effects", args->max_effects, "most effects added (default 6)")->check(CLI::Range(0, 20));
-  cmd->add_option("--effects", args->effects, "effect types to try (default: all)")->delimiter(',');
-  cmd->add_option("--loss", args->loss, "squared (default), huber or cauchy")
+  cmd->add_option("--max-effects", args->settings.max_effects, "most effects added (default 6)")->check(CLI::Range(0, 20));
+  cmd->add_option("--effects", args->settings.effects, "effect types to try (default: all)")->delimiter(',');
+  cmd->add_option("--loss", args->settings.loss, "squared (default), huber or cauchy")
       ->check(CLI::IsMember({"squared", "huber", "cauchy"}));
-  cmd->add_option("--loss-scale", args->loss_scale, "robust loss scale, output units")->check(CLI::NonNegativeNumber);
-  cmd->add_option("--min-degree", args->min_degree, "lowest degree tried (default 1)")->check(CLI::Range(0, 10));
-  cmd->add_option("--max-degree", args->max_degree, "highest degree tried (default 10)")->check(CLI::Range(0, 10));
-  cmd->add_option("--select", args->select, "baseline degree selection: bic (default), aic, cv, elbow")
+  cmd->add_option("--loss-scale", args->settings.loss_scale, "robust loss scale, output units")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--min-degree", args->settings.min_degree, "lowest degree tried (default 1)")->check(CLI::Range(0, 10));
+  cmd->add_option("--max-degree", args->settings.max_degree, "highest degree tried (default 10)")->check(CLI::Range(0, 10));
+  cmd->add_option("--select", args->settings.select, "baseline degree selection: bic (default), aic, cv, elbow")
       ->check(CLI::IsMember({"elbow", "bic", "aic", "cv"}));
-  cmd->add_option("--lb-lags", args->lb_lags, "Ljung-Box lags (default 20)")->check(CLI::Range(1, 10000));
-  cmd->add_option("--lb-level", args->lb_level, "Ljung-Box significance level (default 0.01)")
+  cmd->add_option("--lb-lags", args->settings.lb_lags, "Ljung-Box lags (default 20)")->check(CLI::Range(1, 10000));
+  cmd->add_option("--lb-level", args->settings.lb_level, "Ljung-Box significance level (default 0.01)")
       ->check(CLI::Range(1e-12, 0.5));
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
   cmd->callback([&action, args] { action = [args] { return RunIdentify(*args); }; });

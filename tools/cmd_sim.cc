@@ -16,6 +16,7 @@
 #include "model/output_file.h"
 #include "model/vehicle.h"
 #include "model/version.h"
+#include "sim/report.h"
 #include "sim/road.h"
 #include "sim/simulator.h"
 #include "tools/commands.h"
@@ -95,116 +96,6 @@ std::string Format(double value, int precision = 6) {
   return buffer;
 }
 
-// The metrics as named rows, shared by the printed tables and the JSON.
-struct MetricRow {
-  const char* key;
-  const char* label;
-  const char* unit;
-  std::optional<double> value;
-};
-
-std::vector<MetricRow> MetricRows(const sim::SimulationSummary& s) {
-  const sim::Metrics& m = s.metrics;
-  std::vector<MetricRow> rows = {
-      {"sprung_displacement_peak", "sprung displacement, peak", "m", m.sprung_displacement_peak},
-      {"sprung_displacement_rms", "sprung displacement, RMS", "m", m.sprung_displacement_rms},
-      {"sprung_acceleration_peak", "sprung acceleration, peak", "m/s^2", m.sprung_acceleration_peak},
-      {"sprung_acceleration_rms", "sprung acceleration, RMS", "m/s^2", m.sprung_acceleration_rms},
-      {"sprung_acceleration_wk_rms", "sprung acceleration, Wk RMS", "m/s^2", m.sprung_acceleration_wk_rms},
-      {"unsprung_displacement_peak", "unsprung displacement, peak", "m", m.unsprung_displacement_peak},
-      {"unsprung_displacement_rms", "unsprung displacement, RMS", "m", m.unsprung_displacement_rms},
-      {"suspension_travel_peak_to_peak", "suspension travel, p-p", "m", m.suspension_travel_peak_to_peak},
-      {"dynamic_tire_load_rms_ratio", "dynamic tire load RMS / static", "1", m.dynamic_tire_load_rms_ratio},
-      {"lift_off_time", "lift-off time", "s", m.lift_off_time},
-  };
-  if (m.is_step) {
-    rows.push_back({"overshoot_percent", "step overshoot", "%", m.overshoot_percent});
-    rows.push_back({"settling_time", "2 % settling time", "s", m.settling_time});
-  }
-  return rows;
-}
-
-json OptionalJson(const std::optional<double>& value) { return value ? json(*value) : json(nullptr); }
-
-// The step-doubling estimate: states and forces (max over the run, SI) and
-// every metric's own estimate (sim/simulator.h, ErrorEstimate).
-json ErrorJson(const sim::ErrorEstimate& e) {
-  if (!e.computed) return json(nullptr);
-  json metrics = json::object();
-  for (const sim::MetricError& m : e.metrics) {
-    const bool finite = std::isfinite(m.relative);
-    metrics[m.metric->key] = {{"estimate", finite ? json(m.estimate) : json(nullptr)},
-                              {"relative", finite ? json(m.relative) : json(nullptr)},
-                              {"at_dt", OptionalJson(m.at_dt)},
-                              {"at_half_dt", OptionalJson(m.at_half_dt)}};
-  }
-  return {{"method", "step doubling (dt/2), Richardson factor 16/15"},
-          {"units", "states and forces in SI (m, m/s, N), max over the run; metrics in their own units; "
-                    "relative: of the metric's value, forces of their static load"},
-          {"x_s", e.x_s},
-          {"v_s", e.v_s},
-          {"x_u", e.x_u},
-          {"v_u", e.v_u},
-          {"x_s_relative", e.x_s_relative},
-          {"suspension_force", e.suspension_force},
-          {"suspension_force_relative", e.suspension_force_relative},
-          {"tire_force", e.tire_force},
-          {"tire_force_relative", e.tire_force_relative},
-          {"metrics", metrics},
-          {"worst", {{"what", e.worst}, {"relative", std::isfinite(e.worst_relative) ? json(e.worst_relative)
-                                                                                     : json(nullptr)}}},
-          {"warning_level", sim::kErrorWarningLevel}};
-}
-
-json SummaryJson(const sim::SimulationSummary& s, const model::Vehicle& vehicle) {
-  json metrics = json::object();
-  for (const MetricRow& row : MetricRows(s)) metrics[row.key] = OptionalJson(row.value);
-  metrics["lift_off_events"] = s.metrics.lift_off_events;
-  metrics["first_lift_off"] = s.metrics.first_lift_off < 0 ? json(nullptr) : json(s.metrics.first_lift_off);
-  json domains = json::array();
-  for (const sim::DomainExcursion& d : s.domains) {
-    domains.push_back({{"component", d.component},
-                       {"quantity", d.quantity},
-                       {"domain", {d.lower, d.upper}},
-                       {"static_point_outside", d.static_point_outside},
-                       {"time_outside", d.time_outside},
-                       {"max_beyond", d.max_beyond},
-                       {"first_time", d.first_time < 0 ? json(nullptr) : json(d.first_time)},
-                       {"range", {d.min_value, d.max_value}}});
-  }
-  auto component = [](const model::ComponentLaws& c) {
-    json effects = json::array();  // the effect types the law carries (version-2 files)
-    for (const model::EffectTerm& e : c.effects) effects.push_back(e.type);
-    return json{{"source", c.source},
-                {"effects", effects},
-                {"linear_fit_source", c.linear_fit_source},
-                {"scaling", c.scaling},
-                {"force_scale", c.scale.force},
-                {"input_scale", c.scale.input},
-                {"rig_sense", model::ToString(c.rig_sense)}};
-  };
-  return {
-      {"model", sim::ToString(s.kind)},
-      {"dt", s.dt},
-      {"steps", s.steps},
-      {"t_end", s.t_end},
-      {"effective", {{"ms", s.effective.ms}, {"mus", s.effective.mus}, {"ks", s.effective.ks},
-                     {"cs", s.effective.cs}, {"kt", s.effective.kt}}},
-      {"natural_frequencies_hz", s.effective.natural_frequencies_hz},
-      {"static", {{"spring_deflection", s.equilibrium.spring_compression},
-                  {"tire_deflection", s.equilibrium.tire_compression},
-                  {"spring_force", s.equilibrium.spring_force},
-                  {"damper_force", s.equilibrium.damper_force},
-                  {"tire_force", s.equilibrium.tire_force}}},
-      {"error_estimate", ErrorJson(s.error)},
-      {"metrics", metrics},
-      {"domains", domains},
-      {"components", {{"spring", component(vehicle.spring)}, {"damper", component(vehicle.damper)},
-                      {"tire", component(vehicle.tire)}}},
-      {"warnings", s.warnings},
-  };
-}
-
 // "ts.csv" + "linear-fit" -> "ts-linear-fit.csv".
 std::string WithSuffix(const std::string& path, const std::string& suffix) {
   const std::filesystem::path p(path);
@@ -236,9 +127,8 @@ struct RunInputs {
 RunInputs Prepare(const SimArguments& a, bool keep_series) {
   sim::SimulationOptions options;
   options.t_end = a.t_end;
-  if (a.dt && !(*a.dt > 0)) {
-    throw CLI::ValidationError("--dt", "must be a positive step in seconds, got " + Format(*a.dt) +
-                                           " (omit --dt for the default step)");
+  if (const std::string why = sim::CheckRequestedStep(a.dt, "--dt"); !why.empty()) {
+    throw CLI::ValidationError("--dt", why);
   }
   options.dt = a.dt.value_or(0.0);
   options.every = a.every;
@@ -303,7 +193,7 @@ int RunSim(const SimArguments& a) {
   const sim::SimulationSummary s = sim::Simulate(setup, in.road, in.options);
 
   PrintSetup(in.vehicle, s);
-  for (const MetricRow& row : MetricRows(s)) {
+  for (const sim::MetricRow& row : sim::MetricRows(s)) {
     std::printf("  %-32s %14s %s\n", row.label, row.value ? Format(*row.value).c_str() : "-", row.unit);
   }
   std::printf("  %-32s %14s\n", "lift-off events", std::to_string(s.metrics.lift_off_events).c_str());
@@ -317,14 +207,7 @@ int RunSim(const SimArguments& a) {
 
   if (!a.out.empty()) model::WriteOutputFile(a.out, sim::TimeSeriesCsv(s.series), {a.force, "--out"});
   if (!a.json_path.empty()) {
-    json document = {{"schema", "qcar.sim_metrics"},
-                     {"version", 1},
-                     {"qcar_version", kVersion},
-                     {"vehicle", in.vehicle.name},
-                     {"vehicle_source", in.vehicle.source},
-                     {"road", a.road},
-                     {"extrapolate", model::ToString(in.extrapolation)}};
-    document.update(SummaryJson(s, in.vehicle));
+    const json document = sim::SimMetricsDocument(s, in.vehicle, a.road, in.extrapolation);
     model::WriteOutputFile(a.json_path, document.dump(2) + "\n", {a.force, "--json"});
   }
   if (!a.plot.empty()) {
@@ -335,8 +218,7 @@ int RunSim(const SimArguments& a) {
 
 int RunCompare(const SimArguments& a) {
   RunInputs in = Prepare(a, !a.out.empty() || !a.plot.empty());
-  const std::vector<sim::ModelKind> kinds = {sim::ModelKind::kNonlinear, sim::ModelKind::kLinearFit,
-                                             sim::ModelKind::kTangentLinear};
+  const std::vector<sim::ModelKind>& kinds = sim::CompareKinds();
   std::vector<std::string> series_files;
   if (model::IsStandardOutput(a.out)) {
     series_files = {a.out};  // refused as such
@@ -344,36 +226,23 @@ int RunCompare(const SimArguments& a) {
     for (sim::ModelKind kind : kinds) series_files.push_back(WithSuffix(a.out, sim::ToString(kind)));
   }
   CheckSimOutputs(a, series_files, true);
-  std::vector<sim::QuarterCarSetup> setups;
-  for (sim::ModelKind kind : kinds) setups.push_back(sim::BuildQuarterCar(in.vehicle, kind, in.extrapolation));
-  // One dt for all three, so that differences are the models', not the grids'.
-  if (in.options.dt <= 0) {
-    double dt = sim::DefaultTimeStep(setups[0].effective, in.road);
-    for (const auto& setup : setups) dt = std::min(dt, sim::DefaultTimeStep(setup.effective, in.road));
-    in.options.dt = dt;
-  }
-  std::vector<sim::SimulationSummary> runs;
-  for (const auto& setup : setups) runs.push_back(sim::Simulate(setup, in.road, in.options));
+  const sim::Comparison comparison = sim::Compare(sim::CompareSetups(in.vehicle, in.extrapolation), in.road,
+                                                  in.options);
+  const std::vector<sim::SimulationSummary>& runs = comparison.runs;
 
   std::cout << "vehicle " << in.vehicle.name << " (" << in.vehicle.source << "), road " << a.road << ", dt "
             << Format(runs[0].dt) << " s, " << runs[0].steps << " RK4 steps\n";
   std::printf("%-32s %-6s %13s %13s %13s %12s %12s\n", "metric", "unit", "nonlinear", "linear-fit",
               "tangent-lin", "NL vs LF %", "NL vs TL %");
-  const auto rows0 = MetricRows(runs[0]);
-  const auto rows1 = MetricRows(runs[1]);
-  const auto rows2 = MetricRows(runs[2]);
-  json differences = json::object();
-  auto percent = [](std::optional<double> nl, std::optional<double> ref) -> std::optional<double> {
-    if (!nl || !ref || *ref == 0.0) return std::nullopt;
-    return 100.0 * (*nl - *ref) / std::abs(*ref);
-  };
+  const auto rows0 = sim::MetricRows(runs[0]);
+  const auto rows1 = sim::MetricRows(runs[1]);
+  const auto rows2 = sim::MetricRows(runs[2]);
   auto cell = [](std::optional<double> v) { return v ? Format(*v, 5) : std::string("-"); };
   for (std::size_t i = 0; i < rows0.size(); ++i) {
-    const auto d1 = percent(rows0[i].value, rows1[i].value);
-    const auto d2 = percent(rows0[i].value, rows2[i].value);
+    const auto d1 = sim::PercentDifference(rows0[i].value, rows1[i].value);
+    const auto d2 = sim::PercentDifference(rows0[i].value, rows2[i].value);
     std::printf("%-32s %-6s %13s %13s %13s %12s %12s\n", rows0[i].label, rows0[i].unit, cell(rows0[i].value).c_str(),
                 cell(rows1[i].value).c_str(), cell(rows2[i].value).c_str(), cell(d1).c_str(), cell(d2).c_str());
-    differences[rows0[i].key] = {{"vs_linear_fit", OptionalJson(d1)}, {"vs_tangent_linear", OptionalJson(d2)}};
   }
   std::printf("%-32s %-6s %13s %13s %13s\n", "static spring deflection", "m",
               Format(runs[0].equilibrium.spring_compression, 5).c_str(),
@@ -396,18 +265,7 @@ int RunCompare(const SimArguments& a) {
     }
   }
   if (!a.json_path.empty()) {
-    json document = {{"schema", "qcar.compare_metrics"},
-                     {"version", 1},
-                     {"qcar_version", kVersion},
-                     {"vehicle", in.vehicle.name},
-                     {"vehicle_source", in.vehicle.source},
-                     {"road", a.road},
-                     {"extrapolate", model::ToString(in.extrapolation)},
-                     {"differences_percent", differences},
-                     {"differences_definition", "100 (nonlinear - reference) / |reference|"}};
-    json models = json::object();
-    for (std::size_t i = 0; i < runs.size(); ++i) models[sim::ToString(kinds[i])] = SummaryJson(runs[i], in.vehicle);
-    document["models"] = models;
+    const json document = sim::CompareDocument(comparison, in.vehicle, a.road, in.extrapolation);
     model::WriteOutputFile(a.json_path, document.dump(2) + "\n", {a.force, "--json"});
   }
   if (!a.plot.empty()) {

@@ -13,7 +13,7 @@
 #include "model/atomic_file.h"
 #include "model/output_file.h"
 #include "model/error.h"
-#include "tools/sweep_rows.h"
+#include "sim/sweep_file.h"
 
 namespace qcar::tools {
 namespace {
@@ -188,7 +188,7 @@ struct Scan {
 Scan ScanRows(int fd, const std::string& path, const std::string& preamble, const ShardRuns& shard) {
   Scan scan;
   scan.first.assign(static_cast<std::size_t>(shard.size()), -1);
-  const std::vector<std::string> expected = SplitLines(preamble);
+  const std::vector<std::string> expected = sim::SplitLines(preamble);
   LineScanner scanner(fd);
   std::string line;
   std::int64_t offset = 0;
@@ -203,14 +203,14 @@ Scan ScanRows(int fd, const std::string& path, const std::string& preamble, cons
       }
       continue;
     }
-    const std::int64_t run = RowIndex(line);
+    const std::int64_t run = sim::SweepRowIndex(line);
     if (!shard.Holds(run)) {
       throw model::InputError(path, number, "run", "not a run of this shard: '" + line + "'");
     }
     std::int64_t& first = scan.first[static_cast<std::size_t>(shard.Slot(run))];
     if (first < 0) {
       first = offset;
-      const std::string status = RowStatus(line);
+      const std::string status = sim::SweepRowStatus(line);
       if (status == "ok") ++scan.counts.ok;
       else if (status == "diverged") ++scan.counts.diverged;
       else ++scan.counts.failed;

@@ -30,17 +30,11 @@
 #include <vector>
 
 #include "model/output_file.h"
+#include "sim/sweep_file.h"
 
 namespace qcar::tools {
 
-// The runs of one shard: run = index + k count for slot k = 0, 1, ...
-struct ShardRuns {
-  std::int64_t index = 0, count = 1, total = 0;  // total: runs of the whole sweep
-  std::int64_t size() const { return total > index ? (total - index + count - 1) / count : 0; }
-  bool Holds(std::int64_t run) const { return run >= 0 && run < total && run % count == index; }
-  std::int64_t Slot(std::int64_t run) const { return (run - index) / count; }
-  std::int64_t Run(std::int64_t slot) const { return index + slot * count; }
-};
+using sim::ShardRuns;
 
 // Row counts by status, read from the file.
 struct StatusCounts {

@@ -1,0 +1,219 @@
+#include "fit/component_fit.h"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "model/error.h"
+#include "model/version.h"
+
+namespace qcar::fit {
+namespace {
+
+std::string Format(double v, const char* format = "%.6g") {
+  if (!std::isfinite(v)) return "-";
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, format, v);
+  return buffer;
+}
+
+// Where row i is, for messages: its file line, or "NAME[i]" for arrays.
+model::InputError RowError(const ComponentFitData& data, std::size_t row, const std::string& column,
+                           const std::string& message) {
+  if (data.line_of_row) return model::InputError(data.file, data.line_of_row(row), column, message);
+  return model::InputError(data.file, 0, column + "[" + std::to_string(row) + "]", message);
+}
+
+nlohmann::json ProvenanceOptions(const ComponentFitOptions& o) {
+  nlohmann::json options = {{"select", o.degree >= 0 ? "fixed" : o.select},
+                            {"through_origin", o.through_origin},
+                            {"cv_folds", o.cv_folds},
+                            {"weights", "w multiplies the squared residual (w = 1/sigma^2)"}};
+  if (o.degree >= 0) {
+    options["degree"] = o.degree;
+  } else {
+    options["min_degree"] = o.min_degree;
+    options["max_degree"] = o.max_degree;
+    options["elbow_threshold_pct"] = o.elbow_threshold;
+  }
+  options["fixed_intercept"] = o.fixed_intercept ? nlohmann::json(*o.fixed_intercept) : nlohmann::json(nullptr);
+  return options;
+}
+
+model::ComponentModel BuildModel(const ComponentFitData& data, const ComponentFitOptions& o,
+                                 const DegreeSelection& selection) {
+  const ComponentAxes axes = AxesOf(o.component);
+  const PolynomialFit& chosen = selection.Chosen();
+  model::ComponentModel m;
+  m.component = o.component;
+  m.input = {data.x_name.empty() ? axes.x_name : data.x_name, data.x_unit.symbol,
+             o.x_convention.empty() ? axes.x_convention : o.x_convention};
+  m.output = {data.y_name.empty() ? axes.y_name : data.y_name, data.y_unit.symbol,
+              o.y_convention.empty() ? axes.y_convention : o.y_convention};
+  m.degree = chosen.degree;
+  m.coefficients = chosen.coefficients;
+  m.coefficients_si = model::ConvertPolynomialUnits(chosen.coefficients, data.x_unit.to_si, data.y_unit.to_si);
+  m.scaling = chosen.scaling;
+  m.scaled_coefficients = chosen.scaled_coefficients;
+  m.domain = chosen.domain;
+  m.domain_si = {chosen.domain[0] * data.x_unit.to_si, chosen.domain[1] * data.x_unit.to_si};
+  m.stats = chosen.stats;
+  for (const auto& f : selection.fits) {
+    const auto& s = f.stats;
+    m.degrees.push_back({f.degree, s.r2, s.adj_r2, s.rmse, s.error_pct, s.aic, s.bic, s.cv_rmse});
+  }
+  m.selection = selection.rule;
+  m.warnings = selection.warnings;
+  m.warnings.insert(m.warnings.end(), chosen.warnings.begin(), chosen.warnings.end());
+  m.provenance.file = data.file;
+  m.provenance.sha256 = data.sha256;
+  m.provenance.columns = {{"x", data.x_name},
+                          {"y", data.y_name},
+                          {"w", data.w_name.empty() ? nlohmann::json(nullptr) : nlohmann::json(data.w_name)},
+                          {"x_unit", data.x_unit.symbol},
+                          {"y_unit", data.y_unit.symbol}};
+  m.provenance.options = ProvenanceOptions(o);
+  m.provenance.version = kVersion;
+  return m;
+}
+
+}  // namespace
+
+ComponentAxes AxesOf(model::ComponentKind kind) {
+  using model::Dimension;
+  switch (kind) {
+    case model::ComponentKind::kSpring:
+      return {Dimension::kLength, Dimension::kForce, "deflection", "force",
+              "compression positive (the spring shortens)", "compressive force positive"};
+    case model::ComponentKind::kTire:
+      return {Dimension::kLength, Dimension::kForce, "deflection", "force",
+              "compression positive (the tire is squeezed)", "compressive contact force positive"};
+    case model::ComponentKind::kDamper:
+      return {Dimension::kVelocity, Dimension::kForce, "velocity", "force",
+              "extension (rebound) positive", "force resisting extension positive"};
+    case model::ComponentKind::kGeneric:
+      break;
+  }
+  return {std::nullopt, std::nullopt, "x", "y", "as measured", "as measured"};
+}
+
+bool ComponentFitOptions::ToSelection(DegreeSelectionOptions* options, std::string* error) const {
+  *options = DegreeSelectionOptions{};
+  if (through_origin && fixed_intercept) {
+    *error = "through_origin and fixed_intercept exclude each other";
+    return false;
+  }
+  options->fit.through_origin = through_origin;
+  options->fit.fixed_intercept = fixed_intercept;
+  options->fit.cv_folds = cv_folds;
+  if (degree >= 0) {
+    options->min_degree = options->max_degree = degree;
+  } else {
+    options->min_degree = min_degree;
+    options->max_degree = max_degree;
+    try {
+      options->policy = ParseSelectionPolicy(select);
+    } catch (const std::invalid_argument& e) {
+      *error = e.what();
+      return false;
+    }
+    options->elbow_threshold_pct = elbow_threshold;
+  }
+  return options->IsValid(error);
+}
+
+ComponentFit FitComponent(const ComponentFitData& data, const ComponentFitOptions& o) {
+  DegreeSelectionOptions options;
+  if (std::string error; !o.ToSelection(&options, &error)) throw std::invalid_argument(error);
+  if (data.x.size() != data.y.size() || (!data.w.empty() && data.w.size() != data.x.size())) {
+    throw model::InputError(data.file, 0, data.y_name,
+                            "x, y and w differ in length (" + std::to_string(data.x.size()) + ", " +
+                                std::to_string(data.y.size()) + ", " + std::to_string(data.w.size()) + ")");
+  }
+  for (std::size_t i = 0; i < data.w.size(); ++i) {
+    if (data.w[i] < 0) {
+      throw RowError(data, i, data.w_name.empty() ? "w" : data.w_name,
+                     "weight " + Format(data.w[i]) + " is negative (weights are 1/sigma^2 >= 0)");
+    }
+  }
+  const std::vector<double> x(data.x.begin(), data.x.end()), y(data.y.begin(), data.y.end()),
+      w(data.w.begin(), data.w.end());
+
+  // Too few distinct points is the data's fault: say where the data end.
+  PolynomialFitOptions lowest = options.fit;
+  lowest.degree = options.min_degree;
+  const int needed = EstimatedCoefficientCount(lowest);
+  const int distinct = CountDistinct(x, w);
+  if (distinct < needed) {
+    const std::string message = "only " + std::to_string(distinct) + " distinct values (with weight > 0); degree " +
+                                std::to_string(options.min_degree) + " needs at least " + std::to_string(needed);
+    const std::string column = data.x_name.empty() ? "x" : data.x_name;
+    if (data.x.empty() || !data.line_of_row) throw model::InputError(data.file, 0, column, message);
+    throw RowError(data, data.x.size() - 1, column, message);
+  }
+
+  ComponentFit fit;
+  try {
+    fit.selection = SelectDegree(x, y, w, options);
+  } catch (...) {
+    model::RethrowAsInputError(data.file, "");
+  }
+  fit.model = BuildModel(data, o, fit.selection);
+  return fit;
+}
+
+std::string CoefficientUnit(const std::string& y_unit, const std::string& x_unit, int k) {
+  const std::string y = y_unit.empty() ? "1" : y_unit;
+  if (k == 0 || x_unit.empty()) return y;
+  std::string x = x_unit.find('/') != std::string::npos ? "(" + x_unit + ")" : x_unit;
+  return y + "/" + x + (k > 1 ? "^" + std::to_string(k) : "");
+}
+
+std::string FitHeadline(const ComponentFit& fit, const ComponentFitData& data) {
+  const model::ComponentModel& m = fit.model;
+  return (data.file.empty() ? std::string() : data.file + ": ") + (data.y_name.empty() ? m.output.name : data.y_name) +
+         " [" + data.y_unit.symbol + "] vs " + (data.x_name.empty() ? m.input.name : data.x_name) + " [" +
+         data.x_unit.symbol + "], " + std::to_string(fit.selection.Chosen().stats.n) + " points, " +
+         model::ToString(m.component);
+}
+
+std::string DegreeTableText(const DegreeSelection& selection) {
+  std::string out = "  degree        R2    adj R2          RMSE   error %           AIC           BIC       CV-RMSE\n";
+  for (std::size_t i = 0; i < selection.fits.size(); ++i) {
+    const auto& s = selection.fits[i].stats;
+    char line[256];
+    std::snprintf(line, sizeof line, "%s %5d %9s %9s %13s %9s %13s %13s %13s\n",
+                  static_cast<int>(i) == selection.chosen ? "*" : " ", selection.fits[i].degree,
+                  Format(s.r2, "%.5f").c_str(), Format(s.adj_r2, "%.5f").c_str(), Format(s.rmse).c_str(),
+                  Format(s.error_pct, "%.3f").c_str(), Format(s.aic, "%.2f").c_str(), Format(s.bic, "%.2f").c_str(),
+                  Format(s.cv_rmse).c_str());
+    out += line;
+  }
+  return out;
+}
+
+std::string ChosenModelText(const ComponentFit& fit) {
+  const PolynomialFit& chosen = fit.selection.Chosen();
+  const std::string& x_unit = fit.model.input.unit;
+  const std::string& y_unit = fit.model.output.unit;
+  const auto& s = chosen.stats;
+  std::string out = "\nchosen: degree " + std::to_string(chosen.degree) + " (" + fit.selection.rule +
+                    "), n = " + std::to_string(s.n) + ", dof = " + std::to_string(s.dof) +
+                    ", R2 = " + Format(s.r2, "%.6f") + ", RMSE = " + Format(s.rmse) + " " + y_unit +
+                    ", cond = " + Format(s.cond, "%.3g") + "\n";
+  out += "domain: [" + Format(chosen.domain[0]) + ", " + Format(chosen.domain[1]) + "] " + x_unit + "\n";
+  out += "  power     coefficient        std error        95 % interval                      unit\n";
+  for (int k = 0; k <= chosen.degree; ++k) {
+    char line[256];
+    std::snprintf(line, sizeof line, "  x^%-3d %16.9e %16.4e   [%16.9e, %16.9e]  %s\n", k, chosen.coefficients[k],
+                  s.stderr_raw[k], s.ci95[k][0], s.ci95[k][1], CoefficientUnit(y_unit, x_unit, k).c_str());
+    out += line;
+  }
+  return out;
+}
+
+std::string FitSummaryText(const ComponentFit& fit, const ComponentFitData& data) {
+  return FitHeadline(fit, data) + "\n\n" + DegreeTableText(fit.selection) + ChosenModelText(fit);
+}
+
+}  // namespace qcar::fit

@@ -1,0 +1,83 @@
+#pragma once
+// One test curve fitted into a component model: what `qcar fit` and the
+// Python module's qcar.fit() share. The caller supplies the columns (read
+// from a CSV file by the command line, numpy arrays from a script); this
+// checks them, selects the degree (fit/select.h), builds the model file's
+// content (model/component_model.h) and words the summary the command
+// prints, so the two give the same model, bit for bit, and the same text.
+
+#include <functional>
+#include <optional>
+#include <span>
+#include <string>
+
+#include "fit/select.h"
+#include "model/component_model.h"
+#include "model/units.h"
+
+namespace qcar::fit {
+
+// What a component's axes measure and their default sign conventions
+// (see README, "Sign conventions"); all unset/"as measured" for generic.
+struct ComponentAxes {
+  std::optional<model::Dimension> x, y;
+  std::string x_name, y_name, x_convention, y_convention;
+};
+ComponentAxes AxesOf(model::ComponentKind kind);
+
+// The options of `qcar fit`, with its defaults.
+struct ComponentFitOptions {
+  model::ComponentKind component = model::ComponentKind::kGeneric;
+  std::string x_convention, y_convention;  // "": the component's default
+  int degree = -1;                         // >= 0: fit this degree only
+  int min_degree = 1, max_degree = 10;
+  std::string select = "bic";              // bic, aic, cv, elbow
+  double elbow_threshold = 1.0;            // percentage points of error %
+  bool through_origin = false;
+  std::optional<double> fixed_intercept;   // output units
+  int cv_folds = 5;
+
+  // The degree selection these options ask for; false (and `error`) when
+  // they are inconsistent (an unknown rule, degrees out of 0..10, min above
+  // max, an origin constraint with a fixed intercept, too few folds...).
+  bool ToSelection(DegreeSelectionOptions* selection, std::string* error) const;
+};
+
+// The columns of one fit, in their own units (not converted).
+struct ComponentFitData {
+  std::span<const double> x, y, w;   // w empty: unit weights
+  model::Unit x_unit, y_unit;
+  std::string x_name, y_name;        // "": the component's quantity names
+  std::string w_name;                // the weight column's name ("" without one)
+  // Where the data came from, for messages and provenance: the file ("" for
+  // arrays), its SHA-256 and the file line of row i (null: rows have no lines,
+  // messages then name the row as "w[i]").
+  std::string file;
+  std::string sha256;
+  std::function<int(std::size_t)> line_of_row;
+};
+
+struct ComponentFit {
+  DegreeSelection selection;   // every degree tried, the chosen one marked
+  model::ComponentModel model; // what --json writes (schema qcar.component_model, version 1)
+};
+
+// Checks the data (weights >= 0, enough distinct x for the lowest degree:
+// InputErrors naming the file, line and column), fits and builds the model.
+// Library errors that bad data cause are rethrown as InputError naming the
+// file. Options must satisfy ToSelection (else std::invalid_argument).
+ComponentFit FitComponent(const ComponentFitData& data, const ComponentFitOptions& options);
+
+// The summary `qcar fit` prints: a headline ("FILE: force [N] vs deflection
+// [mm], 302 points, spring", without a newline), the degree table, and the
+// chosen model's coefficients with standard errors and 95 % intervals.
+std::string FitHeadline(const ComponentFit& fit, const ComponentFitData& data);
+std::string DegreeTableText(const DegreeSelection& selection);
+std::string ChosenModelText(const ComponentFit& fit);
+// Headline, a blank line, table and chosen model: the whole summary.
+std::string FitSummaryText(const ComponentFit& fit, const ComponentFitData& data);
+
+// "N/mm^2": the unit of the coefficient of x^k.
+std::string CoefficientUnit(const std::string& y_unit, const std::string& x_unit, int k);
+
+}  // namespace qcar::fit

@@ -1,0 +1,482 @@
+"""qcar from Python: fit, identify and simulate suspension components.
+
+A thin layer over qcar's C++ libraries (the same code as the `qcar` command):
+every computation runs in C++ with the GIL released, and what a function
+returns equals what the command writes for the same inputs (model files, sim
+metrics and sweep rows bit for bit). See README.md, "Python".
+
+    import numpy as np, qcar
+    fit = qcar.fit(x_mm, force_n, x_unit="mm", y_unit="N", component="spring")
+    print(fit)                              # the summary `qcar fit` prints
+    car = qcar.Vehicle("light").replace(spring=fit.model)
+    run = qcar.simulate(car, "bump:height=0.05,length=1", t_end=3)
+    run["x_s"], run.metrics["metrics"]["sprung_acceleration_wk_rms"]
+
+Errors in what is handed in raise qcar.InputError (a ValueError) with the
+command line's message and its `file`, `line` and `field`.
+"""
+import collections.abc
+import json
+import os
+
+from . import _qcar
+
+__version__ = _qcar.__version__
+InputError = _qcar.InputError
+ComponentModel = _qcar.ComponentModel
+IdentifySettings = _qcar.IdentifySettings
+
+__all__ = ["InputError", "Table", "read_csv", "Fit", "ComponentModel", "load_model", "fit", "identify", "Identification", "Vehicle",
+           "presets", "simulate", "Simulation", "compare", "Comparison", "SweepSpec", "sweep", "SweepResult",
+           "merge_sweep_shards", "read_sweep"]
+
+_SERIES_UNITS = {"t": "s", "road": "m", "x_s": "m", "v_s": "m/s", "a_s": "m/s^2", "x_u": "m", "v_u": "m/s",
+                 "a_u": "m/s^2", "susp_travel": "m", "tire_force": "N"}
+
+
+def _table(columns):
+    """A dict of equal-length arrays, as a pandas DataFrame when pandas is there."""
+    try:
+        import pandas
+    except ImportError:
+        return columns
+    return pandas.DataFrame(columns)
+
+
+# --- tables ---------------------------------------------------------------------------------------------------
+
+
+class Table(dict):
+    """Columns of a CSV file read by qcar's reader (the one `qcar fit` and
+    `qcar identify` use: delimiter detected, '#' comments skipped, units from
+    headers such as "deflection [mm]"): a dict of name -> numpy array in the
+    file's units; .units maps names to unit symbols ("" when none)."""
+
+    def __init__(self, columns, units):
+        super().__init__(columns)
+        self.units = units
+
+
+def read_csv(path, columns=None):
+    """Reads the named columns (by header name or 1-based index; None: all) of a CSV file."""
+    values, units = _qcar.read_csv(os.fspath(path), [str(c) for c in (columns or [])])
+    return Table(values, units)
+
+
+# --- component models --------------------------------------------------------------------------------------
+
+
+def _evaluate(model, x, unit, output_unit, with_domain):
+    import numpy
+    scalar = numpy.ndim(x) == 0
+    y, inside = model.evaluate(numpy.atleast_1d(numpy.asarray(x, dtype=float)), unit or "", output_unit or "")
+    if scalar:
+        y, inside = float(y[0]), bool(inside[0])
+    return (y, inside) if with_domain else y
+
+
+def _model_call(self, x, unit=None, output_unit=None, with_domain=False):
+    """The polynomial at x (in `unit`, default the model's input unit), in
+    `output_unit` (default the model's); with_domain=True also returns, for
+    each x, whether it lies in the fitted domain. A version-2 model's effects
+    are not evaluated (they need a record's rates and time)."""
+    return _evaluate(self, x, unit, output_unit, with_domain)
+
+
+def _model_attr(key):
+    return property(lambda self: self.document[key])
+
+
+ComponentModel.__call__ = _model_call
+ComponentModel.__repr__ = lambda self: (f"<qcar.ComponentModel {self.component} degree {self.degree}, "
+                                        f"{self.output['name']} [{self.output['unit']}] vs {self.input['name']} "
+                                        f"[{self.input['unit']}], {len(self.effects)} effect(s)>")
+for _key in ("component", "input", "output", "degree", "scaling", "domain", "domain_si", "stats", "selection",
+             "warnings", "provenance", "version"):
+    setattr(ComponentModel, _key, _model_attr(_key))
+ComponentModel.effects = property(lambda self: self.document.get("effects", []))
+ComponentModel.coefficients = property(lambda self: _array(self.document["coefficients"]))
+ComponentModel.coefficients_si = property(lambda self: _array(self.document["coefficients_si"]))
+ComponentModel.to_dict = lambda self: json.loads(self.to_json())
+ComponentModel.degrees = property(lambda self: _table(self.degree_table))
+
+
+_native_save = ComponentModel.save
+ComponentModel.save = lambda self, path, force=False: _native_save(self, os.fspath(path), force)
+_native_load = ComponentModel.load
+
+
+def load_model(path):
+    """Reads a component model file (qcar fit --json, qcar identify --model-out), strictly."""
+    return _native_load(os.fspath(path))
+
+
+def _array(values):
+    import numpy
+    return numpy.array([numpy.nan if v is None else v for v in values], dtype=float)
+
+
+# --- fitting -------------------------------------------------------------------------------------------------
+
+
+class Fit:
+    """A fitted polynomial law (what `qcar fit` computes), with its degree study.
+
+    coefficients, stderr, ci95 (rows [low, high]): the chosen degree's, in the
+    data's units; the same with _si in SI. statistics: n, dof, sse, sst, r2,
+    adj_r2, rmse, error_pct, aic, bic, cond, rank, cv_rmse (errors in the
+    output's unit). degrees: the degree table (a pandas DataFrame when pandas
+    is installed, else a dict of arrays). model: the ComponentModel the
+    command would write with --json; to_json() is that file's text.
+    """
+
+    def __init__(self, native):
+        self._native = native
+        self.model = native.model
+        u = self.model.uncertainty
+        import numpy
+        self.coefficients = self.model.coefficients
+        self.coefficients_si = self.model.coefficients_si
+        self.stderr, self.stderr_si = u["stderr"], u["stderr_si"]
+        self.ci95 = numpy.column_stack([u["ci95_low"], u["ci95_high"]])
+        self.ci95_si = numpy.column_stack([u["ci95_low_si"], u["ci95_high_si"]])
+        self.statistics = native.statistics
+
+    degree = property(lambda self: self.model.degree)
+    domain = property(lambda self: tuple(self.model.domain))
+    domain_si = property(lambda self: tuple(self.model.domain_si))
+    x_unit = property(lambda self: self.model.input["unit"])
+    y_unit = property(lambda self: self.model.output["unit"])
+    selection = property(lambda self: self.model.selection)
+    warnings = property(lambda self: self.model.warnings)
+    degrees = property(lambda self: _table(self.model.degree_table))
+
+    def __call__(self, x, unit=None, output_unit=None, with_domain=False):
+        """The fitted polynomial at x; see ComponentModel.__call__."""
+        return _evaluate(self.model, x, unit, output_unit, with_domain)
+
+    def to_json(self):
+        """The model file `qcar fit --json` writes, as text."""
+        return self.model.to_json()
+
+    def save(self, path, force=False):
+        """Writes the model file; see ComponentModel.save."""
+        self.model.save(path, force)
+
+    def __repr__(self):
+        return self._native.summary
+
+    _repr_pretty_ = lambda self, p, cycle: p.text(repr(self))  # noqa: E731  (IPython)
+
+
+def fit(x, y, *, w=None, degree=None, min_degree=1, max_degree=10, select="bic", elbow_threshold=1.0,
+        x_unit=None, y_unit=None, component="generic", through_origin=False, fixed_intercept=None, cv_folds=5,
+        x_name="", y_name="", x_convention="", y_convention=""):
+    """Fits least-squares polynomials as `qcar fit` does and returns a Fit.
+
+    x, y (and w, where w multiplies the squared residual, w = 1/sigma^2) are
+    1-D arrays in x_unit/y_unit (default: SI of the component's dimensions);
+    contiguous float64 arrays are used in place. degree fixes the degree;
+    otherwise min_degree..max_degree are tried and `select` (bic, aic, cv,
+    elbow) chooses. component (spring, damper, tire, generic) sets the
+    expected dimensions and sign conventions written to the model.
+    """
+    return Fit(_qcar.fit(x, y, w, degree, min_degree, max_degree, select, elbow_threshold, x_unit, y_unit,
+                         component, through_origin, fixed_intercept, cv_folds, x_name, y_name, x_convention,
+                         y_convention))
+
+
+# --- identification ------------------------------------------------------------------------------------------
+
+Identification = collections.namedtuple("Identification", ["report", "model", "summary", "residuals"])
+Identification.__doc__ = """What qcar.identify returns: report (the dict `qcar identify --report`
+writes), model (the final law, a ComponentModel; version 2 when effects were
+added), summary (the table `qcar identify` prints) and residuals (a dict of
+arrays: t, x, y, baseline, final, residual_before, residual_after, holdout)."""
+
+
+def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_units=None, component="generic",
+             x_name="x", y_name="y", **settings):
+    """Finds the effects a polynomial law lacks, as `qcar identify` does.
+
+    t (None: no time column), x, y and aux (a list of arrays; the first is
+    the displacement) are 1-D arrays in the units given (default SI).
+    settings are the command's options with underscores: x_is_position,
+    smooth_y, lowpass_hz, lowpass_order, decimate, central_differences,
+    trim_edges, sg_window, sg_order, holdout_blocks, gap_factor,
+    min_delta_bic, max_effects, effects (a list of types), loss, loss_scale,
+    min_degree, max_degree, select, lb_lags, lb_level. Returns an
+    Identification(report, model, summary, residuals).
+    """
+    s = _qcar.IdentifySettings()
+    s.component = component
+    for key, value in settings.items():
+        if not hasattr(s, key):
+            raise InputError(f"'{key}': unknown setting (known: "
+                             + ", ".join(k for k in dir(s) if not k.startswith("_")) + ")")
+        setattr(s, key, list(value) if key == "effects" else value)
+    aux = [] if aux is None else list(aux)
+    aux_units = [] if aux_units is None else list(aux_units)
+    return Identification(*_qcar.identify(t, x, y, aux, x_unit, y_unit, t_unit, aux_units, x_name, y_name, s))
+
+
+# --- vehicles and simulation -------------------------------------------------------------------------------
+
+class Vehicle:
+    """One corner of a vehicle: masses and spring, damper and tire laws.
+
+    Vehicle("light") or Vehicle("heavy") (the presets), Vehicle("car.json")
+    (a vehicle file), Vehicle.from_dict({...}) (the same schema). replace()
+    returns a copy with masses, laws (a model file path, a ComponentModel or
+    a Fit) or scaling ({"method": "similarity", "rate": ...}) changed, every
+    change checked as a vehicle file would be. laws() tells the laws as the
+    simulator runs them (vehicle scale, SI).
+    """
+
+    def __init__(self, preset_or_path="light", *, _native=None):
+        self._native = _native if _native is not None else _qcar.Vehicle(os.fspath(preset_or_path))
+
+    @classmethod
+    def from_dict(cls, document, *, base_dir=".", source="(dict)"):
+        return cls(_native=_qcar.Vehicle.from_dict(document, source, os.fspath(base_dir)))
+
+    def replace(self, **changes):
+        """A copy with changes: sprung_mass, unsprung_mass, gravity, name,
+        description, spring/damper/tire (a law), spring_scaling/
+        damper_scaling/tire_scaling (a scaling object as in vehicle files)."""
+        changes = {k: v.model if isinstance(v, Fit) else v for k, v in changes.items()}
+        return Vehicle(_native=self._native.replace(changes))
+
+    def laws(self):
+        return self._native.laws()
+
+    def to_dict(self):
+        """The vehicle file's content (file laws as absolute paths, models inlined)."""
+        return self._native.to_dict()
+
+    def save(self, path, force=False):
+        _qcar.write_output(os.fspath(path), self._native.to_json(), force, "path")
+
+    name = property(lambda self: self._native.name)
+    source = property(lambda self: self._native.source)
+    sprung_mass = property(lambda self: self._native.sprung_mass)
+    unsprung_mass = property(lambda self: self._native.unsprung_mass)
+    gravity = property(lambda self: self._native.gravity)
+
+    def __repr__(self):
+        return (f"<qcar.Vehicle {self.name!r} from {self.source}: {self.sprung_mass:g} kg sprung, "
+                f"{self.unsprung_mass:g} kg unsprung>")
+
+    def __reduce__(self):
+        return (Vehicle, ("light",), {"_native": self._native})
+
+    def __setstate__(self, state):
+        self._native = state["_native"]
+
+
+def presets():
+    """The names of the built-in vehicles."""
+    return list(_qcar.presets())
+
+
+def _vehicle(vehicle):
+    return vehicle._native if isinstance(vehicle, Vehicle) else os.fspath(vehicle)
+
+
+class Simulation(dict):
+    """One run: a dict of numpy arrays with the columns of `qcar sim --out`
+    (t, road, x_s, v_s, a_s, x_u, v_u, a_u, susp_travel, tire_force; SI,
+    displacements from static equilibrium); .metrics is the document
+    `qcar sim --json` writes; .units the columns' units; to_csv() the text
+    `qcar sim --out` writes."""
+
+    units = _SERIES_UNITS
+
+    def __init__(self, columns, metrics, csv):
+        super().__init__(columns)
+        self.metrics = metrics
+        self._csv = csv
+
+    def to_csv(self):
+        return self._csv.decode()
+
+
+def simulate(vehicle, road, t_end, *, dt=None, model="nonlinear", every=1, extrapolate="polynomial",
+             max_steps=_qcar.DEFAULT_MAX_STEPS, max_rows=_qcar.DEFAULT_MAX_ROWS, series=True):
+    """Runs one quarter car as `qcar sim` does; returns a Simulation.
+
+    vehicle: a Vehicle, a preset name or a vehicle file; road: a road spec as
+    `qcar sim --road` takes it ("sine:amplitude=0.02,frequency=2",
+    "iso8608:class=C,speed=20", ...); t_end and dt in s (dt None: the default
+    step); model: nonlinear, linear-fit or tangent-linear; series=False skips
+    the time series (metrics only)."""
+    columns, metrics, csv = _qcar.simulate(_vehicle(vehicle), road, t_end, dt, model, every, extrapolate,
+                                           max_steps, max_rows, series)
+    return Simulation(columns, metrics, csv)
+
+
+class Comparison(dict):
+    """The three models of `qcar compare`: {"nonlinear", "linear-fit",
+    "tangent-linear"} -> Simulation, on one common dt; .metrics is the
+    document `qcar compare --json` writes."""
+
+    def __init__(self, runs, metrics):
+        super().__init__({kind: Simulation(columns, metrics["models"][kind], csv)
+                          for kind, (columns, csv) in runs.items()})
+        self.metrics = metrics
+
+
+def compare(vehicle, road, t_end, *, dt=None, every=1, extrapolate="polynomial", max_steps=_qcar.DEFAULT_MAX_STEPS,
+            max_rows=_qcar.DEFAULT_MAX_ROWS, series=True):
+    """Runs nonlinear, linear-fit and tangent-linear as `qcar compare` does."""
+    runs, metrics = _qcar.compare(_vehicle(vehicle), road, t_end, dt, every, extrapolate, max_steps, max_rows,
+                                  series)
+    return Comparison(runs, metrics)
+
+
+# --- sweeps --------------------------------------------------------------------------------------------------
+
+class SweepSpec:
+    """A sweep specification (schema qcar.sweep) as text and the name it goes
+    by. SweepSpec.load(path) reads a spec file (a sweep of it equals
+    `qcar sweep PATH` byte for byte); SweepSpec(dict) takes the schema as a
+    dict, where "vehicle" may also be a Vehicle. Picklable: what a Dask worker
+    is sent."""
+
+    def __init__(self, document=None, *, text=None, source="spec.json"):
+        if text is None:
+            document = dict(document)
+            if isinstance(document.get("vehicle"), Vehicle):
+                document["vehicle"] = document["vehicle"].to_dict()
+            text = json.dumps(document, indent=1, default=_plain)
+        self.text = text
+        self.source = source
+
+    @classmethod
+    def load(cls, path):
+        path = os.fspath(path)
+        return cls(text=_qcar.read_file(path).decode(), source=path)
+
+    def info(self):
+        """runs, sha256, parameters and metrics of the spec (it is parsed, and checked)."""
+        return _qcar.spec_info(self.text, self.source)
+
+
+def _plain(value):
+    import numpy
+    if isinstance(value, numpy.ndarray):
+        return value.tolist()
+    if isinstance(value, numpy.generic):
+        return value.item()
+    raise TypeError(f"cannot write {type(value).__name__} into a sweep spec")
+
+
+class SweepResult(collections.abc.Mapping):
+    """A sweep's results: a mapping of column name -> numpy array, one entry
+    per run in run order (run, the parameters, the metrics with NaN where
+    undefined or the run failed, status, error). .text is the result file
+    `qcar sweep --out` writes for the same spec and shard, byte for byte;
+    .units the columns' SI units; .counts the runs by status."""
+
+    def __init__(self, native, shard):
+        self._columns = native["columns"]
+        self.units = native["units"]
+        self.counts = native["counts"]
+        self.text = native["text"].decode()
+        self.runs = native["runs"]
+        self.shard = shard
+
+    def __getitem__(self, key):
+        return self._columns[key]
+
+    def __iter__(self):
+        return iter(self._columns)
+
+    def __len__(self):
+        return len(self._columns)
+
+    def to_pandas(self):
+        import pandas
+        return pandas.DataFrame(self._columns)
+
+    def save(self, path, force=False):
+        """Writes .text to `path` (atomically, with qcar's output rules)."""
+        _qcar.write_output(os.fspath(path), self.text, force, "path")
+
+    def __repr__(self):
+        n = len(self["run"])
+        return (f"<qcar.SweepResult {n} runs ({self.counts['ok']} ok, {self.counts['failed']} failed, "
+                f"{self.counts['diverged']} diverged), shard {self.shard[0]}/{self.shard[1]}>")
+
+
+def _progress_function(progress):
+    """(callback(done, total), close()) for the progress argument."""
+    if callable(progress):
+        return progress, lambda: None
+    if not progress:
+        return None, lambda: None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None, lambda: None
+    bar = {}
+
+    def update(done, total):
+        if "bar" not in bar:
+            bar["bar"] = tqdm(total=total, unit="run", desc="qcar sweep")
+        bar["bar"].update(done - bar["bar"].n)
+
+    return update, lambda: bar["bar"].close() if "bar" in bar else None
+
+
+def sweep(spec, *, parameters=None, road=None, t_end=None, dt=None, model=None, extrapolate=None, metrics=None,
+          threads=None, shard=None, progress=True, max_steps=_qcar.DEFAULT_MAX_STEPS, max_runs=_qcar.DEFAULT_MAX_RUNS):
+    """Runs a parameter sweep on the batched engine, as `qcar sweep` does.
+
+    spec: a SweepSpec, a spec file path, or a dict with the spec file's
+    schema. Or a vehicle (a Vehicle or a preset name) with `parameters`, a
+    dict of equal-length arrays {parameter path: values}, one member per row
+    (sampling "list"), and road, t_end (and optionally dt, model,
+    extrapolate, metrics). threads: worker threads (None: all); shard=(i, n)
+    runs only runs with index = i mod n; progress: True draws a tqdm bar when
+    tqdm is installed, a callable gets (done, total) at most every 0.1 s.
+    Ctrl-C stops the sweep within one chunk of 1024 runs. Returns a SweepResult.
+    """
+    if parameters is not None:
+        if road is None or t_end is None:
+            raise InputError("a sweep of listed members needs road and t_end")
+        document = {"schema": "qcar.sweep", "version": 1, "vehicle": spec, "road": road, "t_end": t_end,
+                    "sampling": {"method": "list"},
+                    "axes": [{"parameter": name, "values": values} for name, values in parameters.items()]}
+        for key, value in (("dt", dt), ("model", model), ("extrapolate", extrapolate), ("metrics", metrics)):
+            if value is not None:
+                document[key] = value
+        spec = SweepSpec(document)
+    elif isinstance(spec, dict):
+        spec = SweepSpec(spec)
+    elif not isinstance(spec, SweepSpec):
+        spec = SweepSpec.load(spec)
+    index, count = (0, 1) if shard is None else shard
+    callback, close = _progress_function(progress)
+    try:
+        native = _qcar.sweep(spec.text, spec.source, index, count, threads or 0, max_steps, max_runs, callback)
+    finally:
+        close()
+    return SweepResult(native, (index, count))
+
+
+def merge_sweep_shards(shards, *, out="merged"):
+    """Joins shard results (SweepResults, result file paths, or (name, text)
+    pairs) with the code of `qcar sweep merge`: the same checks (one sweep,
+    no shard twice, no run twice, none missing) and byte for byte the file an
+    unsharded sweep writes. Returns that text; `out` names it in messages."""
+    files = []
+    for k, shard in enumerate(shards):
+        if isinstance(shard, SweepResult):
+            files.append((f"shard {shard.shard[0]}/{shard.shard[1]}", shard.text))
+        elif isinstance(shard, tuple):
+            files.append(shard)
+        else:
+            path = os.fspath(shard)
+            files.append((path, _qcar.read_file(path).decode()))
+    return _qcar.merge_shards(files, out)
