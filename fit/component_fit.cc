@@ -130,6 +130,15 @@ ComponentFit FitComponent(const ComponentFitData& data, const ComponentFitOption
                             "x, y and w differ in length (" + std::to_string(data.x.size()) + ", " +
                                 std::to_string(data.y.size()) + ", " + std::to_string(data.w.size()) + ")");
   }
+  // A CSV reader has checked its cells already; arrays from a script have not.
+  const auto check_finite = [&](std::span<const double> values, const std::string& name) {
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      if (!std::isfinite(values[i])) throw RowError(data, i, name, "not a finite number");
+    }
+  };
+  check_finite(data.x, data.x_name.empty() ? "x" : data.x_name);
+  check_finite(data.y, data.y_name.empty() ? "y" : data.y_name);
+  check_finite(data.w, data.w_name.empty() ? "w" : data.w_name);
   for (std::size_t i = 0; i < data.w.size(); ++i) {
     if (data.w[i] < 0) {
       throw RowError(data, i, data.w_name.empty() ? "w" : data.w_name,

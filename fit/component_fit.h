@@ -62,7 +62,7 @@ struct ComponentFit {
   model::ComponentModel model; // what --json writes (schema qcar.component_model, version 1)
 };
 
-// Checks the data (weights >= 0, enough distinct x for the lowest degree:
+// Checks the data (finite values, weights >= 0, enough distinct x for the lowest degree:
 // InputErrors naming the file, line and column), fits and builds the model.
 // Library errors that bad data cause are rethrown as InputError naming the
 // file. Options must satisfy ToSelection (else std::invalid_argument).

@@ -36,3 +36,7 @@ endforeach()
 string(APPEND QCAR_BUILTIN_HEADER "};\n}  // namespace qcar::model\n")
 file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/generated/model/builtin_files.h
      CONTENT "${QCAR_BUILTIN_HEADER}" @ONLY)
+
+# Installed for reference beside the binary (they are compiled in, so qcar
+# itself does not read them): PREFIX/share/qcar/presets.
+install(FILES ${QCAR_BUILTIN_JSON} DESTINATION share/qcar/presets)

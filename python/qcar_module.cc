@@ -166,16 +166,6 @@ Fit FitArrays(const Array& x_array, const Array& y_array, const std::optional<Ar
   data.y_unit = model::ResolveUnit(OptionalText(y_unit), axes.y, "", 0, "y_unit", "unit given");
   data.x_name = x_name;
   data.y_name = y_name;
-  for (std::size_t i = 0; i < data.x.size() || i < data.y.size(); ++i) {
-    const double value = i < data.x.size() ? data.x[i] : 0.0;
-    if (!std::isfinite(value)) throw model::InputError("", 0, "x[" + std::to_string(i) + "]", "not a finite number");
-    if (i < data.y.size() && !std::isfinite(data.y[i])) {
-      throw model::InputError("", 0, "y[" + std::to_string(i) + "]", "not a finite number");
-    }
-  }
-  for (std::size_t i = 0; i < data.w.size(); ++i) {
-    if (!std::isfinite(data.w[i])) throw model::InputError("", 0, "w[" + std::to_string(i) + "]", "not a finite number");
-  }
   {
     py::gil_scoped_release release;
     out.result = fit::FitComponent(data, options);

@@ -9,6 +9,7 @@ packages=(
   libeigen3-dev libceres-dev libnlopt-cxx-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libboost-dev libqd-dev libssl-dev
   python3 python3-numpy python3-matplotlib
+  pybind11-dev python3-dev python3-pytest python3-distributed
 )
 
 missing=()

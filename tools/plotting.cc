@@ -41,11 +41,23 @@ std::string Tail(const std::string& text, std::size_t lines) {
   return text.substr(at, end - at);
 }
 
+// Where the plot scripts live relative to the directory of the qcar binary.
+constexpr const char* kScriptDirectory = "share/qcar/tools";
+
 }  // namespace
 
 std::string ToolsDirectory() {
   if (const char* env = std::getenv("QCAR_TOOLS_DIR"); env && *env) return env;
-  return QCAR_TOOLS_DIR;
+  std::error_code error;
+  const std::filesystem::path binary = std::filesystem::read_symlink("/proc/self/exe", error).parent_path();
+  // Installed: PREFIX/bin/qcar and PREFIX/share/qcar/tools; built:
+  // build/qcar and build/share/qcar/tools (links to tools/, tools/CMakeLists.txt).
+  const std::filesystem::path installed = binary / ".." / kScriptDirectory;
+  const std::filesystem::path built = binary / kScriptDirectory;
+  if (!std::filesystem::is_directory(installed, error) && std::filesystem::is_directory(built, error)) {
+    return built.lexically_normal().string();
+  }
+  return installed.lexically_normal().string();
 }
 
 std::string FigureExtension(const std::string& output, const std::string& option) {

@@ -1,8 +1,10 @@
 #pragma once
 // Figures are drawn by matplotlib (Debian's python3-matplotlib), never by the
 // C++ side: a command writes its data to a temporary CSV/JSON file and runs one
-// of the scripts in tools/ on it. The scripts are found next to the binary's
-// source tree (QCAR_TOOLS_DIR) or in $QCAR_TOOLS_DIR when that is set.
+// of the scripts in tools/ on it. The scripts are found relative to the
+// binary, never through a path compiled in, so an installed qcar needs no
+// source tree: PREFIX/share/qcar/tools beside PREFIX/bin/qcar, or in a build
+// tree build/share/qcar/tools beside build/qcar; $QCAR_TOOLS_DIR overrides.
 //
 // The script is run from an argument vector (tools/process.h), never a shell,
 // and never sees the user's output path: it draws into a private temporary
@@ -22,7 +24,8 @@
 
 namespace qcar::tools {
 
-// Directory holding the plot_*.py scripts.
+// Directory holding the plot_*.py scripts: $QCAR_TOOLS_DIR when set, else
+// BINARY_DIR/../share/qcar/tools when it exists, else BINARY_DIR/share/qcar/tools.
 std::string ToolsDirectory();
 
 // The figure format matplotlib will write for `output`, from its extension

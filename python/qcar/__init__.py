@@ -465,6 +465,13 @@ def sweep(spec, *, parameters=None, road=None, t_end=None, dt=None, model=None, 
     return SweepResult(native, (index, count))
 
 
+def write_output(path, text, *, force=False):
+    """Writes text to path with qcar's output rules (model/output_file.h):
+    a temporary file renamed into place, never over an input or a
+    non-regular file, a read-only file only with force=True; "-" is stdout."""
+    _qcar.write_output(os.fspath(path), text, force, "path")
+
+
 def merge_sweep_shards(shards, *, out="merged"):
     """Joins shard results (SweepResults, result file paths, or (name, text)
     pairs) with the code of `qcar sweep merge`: the same checks (one sweep,

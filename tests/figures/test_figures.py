@@ -303,5 +303,17 @@ class SweepFigures(QcarFigures):
         self.assertIn("speed [m/s]", record["texts"])
 
 
+class PythonTourFigures(QcarFigures):
+    """experiments/python/tour.py, the Python module's worked example: its
+    three figures, drawn through the module and tools/qcar_plot.py."""
+
+    def test_tour(self):
+        script = os.path.join(SOURCE, "experiments", "python", "tour.py")
+        result = self.run_command(self.wrapper, script, "--out", self.dir)
+        records = self.audits(3)
+        self.assertEqual(sorted(os.path.basename(r["out"]) for r in records), ["laws.png", "pareto.png", "ride.png"])
+        self.assertIn("effects added hysteresis", result.stdout)
+
+
 if __name__ == "__main__":
     unittest.main()

@@ -1,0 +1,98 @@
+"""qcar.identify against `qcar identify` on a damper record with a known truth:
+a viscous cubic plus Coulomb friction, 25 N, and 2 N of noise (generated here)."""
+import math
+
+import numpy as np
+import pytest
+
+import qcar
+from conftest import read_json, run_qcar
+
+FRICTION = 25.0  # N, the truth
+
+
+@pytest.fixture(scope="module")
+def record(tmp_path_factory):
+    rng = np.random.default_rng(7)
+    t = np.arange(1600) / 200.0
+    v = 80 * np.sin(2 * math.pi * 0.8 * t) + 30 * np.sin(2 * math.pi * 2.1 * t)  # mm/s
+    d = np.cumsum(v) / 200.0  # mm
+    force = 1.2 * v + 4e-4 * v ** 3 / 100 + FRICTION * np.tanh(v / 2) + rng.normal(0, 2, t.size)
+    path = tmp_path_factory.mktemp("identify") / "damper.csv"
+    with open(path, "w") as f:
+        f.write("t_s,velocity [mm/s],force [N],travel [mm]\n")
+        for row in zip(t, v, force, d):
+            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    return path
+
+
+def cli_report(tmp_path, path, *options):
+    report, model = tmp_path / "r.json", tmp_path / "m.json"
+    run_qcar("identify", path, "--x", "velocity", "--y", "force", "--t", "t_s", "--aux", "travel",
+             "--component", "damper", "--report", report, "--model-out", model, *options)
+    return read_json(report), read_json(model)
+
+
+def module_report(path, **settings):
+    table = qcar.read_csv(path)
+    return qcar.identify(table["t_s"], table["velocity"], table["force"], aux=[table["travel"]],
+                         x_unit=table.units["velocity"], y_unit=table.units["force"], aux_units=["mm"],
+                         component="damper", x_name="velocity", y_name="force", **settings)
+
+
+def without_source(document, *keys):
+    out = dict(document)
+    for key in keys:
+        out[key] = dict(out[key])
+        for field in ("file", "sha256", "t", "aux"):
+            out[key].pop(field, None)
+    return out
+
+
+def test_report_and_model_equal_the_cli(tmp_path, record):
+    cli, cli_model = cli_report(tmp_path, record, "--effects", "coulomb_friction,hysteresis,lag")
+    result = module_report(record, effects=["coulomb_friction", "hysteresis", "lag"])
+    assert without_source(result.report, "input") == without_source(cli, "input")
+    assert [e["type"] for e in result.report["effects_added"]] == ["coulomb_friction"]
+    friction = result.report["effects_added"][0]["parameters"]["force"]
+    low, high = result.report["effects_added"][0]["intervals"]["force"]
+    assert low < FRICTION < high and abs(friction - FRICTION) < 1.5
+    model = result.model.to_dict()
+    assert without_source(model, "provenance") == without_source(cli_model, "provenance")
+    assert model["version"] == 2 and result.model.version == 2
+    assert "coulomb_friction" in result.summary and "ADDED" in result.summary
+    residuals = result.residuals
+    assert set(residuals) == {"t", "x", "y", "baseline", "final", "residual_before", "residual_after", "holdout"}
+    np.testing.assert_allclose(residuals["y"] - residuals["final"], residuals["residual_after"], atol=1e-9)
+    assert np.std(residuals["residual_after"]) < np.std(residuals["residual_before"])
+
+
+def test_the_identified_damper_runs_in_a_vehicle(tmp_path, record):
+    result = module_report(record, effects=["coulomb_friction"])
+    car = qcar.Vehicle("light").replace(damper=result.model,
+                                        damper_scaling={"method": "factors", "force_scale": 10, "input_scale": 1})
+    run = qcar.simulate(car, "sine:amplitude=0.01,frequency=1.5", 2)
+    assert run.metrics["components"]["damper"]["effects"] == ["coulomb_friction"]
+    path = tmp_path / "damper.json"
+    result.model.save(path)
+    cli = tmp_path / "m.json"
+    car.save(tmp_path / "car.json")
+    run_qcar("sim", "--vehicle", tmp_path / "car.json", "--road", "sine:amplitude=0.01,frequency=1.5", "--t-end", "2",
+             "--json", cli)
+    assert run.metrics["metrics"] == read_json(cli)["metrics"]
+
+
+def test_identify_errors_name_the_argument(record):
+    table = qcar.read_csv(record)
+    with pytest.raises(qcar.InputError) as e:
+        qcar.identify(None, table["velocity"], table["force"], x_unit="mm", component="damper")
+    assert e.value.field == "x_unit" and "velocity" in str(e.value)
+    with pytest.raises(qcar.InputError) as e:
+        qcar.identify(table["t_s"][:10], table["velocity"], table["force"], x_unit="mm/s", component="damper")
+    assert e.value.field == "t"
+    with pytest.raises(qcar.InputError) as e:
+        qcar.identify(None, table["velocity"], table["force"], x_unit="mm/s", component="damper", lowpass_hz=5)
+    assert e.value.field == "--lowpass-hz" and "time" in str(e.value)
+    with pytest.raises(qcar.InputError) as e:
+        qcar.identify(None, table["velocity"], table["force"], component="damper", smoothness=3)
+    assert "smoothness" in str(e.value)

@@ -1,0 +1,103 @@
+"""qcar.Vehicle, qcar.simulate and qcar.compare against `qcar sim` / `qcar compare`."""
+import numpy as np
+import pytest
+
+import qcar
+from conftest import SPRING, read_json, run_qcar
+
+ROAD = "bump:height=0.05,length=1,speed=5"
+
+
+@pytest.mark.parametrize("preset, road, extra, kwargs", [
+    ("light", ROAD, [], {}),
+    ("heavy", "sine:amplitude=0.02,frequency=3", ["--model", "tangent-linear", "--dt", "0.002"],
+     {"model": "tangent-linear", "dt": 0.002}),
+    ("light", "step:height=0.05,rise=0.02", ["--every", "4", "--extrapolate", "linear"],
+     {"every": 4, "extrapolate": "linear"}),
+])
+def test_metrics_and_series_equal_the_cli(tmp_path, preset, road, extra, kwargs):
+    metrics, series = tmp_path / "m.json", tmp_path / "ts.csv"
+    run_qcar("sim", "--vehicle", preset, "--road", road, "--t-end", "2", "--json", metrics, "--out", series, *extra)
+    run = qcar.simulate(preset, road, 2, **kwargs)
+    assert run.metrics == read_json(metrics)
+    assert run.to_csv() == series.read_text()
+    assert list(run) == ["t", "road", "x_s", "v_s", "a_s", "x_u", "v_u", "a_u", "susp_travel", "tire_force"]
+    # The arrays are the full-precision values behind the CSV's 10 digits.
+    cli = np.loadtxt(series, delimiter=",", skiprows=1)
+    for k, name in enumerate(run):
+        np.testing.assert_allclose(run[name], cli[:, k], rtol=1e-9, atol=1e-12)
+    assert run["t"][-1] == pytest.approx(2.0)
+
+
+def test_compare_equals_the_cli(tmp_path):
+    out = tmp_path / "c.json"
+    run_qcar("compare", "--vehicle", "heavy", "--road", ROAD, "--t-end", "2", "--extrapolate", "linear",
+             "--json", out, "--out", tmp_path / "ts.csv")
+    runs = qcar.compare("heavy", ROAD, 2, extrapolate="linear")
+    assert runs.metrics == read_json(out)
+    assert list(runs) == ["nonlinear", "linear-fit", "tangent-linear"]
+    for kind, run in runs.items():
+        assert run.to_csv() == (tmp_path / f"ts-{kind}.csv").read_text()
+        assert run.metrics == runs.metrics["models"][kind]
+
+
+def test_a_fitted_law_in_the_vehicle_equals_qcar_sim_with_the_model_file(tmp_path):
+    model = tmp_path / "spring.json"
+    run_qcar("fit", SPRING, "--x", "deflection", "--y", "force", "--component", "spring", "--json", model)
+    metrics = tmp_path / "m.json"
+    run_qcar("sim", "--vehicle", "light", "--spring", model, "--road", ROAD, "--t-end", "2", "--json", metrics)
+    cli = read_json(metrics)
+    for law in (str(model), qcar.load_model(model)):
+        car = qcar.Vehicle("light").replace(spring=law)
+        run = qcar.simulate(car, ROAD, 2)
+        assert run.metrics["metrics"] == cli["metrics"]
+        assert run.metrics["static"] == cli["static"]
+        assert run.metrics["effective"] == cli["effective"]
+        assert run.metrics["components"]["spring"]["force_scale"] == cli["components"]["spring"]["force_scale"]
+    assert car.laws()["spring"]["scaling"] == "similarity"
+
+
+def test_vehicle_changes_are_checked_like_a_vehicle_file(tmp_path):
+    light = qcar.Vehicle("light")
+    heavier = light.replace(sprung_mass=400, damper_scaling={"method": "similarity", "rate": 2400})
+    assert heavier.sprung_mass == 400 and light.sprung_mass == 300
+    assert heavier.laws()["damper"]["force_scale"] != light.laws()["damper"]["force_scale"]
+    # The same vehicle written to a file and run by the CLI.
+    path = tmp_path / "car.json"
+    heavier.save(path)
+    metrics = tmp_path / "m.json"
+    run_qcar("sim", "--vehicle", path, "--road", ROAD, "--t-end", "1", "--json", metrics)
+    assert qcar.simulate(heavier, ROAD, 1).metrics["metrics"] == read_json(metrics)["metrics"]
+    assert qcar.Vehicle(path).to_dict() == heavier.to_dict()
+    with pytest.raises(qcar.InputError) as e:
+        light.replace(sprung_mass=-1)
+    assert e.value.field == "sprung_mass"
+    with pytest.raises(qcar.InputError) as e:
+        light.replace(tyre=qcar.load_model)
+    assert e.value.field == "tyre"
+    with pytest.raises(qcar.InputError) as e:
+        light.replace(spring_scaling={"method": "magic"})
+    assert e.value.field == "spring.scaling.method"
+
+
+def test_simulation_errors(tmp_path):
+    with pytest.raises(qcar.InputError) as e:
+        qcar.simulate("light", ROAD, 1, dt=0)
+    assert e.value.field == "dt" and "positive" in str(e.value)
+    with pytest.raises(qcar.InputError) as e:
+        qcar.simulate("light", "sine:amplitude=0.02", 1)
+    assert "frequency" in str(e.value)
+    with pytest.raises(qcar.InputError) as e:
+        qcar.simulate(tmp_path / "none.json", ROAD, 1)
+    assert e.value.file.endswith("none.json")
+    with pytest.raises(qcar.InputError) as e:
+        qcar.simulate("light", ROAD, 1e9, dt=1e-3)
+    assert "max-steps" in str(e.value) or "limit" in str(e.value)
+
+
+def test_pickled_vehicles_and_models_travel(tmp_path):
+    import pickle
+    car = qcar.Vehicle("light").replace(unsprung_mass=45)
+    assert pickle.loads(pickle.dumps(car)).to_dict() == car.to_dict()
+    fit = qcar.fit(np.linspace(0, 1, 30), np.linspace(0, 1, 30) ** 2, degree=2)
+    assert pickle.loads(pickle.dumps(fit.model)).to_json() == fit.to_json()
