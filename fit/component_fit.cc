@@ -24,7 +24,7 @@ model::InputError RowError(const ComponentFitData& data, std::size_t row, const 
   return model::InputError(data.file, 0, column + "[" + std::to_string(row) + "]", message);
 }
 
-nlohmann::json ProvenanceOptions(const ComponentFitOptions& o) {
+nlohmann::json ProvenanceOptions(const ComponentFitOptions& o, const nlohmann::json& csv_format) {
   nlohmann::json options = {{"select", o.degree >= 0 ? "fixed" : o.select},
                             {"through_origin", o.through_origin},
                             {"cv_folds", o.cv_folds},
@@ -37,6 +37,8 @@ nlohmann::json ProvenanceOptions(const ComponentFitOptions& o) {
     options["elbow_threshold_pct"] = o.elbow_threshold;
   }
   options["fixed_intercept"] = o.fixed_intercept ? nlohmann::json(*o.fixed_intercept) : nlohmann::json(nullptr);
+  options["csv"] = csv_format;
+  options["robust"] = o.robust.empty() ? nlohmann::json(nullptr) : nlohmann::json(o.robust);
   return options;
 }
 
@@ -58,6 +60,8 @@ model::ComponentModel BuildModel(const ComponentFitData& data, const ComponentFi
   m.domain = chosen.domain;
   m.domain_si = {chosen.domain[0] * data.x_unit.to_si, chosen.domain[1] * data.x_unit.to_si};
   m.stats = chosen.stats;
+  m.uncertainty = chosen.uncertainty;
+  m.robust = chosen.robust;
   for (const auto& f : selection.fits) {
     const auto& s = f.stats;
     m.degrees.push_back({f.degree, s.r2, s.adj_r2, s.rmse, s.error_pct, s.aic, s.bic, s.cv_rmse});
@@ -72,7 +76,7 @@ model::ComponentModel BuildModel(const ComponentFitData& data, const ComponentFi
                           {"w", data.w_name.empty() ? nlohmann::json(nullptr) : nlohmann::json(data.w_name)},
                           {"x_unit", data.x_unit.symbol},
                           {"y_unit", data.y_unit.symbol}};
-  m.provenance.options = ProvenanceOptions(o);
+  m.provenance.options = ProvenanceOptions(o, data.csv_format);
   m.provenance.version = kVersion;
   return m;
 }
@@ -119,7 +123,25 @@ bool ComponentFitOptions::ToSelection(DegreeSelectionOptions* options, std::stri
     }
     options->elbow_threshold_pct = elbow_threshold;
   }
+  if (!robust.empty()) {
+    options->robust = RobustOptions{};
+    try {
+      options->robust->weight_function = ParseRobustWeightFunction(robust);
+    } catch (const std::invalid_argument& e) {
+      *error = e.what();
+      return false;
+    }
+  }
+  if (!BandOptions(*this, IntervalKind::kConfidence).IsValid(error)) return false;
   return options->IsValid(error);
+}
+
+IntervalOptions BandOptions(const ComponentFitOptions& o, IntervalKind kind) {
+  IntervalOptions options;
+  options.kind = kind;
+  options.level = o.level;
+  options.simultaneous = o.simultaneous;
+  return options;
 }
 
 ComponentFit FitComponent(const ComponentFitData& data, const ComponentFitOptions& o) {
@@ -145,8 +167,7 @@ ComponentFit FitComponent(const ComponentFitData& data, const ComponentFitOption
                      "weight " + Format(data.w[i]) + " is negative (weights are 1/sigma^2 >= 0)");
     }
   }
-  const std::vector<double> x(data.x.begin(), data.x.end()), y(data.y.begin(), data.y.end()),
-      w(data.w.begin(), data.w.end());
+  const std::span<const double> x = data.x, y = data.y, w = data.w;  // read in place
 
   // Too few distinct points is the data's fault: say where the data end.
   PolynomialFitOptions lowest = options.fit;
@@ -168,6 +189,7 @@ ComponentFit FitComponent(const ComponentFitData& data, const ComponentFitOption
     model::RethrowAsInputError(data.file, "");
   }
   fit.model = BuildModel(data, o, fit.selection);
+  fit.options = o;
   return fit;
 }
 
@@ -221,8 +243,46 @@ std::string ChosenModelText(const ComponentFit& fit) {
   return out;
 }
 
+std::string RobustText(const model::RobustSummary& r, const std::string& unit) {
+  return "robust: " + r.method + " (tuning " + Format(r.tuning, "%.4g") + "), " + std::to_string(r.iterations) +
+         (r.iterations == 1 ? " iteration, " : " iterations, ") + (r.converged ? "converged" : "NOT converged") +
+         " (tolerance " + Format(r.tolerance, "%.2g") + ", limit " + std::to_string(r.max_iterations) +
+         "); scale MAD/0.6745 = " + Format(r.scale, "%.5g") + " " + unit + ", sigma = " + Format(r.sigma, "%.5g") +
+         " " + unit + " (least squares " + Format(r.ols_sigma, "%.5g") + "); of " + std::to_string(r.points) +
+         " points " + std::to_string(r.downweighted) + " down-weighted below 0.5, " + std::to_string(r.rejected) +
+         " rejected (weight 0)\n";
+}
+
+std::string BandsText(const ComponentFit& fit) {
+  const PolynomialFit& chosen = fit.selection.Chosen();
+  if (!chosen.uncertainty) return "bands: not available (the fit has no degree of freedom or is rank deficient)\n";
+  const model::CoefficientUncertainty& u = *chosen.uncertainty;
+  const IntervalOptions confidence = BandOptions(fit.options, IntervalKind::kConfidence);
+  const IntervalOptions prediction = BandOptions(fit.options, IntervalKind::kPrediction);
+  std::string out = "bands (" + u.method + "): " + DescribeInterval(confidence, u.parameters, u.dof) + ";\n  " +
+                    DescribeInterval(prediction, u.parameters, u.dof) + "\n";
+  std::vector<double> at;
+  for (int i = 0; i <= 4; ++i) at.push_back(chosen.domain[0] + (chosen.domain[1] - chosen.domain[0]) * i / 4);
+  const auto c = EvaluateIntervals(chosen.scaled_coefficients, chosen.scaling, u, at, confidence);
+  const auto p = EvaluateIntervals(chosen.scaled_coefficients, chosen.scaling, u, at, prediction);
+  out += "               x          fitted        confidence band                    prediction interval      [" +
+         fit.model.output.unit + "]\n";
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    char line[256];
+    std::snprintf(line, sizeof line, "  %14.7g  %14.7g   [%14.7g, %14.7g]   [%14.7g, %14.7g]\n", at[i], c[i].fitted,
+                  c[i].low, c[i].high, p[i].low, p[i].high);
+    out += line;
+  }
+  return out;
+}
+
 std::string FitSummaryText(const ComponentFit& fit, const ComponentFitData& data) {
-  return FitHeadline(fit, data) + "\n\n" + DegreeTableText(fit.selection) + ChosenModelText(fit);
+  const PolynomialFit& chosen = fit.selection.Chosen();
+  std::string out = FitHeadline(fit, data) + "\n";
+  if (!data.csv_description.empty()) out += "csv: " + data.csv_description + "\n";
+  out += "\n" + DegreeTableText(fit.selection) + ChosenModelText(fit);
+  if (chosen.robust) out += RobustText(*chosen.robust, fit.model.output.unit);
+  return out + BandsText(fit);
 }
 
 }  // namespace qcar::fit

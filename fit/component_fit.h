@@ -5,12 +5,17 @@
 // checks them, selects the degree (fit/select.h), builds the model file's
 // content (model/component_model.h) and words the summary the command
 // prints, so the two give the same model, bit for bit, and the same text.
+// The summary includes the robust fit's account and the bands (fit/bands.h)
+// at five points across the domain.
 
 #include <functional>
 #include <optional>
 #include <span>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
+#include "fit/bands.h"
 #include "fit/select.h"
 #include "model/component_model.h"
 #include "model/units.h"
@@ -36,12 +41,19 @@ struct ComponentFitOptions {
   bool through_origin = false;
   std::optional<double> fixed_intercept;   // output units
   int cv_folds = 5;
+  std::string robust;                      // "", "bisquare" or "huber" (fit/robust.h)
+  double level = 0.95;                     // of the bands in the summary and figure
+  bool simultaneous = false;               // Working-Hotelling/Scheffe bands
 
   // The degree selection these options ask for; false (and `error`) when
-  // they are inconsistent (an unknown rule, degrees out of 0..10, min above
-  // max, an origin constraint with a fixed intercept, too few folds...).
+  // they are inconsistent (an unknown rule or robust weight function,
+  // degrees out of 0..10, min above max, an origin constraint with a fixed
+  // intercept, too few folds, a level outside (0, 1)...).
   bool ToSelection(DegreeSelectionOptions* selection, std::string* error) const;
 };
+
+// The band options of a fit's summary and figure (`level`, `simultaneous`).
+IntervalOptions BandOptions(const ComponentFitOptions& options, IntervalKind kind);
 
 // The columns of one fit, in their own units (not converted).
 struct ComponentFitData {
@@ -55,11 +67,16 @@ struct ComponentFitData {
   std::string file;
   std::string sha256;
   std::function<int(std::size_t)> line_of_row;
+  // The CSV dialect the file was read in: its provenance record (null for
+  // arrays) and the summary's "csv: ..." line ("" prints none).
+  nlohmann::json csv_format;
+  std::string csv_description;
 };
 
 struct ComponentFit {
-  DegreeSelection selection;   // every degree tried, the chosen one marked
-  model::ComponentModel model; // what --json writes (schema qcar.component_model, version 1)
+  DegreeSelection selection;    // every degree tried, the chosen one marked
+  model::ComponentModel model;  // what --json writes (schema qcar.component_model, version 3)
+  ComponentFitOptions options;  // as given
 };
 
 // Checks the data (finite values, weights >= 0, enough distinct x for the lowest degree:
@@ -69,12 +86,16 @@ struct ComponentFit {
 ComponentFit FitComponent(const ComponentFitData& data, const ComponentFitOptions& options);
 
 // The summary `qcar fit` prints: a headline ("FILE: force [N] vs deflection
-// [mm], 302 points, spring", without a newline), the degree table, and the
-// chosen model's coefficients with standard errors and 95 % intervals.
+// [mm], 302 points, spring", without a newline), the degree table, the
+// chosen model's coefficients with standard errors and 95 % intervals, the
+// robust fit's account (under `robust`) and the bands.
 std::string FitHeadline(const ComponentFit& fit, const ComponentFitData& data);
 std::string DegreeTableText(const DegreeSelection& selection);
 std::string ChosenModelText(const ComponentFit& fit);
-// Headline, a blank line, table and chosen model: the whole summary.
+std::string RobustText(const model::RobustSummary& robust, const std::string& unit);
+std::string BandsText(const ComponentFit& fit);
+// Headline, the CSV dialect, a blank line, table, chosen model, robust
+// account and bands: the whole summary.
 std::string FitSummaryText(const ComponentFit& fit, const ComponentFitData& data);
 
 // "N/mm^2": the unit of the coefficient of x^k.

@@ -161,6 +161,7 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
           {"input",
            {{"file", source.file},
             {"sha256", source.sha256},
+            {"csv", source.csv_format},
             {"x", units.x_name},
             {"y", units.y_name},
             {"t", source.t_column.empty() ? json(nullptr) : json(source.t_column)},
@@ -291,7 +292,8 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
                           {"holdout_blocks", args.holdout_blocks},
                           {"min_delta_bic", args.min_delta_bic},
                           {"loss", args.loss},
-                          {"select", args.select}};
+                          {"select", args.select},
+                          {"csv", source.csv_format}};
   m.provenance.version = kVersion;
   return m;
 }

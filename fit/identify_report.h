@@ -56,6 +56,7 @@ struct IdentifySource {
   std::string sha256;                    // of the file's bytes ("" for arrays)
   std::string t_column;                  // "" without time
   std::vector<std::string> aux_columns;
+  nlohmann::json csv_format;             // the CSV dialect read (null for arrays)
 };
 
 // The model input's unit as reported: the x column's, or for a position

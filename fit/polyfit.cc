@@ -4,11 +4,12 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <span>
 #include <stdexcept>
 #include <thread>
 
 #include <Eigen/Dense>
-#include <boost/math/distributions/students_t.hpp>
+#include "fit/bands.h"
 #include "model/double_double.h"
 
 namespace qcar::fit {
@@ -19,13 +20,25 @@ constexpr int kMaxDegree = 10;
 
 // The points that carry weight, in the scaled variable. z is exact: center is
 // a double and scale a power of two, so z = (x - center) / scale needs only
-// one exact two_diff and a power-of-two multiplication.
+// one exact two_diff and a power-of-two multiplication. The raw x, y and w
+// are the caller's own arrays when every point carries weight, so a fit of
+// 10^7 points adds only z (16 bytes a point) to its input; copies are kept
+// only of the points with w > 0 when some have w = 0.
 struct ScaledPoints {
   std::vector<dd_real> z;
-  std::vector<dd_real> target;  // y, less the fixed intercept if any
-  std::vector<double> w;
-  std::vector<double> x;        // the raw x of the same points (for CV)
-  std::vector<double> y;
+  std::span<const double> x, y;
+  std::span<const double> w;  // empty: every weight is 1
+  double intercept = 0;       // the fixed intercept, else 0
+  std::vector<double> kept_x, kept_y, kept_w;
+
+  ScaledPoints() = default;
+  ScaledPoints(ScaledPoints&&) = default;  // the spans stay valid: a moved vector keeps its buffer
+  ScaledPoints(const ScaledPoints&) = delete;
+
+  int size() const { return static_cast<int>(z.size()); }
+  double Weight(int i) const { return w.empty() ? 1.0 : w[static_cast<std::size_t>(i)]; }
+  // y less the fixed intercept, exact in double-double.
+  dd_real Target(int i) const { return dd_real::sub(y[static_cast<std::size_t>(i)], intercept); }
 };
 
 model::Scaling ChooseScaling(double lo, double hi, bool centred) {
@@ -72,8 +85,8 @@ ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>
     dd_real fitted = 0.0;
     for (int j = p - 1; j >= 0; --j) fitted = fitted * z + a[j];
     if (first == 1) fitted *= z;
-    const dd_real r = points.target[i] - fitted;
-    dd_real term = r * points.w[i];
+    const dd_real r = points.Target(i) - fitted;
+    dd_real term = r * points.Weight(i);
     pass.sse += term * r;
     if (first == 1) term *= z;
     for (int j = 0; j < p; ++j) {
@@ -88,7 +101,7 @@ ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>
 // summed in block order, so the result does not depend on the thread count.
 ResidualPass ComputeResidualPass(const ScaledPoints& points, const std::vector<dd_real>& a,
                                  int first) {
-  const int n = static_cast<int>(points.z.size());
+  const int n = points.size();
   constexpr int kBlocks = 64;
   constexpr int kParallelFrom = 20000;  // below this, threads cost more than they save
   std::vector<ResidualPass> blocks(kBlocks);
@@ -110,8 +123,8 @@ ResidualPass ComputeResidualPass(const ScaledPoints& points, const std::vector<d
   return total;
 }
 
-void CheckInputs(const std::vector<double>& x, const std::vector<double>& y,
-                 const std::vector<double>& w, const PolynomialFitOptions& options) {
+void CheckInputs(std::span<const double> x, std::span<const double> y,
+                 std::span<const double> w, const PolynomialFitOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument("invalid fit options: " + error);
   if (x.size() != y.size()) throw std::invalid_argument("x and y differ in length");
@@ -126,34 +139,34 @@ void CheckInputs(const std::vector<double>& x, const std::vector<double>& y,
   }
 }
 
-ScaledPoints ScalePoints(const std::vector<double>& x, const std::vector<double>& y,
-                         const std::vector<double>& w, const PolynomialFitOptions& options,
+ScaledPoints ScalePoints(std::span<const double> x, std::span<const double> y,
+                         std::span<const double> w, const PolynomialFitOptions& options,
                          model::Scaling* scaling, std::array<double, 2>* domain) {
   ScaledPoints points;
-  points.x.reserve(x.size());
-  points.y.reserve(x.size());
-  points.w.reserve(x.size());
-  double lo = std::numeric_limits<double>::infinity();
-  double hi = -lo;
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    const double wi = w.empty() ? 1.0 : w[i];
-    if (wi == 0) continue;
-    points.x.push_back(x[i]);
-    points.y.push_back(y[i]);
-    points.w.push_back(wi);
-    lo = std::min(lo, x[i]);
-    hi = std::max(hi, x[i]);
+  if (std::find(w.begin(), w.end(), 0.0) == w.end()) {
+    points.x = x;
+    points.y = y;
+    points.w = w;
+  } else {
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      if (w[i] == 0) continue;
+      points.kept_x.push_back(x[i]);
+      points.kept_y.push_back(y[i]);
+      points.kept_w.push_back(w[i]);
+    }
+    points.x = points.kept_x;
+    points.y = points.kept_y;
+    points.w = points.kept_w;
   }
   if (points.x.empty()) throw std::invalid_argument("no point carries weight");
-  *domain = {lo, hi};
-  *scaling = ChooseScaling(lo, hi, FirstPower(options) == 0);
+  const auto [lo, hi] = std::minmax_element(points.x.begin(), points.x.end());
+  *domain = {*lo, *hi};
+  *scaling = options.scaling ? *options.scaling : ChooseScaling(*lo, *hi, FirstPower(options) == 0);
   const double inverse_scale = 1.0 / scaling->scale;  // exact: scale is a power of two
-  const double intercept = options.fixed_intercept.value_or(0.0);
+  points.intercept = options.fixed_intercept.value_or(0.0);
   points.z.resize(points.x.size());
-  points.target.resize(points.x.size());
   for (std::size_t i = 0; i < points.x.size(); ++i) {
     points.z[i] = mul_pwr2(dd_real::sub(points.x[i], scaling->center), inverse_scale);
-    points.target[i] = dd_real::sub(points.y[i], intercept);
   }
   return points;
 }
@@ -166,12 +179,6 @@ Eigen::VectorXd SolveSemiNormal(const Eigen::MatrixXd& r_factor,
   r_factor.triangularView<Eigen::Upper>().transpose().solveInPlace(v);
   r_factor.triangularView<Eigen::Upper>().solveInPlace(v);
   return permutation * v;
-}
-
-double StudentTQuantile975(int dof) {
-  if (dof <= 0) return kNaN;
-  boost::math::students_t distribution(static_cast<double>(dof));
-  return boost::math::quantile(boost::math::complement(distribution, 0.025));
 }
 
 // The upper-triangular factor R of the weighted, augmented design
@@ -188,14 +195,14 @@ Eigen::MatrixXd AugmentedFactor(const ScaledPoints& points, int first, int p, in
     const int rows = std::min(kChunk, end - chunk);
     for (int r = 0; r < rows; ++r) {
       const int i = chunk + r;
-      const double sw = std::sqrt(points.w[i]);
+      const double sw = std::sqrt(points.Weight(i));
       const double z = to_double(points.z[i]);
       double power = first == 0 ? sw : sw * z;
       for (int j = 0; j < p; ++j) {
         stack(q + r, j) = power;
         power *= z;
       }
-      stack(q + r, p) = sw * to_double(points.target[i]);
+      stack(q + r, p) = sw * to_double(points.Target(i));
     }
     qr.compute(stack.topRows(q + rows));
     stack.topRows(q) = qr.matrixQR().topRows(q).triangularView<Eigen::Upper>();
@@ -223,7 +230,7 @@ Eigen::MatrixXd MergeFactors(const std::vector<Eigen::MatrixXd>& factors, int sk
 // pass over the data. Double precision: CV needs a few digits, not sixteen.
 double CrossValidatedRmse(const ScaledPoints& points, const std::vector<Eigen::MatrixXd>& factors,
                           int first, double rank_tolerance, std::vector<std::string>* warnings) {
-  const int n = static_cast<int>(points.z.size());
+  const int n = points.size();
   const int folds = static_cast<int>(factors.size());
   const int p = static_cast<int>(factors.front().cols()) - 1;
   double weighted_sse = 0, weight_sum = 0;
@@ -243,12 +250,18 @@ double CrossValidatedRmse(const ScaledPoints& points, const std::vector<Eigen::M
       double predicted = 0;
       for (int j = p - 1; j >= 0; --j) predicted = predicted * z + a(j);
       if (first == 1) predicted *= z;
-      const double e = to_double(points.target[i]) - predicted;
-      weighted_sse += points.w[i] * e * e;
-      weight_sum += points.w[i];
+      const double e = to_double(points.Target(i)) - predicted;
+      weighted_sse += points.Weight(i) * e * e;
+      weight_sum += points.Weight(i);
     }
   }
   return std::sqrt(weighted_sse / weight_sum);
+}
+
+int CountDistinctValues(std::span<const double> x) {
+  std::vector<double> sorted(x.begin(), x.end());
+  std::sort(sorted.begin(), sorted.end());
+  return static_cast<int>(std::unique(sorted.begin(), sorted.end()) - sorted.begin());
 }
 
 std::string FormatShort(double v) {
@@ -274,37 +287,57 @@ bool PolynomialFitOptions::IsValid(std::string* error) const {
   if (!(rank_tolerance > 0 && rank_tolerance < 1)) return fail("rank_tolerance must be in (0, 1)");
   if (max_refinement_iterations < 0) return fail("max_refinement_iterations must be >= 0");
   if (!(ill_conditioning_threshold > 1)) return fail("ill_conditioning_threshold must be > 1");
+  if (scaling) {
+    int exponent = 0;
+    if (!std::isfinite(scaling->center) || !(scaling->scale > 0) || !std::isfinite(scaling->scale) ||
+        std::frexp(scaling->scale, &exponent) != 0.5) {
+      return fail("a given scaling needs a finite center and a power-of-two scale");
+    }
+    if (FirstPower(*this) == 1 && scaling->center != 0) {
+      return fail("without a free constant term the scaling must be centred at 0");
+    }
+  }
   return true;
+}
+
+void SetInformationCriteria(int n, int coefficients, double sse, double log_weight_sum,
+                            model::FitStatistics* stats) {
+  const double log_likelihood =
+      0.5 * log_weight_sum -
+      0.5 * n * (std::log(2 * std::numbers::pi) + 1 - std::log(static_cast<double>(n)) + std::log(sse));
+  const int parameters = coefficients + 1;  // coefficients and the variance
+  stats->aic = -2 * log_likelihood + 2.0 * parameters;
+  stats->bic = -2 * log_likelihood + parameters * std::log(static_cast<double>(n));
 }
 
 int EstimatedCoefficientCount(const PolynomialFitOptions& options) {
   return options.degree + 1 - FirstPower(options);
 }
 
-int CountDistinct(const std::vector<double>& x, const std::vector<double>& w) {
+int CountDistinct(std::span<const double> x, std::span<const double> w) {
+  if (w.empty()) return CountDistinctValues(x);
   std::vector<double> used;
   used.reserve(x.size());
   for (std::size_t i = 0; i < x.size(); ++i) {
-    if (w.empty() || w[i] > 0) used.push_back(x[i]);
+    if (w[i] > 0) used.push_back(x[i]);
   }
-  std::sort(used.begin(), used.end());
-  return static_cast<int>(std::unique(used.begin(), used.end()) - used.begin());
+  return CountDistinctValues(used);
 }
 
 double PolynomialFit::operator()(double x) const {
   return model::EvaluatePolynomial(scaled_coefficients, scaling.ToScaled(x));
 }
 
-PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<double>& y,
-                            const std::vector<double>& w, const PolynomialFitOptions& options) {
+PolynomialFit FitPolynomial(std::span<const double> x, std::span<const double> y,
+                            std::span<const double> w, const PolynomialFitOptions& options) {
   CheckInputs(x, y, w, options);
   PolynomialFit fit;
   fit.degree = options.degree;
   const ScaledPoints points = ScalePoints(x, y, w, options, &fit.scaling, &fit.domain);
-  const int n = static_cast<int>(points.x.size());
+  const int n = points.size();
   const int first = FirstPower(options);
   const int p = EstimatedCoefficientCount(options);
-  fit.distinct_x = CountDistinct(points.x, {});
+  fit.distinct_x = CountDistinctValues(points.x);
   if (fit.distinct_x < p) {
     throw std::invalid_argument("fewer distinct x values (" + std::to_string(fit.distinct_x) +
                                 ") than coefficients to estimate (" + std::to_string(p) + ")");
@@ -387,14 +420,14 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   dd_real weight_sum = 0.0, weighted_y = 0.0;
   double log_weight_sum = 0;
   for (int i = 0; i < n; ++i) {
-    weight_sum += points.w[i];
-    weighted_y += dd_real::mul(points.y[i], points.w[i]);
-    log_weight_sum += std::log(points.w[i]);
+    weight_sum += points.Weight(i);
+    weighted_y += dd_real::mul(points.y[i], points.Weight(i));
+    log_weight_sum += std::log(points.Weight(i));
   }
   const bool centred = first == 0 || options.fixed_intercept.has_value();
   const dd_real mean = centred ? weighted_y / weight_sum : dd_real(0.0);
   dd_real sst = 0.0;
-  for (int i = 0; i < n; ++i) sst += sqr(dd_real(points.y[i]) - mean) * points.w[i];
+  for (int i = 0; i < n; ++i) sst += sqr(dd_real(points.y[i]) - mean) * points.Weight(i);
   s.sse = to_double(sse);
   s.sst = to_double(sst);
   if (s.sst > 0) {
@@ -420,13 +453,7 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   double y_max = 0;
   for (double yi : points.y) y_max = std::max(y_max, std::fabs(yi));
   const double sse_floor = n * std::pow(std::numeric_limits<double>::epsilon() * std::max(y_max, 1e-300), 2);
-  const double log_likelihood =
-      0.5 * log_weight_sum -
-      0.5 * n * (std::log(2 * std::numbers::pi) + 1 - std::log(static_cast<double>(n)) +
-                 std::log(std::max(s.sse, sse_floor)));
-  const int parameters = s.rank + 1;  // coefficients and the variance
-  s.aic = -2 * log_likelihood + 2.0 * parameters;
-  s.bic = -2 * log_likelihood + parameters * std::log(static_cast<double>(n));
+  SetInformationCriteria(n, s.rank, std::max(s.sse, sse_floor), log_weight_sum, &s);
 
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(r_factor);
   const Eigen::VectorXd sigma = svd.singularValues();
@@ -436,30 +463,18 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
                            (std::isfinite(s.cond) ? FormatShort(s.cond) : std::string("infinite")));
   }
 
-  // Covariance of the scaled coefficients, carried to raw ones: cov = T C T^T.
+  // Covariance and coefficient intervals from the unpivoted factor R0
+  // (R0^T R0 = A^T W A), one code path for every fit (fit/bands.h).
+  fit.first_power = first;
+  fit.r_factor = r0;
   const int m = options.degree + 1;
   s.stderr_raw.assign(m, kNaN);
   s.ci95.assign(m, {kNaN, kNaN});
-  if (full_rank && s.dof > 0) {
-    const double variance = s.sse / s.dof;
-    Eigen::MatrixXd cov_scaled = Eigen::MatrixXd::Zero(m, m);
-    for (int j = 0; j < p; ++j) {
-      Eigen::VectorXd e = Eigen::VectorXd::Unit(p, j);
-      const Eigen::VectorXd column = SolveSemiNormal(r_factor, qr.colsPermutation(), e);
-      for (int k = 0; k < p; ++k) cov_scaled(first + k, first + j) = variance * column(k);
-    }
-    const auto t_rows = model::ScaledToRawMatrix(options.degree, fit.scaling);
-    Eigen::MatrixXd t(m, m);
-    for (int r = 0; r < m; ++r) {
-      for (int c = 0; c < m; ++c) t(r, c) = t_rows[r][c];
-    }
-    const Eigen::MatrixXd cov_raw = t * cov_scaled * t.transpose();
-    const double t975 = StudentTQuantile975(s.dof);
-    for (int k = 0; k < m; ++k) {
-      s.stderr_raw[k] = std::sqrt(std::max(cov_raw(k, k), 0.0));
-      s.ci95[k] = {fit.coefficients[k] - t975 * s.stderr_raw[k],
-                   fit.coefficients[k] + t975 * s.stderr_raw[k]};
-    }
+  if (full_rank) {
+    fit.uncertainty = UncertaintyFromFactor(r0, options.degree, first, s.rmse, s.dof, "least squares");
+  }
+  if (fit.uncertainty) {
+    RawCoefficientIntervals(*fit.uncertainty, fit.scaling, fit.coefficients, 0.95, &s.stderr_raw, &s.ci95);
   }
 
   s.cv_rmse = kNaN;

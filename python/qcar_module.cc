@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "fit/bands.h"
 #include "fit/component_fit.h"
 #include "fit/identify_report.h"
 #include "fit/record_io.h"
@@ -114,6 +115,44 @@ py::tuple Evaluate(const model::ComponentModel& m, const Array& x_array, const s
   return py::make_tuple(ToNumpy(std::move(y)), inside);
 }
 
+// Confidence band or prediction interval at x (fit/bands.h, as `qcar eval
+// --interval`): fitted value, low and high in the output unit asked for.
+py::tuple Intervals(const model::ComponentModel& m, const Array& x_array, const std::string& kind, double level,
+                    bool simultaneous, double new_weight, const std::string& unit, const std::string& output_unit) {
+  if (!m.uncertainty) {
+    throw model::InputError("", 0, "uncertainty",
+                            "the model carries no coefficient covariance, so it has no " + kind +
+                                " interval (a version-1 or -2 file, a law transcribed from a paper, or a fit "
+                                "without degrees of freedom)");
+  }
+  fit::IntervalOptions options;
+  try {
+    options.kind = fit::ParseIntervalKind(kind);
+  } catch (const std::invalid_argument& e) {
+    throw model::InputError("", 0, "kind", e.what());
+  }
+  options.level = level;
+  options.simultaneous = simultaneous;
+  options.new_weight = new_weight;
+  if (std::string error; !options.IsValid(&error)) throw model::InputError("", 0, "level", error);
+  const std::span<const double> given = View(x_array, "x");
+  const double in = model::InputUnitFactor(m, unit, "unit");
+  const double out = model::OutputUnitFactor(m, output_unit, "output_unit");
+  std::vector<double> x(given.begin(), given.end()), fitted(x.size()), low(x.size()), high(x.size());
+  {
+    py::gil_scoped_release release;
+    for (double& v : x) v *= in;
+    const std::vector<fit::Interval> bands = fit::EvaluateIntervals(m.scaled_coefficients, m.scaling, *m.uncertainty, x, options);
+    for (std::size_t i = 0; i < bands.size(); ++i) {
+      fitted[i] = bands[i].fitted / out;
+      low[i] = bands[i].low / out;
+      high[i] = bands[i].high / out;
+    }
+  }
+  return py::make_tuple(ToNumpy(std::move(fitted)), ToNumpy(std::move(low)), ToNumpy(std::move(high)),
+                        fit::DescribeInterval(options, m.uncertainty->parameters, m.uncertainty->dof));
+}
+
 py::array_t<double> CoefficientsIn(const model::ComponentModel& m, const std::string& x_unit,
                                    const std::string& y_unit) {
   const double x = model::InputUnitFactor(m, x_unit, "x_unit");
@@ -135,7 +174,7 @@ Fit FitArrays(const Array& x_array, const Array& y_array, const std::optional<Ar
               double elbow_threshold, const py::object& x_unit, const py::object& y_unit,
               const std::string& component, bool through_origin, const std::optional<double>& fixed_intercept,
               int cv_folds, const std::string& x_name, const std::string& y_name, const std::string& x_convention,
-              const std::string& y_convention) {
+              const std::string& y_convention, const std::string& robust, double level, bool simultaneous) {
   fit::ComponentFitOptions options;
   options.component = model::ParseComponentKind(component, "component");
   options.degree = degree.value_or(-1);
@@ -148,6 +187,9 @@ Fit FitArrays(const Array& x_array, const Array& y_array, const std::optional<Ar
   options.cv_folds = cv_folds;
   options.x_convention = x_convention;
   options.y_convention = y_convention;
+  options.robust = robust;
+  options.level = level;
+  options.simultaneous = simultaneous;
   if (fit::DegreeSelectionOptions selection; true) {
     if (std::string error; !options.ToSelection(&selection, &error)) {
       throw model::InputError("", 0, "options", error);
@@ -172,24 +214,6 @@ Fit FitArrays(const Array& x_array, const Array& y_array, const std::optional<Ar
   }
   data.x = data.y = data.w = {};
   return out;
-}
-
-py::dict StatisticsDict(const model::FitStatistics& s) {
-  py::dict d;
-  d["n"] = s.n;
-  d["dof"] = s.dof;
-  d["sse"] = s.sse;
-  d["sst"] = s.sst;
-  d["r2"] = s.r2;
-  d["adj_r2"] = s.adj_r2;
-  d["rmse"] = s.rmse;
-  d["error_pct"] = s.error_pct;
-  d["aic"] = s.aic;
-  d["bic"] = s.bic;
-  d["cond"] = s.cond;
-  d["rank"] = s.rank;
-  d["cv_rmse"] = s.cv_rmse;
-  return d;
 }
 
 py::dict DegreeTable(const std::vector<model::DegreeSummary>& degrees) {
@@ -218,7 +242,7 @@ py::dict DegreeTable(const std::vector<model::DegreeSummary>& degrees) {
 
 // Standard errors and 95 % intervals of the chosen degree, in the data's
 // units and in SI (they scale like the coefficients they belong to).
-py::dict Uncertainty(const model::ComponentModel& m) {
+py::dict CoefficientIntervals(const model::ComponentModel& m) {
   const double x = model::ParseUnit(m.input.unit).to_si, y = model::ParseUnit(m.output.unit).to_si;
   std::vector<double> low, high;
   for (const auto& interval : m.stats.ci95) {
@@ -454,7 +478,7 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
       throw model::InputError("", 0, option, error);
     }
     const fit::IdentifySource source{"", "", arrays.t.empty() ? "" : "t",
-                                     std::vector<std::string>(aux.size(), "aux")};
+                                     std::vector<std::string>(aux.size(), "aux"), nullptr};
     const fit::Identification identification =
         fit::RunIdentification(input, units, given, record_options, options, "");
     report = fit::IdentifyReportJson(identification, given, source, nullptr);
@@ -622,13 +646,26 @@ std::string MergeShards(const std::vector<std::pair<std::string, std::string>>& 
 
 // Columns of a CSV file as qcar's reader reads them (model/table.h): values in
 // the file's units, and the units (the header's, "" when none).
-py::tuple ReadCsv(const std::string& path, const std::vector<std::string>& wanted) {
+py::tuple ReadCsv(const std::string& path, const std::vector<std::string>& wanted, const std::string& delimiter,
+                  bool decimal_comma) {
+  model::CsvOptions csv;
+  if (!delimiter.empty()) {
+    csv.delimiter = model::ParseDelimiterName(delimiter);
+    if (csv.delimiter == '\0') {
+      throw model::InputError("", 0, "delimiter", "'" + delimiter + "': use ',', ';', '|' or tab");
+    }
+  }
+  csv.decimal_comma = decimal_comma;
   std::vector<model::NumericColumn> columns;
+  std::string format;
   {
     py::gil_scoped_release release;
-    const model::Table table = model::ParseTable(model::ReadFile(path), path);
-    const std::vector<std::string> names = wanted.empty() ? table.names : wanted;
-    for (const std::string& name : names) columns.push_back(model::SelectColumn(table, name, std::nullopt, std::nullopt));
+    const model::Table table = model::ReadTable(path, csv);
+    const std::vector<std::string>& names = wanted.empty() ? table.names() : wanted;
+    std::vector<model::ColumnRequest> requests;
+    for (const std::string& name : names) requests.push_back({name, std::nullopt, std::nullopt});
+    columns = model::SelectColumns(table, requests);
+    format = table.format().Describe();
   }
   py::dict values, units;
   for (model::NumericColumn& column : columns) {
@@ -636,7 +673,7 @@ py::tuple ReadCsv(const std::string& path, const std::vector<std::string>& wante
     units[name.c_str()] = column.unit.symbol == "1" ? std::string() : column.unit.symbol;
     values[name.c_str()] = ToNumpy(std::move(column.values));
   }
-  return py::make_tuple(values, units);
+  return py::make_tuple(values, units, format);
 }
 
 // --- errors ----------------------------------------------------------------------
@@ -698,7 +735,11 @@ PYBIND11_MODULE(_qcar, m) {
         return CoefficientsIn(self.model, x_unit, y_unit);
       })
       .def_property_readonly("document", [](const Model& self) { return ToPython(model::ToJson(self.model)); })
-      .def_property_readonly("uncertainty", [](const Model& self) { return Uncertainty(self.model); })
+      .def_property_readonly("coefficient_intervals", [](const Model& self) { return CoefficientIntervals(self.model); })
+      .def("intervals", [](const Model& self, const Array& x, const std::string& kind, double level, bool simultaneous,
+                           double new_weight, const std::string& unit, const std::string& output_unit) {
+        return Intervals(self.model, x, kind, level, simultaneous, new_weight, unit, output_unit);
+      })
       .def_property_readonly("degree_table", [](const Model& self) { return DegreeTable(self.model.degrees); })
       .def(py::pickle([](const Model& self) { return model::ComponentModelText(self.model, "model"); },
                       [](const std::string& text) {
@@ -709,13 +750,19 @@ PYBIND11_MODULE(_qcar, m) {
   py::class_<Fit>(m, "Fit")
       .def_property_readonly("model", [](const Fit& self) { return Model{self.result.model}; })
       .def_property_readonly("summary", [](const Fit& self) { return fit::FitSummaryText(self.result, self.data); })
-      .def_property_readonly("statistics", [](const Fit& self) { return StatisticsDict(self.result.model.stats); })
+      .def_property_readonly("robust_weights",
+                             [](const Fit& self) -> py::object {
+                               const auto& weights = self.result.selection.Chosen().robust_weights;
+                               if (weights.empty()) return py::none();
+                               return ToNumpy(weights);
+                             })
       .def_property_readonly("chosen_index", [](const Fit& self) { return self.result.selection.chosen; });
 
   m.def("fit", &FitArrays, py::arg("x"), py::arg("y"), py::arg("w"), py::arg("degree"), py::arg("min_degree"),
         py::arg("max_degree"), py::arg("select"), py::arg("elbow_threshold"), py::arg("x_unit"), py::arg("y_unit"),
         py::arg("component"), py::arg("through_origin"), py::arg("fixed_intercept"), py::arg("cv_folds"),
-        py::arg("x_name"), py::arg("y_name"), py::arg("x_convention"), py::arg("y_convention"));
+        py::arg("x_name"), py::arg("y_name"), py::arg("x_convention"), py::arg("y_convention"), py::arg("robust"),
+        py::arg("level"), py::arg("simultaneous"));
 
   py::class_<Vehicle>(m, "Vehicle")
       .def(py::init([](const std::string& preset_or_path) {
@@ -803,7 +850,7 @@ PYBIND11_MODULE(_qcar, m) {
   m.def("sweep", &Sweep, py::arg("text"), py::arg("source"), py::arg("shard_index"), py::arg("shard_count"),
         py::arg("threads"), py::arg("max_steps"), py::arg("max_runs"), py::arg("progress"));
   m.def("merge_shards", &MergeShards, py::arg("files"), py::arg("out"));
-  m.def("read_csv", &ReadCsv, py::arg("path"), py::arg("columns"));
+  m.def("read_csv", &ReadCsv, py::arg("path"), py::arg("columns"), py::arg("delimiter"), py::arg("decimal_comma"));
   m.def("read_file", [](const std::string& path) { return py::bytes(model::ReadFile(path)); });
   m.def("write_output", [](const std::string& path, const std::string& bytes, bool force, const std::string& option) {
     py::gil_scoped_release release;

@@ -18,6 +18,7 @@ add_executable(qcar
   cmd_sweep.cc
   sweep_checkpoint.cc
   cmd_bench.cc
+  input_options.cc
 )
 qcar_target_defaults(qcar)
 target_link_libraries(qcar PRIVATE qcar_tools qcar_paper qcar_fit qcar_sim qcar_model CLI11::CLI11)

@@ -29,6 +29,7 @@
 #include "model/units.h"
 #include "model/version.h"
 #include "tools/commands.h"
+#include "tools/input_options.h"
 #include "tools/outputs.h"
 #include "tools/plotting.h"
 
@@ -49,6 +50,7 @@ struct IdentifyArguments {
   fit::IdentifySettings settings;  // the loop's options (component and x_is_position set from the above)
   bool force = false;
   bool quiet = false;
+  model::CsvOptions csv;
 };
 
 std::string Format(double v, const char* format = "%.6g") {
@@ -117,24 +119,32 @@ int RunIdentify(const IdentifyArguments& args) {
     throw CLI::ValidationError(option, error);
   }
 
-  const std::string bytes = model::ReadFile(args.data);
-  const model::Table table = model::ParseTable(bytes, args.data);
+  // The table (the file's bytes) is dropped once the columns are read.
+  fit::IdentifySource source{args.data, "", args.t_column, args.aux_columns, nullptr};
+  std::string csv_description;
+  fit::RecordInput input;
+  fit::RecordUnits units;
+  {
+    const model::Table table = model::ReadTable(args.data, args.csv);
+    source.sha256 = model::Sha256Hex(table.text());
+    source.csv_format = CsvFormatJson(table.format());
+    csv_description = table.format().Describe();
+    input = fit::ReadRecordInput(table, columns);
+    units = fit::ReadRecordUnits(table, columns);
+  }
   // The validation record is read now, so that no output can replace it
   // and a broken one stops us before the work.
   std::optional<model::Table> other_table;
-  if (!args.validate.empty()) other_table = model::ParseTable(model::ReadFile(args.validate), args.validate);
+  if (!args.validate.empty()) other_table = model::ReadTable(args.validate, args.csv);
   if (!args.plot_out.empty()) FigureExtension(args.plot_out, "--plot");
   CheckOutputs({{"--report", args.report_out, ""},
                 {"--model-out", args.model_out, ""},
                 {"--plot", args.plot_out, ""},
                 {"--residual-out", args.residual_out, ""}},
                args.force);
-  const fit::RecordInput input = fit::ReadRecordInput(table, columns);
-  const fit::RecordUnits units = fit::ReadRecordUnits(table, columns);
   if (!settings.ToOptions(!args.t_column.empty(), input.output_to_si, &record_options, &options, &option, &error)) {
     throw CLI::ValidationError(option, error);
   }
-  const fit::IdentifySource source{args.data, model::Sha256Hex(bytes), args.t_column, args.aux_columns};
   const fit::Identification identification =
       fit::RunIdentification(input, units, settings, record_options, options, args.data);
   const fit::Record& record = identification.record;
@@ -145,7 +155,8 @@ int RunIdentify(const IdentifyArguments& args) {
     std::cout << args.data << ": " << units.y_name << " [" << units.y.symbol << "] vs " << units.x_name
               << (args.x_is_position ? " rate" : "") << " [" << identification.input_unit.symbol << "], "
               << record.size() << " points, " << record.segment_starts.size() << " segment(s), " << args.component
-              << "\n\n"
+              << "\n"
+              << "csv: " << csv_description << "\n\n"
               << fit::IdentifySummaryText(identification);
   }
   nlohmann::json validation = nullptr;
@@ -190,7 +201,7 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   auto args = std::make_shared<IdentifyArguments>();
   CLI::App* cmd = app.add_subcommand(
       "identify", "Find the effects a polynomial law lacks, add them, report the error before and after");
-  cmd->add_option("data", args->data, "CSV file (header optional; comma, semicolon or tab)")->required();
+  cmd->add_option("data", args->data, "CSV file (header optional; comma, semicolon or tab; quotes as RFC 4180)")->required();
   cmd->add_option("--x", args->x_column, "input column (deflection or velocity): name or 1-based index")->required();
   cmd->add_option("--y", args->y_column, "output column (force): name or 1-based index")->required();
   cmd->add_option("--t", args->t_column, "time column; rates are derived from it (Savitzky-Golay)");
@@ -248,6 +259,7 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--lb-level", args->settings.lb_level, "Ljung-Box significance level (default 0.01)")
       ->check(CLI::Range(1e-12, 0.5));
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
+  AddCsvOptions(*cmd, args->csv, "DATA.csv and --validate");
   cmd->callback([&action, args] { action = [args] { return RunIdentify(*args); }; });
 }
 

@@ -26,7 +26,7 @@ InputError = _qcar.InputError
 ComponentModel = _qcar.ComponentModel
 IdentifySettings = _qcar.IdentifySettings
 
-__all__ = ["InputError", "Table", "read_csv", "Fit", "ComponentModel", "load_model", "fit", "identify", "Identification", "Vehicle",
+__all__ = ["InputError", "Table", "read_csv", "Fit", "Interval", "ComponentModel", "load_model", "fit", "identify", "Identification", "Vehicle",
            "presets", "simulate", "Simulation", "compare", "Comparison", "SweepSpec", "sweep", "SweepResult",
            "merge_sweep_shards", "read_sweep"]
 
@@ -57,10 +57,16 @@ class Table(dict):
         self.units = units
 
 
-def read_csv(path, columns=None):
-    """Reads the named columns (by header name or 1-based index; None: all) of a CSV file."""
-    values, units = _qcar.read_csv(os.fspath(path), [str(c) for c in (columns or [])])
-    return Table(values, units)
+def read_csv(path, columns=None, *, delimiter=None, decimal_comma=False):
+    """Reads the named columns (by header name or 1-based index; None: all) of
+    a CSV file. delimiter (",", ";", "|" or "tab"; None: detected) and
+    decimal_comma are the command line's --delimiter and --decimal-comma;
+    .format says how the file was read ("delimiter ';' (detected), decimal comma")."""
+    values, units, csv_format = _qcar.read_csv(os.fspath(path), [str(c) for c in (columns or [])],
+                                               delimiter or "", decimal_comma)
+    table = Table(values, units)
+    table.format = csv_format
+    return table
 
 
 # --- component models --------------------------------------------------------------------------------------
@@ -87,13 +93,51 @@ def _model_attr(key):
     return property(lambda self: self.document[key])
 
 
+def _intervals(model, x, kind, level, simultaneous, new_weight, unit, output_unit):
+    import numpy
+    scalar = numpy.ndim(x) == 0
+    fitted, low, high, description = model.intervals(numpy.atleast_1d(numpy.asarray(x, dtype=float)), kind, level,
+                                                      simultaneous, new_weight, unit or "", output_unit or "")
+    if scalar:
+        fitted, low, high = float(fitted[0]), float(low[0]), float(high[0])
+    return Interval(fitted, low, high, description)
+
+
+Interval = collections.namedtuple("Interval", ["fitted", "low", "high", "description"])
+Interval.__doc__ = """What prediction_interval and confidence_band return: the fitted value,
+the lower and upper bound (arrays, or floats for a scalar x, in the output
+unit asked for) and the words `qcar eval --interval` prints for them
+("95 % pointwise prediction interval of a new observation (t(297) = 1.968)")."""
+
+
+def _prediction_interval(self, x, level=0.95, *, simultaneous=False, new_weight=1.0, unit=None, output_unit=None):
+    """The interval a new observation at x falls in with probability `level`
+    (fit/bands.h; `qcar eval --interval prediction`): pointwise Student t, or
+    with simultaneous=True Scheffe's bound, which holds at every x at once.
+    new_weight is the new observation's weight (w = 1/sigma^2 in the units
+    the fit's weights were given in; 1 for an unweighted fit). Returns an
+    Interval(fitted, low, high, description)."""
+    return _intervals(self, x, "prediction", level, simultaneous, new_weight, unit, output_unit)
+
+
+def _confidence_band(self, x, level=0.95, *, simultaneous=False, unit=None, output_unit=None):
+    """The band the fitted curve itself lies in with probability `level`
+    (`qcar eval --interval confidence`; simultaneous=True: Working-Hotelling).
+    Returns an Interval(fitted, low, high, description)."""
+    return _intervals(self, x, "confidence", level, simultaneous, 1.0, unit, output_unit)
+
+
 ComponentModel.__call__ = _model_call
+ComponentModel.prediction_interval = _prediction_interval
+ComponentModel.confidence_band = _confidence_band
 ComponentModel.__repr__ = lambda self: (f"<qcar.ComponentModel {self.component} degree {self.degree}, "
                                         f"{self.output['name']} [{self.output['unit']}] vs {self.input['name']} "
                                         f"[{self.input['unit']}], {len(self.effects)} effect(s)>")
 for _key in ("component", "input", "output", "degree", "scaling", "domain", "domain_si", "stats", "selection",
              "warnings", "provenance", "version"):
     setattr(ComponentModel, _key, _model_attr(_key))
+ComponentModel.uncertainty = property(lambda self: self.document.get("uncertainty"))
+ComponentModel.robust = property(lambda self: self.document.get("robust"))
 ComponentModel.effects = property(lambda self: self.document.get("effects", []))
 ComponentModel.coefficients = property(lambda self: _array(self.document["coefficients"]))
 ComponentModel.coefficients_si = property(lambda self: _array(self.document["coefficients_si"]))
@@ -125,22 +169,26 @@ class Fit:
     coefficients, stderr, ci95 (rows [low, high]): the chosen degree's, in the
     data's units; the same with _si in SI. statistics: n, dof, sse, sst, r2,
     adj_r2, rmse, error_pct, aic, bic, cond, rank, cv_rmse (errors in the
-    output's unit). degrees: the degree table (a pandas DataFrame when pandas
-    is installed, else a dict of arrays). model: the ComponentModel the
-    command would write with --json; to_json() is that file's text.
+    output's unit; None where not known, as in the model file). degrees: the
+    degree table (a pandas DataFrame when pandas is installed, else a dict of
+    arrays). model: the ComponentModel the command would write with --json;
+    to_json() is that file's text. prediction_interval(x) and
+    confidence_band(x) give the bands of fit/bands.h. Under robust=...:
+    robust (the IRLS account, a dict) and robust_weights (one per point).
     """
 
     def __init__(self, native):
         self._native = native
         self.model = native.model
-        u = self.model.uncertainty
+        u = self.model.coefficient_intervals
         import numpy
         self.coefficients = self.model.coefficients
         self.coefficients_si = self.model.coefficients_si
         self.stderr, self.stderr_si = u["stderr"], u["stderr_si"]
         self.ci95 = numpy.column_stack([u["ci95_low"], u["ci95_high"]])
         self.ci95_si = numpy.column_stack([u["ci95_low_si"], u["ci95_high_si"]])
-        self.statistics = native.statistics
+        self.statistics = {k: v for k, v in self.model.stats.items() if k not in ("stderr", "ci95")}
+        self.robust_weights = native.robust_weights
 
     degree = property(lambda self: self.model.degree)
     domain = property(lambda self: tuple(self.model.domain))
@@ -150,10 +198,21 @@ class Fit:
     selection = property(lambda self: self.model.selection)
     warnings = property(lambda self: self.model.warnings)
     degrees = property(lambda self: _table(self.model.degree_table))
+    robust = property(lambda self: self.model.robust)
 
     def __call__(self, x, unit=None, output_unit=None, with_domain=False):
         """The fitted polynomial at x; see ComponentModel.__call__."""
         return _evaluate(self.model, x, unit, output_unit, with_domain)
+
+    def prediction_interval(self, x, level=0.95, *, simultaneous=False, new_weight=1.0, unit=None, output_unit=None):
+        return self.model.prediction_interval(x, level, simultaneous=simultaneous, new_weight=new_weight, unit=unit,
+                                              output_unit=output_unit)
+
+    def confidence_band(self, x, level=0.95, *, simultaneous=False, unit=None, output_unit=None):
+        return self.model.confidence_band(x, level, simultaneous=simultaneous, unit=unit, output_unit=output_unit)
+
+    prediction_interval.__doc__ = _prediction_interval.__doc__
+    confidence_band.__doc__ = _confidence_band.__doc__
 
     def to_json(self):
         """The model file `qcar fit --json` writes, as text."""
@@ -171,7 +230,7 @@ class Fit:
 
 def fit(x, y, *, w=None, degree=None, min_degree=1, max_degree=10, select="bic", elbow_threshold=1.0,
         x_unit=None, y_unit=None, component="generic", through_origin=False, fixed_intercept=None, cv_folds=5,
-        x_name="", y_name="", x_convention="", y_convention=""):
+        x_name="", y_name="", x_convention="", y_convention="", robust=None, level=0.95, simultaneous=False):
     """Fits least-squares polynomials as `qcar fit` does and returns a Fit.
 
     x, y (and w, where w multiplies the squared residual, w = 1/sigma^2) are
@@ -180,10 +239,13 @@ def fit(x, y, *, w=None, degree=None, min_degree=1, max_degree=10, select="bic",
     otherwise min_degree..max_degree are tried and `select` (bic, aic, cv,
     elbow) chooses. component (spring, damper, tire, generic) sets the
     expected dimensions and sign conventions written to the model.
+    robust ("bisquare" or "huber") fits each degree by iteratively reweighted
+    least squares (`qcar fit --robust`); level and simultaneous set the bands
+    the summary prints (`--level`, `--simultaneous`).
     """
     return Fit(_qcar.fit(x, y, w, degree, min_degree, max_degree, select, elbow_threshold, x_unit, y_unit,
                          component, through_origin, fixed_intercept, cv_folds, x_name, y_name, x_convention,
-                         y_convention))
+                         y_convention, robust or "", level, simultaneous))
 
 
 # --- identification ------------------------------------------------------------------------------------------

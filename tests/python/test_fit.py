@@ -6,19 +6,22 @@ import numpy as np
 import pytest
 
 import qcar
-from conftest import SPRING, read_json, run_qcar
+from conftest import SOURCE, SPRING, read_json, run_qcar
+
+SPIKES = os.path.join(SOURCE, "experiments", "examples", "spring_rig_spikes.csv")
 
 
-def spring_fit(**options):
-    table = qcar.read_csv(SPRING, ["deflection", "force"])
+def spring_fit(path=SPRING, **options):
+    table = qcar.read_csv(path, ["deflection", "force"])
     return qcar.fit(table["deflection"], table["force"], x_unit=table.units["deflection"],
                     y_unit=table.units["force"], component="spring", x_name="deflection", y_name="force", **options)
 
 
 def without_file(document):
-    """The model file less what only a file has: its name and hash."""
+    """The model file less what only a file has: its name, hash and CSV dialect."""
     document = dict(document)
-    document["provenance"] = dict(document["provenance"], file="", sha256="")
+    provenance = document["provenance"]
+    document["provenance"] = dict(provenance, file="", sha256="", options=dict(provenance["options"], csv=None))
     return document
 
 
@@ -28,30 +31,109 @@ def without_file(document):
     (["--degree", "3", "--through-origin", "--cv-folds", "0"], {"degree": 3, "through_origin": True, "cv_folds": 0}),
     (["--min-degree", "2", "--max-degree", "6", "--select", "cv", "--fixed-intercept", "55"],
      {"min_degree": 2, "max_degree": 6, "select": "cv", "fixed_intercept": 55.0}),
+    (["--robust", "bisquare"], {"robust": "bisquare", "path": SPIKES}),
+    (["--robust", "huber", "--degree", "4", "--level", "0.9", "--simultaneous"],
+     {"robust": "huber", "degree": 4, "level": 0.9, "simultaneous": True, "path": SPIKES}),
 ])
 def test_model_file_equals_the_cli_bit_for_bit(tmp_path, cli_options, options):
     out = tmp_path / "spring.json"
-    run_qcar("fit", SPRING, "--x", "deflection", "--y", "force", "--component", "spring", "--json", out,
+    path = options.get("path", SPRING)
+    run_qcar("fit", path, "--x", "deflection", "--y", "force", "--component", "spring", "--json", out,
              *cli_options)
     cli = read_json(out)
     fit = spring_fit(**options)
+    assert cli["version"] == 3 and cli["uncertainty"]["covariance"]
+    assert cli["provenance"]["options"]["csv"]["delimiter"] == "," and fit.model.provenance["options"]["csv"] is None
     # json.loads reads the shortest round-trip text both sides write: equal
     # floats are equal bits.
     assert without_file(fit.model.to_dict()) == without_file(cli)
-    assert cli["provenance"]["file"] == SPRING and fit.model.provenance["file"] == ""
+    assert cli["provenance"]["file"] == path and fit.model.provenance["file"] == ""
     np.testing.assert_array_equal(fit.coefficients, np.array(cli["coefficients"]))
     np.testing.assert_array_equal(fit.coefficients_si, np.array(cli["coefficients_si"]))
     np.testing.assert_array_equal(fit.stderr, np.array(cli["stats"]["stderr"]))
     np.testing.assert_array_equal(fit.ci95, np.array(cli["stats"]["ci95"]))
 
 
-def test_repr_is_the_cli_summary():
-    printed = run_qcar("fit", SPRING, "--x", "deflection", "--y", "force", "--component", "spring").stdout
-    headline, rest = printed.split("\n", 1)
-    assert headline.startswith(SPRING + ": force [N] vs deflection [mm], 302 points, spring")
-    text = repr(spring_fit())
-    assert text.split("\n", 1)[0] == headline[len(SPRING) + 2:]
+@pytest.mark.parametrize("path, cli_options, options", [
+    (SPRING, [], {}),
+    (SPIKES, ["--robust", "bisquare", "--level", "0.99"], {"robust": "bisquare", "level": 0.99}),
+])
+def test_repr_is_the_cli_summary(path, cli_options, options):
+    printed = run_qcar("fit", path, "--x", "deflection", "--y", "force", "--component", "spring",
+                       *cli_options).stdout
+    headline, csv_line, rest = printed.split("\n", 2)
+    assert headline.startswith(path + ": force [N] vs deflection [mm], 302 points, spring")
+    assert csv_line.startswith("csv: delimiter ','")  # a file's dialect; arrays have none
+    text = repr(spring_fit(path, **options))
+    assert text.split("\n", 1)[0] == headline[len(path) + 2:]
     assert text.split("\n", 1)[1] == rest
+    assert "bands (" in rest and ("robust: bisquare" in rest) == ("robust" in options)
+
+
+def test_robust_weights_equal_the_cli_weights_out(tmp_path):
+    out = tmp_path / "weights.csv"
+    run_qcar("fit", SPIKES, "--x", "deflection", "--y", "force", "--component", "spring", "--robust", "bisquare",
+             "--weights-out", out)
+    cli = np.genfromtxt(out, delimiter=",", names=True)
+    fit = spring_fit(SPIKES, robust="bisquare")
+    np.testing.assert_array_equal(fit.robust_weights, cli["robust_weight"])
+    assert fit.robust["method"].startswith("bisquare") and fit.robust["converged"]
+    # The spikes (+250 N on every 25th sample) are the points rejected.
+    assert set(np.flatnonzero(fit.robust_weights < 0.1)) == set(range(24, 302, 25))  # i + 1 divisible by 25
+    assert spring_fit().robust_weights is None and spring_fit().robust is None
+
+
+@pytest.mark.parametrize("kind, extra", [("prediction", []), ("confidence", []),
+                                         ("prediction", ["--level", "0.9", "--simultaneous"]),
+                                         ("confidence", ["--level", "0.99", "--simultaneous"])])
+def test_intervals_equal_qcar_eval_interval(tmp_path, kind, extra):
+    out = tmp_path / "spring.json"
+    run_qcar("fit", SPRING, "--x", "deflection", "--y", "force", "--component", "spring", "--json", out)
+    at = [20, 60.5, 200, 349.9, 400]
+    printed = run_qcar("eval", out, *map(str, at), "--interval", kind, *extra).stdout.splitlines()
+    rows = [list(map(float, line.split(",")[:4])) for line in printed if not line.startswith("#")]
+    level = float(extra[1]) if extra else 0.95
+    simultaneous = "--simultaneous" in extra
+    for source in (qcar.load_model(out), spring_fit()):
+        band = (source.prediction_interval if kind == "prediction" else source.confidence_band)(
+            at, level, simultaneous=simultaneous)
+        for row, fitted, low, high in zip(rows, band.fitted, band.low, band.high):
+            assert row[1:] == [fitted, low, high]
+        assert band.description in printed[1]
+    # In other units: 0.2 m is 200 mm; kN is 1000 N.
+    model = qcar.load_model(out)
+    one = (model.prediction_interval if kind == "prediction" else model.confidence_band)(
+        0.2, level, simultaneous=simultaneous, unit="m", output_unit="kN")
+    assert isinstance(one.low, float)
+    assert one.low == pytest.approx(rows[2][2] / 1000, rel=1e-15)
+    assert one.high == pytest.approx(rows[2][3] / 1000, rel=1e-15)
+
+
+def test_prediction_interval_covers_new_observations():
+    # A generator with a known truth: y = 1 + 2x - x^2 + N(0, 0.05). Over
+    # repeated experiments (a fresh record, a fit, a fresh observation at each
+    # x) the 95 % pointwise interval covers the new observation 95 % of the
+    # time; the simultaneous (Working-Hotelling) confidence band holds the
+    # true curve at all nine x at once at least 95 % of the time.
+    rng = np.random.default_rng(7)
+    x = np.linspace(0, 2, 60)
+    at = np.linspace(0, 2, 9)
+    truth = lambda v: 1 + 2 * v - v ** 2  # noqa: E731
+    pointwise, simultaneous = [], []
+    for _ in range(600):
+        fit = qcar.fit(x, truth(x) + rng.normal(0, 0.05, x.size), degree=2)
+        fresh = truth(at) + rng.normal(0, 0.05, at.size)
+        band = fit.prediction_interval(at)
+        curve = fit.confidence_band(at, simultaneous=True)
+        pointwise.append((fresh >= band.low) & (fresh <= band.high))
+        simultaneous.append(np.all((truth(at) >= curve.low) & (truth(at) <= curve.high)))
+    assert 0.935 < np.mean(pointwise) < 0.965
+    assert np.mean(simultaneous) >= 0.95
+    narrower = fit.confidence_band(at)
+    assert np.all(narrower.high - narrower.low < band.high - band.low)
+    with pytest.raises(qcar.InputError) as e:
+        fit.prediction_interval(at, level=1.5)
+    assert e.value.field == "level"
 
 
 def test_statistics_degree_table_and_si_uncertainty():

@@ -44,8 +44,12 @@ def without_source(document, *keys):
     out = dict(document)
     for key in keys:
         out[key] = dict(out[key])
-        for field in ("file", "sha256", "t", "aux"):
+        for field in ("file", "sha256", "t", "aux", "csv"):  # what only a file has
             out[key].pop(field, None)
+        if "options" in out[key]:
+            out[key]["options"] = {k: v for k, v in out[key]["options"].items() if k != "csv"}
+        if "columns" in out[key]:  # arrays have no time and aux column names
+            out[key]["columns"] = {k: v for k, v in out[key]["columns"].items() if k not in ("t", "aux")}
     return out
 
 
@@ -53,6 +57,7 @@ def test_report_and_model_equal_the_cli(tmp_path, record):
     cli, cli_model = cli_report(tmp_path, record, "--effects", "coulomb_friction,hysteresis,lag")
     result = module_report(record, effects=["coulomb_friction", "hysteresis", "lag"])
     assert without_source(result.report, "input") == without_source(cli, "input")
+    assert cli["input"]["csv"]["delimiter"] == "," and result.report["input"]["csv"] is None
     assert [e["type"] for e in result.report["effects_added"]] == ["coulomb_friction"]
     friction = result.report["effects_added"][0]["parameters"]["force"]
     low, high = result.report["effects_added"][0]["intervals"]["force"]
