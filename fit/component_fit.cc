@@ -193,6 +193,18 @@ ComponentFit FitComponent(const ComponentFitData& data, const ComponentFitOption
   return fit;
 }
 
+std::vector<Interval> ModelIntervals(const model::ComponentModel& m, const std::vector<double>& x,
+                                     const IntervalOptions& options, const std::string& file) {
+  if (!m.uncertainty) {
+    throw model::InputError(file, 0, "uncertainty",
+                            std::string("the model carries no coefficient covariance, so it has no ") +
+                                ToString(options.kind) +
+                                " interval (a version-1 or -2 file, a law transcribed from a paper, or a fit "
+                                "without degrees of freedom); refit with qcar fit --json");
+  }
+  return EvaluateIntervals(m.scaled_coefficients, m.scaling, *m.uncertainty, x, options);
+}
+
 std::string CoefficientUnit(const std::string& y_unit, const std::string& x_unit, int k) {
   const std::string y = y_unit.empty() ? "1" : y_unit;
   if (k == 0 || x_unit.empty()) return y;

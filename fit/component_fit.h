@@ -12,6 +12,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -97,6 +98,13 @@ std::string BandsText(const ComponentFit& fit);
 // Headline, the CSV dialect, a blank line, table, chosen model, robust
 // account and bands: the whole summary.
 std::string FitSummaryText(const ComponentFit& fit, const ComponentFitData& data);
+
+// The bands of a model file's polynomial at x (input units), as `qcar eval
+// --interval` prints them. Throws InputError naming `file` when the model
+// carries no covariance (a version-1 or -2 file, a law from a paper, a fit
+// without degrees of freedom), std::invalid_argument for invalid options.
+std::vector<Interval> ModelIntervals(const model::ComponentModel& model, const std::vector<double>& x,
+                                     const IntervalOptions& options, const std::string& file);
 
 // "N/mm^2": the unit of the coefficient of x^k.
 std::string CoefficientUnit(const std::string& y_unit, const std::string& x_unit, int k);

@@ -115,8 +115,14 @@ struct PolynomialFit {
 // arrays (the callers check data first and report file positions; this is the
 // last line of defence), and when fewer than degree + 1 distinct x (fewer
 // estimated coefficients when the intercept is fixed) carry weight.
+// Spans, so that a caller's arrays (a script's numpy arrays) are read in
+// place; the vector overload keeps braced lists working ({1, 2, 3}).
 PolynomialFit FitPolynomial(std::span<const double> x, std::span<const double> y,
                             std::span<const double> w, const PolynomialFitOptions& options);
+inline PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<double>& y,
+                                   const std::vector<double>& w, const PolynomialFitOptions& options) {
+  return FitPolynomial(std::span<const double>(x), std::span<const double>(y), std::span<const double>(w), options);
+}
 
 // AIC and BIC from the Gaussian log-likelihood at the ML variance sse / n,
 // as R's logLik() for lm: 0.5 sum log w - 0.5 n (log 2 pi + 1 - log n +
@@ -130,5 +136,8 @@ int EstimatedCoefficientCount(const PolynomialFitOptions& options);
 
 // Returns the number of distinct values among x (where w > 0 when w is given).
 int CountDistinct(std::span<const double> x, std::span<const double> w);
+inline int CountDistinct(const std::vector<double>& x, const std::vector<double>& w) {
+  return CountDistinct(std::span<const double>(x), std::span<const double>(w));
+}
 
 }  // namespace qcar::fit

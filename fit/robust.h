@@ -93,5 +93,11 @@ double RobustWeight(RobustWeightFunction function, double u);
 PolynomialFit FitRobustPolynomial(std::span<const double> x, std::span<const double> y,
                                   std::span<const double> w, const PolynomialFitOptions& options,
                                   const RobustOptions& robust);
+inline PolynomialFit FitRobustPolynomial(const std::vector<double>& x, const std::vector<double>& y,
+                                         const std::vector<double>& w, const PolynomialFitOptions& options,
+                                         const RobustOptions& robust) {
+  return FitRobustPolynomial(std::span<const double>(x), std::span<const double>(y), std::span<const double>(w),
+                             options, robust);
+}
 
 }  // namespace qcar::fit

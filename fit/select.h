@@ -55,6 +55,10 @@ struct DegreeSelection {
 // Throws std::invalid_argument when not even min_degree can be fitted.
 DegreeSelection SelectDegree(std::span<const double> x, std::span<const double> y,
                              std::span<const double> w, const DegreeSelectionOptions& options);
+inline DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<double>& y,
+                                    const std::vector<double>& w, const DegreeSelectionOptions& options) {
+  return SelectDegree(std::span<const double>(x), std::span<const double>(y), std::span<const double>(w), options);
+}
 
 // The policy applied to a list of per-degree values (exposed for tests and
 // for the paper's printed lists). `error_pct`, `criterion` are per degree,

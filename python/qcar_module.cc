@@ -119,12 +119,6 @@ py::tuple Evaluate(const model::ComponentModel& m, const Array& x_array, const s
 // --interval`): fitted value, low and high in the output unit asked for.
 py::tuple Intervals(const model::ComponentModel& m, const Array& x_array, const std::string& kind, double level,
                     bool simultaneous, double new_weight, const std::string& unit, const std::string& output_unit) {
-  if (!m.uncertainty) {
-    throw model::InputError("", 0, "uncertainty",
-                            "the model carries no coefficient covariance, so it has no " + kind +
-                                " interval (a version-1 or -2 file, a law transcribed from a paper, or a fit "
-                                "without degrees of freedom)");
-  }
   fit::IntervalOptions options;
   try {
     options.kind = fit::ParseIntervalKind(kind);
@@ -142,7 +136,7 @@ py::tuple Intervals(const model::ComponentModel& m, const Array& x_array, const 
   {
     py::gil_scoped_release release;
     for (double& v : x) v *= in;
-    const std::vector<fit::Interval> bands = fit::EvaluateIntervals(m.scaled_coefficients, m.scaling, *m.uncertainty, x, options);
+    const std::vector<fit::Interval> bands = fit::ModelIntervals(m, x, options, "");
     for (std::size_t i = 0; i < bands.size(); ++i) {
       fitted[i] = bands[i].fitted / out;
       low[i] = bands[i].low / out;
@@ -150,7 +144,8 @@ py::tuple Intervals(const model::ComponentModel& m, const Array& x_array, const 
     }
   }
   return py::make_tuple(ToNumpy(std::move(fitted)), ToNumpy(std::move(low)), ToNumpy(std::move(high)),
-                        fit::DescribeInterval(options, m.uncertainty->parameters, m.uncertainty->dof));
+                        fit::DescribeInterval(options, m.uncertainty->parameters, m.uncertainty->dof) + ", " +
+                            m.uncertainty->method);
 }
 
 py::array_t<double> CoefficientsIn(const model::ComponentModel& m, const std::string& x_unit,

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "fit/bands.h"
+#include "fit/component_fit.h"
 #include "model/component_model.h"
 #include "model/error.h"
 #include "model/units.h"
@@ -34,12 +35,7 @@ int RunEval(const EvalArguments& args) {
   if (!args.interval.empty()) {
     interval.kind = fit::ParseIntervalKind(args.interval);
     if (std::string error; !interval.IsValid(&error)) throw CLI::ValidationError("--level/--weight", error);
-    if (!m.uncertainty) {
-      throw model::InputError(args.model, 0, "uncertainty",
-                              "the model carries no coefficient covariance, so it has no " + args.interval +
-                                  " interval (a version-1 or -2 file, a law transcribed from a paper, or a fit "
-                                  "without degrees of freedom); refit with qcar fit --json");
-    }
+    (void)fit::ModelIntervals(m, {}, interval, args.model);  // throws, saying why, when the model has no covariance
   }
   std::printf("# %s [%s] -> %s [%s]\n", m.input.name.c_str(), m.input.unit.c_str(),
               m.output.name.c_str(), m.output.unit.c_str());
@@ -57,7 +53,7 @@ int RunEval(const EvalArguments& args) {
       const double y = model::EvaluateModel(m, x);
       std::printf("%.17g,%.17g%s\n", x, y, inside ? "" : ",outside");
     } else {
-      const fit::Interval band = fit::EvaluateIntervals(m.scaled_coefficients, m.scaling, *m.uncertainty, {x}, interval)[0];
+      const fit::Interval band = fit::ModelIntervals(m, {x}, interval, args.model)[0];
       std::printf("%.17g,%.17g,%.17g,%.17g%s\n", x, band.fitted, band.low, band.high, inside ? "" : ",outside");
     }
   }

@@ -53,7 +53,7 @@ def main():
     spring_data = qcar.read_csv(SPRING_RECORD, ["deflection", "force"])
     spring = qcar.fit(spring_data["deflection"], spring_data["force"], x_unit=spring_data.units["deflection"],
                       y_unit=spring_data.units["force"], component="spring", x_name="deflection", y_name="force")
-    print(spring)  # the table `qcar fit` prints
+    print(spring)  # the table `qcar fit` prints, with its bands
 
     # 2. Identify the Labcontrol MR damper on its shaking table (test 4.1,
     #    12.4 mm at 0.84 Hz): which effects does a viscous line miss? Degree 1,
@@ -110,6 +110,8 @@ def draw_laws(spring, spring_data, damper, path):
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.4))
     left.plot(spring_data["deflection"], spring_data["force"], ".", ms=2.5, color="0.55", label="measured")
     x = np.linspace(*spring.domain, 300)
+    band = spring.prediction_interval(x)  # where a new measurement falls, 95 % (fit/bands.h)
+    left.fill_between(x, band.low, band.high, color="C0", alpha=0.18, lw=0, label="95 % prediction interval")
     left.plot(x, spring(x), "-", lw=1.6, color="C0", label="qcar model")
     left.set_xlabel(axis_label("spring deflection", spring.x_unit))
     left.set_ylabel(axis_label("spring force", spring.y_unit))

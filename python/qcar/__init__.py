@@ -107,7 +107,8 @@ Interval = collections.namedtuple("Interval", ["fitted", "low", "high", "descrip
 Interval.__doc__ = """What prediction_interval and confidence_band return: the fitted value,
 the lower and upper bound (arrays, or floats for a scalar x, in the output
 unit asked for) and the words `qcar eval --interval` prints for them
-("95 % pointwise prediction interval of a new observation (t(297) = 1.968)")."""
+("95 % pointwise prediction interval of a new observation of weight 1
+(t(297) = 1.968), least squares"): the bound and the fit it comes from."""
 
 
 def _prediction_interval(self, x, level=0.95, *, simultaneous=False, new_weight=1.0, unit=None, output_unit=None):
