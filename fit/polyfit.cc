@@ -123,8 +123,8 @@ ResidualPass ComputeResidualPass(const ScaledPoints& points, const std::vector<d
   return total;
 }
 
-void CheckInputs(const std::vector<double>& x, const std::vector<double>& y,
-                 const std::vector<double>& w, const PolynomialFitOptions& options) {
+void CheckInputs(std::span<const double> x, std::span<const double> y,
+                 std::span<const double> w, const PolynomialFitOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument("invalid fit options: " + error);
   if (x.size() != y.size()) throw std::invalid_argument("x and y differ in length");
@@ -139,8 +139,8 @@ void CheckInputs(const std::vector<double>& x, const std::vector<double>& y,
   }
 }
 
-ScaledPoints ScalePoints(const std::vector<double>& x, const std::vector<double>& y,
-                         const std::vector<double>& w, const PolynomialFitOptions& options,
+ScaledPoints ScalePoints(std::span<const double> x, std::span<const double> y,
+                         std::span<const double> w, const PolynomialFitOptions& options,
                          model::Scaling* scaling, std::array<double, 2>* domain) {
   ScaledPoints points;
   if (std::find(w.begin(), w.end(), 0.0) == w.end()) {
@@ -314,7 +314,7 @@ int EstimatedCoefficientCount(const PolynomialFitOptions& options) {
   return options.degree + 1 - FirstPower(options);
 }
 
-int CountDistinct(const std::vector<double>& x, const std::vector<double>& w) {
+int CountDistinct(std::span<const double> x, std::span<const double> w) {
   if (w.empty()) return CountDistinctValues(x);
   std::vector<double> used;
   used.reserve(x.size());
@@ -328,8 +328,8 @@ double PolynomialFit::operator()(double x) const {
   return model::EvaluatePolynomial(scaled_coefficients, scaling.ToScaled(x));
 }
 
-PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<double>& y,
-                            const std::vector<double>& w, const PolynomialFitOptions& options) {
+PolynomialFit FitPolynomial(std::span<const double> x, std::span<const double> y,
+                            std::span<const double> w, const PolynomialFitOptions& options) {
   CheckInputs(x, y, w, options);
   PolynomialFit fit;
   fit.degree = options.degree;

@@ -58,8 +58,8 @@ int ApplySelectionPolicy(SelectionPolicy policy, const std::vector<double>& erro
   return best < 0 ? 0 : best;
 }
 
-DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<double>& y,
-                             const std::vector<double>& w, const DegreeSelectionOptions& options) {
+DegreeSelection SelectDegree(std::span<const double> x, std::span<const double> y,
+                             std::span<const double> w, const DegreeSelectionOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
   DegreeSelection selection;

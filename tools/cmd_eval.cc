@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "fit/bands.h"
+#include "fit/component_fit.h"
 #include "model/component_model.h"
 #include "model/error.h"
 #include "model/units.h"
@@ -29,22 +30,12 @@ struct EvalArguments {
 
 int RunEval(const EvalArguments& args) {
   const model::ComponentModel m = model::ReadComponentModel(args.model);
-  const model::Unit model_unit = model::ParseUnit(m.input.unit, args.model + ": input.unit");
-  const model::Unit given = args.unit.empty() ? model_unit : model::ParseUnit(args.unit, "--unit");
-  if (given.dimension != model_unit.dimension) {
-    throw CLI::ValidationError("--unit", "'" + args.unit + "' does not measure the model's input (" +
-                                             m.input.unit + ")");
-  }
+  const double factor = model::InputUnitFactor(m, args.unit, "--unit");
   fit::IntervalOptions interval = args.interval_options;
   if (!args.interval.empty()) {
     interval.kind = fit::ParseIntervalKind(args.interval);
     if (std::string error; !interval.IsValid(&error)) throw CLI::ValidationError("--level/--weight", error);
-    if (!m.uncertainty) {
-      throw model::InputError(args.model, 0, "uncertainty",
-                              "the model carries no coefficient covariance, so it has no " + args.interval +
-                                  " interval (a version-1 or -2 file, a law transcribed from a paper, or a fit "
-                                  "without degrees of freedom); refit with qcar fit --json");
-    }
+    (void)fit::ModelIntervals(m, {}, interval, args.model);  // throws, saying why, when the model has no covariance
   }
   std::printf("# %s [%s] -> %s [%s]\n", m.input.name.c_str(), m.input.unit.c_str(),
               m.output.name.c_str(), m.output.unit.c_str());
@@ -55,15 +46,14 @@ int RunEval(const EvalArguments& args) {
   }
   int outside = 0;
   for (double value : args.inputs) {
-    const double x = value * given.to_si / model_unit.to_si;
-    const bool inside = x >= m.domain[0] && x <= m.domain[1];
+    const double x = value * factor;
+    const bool inside = model::InModelDomain(m, x);
     outside += !inside;
     if (args.interval.empty()) {
-      // The scaled form is the accurate one (see fit/polyfit.h).
-      const double y = model::EvaluatePolynomial(m.scaled_coefficients, m.scaling.ToScaled(x));
+      const double y = model::EvaluateModel(m, x);
       std::printf("%.17g,%.17g%s\n", x, y, inside ? "" : ",outside");
     } else {
-      const fit::Interval band = fit::EvaluateIntervals(m.scaled_coefficients, m.scaling, *m.uncertainty, {x}, interval)[0];
+      const fit::Interval band = fit::ModelIntervals(m, {x}, interval, args.model)[0];
       std::printf("%.17g,%.17g,%.17g,%.17g%s\n", x, band.fitted, band.low, band.high, inside ? "" : ",outside");
     }
   }
