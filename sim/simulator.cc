@@ -241,9 +241,12 @@ template <class System, class StateT>
   return y;
 }
 
+// Step doubling for a method of order 4: the dt run's error is C dt^4, the
+// dt/2 run's C dt^4 / 16, so the dt run's error is 16/15 of their difference.
+constexpr double kRichardson = 16.0 / 15.0;
+
 // The step-doubling comparison of two runs' metrics (ErrorEstimate).
 std::vector<MetricError> CompareMetrics(const Metrics& at_dt, const Metrics& at_half_dt) {
-  constexpr double kRichardson = 16.0 / 15.0;
   std::vector<MetricError> out;
   for (const MetricDefinition& d : MetricDefinitions()) {
     MetricError e;
@@ -311,7 +314,6 @@ void Run(const QuarterCarSetup& setup, const System& model, const StateT& y0, co
 
   ErrorEstimate& error = out.error;
   error.computed = options.estimate_error;
-  const double richardson = 16.0 / 15.0;
   // The dt/2 run at the sample time t: its metrics, and the errors of the
   // dt run's states and forces there.
   auto compare = [&](double t, double r, const StateT& coarse, const QuarterCarForces& f, const StateT& fine,
@@ -322,13 +324,13 @@ void Run(const QuarterCarSetup& setup, const System& model, const StateT& y0, co
     } catch (const model::InputError& e) {
       throw model::InputError("", 0, "", std::string(e.what()) + " (in the dt/2 error-estimate run)");
     }
-    error.x_s = std::max(error.x_s, richardson * std::abs(coarse[0] - fine[0]));
-    error.v_s = std::max(error.v_s, richardson * std::abs(coarse[1] - fine[1]));
-    error.x_u = std::max(error.x_u, richardson * std::abs(coarse[2] - fine[2]));
-    error.v_u = std::max(error.v_u, richardson * std::abs(coarse[3] - fine[3]));
+    error.x_s = std::max(error.x_s, kRichardson * std::abs(coarse[0] - fine[0]));
+    error.v_s = std::max(error.v_s, kRichardson * std::abs(coarse[1] - fine[1]));
+    error.x_u = std::max(error.x_u, kRichardson * std::abs(coarse[2] - fine[2]));
+    error.v_u = std::max(error.v_u, kRichardson * std::abs(coarse[3] - fine[3]));
     error.suspension_force = std::max(
-        error.suspension_force, richardson * std::abs((f.spring_force + f.damper_force) - (g.spring_force + g.damper_force)));
-    error.tire_force = std::max(error.tire_force, richardson * std::abs(f.tire_force - g.tire_force));
+        error.suspension_force, kRichardson * std::abs((f.spring_force + f.damper_force) - (g.spring_force + g.damper_force)));
+    error.tire_force = std::max(error.tire_force, kRichardson * std::abs(f.tire_force - g.tire_force));
   };
 
   auto diverged = [&](const StateT& y) { return DivergedState(y, options.divergence_limit); };

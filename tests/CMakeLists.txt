@@ -27,3 +27,11 @@ add_subdirectory(tools)
 add_subdirectory(experiments)
 add_subdirectory(sweep)
 add_subdirectory(figures)
+
+# The mutation check (tools/mutation_check.sh, tests/mutations.txt): plants
+# each listed bug in the source tree, rebuilds, and expects the named test to
+# fail; restores the tree after each. It rebuilds this build directory, so it
+# runs alone, and never in the default suite (label "long" as well):
+#   ctest --test-dir build -L mutation --output-on-failure
+add_test(NAME mutation_check COMMAND bash "${PROJECT_SOURCE_DIR}/tools/mutation_check.sh" "${CMAKE_BINARY_DIR}")
+set_tests_properties(mutation_check PROPERTIES LABELS "mutation;long" RUN_SERIAL TRUE TIMEOUT 14400)

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include <Eigen/Dense>
 #include <gtest/gtest.h>
 
 #include "experiments/paper/paper.h"
@@ -60,7 +61,11 @@ TEST(PaperTables, Table3ImpliesTheLinearDamperLaw) {
   EXPECT_NEAR(t3.refit_coefficients[1], 2.1, 1e-12);
 }
 
-TEST(PaperReconstruction, IsDeterministicForItsSeedAndMatchesTable7) {
+// The R^2 asserted here is the calibration target the loop width was
+// bisected to hit: a REGRESSION check of the construction, not evidence that
+// the fitter computes R^2 right. ReconstructionR2MatchesAnIndependentFit
+// below is that evidence.
+TEST(PaperReconstruction, RegressionIsDeterministicForItsSeedAndHitsItsCalibrationR2) {
   const Published published = LoadPublished();
   const auto first = StudyDegrees(published);
   const auto second = StudyDegrees(published);
@@ -87,6 +92,59 @@ TEST(PaperReconstruction, IsDeterministicForItsSeedAndMatchesTable7) {
   spec.seed += 1;
   const Reconstruction other = Reconstruct(spec);
   EXPECT_NE(other.y[0], first[0].record.y[0]);
+}
+
+// The published degree's fit on each reconstruction against a least-squares
+// fit written here (Eigen's Householder QR on a Vandermonde matrix in a
+// centred, unit-half-range input: no code shared with fit/polyfit), and its
+// SSE against what the construction implies: y - f = +-h(x) + e with the
+// loop's sign opposite on the two branches at the same x, so a polynomial in
+// x absorbs none of h, and SSE ~ sum h^2 + (n - p) sigma^2 (p coefficients),
+// within 4 standard deviations: the noise's share has sd sqrt(2 (n - p))
+// sigma^2, the cross term 2 sum h e has sd 2 sigma sqrt(sum h^2).
+TEST(PaperReconstruction, ReconstructionR2MatchesAnIndependentFit) {
+  const auto studies = StudyDegrees(LoadPublished());
+  ASSERT_EQ(studies.size(), 3u);
+  for (const DegreeStudy& study : studies) {
+    const std::vector<double>& x = study.record.x;
+    const std::vector<double>& y = study.record.y;
+    const int n = static_cast<int>(x.size()), p = study.paper_degree + 1;
+    const auto [lo, hi] = std::minmax_element(x.begin(), x.end());
+    const double centre = 0.5 * (*lo + *hi), half = 0.5 * (*hi - *lo);
+    Eigen::MatrixXd v(n, p);
+    Eigen::VectorXd b(n);
+    for (int i = 0; i < n; ++i) {
+      const double u = (x[static_cast<std::size_t>(i)] - centre) / half;
+      double power = 1;
+      for (int k = 0; k < p; ++k, power *= u) v(i, k) = power;
+      b(i) = y[static_cast<std::size_t>(i)];
+    }
+    const Eigen::VectorXd coefficients = v.householderQr().solve(b);
+    const double sse = (b - v * coefficients).squaredNorm();
+    const double mean = b.mean();
+    const double sst = (b.array() - mean).square().sum();
+    const double r2 = 1 - sse / sst;
+    const fit::PolynomialFit& chosen = study.fits[static_cast<std::size_t>(study.paper_degree - 1)];
+    EXPECT_NEAR(chosen.stats.r2, r2, 1e-10 * (1 - r2)) << study.component;
+
+    double sum_h2 = 0;
+    const ReconstructionSpec& spec = study.spec;
+    for (double xi : x) {
+      double h = study.record.half_width;
+      if (spec.elliptical_loop) {
+        const double half_range = (spec.x_max - spec.x_min) / 2;
+        const double u = (xi - (spec.x_min + half_range)) / half_range;
+        h *= std::sqrt(std::max(0.0, 1 - u * u));
+      }
+      sum_h2 += h * h;
+    }
+    const double s2 = study.record.noise_sd * study.record.noise_sd;
+    const double expected = sum_h2 + (n - p) * s2;
+    const double sd = std::sqrt(2.0 * (n - p) * s2 * s2 + 4 * s2 * sum_h2);
+    std::printf("  %s: R^2 %.8f (independent %.8f), SSE %.6g, construction %.6g +- %.3g\n", study.component.c_str(),
+                chosen.stats.r2, r2, sse, expected, sd);
+    EXPECT_NEAR(sse, expected, 4 * sd) << study.component;
+  }
 }
 
 TEST(PaperReport, IsWrittenWithEveryTableAndSection) {

@@ -9,4 +9,8 @@ target_link_libraries(bench_fit PRIVATE qcar_fit benchmark::benchmark)
 
 # Identification (issue 5): effects, joint fit, the loop on synthetic records.
 qcar_add_test(test_identify SOURCES test_identify.cc LIBS qcar_fit)
+# Identification against truths written in the test (issue 16): parameters
+# inside their intervals, coverage, the ΔBIC threshold, power, AR(1) noise,
+# mis-specified truths. About 30 s of CPU.
+qcar_add_test(test_identify_oracle SOURCES test_identify_oracle.cc LIBS qcar_fit)
 qcar_add_test(test_identify_parts SOURCES test_identify_parts.cc test_lowpass.cc LIBS qcar_fit Ceres::ceres)

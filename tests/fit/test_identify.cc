@@ -1,7 +1,7 @@
 // The identification loop on synthetic records, each with an undeclared
 // effect the tool is not told about (fit/synthetic.h has the truth). For
-// every effect family: the loop names the effect and the final RMSE is
-// within 1.3 sigma. Also: two effects in one record, a null record, and a
+// every effect family: the loop names the effect, the final RMSE is within
+// 1.3 sigma and the truth lies inside the reported 95 % intervals. Also: two effects in one record, a null record, and a
 // rig vibration outside the library. Components, units, ranges, parameters
 // and noise levels differ from test to test.
 
@@ -78,6 +78,34 @@ void ExpectNamedAndWithinNoise(const fit::IdentifySummary& s, const std::vector<
   EXPECT_LT(s.final.holdout_rmse, s.baseline.holdout_rmse);
 }
 
+// The truth (SI, in the library's parameterization) inside the final fit's
+// reported 95 % intervals, parameter by parameter: one seed each, so each
+// holds with probability 0.95 if the intervals are right (the coverage over
+// 20 seeds is tests/fit/test_identify_oracle.cc's).
+void ExpectTruthInIntervals(const fit::IdentifySummary& s, const std::string& type, const std::vector<double>& truth) {
+  for (const auto& e : s.effects_added) {
+    if (e.type != type) continue;
+    ASSERT_EQ(e.values.size(), truth.size()) << type;
+    for (std::size_t j = 0; j < truth.size(); ++j) {
+      EXPECT_GE(truth[j], e.intervals[j][0]) << type << " " << e.names[j] << " = " << e.values[j];
+      EXPECT_LE(truth[j], e.intervals[j][1]) << type << " " << e.names[j] << " = " << e.values[j];
+    }
+    return;
+  }
+  ADD_FAILURE() << type << " was not added";
+}
+
+double Setting(const fit::IdentifySummary& s, const std::string& type, const std::string& name) {
+  for (const auto& e : s.effects_added) {
+    if (e.type != type) continue;
+    for (const auto& setting : e.settings) {
+      if (setting.name == name) return setting.value;
+    }
+  }
+  ADD_FAILURE() << type << " has no setting " << name;
+  return 0;
+}
+
 TEST(IdentifyUndeclared, CoulombFrictionInADamper) {
   SyntheticSpec spec = Dyno({10, 1500, 600, 900}, 0.05, 10, 11);
   spec.effects = {{"coulomb_friction", {80, 0.03}}};
@@ -85,6 +113,7 @@ TEST(IdentifyUndeclared, CoulombFrictionInADamper) {
   units.x = "mm/s";
   const auto s = IdentifySynthetic(spec, units);
   ExpectNamedAndWithinNoise(s, {"coulomb_friction"}, 10);
+  ExpectTruthInIntervals(s, "coulomb_friction", {80, 0.03});
 }
 
 
@@ -98,6 +127,7 @@ TEST(IdentifyUndeclared, AsymmetryInADamperInKilonewtons) {
   units.units_in_header = false;
   const auto s = IdentifySynthetic(spec, units);
   ExpectNamedAndWithinNoise(s, {"asymmetry"}, 0.015);
+  ExpectTruthInIntervals(s, "asymmetry", {1500});
 }
 
 TEST(IdentifyUndeclared, LagInADamper) {
@@ -109,6 +139,7 @@ TEST(IdentifyUndeclared, LagInADamper) {
   units.x = "cm/s";
   const auto s = IdentifySynthetic(spec, units);
   ExpectNamedAndWithinNoise(s, {"lag"}, 5);
+  ExpectTruthInIntervals(s, "lag", {0.02});
 }
 
 TEST(IdentifyUndeclared, DahlHysteresisInAnMrDamper) {
@@ -119,6 +150,7 @@ TEST(IdentifyUndeclared, DahlHysteresisInAnMrDamper) {
   units.x = "mm/s";
   const auto s = IdentifySynthetic(spec, units);
   ExpectNamedAndWithinNoise(s, {"hysteresis"}, 8);
+  ExpectTruthInIntervals(s, "hysteresis", {200, 333});
 }
 
 TEST(IdentifyUndeclared, BumpStopInASpringInMillimetres) {
@@ -128,6 +160,10 @@ TEST(IdentifyUndeclared, BumpStopInASpringInMillimetres) {
   units.x = "mm";
   const auto s = IdentifySynthetic(spec, units);
   ExpectNamedAndWithinNoise(s, {"bump_stop"}, 10);
+  // The library's force is k (depth / L)^p with L its reference length, the
+  // generator's k depth^p: the same law when k_library = k L^p.
+  const double length = Setting(s, "bump_stop", "reference_length");
+  ExpectTruthInIntervals(s, "bump_stop", {5e6 * length * length, 0.08, 2});
 }
 
 TEST(IdentifyUndeclared, LiftOffOfATireInKilonewtons) {
@@ -138,6 +174,7 @@ TEST(IdentifyUndeclared, LiftOffOfATireInKilonewtons) {
   units.y = "kN";
   const auto s = IdentifySynthetic(spec, units);
   ExpectNamedAndWithinNoise(s, {"lift_off"}, 0.010);
+  ExpectTruthInIntervals(s, "lift_off", {-2000});
 }
 
 TEST(IdentifyUndeclared, RateDependenceOfASpringInCentimetres) {
@@ -148,6 +185,7 @@ TEST(IdentifyUndeclared, RateDependenceOfASpringInCentimetres) {
   units.x = "cm";
   const auto s = IdentifySynthetic(spec, units);
   ExpectNamedAndWithinNoise(s, {"rate_dependence"}, 5);
+  ExpectTruthInIntervals(s, "rate_dependence", {800});
 }
 
 TEST(IdentifyUndeclared, PositionDependenceOfAGasDamper) {
@@ -159,6 +197,7 @@ TEST(IdentifyUndeclared, PositionDependenceOfAGasDamper) {
   units.displacement = "mm";
   const auto s = IdentifySynthetic(spec, units);
   ExpectNamedAndWithinNoise(s, {"position_dependence"}, 6);
+  ExpectTruthInIntervals(s, "position_dependence", {5000});
 }
 
 TEST(IdentifyUndeclared, DriftOfADamperOverTheTest) {
@@ -170,6 +209,7 @@ TEST(IdentifyUndeclared, DriftOfADamperOverTheTest) {
   units.x = "m/s";
   const auto s = IdentifySynthetic(spec, units);
   ExpectNamedAndWithinNoise(s, {"drift"}, 5);
+  ExpectTruthInIntervals(s, "drift", {-0.01});
 }
 
 TEST(IdentifyUndeclared, TwoEffectsAreBothFound) {
@@ -182,6 +222,8 @@ TEST(IdentifyUndeclared, TwoEffectsAreBothFound) {
   std::sort(types.begin(), types.end());
   EXPECT_EQ(types, (std::vector<std::string>{"asymmetry", "coulomb_friction"})) << Describe(s);
   EXPECT_LE(s.final.rmse, 1.3 * 8) << Describe(s);
+  ExpectTruthInIntervals(s, "asymmetry", {1200});
+  ExpectTruthInIntervals(s, "coulomb_friction", {60, 0.025});
 }
 
 TEST(IdentifyUndeclared, NullRecordAddsNothing) {

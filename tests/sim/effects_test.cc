@@ -4,6 +4,7 @@
 // an independent integration, RK4 keeps its order with an effect state, and
 // what cannot be simulated is rejected naming the file and the field.
 
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -38,7 +39,10 @@ SimulationOptions Options(double t_end, double dt) {
 // the metrics of the light preset equal those the pre-effects build printed
 // (qcar sim --vehicle light --road sine:amplitude=0.01,frequency=2 --t-end 1
 // --dt 0.001), and the final state equals the untouched 4-state engine's.
-TEST(SimEffects, NoEffectsIsBitIdenticalToBefore) {
+// A REGRESSION check (a change detector: the numbers are an earlier build's
+// output, not a truth); NoEffectsMetricsMatchAnIndependentIntegration below
+// checks the same run against a reference that is not.
+TEST(SimEffects, RegressionNoEffectsIsBitIdenticalToBefore) {
   const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
   const QuarterCarSetup setup = BuildQuarterCar(light, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
   ASSERT_FALSE(setup.effects.any());
@@ -57,6 +61,102 @@ TEST(SimEffects, NoEffectsIsBitIdenticalToBefore) {
   const State y = IntegrateFixedStep<ClassicRk4>(model, road, 0.0, run.dt, run.steps, State{0, 0, 0, 0});
   EXPECT_EQ(run.series.x_s.back(), y[kSprungPosition]);
   EXPECT_EQ(run.series.v_u.back(), y[kUnsprungVelocity]);
+}
+
+// The same run against a reference written here: the light preset's laws
+// evaluated by Horner from their coefficients (polynomial extrapolation: no
+// ends), the static compressions found by bisection on the equilibrium
+// equations, the car's equations spelled out, classical RK4 at a quarter of
+// the step, and the metrics' definitions (sim/metrics.h) computed from the
+// samples at the run's times. The RK4 error of either run is below 1e-6
+// relative here (fourth order at 1 ms on an 11 Hz wheel hop).
+TEST(SimEffects, NoEffectsMetricsMatchAnIndependentIntegration) {
+  const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
+  const QuarterCarSetup setup = BuildQuarterCar(light, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
+  const QuarterCarParameters& p = setup.parameters;
+  auto law = [](const model::ForceLaw& f) {
+    const std::array<double, model::kMaxLawDegree + 1> c = f.coefficients();
+    const int degree = f.degree();
+    return [c, degree](double q) {
+      double sum = 0;
+      for (int k = degree; k >= 0; --k) sum = sum * q + c[static_cast<std::size_t>(k)];
+      return sum;
+    };
+  };
+  const auto spring = law(p.spring), damper = law(p.damper), tire = law(p.tire);
+  const double ms = p.sprung_mass, mus = p.unsprung_mass, g = p.gravity;
+  // Statics: spring(z0) + damper(0) = ms g, tire(e0) = (ms + mus) g, each root
+  // bracketed inside the law's tested domain (where the laws are monotonic).
+  auto bisect = [](auto f, double lo, double hi) {
+    for (int i = 0; i < 200 && hi - lo > 0; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      if (mid == lo || mid == hi) break;
+      (f(mid) < 0 ? lo : hi) = mid;
+    }
+    return 0.5 * (lo + hi);
+  };
+  const double z0 = bisect([&](double z) { return spring(z) + damper(0) - ms * g; }, p.spring.lower(), p.spring.upper());
+  const double e0 = bisect([&](double e) { return tire(e) - (ms + mus) * g; }, p.tire.lower(), p.tire.upper());
+  EXPECT_NEAR(p.spring_static_compression, z0, 1e-12 * z0);
+  EXPECT_NEAR(p.tire_static_compression, e0, 1e-12 * e0);
+
+  const double amplitude = 0.01, frequency = 2, t_end = 1, dt = 1e-3;
+  auto road = [&](double t) { return amplitude * std::sin(2 * std::numbers::pi * frequency * t); };
+  using Y = std::array<double, 4>;
+  struct Sample {
+    double a_s, contact;
+  };
+  auto evaluate = [&](const Y& y, double t, Y* derivative) {
+    const double suspension = spring(z0 + y[2] - y[0]) + damper(y[3] - y[1]);
+    const double e = e0 + road(t) - y[2];
+    const double contact = e > 0 ? std::max(0.0, tire(e)) : 0.0;
+    *derivative = {y[1], suspension / ms - g, y[3], (contact - suspension) / mus - g};
+    return Sample{(*derivative)[1], contact};
+  };
+  const int substeps = 4, steps = static_cast<int>(std::lround(t_end / dt));
+  const double h = dt / substeps;
+  Y y{}, d;
+  double sum_xs2 = 0, sum_as2 = 0, sum_tire2 = 0, travel_min = 0, travel_max = 0;
+  auto observe = [&](double t) {
+    const Sample s = evaluate(y, t, &d);
+    sum_xs2 += y[0] * y[0];
+    sum_as2 += s.a_s * s.a_s;
+    const double dynamic = s.contact - (ms + mus) * g;
+    sum_tire2 += dynamic * dynamic;
+    travel_min = std::min(travel_min, y[0] - y[2]);
+    travel_max = std::max(travel_max, y[0] - y[2]);
+  };
+  observe(0);
+  for (int n = 0; n < steps * substeps; ++n) {
+    const double t = n * h;
+    Y k1, k2, k3, k4, stage;
+    evaluate(y, t, &k1);
+    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h / 2 * k1[i];
+    evaluate(stage, t + h / 2, &k2);
+    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h / 2 * k2[i];
+    evaluate(stage, t + h / 2, &k3);
+    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h * k3[i];
+    evaluate(stage, t + h, &k4);
+    for (int i = 0; i < 4; ++i) y[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    if ((n + 1) % substeps == 0) observe((n + 1) * h);
+  }
+  const double samples = steps + 1;
+  SimulationOptions options;
+  options.t_end = t_end;
+  options.dt = dt;
+  options.estimate_error = false;
+  const SimulationSummary run = Simulate(setup, Road::Parse("sine:amplitude=0.01,frequency=2", t_end), options);
+  const double xs_rms = std::sqrt(sum_xs2 / samples), as_rms = std::sqrt(sum_as2 / samples);
+  const double tire_ratio = std::sqrt(sum_tire2 / samples) / ((ms + mus) * g);
+  std::printf("  x_s RMS %.10g (reference %.10g), a_s RMS %.10g (%.10g), travel p-p %.10g (%.10g), "
+              "tire ratio %.10g (%.10g)\n",
+              run.metrics.sprung_displacement_rms, xs_rms, run.metrics.sprung_acceleration_rms, as_rms,
+              run.metrics.suspension_travel_peak_to_peak, travel_max - travel_min,
+              run.metrics.dynamic_tire_load_rms_ratio, tire_ratio);
+  EXPECT_NEAR(run.metrics.sprung_displacement_rms, xs_rms, 1e-6 * xs_rms);
+  EXPECT_NEAR(run.metrics.sprung_acceleration_rms, as_rms, 1e-6 * as_rms);
+  EXPECT_NEAR(run.metrics.suspension_travel_peak_to_peak, travel_max - travel_min, 1e-6 * (travel_max - travel_min));
+  EXPECT_NEAR(run.metrics.dynamic_tire_load_rms_ratio, tire_ratio, 1e-6 * tire_ratio);
 }
 
 double MaxAbsDifference(const std::vector<double>& a, const std::vector<double>& b) {

@@ -302,8 +302,41 @@ TEST(TangentLinear, AgreesWithTheNonlinearModelForSmallSignalsOnly) {
 
 // ---------------------------------------------------------------- 6. ISO 8608
 
+// ISO 8608:2016, Table 1 (its definition, written here rather than taken
+// from sim/road.cc): displacement PSD Gd(n) = Gd(n0) (n / n0)^-2 with
+// n0 = 0.1 cycles/m, and per class the geometric mean Gd(n0) and the class
+// bounds, in 1e-6 m^3. Each class is 4x the one before; bounds are the
+// geometric means of neighbouring classes.
+struct IsoClass {
+  char name;
+  double lower, mean, upper;  // Gd(n0), 1e-6 m^3 (lower of A and upper of H open)
+};
+constexpr IsoClass kIsoClasses[] = {
+    {'A', 0, 16, 32},          {'B', 32, 64, 128},        {'C', 128, 256, 512},
+    {'D', 512, 1024, 2048},    {'E', 2048, 4096, 8192},   {'F', 8192, 16384, 32768},
+    {'G', 32768, 65536, 131072}, {'H', 131072, 262144, 1e300},
+};
+constexpr double kIsoN0 = 0.1;  // cycles/m
+
+double IsoReferencePsd(char road_class, double n) {
+  for (const IsoClass& c : kIsoClasses) {
+    if (c.name == road_class) return c.mean * 1e-6 * (kIsoN0 / n) * (kIsoN0 / n);
+  }
+  ADD_FAILURE() << "no class " << road_class;
+  return 0;
+}
+
+TEST(Verification6_Iso8608, ClassPsdMatchesTheStandardsTable) {
+  for (const IsoClass& c : kIsoClasses) {
+    for (double n : {0.011, 0.1, 1.0, 2.83}) {
+      EXPECT_NEAR(Road::Iso8608Psd(c.name, n) / IsoReferencePsd(c.name, n), 1.0, 1e-12) << c.name << " n " << n;
+    }
+  }
+}
+
 // Periodogram of the road as the simulator sees it (r(t) sampled in time),
-// checked against the class's reference PSD.
+// checked against the class's reference PSD (the standard's constants above,
+// not the generator's function).
 TEST(Verification6_Iso8608, ProfileSpectrumLiesOnItsClass) {
   const double speed = 20.0, length = 200.0;
   for (char road_class : {'A', 'C', 'E'}) {
@@ -326,7 +359,7 @@ TEST(Verification6_Iso8608, ProfileSpectrumLiesOnItsClass) {
       }
       const double g = 2 * std::norm(x) / (static_cast<double>(n) * static_cast<double>(n) * dn);
       variance_estimate += g * dn;
-      log_n.push_back(std::log(static_cast<double>(i) * dn / 0.1));
+      log_n.push_back(std::log(static_cast<double>(i) * dn / kIsoN0));
       log_g.push_back(std::log(g));
     }
     // Least squares log G = log G0 + slope log(n / n0).
@@ -337,16 +370,19 @@ TEST(Verification6_Iso8608, ProfileSpectrumLiesOnItsClass) {
     }
     const double slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
     const double g0 = std::exp((sy - slope * sx) / m);
-    const double reference = Road::Iso8608Psd(road_class, 0.1);
+    const double reference = IsoReferencePsd(road_class, kIsoN0);
     double variance_reference = 0;
-    for (std::size_t i = 3; i <= 566; ++i) variance_reference += Road::Iso8608Psd(road_class, static_cast<double>(i) * dn) * dn;
+    for (std::size_t i = 3; i <= 566; ++i) variance_reference += IsoReferencePsd(road_class, static_cast<double>(i) * dn) * dn;
     std::printf("  class %c: Gd(n0) = %.4e m^3 (reference %.4e), slope %.4f, variance ratio %.5f\n", road_class, g0,
                 reference, slope, variance_estimate / variance_reference);
     EXPECT_NEAR(slope, -2.0, 0.02) << road_class;
     EXPECT_NEAR(g0 / reference, 1.0, 0.02) << road_class;
-    // Inside the class's band: geometric bounds at half and twice the mean.
-    EXPECT_GT(g0, reference / 2) << road_class;
-    EXPECT_LT(g0, reference * 2) << road_class;
+    // Inside the class's band, by the table's bounds.
+    for (const IsoClass& c : kIsoClasses) {
+      if (c.name != road_class) continue;
+      EXPECT_GT(g0, c.lower * 1e-6) << road_class;
+      EXPECT_LT(g0, c.upper * 1e-6) << road_class;
+    }
     EXPECT_NEAR(variance_estimate / variance_reference, 1.0, 0.02) << road_class;
   }
 }

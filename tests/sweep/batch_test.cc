@@ -3,10 +3,12 @@
 // has (linear extrapolation on both sides, lift-off, steps, every degree 0..10)
 // and for diverging members, whose errors must match Simulate's message.
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <numbers>
 
 #include <gtest/gtest.h>
 
@@ -265,6 +267,157 @@ TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
   EXPECT_EQ(with_effects, 16);
   EXPECT_GT(compared, 300);  // 21 members, every metric; 16 final states
   EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values (all within 1e-12 relative)";
+}
+
+// The contact rule checked on its own, not against the scalar path (both
+// call QuarterCar::ContactFromLaw, so a bug there would cancel in the
+// bitwise comparisons above). The tire law F(e) = kt e - F_off is negative
+// for 0 < e < F_off / kt: the tire would pull while still compressed, and
+// the rule says the contact force is zero there. The reference is an RK4
+// written here, with the car's equations and the rule "contact force =
+// F(e) when e > 0 and F(e) > 0, else 0" spelled out; it shares no code with
+// sim/. Every lane must pass through the pulling band, and the same reference
+// with the rule "F(e) when e > 0" (a tire that pulls) must land far away, so
+// the comparison has the power to see a wrong rule.
+struct PullingTireCar {
+  double ms = 300, mus = 40, k = 18000, c = 1200, kt = 180000, offset = 0, g = 9.80665;
+  double amplitude = 0.01, frequency = 11;  // road r = A sin(2 pi f t), m and Hz
+  bool tire_may_pull = false;               // the wrong rule, for the power check
+
+  double SpringStatic() const { return ms * g / k; }
+  double TireStatic() const { return ((ms + mus) * g + offset) / kt; }
+  double Road(double t) const { return amplitude * std::sin(2 * std::numbers::pi * frequency * t); }
+  double Contact(double e) const {
+    const double f = kt * e - offset;
+    if (tire_may_pull) return e > 0 ? f : 0.0;
+    return e > 0 && f > 0 ? f : 0.0;
+  }
+  std::array<double, 4> Derivative(const std::array<double, 4>& y, double t) const {
+    const double suspension = k * (SpringStatic() + y[2] - y[0]) + c * (y[3] - y[1]);
+    const double tire = Contact(TireStatic() + Road(t) - y[2]);
+    return {y[1], suspension / ms - g, y[3], (tire - suspension) / mus - g};
+  }
+};
+
+struct PullingTireReference {
+  std::array<double, 4> final_state{};
+  double lift_off_time = 0;        // s: samples with zero contact force, times h
+  double dynamic_load_ratio = 0;   // RMS(F - F_static) / F_static over the samples
+  int stages_in_pulling_band = 0;  // stages with 0 < e < offset / kt
+};
+
+PullingTireReference IntegratePullingTire(const PullingTireCar& car, double h, int steps) {
+  PullingTireReference out;
+  std::array<double, 4> y{};
+  const double static_load = (car.ms + car.mus) * car.g;
+  double sum = 0;
+  int samples = 0;
+  auto sample = [&](double t) {
+    const double f = car.Contact(car.TireStatic() + car.Road(t) - y[2]);
+    if (f == 0.0) out.lift_off_time += h;
+    sum += (f - static_load) * (f - static_load);
+    ++samples;
+  };
+  auto stage = [&](const std::array<double, 4>& s, double t) {
+    const double e = car.TireStatic() + car.Road(t) - s[2];
+    if (e > 0 && car.kt * e < car.offset) ++out.stages_in_pulling_band;
+    return car.Derivative(s, t);
+  };
+  auto plus = [](std::array<double, 4> a, const std::array<double, 4>& b, double scale) {
+    for (int i = 0; i < 4; ++i) a[i] += scale * b[i];
+    return a;
+  };
+  sample(0.0);
+  for (int n = 0; n < steps; ++n) {
+    const double t = n * h;
+    const auto k1 = stage(y, t);
+    const auto k2 = stage(plus(y, k1, h / 2), t + h / 2);
+    const auto k3 = stage(plus(y, k2, h / 2), t + h / 2);
+    const auto k4 = stage(plus(y, k3, h), t + h);
+    for (int i = 0; i < 4; ++i) y[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    sample((n + 1) * h);
+  }
+  out.final_state = y;
+  out.dynamic_load_ratio = std::sqrt(sum / samples) / static_load;
+  return out;
+}
+
+TEST(BatchContact, ATireLawThatPullsAtSmallCompressionGivesNoPullMatchingAnIndependentIntegration) {
+  const double h = 1e-4, t_end = 1.0;
+  const int steps = 10000;
+  // Offsets 0 .. 1500 N (a band up to 8.3 mm wide) and road amplitudes that
+  // unload the tire into the band or lift the wheel; 11 Hz is near wheel hop.
+  std::vector<PullingTireCar> cars;
+  for (double offset : {0.0, 600.0, 1500.0}) {
+    for (double amplitude : {0.006, 0.012, 0.02}) {
+      PullingTireCar car;
+      car.offset = offset;
+      car.amplitude = amplitude;
+      cars.push_back(car);
+    }
+  }
+  std::vector<QuarterCarParameters> parameters;
+  std::vector<std::unique_ptr<Road>> roads;
+  for (const PullingTireCar& car : cars) {
+    QuarterCarParameters p;
+    p.sprung_mass = car.ms;
+    p.unsprung_mass = car.mus;
+    p.gravity = car.g;
+    const double spring[2] = {0, car.k}, damper[2] = {0, car.c}, tire[2] = {-car.offset, car.kt};
+    p.spring = model::ForceLaw(spring, -model::ForceLaw::kUnbounded, model::ForceLaw::kUnbounded);
+    p.damper = model::ForceLaw(damper, -model::ForceLaw::kUnbounded, model::ForceLaw::kUnbounded);
+    p.tire = model::ForceLaw(tire, -model::ForceLaw::kUnbounded, model::ForceLaw::kUnbounded);
+    p.spring_static_compression = car.SpringStatic();
+    p.tire_static_compression = car.TireStatic();
+    parameters.push_back(p);
+    roads.push_back(std::make_unique<Road>(Road::Parse(
+        "sine:amplitude=" + std::to_string(car.amplitude) + ",frequency=" + std::to_string(car.frequency), t_end)));
+  }
+  std::vector<BatchRun> runs;
+  for (std::size_t i = 0; i < cars.size(); ++i) {
+    BatchRun run;
+    run.parameters = &parameters[i];
+    run.static_tire_force = (cars[i].ms + cars[i].mus) * cars[i].g;
+    run.road = roads[i].get();
+    run.h = h;
+    run.steps = steps;
+    run.t_end = t_end;
+    runs.push_back(run);
+  }
+  std::vector<BatchResult> results(runs.size());
+  RunBatches(runs, results, 1);
+
+  int pulled_lanes = 0;
+  for (std::size_t i = 0; i < cars.size(); ++i) {
+    const std::string who = "offset " + std::to_string(cars[i].offset) + " N, amplitude " +
+                            std::to_string(cars[i].amplitude) + " m";
+    ASSERT_TRUE(results[i].ok) << who << ": " << results[i].error;
+    const PullingTireReference reference = IntegratePullingTire(cars[i], h, steps);
+    PullingTireCar pulling = cars[i];
+    pulling.tire_may_pull = true;
+    const PullingTireReference wrong = IntegratePullingTire(pulling, h, steps);
+    double scale = 0, difference = 0, wrong_difference = 0;
+    for (int s = 0; s < 4; ++s) {
+      scale = std::max(scale, std::abs(reference.final_state[s]));
+      difference = std::max(difference, std::abs(results[i].final_state[s] - reference.final_state[s]));
+      wrong_difference = std::max(wrong_difference, std::abs(wrong.final_state[s] - reference.final_state[s]));
+    }
+    std::printf("  %s: %d stages in the pulling band, lift-off %.4f s (reference %.4f s), final state "
+                "difference %.2e (a pulling tire: %.2e)\n",
+                who.c_str(), reference.stages_in_pulling_band, results[i].metrics.lift_off_time,
+                reference.lift_off_time, difference / scale, wrong_difference / scale);
+    EXPECT_LE(difference, 1e-9 * scale) << who;
+    EXPECT_NEAR(results[i].metrics.lift_off_time, reference.lift_off_time, 1.5 * h) << who;
+    EXPECT_NEAR(results[i].metrics.dynamic_tire_load_rms_ratio, reference.dynamic_load_ratio,
+                1e-6 * reference.dynamic_load_ratio)
+        << who;
+    if (cars[i].offset > 0 && reference.stages_in_pulling_band > 0) {
+      ++pulled_lanes;
+      EXPECT_GT(wrong_difference, 1e-3 * scale) << who << ": the check cannot tell the rules apart";
+      EXPECT_GT(std::abs(wrong.lift_off_time - reference.lift_off_time), 10 * h) << who;
+    }
+  }
+  EXPECT_GE(pulled_lanes, 4) << "lanes whose tire law went negative while compressed";
 }
 
 }  // namespace
