@@ -1,11 +1,11 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# qcar_add_test(NAME SOURCES... LIBS... [LABELS ...])
+# qcar_add_test(NAME SOURCES... LIBS... [LABELS ...] [FILTER gtest-filter])
 # Each test binary is registered with ctest test by test; the default suite
 # (`ctest -LE long`) excludes tests labelled "long".
 function(qcar_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "FILTER" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   qcar_target_defaults(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
@@ -17,7 +17,11 @@ function(qcar_add_test name)
   if(ARG_LABELS)
     set(labels ${ARG_LABELS})
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  if(ARG_FILTER)
+    gtest_discover_tests(${name} TEST_FILTER "${ARG_FILTER}" PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  else()
+    gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 add_subdirectory(model)

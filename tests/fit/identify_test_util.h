@@ -4,6 +4,7 @@
 // test chooses, read back by name with those units (fit/record_io.h), and
 // identified. Nothing about the effect inside is passed on.
 
+#include <array>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -77,6 +78,39 @@ inline std::vector<std::string> AddedTypes(const fit::IdentifySummary& s) {
   std::vector<std::string> types;
   for (const auto& e : s.effects_added) types.push_back(e.type);
   return types;
+}
+
+// A single seed's check of "the truth lies inside the reported 95 %
+// interval" fails 5 % of the time when the intervals are right; over the
+// ~16 parameters the identify tests check that way, some check would fail
+// half the time. So single-seed checks widen each 95 % interval about its
+// centre to 99.9 % (normal quantiles 3.2905 / 1.9600; Bonferroni over 16
+// checks: a 1.6 % family-wise false alarm rate). The 95 % rate itself is
+// checked over 20 seeds (IdentifyCoverage in test_identify_oracle.cc).
+inline constexpr double kSingleSeedWidening = 3.2905 / 1.9600;
+
+inline bool InsideSingleSeedInterval(const std::array<double, 2>& interval95, double truth) {
+  const double centre = 0.5 * (interval95[0] + interval95[1]);
+  const double half = 0.5 * (interval95[1] - interval95[0]) * kSingleSeedWidening;
+  return centre - half <= truth && truth <= centre + half;
+}
+
+// The loop's trials, step by step, for failure messages.
+inline std::string Describe(const fit::IdentifySummary& s) {
+  std::string text = "baseline rmse " + std::to_string(s.baseline.rmse) + " holdout " +
+                     std::to_string(s.baseline.holdout_rmse) + ", final rmse " +
+                     std::to_string(s.final.rmse) + " holdout " + std::to_string(s.final.holdout_rmse) +
+                     ", degree " + std::to_string(s.baseline_structure.degree) + "\n";
+  for (std::size_t step = 0; step < s.steps.size(); ++step) {
+    for (const auto& t : s.steps[step]) {
+      if (!t.applicable) continue;
+      text += "  step " + std::to_string(step) + " " + t.type + ": holdout " + std::to_string(t.holdout_rmse) +
+              " dBIC " + std::to_string(t.delta_bic) + (t.added ? " ADDED" : "") + " [";
+      for (double p : t.parameters) text += std::to_string(p) + " ";
+      text += "]\n";
+    }
+  }
+  return text;
 }
 
 }  // namespace qcar::testing_identify

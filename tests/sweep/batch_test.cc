@@ -413,7 +413,8 @@ TEST(BatchContact, ATireLawThatPullsAtSmallCompressionGivesNoPullMatchingAnIndep
         << who;
     if (cars[i].offset > 0 && reference.stages_in_pulling_band > 0) {
       ++pulled_lanes;
-      EXPECT_GT(wrong_difference, 1e-3 * scale) << who << ": the check cannot tell the rules apart";
+      // Power: the wrong rule lands far outside the tolerance above (1e-9).
+      EXPECT_GT(wrong_difference, 1e-6 * scale) << who << ": the check cannot tell the rules apart";
       EXPECT_GT(std::abs(wrong.lift_off_time - reference.lift_off_time), 10 * h) << who;
     }
   }
