@@ -57,9 +57,10 @@ trap 'restore; exit 143' TERM
 trap 'restore; exit 129' HUP
 
 # ---------------------------------------------------------------- the list
-# Parsed once by python3 into NUL-separated records: name, file, find,
-# replace, test. Each `find` must occur exactly once in its file.
-records=$(python3 - "$list" "$source_dir" "$@" <<'EOF'
+# Parsed once by python3 into a file of NUL-separated fields (name, file,
+# find, replace, test). Each `find` must occur exactly once in its file.
+records="$journal/records"
+python3 - "$list" "$source_dir" "$@" >"$records" <<'EOF'
 import sys
 path, root, wanted = sys.argv[1], sys.argv[2], set(sys.argv[3:])
 blocks, block, errors = [], {}, []
@@ -101,7 +102,7 @@ for b in blocks:
     if not wanted or b["name"] in wanted:
         sys.stdout.write("\0".join(b[k] for k in ("name", "file", "find", "replace", "test")) + "\0")
 EOF
-) || exit 2
+[[ $? -eq 0 ]] || exit 2
 
 mutate() {  # file find replace: literal, exactly once (checked above)
   python3 - "$source_dir/$1" "$2" "$3" <<'EOF'
@@ -115,8 +116,9 @@ os.replace(path + ".mutation-tmp", path)
 EOF
 }
 
-# The build targets behind the tests a regular expression selects (the
-# executables ctest runs), plus qcar, which the command-line tests run.
+# The build targets behind the tests a regular expression selects: the
+# executables ctest runs. (A test that runs the qcar binary has its target
+# depend on qcar, so qcar is rebuilt with it.)
 targets_for() {
   ctest --test-dir "$build_dir" -N -R "$1" --show-only=json-v1 2>/dev/null | python3 -c '
 import json, os, sys
@@ -143,7 +145,7 @@ while IFS= read -r -d '' name && IFS= read -r -d '' file && IFS= read -r -d '' f
     mutate "$file" "$find" "$replace"
     echo "=== $name: $file" >>"$log"
     # shellcheck disable=SC2086
-    if ! cmake --build "$build_dir" -j"$jobs" --target $targets qcar >>"$log" 2>&1; then
+    if ! cmake --build "$build_dir" -j"$jobs" --target $targets >>"$log" 2>&1; then
       outcome="ERROR: does not compile"
     elif ! ctest --test-dir "$build_dir" -R "$test" --timeout 600 >>"$log" 2>&1; then
       outcome="caught by $test"
@@ -169,7 +171,7 @@ while IFS= read -r -d '' name && IFS= read -r -d '' file && IFS= read -r -d '' f
     *) failed=$((failed + 1)) ;;
   esac
   printf '%-36s %-s (%ds)\n' "$name" "$outcome" "$(( $(date +%s) - t0 ))" | tee -a "$journal/summary.txt.new"
-done < <(printf '%s' "$records")
+done <"$records"
 mv -f "$journal/summary.txt.new" "$journal/summary.txt" 2>/dev/null
 
 # Leave the build directory as the restored sources build it.
