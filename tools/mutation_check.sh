@@ -4,7 +4,8 @@
 #   tools/mutation_check.sh BUILD_DIR [NAME...]
 #
 # Applies, one at a time, the planted bugs listed in tests/mutations.txt
-# (all of them, or the ones NAMEd), rebuilds BUILD_DIR incrementally, and
+# (all of them in list order, or the ones NAMEd in the order given),
+# rebuilds BUILD_DIR incrementally, and
 # runs the test the list expects to catch the bug. If that test fails the
 # mutation is "caught"; if it passes, the whole default suite (ctest -LE long)
 # runs, stopping at the first failure: "caught by another test" or
@@ -98,9 +99,11 @@ if unknown:
     errors.append(f"no mutation named {', '.join(sorted(unknown))}")
 if errors:
     print("\n".join(errors), file=sys.stderr); sys.exit(2)
-for b in blocks:
-    if not wanted or b["name"] in wanted:
-        sys.stdout.write("\0".join(b[k] for k in ("name", "file", "find", "replace", "test")) + "\0")
+order = sys.argv[3:] or [b["name"] for b in blocks]  # NAMEs run in the order given
+by_name = {b["name"]: b for b in blocks}
+for name in dict.fromkeys(order):
+    b = by_name[name]
+    sys.stdout.write("\0".join(b[k] for k in ("name", "file", "find", "replace", "test")) + "\0")
 EOF
 [[ $? -eq 0 ]] || exit 2
 

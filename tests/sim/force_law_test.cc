@@ -125,5 +125,19 @@ TEST(Similarity, ScaledLawCarriesTheLoadWithTheRateAtTheOperatingPoint) {
   EXPECT_EQ(d.input, 1.0);
 }
 
+TEST(Similarity, DamperWithAnInputScaleKeepsItsNominalDamping) {
+  // F_veh(v) = a F_rig(v / b) has the rate a F_rig'(v0) / b at v = b v0;
+  // asking for c there gives a = b c / F_rig'(v0). With b = 2.5 (a damper
+  // mounted at a motion ratio): a = 2.5 * 1200 / 1300, and the vehicle law's
+  // slope at 0, by a central difference of a F_rig(v / b) written here, is c.
+  const ForceLaw rig = PaperDamperExtensionSense().Reversed();
+  const ScaleFactors d = SimilarityForRate(rig, 0.0, 1200.0, 2.5, "damper");
+  EXPECT_EQ(d.input, 2.5);
+  EXPECT_NEAR(d.force, 2.5 * 1200.0 / 1300.0, 1e-12);
+  const double h = 1e-6;
+  const double slope = d.force * (rig(h / d.input) - rig(-h / d.input)) / (2 * h);
+  EXPECT_NEAR(slope, 1200.0, 1e-6);
+}
+
 }  // namespace
 }  // namespace qcar::model
