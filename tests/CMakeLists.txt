@@ -31,6 +31,7 @@ add_subdirectory(tools)
 add_subdirectory(experiments)
 add_subdirectory(sweep)
 add_subdirectory(figures)
+add_subdirectory(fuzz)
 
 # The mutation check (tools/mutation_check.sh, tests/mutations.txt): plants
 # each listed bug in the source tree, rebuilds, and expects the named test to
