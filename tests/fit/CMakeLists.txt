@@ -12,8 +12,8 @@ qcar_add_test(test_identify SOURCES test_identify.cc LIBS qcar_fit)
 # Identification against truths written in the test (issue 16): parameters
 # inside their intervals, coverage, the ΔBIC threshold, power, AR(1) noise,
 # mis-specified truths. About 25 s of CPU. IdentifyGap.* fail today (each
-# says why) and run outside the default suite: ctest -L known_gap.
+# says why) and run outside the default suite (label long): ctest -R ^IdentifyGap
 qcar_add_test(test_identify_oracle SOURCES test_identify_oracle.cc LIBS qcar_fit FILTER "-IdentifyGap.*")
 gtest_discover_tests(test_identify_oracle TEST_FILTER "IdentifyGap.*"
-                     PROPERTIES LABELS "long;known_gap" DISCOVERY_TIMEOUT 60)
+                     PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)
 qcar_add_test(test_identify_parts SOURCES test_identify_parts.cc test_lowpass.cc LIBS qcar_fit Ceres::ceres)

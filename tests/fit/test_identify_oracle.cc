@@ -17,7 +17,7 @@
 //     the structure is left unexplained;
 //   - mis-specified truths get only a justified approximation, or are flagged.
 // Tests named IdentifyGap.* fail today and are registered outside the
-// default suite (ctest label known_gap); each says why.
+// default suite (label long; ctest -R ^IdentifyGap); each says why.
 //
 // Waiting on issue 12 (parameter intervals for the polynomial part, branch
 // trust): coverage of the polynomial coefficients' intervals. Today only the
@@ -374,7 +374,7 @@ TEST(IdentifyPower, FrictionAndHysteresisAtAFractionOfTheirTestAmplitudeAreFound
   EXPECT_GE(SeedsFound(hysteresis), 18);
 }
 
-// A known gap (label known_gap, outside the default suite; fails today with
+// A known gap (label long, outside the default suite; fails today with
 // 2 of 20): asymmetry k max(v, 0) = k v / 2 + k |v| / 2, and at 0.15 x the
 // even part is absorbed by the baseline polynomial's even powers before the
 // effect is tried. Reported with issue 16.
@@ -432,7 +432,7 @@ void ExpectJustified(const fit::IdentifySummary& s, const std::set<std::string>&
   EXPECT_TRUE(explained || s.structure_left_unexplained) << what << ": neither explained nor flagged";
 }
 
-// A known gap (label known_gap, outside the default suite; fails today):
+// A known gap (label long, outside the default suite; fails today):
 // the loop names drift in every seed. The degree-9 polynomial leaves an
 // RMSE of about 1.6 sigma, a shape error that differs between the test's
 // segments (their velocity ranges differ), and the held-out blocks lie
