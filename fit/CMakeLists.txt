@@ -1,5 +1,6 @@
 add_library(qcar_fit
   polyfit.cc
+  orthogonal.cc
   select.cc
   bands.cc
   robust.cc

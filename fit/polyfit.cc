@@ -10,9 +10,11 @@
 
 #include <Eigen/Dense>
 #include "fit/bands.h"
+#include "fit/polyfit_internal.h"
 #include "model/double_double.h"
 
 namespace qcar::fit {
+using namespace internal;
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -41,26 +43,8 @@ struct ScaledPoints {
   dd_real Target(int i) const { return dd_real::sub(y[static_cast<std::size_t>(i)], intercept); }
 };
 
-model::Scaling ChooseScaling(double lo, double hi, bool centred) {
-  model::Scaling scaling;
-  scaling.center = centred ? lo + (hi - lo) / 2 : 0.0;
-  const double half = std::max(std::fabs(lo - scaling.center), std::fabs(hi - scaling.center));
-  if (half > 0 && std::isfinite(half)) {
-    scaling.scale = std::ldexp(1.0, std::ilogb(half));
-    if (scaling.scale < half) scaling.scale *= 2;
-  }
-  return scaling;
-}
 
-// Column j of the design holds z^(first_power + j).
-int FirstPower(const PolynomialFitOptions& options) {
-  return (options.through_origin || options.fixed_intercept) ? 1 : 0;
-}
 
-// Contiguous fold f of n points: [FoldBegin(f), FoldBegin(f + 1)).
-int FoldBegin(int n, int folds, int f) {
-  return static_cast<int>(static_cast<long long>(n) * f / folds);
-}
 
 // Refinement stops when a step changes the coefficients by less than this
 // relative amount: far below double resolution, so that the expansion into
@@ -75,24 +59,60 @@ struct ResidualPass {
   dd_real sse = 0.0;
 };
 
+// The sweep over rows [begin, end), kLanes rows side by side in plain
+// double-double arithmetic (model/double_double.h, qcar::dd) so that the
+// lane loops vectorize; each lane keeps its own sums, added at the end.
 ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>& a, int first,
                           int begin, int end) {
+  constexpr int kLanes = 8;
   const int p = static_cast<int>(a.size());
+  double a_hi[kMaxDegree + 1], a_lo[kMaxDegree + 1];
+  for (int j = 0; j < p; ++j) {
+    a_hi[j] = a[j].x[0];
+    a_lo[j] = a[j].x[1];
+  }
+  alignas(64) double g_hi[kMaxDegree + 1][kLanes] = {}, g_lo[kMaxDegree + 1][kLanes] = {};
+  alignas(64) double sse_hi[kLanes] = {}, sse_lo[kLanes] = {};
+  auto rows = [&](int i, int lanes) {
+    alignas(64) double zh[kLanes], zl[kLanes], fh[kLanes], fl[kLanes], th[kLanes], tl[kLanes];
+    for (int l = 0; l < lanes; ++l) {
+      zh[l] = points.z[i + l].x[0];
+      zl[l] = points.z[i + l].x[1];
+      fh[l] = a_hi[p - 1];
+      fl[l] = a_lo[p - 1];
+    }
+    for (int j = p - 2; j >= 0; --j) {
+      for (int l = 0; l < lanes; ++l) {
+        dd::Mul(fh[l], fl[l], zh[l], zl[l], fh[l], fl[l]);
+        dd::Add(fh[l], fl[l], a_hi[j], a_lo[j], fh[l], fl[l]);
+      }
+    }
+    for (int l = 0; l < lanes; ++l) {
+      if (first == 1) dd::Mul(fh[l], fl[l], zh[l], zl[l], fh[l], fl[l]);
+      const dd_real target = points.Target(i + l);
+      double rh, rl;
+      dd::Add(target.x[0], target.x[1], -fh[l], -fl[l], rh, rl);
+      dd::MulDouble(rh, rl, points.Weight(i + l), th[l], tl[l]);
+      double qh, ql;
+      dd::Mul(th[l], tl[l], rh, rl, qh, ql);
+      dd::Add(sse_hi[l], sse_lo[l], qh, ql, sse_hi[l], sse_lo[l]);
+      if (first == 1) dd::Mul(th[l], tl[l], zh[l], zl[l], th[l], tl[l]);
+    }
+    for (int j = 0; j < p; ++j) {
+      for (int l = 0; l < lanes; ++l) {
+        dd::Add(g_hi[j][l], g_lo[j][l], th[l], tl[l], g_hi[j][l], g_lo[j][l]);
+        dd::Mul(th[l], tl[l], zh[l], zl[l], th[l], tl[l]);
+      }
+    }
+  };
+  int i = begin;
+  for (; i + kLanes <= end; i += kLanes) rows(i, kLanes);
+  if (i < end) rows(i, end - i);
   ResidualPass pass;
   pass.gradient.assign(p, dd_real(0.0));
-  for (int i = begin; i < end; ++i) {
-    const dd_real& z = points.z[i];
-    dd_real fitted = 0.0;
-    for (int j = p - 1; j >= 0; --j) fitted = fitted * z + a[j];
-    if (first == 1) fitted *= z;
-    const dd_real r = points.Target(i) - fitted;
-    dd_real term = r * points.Weight(i);
-    pass.sse += term * r;
-    if (first == 1) term *= z;
-    for (int j = 0; j < p; ++j) {
-      pass.gradient[j] += term;
-      term *= z;
-    }
+  for (int l = 0; l < kLanes; ++l) {
+    pass.sse += dd_real(sse_hi[l], sse_lo[l]);
+    for (int j = 0; j < p; ++j) pass.gradient[j] += dd_real(g_hi[j][l], g_lo[j][l]);
   }
   return pass;
 }
@@ -123,21 +143,6 @@ ResidualPass ComputeResidualPass(const ScaledPoints& points, const std::vector<d
   return total;
 }
 
-void CheckInputs(const std::vector<double>& x, const std::vector<double>& y,
-                 const std::vector<double>& w, const PolynomialFitOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("invalid fit options: " + error);
-  if (x.size() != y.size()) throw std::invalid_argument("x and y differ in length");
-  if (!w.empty() && w.size() != x.size()) throw std::invalid_argument("w and x differ in length");
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
-      throw std::invalid_argument("non-finite data at index " + std::to_string(i));
-    }
-    if (!w.empty() && (!std::isfinite(w[i]) || w[i] < 0)) {
-      throw std::invalid_argument("weight at index " + std::to_string(i) + " is not finite and >= 0");
-    }
-  }
-}
 
 ScaledPoints ScalePoints(const std::vector<double>& x, const std::vector<double>& y,
                          const std::vector<double>& w, const PolynomialFitOptions& options,
@@ -258,11 +263,28 @@ double CrossValidatedRmse(const ScaledPoints& points, const std::vector<Eigen::M
   return std::sqrt(weighted_sse / weight_sum);
 }
 
-int CountDistinctValues(std::span<const double> x) {
-  std::vector<double> sorted(x.begin(), x.end());
-  std::sort(sorted.begin(), sorted.end());
-  return static_cast<int>(std::unique(sorted.begin(), sorted.end()) - sorted.begin());
+// Distinct values among x, counted up to `cap`. A small cap (what a fit
+// needs) keeps a sorted list of at most cap values and stops when it is
+// full, which on real records happens within the first few points; a large
+// one sorts a copy.
+int CountDistinctValues(std::span<const double> x, int cap) {
+  if (cap > 64) {
+    std::vector<double> sorted(x.begin(), x.end());
+    std::sort(sorted.begin(), sorted.end());
+    const int count = static_cast<int>(std::unique(sorted.begin(), sorted.end()) - sorted.begin());
+    return std::min(count, cap);
+  }
+  std::vector<double> seen;
+  seen.reserve(static_cast<std::size_t>(cap));
+  for (double v : x) {
+    const auto at = std::lower_bound(seen.begin(), seen.end(), v);
+    if (at != seen.end() && *at == v) continue;
+    seen.insert(at, v);
+    if (static_cast<int>(seen.size()) >= cap) break;
+  }
+  return static_cast<int>(seen.size());
 }
+
 
 std::string FormatShort(double v) {
   char buffer[32];
@@ -271,6 +293,106 @@ std::string FormatShort(double v) {
 }
 
 }  // namespace
+
+namespace internal {
+
+model::Scaling ChooseScaling(double lo, double hi, bool centred) {
+  model::Scaling scaling;
+  scaling.center = centred ? lo + (hi - lo) / 2 : 0.0;
+  const double half = std::max(std::fabs(lo - scaling.center), std::fabs(hi - scaling.center));
+  if (half > 0 && std::isfinite(half)) {
+    scaling.scale = std::ldexp(1.0, std::ilogb(half));
+    if (scaling.scale < half) scaling.scale *= 2;
+  }
+  return scaling;
+}
+
+int FirstPower(const PolynomialFitOptions& options) {
+  return (options.through_origin || options.fixed_intercept) ? 1 : 0;
+}
+
+int FoldBegin(int n, int folds, int f) {
+  return static_cast<int>(static_cast<long long>(n) * f / folds);
+}
+
+void CheckInputs(const std::vector<double>& x, const std::vector<double>& y,
+                 const std::vector<double>& w, const PolynomialFitOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) throw std::invalid_argument("invalid fit options: " + error);
+  if (x.size() != y.size()) throw std::invalid_argument("x and y differ in length");
+  if (!w.empty() && w.size() != x.size()) throw std::invalid_argument("w and x differ in length");
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
+      throw std::invalid_argument("non-finite data at index " + std::to_string(i));
+    }
+    if (!w.empty() && (!std::isfinite(w[i]) || w[i] < 0)) {
+      throw std::invalid_argument("weight at index " + std::to_string(i) + " is not finite and >= 0");
+    }
+  }
+}
+
+std::string FoldsExceedPointsWarning(int folds, int n) {
+  return "cross-validation skipped: " + std::to_string(folds) + " folds need at least as many points, have " +
+         std::to_string(n);
+}
+
+void SetStatistics(const FitSums& sums, const PolynomialFitOptions& options, const Eigen::MatrixXd& r0,
+                   bool full_rank, PolynomialFit* fit) {
+  model::FitStatistics& s = fit->stats;
+  const int n = sums.n;
+  s.n = n;
+  s.dof = n - s.rank;
+  s.sse = sums.sse;
+  s.sst = sums.sst;
+  if (s.sst > 0) {
+    s.r2 = sums.r2;
+  } else {
+    s.r2 = kNaN;
+    fit->warnings.push_back("the response is constant: R^2 is undefined");
+  }
+  s.error_pct = 100.0 * (1.0 - s.r2);
+  const int centring = sums.centred ? 1 : 0;
+  if (s.dof > 0) {
+    s.rmse = std::sqrt(s.sse / s.dof);
+    s.adj_r2 = 1.0 - (1.0 - s.r2) * (n - centring) / s.dof;
+  } else {
+    s.rmse = kNaN;
+    s.adj_r2 = kNaN;
+    fit->warnings.push_back("no degrees of freedom left: the polynomial interpolates the data");
+  }
+
+  // Gaussian log-likelihood at the ML variance, as R's logLik() for lm. The
+  // SSE is floored at the data's rounding level so that an exact fit keeps a
+  // finite AIC/BIC.
+  const double sse_floor =
+      n * std::pow(std::numeric_limits<double>::epsilon() * std::max(sums.y_max, 1e-300), 2);
+  SetInformationCriteria(n, s.rank, std::max(s.sse, sse_floor), sums.log_weight_sum, &s);
+
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(r0);
+  const Eigen::VectorXd sigma = svd.singularValues();
+  s.cond = sigma(sigma.size() - 1) > 0 ? sigma(0) / sigma(sigma.size() - 1) : kNaN;
+  if (!(s.cond < options.ill_conditioning_threshold)) {
+    fit->warnings.push_back("ill-conditioned: the scaled design has condition number " +
+                            (std::isfinite(s.cond) ? FormatShort(s.cond) : std::string("infinite")));
+  }
+
+  // Covariance and coefficient intervals from the unpivoted factor R0
+  // (R0^T R0 = A^T W A), one code path for every fit (fit/bands.h).
+  const int first = FirstPower(options);
+  fit->first_power = first;
+  fit->r_factor = r0;
+  const int m = options.degree + 1;
+  s.stderr_raw.assign(m, kNaN);
+  s.ci95.assign(m, {kNaN, kNaN});
+  if (full_rank) {
+    fit->uncertainty = UncertaintyFromFactor(r0, options.degree, first, s.rmse, s.dof, "least squares");
+  }
+  if (fit->uncertainty) {
+    RawCoefficientIntervals(*fit->uncertainty, fit->scaling, fit->coefficients, 0.95, &s.stderr_raw, &s.ci95);
+  }
+}
+
+}  // namespace internal
 
 bool PolynomialFitOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& message) {
@@ -314,22 +436,27 @@ int EstimatedCoefficientCount(const PolynomialFitOptions& options) {
   return options.degree + 1 - FirstPower(options);
 }
 
-int CountDistinct(const std::vector<double>& x, const std::vector<double>& w) {
-  if (w.empty()) return CountDistinctValues(x);
+int CountDistinct(const std::vector<double>& x, const std::vector<double>& w, int cap) {
+  if (w.empty()) return CountDistinctValues(x, cap);
   std::vector<double> used;
   used.reserve(x.size());
   for (std::size_t i = 0; i < x.size(); ++i) {
     if (w[i] > 0) used.push_back(x[i]);
   }
-  return CountDistinctValues(used);
+  return CountDistinctValues(used, cap);
 }
 
 double PolynomialFit::operator()(double x) const {
   return model::EvaluatePolynomial(scaled_coefficients, scaling.ToScaled(x));
 }
 
-PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<double>& y,
-                            const std::vector<double>& w, const PolynomialFitOptions& options) {
+namespace {
+
+// FitPolynomial and FitPolynomialFrom: with `start` the factor and the
+// starting solution are given (no pass over the data to factor it, no CV).
+PolynomialFit FitPolynomialImpl(const std::vector<double>& x, const std::vector<double>& y,
+                                const std::vector<double>& w, const PolynomialFitOptions& options,
+                                const FitStart* start) {
   CheckInputs(x, y, w, options);
   PolynomialFit fit;
   fit.degree = options.degree;
@@ -337,7 +464,7 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   const int n = points.size();
   const int first = FirstPower(options);
   const int p = EstimatedCoefficientCount(options);
-  fit.distinct_x = CountDistinctValues(points.x);
+  fit.distinct_x = CountDistinctValues(points.x, kDistinctCountCap);
   if (fit.distinct_x < p) {
     throw std::invalid_argument("fewer distinct x values (" + std::to_string(fit.distinct_x) +
                                 ") than coefficients to estimate (" + std::to_string(p) + ")");
@@ -348,13 +475,23 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   // again with column pivoting, which reveals the rank: A P = Q R.
   const int folds = options.cv_folds > 0 && options.cv_folds <= n ? options.cv_folds : 1;
   std::vector<Eigen::MatrixXd> fold_factors;
-  for (int f = 0; f < folds; ++f) {
-    fold_factors.push_back(
-        AugmentedFactor(points, first, p, FoldBegin(n, folds, f), FoldBegin(n, folds, f + 1)));
+  Eigen::MatrixXd r0;
+  Eigen::VectorXd qtb;
+  if (start) {
+    if (start->r_factor.rows() != p || start->r_factor.cols() != p ||
+        static_cast<int>(start->scaled_coefficients.size()) != options.degree + 1) {
+      throw std::invalid_argument("the fit's start does not match its degree");
+    }
+    r0 = start->r_factor.triangularView<Eigen::Upper>();
+  } else {
+    for (int f = 0; f < folds; ++f) {
+      fold_factors.push_back(
+          AugmentedFactor(points, first, p, FoldBegin(n, folds, f), FoldBegin(n, folds, f + 1)));
+    }
+    const Eigen::MatrixXd augmented = MergeFactors(fold_factors, -1);
+    r0 = augmented.topLeftCorner(p, p);
+    qtb = augmented.col(p).head(p);
   }
-  const Eigen::MatrixXd augmented = MergeFactors(fold_factors, -1);
-  const Eigen::MatrixXd r0 = augmented.topLeftCorner(p, p);
-  const Eigen::VectorXd qtb = augmented.col(p).head(p);
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(p, p);
   qr.setThreshold(options.rank_tolerance);
   qr.compute(r0);
@@ -363,7 +500,11 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   const Eigen::MatrixXd r_factor = qr.matrixR().topLeftCorner(p, p).triangularView<Eigen::Upper>();
 
   std::vector<dd_real> a(p, dd_real(0.0));
-  if (full_rank) {
+  if (start && !full_rank) {
+    throw std::invalid_argument("the fit's start has a rank deficient factor");
+  } else if (start) {
+    for (int j = 0; j < p; ++j) a[j] = start->scaled_coefficients[static_cast<std::size_t>(first + j)];
+  } else if (full_rank) {
     const Eigen::VectorXd a0 = qr.solve(qtb);
     for (int j = 0; j < p; ++j) a[j] = a0(j);
   } else {
@@ -413,78 +554,48 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   fit.coefficients = model::ScaledToRaw(hi, lo, fit.scaling);
 
   // Statistics.
-  model::FitStatistics& s = fit.stats;
-  s.n = n;
-  s.dof = n - s.rank;
-  const dd_real sse = pass.sse;
+  internal::FitSums sums;
+  sums.n = n;
+  sums.sse = to_double(pass.sse);
   dd_real weight_sum = 0.0, weighted_y = 0.0;
-  double log_weight_sum = 0;
   for (int i = 0; i < n; ++i) {
     weight_sum += points.Weight(i);
     weighted_y += dd_real::mul(points.y[i], points.Weight(i));
-    log_weight_sum += std::log(points.Weight(i));
+    if (!points.w.empty()) sums.log_weight_sum += std::log(points.Weight(i));
   }
-  const bool centred = first == 0 || options.fixed_intercept.has_value();
-  const dd_real mean = centred ? weighted_y / weight_sum : dd_real(0.0);
+  sums.centred = first == 0 || options.fixed_intercept.has_value();
+  const dd_real mean = sums.centred ? weighted_y / weight_sum : dd_real(0.0);
   dd_real sst = 0.0;
   for (int i = 0; i < n; ++i) sst += sqr(dd_real(points.y[i]) - mean) * points.Weight(i);
-  s.sse = to_double(sse);
-  s.sst = to_double(sst);
-  if (s.sst > 0) {
-    s.r2 = to_double(1.0 - sse / sst);
-  } else {
-    s.r2 = kNaN;
-    fit.warnings.push_back("the response is constant: R^2 is undefined");
-  }
-  s.error_pct = 100.0 * (1.0 - s.r2);
-  const int centring = centred ? 1 : 0;
-  if (s.dof > 0) {
-    s.rmse = std::sqrt(s.sse / s.dof);
-    s.adj_r2 = 1.0 - (1.0 - s.r2) * (n - centring) / s.dof;
-  } else {
-    s.rmse = kNaN;
-    s.adj_r2 = kNaN;
-    fit.warnings.push_back("no degrees of freedom left: the polynomial interpolates the data");
-  }
+  sums.sst = to_double(sst);
+  sums.r2 = sums.sst > 0 ? to_double(1.0 - pass.sse / sst) : kNaN;
+  for (double yi : points.y) sums.y_max = std::max(sums.y_max, std::fabs(yi));
+  internal::SetStatistics(sums, options, r0, full_rank, &fit);
 
-  // Gaussian log-likelihood at the ML variance, as R's logLik() for lm. The
-  // SSE is floored at the data's rounding level so that an exact fit keeps a
-  // finite AIC/BIC.
-  double y_max = 0;
-  for (double yi : points.y) y_max = std::max(y_max, std::fabs(yi));
-  const double sse_floor = n * std::pow(std::numeric_limits<double>::epsilon() * std::max(y_max, 1e-300), 2);
-  SetInformationCriteria(n, s.rank, std::max(s.sse, sse_floor), log_weight_sum, &s);
-
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(r_factor);
-  const Eigen::VectorXd sigma = svd.singularValues();
-  s.cond = sigma(sigma.size() - 1) > 0 ? sigma(0) / sigma(sigma.size() - 1) : kNaN;
-  if (!(s.cond < options.ill_conditioning_threshold)) {
-    fit.warnings.push_back("ill-conditioned: the scaled design has condition number " +
-                           (std::isfinite(s.cond) ? FormatShort(s.cond) : std::string("infinite")));
-  }
-
-  // Covariance and coefficient intervals from the unpivoted factor R0
-  // (R0^T R0 = A^T W A), one code path for every fit (fit/bands.h).
-  fit.first_power = first;
-  fit.r_factor = r0;
-  const int m = options.degree + 1;
-  s.stderr_raw.assign(m, kNaN);
-  s.ci95.assign(m, {kNaN, kNaN});
-  if (full_rank) {
-    fit.uncertainty = UncertaintyFromFactor(r0, options.degree, first, s.rmse, s.dof, "least squares");
-  }
-  if (fit.uncertainty) {
-    RawCoefficientIntervals(*fit.uncertainty, fit.scaling, fit.coefficients, 0.95, &s.stderr_raw, &s.ci95);
-  }
-
+  model::FitStatistics& s = fit.stats;
   s.cv_rmse = kNaN;
   if (options.cv_folds > n) {
-    fit.warnings.push_back("cross-validation skipped: " + std::to_string(options.cv_folds) +
-                           " folds need at least as many points, have " + std::to_string(n));
+    fit.warnings.push_back(FoldsExceedPointsWarning(options.cv_folds, n));
+  } else if (options.cv_folds > 0 && start) {
+    s.cv_rmse = start->cv_rmse;
+    fit.warnings.insert(fit.warnings.end(), start->cv_warnings.begin(), start->cv_warnings.end());
   } else if (options.cv_folds > 0) {
     s.cv_rmse = CrossValidatedRmse(points, fold_factors, first, options.rank_tolerance, &fit.warnings);
   }
   return fit;
+}
+
+}  // namespace
+
+PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<double>& y,
+                            const std::vector<double>& w, const PolynomialFitOptions& options) {
+  return FitPolynomialImpl(x, y, w, options, nullptr);
+}
+
+PolynomialFit FitPolynomialFrom(const std::vector<double>& x, const std::vector<double>& y,
+                                const std::vector<double>& w, const PolynomialFitOptions& options,
+                                const FitStart& start) {
+  return FitPolynomialImpl(x, y, w, options, &start);
 }
 
 }  // namespace qcar::fit

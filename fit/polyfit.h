@@ -31,6 +31,7 @@
 // weighted scaled design through fit/bands.h (one place for all fit paths).
 
 #include <array>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -88,7 +89,15 @@ struct PolynomialFit {
   std::vector<std::string> warnings;
   int refinement_iterations = 0;  // sweeps performed
   bool refinement_converged = false;
-  int distinct_x = 0;             // distinct x values among points with w > 0
+  int distinct_x = 0;             // distinct x among points with w > 0, up to kDistinctCountCap
+  // "qr-refined": FitPolynomial's QR and double-double refinement (or
+  // FitPolynomialFrom's refinement); "orthogonal": fit/orthogonal.h's one
+  // pass for every degree, double precision.
+  std::string method = "qr-refined";
+  // "orthogonal" only: a first-order bound on the rounding error that the
+  // conversion from the orthogonal basis adds to each scaled coefficient
+  // (absolute, z^0..z^degree; 0 for a constant that is not estimated).
+  std::vector<double> conversion_error;
 
   // The upper-triangular factor R of sqrt(W) A, A's columns z^first_power ..
   // z^degree (R^T R = A^T W A), and the first power (1 through the origin or
@@ -117,6 +126,30 @@ struct PolynomialFit {
 PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<double>& y,
                             const std::vector<double>& w, const PolynomialFitOptions& options);
 
+// What FitPolynomialFrom starts from instead of factoring the data: the
+// upper-triangular factor R of sqrt(W) A (A's columns z^first_power ..
+// z^degree in the scaling the fit will choose, or options.scaling), a
+// solution accurate enough for the refinement to converge (scaled
+// coefficients z^0..z^degree; the constant is ignored when it is not
+// estimated), and the cross-validated RMSE already computed for it.
+// fit/orthogonal.h builds these for every degree in one pass.
+struct FitStart {
+  Eigen::MatrixXd r_factor;
+  std::vector<double> scaled_coefficients;
+  double cv_rmse = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::string> cv_warnings;
+};
+
+// FitPolynomial from a given factor and starting solution: the same
+// double-double refinement, statistics and uncertainty, without the QR pass
+// over the data. The factor only preconditions the refinement (see
+// "Method"), so the result has FitPolynomial's accuracy when the refinement
+// converges. Throws std::invalid_argument as FitPolynomial does, and when
+// the start's sizes do not match options.degree or its factor is singular.
+PolynomialFit FitPolynomialFrom(const std::vector<double>& x, const std::vector<double>& y,
+                                const std::vector<double>& w, const PolynomialFitOptions& options,
+                                const FitStart& start);
+
 // AIC and BIC from the Gaussian log-likelihood at the ML variance sse / n,
 // as R's logLik() for lm: 0.5 sum log w - 0.5 n (log 2 pi + 1 - log n +
 // log sse), with k = coefficients + 1 (the variance counts). Sets stats->aic, bic.
@@ -127,7 +160,14 @@ void SetInformationCriteria(int n, int coefficients, double sse, double log_weig
 // it is fixed or zero).
 int EstimatedCoefficientCount(const PolynomialFitOptions& options);
 
-// Returns the number of distinct values among x (where w > 0 when w is given).
-int CountDistinct(const std::vector<double>& x, const std::vector<double>& w);
+// More distinct x values than any degree needs (degree 10 has 11
+// coefficients): counts stop here, so that checking a record of 10^7 points
+// does not sort it.
+inline constexpr int kDistinctCountCap = 12;
+
+// Returns the number of distinct values among x (where w > 0 when w is
+// given), counted up to `cap`.
+int CountDistinct(const std::vector<double>& x, const std::vector<double>& w,
+                  int cap = std::numeric_limits<int>::max());
 
 }  // namespace qcar::fit

@@ -1,5 +1,7 @@
 #include "fit/select.h"
 
+#include "fit/orthogonal.h"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -63,11 +65,7 @@ DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<dou
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
   DegreeSelection selection;
-  const int distinct = CountDistinct(x, w);
-  const auto fit_degree = [&](const PolynomialFitOptions& fit_options) {
-    return options.robust ? FitRobustPolynomial(x, y, w, fit_options, *options.robust)
-                          : FitPolynomial(x, y, w, fit_options);
-  };
+  const int distinct = CountDistinct(x, w, kDistinctCountCap);
   for (int degree = options.min_degree; degree <= options.max_degree; ++degree) {
     PolynomialFitOptions fit_options = options.fit;
     fit_options.degree = degree;
@@ -77,7 +75,12 @@ DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<dou
                                    std::to_string(distinct) + " distinct x values)");
       break;
     }
-    selection.fits.push_back(fit_degree(fit_options));
+    if (options.robust) selection.fits.push_back(FitRobustPolynomial(x, y, w, fit_options, *options.robust));
+  }
+  if (!options.robust) {
+    // Every degree from one pass (fit/orthogonal.h); the chosen one is
+    // refined below.
+    selection.fits = FitAllDegrees(x, y, w, options.fit, options.min_degree, options.max_degree);
   }
   if (selection.fits.empty()) {
     throw std::invalid_argument("no degree in " + std::to_string(options.min_degree) + ".." +
@@ -98,6 +101,18 @@ DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<dou
                                           options.elbow_threshold_pct);
   for (int i = 0; i < static_cast<int>(selection.fits.size()); ++i) {
     if (i != selection.chosen) std::vector<double>().swap(selection.fits[i].robust_weights);
+  }
+  PolynomialFit& chosen = selection.fits[selection.chosen];
+  if (chosen.method == "orthogonal") {
+    // The accurate fit of the chosen degree, started from the pass's factor
+    // and solution (fit/polyfit.h: FitPolynomialFrom).
+    PolynomialFitOptions fit_options = options.fit;
+    fit_options.degree = chosen.degree;
+    FitStart start;
+    start.r_factor = chosen.r_factor;
+    start.scaled_coefficients = chosen.scaled_coefficients;
+    start.cv_rmse = chosen.stats.cv_rmse;
+    chosen = FitPolynomialFrom(x, y, w, fit_options, start);
   }
   char rule[64];
   if (options.policy == SelectionPolicy::kElbow) {

@@ -390,7 +390,7 @@ int RunFit(const FitArguments& args) {
   fit::PolynomialFitOptions lowest = options.fit;
   lowest.degree = options.min_degree;
   const int needed = fit::EstimatedCoefficientCount(lowest);
-  const int distinct = fit::CountDistinct(x.values, w);
+  const int distinct = fit::CountDistinct(x.values, w, fit::kDistinctCountCap);
   if (distinct < needed) {
     throw model::InputError(args.data, data.last_line, x.name,
                             "only " + std::to_string(distinct) + " distinct values (with weight > 0); degree " +

@@ -1,5 +1,5 @@
 # Tests for fit/.
-qcar_add_test(test_fit SOURCES test_nist.cc test_polyfit.cc test_bands.cc test_robust.cc LIBS qcar_fit)
+qcar_add_test(test_fit SOURCES test_nist.cc test_polyfit.cc test_bands.cc test_robust.cc test_orthogonal.cc LIBS qcar_fit)
 
 # Speed of the fit (not run by ctest): build/tests/fit/bench_fit
 find_package(benchmark REQUIRED)

@@ -8,21 +8,44 @@
 #include <benchmark/benchmark.h>
 
 #include "fit/polyfit.h"
+#include "fit/select.h"
 
 namespace {
+
+// A spring rig stroke in mm with a quartic force and noise (the workload of
+// `qcar bench`'s fit_1e6_all_degrees_s).
+void SpringRecord(int n, std::vector<double>* x, std::vector<double>* y) {
+  std::mt19937 rng(1);
+  std::normal_distribution<double> noise(0, 5);
+  x->resize(n);
+  y->resize(n);
+  for (int i = 0; i < n; ++i) {
+    const double xi = 50 + 300.0 * i / (n - 1);
+    (*x)[i] = xi;
+    (*y)[i] = 60 - 3.1 * xi + 0.081 * xi * xi - 0.00044 * std::pow(xi, 3) + 7.8e-7 * std::pow(xi, 4) + noise(rng);
+  }
+}
+
+// What `qcar fit` does: every degree 1..10 with 5-fold CV, then the chosen one.
+void BM_SelectDegree(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  std::vector<double> x, y;
+  SpringRecord(n, &x, &y);
+  qcar::fit::DegreeSelectionOptions options;
+  options.fit.cv_folds = 5;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(qcar::fit::SelectDegree(x, y, {}, options));
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+}
+BENCHMARK(BM_SelectDegree)->Arg(1000000)->Arg(10000)->Unit(benchmark::kMillisecond);
 
 void BM_FitPolynomial(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const int degree = static_cast<int>(state.range(1));
   const int folds = static_cast<int>(state.range(2));
-  std::mt19937 rng(1);
-  std::normal_distribution<double> noise(0, 5);
-  std::vector<double> x(n), y(n);
-  for (int i = 0; i < n; ++i) {
-    x[i] = 50 + 300.0 * i / (n - 1);  // a spring rig stroke in mm
-    y[i] = 60 - 3.1 * x[i] + 0.081 * x[i] * x[i] - 0.00044 * std::pow(x[i], 3) +
-           7.8e-7 * std::pow(x[i], 4) + noise(rng);
-  }
+  std::vector<double> x, y;
+  SpringRecord(n, &x, &y);
   qcar::fit::PolynomialFitOptions options;
   options.degree = degree;
   options.cv_folds = folds;
