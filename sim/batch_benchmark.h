@@ -63,6 +63,39 @@ inline Workload WithDegree(Workload w, int degree) {
   return w;
 }
 
+// The members of PaperWorkload with stateful effects: a first-order lag of
+// 10 ms on the spring and a Dahl hysteresis (150 N, rho 400 1/m) on the
+// damper, three extra states per member, as `qcar identify` writes them.
+struct EffectsWorkload {
+  std::vector<QuarterCarSetup> setups;
+  std::int64_t steps = 10000;
+  double h = 1e-3;  // s
+};
+
+inline EffectsWorkload PaperWorkloadWithEffects(int members, std::int64_t steps) {
+  model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
+  model::EffectTerm lag;
+  lag.type = "lag";
+  lag.parameter_names = {"time_constant"};
+  lag.parameters = {0.01};
+  lag.parameter_units = {"s"};
+  model::EffectTerm dahl;
+  dahl.type = "hysteresis";
+  dahl.parameter_names = {"force", "rho"};
+  dahl.parameters = {150, 400};
+  dahl.parameter_units = {"N", "1/m"};
+  light.spring.effects = {lag};
+  light.damper.effects = {dahl};
+  EffectsWorkload w;
+  w.steps = steps;
+  for (int i = 0; i < members; ++i) {
+    model::Vehicle v = light;
+    v.sprung_mass += 0.01 * i;
+    w.setups.push_back(BuildQuarterCar(v, ModelKind::kNonlinear, model::Extrapolation::kPolynomial));
+  }
+  return w;
+}
+
 inline double RunScalar(const Workload& w) {
   double checksum = 0;
   for (const QuarterCarParameters& p : w.members) {

@@ -1,9 +1,12 @@
 // qcar bench: RK4 steps per second of the scalar path, the batched engine
-// (1 thread and all threads), the batched sweep runner with metrics, and
-// Boost.Odeint's runge_kutta4, on the workload of sim/batch_benchmark.h.
-// With --reference PATH (or $QCAR_REFERENCE_RK4) it also runs a yardstick
-// binary that prints "MODE msteps_per_s=X ..." (e.g. a build of
-// reference_rk4.cpp, not part of qcar), interleaved with ours in the same run;
+// (1 thread and all threads), the batched sweep runner with metrics, members
+// with stateful effects, and Boost.Odeint's runge_kutta4, on the workload of
+// sim/batch_benchmark.h; and the seconds of the all-degrees fit of 10^6
+// points (fit/fit_benchmark.h). With --reference PATH (or
+// $QCAR_REFERENCE_RK4, or ../shared/bench/reference_rk4.cpp when present) it
+// also runs a yardstick that prints "MODE msteps_per_s=X ..." (a build of
+// reference_rk4.cpp, not part of qcar: a source file is compiled at bench
+// time into a temporary directory), interleaved with ours in the same run;
 // without one that part is skipped.
 
 #include <algorithm>
@@ -17,8 +20,14 @@
 #include <thread>
 #include <vector>
 
+#include <sys/resource.h>
+
+#include <filesystem>
+
 #include <nlohmann/json.hpp>
 
+#include "fit/fit_benchmark.h"
+#include "fit/select.h"
 #include "model/error.h"
 #include "sim/batch.h"
 #include "sim/batch_benchmark.h"
@@ -35,8 +44,42 @@ struct BenchArguments {
   int scalar_members = 128;
   std::int64_t steps = 10000;
   int threads = 0;
+  int fit_points = 1000000;
   std::string reference;
 };
+
+// User plus system CPU seconds of this process (all threads).
+double ProcessCpuSeconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  auto seconds = [](const timeval& t) { return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec); };
+  return seconds(usage.ru_utime) + seconds(usage.ru_stime);
+}
+
+// Compiles the yardstick's source with the command in its header
+// (c++ -O3 -march=native -fopenmp-simd; $CXX when set) into a fresh
+// temporary directory, as an argument vector. Returns the binary's path.
+std::string BuildReference(const std::string& source, const std::string& origin) {
+  std::string pattern = (std::filesystem::temp_directory_path() / "qcar-bench-XXXXXX").string();
+  if (!mkdtemp(pattern.data())) {
+    throw model::InputError("", 0, origin, "cannot create a temporary directory to build '" + source + "'");
+  }
+  const std::string binary = (std::filesystem::path(pattern) / "reference_rk4").string();
+  const char* cxx = std::getenv("CXX");
+  const ProcessResult build = RunProcess(
+      {cxx && *cxx ? cxx : "c++", "-O3", "-march=native", "-fopenmp-simd", source, "-o", binary});
+  if (!build.Succeeded()) {
+    throw model::InputError("", 0, origin,
+                            "building yardstick '" + source + "' " + build.Describe() +
+                                (build.err.empty() ? "" : ": " + build.err));
+  }
+  return binary;
+}
+
+bool IsSourceFile(const std::string& path) {
+  const std::string extension = std::filesystem::path(path).extension().string();
+  return extension == ".cpp" || extension == ".cc" || extension == ".cxx";
+}
 
 template <class F>
 double MeasureMsteps(F&& work, double member_steps) {
@@ -96,6 +139,19 @@ int RunBench(const BenchArguments& a) {
     if (const char* env = std::getenv("QCAR_REFERENCE_RK4")) reference = env;
     reference_origin = "$QCAR_REFERENCE_RK4";
   }
+  if (reference.empty()) {
+    const std::string shared = "../shared/bench/reference_rk4.cpp";
+    std::error_code error;
+    if (std::filesystem::is_regular_file(shared, error)) {
+      reference = shared;
+      reference_origin = "../shared/bench/reference_rk4.cpp";
+    }
+  }
+  std::string reference_source;
+  if (!reference.empty() && IsSourceFile(reference)) {
+    reference_source = reference;
+    reference = BuildReference(reference_source, reference_origin);
+  }
   const sim::bench::Workload batched = sim::bench::PaperWorkload(a.members, a.steps);
   const sim::bench::Workload scalar = sim::bench::PaperWorkload(a.scalar_members, a.steps);
   // The sweep runner: the same members through RunBatches, with every metric.
@@ -109,10 +165,27 @@ int RunBench(const BenchArguments& a) {
     runs[i].t_end = batched.h * static_cast<double>(batched.steps);
   }
   std::vector<sim::BatchResult> results(runs.size());
+  // Members with a lag and a Dahl hysteresis (three effect states each),
+  // through the same runner.
+  const sim::bench::EffectsWorkload effects = sim::bench::PaperWorkloadWithEffects(a.members, a.steps);
+  std::vector<sim::BatchRun> effect_runs(effects.setups.size());
+  for (std::size_t i = 0; i < effect_runs.size(); ++i) {
+    effect_runs[i] = runs[i];
+    effect_runs[i].parameters = &effects.setups[i].parameters;
+    effect_runs[i].static_tire_force = effects.setups[i].equilibrium.tire_force;
+    effect_runs[i].effects = &effects.setups[i].effects;
+  }
+  std::vector<sim::BatchResult> effect_results(effect_runs.size());
+  // The fit: every degree 1..10 with 5-fold CV, as `qcar fit` selects.
+  std::vector<double> fit_x, fit_y;
+  fit::bench::SpringRecord(a.fit_points, &fit_x, &fit_y);
+  fit::DegreeSelectionOptions fit_options;
+  fit_options.fit.cv_folds = 5;
 
   const double batched_steps = static_cast<double>(a.members) * static_cast<double>(a.steps);
   const double scalar_steps = static_cast<double>(a.scalar_members) * static_cast<double>(a.steps);
-  Series s_scalar, s_one, s_all, s_sweep, s_odeint, s_ref_batched, s_ref_scalar;
+  Series s_scalar, s_one, s_all, s_sweep, s_effects, s_odeint, s_ref_batched, s_ref_scalar, s_fit, s_fit_cpu;
+  int fit_degree = 0;
   for (int r = 0; r < a.repetitions; ++r) {
     s_scalar.values.push_back(MeasureMsteps([&] { return sim::bench::RunScalar(scalar); }, scalar_steps));
     s_one.values.push_back(MeasureMsteps([&] { return sim::bench::RunBatched(batched, 1); }, batched_steps));
@@ -123,6 +196,19 @@ int RunBench(const BenchArguments& a) {
           return results[0].metrics.sprung_acceleration_rms;
         },
         batched_steps));
+    s_effects.values.push_back(MeasureMsteps(
+        [&] {
+          sim::RunBatches(effect_runs, effect_results, 1);
+          return effect_results[0].metrics.sprung_acceleration_rms;
+        },
+        batched_steps));
+    {
+      const double cpu = ProcessCpuSeconds();
+      const auto start = std::chrono::steady_clock::now();
+      fit_degree = fit::SelectDegree(fit_x, fit_y, {}, fit_options).Chosen().degree;
+      s_fit.values.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+      s_fit_cpu.values.push_back(ProcessCpuSeconds() - cpu);
+    }
     s_odeint.values.push_back(MeasureMsteps([&] { return sim::bench::RunOdeint(scalar); }, scalar_steps));
     if (!reference.empty()) {
       s_ref_batched.values.push_back(RunReference(reference, reference_origin, "batched", a.members, a.steps));
@@ -143,16 +229,30 @@ int RunBench(const BenchArguments& a) {
       {"batched_1thread", s_one.Median()},
       {"batched_all", s_all.Median()},
       {"sweep_1thread", s_sweep.Median()},
+      {"sweep_metrics_1thread", s_sweep.Median()},
+      {"batched_effects_1thread", s_effects.Median()},
       {"odeint", s_odeint.Median()},
+      {"fit_1e6_all_degrees_s", s_fit.Median()},
+      {"fit_1e6_all_degrees_cpu_s", s_fit_cpu.Median()},
+      {"fit_workload", "SelectDegree of " + std::to_string(a.fit_points) +
+                           " points (spring record, fit/fit_benchmark.h), degrees 1-10, 5-fold CV, BIC; chosen " +
+                           std::to_string(fit_degree) + "; seconds wall and CPU (all threads)"},
+      {"ratios",
+       {{"sweep_metrics_vs_batched", s_sweep.Median() / s_one.Median()},
+        {"batched_effects_vs_batched", s_effects.Median() / s_one.Median()}}},
       {"spread", {{"scalar", spread(s_scalar)}, {"batched_1thread", spread(s_one)}, {"batched_all", spread(s_all)},
-                  {"sweep_1thread", spread(s_sweep)}, {"odeint", spread(s_odeint)}}},
+                  {"sweep_1thread", spread(s_sweep)}, {"batched_effects_1thread", spread(s_effects)},
+                  {"odeint", spread(s_odeint)}, {"fit_1e6_all_degrees_s", spread(s_fit)},
+                  {"fit_1e6_all_degrees_cpu_s", spread(s_fit_cpu)}}},
   };
   if (!reference.empty()) {
     out["reference_batched"] = s_ref_batched.Median();
     out["reference_scalar"] = s_ref_scalar.Median();
     out["spread"]["reference_batched"] = spread(s_ref_batched);
     out["spread"]["reference_scalar"] = spread(s_ref_scalar);
-    out["reference"] = reference;
+    out["reference"] = reference_source.empty() ? reference : reference_source;
+    out["ratios"]["batched_vs_reference"] = s_one.Median() / s_ref_batched.Median();
+    out["ratios"]["scalar_vs_reference"] = s_scalar.Median() / s_ref_scalar.Median();
   }
   if (a.json) {
     std::cout << out.dump() << "\n";
@@ -168,12 +268,17 @@ int RunBench(const BenchArguments& a) {
   line("batched, 1 thread", s_one);
   line(("batched, " + std::to_string(threads) + " threads").c_str(), s_all);
   line("sweep runner with metrics, 1 thread", s_sweep);
+  line("lag + hysteresis members, 1 thread", s_effects);
   line("Boost.Odeint runge_kutta4", s_odeint);
   if (!reference.empty()) {
     line("yardstick batched", s_ref_batched);
     line("yardstick scalar", s_ref_scalar);
   }
   std::printf("  batched all / 1 thread: %.2fx\n", s_all.Median() / s_one.Median());
+  std::printf("  sweep with metrics / batched: %.2fx, effects / batched: %.2fx\n", s_sweep.Median() / s_one.Median(),
+              s_effects.Median() / s_one.Median());
+  std::printf("fit of %d points, degrees 1-10, 5-fold CV (chosen %d): %.4f s wall, %.4f s CPU (median)\n",
+              a.fit_points, fit_degree, s_fit.Median(), s_fit_cpu.Median());
   return kExitOk;
 }
 
@@ -190,9 +295,12 @@ void AddBenchCommand(CLI::App& app, CommandAction& action) {
   bench->add_option("--steps", arguments.steps, "RK4 steps per member (default 10000)")->check(CLI::PositiveNumber);
   bench->add_option("--threads", arguments.threads, "threads for batched_all (default: all)")
       ->check(CLI::NonNegativeNumber);
+  bench->add_option("--fit-points", arguments.fit_points, "points of the all-degrees fit (default 1000000)")
+      ->check(CLI::Range(100, 100000000));
   bench->add_option("--reference", arguments.reference,
-                    "yardstick binary run as 'PATH batched|scalar MEMBERS STEPS' (default $QCAR_REFERENCE_RK4; "
-                    "skipped when unset)");
+                    "yardstick run as 'PATH batched|scalar MEMBERS STEPS'; a .cpp/.cc source is compiled first "
+                    "(default $QCAR_REFERENCE_RK4, else ../shared/bench/reference_rk4.cpp when present; "
+                    "skipped otherwise)");
   bench->callback([&action] { action = [] { return RunBench(arguments); }; });
 }
 

@@ -7,24 +7,13 @@
 
 #include <benchmark/benchmark.h>
 
+#include "fit/fit_benchmark.h"
 #include "fit/polyfit.h"
 #include "fit/select.h"
 
 namespace {
 
-// A spring rig stroke in mm with a quartic force and noise (the workload of
-// `qcar bench`'s fit_1e6_all_degrees_s).
-void SpringRecord(int n, std::vector<double>* x, std::vector<double>* y) {
-  std::mt19937 rng(1);
-  std::normal_distribution<double> noise(0, 5);
-  x->resize(n);
-  y->resize(n);
-  for (int i = 0; i < n; ++i) {
-    const double xi = 50 + 300.0 * i / (n - 1);
-    (*x)[i] = xi;
-    (*y)[i] = 60 - 3.1 * xi + 0.081 * xi * xi - 0.00044 * std::pow(xi, 3) + 7.8e-7 * std::pow(xi, 4) + noise(rng);
-  }
-}
+using qcar::fit::bench::SpringRecord;
 
 // What `qcar fit` does: every degree 1..10 with 5-fold CV, then the chosen one.
 void BM_SelectDegree(benchmark::State& state) {
