@@ -22,22 +22,34 @@ constexpr int kMaxDegree = 10;
 
 // The points that carry weight, in the scaled variable. z is exact: center is
 // a double and scale a power of two, so z = (x - center) / scale needs only
-// one exact two_diff and a power-of-two multiplication. The raw x, y and w
-// are the caller's own arrays when every point carries weight, so a fit of
-// 10^7 points adds only z (16 bytes a point) to its input; copies are kept
-// only of the points with w > 0 when some have w = 0.
+// one exact two_diff and a power-of-two multiplication, cheap enough to be
+// formed wherever it is used rather than stored. The raw x, y and w are the
+// caller's own arrays when every point carries weight, so a fit of 10^7
+// points adds nothing to its input; copies are kept only of the points with
+// w > 0 when some have w = 0.
 struct ScaledPoints {
-  std::vector<dd_real> z;
   std::span<const double> x, y;
   std::span<const double> w;  // empty: every weight is 1
   double intercept = 0;       // the fixed intercept, else 0
+  double center = 0, inverse_scale = 1;
   std::vector<double> kept_x, kept_y, kept_w;
 
   ScaledPoints() = default;
   ScaledPoints(ScaledPoints&&) = default;  // the spans stay valid: a moved vector keeps its buffer
   ScaledPoints(const ScaledPoints&) = delete;
 
-  int size() const { return static_cast<int>(z.size()); }
+  int size() const { return static_cast<int>(x.size()); }
+  // z_i exactly, as (hi, lo).
+  void Z(int i, double& hi, double& lo) const {
+    dd::TwoSum(x[static_cast<std::size_t>(i)], -center, hi, lo);
+    hi *= inverse_scale;
+    lo *= inverse_scale;
+  }
+  double ZDouble(int i) const {
+    double hi, lo;
+    Z(i, hi, lo);
+    return hi + lo;
+  }
   double Weight(int i) const { return w.empty() ? 1.0 : w[static_cast<std::size_t>(i)]; }
   // y less the fixed intercept, exact in double-double.
   dd_real Target(int i) const { return dd_real::sub(y[static_cast<std::size_t>(i)], intercept); }
@@ -73,11 +85,18 @@ ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>
   }
   alignas(64) double g_hi[kMaxDegree + 1][kLanes] = {}, g_lo[kMaxDegree + 1][kLanes] = {};
   alignas(64) double sse_hi[kLanes] = {}, sse_lo[kLanes] = {};
+  const double* x = points.x.data();
+  const double* y = points.y.data();
+  const double* w = points.w.empty() ? nullptr : points.w.data();
   auto rows = [&](int i, int lanes) {
     alignas(64) double zh[kLanes], zl[kLanes], fh[kLanes], fl[kLanes], th[kLanes], tl[kLanes];
+    alignas(64) double yh[kLanes], yl[kLanes], wt[kLanes];
     for (int l = 0; l < lanes; ++l) {
-      zh[l] = points.z[i + l].x[0];
-      zl[l] = points.z[i + l].x[1];
+      dd::TwoSum(x[i + l], -points.center, zh[l], zl[l]);
+      zh[l] *= points.inverse_scale;
+      zl[l] *= points.inverse_scale;
+      dd::TwoSum(y[i + l], -points.intercept, yh[l], yl[l]);
+      wt[l] = w ? w[i + l] : 1.0;
       fh[l] = a_hi[p - 1];
       fl[l] = a_lo[p - 1];
     }
@@ -89,10 +108,9 @@ ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>
     }
     for (int l = 0; l < lanes; ++l) {
       if (first == 1) dd::Mul(fh[l], fl[l], zh[l], zl[l], fh[l], fl[l]);
-      const dd_real target = points.Target(i + l);
       double rh, rl;
-      dd::Add(target.x[0], target.x[1], -fh[l], -fl[l], rh, rl);
-      dd::MulDouble(rh, rl, points.Weight(i + l), th[l], tl[l]);
+      dd::Add(yh[l], yl[l], -fh[l], -fl[l], rh, rl);
+      dd::MulDouble(rh, rl, wt[l], th[l], tl[l]);
       double qh, ql;
       dd::Mul(th[l], tl[l], rh, rl, qh, ql);
       dd::Add(sse_hi[l], sse_lo[l], qh, ql, sse_hi[l], sse_lo[l]);
@@ -167,13 +185,50 @@ ScaledPoints ScalePoints(const std::vector<double>& x, const std::vector<double>
   const auto [lo, hi] = std::minmax_element(points.x.begin(), points.x.end());
   *domain = {*lo, *hi};
   *scaling = options.scaling ? *options.scaling : ChooseScaling(*lo, *hi, FirstPower(options) == 0);
-  const double inverse_scale = 1.0 / scaling->scale;  // exact: scale is a power of two
+  points.inverse_scale = 1.0 / scaling->scale;  // exact: scale is a power of two
+  points.center = scaling->center;
   points.intercept = options.fixed_intercept.value_or(0.0);
-  points.z.resize(points.x.size());
-  for (std::size_t i = 0; i < points.x.size(); ++i) {
-    points.z[i] = mul_pwr2(dd_real::sub(points.x[i], scaling->center), inverse_scale);
-  }
   return points;
+}
+
+// sum w and sum w y, or with `mean` sum w (y - mean)^2, in double-double,
+// kLanes points side by side (qcar::dd) so that the loops vectorize.
+struct ResponseSums {
+  dd_real weight = 0.0, weighted_y = 0.0, squares = 0.0;
+};
+
+ResponseSums SumResponse(const ScaledPoints& points, const dd_real* mean) {
+  constexpr int kLanes = 8;
+  alignas(64) double a_hi[kLanes] = {}, a_lo[kLanes] = {}, b_hi[kLanes] = {}, b_lo[kLanes] = {};
+  const double* y = points.y.data();
+  const double* w = points.w.empty() ? nullptr : points.w.data();
+  const double m_hi = mean ? mean->x[0] : 0.0, m_lo = mean ? mean->x[1] : 0.0;
+  const int n = points.size();
+  auto rows = [&](int i, int lanes) {
+    for (int l = 0; l < lanes; ++l) {
+      const double wt = w ? w[i + l] : 1.0;
+      double h, lo;
+      if (mean) {
+        dd::Add(y[i + l], 0.0, -m_hi, -m_lo, h, lo);
+        dd::Mul(h, lo, h, lo, h, lo);
+        dd::MulDouble(h, lo, wt, h, lo);
+        dd::Add(a_hi[l], a_lo[l], h, lo, a_hi[l], a_lo[l]);
+      } else {
+        dd::Add(a_hi[l], a_lo[l], wt, 0.0, a_hi[l], a_lo[l]);
+        const double p = y[i + l] * wt;
+        dd::Add(b_hi[l], b_lo[l], p, std::fma(y[i + l], wt, -p), b_hi[l], b_lo[l]);
+      }
+    }
+  };
+  int i = 0;
+  for (; i + kLanes <= n; i += kLanes) rows(i, kLanes);
+  if (i < n) rows(i, n - i);
+  ResponseSums sums;
+  for (int l = 0; l < kLanes; ++l) {
+    (mean ? sums.squares : sums.weight) += dd_real(a_hi[l], a_lo[l]);
+    sums.weighted_y += dd_real(b_hi[l], b_lo[l]);
+  }
+  return sums;
 }
 
 // Solves (A^T W A) d = g given A P = Q R, i.e. d = P R^-1 R^-T P^T g.
@@ -201,7 +256,7 @@ Eigen::MatrixXd AugmentedFactor(const ScaledPoints& points, int first, int p, in
     for (int r = 0; r < rows; ++r) {
       const int i = chunk + r;
       const double sw = std::sqrt(points.Weight(i));
-      const double z = to_double(points.z[i]);
+      const double z = points.ZDouble(i);
       double power = first == 0 ? sw : sw * z;
       for (int j = 0; j < p; ++j) {
         stack(q + r, j) = power;
@@ -251,7 +306,7 @@ double CrossValidatedRmse(const ScaledPoints& points, const std::vector<Eigen::M
     }
     const Eigen::VectorXd a = qr.solve(train.col(p).head(p));
     for (int i = FoldBegin(n, folds, f); i < FoldBegin(n, folds, f + 1); ++i) {
-      const double z = to_double(points.z[i]);
+      const double z = points.ZDouble(i);
       double predicted = 0;
       for (int j = p - 1; j >= 0; --j) predicted = predicted * z + a(j);
       if (first == 1) predicted *= z;
@@ -557,16 +612,11 @@ PolynomialFit FitPolynomialImpl(const std::vector<double>& x, const std::vector<
   internal::FitSums sums;
   sums.n = n;
   sums.sse = to_double(pass.sse);
-  dd_real weight_sum = 0.0, weighted_y = 0.0;
-  for (int i = 0; i < n; ++i) {
-    weight_sum += points.Weight(i);
-    weighted_y += dd_real::mul(points.y[i], points.Weight(i));
-    if (!points.w.empty()) sums.log_weight_sum += std::log(points.Weight(i));
-  }
+  const ResponseSums response = SumResponse(points, nullptr);
+  for (double v : points.w) sums.log_weight_sum += std::log(v);
   sums.centred = first == 0 || options.fixed_intercept.has_value();
-  const dd_real mean = sums.centred ? weighted_y / weight_sum : dd_real(0.0);
-  dd_real sst = 0.0;
-  for (int i = 0; i < n; ++i) sst += sqr(dd_real(points.y[i]) - mean) * points.Weight(i);
+  const dd_real mean = sums.centred ? response.weighted_y / response.weight : dd_real(0.0);
+  const dd_real sst = SumResponse(points, &mean).squares;
   sums.sst = to_double(sst);
   sums.r2 = sums.sst > 0 ? to_double(1.0 - pass.sse / sst) : kNaN;
   for (double yi : points.y) sums.y_max = std::max(sums.y_max, std::fabs(yi));

@@ -27,7 +27,8 @@ void BM_SelectDegree(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * n);
 }
-BENCHMARK(BM_SelectDegree)->Arg(1000000)->Arg(10000)->Unit(benchmark::kMillisecond);
+// CPU time of the process (every thread), the figure that counts on a shared machine.
+BENCHMARK(BM_SelectDegree)->Arg(1000000)->Arg(10000)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_FitPolynomial(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
