@@ -14,6 +14,7 @@
 
 #include "fit/bands.h"
 #include "fit/robust.h"
+#include "fit/select.h"
 #include "model/component_model.h"
 #include "tests/qcar_cli.h"
 
@@ -73,12 +74,24 @@ TEST_F(FitBandsCli, EvalPrintsTheBandsTheModelFileImplies) {
   EXPECT_EQ(m.uncertainty->dof, 77);
   EXPECT_EQ(m.uncertainty->parameters, 3);
   EXPECT_EQ(m.uncertainty->method, "least squares");
-  // The file's covariance is the library fit's, bit for bit.
-  fit::PolynomialFitOptions options;
-  options.degree = 2;
-  const fit::PolynomialFit direct = fit::FitPolynomial(x, y, {}, options);
+  // The file's covariance is the library fit's, bit for bit: the degree
+  // selection's (fit/select.h), whose factor comes from the all-degrees pass;
+  // FitPolynomial's QR factor gives the same covariance to rounding.
+  fit::DegreeSelectionOptions selection_options;
+  selection_options.min_degree = selection_options.max_degree = 2;
+  const fit::PolynomialFit direct = fit::SelectDegree(x, y, {}, selection_options).Chosen();
   EXPECT_EQ(m.uncertainty->covariance, direct.uncertainty->covariance);
   EXPECT_EQ(m.uncertainty->sigma, direct.stats.rmse);
+  fit::PolynomialFitOptions options;
+  options.degree = 2;
+  const fit::PolynomialFit qr = fit::FitPolynomial(x, y, {}, options);
+  for (int j = 0; j < 3; ++j) {
+    for (int k = 0; k < 3; ++k) {
+      const double scale = std::sqrt(qr.uncertainty->covariance[j][j] * qr.uncertainty->covariance[k][k]);
+      EXPECT_NEAR(m.uncertainty->covariance[j][k], qr.uncertainty->covariance[j][k], 1e-12 * scale) << j << "," << k;
+    }
+  }
+  EXPECT_NEAR(m.uncertainty->sigma, qr.stats.rmse, 1e-13 * qr.stats.rmse);
 
   struct Case {
     std::string flags;

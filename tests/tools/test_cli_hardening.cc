@@ -155,6 +155,35 @@ TEST_F(Hardening, BenchRunsAYardstickFromAnArgumentVector) {
                 2, "printed no positive 'msteps_per_s=X'");
 }
 
+// A yardstick given as source is compiled at bench time (never through a
+// shell: the path has spaces and quotes) and run; the issue-15 fields and
+// their ratios are reported in the same run.
+TEST_F(Hardening, BenchBuildsAYardstickFromSourceAndReportsTheIssueFields) {
+  const std::string source = Path("my \"rk4\" $(x).cpp");
+  std::ofstream(source) << "#include <cstdio>\nint main(int, char** argv) { std::printf(\"%s msteps_per_s=7.5\\n\", "
+                           "argv[1]); }\n";
+  const SeparateResult r = RunQcarArgv({"bench", "--json", "--repetitions", "1", "--members", "8", "--steps", "10",
+                                        "--fit-points", "500", "--reference", source});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json out = nlohmann::json::parse(r.out);
+  EXPECT_EQ(out["reference_batched"], 7.5);
+  EXPECT_EQ(out["reference"], source);
+  for (const char* field : {"sweep_metrics_1thread", "batched_effects_1thread", "fit_1e6_all_degrees_s",
+                            "fit_1e6_all_degrees_cpu_s"}) {
+    ASSERT_TRUE(out.contains(field)) << field;
+    EXPECT_GT(out[field].get<double>(), 0.0) << field;
+  }
+  EXPECT_DOUBLE_EQ(out["ratios"]["batched_vs_reference"].get<double>(), out["batched_1thread"].get<double>() / 7.5);
+  EXPECT_DOUBLE_EQ(out["ratios"]["batched_effects_vs_batched"].get<double>(),
+                   out["batched_effects_1thread"].get<double>() / out["batched_1thread"].get<double>());
+
+  const std::string broken = Path("broken.cpp");
+  std::ofstream(broken) << "this is not C++\n";
+  ExpectRefused(RunQcarArgv({"bench", "--repetitions", "1", "--members", "8", "--steps", "10", "--fit-points", "500",
+                             "--reference", broken}),
+                2, "building yardstick");
+}
+
 // Figure paths and titles with shell syntax, quotes or a leading '-' are
 // just names: the figure appears under exactly that name, nothing runs.
 TEST_F(Hardening, PlotPathsAreOnlyNames) {
