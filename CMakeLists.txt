@@ -54,6 +54,23 @@ function(qcar_target_defaults target)
   target_compile_options(${target} PRIVATE ${QCAR_WARNINGS})
 endfunction()
 
+# AVX-512 back for one source file that includes no Eigen (the batched
+# engine, the fit's double-double residual pass), when -march=native has it
+# on this CPU and the compiler is the GCC 12 that had it left out above.
+# Called from the directory that owns the file.
+function(qcar_source_with_avx512 file)
+  if(QCAR_NATIVE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -march=native -Q --help=target
+                    OUTPUT_VARIABLE native_target ERROR_QUIET)
+    if(native_target MATCHES "-mavx512f[ \t]+\\[enabled\\]" AND native_target MATCHES "-mavx512vl[ \t]+\\[enabled\\]"
+       AND native_target MATCHES "-mavx512dq[ \t]+\\[enabled\\]")
+      set_source_files_properties(${file} PROPERTIES COMPILE_OPTIONS
+                                  "-mavx512f;-mavx512vl;-mavx512dq;-mprefer-vector-width=512")
+      message(STATUS "qcar: ${file} built with AVX-512")
+    endif()
+  endif()
+endfunction()
+
 add_subdirectory(model)
 add_subdirectory(fit)
 add_subdirectory(sim)

@@ -1,12 +1,18 @@
 add_library(qcar_fit
   polyfit.cc
   orthogonal.cc
+  residual_kernel.cc
   select.cc
   bands.cc
   robust.cc
 )
 qcar_target_defaults(qcar_fit)
 target_link_libraries(qcar_fit PUBLIC qcar_model Eigen3::Eigen PRIVATE qd::qd Boost::headers Threads::Threads)
+
+# The refinement's double-double residual pass gains from 512-bit vectors
+# like the batched engine (sim/CMakeLists.txt says why the top level leaves
+# AVX-512 out with GCC 12); fit/residual_kernel.cc includes no Eigen.
+qcar_source_with_avx512(residual_kernel.cc)
 
 # --- Identification: effects, joint fit, the loop, the synthetic generator (issue 5) ---
 target_sources(qcar_fit PRIVATE differentiate.cc record.cc effect_model.cc joint_fit.cc

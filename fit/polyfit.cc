@@ -11,6 +11,7 @@
 #include <Eigen/Dense>
 #include "fit/bands.h"
 #include "fit/polyfit_internal.h"
+#include "fit/residual_kernel.h"
 #include "model/double_double.h"
 
 namespace qcar::fit {
@@ -71,67 +72,24 @@ struct ResidualPass {
   dd_real sse = 0.0;
 };
 
-// The sweep over rows [begin, end), kLanes rows side by side in plain
-// double-double arithmetic (model/double_double.h, qcar::dd) so that the
-// lane loops vectorize; each lane keeps its own sums, added at the end.
+// The sweep over rows [begin, end) (fit/residual_kernel.h).
 ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>& a, int first,
                           int begin, int end) {
-  constexpr int kLanes = 8;
   const int p = static_cast<int>(a.size());
   double a_hi[kMaxDegree + 1], a_lo[kMaxDegree + 1];
   for (int j = 0; j < p; ++j) {
     a_hi[j] = a[j].x[0];
     a_lo[j] = a[j].x[1];
   }
-  alignas(64) double g_hi[kMaxDegree + 1][kLanes] = {}, g_lo[kMaxDegree + 1][kLanes] = {};
-  alignas(64) double sse_hi[kLanes] = {}, sse_lo[kLanes] = {};
-  const double* x = points.x.data();
-  const double* y = points.y.data();
-  const double* w = points.w.empty() ? nullptr : points.w.data();
-  auto rows = [&](int i, int lanes) {
-    alignas(64) double zh[kLanes], zl[kLanes], fh[kLanes], fl[kLanes], th[kLanes], tl[kLanes];
-    alignas(64) double yh[kLanes], yl[kLanes], wt[kLanes];
-    for (int l = 0; l < lanes; ++l) {
-      dd::TwoSum(x[i + l], -points.center, zh[l], zl[l]);
-      zh[l] *= points.inverse_scale;
-      zl[l] *= points.inverse_scale;
-      dd::TwoSum(y[i + l], -points.intercept, yh[l], yl[l]);
-      wt[l] = w ? w[i + l] : 1.0;
-      fh[l] = a_hi[p - 1];
-      fl[l] = a_lo[p - 1];
-    }
-    for (int j = p - 2; j >= 0; --j) {
-      for (int l = 0; l < lanes; ++l) {
-        dd::Mul(fh[l], fl[l], zh[l], zl[l], fh[l], fl[l]);
-        dd::Add(fh[l], fl[l], a_hi[j], a_lo[j], fh[l], fl[l]);
-      }
-    }
-    for (int l = 0; l < lanes; ++l) {
-      if (first == 1) dd::Mul(fh[l], fl[l], zh[l], zl[l], fh[l], fl[l]);
-      double rh, rl;
-      dd::Add(yh[l], yl[l], -fh[l], -fl[l], rh, rl);
-      dd::MulDouble(rh, rl, wt[l], th[l], tl[l]);
-      double qh, ql;
-      dd::Mul(th[l], tl[l], rh, rl, qh, ql);
-      dd::Add(sse_hi[l], sse_lo[l], qh, ql, sse_hi[l], sse_lo[l]);
-      if (first == 1) dd::Mul(th[l], tl[l], zh[l], zl[l], th[l], tl[l]);
-    }
-    for (int j = 0; j < p; ++j) {
-      for (int l = 0; l < lanes; ++l) {
-        dd::Add(g_hi[j][l], g_lo[j][l], th[l], tl[l], g_hi[j][l], g_lo[j][l]);
-        dd::Mul(th[l], tl[l], zh[l], zl[l], th[l], tl[l]);
-      }
-    }
-  };
-  int i = begin;
-  for (; i + kLanes <= end; i += kLanes) rows(i, kLanes);
-  if (i < end) rows(i, end - i);
+  const ResidualKernelInput input{points.x.data(), points.y.data(), points.w.empty() ? nullptr : points.w.data(),
+                                  points.center,   points.inverse_scale, points.intercept,
+                                  a_hi,            a_lo,            p,
+                                  first};
+  double sse[2], gradient[2 * (kMaxDegree + 1)];
+  ResidualKernel(input, begin, end, sse, gradient);
   ResidualPass pass;
-  pass.gradient.assign(p, dd_real(0.0));
-  for (int l = 0; l < kLanes; ++l) {
-    pass.sse += dd_real(sse_hi[l], sse_lo[l]);
-    for (int j = 0; j < p; ++j) pass.gradient[j] += dd_real(g_hi[j][l], g_lo[j][l]);
-  }
+  pass.sse = dd_real(sse[0], sse[1]);
+  for (int j = 0; j < p; ++j) pass.gradient.push_back(dd_real(gradient[2 * j], gradient[2 * j + 1]));
   return pass;
 }
 
