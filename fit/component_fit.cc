@@ -173,7 +173,7 @@ ComponentFit FitComponent(const ComponentFitData& data, const ComponentFitOption
   PolynomialFitOptions lowest = options.fit;
   lowest.degree = options.min_degree;
   const int needed = EstimatedCoefficientCount(lowest);
-  const int distinct = CountDistinct(x, w);
+  const int distinct = CountDistinct(x, w, kDistinctCountCap);
   if (distinct < needed) {
     const std::string message = "only " + std::to_string(distinct) + " distinct values (with weight > 0); degree " +
                                 std::to_string(options.min_degree) + " needs at least " + std::to_string(needed);

@@ -81,7 +81,7 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const TrainingFit& cu
                             const Record& record, const std::vector<int>& train,
                             const std::vector<int>& hold, const IdentifyOptions& options) {
   DegreeChoice best{current, current_fit};
-  const int distinct = CountDistinct(record.X(), {});
+  const int distinct = CountDistinct(record.X(), {}, kDistinctCountCap);
   for (int degree = options.baseline.min_degree; degree <= options.baseline.max_degree; ++degree) {
     if (degree == current.degree || degree + 1 >= distinct) continue;
     ModelStructure candidate = current;

@@ -440,7 +440,7 @@ Identification RunIdentification(const RecordInput& input, const RecordUnits& un
   Identification result;
   result.units = units;
   result.input_unit = settings.x_is_position ? InputUnit{"m/s", 1.0} : InputUnit{units.x.symbol, units.x.to_si};
-  const int distinct = CountDistinct(input.x, {});
+  const int distinct = CountDistinct(input.x, {}, kDistinctCountCap);
   if (distinct < options.baseline.min_degree + 2) {
     throw model::InputError(file, 0, units.x_name,
                             "only " + std::to_string(distinct) + " distinct values; degree " +
