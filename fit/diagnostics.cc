@@ -56,6 +56,34 @@ WhitenessTest LjungBox(const std::vector<double>& residual, const std::vector<in
   return test;
 }
 
+DominantFrequency FindDominantFrequency(const std::vector<double>& signal, double dt) {
+  DominantFrequency out;
+  const int length = static_cast<int>(signal.size());
+  if (length < 8 || !(dt > 0)) return out;
+  std::vector<double> piece = signal;
+  const double mean = std::accumulate(piece.begin(), piece.end(), 0.0) / length;
+  for (double& v : piece) v -= mean;
+  Eigen::FFT<double> fft;
+  std::vector<std::complex<double>> spectrum;
+  fft.fwd(spectrum, piece);
+  const int half = length / 2;
+  std::vector<double> power(half + 1);
+  double total = 0;
+  for (int k = 1; k <= half; ++k) {
+    power[k] = std::norm(spectrum[k]);
+    total += power[k];
+  }
+  int peak = 1;
+  for (int k = 1; k <= half; ++k) {
+    if (power[k] > power[peak]) peak = k;
+  }
+  double near = 0;
+  for (int k = std::max(1, peak - 1); k <= std::min(half, peak + 1); ++k) near += power[k];
+  out.frequency_hz = peak / (length * dt);
+  out.power_fraction = total > 0 ? near / total : 0;
+  return out;
+}
+
 namespace {
 
 UnexplainedStructure Locate(const Record& record, const std::vector<double>& residual) {
@@ -74,27 +102,10 @@ UnexplainedStructure Locate(const Record& record, const std::vector<double>& res
       }
     }
     if (length >= 8) {
-      std::vector<double> piece(residual.begin() + begin, residual.begin() + begin + length);
-      const double mean = std::accumulate(piece.begin(), piece.end(), 0.0) / length;
-      for (double& v : piece) v -= mean;
-      Eigen::FFT<double> fft;
-      std::vector<std::complex<double>> spectrum;
-      fft.fwd(spectrum, piece);
-      const int half = length / 2;
-      std::vector<double> power(half + 1);
-      double total = 0;
-      for (int k = 1; k <= half; ++k) {
-        power[k] = std::norm(spectrum[k]);
-        total += power[k];
-      }
-      int peak = 1;
-      for (int k = 1; k <= half; ++k) {
-        if (power[k] > power[peak]) peak = k;
-      }
-      double near = 0;
-      for (int k = std::max(1, peak - 1); k <= std::min(half, peak + 1); ++k) near += power[k];
-      where.dominant_frequency_hz = peak / (length * record.traits.dt_median);
-      where.frequency_power_fraction = total > 0 ? near / total : 0;
+      const DominantFrequency peak = FindDominantFrequency(
+          std::vector<double>(residual.begin() + begin, residual.begin() + begin + length), record.traits.dt_median);
+      where.dominant_frequency_hz = peak.frequency_hz;
+      where.frequency_power_fraction = peak.power_fraction;
     }
   }
   // Input range with the largest residual RMS.

@@ -14,6 +14,7 @@
 // residual is called white when p > level (default level 0.01, i.e. whiteness
 // is rejected at 99 % confidence). Default h = 20.
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -58,6 +59,15 @@ struct UnexplainedStructure {
   double input_low = 0, input_high = 0;  // SI
   double range_rms_ratio = 0;
 };
+
+// The periodogram's peak of a uniformly sampled signal (mean removed): its
+// frequency (Hz; NaN for fewer than 8 samples) and the share of the power
+// within one bin of it.
+struct DominantFrequency {
+  double frequency_hz = std::numeric_limits<double>::quiet_NaN();
+  double power_fraction = 0;
+};
+DominantFrequency FindDominantFrequency(const std::vector<double>& signal, double dt);
 
 struct ResidualDiagnostics {
   WhitenessTest whiteness;

@@ -44,11 +44,27 @@ int ModelStructure::EffectOffset(int effect) const {
   return offset;
 }
 
-bool ModelStructure::Has(int kind) const {
-  for (const auto& e : effects) {
-    if (e.kind == kind) return true;
+bool ModelStructure::Has(int kind) const { return Find(kind) >= 0; }
+
+int ModelStructure::Find(int kind) const {
+  for (std::size_t i = 0; i < effects.size(); ++i) {
+    if (effects[i].kind == kind) return static_cast<int>(i);
   }
-  return false;
+  return -1;
+}
+
+std::vector<double> GeneralizeEffect(const ModelStructure& structure, const std::vector<double>& parameters,
+                                     int position, const EffectInstance& general, ModelStructure* out) {
+  const int offset = structure.EffectOffset(position);
+  const auto count = static_cast<long>(structure.effects[position].parameters.size());
+  const std::vector<double> special(parameters.begin() + offset, parameters.begin() + offset + count);
+  std::vector<double> result(parameters.begin(), parameters.begin() + offset);
+  const std::vector<double> mapped = model::effects::GeneralizeParameters(general.kind, special);
+  result.insert(result.end(), mapped.begin(), mapped.end());
+  result.insert(result.end(), parameters.begin() + offset + count, parameters.end());
+  *out = structure;
+  out->effects[position] = general;
+  return result;
 }
 
 std::vector<double> PredictAll(const ModelStructure& m, const std::vector<double>& parameters,

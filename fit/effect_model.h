@@ -6,11 +6,15 @@
 // fit/polyfit.h, so its coefficients stay well conditioned. Predict is a
 // template so the same code runs on doubles and on Ceres Jets.
 
+#include <algorithm>
+#include <array>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "model/effects/registry.h"
 #include "model/polynomial.h"
+#include "sim/runge_kutta.h"
 
 namespace qcar::fit {
 
@@ -38,7 +42,63 @@ struct ModelStructure {
   int ParameterCount() const;
   int EffectOffset(int effect) const;  // first parameter of effects[effect]
   bool Has(int kind) const;
+  int Find(int kind) const;  // position in effects, or -1
 };
+
+// Replaces effects[position] of `structure` by `general`, an effect that
+// generalizes it (model/effects/registry.h), writing the new structure to
+// `out`; returns the parameters (of `out`) that give the same law.
+std::vector<double> GeneralizeEffect(const ModelStructure& structure, const std::vector<double>& parameters,
+                                     int position, const EffectInstance& general, ModelStructure* out);
+
+// The value of a scalar that may be an automatic-differentiation type (a
+// ceres::Jet keeps it in `.a`), for choices that are not differentiated.
+template <typename T>
+double ScalarValue(const T& x) {
+  if constexpr (std::is_arithmetic_v<T>) {
+    return static_cast<double>(x);
+  } else {
+    return x.a;
+  }
+}
+
+// Advances the state of an effect without a closed-form update per sample
+// (model/effects/registry.h, IsIntegrated) from the previous sample to `s`,
+// and returns its force: E::Substeps RK4 steps of its simulator form
+// (sim/runge_kutta.h, the project's one integrator) with the velocity linear
+// between the two samples and the force entering the effect held at its
+// value at `s`. At a segment start the state is put at rest.
+template <class E, typename T>
+T IntegrateOverSample(const double* settings, const T* p, const model::effects::Sample& s, T* state,
+                      const T& force) {
+  constexpr std::size_t kSize = E::kStateSize;
+  if (s.segment_start) {
+    E::SimRest(settings, p, force, state);
+    return E::SimForce(settings, p, static_cast<const T*>(state), s, force);
+  }
+  std::array<double, E::kParameterCount> values;
+  for (std::size_t i = 0; i < values.size(); ++i) values[i] = ScalarValue(p[i]);
+  const int steps = E::Substeps(settings, values.data(), s, ScalarValue(state[0]));
+  const double h = s.dt / steps;
+  const auto rhs = [&](const std::array<T, kSize>& z, double motion, std::array<T, kSize>& dz) {
+    model::effects::Sample at = s;
+    at.motion = motion;
+    E::SimDerivative(settings, p, z.data(), at, force, dz.data());
+  };
+  std::array<T, kSize> z;
+  std::copy(state, state + kSize, z.begin());
+  std::array<T, kSize> dz;
+  double motion[sim::ClassicRk4::kStages];
+  for (int j = 0; j < steps; ++j) {
+    for (int i = 0; i < sim::ClassicRk4::kStages; ++i) {
+      const double fraction = (j + sim::ClassicRk4::C[i]) / steps;
+      motion[i] = s.motion_previous + fraction * (s.motion - s.motion_previous);
+    }
+    sim::RungeKuttaStep<sim::ClassicRk4>(rhs, motion, h, z, dz);
+  }
+  std::copy(z.begin(), z.end(), state);
+  return E::SimForce(settings, p, static_cast<const T*>(state), s, force);
+}
 
 // out[k] = the law's force at samples[k] (N). Runs through the samples in
 // order, carrying the effects' states; each segment start resets them.
@@ -68,8 +128,12 @@ void Predict(const ModelStructure& m, const T* p, const std::vector<model::effec
     for (int j = m.degree - 1; j >= 0; --j) force = force * z + p[j];
     for (const Active& a : ordered) {
       force = model::effects::VisitEffect(a.kind, [&](auto effect) -> T {
-        return decltype(effect)::template Apply<T>(a.settings.data(), p + a.offset, s,
-                                                   state.data() + a.state_offset, force);
+        using E = decltype(effect);
+        if constexpr (model::effects::IsIntegrated<E>()) {
+          return IntegrateOverSample<E>(a.settings.data(), p + a.offset, s, state.data() + a.state_offset, force);
+        } else {
+          return E::template Apply<T>(a.settings.data(), p + a.offset, s, state.data() + a.state_offset, force);
+        }
       });
     }
     out[k] = force;

@@ -156,7 +156,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
     std::vector<CandidateTrial> trials;
     int best = -1;
     TrainingFit best_fit;
-    EffectInstance best_instance;
+    ModelStructure best_structure;
+    int best_replaces = -1;
     for (int kind = 0; kind < model::effects::kEffectCount; ++kind) {
       const std::string type = model::effects::EffectTypeName(kind);
       if (current.Has(kind)) continue;
@@ -169,23 +170,44 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
       trial.applicable = model::effects::VisitEffect(kind, [&](auto e) {
         return decltype(e)::Applicable(record.traits, &trial.why_not);
       });
+      // A generalization (bouc_wen of Dahl's hysteresis) replaces the effect
+      // it generalizes, started exactly at that effect's fit.
+      const int special = model::effects::GeneralizedEffect(kind);
+      const int replaces = special >= 0 ? current.Find(special) : -1;
+      if (trial.applicable && special >= 0 && replaces < 0) {
+        trial.applicable = false;
+        trial.why_not = "tried as the generalization of " + model::effects::EffectTypeName(special) +
+                        ", which is not in the law";
+      }
       if (!trial.applicable) {
         trials.push_back(trial);
         continue;
       }
-      const EffectStart start = InitializeEffect(kind, current, fit.parameters, record, train, joint);
       ModelStructure candidate = current;
-      candidate.effects.push_back(start.instance);
-      const JointFitSummary refit = FitJointly(candidate, record, train, start.parameters, joint);
+      std::vector<double> start_parameters;
+      int position = 0;
+      if (replaces >= 0) {
+        start_parameters = GeneralizeEffect(current, fit.parameters, replaces,
+                                            MakeEffectInstance(kind, record.traits), &candidate);
+        position = replaces;
+      } else {
+        const EffectStart start = InitializeEffect(kind, current, fit.parameters, record, train, joint);
+        candidate.effects.push_back(start.instance);
+        start_parameters = start.parameters;
+        position = static_cast<int>(current.effects.size());
+      }
+      const JointFitSummary refit = FitJointly(candidate, record, train, start_parameters, joint);
       const TrainingFit scored = ScoreTraining(candidate, refit.parameters, record, train, hold);
       trial.holdout_rmse = scored.holdout_rmse;
       trial.delta_bic = fit.training_bic - scored.training_bic;
       trial.qualifies = trial.delta_bic > options.min_delta_bic && scored.holdout_rmse < fit.holdout_rmse;
-      trial.parameters.assign(refit.parameters.begin() + current.ParameterCount(), refit.parameters.end());
+      const auto first = refit.parameters.begin() + candidate.EffectOffset(position);
+      trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
       if (trial.qualifies && (best < 0 || scored.holdout_rmse < best_fit.holdout_rmse)) {
         best = static_cast<int>(trials.size());
         best_fit = scored;
-        best_instance = start.instance;
+        best_structure = candidate;
+        best_replaces = replaces;
       }
       trials.push_back(trial);
     }
@@ -196,8 +218,14 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
     added.type = trials[best].type;
     added.holdout_rmse_after = best_fit.holdout_rmse;
     added.delta_bic = trials[best].delta_bic;
-    summary.effects_added.push_back(added);
-    current.effects.push_back(best_instance);
+    if (best_replaces >= 0) {
+      // effects_added follows the law's effects: the generalization takes the place of what it generalizes.
+      added.generalizes = summary.effects_added[best_replaces].type;
+      summary.effects_added[best_replaces] = added;
+    } else {
+      summary.effects_added.push_back(added);
+    }
+    current = best_structure;
     fit = best_fit;
     // An effect can take over what a higher (or need a lower) degree did.
     const DegreeChoice choice = ReselectDegree(current, fit, record, train, hold, options);
@@ -205,7 +233,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
       summary.degree_changes.push_back({added.type, current.degree, choice.structure.degree});
       current = choice.structure;
       fit = choice.fit;
-      summary.effects_added.back().holdout_rmse_after = fit.holdout_rmse;
+      summary.effects_added[best_replaces >= 0 ? best_replaces : summary.effects_added.size() - 1]
+          .holdout_rmse_after = fit.holdout_rmse;
     }
   }
 

@@ -77,6 +77,7 @@ struct AddedEffect {
   std::vector<model::effects::Setting> settings;
   double holdout_rmse_after = 0;  // output unit
   double delta_bic = 0;
+  std::string generalizes;  // the effect it replaced by generalizing it (bouc_wen of hysteresis), or ""
 };
 
 struct DegreeChange {

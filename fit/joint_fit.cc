@@ -10,6 +10,8 @@
 #include <ceres/ceres.h>
 #include <nlopt.hpp>
 
+#include "fit/covariance.h"
+
 namespace qcar::fit {
 namespace {
 
@@ -358,24 +360,8 @@ std::vector<double> StandardErrors(const ModelStructure& structure,
   double sse = 0;
   for (double r : residuals) sse += r * r;
   const double variance = sse / (n - k);
-  // Column scaling keeps the eigen-decomposition meaningful across units.
-  Eigen::VectorXd scale(k);
-  for (int j = 0; j < k; ++j) {
-    const double norm = jacobian.col(j).norm();
-    scale(j) = norm > 0 ? 1 / norm : 0;
-  }
-  const Eigen::MatrixXd scaled = jacobian * scale.asDiagonal();
-  const Eigen::MatrixXd normal = scaled.transpose() * scaled;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(normal);
-  const Eigen::VectorXd values = eigen.eigenvalues();
-  const double largest = values.maxCoeff();
-  Eigen::VectorXd inverse_values(k);
-  for (int j = 0; j < k; ++j) inverse_values(j) = values(j) > 1e-12 * largest ? 1 / values(j) : 0;
-  const Eigen::MatrixXd covariance =
-      eigen.eigenvectors() * inverse_values.asDiagonal() * eigen.eigenvectors().transpose();
-  for (int j = 0; j < k; ++j) {
-    if (scale(j) > 0 && covariance(j, j) > 0) errors[j] = std::sqrt(variance * covariance(j, j)) * scale(j);
-  }
+  const std::vector<double> computed = GaussNewtonStandardErrors(jacobian, variance);
+  std::copy(computed.begin(), computed.end(), errors.begin());
   return errors;
 }
 

@@ -1,6 +1,8 @@
 add_library(qcar_model
   atomic_file.cc
   component_model.cc
+  json_fields.cc
+  system_model.cc
   error.cc
   polynomial.cc
   table.cc

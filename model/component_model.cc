@@ -11,6 +11,7 @@
 #include "model/atomic_file.h"
 #include "model/effects/registry.h"
 #include "model/error.h"
+#include "model/json_fields.h"
 #include "model/units.h"
 
 namespace qcar::model {
@@ -38,24 +39,14 @@ std::string ComponentKindList() {
   return list;
 }
 
-std::string Member(const std::string& path, std::string_view key) {
-  return path.empty() ? std::string(key) : path + "." + std::string(key);
-}
-
-std::string Element(const std::string& path, std::size_t index) {
-  return path + "[" + std::to_string(index) + "]";
-}
-
 // ---------------------------------------------------------------- writing
 
-// JSON has no NaN or infinity; an unknown statistic (NaN) is written as null.
-// So is an infinite one (cond of a singular design, aic of an exact fit),
-// which therefore reads back as NaN.
-json StatisticJson(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
-
+// An unknown statistic (NaN) is written as null (NumberOrNull), and so is an
+// infinite one (cond of a singular design, aic of an exact fit), which
+// therefore reads back as NaN.
 json StatisticArrayJson(const std::vector<double>& values) {
   json array = json::array();
-  for (double value : values) array.push_back(StatisticJson(value));
+  for (double value : values) array.push_back(NumberOrNull(value));
   return array;
 }
 
@@ -66,34 +57,34 @@ json QuantityJson(const Quantity& quantity) {
 json StatsJson(const FitStatistics& stats) {
   json intervals = json::array();
   for (const auto& [low, high] : stats.ci95) {
-    intervals.push_back(json::array({StatisticJson(low), StatisticJson(high)}));
+    intervals.push_back(json::array({NumberOrNull(low), NumberOrNull(high)}));
   }
   return {{"n", stats.n},
           {"dof", stats.dof},
-          {"sse", StatisticJson(stats.sse)},
-          {"sst", StatisticJson(stats.sst)},
-          {"r2", StatisticJson(stats.r2)},
-          {"adj_r2", StatisticJson(stats.adj_r2)},
-          {"rmse", StatisticJson(stats.rmse)},
-          {"error_pct", StatisticJson(stats.error_pct)},
-          {"aic", StatisticJson(stats.aic)},
-          {"bic", StatisticJson(stats.bic)},
-          {"cond", StatisticJson(stats.cond)},
+          {"sse", NumberOrNull(stats.sse)},
+          {"sst", NumberOrNull(stats.sst)},
+          {"r2", NumberOrNull(stats.r2)},
+          {"adj_r2", NumberOrNull(stats.adj_r2)},
+          {"rmse", NumberOrNull(stats.rmse)},
+          {"error_pct", NumberOrNull(stats.error_pct)},
+          {"aic", NumberOrNull(stats.aic)},
+          {"bic", NumberOrNull(stats.bic)},
+          {"cond", NumberOrNull(stats.cond)},
           {"rank", stats.rank},
-          {"cv_rmse", StatisticJson(stats.cv_rmse)},
+          {"cv_rmse", NumberOrNull(stats.cv_rmse)},
           {"stderr", StatisticArrayJson(stats.stderr_raw)},
           {"ci95", std::move(intervals)}};
 }
 
 json DegreeJson(const DegreeSummary& summary) {
   return {{"degree", summary.degree},
-          {"r2", StatisticJson(summary.r2)},
-          {"adj_r2", StatisticJson(summary.adj_r2)},
-          {"rmse", StatisticJson(summary.rmse)},
-          {"error_pct", StatisticJson(summary.error_pct)},
-          {"aic", StatisticJson(summary.aic)},
-          {"bic", StatisticJson(summary.bic)},
-          {"cv_rmse", StatisticJson(summary.cv_rmse)}};
+          {"r2", NumberOrNull(summary.r2)},
+          {"adj_r2", NumberOrNull(summary.adj_r2)},
+          {"rmse", NumberOrNull(summary.rmse)},
+          {"error_pct", NumberOrNull(summary.error_pct)},
+          {"aic", NumberOrNull(summary.aic)},
+          {"bic", NumberOrNull(summary.bic)},
+          {"cv_rmse", NumberOrNull(summary.cv_rmse)}};
 }
 
 json ProvenanceJson(const Provenance& provenance) {
@@ -111,8 +102,8 @@ json EffectJson(const EffectTerm& effect) {
     parameters[name] = effect.parameters[i];
     units[name] = effect.parameter_units.at(i);
     const bool known = i < effect.intervals.size();
-    intervals[name] = json::array({StatisticJson(known ? effect.intervals[i][0] : kNaN),
-                                   StatisticJson(known ? effect.intervals[i][1] : kNaN)});
+    intervals[name] = json::array({NumberOrNull(known ? effect.intervals[i][0] : kNaN),
+                                   NumberOrNull(known ? effect.intervals[i][1] : kNaN)});
   }
   json settings = json::object(), settings_units = json::object();
   for (std::size_t i = 0; i < effect.settings.size(); ++i) {
@@ -172,118 +163,6 @@ json UnitsJson(const ComponentModel& model) {
 
 // ---------------------------------------------------------------- reading
 
-// What was found instead, for messages: "null", "the string \"5\"", ...
-std::string Describe(const json& value) {
-  if (value.is_number_float() && !std::isfinite(value.get<double>())) return "a non-finite number";
-  if (value.is_number()) return "the number " + value.dump();
-  if (value.is_string()) return "the string " + value.dump();
-  return value.type_name();
-}
-
-// Typed access to JSON values; every error names the source and field path.
-class FieldReader {
- public:
-  explicit FieldReader(std::string source) : source_(std::move(source)) {}
-
-  [[noreturn]] void Fail(const std::string& path, const std::string& message) const {
-    throw InputError(source_, 0, path, message);
-  }
-
-  // Checks that `object` is an object holding exactly `fields`. Unknown fields
-  // are reported first: a misspelt one would otherwise show up as missing.
-  const json& Object(const json& object, const std::string& path,
-                     std::initializer_list<std::string_view> fields) const {
-    if (!object.is_object()) Fail(path, "expected an object, found " + Describe(object));
-    for (const auto& [key, value] : object.items()) {
-      if (std::find(fields.begin(), fields.end(), key) == fields.end()) {
-        Fail(Member(path, key), "unknown field (expected one of: " + List(fields) + ")");
-      }
-    }
-    for (std::string_view field : fields) {
-      if (!object.contains(std::string(field))) Fail(Member(path, field), "missing required field");
-    }
-    return object;
-  }
-
-  double Finite(const json& value, const std::string& path) const {
-    if (!value.is_number() || !std::isfinite(value.get<double>())) {
-      Fail(path, "expected a finite number, found " + Describe(value));
-    }
-    return value.get<double>();
-  }
-
-  // A statistic: a finite number, or null for "not known" (read as NaN).
-  double Statistic(const json& value, const std::string& path) const {
-    if (value.is_null()) return kNaN;
-    if (!value.is_number() || !std::isfinite(value.get<double>())) {
-      Fail(path, "expected a number or null, found " + Describe(value));
-    }
-    return value.get<double>();
-  }
-
-  int Integer(const json& value, const std::string& path) const {
-    if (!value.is_number_integer()) Fail(path, "expected an integer, found " + Describe(value));
-    // nlohmann keeps non-negative integers unsigned, negative ones signed.
-    const bool fits = value.is_number_unsigned()
-                          ? value.get<std::uint64_t>() <= std::numeric_limits<int>::max()
-                          : value.get<std::int64_t>() >= std::numeric_limits<int>::min() &&
-                                value.get<std::int64_t>() <= std::numeric_limits<int>::max();
-    if (!fits) Fail(path, "integer " + value.dump() + " is out of range");
-    return value.get<int>();
-  }
-
-  int NonNegativeInteger(const json& value, const std::string& path) const {
-    const int number = Integer(value, path);
-    if (number < 0) Fail(path, "must not be negative, found " + std::to_string(number));
-    return number;
-  }
-
-  std::string String(const json& value, const std::string& path) const {
-    if (!value.is_string()) Fail(path, "expected a string, found " + Describe(value));
-    return value.get<std::string>();
-  }
-
-  const json& Array(const json& value, const std::string& path) const {
-    if (!value.is_array()) Fail(path, "expected an array, found " + Describe(value));
-    return value;
-  }
-
-  std::vector<double> FiniteArray(const json& value, const std::string& path) const {
-    return NumberArray(value, path, &FieldReader::Finite);
-  }
-
-  std::vector<double> StatisticArray(const json& value, const std::string& path) const {
-    return NumberArray(value, path, &FieldReader::Statistic);
-  }
-
-  // An array whose every element is read by `element` (finite, or statistic).
-  std::vector<double> NumberArray(const json& value, const std::string& path,
-                                  double (FieldReader::*element)(const json&, const std::string&) const) const {
-    const json& array = Array(value, path);
-    std::vector<double> numbers;
-    for (std::size_t i = 0; i < array.size(); ++i) {
-      numbers.push_back((this->*element)(array[i], Element(path, i)));
-    }
-    return numbers;
-  }
-
-  void RequireSize(std::size_t size, std::size_t expected, const std::string& path,
-                   const std::string& why) const {
-    if (size != expected) {
-      Fail(path, "has " + std::to_string(size) + " entries, expected " + why + " = " +
-                     std::to_string(expected));
-    }
-  }
-
- private:
-  static std::string List(std::initializer_list<std::string_view> fields) {
-    std::string list;
-    for (std::string_view field : fields) list += (list.empty() ? "" : ", ") + std::string(field);
-    return list;
-  }
-
-  std::string source_;
-};
 
 Quantity ReadQuantity(const FieldReader& reader, const json& value, const std::string& path) {
   const json& object = reader.Object(value, path, {"name", "unit", "convention"});
@@ -515,136 +394,21 @@ int CheckSchema(const FieldReader& reader, const json& root) {
   return version;
 }
 
-// Builds a json value like nlohmann's own parser, but keeps the byte position
-// of any error (number overflow included, which the stock parser throws
-// without one) and rejects duplicate keys, which it would silently resolve to
-// the last. Implements nlohmann's SAX interface.
-class StrictJsonBuilder {
- public:
-  bool null() { return Add(nullptr); }
-  bool boolean(bool value) { return Add(value); }
-  bool number_integer(json::number_integer_t value) { return Add(value); }
-  bool number_unsigned(json::number_unsigned_t value) { return Add(value); }
-  bool number_float(json::number_float_t value, const std::string& /*text*/) { return Add(value); }
-  bool string(std::string& value) { return Add(std::move(value)); }
-  bool binary(json::binary_t& value) { return Add(json::binary(std::move(value))); }
-  bool start_object(std::size_t /*size*/) { return Open(json::object()); }
-  bool start_array(std::size_t /*size*/) { return Open(json::array()); }
-  bool end_object() { return Close(); }
-  bool end_array() { return Close(); }
 
-  bool key(std::string& name) {
-    Container& object = open_.back();
-    if (object.value->contains(name)) {
-      duplicate_key_ = Member(object.path, name);
-      return false;
-    }
-    object.key = name;
-    return true;
-  }
-
-  bool parse_error(std::size_t position, const std::string& /*token*/,
-                   const json::exception& error) {
-    error_position_ = position;
-    error_message_ = error.what();
-    return false;
-  }
-
-  json& root() { return root_; }
-  const std::string& duplicate_key() const { return duplicate_key_; }
-  std::size_t error_position() const { return error_position_; }
-  const std::string& error_message() const { return error_message_; }
-
- private:
-  struct Container {
-    json* value;
-    std::string path;
-    std::string key;  // the object key whose value comes next
-  };
-
-  std::string NextPath() const {
-    if (open_.empty()) return "";
-    const Container& parent = open_.back();
-    return parent.value->is_array() ? Element(parent.path, parent.value->size())
-                                    : Member(parent.path, parent.key);
-  }
-
-  // Pointers stay valid: only the innermost open container grows.
-  json* Insert(json value) {
-    if (open_.empty()) {
-      root_ = std::move(value);
-      return &root_;
-    }
-    Container& parent = open_.back();
-    if (parent.value->is_array()) {
-      parent.value->push_back(std::move(value));
-      return &parent.value->back();
-    }
-    return &((*parent.value)[parent.key] = std::move(value));
-  }
-
-  bool Add(json value) {
-    Insert(std::move(value));
-    return true;
-  }
-
-  bool Open(json container) {
-    std::string path = NextPath();
-    open_.push_back({Insert(std::move(container)), std::move(path), ""});
-    return true;
-  }
-
-  bool Close() {
-    open_.pop_back();
-    return true;
-  }
-
-  json root_;
-  std::vector<Container> open_;
-  std::string duplicate_key_;
-  std::size_t error_position_ = 0;
-  std::string error_message_;
-};
-
-// nlohmann reports 1-based byte positions; people want lines.
-int LineOfPosition(const std::string& text, std::size_t position) {
-  const std::size_t end = std::min(position == 0 ? 0 : position - 1, text.size());
-  return 1 + static_cast<int>(
-                 std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(end), '\n'));
-}
-
-// "[json.exception.parse_error.101] parse error at line 3, column 1: syntax
-// error ..." -> "syntax error ...": the location is reported our way.
-std::string JsonErrorText(std::string message) {
-  const std::size_t tag_end = message.find("] ");
-  if (message.rfind("[json.exception.", 0) == 0 && tag_end != std::string::npos) {
-    message.erase(0, tag_end + 2);
-  }
-  if (message.rfind("parse error at line ", 0) == 0) {
-    const std::size_t colon = message.find(": ");
-    if (colon != std::string::npos) message.erase(0, colon + 2);
-  }
-  return message;
-}
-
-json ParseJsonStrictly(const std::string& text, const std::string& path) {
-  StrictJsonBuilder builder;
-  if (json::sax_parse(text, &builder)) return std::move(builder.root());
-  if (!builder.duplicate_key().empty()) {
-    throw InputError(path, 0, builder.duplicate_key(), "duplicate field");
-  }
-  throw InputError(path, LineOfPosition(text, builder.error_position()), "",
-                   "invalid JSON: " + JsonErrorText(builder.error_message()));
-}
-
-// The message of an InputError without its "FILE:LINE: 'field': " prefix.
-std::string BareMessage(const InputError& error) {
-  const std::string where = FormatLocation(error.file(), error.line(), error.field());
-  const std::string what = error.what();
-  return where.empty() ? what : what.substr(std::min(what.size(), where.size() + 2));
-}
 
 }  // namespace
+
+nlohmann::json EffectTermToJson(const EffectTerm& effect) { return EffectJson(effect); }
+
+nlohmann::json ProvenanceToJson(const Provenance& provenance) { return ProvenanceJson(provenance); }
+
+Provenance ProvenanceFromJson(const nlohmann::json& value, const std::string& source) {
+  return ReadProvenance(FieldReader(source), value);
+}
+
+EffectTerm EffectTermFromJson(const nlohmann::json& value, const std::string& source, const std::string& path) {
+  return ReadEffect(FieldReader(source), value, path);
+}
 
 const char* ToString(ComponentKind kind) {
   switch (kind) {

@@ -87,6 +87,16 @@ struct EffectTerm {
   std::vector<std::string> setting_units;
 };
 
+// One effect as the model files hold it (the `effects` entries, README "The
+// JSON model file"): written with its stage and state size, read strictly
+// (known type, exactly its parameters and settings). Shared with the system
+// model file (model/system_model.h). `path` is the field path for messages.
+nlohmann::json EffectTermToJson(const EffectTerm& effect);
+EffectTerm EffectTermFromJson(const nlohmann::json& value, const std::string& source, const std::string& path);
+// The `provenance` object, shared with the system model file the same way.
+nlohmann::json ProvenanceToJson(const Provenance& provenance);
+Provenance ProvenanceFromJson(const nlohmann::json& value, const std::string& source);
+
 struct ComponentModel {
   ComponentKind component = ComponentKind::kGeneric;
   Quantity input;

@@ -1,5 +1,7 @@
 #include "model/error.h"
 
+#include <algorithm>
+
 namespace qcar::model {
 
 std::string FormatLocation(const std::string& file, int line, const std::string& field) {
@@ -24,5 +26,13 @@ InputError::InputError(std::string file, int line, std::string field, const std:
       file_(std::move(file)),
       line_(line),
       field_(std::move(field)) {}
+
+std::string BareMessage(const InputError& error) {
+  const std::string where = FormatLocation(error.file(), error.line(), error.field());
+  const std::string what = error.what();
+  if (where.empty()) return what;
+  const std::size_t skip = std::min(what.size(), where.size() + 2);
+  return std::string(what.begin() + static_cast<std::ptrdiff_t>(skip), what.end());
+}
 
 }  // namespace qcar::model

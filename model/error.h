@@ -31,4 +31,7 @@ class InputError : public std::runtime_error {
 // "FILE:LINE: field 'F': message", leaving out the parts that are empty.
 std::string FormatLocation(const std::string& file, int line, const std::string& field);
 
+// The message of an InputError without its "FILE:LINE: 'field': " prefix.
+std::string BareMessage(const InputError& error);
+
 }  // namespace qcar::model

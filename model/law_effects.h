@@ -53,6 +53,63 @@ struct LawEffect {
   std::array<double, kMaxEffectValues> settings{};
 };
 
+// One effect of a chain as the chain functions below see it: its type, its
+// settings, its parameters (of the scalar T the chain runs on) and where its
+// states sit.
+template <typename T>
+struct EffectLink {
+  int type;
+  int state_offset;
+  const double* settings;
+  const T* parameters;
+};
+
+// The force of a chain of `count` effects (already in stage order), link(i)
+// giving the i-th as an EffectLink<T>, applied to `force` at sample `s`:
+// memoryless effects through their Apply, stateful ones through their
+// simulator form, reading `state` and writing the states' time derivatives
+// to `derivative`. The one definition of how a chain combines, shared by
+// component laws in the quarter car (LawEffects) and by system models
+// (sim/oscillator.h), on doubles or on automatic-differentiation scalars.
+template <typename T, typename S, typename LinkAt>
+T EffectChainForce(int count, const LinkAt& link, const effects::BasicSample<S>& s, const T* state,
+                   T* derivative, T force) {
+  for (int i = 0; i < count; ++i) {
+    const EffectLink<T> e = link(i);
+    force = effects::VisitEffect(e.type, [&](auto x) -> T {
+      using E = decltype(x);
+      if constexpr (E::kStateSize == 0) {
+        return E::template Apply<T>(e.settings, e.parameters, s, nullptr, force);
+      } else {
+        const T* z = state + e.state_offset;
+        E::SimDerivative(e.settings, e.parameters, z, s, force, derivative + e.state_offset);
+        return E::SimForce(e.settings, e.parameters, z, s, force);
+      }
+    });
+  }
+  return force;
+}
+
+// The same chain at rest: every stateful effect at its rest state (written to
+// rest_state), the memoryless ones applied as they are.
+template <typename T, typename S, typename LinkAt>
+T EffectChainRest(int count, const LinkAt& link, const effects::BasicSample<S>& s, T* rest_state, T force) {
+  for (int i = 0; i < count; ++i) {
+    const EffectLink<T> e = link(i);
+    force = effects::VisitEffect(e.type, [&](auto x) -> T {
+      using E = decltype(x);
+      if constexpr (E::kStateSize == 0) {
+        return E::template Apply<T>(e.settings, e.parameters, s, nullptr, force);
+      } else {
+        T* z = rest_state + e.state_offset;
+        E::SimRest(e.settings, e.parameters, force, z);
+        return E::SimForce(e.settings, e.parameters, static_cast<const T*>(z), s, force);
+      }
+    });
+  }
+  return force;
+}
+
 class LawEffects {
  public:
   LawEffects() = default;
@@ -92,7 +149,8 @@ class LawEffects {
                          "motion implicit");
       }
       const bool needs_rate = term.type == "rate_dependence" ||
-                              (!velocity_input && (term.type == "coulomb_friction" || term.type == "hysteresis"));
+                              (!velocity_input && (term.type == "coulomb_friction" || term.type == "hysteresis" ||
+                                                   term.type == "bouc_wen"));
       if (needs_rate && !rate_known) {
         throw InputError(file, 0, field + ".type",
                          term.type + " needs the rate of the law's input, which qcar sim does not have for "
@@ -124,21 +182,7 @@ class LawEffects {
   // compression coordinates): runs the chain on `state` (the law's block of
   // effect states) and writes the states' time derivatives to `derivative`.
   double Force(double polynomial, const LawMotion& m, const double* state, double* derivative) const {
-    const effects::Sample s = ToSample(m);
-    double f = sign_ * polynomial / force_scale_;
-    for (int i = 0; i < count_; ++i) {
-      const LawEffect& e = effects_[static_cast<std::size_t>(i)];
-      f = effects::VisitEffect(e.type, [&](auto x) {
-        using E = decltype(x);
-        if constexpr (E::kStateSize == 0) {
-          return E::template Apply<double>(e.settings.data(), e.parameters.data(), s, nullptr, f);
-        } else {
-          const double* z = state + e.state_offset;
-          E::SimDerivative(e.settings.data(), e.parameters.data(), z, s, f, derivative + e.state_offset);
-          return E::SimForce(e.settings.data(), e.parameters.data(), z, s, f);
-        }
-      });
-    }
+    const double f = EffectChainForce(count_, Link(), ToSample(m), state, derivative, sign_ * polynomial / force_scale_);
     return force_scale_ * sign_ * f;
   }
 
@@ -148,22 +192,8 @@ class LawEffects {
   double StaticForce(double polynomial, double q, double* rest_state = nullptr) const {
     LawMotion m;
     m.q = q;
-    const effects::Sample s = ToSample(m);
     std::array<double, 2 * kMaxLawEffects> local{};
-    double f = sign_ * polynomial / force_scale_;
-    for (int i = 0; i < count_; ++i) {
-      const LawEffect& e = effects_[static_cast<std::size_t>(i)];
-      f = effects::VisitEffect(e.type, [&](auto x) {
-        using E = decltype(x);
-        if constexpr (E::kStateSize == 0) {
-          return E::template Apply<double>(e.settings.data(), e.parameters.data(), s, nullptr, f);
-        } else {
-          double* z = local.data() + e.state_offset;
-          E::SimRest(e.settings.data(), e.parameters.data(), f, z);
-          return E::SimForce(e.settings.data(), e.parameters.data(), z, s, f);
-        }
-      });
-    }
+    const double f = EffectChainRest(count_, Link(), ToSample(m), local.data(), sign_ * polynomial / force_scale_);
     if (rest_state) std::copy(local.begin(), local.begin() + state_count_, rest_state);
     return force_scale_ * sign_ * f;
   }
@@ -189,6 +219,15 @@ class LawEffects {
     s.motion_previous = s.motion;
     return s;
   }
+
+  struct LinkAt {
+    const LawEffects* chain;
+    EffectLink<double> operator()(int i) const {
+      const LawEffect& e = chain->effects_[static_cast<std::size_t>(i)];
+      return {e.type, e.state_offset, e.settings.data(), e.parameters.data()};
+    }
+  };
+  LinkAt Link() const { return {this}; }
 
   std::array<LawEffect, kMaxLawEffects> effects_{};
   int count_ = 0;

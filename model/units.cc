@@ -53,6 +53,8 @@ constexpr std::array kUnits{
     UnitEntry{"kg", Dimension::kMass, 1.0},
     UnitEntry{"t", Dimension::kMass, 1e3},
     UnitEntry{"Hz", Dimension::kFrequency, 1.0},
+    UnitEntry{"V", Dimension::kVoltage, 1.0},
+    UnitEntry{"mV", Dimension::kVoltage, 1e-3},
 };
 
 std::string QuotedSymbolList() {
@@ -91,6 +93,7 @@ const char* SiSymbol(Dimension dimension) {
     case Dimension::kDamping: return "N*s/m";
     case Dimension::kMass: return "kg";
     case Dimension::kFrequency: return "Hz";
+    case Dimension::kVoltage: return "V";
   }
   return "?";  // unreachable for valid enumerators
 }
@@ -107,6 +110,7 @@ const char* DimensionName(Dimension dimension) {
     case Dimension::kDamping: return "damping";
     case Dimension::kMass: return "mass";
     case Dimension::kFrequency: return "frequency";
+    case Dimension::kVoltage: return "voltage";
   }
   return "unknown dimension";  // unreachable for valid enumerators
 }

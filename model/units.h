@@ -20,6 +20,7 @@ enum class Dimension {
   kDamping,       // N*s/m
   kMass,          // kg
   kFrequency,     // Hz
+  kVoltage,       // V (an electrical signal: Silverbox measures its input and output in volts)
 };
 
 struct Unit {
@@ -31,7 +32,7 @@ struct Unit {
 // Parses a unit symbol. Accepted (case-sensitive, as in SI): "" or "1" (none),
 // m, cm, mm, um, in; m/s, mm/s, cm/s, in/s; m/s^2, mm/s^2, g (standard gravity);
 // N, kN, daN, lbf; s, ms; N/m, N/mm, kN/m, kN/mm; N*s/m, N.s/m, Ns/m, N*s/mm,
-// kN*s/m; kg, t; Hz. Throws InputError naming `context` (e.g. "--x-unit") and
+// kN*s/m; kg, t; Hz; V, mV. Throws InputError naming `context` (e.g. "--x-unit") and
 // listing the accepted symbols when the symbol is unknown. No blanks are
 // trimmed: " mm" is unknown.
 Unit ParseUnit(const std::string& symbol, const std::string& context = "");

@@ -5,11 +5,12 @@ add_library(qcar_sim
   iso2631.cc
   metrics.cc
   road.cc
+  sampled_input.cc
   simulator.cc
   sweep.cc
 )
 qcar_target_defaults(qcar_sim)
-target_link_libraries(qcar_sim PUBLIC qcar_model Threads::Threads)
+target_link_libraries(qcar_sim PUBLIC qcar_model Threads::Threads PRIVATE Boost::headers)
 
 # The batched engine's kernel (sim/batch.cc) is the one translation unit that
 # benefits from 512-bit vectors (1.5x here: 113 vs 77 M RK4 steps/s on one

@@ -18,6 +18,13 @@
 // system, so that RK4 is written once for both paths. Keeping the road out
 // of the system lets a driver tabulate it once per block of steps, and lets a
 // batched engine share one road sample across many systems.
+//
+// The scalar type is the caller's too: std::array<T, N> with T = double for
+// simulation, or an automatic-differentiation type (ceres::Jet) when the
+// system identification (fit/system_fit.h) differentiates a simulated output
+// exactly with respect to the model's parameters. Differentiating the step
+// itself gives the exact derivative of the discrete solution, which is what a
+// least-squares fit of that solution needs.
 
 #include <array>
 #include <cstddef>
@@ -71,42 +78,43 @@ struct HeunRk2 {
 
 namespace internal {
 
-template <std::size_t N>
-using Stages = std::array<double, N>;
+template <class T, std::size_t N>
+using Stages = std::array<T, N>;
 
 // acc += A[I][J] k[J], compiled away when the coefficient is zero.
-template <class Method, std::size_t I, std::size_t J, std::size_t N, std::size_t S>
-inline void AddStageTerm(const std::array<Stages<N>, S>& k, Stages<N>& acc) {
+template <class Method, std::size_t I, std::size_t J, class T, std::size_t N, std::size_t S>
+inline void AddStageTerm(const std::array<Stages<T, N>, S>& k, Stages<T, N>& acc) {
   if constexpr (Method::A[I][J] != 0.0) {
     for (std::size_t n = 0; n < N; ++n) acc[n] += Method::A[I][J] * k[J][n];
   }
 }
 
 // Evaluates stage I: k[I] = f(y + h sum_{j<I} A[I][j] k[j], input[I]).
-template <class Method, std::size_t I, std::size_t N, std::size_t S, class System, class Input, std::size_t... J>
-inline void Stage(const System& system, const Input* stage_inputs, double h, const Stages<N>& y,
-                  std::array<Stages<N>, S>& k, std::index_sequence<J...>) {
+template <class Method, std::size_t I, class T, std::size_t N, std::size_t S, class System, class Input,
+          std::size_t... J>
+inline void Stage(const System& system, const Input* stage_inputs, double h, const Stages<T, N>& y,
+                  std::array<Stages<T, N>, S>& k, std::index_sequence<J...>) {
   if constexpr (I == 0) {
     system(y, stage_inputs[0], k[0]);
   } else {
-    Stages<N> acc{};
+    Stages<T, N> acc{};
     (AddStageTerm<Method, I, J>(k, acc), ...);
-    Stages<N> stage;
+    Stages<T, N> stage;
     for (std::size_t n = 0; n < N; ++n) stage[n] = y[n] + h * acc[n];
     system(stage, stage_inputs[I], k[I]);
   }
 }
 
-template <class Method, std::size_t N, std::size_t S, class System, class Input, std::size_t... I>
-inline void AllStages(const System& system, const Input* stage_inputs, double h, const Stages<N>& y,
-                      std::array<Stages<N>, S>& k, std::index_sequence<I...>) {
+template <class Method, class T, std::size_t N, std::size_t S, class System, class Input, std::size_t... I>
+inline void AllStages(const System& system, const Input* stage_inputs, double h, const Stages<T, N>& y,
+                      std::array<Stages<T, N>, S>& k, std::index_sequence<I...>) {
   (Stage<Method, I>(system, stage_inputs, h, y, k, std::make_index_sequence<I>{}), ...);
 }
 
 // y += h sum_i B[i] k[i].
-template <class Method, std::size_t N, std::size_t S, std::size_t... I>
-inline void Combine(const std::array<Stages<N>, S>& k, double h, Stages<N>& y, std::index_sequence<I...>) {
-  Stages<N> acc{};
+template <class Method, class T, std::size_t N, std::size_t S, std::size_t... I>
+inline void Combine(const std::array<Stages<T, N>, S>& k, double h, Stages<T, N>& y, std::index_sequence<I...>) {
+  Stages<T, N> acc{};
   auto add = [&]<std::size_t J>(std::integral_constant<std::size_t, J>) {
     if constexpr (Method::B[J] != 0.0) {
       for (std::size_t n = 0; n < N; ++n) acc[n] += Method::B[J] * k[J][n];
@@ -121,14 +129,14 @@ inline void Combine(const std::array<Stages<N>, S>& k, double h, Stages<N>& y, s
 // One step of `Method` from y(t) to y(t + h), in place. stage_inputs[i] is the
 // input at t + C[i] h. On return `derivative_at_start` holds f(y(t)), the first
 // stage, which a driver reuses as the derivative at the step's start point.
-template <class Method, std::size_t N, class System, class Input>
-inline void RungeKuttaStep(const System& system, const Input* stage_inputs, double h,
-                           std::array<double, N>& y, std::array<double, N>& derivative_at_start) {
+template <class Method, class T, std::size_t N, class System, class Input>
+inline void RungeKuttaStep(const System& system, const Input* stage_inputs, double h, std::array<T, N>& y,
+                           std::array<T, N>& derivative_at_start) {
   constexpr std::size_t kStages = Method::kStages;
-  std::array<std::array<double, N>, kStages> k;
+  std::array<std::array<T, N>, kStages> k;
   constexpr auto stages = std::make_index_sequence<kStages>{};
-  internal::AllStages<Method, N, kStages>(system, stage_inputs, h, y, k, stages);
-  internal::Combine<Method, N, kStages>(k, h, y, stages);
+  internal::AllStages<Method, T, N, kStages>(system, stage_inputs, h, y, k, stages);
+  internal::Combine<Method, T, N, kStages>(k, h, y, stages);
   derivative_at_start = k[0];
 }
 

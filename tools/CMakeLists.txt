@@ -7,6 +7,8 @@ add_executable(qcar
   cmd_sim.cc
   cmd_sweep.cc
   cmd_bench.cc
+  cmd_identify_system.cc
+  cmd_predict.cc
   plotting.cc
 )
 qcar_target_defaults(qcar)

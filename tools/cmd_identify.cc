@@ -157,7 +157,8 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
                        {"intervals", intervals},
                        {"settings", settings},
                        {"holdout_rmse_after", Number(e.holdout_rmse_after)},
-                       {"delta_bic", Number(e.delta_bic)}});
+                       {"delta_bic", Number(e.delta_bic)},
+                       {"generalizes", e.generalizes.empty() ? json(nullptr) : json(e.generalizes)}});
   }
   json steps = json::array();
   for (const auto& trials : s.steps) {
@@ -380,7 +381,8 @@ void PrintSummary(const fit::IdentifySummary& s, const fit::Record& record, cons
   if (s.effects_added.empty()) out << " none";
   out << "\n";
   for (const auto& e : s.effects_added) {
-    out << "  " << e.type << " (holdout RMSE after " << Format(e.holdout_rmse_after) << " " << u << ")\n";
+    out << "  " << e.type << (e.generalizes.empty() ? "" : " (generalizing " + e.generalizes + ")")
+        << " (holdout RMSE after " << Format(e.holdout_rmse_after) << " " << u << ")\n";
     for (std::size_t j = 0; j < e.names.size(); ++j) {
       out << "      " << e.names[j] << " = " << Format(e.values[j], "%.6g") << " " << e.units[j] << "  [95 %: "
           << Format(e.intervals[j][0]) << ", " << Format(e.intervals[j][1]) << "]\n";

@@ -28,5 +28,8 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action);
 void AddSweepCommand(CLI::App& app, CommandAction& action);
 // `qcar bench` (tools/cmd_bench.cc).
 void AddBenchCommand(CLI::App& app, CommandAction& action);
+// `qcar identify-system` (tools/cmd_identify_system.cc) and `qcar predict` (tools/cmd_predict.cc).
+void AddIdentifySystemCommand(CLI::App& app, CommandAction& action);
+void AddPredictCommand(CLI::App& app, CommandAction& action);
 
 }  // namespace qcar::tools

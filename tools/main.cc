@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
   AddSweepCommand(app, action);
   AddBenchCommand(app, action);
   AddIdentifyCommand(app, action);
+  AddIdentifySystemCommand(app, action);
+  AddPredictCommand(app, action);
 
   try {
     app.parse(argc, argv);

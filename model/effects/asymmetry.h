@@ -36,8 +36,8 @@ struct Asymmetry {
   }
   static double Signature(const Sample& s, const RecordTraits&, double*) { return std::abs(s.x); }
 
-  template <typename T>
-  static T Apply(const double* settings, const T* p, const Sample& s, T*, const T& force) {
+  template <typename T, typename S>
+  static T Apply(const double* settings, const T* p, const BasicSample<S>& s, T*, const T& force) {
     return force + p[0] * SmoothRamp(T(s.x), settings[0]);
   }
 };

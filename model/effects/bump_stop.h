@@ -50,8 +50,8 @@ struct BumpStop {
     return std::max(0.0, s.x - x80) - std::max(0.0, x20 - s.x);
   }
 
-  template <typename T>
-  static T Apply(const double* settings, const T* p, const Sample& s, T*, const T& force) {
+  template <typename T, typename S>
+  static T Apply(const double* settings, const T* p, const BasicSample<S>& s, T*, const T& force) {
     using std::pow;
     const double side = settings[0];
     const T depth = SmoothRamp(side * (T(s.x) - p[1]), settings[1]) / settings[2];

@@ -30,14 +30,14 @@ struct CoulombFriction {
   static std::vector<ParameterSpec> Parameters(const RecordTraits& r) {
     const double f = r.YRange();
     return {{"force", r.OutputSi(), r.SignedConventions() ? 0.0 : -f, f, 0.0},
-            {"smoothing_velocity", "m/s", 1e-4 * r.motion_scale, 0.3 * r.motion_scale,
+            {"smoothing_velocity", r.MotionSi(), 1e-4 * r.motion_scale, 0.3 * r.motion_scale,
              0.02 * r.motion_scale}};
   }
   static std::vector<Setting> Settings(const RecordTraits&) { return {}; }
   static double Signature(const Sample& s, const RecordTraits&, double*) { return Sign(s.motion); }
 
-  template <typename T>
-  static T Apply(const double*, const T* p, const Sample& s, T*, const T& force) {
+  template <typename T, typename S>
+  static T Apply(const double*, const T* p, const BasicSample<S>& s, T*, const T& force) {
     using std::tanh;
     return force + p[0] * tanh(T(s.motion) / p[1]);
   }

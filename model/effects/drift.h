@@ -34,8 +34,8 @@ struct Drift {
     return (s.t - 0.5 * (r.t_min + r.t_max)) * s.baseline;
   }
 
-  template <typename T>
-  static T Apply(const double* settings, const T* p, const Sample& s, T*, const T& force) {
+  template <typename T, typename S>
+  static T Apply(const double* settings, const T* p, const BasicSample<S>& s, T*, const T& force) {
     return force * (1.0 + p[0] * (s.t - settings[0]));
   }
 };

@@ -17,9 +17,17 @@
 //   static std::vector<ParameterSpec> Parameters(const RecordTraits&);
 //   static std::vector<Setting> Settings(const RecordTraits&);
 //   static double Signature(const Sample&, const RecordTraits&, double* signature_state);
-//   template <typename T>
-//   static T Apply(const double* settings, const T* parameters, const Sample&,
+//   template <typename T, typename S>
+//   static T Apply(const double* settings, const T* parameters, const BasicSample<S>&,
 //                  T* state, const T& force);
+//
+// A stateful effect also has a simulator form (its state as an ODE,
+// integrated with the mechanical states by the RK engine):
+//   SimForce, SimDerivative, SimRest (templates over the scalar and sample).
+// Optional: kIntegrated (no closed-form per-sample update: Apply is absent
+// and the component identification integrates SimDerivative over each sample,
+// in Substeps() RK4 steps; kParameterCount gives the number of parameters), kGeneralizes + Generalize (the effect generalizes
+// another and is tried only from that one's fit; model/effects/registry.h).
 //
 // Everything is SI (model/units.h). The force of a model is built in stages:
 // the polynomial plus every kAdditive term, then kFilter effects (a lag acts on
@@ -52,20 +60,27 @@ inline const char* ToString(Stage stage) {
 }
 
 // One sample of a test record as the effects see it. All SI.
-struct Sample {
+// The kinematic fields have the type `Scalar`: double for a measured record
+// (`Sample`), or the scalar a simulation runs on when they are states of a
+// simulated system (an automatic-differentiation type while a system model is
+// fitted by simulation error, fit/system_fit.h); the force terms below are
+// templates over it, so one definition serves both.
+template <typename Scalar>
+struct BasicSample {
   double t = 0;             // s from the record's start (0 without a time column)
   double dt = 0;            // s since the previous sample of the same segment; 0 at a segment start
   bool segment_start = true;
-  double x = 0;             // the model input: m (length) or m/s (velocity)
-  double rate = 0;          // dx/dt from the smoothing differentiator; 0 without time
-  double motion = 0;        // the component's velocity, m/s: x for a velocity input, else rate
+  Scalar x = Scalar(0);     // the model input: m (length) or m/s (velocity)
+  Scalar rate = Scalar(0);  // dx/dt from the smoothing differentiator; 0 without time
+  Scalar motion = Scalar(0);  // the component's velocity, m/s: x for a velocity input, else rate
   double motion_previous = 0;  // motion at the previous sample of the segment (= motion at a start)
-  double displacement = 0;  // the component's position, m: x for a length input, else the
-                            // auxiliary displacement column, else the integrated motion
+  Scalar displacement = Scalar(0);  // the component's position, m: x for a length input, else the
+                                    // auxiliary displacement column, else the integrated motion
   // For diagnostics only (never in a force term): the measured output and the
   // baseline polynomial's value and time derivative there, N and N/s.
   double y = 0, baseline = 0, baseline_rate = 0;
 };
+using Sample = BasicSample<double>;
 
 // What is known about a record as a whole: which effects can be fitted to it
 // and the scales their parameter bounds are set from.
@@ -83,6 +98,11 @@ struct RecordTraits {
   double y_min = 0, y_max = 0;    // output range, N
   double t_min = 0, t_max = 0;    // s
   double dt_median = 0;           // s
+  // What the component's displacement is measured in: a length for every
+  // component record; for a system model whose output is another signal (the
+  // Silverbox oscillator's output is a voltage) its dimension, so that the
+  // effects' parameter units follow (V/s instead of m/s).
+  Dimension displacement = Dimension::kLength;
 
   double XRange() const { return x_max - x_min; }
   double YRange() const { return y_max - y_min; }
@@ -91,6 +111,8 @@ struct RecordTraits {
   bool SignedConventions() const { return component != ComponentKind::kGeneric; }
   std::string InputSi() const { return SiSymbol(input); }
   std::string OutputSi() const { return SiSymbol(output); }
+  std::string DisplacementSi() const { return SiSymbol(displacement); }
+  std::string MotionSi() const { return DisplacementSi() + "/s"; }
 };
 
 // A fitted parameter: its name in files, its SI unit, the box the fit keeps

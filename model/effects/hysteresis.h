@@ -11,13 +11,16 @@
 // with the distance |v_{k-1} + v_k| dt / 2, and the step split at the zero
 // crossing when v changes sign within it. z = 0 at each segment start.
 // Simulator state: z (dimensionless).
-// Bouc-Wen's extra shape exponents are left out: with n = 1 and beta = gamma
-// Bouc-Wen is this model, and the extra parameters are rarely identifiable
-// from dyno loops.
+// This is the special case nu = 1, delta = 0 of the general Bouc-Wen
+// hysteresis (model/effects/bouc_wen.h): with z_BW = k_w z, alpha = rho k_w
+// and beta gamma = rho. Its rate is that formula (model/effects/
+// bouc_wen_rate.h); bouc_wen is tried as its generalization once a Dahl term
+// is in a law, because its extra parameters are rarely identifiable alone.
 
 #include <string>
 #include <vector>
 
+#include "model/effects/bouc_wen_rate.h"
 #include "model/effects/effect.h"
 
 namespace qcar::model::effects {
@@ -82,14 +85,19 @@ struct Hysteresis {
   // ODE State() solves exactly per sample, integrated with the mechanical
   // states by the same RK step; v = s.motion. z = 0 at rest (assumed: a real
   // damper left at rest after a stroke may hold z != 0).
-  static double SimForce(const double*, const double* p, const double* state, const Sample&, double force) {
+  template <typename T, typename S>
+  static T SimForce(const double*, const T* p, const T* state, const BasicSample<S>&, const T& force) {
     return Combine(p[0], state[0], force);
   }
-  static void SimDerivative(const double*, const double* p, const double* state, const Sample& s, double,
-                            double* derivative) {
-    derivative[0] = p[1] * (s.motion - std::abs(s.motion) * state[0]);
+  template <typename T, typename S>
+  static void SimDerivative(const double*, const T* p, const T* state, const BasicSample<S>& s, const T&,
+                            T* derivative) {
+    derivative[0] = BoucWenRateAtUnitNu(p[1], p[1], T(0.0), s.motion, state[0]);
   }
-  static void SimRest(const double*, const double*, double, double* state) { state[0] = 0.0; }
+  template <typename T>
+  static void SimRest(const double*, const T*, const T&, T* state) {
+    state[0] = T(0.0);
+  }
 };
 
 }  // namespace qcar::model::effects

@@ -50,14 +50,19 @@ struct Lag {
   // Simulator form (sim/quarter_car_effects.h): the ODE the recursion above
   // solves exactly, integrated with the mechanical states by the same RK
   // step. The state is F in the law file's own sign and scale; at rest F = F_in.
-  static double SimForce(const double*, const double*, const double* state, const Sample&, double) {
+  template <typename T, typename S>
+  static T SimForce(const double*, const T*, const T* state, const BasicSample<S>&, const T&) {
     return state[0];
   }
-  static void SimDerivative(const double*, const double* p, const double* state, const Sample&, double force,
-                            double* derivative) {
+  template <typename T, typename S>
+  static void SimDerivative(const double*, const T* p, const T* state, const BasicSample<S>&, const T& force,
+                            T* derivative) {
     derivative[0] = (force - state[0]) / p[0];
   }
-  static void SimRest(const double*, const double*, double force, double* state) { state[0] = force; }
+  template <typename T>
+  static void SimRest(const double*, const T*, const T& force, T* state) {
+    state[0] = force;
+  }
 };
 
 }  // namespace qcar::model::effects

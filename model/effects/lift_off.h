@@ -35,8 +35,8 @@ struct LiftOff {
     return std::exp(-(s.y - r.y_min) / (0.05 * std::max(r.YRange(), 1e-300)));
   }
 
-  template <typename T>
-  static T Apply(const double* settings, const T* p, const Sample&, T*, const T& force) {
+  template <typename T, typename S>
+  static T Apply(const double* settings, const T* p, const BasicSample<S>&, T*, const T& force) {
     const double w = settings[0];
     return p[0] + w * Softplus((force - p[0]) / w);
   }

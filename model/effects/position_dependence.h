@@ -30,13 +30,13 @@ struct PositionDependence {
   }
   static std::vector<ParameterSpec> Parameters(const RecordTraits& r) {
     const double k = 100 * r.YRange() / std::max(r.displacement_scale, 1e-300);
-    return {{"stiffness", r.OutputSi() + "/m", -k, k, 0.0}};
+    return {{"stiffness", r.OutputSi() + "/" + r.DisplacementSi(), -k, k, 0.0}};
   }
   static std::vector<Setting> Settings(const RecordTraits&) { return {}; }
   static double Signature(const Sample& s, const RecordTraits&, double*) { return s.displacement; }
 
-  template <typename T>
-  static T Apply(const double*, const T* p, const Sample& s, T*, const T& force) {
+  template <typename T, typename S>
+  static T Apply(const double*, const T* p, const BasicSample<S>& s, T*, const T& force) {
     return force + p[0] * s.displacement;
   }
 };

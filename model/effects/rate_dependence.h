@@ -36,8 +36,8 @@ struct RateDependence {
   static std::vector<Setting> Settings(const RecordTraits&) { return {}; }
   static double Signature(const Sample& s, const RecordTraits&, double*) { return s.rate; }
 
-  template <typename T>
-  static T Apply(const double*, const T* p, const Sample& s, T*, const T& force) {
+  template <typename T, typename S>
+  static T Apply(const double*, const T* p, const BasicSample<S>& s, T*, const T& force) {
     return force + p[0] * s.rate;
   }
 };

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "model/effects/asymmetry.h"
+#include "model/effects/bouc_wen.h"
 #include "model/effects/bump_stop.h"
 #include "model/effects/coulomb_friction.h"
 #include "model/effects/drift.h"
@@ -26,7 +27,7 @@
 
 namespace qcar::model::effects {
 
-using EffectTypes = std::tuple<Asymmetry, CoulombFriction, Lag, Hysteresis, BumpStop, LiftOff,
+using EffectTypes = std::tuple<Asymmetry, CoulombFriction, Lag, Hysteresis, BoucWen, BumpStop, LiftOff,
                                RateDependence, PositionDependence, Drift>;
 
 inline constexpr int kEffectCount = static_cast<int>(std::tuple_size_v<EffectTypes>);
@@ -66,10 +67,47 @@ inline std::optional<int> FindEffectType(std::string_view type) {
   return std::nullopt;
 }
 
+// Optional parts of the interface (model/effects/effect.h).
+// kIntegrated: the state has no closed-form update per sample; the
+// component identification integrates the simulator form instead.
+template <typename E>
+constexpr bool IsIntegrated() {
+  if constexpr (requires { E::kIntegrated; }) {
+    return E::kIntegrated;
+  } else {
+    return false;
+  }
+}
 inline std::vector<std::string> EffectTypeNames() {
   std::vector<std::string> names;
   for (int i = 0; i < kEffectCount; ++i) names.push_back(EffectTypeName(i));
   return names;
+}
+
+// kGeneralizes: the registry index of the effect this one generalizes (it is
+// tried only as a refinement of that one, started from its fit), or -1.
+inline int GeneralizedEffect(int index) {
+  const std::string special = VisitEffect(index, [](auto e) -> std::string {
+    if constexpr (requires { decltype(e)::kGeneralizes; }) {
+      return decltype(e)::kGeneralizes;
+    } else {
+      return "";
+    }
+  });
+  if (special.empty()) return -1;
+  return FindEffectType(special).value_or(-1);
+}
+
+// The parameters of effect `general` equal to the law of effect `special`
+// with `parameters` (general must generalize special).
+inline std::vector<double> GeneralizeParameters(int general, const std::vector<double>& parameters) {
+  return VisitEffect(general, [&](auto e) -> std::vector<double> {
+    if constexpr (requires { decltype(e)::Generalize(parameters); }) {
+      return decltype(e)::Generalize(parameters);
+    } else {
+      return parameters;
+    }
+  });
 }
 
 }  // namespace qcar::model::effects

@@ -10,3 +10,11 @@ target_link_libraries(bench_fit PRIVATE qcar_fit benchmark::benchmark)
 # Identification (issue 5): effects, joint fit, the loop on synthetic records.
 qcar_add_test(test_identify SOURCES test_identify.cc LIBS qcar_fit)
 qcar_add_test(test_identify_parts SOURCES test_identify_parts.cc test_lowpass.cc LIBS qcar_fit Ceres::ceres)
+qcar_add_test(test_system_fit SOURCES test_system_fit.cc LIBS qcar_fit)
+
+# Speed of the system identification (not run by ctest): build/tests/fit/bench_system
+add_executable(bench_system bench_system.cc)
+qcar_target_defaults(bench_system)
+target_link_libraries(bench_system PRIVATE qcar_fit benchmark::benchmark)
+target_compile_definitions(bench_system PRIVATE QCAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+qcar_add_test(test_system_identify SOURCES test_system_identify.cc LIBS qcar_fit)

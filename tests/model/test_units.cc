@@ -16,7 +16,7 @@ constexpr Dimension kAllDimensions[] = {
     Dimension::kDimensionless, Dimension::kLength,  Dimension::kVelocity,
     Dimension::kAcceleration,  Dimension::kForce,   Dimension::kTime,
     Dimension::kStiffness,     Dimension::kDamping, Dimension::kMass,
-    Dimension::kFrequency,
+    Dimension::kFrequency, Dimension::kVoltage,
 };
 
 TEST(Units, EveryDocumentedSymbolParses) {
@@ -24,7 +24,8 @@ TEST(Units, EveryDocumentedSymbolParses) {
       "",      "1",     "m",    "cm",     "mm",     "um",   "in",   "m/s",
       "mm/s",  "cm/s",  "in/s", "m/s^2",  "mm/s^2", "g",    "N",    "kN",
       "daN",   "lbf",   "s",    "ms",     "N/m",    "N/mm", "kN/m", "kN/mm",
-      "N*s/m", "N.s/m", "Ns/m", "N*s/mm", "kN*s/m", "kg",   "t",    "Hz"};
+      "N*s/m", "N.s/m", "Ns/m", "N*s/mm", "kN*s/m", "kg",   "t",    "Hz",
+      "V",     "mV"};
   EXPECT_EQ(KnownUnitSymbols(), documented);
   for (const std::string& symbol : documented) {
     const Unit unit = ParseUnit(symbol);
@@ -73,6 +74,8 @@ TEST(Units, FactorsAndDimensions) {
       {"kg", Dimension::kMass, 1.0},
       {"t", Dimension::kMass, 1000.0},
       {"Hz", Dimension::kFrequency, 1.0},
+      {"V", Dimension::kVoltage, 1.0},
+      {"mV", Dimension::kVoltage, 0.001},
   };
   for (const UnitCase& c : cases) {
     const Unit unit = ParseUnit(c.symbol);
