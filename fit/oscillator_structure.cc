@@ -52,14 +52,25 @@ int OscillatorStructure::EffectStateCount() const {
 namespace {
 
 // "N/m^3", "1/V^2" when the equation and the output share a unit, ...
+// (Built by appending: GCC 12 warns falsely (-Wrestrict) on "literal" + string.)
 std::string PerPower(const std::string& numerator, const std::string& base, int power) {
+  std::string unit;
+  const std::string exponent = std::to_string(numerator == base ? power - 1 : power);
   if (numerator == base) {
     if (power == 1) return "1";
-    return "1/" + base + (power == 2 ? "" : "^" + std::to_string(power - 1));
+    unit.append("1/").append(base);
+    if (power > 2) unit.append("^").append(exponent);
+    return unit;
   }
   const bool compound = base.find_first_of("/*") != std::string::npos;
-  const std::string b = compound ? "(" + base + ")" : base;
-  return numerator + "/" + b + (power == 1 ? "" : "^" + std::to_string(power));
+  unit.append(numerator).append("/");
+  if (compound) {
+    unit.append("(").append(base).append(")");
+  } else {
+    unit.append(base);
+  }
+  if (power > 1) unit.append("^").append(exponent);
+  return unit;
 }
 
 }  // namespace
@@ -68,7 +79,8 @@ std::vector<ParameterInfo> OscillatorStructure::Describe() const {
   const double Y = scales.output, U = scales.force, tau = scales.time;
   std::vector<ParameterInfo> out;
   if (mass_fitted()) {
-    const std::string unit = force_unit == output_unit ? "s^2" : force_unit + "*s^2/" + output_unit;
+    std::string unit = "s^2";
+    if (force_unit != output_unit) unit = std::string(force_unit).append("*s^2/").append(output_unit);
     out.push_back({"mass", unit, U * tau * tau / Y, 0.0, HUGE_VAL});
   } else {
     out.push_back({"gain", PerPower(force_unit, input_unit, 1), U / scales.input, -HUGE_VAL, HUGE_VAL});
@@ -81,10 +93,13 @@ std::vector<ParameterInfo> OscillatorStructure::Describe() const {
   const std::string rate_unit = output_unit + "/s";
   for (int k = 1; k <= damper_degree; ++k) {
     // (V/s)^-k V = s^k / V^(k-1) when the equation and the output share a unit.
-    const std::string unit = force_unit != output_unit ? PerPower(force_unit, rate_unit, k)
-                             : k == 1                  ? std::string("s")
-                                                       : "s^" + std::to_string(k) + "/" + output_unit +
-                                                             (k == 2 ? "" : "^" + std::to_string(k - 1));
+    std::string unit = "s";
+    if (force_unit != output_unit) {
+      unit = PerPower(force_unit, rate_unit, k);
+    } else if (k > 1) {
+      unit.append("^").append(std::to_string(k)).append("/").append(output_unit);
+      if (k > 2) unit.append("^").append(std::to_string(k - 1));
+    }
     out.push_back({"damper_" + std::to_string(k), unit, U / std::pow(Y / tau, k), -HUGE_VAL, HUGE_VAL});
   }
   for (const EffectInstance& e : effects) {

@@ -1,6 +1,7 @@
 #include "fit/synthetic.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -16,7 +17,7 @@ constexpr double kTwoPi = 2 * std::numbers::pi;
 const std::map<std::string, std::size_t>& ParameterCounts() {
   static const std::map<std::string, std::size_t> counts = {
       {"asymmetry", 1}, {"coulomb_friction", 2}, {"lag", 1},
-      {"hysteresis", 2}, {"bump_stop", 3},       {"lift_off", 1},
+      {"hysteresis", 2}, {"bouc_wen", 5},        {"bump_stop", 3},       {"lift_off", 1},
       {"rate_dependence", 1}, {"position_dependence", 1}, {"drift", 1}};
   return counts;
 }
@@ -110,15 +111,25 @@ SyntheticRecord GenerateRecord(const SyntheticSpec& spec) {
   std::normal_distribution<double> noise(0.0, 1.0);
   constexpr int kSubsteps = 16;
   for (const Segment& seg : segments) {
-    double lagged = static_force(kinematics(seg, 0.0));
-    double z = 0;
-    // Derivatives of the state (lagged force, Dahl z) at time tau.
-    const auto derivative = [&](double tau, double lag_state, double z_state, double* d_lag, double* d_z) {
+    // The states: lagged force, Dahl z, Bouc-Wen z (a force).
+    using States = std::array<double, 3>;
+    States state = {static_force(kinematics(seg, 0.0)), 0.0, 0.0};
+    const auto derivative = [&](double tau, const States& x) {
       const Kinematics k = kinematics(seg, tau);
-      *d_lag = has("lag") ? (static_force(k) - lag_state) / effect["lag"][0] : 0.0;
-      *d_z = has("hysteresis")
-                 ? effect["hysteresis"][1] * (k.motion - std::abs(k.motion) * z_state)
-                 : 0.0;
+      States d = {0.0, 0.0, 0.0};
+      if (has("lag")) d[0] = (static_force(k) - x[0]) / effect["lag"][0];
+      if (has("hysteresis")) d[1] = effect["hysteresis"][1] * (k.motion - std::abs(k.motion) * x[1]);
+      if (has("bouc_wen")) {
+        // The benchmark's form: alpha v - beta (gamma |v| |z|^(nu-1) z + delta v |z|^nu).
+        const auto& p = effect["bouc_wen"];
+        const double z = x[2], power = z == 0 ? 0.0 : std::pow(std::abs(z), p[4]);
+        const double signed_power = z < 0 ? -power : power;  // |z|^(nu-1) z
+        d[2] = p[0] * k.motion - p[1] * (p[2] * std::abs(k.motion) * signed_power + p[3] * k.motion * power);
+      }
+      return d;
+    };
+    const auto axpy = [](const States& a, double h, const States& b) {
+      return States{a[0] + h * b[0], a[1] + h * b[1], a[2] + h * b[2]};
     };
     for (int i = 0; i < seg.samples; ++i) {
       const double tau = i * dt;
@@ -126,19 +137,19 @@ SyntheticRecord GenerateRecord(const SyntheticSpec& spec) {
         const double h = dt / kSubsteps;
         for (int sub = 0; sub < kSubsteps; ++sub) {
           const double s0 = (i - 1) * dt + sub * h;
-          double l1, z1, l2, z2, l3, z3, l4, z4;
-          derivative(s0, lagged, z, &l1, &z1);
-          derivative(s0 + h / 2, lagged + h / 2 * l1, z + h / 2 * z1, &l2, &z2);
-          derivative(s0 + h / 2, lagged + h / 2 * l2, z + h / 2 * z2, &l3, &z3);
-          derivative(s0 + h, lagged + h * l3, z + h * z3, &l4, &z4);
-          lagged += h / 6 * (l1 + 2 * l2 + 2 * l3 + l4);
-          z += h / 6 * (z1 + 2 * z2 + 2 * z3 + z4);
+          const States k1 = derivative(s0, state);
+          const States k2 = derivative(s0 + h / 2, axpy(state, h / 2, k1));
+          const States k3 = derivative(s0 + h / 2, axpy(state, h / 2, k2));
+          const States k4 = derivative(s0 + h, axpy(state, h, k3));
+          for (int j = 0; j < 3; ++j) state[static_cast<std::size_t>(j)] += h / 6 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j]);
         }
       }
+      const double lagged = state[0], z = state[1];
       const Kinematics k = kinematics(seg, tau);
       const double t = seg.start + tau;
       double f = has("lag") ? lagged : static_force(k);
       if (has("hysteresis")) f += effect["hysteresis"][0] * z;
+      if (has("bouc_wen")) f += state[2];
       if (has("drift")) f *= 1 + effect["drift"][0] * (t - t_mid);
       if (has("lift_off")) f = std::max(f, effect["lift_off"][0]);
       record.t.push_back(t);

@@ -22,6 +22,8 @@
 //   coulomb_friction     {Fc, vs}: + Fc tanh(v / vs), v the component's velocity
 //   lag                  {tau}: tau dF/dt + F = F_static
 //   hysteresis           {kw, rho}: + kw z, dz/dt = rho (v - |v| z), z(0) = 0
+//   bouc_wen             {alpha, beta, gamma, delta, nu}: + z, the benchmark's form
+//                         dz/dt = alpha v - beta (gamma |v| |z|^(nu-1) z + delta v |z|^nu), z(0) = 0
 //   bump_stop            {k, x_t, p}: + k max(x - x_t, 0)^p  (k < 0 with x_t
 //                         below the range start is not used: upper end only)
 //   lift_off             {floor}: F = max(F, floor)

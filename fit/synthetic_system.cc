@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <complex>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -13,13 +14,19 @@ namespace {
 
 using State = std::array<double, 4>;  // y, y', Dahl z, Bouc-Wen z / z_scale
 
+// sum_k A cos(k w1 t + phi_k) over the lines k = first..last of the grid
+// f = k f1: the real part of the polynomial sum_k A e^{i phi_k} z^k in
+// z = e^{i w1 t}, evaluated by Horner's rule (one complex exponential per
+// call instead of one cosine per line; rounding about 1e-13 of A).
 struct Multisine {
-  std::vector<double> frequency, phase;
-  double amplitude = 0;
+  double fundamental = 0;  // f1, Hz
+  int first = 0;
+  std::vector<std::complex<double>> coefficients;  // for k = first, first + 1, ...
   double operator()(double t) const {
-    double u = 0;
-    for (std::size_t i = 0; i < frequency.size(); ++i) u += std::cos(2 * std::numbers::pi * frequency[i] * t + phase[i]);
-    return amplitude * u;
+    const std::complex<double> z = std::polar(1.0, 2 * std::numbers::pi * fundamental * t);
+    std::complex<double> sum = 0;
+    for (auto it = coefficients.rbegin(); it != coefficients.rend(); ++it) sum = sum * z + *it;
+    return std::real(sum * std::pow(z, first));
   }
 };
 
@@ -59,16 +66,18 @@ SyntheticSystemRecord GenerateOscillatorRecord(const SyntheticOscillatorSpec& sp
   std::mt19937_64 random(spec.seed);
   std::uniform_real_distribution<double> uniform(0.0, 2 * std::numbers::pi);
   Multisine input;
-  const double resolution = spec.sample_rate / spec.samples;
+  input.fundamental = spec.sample_rate / spec.samples;
+  std::vector<double> phases;
   for (int k = 1; k < spec.samples / 2; ++k) {
-    const double f = k * resolution;
+    const double f = k * input.fundamental;
     if (f < spec.f_low || f > spec.f_high) continue;
-    input.frequency.push_back(f);
-    input.phase.push_back(uniform(random));
+    if (phases.empty()) input.first = k;
+    phases.push_back(uniform(random));
   }
-  if (input.frequency.empty()) throw std::invalid_argument("GenerateOscillatorRecord: no line in the band");
+  if (phases.empty()) throw std::invalid_argument("GenerateOscillatorRecord: no line in the band");
   // Each line cos(...) has mean square 1/2.
-  input.amplitude = spec.input_rms / std::sqrt(0.5 * static_cast<double>(input.frequency.size()));
+  const double amplitude = spec.input_rms / std::sqrt(0.5 * static_cast<double>(phases.size()));
+  for (double phase : phases) input.coefficients.push_back(std::polar(amplitude, phase));
 
   SyntheticSystemRecord out;
   const double dt = 1 / spec.sample_rate;

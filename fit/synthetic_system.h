@@ -15,7 +15,8 @@
 // own in the generator.
 //
 // Input: a random-phase multisine, equal amplitudes on every line of the
-// grid f = k / (N dt) between f_low and f_high, scaled to `input_rms`.
+// grid f = k / (N dt) between f_low and f_high, scaled to `input_rms`,
+// evaluated exactly (to rounding) at every time the integrator asks for.
 // Output: y at the samples, plus white Gaussian noise of standard deviation
 // noise_sigma (std::mt19937_64 seeded with `seed`; std::normal_distribution
 // of libstdc++).

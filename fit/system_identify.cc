@@ -166,6 +166,18 @@ class Loop {
     return t;
   }
 
+  // theta of `structure` fitted by equation error on the screening pieces,
+  // from theta0: a start for the simulation-error fit that does not depend on
+  // the current model (which can sit in a local minimum far from a strongly
+  // nonlinear truth). Linear in all but the effects' shape parameters.
+  std::vector<double> EquationErrorStart(const OscillatorStructure& structure, const std::vector<double>& theta0) const {
+    EquationErrorOptions o;
+    o.substeps = substeps_;
+    o.max_iterations = 20;
+    const SimulationFitSummary ee = FitByEquationError(structure, record_, screen_, theta0, o);
+    return ee.usable ? ee.theta : theta0;
+  }
+
   // The initial states of `from`'s fit carried over to `to`: y, y' and the
   // states of the effects both have; the others at rest.
   std::vector<std::vector<double>> MapStates(const Trial& from, const OscillatorStructure& to,
@@ -277,6 +289,20 @@ std::vector<std::vector<double>> ShapeStarts(const EffectInstance& e) {
     if (changed) starts.push_back(values);
   }
   return starts;
+}
+
+// A few iterations from each start, then the best one on with the
+// candidate budget.
+Trial BestOfStarts(const Loop& loop, const OscillatorStructure& s, const std::vector<std::vector<double>>& starts,
+                   const Trial& reference, const SystemIdentifyOptions& options) {
+  Trial best;
+  for (const std::vector<double>& theta : starts) {
+    Trial t = loop.Fit(s, theta, kStartIterations, 0, &reference, true, false);
+    if (t.ok && (!best.ok || t.fit.sse < best.fit.sse)) best = std::move(t);
+    if (!best.ok && !t.ok) best.fit.message = t.fit.message;  // why every start failed
+  }
+  if (!best.ok) return best;
+  return loop.Fit(s, best.theta, options.candidate_iterations, 0, &best, true);
 }
 
 }  // namespace
@@ -439,9 +465,10 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
         (which == 0 ? s.spring_degree : s.damper_degree) = d;
         SystemCandidate c;
         c.change = std::string(which == 0 ? "spring" : "damper") + " degree " + std::to_string(d);
-        consider(c, {loop.Fit(s, CarryOver(reference.structure, reference.theta, s), options.candidate_iterations, 0,
-                              &reference, true)},
-                 "");
+        // From the current model with the new coefficients at 0, and from the
+        // candidate's equation-error fit; the better one goes on.
+        const std::vector<double> carried = CarryOver(reference.structure, reference.theta, s);
+        consider(c, {BestOfStarts(loop, s, {carried, loop.EquationErrorStart(s, carried)}, reference, options)}, "");
       }
     }
     // Effects.
@@ -484,18 +511,16 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
       }
       OscillatorStructure s = reference.structure;
       const int position = s.AddEffect(instance);
-      // A few iterations from each start, then the best one on.
-      Trial best_start;
-      for (const std::vector<double>& start : ShapeStarts(instance)) {
+      // Starts: the headers' shape values a decade apart, and the equation-
+      // error fit from the first.
+      std::vector<std::vector<double>> starts;
+      for (const std::vector<double>& shape : ShapeStarts(instance)) {
         std::vector<double> theta_si = s.ToSi(CarryOver(reference.structure, reference.theta, s));
-        std::copy(start.begin(), start.end(), theta_si.begin() + s.EffectOffset(position));
-        Trial t = loop.Fit(s, s.FromSi(theta_si), kStartIterations, 0, &reference, true, false);
-        if (t.ok && (!best_start.ok || t.fit.sse < best_start.fit.sse)) best_start = std::move(t);
-        if (!best_start.ok && !t.ok) best_start.fit.message = t.fit.message;  // why every start failed
+        std::copy(shape.begin(), shape.end(), theta_si.begin() + s.EffectOffset(position));
+        starts.push_back(s.FromSi(theta_si));
       }
-      fits.push_back(best_start.ok ? loop.Fit(s, best_start.theta, options.candidate_iterations, 0, &best_start, true)
-                                   : best_start);
-      consider(c, fits, "");
+      starts.push_back(loop.EquationErrorStart(s, starts.front()));
+      consider(c, {BestOfStarts(loop, s, starts, reference, options)}, "");
     }
     // The qualifying candidates by held-out RMSE; the first that is confirmed
     // on all training pieces (refitted with the full budget) is taken.

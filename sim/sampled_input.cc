@@ -29,10 +29,18 @@ std::vector<double> TabulateStageInputs(const std::vector<double>& u, std::size_
   if (first + count > u.size()) throw std::invalid_argument("TabulateStageInputs: range beyond the input");
   const std::size_t steps = count > 0 ? count - 1 : 0;
   std::vector<double> table(steps * static_cast<std::size_t>(substeps) * static_cast<std::size_t>(stages));
-  // The spline needs at least 5 points (its end slopes are 4-point differences).
+  // The end slopes are five-point one-sided differences (exact for quartics,
+  // error O(h^4)), given to the spline explicitly: its own estimate is far
+  // less accurate on short records (0.7 of a quadratic's scale on 8 points).
   const bool cubic = hold == InputHold::kCubic && count >= 5;
   std::optional<boost::math::interpolators::cardinal_cubic_b_spline<double>> spline;
-  if (cubic) spline.emplace(u.data() + first, count, 0.0, 1.0);
+  if (cubic) {
+    const double* f = u.data() + first;
+    const std::size_t n = count;
+    const double left = (-25 * f[0] + 48 * f[1] - 36 * f[2] + 16 * f[3] - 3 * f[4]) / 12;
+    const double right = (25 * f[n - 1] - 48 * f[n - 2] + 36 * f[n - 3] - 16 * f[n - 4] + 3 * f[n - 5]) / 12;
+    spline.emplace(f, n, 0.0, 1.0, left, right);
+  }
   std::size_t index = 0;
   for (std::size_t k = 0; k < steps; ++k) {
     const double u0 = u[first + k], u1 = u[first + k + 1];

@@ -9,14 +9,18 @@
 //   zoh     zero-order hold: u(t) = u_k on [t_k, t_k+1), the staircase a DAC
 //           puts out; error O(h) for a smooth input (and half a sample of
 //           delay);
-//   linear  linear interpolation between samples; error h^2 u''/8, e.g.
-//           0.7 % of the amplitude for a sine at 21 samples per period;
+//   linear  linear interpolation between samples; error up to h^2 |u''| / 8
+//           (1.1 % of the amplitude for a sine at 21 samples per period);
 //   cubic   the interpolating cubic B-spline through the samples (Boost.Math
-//           cardinal_cubic_b_spline, end slopes by its one-sided
-//           differences; records shorter than 5 samples fall back to linear);
-//           error O(h^4) in the interior, e.g. 1e-4 of the amplitude at 21
-//           samples per period: the choice for band-limited excitation
-//           (multisines, filtered noise) sampled well above its bandwidth.
+//           cardinal_cubic_b_spline, end slopes by five-point one-sided
+//           differences; records shorter than 5 samples fall back to
+//           linear); error O(h^4), exact for polynomials up to degree 3: the
+//           choice for band-limited excitation (multisines, filtered noise)
+//           sampled well above its bandwidth.
+// Measured on a lightly damped oscillator driven by a sine at 25 samples
+// per period (tests/sim/oscillator_test.cc), the relative error of the
+// response is below 2e-4 with the cubic hold, over ten times that with the
+// linear one and over ten times that again with the zero-order hold.
 // The reconstruction of a record depends only on the record, never on the
 // model, so the stage inputs are tabulated once (TabulateStageInputs) and a
 // fit evaluates thousands of candidate models against the same table.

@@ -55,7 +55,7 @@ struct IdentifySystemArguments {
   double mass = 0;
   int lb_lags = 20;
   double lb_level = 0.01;
-  std::string report_out, model_out, plot_out;
+  std::string report_out, model_out, plot_out, residual_out;
   bool quiet = false;
 };
 
@@ -216,11 +216,12 @@ json ReportJson(const Context& c, const fit::SystemIdentifySummary& s) {
             {"holdout_rows", RowsJson(s.split.holdout)},
             {"holdout", "contiguous blocks: block (s + 2) mod " + std::to_string(c.args.holdout_blocks) +
                             " of each training range s; free run from an initial state estimated on its first " +
-                            std::to_string(c.args.init_samples) + " samples, scored after them"},
+                            std::to_string(c.args.init_samples > 0 ? c.args.init_samples : 50) +
+                            " samples, scored after them"},
             {"acceptance", "training delta BIC > " + Format(c.args.min_delta_bic) + " and a held-out RMSE lower by " +
-                               Format(c.args.min_improvement_pct) +
-                                % or more, screened on the first 15000 training samples and confirmed on all; "
-                               "the lowest held-out RMSE is taken"},
+                               Format(c.args.min_improvement_pct) + " % or more, screened on the first " +
+                               std::to_string(fit::SystemIdentifyOptions{}.screen_samples) +
+                               " training samples and confirmed on all; the lowest held-out RMSE is taken"},
             {"init_samples", c.args.init_samples},
             {"initial_state", c.args.initial_state},
             {"test_initial", c.args.test_initial},
@@ -351,19 +352,35 @@ void PrintSummary(const Context& c, const fit::SystemIdentifySummary& s, std::os
       << " s (" << Format(s.cpu_seconds, "%.1f") << " s of processor time)\n";
 }
 
+// The final model's simulation over the longest training range: t (s from
+// the record's first row), measured, simulated and residual (simulated -
+// measured) in the output's unit.
+std::string SimulationCsv(const Context& c, const fit::SystemIdentifySummary& s, bool with_units) {
+  std::ostringstream csv;
+  csv.precision(17);
+  const std::string u = c.signals.output_unit.symbol;
+  if (with_units) {
+    csv << "# qcar identify-system: the final model simulated over training rows [" << s.residual_range.begin << ", "
+        << s.residual_range.end << ") from its fitted initial state\n";
+    csv << "t [s],measured [" << u << "],simulated [" << u << "],residual [" << u << "]\n";
+  } else {
+    csv << "t,measured,simulated,residual\n";
+  }
+  const fit::SampleRange r = s.residual_range;
+  for (int i = 0; i < r.size(); ++i) {
+    const double y = c.record.y[static_cast<std::size_t>(r.begin + i)];
+    const double e = s.final_residual[static_cast<std::size_t>(i)];
+    csv << (r.begin + i) * c.record.sample_period << "," << y * c.to_output << "," << (y + e) * c.to_output << ","
+        << e * c.to_output << "\n";
+  }
+  return csv.str();
+}
+
 void Plot(const Context& c, const fit::SystemIdentifySummary& s) {
   const std::string dir = MakeTemporaryDirectory();
   {
     std::ofstream data(dir + "/system.csv");
-    data.precision(10);
-    data << "t,measured,simulated,residual\n";
-    const fit::SampleRange r = s.residual_range;
-    for (int i = 0; i < r.size(); ++i) {
-      const double y = c.record.y[static_cast<std::size_t>(r.begin + i)];
-      const double e = s.final_residual[static_cast<std::size_t>(i)];
-      data << (r.begin + i) * c.record.sample_period << "," << y * c.to_output << "," << (y + e) * c.to_output << ","
-           << e * c.to_output << "\n";
-    }
+    data << SimulationCsv(c, s, false);
   }
   std::string title = c.args.data + ": training simulation, residual RMS " +
                       Format(s.residual_after.rms * c.to_output, "%.4g") + " " + c.signals.output_unit.symbol;
@@ -481,6 +498,10 @@ int RunIdentifySystem(const IdentifySystemArguments& args) {
     model::WriteSystemModel(args.model_out, BuildModel(context, summary));
     if (!args.quiet) std::cout << "wrote " << args.model_out << "\n";
   }
+  if (!args.residual_out.empty()) {
+    model::WriteFileAtomically(args.residual_out, SimulationCsv(context, summary, true));
+    if (!args.quiet) std::cout << "wrote " << args.residual_out << "\n";
+  }
   if (!args.plot_out.empty()) {
     Plot(context, summary);
     if (!args.quiet) std::cout << "wrote " << args.plot_out << "\n";
@@ -535,6 +556,9 @@ void AddIdentifySystemCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--report", args->report_out, "write the JSON report (qcar.system_report v1)");
   cmd->add_option("--model-out", args->model_out, "write the model file (qcar.system_model v1) for qcar predict");
   cmd->add_option("--plot", args->plot_out, "draw the training simulation and its residual to a PNG");
+  cmd->add_option("--residual-out", args->residual_out,
+                  "write the final model's simulation over the longest training range (t, measured, simulated, "
+                  "residual) to a CSV");
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
   cmd->callback([&action, args] { action = [args] { return RunIdentifySystem(*args); }; });
 }

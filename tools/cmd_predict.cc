@@ -36,6 +36,8 @@ struct PredictArguments {
   int init_samples = -1;  // -1: 50 with a measured output, else 0
   std::string initial_state;  // "": estimate with a measured output, else rest
   std::string out, report;
+  std::string rows;        // A:B, or all rows
+  std::string input_hold;  // "": the model's
   bool quiet = false;
 };
 
@@ -74,7 +76,12 @@ int RunPredict(const PredictArguments& args) {
   columns.input_dimension = model::ParseUnit(file.input.si_unit).dimension;
   columns.output_dimension = model::ParseUnit(file.output.si_unit).dimension;
   fit::SystemSignals signals;
-  const fit::SystemRecord record = fit::ReadSystemRecord(table, columns, &signals);
+  fit::SystemRecord record = fit::ReadSystemRecord(table, columns, &signals);
+  if (!args.rows.empty()) {
+    const fit::SampleRange r = fit::ParseRowRange(args.rows, record.size(), false, "--rows").rows;
+    record.u = std::vector<double>(record.u.begin() + r.begin, record.u.begin() + r.end);
+    record.y = std::vector<double>(record.y.begin() + r.begin, record.y.begin() + r.end);
+  }
   if (record.size() < 2) throw model::InputError(args.data, 0, "--input", "needs at least 2 rows");
   if (init_samples >= record.size()) {
     throw model::InputError(args.data, 0, "--init-samples", "not fewer than the " + std::to_string(record.size()) + " rows");
@@ -82,11 +89,16 @@ int RunPredict(const PredictArguments& args) {
   // The model was fitted as simulated: keep its integration step (or shorter).
   const double fitted_step = 1 / (file.simulation.sample_rate_hz * file.simulation.substeps);
   const int substeps = std::max(1, static_cast<int>(std::ceil(record.sample_period / fitted_step - 1e-9)));
-  const sim::InputHold hold = sim::ParseInputHold(file.simulation.input_hold);
+  const std::string hold_name = args.input_hold.empty() ? file.simulation.input_hold : args.input_hold;
+  const sim::InputHold hold = sim::ParseInputHold(hold_name);
+  if (hold_name != file.simulation.input_hold) {
+    std::cerr << "qcar predict: warning: the input hold is " << hold_name << ", the model was fitted with "
+              << file.simulation.input_hold << "\n";
+  }
   if (std::abs(record.sample_period * file.simulation.sample_rate_hz - 1) > 1e-6) {
     std::cerr << "qcar predict: warning: the data are sampled at " << 1 / record.sample_period << " Hz, the model was "
               << "fitted at " << file.simulation.sample_rate_hz << " Hz; it runs with " << substeps
-              << " RK4 steps per sample and the " << file.simulation.input_hold << " input hold\n";
+              << " RK4 steps per sample and the " << hold_name << " input hold\n";
   }
 
   fit::FreeRunOptions run_options;
@@ -123,7 +135,7 @@ int RunPredict(const PredictArguments& args) {
     std::ostringstream csv;
     csv << "# qcar predict " << args.model << " on " << args.data << ": simulated " << file.output.name << " in "
         << (file.output.unit.empty() ? "1" : file.output.unit) << "; initial state " << fit::ToString(initial)
-        << "; RK4, " << substeps << " steps per sample, " << file.simulation.input_hold << " input hold\n";
+        << "; RK4, " << substeps << " steps per sample, " << hold_name << " input hold\n";
     csv << "t [s]," << file.output.name << " [" << file.output.unit << "]";
     if (has_output) csv << ",measured [" << file.output.unit << "],residual [" << file.output.unit << "]";
     csv << "\n";
@@ -149,7 +161,8 @@ int RunPredict(const PredictArguments& args) {
                          {"init_samples", init_samples},
                          {"initial_state", fit::ToString(initial)},
                          {"substeps", substeps},
-                         {"input_hold", file.simulation.input_hold},
+                         {"input_hold", hold_name},
+                         {"rows_used", args.rows.empty() ? json(nullptr) : json(args.rows)},
                          {"rmse", has_output ? model::NumberOrNull(run.rmse * to_output) : json(nullptr)},
                          {"nrmse", has_output ? model::NumberOrNull(run.nrmse) : json(nullptr)},
                          {"fit_pct", has_output ? model::NumberOrNull(run.fit_pct) : json(nullptr)},
@@ -179,6 +192,9 @@ void AddPredictCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--initial-state", args->initial_state,
                   "estimate (default with --output), rest (default without) or periodic")
       ->check(CLI::IsMember({"estimate", "rest", "periodic"}));
+  cmd->add_option("--rows", args->rows, "run on data rows A:B only (0-based, half-open)");
+  cmd->add_option("--input-hold", args->input_hold, "override the model's input hold: zoh, linear or cubic")
+      ->check(CLI::IsMember({"zoh", "linear", "cubic"}));
   cmd->add_option("--out", args->out, "write the simulated output (and measured, residual) to a CSV");
   cmd->add_option("--report", args->report, "write the scores as JSON (qcar.predict_report v1)");
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");

@@ -135,11 +135,16 @@ struct Setting {
 };
 
 // Smooth ramp max(u, 0) of width eps: 0.5 (u + sqrt(u^2 + eps^2)). It is
-// differentiable everywhere, so Ceres sees a gradient at the kink.
+// differentiable everywhere, so Ceres sees a gradient at the kink. For u < 0
+// it is evaluated as 0.5 eps^2 / (sqrt(u^2 + eps^2) - u), the same value
+// without the cancellation that would make it exactly 0 far below the kink
+// (where a power of it, as in bump_stop, has no derivative in its exponent).
 template <typename T>
 T SmoothRamp(const T& u, double eps) {
   using std::sqrt;
-  return 0.5 * (u + sqrt(u * u + eps * eps));
+  const T root = sqrt(u * u + eps * eps);
+  if (u < T(0)) return 0.5 * eps * eps / (root - u);
+  return 0.5 * (u + root);
 }
 
 // Numerically stable softplus log(1 + e^u).

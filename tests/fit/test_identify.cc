@@ -121,6 +121,23 @@ TEST(IdentifyUndeclared, DahlHysteresisInAnMrDamper) {
   ExpectNamedAndWithinNoise(s, {"hysteresis"}, 8);
 }
 
+// The general Bouc-Wen (delta != 0): Dahl is found first, then generalized.
+TEST(IdentifyUndeclared, BoucWenHysteresisInAnMrDamper) {
+  SyntheticSpec spec = Dyno({0, 800, 0, 150}, 0.02, 8, 17);
+  spec.amplitudes = {0.02, 0.012, 0.008};
+  spec.effects = {{"bouc_wen", {4e4, 1000, 0.4, -0.2, 1.0}}};  // alpha, beta, gamma, delta, nu
+  CsvUnits units;
+  units.x = "mm/s";
+  const auto s = IdentifySynthetic(spec, units);
+  ExpectNamedAndWithinNoise(s, {"bouc_wen"}, 8);
+  ASSERT_EQ(s.effects_added.size(), 1u);
+  EXPECT_EQ(s.effects_added[0].generalizes, "hysteresis");
+  // beta delta = -200 1/m within its 95 % interval (widened to 3.5 sigma: 1.8x).
+  const auto& e = s.effects_added[0];
+  const double half = 1.8 * 0.5 * (e.intervals[2][1] - e.intervals[2][0]);
+  EXPECT_LT(std::abs(e.values[2] - (-200.0)), half) << e.values[2];
+}
+
 TEST(IdentifyUndeclared, BumpStopInASpringInMillimetres) {
   SyntheticSpec spec = Strokes(ComponentKind::kSpring, {0, 20000, 50000}, 0.0, 0.1, 10, 15);
   spec.effects = {{"bump_stop", {5e6, 0.08, 2}}};

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <glog/logging.h>
+
 #include <cmath>
 #include <numbers>
 
@@ -15,6 +17,12 @@
 
 namespace qcar::fit {
 namespace {
+
+// Ceres logs rejected evaluations at ERROR level; the summaries carry them.
+const bool kQuietCeres = [] {
+  FLAGS_minloglevel = 3;
+  return true;
+}();
 
 SystemRecord ToRecord(const SyntheticSystemRecord& r, double sample_rate) {
   SystemRecord record;

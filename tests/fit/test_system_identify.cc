@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <glog/logging.h>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -16,6 +18,12 @@
 
 namespace qcar::fit {
 namespace {
+
+// Ceres logs rejected evaluations at ERROR level; the summaries carry them.
+const bool kQuietCeres = [] {
+  FLAGS_minloglevel = 3;
+  return true;
+}();
 
 // A lightly damped oscillator (the Bouc-Wen benchmark's linear part:
 // 2 kg, 5e4 N/m, 10 N s/m, 25 Hz, 1.6 % damping) under a random-phase
@@ -109,12 +117,17 @@ TEST(SystemIdentify, NullRecordGetsNothingAndIsWhite) {
 
 TEST(SystemIdentify, HardeningSpringRaisesTheSpringDegree) {
   SyntheticOscillatorSpec spec = Base(12);
-  spec.k3 = 4e10;  // about 30 % of the linear force at the record's largest deflections
+  // A third of the linear force at twice the output's standard deviation.
+  // (Much harder springs drive this lightly damped oscillator into the
+  // Duffing regime where the response depends on the last digits of the
+  // input: no free-run simulation, the generator's own included, can then
+  // follow a record for long.)
+  spec.k3 = 1e9;
   const Identified id = Identify(spec, 0.01);
   const SystemIdentifySummary& s = id.summary;
   EXPECT_EQ(s.final_structure.spring_degree, 3) << Describe(s);
   EXPECT_TRUE(EffectsOf(s).empty()) << Describe(s);
-  ExpectWithinInterval(s, "spring_3", 4e10);
+  ExpectWithinInterval(s, "spring_3", 1e9);
   ExpectWithinInterval(s, "spring_1", 5e4);
   EXPECT_LT(s.tests[0].final_run.rmse, 1.2 * id.noise);
   EXPECT_GT(s.tests[0].baseline_run.rmse, 3 * s.tests[0].final_run.rmse);

@@ -13,3 +13,5 @@ find_package(benchmark REQUIRED)
 add_executable(bench_sim bench_sim.cc)
 qcar_target_defaults(bench_sim)
 target_link_libraries(bench_sim PRIVATE qcar_sim benchmark::benchmark)
+# The oscillator structure and the input holds (issue 10).
+qcar_add_test(sim_oscillator_test SOURCES oscillator_test.cc LIBS qcar_sim)

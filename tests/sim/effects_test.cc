@@ -174,6 +174,44 @@ TEST(SimEffects, HysteresisDamperDissipatesAndMatchesDahl) {
   EXPECT_GT(MaxAbs(z_sim), 0.5);  // the loop is not trivial: z saturates towards +-1
 }
 
+// (3b) Bouc-Wen in the simulator: with nu = 1, beta_delta = 0, alpha =
+// rho k_w and beta_gamma = rho it is Dahl's law (z_BW = k_w z_D), step for
+// step; a general one (delta != 0, nu != 1) runs and dissipates.
+TEST(SimEffects, BoucWenDamperIsDahlInItsSpecialCaseAndRunsInGeneral) {
+  const double k_w = 150, rho = 400;
+  const auto run = [&](const model::EffectTerm& effect, std::vector<double>* force) {
+    model::Vehicle v = Car();
+    v.damper.effects = {effect};
+    const QuarterCarSetup setup = BuildQuarterCar(v, ModelKind::kNonlinear, {});
+    const QuarterCarWithEffects model(setup.parameters, setup.effects);
+    const double h = 1e-4;
+    const auto road = [&](double t) { return 0.01 * std::sin(2 * std::numbers::pi * 2 * t); };
+    EffectState y = model.InitialState(), derivative;
+    double energy = 0;
+    for (int n = 0; n < 10000; ++n) {
+      const double t = n * h;
+      EffectState scratch;
+      const QuarterCarForces f = model.Forces(y, road(t), scratch);
+      force->push_back(f.damper_force);
+      energy += h * (f.damper_force - 1200 * f.damper_rate) * f.damper_rate;
+      const double inputs[4] = {road(t), road(t + 0.5 * h), road(t + 0.5 * h), road(t + h)};
+      RungeKuttaStep<ClassicRk4>(model, inputs, h, y, derivative);
+    }
+    return energy;
+  };
+  std::vector<double> dahl, special, general;
+  run(Dahl(k_w, rho), &dahl);
+  run(testing::BoucWen(rho * k_w, rho, 0.0, 1.0, 100.0), &special);
+  double worst = 0;
+  for (std::size_t i = 0; i < dahl.size(); ++i) worst = std::max(worst, std::abs(dahl[i] - special[i]));
+  EXPECT_LT(worst, 1e-9 * MaxAbs(dahl));
+  const double energy = run(testing::BoucWen(rho * k_w, 0.8 * rho, -0.3 * rho, 1.5, 100.0), &general);
+  EXPECT_GT(energy, 0.0);
+  double difference = 0;
+  for (std::size_t i = 0; i < dahl.size(); ++i) difference = std::max(difference, std::abs(dahl[i] - general[i]));
+  EXPECT_GT(difference, 0.05 * MaxAbs(dahl));
+}
+
 // (5) RK4 keeps its order with an effect state (a lag on the spring and one
 // on the damper: smooth, so the order is the method's).
 TEST(SimEffects, Rk4OrderWithAnEffectState) {

@@ -48,6 +48,19 @@ inline model::EffectTerm Lag(double tau) {
   return t;
 }
 
+// The general Bouc-Wen hysteresis (model/effects/bouc_wen.h).
+inline model::EffectTerm BoucWen(double alpha, double beta_gamma, double beta_delta, double nu, double z_ref) {
+  model::EffectTerm t;
+  t.type = "bouc_wen";
+  t.parameter_names = {"alpha", "beta_gamma", "beta_delta", "nu"};
+  t.parameters = {alpha, beta_gamma, beta_delta, nu};
+  t.parameter_units = {"N/m", "1/m", "1/m", "1"};
+  t.setting_names = {"reference_force"};
+  t.settings = {z_ref};
+  t.setting_units = {"N"};
+  return t;
+}
+
 inline model::EffectTerm Dahl(double force, double rho) {
   model::EffectTerm t;
   t.type = "hysteresis";

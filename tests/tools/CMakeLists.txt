@@ -7,3 +7,6 @@ add_dependencies(test_cli_identify qcar)
 # `qcar identify --lowpass-hz / --decimate` end to end.
 qcar_add_test(test_cli_identify_filter SOURCES test_cli_identify_filter.cc LIBS qcar_fit qcar_model)
 add_dependencies(test_cli_identify_filter qcar)
+# `qcar identify-system` and `qcar predict` end to end (issue 10).
+qcar_add_test(test_cli_identify_system SOURCES test_cli_identify_system.cc LIBS qcar_fit qcar_model)
+add_dependencies(test_cli_identify_system qcar)
