@@ -424,6 +424,7 @@ const char* ToString(InitialState rule) {
     case InitialState::kEstimate: return "estimate";
     case InitialState::kRest: return "rest";
     case InitialState::kPeriodic: return "periodic";
+    case InitialState::kGiven: return "given";
   }
   return "estimate";
 }
@@ -496,6 +497,13 @@ FreeRun RunFree(const OscillatorStructure& structure, const SystemRecord& record
   const RangeInputs inputs = Tabulate(record, range, options.substeps, options.hold);
   const OutputScale scale = ScaleOf(record, {range}, options.divergence_factor);
   switch (options.initial) {
+    case InitialState::kGiven:
+      if (options.x0.size() != static_cast<std::size_t>(structure.StateCount())) {
+        throw std::invalid_argument("RunFree: the given initial state has " + std::to_string(options.x0.size()) +
+                                    " values, the structure " + std::to_string(structure.StateCount()));
+      }
+      run.x0 = options.x0;
+      break;
     case InitialState::kRest:
       run.x0 = structure.InitialStateGuess(theta, 0.0, 0.0);
       break;

@@ -104,6 +104,7 @@ enum class InitialState {
   kEstimate,  // least squares on the first init_samples (theta held), which are then not scored
   kRest,      // y = 0, y' = 0, the effects at rest
   kPeriodic,  // the range is one period of a periodic steady state: the input repeated until the state repeats
+  kGiven,     // FreeRunOptions::x0, e.g. the state a fit estimated for the same rows (not parsed from text)
 };
 const char* ToString(InitialState rule);
 InitialState ParseInitialState(const std::string& text);  // estimate, rest, periodic
@@ -114,6 +115,7 @@ struct FreeRunOptions {
   int substeps = 1;
   sim::InputHold hold = sim::InputHold::kCubic;
   double divergence_factor = 100;
+  std::vector<double> x0;  // kGiven: the normalized initial state (StateCount values)
 };
 
 // A model run free over a range, and its error after the initial samples:

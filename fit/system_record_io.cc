@@ -14,14 +14,14 @@ std::optional<std::string> Optional(const std::string& s) {
 }
 
 bool HasColumnNamed(const model::Table& table, const std::string& name) {
-  return std::find(table.names.begin(), table.names.end(), name) != table.names.end();
+  return std::find(table.names().begin(), table.names().end(), name) != table.names().end();
 }
 
 model::NumericColumn Signal(const model::Table& table, const ColumnSpec& spec,
                             std::optional<model::Dimension> expected) {
   model::NumericColumn column = model::SelectColumn(table, spec.column, Optional(spec.unit), expected);
   if (column.unit.dimension == model::Dimension::kTime) {
-    throw model::InputError(table.path, 0, column.name, "is a time column; give it with --t");
+    throw model::InputError(table.path(), 0, column.name, "is a time column; give it with --t");
   }
   return column;
 }
@@ -69,16 +69,16 @@ SystemRecord ReadSystemRecord(const model::Table& table, const SystemColumns& co
   if (!columns.t.empty()) {
     const model::NumericColumn t = model::SelectColumn(table, columns.t, std::nullopt, model::Dimension::kTime);
     const std::vector<double> time = t.ToSi();
-    if (time.size() < 3) throw model::InputError(table.path, 0, t.name, "needs at least 3 rows");
+    if (time.size() < 3) throw model::InputError(table.path(), 0, t.name, "needs at least 3 rows");
     std::vector<double> steps;
     for (std::size_t i = 1; i < time.size(); ++i) steps.push_back(time[i] - time[i - 1]);
     std::vector<double> sorted = steps;
     std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
     const double median = sorted[sorted.size() / 2];
-    if (!(median > 0)) throw model::InputError(table.path, 0, t.name, "time does not increase");
+    if (!(median > 0)) throw model::InputError(table.path(), 0, t.name, "time does not increase");
     for (std::size_t i = 0; i < steps.size(); ++i) {
       if (std::abs(steps[i] - median) > 0.01 * median) {
-        throw model::InputError(table.path, t.line_numbers[i + 1], t.name,
+        throw model::InputError(table.path(), table.LineOfRow(static_cast<int>(i + 1)), t.name,
                                 "time steps are not uniform (this one is " + std::to_string(steps[i]) +
                                     " s, the median " + std::to_string(median) +
                                     " s); a system is identified on uniformly sampled data");
@@ -87,7 +87,7 @@ SystemRecord ReadSystemRecord(const model::Table& table, const SystemColumns& co
     record.sample_period = median;
   } else {
     if (!(columns.sample_rate > 0) || !std::isfinite(columns.sample_rate)) {
-      throw model::InputError(table.path, 0, "--fs", "give a time column (--t) or a sample rate > 0 (--fs)");
+      throw model::InputError(table.path(), 0, "--fs", "give a time column (--t) or a sample rate > 0 (--fs)");
     }
     record.sample_period = 1 / columns.sample_rate;
   }

@@ -4,7 +4,9 @@ add_library(qcar_model
   json_fields.cc
   system_model.cc
   error.cc
+  output_file.cc
   polynomial.cc
+  strict_json.cc
   table.cc
   units.cc
 )

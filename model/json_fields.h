@@ -1,10 +1,9 @@
 #pragma once
-// Strict reading of qcar's JSON files (the component model, the system
-// model): one parser that keeps error positions and rejects duplicate keys,
-// and typed access to fields whose every error names the file and the field
-// path ("model.json: 'stats.rmse': expected a number or null"). Shared by
-// model/component_model.cc and model/system_model.cc so that every file is
-// read by the same rules.
+// Typed access to the fields of qcar's JSON files (the component model, the
+// system model), parsed by model/strict_json.h: every error names the file
+// and the field path ("model.json: 'stats.rmse': expected a number or
+// null"). Shared by model/component_model.cc and model/system_model.cc so
+// that every file is read by the same rules.
 
 #include <algorithm>
 #include <cmath>
@@ -18,20 +17,16 @@
 #include <nlohmann/json.hpp>
 
 #include "model/error.h"
+#include "model/strict_json.h"
 
 namespace qcar::model {
 
-// "a.b", "a[3]": field paths for messages.
-std::string Member(const std::string& path, std::string_view key);
-std::string Element(const std::string& path, std::size_t index);
+// "a.b", "a[3]": field paths for messages (model/strict_json.h).
+inline std::string Member(const std::string& path, std::string_view key) { return JsonMember(path, key); }
+inline std::string Element(const std::string& path, std::size_t index) { return JsonElement(path, index); }
 
 // What was found instead, for messages: "null", "the string \"5\"", ...
 std::string Describe(const nlohmann::json& value);
-
-// Parses `text` (the contents of `path`). Throws InputError with the line of
-// a syntax error (numbers beyond the range of double included) or the path
-// of a duplicate key.
-nlohmann::json ParseJsonStrictly(const std::string& text, const std::string& path);
 
 // JSON has no NaN or infinity: a value that is not finite is written as null.
 inline nlohmann::json NumberOrNull(double value) {
@@ -50,7 +45,7 @@ class FieldReader {
   // Checks that `object` is an object holding exactly `fields`. Unknown fields
   // are reported first: a misspelt one would otherwise show up as missing.
   const nlohmann::json& Object(const nlohmann::json& object, const std::string& path,
-                     std::initializer_list<std::string_view> fields) const {
+                     const std::vector<std::string_view>& fields) const {
     if (!object.is_object()) Fail(path, "expected an object, found " + Describe(object));
     for (const auto& [key, value] : object.items()) {
       if (std::find(fields.begin(), fields.end(), key) == fields.end()) {
@@ -134,7 +129,7 @@ class FieldReader {
   }
 
  private:
-  static std::string List(std::initializer_list<std::string_view> fields) {
+  static std::string List(const std::vector<std::string_view>& fields) {
     std::string list;
     for (std::string_view field : fields) list += (list.empty() ? "" : ", ") + std::string(field);
     return list;

@@ -6,6 +6,7 @@
 #include "model/atomic_file.h"
 #include "model/error.h"
 #include "model/json_fields.h"
+#include "model/output_file.h"
 #include "model/units.h"
 
 namespace qcar::model {
@@ -136,7 +137,8 @@ std::array<double, 2> ReadDomain(const FieldReader& reader, const json& value, c
 SystemFitInfo ReadFit(const FieldReader& reader, const json& value) {
   const std::string path = "fit";
   const json& object =
-      reader.Object(value, path, {"criterion", "training_rows", "training_rmse", "holdout_rmse", "init_samples"});
+      reader.Object(value, path, {"criterion", "training_rows", "training_rmse", "holdout_rmse", "init_samples",
+                                           "initial_states_si"});
   SystemFitInfo f;
   f.criterion = reader.String(object["criterion"], Member(path, "criterion"));
   const json& rows = reader.Array(object["training_rows"], Member(path, "training_rows"));
@@ -152,6 +154,13 @@ SystemFitInfo ReadFit(const FieldReader& reader, const json& value) {
   f.training_rmse = reader.Statistic(object["training_rmse"], Member(path, "training_rmse"));
   f.holdout_rmse = reader.Statistic(object["holdout_rmse"], Member(path, "holdout_rmse"));
   f.init_samples = reader.NonNegativeInteger(object["init_samples"], Member(path, "init_samples"));
+  const std::string states_path = Member(path, "initial_states_si");
+  const json& states = reader.Array(object["initial_states_si"], states_path);
+  if (!states.empty()) reader.RequireSize(states.size(), f.training_rows.size(), states_path, "one per training range");
+  for (std::size_t i = 0; i < states.size(); ++i) {
+    f.initial_states_si.push_back(reader.FiniteArray(states[i], Element(states_path, i)));
+    if (f.initial_states_si.back().size() < 2) reader.Fail(Element(states_path, i), "expected y, y' and the effects' states");
+  }
   return f;
 }
 
@@ -178,13 +187,15 @@ json ToJson(const SystemModel& m) {
             {"training_rows", RowsJson(m.fit.training_rows)},
             {"training_rmse", NumberOrNull(m.fit.training_rmse)},
             {"holdout_rmse", NumberOrNull(m.fit.holdout_rmse)},
-            {"init_samples", m.fit.init_samples}}},
+            {"init_samples", m.fit.init_samples},
+            {"initial_states_si", m.fit.initial_states_si}}},
           {"units",
            {{"parameters", "SI, the unit beside each value; the equation's terms in oscillator.equation_unit"},
             {"spring", "spring[k-1] multiplies y^k: equation unit / output SI unit^k"},
             {"damper", "damper[k-1] multiplies y'^k: equation unit / (output SI unit / s)^k"},
             {"domain_si", "input and output SI units"},
-            {"fit", "training_rmse, holdout_rmse in the output's unit as given (output.unit)"}}},
+            {"fit", "training_rmse, holdout_rmse in the output's unit as given (output.unit); initial_states_si per "
+                    "training range: y (output SI unit), y' (output SI unit/s), then the effects' states (SI)"}}},
           {"provenance", ProvenanceToJson(m.provenance)}};
 }
 
@@ -223,18 +234,18 @@ SystemModel SystemModelFromJson(const json& root, const std::string& source) {
   return m;
 }
 
-void WriteSystemModel(const std::string& path, const SystemModel& model) {
+void WriteSystemModel(const std::string& path, const SystemModel& model, const OutputOptions& options) {
   const json document = ToJson(model);
   try {
     SystemModelFromJson(document, path);
   } catch (const InputError& error) {
     throw InputError(error.file(), 0, error.field(), "refusing to write an invalid model: " + BareMessage(error));
   }
-  WriteFileAtomically(path, document.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
+  WriteOutputFile(path, document.dump(2, ' ', false, json::error_handler_t::replace) + "\n", options);
 }
 
 SystemModel ReadSystemModel(const std::string& path) {
-  return SystemModelFromJson(ParseJsonStrictly(ReadFile(path), path), path);
+  return SystemModelFromJson(ParseJsonStrictly(ReadFile(path, InputKind::kDocument), path), path);
 }
 
 }  // namespace qcar::model

@@ -72,6 +72,11 @@ struct SystemFitInfo {
   double training_rmse = 0;  // output unit as given
   double holdout_rmse = 0;   // output unit as given
   int init_samples = 0;
+  // Per training range, the initial state the final fit estimated for it, SI:
+  // y, y' (output unit/s), then the effects' states in their order; empty
+  // when the fit did not keep one per range. `qcar predict --initial-state
+  // fitted` starts from it to reproduce the fit's simulation.
+  std::vector<std::vector<double>> initial_states_si;
 };
 
 struct SystemModel {
@@ -89,7 +94,7 @@ nlohmann::json ToJson(const SystemModel& model);
 SystemModel SystemModelFromJson(const nlohmann::json& json, const std::string& source);
 
 // Atomic writer (model/atomic_file.h), checked by the reader first; strict reader.
-void WriteSystemModel(const std::string& path, const SystemModel& model);
+void WriteSystemModel(const std::string& path, const SystemModel& model, const OutputOptions& options = {});
 SystemModel ReadSystemModel(const std::string& path);
 
 }  // namespace qcar::model

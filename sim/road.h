@@ -46,6 +46,8 @@
 #include <variant>
 #include <vector>
 
+#include "model/table.h"
+
 namespace qcar::sim {
 
 struct SineRoad {
@@ -68,19 +70,32 @@ struct SampledRoad {
 
 class Road {
  public:
-  // Parses a spec; `t_end` sizes the default ISO 8608 length. Throws
-  // InputError (field "--road") naming the problem and the accepted forms.
-  static Road Parse(const std::string& spec, double t_end);
+  // Parses a spec; `t_end` sizes the default ISO 8608 length; `csv` is the
+  // dialect of a `file:` profile (default: detected). Throws InputError
+  // (field "--road") naming the problem and the accepted forms.
+  static Road Parse(const std::string& spec, double t_end, const model::CsvOptions& csv = {});
 
   // r(t), m.
   double operator()(double t) const;
 
   const std::string& spec() const { return spec_; }
+  // The CSV dialect a `file:` profile was read in (to be stated); none for
+  // other roads.
+  const std::optional<model::CsvFormat>& file_format() const { return file_format_; }
   // The highest frequency (Hz) the road puts in, for choosing dt; 0 if none
   // can be resolved (an ideal step).
   double highest_frequency() const { return highest_frequency_; }
   // For steps: the final height and when the step starts and ends rising.
   std::optional<StepRoad> step() const;
+  // When the road jumps (an ideal step, rise 0, starting at t > 0), else
+  // nullopt. The drivers integrate across it in two pieces (sim/simulator.h,
+  // StepAcrossJump): RK4 is fourth order only where its input is smooth.
+  std::optional<double> jump_time() const;
+  // r(t-), the limit from the left: r(t) everywhere but at the jump, where it
+  // is the height before it.
+  double LeftLimit(double t) const;
+  // Bytes the road's tables hold (sampled roads), for memory budgets.
+  std::size_t memory_bytes() const;
 
   // The ISO 8608 reference: Gd(n) of a class letter (throws for others).
   static double Iso8608Psd(char road_class, double n);
@@ -91,6 +106,7 @@ class Road {
 
  private:
   std::string spec_;
+  std::optional<model::CsvFormat> file_format_;
   std::variant<SineRoad, StepRoad, BumpRoad, SampledRoad> shape_;
   double offset_ = 0.0;  // subtracted so that r(0) = 0
   double highest_frequency_ = 0.0;

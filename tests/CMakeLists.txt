@@ -5,7 +5,9 @@ include(GoogleTest)
 # Each test binary is registered with ctest test by test; the default suite
 # (`ctest -LE long`) excludes tests labelled "long".
 function(qcar_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  # FILTER: a gtest filter of the tests this target contributes to its labels
+  # (the others can be registered under another label with gtest_discover_tests).
+  cmake_parse_arguments(ARG "" "FILTER" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   qcar_target_defaults(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
@@ -17,7 +19,11 @@ function(qcar_add_test name)
   if(ARG_LABELS)
     set(labels ${ARG_LABELS})
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  if(ARG_FILTER)
+    gtest_discover_tests(${name} TEST_FILTER "${ARG_FILTER}" PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  else()
+    gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 add_subdirectory(model)
@@ -26,3 +32,4 @@ add_subdirectory(sim)
 add_subdirectory(tools)
 add_subdirectory(experiments)
 add_subdirectory(sweep)
+add_subdirectory(figures)

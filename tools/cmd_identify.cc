@@ -3,8 +3,10 @@
 // Writes a terminal table, a JSON report, optionally the final model file
 // (schema version 2, with `effects`) and a plot of the residuals.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -26,6 +28,8 @@
 #include "model/units.h"
 #include "model/version.h"
 #include "tools/commands.h"
+#include "tools/input_options.h"
+#include "tools/outputs.h"
 #include "tools/plotting.h"
 
 namespace qcar::tools {
@@ -60,7 +64,15 @@ struct IdentifyArguments {
   std::string select = "bic";
   int lb_lags = 20;
   double lb_level = 0.01;
+  bool force = false;
   bool quiet = false;
+  model::CsvOptions csv;
+};
+
+// What the report and the model file say about the data file read.
+struct DataFile {
+  std::string sha256;
+  model::CsvFormat format;  // the CSV dialect it was read with
 };
 
 json Number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
@@ -138,7 +150,7 @@ json WhitenessJson(const fit::WhitenessTest& w) {
 }
 
 json ReportJson(const IdentifyArguments& args, const fit::Record& record, const fit::IdentifySummary& s,
-                const fit::RecordUnits& units, const InputUnit& input_unit, const std::string& bytes,
+                const fit::RecordUnits& units, const InputUnit& input_unit, const DataFile& data,
                 const json& validation) {
   const std::string y_unit = units.y.symbol.empty() ? "1" : units.y.symbol;
   json effects = json::array();
@@ -217,7 +229,8 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
             {"frequency", "Hz"}}},
           {"input",
            {{"file", args.data},
-            {"sha256", model::Sha256Hex(bytes)},
+            {"sha256", data.sha256},
+            {"csv", CsvFormatJson(data.format)},
             {"x", units.x_name},
             {"y", units.y_name},
             {"t", args.t_column.empty() ? json(nullptr) : json(args.t_column)},
@@ -269,7 +282,7 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
 
 model::ComponentModel BuildModel(const IdentifyArguments& args, const fit::Record& record,
                                  const fit::IdentifySummary& s, const fit::RecordUnits& units,
-                                 const InputUnit& input_unit, const std::string& bytes) {
+                                 const InputUnit& input_unit, const DataFile& data) {
   model::ComponentModel m;
   m.component = model::ParseComponentKind(args.component, "--component");
   m.input = {args.x_is_position ? units.x_name + " rate" : units.x_name, input_unit.symbol,
@@ -328,7 +341,7 @@ model::ComponentModel BuildModel(const IdentifyArguments& args, const fit::Recor
     m.effects.push_back(term);
   }
   m.provenance.file = args.data;
-  m.provenance.sha256 = model::Sha256Hex(bytes);
+  m.provenance.sha256 = data.sha256;
   m.provenance.columns = {{"x", units.x_name}, {"y", units.y_name},
                           {"t", args.t_column.empty() ? json(nullptr) : json(args.t_column)},
                           {"aux", args.aux_columns}, {"x_unit", units.x.symbol}, {"y_unit", units.y.symbol}};
@@ -345,7 +358,8 @@ model::ComponentModel BuildModel(const IdentifyArguments& args, const fit::Recor
                           {"holdout_blocks", args.holdout_blocks},
                           {"min_delta_bic", args.min_delta_bic},
                           {"loss", args.loss},
-                          {"select", args.select}};
+                          {"select", args.select},
+                          {"csv", CsvFormatJson(data.format)}};
   m.provenance.version = kVersion;
   return m;
 }
@@ -432,17 +446,25 @@ void Plot(const IdentifyArguments& args, const fit::Record& record, const fit::I
            << static_cast<int>(record.holdout[i]) << "\n";
     }
   }
+  // The title names the data file without its directories and the effects
+  // in words ("coulomb friction").
   std::string effects;
-  for (const auto& e : s.effects_added) effects += (effects.empty() ? "" : ", ") + e.type;
-  const std::string title = args.data + ": " + (effects.empty() ? std::string("no effect added") : effects) +
-                            "; holdout RMSE " + Format(s.baseline.holdout_rmse, "%.4g") + " -> " +
-                            Format(s.final.holdout_rmse, "%.4g") + " " + units.y.symbol;
+  for (const auto& e : s.effects_added) {
+    std::string words = e.type;
+    std::replace(words.begin(), words.end(), '_', ' ');
+    effects += (effects.empty() ? "" : ", ") + words;
+  }
+  const std::string title = std::filesystem::path(args.data).filename().string() + ": " +
+                            (effects.empty() ? std::string("no effect added") : effects) + "; held-out RMSE " +
+                            Format(s.baseline.holdout_rmse, "%.4g") + " → " + Format(s.final.holdout_rmse, "%.4g") +
+                            " " + units.y.symbol;
+  std::vector<std::string> plot_args = {"--data=" + dir + "/residual.csv",
+                                        "--x-name=" + units.x_name + (args.x_is_position ? " rate" : ""),
+                                        "--x-unit=" + input_unit.symbol, "--y-name=" + units.y_name,
+                                        "--y-unit=" + units.y.symbol, "--title=" + title};
+  if (record.traits.has_time) plot_args.push_back("--time");
   try {
-    RunPlotScript("plot_identify.py",
-                  {"--data", dir + "/residual.csv", "--out", args.plot_out, "--xlabel",
-                   units.x_name + (args.x_is_position ? " rate" : "") + " [" + input_unit.symbol + "]", "--ylabel",
-                   units.y_name + " [" + units.y.symbol + "]", "--tlabel",
-                   record.traits.has_time ? "time [s]" : "sample", "--title", title});
+    DrawFigure("plot_identify.py", args.plot_out, plot_args, {args.force, "--plot"});
   } catch (...) {
     RemoveDirectory(dir);
     throw;
@@ -525,10 +547,26 @@ int RunIdentify(const IdentifyArguments& args) {
   options.whiteness.lags = args.lb_lags;
   options.whiteness.level = args.lb_level;
 
-  const std::string bytes = model::ReadFile(args.data);
-  const model::Table table = model::ParseTable(bytes, args.data);
-  const fit::RecordInput input = fit::ReadRecordInput(table, columns);
-  const fit::RecordUnits units = fit::ReadRecordUnits(table, columns);
+  // The table (the file's bytes) is dropped once the columns are read.
+  DataFile data;
+  fit::RecordInput input;
+  fit::RecordUnits units;
+  {
+    const model::Table table = model::ReadTable(args.data, args.csv);
+    data = {model::Sha256Hex(table.text()), table.format()};
+    input = fit::ReadRecordInput(table, columns);
+    units = fit::ReadRecordUnits(table, columns);
+  }
+  // The validation record is read now, so that no output can replace it
+  // and a broken one stops us before the work.
+  std::optional<model::Table> other_table;
+  if (!args.validate.empty()) other_table = model::ReadTable(args.validate, args.csv);
+  if (!args.plot_out.empty()) FigureExtension(args.plot_out, "--plot");
+  CheckOutputs({{"--report", args.report_out, ""},
+                {"--model-out", args.model_out, ""},
+                {"--plot", args.plot_out, ""},
+                {"--residual-out", args.residual_out, ""}},
+               args.force);
   const InputUnit input_unit = ModelInputUnit(args, units);
   options.joint.loss_scale = args.loss_scale * input.output_to_si;
   if (std::string error; !options.IsValid(&error)) throw CLI::ValidationError("identify options", error);
@@ -543,19 +581,25 @@ int RunIdentify(const IdentifyArguments& args) {
   if (record.HoldoutRows().size() < 4 || record.TrainingRows().size() < 8) {
     throw model::InputError(args.data, 0, units.x_name, "too few rows for held-out validation");
   }
-  const fit::IdentifySummary summary = fit::Identify(record, options);
+  const fit::IdentifySummary summary = [&] {
+    try {
+      return fit::Identify(record, options);
+    } catch (...) {
+      model::RethrowAsInputError(args.data, "");
+    }
+  }();
   for (const auto& warning : summary.warnings) std::cerr << "qcar identify: warning: " << warning << "\n";
 
   if (!args.quiet) {
     std::cout << args.data << ": " << units.y_name << " [" << units.y.symbol << "] vs " << units.x_name
               << (args.x_is_position ? " rate" : "") << " [" << input_unit.symbol << "], " << record.size()
-              << " points, " << record.segment_starts.size() << " segment(s), " << args.component << "\n\n";
+              << " points, " << record.segment_starts.size() << " segment(s), " << args.component << "\n"
+              << "csv: " << data.format.Describe() << "\n\n";
     PrintSummary(summary, record, units, input_unit, std::cout);
   }
   json validation = nullptr;
   if (!args.validate.empty()) {
-    const model::Table other_table = model::ParseTable(model::ReadFile(args.validate), args.validate);
-    const fit::Record other = BuildRecordOrThrow(fit::ReadRecordInput(other_table, columns), record_options,
+    const fit::Record other = BuildRecordOrThrow(fit::ReadRecordInput(*other_table, columns), record_options,
                                                  args.validate);
     validation = {{"file", args.validate},
                   {"baseline", RecordScoreJson(summary.baseline_structure, summary.baseline_parameters, other)},
@@ -580,15 +624,17 @@ int RunIdentify(const IdentifyArguments& args) {
           << (record.y[i] - summary.final_residual[i]) / uy << "," << summary.baseline_residual[i] / uy << ","
           << summary.final_residual[i] / uy << "," << static_cast<int>(record.holdout[i]) << "\n";
     }
-    model::WriteFileAtomically(args.residual_out, csv.str());
+    model::WriteOutputFile(args.residual_out, csv.str(), {args.force, "--residual-out"});
   }
-  model::WriteFileAtomically(args.report_out,
-                             ReportJson(args, record, summary, units, input_unit, bytes, validation)
-                                     .dump(2, ' ', false, json::error_handler_t::replace) +
-                                 "\n");
+  model::WriteOutputFile(args.report_out,
+                         ReportJson(args, record, summary, units, input_unit, data, validation)
+                                 .dump(2, ' ', false, json::error_handler_t::replace) +
+                             "\n",
+                         {args.force, "--report"});
   if (!args.quiet) std::cout << "\nwrote " << args.report_out << "\n";
   if (!args.model_out.empty()) {
-    model::WriteComponentModel(args.model_out, BuildModel(args, record, summary, units, input_unit, bytes));
+    model::WriteComponentModel(args.model_out, BuildModel(args, record, summary, units, input_unit, data),
+                               {args.force, "--model-out"});
     if (!args.quiet) std::cout << "wrote " << args.model_out << "\n";
   }
   if (!args.plot_out.empty()) {
@@ -604,7 +650,7 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   auto args = std::make_shared<IdentifyArguments>();
   CLI::App* cmd = app.add_subcommand(
       "identify", "Find the effects a polynomial law lacks, add them, report the error before and after");
-  cmd->add_option("data", args->data, "CSV file (header optional; comma, semicolon or tab)")->required();
+  cmd->add_option("data", args->data, "CSV file (header optional; comma, semicolon or tab; quotes as RFC 4180)")->required();
   cmd->add_option("--x", args->x_column, "input column (deflection or velocity): name or 1-based index")->required();
   cmd->add_option("--y", args->y_column, "output column (force): name or 1-based index")->required();
   cmd->add_option("--t", args->t_column, "time column; rates are derived from it (Savitzky-Golay)");
@@ -633,10 +679,12 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--trim-edges", args->trim_edges,
                   "drop N samples at both ends of every segment after filtering and differentiation (needs --t)")
       ->check(CLI::Range(0, 100000000));
-  cmd->add_option("--report", args->report_out, "write the JSON report")->required();
-  cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2)");
-  cmd->add_option("--plot", args->plot_out, "draw the residual before and after to a PNG");
-  cmd->add_option("--residual-out", args->residual_out, "write t, x, y, both laws and both residuals to a CSV");
+  cmd->add_option("--report", args->report_out, "write the JSON report (- for stdout)")->required();
+  cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2; - for stdout)");
+  cmd->add_option("--plot", args->plot_out, "draw the residual before and after (PNG, or PDF/SVG by extension; - for stdout)");
+  cmd->add_option("--residual-out", args->residual_out,
+                  "write t, x, y, both laws and both residuals to a CSV (- for stdout)");
+  AddForceFlag(*cmd, args->force);
   cmd->add_option("--validate", args->validate,
                   "another record (same columns and units) to score the baseline and final laws on");
   cmd->add_option("--sg-window", args->sg_window, "Savitzky-Golay window, samples (odd; default 11)")
@@ -660,6 +708,7 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--lb-level", args->lb_level, "Ljung-Box significance level (default 0.01)")
       ->check(CLI::Range(1e-12, 0.5));
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
+  AddCsvOptions(*cmd, args->csv, "DATA.csv and --validate");
   cmd->callback([&action, args] { action = [args] { return RunIdentify(*args); }; });
 }
 

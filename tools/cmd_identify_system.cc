@@ -22,10 +22,12 @@
 #include "model/atomic_file.h"
 #include "model/error.h"
 #include "model/json_fields.h"
+#include "model/output_file.h"
 #include "model/system_model.h"
 #include "model/table.h"
 #include "model/version.h"
 #include "tools/commands.h"
+#include "tools/outputs.h"
 #include "tools/plotting.h"
 
 namespace qcar::tools {
@@ -57,6 +59,7 @@ struct IdentifySystemArguments {
   double lb_level = 0.01;
   std::string report_out, model_out, plot_out, residual_out;
   bool quiet = false;
+  bool force = false;
 };
 
 std::string Format(double v, const char* format = "%.6g") {
@@ -278,6 +281,18 @@ model::SystemModel BuildModel(const Context& c, const fit::SystemIdentifySummary
   m.fit.training_rmse = std::sqrt(s.final_fit.sse / std::max(1, s.final_fit.samples)) * c.to_output;
   m.fit.holdout_rmse = s.final.holdout_rmse * c.to_output;
   m.fit.init_samples = c.args.init_samples;
+  bool per_range = s.final_fit.segments.size() == c.training.size();
+  for (std::size_t i = 0; per_range && i < c.training.size(); ++i) {
+    per_range = s.final_fit.segments[i].begin == c.training[i].begin;
+  }
+  if (per_range) {
+    const std::vector<double> scales = s.final_structure.StateScales();
+    for (const std::vector<double>& x0 : s.final_fit.initial_states) {
+      std::vector<double> si(x0.size());
+      for (std::size_t j = 0; j < x0.size(); ++j) si[j] = x0[j] * scales[j];
+      m.fit.initial_states_si.push_back(si);
+    }
+  }
   m.provenance.file = c.args.data;
   m.provenance.sha256 = c.sha256;
   m.provenance.columns = {{"input", c.signals.input_name}, {"output", c.signals.output_name},
@@ -385,8 +400,10 @@ void Plot(const Context& c, const fit::SystemIdentifySummary& s) {
   std::string title = c.args.data + ": training simulation, residual RMS " +
                       Format(s.residual_after.rms * c.to_output, "%.4g") + " " + c.signals.output_unit.symbol;
   try {
-    RunPlotScript("plot_system.py", {"--data", dir + "/system.csv", "--out", c.args.plot_out, "--ylabel",
-                                     c.signals.output_name + " [" + c.signals.output_unit.symbol + "]", "--title", title});
+    DrawFigure("plot_system.py", c.args.plot_out,
+               {"--data=" + dir + "/system.csv",
+                "--ylabel=" + c.signals.output_name + " [" + c.signals.output_unit.symbol + "]", "--title=" + title},
+               {c.args.force, "--plot"});
   } catch (...) {
     RemoveDirectory(dir);
     throw;
@@ -409,6 +426,13 @@ int RunIdentifySystem(const IdentifySystemArguments& args) {
   columns.sample_rate = args.fs;
   fit::SystemSignals signals;
   const fit::SystemRecord record = fit::ReadSystemRecord(table, columns, &signals);
+  // After the input is read (so that no output can replace it), before the work.
+  if (!args.plot_out.empty()) FigureExtension(args.plot_out, "--plot");
+  CheckOutputs({{"--report", args.report_out, ""},
+                {"--model-out", args.model_out, ""},
+                {"--residual-out", args.residual_out, ""},
+                {"--plot", args.plot_out, "a figure is not written to standard output"}},
+               args.force);
 
   std::vector<fit::NamedRange> tests;
   std::vector<fit::SampleRange> taken;
@@ -490,16 +514,17 @@ int RunIdentifySystem(const IdentifySystemArguments& args) {
     PrintSummary(context, summary, std::cout);
   }
   if (!args.report_out.empty()) {
-    model::WriteFileAtomically(args.report_out,
-                               ReportJson(context, summary).dump(2, ' ', false, json::error_handler_t::replace) + "\n");
+    model::WriteOutputFile(args.report_out,
+                           ReportJson(context, summary).dump(2, ' ', false, json::error_handler_t::replace) + "\n",
+                           {args.force, "--report"});
     if (!args.quiet) std::cout << "wrote " << args.report_out << "\n";
   }
   if (!args.model_out.empty()) {
-    model::WriteSystemModel(args.model_out, BuildModel(context, summary));
+    model::WriteSystemModel(args.model_out, BuildModel(context, summary), {args.force, "--model-out"});
     if (!args.quiet) std::cout << "wrote " << args.model_out << "\n";
   }
   if (!args.residual_out.empty()) {
-    model::WriteFileAtomically(args.residual_out, SimulationCsv(context, summary, true));
+    model::WriteOutputFile(args.residual_out, SimulationCsv(context, summary, true), {args.force, "--residual-out"});
     if (!args.quiet) std::cout << "wrote " << args.residual_out << "\n";
   }
   if (!args.plot_out.empty()) {
@@ -560,6 +585,7 @@ void AddIdentifySystemCommand(CLI::App& app, CommandAction& action) {
                   "write the final model's simulation over the longest training range (t, measured, simulated, "
                   "residual) to a CSV");
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
+  AddForceFlag(*cmd, args->force);
   cmd->callback([&action, args] { action = [args] { return RunIdentifySystem(*args); }; });
 }
 

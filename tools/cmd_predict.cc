@@ -19,10 +19,12 @@
 #include "model/atomic_file.h"
 #include "model/error.h"
 #include "model/json_fields.h"
+#include "model/output_file.h"
 #include "model/system_model.h"
 #include "model/table.h"
 #include "model/version.h"
 #include "tools/commands.h"
+#include "tools/outputs.h"
 
 namespace qcar::tools {
 namespace {
@@ -39,6 +41,7 @@ struct PredictArguments {
   std::string rows;        // A:B, or all rows
   std::string input_hold;  // "": the model's
   bool quiet = false;
+  bool force = false;
 };
 
 std::string Shortest(double v) {
@@ -60,7 +63,9 @@ int RunPredict(const PredictArguments& args) {
   }
   const bool has_output = !args.output.empty();
   const std::string initial_text = !args.initial_state.empty() ? args.initial_state : has_output ? "estimate" : "rest";
-  const fit::InitialState initial = fit::ParseInitialState(initial_text);
+  // fitted: the state the fit estimated for the training range that starts at --rows' first row.
+  const bool fitted = initial_text == "fitted";
+  const fit::InitialState initial = fitted ? fit::InitialState::kGiven : fit::ParseInitialState(initial_text);
   if (initial == fit::InitialState::kEstimate && !has_output) {
     throw CLI::ValidationError("--initial-state", "estimate needs the measured output (--output)");
   }
@@ -77,6 +82,8 @@ int RunPredict(const PredictArguments& args) {
   columns.output_dimension = model::ParseUnit(file.output.si_unit).dimension;
   fit::SystemSignals signals;
   fit::SystemRecord record = fit::ReadSystemRecord(table, columns, &signals);
+  CheckOutputs({{"--out", args.out, ""}, {"--report", args.report, ""}}, args.force);
+  const int table_rows = record.size();
   if (!args.rows.empty()) {
     const fit::SampleRange r = fit::ParseRowRange(args.rows, record.size(), false, "--rows").rows;
     record.u = std::vector<double>(record.u.begin() + r.begin, record.u.begin() + r.end);
@@ -103,6 +110,23 @@ int RunPredict(const PredictArguments& args) {
 
   fit::FreeRunOptions run_options;
   run_options.initial = initial;
+  if (fitted) {
+    const int first = args.rows.empty() ? 0 : fit::ParseRowRange(args.rows, table_rows, false, "--rows").rows.begin;
+    const auto& ranges = file.fit.training_rows;
+    std::size_t which = 0;
+    while (which < ranges.size() && ranges[which][0] != first) ++which;
+    if (which == ranges.size() || which >= file.fit.initial_states_si.size()) {
+      throw CLI::ValidationError("--initial-state", "fitted needs --rows starting at the first row of a training range "
+                                                    "whose initial state the model file keeps (fit.initial_states_si)");
+    }
+    const std::vector<double>& si = file.fit.initial_states_si[which];
+    const std::vector<double> scales = structure.StateScales();
+    if (si.size() != scales.size()) {
+      throw model::InputError(args.model, 0, "fit.initial_states_si", "has " + std::to_string(si.size()) +
+                                                                         " states, the model " + std::to_string(scales.size()));
+    }
+    for (std::size_t j = 0; j < si.size(); ++j) run_options.x0.push_back(si[j] / scales[j]);
+  }
   run_options.init_samples = init_samples;
   run_options.substeps = substeps;
   run_options.hold = hold;
@@ -113,7 +137,8 @@ int RunPredict(const PredictArguments& args) {
   } else {
     run.x0 = initial == fit::InitialState::kPeriodic
                  ? fit::PeriodicInitialState(structure, record.u, record.sample_period, theta, substeps, hold)
-                 : structure.InitialStateGuess(theta, 0.0, 0.0);
+             : fitted ? run_options.x0
+                      : structure.InitialStateGuess(theta, 0.0, 0.0);
     run.y = fit::SimulateInput(structure, record.u, record.sample_period, theta, run.x0, substeps, hold, &run.diverged);
   }
   if (run.diverged) {
@@ -134,7 +159,7 @@ int RunPredict(const PredictArguments& args) {
   if (!args.out.empty()) {
     std::ostringstream csv;
     csv << "# qcar predict " << args.model << " on " << args.data << ": simulated " << file.output.name << " in "
-        << (file.output.unit.empty() ? "1" : file.output.unit) << "; initial state " << fit::ToString(initial)
+        << (file.output.unit.empty() ? "1" : file.output.unit) << "; initial state " << (fitted ? "fitted" : fit::ToString(initial))
         << "; RK4, " << substeps << " steps per sample, " << hold_name << " input hold\n";
     csv << "t [s]," << file.output.name << " [" << file.output.unit << "]";
     if (has_output) csv << ",measured [" << file.output.unit << "],residual [" << file.output.unit << "]";
@@ -145,7 +170,7 @@ int RunPredict(const PredictArguments& args) {
       if (has_output) csv << "," << Shortest(record.y[k] * to_output) << "," << Shortest((run.y[k] - record.y[k]) * to_output);
       csv << "\n";
     }
-    model::WriteFileAtomically(args.out, csv.str());
+    model::WriteOutputFile(args.out, csv.str(), {args.force, "--out"});
   }
   if (has_output && !args.quiet) {
     std::cout << "rmse " << Shortest(run.rmse * to_output) << " " << file.output.unit << " over " << run.scored
@@ -159,7 +184,7 @@ int RunPredict(const PredictArguments& args) {
                          {"sha256", model::Sha256Hex(bytes)},
                          {"rows", record.size()},
                          {"init_samples", init_samples},
-                         {"initial_state", fit::ToString(initial)},
+                         {"initial_state", fitted ? "fitted" : fit::ToString(initial)},
                          {"substeps", substeps},
                          {"input_hold", hold_name},
                          {"rows_used", args.rows.empty() ? json(nullptr) : json(args.rows)},
@@ -169,7 +194,7 @@ int RunPredict(const PredictArguments& args) {
                          {"scored", has_output ? json(run.scored) : json(nullptr)},
                          {"units", "rmse in the model's output unit (" + file.output.unit + ")"},
                          {"qcar_version", kVersion}};
-    model::WriteFileAtomically(args.report, report.dump(2) + "\n");
+    model::WriteOutputFile(args.report, report.dump(2) + "\n", {args.force, "--report"});
   }
   return kExitOk;
 }
@@ -190,14 +215,16 @@ void AddPredictCommand(CLI::App& app, CommandAction& action) {
                   "samples the initial state is estimated on, not scored (default 50 with --output, else 0)")
       ->check(CLI::Range(0, 100000000));
   cmd->add_option("--initial-state", args->initial_state,
-                  "estimate (default with --output), rest (default without) or periodic")
-      ->check(CLI::IsMember({"estimate", "rest", "periodic"}));
+                  "estimate (default with --output), rest (default without), periodic, or fitted (the state the "
+                  "fit estimated for the training range starting at --rows' first row)")
+      ->check(CLI::IsMember({"estimate", "rest", "periodic", "fitted"}));
   cmd->add_option("--rows", args->rows, "run on data rows A:B only (0-based, half-open)");
   cmd->add_option("--input-hold", args->input_hold, "override the model's input hold: zoh, linear or cubic")
       ->check(CLI::IsMember({"zoh", "linear", "cubic"}));
   cmd->add_option("--out", args->out, "write the simulated output (and measured, residual) to a CSV");
   cmd->add_option("--report", args->report, "write the scores as JSON (qcar.predict_report v1)");
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
+  AddForceFlag(*cmd, args->force);
   cmd->callback([&action, args] { action = [args] { return RunPredict(*args); }; });
 }
 

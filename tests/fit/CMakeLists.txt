@@ -1,5 +1,5 @@
 # Tests for fit/.
-qcar_add_test(test_fit SOURCES test_nist.cc test_polyfit.cc LIBS qcar_fit)
+qcar_add_test(test_fit SOURCES test_nist.cc test_polyfit.cc test_bands.cc test_robust.cc LIBS qcar_fit)
 
 # Speed of the fit (not run by ctest): build/tests/fit/bench_fit
 find_package(benchmark REQUIRED)
@@ -17,4 +17,7 @@ add_executable(bench_system bench_system.cc)
 qcar_target_defaults(bench_system)
 target_link_libraries(bench_system PRIVATE qcar_fit benchmark::benchmark)
 target_compile_definitions(bench_system PRIVATE QCAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-qcar_add_test(test_system_identify SOURCES test_system_identify.cc LIBS qcar_fit)
+# The Bouc-Wen record takes minutes (five candidate effects, each with three
+# shape starts, on a strongly hysteretic record): label long.
+qcar_add_test(test_system_identify SOURCES test_system_identify.cc LIBS qcar_fit FILTER "-*BoucWen*")
+gtest_discover_tests(test_system_identify TEST_FILTER "*BoucWen*" PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)

@@ -47,6 +47,7 @@ SystemModel Example() {
   m.fit.training_rmse = 0.247;
   m.fit.holdout_rmse = 0.25;
   m.fit.init_samples = 50;
+  m.fit.initial_states_si = {{0.01, -0.2, 3.5}};
   m.provenance.file = "SNLS80mV.csv";
   m.provenance.version = "test";
   return m;
@@ -65,6 +66,8 @@ TEST(SystemModel, RoundTripsExactly) {
   EXPECT_EQ(back.simulation.substeps, 3);
   EXPECT_EQ(back.simulation.input_hold, "cubic");
   EXPECT_EQ(back.fit.training_rows[0][1], 105712);
+  ASSERT_EQ(back.fit.initial_states_si.size(), 1u);
+  EXPECT_EQ(back.fit.initial_states_si[0][2], 3.5);
   EXPECT_EQ(ToJson(back).dump(), ToJson(m).dump());
 }
 
@@ -91,6 +94,8 @@ TEST(SystemModel, ReaderNamesWhatIsWrong) {
       {"/output/si_unit", "m", "output.si_unit", "the SI unit of 'mV' is 'V'"},
       {"/domain_si/output", json::array({1.0, 0.0}), "domain_si.output", "min exceeds max"},
       {"/fit/training_rows/0", json::array({5, 5}), "fit.training_rows[0]", "empty range"},
+      {"/fit/initial_states_si", json::array({json::array({0.0, 0.0}), json::array({0.0, 0.0})}),
+       "fit.initial_states_si", "one per training range"},
   };
   for (const Case& c : cases) {
     json doc = good;

@@ -103,19 +103,25 @@ TEST_F(IdentifySystemCli, ReportModelAndPredictAgree) {
   EXPECT_EQ(m.output.si_unit, "m");
   EXPECT_EQ(m.oscillator.equation_unit, "N");
 
-  // predict on the training input from rest (the record starts at rest)
-  // reproduces the fit's own simulation once the small difference in the
-  // initial state has died out (the damping time is about 0.3 s).
+  // predict on the training input from the fitted initial state (kept in
+  // the model file) reproduces the fit's own simulation, sample for sample.
+  // (From rest it does not: this lightly damped Duffing oscillator carries
+  // a difference of 1e-3 of the noise in the initial state for seconds.)
   const auto predicted = RunQcar("predict " + Path("m.json") + " " + record_ +
-                                 " --input force --t time --rows 0:4000 --initial-state rest --out " + Path("y.csv"));
+                                 " --input force --t time --rows 0:4000 --initial-state fitted --out " + Path("y.csv"));
   ASSERT_EQ(predicted.exit_code, 0) << predicted.output;
   const std::vector<double> fit = ReadColumn(Path("sim.csv"), "simulated");
   const std::vector<double> again = ReadColumn(Path("y.csv"), "displacement");
   ASSERT_EQ(fit.size(), 4000u);
   ASSERT_EQ(again.size(), 4000u);
   double worst = 0;
-  for (std::size_t i = 2000; i < fit.size(); ++i) worst = std::max(worst, std::abs(fit[i] - again[i]));
-  EXPECT_LT(worst, 0.01 * noise_mm_);
+  for (std::size_t i = 0; i < fit.size(); ++i) worst = std::max(worst, std::abs(fit[i] - again[i]));
+  EXPECT_LT(worst, 1e-3 * noise_mm_);
+  // fitted needs the first row of a training range.
+  const auto elsewhere = RunQcar("predict " + Path("m.json") + " " + record_ +
+                                 " --input force --t time --rows 10:4000 --initial-state fitted");
+  EXPECT_EQ(elsewhere.exit_code, 1) << elsewhere.output;
+  EXPECT_NE(elsewhere.output.find("fitted needs --rows"), std::string::npos) << elsewhere.output;
 
   // predict with the measured output scores itself like the report's test.
   const auto scored = RunQcar("predict " + Path("m.json") + " " + record_ +
