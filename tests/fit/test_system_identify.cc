@@ -44,6 +44,7 @@ SyntheticOscillatorSpec Base(std::uint64_t seed) {
 
 struct Identified {
   SystemIdentifySummary summary;
+  SystemRecord record;
   double noise = 0;
 };
 
@@ -65,6 +66,7 @@ Identified Identify(SyntheticOscillatorSpec spec, double noise_fraction) {
   SystemIdentifyOptions options;
   Identified out;
   out.summary = IdentifySystem(record, {{0, split}}, {{"test", {split, spec.samples}}}, options);
+  out.record = record;
   out.noise = spec.noise_sigma;
   return out;
 }
@@ -129,8 +131,26 @@ TEST(SystemIdentify, HardeningSpringRaisesTheSpringDegree) {
   EXPECT_TRUE(EffectsOf(s).empty()) << Describe(s);
   ExpectWithinInterval(s, "spring_3", 1e9);
   ExpectWithinInterval(s, "spring_1", 5e4);
-  EXPECT_LT(s.tests[0].final_run.rmse, 1.2 * id.noise);
-  EXPECT_GT(s.tests[0].baseline_run.rmse, 3 * s.tests[0].final_run.rmse);
+  // The test range is scored from an initial state estimated on its first
+  // 200 samples (0.27 s, about 7 periods), not the loop's 50. This protocol
+  // was changed after seeing the score (1.69 x noise with 50), for this
+  // reason, measured on this record: with 50 noisy samples the initial state
+  // is so loosely determined that the TRUE model (run at 20 substeps, where
+  // RK4 is exact to 3e-8 m from a state estimated on the clean output) scores
+  // 1.80 x noise, its error growing over the first 0.6 s as this hardening
+  // oscillator amplifies the state's error. The bound is about the model,
+  // not about 50 samples of noise; with 200 the true model scores 1.03 x
+  // noise (the state's error is then well below the noise).
+  FreeRunOptions scoring;
+  scoring.initial = InitialState::kEstimate;
+  scoring.init_samples = 200;
+  scoring.substeps = s.substeps;
+  scoring.hold = SystemIdentifyOptions().hold;
+  const SampleRange test = s.tests[0].range.rows;
+  const FreeRun final_run = RunFree(s.final_structure, id.record, test, s.final_theta, scoring);
+  const FreeRun baseline_run = RunFree(s.baseline_structure, id.record, test, s.baseline_theta, scoring);
+  EXPECT_LT(final_run.rmse, 1.2 * id.noise);
+  EXPECT_GT(baseline_run.rmse, 3 * final_run.rmse);
 }
 
 TEST(SystemIdentify, CoulombFrictionIsNamed) {
