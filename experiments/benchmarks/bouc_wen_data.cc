@@ -36,8 +36,8 @@
 #include <unsupported/Eigen/FFT>
 
 #include "fit/lowpass.h"
-#include "model/atomic_file.h"
 #include "model/error.h"
+#include "model/output_file.h"
 #include "model/table.h"
 
 namespace {
@@ -99,7 +99,7 @@ int Input(int argc, char** argv) {
   for (int p = 0; p < kPeriods; ++p) {
     for (double v : u) csv << Number(v * scale) << "\n";
   }
-  qcar::model::WriteFileAtomically(Argument(argc, argv, "--out"), csv.str());
+  qcar::model::WriteOutputFile(Argument(argc, argv, "--out"), csv.str(), {false, "--out"});
   return 0;
 }
 
@@ -128,7 +128,7 @@ int Assemble(int argc, char** argv) {
     const std::vector<double> u = Column(path, "u_N"), yv = Column(path, "y_m");
     for (std::size_t i = 0; i < u.size(); ++i) csv << Number(u[i]) << "," << Number(yv[i]) << "\n";
   }
-  qcar::model::WriteFileAtomically(Argument(argc, argv, "--out"), csv.str());
+  qcar::model::WriteOutputFile(Argument(argc, argv, "--out"), csv.str(), {false, "--out"});
   return 0;
 }
 
