@@ -9,3 +9,4 @@ install(FILES examples/spring_rig.csv examples/SOURCE.md DESTINATION share/qcar/
 install(FILES identify/data/mr_damper_labcontrol/data_simulation_4.1_MRdamper.csv
               identify/data/mr_damper_labcontrol/SOURCE.md
         DESTINATION share/qcar/examples/mr_damper_labcontrol)
+add_subdirectory(benchmarks)

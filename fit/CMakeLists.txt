@@ -19,3 +19,8 @@ qcar_source_with_avx512(residual_kernel.cc)
 target_sources(qcar_fit PRIVATE differentiate.cc record.cc effect_model.cc joint_fit.cc
                diagnostics.cc identify.cc identify_report.cc record_io.cc synthetic.cc lowpass.cc)
 target_link_libraries(qcar_fit PRIVATE Ceres::ceres NLopt::nlopt)
+
+# --- System identification by simulation error (issue 10): fit/ uses sim/'s RK engine ---
+target_sources(qcar_fit PRIVATE covariance.cc system_record.cc oscillator_structure.cc system_fit.cc
+               system_identify.cc synthetic_system.cc system_record_io.cc system_model_io.cc)
+target_link_libraries(qcar_fit PUBLIC qcar_sim)

@@ -1,5 +1,6 @@
 #include "model/error.h"
 
+#include <algorithm>
 #include <new>
 #include <stdexcept>
 
@@ -29,6 +30,14 @@ InputError::InputError(std::string file, int line, std::string field, const std:
       file_(std::move(file)),
       line_(line),
       field_(std::move(field)) {}
+
+std::string BareMessage(const InputError& error) {
+  const std::string where = FormatLocation(error.file(), error.line(), error.field());
+  const std::string what = error.what();
+  if (where.empty()) return what;
+  const std::size_t skip = std::min(what.size(), where.size() + 2);
+  return std::string(what.begin() + static_cast<std::ptrdiff_t>(skip), what.end());
+}
 
 void RethrowAsInputError(const std::string& file, const std::string& field) {
   try {

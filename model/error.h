@@ -31,6 +31,9 @@ class InputError : public std::runtime_error {
 // "FILE:LINE: field 'F': message", leaving out the parts that are empty.
 std::string FormatLocation(const std::string& file, int line, const std::string& field);
 
+// The message of an InputError without its "FILE:LINE: 'field': " prefix.
+std::string BareMessage(const InputError& error);
+
 // For a catch (...) block: rethrows the exception in flight as an InputError
 // naming `file` and `field` when it is one that bad input can cause in
 // library code - nlohmann's parse, type and range errors, std::bad_alloc

@@ -18,6 +18,8 @@ add_executable(qcar
   cmd_sweep.cc
   sweep_checkpoint.cc
   cmd_bench.cc
+  cmd_identify_system.cc
+  cmd_predict.cc
   input_options.cc
 )
 qcar_target_defaults(qcar)

@@ -17,3 +17,14 @@ qcar_add_test(test_identify_oracle SOURCES test_identify_oracle.cc LIBS qcar_fit
 gtest_discover_tests(test_identify_oracle TEST_FILTER "IdentifyGap.*"
                      PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)
 qcar_add_test(test_identify_parts SOURCES test_identify_parts.cc test_lowpass.cc LIBS qcar_fit Ceres::ceres)
+qcar_add_test(test_system_fit SOURCES test_system_fit.cc LIBS qcar_fit)
+
+# Speed of the system identification (not run by ctest): build/tests/fit/bench_system
+add_executable(bench_system bench_system.cc)
+qcar_target_defaults(bench_system)
+target_link_libraries(bench_system PRIVATE qcar_fit benchmark::benchmark)
+target_compile_definitions(bench_system PRIVATE QCAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The Bouc-Wen record takes minutes (five candidate effects, each with three
+# shape starts, on a strongly hysteretic record): label long.
+qcar_add_test(test_system_identify SOURCES test_system_identify.cc LIBS qcar_fit FILTER "-*BoucWen*")
+gtest_discover_tests(test_system_identify TEST_FILTER "*BoucWen*" PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)
