@@ -69,5 +69,11 @@ namespace qcar::fit {
 std::vector<PolynomialFit> FitAllDegrees(std::span<const double> x, std::span<const double> y,
                                          std::span<const double> w, const PolynomialFitOptions& options,
                                          int min_degree, int max_degree);
+inline std::vector<PolynomialFit> FitAllDegrees(const std::vector<double>& x, const std::vector<double>& y,
+                                                const std::vector<double>& w, const PolynomialFitOptions& options,
+                                                int min_degree, int max_degree) {
+  return FitAllDegrees(std::span<const double>(x), std::span<const double>(y), std::span<const double>(w), options,
+                       min_degree, max_degree);
+}
 
 }  // namespace qcar::fit
