@@ -14,6 +14,9 @@ endif()
 set(PYBIND11_FINDPYTHON ON)
 find_package(Python 3.9 COMPONENTS Interpreter Development.Module REQUIRED)
 find_package(pybind11 2.6 CONFIG REQUIRED)
+# The interpreter the module is built for, for tests/python (FindPython's
+# result variable is local to this directory).
+set(QCAR_PYTHON_EXECUTABLE ${Python_EXECUTABLE} CACHE INTERNAL "the interpreter the module is built for")
 
 pybind11_add_module(qcar_python NO_EXTRAS qcar_module.cc)
 qcar_target_defaults(qcar_python)

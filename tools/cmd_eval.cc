@@ -30,6 +30,13 @@ struct EvalArguments {
 
 int RunEval(const EvalArguments& args) {
   const model::ComponentModel m = model::ReadComponentModel(args.model);
+  if (!args.unit.empty()) {
+    // A unit of the wrong kind is a usage error (exit 1), as for every unit option.
+    const model::Unit model_unit = model::ParseUnit(m.input.unit, args.model + ": input.unit");
+    if (model::ParseUnit(args.unit, "--unit").dimension != model_unit.dimension) {
+      throw CLI::ValidationError("--unit", "'" + args.unit + "' does not measure the model's input (" + m.input.unit + ")");
+    }
+  }
   const double factor = model::InputUnitFactor(m, args.unit, "--unit");
   fit::IntervalOptions interval = args.interval_options;
   if (!args.interval.empty()) {

@@ -26,13 +26,24 @@ def _option(argv, name):
     return argv[argv.index(name) + 1] if name in argv[:-1] else None
 
 
+def _atomic_destination():
+    """The path qcar_plot.save_atomically was given, when it is the caller: a
+    script that writes several figures into one --out directory (the Python
+    tour) saves each through a temporary file of its own."""
+    frame = sys._getframe(2)
+    if frame.f_code.co_name == "save_atomically" and isinstance(frame.f_locals.get("path"), str):
+        return frame.f_locals["path"]
+    return None
+
+
 def _audited_savefig(fig, fname, *args, **kwargs):
     if "dpi" in kwargs and kwargs["dpi"] not in (None, "figure"):
         fig.set_dpi(kwargs["dpi"])
     record = {
         "script": os.path.basename(sys.argv[0]),
         # qcar draws into a temporary file and names the real destination.
-        "out": os.environ.get("QCAR_FIGURE_DESTINATION") or _option(sys.argv, "--out") or str(fname),
+        "out": os.environ.get("QCAR_FIGURE_DESTINATION") or _atomic_destination() or _option(sys.argv, "--out")
+        or str(fname),
         "problems": figure_audit.audit(fig),
         "texts": [t.get_text() for t in figure_audit.shown_texts(fig)],
     }

@@ -3,7 +3,7 @@
 # the same inputs and compare (tests/python/conftest.py).
 foreach(group fit sim sweep identify dask install)
   add_test(NAME python.${group}
-           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider test_${group}.py
+           COMMAND ${QCAR_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider test_${group}.py
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(python.${group} PROPERTIES
     LABELS python
