@@ -9,6 +9,8 @@
 
 #include <boost/math/distributions/students_t.hpp>
 
+#include "fit/generalization.h"
+
 namespace qcar::fit {
 namespace {
 
@@ -172,13 +174,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
       });
       // A generalization (bouc_wen of Dahl's hysteresis) replaces the effect
       // it generalizes, started exactly at that effect's fit.
-      const int special = model::effects::GeneralizedEffect(kind);
-      const int replaces = special >= 0 ? current.Find(special) : -1;
-      if (trial.applicable && special >= 0 && replaces < 0) {
-        trial.applicable = false;
-        trial.why_not = "tried as the generalization of " + model::effects::EffectTypeName(special) +
-                        ", which is not in the law";
-      }
+      const int replaces = GeneralizationTarget(
+          kind, [&](int k) { return current.Find(k); }, "law", &trial.applicable, &trial.why_not);
       if (!trial.applicable) {
         trials.push_back(trial);
         continue;

@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "fit/differentiate.h"
+#include "fit/generalization.h"
 #include "fit/identify.h"
 
 namespace qcar::fit {
@@ -478,13 +479,9 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
       c.effect = model::effects::EffectTypeName(kind);
       c.change = "effect " + c.effect;
       c.applicable = model::effects::VisitEffect(kind, [&](auto e) { return decltype(e)::Applicable(traits, &c.why_not); });
+      const int replaces = GeneralizationTarget(
+          kind, [&](int k) { return current.structure.Find(k); }, "model", &c.applicable, &c.why_not);
       const int special = model::effects::GeneralizedEffect(kind);
-      const int replaces = special >= 0 ? current.structure.Find(special) : -1;
-      if (c.applicable && special >= 0 && replaces < 0) {
-        c.applicable = false;
-        c.why_not = "tried as the generalization of " + model::effects::EffectTypeName(special) +
-                    ", which is not in the model";
-      }
       if (!c.applicable) {
         trials.push_back(c);
         generalizes_of.push_back("");

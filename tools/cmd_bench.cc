@@ -3,7 +3,7 @@
 // with stateful effects, and Boost.Odeint's runge_kutta4, on the workload of
 // sim/batch_benchmark.h; and the seconds of the all-degrees fit of 10^6
 // points (fit/fit_benchmark.h). With --reference PATH (or
-// $QCAR_REFERENCE_RK4, or ../shared/bench/reference_rk4.cpp when present) it
+// $QCAR_REFERENCE_RK4; never looked up by itself: it is not part of qcar) it
 // also runs a yardstick that prints "MODE msteps_per_s=X ..." (a build of
 // reference_rk4.cpp, not part of qcar: a source file is compiled at bench
 // time into a temporary directory), interleaved with ours in the same run;
@@ -138,14 +138,6 @@ int RunBench(const BenchArguments& a) {
   if (reference.empty()) {
     if (const char* env = std::getenv("QCAR_REFERENCE_RK4")) reference = env;
     reference_origin = "$QCAR_REFERENCE_RK4";
-  }
-  if (reference.empty()) {
-    const std::string shared = "../shared/bench/reference_rk4.cpp";
-    std::error_code error;
-    if (std::filesystem::is_regular_file(shared, error)) {
-      reference = shared;
-      reference_origin = "../shared/bench/reference_rk4.cpp";
-    }
   }
   std::string reference_source;
   if (!reference.empty() && IsSourceFile(reference)) {
@@ -299,8 +291,7 @@ void AddBenchCommand(CLI::App& app, CommandAction& action) {
       ->check(CLI::Range(100, 100000000));
   bench->add_option("--reference", arguments.reference,
                     "yardstick run as 'PATH batched|scalar MEMBERS STEPS'; a .cpp/.cc source is compiled first "
-                    "(default $QCAR_REFERENCE_RK4, else ../shared/bench/reference_rk4.cpp when present; "
-                    "skipped otherwise)");
+                    "(default $QCAR_REFERENCE_RK4; skipped without either)");
   bench->callback([&action] { action = [] { return RunBench(arguments); }; });
 }
 

@@ -1,0 +1,34 @@
+#ifndef QCAR_FIT_GENERALIZATION_H_
+#define QCAR_FIT_GENERALIZATION_H_
+
+// The rule both identification loops (fit/identify.h, fit/system_identify.h)
+// follow for an effect that generalizes another (bouc_wen of Dahl's
+// hysteresis): it is tried only in place of that effect, started at its fit,
+// so a general term never enters a law the special case did not first earn.
+
+#include <string>
+
+#include "model/effects/registry.h"
+
+namespace qcar::fit {
+
+// The position, found by `find(kind) -> int` (-1 when absent), of the effect
+// that `kind` generalizes, or -1 when `kind` generalizes none. When `kind`
+// generalizes an effect that is not there, clears *applicable and says why,
+// naming `where` ("law", "model").
+template <typename Find>
+int GeneralizationTarget(int kind, const Find& find, const std::string& where, bool* applicable,
+                         std::string* why_not) {
+  const int special = model::effects::GeneralizedEffect(kind);
+  const int replaces = special >= 0 ? find(special) : -1;
+  if (*applicable && special >= 0 && replaces < 0) {
+    *applicable = false;
+    *why_not = "tried as the generalization of " + model::effects::EffectTypeName(special) + ", which is not in the " +
+               where;
+  }
+  return replaces;
+}
+
+}  // namespace qcar::fit
+
+#endif  // QCAR_FIT_GENERALIZATION_H_
