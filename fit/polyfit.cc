@@ -10,9 +10,12 @@
 
 #include <Eigen/Dense>
 #include "fit/bands.h"
+#include "fit/polyfit_internal.h"
+#include "fit/residual_kernel.h"
 #include "model/double_double.h"
 
 namespace qcar::fit {
+using namespace internal;
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -20,47 +23,41 @@ constexpr int kMaxDegree = 10;
 
 // The points that carry weight, in the scaled variable. z is exact: center is
 // a double and scale a power of two, so z = (x - center) / scale needs only
-// one exact two_diff and a power-of-two multiplication. The raw x, y and w
-// are the caller's own arrays when every point carries weight, so a fit of
-// 10^7 points adds only z (16 bytes a point) to its input; copies are kept
-// only of the points with w > 0 when some have w = 0.
+// one exact two_diff and a power-of-two multiplication, cheap enough to be
+// formed wherever it is used rather than stored. The raw x, y and w are the
+// caller's own arrays when every point carries weight, so a fit of 10^7
+// points adds nothing to its input; copies are kept only of the points with
+// w > 0 when some have w = 0.
 struct ScaledPoints {
-  std::vector<dd_real> z;
   std::span<const double> x, y;
   std::span<const double> w;  // empty: every weight is 1
   double intercept = 0;       // the fixed intercept, else 0
+  double center = 0, inverse_scale = 1;
   std::vector<double> kept_x, kept_y, kept_w;
 
   ScaledPoints() = default;
   ScaledPoints(ScaledPoints&&) = default;  // the spans stay valid: a moved vector keeps its buffer
   ScaledPoints(const ScaledPoints&) = delete;
 
-  int size() const { return static_cast<int>(z.size()); }
+  int size() const { return static_cast<int>(x.size()); }
+  // z_i exactly, as (hi, lo).
+  void Z(int i, double& hi, double& lo) const {
+    dd::TwoSum(x[static_cast<std::size_t>(i)], -center, hi, lo);
+    hi *= inverse_scale;
+    lo *= inverse_scale;
+  }
+  double ZDouble(int i) const {
+    double hi, lo;
+    Z(i, hi, lo);
+    return hi + lo;
+  }
   double Weight(int i) const { return w.empty() ? 1.0 : w[static_cast<std::size_t>(i)]; }
   // y less the fixed intercept, exact in double-double.
   dd_real Target(int i) const { return dd_real::sub(y[static_cast<std::size_t>(i)], intercept); }
 };
 
-model::Scaling ChooseScaling(double lo, double hi, bool centred) {
-  model::Scaling scaling;
-  scaling.center = centred ? lo + (hi - lo) / 2 : 0.0;
-  const double half = std::max(std::fabs(lo - scaling.center), std::fabs(hi - scaling.center));
-  if (half > 0 && std::isfinite(half)) {
-    scaling.scale = std::ldexp(1.0, std::ilogb(half));
-    if (scaling.scale < half) scaling.scale *= 2;
-  }
-  return scaling;
-}
 
-// Column j of the design holds z^(first_power + j).
-int FirstPower(const PolynomialFitOptions& options) {
-  return (options.through_origin || options.fixed_intercept) ? 1 : 0;
-}
 
-// Contiguous fold f of n points: [FoldBegin(f), FoldBegin(f + 1)).
-int FoldBegin(int n, int folds, int f) {
-  return static_cast<int>(static_cast<long long>(n) * f / folds);
-}
 
 // Refinement stops when a step changes the coefficients by less than this
 // relative amount: far below double resolution, so that the expansion into
@@ -75,25 +72,24 @@ struct ResidualPass {
   dd_real sse = 0.0;
 };
 
+// The sweep over rows [begin, end) (fit/residual_kernel.h).
 ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>& a, int first,
                           int begin, int end) {
   const int p = static_cast<int>(a.size());
-  ResidualPass pass;
-  pass.gradient.assign(p, dd_real(0.0));
-  for (int i = begin; i < end; ++i) {
-    const dd_real& z = points.z[i];
-    dd_real fitted = 0.0;
-    for (int j = p - 1; j >= 0; --j) fitted = fitted * z + a[j];
-    if (first == 1) fitted *= z;
-    const dd_real r = points.Target(i) - fitted;
-    dd_real term = r * points.Weight(i);
-    pass.sse += term * r;
-    if (first == 1) term *= z;
-    for (int j = 0; j < p; ++j) {
-      pass.gradient[j] += term;
-      term *= z;
-    }
+  double a_hi[kMaxDegree + 1], a_lo[kMaxDegree + 1];
+  for (int j = 0; j < p; ++j) {
+    a_hi[j] = a[j].x[0];
+    a_lo[j] = a[j].x[1];
   }
+  const ResidualKernelInput input{points.x.data(), points.y.data(), points.w.empty() ? nullptr : points.w.data(),
+                                  points.center,   points.inverse_scale, points.intercept,
+                                  a_hi,            a_lo,            p,
+                                  first};
+  double sse[2], gradient[2 * (kMaxDegree + 1)];
+  ResidualKernel(input, begin, end, sse, gradient);
+  ResidualPass pass;
+  pass.sse = dd_real(sse[0], sse[1]);
+  for (int j = 0; j < p; ++j) pass.gradient.push_back(dd_real(gradient[2 * j], gradient[2 * j + 1]));
   return pass;
 }
 
@@ -123,24 +119,9 @@ ResidualPass ComputeResidualPass(const ScaledPoints& points, const std::vector<d
   return total;
 }
 
-void CheckInputs(const std::vector<double>& x, const std::vector<double>& y,
-                 const std::vector<double>& w, const PolynomialFitOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("invalid fit options: " + error);
-  if (x.size() != y.size()) throw std::invalid_argument("x and y differ in length");
-  if (!w.empty() && w.size() != x.size()) throw std::invalid_argument("w and x differ in length");
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
-      throw std::invalid_argument("non-finite data at index " + std::to_string(i));
-    }
-    if (!w.empty() && (!std::isfinite(w[i]) || w[i] < 0)) {
-      throw std::invalid_argument("weight at index " + std::to_string(i) + " is not finite and >= 0");
-    }
-  }
-}
 
-ScaledPoints ScalePoints(const std::vector<double>& x, const std::vector<double>& y,
-                         const std::vector<double>& w, const PolynomialFitOptions& options,
+ScaledPoints ScalePoints(std::span<const double> x, std::span<const double> y,
+                         std::span<const double> w, const PolynomialFitOptions& options,
                          model::Scaling* scaling, std::array<double, 2>* domain) {
   ScaledPoints points;
   if (std::find(w.begin(), w.end(), 0.0) == w.end()) {
@@ -162,13 +143,50 @@ ScaledPoints ScalePoints(const std::vector<double>& x, const std::vector<double>
   const auto [lo, hi] = std::minmax_element(points.x.begin(), points.x.end());
   *domain = {*lo, *hi};
   *scaling = options.scaling ? *options.scaling : ChooseScaling(*lo, *hi, FirstPower(options) == 0);
-  const double inverse_scale = 1.0 / scaling->scale;  // exact: scale is a power of two
+  points.inverse_scale = 1.0 / scaling->scale;  // exact: scale is a power of two
+  points.center = scaling->center;
   points.intercept = options.fixed_intercept.value_or(0.0);
-  points.z.resize(points.x.size());
-  for (std::size_t i = 0; i < points.x.size(); ++i) {
-    points.z[i] = mul_pwr2(dd_real::sub(points.x[i], scaling->center), inverse_scale);
-  }
   return points;
+}
+
+// sum w and sum w y, or with `mean` sum w (y - mean)^2, in double-double,
+// kLanes points side by side (qcar::dd) so that the loops vectorize.
+struct ResponseSums {
+  dd_real weight = 0.0, weighted_y = 0.0, squares = 0.0;
+};
+
+ResponseSums SumResponse(const ScaledPoints& points, const dd_real* mean) {
+  constexpr int kLanes = 8;
+  alignas(64) double a_hi[kLanes] = {}, a_lo[kLanes] = {}, b_hi[kLanes] = {}, b_lo[kLanes] = {};
+  const double* y = points.y.data();
+  const double* w = points.w.empty() ? nullptr : points.w.data();
+  const double m_hi = mean ? mean->x[0] : 0.0, m_lo = mean ? mean->x[1] : 0.0;
+  const int n = points.size();
+  auto rows = [&](int i, int lanes) {
+    for (int l = 0; l < lanes; ++l) {
+      const double wt = w ? w[i + l] : 1.0;
+      double h, lo;
+      if (mean) {
+        dd::Add(y[i + l], 0.0, -m_hi, -m_lo, h, lo);
+        dd::Mul(h, lo, h, lo, h, lo);
+        dd::MulDouble(h, lo, wt, h, lo);
+        dd::Add(a_hi[l], a_lo[l], h, lo, a_hi[l], a_lo[l]);
+      } else {
+        dd::Add(a_hi[l], a_lo[l], wt, 0.0, a_hi[l], a_lo[l]);
+        const double p = y[i + l] * wt;
+        dd::Add(b_hi[l], b_lo[l], p, std::fma(y[i + l], wt, -p), b_hi[l], b_lo[l]);
+      }
+    }
+  };
+  int i = 0;
+  for (; i + kLanes <= n; i += kLanes) rows(i, kLanes);
+  if (i < n) rows(i, n - i);
+  ResponseSums sums;
+  for (int l = 0; l < kLanes; ++l) {
+    (mean ? sums.squares : sums.weight) += dd_real(a_hi[l], a_lo[l]);
+    sums.weighted_y += dd_real(b_hi[l], b_lo[l]);
+  }
+  return sums;
 }
 
 // Solves (A^T W A) d = g given A P = Q R, i.e. d = P R^-1 R^-T P^T g.
@@ -196,7 +214,7 @@ Eigen::MatrixXd AugmentedFactor(const ScaledPoints& points, int first, int p, in
     for (int r = 0; r < rows; ++r) {
       const int i = chunk + r;
       const double sw = std::sqrt(points.Weight(i));
-      const double z = to_double(points.z[i]);
+      const double z = points.ZDouble(i);
       double power = first == 0 ? sw : sw * z;
       for (int j = 0; j < p; ++j) {
         stack(q + r, j) = power;
@@ -246,7 +264,7 @@ double CrossValidatedRmse(const ScaledPoints& points, const std::vector<Eigen::M
     }
     const Eigen::VectorXd a = qr.solve(train.col(p).head(p));
     for (int i = FoldBegin(n, folds, f); i < FoldBegin(n, folds, f + 1); ++i) {
-      const double z = to_double(points.z[i]);
+      const double z = points.ZDouble(i);
       double predicted = 0;
       for (int j = p - 1; j >= 0; --j) predicted = predicted * z + a(j);
       if (first == 1) predicted *= z;
@@ -258,11 +276,28 @@ double CrossValidatedRmse(const ScaledPoints& points, const std::vector<Eigen::M
   return std::sqrt(weighted_sse / weight_sum);
 }
 
-int CountDistinctValues(std::span<const double> x) {
-  std::vector<double> sorted(x.begin(), x.end());
-  std::sort(sorted.begin(), sorted.end());
-  return static_cast<int>(std::unique(sorted.begin(), sorted.end()) - sorted.begin());
+// Distinct values among x, counted up to `cap`. A small cap (what a fit
+// needs) keeps a sorted list of at most cap values and stops when it is
+// full, which on real records happens within the first few points; a large
+// one sorts a copy.
+int CountDistinctValues(std::span<const double> x, int cap) {
+  if (cap > 64) {
+    std::vector<double> sorted(x.begin(), x.end());
+    std::sort(sorted.begin(), sorted.end());
+    const int count = static_cast<int>(std::unique(sorted.begin(), sorted.end()) - sorted.begin());
+    return std::min(count, cap);
+  }
+  std::vector<double> seen;
+  seen.reserve(static_cast<std::size_t>(cap));
+  for (double v : x) {
+    const auto at = std::lower_bound(seen.begin(), seen.end(), v);
+    if (at != seen.end() && *at == v) continue;
+    seen.insert(at, v);
+    if (static_cast<int>(seen.size()) >= cap) break;
+  }
+  return static_cast<int>(seen.size());
 }
+
 
 std::string FormatShort(double v) {
   char buffer[32];
@@ -271,6 +306,106 @@ std::string FormatShort(double v) {
 }
 
 }  // namespace
+
+namespace internal {
+
+model::Scaling ChooseScaling(double lo, double hi, bool centred) {
+  model::Scaling scaling;
+  scaling.center = centred ? lo + (hi - lo) / 2 : 0.0;
+  const double half = std::max(std::fabs(lo - scaling.center), std::fabs(hi - scaling.center));
+  if (half > 0 && std::isfinite(half)) {
+    scaling.scale = std::ldexp(1.0, std::ilogb(half));
+    if (scaling.scale < half) scaling.scale *= 2;
+  }
+  return scaling;
+}
+
+int FirstPower(const PolynomialFitOptions& options) {
+  return (options.through_origin || options.fixed_intercept) ? 1 : 0;
+}
+
+int FoldBegin(int n, int folds, int f) {
+  return static_cast<int>(static_cast<long long>(n) * f / folds);
+}
+
+void CheckInputs(std::span<const double> x, std::span<const double> y,
+                 std::span<const double> w, const PolynomialFitOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) throw std::invalid_argument("invalid fit options: " + error);
+  if (x.size() != y.size()) throw std::invalid_argument("x and y differ in length");
+  if (!w.empty() && w.size() != x.size()) throw std::invalid_argument("w and x differ in length");
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
+      throw std::invalid_argument("non-finite data at index " + std::to_string(i));
+    }
+    if (!w.empty() && (!std::isfinite(w[i]) || w[i] < 0)) {
+      throw std::invalid_argument("weight at index " + std::to_string(i) + " is not finite and >= 0");
+    }
+  }
+}
+
+std::string FoldsExceedPointsWarning(int folds, int n) {
+  return "cross-validation skipped: " + std::to_string(folds) + " folds need at least as many points, have " +
+         std::to_string(n);
+}
+
+void SetStatistics(const FitSums& sums, const PolynomialFitOptions& options, const Eigen::MatrixXd& r0,
+                   bool full_rank, PolynomialFit* fit) {
+  model::FitStatistics& s = fit->stats;
+  const int n = sums.n;
+  s.n = n;
+  s.dof = n - s.rank;
+  s.sse = sums.sse;
+  s.sst = sums.sst;
+  if (s.sst > 0) {
+    s.r2 = sums.r2;
+  } else {
+    s.r2 = kNaN;
+    fit->warnings.push_back("the response is constant: R^2 is undefined");
+  }
+  s.error_pct = 100.0 * (1.0 - s.r2);
+  const int centring = sums.centred ? 1 : 0;
+  if (s.dof > 0) {
+    s.rmse = std::sqrt(s.sse / s.dof);
+    s.adj_r2 = 1.0 - (1.0 - s.r2) * (n - centring) / s.dof;
+  } else {
+    s.rmse = kNaN;
+    s.adj_r2 = kNaN;
+    fit->warnings.push_back("no degrees of freedom left: the polynomial interpolates the data");
+  }
+
+  // Gaussian log-likelihood at the ML variance, as R's logLik() for lm. The
+  // SSE is floored at the data's rounding level so that an exact fit keeps a
+  // finite AIC/BIC.
+  const double sse_floor =
+      n * std::pow(std::numeric_limits<double>::epsilon() * std::max(sums.y_max, 1e-300), 2);
+  SetInformationCriteria(n, s.rank, std::max(s.sse, sse_floor), sums.log_weight_sum, &s);
+
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(r0);
+  const Eigen::VectorXd sigma = svd.singularValues();
+  s.cond = sigma(sigma.size() - 1) > 0 ? sigma(0) / sigma(sigma.size() - 1) : kNaN;
+  if (!(s.cond < options.ill_conditioning_threshold)) {
+    fit->warnings.push_back("ill-conditioned: the scaled design has condition number " +
+                            (std::isfinite(s.cond) ? FormatShort(s.cond) : std::string("infinite")));
+  }
+
+  // Covariance and coefficient intervals from the unpivoted factor R0
+  // (R0^T R0 = A^T W A), one code path for every fit (fit/bands.h).
+  const int first = FirstPower(options);
+  fit->first_power = first;
+  fit->r_factor = r0;
+  const int m = options.degree + 1;
+  s.stderr_raw.assign(m, kNaN);
+  s.ci95.assign(m, {kNaN, kNaN});
+  if (full_rank) {
+    fit->uncertainty = UncertaintyFromFactor(r0, options.degree, first, s.rmse, s.dof, "least squares");
+  }
+  if (fit->uncertainty) {
+    RawCoefficientIntervals(*fit->uncertainty, fit->scaling, fit->coefficients, 0.95, &s.stderr_raw, &s.ci95);
+  }
+}
+
+}  // namespace internal
 
 bool PolynomialFitOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& message) {
@@ -314,22 +449,27 @@ int EstimatedCoefficientCount(const PolynomialFitOptions& options) {
   return options.degree + 1 - FirstPower(options);
 }
 
-int CountDistinct(const std::vector<double>& x, const std::vector<double>& w) {
-  if (w.empty()) return CountDistinctValues(x);
+int CountDistinct(std::span<const double> x, std::span<const double> w, int cap) {
+  if (w.empty()) return CountDistinctValues(x, cap);
   std::vector<double> used;
   used.reserve(x.size());
   for (std::size_t i = 0; i < x.size(); ++i) {
     if (w[i] > 0) used.push_back(x[i]);
   }
-  return CountDistinctValues(used);
+  return CountDistinctValues(used, cap);
 }
 
 double PolynomialFit::operator()(double x) const {
   return model::EvaluatePolynomial(scaled_coefficients, scaling.ToScaled(x));
 }
 
-PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<double>& y,
-                            const std::vector<double>& w, const PolynomialFitOptions& options) {
+namespace {
+
+// FitPolynomial and FitPolynomialFrom: with `start` the factor and the
+// starting solution are given (no pass over the data to factor it, no CV).
+PolynomialFit FitPolynomialImpl(std::span<const double> x, std::span<const double> y,
+                                std::span<const double> w, const PolynomialFitOptions& options,
+                                const FitStart* start) {
   CheckInputs(x, y, w, options);
   PolynomialFit fit;
   fit.degree = options.degree;
@@ -337,7 +477,7 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   const int n = points.size();
   const int first = FirstPower(options);
   const int p = EstimatedCoefficientCount(options);
-  fit.distinct_x = CountDistinctValues(points.x);
+  fit.distinct_x = CountDistinctValues(points.x, kDistinctCountCap);
   if (fit.distinct_x < p) {
     throw std::invalid_argument("fewer distinct x values (" + std::to_string(fit.distinct_x) +
                                 ") than coefficients to estimate (" + std::to_string(p) + ")");
@@ -348,13 +488,23 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   // again with column pivoting, which reveals the rank: A P = Q R.
   const int folds = options.cv_folds > 0 && options.cv_folds <= n ? options.cv_folds : 1;
   std::vector<Eigen::MatrixXd> fold_factors;
-  for (int f = 0; f < folds; ++f) {
-    fold_factors.push_back(
-        AugmentedFactor(points, first, p, FoldBegin(n, folds, f), FoldBegin(n, folds, f + 1)));
+  Eigen::MatrixXd r0;
+  Eigen::VectorXd qtb;
+  if (start) {
+    if (start->r_factor.rows() != p || start->r_factor.cols() != p ||
+        static_cast<int>(start->scaled_coefficients.size()) != options.degree + 1) {
+      throw std::invalid_argument("the fit's start does not match its degree");
+    }
+    r0 = start->r_factor.triangularView<Eigen::Upper>();
+  } else {
+    for (int f = 0; f < folds; ++f) {
+      fold_factors.push_back(
+          AugmentedFactor(points, first, p, FoldBegin(n, folds, f), FoldBegin(n, folds, f + 1)));
+    }
+    const Eigen::MatrixXd augmented = MergeFactors(fold_factors, -1);
+    r0 = augmented.topLeftCorner(p, p);
+    qtb = augmented.col(p).head(p);
   }
-  const Eigen::MatrixXd augmented = MergeFactors(fold_factors, -1);
-  const Eigen::MatrixXd r0 = augmented.topLeftCorner(p, p);
-  const Eigen::VectorXd qtb = augmented.col(p).head(p);
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(p, p);
   qr.setThreshold(options.rank_tolerance);
   qr.compute(r0);
@@ -363,7 +513,11 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   const Eigen::MatrixXd r_factor = qr.matrixR().topLeftCorner(p, p).triangularView<Eigen::Upper>();
 
   std::vector<dd_real> a(p, dd_real(0.0));
-  if (full_rank) {
+  if (start && !full_rank) {
+    throw std::invalid_argument("the fit's start has a rank deficient factor");
+  } else if (start) {
+    for (int j = 0; j < p; ++j) a[j] = start->scaled_coefficients[static_cast<std::size_t>(first + j)];
+  } else if (full_rank) {
     const Eigen::VectorXd a0 = qr.solve(qtb);
     for (int j = 0; j < p; ++j) a[j] = a0(j);
   } else {
@@ -413,78 +567,43 @@ PolynomialFit FitPolynomial(const std::vector<double>& x, const std::vector<doub
   fit.coefficients = model::ScaledToRaw(hi, lo, fit.scaling);
 
   // Statistics.
+  internal::FitSums sums;
+  sums.n = n;
+  sums.sse = to_double(pass.sse);
+  const ResponseSums response = SumResponse(points, nullptr);
+  for (double v : points.w) sums.log_weight_sum += std::log(v);
+  sums.centred = first == 0 || options.fixed_intercept.has_value();
+  const dd_real mean = sums.centred ? response.weighted_y / response.weight : dd_real(0.0);
+  const dd_real sst = SumResponse(points, &mean).squares;
+  sums.sst = to_double(sst);
+  sums.r2 = sums.sst > 0 ? to_double(1.0 - pass.sse / sst) : kNaN;
+  for (double yi : points.y) sums.y_max = std::max(sums.y_max, std::fabs(yi));
+  internal::SetStatistics(sums, options, r0, full_rank, &fit);
+
   model::FitStatistics& s = fit.stats;
-  s.n = n;
-  s.dof = n - s.rank;
-  const dd_real sse = pass.sse;
-  dd_real weight_sum = 0.0, weighted_y = 0.0;
-  double log_weight_sum = 0;
-  for (int i = 0; i < n; ++i) {
-    weight_sum += points.Weight(i);
-    weighted_y += dd_real::mul(points.y[i], points.Weight(i));
-    log_weight_sum += std::log(points.Weight(i));
-  }
-  const bool centred = first == 0 || options.fixed_intercept.has_value();
-  const dd_real mean = centred ? weighted_y / weight_sum : dd_real(0.0);
-  dd_real sst = 0.0;
-  for (int i = 0; i < n; ++i) sst += sqr(dd_real(points.y[i]) - mean) * points.Weight(i);
-  s.sse = to_double(sse);
-  s.sst = to_double(sst);
-  if (s.sst > 0) {
-    s.r2 = to_double(1.0 - sse / sst);
-  } else {
-    s.r2 = kNaN;
-    fit.warnings.push_back("the response is constant: R^2 is undefined");
-  }
-  s.error_pct = 100.0 * (1.0 - s.r2);
-  const int centring = centred ? 1 : 0;
-  if (s.dof > 0) {
-    s.rmse = std::sqrt(s.sse / s.dof);
-    s.adj_r2 = 1.0 - (1.0 - s.r2) * (n - centring) / s.dof;
-  } else {
-    s.rmse = kNaN;
-    s.adj_r2 = kNaN;
-    fit.warnings.push_back("no degrees of freedom left: the polynomial interpolates the data");
-  }
-
-  // Gaussian log-likelihood at the ML variance, as R's logLik() for lm. The
-  // SSE is floored at the data's rounding level so that an exact fit keeps a
-  // finite AIC/BIC.
-  double y_max = 0;
-  for (double yi : points.y) y_max = std::max(y_max, std::fabs(yi));
-  const double sse_floor = n * std::pow(std::numeric_limits<double>::epsilon() * std::max(y_max, 1e-300), 2);
-  SetInformationCriteria(n, s.rank, std::max(s.sse, sse_floor), log_weight_sum, &s);
-
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(r_factor);
-  const Eigen::VectorXd sigma = svd.singularValues();
-  s.cond = sigma(sigma.size() - 1) > 0 ? sigma(0) / sigma(sigma.size() - 1) : kNaN;
-  if (!(s.cond < options.ill_conditioning_threshold)) {
-    fit.warnings.push_back("ill-conditioned: the scaled design has condition number " +
-                           (std::isfinite(s.cond) ? FormatShort(s.cond) : std::string("infinite")));
-  }
-
-  // Covariance and coefficient intervals from the unpivoted factor R0
-  // (R0^T R0 = A^T W A), one code path for every fit (fit/bands.h).
-  fit.first_power = first;
-  fit.r_factor = r0;
-  const int m = options.degree + 1;
-  s.stderr_raw.assign(m, kNaN);
-  s.ci95.assign(m, {kNaN, kNaN});
-  if (full_rank) {
-    fit.uncertainty = UncertaintyFromFactor(r0, options.degree, first, s.rmse, s.dof, "least squares");
-  }
-  if (fit.uncertainty) {
-    RawCoefficientIntervals(*fit.uncertainty, fit.scaling, fit.coefficients, 0.95, &s.stderr_raw, &s.ci95);
-  }
-
   s.cv_rmse = kNaN;
   if (options.cv_folds > n) {
-    fit.warnings.push_back("cross-validation skipped: " + std::to_string(options.cv_folds) +
-                           " folds need at least as many points, have " + std::to_string(n));
+    fit.warnings.push_back(FoldsExceedPointsWarning(options.cv_folds, n));
+  } else if (options.cv_folds > 0 && start) {
+    s.cv_rmse = start->cv_rmse;
+    fit.warnings.insert(fit.warnings.end(), start->cv_warnings.begin(), start->cv_warnings.end());
   } else if (options.cv_folds > 0) {
     s.cv_rmse = CrossValidatedRmse(points, fold_factors, first, options.rank_tolerance, &fit.warnings);
   }
   return fit;
+}
+
+}  // namespace
+
+PolynomialFit FitPolynomial(std::span<const double> x, std::span<const double> y,
+                            std::span<const double> w, const PolynomialFitOptions& options) {
+  return FitPolynomialImpl(x, y, w, options, nullptr);
+}
+
+PolynomialFit FitPolynomialFrom(std::span<const double> x, std::span<const double> y,
+                                std::span<const double> w, const PolynomialFitOptions& options,
+                                const FitStart& start) {
+  return FitPolynomialImpl(x, y, w, options, &start);
 }
 
 }  // namespace qcar::fit

@@ -43,7 +43,7 @@ struct Points {
   std::vector<double> one_minus_h;
 };
 
-Points WeightedPoints(const std::vector<double>& x, const std::vector<double>& w, const PolynomialFit& start) {
+Points WeightedPoints(std::span<const double> x, std::span<const double> w, const PolynomialFit& start) {
   Points points;
   const int p = static_cast<int>(start.r_factor.rows());
   const auto upper = start.r_factor.triangularView<Eigen::Upper>();
@@ -68,8 +68,8 @@ Points WeightedPoints(const std::vector<double>& x, const std::vector<double>& w
 }
 
 // Adjusted residuals e_i = sqrt(w_i) r_i / sqrt(1 - h_i) of `fit`.
-std::vector<double> AdjustedResiduals(const Points& points, const std::vector<double>& x,
-                                      const std::vector<double>& y, const PolynomialFit& fit) {
+std::vector<double> AdjustedResiduals(const Points& points, std::span<const double> x,
+                                      std::span<const double> y, const PolynomialFit& fit) {
   std::vector<double> e(points.index.size());
   for (std::size_t k = 0; k < e.size(); ++k) {
     const std::size_t i = points.index[k];
@@ -125,8 +125,8 @@ double RobustWeight(RobustWeightFunction function, double u) {
   return t * t;
 }
 
-PolynomialFit FitRobustPolynomial(const std::vector<double>& x, const std::vector<double>& y,
-                                  const std::vector<double>& w, const PolynomialFitOptions& options,
+PolynomialFit FitRobustPolynomial(std::span<const double> x, std::span<const double> y,
+                                  std::span<const double> w, const PolynomialFitOptions& options,
                                   const RobustOptions& robust) {
   std::string error;
   if (!robust.IsValid(&error)) throw std::invalid_argument("invalid robust options: " + error);

@@ -57,6 +57,7 @@
 //    95 %). RobustSummary reports both s_ols and s_rob. psi' is taken
 //    analytically (MATLAB differentiates numerically; they agree to ~1e-8).
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -89,8 +90,14 @@ double RobustWeight(RobustWeightFunction function, double u);
 // held fixed). The result carries `robust` and `robust_weights`; when the
 // data leave no degree of freedom or the design is rank deficient, the
 // least-squares fit is returned instead, with a warning and no `robust`.
-PolynomialFit FitRobustPolynomial(const std::vector<double>& x, const std::vector<double>& y,
-                                  const std::vector<double>& w, const PolynomialFitOptions& options,
+PolynomialFit FitRobustPolynomial(std::span<const double> x, std::span<const double> y,
+                                  std::span<const double> w, const PolynomialFitOptions& options,
                                   const RobustOptions& robust);
+inline PolynomialFit FitRobustPolynomial(const std::vector<double>& x, const std::vector<double>& y,
+                                         const std::vector<double>& w, const PolynomialFitOptions& options,
+                                         const RobustOptions& robust) {
+  return FitRobustPolynomial(std::span<const double>(x), std::span<const double>(y), std::span<const double>(w),
+                             options, robust);
+}
 
 }  // namespace qcar::fit

@@ -478,16 +478,6 @@ HeaderCell SplitHeaderCell(std::string_view raw) {
   return {cell, ""};
 }
 
-const char* ToString(UnitSource source) {
-  switch (source) {
-    case UnitSource::kHeader: return "header";
-    case UnitSource::kOption: return "option";
-    case UnitSource::kAssumedSi: return "assumed SI";
-    case UnitSource::kDimensionless: return "dimensionless";
-  }
-  return "unknown";
-}
-
 // ------------------------------------------------------------ Table
 
 // The parts of the parser and converters that need the Table's insides.
@@ -724,25 +714,36 @@ std::string SuffixSpelling(const std::string& symbol) {
 // Why a column has no unit, and how to give one.
 std::string MissingUnitMessage(const Table& table, int index, const ColumnRequest& request) {
   const std::string& option = request.unit_option;
-  const std::string unit = request.expected ? SiSymbol(*request.expected) : "UNIT";
+  // Without an expected dimension (a generic column) any unit will do: the
+  // example is only an example.
+  const bool known = request.expected.has_value();
+  const std::string unit = known ? SiSymbol(*request.expected) : "mm";
   const std::string& name = table.names()[static_cast<std::size_t>(index)];
   std::string where;
   if (TableAccess::IsMatlab(table)) {
-    where = "a .mat variable carries none (unless its name ends in one, as '" + name + "_" + SuffixSpelling(unit) +
-            "')";
+    where = "a .mat variable carries none (unless its name ends in one, " + std::string(known ? "as" : "e.g.") +
+            " '" + name + "_" + SuffixSpelling(unit) + "')";
   } else if (table.has_header()) {
-    where = "the header gives none ('" + name + " [" + unit + "]', '" + name + " (" + unit + ")', '" + name + "_" +
-            SuffixSpelling(unit) + "' or '" + name + " in " + unit + "' would)";
+    where = "the header gives none (" + std::string(known ? "" : "e.g. ") + "'" + name + " [" + unit + "]', '" +
+            name + " (" + unit + ")', '" + name + "_" + SuffixSpelling(unit) + "' or '" + name + " in " + unit +
+            "' would)";
   } else {
     where = "the file has no header";
   }
+  const std::string what = known ? "" : " with the unit the values are in";
   std::string message = "no unit: " + where + "; ";
   if (request.unit_option.empty()) {
-    message += "write one there, or give --assume-si to read it in SI";
+    message += "write one there";
+  } else if (option.back() == ':') {  // "--input V1:": the unit follows the column
+    message += "give " + option +
+               (known ? unit : "UNIT" + what + " (any unit listed in --help, e.g. " + option + unit + ")");
   } else {
-    message += "give " + option + " (e.g. " + option + " " + unit + "), or --assume-si to read it in SI";
+    message += "give " + option + what + " (" + (known ? "" : "any unit listed in --help, ") + "e.g. " + option + " " +
+               unit + ")";
   }
-  if (request.expected) message += std::string(" (") + SiSymbol(*request.expected) + ")";
+  message += std::string(request.unit_option.empty() ? ", or give" : ", or") +
+             (known ? " --assume-si to read it in SI (" + unit + ")"
+                    : " --assume-si to take the numbers as they are (dimensionless)");
   return message + "; units are never guessed";
 }
 
@@ -757,21 +758,12 @@ ColumnChoice ResolveUnit(const Table& table, int index, const ColumnRequest& req
 
   if (request.unit_override) {
     const std::string option = request.unit_option.empty() ? "unit option" : request.unit_option;
-    const std::optional<Unit> unit = LookupUnit(*request.unit_override);
-    if (!unit) {
-      try {
-        ParseUnit(*request.unit_override);
-      } catch (const InputError& error) {
-        throw OptionValueError(table.path(), 0, option, "for column '" + label + "': " + error.what());
-      }
+    try {
+      choice.unit = model::ResolveUnit(request.unit_override, expected, table.path(), 0, option,
+                                       "for column '" + label + "'", true);
+    } catch (const InputError& error) {
+      throw OptionValueError(table.path(), 0, option, BareMessage(error));
     }
-    if (expected && unit->dimension != *expected) {
-      throw OptionValueError(table.path(), 0, option,
-                             "for column '" + label + "': '" + unit->symbol + "' measures " +
-                                 DimensionName(unit->dimension) + ", expected a unit of " + DimensionName(*expected) +
-                                 " such as '" + SiSymbol(*expected) + "'");
-    }
-    choice.unit = *unit;
     choice.unit_source = UnitSource::kOption;
     return choice;
   }
@@ -793,20 +785,11 @@ ColumnChoice ResolveUnit(const Table& table, int index, const ColumnRequest& req
                                     : std::string("unit in the header");
   const std::string option_hint =
       request.unit_option.empty() ? "" : "; give " + request.unit_option + " to state the column's unit";
-  const Unit unit = [&] {
-    try {
-      return ParseUnit(header_unit);
-    } catch (const InputError& error) {
-      throw InputError(table.path(), line, label, origin + ": " + error.what() + option_hint);
-    }
-  }();
-  if (expected && unit.dimension != *expected) {
-    throw InputError(table.path(), line, label,
-                     origin + ": '" + unit.symbol + "' measures " + DimensionName(unit.dimension) +
-                         ", expected a unit of " + DimensionName(*expected) + " such as '" + SiSymbol(*expected) +
-                         "'" + option_hint);
+  try {
+    choice.unit = model::ResolveUnit(header_unit, expected, table.path(), line, label, origin, true);
+  } catch (const InputError& error) {
+    throw InputError(table.path(), line, label, BareMessage(error) + option_hint);
   }
-  choice.unit = unit;
   choice.unit_source = UnitSource::kHeader;
   return choice;
 }
@@ -962,9 +945,9 @@ std::vector<NumericColumn> SelectColumns(const Table& table, const std::vector<C
 }
 
 NumericColumn SelectColumn(const Table& table, const std::string& spec,
-                           const std::optional<std::string>& unit_override,
-                           std::optional<Dimension> expected) {
-  return std::move(SelectColumns(table, {{spec, unit_override, expected}}).front());
+                           const std::optional<std::string>& unit_override, std::optional<Dimension> expected,
+                           const std::string& unit_option) {
+  return std::move(SelectColumns(table, {{spec, unit_override, expected, unit_option}}).front());
 }
 
 }  // namespace qcar::model

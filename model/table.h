@@ -177,15 +177,6 @@ Table ReadTable(const std::string& path, const CsvOptions& options = {});
 // Parses text held in memory, as ReadTable would the file `name`.
 Table ParseTable(std::string text, std::string name, const CsvOptions& options = {});
 
-// Where a selected column's unit came from, for provenance records.
-enum class UnitSource {
-  kHeader,         // the header cell (or a .mat variable's name)
-  kOption,         // a unit option (ColumnRequest::unit_override)
-  kAssumedSi,      // CsvOptions::assume_si
-  kDimensionless,  // a dimensionless quantity (weights) needs none
-};
-// "header", "option", "assumed SI", "dimensionless".
-const char* ToString(UnitSource source);
 
 // Splits a header cell into its name and unit. Recognised spellings, the
 // unit always at the end:
@@ -252,7 +243,7 @@ std::vector<NumericColumn> SelectColumns(const Table& table, const std::vector<C
 
 // One column, as SelectColumns.
 NumericColumn SelectColumn(const Table& table, const std::string& spec,
-                           const std::optional<std::string>& unit_override,
-                           std::optional<Dimension> expected);
+                           const std::optional<std::string>& unit_override, std::optional<Dimension> expected,
+                           const std::string& unit_option = "");
 
 }  // namespace qcar::model

@@ -53,6 +53,8 @@ constexpr std::array kUnits{
     UnitEntry{"kg", Dimension::kMass, 1.0},
     UnitEntry{"t", Dimension::kMass, 1e3},
     UnitEntry{"Hz", Dimension::kFrequency, 1.0},
+    UnitEntry{"V", Dimension::kVoltage, 1.0},
+    UnitEntry{"mV", Dimension::kVoltage, 1e-3},
 };
 
 std::string QuotedSymbolList() {
@@ -73,6 +75,51 @@ std::optional<Unit> LookupUnit(const std::string& symbol) {
   return std::nullopt;
 }
 
+const char* ToString(UnitSource source) {
+  switch (source) {
+    case UnitSource::kHeader: return "header";
+    case UnitSource::kOption: return "option";
+    case UnitSource::kAssumedSi: return "assumed SI";
+    case UnitSource::kDimensionless: return "dimensionless";
+  }
+  return "unknown";
+}
+
+Unit ResolveUnit(const std::optional<std::string>& symbol, std::optional<Dimension> expected, const std::string& file,
+                 int line, const std::string& field, const std::string& origin, bool assume_si, UnitSource* source) {
+  UnitSource from = UnitSource::kOption;
+  const Unit unit = [&] {
+    if (!symbol) {
+      const Dimension si = expected.value_or(Dimension::kDimensionless);
+      if (si == Dimension::kDimensionless && expected) {
+        from = UnitSource::kDimensionless;
+      } else if (assume_si) {
+        from = UnitSource::kAssumedSi;
+      } else {
+        const std::string example = expected ? SiSymbol(*expected) : "UNIT";
+        throw InputError(file, line, field,
+                         "no unit given: pass " + field + "='" + example + "' (the unit the values are in), or " +
+                             "assume_si=True to read them in SI" + (expected ? " (" + example + ")" : "") +
+                             "; units are never guessed");
+      }
+      return Unit{SiSymbol(si), si, 1.0};
+    }
+    try {
+      return ParseUnit(*symbol);
+    } catch (const InputError& error) {
+      throw InputError(file, line, field, origin + ": " + error.what());
+    }
+  }();
+  if (expected && unit.dimension != *expected) {
+    throw InputError(file, line, field,
+                     origin + ": '" + unit.symbol + "' measures " + DimensionName(unit.dimension) +
+                         ", expected a unit of " + DimensionName(*expected) + " such as '" + SiSymbol(*expected) +
+                         "'");
+  }
+  if (source) *source = from;
+  return unit;
+}
+
 Unit ParseUnit(const std::string& symbol, const std::string& context) {
   if (std::optional<Unit> unit = LookupUnit(symbol)) return *unit;
   throw InputError("", 0, context,
@@ -91,6 +138,7 @@ const char* SiSymbol(Dimension dimension) {
     case Dimension::kDamping: return "N*s/m";
     case Dimension::kMass: return "kg";
     case Dimension::kFrequency: return "Hz";
+    case Dimension::kVoltage: return "V";
   }
   return "?";  // unreachable for valid enumerators
 }
@@ -107,6 +155,7 @@ const char* DimensionName(Dimension dimension) {
     case Dimension::kDamping: return "damping";
     case Dimension::kMass: return "mass";
     case Dimension::kFrequency: return "frequency";
+    case Dimension::kVoltage: return "voltage";
   }
   return "unknown dimension";  // unreachable for valid enumerators
 }

@@ -20,7 +20,18 @@ enum class Dimension {
   kDamping,       // N*s/m
   kMass,          // kg
   kFrequency,     // Hz
+  kVoltage,       // V (an electrical signal: Silverbox measures its input and output in volts)
 };
+
+// Where a selected column's unit came from, for provenance records.
+enum class UnitSource {
+  kHeader,         // the header cell (or a .mat variable's name)
+  kOption,         // a unit option (ColumnRequest::unit_override)
+  kAssumedSi,      // CsvOptions::assume_si
+  kDimensionless,  // a dimensionless quantity (weights) needs none
+};
+// "header", "option", "assumed SI", "dimensionless".
+const char* ToString(UnitSource source);
 
 struct Unit {
   std::string symbol;   // as written by the user, e.g. "mm/s"
@@ -31,7 +42,7 @@ struct Unit {
 // Parses a unit symbol. Accepted (case-sensitive, as in SI): "" or "1" (none),
 // m, cm, mm, um, in; m/s, mm/s, cm/s, in/s; m/s^2, mm/s^2, g (standard gravity);
 // N, kN, daN, lbf; s, ms; N/m, N/mm, kN/m, kN/mm; N*s/m, N.s/m, Ns/m, N*s/mm,
-// kN*s/m; kg, t; Hz. Throws InputError naming `context` (e.g. "--x-unit") and
+// kN*s/m; kg, t; Hz; V, mV. Throws InputError naming `context` (e.g. "--x-unit") and
 // listing the accepted symbols when the symbol is unknown. No blanks are
 // trimmed: " mm" is unknown.
 Unit ParseUnit(const std::string& symbol, const std::string& context = "");
@@ -39,6 +50,19 @@ Unit ParseUnit(const std::string& symbol, const std::string& context = "");
 // The same lookup without throwing, for callers that word their own message
 // (a CSV header names its file and line). nullopt when unknown.
 std::optional<Unit> LookupUnit(const std::string& symbol);
+
+// The unit of a column: `symbol` when given (checked to measure `expected`
+// when that is given; source kOption). Without a symbol: a dimensionless
+// `expected` needs none (kDimensionless); otherwise units are never guessed,
+// so it is an InputError naming `field` ("x_unit") and assume_si, unless
+// `assume_si`: then the SI unit of `expected`, dimensionless without it
+// (kAssumedSi). `origin` says where the symbol came from ("unit given");
+// errors are InputError(file, line, field, origin + ": ..."), e.g. "'mm/s'
+// measures velocity, expected a unit of length such as 'm'". Shared by the
+// CSV reader (model/table.h) and the Python module's array arguments.
+Unit ResolveUnit(const std::optional<std::string>& symbol, std::optional<Dimension> expected, const std::string& file,
+                 int line, const std::string& field, const std::string& origin, bool assume_si,
+                 UnitSource* source = nullptr);
 
 // The SI symbol of a dimension ("m", "m/s", "N", ...; "1" for dimensionless).
 // Every SI symbol is itself accepted by ParseUnit, with to_si == 1.

@@ -7,15 +7,20 @@
 //
 //   {
 //     "schema": "qcar.sweep", "version": 1,
-//     "vehicle": "light",               preset or vehicle JSON file (relative to the spec)
+//     "vehicle": "light",               preset or vehicle JSON file (relative to the spec),
+//                                       or a vehicle object (schema qcar.vehicle, inline)
 //     "model": "nonlinear",             optional: nonlinear | linear-fit | tangent-linear
 //     "extrapolate": "polynomial",      optional: polynomial | linear | error
 //     "road": "iso8608:class=C,speed=20",  the base road (qcar sim --road syntax, SI)
+//     "assume_si": false,               optional: a file: road's columns without a unit
+//                                       are s and m (qcar sim --assume-si); else an error
 //     "t_end": 10,                      s
 //     "dt": 0.001,                      optional, s (default: qcar sim's choice per run)
 //     "sampling": {"method": "grid"}    full factorial
 //               | {"method": "lhs", "samples": N, "seed": S}     Latin hypercube
 //               | {"method": "random", "samples": N, "seed": S}  independent uniform
+//               | {"method": "list"}    run i takes the i-th of every axis's
+//                                       values (all axes list as many)
 //     "axes": [ AXIS, ... ],
 //     "metrics": ["sprung_acceleration_wk_rms", ...]   optional (default: all)
 //   }
@@ -93,7 +98,9 @@ struct SweepAxis {
   SweepValue SampleValue(double u) const;
 };
 
-enum class SamplingMethod { kGrid, kLatinHypercube, kRandom };
+// kList: run i takes the i-th value of every axis (all axes list the same
+// number of values): a table of members, one per row, as a script has them.
+enum class SamplingMethod { kGrid, kLatinHypercube, kRandom, kList };
 
 struct SweepSpec {
   std::string source;  // file name, for messages
@@ -102,6 +109,7 @@ struct SweepSpec {
   ModelKind model = ModelKind::kNonlinear;
   model::Extrapolation extrapolation = model::Extrapolation::kPolynomial;
   std::string road;
+  model::CsvOptions road_csv;  // how a file: road is read (assume_si from the spec)
   double t_end = 0.0, dt = 0.0;
   double divergence_limit = 10.0;
   SamplingMethod sampling = SamplingMethod::kGrid;

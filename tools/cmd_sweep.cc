@@ -1,4 +1,4 @@
-// qcar sweep: parameter sweeps on the batched engine (issue 6).
+// qcar sweep: parameter sweeps on the batched engine.
 //
 //   qcar sweep SPEC.json --out RESULTS.csv [--threads N] [--shard i/N] [--resume]
 //   qcar sweep merge SHARD1.csv SHARD2.csv ... --out ALL.csv
@@ -12,9 +12,9 @@
 // middle of a write) is cut off on --resume. When every run is in, the rows
 // are sorted by run index and written to RESULTS.csv atomically
 // (model/output_file.h), its identity (spec, hash, runs, shard, units) in
-// the JSON sidecar RESULTS.csv.json, and the partial file is removed; the
-// results file starts with its column header, so numpy and pandas read it
-// with no options. Runs are generated
+// the JSON sidecar RESULTS.csv.json (sim/sweep_file.h), and the partial file
+// is removed; the results file starts with its column header, so numpy and
+// pandas read it with no options. Runs are generated
 // on demand from their index (sim/sweep.h, SweepPoint). Because
 // each run's result depends only on the spec and its index (the engine's lanes
 // agree bitwise with the scalar path whatever batch a run lands in), a
@@ -24,32 +24,22 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <iostream>
-#include <map>
-#include <mutex>
 #include <optional>
-#include <set>
-#include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "model/atomic_file.h"
 #include "model/error.h"
 #include "model/output_file.h"
-#include "model/strict_json.h"
-#include "model/table.h"
-#include "model/version.h"
-#include "sim/batch.h"
+#include "sim/metrics.h"
 #include "sim/sweep.h"
+#include "sim/sweep_file.h"
+#include "sim/sweep_run.h"
 #include "tools/commands.h"
 #include "tools/outputs.h"
 #include "tools/sweep_checkpoint.h"
-#include "tools/sweep_rows.h"
 
 namespace qcar::tools {
 namespace {
@@ -69,112 +59,13 @@ struct SweepArguments {
   std::string merge_out;
 };
 
-struct Shard {
-  std::int64_t index = 0, count = 1;
-};
-
-Shard ParseShard(const std::string& text) {
-  Shard s;
-  const std::size_t slash = text.find('/');
-  try {
-    if (slash == std::string::npos) throw std::invalid_argument("no slash");
-    std::size_t used = 0;
-    s.index = std::stoll(text.substr(0, slash), &used);
-    if (used != slash) throw std::invalid_argument("index");
-    s.count = std::stoll(text.substr(slash + 1), &used);
-    if (used != text.size() - slash - 1) throw std::invalid_argument("count");
-  } catch (const std::exception&) {
-    throw CLI::ValidationError("--shard", "expected i/N with 0 <= i < N, e.g. 3/8, got '" + text + "'");
-  }
-  if (s.count < 1 || s.index < 0 || s.index >= s.count) {
-    throw CLI::ValidationError("--shard", "expected i/N with 0 <= i < N (0-based, as Slurm's array index), got '" +
-                                              text + "'");
-  }
-  return s;
+sim::Shard ParseShard(const std::string& text) {
+  sim::Shard shard;
+  if (std::string error; !sim::ParseShard(text, shard, error)) throw CLI::ValidationError("--shard", error);
+  return shard;
 }
 
-// The first line of the checkpoint: what its rows belong to. Resume compares
-// it (the finished file's sidecar holds the same, for merge).
-std::string IdentityLine(const sim::SweepSpec& spec, const Shard& shard) {
-  return "# qcar sweep: spec=" + std::filesystem::path(spec.source).filename().string() + " sha256=" + spec.sha256 +
-         " runs=" + std::to_string(spec.RunCount()) + " shard=" + std::to_string(shard.index) + "/" +
-         std::to_string(shard.count);
-}
-
-std::string Header(const sim::SweepSpec& spec) {
-  std::string h = "run";
-  for (const sim::SweepAxis& a : spec.axes) h += "," + a.parameter + " [" + sim::ParameterUnit(a.parameter) + "]";
-  for (const sim::MetricDefinition* m : spec.metrics) h += "," + std::string(m->key) + " [" + m->unit + "]";
-  return h + ",status,error\n";
-}
-
-std::string Preamble(const sim::SweepSpec& spec, const Shard& shard) {
-  return IdentityLine(spec, shard) + "\n" +
-         "# one row per run; SI units in brackets ([1]: dimensionless, [-]: text); status ok|diverged|failed\n" +
-         Header(spec);
-}
-
-// The ERROR cell: the message with no delimiter, quote or line break in
-// it, so that the cell needs no quoting (numpy.genfromtxt knows no quotes).
-std::string ErrorCell(const std::string& text) {
-  std::string cell;
-  for (char c : text) cell += c == ',' ? ';' : c == '"' ? '\'' : (c == '\n' || c == '\r') ? ' ' : c;
-  return cell;
-}
-
-// The JSON sidecar of a results file: what the rows belong to. Merge and
-// scripts read it; the CSV itself starts with its header.
-std::string SidecarPath(const std::string& results) { return results + ".json"; }
-
-struct SweepIdentity {
-  std::string spec, spec_sha256;
-  std::int64_t runs = 0;
-  Shard shard;
-};
-
-std::string SidecarText(const SweepIdentity& id, const std::string& results, const std::string& text) {
-  const std::vector<std::string> lines = SplitLines(text);
-  nlohmann::json columns = nlohmann::json::array();
-  if (!lines.empty()) {
-    std::stringstream header(lines[0]);
-    for (std::string cell; std::getline(header, cell, ',');) {
-      const model::HeaderCell split = model::SplitHeaderCell(cell);
-      columns.push_back({{"name", split.name}, {"unit", split.unit.empty() ? nlohmann::json(nullptr) : nlohmann::json(split.unit)}});
-    }
-  }
-  const nlohmann::json sidecar = {
-      {"schema", "qcar.sweep_results"},
-      {"version", 1},
-      {"results", std::filesystem::path(results).filename().string()},
-      {"results_sha256", model::Sha256Hex(text)},
-      {"rows", lines.empty() ? 0 : static_cast<std::int64_t>(lines.size()) - 1},
-      {"spec", id.spec},
-      {"spec_sha256", id.spec_sha256},
-      {"runs", id.runs},
-      {"shard", {{"index", id.shard.index}, {"count", id.shard.count}}},
-      {"columns", columns},
-      {"units", "SI, in brackets in the header: [1] dimensionless, [-] text"},
-      {"status", "ok | diverged | failed; error: the message of a run that did not finish (commas as ';')"},
-      {"qcar_version", kVersion}};
-  return sidecar.dump(2) + "\n";
-}
-
-std::string Row(std::int64_t run, const std::vector<sim::SweepValue>& values, const sim::SweepSpec& spec,
-                const sim::BatchResult* result, const std::string& error) {
-  std::string row = std::to_string(run);
-  for (const sim::SweepValue& v : values) row += "," + sim::FormatSweepValue(v);
-  const bool ok = result != nullptr && result->ok;
-  for (const sim::MetricDefinition* m : spec.metrics) {
-    row += ",";
-    if (!ok) continue;
-    if (const std::optional<double> value = m->value(result->metrics)) row += sim::FormatSweepValue(*value);
-  }
-  const std::string why = result != nullptr && !result->ok ? result->error : error;
-  const char* status = ok ? "ok" : why.rfind("the simulation diverged", 0) == 0 ? "diverged" : "failed";
-  row += std::string(",") + status + "," + (ok ? "" : ErrorCell(why));
-  return row + "\n";
-}
-
+// Draws a bar with rate and ETA on stderr, when stderr is a terminal.
 class Progress {
  public:
   Progress(std::int64_t total, std::int64_t done) : total_(total), done_(done), start_done_(done) {
@@ -206,39 +97,23 @@ class Progress {
   Clock::time_point start_ = Clock::now(), last_ = Clock::now() - std::chrono::seconds(1);
 };
 
-
-// The most runs one process takes on by default (qcar sweep --max-runs): the
-// finished file is assembled in memory, about 300 bytes a run with every
-// metric, so 10^6 runs need about 300 MB; split larger sweeps with --shard.
-constexpr std::int64_t kDefaultMaxRuns = 1'000'000;
-// Sampled roads (ISO 8608, files) set up at a time, in bytes: up to 1024 runs
-// are set up together, and a long ISO 8608 road holds up to 32 MB.
-constexpr std::size_t kRoadBytesPerChunk = std::size_t{256} << 20;
-
 int RunSweep(const SweepArguments& a) {
   if (a.out.empty()) throw CLI::ValidationError("--out", "qcar sweep needs --out RESULTS.csv");
   if (a.max_runs < 1) throw CLI::ValidationError("--max-runs", "must be at least 1");
   if (a.max_steps < 1) throw CLI::ValidationError("--max-steps", "must be at least 1");
-  const Shard shard = ParseShard(a.shard);
-  const sim::SweepSpec spec = sim::ParseSweepSpec(model::ReadFile(a.spec, model::InputKind::kDocument), a.spec, a.max_steps);
+  const sim::Shard shard = ParseShard(a.shard);
+  const sim::SweepSpec spec =
+      sim::ParseSweepSpec(model::ReadFile(a.spec, model::InputKind::kDocument), a.spec, a.max_steps);
   // The spec, its vehicle and law files and a road file are read: check the
   // output now, not after the sweep.
   CheckOutputs({{"--out", a.out, "the sweep keeps a checkpoint (OUT.partial) beside its output; write to a file"},
-                {"--out (its sidecar)", SidecarPath(a.out), ""}},
+                {"--out (its sidecar)", sim::SweepSidecarPath(a.out), ""}},
                a.force);
-  const std::string preamble = Preamble(spec, shard);
+  const std::string preamble = sim::SweepPreamble(spec, shard);
   const std::string partial = a.out + ".partial";
-  const ShardRuns runs{shard.index, shard.count, spec.RunCount()};
+  const sim::ShardRuns runs{shard.index, shard.count, spec.RunCount()};
   const std::int64_t in_shard = runs.size();
-  if (in_shard > a.max_runs) {
-    const bool grid = spec.sampling == sim::SamplingMethod::kGrid;
-    throw model::InputError(a.spec, 0, grid ? "axes" : "sampling.samples",
-                            std::to_string(spec.RunCount()) + " runs" +
-                                (shard.count > 1 ? " (" + std::to_string(in_shard) + " in this shard)" : "") +
-                                ", more than the limit of " + std::to_string(a.max_runs) +
-                                " per process: split the sweep with --shard i/N, or raise the limit with --max-runs "
-                                "(the finished file is assembled in memory, about 300 bytes a run)");
-  }
+  sim::CheckSweepRunLimit(spec, runs, a.max_runs);
 
   std::vector<bool> done;
   std::vector<std::string> notes;
@@ -258,71 +133,22 @@ int RunSweep(const SweepArguments& a) {
   }
 
   Progress progress(in_shard, already);
-  sim::SweepBuilder builder(spec, a.max_steps);
-  constexpr std::size_t kChunk = 1024;  // runs set up at a time (bounds memory)
-  std::mutex mutex;
-  std::int64_t slot = 0;
-  while (slot < in_shard) {
-    // The next chunk of runs still to do, each run's values computed on demand.
-    std::vector<sim::SweepBuilder::Run> built;
-    std::vector<std::int64_t> index;
-    std::vector<std::vector<sim::SweepValue>> values;
-    std::string setup_failures;
-    std::int64_t setup_failed = 0;
-    std::set<const sim::Road*> roads;
-    std::size_t road_bytes = 0;
-    for (; slot < in_shard && index.size() + static_cast<std::size_t>(setup_failed) < kChunk &&
-           road_bytes <= kRoadBytesPerChunk;
-         ++slot) {
-      if (done[static_cast<std::size_t>(slot)]) continue;
-      const std::int64_t run = runs.Run(slot);
-      std::vector<sim::SweepValue> point = sim::SweepPoint(spec, run);
-      try {
-        built.push_back(builder.Build(point));
-        if (roads.insert(built.back().road.get()).second) road_bytes += built.back().road->memory_bytes();
-        index.push_back(run);
-        values.push_back(std::move(point));
-      } catch (...) {  // bad input (or a library error it causes) fails this run only
-        const model::InputError e = model::CurrentInputError("", "");
-        setup_failures += Row(run, point, spec, nullptr, e.what());
-        ++setup_failed;
-      }
-    }
-    if (!setup_failures.empty()) {
-      checkpoint.Append(setup_failures);
-      progress.Add(setup_failed);
-    }
-    std::vector<sim::BatchRun> batch(built.size());
-    for (std::size_t k = 0; k < built.size(); ++k) {
-      sim::BatchRun& r = batch[k];
-      r.parameters = &built[k].setup.parameters;
-      r.static_tire_force = built[k].setup.equilibrium.tire_force;
-      r.road = built[k].road.get();
-      r.h = built[k].grid.h;
-      r.steps = built[k].grid.steps;
-      r.t_end = built[k].t_end;
-      r.divergence_limit = spec.divergence_limit;
-      r.effects = &built[k].setup.effects;  // members with effects run on their own batched kernel
-    }
-    std::vector<sim::BatchResult> results(batch.size());
-    sim::RunBatches(batch, results, a.threads, [&](std::span<const std::size_t> finished) {
-      std::string rows;
-      for (std::size_t k : finished) rows += Row(index[k], values[k], spec, &results[k], "");
-      std::lock_guard<std::mutex> lock(mutex);
-      checkpoint.Append(rows);
-      progress.Add(static_cast<std::int64_t>(finished.size()));
-    });
-  }
+  sim::RunSweepShard(spec, runs, done, {a.threads, a.max_steps, nullptr}, [&](std::span<const sim::SweepRunResult> finished) {
+    std::string rows;
+    for (const sim::SweepRunResult& r : finished) rows += sim::SweepRow(spec, r);
+    checkpoint.Append(rows);
+    progress.Add(static_cast<std::int64_t>(finished.size()));
+  });
   progress.End();
 
   // Every run of the shard exactly once, sorted, written atomically; the
   // counts come from the file, so a resumed sweep counts the earlier rows too.
-  const SweepIdentity identity{std::filesystem::path(spec.source).filename().string(), spec.sha256, spec.RunCount(),
-                               shard};
   const StatusCounts counts = checkpoint.Finish(
-      a.out, runs, Header(spec),
+      a.out, runs, sim::SweepHeader(spec),
       [&](const std::string& text) {
-        model::WriteOutputFile(SidecarPath(a.out), SidecarText(identity, a.out, text), {a.force, "--out (its sidecar)"});
+        model::WriteOutputFile(sim::SweepSidecarPath(a.out),
+                               sim::SweepSidecarText(sim::IdentityOf(spec, shard), a.out, text),
+                               {a.force, "--out (its sidecar)"});
       },
       {a.force, "--out"});
   std::cerr << "qcar: " << in_shard << " runs (" << counts.ok << " ok, " << counts.failed << " failed, "
@@ -330,139 +156,66 @@ int RunSweep(const SweepArguments& a) {
   return kExitOk;
 }
 
-// A shard's identity, from the sidecar beside it, checked against the file.
-SweepIdentity ReadSidecar(const std::string& file, const std::string& text) {
-  const std::string path = SidecarPath(file);
-  if (!SweepCheckpoint::Exists(path)) {
-    throw model::InputError(path, 0, "",
-                            "missing: the sidecar that qcar sweep writes beside " + file +
-                                " (its spec, hash and shard) is needed to merge it");
-  }
-  const nlohmann::json sidecar = model::ParseJsonStrictly(model::ReadFile(path, model::InputKind::kDocument), path);
-  const auto field = [&](const char* key) -> const nlohmann::json& {
-    if (!sidecar.is_object() || !sidecar.contains(key)) throw model::InputError(path, 0, key, "missing");
-    return sidecar.at(key);
-  };
-  if (field("schema") != "qcar.sweep_results" || field("version") != 1) {
-    throw model::InputError(path, 0, "schema", "not a qcar.sweep_results sidecar of version 1");
-  }
-  if (field("results_sha256") != model::Sha256Hex(text)) {
-    throw model::InputError(path, 0, "results_sha256",
-                            "does not match " + file + ": the results file changed after qcar wrote it, or the sidecar "
-                                "belongs to another run; run the shard again");
-  }
-  // Each value names its own field when it has the wrong type.
-  const auto read = [&]<typename T>(const nlohmann::json& value, const std::string& name, T* target) {
-    try {
-      *target = value.get<T>();
-    } catch (...) {
-      model::RethrowAsInputError(path, name);
-    }
-  };
-  SweepIdentity id;
-  read(field("spec"), "spec", &id.spec);
-  read(field("spec_sha256"), "spec_sha256", &id.spec_sha256);
-  read(field("runs"), "runs", &id.runs);
-  const nlohmann::json& shard = field("shard");
-  if (!shard.is_object() || !shard.contains("index") || !shard.contains("count")) {
-    throw model::InputError(path, 0, "shard", "expected {\"index\": I, \"count\": N}");
-  }
-  read(shard["index"], "shard.index", &id.shard.index);
-  read(shard["count"], "shard.count", &id.shard.count);
-  if (id.runs < 0) throw model::InputError(path, 0, "runs", "negative run count");
-  if (id.shard.count < 1 || id.shard.index < 0 || id.shard.index >= id.shard.count) {
-    throw model::InputError(path, 0, "shard", "not a shard i/N with 0 <= i < N");
-  }
-  return id;
-}
-
 int RunMerge(const SweepArguments& a) {
   if (a.merge_out.empty()) throw CLI::ValidationError("--out", "qcar sweep merge needs --out ALL.csv");
   if (a.merge_inputs.empty()) throw CLI::ValidationError("merge", "give the shard files to merge");
-  std::optional<SweepIdentity> identity;
-  std::string header;
-  std::map<std::int64_t, std::pair<std::string, std::string>> rows;  // run -> (row, file)
-  std::set<std::int64_t> shards_seen;
+  std::vector<sim::SweepFile> files;
   for (const std::string& file : a.merge_inputs) {
-    const std::string text = model::ReadFile(file);
-    std::size_t complete = 0;
-    const std::vector<std::string> lines = SplitLines(text, &complete);
-    if (complete != text.size()) throw model::InputError(file, static_cast<int>(lines.size() + 1), "", "torn last line");
-    if (lines.empty()) throw model::InputError(file, 1, "", "not a qcar sweep result file: no header");
-    const SweepIdentity shard = ReadSidecar(file, text);
-    const std::string shard_text = std::to_string(shard.shard.index) + "/" + std::to_string(shard.shard.count);
-    if (!identity) {
-      identity = shard;
-      header = lines[0];
-    } else {
-      const std::string first = SidecarPath(a.merge_inputs[0]);
-      if (shard.spec_sha256 != identity->spec_sha256 || shard.runs != identity->runs) {
-        throw model::InputError(SidecarPath(file), 0, shard.spec_sha256 != identity->spec_sha256 ? "spec_sha256" : "runs",
-                                "differs from " + first + ": not shards of the same sweep");
-      }
-      if (shard.shard.count != identity->shard.count) {
-        throw model::InputError(SidecarPath(file), 0, "shard", "shard count differs from " + first + "'s");
-      }
-      if (lines[0] != header) throw model::InputError(file, 1, "", "column header differs from the first file's");
-    }
-    if (!shards_seen.insert(shard.shard.index).second) {
-      throw model::InputError(file, 0, "shard", "shard " + shard_text + " given twice");
-    }
-    for (std::size_t i = 1; i < lines.size(); ++i) {
-      const std::int64_t run = RowIndex(lines[i]);
-      if (run < 0) throw model::InputError(file, static_cast<int>(i + 1), "run", "not a result row");
-      if (run % shard.shard.count != shard.shard.index) {
-        throw model::InputError(file, static_cast<int>(i + 1), "run",
-                                "run " + std::to_string(run) + " does not belong to shard " + shard_text);
-      }
-      auto [it, inserted] = rows.emplace(run, std::make_pair(lines[i] + "\n", file));
-      if (!inserted) {
-        throw model::InputError(file, static_cast<int>(i + 1), "run",
-                                "duplicate: run " + std::to_string(run) + " is also in " + it->second.second);
-      }
-    }
+    const std::string sidecar = sim::SweepSidecarPath(file);
+    files.push_back({file, model::ReadFile(file),
+                     SweepCheckpoint::Exists(sidecar)
+                         ? std::optional<std::string>(model::ReadFile(sidecar, model::InputKind::kDocument))
+                         : std::nullopt});
   }
-  const std::int64_t total = identity->runs;
-  std::vector<std::int64_t> missing;
-  for (std::int64_t i = 0; i < total && missing.size() <= 10; ++i) {
-    if (!rows.count(i)) missing.push_back(i);
-  }
-  if (!missing.empty() || static_cast<std::int64_t>(rows.size()) != total) {
-    const std::int64_t missing_count = total - static_cast<std::int64_t>(rows.size());
-    std::string list;
-    for (std::size_t k = 0; k < std::min<std::size_t>(missing.size(), 10); ++k) list += (k ? ", " : "") + std::to_string(missing[k]);
-    std::string shards;
-    for (std::int64_t s = 0; s < identity->shard.count; ++s) {
-      if (!shards_seen.count(s)) {
-        shards += (shards.empty() ? "" : ", ") + std::to_string(s) + "/" + std::to_string(identity->shard.count);
-      }
-    }
-    throw model::InputError(a.merge_out, 0, "run",
-                            "incomplete: " + std::to_string(missing_count) + " of " + std::to_string(total) +
-                                " runs missing (" + list + (missing_count > 10 ? ", ..." : "") + ")" +
-                                (shards.empty() ? "" : "; shards not given: " + shards));
-  }
+  const sim::MergedSweep merged = sim::MergeSweepShards(files, a.merge_out);
   const bool to_stdout = model::IsStandardOutput(a.merge_out);
-  CheckOutputs({{"--out", a.merge_out, ""}, {"--out (its sidecar)", to_stdout ? "" : SidecarPath(a.merge_out), ""}},
+  CheckOutputs({{"--out", a.merge_out, ""},
+                {"--out (its sidecar)", to_stdout ? "" : sim::SweepSidecarPath(a.merge_out), ""}},
                a.force);
-  std::string output = header + "\n";
-  for (const auto& [run, row] : rows) output += row.first;
-  model::WriteOutputFile(a.merge_out, output, {a.force, "--out"});
+  model::WriteOutputFile(a.merge_out, merged.text, {a.force, "--out"});
   if (!to_stdout) {
-    SweepIdentity merged = *identity;
-    merged.shard = Shard{};
-    model::WriteOutputFile(SidecarPath(a.merge_out), SidecarText(merged, a.merge_out, output),
+    model::WriteOutputFile(sim::SweepSidecarPath(a.merge_out),
+                           sim::SweepSidecarText(merged.identity, a.merge_out, merged.text),
                            {a.force, "--out (its sidecar)"});
   }
-  std::cerr << "qcar: merged " << a.merge_inputs.size() << " shard(s), " << total << " runs -> " << a.merge_out << "\n";
+  std::cerr << "qcar: merged " << a.merge_inputs.size() << " shard(s), " << merged.identity.runs << " runs -> "
+            << a.merge_out << "\n";
   return kExitOk;
+}
+
+// The spec format, for --help: its fields, parameter paths and metrics (the
+// full description is sim/sweep.h and the README's "qcar sweep").
+std::string SpecHelp() {
+  std::string metrics;
+  for (const sim::MetricDefinition& m : sim::MetricDefinitions()) {
+    metrics += (metrics.empty() ? "" : ", ") + std::string(m.key) + " [" + m.unit + "]";
+  }
+  return "SPEC.json (schema qcar.sweep, version 1), fields:\n"
+         "  vehicle       preset (light, heavy), vehicle file (relative to the spec) or vehicle object\n"
+         "  road          the base road, qcar sim --road syntax (SI); a file: road's unitless columns need\n"
+         "                \"assume_si\": true\n"
+         "  t_end         s;  dt  s (optional; default: qcar sim's choice per run)\n"
+         "  model         nonlinear | linear-fit | tangent-linear (optional)\n"
+         "  extrapolate   polynomial | linear | error (optional)\n"
+         "  sampling      {\"method\": \"grid\"} | {\"method\": \"lhs\"|\"random\", \"samples\": N, \"seed\": S}\n"
+         "                | {\"method\": \"list\"}\n"
+         "  axes          [{\"parameter\": PATH, \"values\": [...]} | {\"parameter\": PATH, \"range\": [lo, hi],\n"
+         "                \"count\": n, \"spacing\": \"linear\"|\"log\"}, ...]\n"
+         "  metrics       metric keys (optional; default all);  divergence_limit  m (optional, default 10)\n"
+         "PATH: sprung_mass, unsprung_mass [kg], gravity [m/s^2]; spring|damper|tire.rate [N/m, N*s/m],\n"
+         "  .rate_scale, .force_scale, .input_scale [1], .coefficient[k] [SI]; road.KEY (road.speed [m/s],\n"
+         "  road.class [A..H], road.seed, ...); t_end, dt [s]\n"
+         "Metrics: " + metrics + "\n"
+         "RESULTS.csv starts with its header (run, parameters and metrics with SI units in brackets, status,\n"
+         "error); its identity (spec, hashes, runs, shard, columns) is in the sidecar RESULTS.csv.json.";
 }
 
 }  // namespace
 
 void AddSweepCommand(CLI::App& app, CommandAction& action) {
   static SweepArguments arguments;
-  CLI::App* sweep = app.add_subcommand("sweep", "Run a parameter sweep on the batched engine (see README)");
+  CLI::App* sweep = app.add_subcommand("sweep", "Run a parameter sweep on the batched engine");
+  sweep->footer(SpecHelp());
   sweep->add_option("spec", arguments.spec, "sweep specification (JSON, schema qcar.sweep)");
   sweep->add_option("--out", arguments.out, "results CSV (one row per run, SI units in the header)");
   sweep->add_option("--threads", arguments.threads, "worker threads (default: all hardware threads)")
@@ -470,7 +223,7 @@ void AddSweepCommand(CLI::App& app, CommandAction& action) {
   sweep->add_option("--shard", arguments.shard, "run shard i of N (0-based, e.g. $SLURM_ARRAY_TASK_ID/8)");
   sweep->add_flag("--resume", arguments.resume, "continue an interrupted sweep from its checkpoint");
   AddForceFlag(*sweep, arguments.force);
-  arguments.max_runs = kDefaultMaxRuns;
+  arguments.max_runs = sim::kDefaultMaxRuns;
   arguments.max_steps = sim::kDefaultMaxSteps;
   sweep->add_option("--max-runs", arguments.max_runs, "most runs this process takes on (default 1000000)");
   sweep->add_option("--max-steps", arguments.max_steps, "most RK4 steps per run (default 100000000)");

@@ -50,8 +50,9 @@ def main():
 
     with open(args.data) as f:
         rows = list(csv.DictReader(f))
-    col = {k: np.array([float(r[k]) for r in rows]) for k in rows[0].keys()}
-    t, x, y = col["t"], col["x"], col["y"]
+    # Columns by name without their " [unit]" (qcar identify --residual-out's header).
+    col = {k.split(" [")[0]: np.array([float(r[k]) for r in rows]) for k in rows[0].keys()}
+    t, x, y = col["t"] if "t" in col else col["sample"], col["x"], col["y"]
     before, after = col["residual_before"], col["residual_after"]
     held = col["holdout"] > 0.5
     x_label = axis_label(quantity_words(args.x_name, args.x_unit), args.x_unit)

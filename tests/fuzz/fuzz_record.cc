@@ -94,7 +94,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static const std::array<Layout, 4> layouts = Layouts();
   const std::string text = qcar::fuzz::AsText(data, size);
   RunOneInput([&] {
-    const model::Table table = model::ParseTable(text, "record.csv", {});
+    // As `qcar identify --assume-si`: a column without a unit is SI, so that
+    // unitless inputs reach the record code (the missing-unit error itself
+    // is tested in tests/model/test_table.cc).
+    model::CsvOptions options;
+    options.assume_si = true;
+    const model::Table table = model::ParseTable(text, "record.csv", options);
     for (const Layout& layout : layouts) RunOneInput([&] { Exercise(table, layout); });
   });
   return 0;

@@ -51,6 +51,8 @@ def tables():
     dialects = {
         "units.csv": "x [mm],force (kN),note\n1,2,a\n3,4,b\n",
         "semicolon.csv": "x;y\n1.5;2\n",
+        "suffix_units.csv": "t_s,velocity_mm_s,force_N,a_m_s2\n0,1,2,3\n0.01,3,4,5\n",
+        "in_units.csv": "deflection in mm,force in kN\n1,2\n3,4\n",
         "tab.tsv": "x\tforce, measured [N]\n1\t2\n",
         "bom_crlf.csv": "\ufeffx [mm],y\r\n1,2\r\n3,4\r\n",
         "blanks.csv": "  x [ mm ] ,  y \n 1 , 2\t\n",
@@ -142,6 +144,8 @@ def sweeps():
                         '"t_end": 1, "axes": [{"parameter": "dt", "values": [0.001, 0.0005]}, '
                         '{"parameter": "gravity", "range": [9, 10], "count": 2}, '
                         '{"parameter": "unsprung_mass", "range": [30, 60], "count": 2, "spacing": "log"}]}',
+        "file_road_assume_si.json": head + '"vehicle": "light", "road": "file:road.csv,speed=10", "assume_si": true, '
+                                    '"t_end": 0.5, "axes": [{"parameter": "road.speed", "values": [5, 10]}]}',
     }
     for name, text in specs.items():
         seed("sweep_spec", name, text)

@@ -127,9 +127,13 @@ class CliUnitsTest(unittest.TestCase):
         self.assertEqual(choice.returncode, 1)
         self.assertIn("did you mean damper?", choice.stderr)
         preset = run("sim", "--vehicle", "lite", "--road", "sine:amplitude=0.01,frequency=1", "--t-end", "1")
-        self.assertNotEqual(preset.returncode, 0)
+        self.assertEqual(preset.returncode, 1, preset.stderr)  # a misspelt preset is a bad option value
         self.assertIn("did you mean light?", preset.stderr)
         self.assertIn("heavy", preset.stderr)  # the presets are listed
+        # A path that is not there is a file that cannot be read: bad input.
+        missing = run("sim", "--vehicle", os.path.join(self.dir, "no_such_car.json"), "--road",
+                      "sine:amplitude=0.01,frequency=1", "--t-end", "1")
+        self.assertEqual(missing.returncode, 2, missing.stderr)
 
     def test_quiet_keeps_the_result_line(self):
         data = self.record("quiet.csv", "velocity [m/s],force [N]", 1.0)
@@ -139,8 +143,60 @@ class CliUnitsTest(unittest.TestCase):
         self.assertEqual(len(lines), 1, result.stdout)
         self.assertTrue(lines[0].startswith("chosen: degree "), lines[0])
 
+    def test_system_commands_never_guess_units(self):
+        data = os.path.join(self.dir, "system.csv")
+        with open(data, "w") as f:
+            f.write("u,y\n")
+            for i in range(400):
+                f.write("%.9g,%.9g\n" % (math.sin(i / 10.0), 0.5 * math.sin(i / 10.0 - 0.3)))
+        result = run("identify-system", data, "--structure", "oscillator", "--input", "u", "--output", "y:m",
+                     "--fs", "100")
+        self.assertEqual(result.returncode, 2, result.stderr)
+        self.assertIn("'u'", result.stderr)
+        self.assertIn("--input u:UNIT", result.stderr)
+        self.assertIn("--assume-si", result.stderr)
+        typo = run("identify-system", data, "--structure", "oscilator", "--input", "u:N", "--output", "y:m",
+                   "--fs", "100")
+        self.assertEqual(typo.returncode, 1, typo.stderr)
+        self.assertIn("did you mean oscillator?", typo.stderr)
+        model = os.path.join(SOURCE, "experiments", "benchmarks", "bouc_wen_truth.json")
+        predict = run("predict", model, data, "--input", "u", "--fs", "750")
+        self.assertEqual(predict.returncode, 2, predict.stderr)
+        self.assertIn("--input u:N", predict.stderr)  # the model says what the input measures
+        hold = run("predict", model, data, "--input", "u:N", "--fs", "750", "--input-hold", "cubik")
+        self.assertEqual(hold.returncode, 1, hold.stderr)
+        self.assertIn("did you mean cubic?", hold.stderr)
+
+    def test_sweep_file_road_needs_units_or_assume_si(self):
+        road = os.path.join(self.dir, "road.csv")
+        with open(road, "w") as f:
+            f.write("t,road\n")
+            for i in range(101):
+                f.write("%.6g,%.6g\n" % (i * 0.01, 0.01 * math.sin(i * 0.1)))
+        spec = {"schema": "qcar.sweep", "version": 1, "vehicle": "light", "road": "file:" + road, "t_end": 0.5,
+                "dt": 0.001, "axes": [{"parameter": "damper.rate_scale", "values": [1.0]}],
+                "metrics": ["sprung_acceleration_rms"]}
+        path = os.path.join(self.dir, "road_spec.json")
+        with open(path, "w") as f:
+            json.dump(spec, f)
+        out = os.path.join(self.dir, "road_sweep.csv")
+        refused = run("sweep", path, "--out", out)
+        self.assertEqual(refused.returncode, 2, refused.stderr)
+        self.assertIn('"assume_si": true in the spec', refused.stderr)
+        spec["assume_si"] = True
+        with open(path, "w") as f:
+            json.dump(spec, f)
+        done = run("sweep", path, "--out", out)
+        self.assertEqual(done.returncode, 0, done.stderr)
+        with open(out) as f:
+            self.assertTrue(f.readline().startswith("run,damper.rate_scale [1],sprung_acceleration_rms [m/s^2]"))
+
     def test_help_lists_units(self):
-        for command in ("fit", "identify", "sim"):
+        sweep = run("sweep", "--help")
+        self.assertEqual(sweep.returncode, 0)
+        for field in ("SPEC.json", "axes", "sampling", "rate_scale", "sprung_acceleration_wk_rms", "RESULTS.csv.json"):
+            self.assertIn(field, sweep.stdout)
+        for command in ("fit", "identify", "sim", "identify-system", "predict"):
             with self.subTest(command=command):
                 result = run(command, "--help")
                 self.assertEqual(result.returncode, 0)
@@ -154,6 +210,9 @@ class CliUnitsTest(unittest.TestCase):
         missing = run("fit", data, "--x", "qm", "--y", "vir", "--component", "generic", "--degree", "1")
         self.assertEqual(missing.returncode, 2)
         self.assertIn("'qm'", missing.stderr)
+        # A generic column has no expected dimension: the hint asks for any unit, not a placeholder.
+        self.assertIn("--x-unit with the unit the values are in", missing.stderr)
+        self.assertNotIn("UNIT", missing.stderr)
         result = run("fit", data, "--x", "qm", "--y", "vir", "--x-unit", "m", "--y-unit", "N", "--component",
                      "generic", "--degree", "1")
         self.assertEqual(result.returncode, 0, result.stderr)

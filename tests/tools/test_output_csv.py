@@ -1,8 +1,9 @@
 """Every CSV file qcar writes starts with its header line and reads as it is.
 
 Each output CSV is made by the real command from files in the repository
-(sim --out, compare --out, identify --residual-out, sweep --out and its
-shards and merge, the CSV files of qcar paper) and read twice: with
+(sim --out, compare --out, identify --residual-out, identify-system
+--residual-out, predict --out, sweep --out and its shards and merge, the
+CSV files of qcar paper) and read twice: with
 numpy.genfromtxt(delimiter=",", names=True) (the delimiter is the only
 option: numpy's default is whitespace) and with Python's csv module. Both
 must see the same header, the same number of rows, every row as wide as the
@@ -88,6 +89,19 @@ class OutputCsvTest(unittest.TestCase):
             "--report", self.path("r.json"), "--residual-out", self.path("res.csv"))
         header, _ = self.check_csv(self.path("res.csv"), numeric=["t [s]", "x [m/s]", "y [N]", "residual_after [N]"])
         self.assertEqual(header[-1], "holdout [1]")
+
+    def test_system_simulation_and_prediction(self):
+        data = os.path.join(SOURCE, "experiments", "benchmarks", "data", "silverbox", "SNLS80mV.csv")
+        model = self.path("silverbox.json")
+        run("identify-system", data, "--structure", "oscillator", "--input", "V1:V", "--output", "V2:V",
+            "--fs", "610.3515625", "--rows", "40650:46750", "--max-degree", "1", "--effects", "none",
+            "--model-out", model, "--residual-out", self.path("sim.csv"), "--quiet")
+        header, _ = self.check_csv(self.path("sim.csv"), numeric=["t [s]", "measured [V]", "residual [V]"])
+        self.assertEqual(header[0], "t [s]")
+        run("predict", model, data, "--input", "V1:V", "--output", "V2:V", "--fs", "610.3515625",
+            "--rows", "105712:106712", "--out", self.path("predicted.csv"), "--quiet")
+        header, body = self.check_csv(self.path("predicted.csv"), numeric=["t [s]", "V2 [V]", "residual [V]"])
+        self.assertEqual(len(body), 1000)
 
     def test_sweep_results_shards_and_merge(self):
         spec = os.path.join(EXAMPLES, "damper_sweep.json")

@@ -1,7 +1,7 @@
 """Runs every worked example in README.md, verbatim.
 
 An example is a line starting with "$ build/qcar " inside a fenced block
-tagged `sh`. They run in README order (a later one may use what an earlier
+tagged `sh`, with the lines it continues (a line ending in a backslash). They run in README order (a later one may use what an earlier
 one wrote, as a reader following the README would), in a fresh directory
 laid out like a clone: experiments/ is the source tree's (read only; no
 example writes there), build/qcar is the binary under test and build/ is
@@ -20,20 +20,28 @@ import unittest
 
 QCAR = os.environ["QCAR"]
 SOURCE = os.environ["QCAR_SOURCE_DIR"]
-COMMANDS = ["fit", "eval", "identify", "sim", "compare", "sweep", "sweep merge", "bench", "paper"]
+COMMANDS = ["fit", "eval", "identify", "sim", "compare", "sweep", "sweep merge", "bench", "paper", "identify-system",
+            "predict"]
 
 
 def readme_examples(text):
     """(line number, command line without '$ ') of every example."""
     examples = []
     in_sh = False
+    continued = False  # the last example's line ended in a backslash
     for number, line in enumerate(text.splitlines(), start=1):
         fence = re.match(r"^```(\S*)\s*$", line)
         if fence:
             in_sh = not in_sh and fence.group(1) == "sh"
+            continued = False
             continue
-        if in_sh and line.startswith("$ build/qcar "):
+        if in_sh and continued:
+            examples[-1] = (examples[-1][0], examples[-1][1][:-1] + " " + line.strip())
+        elif in_sh and line.startswith("$ build/qcar "):
             examples.append((number, line[2:]))
+        else:
+            continue
+        continued = examples[-1][1].endswith("\\")
     return examples
 
 
