@@ -184,7 +184,10 @@ TEST_F(SimCli, UsageErrors) {
   EXPECT_EQ(RunQcar("sim --vehicle light --road sine:amplitude=1,frequency=1 --t-end -1").exit_code, 1);
   EXPECT_EQ(RunQcar("sim --vehicle light --road sine:amplitude=1,frequency=1 --t-end 1 --model cubic").exit_code, 1);
   EXPECT_EQ(RunQcar("sim --vehicle light --road sine:amplitude=1,frequency=1 --t-end 1 --extrapolate x").exit_code, 1);
-  EXPECT_EQ(RunQcar("sim --vehicle medium --road sine:amplitude=1,frequency=1 --t-end 1").exit_code, 2);
+  // A bare name that is no preset is a misspelt preset: a bad option value.
+  EXPECT_EQ(RunQcar("sim --vehicle medium --road sine:amplitude=1,frequency=1 --t-end 1").exit_code, 1);
+  // A path that is not there is a file that cannot be read: bad input.
+  EXPECT_EQ(RunQcar("sim --vehicle nosuch/medium.json --road sine:amplitude=1,frequency=1 --t-end 1").exit_code, 2);
 }
 
 // Issue 9: the messages of the smaller hardening items, the work limits, and

@@ -149,7 +149,8 @@ TEST_F(IdentifySystemCli, BadInputGivesExitCodesAndMessages) {
       {"identify-system " + record_ + " --input nope --output displacement --t time", 2, "nope"},
       {base + " --t time --test-rows 1:2:3", 2, "--test-rows"},
       {base + " --t time --test-initial nosuch=rest", 1, "--test-initial"},
-      {"identify-system " + record_ + " --input force:furlong --output displacement --t time", 2, "unknown unit"},
+      // A unit in an option value that qcar does not know is a bad option value.
+      {"identify-system " + record_ + " --input force:furlong --output displacement --t time", 1, "unknown unit"},
   };
   for (const Case& c : cases) {
     const auto run = RunQcar(c.arguments);
@@ -157,7 +158,7 @@ TEST_F(IdentifySystemCli, BadInputGivesExitCodesAndMessages) {
     EXPECT_NE(run.output.find(c.message), std::string::npos) << c.arguments << "\n" << run.output;
   }
   // Non-uniform time names the line.
-  const std::string uneven = Write("uneven.csv", "t,u,y\n0,1,0\n0.1,1,0\n0.2,1,0\n0.35,1,0\n0.4,1,0\n");
+  const std::string uneven = Write("uneven.csv", "t [s],u [N],y [m]\n0,1,0\n0.1,1,0\n0.2,1,0\n0.35,1,0\n0.4,1,0\n");
   const auto run = RunQcar("identify-system " + uneven + " --input u --output y --t t");
   EXPECT_EQ(run.exit_code, 2) << run.output;
   EXPECT_NE(run.output.find(uneven + ":5"), std::string::npos) << run.output;
