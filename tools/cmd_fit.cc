@@ -153,7 +153,7 @@ FitData ReadFitData(const FitArguments& args, const ComponentAxes& axes) {
     requests.push_back({args.w_column, std::nullopt, model::Dimension::kDimensionless});
   }
   std::vector<model::NumericColumn> columns = model::SelectColumns(table, requests);
-  FitData data{std::move(columns[0]), std::move(columns[1]), {}, table.LineOfRow(table.RowCount() - 1),
+  FitData data{std::move(columns[0]), std::move(columns[1]), {}, table.LineOfRow(table.RowCount() - 1), {},
                model::Sha256Hex(table.text()), table.format()};
   if (!args.w_column.empty()) {
     const model::NumericColumn& weights = columns[2];
