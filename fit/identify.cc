@@ -28,43 +28,51 @@ std::vector<double> Residual(const ModelStructure& m, const std::vector<double>&
   return r;
 }
 
-// The law fitted on the training rows and scored on them and on the held-out rows.
-struct TrainingFit {
+// The law fitted on the fit rows and scored on them and on the select rows.
+struct SelectionFit {
   std::vector<double> parameters;
-  double training_bic = 0;
-  double holdout_rmse = 0;  // output unit
+  double fit_bic = 0;
+  double select_rmse = 0;  // output unit
 };
 
-TrainingFit ScoreTraining(const ModelStructure& m, std::vector<double> parameters, const Record& record,
-                          const std::vector<int>& train, const std::vector<int>& hold) {
+SelectionFit ScoreSelection(const ModelStructure& m, std::vector<double> parameters, const Record& record,
+                            const std::vector<int>& fit_rows, const std::vector<int>& select_rows) {
   const double u2 = record.output_to_si * record.output_to_si;
-  TrainingFit fit;
+  SelectionFit fit;
   const std::vector<double> predicted = PredictAll(m, parameters, record.samples);
-  double sse_train = 0, sse_hold = 0;
-  for (int r : train) sse_train += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
-  for (int r : hold) sse_hold += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
+  double sse_fit = 0, sse_select = 0;
+  for (int r : fit_rows) sse_fit += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
+  for (int r : select_rows) sse_select += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
   fit.parameters = std::move(parameters);
-  fit.training_bic = Bic(sse_train / u2, static_cast<int>(train.size()), m.ParameterCount());
-  fit.holdout_rmse = hold.empty() ? std::numeric_limits<double>::quiet_NaN()
-                                  : std::sqrt(sse_hold / u2 / static_cast<double>(hold.size()));
+  fit.fit_bic = Bic(sse_fit / u2, static_cast<int>(fit_rows.size()), m.ParameterCount());
+  fit.select_rmse = select_rows.empty() ? std::numeric_limits<double>::quiet_NaN()
+                                        : std::sqrt(sse_select / u2 / static_cast<double>(select_rows.size()));
   return fit;
 }
 
-ModelScore ScoreAll(const ModelStructure& m, const std::vector<double>& parameters, const Record& record,
-                    const TrainingFit& training) {
+// The final law (refitted on the model rows) scored three ways; `selection`
+// is the same structure fitted on the fit rows.
+ModelScore ScoreModel(const ModelStructure& m, const std::vector<double>& parameters, const Record& record,
+                      const SelectionFit& selection, const Record* test_record) {
   const double u2 = record.output_to_si * record.output_to_si;
-  const std::vector<int> all = record.AllRows();
+  const std::vector<int> rows = record.ModelRows();
   ModelScore s;
-  s.n = record.size();
+  s.n = static_cast<int>(rows.size());
   s.parameters = m.ParameterCount();
-  s.sse = SumOfSquares(m, parameters, record, all) / u2;
-  const double sst = SumOfSquaresAbout(record.y, all) / u2;
+  s.sse = SumOfSquares(m, parameters, record, rows) / u2;
+  const double sst = SumOfSquaresAbout(record.y, rows) / u2;
   s.rmse = std::sqrt(s.sse / std::max(1, s.n - s.parameters));
   s.r2 = sst > 0 ? 1 - s.sse / sst : std::numeric_limits<double>::quiet_NaN();
   s.error_pct = 100 * (1 - s.r2);
   s.bic = Bic(s.sse, s.n, s.parameters);
-  s.holdout_rmse = training.holdout_rmse;
-  s.training_bic = training.training_bic;
+  s.select_rmse = selection.select_rmse;
+  s.fit_bic = selection.fit_bic;
+  const std::vector<double> predicted = PredictAll(m, parameters, record.samples);
+  s.fit = ScoreRows(predicted, record, rows);
+  s.select = ScoreRows(PredictAll(m, selection.parameters, record.samples), record, record.SelectRows());
+  s.test = test_record ? ScoreRows(PredictAll(m, parameters, test_record->samples), *test_record,
+                                   test_record->AllRows())
+                       : ScoreRows(predicted, record, record.TestRows());
   return s;
 }
 
@@ -74,10 +82,10 @@ ModelScore ScoreAll(const ModelStructure& m, const std::vector<double>& paramete
 // `fit` uses, applied with the effects in place).
 struct DegreeChoice {
   ModelStructure structure;
-  TrainingFit fit;
+  SelectionFit fit;
 };
 
-DegreeChoice ReselectDegree(const ModelStructure& current, const TrainingFit& current_fit,
+DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& current_fit,
                             const Record& record, const std::vector<int>& train,
                             const std::vector<int>& hold, const IdentifyOptions& options) {
   DegreeChoice best{current, current_fit};
@@ -91,8 +99,8 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const TrainingFit& cu
     start.resize(static_cast<std::size_t>(degree) + 1, 0.0);
     start.insert(start.end(), current_fit.parameters.begin() + current.degree + 1, current_fit.parameters.end());
     const JointFitSummary refit = FitJointly(candidate, record, train, start, options.joint);
-    const TrainingFit scored = ScoreTraining(candidate, refit.parameters, record, train, hold);
-    if (scored.training_bic < best.fit.training_bic) best = {candidate, scored};
+    const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
+    if (scored.fit_bic < best.fit.fit_bic) best = {candidate, scored};
   }
   return best;
 }
@@ -104,6 +112,29 @@ std::string Format(const char* format, double a, double b = 0, double c = 0, dou
 }
 
 }  // namespace
+
+RowScore ScoreRows(const std::vector<double>& predicted, const Record& record, const std::vector<int>& rows) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  RowScore s;
+  s.n = static_cast<int>(rows.size());
+  if (rows.empty()) {
+    s.rmse = s.r2 = s.error_pct = s.relative_error_pct = kNaN;
+    return s;
+  }
+  const double u = record.output_to_si;
+  double sse = 0, yy = 0;
+  for (int r : rows) {
+    const double e = record.y[r] - predicted[r];
+    sse += e * e;
+    yy += record.y[r] * record.y[r];
+  }
+  const double sst = SumOfSquaresAbout(record.y, rows);
+  s.rmse = std::sqrt(sse / static_cast<double>(rows.size())) / u;
+  s.r2 = sst > 0 ? 1 - sse / sst : kNaN;
+  s.error_pct = 100 * (1 - s.r2);
+  s.relative_error_pct = yy > 0 ? 100 * std::sqrt(sse / yy) : kNaN;
+  return s;
+}
 
 double Bic(double sse, int n, int parameters) {
   const double nn = n;
@@ -130,32 +161,40 @@ bool IdentifyOptions::IsValid(std::string* error) const {
   return true;
 }
 
-IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
+IdentifySummary Identify(const Record& record, const IdentifyOptions& options, const Record* test_record) {
   if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
   IdentifySummary summary;
-  const std::vector<int> train = record.TrainingRows(), hold = record.HoldoutRows();
-  const std::vector<int> all = record.AllRows();
+  const std::vector<int> train = record.FitRows(), hold = record.SelectRows();
+  const std::vector<int> model_rows = record.ModelRows();
+  if (test_record && !record.TestRows().empty()) {
+    throw std::invalid_argument("Identify: test rows in the record and a test record");
+  }
+  if (hold.empty()) throw std::invalid_argument("Identify: no select rows");
 
-  // Baseline: the degree `fit` selects, on all data.
-  summary.degree_selection = SelectDegree(record.X(), record.y, {}, options.baseline);
+  // Baseline: the degree `fit` selects, on the fit rows.
+  std::vector<double> fit_x, fit_y;
+  for (int r : train) {
+    fit_x.push_back(record.samples[r].x);
+    fit_y.push_back(record.y[r]);
+  }
+  summary.degree_selection = SelectDegree(fit_x, fit_y, {}, options.baseline);
   const PolynomialFit& chosen = summary.degree_selection.Chosen();
   ModelStructure current;
   current.degree = chosen.degree;
   current.scaling = chosen.scaling;
   summary.baseline_structure = current;
-  summary.baseline_parameters = chosen.scaled_coefficients;
 
   JointFitOptions joint = options.joint;
-  TrainingFit fit = ScoreTraining(
+  SelectionFit fit = ScoreSelection(
       current, FitJointly(current, record, train, chosen.scaled_coefficients, joint).parameters,
       record, train, hold);
-  summary.baseline = ScoreAll(current, summary.baseline_parameters, record, fit);
-  std::vector<double> holdout_after;
+  summary.baseline_parameters = FitJointly(current, record, model_rows, fit.parameters, joint).parameters;
+  summary.baseline = ScoreModel(current, summary.baseline_parameters, record, fit, test_record);
 
   for (int step = 0; step < options.max_effects; ++step) {
     std::vector<CandidateTrial> trials;
     int best = -1;
-    TrainingFit best_fit;
+    SelectionFit best_fit;
     EffectInstance best_instance;
     for (int kind = 0; kind < model::effects::kEffectCount; ++kind) {
       const std::string type = model::effects::EffectTypeName(kind);
@@ -177,12 +216,12 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
       ModelStructure candidate = current;
       candidate.effects.push_back(start.instance);
       const JointFitSummary refit = FitJointly(candidate, record, train, start.parameters, joint);
-      const TrainingFit scored = ScoreTraining(candidate, refit.parameters, record, train, hold);
-      trial.holdout_rmse = scored.holdout_rmse;
-      trial.delta_bic = fit.training_bic - scored.training_bic;
-      trial.qualifies = trial.delta_bic > options.min_delta_bic && scored.holdout_rmse < fit.holdout_rmse;
+      const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
+      trial.select_rmse = scored.select_rmse;
+      trial.delta_bic = fit.fit_bic - scored.fit_bic;
+      trial.qualifies = trial.delta_bic > options.min_delta_bic && scored.select_rmse < fit.select_rmse;
       trial.parameters.assign(refit.parameters.begin() + current.ParameterCount(), refit.parameters.end());
-      if (trial.qualifies && (best < 0 || scored.holdout_rmse < best_fit.holdout_rmse)) {
+      if (trial.qualifies && (best < 0 || scored.select_rmse < best_fit.select_rmse)) {
         best = static_cast<int>(trials.size());
         best_fit = scored;
         best_instance = start.instance;
@@ -194,7 +233,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
     if (best < 0) break;
     AddedEffect added;
     added.type = trials[best].type;
-    added.holdout_rmse_after = best_fit.holdout_rmse;
+    added.select_rmse_after = best_fit.select_rmse;
     added.delta_bic = trials[best].delta_bic;
     summary.effects_added.push_back(added);
     current.effects.push_back(best_instance);
@@ -205,17 +244,17 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
       summary.degree_changes.push_back({added.type, current.degree, choice.structure.degree});
       current = choice.structure;
       fit = choice.fit;
-      summary.effects_added.back().holdout_rmse_after = fit.holdout_rmse;
+      summary.effects_added.back().select_rmse_after = fit.select_rmse;
     }
   }
 
-  // Final law on all rows.
+  // Final law on the fit and select rows.
   summary.final_structure = current;
-  const JointFitSummary final_fit = FitJointly(current, record, all, fit.parameters, joint);
+  const JointFitSummary final_fit = FitJointly(current, record, model_rows, fit.parameters, joint);
   summary.final_parameters = final_fit.parameters;
-  summary.final = ScoreAll(current, summary.final_parameters, record, fit);
-  const std::vector<double> errors = StandardErrors(current, summary.final_parameters, record, all);
-  const int dof = std::max(1, record.size() - current.ParameterCount());
+  summary.final = ScoreModel(current, summary.final_parameters, record, fit, test_record);
+  const std::vector<double> errors = StandardErrors(current, summary.final_parameters, record, model_rows);
+  const int dof = std::max(1, static_cast<int>(model_rows.size()) - current.ParameterCount());
   const double t = boost::math::quantile(boost::math::students_t(dof), 0.975);
   for (std::size_t e = 0; e < current.effects.size(); ++e) {
     AddedEffect& added = summary.effects_added[e];

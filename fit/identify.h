@@ -1,30 +1,41 @@
 #pragma once
 // The identification loop: from the polynomial `qcar fit` selects, find the
 // effects the record holds that the polynomial lacks, add them one at a time,
-// and report the error before and after, measured on held-out data.
+// and report the error before and after on data no choice has seen.
+//
+// Three-way protocol (fit/record.h, RowRole). Parameters are fitted on the
+// fit rows; every choice (the baseline degree, which effect is added, the
+// degree after an addition) is made by the error on the select rows; the
+// test rows (or a separate test record) are scored once, at the end, with
+// the final law. So the select scores are optimistic (they chose the model)
+// and the test scores are not.
 //
 // 1. Baseline: the polynomial degree chosen by fit::SelectDegree (same
-//    options and policy as `qcar fit`, on all the data), refitted on the
-//    training rows (fit/record.h: contiguous held-out blocks in each segment).
+//    options and policy as `qcar fit`) on the fit rows, refitted there.
 // 2. Each step tries every applicable effect not yet in the law: the
 //    initializer (fit/joint_fit.h) starts it, Ceres refits the whole law
-//    jointly on the training rows, and the held-out RMSE and the training
-//    BIC are computed. A candidate qualifies when its BIC is lower by more
-//    than min_delta_bic AND its held-out RMSE is lower than the current one;
-//    the qualifying candidate with the lowest held-out RMSE is added.
+//    jointly on the fit rows, and the select RMSE and the fit-row BIC are
+//    computed. A candidate qualifies when its BIC is lower by more than
+//    min_delta_bic AND its select RMSE is lower than the current one; the
+//    qualifying candidate with the lowest select RMSE is added.
 //    After each addition the polynomial degree is chosen again (lowest
-//    training BIC over min_degree..max_degree, the law refitted jointly),
+//    fit-row BIC over min_degree..max_degree, the law refitted jointly),
 //    since an effect can take over what extra degrees did, or expose what the
 //    noise hid.
 // 3. Repeat until none qualifies (or max_effects are in).
-// 4. The final law is refitted on all rows; its residual is diagnosed
+// 4. The final law is refitted on the fit and select rows (the test rows
+//    stay unseen) and scored on the test rows; its residual is diagnosed
 //    (fit/diagnostics.h). If it is not white: "structure left unexplained",
 //    with where it is.
 //
-// Statistics. rmse = sqrt(SSE / (n - k)); r2 = 1 - SSE / SST; error_pct =
-// 100 (1 - r2); bic = n ln(2 pi SSE / n) + n + k ln n with k = parameters + 1
-// (the variance), the Gaussian log-likelihood at the ML variance as in
-// fit/polyfit.h. Errors are in the output's given unit (Record::output_to_si).
+// Statistics. On the fit and select rows of the final refit: rmse =
+// sqrt(SSE / (n - k)); r2 = 1 - SSE / SST; error_pct = 100 (1 - r2); bic =
+// n ln(2 pi SSE / n) + n + k ln n with k = parameters + 1 (the variance), the
+// Gaussian log-likelihood at the ML variance as in fit/polyfit.h. RowScore
+// (the fit, select and test figures): rmse = sqrt(SSE / n), r2 and error_pct
+// as above with SST about the rows' own mean, relative_error_pct =
+// 100 ||y - F|| / ||y|| (the EMPS benchmark's figure). Errors are in the
+// output's given unit (Record::output_to_si).
 
 #include <string>
 #include <vector>
@@ -49,24 +60,34 @@ struct IdentifyOptions {
   bool IsValid(std::string* error) const;
 };
 
+// A law's errors on a set of rows (output unit; NaN when there are none).
+struct RowScore {
+  int n = 0;
+  double rmse = 0, r2 = 0, error_pct = 0, relative_error_pct = 0;
+};
+
 struct ModelScore {
-  int n = 0;               // rows the statistics are over
+  int n = 0;               // fit and select rows, what the statistics are over
   int parameters = 0;      // fitted parameters
   double sse = 0;          // output unit^2
   double rmse = 0, r2 = 0, error_pct = 0, bic = 0;
-  double holdout_rmse = 0;  // RMS error on the held-out rows of the training fit
-  double training_bic = 0;  // BIC on the training rows (what the loop compares)
+  double select_rmse = 0;  // the law fitted on the fit rows, RMS error on the select rows
+  double fit_bic = 0;      // its BIC on the fit rows (what the loop compares)
+  // fit: the final refit on the fit and select rows; select: the fit-row law
+  // on the select rows (these chose the model); test: the final refit on the
+  // test rows or the test record (no choice saw them).
+  RowScore fit, select, test;
 };
 
 struct CandidateTrial {
   std::string type;
   bool applicable = true;
   std::string why_not;       // when not applicable
-  double holdout_rmse = 0;   // output unit
+  double select_rmse = 0;    // output unit
   double delta_bic = 0;      // current BIC - candidate BIC (positive: better)
   bool qualifies = false;
   bool added = false;
-  std::vector<double> parameters;  // the effect's, SI (training fit)
+  std::vector<double> parameters;  // the effect's, SI (fit-row fit)
 };
 
 struct AddedEffect {
@@ -75,7 +96,7 @@ struct AddedEffect {
   std::vector<double> values;                  // final fit, SI
   std::vector<std::array<double, 2>> intervals;  // 95 %, final fit
   std::vector<model::effects::Setting> settings;
-  double holdout_rmse_after = 0;  // output unit
+  double select_rmse_after = 0;  // output unit
   double delta_bic = 0;
 };
 
@@ -86,8 +107,8 @@ struct DegreeChange {
 
 struct IdentifySummary {
   ModelStructure baseline_structure, final_structure;
-  std::vector<double> baseline_parameters;  // SI, all-data polynomial fit
-  std::vector<double> final_parameters;     // SI, all-data joint fit
+  std::vector<double> baseline_parameters;  // SI, polynomial refitted on the fit and select rows
+  std::vector<double> final_parameters;     // SI, joint refit on the fit and select rows
   ModelScore baseline, final;
   std::vector<AddedEffect> effects_added;   // in the order added
   std::vector<std::vector<CandidateTrial>> steps;  // the trials of each step
@@ -100,9 +121,15 @@ struct IdentifySummary {
   std::string unexplained_text;  // plain statement, empty when white
 };
 
-// Throws std::invalid_argument for invalid options or a record too short
-// for the baseline degree.
-IdentifySummary Identify(const Record& record, const IdentifyOptions& options);
+// With `test_record` (same columns and units, fit/record.h) the test rows
+// are that record's, and `record` must have no test rows. Throws
+// std::invalid_argument for invalid options, a record too short for the
+// baseline degree, or test rows in both.
+IdentifySummary Identify(const Record& record, const IdentifyOptions& options,
+                         const Record* test_record = nullptr);
+
+// The RowScore of `predicted` against record.y on `rows`.
+RowScore ScoreRows(const std::vector<double>& predicted, const Record& record, const std::vector<int>& rows);
 
 // The BIC formula above (SSE in any unit; differences do not depend on it).
 double Bic(double sse, int n, int parameters);

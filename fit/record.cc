@@ -13,9 +13,24 @@ bool RecordOptions::IsValid(std::string* error) const {
     if (error) *error = "gap factor must be > 1";
     return false;
   }
-  if (holdout_blocks < 2) {
-    if (error) *error = "holdout blocks must be >= 2";
+  if (holdout_blocks < (test_blocks ? 3 : 2)) {
+    if (error) *error = test_blocks ? "holdout blocks must be >= 3 (fit, select and test blocks)"
+                                    : "holdout blocks must be >= 2";
     return false;
+  }
+  if (!split.empty()) {
+    double sum = 0;
+    for (double f : split) {
+      if (!(f >= 0) || !std::isfinite(f)) {
+        if (error) *error = "split fractions must be >= 0";
+        return false;
+      }
+      sum += f;
+    }
+    if (split.size() != 3 || !(split[0] > 0) || !(split[1] > 0) || std::abs(sum - 1) > 1e-6) {
+      if (error) *error = "split needs three fractions FIT,SELECT,TEST with FIT, SELECT > 0, summing to 1";
+      return false;
+    }
   }
   if (!(lowpass_hz >= 0) || !std::isfinite(lowpass_hz)) {
     if (error) *error = "low-pass cutoff must be >= 0 Hz";
@@ -36,21 +51,20 @@ bool RecordOptions::IsValid(std::string* error) const {
   return true;
 }
 
-std::vector<int> Record::TrainingRows() const {
+namespace {
+std::vector<int> RowsWith(const std::vector<RowRole>& role, RowRole a, RowRole b) {
   std::vector<int> rows;
-  for (int i = 0; i < size(); ++i) {
-    if (!holdout[i]) rows.push_back(i);
+  for (std::size_t i = 0; i < role.size(); ++i) {
+    if (role[i] == a || role[i] == b) rows.push_back(static_cast<int>(i));
   }
   return rows;
 }
+}  // namespace
 
-std::vector<int> Record::HoldoutRows() const {
-  std::vector<int> rows;
-  for (int i = 0; i < size(); ++i) {
-    if (holdout[i]) rows.push_back(i);
-  }
-  return rows;
-}
+std::vector<int> Record::FitRows() const { return RowsWith(role, RowRole::kFit, RowRole::kFit); }
+std::vector<int> Record::SelectRows() const { return RowsWith(role, RowRole::kSelect, RowRole::kSelect); }
+std::vector<int> Record::TestRows() const { return RowsWith(role, RowRole::kTest, RowRole::kTest); }
+std::vector<int> Record::ModelRows() const { return RowsWith(role, RowRole::kFit, RowRole::kSelect); }
 
 std::vector<int> Record::AllRows() const {
   std::vector<int> rows(y.size());
@@ -260,15 +274,25 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
     tr.dt_median = dt_median;
   }
 
-  // Held-out blocks.
-  record.holdout.assign(n, 0);
+  // Roles.
+  record.role.assign(n, RowRole::kFit);
+  if (!options.split.empty()) {
+    const int fit_end = static_cast<int>(std::lround(options.split[0] * n));
+    const int select_end = static_cast<int>(std::lround((options.split[0] + options.split[1]) * n));
+    for (int i = fit_end; i < n; ++i) record.role[i] = i < select_end ? RowRole::kSelect : RowRole::kTest;
+    return record;
+  }
   const int blocks = options.holdout_blocks;
-  for (std::size_t seg = 0; seg + 1 < bounds.size(); ++seg) {
-    const int begin = bounds[seg], length = bounds[seg + 1] - bounds[seg];
-    const int block = static_cast<int>((seg + 2) % blocks);
+  const auto mark = [&](int begin, int length, int block, RowRole role) {
     const int from = begin + static_cast<int>(static_cast<long>(length) * block / blocks);
     const int to = begin + static_cast<int>(static_cast<long>(length) * (block + 1) / blocks);
-    for (int i = from; i < to; ++i) record.holdout[i] = 1;
+    for (int i = from; i < to; ++i) record.role[i] = role;
+  };
+  for (std::size_t seg = 0; seg + 1 < bounds.size(); ++seg) {
+    const int begin = bounds[seg], length = bounds[seg + 1] - bounds[seg];
+    const int selectable = options.test_blocks ? blocks - 1 : blocks;
+    mark(begin, length, static_cast<int>((seg + 2) % static_cast<std::size_t>(selectable)), RowRole::kSelect);
+    if (options.test_blocks) mark(begin, length, blocks - 1, RowRole::kTest);
   }
   return record;
 }

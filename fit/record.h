@@ -1,7 +1,8 @@
 #pragma once
 // A component test record prepared for identification: the samples the
 // effects see (model/effects/effect.h), in SI, with the derived signals
-// (rate, velocity, displacement), the test segments and the held-out blocks.
+// (rate, velocity, displacement), the test segments and the rows' roles in
+// the three-way protocol (fit, select, test).
 
 #include <optional>
 #include <string>
@@ -35,6 +36,15 @@ struct RecordOptions {
   // that is not positive (time restarts), starts a new segment.
   double gap_factor = 1.5;
   int holdout_blocks = 5;  // each segment is cut into this many contiguous blocks
+  // The default protocol: the last block of each segment is a test block
+  // (no choice sees it) and one other block selects (see BuildRecord). False
+  // when the test rows are another record (--validate): then no block is
+  // kept for testing. Needs holdout_blocks >= 3.
+  bool test_blocks = true;
+  // A time-ordered split of the whole record instead of blocks: the first
+  // fraction fits, the next selects, the last tests (fractions >= 0, summing
+  // to 1; fit and select > 0). Empty: blocks.
+  std::vector<double> split;
   // Smooth the output with the same Savitzky-Golay filter (derivative 0) the
   // rates are taken with, per segment ("parallel filtering" of identification
   // practice: the force and the derived accelerations then see the same
@@ -63,17 +73,24 @@ struct RecordOptions {
   bool IsValid(std::string* error) const;
 };
 
+// The role of a row in the three-way protocol: the law's parameters are
+// fitted on kFit rows, every choice (effects, degree, elimination) is made by
+// the error on kSelect rows, and kTest rows are scored once, at the end.
+enum class RowRole : char { kFit = 0, kSelect = 1, kTest = 2 };
+
 struct Record {
   std::vector<model::effects::Sample> samples;
   std::vector<double> y;                // SI
   model::effects::RecordTraits traits;
   std::vector<int> segment_starts;      // first sample of each segment, ascending
-  std::vector<char> holdout;            // 1: the sample is held out for validation
+  std::vector<RowRole> role;            // per sample
   double output_to_si = 1;
 
   int size() const { return static_cast<int>(y.size()); }
-  std::vector<int> TrainingRows() const;
-  std::vector<int> HoldoutRows() const;
+  std::vector<int> FitRows() const;
+  std::vector<int> SelectRows() const;
+  std::vector<int> TestRows() const;
+  std::vector<int> ModelRows() const;  // fit and select: what the final law is refitted on
   std::vector<int> AllRows() const;
   std::vector<double> X() const;
 };
@@ -82,10 +99,12 @@ struct Record {
 // rate (and, with x_is_position, the velocity and its rate) by Savitzky-Golay
 // at the segment's median step; the displacement from the auxiliary column,
 // else x (length input), else the velocity integrated by the trapezoid rule
-// with each segment's mean removed. Held out: in each segment s, block
-// (s + 2) mod holdout_blocks of its holdout_blocks contiguous blocks, so that
-// every segment is both trained on and validated on, never by random points.
-// With lowpass_hz or decimate (both need time) the signals are filtered as
+// with each segment's mean removed. Roles: each segment is cut into
+// K = holdout_blocks contiguous blocks; with test_blocks the last one tests
+// and block (s + 2) mod (K - 1) of segment s selects, else block
+// (s + 2) mod K selects; the rest fit. So every segment is fitted, selected
+// and tested on, never by random points. With `split` the roles follow the
+// sample order of the whole record instead. With lowpass_hz or decimate (both need time) the signals are filtered as
 // RecordOptions says; segments and held-out blocks are those of the
 // decimated samples. Throws std::invalid_argument for inconsistent sizes, or
 // a cutoff not below half the sampling frequency (callers check data).

@@ -54,6 +54,7 @@ struct IdentifyArguments {
   std::string report_out, model_out, plot_out, residual_out, validate;
   int sg_window = 11, sg_order = 3;
   int holdout_blocks = 5;
+  std::vector<double> split;  // FIT,SELECT,TEST fractions; empty: blocks
   double gap_factor = 1.5;
   double min_delta_bic = 10;
   int max_effects = 6;
@@ -96,34 +97,23 @@ InputUnit ModelInputUnit(const IdentifyArguments& args, const fit::RecordUnits& 
   return {units.x.symbol, units.x.to_si};
 }
 
-// The EMPS benchmark's figure: 100 ||y - F|| / ||y||.
-double RelativeErrorPct(const std::vector<double>& residual, const std::vector<double>& y) {
-  double e = 0, n = 0;
-  for (std::size_t i = 0; i < y.size(); ++i) {
-    e += residual[i] * residual[i];
-    n += y[i] * y[i];
-  }
-  return n > 0 ? 100 * std::sqrt(e / n) : std::nan("");
+json RowScoreJson(const fit::RowScore& s) {
+  return {{"n", s.n},
+          {"rmse", Number(s.rmse)},
+          {"r2", Number(s.r2)},
+          {"error_pct", Number(s.error_pct)},
+          {"relative_error_pct", Number(s.relative_error_pct)}};
 }
 
-// A law's errors on a record (output units).
-json RecordScoreJson(const fit::ModelStructure& law, const std::vector<double>& parameters,
-                     const fit::Record& record) {
-  const std::vector<double> predicted = fit::PredictAll(law, parameters, record.samples);
-  std::vector<double> residual(predicted.size());
-  double sse = 0, mean = 0, sst = 0;
-  for (std::size_t i = 0; i < residual.size(); ++i) {
-    residual[i] = record.y[i] - predicted[i];
-    sse += residual[i] * residual[i];
-    mean += record.y[i];
-  }
-  mean /= static_cast<double>(record.y.size());
-  for (double v : record.y) sst += (v - mean) * (v - mean);
-  const double u = record.output_to_si;
-  return {{"n", record.size()},
-          {"rms_error", Number(std::sqrt(sse / static_cast<double>(record.y.size())) / u)},
-          {"r2", Number(sst > 0 ? 1 - sse / sst : std::nan(""))},
-          {"relative_error_pct", Number(RelativeErrorPct(residual, record.y))}};
+// The `fit`, `select` or `test` object: the final law's score with the
+// baseline's beside it, and what the rows are.
+json ProtocolScoreJson(const fit::RowScore& final_score, const fit::RowScore& baseline_score,
+                       const std::string& rows, bool chose_the_model) {
+  json object = RowScoreJson(final_score);
+  object["rows"] = rows;
+  object["chose_the_model"] = chose_the_model;
+  object["baseline"] = RowScoreJson(baseline_score);
+  return object;
 }
 
 json ScoreJson(const fit::ModelScore& s, int degree) {
@@ -134,14 +124,10 @@ json ScoreJson(const fit::ModelScore& s, int degree) {
           {"r2", Number(s.r2)},
           {"error_pct", Number(s.error_pct)},
           {"bic", Number(s.bic)},
-          {"holdout_rmse", Number(s.holdout_rmse)},
-          {"training_bic", Number(s.training_bic)},
+          {"select_rmse", Number(s.select_rmse)},
+          {"fit_bic", Number(s.fit_bic)},
+          {"relative_error_pct", Number(s.fit.relative_error_pct)},
           {"sse", Number(s.sse)}};
-}
-
-json Extend(json object, const std::string& key, json value) {
-  object[key] = std::move(value);
-  return object;
 }
 
 json WhitenessJson(const fit::WhitenessTest& w) {
@@ -151,7 +137,7 @@ json WhitenessJson(const fit::WhitenessTest& w) {
 
 json ReportJson(const IdentifyArguments& args, const fit::Record& record, const fit::IdentifySummary& s,
                 const fit::RecordUnits& units, const InputUnit& input_unit, const DataFile& data,
-                const json& validation) {
+                const std::string& test_source) {
   const std::string y_unit = units.y.symbol.empty() ? "1" : units.y.symbol;
   json effects = json::array();
   for (const auto& e : s.effects_added) {
@@ -168,7 +154,7 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
                        {"units", parameter_units},
                        {"intervals", intervals},
                        {"settings", settings},
-                       {"holdout_rmse_after", Number(e.holdout_rmse_after)},
+                       {"select_rmse_after", Number(e.select_rmse_after)},
                        {"delta_bic", Number(e.delta_bic)}});
   }
   json steps = json::array();
@@ -179,7 +165,7 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
       if (!t.applicable) {
         entry["why_not"] = t.why_not;
       } else {
-        entry["holdout_rmse"] = Number(t.holdout_rmse);
+        entry["select_rmse"] = Number(t.select_rmse);
         entry["delta_bic"] = Number(t.delta_bic);
         entry["qualifies"] = t.qualifies;
         entry["added"] = t.added;
@@ -217,11 +203,19 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
                    {"correlations", correlations}};
   json degree_changes = json::array();
   for (const auto& c : s.degree_changes) degree_changes.push_back({{"after", c.after}, {"from", c.from}, {"to", c.to}});
-  const int holdout_rows = static_cast<int>(record.HoldoutRows().size());
+  const std::string split_text =
+      args.split.empty() ? "" : Format(args.split[0]) + "," + Format(args.split[1]) + "," + Format(args.split[2]);
+  const std::string method =
+      !args.split.empty()
+          ? "time-ordered split " + split_text + " of the record's samples (fit, select, test)"
+          : "contiguous blocks: K = " + std::to_string(args.holdout_blocks) + " per segment" +
+                (test_source.empty() ? ", the last tests, block (s + 2) mod (K - 1) of segment s selects"
+                                     : ", block (s + 2) mod K of segment s selects") +
+                ", the rest fit";
   return {{"schema", "qcar.identify_report"},
           {"version", 1},
           {"units",
-           {{"errors", "rmse, holdout_rmse, rms, sse: in the output column's unit (" + y_unit +
+           {{"errors", "rmse, select_rmse, rms, sse: in the output column's unit (" + y_unit +
                            "; sse in its square); bic dimensionless, from SSE in that unit"},
             {"effects", "parameters, intervals and settings in SI, in the units listed with each"},
             {"input_range", input_unit.symbol},
@@ -259,18 +253,26 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
                          args.decimate > 1 ? json("zero-phase Butterworth order 8 at 0.8 x the new Nyquist "
                                                   "frequency, on y, the input, its rate and the displacement")
                                            : json(nullptr)}}}}},
-          {"validation",
-           {{"method", "contiguous held-out blocks: block (s + 2) mod K of K in each segment s"},
-            {"blocks", args.holdout_blocks},
-            {"training_rows", record.size() - holdout_rows},
-            {"holdout_rows", holdout_rows},
-            {"acceptance", "delta BIC (training) > " + Format(args.min_delta_bic) +
-                               " and a lower held-out RMSE; the largest held-out improvement is added"}}},
-          {"baseline", Extend(ScoreJson(s.baseline, s.baseline_structure.degree), "relative_error_pct",
-                              Number(RelativeErrorPct(s.baseline_residual, record.y)))},
-          {"final", Extend(ScoreJson(s.final, s.final_structure.degree), "relative_error_pct",
-                           Number(RelativeErrorPct(s.final_residual, record.y)))},
-          {"validation_record", validation},
+          {"protocol",
+           {{"method", method},
+            {"test", test_source.empty() ? "test rows of the record" : "the record " + test_source},
+            {"fit_rows", static_cast<int>(record.FitRows().size())},
+            {"select_rows", static_cast<int>(record.SelectRows().size())},
+            {"test_rows", test_source.empty() ? static_cast<int>(record.TestRows().size()) : s.final.test.n},
+            {"chosen_by", "select"},
+            {"statement", "parameters are fitted on the fit rows; the baseline degree, each effect and each degree "
+                          "change were chosen by the error on the select rows (optimistic); the final law is "
+                          "refitted on the fit and select rows and scored once on the test rows, which no "
+                          "choice saw"},
+            {"acceptance", "delta BIC (fit rows) > " + Format(args.min_delta_bic) +
+                               " and a lower select RMSE; the largest select improvement is added"}}},
+          {"fit", ProtocolScoreJson(s.final.fit, s.baseline.fit, "fit and select rows (the final refit)", false)},
+          {"select", ProtocolScoreJson(s.final.select, s.baseline.select,
+                                       "select rows, the law fitted on the fit rows", true)},
+          {"test", ProtocolScoreJson(s.final.test, s.baseline.test,
+                                     test_source.empty() ? "test rows" : "all rows of " + test_source, false)},
+          {"baseline", ScoreJson(s.baseline, s.baseline_structure.degree)},
+          {"final", ScoreJson(s.final, s.final_structure.degree)},
           {"effects_added", effects},
           {"degree_changes", degree_changes},
           {"steps", steps},
@@ -355,6 +357,7 @@ model::ComponentModel BuildModel(const IdentifyArguments& args, const fit::Recor
                           {"central_differences", args.central_differences},
                           {"trim_edges", args.trim_edges},
                           {"holdout_blocks", args.holdout_blocks},
+                          {"split", args.split},
                           {"min_delta_bic", args.min_delta_bic},
                           {"loss", args.loss},
                           {"select", args.select},
@@ -364,9 +367,9 @@ model::ComponentModel BuildModel(const IdentifyArguments& args, const fit::Recor
 }
 
 void PrintSummary(const fit::IdentifySummary& s, const fit::Record& record, const fit::RecordUnits& units,
-                  const InputUnit& input_unit, std::ostream& out) {
+                  const InputUnit& input_unit, const std::string& test_source, std::ostream& out) {
   const std::string u = units.y.symbol;
-  out << "  step  effect               applicable  holdout RMSE      dBIC  result\n";
+  out << "  step  effect               applicable   select RMSE      dBIC  result\n";
   for (std::size_t step = 0; step < s.steps.size(); ++step) {
     for (const auto& t : s.steps[step]) {
       char line[256];
@@ -374,27 +377,31 @@ void PrintSummary(const fit::IdentifySummary& s, const fit::Record& record, cons
         std::snprintf(line, sizeof line, "  %4zu  %-20s  no (%s)\n", step + 1, t.type.c_str(), t.why_not.c_str());
       } else {
         std::snprintf(line, sizeof line, "  %4zu  %-20s  yes  %14s %9s  %s\n", step + 1, t.type.c_str(),
-                      Format(t.holdout_rmse).c_str(), Format(t.delta_bic, "%.1f").c_str(),
+                      Format(t.select_rmse).c_str(), Format(t.delta_bic, "%.1f").c_str(),
                       t.added ? "ADDED" : (t.qualifies ? "qualifies" : "-"));
       }
       out << line;
     }
   }
-  out << "\n              degree        RMSE          R2   error %           BIC  holdout RMSE  [" << u << "]\n";
+  out << "\n              degree  params   fit RMSE  select RMSE    test RMSE   test R2  test rel. %  [" << u
+      << "]\n";
   const auto row = [&](const char* name, const fit::ModelScore& m, int degree) {
     char line[256];
-    std::snprintf(line, sizeof line, "  %-10s  %6d %11s %11s %9s %13s %13s\n", name, degree, Format(m.rmse).c_str(),
-                  Format(m.r2, "%.6f").c_str(), Format(m.error_pct, "%.4f").c_str(), Format(m.bic, "%.2f").c_str(),
-                  Format(m.holdout_rmse).c_str());
+    std::snprintf(line, sizeof line, "  %-10s  %6d %7d %10s %12s %12s %9s %12s\n", name, degree, m.parameters,
+                  Format(m.fit.rmse).c_str(), Format(m.select.rmse).c_str(), Format(m.test.rmse).c_str(),
+                  Format(m.test.r2, "%.4f").c_str(), Format(m.test.relative_error_pct, "%.4g").c_str());
     out << line;
   };
   row("baseline", s.baseline, s.baseline_structure.degree);
   row("final", s.final, s.final_structure.degree);
+  out << "  chosen by the select RMSE (optimistic: it made the choices); fit: the final refit on the fit and\n"
+         "  select rows; test: "
+      << test_source << ", never seen by a choice\n";
   out << "\neffects added:";
   if (s.effects_added.empty()) out << " none";
   out << "\n";
   for (const auto& e : s.effects_added) {
-    out << "  " << e.type << " (holdout RMSE after " << Format(e.holdout_rmse_after) << " " << u << ")\n";
+    out << "  " << e.type << " (select RMSE after " << Format(e.select_rmse_after) << " " << u << ")\n";
     for (std::size_t j = 0; j < e.names.size(); ++j) {
       out << "      " << e.names[j] << " = " << Format(e.values[j], "%.6g") << " " << e.units[j] << "  [95 %: "
           << Format(e.intervals[j][0]) << ", " << Format(e.intervals[j][1]) << "]\n";
@@ -434,14 +441,14 @@ void Plot(const IdentifyArguments& args, const fit::Record& record, const fit::I
   {
     std::ofstream data(dir + "/residual.csv");
     data.precision(10);
-    data << "t,x,y,baseline,final,residual_before,residual_after,holdout\n";
+    data << "t,x,y,baseline,final,residual_before,residual_after,role\n";
     const double uy = record.output_to_si;
     for (int i = 0; i < record.size(); ++i) {
       const auto& smp = record.samples[i];
       data << (record.traits.has_time ? smp.t : i) << "," << smp.x / input_unit.to_si << "," << record.y[i] / uy << ","
            << (record.y[i] - s.baseline_residual[i]) / uy << "," << (record.y[i] - s.final_residual[i]) / uy << ","
            << s.baseline_residual[i] / uy << "," << s.final_residual[i] / uy << ","
-           << static_cast<int>(record.holdout[i]) << "\n";
+           << static_cast<int>(record.role[i]) << "\n";
     }
   }
   // The title names the data file without its directories and the effects
@@ -453,8 +460,8 @@ void Plot(const IdentifyArguments& args, const fit::Record& record, const fit::I
     effects += (effects.empty() ? "" : ", ") + words;
   }
   const std::string title = std::filesystem::path(args.data).filename().string() + ": " +
-                            (effects.empty() ? std::string("no effect added") : effects) + "; held-out RMSE " +
-                            Format(s.baseline.holdout_rmse, "%.4g") + " → " + Format(s.final.holdout_rmse, "%.4g") +
+                            (effects.empty() ? std::string("no effect added") : effects) + "; test RMSE " +
+                            Format(s.baseline.test.rmse, "%.4g") + " → " + Format(s.final.test.rmse, "%.4g") +
                             " " + units.y.symbol;
   std::vector<std::string> plot_args = {"--data=" + dir + "/residual.csv",
                                         "--x-name=" + units.x_name + (args.x_is_position ? " rate" : ""),
@@ -516,6 +523,11 @@ int RunIdentify(const IdentifyArguments& args) {
   record_options.differentiator.window = args.sg_window;
   record_options.differentiator.order = args.sg_order;
   record_options.holdout_blocks = args.holdout_blocks;
+  record_options.split = args.split;
+  record_options.test_blocks = args.validate.empty() && args.split.empty();
+  if (!args.split.empty() && !args.validate.empty() && args.split[2] > 0) {
+    throw CLI::ValidationError("--split", "with --validate the test rows are that record's: give TEST = 0");
+  }
   record_options.gap_factor = args.gap_factor;
   record_options.smooth_output = args.smooth_y;
   record_options.lowpass_hz = args.lowpass_hz;
@@ -576,12 +588,20 @@ int RunIdentify(const IdentifyArguments& args) {
                                 std::to_string(options.baseline.min_degree) + " needs more");
   }
   const fit::Record record = BuildRecordOrThrow(input, record_options, args.data);
-  if (record.HoldoutRows().size() < 4 || record.TrainingRows().size() < 8) {
-    throw model::InputError(args.data, 0, units.x_name, "too few rows for held-out validation");
+  if (record.SelectRows().size() < 4 || record.FitRows().size() < 8 ||
+      (args.validate.empty() && record.TestRows().size() < 4)) {
+    throw model::InputError(args.data, 0, units.x_name, "too few rows for the fit, select and test rows");
   }
+  std::optional<fit::Record> test_record;
+  if (!args.validate.empty()) {
+    fit::RecordOptions test_options = record_options;
+    test_options.split.clear();
+    test_record = BuildRecordOrThrow(fit::ReadRecordInput(*other_table, columns), test_options, args.validate);
+  }
+  const std::string test_source = args.validate.empty() ? "the test rows" : "the record " + args.validate;
   const fit::IdentifySummary summary = [&] {
     try {
-      return fit::Identify(record, options);
+      return fit::Identify(record, options, test_record ? &*test_record : nullptr);
     } catch (...) {
       model::RethrowAsInputError(args.data, "");
     }
@@ -593,39 +613,26 @@ int RunIdentify(const IdentifyArguments& args) {
               << (args.x_is_position ? " rate" : "") << " [" << input_unit.symbol << "], " << record.size()
               << " points, " << record.segment_starts.size() << " segment(s), " << args.component << "\n"
               << "csv: " << data.format.Describe() << "\n\n";
-    PrintSummary(summary, record, units, input_unit, std::cout);
-  }
-  json validation = nullptr;
-  if (!args.validate.empty()) {
-    const fit::Record other = BuildRecordOrThrow(fit::ReadRecordInput(*other_table, columns), record_options,
-                                                 args.validate);
-    validation = {{"file", args.validate},
-                  {"baseline", RecordScoreJson(summary.baseline_structure, summary.baseline_parameters, other)},
-                  {"final", RecordScoreJson(summary.final_structure, summary.final_parameters, other)}};
-    if (!args.quiet) {
-      std::cout << "\nvalidation record " << args.validate << ": relative error "
-                << Format(validation["baseline"]["relative_error_pct"].get<double>(), "%.4g") << " % -> "
-                << Format(validation["final"]["relative_error_pct"].get<double>(), "%.4g") << " %\n";
-    }
+    PrintSummary(summary, record, units, input_unit, test_source, std::cout);
   }
   if (!args.residual_out.empty()) {
     std::ostringstream csv;
     csv.precision(10);
     csv << "# qcar identify residuals of " << args.data << "; x in " << input_unit.symbol << ", the rest in "
         << units.y.symbol << "; t in s (sample index without time)\n";
-    csv << "t,x,y,baseline,final,residual_before,residual_after,holdout\n";
+    csv << "t,x,y,baseline,final,residual_before,residual_after,role\n";
     const double uy = record.output_to_si;
     for (int i = 0; i < record.size(); ++i) {
       const auto& smp = record.samples[i];
       csv << (record.traits.has_time ? smp.t : i) << "," << smp.x / input_unit.to_si << "," << record.y[i] / uy
           << "," << (record.y[i] - summary.baseline_residual[i]) / uy << ","
           << (record.y[i] - summary.final_residual[i]) / uy << "," << summary.baseline_residual[i] / uy << ","
-          << summary.final_residual[i] / uy << "," << static_cast<int>(record.holdout[i]) << "\n";
+          << summary.final_residual[i] / uy << "," << static_cast<int>(record.role[i]) << "\n";
     }
     model::WriteOutputFile(args.residual_out, csv.str(), {args.force, "--residual-out"});
   }
   model::WriteOutputFile(args.report_out,
-                         ReportJson(args, record, summary, units, input_unit, data, validation)
+                         ReportJson(args, record, summary, units, input_unit, data, args.validate)
                                  .dump(2, ' ', false, json::error_handler_t::replace) +
                              "\n",
                          {args.force, "--report"});
@@ -684,11 +691,17 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "write t, x, y, both laws and both residuals to a CSV (- for stdout)");
   AddForceFlag(*cmd, args->force);
   cmd->add_option("--validate", args->validate,
-                  "another record (same columns and units) to score the baseline and final laws on");
+                  "a test record (same columns and units): the test rows are its, the data file only fits and "
+                  "selects");
+  cmd->add_option("--split", args->split,
+                  "FIT,SELECT,TEST fractions of a time-ordered split of the record (e.g. 0.7,0.15,0.15) instead "
+                  "of blocks")
+      ->delimiter(',')
+      ->expected(3);
   cmd->add_option("--sg-window", args->sg_window, "Savitzky-Golay window, samples (odd; default 11)")
       ->check(CLI::Range(3, 100001));
   cmd->add_option("--sg-order", args->sg_order, "Savitzky-Golay order (default 3)")->check(CLI::Range(1, 6));
-  cmd->add_option("--holdout-blocks", args->holdout_blocks, "contiguous blocks per segment, one held out (default 5)")
+  cmd->add_option("--holdout-blocks", args->holdout_blocks, "contiguous blocks per segment: the last tests, one selects (default 5)")
       ->check(CLI::Range(2, 1000));
   cmd->add_option("--gap-factor", args->gap_factor, "a time step this many times the median starts a segment (1.5)");
   cmd->add_option("--min-delta-bic", args->min_delta_bic, "BIC drop an addition needs (default 10)")

@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """Residual before and after `qcar identify` (matplotlib).
 
-Input: a CSV with columns t,x,y,baseline,final,residual_before,residual_after,holdout
+Input: a CSV with columns t,x,y,baseline,final,residual_before,residual_after,role
+(role: 0 fit, 1 select, 2 test)
 (t in s or the sample index, x in the model input's unit, the rest in the output's unit).
 Four panels: the law against the input (data drawn over the baseline polynomial and the
-final law); the residuals against time, with the held-out samples shaded; the residuals
+final law); the residuals against time, with the select and test samples shaded; the residuals
 against the input; their one-sided amplitude spectra (when t is a time) or histograms.
 One legend for all panels: orange is the baseline (before), blue the final law (after).
 """
@@ -17,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-BEFORE, AFTER, DATA, HELD = "tab:orange", "tab:blue", "black", "0.85"
+BEFORE, AFTER, DATA, HELD, TEST = "tab:orange", "tab:blue", "black", "0.85", "#f3d9d9"
 
 
 def held_out_spans(t, held):
@@ -53,7 +54,8 @@ def main():
     col = {k: np.array([float(r[k]) for r in rows]) for k in rows[0].keys()}
     t, x, y = col["t"], col["x"], col["y"]
     before, after = col["residual_before"], col["residual_after"]
-    held = col["holdout"] > 0.5
+    held = col["role"] == 1
+    tested = col["role"] == 2
     x_label = axis_label(quantity_words(args.x_name, args.x_unit), args.x_unit)
     y_words = quantity_words(args.y_name, args.y_unit)
     residual_label = axis_label("residual " + y_words, args.y_unit)
@@ -70,6 +72,8 @@ def main():
     a = ax[0, 1]
     for start, end in held_out_spans(t, held):
         a.axvspan(start, end, color=HELD, zorder=0, lw=0)
+    for start, end in held_out_spans(t, tested):
+        a.axvspan(start, end, color=TEST, zorder=0, lw=0)
     a.plot(t, before, ".", ms=1, color=BEFORE)
     a.plot(t, after, ".", ms=1, color=AFTER)
     a.set_xlabel(t_label)
@@ -100,8 +104,11 @@ def main():
     handles, labels = ax[0, 0].get_legend_handles_labels()
     handles, labels = handles[-1:] + handles[:-1], labels[-1:] + labels[:-1]  # data first
     if held.any():
-        handles.append(Patch(color=HELD, label="held out (time panel)"))
-        labels.append("held out (time panel)")
+        handles.append(Patch(color=HELD, label="select rows (time panel)"))
+        labels.append("select rows (time panel)")
+    if tested.any():
+        handles.append(Patch(color=TEST, label="test rows (time panel)"))
+        labels.append("test rows (time panel)")
     finish(fig, args.title, legend=(handles, labels))
     save_atomically(fig, args.out, dpi=110)
 

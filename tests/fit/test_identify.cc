@@ -24,14 +24,14 @@ using testing_identify::CsvUnits;
 using testing_identify::IdentifySynthetic;
 
 std::string Describe(const fit::IdentifySummary& s) {
-  std::string text = "baseline rmse " + std::to_string(s.baseline.rmse) + " holdout " +
-                     std::to_string(s.baseline.holdout_rmse) + ", final rmse " +
-                     std::to_string(s.final.rmse) + " holdout " + std::to_string(s.final.holdout_rmse) +
+  std::string text = "baseline rmse " + std::to_string(s.baseline.rmse) + " select " +
+                     std::to_string(s.baseline.select_rmse) + ", final rmse " +
+                     std::to_string(s.final.rmse) + " select " + std::to_string(s.final.select_rmse) +
                      ", degree " + std::to_string(s.baseline_structure.degree) + "\n";
   for (std::size_t step = 0; step < s.steps.size(); ++step) {
     for (const auto& t : s.steps[step]) {
       if (!t.applicable) continue;
-      text += "  step " + std::to_string(step) + " " + t.type + ": holdout " + std::to_string(t.holdout_rmse) +
+      text += "  step " + std::to_string(step) + " " + t.type + ": select " + std::to_string(t.select_rmse) +
               " dBIC " + std::to_string(t.delta_bic) + (t.added ? " ADDED" : "") + " [";
       for (double p : t.parameters) text += std::to_string(p) + " ";
       text += "]\n";
@@ -75,7 +75,7 @@ void ExpectNamedAndWithinNoise(const fit::IdentifySummary& s, const std::vector<
   if (std::getenv("QCAR_VERBOSE")) std::cout << Describe(s);
   EXPECT_EQ(AddedTypes(s), expected) << Describe(s);
   EXPECT_LE(s.final.rmse, 1.3 * sigma_in_output_units) << Describe(s);
-  EXPECT_LT(s.final.holdout_rmse, s.baseline.holdout_rmse);
+  EXPECT_LT(s.final.select_rmse, s.baseline.select_rmse);
 }
 
 TEST(IdentifyUndeclared, CoulombFrictionInADamper) {

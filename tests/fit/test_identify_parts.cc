@@ -259,16 +259,45 @@ TEST(Record, SegmentsComeFromGapsAndRestartsInTime) {
   }
   const fit::Record record = fit::BuildRecord(in, fit::RecordOptions{});
   EXPECT_EQ(record.segment_starts, (std::vector<int>{0, 50, 100}));
-  // One contiguous held-out block per segment, a fifth of it.
-  for (int seg = 0; seg < 3; ++seg) {
-    int held = 0, runs = 0;
-    for (int i = seg * 50; i < seg * 50 + 50; ++i) {
-      held += record.holdout[i];
-      runs += record.holdout[i] && (i == seg * 50 || !record.holdout[i - 1]) ? 1 : 0;
+  // One contiguous select block and one test block per segment, each a
+  // fifth of it, the test block last.
+  for (auto role : {fit::RowRole::kSelect, fit::RowRole::kTest}) {
+    for (int seg = 0; seg < 3; ++seg) {
+      int held = 0, runs = 0;
+      for (int i = seg * 50; i < seg * 50 + 50; ++i) {
+        held += record.role[i] == role;
+        runs += record.role[i] == role && (i == seg * 50 || record.role[i - 1] != role) ? 1 : 0;
+      }
+      EXPECT_EQ(held, 10);
+      EXPECT_EQ(runs, 1);
     }
-    EXPECT_EQ(held, 10);
-    EXPECT_EQ(runs, 1);
   }
+  for (int seg = 0; seg < 3; ++seg) EXPECT_EQ(record.role[seg * 50 + 49], fit::RowRole::kTest);
+}
+
+TEST(Record, SplitIsTimeOrderedOverTheWholeRecord) {
+  fit::RecordInput in;
+  in.input = model::Dimension::kVelocity;
+  for (int i = 0; i < 200; ++i) {
+    in.t.push_back(i < 100 ? i * 0.01 : 5 + i * 0.01);  // two segments
+    in.x.push_back(std::sin(i * 0.1));
+    in.y.push_back(std::cos(i * 0.1));
+  }
+  fit::RecordOptions options;
+  options.split = {0.7, 0.15, 0.15};
+  const fit::Record record = fit::BuildRecord(in, options);
+  ASSERT_EQ(record.segment_starts.size(), 2u);
+  EXPECT_EQ(record.FitRows().size(), 140u);
+  EXPECT_EQ(record.SelectRows().size(), 30u);
+  EXPECT_EQ(record.TestRows().size(), 30u);
+  EXPECT_EQ(record.SelectRows().front(), 140);
+  EXPECT_EQ(record.TestRows().front(), 170);
+  EXPECT_EQ(record.TestRows().back(), 199);
+  // Fractions that do not sum to 1, or no select rows, are refused.
+  options.split = {0.7, 0.2, 0.2};
+  EXPECT_THROW(fit::BuildRecord(in, options), std::invalid_argument);
+  options.split = {0.9, 0, 0.1};
+  EXPECT_THROW(fit::BuildRecord(in, options), std::invalid_argument);
 }
 
 // The initializer and the joint fit together recover known parameters from

@@ -158,7 +158,7 @@ TEST(LowPass, RecordDecimationFiltersOutputAndRegressorsIdentically) {
   const std::vector<double> y0 = fit::Decimate(Slice(in.y, 0, 1000), 4);
   for (int j = 0; j < 250; ++j) EXPECT_DOUBLE_EQ(r.y[j], y0[j]);
   // The held-out blocks are those of the decimated segments.
-  EXPECT_EQ(r.holdout.size(), static_cast<std::size_t>(r.size()));
+  EXPECT_EQ(r.role.size(), static_cast<std::size_t>(r.size()));
 }
 
 TEST(LowPass, RecordLowPassIsAppliedToPositionAndOutputAlike) {

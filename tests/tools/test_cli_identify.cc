@@ -74,16 +74,32 @@ TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
   std::ifstream in(Path("r.json"));
   const nlohmann::json report = nlohmann::json::parse(in);
   for (const char* part : {"baseline", "final"}) {
-    for (const char* field : {"rmse", "r2", "error_pct", "bic", "holdout_rmse"}) {
+    for (const char* field : {"rmse", "r2", "error_pct", "bic", "select_rmse"}) {
       EXPECT_TRUE(report[part][field].is_number()) << part << "." << field;
     }
   }
+  // The three-way protocol: three scores, the select one marked as the
+  // one that chose the model, and as many rows as the record has.
+  for (const char* part : {"fit", "select", "test"}) {
+    for (const char* field : {"rmse", "r2", "error_pct", "n"}) {
+      EXPECT_TRUE(report[part][field].is_number()) << part << "." << field;
+      EXPECT_TRUE(report[part]["baseline"][field].is_number()) << part << ".baseline." << field;
+    }
+    EXPECT_EQ(report[part]["chose_the_model"].get<bool>(), std::string(part) == "select");
+  }
+  EXPECT_EQ(report["protocol"]["chosen_by"], "select");
+  EXPECT_EQ(report["protocol"]["fit_rows"].get<int>() + report["protocol"]["select_rows"].get<int>() +
+                report["protocol"]["test_rows"].get<int>(),
+            report["input"]["n"].get<int>());
+  EXPECT_EQ(report["fit"]["n"], report["protocol"]["fit_rows"].get<int>() + report["protocol"]["select_rows"].get<int>());
+  EXPECT_LT(report["test"]["rmse"].get<double>(), report["test"]["baseline"]["rmse"].get<double>());
+  EXPECT_NE(run.output.find("chosen by the select RMSE"), std::string::npos) << run.output;
   ASSERT_EQ(report["effects_added"].size(), 1u) << report["effects_added"].dump();
   const auto& effect = report["effects_added"][0];
   EXPECT_EQ(effect["type"], "coulomb_friction");
   EXPECT_NEAR(effect["parameters"]["force"].get<double>(), 60, 3);
   EXPECT_TRUE(effect["intervals"]["force"].is_array());
-  EXPECT_LT(effect["holdout_rmse_after"].get<double>(), report["baseline"]["holdout_rmse"].get<double>());
+  EXPECT_LT(effect["select_rmse_after"].get<double>(), report["baseline"]["select_rmse"].get<double>());
   EXPECT_TRUE(report["residual"]["white"].is_boolean());
   EXPECT_EQ(report["input"]["segments"], 2);
   EXPECT_EQ(report["input"]["differentiator"]["method"], "Savitzky-Golay");
@@ -166,6 +182,38 @@ TEST_F(IdentifyCli, SpringModelWithALagRunsInSim) {
   ASSERT_NO_FATAL_FAILURE(SimMetrics("spring", Path("plain.json"), "plain_metrics.json", &plain_metrics));
   EXPECT_NE(metrics["metrics"]["sprung_acceleration_rms"].get<double>(),
             plain_metrics["metrics"]["sprung_acceleration_rms"].get<double>());
+}
+
+// --split: a time-ordered split of the record; --validate: the test rows are
+// another record's, and the two cannot both supply test rows.
+TEST_F(IdentifyCli, SplitAndValidateGiveTheTestRows) {
+  const std::string data = Write("damper.csv", DamperCsv());
+  const std::string base = "identify " + data + " --x velocity --y force --t time --component damper ";
+  RunResult run = RunQcar(base + "--split 0.6,0.2,0.2 --quiet --report " + Path("split.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream in(Path("split.json"));
+  const nlohmann::json split = nlohmann::json::parse(in);
+  const int n = split["input"]["n"].get<int>();
+  EXPECT_NEAR(split["protocol"]["test_rows"].get<int>(), 0.2 * n, 1);
+  EXPECT_NEAR(split["protocol"]["select_rows"].get<int>(), 0.2 * n, 1);
+  EXPECT_NE(split["protocol"]["method"].get<std::string>().find("time-ordered"), std::string::npos);
+
+  const std::string other = Write("other.csv", DamperCsv());
+  run = RunQcar(base + "--validate " + other + " --quiet --report " + Path("v.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream vin(Path("v.json"));
+  const nlohmann::json validated = nlohmann::json::parse(vin);
+  EXPECT_EQ(validated["test"]["n"], n);  // all rows of the other record
+  EXPECT_EQ(validated["protocol"]["fit_rows"].get<int>() + validated["protocol"]["select_rows"].get<int>(), n);
+
+  run = RunQcar(base + "--validate " + other + " --split 0.6,0.2,0.2 --report " + Path("both.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("--split"), std::string::npos) << run.output;
+  run = RunQcar(base + "--split 0.6,0.2 --report " + Path("two.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  run = RunQcar(base + "--split 0.6,0.3,0.3 --report " + Path("sum.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(Path("both.json")));
 }
 
 TEST_F(IdentifyCli, UsageErrorsExitWith1) {
