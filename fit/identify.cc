@@ -7,7 +7,6 @@
 #include <numbers>
 #include <stdexcept>
 
-#include <boost/math/distributions/students_t.hpp>
 
 namespace qcar::fit {
 namespace {
@@ -253,20 +252,19 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
   const JointFitSummary final_fit = FitJointly(current, record, model_rows, fit.parameters, joint);
   summary.final_parameters = final_fit.parameters;
   summary.final = ScoreModel(current, summary.final_parameters, record, fit, test_record);
-  const std::vector<double> errors = StandardErrors(current, summary.final_parameters, record, model_rows);
-  const int dof = std::max(1, static_cast<int>(model_rows.size()) - current.ParameterCount());
-  const double t = boost::math::quantile(boost::math::students_t(dof), 0.975);
+  UncertaintyOptions uncertainty = options.uncertainty;
+  uncertainty.degree_at_maximum =
+      current.degree == options.baseline.max_degree && options.baseline.max_degree > options.baseline.min_degree;
+  summary.uncertainty = EstimateUncertainty(current, summary.final_parameters, record, model_rows, uncertainty);
   for (std::size_t e = 0; e < current.effects.size(); ++e) {
     AddedEffect& added = summary.effects_added[e];
     const EffectInstance& instance = current.effects[e];
     const int offset = current.EffectOffset(static_cast<int>(e));
     for (std::size_t j = 0; j < instance.parameters.size(); ++j) {
-      const double value = summary.final_parameters[offset + j];
       added.names.push_back(instance.parameters[j].name);
       added.units.push_back(instance.parameters[j].unit);
-      added.values.push_back(value);
-      const double se = errors[offset + j];
-      added.intervals.push_back({value - t * se, value + t * se});
+      added.values.push_back(summary.final_parameters[offset + j]);
+      added.intervals.push_back(summary.uncertainty.parameters[offset + j].interval);
     }
     added.settings = instance.settings;
   }
@@ -293,6 +291,10 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     summary.unexplained_text = text;
   }
   summary.warnings = summary.degree_selection.warnings;
+  if (uncertainty.degree_at_maximum) {
+    summary.warnings.push_back("the polynomial degree is the largest tried (" + std::to_string(current.degree) +
+                               "): the law may want more, or the polynomial is absorbing an effect");
+  }
   if (!final_fit.usable) summary.warnings.push_back("final joint fit not usable: " + final_fit.report);
   return summary;
 }

@@ -24,7 +24,9 @@
 //    noise hid.
 // 3. Repeat until none qualifies (or max_effects are in).
 // 4. The final law is refitted on the fit and select rows (the test rows
-//    stay unseen) and scored on the test rows; its residual is diagnosed
+//    stay unseen) and scored on the test rows; every parameter gets a
+//    standard error and interval with the residual-autocorrelation
+//    correction of fit/uncertainty.h; its residual is diagnosed
 //    (fit/diagnostics.h). If it is not white: "structure left unexplained",
 //    with where it is.
 //
@@ -45,6 +47,7 @@
 #include "fit/joint_fit.h"
 #include "fit/record.h"
 #include "fit/select.h"
+#include "fit/uncertainty.h"
 
 namespace qcar::fit {
 
@@ -52,6 +55,7 @@ struct IdentifyOptions {
   DegreeSelectionOptions baseline;  // as `qcar fit` (its cv_folds are ignored here)
   JointFitOptions joint;
   WhitenessOptions whiteness;
+  UncertaintyOptions uncertainty;  // its degree_at_maximum is set by the loop
   double min_delta_bic = 10;
   int max_effects = 6;
   // Effect types the loop may try (empty: all registered).
@@ -94,7 +98,7 @@ struct AddedEffect {
   std::string type;
   std::vector<std::string> names, units;      // SI units
   std::vector<double> values;                  // final fit, SI
-  std::vector<std::array<double, 2>> intervals;  // 95 %, final fit
+  std::vector<std::array<double, 2>> intervals;  // 95 %, final fit (fit/uncertainty.h)
   std::vector<model::effects::Setting> settings;
   double select_rmse_after = 0;  // output unit
   double delta_bic = 0;
@@ -113,6 +117,9 @@ struct IdentifySummary {
   std::vector<AddedEffect> effects_added;   // in the order added
   std::vector<std::vector<CandidateTrial>> steps;  // the trials of each step
   ResidualDiagnostics residual_before, residual_after;
+  // Every parameter of the final law with its standard error, interval,
+  // correlations and flags (fit/uncertainty.h), on the fit and select rows.
+  ParameterUncertainty uncertainty;
   DegreeSelection degree_selection;
   std::vector<double> baseline_residual, final_residual;  // SI, all rows
   std::vector<DegreeChange> degree_changes;

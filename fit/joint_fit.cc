@@ -13,7 +13,6 @@
 namespace qcar::fit {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // sign(e) sqrt(rho(e^2)) for the chosen loss (see joint_fit.h).
 template <typename T>
@@ -342,41 +341,18 @@ JointFitSummary FitJointly(const ModelStructure& structure, const Record& record
   return summary;
 }
 
-std::vector<double> StandardErrors(const ModelStructure& structure,
-                                   const std::vector<double>& parameters, const Record& record,
-                                   const std::vector<int>& rows) {
+bool ResidualJacobian(const ModelStructure& structure, const std::vector<double>& parameters,
+                      const Record& record, const std::vector<int>& rows, std::vector<double>* residuals,
+                      std::vector<double>* jacobian) {
   const int k = structure.ParameterCount();
   const int n = static_cast<int>(rows.size());
-  std::vector<double> errors(k, kNaN);
-  if (n <= k) return errors;
+  if (static_cast<int>(parameters.size()) != k) throw std::invalid_argument("ResidualJacobian: wrong parameter count");
   auto cost = MakeCost(structure, record, rows, RobustLoss::kSquared, 0);
-  std::vector<double> residuals(n);
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jacobian(n, k);
+  residuals->assign(static_cast<std::size_t>(n), 0.0);
+  jacobian->assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(k), 0.0);
   const double* parameter_blocks[] = {parameters.data()};
-  double* jacobians[] = {jacobian.data()};
-  if (!cost->Evaluate(parameter_blocks, residuals.data(), jacobians)) return errors;
-  double sse = 0;
-  for (double r : residuals) sse += r * r;
-  const double variance = sse / (n - k);
-  // Column scaling keeps the eigen-decomposition meaningful across units.
-  Eigen::VectorXd scale(k);
-  for (int j = 0; j < k; ++j) {
-    const double norm = jacobian.col(j).norm();
-    scale(j) = norm > 0 ? 1 / norm : 0;
-  }
-  const Eigen::MatrixXd scaled = jacobian * scale.asDiagonal();
-  const Eigen::MatrixXd normal = scaled.transpose() * scaled;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(normal);
-  const Eigen::VectorXd values = eigen.eigenvalues();
-  const double largest = values.maxCoeff();
-  Eigen::VectorXd inverse_values(k);
-  for (int j = 0; j < k; ++j) inverse_values(j) = values(j) > 1e-12 * largest ? 1 / values(j) : 0;
-  const Eigen::MatrixXd covariance =
-      eigen.eigenvectors() * inverse_values.asDiagonal() * eigen.eigenvectors().transpose();
-  for (int j = 0; j < k; ++j) {
-    if (scale(j) > 0 && covariance(j, j) > 0) errors[j] = std::sqrt(variance * covariance(j, j)) * scale(j);
-  }
-  return errors;
+  double* jacobians[] = {jacobian->data()};
+  return cost->Evaluate(parameter_blocks, residuals->data(), jacobians);
 }
 
 EffectStart InitializeEffect(int kind, const ModelStructure& structure,

@@ -67,12 +67,13 @@ JointFitSummary FitJointly(const ModelStructure& structure, const Record& record
 double SumOfSquares(const ModelStructure& structure, const std::vector<double>& parameters,
                     const Record& record, const std::vector<int>& rows);
 
-// Gauss-Newton covariance of the parameters, sigma^2 (J^T J)^+ with
-// sigma^2 = SSE / (n - k), from the Jacobian on `rows` (squared loss).
-// Returns standard errors (NaN for directions the data do not determine).
-std::vector<double> StandardErrors(const ModelStructure& structure,
-                                   const std::vector<double>& parameters, const Record& record,
-                                   const std::vector<int>& rows);
+// The residuals y - F on `rows` and their Jacobian with respect to every
+// parameter (row-major, rows x ParameterCount), at `parameters`, by the
+// joint fit's automatic differentiation. Returns false when the law cannot
+// be evaluated there.
+bool ResidualJacobian(const ModelStructure& structure, const std::vector<double>& parameters,
+                      const Record& record, const std::vector<int>& rows, std::vector<double>* residuals,
+                      std::vector<double>* jacobian);
 
 struct EffectStart {
   EffectInstance instance;

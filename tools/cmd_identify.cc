@@ -201,6 +201,20 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
                                {"rms", Number(s.residual_before.rms / record.output_to_si)},
                                {"where", where(s.residual_before)}}},
                    {"correlations", correlations}};
+  json parameter_list = json::array(), correlation = json::array();
+  for (const auto& p : s.uncertainty.parameters) {
+    parameter_list.push_back({{"name", p.name},
+                              {"value", Number(p.value)},
+                              {"unit", p.unit},
+                              {"stderr", Number(p.stderr_si)},
+                              {"ci95", json::array({Number(p.interval[0]), Number(p.interval[1])})},
+                              {"flags", p.flags}});
+  }
+  for (const auto& row : s.uncertainty.correlation) {
+    json r = json::array();
+    for (double v : row) r.push_back(Number(v));
+    correlation.push_back(r);
+  }
   json degree_changes = json::array();
   for (const auto& c : s.degree_changes) degree_changes.push_back({{"after", c.after}, {"from", c.from}, {"to", c.to}});
   const std::string split_text =
@@ -218,6 +232,8 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
            {{"errors", "rmse, select_rmse, rms, sse: in the output column's unit (" + y_unit +
                            "; sse in its square); bic dimensionless, from SSE in that unit"},
             {"effects", "parameters, intervals and settings in SI, in the units listed with each"},
+            {"parameters", "value, stderr and ci95 in SI, in the unit listed with each; c0..cd the raw "
+                           "polynomial coefficients in the SI input"},
             {"input_range", input_unit.symbol},
             {"frequency", "Hz"}}},
           {"input",
@@ -273,6 +289,20 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
                                      test_source.empty() ? "test rows" : "all rows of " + test_source, false)},
           {"baseline", ScoreJson(s.baseline, s.baseline_structure.degree)},
           {"final", ScoreJson(s.final, s.final_structure.degree)},
+          {"parameters", parameter_list},
+          {"correlation", correlation},
+          {"uncertainty",
+           {{"method", s.uncertainty.method},
+            {"rows", "fit and select rows (the final refit)"},
+            {"newey_west_lags", s.uncertainty.bandwidth},
+            {"residual_lag1_autocorrelation", Number(s.uncertainty.residual_rho)},
+            {"variance_ratio", Number(s.uncertainty.variance_ratio)},
+            {"flags",
+             {{"at_bound", "at a bound of its box: held there, one-sided interval [bound, bound + t_0.95 s]"},
+              {"unidentifiable", "in a direction the data do not determine: no standard error"},
+              {"rel_stderr_gt_1", "standard error larger than |value|: not distinguished from zero"},
+              {"corr>0.99:NAME", "|correlation| with NAME above 0.99"},
+              {"degree_at_maximum", "the polynomial degree is the largest tried"}}}}},
           {"effects_added", effects},
           {"degree_changes", degree_changes},
           {"steps", steps},
@@ -406,6 +436,17 @@ void PrintSummary(const fit::IdentifySummary& s, const fit::Record& record, cons
       out << "      " << e.names[j] << " = " << Format(e.values[j], "%.6g") << " " << e.units[j] << "  [95 %: "
           << Format(e.intervals[j][0]) << ", " << Format(e.intervals[j][1]) << "]\n";
     }
+  }
+  out << "\nparameters of the final law (SI; " << s.uncertainty.method << "):\n";
+  for (const auto& p : s.uncertainty.parameters) {
+    char line[512];
+    std::string flags;
+    for (const auto& f : p.flags) flags += (flags.empty() ? "" : ", ") + f;
+    std::snprintf(line, sizeof line, "  %-34s %13s %-12s  stderr %10s  95 %%: [%s, %s]%s%s\n", p.name.c_str(),
+                  Format(p.value).c_str(), p.unit.c_str(), Format(p.stderr_si, "%.3g").c_str(),
+                  Format(p.interval[0]).c_str(), Format(p.interval[1]).c_str(), flags.empty() ? "" : "  ",
+                  flags.c_str());
+    out << line;
   }
   out << "\nresidual signatures (correlation with the residual, polynomial projected out):\n";
   out << "  effect               signature                                   before     after\n";

@@ -6,10 +6,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "fit/joint_fit.h"
+#include "fit/uncertainty.h"
 #include "tests/fit/identify_test_util.h"
 
 namespace qcar {
@@ -100,6 +103,193 @@ TEST(IdentifyProtocol, TestRecordIsScoredWholly) {
   // A record with test rows of its own cannot take a test record too.
   const fit::Record with_test = RecordFromCsv(ToCsv(fit::GenerateRecord(spec), units), spec.component, units);
   EXPECT_THROW(fit::Identify(with_test, fit::IdentifyOptions{}, &other), std::invalid_argument);
+}
+
+// ------------------------------------------------------------ uncertainty
+
+// A damper dyno written here: three sine segments at 200 Hz,
+// F = c1 v + Fc tanh(v / vs) + AR(1) noise of lag-1 correlation rho and
+// marginal standard deviation sigma. Each segment has a whole number of
+// samples per half period; with `mid_sample_crossings` the velocity crosses
+// zero halfway between two samples, so the smallest sampled |v| is
+// v_max sin(pi f dt) (1e-3 m/s in the slowest segment).
+fit::Record Ar1Dyno(unsigned seed, double rho, double sigma, double friction, double smoothing,
+                    bool mid_sample_crossings = false) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> innovation(0, sigma * std::sqrt(1 - rho * rho));
+  fit::RecordInput in;
+  in.component = ComponentKind::kDamper;
+  in.input = model::Dimension::kVelocity;
+  double t0 = 0, noise = 0;
+  const double frequencies[] = {0.5, 1.25, 2.5}, amplitudes[] = {0.04, 0.04, 0.025};
+  for (int seg = 0; seg < 3; ++seg) {
+    const double f = frequencies[seg];
+    const double phase = mid_sample_crossings ? M_PI / 2 - M_PI * f / 200 : 0.3;
+    const int samples = static_cast<int>(4 / f * 200);
+    for (int i = 0; i < samples; ++i) {
+      const double t = i / 200.0;
+      const double v = amplitudes[seg] * 2 * M_PI * f * std::cos(2 * M_PI * f * t + phase);
+      noise = rho * noise + innovation(rng);
+      in.t.push_back(t0 + t);
+      in.x.push_back(v);
+      in.y.push_back(1500 * v + friction * std::tanh(v / smoothing) + noise);
+    }
+    t0 += samples / 200.0 + 1;
+  }
+  return fit::BuildRecord(in, fit::RecordOptions{});
+}
+
+struct FittedLaw {
+  fit::ModelStructure structure;
+  std::vector<double> parameters;
+};
+
+// Degree 1 plus Coulomb friction, fitted on all rows from a perturbed truth.
+FittedLaw FitFriction(const fit::Record& record, double friction, double smoothing) {
+  FittedLaw law;
+  law.structure.degree = 1;
+  law.structure.scaling = {0, 0.25};
+  law.structure.effects = {fit::MakeEffectInstance(*model::effects::FindEffectType("coulomb_friction"), record.traits)};
+  const std::vector<double> start = {0, 1.1 * 1500 * 0.25, std::max(1.1 * friction, 1.0), 1.1 * smoothing};
+  law.parameters = fit::FitJointly(law.structure, record, record.AllRows(), start, fit::JointFitOptions{}).parameters;
+  return law;
+}
+
+// Across seeds, the 95 % intervals cover the truth about 95 % of the time
+// with AR(1) residuals (rho 0.7) thanks to the Newey-West correction, and
+// far less often without it; with white residuals the corrected intervals
+// cover at their rate too.
+TEST(IdentifyUncertainty, IntervalsCoverTheTruthAtTheirStatedRate) {
+  const double truth[] = {0.0, 1500, 50, 0.02};  // c0, c1, force, smoothing velocity
+  for (double rho : {0.7, 0.0}) {
+    int trials = 0;
+    std::vector<int> covered(4, 0), covered_classical(4, 0);
+    for (unsigned seed = 1; seed <= 120; ++seed) {
+      const fit::Record record = Ar1Dyno(seed, rho, 5, 50, 0.02);
+      const FittedLaw law = FitFriction(record, 50, 0.02);
+      fit::UncertaintyOptions corrected, classical;
+      classical.autocorrelation = false;
+      const auto a = fit::EstimateUncertainty(law.structure, law.parameters, record, record.AllRows(), corrected);
+      const auto b = fit::EstimateUncertainty(law.structure, law.parameters, record, record.AllRows(), classical);
+      ASSERT_EQ(a.parameters.size(), 4u);
+      ++trials;
+      for (int j = 0; j < 4; ++j) {
+        covered[j] += a.parameters[j].interval[0] <= truth[j] && truth[j] <= a.parameters[j].interval[1];
+        covered_classical[j] += b.parameters[j].interval[0] <= truth[j] && truth[j] <= b.parameters[j].interval[1];
+      }
+    }
+    for (int j = 0; j < 4; ++j) {
+      const double rate = static_cast<double>(covered[j]) / trials;
+      const double classical_rate = static_cast<double>(covered_classical[j]) / trials;
+      std::cout << "rho " << rho << " parameter " << j << ": coverage " << rate << " (classical " << classical_rate
+                << ")\n";
+      // 120 trials: the binomial standard deviation at 0.95 is 0.02.
+      EXPECT_GE(rate, 0.89) << "rho " << rho << " parameter " << j;
+      EXPECT_LE(rate, 0.995) << "rho " << rho << " parameter " << j;
+      if (rho > 0) {
+        EXPECT_LT(classical_rate, 0.85) << "parameter " << j;
+      } else {
+        EXPECT_GE(classical_rate, 0.89) << "parameter " << j;
+      }
+    }
+  }
+}
+
+bool HasFlag(const fit::ParameterEstimate& p, const std::string& prefix) {
+  for (const auto& f : p.flags) {
+    if (f.rfind(prefix, 0) == 0) return true;
+  }
+  return false;
+}
+
+// A damper whose "friction" pushes the wrong way (-20 N) fits with the
+// friction force at its bound 0: flagged, held there, one-sided interval.
+TEST(IdentifyUncertainty, ParameterAtItsBoundIsFlaggedWithAOneSidedInterval) {
+  const fit::Record record = Ar1Dyno(5, 0, 2, -20, 0.02);
+  const FittedLaw law = FitFriction(record, 0, 0.02);
+  const auto u = fit::EstimateUncertainty(law.structure, law.parameters, record, record.AllRows(), {});
+  const auto& force = u.parameters[2];
+  EXPECT_EQ(force.name, "coulomb_friction.force");
+  EXPECT_EQ(force.value, 0);
+  EXPECT_TRUE(HasFlag(force, "at_bound"));
+  EXPECT_TRUE(std::isnan(force.stderr_si));
+  EXPECT_EQ(force.interval[0], 0);
+  EXPECT_GT(force.interval[1], 0);
+  // The polynomial is still estimated, with no flag on the slope.
+  EXPECT_FALSE(u.parameters[1].flags.size() > 0) << u.parameters[1].flags[0];
+  EXPECT_GT(u.parameters[1].stderr_si, 0);
+}
+
+// Friction with a smoothing velocity far below every sampled |v|: tanh is
+// +-1 at every sample, so the data say nothing about v_s (flagged), while
+// the force stays well determined.
+TEST(IdentifyUncertainty, UnidentifiableParameterIsFlagged) {
+  const fit::Record record = Ar1Dyno(6, 0, 2, 40, 5e-5, true);
+  FittedLaw law = FitFriction(record, 40, 5e-5);
+  // The fit drifts along the flat valley, here to the lower bound (flagged
+  // at_bound); every v_s in it is an optimum, so take the truth's.
+  EXPECT_TRUE(law.parameters[3] < 2e-4);
+  law.parameters[3] = 5e-5;
+  const auto u = fit::EstimateUncertainty(law.structure, law.parameters, record, record.AllRows(), {});
+  const auto& smoothing = u.parameters[3];
+  EXPECT_TRUE(HasFlag(smoothing, "unidentifiable") || HasFlag(smoothing, "rel_stderr_gt_1"))
+      << smoothing.value << " +- " << smoothing.stderr_si;
+  EXPECT_TRUE(u.parameters[2].flags.empty());
+  EXPECT_LT(u.parameters[2].stderr_si, 1);
+}
+
+// A spring stroked over 10..11 cm: the raw intercept and slope of a line are
+// almost perfectly (negatively) correlated there, and both are flagged.
+TEST(IdentifyUncertainty, StronglyCorrelatedPairIsFlagged) {
+  fit::RecordInput in;
+  in.component = ComponentKind::kSpring;
+  in.input = model::Dimension::kLength;
+  std::mt19937 rng(8);
+  std::normal_distribution<double> noise(0, 3);
+  for (int i = 0; i < 400; ++i) {
+    const double x = 0.10 + 0.01 * i / 399.0;
+    in.x.push_back(x);
+    in.y.push_back(20000 * x + noise(rng));
+  }
+  const fit::Record record = fit::BuildRecord(in, fit::RecordOptions{});
+  fit::ModelStructure m;
+  m.degree = 1;
+  m.scaling = {0.105, 0.005};
+  const auto fitted = fit::FitJointly(m, record, record.AllRows(), {0, 0}, fit::JointFitOptions{});
+  const auto u = fit::EstimateUncertainty(m, fitted.parameters, record, record.AllRows(), {});
+  EXPECT_LT(u.correlation[0][1], -0.99);
+  EXPECT_NEAR(u.correlation[0][1], u.correlation[1][0], 1e-12);
+  EXPECT_TRUE(HasFlag(u.parameters[0], "corr>0.99:c1"));
+  EXPECT_TRUE(HasFlag(u.parameters[1], "corr>0.99:c0"));
+  // The slope's interval covers the truth (one record: a 95 % event).
+  EXPECT_LT(u.parameters[1].interval[0], 20000);
+  EXPECT_GT(u.parameters[1].interval[1], 20000);
+}
+
+// The loop flags a degree chosen at the largest tried, in the parameters and
+// the warnings.
+TEST(IdentifyUncertainty, DegreeAtTheMaximumIsFlagged) {
+  SyntheticSpec spec;
+  spec.component = ComponentKind::kSpring;
+  spec.polynomial = {0, 20000, 0, 4e6};
+  spec.frequencies = {0.25, 0.5};
+  spec.x_low = -0.05;
+  spec.x_high = 0.08;
+  spec.noise_sigma = 2;
+  spec.seed = 9;
+  fit::IdentifyOptions options;
+  options.baseline.max_degree = 2;
+  options.max_effects = 0;
+  const auto s = testing_identify::IdentifySynthetic(spec, CsvUnits{}, options);
+  ASSERT_EQ(s.final_structure.degree, 2);
+  EXPECT_TRUE(HasFlag(s.uncertainty.parameters[2], "degree_at_maximum"));
+  bool warned = false;
+  for (const auto& w : s.warnings) warned = warned || w.find("largest tried") != std::string::npos;
+  EXPECT_TRUE(warned);
+  // Every parameter of the final law is listed, c0..c2.
+  ASSERT_EQ(s.uncertainty.parameters.size(), 3u);
+  EXPECT_EQ(s.uncertainty.parameters[0].unit, "N");
+  EXPECT_EQ(s.uncertainty.parameters[2].unit, "N/m^2");
 }
 
 }  // namespace

@@ -94,6 +94,26 @@ TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
   EXPECT_EQ(report["fit"]["n"], report["protocol"]["fit_rows"].get<int>() + report["protocol"]["select_rows"].get<int>());
   EXPECT_LT(report["test"]["rmse"].get<double>(), report["test"]["baseline"]["rmse"].get<double>());
   EXPECT_NE(run.output.find("chosen by the select RMSE"), std::string::npos) << run.output;
+  // Every parameter of the final law, polynomial coefficients included,
+  // with a standard error and interval, and a square correlation matrix.
+  const auto& parameters = report["parameters"];
+  const int degree = report["final"]["degree"].get<int>();
+  ASSERT_EQ(parameters.size(), static_cast<std::size_t>(degree + 1 + 2)) << parameters.dump();
+  EXPECT_EQ(parameters[0]["name"], "c0");
+  EXPECT_EQ(parameters[1]["unit"], "N/(m/s)");
+  EXPECT_EQ(parameters[degree + 1]["name"], "coulomb_friction.force");
+  for (const auto& p : parameters) {
+    EXPECT_TRUE(p["stderr"].is_number()) << p.dump();
+    EXPECT_LE(p["ci95"][0].get<double>(), p["value"].get<double>()) << p.dump();
+    EXPECT_GE(p["ci95"][1].get<double>(), p["value"].get<double>()) << p.dump();
+    EXPECT_TRUE(p["flags"].is_array());
+  }
+  // c1 in SI: 1.8 N/(mm/s) = 1800 N/(m/s), inside its interval.
+  EXPECT_LT(parameters[1]["ci95"][0].get<double>(), 1800);
+  EXPECT_GT(parameters[1]["ci95"][1].get<double>(), 1800);
+  ASSERT_EQ(report["correlation"].size(), parameters.size());
+  for (const auto& row : report["correlation"]) EXPECT_EQ(row.size(), parameters.size());
+  EXPECT_NE(report["uncertainty"]["method"].get<std::string>().find("Newey-West"), std::string::npos);
   ASSERT_EQ(report["effects_added"].size(), 1u) << report["effects_added"].dump();
   const auto& effect = report["effects_added"][0];
   EXPECT_EQ(effect["type"], "coulomb_friction");
