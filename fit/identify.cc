@@ -5,7 +5,10 @@
 #include <cstdio>
 #include <limits>
 #include <numbers>
+#include <set>
 #include <stdexcept>
+
+#include "fit/plausibility.h"
 
 
 namespace qcar::fit {
@@ -73,6 +76,39 @@ ModelScore ScoreModel(const ModelStructure& m, const std::vector<double>& parame
                                    test_record->AllRows())
                        : ScoreRows(predicted, record, record.TestRows());
   return s;
+}
+
+// The fit-row law's RMS error on the test rows (or the test record): for the
+// Pareto list only, never for a choice.
+double TestRmse(const ModelStructure& m, const std::vector<double>& parameters, const Record& record,
+                const Record* test_record) {
+  const Record& source = test_record ? *test_record : record;
+  return ScoreRows(PredictAll(m, parameters, source.samples), source,
+                   test_record ? test_record->AllRows() : record.TestRows())
+      .rmse;
+}
+
+std::string Describe(const ModelStructure& m) {
+  std::string text = "degree " + std::to_string(m.degree);
+  for (const auto& e : m.effects) text += " + " + e.type();
+  return text;
+}
+
+// The law without effect `index`, its parameters cut out of `parameters`.
+std::pair<ModelStructure, std::vector<double>> Without(const ModelStructure& m, const std::vector<double>& parameters,
+                                                       int index) {
+  ModelStructure out = m;
+  out.effects.erase(out.effects.begin() + index);
+  std::vector<double> p = parameters;
+  const int offset = m.EffectOffset(index);
+  p.erase(p.begin() + offset, p.begin() + offset + static_cast<int>(m.effects[index].parameters.size()));
+  return {out, p};
+}
+
+// The addition rule: does `with` earn its place over `without`?
+bool Improves(const SelectionFit& with, const SelectionFit& without, const IdentifyOptions& options) {
+  return without.fit_bic - with.fit_bic > options.min_delta_bic &&
+         with.select_rmse < (1 - options.min_relative_improvement) * without.select_rmse;
 }
 
 // The law with its polynomial of another degree, refitted jointly on the
@@ -151,6 +187,10 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     if (error) *error = "min_delta_bic must be >= 0";
     return false;
   }
+  if (!(min_relative_improvement >= 0 && min_relative_improvement < 1)) {
+    if (error) *error = "min_relative_improvement must be in [0, 1)";
+    return false;
+  }
   for (const std::string& type : allowed) {
     if (!model::effects::FindEffectType(type)) {
       if (error) *error = "unknown effect type '" + type + "'";
@@ -158,6 +198,35 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     }
   }
   return true;
+}
+
+Elimination BackwardEliminate(const ModelStructure& structure, const std::vector<double>& parameters,
+                              const Record& record, const IdentifyOptions& options) {
+  const std::vector<int> train = record.FitRows(), hold = record.SelectRows();
+  Elimination out{structure, parameters, {}};
+  SelectionFit with = ScoreSelection(out.structure, out.parameters, record, train, hold);
+  for (;;) {
+    int remove = -1;
+    SelectionFit best;
+    ModelStructure best_structure;
+    const int last = static_cast<int>(out.structure.effects.size()) - 1;
+    for (int i = 0; i < last; ++i) {
+      auto [reduced, start] = Without(out.structure, out.parameters, i);
+      const JointFitSummary refit = FitJointly(reduced, record, train, start, options.joint);
+      const SelectionFit without = ScoreSelection(reduced, refit.parameters, record, train, hold);
+      if (Improves(with, without, options)) continue;
+      if (remove < 0 || without.select_rmse < best.select_rmse) {
+        remove = i;
+        best = without;
+        best_structure = reduced;
+      }
+    }
+    if (remove < 0) return out;
+    out.removals.push_back({"", out.structure.effects[remove].type(), with.select_rmse, best.select_rmse});
+    out.structure = best_structure;
+    out.parameters = best.parameters;
+    with = best;
+  }
 }
 
 IdentifySummary Identify(const Record& record, const IdentifyOptions& options, const Record* test_record) {
@@ -189,6 +258,10 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       record, train, hold);
   summary.baseline_parameters = FitJointly(current, record, model_rows, fit.parameters, joint).parameters;
   summary.baseline = ScoreModel(current, summary.baseline_parameters, record, fit, test_record);
+  std::vector<ParetoModel> scored_models = {
+      {Describe(current), current.ParameterCount(), fit.select_rmse,
+       TestRmse(current, fit.parameters, record, test_record), false}};
+  std::set<int> eliminated;  // not tried again
 
   for (int step = 0; step < options.max_effects; ++step) {
     std::vector<CandidateTrial> trials;
@@ -197,7 +270,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     EffectInstance best_instance;
     for (int kind = 0; kind < model::effects::kEffectCount; ++kind) {
       const std::string type = model::effects::EffectTypeName(kind);
-      if (current.Has(kind)) continue;
+      if (current.Has(kind) || eliminated.count(kind)) continue;
       if (!options.allowed.empty() &&
           std::find(options.allowed.begin(), options.allowed.end(), type) == options.allowed.end()) {
         continue;
@@ -218,8 +291,15 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
       trial.select_rmse = scored.select_rmse;
       trial.delta_bic = fit.fit_bic - scored.fit_bic;
-      trial.qualifies = trial.delta_bic > options.min_delta_bic && scored.select_rmse < fit.select_rmse;
       trial.parameters.assign(refit.parameters.begin() + current.ParameterCount(), refit.parameters.end());
+      const bool improves = Improves(scored, fit, options);
+      if (improves) trial.implausible = Implausibility(start.instance, trial.parameters.data(), record.traits);
+      trial.qualifies = improves && trial.implausible.empty();
+      if (!trial.implausible.empty()) {
+        summary.refused.push_back({step + 1, type, trial.implausible, scored.select_rmse, trial.delta_bic});
+      }
+      scored_models.push_back({Describe(candidate), candidate.ParameterCount(), scored.select_rmse,
+                               TestRmse(candidate, refit.parameters, record, test_record), false});
       if (trial.qualifies && (best < 0 || scored.select_rmse < best_fit.select_rmse)) {
         best = static_cast<int>(trials.size());
         best_fit = scored;
@@ -245,7 +325,38 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       fit = choice.fit;
       summary.effects_added.back().select_rmse_after = fit.select_rmse;
     }
+    scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
+                             TestRmse(current, fit.parameters, record, test_record), false});
+    // A later effect can make an earlier one redundant.
+    Elimination elimination = BackwardEliminate(current, fit.parameters, record, options);
+    for (Removal& removal : elimination.removals) {
+      removal.after = added.type;
+      eliminated.insert(*model::effects::FindEffectType(removal.removed));
+      summary.effects_added.erase(std::find_if(summary.effects_added.begin(), summary.effects_added.end(),
+                                               [&](const AddedEffect& e) { return e.type == removal.removed; }));
+      summary.removals.push_back(removal);
+    }
+    if (!elimination.removals.empty()) {
+      current = elimination.structure;
+      fit = ScoreSelection(current, elimination.parameters, record, train, hold);
+      summary.effects_added.back().select_rmse_after = fit.select_rmse;
+      scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
+                               TestRmse(current, fit.parameters, record, test_record), false});
+    }
   }
+
+  // The Pareto list: ascending parameters, each with a lower select RMSE than
+  // every model with fewer or as many parameters.
+  std::stable_sort(scored_models.begin(), scored_models.end(), [](const ParetoModel& a, const ParetoModel& b) {
+    return a.parameters != b.parameters ? a.parameters < b.parameters : a.select_rmse < b.select_rmse;
+  });
+  for (const ParetoModel& m : scored_models) {
+    if (!std::isfinite(m.select_rmse)) continue;
+    if (!summary.pareto.empty() && m.select_rmse >= summary.pareto.back().select_rmse) continue;
+    if (!summary.pareto.empty() && m.parameters == summary.pareto.back().parameters) continue;
+    summary.pareto.push_back(m);
+  }
+  for (ParetoModel& m : summary.pareto) m.final = m.description == Describe(current);
 
   // Final law on the fit and select rows.
   summary.final_structure = current;
@@ -276,18 +387,28 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
   summary.residual_after = DiagnoseResidual(record, summary.final_residual, summary.baseline_structure,
                                             summary.baseline_parameters, options.whiteness);
   const auto& w = summary.residual_after.whiteness;
-  if (!w.white) {
+  std::string refused_text;
+  for (const RefusedCandidate& r : summary.refused) {
+    if (current.Has(*model::effects::FindEffectType(r.type))) continue;
+    refused_text += (refused_text.empty() ? "" : "; ") + r.type + " (step " + std::to_string(r.step) +
+                    ") would have lowered the select RMSE to " + Format("%.4g", r.select_rmse) +
+                    " but needed " + r.needed;
+  }
+  if (!w.white || !refused_text.empty()) {
     summary.structure_left_unexplained = true;
     const auto& where = summary.residual_after.where;
-    std::string text = Format("structure left unexplained: the residual is not white (Ljung-Box Q = %.4g "
-                              "over %.0f lags, p = %.3g < %.3g)",
-                              w.q, w.lags, w.p_value, w.level);
+    std::string text = w.white ? std::string("structure left unexplained: the residual is white (Ljung-Box p = ") +
+                                     Format("%.3g", w.p_value) + ")"
+                               : Format("structure left unexplained: the residual is not white (Ljung-Box Q = %.4g "
+                                        "over %.0f lags, p = %.3g < %.3g)",
+                                        w.q, w.lags, w.p_value, w.level);
     if (std::isfinite(where.dominant_frequency_hz)) {
       text += Format("; dominant frequency %.4g Hz (%.0f %% of the residual power)",
                      where.dominant_frequency_hz, 100 * where.frequency_power_fraction);
     }
     text += Format("; largest residual RMS for input in [%.4g, %.4g] (SI), %.2f x the overall RMS",
                    where.input_low, where.input_high, where.range_rms_ratio);
+    if (!refused_text.empty()) text += "; refused as implausible: " + refused_text;
     summary.unexplained_text = text;
   }
   summary.warnings = summary.degree_selection.warnings;

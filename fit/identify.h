@@ -16,13 +16,23 @@
 //    initializer (fit/joint_fit.h) starts it, Ceres refits the whole law
 //    jointly on the fit rows, and the select RMSE and the fit-row BIC are
 //    computed. A candidate qualifies when its BIC is lower by more than
-//    min_delta_bic AND its select RMSE is lower than the current one; the
-//    qualifying candidate with the lowest select RMSE is added.
+//    min_delta_bic AND its select RMSE is lower than (1 -
+//    min_relative_improvement) times the current one AND its parameters are
+//    physically plausible for the component (fit/plausibility.h); the
+//    qualifying candidate with the lowest select RMSE is added. One that
+//    would have qualified but for plausibility is refused and reported as
+//    structure left unexplained, with the values it would have needed.
 //    After each addition the polynomial degree is chosen again (lowest
 //    fit-row BIC over min_degree..max_degree, the law refitted jointly),
 //    since an effect can take over what extra degrees did, or expose what the
-//    noise hid.
-// 3. Repeat until none qualifies (or max_effects are in).
+//    noise hid. Then backward elimination (BackwardEliminate): every earlier
+//    effect is tried out of the law; one the addition rule would no longer
+//    accept is removed (and not tried again).
+// 3. Repeat until none qualifies (or max_effects are in). Every model
+//    scored is kept for the Pareto list (parameters, select RMSE, test
+//    RMSE): the models no other beats with as few parameters, so a user can
+//    pick the smallest adequate one. Its test RMSEs are reported only; no
+//    choice uses them.
 // 4. The final law is refitted on the fit and select rows (the test rows
 //    stay unseen) and scored on the test rows; every parameter gets a
 //    standard error and interval with the residual-autocorrelation
@@ -57,6 +67,9 @@ struct IdentifyOptions {
   WhitenessOptions whiteness;
   UncertaintyOptions uncertainty;  // its degree_at_maximum is set by the loop
   double min_delta_bic = 10;
+  // An addition must lower the select RMSE by at least this fraction (and a
+  // term is eliminated when it no longer does).
+  double min_relative_improvement = 0.01;
   int max_effects = 6;
   // Effect types the loop may try (empty: all registered).
   std::vector<std::string> allowed;
@@ -91,6 +104,7 @@ struct CandidateTrial {
   double delta_bic = 0;      // current BIC - candidate BIC (positive: better)
   bool qualifies = false;
   bool added = false;
+  std::string implausible;   // non-empty: better, but only with these values (fit/plausibility.h)
   std::vector<double> parameters;  // the effect's, SI (fit-row fit)
 };
 
@@ -109,6 +123,26 @@ struct DegreeChange {
   int from = 0, to = 0;
 };
 
+struct Removal {
+  std::string after;    // the effect whose addition made it redundant
+  std::string removed;
+  double select_rmse_with = 0, select_rmse_without = 0;  // output unit
+};
+
+struct RefusedCandidate {
+  int step = 0;         // 1-based
+  std::string type;
+  std::string needed;   // what it would have needed, and why that is implausible
+  double select_rmse = 0, delta_bic = 0;
+};
+
+struct ParetoModel {
+  std::string description;  // "degree 3 + coulomb_friction"
+  int parameters = 0;
+  double select_rmse = 0, test_rmse = 0;  // output unit; the fit-row law
+  bool final = false;
+};
+
 struct IdentifySummary {
   ModelStructure baseline_structure, final_structure;
   std::vector<double> baseline_parameters;  // SI, polynomial refitted on the fit and select rows
@@ -123,6 +157,9 @@ struct IdentifySummary {
   DegreeSelection degree_selection;
   std::vector<double> baseline_residual, final_residual;  // SI, all rows
   std::vector<DegreeChange> degree_changes;
+  std::vector<Removal> removals;
+  std::vector<RefusedCandidate> refused;
+  std::vector<ParetoModel> pareto;  // ascending parameters, each better on select than all smaller
   std::vector<std::string> warnings;
   bool structure_left_unexplained = false;
   std::string unexplained_text;  // plain statement, empty when white
@@ -134,6 +171,21 @@ struct IdentifySummary {
 // baseline degree, or test rows in both.
 IdentifySummary Identify(const Record& record, const IdentifyOptions& options,
                          const Record* test_record = nullptr);
+
+// Backward elimination on the select score: repeatedly removes the effect
+// (never the last, the one just added) whose removal the addition rule
+// would not have rejected -- the law without it is refitted on the fit rows,
+// and the effect stays only if the law with it has a select RMSE lower by
+// min_relative_improvement and a fit-row BIC lower by min_delta_bic. Of
+// several removable effects the one whose removal leaves the lowest select
+// RMSE goes first. `parameters` are the law's fit-row optimum.
+struct Elimination {
+  ModelStructure structure;
+  std::vector<double> parameters;  // fit-row optimum of what is left
+  std::vector<Removal> removals;   // in order (`after` left empty)
+};
+Elimination BackwardEliminate(const ModelStructure& structure, const std::vector<double>& parameters,
+                              const Record& record, const IdentifyOptions& options);
 
 // The RowScore of `predicted` against record.y on `rows`.
 RowScore ScoreRows(const std::vector<double>& predicted, const Record& record, const std::vector<int>& rows);

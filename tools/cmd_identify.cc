@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fit/identify.h"
+#include "fit/plausibility.h"
 #include "fit/record.h"
 #include "fit/record_io.h"
 #include "model/atomic_file.h"
@@ -57,6 +58,7 @@ struct IdentifyArguments {
   std::vector<double> split;  // FIT,SELECT,TEST fractions; empty: blocks
   double gap_factor = 1.5;
   double min_delta_bic = 10;
+  double min_improvement = 0.01;
   int max_effects = 6;
   std::vector<std::string> effects;
   std::string loss = "squared";
@@ -169,6 +171,7 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
         entry["delta_bic"] = Number(t.delta_bic);
         entry["qualifies"] = t.qualifies;
         entry["added"] = t.added;
+        if (!t.implausible.empty()) entry["implausible"] = t.implausible;
       }
       list.push_back(entry);
     }
@@ -214,6 +217,27 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
     json r = json::array();
     for (double v : row) r.push_back(Number(v));
     correlation.push_back(r);
+  }
+  json removals = json::array(), refused = json::array(), pareto = json::array();
+  for (const auto& r : s.removals) {
+    removals.push_back({{"after", r.after},
+                        {"removed", r.removed},
+                        {"select_rmse_with", Number(r.select_rmse_with)},
+                        {"select_rmse_without", Number(r.select_rmse_without)}});
+  }
+  for (const auto& r : s.refused) {
+    refused.push_back({{"step", r.step},
+                       {"type", r.type},
+                       {"needed", r.needed},
+                       {"select_rmse", Number(r.select_rmse)},
+                       {"delta_bic", Number(r.delta_bic)}});
+  }
+  for (const auto& m : s.pareto) {
+    pareto.push_back({{"model", m.description},
+                      {"parameters", m.parameters},
+                      {"select_rmse", Number(m.select_rmse)},
+                      {"test_rmse", Number(m.test_rmse)},
+                      {"final", m.final}});
   }
   json degree_changes = json::array();
   for (const auto& c : s.degree_changes) degree_changes.push_back({{"after", c.after}, {"from", c.from}, {"to", c.to}});
@@ -280,8 +304,11 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
                           "change were chosen by the error on the select rows (optimistic); the final law is "
                           "refitted on the fit and select rows and scored once on the test rows, which no "
                           "choice saw"},
-            {"acceptance", "delta BIC (fit rows) > " + Format(args.min_delta_bic) +
-                               " and a lower select RMSE; the largest select improvement is added"}}},
+            {"acceptance", "delta BIC (fit rows) > " + Format(args.min_delta_bic) + ", the select RMSE lower by " +
+                               Format(100 * args.min_improvement) +
+                               " % or more and physically plausible values; the largest select improvement is "
+                               "added; after each addition an earlier effect this rule would no longer accept "
+                               "is removed (backward elimination)"}}},
           {"fit", ProtocolScoreJson(s.final.fit, s.baseline.fit, "fit and select rows (the final refit)", false)},
           {"select", ProtocolScoreJson(s.final.select, s.baseline.select,
                                        "select rows, the law fitted on the fit rows", true)},
@@ -305,6 +332,10 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
               {"degree_at_maximum", "the polynomial degree is the largest tried"}}}}},
           {"effects_added", effects},
           {"degree_changes", degree_changes},
+          {"removals", removals},
+          {"refused", refused},
+          {"plausibility_rules", fit::PlausibilityRules(record.traits.component)},
+          {"pareto", pareto},
           {"steps", steps},
           {"residual", residual},
           {"warnings", s.warnings},
@@ -389,6 +420,7 @@ model::ComponentModel BuildModel(const IdentifyArguments& args, const fit::Recor
                           {"holdout_blocks", args.holdout_blocks},
                           {"split", args.split},
                           {"min_delta_bic", args.min_delta_bic},
+                          {"min_improvement", args.min_improvement},
                           {"loss", args.loss},
                           {"select", args.select},
                           {"csv", CsvFormatJson(data.format)}};
@@ -408,7 +440,7 @@ void PrintSummary(const fit::IdentifySummary& s, const fit::Record& record, cons
       } else {
         std::snprintf(line, sizeof line, "  %4zu  %-20s  yes  %14s %9s  %s\n", step + 1, t.type.c_str(),
                       Format(t.select_rmse).c_str(), Format(t.delta_bic, "%.1f").c_str(),
-                      t.added ? "ADDED" : (t.qualifies ? "qualifies" : "-"));
+                      t.added ? "ADDED" : (t.qualifies ? "qualifies" : (t.implausible.empty() ? "-" : "implausible")));
       }
       out << line;
     }
@@ -427,6 +459,23 @@ void PrintSummary(const fit::IdentifySummary& s, const fit::Record& record, cons
   out << "  chosen by the select RMSE (optimistic: it made the choices); fit: the final refit on the fit and\n"
          "  select rows; test: "
       << test_source << ", never seen by a choice\n";
+  for (const auto& r : s.removals) {
+    out << "  removed " << r.removed << " after adding " << r.after << " (select RMSE "
+        << Format(r.select_rmse_with) << " with, " << Format(r.select_rmse_without)
+        << " " << u << " without)\n";
+  }
+  for (const auto& r : s.refused) {
+    out << "  refused " << r.type << " (step " << r.step << "): " << r.needed << "\n";
+  }
+  out << "\nPareto list (fewest parameters for each select RMSE; test RMSE of the same fit-row law, reported "
+         "only):\n  params  select RMSE    test RMSE  model\n";
+  for (const auto& m : s.pareto) {
+    char line[320];
+    std::snprintf(line, sizeof line, "  %6d %12s %12s  %s%s\n", m.parameters,
+                  Format(m.select_rmse).c_str(), Format(m.test_rmse).c_str(),
+                  m.description.c_str(), m.final ? "  (final)" : "");
+    out << line;
+  }
   out << "\neffects added:";
   if (s.effects_added.empty()) out << " none";
   out << "\n";
@@ -593,6 +642,7 @@ int RunIdentify(const IdentifyArguments& args) {
     throw CLI::ValidationError("options", e.what());
   }
   options.min_delta_bic = args.min_delta_bic;
+  options.min_relative_improvement = args.min_improvement;
   options.max_effects = args.max_effects;
   options.allowed = args.effects;
   options.whiteness.lags = args.lb_lags;
@@ -747,6 +797,9 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--gap-factor", args->gap_factor, "a time step this many times the median starts a segment (1.5)");
   cmd->add_option("--min-delta-bic", args->min_delta_bic, "BIC drop an addition needs (default 10)")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--min-improvement", args->min_improvement,
+                  "fraction by which an addition must lower the select RMSE (default 0.01)")
+      ->check(CLI::Range(0.0, 0.99));
   cmd->add_option("--max-effects", args->max_effects, "most effects added (default 6)")->check(CLI::Range(0, 20));
   cmd->add_option("--effects", args->effects, "effect types to try (default: all)")->delimiter(',');
   cmd->add_option("--loss", args->loss, "squared (default), huber or cauchy")

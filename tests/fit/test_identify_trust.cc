@@ -292,5 +292,114 @@ TEST(IdentifyUncertainty, DegreeAtTheMaximumIsFlagged) {
   EXPECT_EQ(s.uncertainty.parameters[2].unit, "N/m^2");
 }
 
+// ------------------------------------------------------------ parsimony
+
+SyntheticSpec Dyno(std::vector<double> polynomial, double amplitude, double sigma, unsigned seed) {
+  SyntheticSpec s;
+  s.component = ComponentKind::kDamper;
+  s.polynomial = std::move(polynomial);
+  s.frequencies = {0.5, 1.2, 2.5};
+  s.amplitudes = {amplitude, amplitude, 0.6 * amplitude};
+  s.cycles = 4;
+  s.sample_rate = 200;
+  s.noise_sigma = sigma;
+  s.seed = seed;
+  return s;
+}
+
+// A Dahl hysteresis record fitted with Coulomb friction first and the
+// hysteresis after: the friction (a proxy for the hysteresis) no longer earns
+// its place and backward elimination removes it; the hysteresis stays.
+TEST(IdentifyParsimony, BackwardEliminationRemovesATermMadeRedundant) {
+  SyntheticSpec spec = Dyno({0, 800, 0, 150}, 0.02, 4, 51);
+  spec.amplitudes = {0.02, 0.012, 0.008};
+  spec.effects = {{"hysteresis", {200, 333}}};
+  const fit::Record record =
+      RecordFromCsv(ToCsv(fit::GenerateRecord(spec), DamperUnits()), spec.component, DamperUnits());
+  const std::vector<int> rows = record.FitRows();
+  fit::ModelStructure m;
+  m.degree = 3;
+  m.scaling = {0, record.traits.XScale()};
+  const fit::JointFitOptions joint;
+  std::vector<double> p = fit::FitJointly(m, record, rows, {0, 0, 0, 0}, joint).parameters;
+  for (const char* type : {"coulomb_friction", "hysteresis"}) {
+    const auto start = fit::InitializeEffect(*model::effects::FindEffectType(type), m, p, record, rows, joint);
+    m.effects.push_back(start.instance);
+    p = fit::FitJointly(m, record, rows, start.parameters, joint).parameters;
+  }
+  const fit::Elimination e = fit::BackwardEliminate(m, p, record, fit::IdentifyOptions{});
+  ASSERT_EQ(e.removals.size(), 1u);
+  EXPECT_EQ(e.removals[0].removed, "coulomb_friction");
+  ASSERT_EQ(e.structure.effects.size(), 1u);
+  EXPECT_EQ(e.structure.effects[0].type(), "hysteresis");
+  EXPECT_EQ(e.parameters.size(), 4u + 2u);
+  // Not worse by the rule's margin without it.
+  EXPECT_LT(e.removals[0].select_rmse_without, 1.01 * e.removals[0].select_rmse_with);
+  // The hysteresis is recovered once alone (truth 200 N).
+  EXPECT_NEAR(e.parameters[4], 200, 20);
+
+  // Both effects genuinely present: neither is removed.
+  SyntheticSpec both = spec;
+  both.effects = {{"coulomb_friction", {60, 0.004}}, {"hysteresis", {200, 333}}};
+  const fit::Record record2 =
+      RecordFromCsv(ToCsv(fit::GenerateRecord(both), DamperUnits()), spec.component, DamperUnits());
+  fit::ModelStructure m2 = m;
+  m2.effects.clear();
+  std::vector<double> p2 = fit::FitJointly(m2, record2, record2.FitRows(), {0, 0, 0, 0}, joint).parameters;
+  for (const char* type : {"coulomb_friction", "hysteresis"}) {
+    const auto start =
+        fit::InitializeEffect(*model::effects::FindEffectType(type), m2, p2, record2, record2.FitRows(), joint);
+    m2.effects.push_back(start.instance);
+    p2 = fit::FitJointly(m2, record2, record2.FitRows(), start.parameters, joint).parameters;
+  }
+  EXPECT_TRUE(fit::BackwardEliminate(m2, p2, record2, fit::IdentifyOptions{}).removals.empty());
+}
+
+// A damper whose force falls with its displacement (a negative stiffness,
+// -4000 N/m, which no damper has): position_dependence would fit it, but only
+// with that value, so it is refused and reported as unexplained structure.
+TEST(IdentifyParsimony, ImplausibleCandidateIsRefused) {
+  SyntheticSpec spec = Dyno({0, 1800, 0, 300}, 0.04, 6, 52);
+  spec.effects = {{"position_dependence", {-4000}}};
+  CsvUnits units = DamperUnits();
+  units.with_displacement = true;
+  const auto s = testing_identify::IdentifySynthetic(spec, units);
+  for (const auto& type : AddedTypes(s)) EXPECT_NE(type, "position_dependence");
+  const fit::RefusedCandidate* refused = nullptr;
+  for (const auto& r : s.refused) {
+    if (r.type == "position_dependence") refused = &r;
+  }
+  ASSERT_NE(refused, nullptr);
+  EXPECT_NE(refused->needed.find("negative stiffness"), std::string::npos) << refused->needed;
+  EXPECT_NE(refused->needed.find("-4"), std::string::npos) << refused->needed;  // about -4000 N/m
+  EXPECT_TRUE(s.structure_left_unexplained);
+  EXPECT_NE(s.unexplained_text.find("refused as implausible"), std::string::npos) << s.unexplained_text;
+  EXPECT_NE(s.unexplained_text.find("position_dependence (step 1)"), std::string::npos) << s.unexplained_text;
+  // The same record with a positive stiffness (a gas charge) takes it, near the truth.
+  SyntheticSpec gas = spec;
+  gas.effects = {{"position_dependence", {4000}}};
+  const auto g = testing_identify::IdentifySynthetic(gas, units);
+  ASSERT_EQ(AddedTypes(g), std::vector<std::string>{"position_dependence"});
+  EXPECT_NEAR(g.effects_added[0].values[0], 4000, 400);
+}
+
+// The Pareto list runs from the baseline's size up, each entry better on
+// select than every smaller one, and holds the final model.
+TEST(IdentifyParsimony, ParetoListIsOrderedAndHoldsTheFinalModel) {
+  const SyntheticSpec spec = FrictionDyno(53);
+  const auto s = testing_identify::IdentifySynthetic(spec, DamperUnits());
+  ASSERT_GE(s.pareto.size(), 1u);
+  int finals = 0;
+  for (std::size_t i = 0; i < s.pareto.size(); ++i) {
+    finals += s.pareto[i].final;
+    EXPECT_TRUE(std::isfinite(s.pareto[i].test_rmse));
+    if (i > 0) {
+      EXPECT_GT(s.pareto[i].parameters, s.pareto[i - 1].parameters);
+      EXPECT_LT(s.pareto[i].select_rmse, s.pareto[i - 1].select_rmse);
+    }
+  }
+  EXPECT_EQ(finals, 1);
+}
+
 }  // namespace
 }  // namespace qcar

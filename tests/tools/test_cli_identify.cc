@@ -114,6 +114,13 @@ TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
   ASSERT_EQ(report["correlation"].size(), parameters.size());
   for (const auto& row : report["correlation"]) EXPECT_EQ(row.size(), parameters.size());
   EXPECT_NE(report["uncertainty"]["method"].get<std::string>().find("Newey-West"), std::string::npos);
+  // Parsimony: the Pareto list holds the final model; the damper's rules are stated.
+  int finals = 0;
+  for (const auto& m : report["pareto"]) finals += m["final"].get<bool>();
+  EXPECT_EQ(finals, 1) << report["pareto"].dump();
+  EXPECT_TRUE(report["removals"].is_array());
+  EXPECT_TRUE(report["refused"].is_array());
+  EXPECT_FALSE(report["plausibility_rules"].empty());
   ASSERT_EQ(report["effects_added"].size(), 1u) << report["effects_added"].dump();
   const auto& effect = report["effects_added"][0];
   EXPECT_EQ(effect["type"], "coulomb_friction");

@@ -1,0 +1,82 @@
+#include "fit/plausibility.h"
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+
+namespace qcar::fit {
+namespace {
+
+using model::ComponentKind;
+using model::effects::RecordTraits;
+
+struct Rule {
+  std::vector<ComponentKind> components;
+  std::string type, parameter;
+  // The largest plausible |value| for a positive value (infinity: no limit).
+  std::function<double(const RecordTraits&)> upper;
+  bool non_negative;
+  std::string statement, violation;
+};
+
+const std::vector<Rule>& Rules() {
+  const auto unlimited = [](const RecordTraits&) { return INFINITY; };
+  static const std::vector<Rule> rules = {
+      {{ComponentKind::kSpring, ComponentKind::kDamper, ComponentKind::kTire}, "coulomb_friction", "force", unlimited,
+       true, "coulomb_friction.force >= 0 (friction opposes the motion)", "negative friction"},
+      {{ComponentKind::kSpring, ComponentKind::kDamper, ComponentKind::kTire}, "hysteresis", "force", unlimited, true,
+       "hysteresis.force >= 0 (friction opposes the motion)", "negative friction"},
+      {{ComponentKind::kSpring, ComponentKind::kTire}, "rate_dependence", "coefficient", unlimited, true,
+       "rate_dependence.coefficient >= 0 (no negative damping)", "negative damping"},
+      {{ComponentKind::kDamper}, "position_dependence", "stiffness", unlimited, true,
+       "position_dependence.stiffness >= 0 (no negative stiffness on a damper)", "a negative stiffness on a damper"},
+      {{ComponentKind::kDamper}, "rate_dependence", "coefficient",
+       [](const RecordTraits& r) { return 0.1 * r.YRange() / std::max(r.rate_scale, 1e-300); }, true,
+       "rate_dependence.coefficient (inertia) >= 0 and its force at the peak rate <= 10 % of the force range",
+       "a large inertia on a damper"},
+  };
+  return rules;
+}
+
+bool Covers(const Rule& rule, ComponentKind kind) {
+  for (ComponentKind c : rule.components) {
+    if (c == kind) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+std::string Implausibility(const EffectInstance& effect, const double* parameters, const RecordTraits& traits) {
+  std::string text;
+  for (const Rule& rule : Rules()) {
+    if (rule.type != effect.type() || !Covers(rule, traits.component)) continue;
+    for (std::size_t j = 0; j < effect.parameters.size(); ++j) {
+      if (effect.parameters[j].name != rule.parameter) continue;
+      const double v = parameters[j], limit = rule.upper(traits);
+      const bool bad = (rule.non_negative && v < 0) || v > limit;
+      if (!bad) continue;
+      char line[320];
+      if (v > limit) {
+        std::snprintf(line, sizeof line, "%s.%s = %.4g %s: %s (plausible up to %.4g %s)", rule.type.c_str(),
+                      rule.parameter.c_str(), v, effect.parameters[j].unit.c_str(), rule.violation.c_str(), limit,
+                      effect.parameters[j].unit.c_str());
+      } else {
+        std::snprintf(line, sizeof line, "%s.%s = %.4g %s: %s", rule.type.c_str(), rule.parameter.c_str(), v,
+                      effect.parameters[j].unit.c_str(), rule.violation.c_str());
+      }
+      text += (text.empty() ? "" : "; ") + std::string(line);
+    }
+  }
+  return text;
+}
+
+std::vector<std::string> PlausibilityRules(ComponentKind component) {
+  std::vector<std::string> lines;
+  for (const Rule& rule : Rules()) {
+    if (Covers(rule, component)) lines.push_back(rule.statement);
+  }
+  return lines;
+}
+
+}  // namespace qcar::fit
