@@ -9,5 +9,5 @@ target_link_libraries(qcar_fit PUBLIC qcar_model Eigen3::Eigen PRIVATE qd::qd Bo
 
 # --- Identification: effects, joint fit, the loop, the synthetic generator (issue 5) ---
 target_sources(qcar_fit PRIVATE differentiate.cc record.cc effect_model.cc joint_fit.cc
-               diagnostics.cc identify.cc record_io.cc synthetic.cc lowpass.cc uncertainty.cc plausibility.cc)
+               diagnostics.cc identify.cc record_io.cc synthetic.cc lowpass.cc uncertainty.cc plausibility.cc bandwidth.cc)
 target_link_libraries(qcar_fit PRIVATE Ceres::ceres NLopt::nlopt)

@@ -56,6 +56,33 @@ WhitenessTest LjungBox(const std::vector<double>& residual, const std::vector<in
   return test;
 }
 
+SpectralPeak DominantFrequency(std::vector<double> piece, double dt) {
+  SpectralPeak out{std::numeric_limits<double>::quiet_NaN(), 0};
+  const int length = static_cast<int>(piece.size());
+  if (length < 8) return out;
+  const double mean = std::accumulate(piece.begin(), piece.end(), 0.0) / length;
+  for (double& v : piece) v -= mean;
+  Eigen::FFT<double> fft;
+  std::vector<std::complex<double>> spectrum;
+  fft.fwd(spectrum, piece);
+  const int half = length / 2;
+  std::vector<double> power(static_cast<std::size_t>(half) + 1);
+  double total = 0;
+  for (int k = 1; k <= half; ++k) {
+    power[k] = std::norm(spectrum[k]);
+    total += power[k];
+  }
+  int peak = 1;
+  for (int k = 1; k <= half; ++k) {
+    if (power[k] > power[peak]) peak = k;
+  }
+  double near = 0;
+  for (int k = std::max(1, peak - 1); k <= std::min(half, peak + 1); ++k) near += power[k];
+  out.frequency_hz = peak / (length * dt);
+  out.power_fraction = total > 0 ? near / total : 0;
+  return out;
+}
+
 namespace {
 
 UnexplainedStructure Locate(const Record& record, const std::vector<double>& residual) {
@@ -64,37 +91,12 @@ UnexplainedStructure Locate(const Record& record, const std::vector<double>& res
   // Dominant frequency on the longest segment.
   where.dominant_frequency_hz = std::numeric_limits<double>::quiet_NaN();
   if (record.traits.has_time) {
-    std::vector<int> bounds = record.segment_starts;
-    bounds.push_back(n);
-    int begin = 0, length = 0;
-    for (std::size_t s = 0; s + 1 < bounds.size(); ++s) {
-      if (bounds[s + 1] - bounds[s] > length) {
-        begin = bounds[s];
-        length = bounds[s + 1] - bounds[s];
-      }
-    }
+    const auto [begin, length] = record.LongestSegment();
     if (length >= 8) {
-      std::vector<double> piece(residual.begin() + begin, residual.begin() + begin + length);
-      const double mean = std::accumulate(piece.begin(), piece.end(), 0.0) / length;
-      for (double& v : piece) v -= mean;
-      Eigen::FFT<double> fft;
-      std::vector<std::complex<double>> spectrum;
-      fft.fwd(spectrum, piece);
-      const int half = length / 2;
-      std::vector<double> power(half + 1);
-      double total = 0;
-      for (int k = 1; k <= half; ++k) {
-        power[k] = std::norm(spectrum[k]);
-        total += power[k];
-      }
-      int peak = 1;
-      for (int k = 1; k <= half; ++k) {
-        if (power[k] > power[peak]) peak = k;
-      }
-      double near = 0;
-      for (int k = std::max(1, peak - 1); k <= std::min(half, peak + 1); ++k) near += power[k];
-      where.dominant_frequency_hz = peak / (length * record.traits.dt_median);
-      where.frequency_power_fraction = total > 0 ? near / total : 0;
+      const SpectralPeak peak = DominantFrequency(
+          std::vector<double>(residual.begin() + begin, residual.begin() + begin + length), record.traits.dt_median);
+      where.dominant_frequency_hz = peak.frequency_hz;
+      where.frequency_power_fraction = peak.power_fraction;
     }
   }
   // Input range with the largest residual RMS.

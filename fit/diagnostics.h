@@ -66,6 +66,15 @@ struct ResidualDiagnostics {
   double rms = 0;  // SI
 };
 
+// The periodogram peak of `signal` (mean removed) sampled every dt seconds,
+// Hz, with the share of the power within one bin of it; NaN for fewer than
+// 8 samples.
+struct SpectralPeak {
+  double frequency_hz = 0;
+  double power_fraction = 0;
+};
+SpectralPeak DominantFrequency(std::vector<double> signal, double dt);
+
 // `baseline` is the polynomial (structure without effects) that the
 // signatures needing a baseline force (lag, drift) are computed from.
 ResidualDiagnostics DiagnoseResidual(const Record& record, const std::vector<double>& residual,

@@ -79,6 +79,18 @@ std::vector<double> Record::X() const {
   return x;
 }
 
+std::pair<int, int> Record::LongestSegment() const {
+  int begin = 0, length = 0;
+  for (std::size_t s = 0; s < segment_starts.size(); ++s) {
+    const int end = s + 1 < segment_starts.size() ? segment_starts[s + 1] : size();
+    if (end - segment_starts[s] > length) {
+      begin = segment_starts[s];
+      length = end - segment_starts[s];
+    }
+  }
+  return {begin, length};
+}
+
 namespace {
 
 double Median(std::vector<double> values) {

@@ -5,6 +5,7 @@
 // the three-way protocol (fit, select, test).
 
 #include <optional>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -93,6 +94,7 @@ struct Record {
   std::vector<int> ModelRows() const;  // fit and select: what the final law is refitted on
   std::vector<int> AllRows() const;
   std::vector<double> X() const;
+  std::pair<int, int> LongestSegment() const;  // first sample and length
 };
 
 // Builds the record: segments from gaps and restarts in t; per segment the

@@ -18,6 +18,7 @@
 #include <glog/logging.h>
 #include <nlohmann/json.hpp>
 
+#include "fit/bandwidth.h"
 #include "fit/identify.h"
 #include "fit/plausibility.h"
 #include "fit/record.h"
@@ -51,6 +52,8 @@ struct IdentifyArguments {
   int lowpass_order = 4;
   int decimate = 1;
   bool central_differences = false;
+  bool differentiator_given = false;  // --central-differences, --sg-window or --sg-order on the command line
+  double max_rate_error = 0.1;
   int trim_edges = 0;
   std::string report_out, model_out, plot_out, residual_out, validate;
   int sg_window = 11, sg_order = 3;
@@ -79,6 +82,23 @@ struct DataFile {
 };
 
 json Number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+// The result of the differentiator's bandwidth check (fit/bandwidth.h).
+struct DifferentiatorChoice {
+  fit::DifferentiatorCheck check;
+  bool automatic = false;
+  std::string warning;  // empty: adequate
+};
+
+json BandwidthJson(const DifferentiatorChoice& d, double tolerance) {
+  return {{"dominant_input_hz", Number(d.check.dominant_hz)},
+          {"samples_per_period", Number(d.check.samples_per_period)},
+          {"savitzky_golay_gain_error", Number(d.check.savitzky_golay_error)},
+          {"central_differences_gain_error", Number(d.check.central_error)},
+          {"max_gain_error", tolerance},
+          {"chosen", d.automatic ? "automatically (fit/bandwidth.h)" : "by the user"},
+          {"warning", d.warning.empty() ? json(nullptr) : json(d.warning)}};
+}
 
 std::string Format(double v, const char* format = "%.6g") {
   if (!std::isfinite(v)) return "-";
@@ -139,7 +159,7 @@ json WhitenessJson(const fit::WhitenessTest& w) {
 
 json ReportJson(const IdentifyArguments& args, const fit::Record& record, const fit::IdentifySummary& s,
                 const fit::RecordUnits& units, const InputUnit& input_unit, const DataFile& data,
-                const std::string& test_source) {
+                const std::string& test_source, const DifferentiatorChoice& differentiator) {
   const std::string y_unit = units.y.symbol.empty() ? "1" : units.y.symbol;
   json effects = json::array();
   for (const auto& e : s.effects_added) {
@@ -289,6 +309,7 @@ json ReportJson(const IdentifyArguments& args, const fit::Record& record, const 
                                                " on x (before differentiation) and y")
                                         : json(nullptr)},
                         {"decimate", args.decimate},
+                        {"bandwidth", BandwidthJson(differentiator, args.max_rate_error)},
                         {"decimation_filter",
                          args.decimate > 1 ? json("zero-phase Butterworth order 8 at 0.8 x the new Nyquist "
                                                   "frequency, on y, the input, its rate and the displacement")
@@ -590,7 +611,8 @@ fit::Record BuildRecordOrThrow(const fit::RecordInput& input, const fit::RecordO
   return record;
 }
 
-int RunIdentify(const IdentifyArguments& args) {
+int RunIdentify(const IdentifyArguments& given) {
+  IdentifyArguments args = given;  // the differentiator may be chosen below
   // Ceres logs a stopped trust-region search at ERROR level; the report
   // carries the fit's outcome, so the terminal stays clean.
   FLAGS_minloglevel = std::max(FLAGS_minloglevel, 3);
@@ -678,7 +700,34 @@ int RunIdentify(const IdentifyArguments& args) {
                             "only " + std::to_string(distinct) + " distinct values; degree " +
                                 std::to_string(options.baseline.min_degree) + " needs more");
   }
-  const fit::Record record = BuildRecordOrThrow(input, record_options, args.data);
+  fit::Record record = BuildRecordOrThrow(input, record_options, args.data);
+  DifferentiatorChoice differentiator;
+  if (!args.t_column.empty()) {
+    fit::BandwidthOptions bandwidth;
+    bandwidth.max_gain_error = args.max_rate_error;
+    differentiator.check = fit::CheckDifferentiators(record, args.x_is_position, record_options.differentiator,
+                                                     args.decimate, bandwidth);
+    const auto& c = differentiator.check;
+    const bool sg_ok = c.savitzky_golay_adequate, central_ok = c.central_adequate;
+    differentiator.automatic = !args.differentiator_given;
+    if (differentiator.automatic && !sg_ok && (central_ok || c.central_error < c.savitzky_golay_error)) {
+      args.central_differences = true;
+      record_options.central_differences = true;
+      record = BuildRecordOrThrow(input, record_options, args.data);
+    }
+    const bool chosen_ok = args.central_differences ? central_ok : sg_ok;
+    if (std::isfinite(c.dominant_hz) && !chosen_ok) {
+      differentiator.warning =
+          "the rates may be wrong: at the dominant input frequency " + Format(c.dominant_hz, "%.4g") + " Hz (" +
+          Format(c.samples_per_period, "%.3g") + " samples per period) the " +
+          (args.central_differences ? "central differences" : "Savitzky-Golay filter") + " misses the rate by " +
+          Format(100 * (args.central_differences ? c.central_error : c.savitzky_golay_error), "%.3g") +
+          " % (adequate: <= " + Format(100 * args.max_rate_error, "%.3g") + " %)" +
+          (!sg_ok && !central_ok ? "; no differentiator is adequate: sample faster or filter the input"
+           : args.central_differences ? "; Savitzky-Golay would do (drop --central-differences)"
+                                      : "; central differences would do (--central-differences)");
+    }
+  }
   if (record.SelectRows().size() < 4 || record.FitRows().size() < 8 ||
       (args.validate.empty() && record.TestRows().size() < 4)) {
     throw model::InputError(args.data, 0, units.x_name, "too few rows for the fit, select and test rows");
@@ -690,13 +739,14 @@ int RunIdentify(const IdentifyArguments& args) {
     test_record = BuildRecordOrThrow(fit::ReadRecordInput(*other_table, columns), test_options, args.validate);
   }
   const std::string test_source = args.validate.empty() ? "the test rows" : "the record " + args.validate;
-  const fit::IdentifySummary summary = [&] {
+  fit::IdentifySummary summary = [&] {
     try {
       return fit::Identify(record, options, test_record ? &*test_record : nullptr);
     } catch (...) {
       model::RethrowAsInputError(args.data, "");
     }
   }();
+  if (!differentiator.warning.empty()) summary.warnings.insert(summary.warnings.begin(), differentiator.warning);
   for (const auto& warning : summary.warnings) std::cerr << "qcar identify: warning: " << warning << "\n";
 
   if (!args.quiet) {
@@ -723,7 +773,7 @@ int RunIdentify(const IdentifyArguments& args) {
     model::WriteOutputFile(args.residual_out, csv.str(), {args.force, "--residual-out"});
   }
   model::WriteOutputFile(args.report_out,
-                         ReportJson(args, record, summary, units, input_unit, data, args.validate)
+                         ReportJson(args, record, summary, units, input_unit, data, args.validate, differentiator)
                                  .dump(2, ' ', false, json::error_handler_t::replace) +
                              "\n",
                          {args.force, "--report"});
@@ -814,7 +864,15 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
       ->check(CLI::Range(1e-12, 0.5));
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
   AddCsvOptions(*cmd, args->csv, "DATA.csv and --validate");
-  cmd->callback([&action, args] { action = [args] { return RunIdentify(*args); }; });
+  cmd->add_option("--max-rate-error", args->max_rate_error,
+                  "largest relative gain error of the differentiator at the dominant input frequency before a "
+                  "warning (default 0.1)")
+      ->check(CLI::Range(1e-6, 0.99));
+  cmd->callback([&action, args, cmd] {
+    args->differentiator_given =
+        args->central_differences || cmd->count("--sg-window") > 0 || cmd->count("--sg-order") > 0;
+    action = [args] { return RunIdentify(*args); };
+  });
 }
 
 }  // namespace qcar::tools

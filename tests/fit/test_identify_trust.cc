@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "fit/bandwidth.h"
 #include "fit/joint_fit.h"
 #include "fit/uncertainty.h"
 #include "tests/fit/identify_test_util.h"
@@ -399,6 +400,43 @@ TEST(IdentifyParsimony, ParetoListIsOrderedAndHoldsTheFinalModel) {
     }
   }
   EXPECT_EQ(finals, 1);
+}
+
+// ------------------------------------------------------------ bandwidth
+
+// The measured gain error of central differences is the analytic one,
+// |sin(w)/w - 1| for a first derivative and |(sin(w)/w)^2 - 1| for the
+// second (w = 2 pi f dt); Savitzky-Golay (11, 3) is near-perfect at 100
+// samples per period and inadequate at 11 (its window spans a period).
+TEST(IdentifyBandwidth, GainErrorsMatchTheAnalyticResponse) {
+  const fit::SavitzkyGolayOptions sg;
+  for (double f : {0.01, 0.05, 0.09, 0.2, 0.3}) {
+    const double w = 2 * M_PI * f, sinc = std::sin(w) / w;
+    EXPECT_NEAR(fit::DifferentiatorGainError(true, sg, f, 1), std::abs(sinc - 1), 1e-6) << f;
+    EXPECT_NEAR(fit::DifferentiatorGainError(true, sg, f, 2), std::abs(sinc * sinc - 1), 1e-6) << f;
+  }
+  EXPECT_LT(fit::DifferentiatorGainError(false, sg, 0.01, 1), 1e-4);
+  EXPECT_LT(fit::DifferentiatorGainError(false, sg, 0.01, 2), 1e-2);
+  EXPECT_GT(fit::DifferentiatorGainError(false, sg, 1.0 / 11, 1), 0.1);
+}
+
+// The dominant frequency is found, and the adequacy follows the errors.
+TEST(IdentifyBandwidth, CheckFindsTheDominantFrequency) {
+  for (double samples_per_period : {100.0, 11.0, 5.0}) {
+    fit::RecordInput in;
+    in.input = model::Dimension::kLength;
+    const double f = 2.0, fs = f * samples_per_period;
+    for (int i = 0; i < static_cast<int>(40 * samples_per_period); ++i) {
+      in.t.push_back(i / fs);
+      in.x.push_back(0.01 * std::sin(2 * M_PI * f * i / fs));
+      in.y.push_back(in.x.back() * 1000);
+    }
+    const fit::Record record = fit::BuildRecord(in, fit::RecordOptions{});
+    const auto c = fit::CheckDifferentiators(record, false, {}, 1, {});
+    EXPECT_NEAR(c.dominant_hz, f, 0.03 * f) << samples_per_period;
+    EXPECT_EQ(c.savitzky_golay_adequate, samples_per_period > 50) << samples_per_period;
+    EXPECT_EQ(c.central_adequate, samples_per_period > 10) << samples_per_period;
+  }
 }
 
 }  // namespace

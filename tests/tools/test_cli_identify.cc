@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -241,6 +242,50 @@ TEST_F(IdentifyCli, SplitAndValidateGiveTheTestRows) {
   run = RunQcar(base + "--split 0.6,0.3,0.3 --report " + Path("sum.json"));
   EXPECT_EQ(run.exit_code, 1) << run.output;
   EXPECT_FALSE(std::filesystem::exists(Path("both.json")));
+}
+
+// A spring rig record sampled at `samples_per_period` of its 4 Hz stroke,
+// with a damping term, so the rate matters.
+std::string StrokeCsv(double samples_per_period) {
+  std::string csv = "time [s],deflection [m],force [N]\n";
+  const double f = 4, fs = f * samples_per_period;
+  char line[160];
+  for (int i = 0; i < static_cast<int>(30 * fs); ++i) {
+    const double t = i / fs, x = 0.01 * std::sin(2 * M_PI * f * t), v = 0.01 * 2 * M_PI * f * std::cos(2 * M_PI * f * t);
+    std::snprintf(line, sizeof line, "%.6f,%.8f,%.6f\n", t, x, 20000 * x + 300 * v + 0.5 * std::sin(7.0 * i));
+    csv += line;
+  }
+  return csv;
+}
+
+// The differentiator is checked against the dominant input frequency: chosen
+// automatically when not given, with a warning when none is adequate.
+TEST_F(IdentifyCli, DifferentiatorBandwidthIsCheckedAndChosen) {
+  struct Case {
+    double samples_per_period;
+    std::string method;
+    bool warned;
+  };
+  for (const Case& c : {Case{100, "Savitzky-Golay", false}, Case{11, "central differences", false},
+                        Case{5, "central differences", true}}) {
+    const std::string data = Write("stroke.csv", StrokeCsv(c.samples_per_period));
+    const RunResult run = RunQcar("identify " + data + " --x deflection --y force --t time --component spring "
+                                  "--quiet --force --report " + Path("r.json"));
+    ASSERT_EQ(run.exit_code, 0) << run.output;
+    std::ifstream in(Path("r.json"));
+    const nlohmann::json report = nlohmann::json::parse(in);
+    const auto& d = report["input"]["differentiator"];
+    EXPECT_EQ(d["method"], c.method) << c.samples_per_period;
+    EXPECT_NEAR(d["bandwidth"]["dominant_input_hz"].get<double>(), 4, 0.1);
+    EXPECT_EQ(!d["bandwidth"]["warning"].is_null(), c.warned) << d.dump();
+    EXPECT_EQ(run.output.find("the rates may be wrong") != std::string::npos, c.warned) << run.output;
+  }
+  // Given explicitly, Savitzky-Golay is kept on the 11-sample record, with the warning.
+  const std::string data = Write("stroke.csv", StrokeCsv(11));
+  const RunResult run = RunQcar("identify " + data + " --x deflection --y force --t time --component spring "
+                                "--sg-window 11 --quiet --force --report " + Path("r.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("central differences would do"), std::string::npos) << run.output;
 }
 
 TEST_F(IdentifyCli, UsageErrorsExitWith1) {
