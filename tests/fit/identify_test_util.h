@@ -73,6 +73,20 @@ inline fit::IdentifySummary IdentifySynthetic(const fit::SyntheticSpec& spec, co
   return fit::Identify(record, options);
 }
 
+// Damper dyno: three frequencies, velocity input.
+inline fit::SyntheticSpec Dyno(std::vector<double> polynomial, double amplitude, double sigma, unsigned seed) {
+  fit::SyntheticSpec s;
+  s.component = model::ComponentKind::kDamper;
+  s.polynomial = std::move(polynomial);
+  s.frequencies = {0.5, 1.2, 2.5};
+  s.amplitudes = {amplitude, amplitude, 0.6 * amplitude};
+  s.cycles = 4;
+  s.sample_rate = 200;
+  s.noise_sigma = sigma;
+  s.seed = seed;
+  return s;
+}
+
 inline std::vector<std::string> AddedTypes(const fit::IdentifySummary& s) {
   std::vector<std::string> types;
   for (const auto& e : s.effects_added) types.push_back(e.type);

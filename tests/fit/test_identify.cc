@@ -20,6 +20,7 @@ namespace {
 using fit::SyntheticSpec;
 using model::ComponentKind;
 using testing_identify::AddedTypes;
+using testing_identify::Dyno;
 using testing_identify::CsvUnits;
 using testing_identify::IdentifySynthetic;
 
@@ -40,19 +41,6 @@ std::string Describe(const fit::IdentifySummary& s) {
   return text;
 }
 
-// Damper dyno: three frequencies, velocity input.
-SyntheticSpec Dyno(std::vector<double> polynomial, double amplitude, double sigma, unsigned seed) {
-  SyntheticSpec s;
-  s.component = ComponentKind::kDamper;
-  s.polynomial = std::move(polynomial);
-  s.frequencies = {0.5, 1.2, 2.5};
-  s.amplitudes = {amplitude, amplitude, 0.6 * amplitude};
-  s.cycles = 4;
-  s.sample_rate = 200;
-  s.noise_sigma = sigma;
-  s.seed = seed;
-  return s;
-}
 
 // Load/unload strokes of a spring or tire rig.
 SyntheticSpec Strokes(ComponentKind kind, std::vector<double> polynomial, double low, double high,

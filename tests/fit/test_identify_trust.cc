@@ -22,6 +22,7 @@ namespace {
 using fit::SyntheticSpec;
 using model::ComponentKind;
 using testing_identify::AddedTypes;
+using testing_identify::Dyno;
 using testing_identify::CsvUnits;
 using testing_identify::RecordFromCsv;
 using testing_identify::ToCsv;
@@ -294,19 +295,6 @@ TEST(IdentifyUncertainty, DegreeAtTheMaximumIsFlagged) {
 }
 
 // ------------------------------------------------------------ parsimony
-
-SyntheticSpec Dyno(std::vector<double> polynomial, double amplitude, double sigma, unsigned seed) {
-  SyntheticSpec s;
-  s.component = ComponentKind::kDamper;
-  s.polynomial = std::move(polynomial);
-  s.frequencies = {0.5, 1.2, 2.5};
-  s.amplitudes = {amplitude, amplitude, 0.6 * amplitude};
-  s.cycles = 4;
-  s.sample_rate = 200;
-  s.noise_sigma = sigma;
-  s.seed = seed;
-  return s;
-}
 
 // A Dahl hysteresis record fitted with Coulomb friction first and the
 // hysteresis after: the friction (a proxy for the hysteresis) no longer earns
