@@ -11,6 +11,13 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# The libraries are linked into the qcar binary and into the Python module (a
+# shared object), so they are position independent. -fno-semantic-interposition
+# keeps GCC inlining calls within a library as it does without -fPIC.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-fno-semantic-interposition)
+endif()
 
 # qcar is built from source on the machine that runs it, so by default it uses
 # that machine's instruction set (FMA for double-double arithmetic in the fit,
@@ -85,11 +92,29 @@ function(qcar_target_defaults target)
   target_compile_options(${target} PRIVATE ${QCAR_WARNINGS})
 endfunction()
 
+# AVX-512 back for one source file that includes no Eigen (the batched
+# engine, the fit's double-double residual pass), when -march=native has it
+# on this CPU and the compiler is the GCC 12 that had it left out above.
+# Called from the directory that owns the file.
+function(qcar_source_with_avx512 file)
+  if(QCAR_NATIVE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -march=native -Q --help=target
+                    OUTPUT_VARIABLE native_target ERROR_QUIET)
+    if(native_target MATCHES "-mavx512f[ \t]+\\[enabled\\]" AND native_target MATCHES "-mavx512vl[ \t]+\\[enabled\\]"
+       AND native_target MATCHES "-mavx512dq[ \t]+\\[enabled\\]")
+      set_source_files_properties(${file} PROPERTIES COMPILE_OPTIONS
+                                  "-mavx512f;-mavx512vl;-mavx512dq;-mprefer-vector-width=512")
+      message(STATUS "qcar: ${file} built with AVX-512")
+    endif()
+  endif()
+endfunction()
+
 add_subdirectory(model)
 add_subdirectory(fit)
 add_subdirectory(sim)
 add_subdirectory(experiments)
 add_subdirectory(tools)
+add_subdirectory(python)
 
 include(CTest)
 if(BUILD_TESTING)

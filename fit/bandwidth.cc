@@ -61,7 +61,7 @@ DifferentiatorCheck CheckDifferentiators(const Record& record, bool x_is_positio
     signal.push_back(x_is_position ? record.samples[i].displacement : record.samples[i].x);
   }
   const double dt = record.traits.dt_median;
-  check.dominant_hz = DominantFrequency(signal, dt).frequency_hz;
+  check.dominant_hz = FindDominantFrequency(signal, dt).frequency_hz;
   if (!std::isfinite(check.dominant_hz)) return check;
   const double f = check.dominant_hz * dt / std::max(decimate, 1);
   check.samples_per_period = 1 / f;

@@ -7,7 +7,7 @@
 // negative mass) with no other sign of trouble.
 //
 // Method. The dominant input frequency f0 is the periodogram peak
-// (fit/diagnostics.h, DominantFrequency) of the signal that is
+// (fit/diagnostics.h, FindDominantFrequency) of the signal that is
 // differentiated (the position column for --x-is-position, else the input)
 // on the longest segment. Each differentiator's gain at f0 is measured by
 // running it on a sampled sine at f0 and the record's step (the interior,

@@ -56,17 +56,18 @@ WhitenessTest LjungBox(const std::vector<double>& residual, const std::vector<in
   return test;
 }
 
-SpectralPeak DominantFrequency(std::vector<double> piece, double dt) {
-  SpectralPeak out{std::numeric_limits<double>::quiet_NaN(), 0};
-  const int length = static_cast<int>(piece.size());
-  if (length < 8) return out;
+DominantFrequency FindDominantFrequency(const std::vector<double>& signal, double dt) {
+  DominantFrequency out;
+  const int length = static_cast<int>(signal.size());
+  if (length < 8 || !(dt > 0)) return out;
+  std::vector<double> piece = signal;
   const double mean = std::accumulate(piece.begin(), piece.end(), 0.0) / length;
   for (double& v : piece) v -= mean;
   Eigen::FFT<double> fft;
   std::vector<std::complex<double>> spectrum;
   fft.fwd(spectrum, piece);
   const int half = length / 2;
-  std::vector<double> power(static_cast<std::size_t>(half) + 1);
+  std::vector<double> power(half + 1);
   double total = 0;
   for (int k = 1; k <= half; ++k) {
     power[k] = std::norm(spectrum[k]);
@@ -93,7 +94,7 @@ UnexplainedStructure Locate(const Record& record, const std::vector<double>& res
   if (record.traits.has_time) {
     const auto [begin, length] = record.LongestSegment();
     if (length >= 8) {
-      const SpectralPeak peak = DominantFrequency(
+      const DominantFrequency peak = FindDominantFrequency(
           std::vector<double>(residual.begin() + begin, residual.begin() + begin + length), record.traits.dt_median);
       where.dominant_frequency_hz = peak.frequency_hz;
       where.frequency_power_fraction = peak.power_fraction;

@@ -14,6 +14,7 @@
 // residual is called white when p > level (default level 0.01, i.e. whiteness
 // is rejected at 99 % confidence). Default h = 20.
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -59,21 +60,21 @@ struct UnexplainedStructure {
   double range_rms_ratio = 0;
 };
 
+// The periodogram's peak of a uniformly sampled signal (mean removed): its
+// frequency (Hz; NaN for fewer than 8 samples) and the share of the power
+// within one bin of it.
+struct DominantFrequency {
+  double frequency_hz = std::numeric_limits<double>::quiet_NaN();
+  double power_fraction = 0;
+};
+DominantFrequency FindDominantFrequency(const std::vector<double>& signal, double dt);
+
 struct ResidualDiagnostics {
   WhitenessTest whiteness;
   std::vector<SignatureCorrelation> correlations;
   UnexplainedStructure where;
   double rms = 0;  // SI
 };
-
-// The periodogram peak of `signal` (mean removed) sampled every dt seconds,
-// Hz, with the share of the power within one bin of it; NaN for fewer than
-// 8 samples.
-struct SpectralPeak {
-  double frequency_hz = 0;
-  double power_fraction = 0;
-};
-SpectralPeak DominantFrequency(std::vector<double> signal, double dt);
 
 // `baseline` is the polynomial (structure without effects) that the
 // signatures needing a baseline force (lag, drift) are computed from.

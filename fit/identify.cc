@@ -8,8 +8,8 @@
 #include <set>
 #include <stdexcept>
 
+#include "fit/generalization.h"
 #include "fit/plausibility.h"
-
 
 namespace qcar::fit {
 namespace {
@@ -124,7 +124,7 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
                             const Record& record, const std::vector<int>& train,
                             const std::vector<int>& hold, const IdentifyOptions& options) {
   DegreeChoice best{current, current_fit};
-  const int distinct = CountDistinct(record.X(), {});
+  const int distinct = CountDistinct(record.X(), {}, kDistinctCountCap);
   for (int degree = options.baseline.min_degree; degree <= options.baseline.max_degree; ++degree) {
     if (degree == current.degree || degree + 1 >= distinct) continue;
     ModelStructure candidate = current;
@@ -267,7 +267,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     std::vector<CandidateTrial> trials;
     int best = -1;
     SelectionFit best_fit;
-    EffectInstance best_instance;
+    ModelStructure best_structure;
+    int best_replaces = -1;
     for (int kind = 0; kind < model::effects::kEffectCount; ++kind) {
       const std::string type = model::effects::EffectTypeName(kind);
       if (current.Has(kind) || eliminated.count(kind)) continue;
@@ -280,20 +281,37 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       trial.applicable = model::effects::VisitEffect(kind, [&](auto e) {
         return decltype(e)::Applicable(record.traits, &trial.why_not);
       });
+      // A generalization (bouc_wen of Dahl's hysteresis) replaces the effect
+      // it generalizes, started exactly at that effect's fit.
+      const int replaces = GeneralizationTarget(
+          kind, [&](int k) { return current.Find(k); }, "law", &trial.applicable, &trial.why_not);
       if (!trial.applicable) {
         trials.push_back(trial);
         continue;
       }
-      const EffectStart start = InitializeEffect(kind, current, fit.parameters, record, train, joint);
       ModelStructure candidate = current;
-      candidate.effects.push_back(start.instance);
-      const JointFitSummary refit = FitJointly(candidate, record, train, start.parameters, joint);
+      std::vector<double> start_parameters;
+      int position = 0;
+      if (replaces >= 0) {
+        start_parameters = GeneralizeEffect(current, fit.parameters, replaces,
+                                            MakeEffectInstance(kind, record.traits), &candidate);
+        position = replaces;
+      } else {
+        const EffectStart start = InitializeEffect(kind, current, fit.parameters, record, train, joint);
+        candidate.effects.push_back(start.instance);
+        start_parameters = start.parameters;
+        position = static_cast<int>(current.effects.size());
+      }
+      const JointFitSummary refit = FitJointly(candidate, record, train, start_parameters, joint);
       const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
       trial.select_rmse = scored.select_rmse;
       trial.delta_bic = fit.fit_bic - scored.fit_bic;
-      trial.parameters.assign(refit.parameters.begin() + current.ParameterCount(), refit.parameters.end());
+      const auto first = refit.parameters.begin() + candidate.EffectOffset(position);
+      trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
       const bool improves = Improves(scored, fit, options);
-      if (improves) trial.implausible = Implausibility(start.instance, trial.parameters.data(), record.traits);
+      if (improves) {
+        trial.implausible = Implausibility(candidate.effects[position], trial.parameters.data(), record.traits);
+      }
       trial.qualifies = improves && trial.implausible.empty();
       if (!trial.implausible.empty()) {
         summary.refused.push_back({step + 1, type, trial.implausible, scored.select_rmse, trial.delta_bic});
@@ -303,7 +321,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       if (trial.qualifies && (best < 0 || scored.select_rmse < best_fit.select_rmse)) {
         best = static_cast<int>(trials.size());
         best_fit = scored;
-        best_instance = start.instance;
+        best_structure = candidate;
+        best_replaces = replaces;
       }
       trials.push_back(trial);
     }
@@ -314,8 +333,14 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     added.type = trials[best].type;
     added.select_rmse_after = best_fit.select_rmse;
     added.delta_bic = trials[best].delta_bic;
-    summary.effects_added.push_back(added);
-    current.effects.push_back(best_instance);
+    if (best_replaces >= 0) {
+      // effects_added follows the law's effects: the generalization takes the place of what it generalizes.
+      added.generalizes = summary.effects_added[best_replaces].type;
+      summary.effects_added[best_replaces] = added;
+    } else {
+      summary.effects_added.push_back(added);
+    }
+    current = best_structure;
     fit = best_fit;
     // An effect can take over what a higher (or need a lower) degree did.
     const DegreeChoice choice = ReselectDegree(current, fit, record, train, hold, options);
@@ -323,7 +348,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       summary.degree_changes.push_back({added.type, current.degree, choice.structure.degree});
       current = choice.structure;
       fit = choice.fit;
-      summary.effects_added.back().select_rmse_after = fit.select_rmse;
+      summary.effects_added[best_replaces >= 0 ? static_cast<std::size_t>(best_replaces) : summary.effects_added.size() - 1]
+          .select_rmse_after = fit.select_rmse;
     }
     scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
                              TestRmse(current, fit.parameters, record, test_record), false});

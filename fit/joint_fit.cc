@@ -10,6 +10,8 @@
 #include <ceres/ceres.h>
 #include <nlopt.hpp>
 
+#include "fit/covariance.h"
+
 namespace qcar::fit {
 namespace {
 

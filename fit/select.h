@@ -3,6 +3,7 @@
 // statistics kept, so the choice can be shown and argued with; the policy
 // only marks one of them.
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -52,8 +53,12 @@ struct DegreeSelection {
 // than the data have are skipped with a warning ("degree >= distinct points").
 // Under `robust` only the chosen fit keeps its robust_weights (memory).
 // Throws std::invalid_argument when not even min_degree can be fitted.
-DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<double>& y,
-                             const std::vector<double>& w, const DegreeSelectionOptions& options);
+DegreeSelection SelectDegree(std::span<const double> x, std::span<const double> y,
+                             std::span<const double> w, const DegreeSelectionOptions& options);
+inline DegreeSelection SelectDegree(const std::vector<double>& x, const std::vector<double>& y,
+                                    const std::vector<double>& w, const DegreeSelectionOptions& options) {
+  return SelectDegree(std::span<const double>(x), std::span<const double>(y), std::span<const double>(w), options);
+}
 
 // The policy applied to a list of per-degree values (exposed for tests and
 // for the paper's printed lists). `error_pct`, `criterion` are per degree,

@@ -1,6 +1,8 @@
 add_library(qcar_model
   atomic_file.cc
   component_model.cc
+  json_fields.cc
+  system_model.cc
   error.cc
   output_file.cc
   polynomial.cc
@@ -36,3 +38,7 @@ endforeach()
 string(APPEND QCAR_BUILTIN_HEADER "};\n}  // namespace qcar::model\n")
 file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/generated/model/builtin_files.h
      CONTENT "${QCAR_BUILTIN_HEADER}" @ONLY)
+
+# Installed for reference beside the binary (they are compiled in, so qcar
+# itself does not read them): PREFIX/share/qcar/presets.
+install(FILES ${QCAR_BUILTIN_JSON} DESTINATION share/qcar/presets)

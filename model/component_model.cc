@@ -11,6 +11,7 @@
 #include "model/atomic_file.h"
 #include "model/effects/registry.h"
 #include "model/error.h"
+#include "model/json_fields.h"
 #include "model/output_file.h"
 #include "model/strict_json.h"
 #include "model/units.h"
@@ -40,20 +41,14 @@ std::string ComponentKindList() {
   return list;
 }
 
-// Field paths as messages show them (model/strict_json.h).
-constexpr auto Member = JsonMember;
-constexpr auto Element = JsonElement;
-
 // ---------------------------------------------------------------- writing
 
-// JSON has no NaN or infinity; an unknown statistic (NaN) is written as null.
-// So is an infinite one (cond of a singular design, aic of an exact fit),
-// which therefore reads back as NaN.
-json StatisticJson(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
-
+// An unknown statistic (NaN) is written as null (NumberOrNull), and so is an
+// infinite one (cond of a singular design, aic of an exact fit), which
+// therefore reads back as NaN.
 json StatisticArrayJson(const std::vector<double>& values) {
   json array = json::array();
-  for (double value : values) array.push_back(StatisticJson(value));
+  for (double value : values) array.push_back(NumberOrNull(value));
   return array;
 }
 
@@ -64,34 +59,34 @@ json QuantityJson(const Quantity& quantity) {
 json StatsJson(const FitStatistics& stats) {
   json intervals = json::array();
   for (const auto& [low, high] : stats.ci95) {
-    intervals.push_back(json::array({StatisticJson(low), StatisticJson(high)}));
+    intervals.push_back(json::array({NumberOrNull(low), NumberOrNull(high)}));
   }
   return {{"n", stats.n},
           {"dof", stats.dof},
-          {"sse", StatisticJson(stats.sse)},
-          {"sst", StatisticJson(stats.sst)},
-          {"r2", StatisticJson(stats.r2)},
-          {"adj_r2", StatisticJson(stats.adj_r2)},
-          {"rmse", StatisticJson(stats.rmse)},
-          {"error_pct", StatisticJson(stats.error_pct)},
-          {"aic", StatisticJson(stats.aic)},
-          {"bic", StatisticJson(stats.bic)},
-          {"cond", StatisticJson(stats.cond)},
+          {"sse", NumberOrNull(stats.sse)},
+          {"sst", NumberOrNull(stats.sst)},
+          {"r2", NumberOrNull(stats.r2)},
+          {"adj_r2", NumberOrNull(stats.adj_r2)},
+          {"rmse", NumberOrNull(stats.rmse)},
+          {"error_pct", NumberOrNull(stats.error_pct)},
+          {"aic", NumberOrNull(stats.aic)},
+          {"bic", NumberOrNull(stats.bic)},
+          {"cond", NumberOrNull(stats.cond)},
           {"rank", stats.rank},
-          {"cv_rmse", StatisticJson(stats.cv_rmse)},
+          {"cv_rmse", NumberOrNull(stats.cv_rmse)},
           {"stderr", StatisticArrayJson(stats.stderr_raw)},
           {"ci95", std::move(intervals)}};
 }
 
 json DegreeJson(const DegreeSummary& summary) {
   return {{"degree", summary.degree},
-          {"r2", StatisticJson(summary.r2)},
-          {"adj_r2", StatisticJson(summary.adj_r2)},
-          {"rmse", StatisticJson(summary.rmse)},
-          {"error_pct", StatisticJson(summary.error_pct)},
-          {"aic", StatisticJson(summary.aic)},
-          {"bic", StatisticJson(summary.bic)},
-          {"cv_rmse", StatisticJson(summary.cv_rmse)}};
+          {"r2", NumberOrNull(summary.r2)},
+          {"adj_r2", NumberOrNull(summary.adj_r2)},
+          {"rmse", NumberOrNull(summary.rmse)},
+          {"error_pct", NumberOrNull(summary.error_pct)},
+          {"aic", NumberOrNull(summary.aic)},
+          {"bic", NumberOrNull(summary.bic)},
+          {"cv_rmse", NumberOrNull(summary.cv_rmse)}};
 }
 
 json ProvenanceJson(const Provenance& provenance) {
@@ -109,8 +104,8 @@ json EffectJson(const EffectTerm& effect) {
     parameters[name] = effect.parameters[i];
     units[name] = effect.parameter_units.at(i);
     const bool known = i < effect.intervals.size();
-    intervals[name] = json::array({StatisticJson(known ? effect.intervals[i][0] : kNaN),
-                                   StatisticJson(known ? effect.intervals[i][1] : kNaN)});
+    intervals[name] = json::array({NumberOrNull(known ? effect.intervals[i][0] : kNaN),
+                                   NumberOrNull(known ? effect.intervals[i][1] : kNaN)});
   }
   json settings = json::object(), settings_units = json::object();
   for (std::size_t i = 0; i < effect.settings.size(); ++i) {
@@ -151,7 +146,7 @@ json RobustJson(const std::optional<RobustSummary>& robust) {
           {"tuning", robust->tuning},
           {"scale", robust->scale},
           {"ols_sigma", robust->ols_sigma},
-          {"robust_sigma", StatisticJson(robust->robust_sigma)},
+          {"robust_sigma", NumberOrNull(robust->robust_sigma)},
           {"sigma", robust->sigma},
           {"iterations", robust->iterations},
           {"max_iterations", robust->max_iterations},
@@ -201,118 +196,6 @@ json UnitsJson(const ComponentModel& model) {
 
 // ---------------------------------------------------------------- reading
 
-// What was found instead, for messages: "null", "the string \"5\"", ...
-std::string Describe(const json& value) {
-  if (value.is_number_float() && !std::isfinite(value.get<double>())) return "a non-finite number";
-  if (value.is_number()) return "the number " + value.dump();
-  if (value.is_string()) return "the string " + value.dump();
-  return value.type_name();
-}
-
-// Typed access to JSON values; every error names the source and field path.
-class FieldReader {
- public:
-  explicit FieldReader(std::string source) : source_(std::move(source)) {}
-
-  [[noreturn]] void Fail(const std::string& path, const std::string& message) const {
-    throw InputError(source_, 0, path, message);
-  }
-
-  // Checks that `object` is an object holding exactly `fields`. Unknown fields
-  // are reported first: a misspelt one would otherwise show up as missing.
-  const json& Object(const json& object, const std::string& path,
-                     const std::vector<std::string_view>& fields) const {
-    if (!object.is_object()) Fail(path, "expected an object, found " + Describe(object));
-    for (const auto& [key, value] : object.items()) {
-      if (std::find(fields.begin(), fields.end(), key) == fields.end()) {
-        Fail(Member(path, key), "unknown field (expected one of: " + List(fields) + ")");
-      }
-    }
-    for (std::string_view field : fields) {
-      if (!object.contains(std::string(field))) Fail(Member(path, field), "missing required field");
-    }
-    return object;
-  }
-
-  double Finite(const json& value, const std::string& path) const {
-    if (!value.is_number() || !std::isfinite(value.get<double>())) {
-      Fail(path, "expected a finite number, found " + Describe(value));
-    }
-    return value.get<double>();
-  }
-
-  // A statistic: a finite number, or null for "not known" (read as NaN).
-  double Statistic(const json& value, const std::string& path) const {
-    if (value.is_null()) return kNaN;
-    if (!value.is_number() || !std::isfinite(value.get<double>())) {
-      Fail(path, "expected a number or null, found " + Describe(value));
-    }
-    return value.get<double>();
-  }
-
-  int Integer(const json& value, const std::string& path) const {
-    if (!value.is_number_integer()) Fail(path, "expected an integer, found " + Describe(value));
-    // nlohmann keeps non-negative integers unsigned, negative ones signed.
-    const bool fits = value.is_number_unsigned()
-                          ? value.get<std::uint64_t>() <= std::numeric_limits<int>::max()
-                          : value.get<std::int64_t>() >= std::numeric_limits<int>::min() &&
-                                value.get<std::int64_t>() <= std::numeric_limits<int>::max();
-    if (!fits) Fail(path, "integer " + value.dump() + " is out of range");
-    return value.get<int>();
-  }
-
-  int NonNegativeInteger(const json& value, const std::string& path) const {
-    const int number = Integer(value, path);
-    if (number < 0) Fail(path, "must not be negative, found " + std::to_string(number));
-    return number;
-  }
-
-  std::string String(const json& value, const std::string& path) const {
-    if (!value.is_string()) Fail(path, "expected a string, found " + Describe(value));
-    return value.get<std::string>();
-  }
-
-  const json& Array(const json& value, const std::string& path) const {
-    if (!value.is_array()) Fail(path, "expected an array, found " + Describe(value));
-    return value;
-  }
-
-  std::vector<double> FiniteArray(const json& value, const std::string& path) const {
-    return NumberArray(value, path, &FieldReader::Finite);
-  }
-
-  std::vector<double> StatisticArray(const json& value, const std::string& path) const {
-    return NumberArray(value, path, &FieldReader::Statistic);
-  }
-
-  // An array whose every element is read by `element` (finite, or statistic).
-  std::vector<double> NumberArray(const json& value, const std::string& path,
-                                  double (FieldReader::*element)(const json&, const std::string&) const) const {
-    const json& array = Array(value, path);
-    std::vector<double> numbers;
-    for (std::size_t i = 0; i < array.size(); ++i) {
-      numbers.push_back((this->*element)(array[i], Element(path, i)));
-    }
-    return numbers;
-  }
-
-  void RequireSize(std::size_t size, std::size_t expected, const std::string& path,
-                   const std::string& why) const {
-    if (size != expected) {
-      Fail(path, "has " + std::to_string(size) + " entries, expected " + why + " = " +
-                     std::to_string(expected));
-    }
-  }
-
- private:
-  static std::string List(const std::vector<std::string_view>& fields) {
-    std::string list;
-    for (std::string_view field : fields) list += (list.empty() ? "" : ", ") + std::string(field);
-    return list;
-  }
-
-  std::string source_;
-};
 
 Quantity ReadQuantity(const FieldReader& reader, const json& value, const std::string& path) {
   const json& object = reader.Object(value, path, {"name", "unit", "convention"});
@@ -622,14 +505,21 @@ int CheckSchema(const FieldReader& reader, const json& root) {
   return version;
 }
 
-// The message of an InputError without its "FILE:LINE: 'field': " prefix.
-std::string BareMessage(const InputError& error) {
-  const std::string where = FormatLocation(error.file(), error.line(), error.field());
-  const std::string what = error.what();
-  return where.empty() ? what : what.substr(std::min(what.size(), where.size() + 2));
-}
+
 
 }  // namespace
+
+nlohmann::json EffectTermToJson(const EffectTerm& effect) { return EffectJson(effect); }
+
+nlohmann::json ProvenanceToJson(const Provenance& provenance) { return ProvenanceJson(provenance); }
+
+Provenance ProvenanceFromJson(const nlohmann::json& value, const std::string& source) {
+  return ReadProvenance(FieldReader(source), value);
+}
+
+EffectTerm EffectTermFromJson(const nlohmann::json& value, const std::string& source, const std::string& path) {
+  return ReadEffect(FieldReader(source), value, path);
+}
 
 const char* ToString(ComponentKind kind) {
   switch (kind) {
@@ -750,9 +640,9 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
   return model;
 }
 
-void WriteComponentModel(const std::string& path, const ComponentModel& model, const OutputOptions& options) {
+std::string ComponentModelText(const ComponentModel& model, const std::string& name) {
   if (!model.effects.empty() && (model.uncertainty || model.robust)) {
-    throw InputError(path, 0, "uncertainty",
+    throw InputError(name, 0, "uncertainty",
                      "refusing to write an invalid model: no schema version holds both effects and an "
                      "uncertainty or robust summary");
   }
@@ -760,14 +650,47 @@ void WriteComponentModel(const std::string& path, const ComponentModel& model, c
   // Never write a file that ReadComponentModel would reject (a NaN
   // coefficient, a size mismatch): fail now, while the cause is at hand.
   try {
-    ComponentModelFromJson(document, path);
+    ComponentModelFromJson(document, name);
   } catch (const InputError& error) {
     throw InputError(error.file(), 0, error.field(),
                      "refusing to write an invalid model: " + BareMessage(error));
   }
   // Column names come from user files that may not be UTF-8; replace bad
   // bytes rather than fail after the whole fit.
-  WriteOutputFile(path, document.dump(2, ' ', false, json::error_handler_t::replace) + "\n", options);
+  return document.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
+}
+
+void WriteComponentModel(const std::string& path, const ComponentModel& model, const OutputOptions& options) {
+  WriteOutputFile(path, ComponentModelText(model, path), options);
+}
+
+double EvaluateModel(const ComponentModel& model, double x) {
+  return EvaluatePolynomial(model.scaled_coefficients, model.scaling.ToScaled(x));
+}
+
+bool InModelDomain(const ComponentModel& model, double x) { return x >= model.domain[0] && x <= model.domain[1]; }
+
+namespace {
+
+double UnitFactor(const std::string& model_symbol, const std::string& side, const std::string& unit,
+                  const std::string& context) {
+  const Unit own = ParseUnit(model_symbol, side + ".unit");
+  if (unit.empty()) return 1.0;
+  const Unit given = ParseUnit(unit, context);
+  if (given.dimension != own.dimension) {
+    throw InputError("", 0, context, "'" + unit + "' does not measure the model's " + side + " (" + model_symbol + ")");
+  }
+  return given.to_si / own.to_si;
+}
+
+}  // namespace
+
+double InputUnitFactor(const ComponentModel& model, const std::string& unit, const std::string& context) {
+  return UnitFactor(model.input.unit, "input", unit, context);
+}
+
+double OutputUnitFactor(const ComponentModel& model, const std::string& unit, const std::string& context) {
+  return UnitFactor(model.output.unit, "output", unit, context);
 }
 
 ComponentModel ReadComponentModel(const std::string& path) {

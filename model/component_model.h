@@ -95,6 +95,16 @@ struct EffectTerm {
   std::vector<std::string> setting_units;
 };
 
+// One effect as the model files hold it (the `effects` entries, README "The
+// JSON model file"): written with its stage and state size, read strictly
+// (known type, exactly its parameters and settings). Shared with the system
+// model file (model/system_model.h). `path` is the field path for messages.
+nlohmann::json EffectTermToJson(const EffectTerm& effect);
+EffectTerm EffectTermFromJson(const nlohmann::json& value, const std::string& source, const std::string& path);
+// The `provenance` object, shared with the system model file the same way.
+nlohmann::json ProvenanceToJson(const Provenance& provenance);
+Provenance ProvenanceFromJson(const nlohmann::json& value, const std::string& source);
+
 // What confidence and prediction intervals of the law need (fit/bands.h),
 // in the basis the fit was computed in: the scaled variable z of `scaling`.
 // The covariance rather than a triangular factor is stored because it does
@@ -189,6 +199,22 @@ ComponentModel ComponentModelFromJson(const nlohmann::json& json, const std::str
 // strings that are not UTF-8 are written as U+FFFD.
 void WriteComponentModel(const std::string& path, const ComponentModel& model,
                          const OutputOptions& options = {});
+// The bytes WriteComponentModel writes (checked the same way; `name` names
+// the model in the error).
+std::string ComponentModelText(const ComponentModel& model, const std::string& name);
+
+// The polynomial at x (input units), from the accurate scaled form (see
+// fit/polyfit.h). A version-2 model's effects are not included: they need a
+// record's rates and time. `qcar eval` and the Python module evaluate here.
+double EvaluateModel(const ComponentModel& model, double x);
+// Whether x (input units) lies in the fitted domain.
+bool InModelDomain(const ComponentModel& model, double x);
+// The factors that take a value in `unit` to the model's own input or output
+// unit (value_in_model_unit = value * factor); the model's unit when `unit`
+// is empty. Throws InputError naming `context` when `unit` is unknown or
+// measures something else.
+double InputUnitFactor(const ComponentModel& model, const std::string& unit, const std::string& context);
+double OutputUnitFactor(const ComponentModel& model, const std::string& unit, const std::string& context);
 ComponentModel ReadComponentModel(const std::string& path);
 
 }  // namespace qcar::model

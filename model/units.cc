@@ -53,6 +53,8 @@ constexpr std::array kUnits{
     UnitEntry{"kg", Dimension::kMass, 1.0},
     UnitEntry{"t", Dimension::kMass, 1e3},
     UnitEntry{"Hz", Dimension::kFrequency, 1.0},
+    UnitEntry{"V", Dimension::kVoltage, 1.0},
+    UnitEntry{"mV", Dimension::kVoltage, 1e-3},
 };
 
 std::string QuotedSymbolList() {
@@ -73,6 +75,28 @@ std::optional<Unit> LookupUnit(const std::string& symbol) {
   return std::nullopt;
 }
 
+Unit ResolveUnit(const std::optional<std::string>& symbol, std::optional<Dimension> expected, const std::string& file,
+                 int line, const std::string& field, const std::string& origin) {
+  const Unit unit = [&] {
+    if (!symbol) {
+      const Dimension si = expected.value_or(Dimension::kDimensionless);
+      return Unit{SiSymbol(si), si, 1.0};
+    }
+    try {
+      return ParseUnit(*symbol);
+    } catch (const InputError& error) {
+      throw InputError(file, line, field, origin + ": " + error.what());
+    }
+  }();
+  if (expected && unit.dimension != *expected) {
+    throw InputError(file, line, field,
+                     origin + ": '" + unit.symbol + "' measures " + DimensionName(unit.dimension) +
+                         ", expected a unit of " + DimensionName(*expected) + " such as '" + SiSymbol(*expected) +
+                         "'");
+  }
+  return unit;
+}
+
 Unit ParseUnit(const std::string& symbol, const std::string& context) {
   if (std::optional<Unit> unit = LookupUnit(symbol)) return *unit;
   throw InputError("", 0, context,
@@ -91,6 +115,7 @@ const char* SiSymbol(Dimension dimension) {
     case Dimension::kDamping: return "N*s/m";
     case Dimension::kMass: return "kg";
     case Dimension::kFrequency: return "Hz";
+    case Dimension::kVoltage: return "V";
   }
   return "?";  // unreachable for valid enumerators
 }
@@ -107,6 +132,7 @@ const char* DimensionName(Dimension dimension) {
     case Dimension::kDamping: return "damping";
     case Dimension::kMass: return "mass";
     case Dimension::kFrequency: return "frequency";
+    case Dimension::kVoltage: return "voltage";
   }
   return "unknown dimension";  // unreachable for valid enumerators
 }

@@ -20,6 +20,7 @@ enum class Dimension {
   kDamping,       // N*s/m
   kMass,          // kg
   kFrequency,     // Hz
+  kVoltage,       // V (an electrical signal: Silverbox measures its input and output in volts)
 };
 
 struct Unit {
@@ -31,7 +32,7 @@ struct Unit {
 // Parses a unit symbol. Accepted (case-sensitive, as in SI): "" or "1" (none),
 // m, cm, mm, um, in; m/s, mm/s, cm/s, in/s; m/s^2, mm/s^2, g (standard gravity);
 // N, kN, daN, lbf; s, ms; N/m, N/mm, kN/m, kN/mm; N*s/m, N.s/m, Ns/m, N*s/mm,
-// kN*s/m; kg, t; Hz. Throws InputError naming `context` (e.g. "--x-unit") and
+// kN*s/m; kg, t; Hz; V, mV. Throws InputError naming `context` (e.g. "--x-unit") and
 // listing the accepted symbols when the symbol is unknown. No blanks are
 // trimmed: " mm" is unknown.
 Unit ParseUnit(const std::string& symbol, const std::string& context = "");
@@ -39,6 +40,15 @@ Unit ParseUnit(const std::string& symbol, const std::string& context = "");
 // The same lookup without throwing, for callers that word their own message
 // (a CSV header names its file and line). nullopt when unknown.
 std::optional<Unit> LookupUnit(const std::string& symbol);
+
+// The unit of a column: `symbol` when given (checked to measure `expected`
+// when that is given), else the SI unit of `expected` (dimensionless without
+// it). `origin` says where the symbol came from ("unit in the header",
+// "unit given for the column"); errors are InputError(file, line, field,
+// origin + ": ..."), e.g. "'mm/s' measures velocity, expected a unit of
+// length such as 'm'". Shared by the CSV reader and the Python module.
+Unit ResolveUnit(const std::optional<std::string>& symbol, std::optional<Dimension> expected, const std::string& file,
+                 int line, const std::string& field, const std::string& origin);
 
 // The SI symbol of a dimension ("m", "m/s", "N", ...; "1" for dimensionless).
 // Every SI symbol is itself accepted by ParseUnit, with to_si == 1.

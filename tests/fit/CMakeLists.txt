@@ -1,5 +1,5 @@
 # Tests for fit/.
-qcar_add_test(test_fit SOURCES test_nist.cc test_polyfit.cc test_bands.cc test_robust.cc LIBS qcar_fit)
+qcar_add_test(test_fit SOURCES test_nist.cc test_polyfit.cc test_bands.cc test_robust.cc test_orthogonal.cc LIBS qcar_fit)
 
 # Speed of the fit (not run by ctest): build/tests/fit/bench_fit
 find_package(benchmark REQUIRED)
@@ -9,6 +9,24 @@ target_link_libraries(bench_fit PRIVATE qcar_fit benchmark::benchmark)
 
 # Identification (issue 5): effects, joint fit, the loop on synthetic records.
 qcar_add_test(test_identify SOURCES test_identify.cc LIBS qcar_fit)
+# Identification against truths written in the test (issue 16): parameters
+# inside their intervals, coverage, the ΔBIC threshold, power, AR(1) noise,
+# mis-specified truths. About 25 s of CPU. IdentifyGap.* fail today (each
+# says why) and run outside the default suite (label long): ctest -R ^IdentifyGap
+qcar_add_test(test_identify_oracle SOURCES test_identify_oracle.cc LIBS qcar_fit FILTER "-IdentifyGap.*")
+gtest_discover_tests(test_identify_oracle TEST_FILTER "IdentifyGap.*"
+                     PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)
 qcar_add_test(test_identify_parts SOURCES test_identify_parts.cc test_lowpass.cc LIBS qcar_fit Ceres::ceres)
 # Identification you can trust (issue 12): protocol, uncertainty, parsimony, bandwidth.
 qcar_add_test(test_identify_trust SOURCES test_identify_trust.cc LIBS qcar_fit)
+qcar_add_test(test_system_fit SOURCES test_system_fit.cc LIBS qcar_fit)
+
+# Speed of the system identification (not run by ctest): build/tests/fit/bench_system
+add_executable(bench_system bench_system.cc)
+qcar_target_defaults(bench_system)
+target_link_libraries(bench_system PRIVATE qcar_fit benchmark::benchmark)
+target_compile_definitions(bench_system PRIVATE QCAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The Bouc-Wen record takes minutes (five candidate effects, each with three
+# shape starts, on a strongly hysteretic record): label long.
+qcar_add_test(test_system_identify SOURCES test_system_identify.cc LIBS qcar_fit FILTER "-*BoucWen*")
+gtest_discover_tests(test_system_identify TEST_FILTER "*BoucWen*" PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)

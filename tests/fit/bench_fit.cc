@@ -7,22 +7,35 @@
 
 #include <benchmark/benchmark.h>
 
+#include "fit/fit_benchmark.h"
 #include "fit/polyfit.h"
+#include "fit/select.h"
 
 namespace {
+
+using qcar::fit::bench::SpringRecord;
+
+// What `qcar fit` does: every degree 1..10 with 5-fold CV, then the chosen one.
+void BM_SelectDegree(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  std::vector<double> x, y;
+  SpringRecord(n, &x, &y);
+  qcar::fit::DegreeSelectionOptions options;
+  options.fit.cv_folds = 5;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(qcar::fit::SelectDegree(x, y, {}, options));
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+}
+// CPU time of the process (every thread), the figure that counts on a shared machine.
+BENCHMARK(BM_SelectDegree)->Arg(1000000)->Arg(10000)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_FitPolynomial(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const int degree = static_cast<int>(state.range(1));
   const int folds = static_cast<int>(state.range(2));
-  std::mt19937 rng(1);
-  std::normal_distribution<double> noise(0, 5);
-  std::vector<double> x(n), y(n);
-  for (int i = 0; i < n; ++i) {
-    x[i] = 50 + 300.0 * i / (n - 1);  // a spring rig stroke in mm
-    y[i] = 60 - 3.1 * x[i] + 0.081 * x[i] * x[i] - 0.00044 * std::pow(x[i], 3) +
-           7.8e-7 * std::pow(x[i], 4) + noise(rng);
-  }
+  std::vector<double> x, y;
+  SpringRecord(n, &x, &y);
   qcar::fit::PolynomialFitOptions options;
   options.degree = degree;
   options.cv_folds = folds;
