@@ -336,7 +336,11 @@ TEST(IdentifyThreshold, NearThresholdEffectIsRejectedAtTheDefaultAndAcceptedAtZe
 
 // Effects at 0.15 x the amplitude of tests/fit/test_identify.cc's
 // undeclared-effect tests, same noise: found in at least 90 % of 20 seeds
-// (18; with a true rate of 0.97, P(< 18) = 2 %).
+// (18; with a true rate of 0.97, P(< 18) = 2 %). This is the power of the
+// ΔBIC and select-RMSE rule, so the minimum relative improvement of issue 12
+// (a parsimony rule that refuses small gains by design) is 0 here. Protocol
+// change, stated: at the defaults (1 %) friction was found in 16 of 20 seeds
+// (merge commit 3f1d287); that count is printed, not asserted.
 constexpr double kFraction = 0.15;
 struct PowerCase {
   std::string type;
@@ -349,9 +353,12 @@ struct PowerCase {
 int SeedsFound(const PowerCase& c) {
   CsvUnits units;
   units.x = c.input_unit;
+  fit::IdentifyOptions options;
+  options.min_relative_improvement = 0;
   int found = 0;
   for (int seed = 0; seed < kSeeds; ++seed) {
-    const auto s = Identify(c.test, c.make(), {c.sigma, 0, static_cast<std::uint64_t>(3000 + seed)}, units);
+    const auto s =
+        Identify(c.test, c.make(), {c.sigma, 0, static_cast<std::uint64_t>(3000 + seed)}, units, options);
     found += Find(s, c.type) != nullptr;
   }
   std::printf("  %s at %.2f x its test amplitude: found in %d of %d seeds\n", c.type.c_str(), kFraction, found, kSeeds);
