@@ -27,6 +27,7 @@
 #include "model/table.h"
 #include "model/version.h"
 #include "tools/commands.h"
+#include "tools/input_options.h"
 #include "tools/outputs.h"
 #include "tools/plotting.h"
 
@@ -38,6 +39,7 @@ using nlohmann::json;
 struct IdentifySystemArguments {
   std::string data;
   std::string structure = "oscillator";
+  model::CsvOptions csv;
   std::string input, output, t_column;
   double fs = 0;
   std::string rows;
@@ -418,7 +420,7 @@ int RunIdentifySystem(const IdentifySystemArguments& args) {
   }
   if (args.t_column.empty() == !(args.fs > 0)) throw CLI::ValidationError("--t/--fs", "give exactly one of --t and --fs");
   const std::string bytes = model::ReadFile(args.data);
-  const model::Table table = model::ParseTable(bytes, args.data);
+  const model::Table table = model::ParseTable(bytes, args.data, args.csv);
   fit::SystemColumns columns;
   columns.input = fit::ParseColumnSpec(args.input, table);
   columns.output = fit::ParseColumnSpec(args.output, table);
@@ -546,6 +548,7 @@ void AddIdentifySystemCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--output", args->output, "output column, COL[:UNIT]")->required();
   cmd->add_option("--t", args->t_column, "time column (uniformly sampled)");
   cmd->add_option("--fs", args->fs, "sample rate [Hz], without a time column")->check(CLI::PositiveNumber);
+  AddCsvOptions(*cmd, args->csv, "DATA.csv");
   cmd->add_option("--rows", args->rows, "training rows A:B (0-based, half-open; default: all rows not in --test-rows)");
   cmd->add_option("--test-rows", args->test_rows, "test rows [NAME=]A:B, never used for any choice (repeatable)");
   cmd->add_option("--init-samples", args->init_samples,

@@ -24,6 +24,7 @@
 #include "model/table.h"
 #include "model/version.h"
 #include "tools/commands.h"
+#include "tools/input_options.h"
 #include "tools/outputs.h"
 
 namespace qcar::tools {
@@ -33,6 +34,7 @@ using nlohmann::json;
 
 struct PredictArguments {
   std::string model, data;
+  model::CsvOptions csv;
   std::string input, output, t_column;
   double fs = 0;
   int init_samples = -1;  // -1: 50 with a measured output, else 0
@@ -72,7 +74,7 @@ int RunPredict(const PredictArguments& args) {
   const int init_samples = args.init_samples >= 0 ? args.init_samples : (initial == fit::InitialState::kEstimate ? 50 : 0);
 
   const std::string bytes = model::ReadFile(args.data);
-  const model::Table table = model::ParseTable(bytes, args.data);
+  const model::Table table = model::ParseTable(bytes, args.data, args.csv);
   fit::SystemColumns columns;
   columns.input = fit::ParseColumnSpec(args.input, table);
   if (has_output) columns.output = fit::ParseColumnSpec(args.output, table);
@@ -208,6 +210,7 @@ void AddPredictCommand(CLI::App& app, CommandAction& action) {
       ->required();
   cmd->add_option("data", args->data, "CSV file with the input (and optionally the measured output)")->required();
   cmd->add_option("--input", args->input, "input column, COL[:UNIT]")->required();
+  AddCsvOptions(*cmd, args->csv, "DATA.csv");
   cmd->add_option("--output", args->output, "measured output column, COL[:UNIT]: score the prediction");
   cmd->add_option("--t", args->t_column, "time column (uniformly sampled)");
   cmd->add_option("--fs", args->fs, "sample rate [Hz], without a time column")->check(CLI::PositiveNumber);

@@ -186,5 +186,42 @@ TEST_F(IdentifySystemCli, PredictRejectsBadModelsAndInputs) {
   EXPECT_EQ(run.exit_code, 2) << run.output;
 }
 
+// A record written the European way (';' between cells, decimal commas)
+// reads with --delimiter/--decimal-comma into the same numbers: the
+// identified model and its scores are those of the plain CSV, and predict
+// reads the same dialect.
+TEST_F(IdentifySystemCli, ReadsTheSameRecordInAnotherCsvDialect) {
+  std::ifstream in(record_);
+  std::stringstream plain;
+  plain << in.rdbuf();
+  std::string european = plain.str();
+  for (char& ch : european) ch = ch == ',' ? ';' : ch == '.' ? ',' : ch;
+  const std::string semicolons = Write("rig_eu.csv", european);
+
+  ASSERT_EQ(RunQcar(Identify("--quiet --report " + Path("plain.json"))).exit_code, 0);
+  const std::string eu = "identify-system " + semicolons +
+                         " --structure oscillator --input force --output displacement --t time --rows 0:4000 "
+                         "--test-rows held=4000:5000 --delimiter ';' --decimal-comma --quiet";
+  const auto run = RunQcar(eu + " --report " + Path("eu.json") + " --model-out " + Path("eu_model.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream a(Path("plain.json")), b(Path("eu.json"));
+  const json plain_report = json::parse(a), eu_report = json::parse(b);
+  EXPECT_EQ(plain_report["parameters"], eu_report["parameters"]);
+  EXPECT_EQ(plain_report["tests"], eu_report["tests"]);
+
+  const auto predicted = RunQcar("predict " + Path("eu_model.json") + " " + semicolons +
+                                 " --input force --output displacement --t time --rows 4000:5000 --delimiter ';' "
+                                 "--decimal-comma --report " + Path("p.json"));
+  ASSERT_EQ(predicted.exit_code, 0) << predicted.output;
+  std::ifstream pin(Path("p.json"));
+  const json p = json::parse(pin);
+  EXPECT_NEAR(p["rmse"].get<double>(), eu_report["tests"][0]["rmse"].get<double>(),
+              1e-4 * eu_report["tests"][0]["rmse"].get<double>());
+  // Without the flag the decimal commas are not numbers: a clear error, not a guess.
+  const auto wrong = RunQcar("identify-system " + semicolons + " --input force --output displacement --t time --quiet");
+  EXPECT_NE(wrong.exit_code, 0) << wrong.output;
+  EXPECT_NE(wrong.output.find("rig_eu.csv"), std::string::npos) << wrong.output;
+}
+
 }  // namespace
 }  // namespace qcar
