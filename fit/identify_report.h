@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "fit/bandwidth.h"
 #include "fit/identify.h"
 #include "fit/record.h"
 #include "fit/record_io.h"
@@ -30,9 +31,16 @@ struct IdentifySettings {
   bool central_differences = false;
   int trim_edges = 0;
   int sg_window = 11, sg_order = 3;
+  // Choose between Savitzky-Golay and central differences by the bandwidth
+  // check (fit/bandwidth.h); false when the user named the differentiator
+  // (--central-differences, --sg-window, --sg-order).
+  bool auto_differentiator = true;
+  double max_rate_error = 0.1;  // the check's largest relative gain error
   int holdout_blocks = 5;
+  std::vector<double> split;  // FIT,SELECT,TEST fractions of a time-ordered split; empty: blocks
   double gap_factor = 1.5;
   double min_delta_bic = 10;
+  double min_improvement = 0.01;  // relative select-RMSE drop an addition needs
   int max_effects = 6;
   std::vector<std::string> effects;  // types to try; empty: all
   std::string loss = "squared";      // squared, huber, cauchy
@@ -43,11 +51,12 @@ struct IdentifySettings {
   double lb_level = 0.01;
 
   // The record and loop options these settings ask for, for a record with
-  // or without time whose output unit is output_to_si SI units. False, with
-  // the option at fault in `option` (as the CLI spells it, e.g.
-  // "--lowpass-hz") and what is wrong in `error`, when inconsistent.
-  bool ToOptions(bool has_time, double output_to_si, RecordOptions* record, IdentifyOptions* identify,
-                 std::string* option, std::string* error) const;
+  // or without time whose output unit is output_to_si SI units, with or
+  // without a separate test record (--validate). False, with the option at
+  // fault in `option` (as the CLI spells it, e.g. "--lowpass-hz") and what is
+  // wrong in `error`, when inconsistent.
+  bool ToOptions(bool has_time, double output_to_si, bool has_test_record, RecordOptions* record,
+                 IdentifyOptions* identify, std::string* option, std::string* error) const;
 };
 
 // Where the record came from, for the report and the model's provenance.
@@ -67,11 +76,22 @@ struct InputUnit {
   double to_si = 1;
 };
 
+// The differentiator's bandwidth check (fit/bandwidth.h) and what came of it.
+struct DifferentiatorChoice {
+  DifferentiatorCheck check;
+  bool checked = false;         // false without time
+  bool automatic = false;       // chosen by the check, not by the user
+  bool central_differences = false;  // the one used
+  std::string warning;          // empty: adequate
+};
+
 struct Identification {
   Record record;
   IdentifySummary summary;
   RecordUnits units;
   InputUnit input_unit;
+  DifferentiatorChoice differentiator;
+  std::string test_source;  // "" for the record's own test rows, else the test record's name
 };
 
 // The record from its input (filtering, decimation, held-out blocks), with
@@ -79,32 +99,40 @@ struct Identification {
 // the option (--lowpass-hz, --decimate, --trim-edges).
 Record BuildRecordOrThrow(const RecordInput& input, const RecordOptions& options, const std::string& file);
 
-// The checks and the loop: enough distinct inputs and rows for held-out
-// validation, then fit::Identify (library errors rethrown as InputError
-// naming `file`). The summary's warnings end with model::PlausibilityWarnings
-// of the record's range (a unit read wrong).
+// A separate test record (--validate): its input, read like the record's,
+// and its name for the report and for errors.
+struct TestRecordInput {
+  RecordInput input;
+  std::string file;
+};
+
+// The checks and the loop: enough distinct inputs, the differentiator's
+// bandwidth check (the automatic choice unless settings name one), enough
+// fit, select and test rows, then fit::Identify with `test` as the test
+// record when given (library errors rethrown as InputError naming `file`).
+// The summary's warnings end with model::PlausibilityWarnings of the
+// record's range (a unit read wrong).
 Identification RunIdentification(const RecordInput& input, const RecordUnits& units,
                                  const IdentifySettings& settings, const RecordOptions& record_options,
-                                 const IdentifyOptions& options, const std::string& file);
+                                 const IdentifyOptions& options, const std::string& file,
+                                 const TestRecordInput* test = nullptr);
 
-// The laws' scores on another record (--validate): {"file", "baseline", "final"}.
-nlohmann::json ValidationJson(const std::string& file, const IdentifySummary& summary, const Record& other);
-
-// The JSON report; `validation` is ValidationJson's or null.
+// The JSON report: protocol, fit/select/test scores, parameters with
+// intervals and flags, correlation, Pareto list, steps, residual.
 nlohmann::json IdentifyReportJson(const Identification& identification, const IdentifySettings& settings,
-                                  const IdentifySource& source, const nlohmann::json& validation);
+                                  const IdentifySource& source);
 // The final law as a component model (version 2 when effects were added).
 model::ComponentModel IdentifiedModel(const Identification& identification, const IdentifySettings& settings,
                                       const IdentifySource& source);
 // The terminal summary: every trial, baseline vs final, the effects with
 // their intervals, the signature correlations and the whiteness test.
 std::string IdentifySummaryText(const Identification& identification);
-// The one-line result ("result: added coulomb_friction; holdout RMSE 41.2 ->
+// The one-line result ("result: added coulomb_friction; test RMSE 41.2 ->
 // 12.5 N, degree 3 -> 1"), what --quiet prints; without a newline.
 std::string IdentifyResultLine(const Identification& identification);
 // One row per sample: t (s; the sample index without time), x (the model
 // input's unit), y, baseline, final (both laws), residual_before,
-// residual_after (the output's unit) and holdout (1: held out).
+// residual_after (the output's unit) and role (0 fit, 1 select, 2 test).
 struct ResidualTable {
   std::vector<std::string> names;
   std::vector<std::vector<double>> columns;  // one per name

@@ -163,7 +163,7 @@ class Loop {
     t.ok = t.fit.usable && std::isfinite(t.fit.sse);
     if (!t.ok || !score) return t;
     t.score = Score(structure, t.theta, t.fit);
-    t.ok = std::isfinite(t.score.holdout_rmse);
+    t.ok = std::isfinite(t.score.select_rmse);
     return t;
   }
 
@@ -219,19 +219,19 @@ class Loop {
     s.n = fit.samples;
     s.parameters = structure.ParameterCount() + structure.StateCount() * static_cast<int>(fit.segments.size());
     s.training_rmse = std::sqrt(fit.sse / std::max(1, fit.samples));
-    s.training_bic = Bic(fit.sse, fit.samples, s.parameters);
+    s.fit_bic = Bic(fit.sse, fit.samples, s.parameters);
     double sse = 0;
     int n = 0;
-    for (const SampleRange& block : split_.holdout) {
+    for (const SampleRange& block : split_.select) {
       const FreeRun run = RunFree(structure, record_, block, theta, RunOptions(InitialState::kEstimate, HoldoutInitSamples()));
       if (run.diverged) {
-        s.holdout_rmse = HUGE_VAL;
+        s.select_rmse = HUGE_VAL;
         return s;
       }
       sse += run.rmse * run.rmse * run.scored;
       n += run.scored;
     }
-    s.holdout_rmse = n > 0 ? std::sqrt(sse / n) : kNaN;
+    s.select_rmse = n > 0 ? std::sqrt(sse / n) : kNaN;
     return s;
   }
 
@@ -347,7 +347,7 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
   // A held-out block must hold its initial samples and enough to score.
   const int holdout_init = options.init_samples > 0 ? options.init_samples : 50;
   summary.split = SplitForHoldout(training, options.holdout_blocks, holdout_init + 100);
-  if (summary.split.holdout.empty()) {
+  if (summary.split.select.empty()) {
     throw std::invalid_argument("the training rows are too short for " + std::to_string(options.holdout_blocks) +
                                 " held-out blocks of more than " + std::to_string(holdout_init + 100) + " samples");
   }
@@ -425,9 +425,9 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
   // training pieces, compared with the current model refitted there) and is
   // confirmed on all training pieces before it is taken.
   const auto qualifies = [&](const Trial& candidate, const Trial& reference, double* delta_bic) {
-    *delta_bic = reference.score.training_bic - candidate.score.training_bic;
+    *delta_bic = reference.score.fit_bic - candidate.score.fit_bic;
     return *delta_bic > options.min_delta_bic &&
-           candidate.score.holdout_rmse < (1 - options.min_improvement) * reference.score.holdout_rmse;
+           candidate.score.select_rmse < (1 - options.min_improvement) * reference.score.select_rmse;
   };
   for (int step = 0; step < options.max_changes; ++step) {
     std::vector<SystemCandidate> trials;
@@ -451,7 +451,7 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
         generalizes_of.push_back(generalizes);
         return;
       }
-      candidate.holdout_rmse = pick->score.holdout_rmse;
+      candidate.select_rmse = pick->score.select_rmse;
       candidate.qualifies = qualifies(*pick, reference, &candidate.delta_bic);
       if (candidate.qualifies) qualifying.emplace_back(*pick, static_cast<int>(trials.size()));
       trials.push_back(candidate);
@@ -519,10 +519,10 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
       starts.push_back(loop.EquationErrorStart(s, starts.front()));
       consider(c, {BestOfStarts(loop, s, starts, reference, options)}, "");
     }
-    // The qualifying candidates by held-out RMSE; the first that is confirmed
+    // The qualifying candidates by select RMSE; the first that is confirmed
     // on all training pieces (refitted with the full budget) is taken.
     std::sort(qualifying.begin(), qualifying.end(),
-              [](const auto& a, const auto& b) { return a.first.score.holdout_rmse < b.first.score.holdout_rmse; });
+              [](const auto& a, const auto& b) { return a.first.score.select_rmse < b.first.score.select_rmse; });
     bool taken = false;
     for (const auto& [screened, index] : qualifying) {
       Trial refit = loop.Fit(screened.structure, screened.theta, options.max_iterations, 0, &screened);
@@ -534,7 +534,7 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
       SystemCandidate& chosen = trials[static_cast<std::size_t>(index)];
       chosen.added = true;
       summary.changes.push_back({chosen.change, chosen.effect, generalizes_of[static_cast<std::size_t>(index)],
-                                 refit.score.holdout_rmse, delta_bic});
+                                 refit.score.select_rmse, delta_bic});
       current = refit;
       taken = true;
       break;

@@ -22,14 +22,14 @@
 //    is applicable; bouc_wen is tried as the generalization of a Dahl term
 //    already in the model, started at it. A candidate whose simulation
 //    diverges is a failed candidate. A candidate qualifies when its training
-//    BIC is lower by more than min_delta_bic AND its held-out RMSE is lower
+//    BIC is lower by more than min_delta_bic AND its select RMSE is lower
 //    by at least min_improvement (2 %). Candidates are screened on the first
 //    screen_samples of the training pieces (against the current model
-//    refitted there); the qualifying one with the lowest held-out RMSE is
+//    refitted there); the qualifying one with the lowest select RMSE is
 //    refitted on all training pieces with the full iteration budget and
 //    taken if it still qualifies there (else the next one). Repeat until
 //    none qualifies.
-//    Held-out RMSE: the model runs free on each held-out block from an
+//    Select RMSE: the model runs free on each held-out block from an
 //    initial state estimated on its first init_samples, scored after them,
 //    exactly as on a test set.
 // 4. Final fit on the whole training ranges (single shooting), standard
@@ -73,7 +73,7 @@ struct SystemIdentifyOptions {
   std::map<std::string, InitialState> test_initial_by_name;
   int holdout_blocks = 5;
   double min_delta_bic = 10;
-  // A change must lower the held-out RMSE by at least this fraction: the
+  // A change must lower the select RMSE by at least this fraction: the
   // residual of a simulation is not white, so BIC alone (which counts every
   // sample as independent evidence) would take changes worth 0.1 %.
   double min_improvement = 0.02;
@@ -95,8 +95,8 @@ struct SystemScore {
   int parameters = 0;        // theta plus the initial states
   int n = 0;                 // training samples
   double training_rmse = 0;  // output SI
-  double holdout_rmse = 0;   // output SI, over the held-out blocks after their initial samples
-  double training_bic = 0;
+  double select_rmse = 0;   // output SI, over the held-out blocks after their initial samples
+  double fit_bic = 0;
 };
 
 struct SystemCandidate {
@@ -106,7 +106,7 @@ struct SystemCandidate {
   std::string why_not;
   bool failed = false;       // the fit diverged or failed
   std::string message;
-  double holdout_rmse = 0;   // output SI
+  double select_rmse = 0;   // output SI
   double delta_bic = 0;      // current - candidate (positive: better)
   bool qualifies = false;
   bool added = false;
@@ -116,7 +116,7 @@ struct SystemChange {
   std::string change;
   std::string effect;        // "" for a degree change
   std::string generalizes;   // the effect it replaced (bouc_wen of hysteresis), or ""
-  double holdout_rmse_after = 0;
+  double select_rmse_after = 0;
   double delta_bic = 0;
 };
 

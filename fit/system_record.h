@@ -43,7 +43,7 @@ struct SystemRecord {
 // blocks would be shorter than `min_block` samples is trained on whole.
 struct HoldoutSplit {
   std::vector<SampleRange> training;  // the pieces fitted on, merged where adjacent
-  std::vector<SampleRange> holdout;   // the blocks held out
+  std::vector<SampleRange> select;    // the blocks held out of the fit, scored to choose (select rows)
 };
 HoldoutSplit SplitForHoldout(const std::vector<SampleRange>& ranges, int blocks, int min_block);
 

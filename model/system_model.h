@@ -70,7 +70,7 @@ struct SystemFitInfo {
   std::string criterion = "simulation error";
   std::vector<std::array<int, 2>> training_rows;  // 0-based, half-open
   double training_rmse = 0;  // output unit as given
-  double holdout_rmse = 0;   // output unit as given
+  double select_rmse = 0;   // output unit as given
   int init_samples = 0;
   // Per training range, the initial state the final fit estimated for it, SI:
   // y, y' (output unit/s), then the effects' states in their order; empty

@@ -40,6 +40,7 @@ using nlohmann::json;
 struct IdentifySystemArguments {
   std::string data;
   std::string structure = "oscillator";
+  model::CsvOptions csv;
   std::string input, output, t_column;
   double fs = 0;
   std::string rows;
@@ -140,7 +141,7 @@ json ReportJson(const Context& c, const fit::SystemIdentifySummary& s) {
         entry["failed"] = true;
         entry["message"] = t.message;
       } else {
-        entry["holdout_rmse"] = model::NumberOrNull(t.holdout_rmse * u);
+        entry["select_rmse"] = model::NumberOrNull(t.select_rmse * u);
         entry["delta_bic"] = model::NumberOrNull(t.delta_bic);
         entry["qualifies"] = t.qualifies;
         entry["added"] = t.added;
@@ -174,7 +175,7 @@ json ReportJson(const Context& c, const fit::SystemIdentifySummary& s) {
   json changes = json::array();
   for (const auto& ch : s.changes) {
     changes.push_back({{"change", ch.change},
-                       {"holdout_rmse_after", model::NumberOrNull(ch.holdout_rmse_after * u)},
+                       {"select_rmse_after", model::NumberOrNull(ch.select_rmse_after * u)},
                        {"delta_bic", model::NumberOrNull(ch.delta_bic)}});
   }
   json tests = json::array();
@@ -193,8 +194,8 @@ json ReportJson(const Context& c, const fit::SystemIdentifySummary& s) {
   const std::string out_unit = c.signals.output_unit.symbol.empty() ? "1" : c.signals.output_unit.symbol;
   const auto score = [&](const fit::SystemScore& sc, const fit::OscillatorStructure& st) {
     return json{{"rmse", model::NumberOrNull(sc.training_rmse * u)},
-                {"holdout_rmse", model::NumberOrNull(sc.holdout_rmse * u)},
-                {"training_bic", model::NumberOrNull(sc.training_bic)},
+                {"select_rmse", model::NumberOrNull(sc.select_rmse * u)},
+                {"fit_bic", model::NumberOrNull(sc.fit_bic)},
                 {"parameters", sc.parameters},
                 {"n", sc.n},
                 {"structure", StructureJson(st)}};
@@ -204,7 +205,7 @@ json ReportJson(const Context& c, const fit::SystemIdentifySummary& s) {
           {"structure", c.args.structure},
           {"equation", "m y'' + F_d(y') + F_s(y) + effects(y, y', z) = b u + f0"},
           {"units",
-           {{"errors", "rmse, holdout_rmse, rms in the output column's unit (" + out_unit +
+           {{"errors", "rmse, select_rmse, rms in the output column's unit (" + out_unit +
                            "); nrmse = rmse / std(y) of the scored rows; fit_pct = 100 (1 - nrmse)"},
             {"parameters", "SI, the unit beside each"},
             {"frequency", "Hz"}}},
@@ -224,15 +225,16 @@ json ReportJson(const Context& c, const fit::SystemIdentifySummary& s) {
           {"protocol",
            {{"training_rows", RowsJson(c.training)},
             {"fit_rows", RowsJson(s.split.training)},
-            {"holdout_rows", RowsJson(s.split.holdout)},
-            {"holdout", "contiguous blocks: block (s + 2) mod " + std::to_string(c.args.holdout_blocks) +
+            {"select_rows", RowsJson(s.split.select)},
+            {"chosen_by", "select"},
+            {"select", "contiguous blocks: block (s + 2) mod " + std::to_string(c.args.holdout_blocks) +
                             " of each training range s; free run from an initial state estimated on its first " +
                             std::to_string(c.args.init_samples > 0 ? c.args.init_samples : 50) +
                             " samples, scored after them"},
-            {"acceptance", "training delta BIC > " + Format(c.args.min_delta_bic) + " and a held-out RMSE lower by " +
+            {"acceptance", "training delta BIC > " + Format(c.args.min_delta_bic) + " and a select RMSE lower by " +
                                Format(c.args.min_improvement_pct) + " % or more, screened on the first " +
                                std::to_string(fit::SystemIdentifyOptions{}.screen_samples) +
-                               " training samples and confirmed on all; the lowest held-out RMSE is taken"},
+                               " training samples and confirmed on all; the lowest select RMSE is taken"},
             {"init_samples", c.args.init_samples},
             {"initial_state", c.args.initial_state},
             {"test_initial", c.args.test_initial},
@@ -287,7 +289,7 @@ model::SystemModel BuildModel(const Context& c, const fit::SystemIdentifySummary
   }
   for (const auto& r : c.training) m.fit.training_rows.push_back({r.begin, r.end});
   m.fit.training_rmse = std::sqrt(s.final_fit.sse / std::max(1, s.final_fit.samples)) * c.to_output;
-  m.fit.holdout_rmse = s.final.holdout_rmse * c.to_output;
+  m.fit.select_rmse = s.final.select_rmse * c.to_output;
   m.fit.init_samples = c.args.init_samples;
   bool per_range = s.final_fit.segments.size() == c.training.size();
   for (std::size_t i = 0; per_range && i < c.training.size(); ++i) {
@@ -324,7 +326,7 @@ model::SystemModel BuildModel(const Context& c, const fit::SystemIdentifySummary
 void PrintSummary(const Context& c, const fit::SystemIdentifySummary& s, std::ostream& out) {
   const double u = c.to_output;
   const std::string unit = c.signals.output_unit.symbol;
-  out << "  step  change                                        holdout RMSE       dBIC  result\n";
+  out << "  step  change                                         select RMSE       dBIC  result\n";
   for (std::size_t step = 0; step < s.steps.size(); ++step) {
     for (const auto& t : s.steps[step]) {
       char line[320];
@@ -334,17 +336,17 @@ void PrintSummary(const Context& c, const fit::SystemIdentifySummary& s, std::os
         std::snprintf(line, sizeof line, "  %4zu  %-44s  failed (%s)\n", step + 1, t.change.c_str(), t.message.c_str());
       } else {
         std::snprintf(line, sizeof line, "  %4zu  %-44s  %12s %10s  %s\n", step + 1, t.change.c_str(),
-                      Format(t.holdout_rmse * u).c_str(), Format(t.delta_bic, "%.1f").c_str(),
+                      Format(t.select_rmse * u).c_str(), Format(t.delta_bic, "%.1f").c_str(),
                       t.added ? "ADDED" : (t.qualifies ? "qualifies" : "-"));
       }
       out << line;
     }
   }
-  out << "\n              parameters  training RMSE  holdout RMSE  [" << unit << "]\n";
+  out << "\n              parameters  training RMSE   select RMSE  [" << unit << "]\n";
   const auto row = [&](const char* name, const fit::SystemScore& sc) {
     char line[200];
     std::snprintf(line, sizeof line, "  %-10s  %10d  %13s %13s\n", name, sc.parameters, Format(sc.training_rmse * u).c_str(),
-                  Format(sc.holdout_rmse * u).c_str());
+                  Format(sc.select_rmse * u).c_str());
     out << line;
   };
   row("baseline", s.baseline);
@@ -521,8 +523,8 @@ int RunIdentifySystem(const IdentifySystemArguments& args) {
   const Context context{args,     record, signals, training, model::Sha256Hex(bytes), 1 / signals.output_unit.to_si,
                         table.format()};
   if (args.quiet) {
-    std::cout << "result: holdout RMSE " << Format(summary.baseline.holdout_rmse * context.to_output) << " -> "
-              << Format(summary.final.holdout_rmse * context.to_output) << " " << signals.output_unit.symbol << ", "
+    std::cout << "result: select RMSE " << Format(summary.baseline.select_rmse * context.to_output) << " -> "
+              << Format(summary.final.select_rmse * context.to_output) << " " << signals.output_unit.symbol << ", "
               << summary.baseline.parameters << " -> " << summary.final.parameters << " parameters\n";
   } else {
     std::cout << args.data << ": " << signals.output_name << " [" << signals.output_unit.symbol << "] driven by "
@@ -563,6 +565,7 @@ void AddIdentifySystemCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--output", args->output, "output column, COL[:UNIT]")->required();
   cmd->add_option("--t", args->t_column, "time column, COL[:UNIT] (uniformly sampled)");
   cmd->add_option("--fs", args->fs, "sample rate [Hz], without a time column")->check(CLI::PositiveNumber);
+  AddCsvOptions(*cmd, args->csv, "DATA.csv");
   cmd->add_option("--rows", args->rows, "training rows A:B (0-based, half-open; default: all rows not in --test-rows)");
   cmd->add_option("--test-rows", args->test_rows, "test rows [NAME=]A:B, never used for any choice (repeatable)");
   cmd->add_option("--init-samples", args->init_samples,
@@ -586,7 +589,7 @@ void AddIdentifySystemCommand(CLI::App& app, CommandAction& action) {
       ->check(CLI::Range(2, 1000));
   cmd->add_option("--min-delta-bic", args->min_delta_bic, "BIC drop a change needs (default 10)")->check(CLI::NonNegativeNumber);
   cmd->add_option("--min-improvement", args->min_improvement_pct,
-                  "held-out RMSE drop a change needs, percent (default 2)")
+                  "select RMSE drop a change needs, percent (default 2)")
       ->check(CLI::Range(0.0, 99.0));
   cmd->add_option("--shooting-samples", args->shooting_samples,
                   "multiple-shooting segment length for the linear start (0: about 20 periods; -1: none)")
@@ -602,7 +605,7 @@ void AddIdentifySystemCommand(CLI::App& app, CommandAction& action) {
                   "write the final model's simulation over the longest training range (t, measured, simulated, "
                   "residual) to a CSV");
   cmd->add_flag("--quiet", args->quiet,
-                "print only the one-line result (holdout RMSE of the baseline and final model), warnings and errors");
+                "print only the one-line result (select RMSE of the baseline and final model), warnings and errors");
   AddCsvOptions(*cmd, args->csv, "DATA.csv");
   AddForceFlag(*cmd, args->force);
   cmd->callback([&action, args] { action = [args] { return RunIdentifySystem(*args); }; });

@@ -35,6 +35,7 @@ using nlohmann::json;
 
 struct PredictArguments {
   std::string model, data;
+  model::CsvOptions csv;
   std::string input, output, t_column;
   double fs = 0;
   int init_samples = -1;  // -1: 50 with a measured output, else 0
@@ -217,6 +218,7 @@ void AddPredictCommand(CLI::App& app, CommandAction& action) {
       ->required();
   cmd->add_option("data", args->data, "CSV file with the input (and optionally the measured output)")->required();
   cmd->add_option("--input", args->input, "input column, COL[:UNIT]")->required();
+  AddCsvOptions(*cmd, args->csv, "DATA.csv");
   cmd->add_option("--output", args->output, "measured output column, COL[:UNIT]: score the prediction");
   cmd->add_option("--t", args->t_column, "time column, COL[:UNIT] (uniformly sampled)");
   cmd->add_option("--fs", args->fs, "sample rate [Hz], without a time column")->check(CLI::PositiveNumber);

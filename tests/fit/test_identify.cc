@@ -20,23 +20,11 @@ namespace {
 using fit::SyntheticSpec;
 using model::ComponentKind;
 using testing_identify::AddedTypes;
+using testing_identify::Dyno;
 using testing_identify::CsvUnits;
 using testing_identify::Describe;
 using testing_identify::IdentifySynthetic;
 
-// Damper dyno: three frequencies, velocity input.
-SyntheticSpec Dyno(std::vector<double> polynomial, double amplitude, double sigma, unsigned seed) {
-  SyntheticSpec s;
-  s.component = ComponentKind::kDamper;
-  s.polynomial = std::move(polynomial);
-  s.frequencies = {0.5, 1.2, 2.5};
-  s.amplitudes = {amplitude, amplitude, 0.6 * amplitude};
-  s.cycles = 4;
-  s.sample_rate = 200;
-  s.noise_sigma = sigma;
-  s.seed = seed;
-  return s;
-}
 
 // Load/unload strokes of a spring or tire rig.
 SyntheticSpec Strokes(ComponentKind kind, std::vector<double> polynomial, double low, double high,
@@ -59,7 +47,7 @@ void ExpectNamedAndWithinNoise(const fit::IdentifySummary& s, const std::vector<
   if (std::getenv("QCAR_VERBOSE")) std::cout << Describe(s);
   EXPECT_EQ(AddedTypes(s), expected) << Describe(s);
   EXPECT_LE(s.final.rmse, 1.3 * sigma_in_output_units) << Describe(s);
-  EXPECT_LT(s.final.holdout_rmse, s.baseline.holdout_rmse);
+  EXPECT_LT(s.final.select_rmse, s.baseline.select_rmse);
 }
 
 // The truth (SI, in the library's parameterization) inside the final fit's
