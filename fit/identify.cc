@@ -10,6 +10,7 @@
 
 #include "fit/generalization.h"
 #include "fit/plausibility.h"
+#include "fit/polyfit.h"
 
 namespace qcar::fit {
 namespace {
@@ -172,9 +173,8 @@ RowScore ScoreRows(const std::vector<double>& predicted, const Record& record, c
 }
 
 double Bic(double sse, int n, int parameters) {
-  const double nn = n;
-  const double safe = std::max(sse, std::numeric_limits<double>::min());
-  return nn * std::log(2 * std::numbers::pi * safe / nn) + nn + (parameters + 1) * std::log(nn);
+  // The variance is estimated too; a perfect fit keeps a finite criterion.
+  return GaussianBic(std::max(sse, std::numeric_limits<double>::min()), n, parameters + 1);
 }
 
 bool IdentifyOptions::IsValid(std::string* error) const {

@@ -435,14 +435,20 @@ bool PolynomialFitOptions::IsValid(std::string* error) const {
   return true;
 }
 
+double GaussianMinusTwoLogLikelihood(double sse, int n, double log_weight_sum) {
+  const double nn = n;
+  return nn * (std::log(2 * std::numbers::pi) + 1 - std::log(nn) + std::log(sse)) - log_weight_sum;
+}
+
+double GaussianBic(double sse, int n, int parameters, double log_weight_sum) {
+  return GaussianMinusTwoLogLikelihood(sse, n, log_weight_sum) + parameters * std::log(static_cast<double>(n));
+}
+
 void SetInformationCriteria(int n, int coefficients, double sse, double log_weight_sum,
                             model::FitStatistics* stats) {
-  const double log_likelihood =
-      0.5 * log_weight_sum -
-      0.5 * n * (std::log(2 * std::numbers::pi) + 1 - std::log(static_cast<double>(n)) + std::log(sse));
   const int parameters = coefficients + 1;  // coefficients and the variance
-  stats->aic = -2 * log_likelihood + 2.0 * parameters;
-  stats->bic = -2 * log_likelihood + parameters * std::log(static_cast<double>(n));
+  stats->aic = GaussianMinusTwoLogLikelihood(sse, n, log_weight_sum) + 2.0 * parameters;
+  stats->bic = GaussianBic(sse, n, parameters, log_weight_sum);
 }
 
 int EstimatedCoefficientCount(const PolynomialFitOptions& options) {

@@ -157,9 +157,18 @@ PolynomialFit FitPolynomialFrom(std::span<const double> x, std::span<const doubl
                                 std::span<const double> w, const PolynomialFitOptions& options,
                                 const FitStart& start);
 
-// AIC and BIC from the Gaussian log-likelihood at the ML variance sse / n,
-// as R's logLik() for lm: 0.5 sum log w - 0.5 n (log 2 pi + 1 - log n +
-// log sse), with k = coefficients + 1 (the variance counts). Sets stats->aic, bic.
+// -2 log L of n Gaussian residuals at the ML variance sse / n, as R's
+// logLik() for lm: n (log 2 pi + 1 - log n + log sse) - sum log w. The one
+// definition behind every AIC and BIC qcar reports (fits and both
+// identification loops); criterion differences do not depend on sse's unit.
+double GaussianMinusTwoLogLikelihood(double sse, int n, double log_weight_sum = 0);
+
+// BIC = -2 log L + k log n, with k the estimated parameters (the variance
+// included).
+double GaussianBic(double sse, int n, int parameters, double log_weight_sum = 0);
+
+// AIC and BIC at the ML variance, with k = coefficients + 1 (the variance
+// counts). Sets stats->aic, bic.
 void SetInformationCriteria(int n, int coefficients, double sse, double log_weight_sum,
                             model::FitStatistics* stats);
 
