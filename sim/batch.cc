@@ -60,11 +60,14 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
     }
   }();
 
-  std::vector<std::optional<MetricsObserver>> observers(static_cast<std::size_t>(count));
+  LaneMetricsObserver<W> observer(h);
   std::array<bool, W> alive{};
-  for (int l = 0; l < count; ++l) {
-    const BatchRun& run = *lanes[static_cast<std::size_t>(l)];
-    observers[static_cast<std::size_t>(l)].emplace(*run.parameters, run.static_tire_force, run.road->step(), h);
+  std::array<double, W> limit;
+  for (int l = 0; l < W; ++l) {
+    const BatchRun& run = *lanes[static_cast<std::size_t>(l < count ? l : 0)];
+    limit[static_cast<std::size_t>(l)] = run.divergence_limit;
+    if (l >= count) continue;
+    observer.SetLane(l, *run.parameters, run.static_tire_force, run.road->step());
     alive[static_cast<std::size_t>(l)] = true;
   }
   int living = count;
@@ -81,6 +84,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
   }
   StateT before, derivative;
   BatchForces<W> forces;
+  constexpr int kComponents = static_cast<int>(std::tuple_size_v<StateT>) / W;
   // Lanes whose road jumps (an ideal step at t > 0) take that one step as
   // Simulate does, in two pieces on the lane's own scalar system
   // (StepAcrossJump), so the lane's numbers stay those of the scalar path.
@@ -112,7 +116,6 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
     }
   };
   std::vector<Lanes<W>> inputs(static_cast<std::size_t>(kBlock * kStages));
-  std::vector<Lanes<W>> step_roads(static_cast<std::size_t>(kBlock));
 
   auto kill = [&](int l, std::string why) {
     alive[static_cast<std::size_t>(l)] = false;
@@ -126,61 +129,56 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
     }
     --living;
   };
-  // The sample at step n for every living lane (state `at`, derivative there).
-  auto observe = [&](double t, const StateT& at, const Lanes<W>& road, const StateT& dydt) {
-    car.Forces(at, road, forces);
+  // The sample at time t of every lane: state `at`, its derivative and the
+  // forces there; ends the lanes that stop at a domain excursion.
+  auto observe = [&](double t, const StateT& at, const StateT& dydt) {
+    observer.Observe(t, {&at[kSprungPosition * W], &at[kUnsprungPosition * W], &dydt[kSprungVelocity * W],
+                         forces.spring_compression, forces.damper_rate, forces.tire_compression, forces.tire_force});
+    if (!observer.any_stop()) return;
     for (int l = 0; l < count; ++l) {
       if (!alive[static_cast<std::size_t>(l)]) continue;
-      try {
-        observers[static_cast<std::size_t>(l)]->Observe(t, LaneState<W>(at, l), LaneState<W>(dydt, l),
-                                                         forces.Lane(l));
-      } catch (const model::InputError& e) {
-        kill(l, e.what());
-      }
+      if (std::string why = observer.StopMessage(l); !why.empty()) kill(l, model::InputError("", 0, "--extrapolate", why).what());
     }
   };
+  std::array<bool, W> diverged;
 
   for (std::int64_t block_start = 0; block_start < steps && living > 0; block_start += kBlock) {
     const std::int64_t block_end = std::min(steps, block_start + kBlock);
     for (std::int64_t n = block_start; n < block_end; ++n) {
       const double t = static_cast<double>(n) * h;
       const auto i = static_cast<std::size_t>(n - block_start);
+      // Each distinct road once (the same time expressions as Simulate, so
+      // the same heights; a stage at the previous stage's time reuses its
+      // height), then every lane from its road's first lane.
       for (int l = 0; l < W; ++l) {
-        const auto lane = static_cast<std::size_t>(l);
-        const auto source = static_cast<std::size_t>(road_source[lane]);
-        if (source != lane) {
-          step_roads[i][lane] = step_roads[i][source];
-          for (int s = 0; s < kStages; ++s) {
-            inputs[i * kStages + static_cast<std::size_t>(s)][lane] = inputs[i * kStages + static_cast<std::size_t>(s)][source];
-          }
-          continue;
-        }
+        if (road_source[static_cast<std::size_t>(l)] != l) continue;
         const Road& road = *lanes[static_cast<std::size_t>(l < count ? l : 0)]->road;
-        // The same time expressions as Simulate, so the same heights.
-        step_roads[i][lane] = road(t);
         for (int s = 0; s < kStages; ++s) {
-          inputs[i * kStages + static_cast<std::size_t>(s)][lane] = s == 0 ? step_roads[i][lane] : road(t + Method::C[s] * h);
+          const std::size_t at = i * kStages + static_cast<std::size_t>(s);
+          inputs[at][static_cast<std::size_t>(l)] = s > 0 && Method::C[s] == Method::C[s - 1]
+                                                        ? inputs[at - 1][static_cast<std::size_t>(l)]
+                                                        : road(s == 0 ? t : t + Method::C[s] * h);
         }
+      }
+      for (int s = 0; s < kStages; ++s) {
+        Lanes<W>& stage = inputs[i * kStages + static_cast<std::size_t>(s)];
+        for (int l = 0; l < W; ++l) stage[static_cast<std::size_t>(l)] = stage[static_cast<std::size_t>(road_source[static_cast<std::size_t>(l)])];
       }
     }
     for (std::int64_t n = block_start; n < block_end && living > 0; ++n) {
       const auto i = static_cast<std::size_t>(n - block_start);
       const double t = static_cast<double>(n) * h;
-      before = y;
-      RungeKuttaStep<Method>(car, &inputs[i * kStages], h, y, derivative);
+      // The sample at t_n: the first stage's derivative is the one the step
+      // uses, evaluated once with the forces the observer reads.
+      car.Derivative(y, inputs[i * kStages], derivative, forces);
+      observe(t, y, derivative);
+      if (n == next_jump) before = y;
+      RungeKuttaStepFrom<Method>(car, &inputs[i * kStages], h, y, derivative);
       if (n == next_jump) step_jumping_lanes(n);
-      observe(t, before, step_roads[i], derivative);
+      if (!DivergedLanes<W, kComponents>(y.data(), limit.data(), diverged.data())) continue;
       for (int l = 0; l < count; ++l) {
-        if (!alive[static_cast<std::size_t>(l)]) continue;
-        const State lane = LaneState<W>(y, l);
-        const double limit = lanes[static_cast<std::size_t>(l)]->divergence_limit;
-        bool diverged = Diverged(lane, limit);
-        if constexpr (Effects) {  // as Simulate: every state finite
-          for (int c = 4; c < kEffectStateSize; ++c) {
-            diverged = diverged || !std::isfinite(y[static_cast<std::size_t>(c * W + l)]);
-          }
-        }
-        if (diverged) kill(l, DivergenceMessage(t + h, lane, limit, h, ""));
+        if (!alive[static_cast<std::size_t>(l)] || !diverged[static_cast<std::size_t>(l)]) continue;
+        kill(l, DivergenceMessage(t + h, LaneState<W>(y, l), limit[static_cast<std::size_t>(l)], h, ""));
       }
     }
   }
@@ -189,8 +187,8 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
     for (int l = 0; l < W; ++l) {
       road_end[static_cast<std::size_t>(l)] = (*lanes[static_cast<std::size_t>(l < count ? l : 0)]->road)(first.t_end);
     }
-    car(y, road_end, derivative);
-    observe(first.t_end, y, road_end, derivative);
+    car.Derivative(y, road_end, derivative, forces);
+    observe(first.t_end, y, derivative);
   }
   for (int l = 0; l < count; ++l) {
     if (!alive[static_cast<std::size_t>(l)]) continue;
@@ -205,8 +203,8 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
       r.final_state = EffectState{};
       std::copy(mechanical.begin(), mechanical.end(), r.final_state.begin());
     }
-    observers[static_cast<std::size_t>(l)]->Finish(LaneState<W>(y, l), first.t_end, steps + 1, r.metrics, r.domains,
-                                                   r.warnings);
+    observer.Finish(l, y[static_cast<std::size_t>(kSprungPosition * W + l)], first.t_end, steps + 1, r.metrics,
+                    r.domains, r.warnings);
   }
 }
 

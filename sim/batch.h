@@ -170,29 +170,27 @@ class BatchQuarterCar {
     }
   }
 
-  void Forces(const BatchState<W>& y, const Lanes<W>& road, BatchForces<W>& f) const {
+  // dy/dt of every lane, lane l with road height road[l], and the law
+  // inputs and forces there (what the observers read at a step's start).
+  void Derivative(const BatchState<W>& y, const Lanes<W>& road, BatchState<W>& dydt, BatchForces<W>& f) const {
     Inputs(y, road, f.spring_compression, f.damper_rate, f.tire_compression);
     spring_(f.spring_compression, f.spring_force);
     damper_(f.damper_rate, f.damper_force);
     tire_(f.tire_compression, f.tire_force);
-    for (int l = 0; l < W; ++l) f.tire_force[l] = QuarterCar::ContactFromLaw(f.tire_compression[l], f.tire_force[l]);
+    for (int l = 0; l < W; ++l) {
+      f.tire_force[l] = QuarterCar::ContactFromLaw(f.tire_compression[l], f.tire_force[l]);
+      const double suspension = f.spring_force[l] + f.damper_force[l];
+      dydt[kSprungPosition * W + l] = y[kSprungVelocity * W + l];
+      dydt[kSprungVelocity * W + l] = suspension * inverse_sprung_[l] - gravity_[l];
+      dydt[kUnsprungPosition * W + l] = y[kUnsprungVelocity * W + l];
+      dydt[kUnsprungVelocity * W + l] = (f.tire_force[l] - suspension) * inverse_unsprung_[l] - gravity_[l];
+    }
   }
 
   // dy/dt of every lane, lane l with road height road[l].
   void operator()(const BatchState<W>& y, const Lanes<W>& road, BatchState<W>& dydt) const {
-    alignas(64) double z[W], zdot[W], e[W], fs[W], fd[W], ft[W];
-    Inputs(y, road, z, zdot, e);
-    spring_(z, fs);
-    damper_(zdot, fd);
-    tire_(e, ft);
-    for (int l = 0; l < W; ++l) {
-      const double suspension = fs[l] + fd[l];
-      const double tire = QuarterCar::ContactFromLaw(e[l], ft[l]);
-      dydt[kSprungPosition * W + l] = y[kSprungVelocity * W + l];
-      dydt[kSprungVelocity * W + l] = suspension * inverse_sprung_[l] - gravity_[l];
-      dydt[kUnsprungPosition * W + l] = y[kUnsprungVelocity * W + l];
-      dydt[kUnsprungVelocity * W + l] = (tire - suspension) * inverse_unsprung_[l] - gravity_[l];
-    }
+    BatchForces<W> unused;
+    Derivative(y, road, dydt, unused);
   }
 
  private:
@@ -248,11 +246,13 @@ class BatchQuarterCarWithEffects {
     }
   }
 
-  void Forces(const BatchEffectState<W>& y, const Lanes<W>& road, BatchForces<W>& f) const {
+  void Derivative(const BatchEffectState<W>& y, const Lanes<W>& road, BatchEffectState<W>& dydt,
+                  BatchForces<W>& f) const {
     for (int l = 0; l < W; ++l) {
-      EffectState scratch;
-      const QuarterCarForces q =
-          cars_[static_cast<std::size_t>(l)].Forces(Gather(y, l), road[static_cast<std::size_t>(l)], scratch);
+      EffectState d;
+      const QuarterCarWithEffects& car = cars_[static_cast<std::size_t>(l)];
+      const QuarterCarForces q = car.Derivative(Gather(y, l), road[static_cast<std::size_t>(l)], d);
+      Scatter(dydt, l, d);
       f.spring_compression[l] = q.spring_compression;
       f.damper_rate[l] = q.damper_rate;
       f.tire_compression[l] = q.tire_compression;
@@ -263,11 +263,8 @@ class BatchQuarterCarWithEffects {
   }
 
   void operator()(const BatchEffectState<W>& y, const Lanes<W>& road, BatchEffectState<W>& dydt) const {
-    for (int l = 0; l < W; ++l) {
-      EffectState d;
-      cars_[static_cast<std::size_t>(l)](Gather(y, l), road[static_cast<std::size_t>(l)], d);
-      Scatter(dydt, l, d);
-    }
+    BatchForces<W> unused;
+    Derivative(y, road, dydt, unused);
   }
 
   // Lane l's own system (for the step across a road's jump).

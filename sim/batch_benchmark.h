@@ -18,6 +18,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
@@ -94,6 +95,47 @@ inline EffectsWorkload PaperWorkloadWithEffects(int members, std::int64_t steps)
     w.setups.push_back(BuildQuarterCar(v, ModelKind::kNonlinear, model::Extrapolation::kPolynomial));
   }
   return w;
+}
+
+// The members as sweep runs for RunBatches (the sweep runner with every
+// metric): the same sine road as a Road spec (2 pi 0.954929658551372 = 6
+// rad/s), t_end = steps h. The runs point into the members and the road.
+struct SweepWorkload {
+  std::unique_ptr<Road> road;
+  std::vector<BatchRun> runs;
+};
+
+inline SweepWorkload SweepRuns(const Workload& w) {
+  SweepWorkload out;
+  const double t_end = w.h * static_cast<double>(w.steps);
+  out.road = std::make_unique<Road>(Road::Parse("sine:amplitude=0.05,frequency=0.954929658551372", t_end));
+  out.runs.resize(w.members.size());
+  for (std::size_t i = 0; i < out.runs.size(); ++i) {
+    out.runs[i].parameters = &w.members[i];
+    out.runs[i].static_tire_force = w.members[i].tire(w.members[i].tire_static_compression);
+    out.runs[i].road = out.road.get();
+    out.runs[i].h = w.h;
+    out.runs[i].steps = w.steps;
+    out.runs[i].t_end = t_end;
+  }
+  return out;
+}
+
+inline SweepWorkload SweepRuns(const EffectsWorkload& w) {
+  SweepWorkload out;
+  const double t_end = w.h * static_cast<double>(w.steps);
+  out.road = std::make_unique<Road>(Road::Parse("sine:amplitude=0.05,frequency=0.954929658551372", t_end));
+  out.runs.resize(w.setups.size());
+  for (std::size_t i = 0; i < out.runs.size(); ++i) {
+    out.runs[i].parameters = &w.setups[i].parameters;
+    out.runs[i].static_tire_force = w.setups[i].equilibrium.tire_force;
+    out.runs[i].effects = &w.setups[i].effects;
+    out.runs[i].road = out.road.get();
+    out.runs[i].h = w.h;
+    out.runs[i].steps = w.steps;
+    out.runs[i].t_end = t_end;
+  }
+  return out;
 }
 
 inline double RunScalar(const Workload& w) {

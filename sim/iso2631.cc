@@ -25,7 +25,7 @@ std::complex<double> WkResponse(double f) {
 
 double WkGain(double f) { return std::abs(WkResponse(f)); }
 
-WkFilter::Biquad WkFilter::Bilinear(double n2, double n1, double n0, double d2, double d1, double d0,
+WkSections::Biquad WkSections::Bilinear(double n2, double n1, double n0, double d2, double d1, double d0,
                                     double w_warp, double fs) {
   // s = c (1 - z^-1) / (1 + z^-1), c chosen so that w_warp maps exactly.
   const double c = w_warp / std::tan(w_warp / (2 * fs));
@@ -41,7 +41,7 @@ WkFilter::Biquad WkFilter::Bilinear(double n2, double n1, double n0, double d2, 
   return q;
 }
 
-WkFilter::WkFilter(double fs) : sample_rate_(fs) {
+WkSections::WkSections(double fs) : sample_rate_(fs) {
   const double w1 = kTwoPi * kF1, w2 = kTwoPi * kF2, w3 = kTwoPi * kF3, w4 = kTwoPi * kF4;
   const double w5 = kTwoPi * kF5, w6 = kTwoPi * kF6;
   // A low pass whose corner lies above Nyquist cannot be pre-warped there.

@@ -20,6 +20,7 @@
 
 #include <array>
 #include <complex>
+#include <cstddef>
 
 namespace qcar::sim {
 
@@ -27,36 +28,76 @@ namespace qcar::sim {
 double WkGain(double frequency_hz);
 std::complex<double> WkResponse(double frequency_hz);
 
-class WkFilter {
+// The discrete weighting's coefficients: four biquad sections, shared by
+// every lane that samples at the same rate.
+class WkSections {
  public:
-  explicit WkFilter(double sample_rate_hz);
+  explicit WkSections(double sample_rate_hz);
 
-  // Filters one sample (m/s^2 in, weighted m/s^2 out).
-  double operator()(double x) {
-    for (Biquad& section : sections_) x = section(x);
-    return x;
-  }
-
+  struct Biquad {
+    double b0 = 1, b1 = 0, b2 = 0, a1 = 0, a2 = 0;
+  };
+  const std::array<Biquad, 4>& sections() const { return sections_; }
   double sample_rate() const { return sample_rate_; }
 
  private:
-  struct Biquad {
-    double b0 = 1, b1 = 0, b2 = 0, a1 = 0, a2 = 0;
-    double s1 = 0, s2 = 0;
-    double operator()(double x) {
-      const double y = b0 * x + s1;
-      s1 = b1 * x - a1 * y + s2;
-      s2 = b2 * x - a2 * y;
-      return y;
-    }
-  };
   // Bilinear transform of (n2 s^2 + n1 s + n0) / (d2 s^2 + d1 s + d0),
   // pre-warped at w_warp.
-  static Biquad Bilinear(double n2, double n1, double n0, double d2, double d1, double d0,
-                         double w_warp, double sample_rate);
+  static Biquad Bilinear(double n2, double n1, double n0, double d2, double d1, double d0, double w_warp,
+                         double sample_rate);
 
   double sample_rate_;
   std::array<Biquad, 4> sections_;
+};
+
+// The weighting run on W signals side by side (W sweep members sampled at
+// one rate; W = 1 is the scalar filter below). Each lane runs exactly the
+// direct-form-II-transposed recurrence of every section, in the same order,
+// so a lane's output does not depend on W.
+template <int W>
+class WkFilterLanes {
+ public:
+  explicit WkFilterLanes(double sample_rate_hz) : coefficients_(sample_rate_hz) {}
+
+  // Filters one sample of every lane in place (m/s^2 in, weighted m/s^2 out).
+  void operator()(double* x) {
+    const auto& sections = coefficients_.sections();
+    for (std::size_t k = 0; k < sections.size(); ++k) {
+      const WkSections::Biquad q = sections[k];
+      double* s1 = s1_[k];
+      double* s2 = s2_[k];
+      for (int l = 0; l < W; ++l) {
+        const double in = x[l];
+        const double y = q.b0 * in + s1[l];
+        s1[l] = q.b1 * in - q.a1 * y + s2[l];
+        s2[l] = q.b2 * in - q.a2 * y;
+        x[l] = y;
+      }
+    }
+  }
+
+  double sample_rate() const { return coefficients_.sample_rate(); }
+
+ private:
+  WkSections coefficients_;
+  alignas(64) double s1_[4][W] = {};
+  alignas(64) double s2_[4][W] = {};
+};
+
+class WkFilter {
+ public:
+  explicit WkFilter(double sample_rate_hz) : lanes_(sample_rate_hz) {}
+
+  // Filters one sample (m/s^2 in, weighted m/s^2 out).
+  double operator()(double x) {
+    lanes_(&x);
+    return x;
+  }
+
+  double sample_rate() const { return lanes_.sample_rate(); }
+
+ private:
+  WkFilterLanes<1> lanes_;
 };
 
 }  // namespace qcar::sim

@@ -2,11 +2,11 @@
 // The response metrics of one run, accumulated sample by sample.
 //
 // Both the scalar driver (sim/simulator.cc, Simulate) and the batched engine
-// (sim/batch.h, one observer per sweep member) feed the same observer with the
-// state, its derivative and the forces at every step, so that a metric is
-// defined in exactly one place and the two paths report bitwise the same
-// numbers. The observer is plain scalar code: it costs a few nanoseconds per
-// sample, next to the integration itself.
+// (sim/batch.h, one observer per batch of sweep members) feed the same
+// observer, LaneMetricsObserver<W>, with the state, its derivative and the
+// forces at every step, so that a metric is defined in exactly one place and
+// the two paths report the same numbers: the batched engine instantiates it
+// at its lane count, the scalar path at W = 1 (MetricsObserver).
 //
 // Also here: the domain monitor (time spent outside a law's fitted domain),
 // the divergence test and its message, and the table of metric names and
@@ -68,73 +68,325 @@ const std::vector<MetricDefinition>& MetricDefinitions();
 // nullptr when unknown.
 const MetricDefinition* FindMetric(const std::string& key);
 
-// Watches one law input against its domain after every step. With
-// stop_outside (Extrapolation::kError) it throws InputError the first time the
-// input leaves the domain.
-class DomainMonitor {
- public:
-  DomainMonitor(std::string component, std::string quantity, const model::ForceLaw& law, bool stop_outside);
+// Whether `test(l)` holds for some lane l < W: a branch-free OR over the
+// lanes (64-bit flags, the width of the doubles tested, so it vectorizes).
+template <int W, class Test>
+inline bool AnyLane(const Test& test) {
+  std::int64_t any = 0;
+  for (int l = 0; l < W; ++l) any |= test(l) ? std::int64_t{1} : std::int64_t{0};
+  return any != 0;
+}
 
-  void Observe(double value, double t, double dt) {
-    excursion_.min_value = std::min(excursion_.min_value, value);
-    excursion_.max_value = std::max(excursion_.max_value, value);
-    const double beyond = value < excursion_.lower ? excursion_.lower - value
-                          : value > excursion_.upper ? value - excursion_.upper
-                                                     : 0.0;
-    if (beyond <= 0.0) return;
-    Outside(value, beyond, t, dt);
-  }
-
-  const DomainExcursion& excursion() const { return excursion_; }
-  DomainExcursion& excursion() { return excursion_; }
-
- private:
-  void Outside(double value, double beyond, double t, double dt);
-
-  DomainExcursion excursion_;
-  bool stop_outside_;
+// The inputs of one sample for W lanes: each pointer addresses W values,
+// lane l at [l] (the batched engine's structure of arrays; W = 1 for the
+// scalar path, pointing into its State and QuarterCarForces).
+struct LaneSample {
+  const double* x_s;                 // sprung displacement, m
+  const double* x_u;                 // unsprung displacement, m
+  const double* a_s;                 // sprung acceleration, m/s^2
+  const double* spring_compression;  // m
+  const double* damper_rate;         // m/s
+  const double* tire_compression;    // m
+  const double* tire_force;          // N, the contact force
 };
 
-// Accumulates the metrics and domain excursions of one run with step h.
+// Watches one law input of W lanes against each lane's domain after every
+// step. A lane whose law stops outside its domain (Extrapolation::kError)
+// records its first excursion; the driver asks Stopped() and ends that lane
+// with StopMessage() (the scalar path throws it as InputError).
+template <int W>
+class DomainMonitorLanes {
+ public:
+  DomainMonitorLanes(const char* component, const char* quantity) : component_(component), quantity_(quantity) {
+    for (int l = 0; l < W; ++l) {
+      lower_[l] = -std::numeric_limits<double>::infinity();
+      upper_[l] = std::numeric_limits<double>::infinity();
+      min_[l] = std::numeric_limits<double>::infinity();
+      max_[l] = -std::numeric_limits<double>::infinity();
+      time_outside_[l] = max_beyond_[l] = first_value_[l] = 0.0;
+      first_time_[l] = -1.0;
+      stop_[l] = false;
+      static_outside_[l] = false;
+    }
+  }
+
+  void Set(int l, const model::ForceLaw& law, double static_point) {
+    lower_[l] = law.lower();
+    upper_[l] = law.upper();
+    stop_[l] = law.extrapolation() == model::Extrapolation::kError;
+    static_outside_[l] = !law.Contains(static_point);
+    any_stop_ = any_stop_ || stop_[l];
+  }
+
+  // value[l] at time t, counted for lanes where `use` is null or use[l] > 0.
+  void Observe(const double* value, const double* use, double t, double dt) {
+    alignas(64) double v[W], u[W];
+    for (int l = 0; l < W; ++l) {
+      v[l] = value[l];
+      u[l] = use ? use[l] : 1.0;
+    }
+    // Every lane's range; the excursion bookkeeping only when some lane is
+    // outside (rare: most runs stay in their laws' domains).
+    for (int l = 0; l < W; ++l) {
+      const bool counted = u[l] > 0.0;
+      min_[l] = counted ? std::min(min_[l], v[l]) : min_[l];
+      max_[l] = counted ? std::max(max_[l], v[l]) : max_[l];
+    }
+    if (!AnyLane<W>([&](int l) { return u[l] > 0.0 && (v[l] < lower_[l] || v[l] > upper_[l]); })) return;
+    for (int l = 0; l < W; ++l) {
+      const bool counted = u[l] > 0.0;
+      const double beyond = v[l] < lower_[l] ? lower_[l] - v[l] : v[l] > upper_[l] ? v[l] - upper_[l] : 0.0;
+      const bool outside = counted && beyond > 0.0;
+      const bool first = outside && first_time_[l] < 0;
+      first_value_[l] = first ? v[l] : first_value_[l];
+      first_time_[l] = first ? t : first_time_[l];
+      time_outside_[l] = outside ? time_outside_[l] + dt : time_outside_[l];
+      max_beyond_[l] = outside ? std::max(max_beyond_[l], beyond) : max_beyond_[l];
+    }
+  }
+
+  // Whether some lane stops outside its domain (the driver checks Stopped then).
+  bool any_stop() const { return any_stop_; }
+  // Lane l stops outside its domain and has left it.
+  bool Stopped(int l) const { return stop_[l] && first_time_[l] >= 0; }
+  // What the run reports when lane l stops (its first excursion).
+  std::string StopMessage(int l) const;
+
+  DomainExcursion Excursion(int l) const {
+    DomainExcursion e;
+    e.component = component_;
+    e.quantity = quantity_;
+    e.lower = lower_[l];
+    e.upper = upper_[l];
+    e.static_point_outside = static_outside_[l];
+    e.time_outside = time_outside_[l];
+    e.max_beyond = max_beyond_[l];
+    e.first_time = first_time_[l];
+    e.min_value = min_[l];
+    e.max_value = max_[l];
+    return e;
+  }
+
+ private:
+  const char* component_;
+  const char* quantity_;
+  alignas(64) double lower_[W], upper_[W], min_[W], max_[W];
+  alignas(64) double time_outside_[W], max_beyond_[W], first_time_[W], first_value_[W];
+  bool stop_[W], static_outside_[W];
+  bool any_stop_ = false;
+};
+
+// The message of a run stopped at its first excursion out of a law's domain.
+std::string DomainStopMessage(const std::string& component, const std::string& quantity, double lower, double upper,
+                              double t, double value);
+
+template <int W>
+std::string DomainMonitorLanes<W>::StopMessage(int l) const {
+  return DomainStopMessage(component_, quantity_, lower_[l], upper_[l], first_time_[l], first_value_[l]);
+}
+
+// Accumulates the metrics and domain excursions of W runs side by side, all
+// with step h (W sweep members of one batch; W = 1 is MetricsObserver, the
+// scalar path). Every metric is defined here once: each lane runs the same
+// operations in the same order whatever W is, written without branches (a
+// select per lane) so that the lane loops vectorize, and a lane's metrics
+// equal those of the same run observed at W = 1 (tests/sweep/batch_test.cc
+// checks bitwise, or 1e-12 relative should a compiler fuse a * b + c
+// differently in the two instantiations).
+template <int W>
+class LaneMetricsObserver {
+ public:
+  explicit LaneMetricsObserver(double h) : h_(h), wk_(1.0 / h) {
+    for (int l = 0; l < W; ++l) {
+      static_tire_force_[l] = 0;
+      step_height_[l] = step_sign_[l] = 0;
+      has_step_[l] = false;
+      xs_peak_[l] = as_peak_[l] = xu_peak_[l] = 0;
+      sum_xs2_[l] = sum_as2_[l] = sum_wk2_[l] = sum_xu2_[l] = sum_dt2_[l] = 0;
+      travel_min_[l] = std::numeric_limits<double>::infinity();
+      travel_max_[l] = -std::numeric_limits<double>::infinity();
+      step_peak_[l] = -std::numeric_limits<double>::infinity();
+      last_outside_band_[l] = -1;
+      in_contact_[l] = 1.0;
+      airborne_steps_[l] = lift_off_events_[l] = 0;
+      first_lift_off_[l] = -1;
+    }
+  }
+
+  // Lane l observes the run of `parameters` with static contact force
+  // `static_tire_force` (N) over a road with that step (if any).
+  void SetLane(int l, const QuarterCarParameters& p, double static_tire_force, const std::optional<StepRoad>& step) {
+    static_tire_force_[l] = static_tire_force;
+    has_step_[l] = step.has_value();
+    step_height_[l] = step ? step->height : 0.0;
+    step_sign_[l] = step && step->height > 0 ? 1.0 : -1.0;
+    step_start_[l] = step ? step->start : 0.0;
+    any_step_ = any_step_ || has_step_[l];
+    spring_.Set(l, p.spring, p.spring_static_compression);
+    damper_.Set(l, p.damper, 0.0);
+    tire_.Set(l, p.tire, p.tire_static_compression);
+  }
+
+  // The sample of every lane at time t (lanes the driver has ended are
+  // observed too; their results are not read).
+  void Observe(double t, const LaneSample& s) {
+    alignas(64) double xs[W], xu[W], as[W], weighted[W], ft[W], contact[W];
+    for (int l = 0; l < W; ++l) {
+      xs[l] = s.x_s[l];
+      xu[l] = s.x_u[l];
+      as[l] = s.a_s[l];
+      ft[l] = s.tire_force[l];
+      weighted[l] = as[l];
+    }
+    wk_(weighted);
+    for (int l = 0; l < W; ++l) {
+      const double travel = xs[l] - xu[l];
+      xs_peak_[l] = std::max(xs_peak_[l], std::abs(xs[l]));
+      as_peak_[l] = std::max(as_peak_[l], std::abs(as[l]));
+      xu_peak_[l] = std::max(xu_peak_[l], std::abs(xu[l]));
+      sum_xs2_[l] += xs[l] * xs[l];
+      sum_xu2_[l] += xu[l] * xu[l];
+      sum_as2_[l] += as[l] * as[l];
+      sum_wk2_[l] += weighted[l] * weighted[l];
+      travel_min_[l] = std::min(travel_min_[l], travel);
+      travel_max_[l] = std::max(travel_max_[l], travel);
+      const double dynamic = ft[l] - static_tire_force_[l];
+      sum_dt2_[l] += dynamic * dynamic;
+      contact[l] = ft[l] > 0.0 ? 1.0 : 0.0;
+    }
+    // Lift-off: a sample with zero contact force is airborne; an event is
+    // the first airborne sample after one in contact. Nothing changes while
+    // every lane stays on the ground.
+    if (AnyLane<W>([&](int l) { return !(contact[l] > 0.0 && in_contact_[l] > 0.0); })) {
+      for (int l = 0; l < W; ++l) {
+        const bool in_contact = contact[l] > 0.0;
+        const bool lifts = !in_contact && in_contact_[l] > 0.0;
+        airborne_steps_[l] += in_contact ? 0.0 : 1.0;
+        lift_off_events_[l] += lifts ? 1.0 : 0.0;
+        first_lift_off_[l] = lifts && first_lift_off_[l] < 0 ? t : first_lift_off_[l];
+        in_contact_[l] = contact[l];
+      }
+    }
+    // Steps: the peak of x_s towards the step, the last time outside the 2 %
+    // band (read only for lanes with a step).
+    if (any_step_) {
+      for (int l = 0; l < W; ++l) {
+        step_peak_[l] = std::max(step_peak_[l], step_sign_[l] * xs[l]);
+        last_outside_band_[l] =
+            std::abs(xs[l] - step_height_[l]) > 0.02 * std::abs(step_height_[l]) ? t : last_outside_band_[l];
+      }
+    }
+    spring_.Observe(s.spring_compression, nullptr, t, h_);
+    damper_.Observe(s.damper_rate, nullptr, t, h_);
+    tire_.Observe(s.tire_compression, contact, t, h_);
+  }
+
+  // Whether any lane stops at a domain excursion (Extrapolation::kError).
+  bool any_stop() const { return spring_.any_stop() || damper_.any_stop() || tire_.any_stop(); }
+  // The message lane l stops with, or "" while it runs on (spring, damper,
+  // tire in that order, as the scalar path checks them).
+  std::string StopMessage(int l) const {
+    for (const DomainMonitorLanes<W>* monitor : {&spring_, &damper_, &tire_}) {
+      if (monitor->Stopped(l)) return monitor->StopMessage(l);
+    }
+    return "";
+  }
+
+  // Lane l's metrics after `samples` observations ending with x_s = x_s_final
+  // at t_end; appends the run's warnings (lift-off, settling, domains).
+  void Finish(int l, double x_s_final, double t_end, std::int64_t samples, Metrics& metrics,
+              std::vector<DomainExcursion>& domains, std::vector<std::string>& warnings) const;
+
+ private:
+  double h_;
+  WkFilterLanes<W> wk_;
+  alignas(64) double static_tire_force_[W], step_height_[W], step_sign_[W], step_start_[W];
+  bool has_step_[W];
+  bool any_step_ = false;
+  alignas(64) double xs_peak_[W], as_peak_[W], xu_peak_[W];
+  alignas(64) double sum_xs2_[W], sum_as2_[W], sum_wk2_[W], sum_xu2_[W], sum_dt2_[W];
+  alignas(64) double travel_min_[W], travel_max_[W], step_peak_[W], last_outside_band_[W];
+  // Counts as doubles (exact below 2^53) so the lane loop stays in one type.
+  alignas(64) double in_contact_[W], airborne_steps_[W], lift_off_events_[W], first_lift_off_[W];
+  DomainMonitorLanes<W> spring_{"spring", "compression [m]"};
+  DomainMonitorLanes<W> damper_{"damper", "shortening rate [m/s]"};
+  DomainMonitorLanes<W> tire_{"tire", "compression [m]"};
+};
+
+// Lane l's metrics from the accumulated sums, with the run's warnings: the
+// one reduction behind LaneMetricsObserver<W>::Finish for every W.
+struct LaneTotals {
+  double h, static_tire_force;
+  bool has_step;
+  double step_height, step_start;
+  double xs_peak, as_peak, xu_peak;
+  double sum_xs2, sum_as2, sum_wk2, sum_xu2, sum_dt2;
+  double travel_min, travel_max, step_peak, last_outside_band;
+  double airborne_steps, lift_off_events, first_lift_off;
+};
+void FinishMetrics(const LaneTotals& totals, double x_s_final, double t_end, std::int64_t samples,
+                   std::vector<DomainExcursion> excursions, Metrics& metrics, std::vector<DomainExcursion>& domains,
+                   std::vector<std::string>& warnings);
+
+template <int W>
+void LaneMetricsObserver<W>::Finish(int l, double x_s_final, double t_end, std::int64_t samples, Metrics& metrics,
+                                    std::vector<DomainExcursion>& domains,
+                                    std::vector<std::string>& warnings) const {
+  const LaneTotals totals{h_,          static_tire_force_[l], has_step_[l],    step_height_[l],
+                          step_start_[l], xs_peak_[l],        as_peak_[l],     xu_peak_[l],
+                          sum_xs2_[l], sum_as2_[l],           sum_wk2_[l],     sum_xu2_[l],
+                          sum_dt2_[l], travel_min_[l],        travel_max_[l],  step_peak_[l],
+                          last_outside_band_[l], airborne_steps_[l], lift_off_events_[l], first_lift_off_[l]};
+  FinishMetrics(totals, x_s_final, t_end, samples, {spring_.Excursion(l), damper_.Excursion(l), tire_.Excursion(l)},
+                metrics, domains, warnings);
+}
+
+// The scalar path's observer (Simulate): LaneMetricsObserver at W = 1.
+// Its Observe is compiled once (sim/metrics.cc), not inline.
 class MetricsObserver {
  public:
   MetricsObserver(const QuarterCarParameters& parameters, double static_tire_force, const std::optional<StepRoad>& step,
-                  double h);
+                  double h)
+      : lanes_(h) {
+    lanes_.SetLane(0, parameters, static_tire_force, step);
+  }
 
-  // The sample at time t: state y, its derivative, the road height and the
-  // forces there. Throws InputError for a domain excursion under kError.
-  // Compiled once (sim/metrics.cc), not inline: the scalar and batched
-  // paths then run the very same instructions on the same samples, so their
-  // metrics agree bitwise whatever the compiler fuses (a * b + c into FMA).
+  // The sample at time t: state y, its derivative and the forces there.
+  // Throws InputError for a domain excursion under kError.
   void Observe(double t, const State& y, const State& dydt, const QuarterCarForces& f);
 
   // The metrics after `samples` observations ending in state y_final at
   // t_end; appends the run's warnings (lift-off, settling, domains).
   void Finish(const State& y_final, double t_end, std::int64_t samples, Metrics& metrics,
-              std::vector<DomainExcursion>& domains, std::vector<std::string>& warnings) const;
+              std::vector<DomainExcursion>& domains, std::vector<std::string>& warnings) const {
+    lanes_.Finish(0, y_final[kSprungPosition], t_end, samples, metrics, domains, warnings);
+  }
 
  private:
-  double h_;
-  double static_tire_force_;
-  std::optional<StepRoad> step_;
-  Metrics m_;
-  WkFilter wk_;
-  double sum_xs2_ = 0, sum_as2_ = 0, sum_wk2_ = 0, sum_xu2_ = 0, sum_dt2_ = 0;
-  double travel_min_ = std::numeric_limits<double>::infinity();
-  double travel_max_ = -std::numeric_limits<double>::infinity();
-  double step_peak_ = -std::numeric_limits<double>::infinity();
-  double last_outside_band_ = -1;
-  bool in_contact_ = true;
-  std::int64_t airborne_steps_ = 0;
-  DomainMonitor spring_domain_, damper_domain_, tire_domain_;
+  LaneMetricsObserver<1> lanes_;
 };
+
+// Lanes whose state is not finite or whose x_s or x_u reaches `limit[l]` (m):
+// diverged[l] for each of W lanes of a structure-of-arrays state with
+// `Components` components (component c of lane l at [c W + l]). Returns
+// whether any lane diverged (diverged[] is written only then).
+template <int W, int Components>
+bool DivergedLanes(const double* y, const double* limit, bool* diverged) {
+  auto bad = [&](int l) {
+    bool out = !(std::abs(y[kSprungPosition * W + l]) < limit[l]) | !(std::abs(y[kUnsprungPosition * W + l]) < limit[l]);
+    for (int c = 0; c < Components; ++c) out = out | !(std::abs(y[c * W + l]) <= std::numeric_limits<double>::max());
+    return out;
+  };
+  if (!AnyLane<W>(bad)) return false;
+  for (int l = 0; l < W; ++l) diverged[l] = bad(l);
+  return true;
+}
 
 // A displacement beyond `limit` (m) or a non-finite state component.
 inline bool Diverged(const State& y, double limit) {
-  for (double v : y) {
-    if (!std::isfinite(v)) return true;
-  }
-  return !(std::abs(y[kSprungPosition]) < limit && std::abs(y[kUnsprungPosition]) < limit);
+  bool diverged = false;
+  DivergedLanes<1, 4>(y.data(), &limit, &diverged);
+  return diverged;
 }
 
 // What a diverging run reports; `which` qualifies the run ("" or e.g. " (in

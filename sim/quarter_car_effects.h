@@ -116,15 +116,18 @@ class QuarterCarWithEffects {
     return f;
   }
 
-  // dy/dt at state y with road height `road`.
-  void operator()(const EffectState& y, double road, EffectState& dydt) const {
+  // dy/dt at state y with road height `road`, and the forces there.
+  QuarterCarForces Derivative(const EffectState& y, double road, EffectState& dydt) const {
     const QuarterCarForces f = Forces(y, road, dydt);
     const double suspension = f.spring_force + f.damper_force;
     dydt[kSprungPosition] = y[kSprungVelocity];
     dydt[kSprungVelocity] = suspension * inverse_sprung_ - p_.gravity;
     dydt[kUnsprungPosition] = y[kUnsprungVelocity];
     dydt[kUnsprungVelocity] = (f.tire_force - suspension) * inverse_unsprung_ - p_.gravity;
+    return f;
   }
+  // dy/dt at state y with road height `road`.
+  void operator()(const EffectState& y, double road, EffectState& dydt) const { Derivative(y, road, dydt); }
 
   // Static equilibrium: mechanical states 0, each effect at its rest state
   // (lag F = F_in, Dahl z = 0) at the static compressions.

@@ -90,12 +90,13 @@ inline void AddStageTerm(const std::array<Stages<T, N>, S>& k, Stages<T, N>& acc
 }
 
 // Evaluates stage I: k[I] = f(y + h sum_{j<I} A[I][j] k[j], input[I]).
-template <class Method, std::size_t I, class T, std::size_t N, std::size_t S, class System, class Input,
-          std::size_t... J>
+// kFirstGiven: k[0] = f(y) is the caller's already.
+template <class Method, bool kFirstGiven, std::size_t I, class T, std::size_t N, std::size_t S, class System,
+          class Input, std::size_t... J>
 inline void Stage(const System& system, const Input* stage_inputs, double h, const Stages<T, N>& y,
                   std::array<Stages<T, N>, S>& k, std::index_sequence<J...>) {
   if constexpr (I == 0) {
-    system(y, stage_inputs[0], k[0]);
+    if constexpr (!kFirstGiven) system(y, stage_inputs[0], k[0]);
   } else {
     Stages<T, N> acc{};
     (AddStageTerm<Method, I, J>(k, acc), ...);
@@ -105,10 +106,11 @@ inline void Stage(const System& system, const Input* stage_inputs, double h, con
   }
 }
 
-template <class Method, class T, std::size_t N, std::size_t S, class System, class Input, std::size_t... I>
+template <class Method, bool kFirstGiven, class T, std::size_t N, std::size_t S, class System, class Input,
+          std::size_t... I>
 inline void AllStages(const System& system, const Input* stage_inputs, double h, const Stages<T, N>& y,
                       std::array<Stages<T, N>, S>& k, std::index_sequence<I...>) {
-  (Stage<Method, I>(system, stage_inputs, h, y, k, std::make_index_sequence<I>{}), ...);
+  (Stage<Method, kFirstGiven, I>(system, stage_inputs, h, y, k, std::make_index_sequence<I>{}), ...);
 }
 
 // y += h sum_i B[i] k[i].
@@ -135,9 +137,23 @@ inline void RungeKuttaStep(const System& system, const Input* stage_inputs, doub
   constexpr std::size_t kStages = Method::kStages;
   std::array<std::array<T, N>, kStages> k;
   constexpr auto stages = std::make_index_sequence<kStages>{};
-  internal::AllStages<Method, T, N, kStages>(system, stage_inputs, h, y, k, stages);
+  internal::AllStages<Method, false, T, N, kStages>(system, stage_inputs, h, y, k, stages);
   internal::Combine<Method, T, N, kStages>(k, h, y, stages);
   derivative_at_start = k[0];
+}
+
+// The same step when the caller has evaluated the first stage already,
+// first_stage = f(y(t), stage_inputs[0]) (a driver that observes the forces
+// at each step's start computes them with that derivative, once).
+template <class Method, class T, std::size_t N, class System, class Input>
+inline void RungeKuttaStepFrom(const System& system, const Input* stage_inputs, double h, std::array<T, N>& y,
+                               const std::array<T, N>& first_stage) {
+  constexpr std::size_t kStages = Method::kStages;
+  std::array<std::array<T, N>, kStages> k;
+  k[0] = first_stage;
+  constexpr auto stages = std::make_index_sequence<kStages>{};
+  internal::AllStages<Method, true, T, N, kStages>(system, stage_inputs, h, y, k, stages);
+  internal::Combine<Method, T, N, kStages>(k, h, y, stages);
 }
 
 }  // namespace qcar::sim

@@ -76,10 +76,9 @@ inline QuarterCarForces ForcesOf(const QuarterCarWithEffects& model, const Effec
 }
 inline bool DivergedState(const State& y, double limit) { return Diverged(y, limit); }
 inline bool DivergedState(const EffectState& y, double limit) {
-  for (double v : y) {
-    if (!std::isfinite(v)) return true;
-  }
-  return Diverged(Mechanical(y), limit);
+  bool diverged = false;
+  DivergedLanes<1, std::tuple_size_v<EffectState>>(y.data(), &limit, &diverged);
+  return diverged;
 }
 
 double RoundDownNice(double value) {

@@ -146,27 +146,15 @@ int RunBench(const BenchArguments& a) {
   }
   const sim::bench::Workload batched = sim::bench::PaperWorkload(a.members, a.steps);
   const sim::bench::Workload scalar = sim::bench::PaperWorkload(a.scalar_members, a.steps);
-  // The sweep runner: the same members through RunBatches, with every metric.
-  const sim::Road road = sim::Road::Parse("sine:amplitude=0.05,frequency=0.954929658551372", 10.0);
-  std::vector<sim::BatchRun> runs(batched.members.size());
-  for (std::size_t i = 0; i < runs.size(); ++i) {
-    runs[i].parameters = &batched.members[i];
-    runs[i].road = &road;
-    runs[i].h = batched.h;
-    runs[i].steps = batched.steps;
-    runs[i].t_end = batched.h * static_cast<double>(batched.steps);
-  }
-  std::vector<sim::BatchResult> results(runs.size());
-  // Members with a lag and a Dahl hysteresis (three effect states each),
+  // The sweep runner: the same members through RunBatches, with every metric;
+  // and members with a lag and a Dahl hysteresis (three effect states each),
   // through the same runner.
+  const sim::bench::SweepWorkload sweep = sim::bench::SweepRuns(batched);
+  const std::vector<sim::BatchRun>& runs = sweep.runs;
+  std::vector<sim::BatchResult> results(runs.size());
   const sim::bench::EffectsWorkload effects = sim::bench::PaperWorkloadWithEffects(a.members, a.steps);
-  std::vector<sim::BatchRun> effect_runs(effects.setups.size());
-  for (std::size_t i = 0; i < effect_runs.size(); ++i) {
-    effect_runs[i] = runs[i];
-    effect_runs[i].parameters = &effects.setups[i].parameters;
-    effect_runs[i].static_tire_force = effects.setups[i].equilibrium.tire_force;
-    effect_runs[i].effects = &effects.setups[i].effects;
-  }
+  const sim::bench::SweepWorkload effect_sweep = sim::bench::SweepRuns(effects);
+  const std::vector<sim::BatchRun>& effect_runs = effect_sweep.runs;
   std::vector<sim::BatchResult> effect_results(effect_runs.size());
   // The fit: every degree 1..10 with 5-fold CV, as `qcar fit` selects.
   std::vector<double> fit_x, fit_y;

@@ -55,11 +55,39 @@ void Odeint(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * kMembers * kSteps);
 }
 
+// The sweep runner (RunBatches) on the same members with every metric, and
+// members with a lag and a Dahl hysteresis (PaperWorkloadWithEffects), one
+// thread: what `qcar bench` reports as sweep_metrics_1thread and
+// batched_effects_1thread.
+void SweepMetrics(benchmark::State& state) {
+  const Workload& w = Shared();
+  const SweepWorkload sweep = SweepRuns(w);
+  std::vector<BatchResult> results(sweep.runs.size());
+  for (auto _ : state) {
+    RunBatches(sweep.runs, results, 1);
+    benchmark::DoNotOptimize(results[0].metrics.sprung_acceleration_rms);
+  }
+  state.SetItemsProcessed(state.iterations() * kMembers * kSteps);
+}
+
+void BatchedEffects(benchmark::State& state) {
+  static const EffectsWorkload effects = PaperWorkloadWithEffects(kMembers, kSteps);
+  const SweepWorkload sweep = SweepRuns(effects);
+  std::vector<BatchResult> results(sweep.runs.size());
+  for (auto _ : state) {
+    RunBatches(sweep.runs, results, 1);
+    benchmark::DoNotOptimize(results[0].metrics.sprung_acceleration_rms);
+  }
+  state.SetItemsProcessed(state.iterations() * kMembers * kSteps);
+}
+
 BENCHMARK(Scalar)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(Batched)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BatchedDegree)->Arg(6)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(ScalarDegree10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(Odeint)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(SweepMetrics)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BatchedEffects)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace qcar::sim::bench
