@@ -71,6 +71,22 @@ struct EffectLink {
 // to `derivative`. The one definition of how a chain combines, shared by
 // component laws in the quarter car (LawEffects) and by system models
 // (sim/oscillator.h), on doubles or on automatic-differentiation scalars.
+// One link of a chain, effect E, on `force` at sample `s`: a memoryless
+// effect through its Apply; a stateful one through its simulator form,
+// reading its states `z` and writing their time derivatives to `dz`. The one
+// rule of how an effect acts in a simulated chain (EffectChainForce below,
+// and the lane-wise chains of LawEffectLanes).
+template <typename E, typename T, typename S>
+inline T EffectLinkForce(const double* settings, const T* parameters, const effects::BasicSample<S>& s, const T* z,
+                         T* dz, const T& force) {
+  if constexpr (E::kStateSize == 0) {
+    return E::template Apply<T>(settings, parameters, s, nullptr, force);
+  } else {
+    E::SimDerivative(settings, parameters, z, s, force, dz);
+    return E::SimForce(settings, parameters, z, s, force);
+  }
+}
+
 template <typename T, typename S, typename LinkAt>
 T EffectChainForce(int count, const LinkAt& link, const effects::BasicSample<S>& s, const T* state,
                    T* derivative, T force) {
@@ -78,13 +94,8 @@ T EffectChainForce(int count, const LinkAt& link, const effects::BasicSample<S>&
     const EffectLink<T> e = link(i);
     force = effects::VisitEffect(e.type, [&](auto x) -> T {
       using E = decltype(x);
-      if constexpr (E::kStateSize == 0) {
-        return E::template Apply<T>(e.settings, e.parameters, s, nullptr, force);
-      } else {
-        const T* z = state + e.state_offset;
-        E::SimDerivative(e.settings, e.parameters, z, s, force, derivative + e.state_offset);
-        return E::SimForce(e.settings, e.parameters, z, s, force);
-      }
+      return EffectLinkForce<E>(e.settings, e.parameters, s, state + e.state_offset, derivative + e.state_offset,
+                                force);
     });
   }
   return force;
@@ -109,6 +120,120 @@ T EffectChainRest(int count, const LinkAt& link, const effects::BasicSample<S>& 
   }
   return force;
 }
+
+// The sample a chain sees, in its file's coordinates, for a law at input q
+// with rate `rate` (springs, tires) and compression from static
+// `displacement` (dampers), k = s / b (see above). t = 0: drift runs as at
+// the start of the test record (the simulator has no test time).
+inline effects::Sample FileSample(double k, bool velocity_input, double q, double rate, double displacement) {
+  effects::Sample s;
+  s.t = 0;
+  s.segment_start = false;
+  s.x = k * q;
+  if (velocity_input) {
+    s.rate = 0;
+    s.motion = s.x;
+    s.displacement = k * displacement;
+  } else {
+    s.rate = k * rate;
+    s.motion = s.rate;
+    s.displacement = s.x;
+  }
+  s.motion_previous = s.motion;
+  return s;
+}
+
+// W chains of one structure (the same effect types in the same order, so the
+// same state offsets) with their own parameters, settings, signs and scales:
+// the chains of W sweep members' laws side by side, lane l's values at [l].
+// Force runs every lane through the same per-lane operations as W = 1, which
+// is what LawEffects::Force (the scalar path) runs, so a lane's force does
+// not depend on W; with every effect's step branch-free (lag, Dahl, Bouc-Wen
+// at nu = 1) the lane loops vectorize.
+template <int W>
+class LawEffectLanes {
+ public:
+  LawEffectLanes() {
+    for (int l = 0; l < W; ++l) sign_[l] = force_scale_[l] = input_scale_[l] = 1.0;
+  }
+
+  // Lane l runs `chain` (a LawEffectLanes<1>); every lane must share the
+  // structure of lane 0 (SameStructure).
+  template <int V>
+  void SetLane(int l, const LawEffectLanes<V>& chain, int from = 0) {
+    count_ = chain.count_;
+    velocity_input_ = chain.velocity_input_;
+    for (int i = 0; i < kMaxLawEffects; ++i) {
+      type_[i] = chain.type_[i];
+      offset_[i] = chain.offset_[i];
+      for (int k = 0; k < kMaxEffectValues; ++k) {
+        settings_[i][k][l] = chain.settings_[i][k][from];
+        parameters_[i][k][l] = chain.parameters_[i][k][from];
+      }
+    }
+    sign_[l] = chain.sign_[from];
+    force_scale_[l] = chain.force_scale_[from];
+    input_scale_[l] = chain.input_scale_[from];
+  }
+
+  // Whether `other` has the same effects in the same order (lanes of one
+  // batch must).
+  template <int V>
+  bool SameStructure(const LawEffectLanes<V>& other) const {
+    if (count_ != other.count_ || velocity_input_ != other.velocity_input_) return false;
+    for (int i = 0; i < count_; ++i) {
+      if (type_[i] != other.type_[i]) return false;
+    }
+    return true;
+  }
+
+  // out[l] = the force of lane l's law (vehicle scale, compression
+  // coordinates) given the polynomial's value there, at input q[l], its rate
+  // rate[l] (springs, tires) and the component's compression from static
+  // displacement[l] (dampers). `state` and `derivative` address the law's
+  // first effect state: state j of lane l at [j W + l].
+  void Force(const double* polynomial, const double* q, const double* rate, const double* displacement,
+             const double* state, double* derivative, double* out) const {
+    alignas(64) double force[W];
+    for (int l = 0; l < W; ++l) force[l] = sign_[l] * polynomial[l] / force_scale_[l];
+    for (int i = 0; i < count_; ++i) {
+      effects::VisitEffect(type_[i], [&](auto e) {
+        using E = decltype(e);
+        constexpr int kStates = E::kStateSize > 0 ? E::kStateSize : 1;
+        const double* z_in = state + offset_[i] * W;
+        double* dz_out = derivative + offset_[i] * W;
+        for (int l = 0; l < W; ++l) {
+          double settings[kMaxEffectValues], parameters[kMaxEffectValues], z[kStates], dz[kStates];
+          for (int k = 0; k < kMaxEffectValues; ++k) {
+            settings[k] = settings_[i][k][l];
+            parameters[k] = parameters_[i][k][l];
+          }
+          for (int j = 0; j < kStates; ++j) z[j] = E::kStateSize > 0 ? z_in[j * W + l] : 0.0;
+          const effects::Sample s =
+              FileSample(sign_[l] / input_scale_[l], velocity_input_, q[l], rate[l], displacement[l]);
+          force[l] = EffectLinkForce<E>(settings, parameters, s, z, dz, force[l]);
+          if constexpr (E::kStateSize > 0) {
+            for (int j = 0; j < E::kStateSize; ++j) dz_out[j * W + l] = dz[j];
+          }
+        }
+      });
+    }
+    for (int l = 0; l < W; ++l) out[l] = force_scale_[l] * sign_[l] * force[l];
+  }
+
+ private:
+  template <int V>
+  friend class LawEffectLanes;
+  friend class LawEffects;
+
+  int count_ = 0;
+  int type_[kMaxLawEffects] = {};
+  int offset_[kMaxLawEffects] = {};
+  bool velocity_input_ = false;
+  alignas(64) double settings_[kMaxLawEffects][kMaxEffectValues][W] = {};
+  alignas(64) double parameters_[kMaxLawEffects][kMaxEffectValues][W] = {};
+  alignas(64) double sign_[W], force_scale_[W], input_scale_[W];
+};
 
 class LawEffects {
  public:
@@ -164,12 +289,25 @@ class LawEffects {
       staged.emplace_back(stage, e);
     }
     std::stable_sort(staged.begin(), staged.end(), [](const auto& l, const auto& r) { return l.first < r.first; });
+    LawEffectLanes<1>& lane = out.lane_;
+    lane.velocity_input_ = velocity_input;
+    lane.sign_[0] = sign;
+    lane.force_scale_[0] = force_scale;
+    lane.input_scale_[0] = input_scale;
     for (const auto& [stage, e] : staged) {
       LawEffect placed = e;
       placed.state_offset = out.state_count_;
       out.state_count_ += effects::VisitEffect(e.type, [](auto x) { return decltype(x)::kStateSize; });
-      out.effects_[static_cast<std::size_t>(out.count_++)] = placed;
+      const int i = out.count_++;
+      out.effects_[static_cast<std::size_t>(i)] = placed;
+      lane.type_[i] = placed.type;
+      lane.offset_[i] = placed.state_offset;
+      for (int k = 0; k < kMaxEffectValues; ++k) {
+        lane.settings_[i][k][0] = placed.settings[static_cast<std::size_t>(k)];
+        lane.parameters_[i][k][0] = placed.parameters[static_cast<std::size_t>(k)];
+      }
     }
+    lane.count_ = out.count_;
     return out;
   }
 
@@ -181,10 +319,14 @@ class LawEffects {
   // The force at `m` given the polynomial's value there (vehicle scale,
   // compression coordinates): runs the chain on `state` (the law's block of
   // effect states) and writes the states' time derivatives to `derivative`.
+  // The same as LawEffectLanes at one lane (lanes(), which the batched
+  // engine replicates).
   double Force(double polynomial, const LawMotion& m, const double* state, double* derivative) const {
-    const double f = EffectChainForce(count_, Link(), ToSample(m), state, derivative, sign_ * polynomial / force_scale_);
-    return force_scale_ * sign_ * f;
+    double out;
+    lane_.Force(&polynomial, &m.q, &m.rate, &m.displacement, state, derivative, &out);
+    return out;
   }
+  const LawEffectLanes<1>& lanes() const { return lane_; }
 
   // The force at rest at input q (rate 0, displacement 0, drift as at the
   // start of the test) with every stateful effect at its rest state; writes
@@ -199,25 +341,8 @@ class LawEffects {
   }
 
  private:
-  // The sample in the file's coordinates. t = 0: drift runs as at the start
-  // of the test record (the simulator has no test time).
   effects::Sample ToSample(const LawMotion& m) const {
-    effects::Sample s;
-    s.t = 0;
-    s.segment_start = false;
-    const double k = sign_ / input_scale_;
-    s.x = k * m.q;
-    if (velocity_input_) {
-      s.rate = 0;
-      s.motion = s.x;
-      s.displacement = k * m.displacement;
-    } else {
-      s.rate = k * m.rate;
-      s.motion = s.rate;
-      s.displacement = s.x;
-    }
-    s.motion_previous = s.motion;
-    return s;
+    return FileSample(sign_ / input_scale_, velocity_input_, m.q, m.rate, m.displacement);
   }
 
   struct LinkAt {
@@ -230,6 +355,7 @@ class LawEffects {
   LinkAt Link() const { return {this}; }
 
   std::array<LawEffect, kMaxLawEffects> effects_{};
+  LawEffectLanes<1> lane_;  // the chain as Force runs it
   int count_ = 0;
   int state_count_ = 0;
   bool velocity_input_ = false;

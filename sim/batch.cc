@@ -260,12 +260,24 @@ void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, 
   // Members with effects run on their own kernel (BatchQuarterCarWithEffects),
   // so they never share a batch with the 4-state ones.
   auto has_effects = [](const BatchRun& r) { return r.effects != nullptr && r.effects->any(); };
-  using Key = std::tuple<bool, double, std::int64_t, int, int, int>;
+  // Members with effects share a batch only when their chains have the same
+  // structure (the lanes run each chain together): -1 without effects, else
+  // the index of the first chain of that structure.
+  std::vector<const EffectLaws*> structures;
+  auto structure_of = [&](const BatchRun& r) {
+    if (!has_effects(r)) return -1;
+    for (std::size_t k = 0; k < structures.size(); ++k) {
+      if (SameEffectStructure(*structures[k], *r.effects)) return static_cast<int>(k);
+    }
+    structures.push_back(r.effects);
+    return static_cast<int>(structures.size() - 1);
+  };
+  using Key = std::tuple<bool, int, double, std::int64_t, int, int, int>;
   std::map<Key, std::vector<std::size_t>> groups;
   for (std::size_t i = 0; i < runs.size(); ++i) {
     const BatchRun& r = runs[i];
-    groups[{has_effects(r), r.h, r.steps, r.parameters->spring.degree(), r.parameters->damper.degree(),
-            r.parameters->tire.degree()}]
+    groups[{has_effects(r), structure_of(r), r.h, r.steps, r.parameters->spring.degree(),
+            r.parameters->damper.degree(), r.parameters->tire.degree()}]
         .push_back(i);
   }
   std::vector<std::vector<std::size_t>> batches;

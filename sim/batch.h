@@ -49,6 +49,7 @@
 #include <functional>
 #include <limits>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -177,14 +178,7 @@ class BatchQuarterCar {
     spring_(f.spring_compression, f.spring_force);
     damper_(f.damper_rate, f.damper_force);
     tire_(f.tire_compression, f.tire_force);
-    for (int l = 0; l < W; ++l) {
-      f.tire_force[l] = QuarterCar::ContactFromLaw(f.tire_compression[l], f.tire_force[l]);
-      const double suspension = f.spring_force[l] + f.damper_force[l];
-      dydt[kSprungPosition * W + l] = y[kSprungVelocity * W + l];
-      dydt[kSprungVelocity * W + l] = suspension * inverse_sprung_[l] - gravity_[l];
-      dydt[kUnsprungPosition * W + l] = y[kUnsprungVelocity * W + l];
-      dydt[kUnsprungVelocity * W + l] = (f.tire_force[l] - suspension) * inverse_unsprung_[l] - gravity_[l];
-    }
+    Accelerations(y, f, dydt);
   }
 
   // dy/dt of every lane, lane l with road height road[l].
@@ -193,15 +187,45 @@ class BatchQuarterCar {
     Derivative(y, road, dydt, unused);
   }
 
- private:
-  void Inputs(const BatchState<W>& y, const Lanes<W>& road, double* z, double* zdot, double* e) const {
+  // The parts of Derivative, shared with BatchQuarterCarWithEffects (whose
+  // state has the same four mechanical components first). The law inputs:
+  template <std::size_t N>
+  void Inputs(const std::array<double, N>& y, const Lanes<W>& road, double* z, double* zdot, double* e) const {
     for (int l = 0; l < W; ++l) {
       z[l] = spring_static_[l] + (y[kUnsprungPosition * W + l] - y[kSprungPosition * W + l]);
       zdot[l] = y[kUnsprungVelocity * W + l] - y[kSprungVelocity * W + l];
       e[l] = tire_static_[l] + (road[l] - y[kUnsprungPosition * W + l]);
     }
   }
+  // The polynomials:
+  const BatchLaw<W>& spring() const { return spring_; }
+  const BatchLaw<W>& damper() const { return damper_; }
+  const BatchLaw<W>& tire() const { return tire_; }
+  // With f's law forces (the tire's before the contact rule): the contact
+  // rule into f.tire_force, and the mechanical derivatives.
+  // (Through local copies, so that the lane loops vectorize whether or not
+  // the compiler can tell y, f and dydt apart.)
+  template <std::size_t N>
+  void Accelerations(const std::array<double, N>& y, BatchForces<W>& f, std::array<double, N>& dydt) const {
+    alignas(64) double vs[W], vu[W], tire[W], as[W], au[W];
+    for (int l = 0; l < W; ++l) {
+      vs[l] = y[kSprungVelocity * W + l];
+      vu[l] = y[kUnsprungVelocity * W + l];
+      tire[l] = QuarterCar::ContactFromLaw(f.tire_compression[l], f.tire_force[l]);
+      const double suspension = f.spring_force[l] + f.damper_force[l];
+      as[l] = suspension * inverse_sprung_[l] - gravity_[l];
+      au[l] = (tire[l] - suspension) * inverse_unsprung_[l] - gravity_[l];
+    }
+    for (int l = 0; l < W; ++l) {
+      f.tire_force[l] = tire[l];
+      dydt[kSprungPosition * W + l] = vs[l];
+      dydt[kSprungVelocity * W + l] = as[l];
+      dydt[kUnsprungPosition * W + l] = vu[l];
+      dydt[kUnsprungVelocity * W + l] = au[l];
+    }
+  }
 
+ private:
   BatchLaw<W> spring_, damper_, tire_;
   alignas(64) double inverse_sprung_[W], inverse_unsprung_[W], gravity_[W], spring_static_[W], tire_static_[W];
 };
@@ -209,28 +233,47 @@ class BatchQuarterCar {
 // W quarter cars whose laws carry effects (sim/quarter_car_effects.h), as
 // one system for RungeKuttaStep. The state holds every lane's EffectState,
 // component s of lane l at [s W + l] (the four mechanical components first,
-// as in BatchState, then the effect states). Each lane's derivative is
-// QuarterCarWithEffects itself on that lane's gathered state: the same
-// LawEffects chain and the same arithmetic as the scalar path (one
-// definition of every effect), so the lanes agree with Simulate; only the
-// RK combination runs over the lanes. Used only for members with effects,
-// which RunBatches groups apart, so BatchQuarterCar above is untouched.
+// as in BatchState, then the effect states). The lanes of one batch share
+// the structure of their effect chains (RunBatches groups members by it), so
+// each chain runs lane-wise (model::LawEffectLanes): one dispatch per effect
+// for all lanes, and each lane through the same operations as the scalar
+// QuarterCarWithEffects, so the lanes agree with Simulate. The polynomials,
+// contact rule and mechanics are BatchQuarterCar's lane loops.
 inline constexpr int kEffectStateSize = 4 + kMaxEffectStates;
 template <int W>
 using BatchEffectState = std::array<double, kEffectStateSize * W>;
+
+// Whether two members' effect chains have the same structure (the same
+// effect types in the same order on each law), so that they can share a batch.
+inline bool SameEffectStructure(const EffectLaws& a, const EffectLaws& b) {
+  return a.spring.lanes().SameStructure(b.spring.lanes()) && a.damper.lanes().SameStructure(b.damper.lanes()) &&
+         a.tire.lanes().SameStructure(b.tire.lanes());
+}
 
 template <int W>
 class BatchQuarterCarWithEffects {
  public:
   // Lane l runs lanes[l] with effects[l]; lanes past lanes.size() repeat
-  // lane 0. 1 <= lanes.size() == effects.size() <= W.
+  // lane 0. 1 <= lanes.size() == effects.size() <= W; every effects[l] has
+  // the structure of effects[0] (SameEffectStructure).
   BatchQuarterCarWithEffects(std::span<const QuarterCarParameters* const> lanes,
-                             std::span<const EffectLaws* const> effects) {
+                             std::span<const EffectLaws* const> effects)
+      : mechanics_(lanes) {
     cars_.reserve(W);
     for (int l = 0; l < W; ++l) {
       const std::size_t i = static_cast<std::size_t>(l) < lanes.size() ? static_cast<std::size_t>(l) : 0;
-      cars_.emplace_back(*lanes[i], *effects[i]);
+      const EffectLaws& e = *effects[i];
+      if (!SameEffectStructure(e, *effects[0])) {
+        throw std::invalid_argument("BatchQuarterCarWithEffects: lanes with different effect chains");
+      }
+      cars_.emplace_back(*lanes[i], e);
+      spring_.SetLane(l, e.spring.lanes());
+      damper_.SetLane(l, e.damper.lanes());
+      tire_.SetLane(l, e.tire.lanes());
     }
+    spring_offset_ = effects[0]->spring_offset;
+    damper_offset_ = effects[0]->damper_offset;
+    tire_offset_ = effects[0]->tire_offset;
   }
 
   static EffectState Gather(const BatchEffectState<W>& y, int l) {
@@ -246,20 +289,29 @@ class BatchQuarterCarWithEffects {
     }
   }
 
+  // dy/dt of every lane and the law inputs and forces there, lane l with
+  // road height road[l]: QuarterCarWithEffects::Derivative lane-wise.
   void Derivative(const BatchEffectState<W>& y, const Lanes<W>& road, BatchEffectState<W>& dydt,
                   BatchForces<W>& f) const {
+    alignas(64) double polynomial[W], displacement[W], zero[W];
+    mechanics_.Inputs(y, road, f.spring_compression, f.damper_rate, f.tire_compression);
+    for (int i = 4 * W; i < kEffectStateSize * W; ++i) dydt[static_cast<std::size_t>(i)] = 0.0;
     for (int l = 0; l < W; ++l) {
-      EffectState d;
-      const QuarterCarWithEffects& car = cars_[static_cast<std::size_t>(l)];
-      const QuarterCarForces q = car.Derivative(Gather(y, l), road[static_cast<std::size_t>(l)], d);
-      Scatter(dydt, l, d);
-      f.spring_compression[l] = q.spring_compression;
-      f.damper_rate[l] = q.damper_rate;
-      f.tire_compression[l] = q.tire_compression;
-      f.spring_force[l] = q.spring_force;
-      f.damper_force[l] = q.damper_force;
-      f.tire_force[l] = q.tire_force;
+      displacement[l] = y[kUnsprungPosition * W + l] - y[kSprungPosition * W + l];
+      zero[l] = 0.0;
     }
+    const double* state = y.data();
+    double* d = dydt.data();
+    mechanics_.spring()(f.spring_compression, polynomial);
+    spring_.Force(polynomial, f.spring_compression, f.damper_rate, zero, state + spring_offset_ * W,
+                  d + spring_offset_ * W, f.spring_force);
+    mechanics_.damper()(f.damper_rate, polynomial);
+    damper_.Force(polynomial, f.damper_rate, zero, displacement, state + damper_offset_ * W, d + damper_offset_ * W,
+                  f.damper_force);
+    mechanics_.tire()(f.tire_compression, polynomial);
+    tire_.Force(polynomial, f.tire_compression, zero, zero, state + tire_offset_ * W, d + tire_offset_ * W,
+                f.tire_force);
+    mechanics_.Accelerations(y, f, dydt);
   }
 
   void operator()(const BatchEffectState<W>& y, const Lanes<W>& road, BatchEffectState<W>& dydt) const {
@@ -278,6 +330,9 @@ class BatchQuarterCarWithEffects {
   }
 
  private:
+  BatchQuarterCar<W> mechanics_;
+  model::LawEffectLanes<W> spring_, damper_, tire_;
+  int spring_offset_ = 4, damper_offset_ = 4, tire_offset_ = 4;
   std::vector<QuarterCarWithEffects> cars_;  // built once per batch, not per step
 };
 
