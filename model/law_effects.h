@@ -154,7 +154,7 @@ template <int W>
 class LawEffectLanes {
  public:
   LawEffectLanes() {
-    for (int l = 0; l < W; ++l) sign_[l] = force_scale_[l] = input_scale_[l] = 1.0;
+    for (int l = 0; l < W; ++l) to_file_[l] = from_file_[l] = input_to_file_[l] = 1.0;
   }
 
   // Lane l runs `chain` (a LawEffectLanes<1>); every lane must share the
@@ -171,9 +171,16 @@ class LawEffectLanes {
         parameters_[i][k][l] = chain.parameters_[i][k][from];
       }
     }
-    sign_[l] = chain.sign_[from];
-    force_scale_[l] = chain.force_scale_[from];
-    input_scale_[l] = chain.input_scale_[from];
+    to_file_[l] = chain.to_file_[from];
+    from_file_[l] = chain.from_file_[from];
+    input_to_file_[l] = chain.input_to_file_[from];
+  }
+
+  // Lane l's sign s and scales a (force), b (input) (see above).
+  void SetScales(int l, double sign, double force_scale, double input_scale) {
+    to_file_[l] = sign / force_scale;
+    from_file_[l] = force_scale * sign;
+    input_to_file_[l] = sign / input_scale;
   }
 
   // Whether `other` has the same effects in the same order (lanes of one
@@ -194,8 +201,12 @@ class LawEffectLanes {
   // first effect state: state j of lane l at [j W + l].
   void Force(const double* polynomial, const double* q, const double* rate, const double* displacement,
              const double* state, double* derivative, double* out) const {
+    if (count_ == 0) {  // no effect: the polynomial itself, not mapped there and back
+      for (int l = 0; l < W; ++l) out[l] = polynomial[l];
+      return;
+    }
     alignas(64) double force[W];
-    for (int l = 0; l < W; ++l) force[l] = sign_[l] * polynomial[l] / force_scale_[l];
+    for (int l = 0; l < W; ++l) force[l] = polynomial[l] * to_file_[l];
     for (int i = 0; i < count_; ++i) {
       effects::VisitEffect(type_[i], [&](auto e) {
         using E = decltype(e);
@@ -210,7 +221,7 @@ class LawEffectLanes {
           }
           for (int j = 0; j < kStates; ++j) z[j] = E::kStateSize > 0 ? z_in[j * W + l] : 0.0;
           const effects::Sample s =
-              FileSample(sign_[l] / input_scale_[l], velocity_input_, q[l], rate[l], displacement[l]);
+              FileSample(input_to_file_[l], velocity_input_, q[l], rate[l], displacement[l]);
           force[l] = EffectLinkForce<E>(settings, parameters, s, z, dz, force[l]);
           if constexpr (E::kStateSize > 0) {
             for (int j = 0; j < E::kStateSize; ++j) dz_out[j * W + l] = dz[j];
@@ -218,7 +229,7 @@ class LawEffectLanes {
         }
       });
     }
-    for (int l = 0; l < W; ++l) out[l] = force_scale_[l] * sign_[l] * force[l];
+    for (int l = 0; l < W; ++l) out[l] = force[l] * from_file_[l];
   }
 
  private:
@@ -232,7 +243,9 @@ class LawEffectLanes {
   bool velocity_input_ = false;
   alignas(64) double settings_[kMaxLawEffects][kMaxEffectValues][W] = {};
   alignas(64) double parameters_[kMaxLawEffects][kMaxEffectValues][W] = {};
-  alignas(64) double sign_[W], force_scale_[W], input_scale_[W];
+  // F_file = s F_veh / a, F_veh = a s F_file and k = s / b per lane, as
+  // factors: no division on the per-step path.
+  alignas(64) double to_file_[W], from_file_[W], input_to_file_[W];
 };
 
 class LawEffects {
@@ -251,9 +264,6 @@ class LawEffects {
                           bool rate_known, double sign, double force_scale, double input_scale) {
     LawEffects out;
     out.velocity_input_ = velocity_input;
-    out.sign_ = sign;
-    out.force_scale_ = force_scale;
-    out.input_scale_ = input_scale;
     if (terms.size() > static_cast<std::size_t>(kMaxLawEffects)) {
       throw InputError(file, 0, "effects",
                        "qcar sim runs at most " + std::to_string(kMaxLawEffects) + " effects per law");
@@ -291,9 +301,7 @@ class LawEffects {
     std::stable_sort(staged.begin(), staged.end(), [](const auto& l, const auto& r) { return l.first < r.first; });
     LawEffectLanes<1>& lane = out.lane_;
     lane.velocity_input_ = velocity_input;
-    lane.sign_[0] = sign;
-    lane.force_scale_[0] = force_scale;
-    lane.input_scale_[0] = input_scale;
+    lane.SetScales(0, sign, force_scale, input_scale);
     for (const auto& [stage, e] : staged) {
       LawEffect placed = e;
       placed.state_offset = out.state_count_;
@@ -335,14 +343,15 @@ class LawEffects {
     LawMotion m;
     m.q = q;
     std::array<double, 2 * kMaxLawEffects> local{};
-    const double f = EffectChainRest(count_, Link(), ToSample(m), local.data(), sign_ * polynomial / force_scale_);
+    if (count_ == 0) return polynomial;  // as Force
+    const double f = EffectChainRest(count_, Link(), ToSample(m), local.data(), polynomial * lane_.to_file_[0]);
     if (rest_state) std::copy(local.begin(), local.begin() + state_count_, rest_state);
-    return force_scale_ * sign_ * f;
+    return f * lane_.from_file_[0];
   }
 
  private:
   effects::Sample ToSample(const LawMotion& m) const {
-    return FileSample(sign_ / input_scale_, velocity_input_, m.q, m.rate, m.displacement);
+    return FileSample(lane_.input_to_file_[0], velocity_input_, m.q, m.rate, m.displacement);
   }
 
   struct LinkAt {
@@ -359,7 +368,6 @@ class LawEffects {
   int count_ = 0;
   int state_count_ = 0;
   bool velocity_input_ = false;
-  double sign_ = 1, force_scale_ = 1, input_scale_ = 1;
 };
 
 }  // namespace qcar::model
