@@ -9,6 +9,9 @@
 #include <cstring>
 #include <memory>
 #include <numbers>
+#include <tuple>
+#include <sstream>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -267,6 +270,159 @@ TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
   EXPECT_EQ(with_effects, 16);
   EXPECT_GT(compared, 300);  // 21 members, every metric; 16 final states
   EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values (all within 1e-12 relative)";
+}
+
+// The lane-wise metrics (LaneMetricsObserver<16>, lane-wise effect chains)
+// against the width-1 instantiation Simulate runs, on random members: a
+// generator (fixed seed, so the protocol is fixed before any result is seen)
+// draws masses, a per-law extrapolation policy, effect chains of several
+// structures with random parameters, and roads of every kind with random
+// parameters, all run in one RunBatches call (so batches mix roads, policies
+// and, within a structure, effect parameters). Tolerance: bitwise, or 1e-12
+// relative (ExpectSame) should the compiler fuse a * b + c differently in
+// the two instantiations; with GCC 12 here every value is bitwise equal.
+TEST(BatchRunner, RandomMembersLaneMetricsEqualWidthOneMetrics) {
+  std::mt19937_64 random(20261215);
+  auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(random); };
+  auto pick = [&](int n) { return static_cast<int>(std::uniform_int_distribution<int>(0, n - 1)(random)); };
+  const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
+  const model::Extrapolation policies[] = {model::Extrapolation::kPolynomial, model::Extrapolation::kLinear,
+                                           model::Extrapolation::kError};
+  constexpr double kTEnd = 1.2, kDt = 5e-4;
+  std::vector<Member> members;
+  for (int i = 0; i < 72; ++i) {
+    model::Vehicle v = light;
+    v.sprung_mass *= uniform(0.7, 1.5);
+    v.unsprung_mass *= uniform(0.7, 1.4);
+    switch (pick(5)) {
+      case 0: v.spring.effects = {Lag(uniform(0.003, 0.03))}; break;
+      case 1: v.damper.effects = {Dahl(uniform(50, 300), uniform(100, 800))}; break;
+      case 2:
+        v.spring.effects = {Lag(uniform(0.003, 0.03))};
+        v.damper.effects = {Dahl(uniform(50, 300), uniform(100, 800))};
+        break;
+      case 3: v.damper.effects = {Lag(uniform(0.002, 0.01)), Dahl(uniform(50, 300), uniform(100, 800))}; break;
+      default: break;
+    }
+    QuarterCarSetup setup = BuildQuarterCar(v, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
+    // Each law its own policy (each domain monitor must follow its own law's).
+    setup.parameters.spring.set_extrapolation(policies[pick(3)]);
+    setup.parameters.damper.set_extrapolation(policies[pick(3)]);
+    setup.parameters.tire.set_extrapolation(policies[pick(3)]);
+    std::string road;
+    switch (pick(4)) {
+      case 0: road = "sine:amplitude=" + std::to_string(uniform(0.005, 0.04)) + ",frequency=" + std::to_string(uniform(0.5, 15)); break;
+      case 1:
+        road = "bump:height=" + std::to_string(uniform(0.02, 0.14)) + ",length=" + std::to_string(uniform(0.3, 2.0)) +
+               ",speed=" + std::to_string(uniform(5, 20));
+        break;
+      case 2: road = "iso8608:class=" + std::string(1, "BCDE"[pick(4)]) + ",speed=" + std::to_string(uniform(10, 30)) +
+                     ",seed=" + std::to_string(pick(1000)); break;
+      default: road = "step:height=" + std::to_string(uniform(0.01, 0.06)) + ",rise=" + std::to_string(uniform(0.01, 0.1)); break;
+    }
+    Member m{std::move(setup), std::make_shared<Road>(Road::Parse(road, kTEnd)), {}};
+    m.options.t_end = kTEnd;
+    m.options.dt = kDt;
+    m.options.keep_series = false;
+    m.options.estimate_error = false;
+    members.push_back(std::move(m));
+  }
+  compared = not_bitwise = 0;
+  std::vector<BatchRun> runs;
+  for (const Member& m : members) {
+    runs.push_back(ToRun(m));
+    runs.back().effects = &m.setup.effects;
+  }
+  std::vector<BatchResult> results(runs.size());
+  RunBatches(runs, results, 1);
+  int stopped = 0, lifted = 0, outside = 0, with_effects = 0;
+  for (std::size_t i = 0; i < members.size(); ++i) {
+    const std::string who = "member " + std::to_string(i) + " (" + members[i].road->spec() + ")";
+    try {
+      const SimulationSummary s = Simulate(members[i].setup, *members[i].road, members[i].options);
+      ASSERT_TRUE(results[i].ok) << who << ": " << results[i].error;
+      ExpectSameMetrics(results[i].metrics, s.metrics, who);
+      ASSERT_EQ(results[i].domains.size(), s.domains.size()) << who;
+      for (std::size_t d = 0; d < s.domains.size(); ++d) {
+        const DomainExcursion &a = results[i].domains[d], &b = s.domains[d];
+        EXPECT_EQ(a.component, b.component) << who;
+        EXPECT_EQ(a.static_point_outside, b.static_point_outside) << who;
+        for (auto [x, y, what] : {std::tuple{a.time_outside, b.time_outside, "time outside"},
+                                  std::tuple{a.max_beyond, b.max_beyond, "max beyond"},
+                                  std::tuple{a.first_time, b.first_time, "first time"},
+                                  std::tuple{a.min_value, b.min_value, "min"}, std::tuple{a.max_value, b.max_value, "max"}}) {
+          ExpectSame(x, y, who + " " + a.component + " " + what);
+        }
+        if (a.time_outside > 0) ++outside;
+      }
+      EXPECT_EQ(results[i].warnings, s.warnings) << who;
+      if (s.metrics.lift_off_events > 0) ++lifted;
+      if (members[i].setup.effects.any()) ++with_effects;
+    } catch (const model::InputError& e) {
+      ++stopped;
+      EXPECT_FALSE(results[i].ok) << who;
+      EXPECT_EQ(results[i].error, e.what()) << who;
+    }
+  }
+  std::printf("%d members: %d stopped under 'error', %d lifted off, %d domain excursions, %d with effects; "
+              "%d values compared, %d not bitwise\n",
+              static_cast<int>(members.size()), stopped, lifted, outside, with_effects, compared, not_bitwise);
+  // The draw must exercise what it is meant to (fixed seed: these hold by
+  // construction of the sample, checked so that a change to the generator
+  // cannot silently empty a branch).
+  EXPECT_GE(stopped, 3);
+  EXPECT_GE(lifted, 3);
+  EXPECT_GE(outside, 3);
+  EXPECT_GE(with_effects, 20);
+  EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values (all within 1e-12 relative)";
+}
+
+// Each domain monitor follows its own law's policy: a damper whose policy
+// is 'error' stops the run when the damper leaves its domain although the
+// spring's policy is 'polynomial' (the monitors once all read the spring's).
+TEST(DomainMonitor, EachLawStopsUnderItsOwnPolicy) {
+  const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
+  const Road road = Road::Parse("bump:height=0.12,length=0.5,speed=15", 1.0);
+  SimulationOptions options;
+  options.t_end = 1.0;
+  options.dt = 5e-4;
+  options.keep_series = false;
+  options.estimate_error = false;
+  QuarterCarSetup setup = BuildQuarterCar(light, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
+  const SimulationSummary free_run = Simulate(setup, road, options);
+  ASSERT_EQ(free_run.domains.size(), 3u);
+  ASSERT_EQ(free_run.domains[1].component, "damper");
+  ASSERT_GT(free_run.domains[1].time_outside, 0.0) << "the bump must drive the damper out of its domain";
+  const double first = free_run.domains[1].first_time;
+
+  setup.parameters.damper.set_extrapolation(model::Extrapolation::kError);
+  try {
+    Simulate(setup, road, options);
+    FAIL() << "a damper under 'error' outside its domain must stop the run";
+  } catch (const model::InputError& e) {
+    const std::string what = e.what();
+    // The first excursion of any law under 'error' stops it: the damper's,
+    // unless another law (still 'polynomial') would have stopped it, which it
+    // may not.
+    EXPECT_NE(what.find("damper left its fitted domain"), std::string::npos) << what;
+    std::ostringstream at;
+    at << "at t = " << first << " s";
+    EXPECT_NE(what.find(at.str()), std::string::npos) << what << " (expected " << at.str() << ")";
+  }
+  // The batched runner says the same.
+  Member m{setup, std::make_shared<Road>(road), options};
+  const BatchRun run = ToRun(m);
+  BatchResult result;
+  RunBatches(std::span<const BatchRun>(&run, 1), std::span<BatchResult>(&result, 1), 1);
+  EXPECT_FALSE(result.ok);
+  EXPECT_NE(result.error.find("damper left its fitted domain"), std::string::npos) << result.error;
+  // And a spring under 'error' whose own input stays inside runs through
+  // the damper's excursion.
+  if (free_run.domains[0].time_outside == 0) {
+    QuarterCarSetup spring_only = BuildQuarterCar(light, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
+    spring_only.parameters.spring.set_extrapolation(model::Extrapolation::kError);
+    EXPECT_NO_THROW(Simulate(spring_only, road, options));
+  }
 }
 
 // The contact rule checked on its own, not against the scalar path (both
