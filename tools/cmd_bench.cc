@@ -233,6 +233,8 @@ int RunBench(const BenchArguments& a) {
     out["reference"] = reference_source.empty() ? reference : reference_source;
     out["ratios"]["batched_vs_reference"] = s_one.Median() / s_ref_batched.Median();
     out["ratios"]["scalar_vs_reference"] = s_scalar.Median() / s_ref_scalar.Median();
+    out["ratios"]["sweep_metrics_vs_reference"] = s_sweep.Median() / s_ref_batched.Median();
+    out["ratios"]["batched_effects_vs_reference"] = s_effects.Median() / s_ref_batched.Median();
   }
   if (a.json) {
     std::cout << out.dump() << "\n";
