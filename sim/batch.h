@@ -25,7 +25,8 @@
 // branch. GCC may fuse a * b + c into one FMA (it does by default, also in ISO
 // mode), and it fuses the lane loops here as it fuses the scalar code, so the
 // states agree bitwise with GCC 12 here; the metrics are accumulated by one
-// out-of-line function for both paths. tests/sweep/batch_test.cc checks
+// lane-templated observer for both paths (LaneMetricsObserver<W>, sim/
+// metrics.h; the scalar path is its W = 1). tests/sweep/batch_test.cc checks
 // bitwise agreement, or within 1e-12 relative (the standard) should
 // another compiler fuse differently.
 //
@@ -36,12 +37,14 @@
 // a finite result unchanged), but the sweep groups members by degree anyway.
 //
 // Effects. Members whose laws carry effects (version-2 models) run on
-// BatchQuarterCarWithEffects below, in batches of their own, so this 4-state
+// BatchQuarterCarWithEffects below, in batches of their own (one structure of
+// effect chains per batch, so each chain runs lane-wise), so this 4-state
 // kernel is unchanged by them.
 //
-// No allocation and no virtual call happens per step; the metrics are the
-// scalar MetricsObserver (sim/metrics.h) per lane, so that a metric is
-// defined once.
+// No allocation and no virtual call happens per step. The metrics of a batch
+// are one LaneMetricsObserver<W> (sim/metrics.h), fed at each step's start
+// with the forces of the step's first stage (RungeKuttaStepFrom: the RK4 step
+// reuses that derivative, so observing costs no extra law evaluation).
 
 #include <algorithm>
 #include <array>

@@ -105,37 +105,47 @@ struct SweepWorkload {
   std::vector<BatchRun> runs;
 };
 
-inline SweepWorkload SweepRuns(const Workload& w) {
+// Member i: parameters[i] with static contact force static_tire_force[i]
+// and effects (null: none).
+inline SweepWorkload SweepRuns(std::vector<const QuarterCarParameters*> parameters,
+                               const std::vector<double>& static_tire_force,
+                               const std::vector<const EffectLaws*>& effects, double h, std::int64_t steps) {
   SweepWorkload out;
-  const double t_end = w.h * static_cast<double>(w.steps);
+  const double t_end = h * static_cast<double>(steps);
   out.road = std::make_unique<Road>(Road::Parse("sine:amplitude=0.05,frequency=0.954929658551372", t_end));
-  out.runs.resize(w.members.size());
+  out.runs.resize(parameters.size());
   for (std::size_t i = 0; i < out.runs.size(); ++i) {
-    out.runs[i].parameters = &w.members[i];
-    out.runs[i].static_tire_force = w.members[i].tire(w.members[i].tire_static_compression);
+    out.runs[i].parameters = parameters[i];
+    out.runs[i].static_tire_force = static_tire_force[i];
+    out.runs[i].effects = effects[i];
     out.runs[i].road = out.road.get();
-    out.runs[i].h = w.h;
-    out.runs[i].steps = w.steps;
+    out.runs[i].h = h;
+    out.runs[i].steps = steps;
     out.runs[i].t_end = t_end;
   }
   return out;
 }
 
-inline SweepWorkload SweepRuns(const EffectsWorkload& w) {
-  SweepWorkload out;
-  const double t_end = w.h * static_cast<double>(w.steps);
-  out.road = std::make_unique<Road>(Road::Parse("sine:amplitude=0.05,frequency=0.954929658551372", t_end));
-  out.runs.resize(w.setups.size());
-  for (std::size_t i = 0; i < out.runs.size(); ++i) {
-    out.runs[i].parameters = &w.setups[i].parameters;
-    out.runs[i].static_tire_force = w.setups[i].equilibrium.tire_force;
-    out.runs[i].effects = &w.setups[i].effects;
-    out.runs[i].road = out.road.get();
-    out.runs[i].h = w.h;
-    out.runs[i].steps = w.steps;
-    out.runs[i].t_end = t_end;
+inline SweepWorkload SweepRuns(const Workload& w) {
+  std::vector<const QuarterCarParameters*> parameters;
+  std::vector<double> static_tire_force;
+  for (const QuarterCarParameters& p : w.members) {
+    parameters.push_back(&p);
+    static_tire_force.push_back(p.tire(p.tire_static_compression));
   }
-  return out;
+  return SweepRuns(parameters, static_tire_force, std::vector<const EffectLaws*>(parameters.size()), w.h, w.steps);
+}
+
+inline SweepWorkload SweepRuns(const EffectsWorkload& w) {
+  std::vector<const QuarterCarParameters*> parameters;
+  std::vector<double> static_tire_force;
+  std::vector<const EffectLaws*> effects;
+  for (const QuarterCarSetup& s : w.setups) {
+    parameters.push_back(&s.parameters);
+    static_tire_force.push_back(s.equilibrium.tire_force);
+    effects.push_back(&s.effects);
+  }
+  return SweepRuns(parameters, static_tire_force, effects, w.h, w.steps);
 }
 
 inline double RunScalar(const Workload& w) {

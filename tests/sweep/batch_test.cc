@@ -111,7 +111,28 @@ BatchRun ToRun(const Member& m) {
   run.steps = grid.steps;
   run.t_end = m.options.t_end;
   run.divergence_limit = m.options.divergence_limit;
+  run.effects = &m.setup.effects;
   return run;
+}
+
+// A member run for its metrics only (no time series, no error estimate).
+Member MetricsMember(QuarterCarSetup setup, std::shared_ptr<Road> road, double t_end, double dt) {
+  Member m{std::move(setup), std::move(road), {}};
+  m.options.t_end = t_end;
+  m.options.dt = dt;
+  m.options.keep_series = false;
+  m.options.estimate_error = false;
+  return m;
+}
+
+// Every member through RunBatches on `threads` threads, counting afresh.
+std::vector<BatchResult> RunMembers(const std::vector<Member>& members, int threads) {
+  compared = not_bitwise = 0;
+  std::vector<BatchRun> runs;
+  for (const Member& m : members) runs.push_back(ToRun(m));
+  std::vector<BatchResult> results(runs.size());
+  RunBatches(runs, results, threads);
+  return results;
 }
 
 void ExpectSameMetrics(const Metrics& a, const Metrics& b, const std::string& who) {
@@ -217,22 +238,10 @@ TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
     // t > 0 (the two-piece step on the effects kernel).
     const std::string own = i == 5 || i == 9 ? "step:height=0.03,start=0.4567"
                                              : "sine:amplitude=0.02,frequency=" + std::to_string(1 + i % 5);
-    Member m{BuildQuarterCar(v, ModelKind::kNonlinear, model::Extrapolation::kLinear),
-             i % 2 == 0 ? shared : std::make_shared<Road>(Road::Parse(own, 1.5)), {}};
-    m.options.t_end = 1.5;
-    m.options.dt = 1e-3;
-    m.options.keep_series = false;
-    m.options.estimate_error = false;
-    members.push_back(std::move(m));
+    members.push_back(MetricsMember(BuildQuarterCar(v, ModelKind::kNonlinear, model::Extrapolation::kLinear),
+                                    i % 2 == 0 ? shared : std::make_shared<Road>(Road::Parse(own, 1.5)), 1.5, 1e-3));
   }
-  compared = not_bitwise = 0;
-  std::vector<BatchRun> runs;
-  for (const Member& m : members) {
-    runs.push_back(ToRun(m));
-    runs.back().effects = &m.setup.effects;
-  }
-  std::vector<BatchResult> results(runs.size());
-  RunBatches(runs, results, 2);
+  const std::vector<BatchResult> results = RunMembers(members, 2);
 
   int with_effects = 0;
   for (std::size_t i = 0; i < members.size(); ++i) {
@@ -248,16 +257,17 @@ TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
     const QuarterCarWithEffects car(m.setup.parameters, m.setup.effects);
     EffectState y = car.InitialState(), derivative;
     double inputs[ClassicRk4::kStages];
-    const std::int64_t jump_step = JumpStep(*m.road, runs[i].h, runs[i].steps);
-    for (std::int64_t n = 0; n < runs[i].steps; ++n) {
-      const double t = static_cast<double>(n) * runs[i].h;
+    const BatchRun run = ToRun(m);
+    const std::int64_t jump_step = JumpStep(*m.road, run.h, run.steps);
+    for (std::int64_t n = 0; n < run.steps; ++n) {
+      const double t = static_cast<double>(n) * run.h;
       if (n == jump_step) {
-        StepAcrossJump<ClassicRk4>(car, *m.road, t, *m.road->jump_time(), static_cast<double>(n + 1) * runs[i].h, y,
+        StepAcrossJump<ClassicRk4>(car, *m.road, t, *m.road->jump_time(), static_cast<double>(n + 1) * run.h, y,
                                    derivative);
         continue;
       }
-      for (int k = 0; k < ClassicRk4::kStages; ++k) inputs[k] = (*m.road)(t + ClassicRk4::C[k] * runs[i].h);
-      RungeKuttaStep<ClassicRk4>(car, inputs, runs[i].h, y, derivative);
+      for (int k = 0; k < ClassicRk4::kStages; ++k) inputs[k] = (*m.road)(t + ClassicRk4::C[k] * run.h);
+      RungeKuttaStep<ClassicRk4>(car, inputs, run.h, y, derivative);
     }
     const int states = 4 + m.setup.effects.state_count();
     ASSERT_GT(states, 4);
@@ -320,21 +330,9 @@ TEST(BatchRunner, RandomMembersLaneMetricsEqualWidthOneMetrics) {
                      ",seed=" + std::to_string(pick(1000)); break;
       default: road = "step:height=" + std::to_string(uniform(0.01, 0.06)) + ",rise=" + std::to_string(uniform(0.01, 0.1)); break;
     }
-    Member m{std::move(setup), std::make_shared<Road>(Road::Parse(road, kTEnd)), {}};
-    m.options.t_end = kTEnd;
-    m.options.dt = kDt;
-    m.options.keep_series = false;
-    m.options.estimate_error = false;
-    members.push_back(std::move(m));
+    members.push_back(MetricsMember(std::move(setup), std::make_shared<Road>(Road::Parse(road, kTEnd)), kTEnd, kDt));
   }
-  compared = not_bitwise = 0;
-  std::vector<BatchRun> runs;
-  for (const Member& m : members) {
-    runs.push_back(ToRun(m));
-    runs.back().effects = &m.setup.effects;
-  }
-  std::vector<BatchResult> results(runs.size());
-  RunBatches(runs, results, 1);
+  const std::vector<BatchResult> results = RunMembers(members, 1);
   int stopped = 0, lifted = 0, outside = 0, with_effects = 0;
   for (std::size_t i = 0; i < members.size(); ++i) {
     const std::string who = "member " + std::to_string(i) + " (" + members[i].road->spec() + ")";

@@ -59,9 +59,7 @@ void Odeint(benchmark::State& state) {
 // members with a lag and a Dahl hysteresis (PaperWorkloadWithEffects), one
 // thread: what `qcar bench` reports as sweep_metrics_1thread and
 // batched_effects_1thread.
-void SweepMetrics(benchmark::State& state) {
-  const Workload& w = Shared();
-  const SweepWorkload sweep = SweepRuns(w);
+void RunSweep(benchmark::State& state, const SweepWorkload& sweep) {
   std::vector<BatchResult> results(sweep.runs.size());
   for (auto _ : state) {
     RunBatches(sweep.runs, results, 1);
@@ -70,15 +68,11 @@ void SweepMetrics(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * kMembers * kSteps);
 }
 
+void SweepMetrics(benchmark::State& state) { RunSweep(state, SweepRuns(Shared())); }
+
 void BatchedEffects(benchmark::State& state) {
   static const EffectsWorkload effects = PaperWorkloadWithEffects(kMembers, kSteps);
-  const SweepWorkload sweep = SweepRuns(effects);
-  std::vector<BatchResult> results(sweep.runs.size());
-  for (auto _ : state) {
-    RunBatches(sweep.runs, results, 1);
-    benchmark::DoNotOptimize(results[0].metrics.sprung_acceleration_rms);
-  }
-  state.SetItemsProcessed(state.iterations() * kMembers * kSteps);
+  RunSweep(state, SweepRuns(effects));
 }
 
 BENCHMARK(Scalar)->Unit(benchmark::kMillisecond)->UseRealTime();
