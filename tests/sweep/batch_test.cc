@@ -381,12 +381,8 @@ TEST(BatchRunner, RandomMembersLaneMetricsEqualWidthOneMetrics) {
 TEST(DomainMonitor, EachLawStopsUnderItsOwnPolicy) {
   const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
   const Road road = Road::Parse("bump:height=0.12,length=0.5,speed=15", 1.0);
-  SimulationOptions options;
-  options.t_end = 1.0;
-  options.dt = 5e-4;
-  options.keep_series = false;
-  options.estimate_error = false;
   QuarterCarSetup setup = BuildQuarterCar(light, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
+  const SimulationOptions options = MetricsMember(setup, nullptr, 1.0, 5e-4).options;
   const SimulationSummary free_run = Simulate(setup, road, options);
   ASSERT_EQ(free_run.domains.size(), 3u);
   ASSERT_EQ(free_run.domains[1].component, "damper");
