@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 
+#include "fit/plausibility.h"
 #include "model/effects/registry.h"
 #include "model/error.h"
 #include "model/version.h"
@@ -23,34 +25,33 @@ std::string Format(double v, const char* format = "%.6g") {
   return buffer;
 }
 
-// The EMPS benchmark's figure: 100 ||y - F|| / ||y||.
-double RelativeErrorPct(const std::vector<double>& residual, const std::vector<double>& y) {
-  double e = 0, n = 0;
-  for (std::size_t i = 0; i < y.size(); ++i) {
-    e += residual[i] * residual[i];
-    n += y[i] * y[i];
-  }
-  return n > 0 ? 100 * std::sqrt(e / n) : std::nan("");
+json RowScoreJson(const RowScore& s) {
+  return {{"n", s.n},
+          {"rmse", Number(s.rmse)},
+          {"r2", Number(s.r2)},
+          {"error_pct", Number(s.error_pct)},
+          {"relative_error_pct", Number(s.relative_error_pct)}};
 }
 
-// A law's errors on a record (output units).
-json RecordScoreJson(const ModelStructure& law, const std::vector<double>& parameters,
-                     const Record& record) {
-  const std::vector<double> predicted = PredictAll(law, parameters, record.samples);
-  std::vector<double> residual(predicted.size());
-  double sse = 0, mean = 0, sst = 0;
-  for (std::size_t i = 0; i < residual.size(); ++i) {
-    residual[i] = record.y[i] - predicted[i];
-    sse += residual[i] * residual[i];
-    mean += record.y[i];
-  }
-  mean /= static_cast<double>(record.y.size());
-  for (double v : record.y) sst += (v - mean) * (v - mean);
-  const double u = record.output_to_si;
-  return {{"n", record.size()},
-          {"rms_error", Number(std::sqrt(sse / static_cast<double>(record.y.size())) / u)},
-          {"r2", Number(sst > 0 ? 1 - sse / sst : std::nan(""))},
-          {"relative_error_pct", Number(RelativeErrorPct(residual, record.y))}};
+// The `fit`, `select` or `test` object: the final law's score with the
+// baseline's beside it, and what the rows are.
+json ProtocolScoreJson(const RowScore& final_score, const RowScore& baseline_score, const std::string& rows,
+                       bool chose_the_model) {
+  json object = RowScoreJson(final_score);
+  object["rows"] = rows;
+  object["chose_the_model"] = chose_the_model;
+  object["baseline"] = RowScoreJson(baseline_score);
+  return object;
+}
+
+json BandwidthJson(const DifferentiatorChoice& d, double tolerance) {
+  return {{"dominant_input_hz", Number(d.check.dominant_hz)},
+          {"samples_per_period", Number(d.check.samples_per_period)},
+          {"savitzky_golay_gain_error", Number(d.check.savitzky_golay_error)},
+          {"central_differences_gain_error", Number(d.check.central_error)},
+          {"max_gain_error", tolerance},
+          {"chosen", d.automatic ? "automatically (fit/bandwidth.h)" : "by the user"},
+          {"warning", d.warning.empty() ? json(nullptr) : json(d.warning)}};
 }
 
 json ScoreJson(const ModelScore& s, int degree) {
@@ -61,14 +62,10 @@ json ScoreJson(const ModelScore& s, int degree) {
           {"r2", Number(s.r2)},
           {"error_pct", Number(s.error_pct)},
           {"bic", Number(s.bic)},
-          {"holdout_rmse", Number(s.holdout_rmse)},
-          {"training_bic", Number(s.training_bic)},
+          {"select_rmse", Number(s.select_rmse)},
+          {"fit_bic", Number(s.fit_bic)},
+          {"relative_error_pct", Number(s.fit.relative_error_pct)},
           {"sse", Number(s.sse)}};
-}
-
-json Extend(json object, const std::string& key, json value) {
-  object[key] = std::move(value);
-  return object;
 }
 
 json WhitenessJson(const WhitenessTest& w) {
@@ -79,11 +76,12 @@ json WhitenessJson(const WhitenessTest& w) {
 }  // namespace
 
 json IdentifyReportJson(const Identification& identification, const IdentifySettings& args,
-                        const IdentifySource& source, const json& validation) {
+                        const IdentifySource& source) {
   const Record& record = identification.record;
   const IdentifySummary& s = identification.summary;
   const RecordUnits& units = identification.units;
   const InputUnit& input_unit = identification.input_unit;
+  const std::string& test_source = identification.test_source;
   const std::string y_unit = units.y.symbol.empty() ? "1" : units.y.symbol;
   json effects = json::array();
   for (const auto& e : s.effects_added) {
@@ -100,7 +98,7 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                        {"units", parameter_units},
                        {"intervals", intervals},
                        {"settings", settings},
-                       {"holdout_rmse_after", Number(e.holdout_rmse_after)},
+                       {"select_rmse_after", Number(e.select_rmse_after)},
                        {"delta_bic", Number(e.delta_bic)},
                        {"generalizes", e.generalizes.empty() ? json(nullptr) : json(e.generalizes)}});
   }
@@ -112,10 +110,11 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
       if (!t.applicable) {
         entry["why_not"] = t.why_not;
       } else {
-        entry["holdout_rmse"] = Number(t.holdout_rmse);
+        entry["select_rmse"] = Number(t.select_rmse);
         entry["delta_bic"] = Number(t.delta_bic);
         entry["qualifies"] = t.qualifies;
         entry["added"] = t.added;
+        if (!t.implausible.empty()) entry["implausible"] = t.implausible;
       }
       list.push_back(entry);
     }
@@ -148,15 +147,61 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                                {"rms", Number(s.residual_before.rms / record.output_to_si)},
                                {"where", where(s.residual_before)}}},
                    {"correlations", correlations}};
+  json parameter_list = json::array(), correlation = json::array();
+  for (const auto& p : s.uncertainty.parameters) {
+    parameter_list.push_back({{"name", p.name},
+                              {"value", Number(p.value)},
+                              {"unit", p.unit},
+                              {"stderr", Number(p.stderr_si)},
+                              {"ci95", json::array({Number(p.interval[0]), Number(p.interval[1])})},
+                              {"flags", p.flags}});
+  }
+  for (const auto& row : s.uncertainty.correlation) {
+    json r = json::array();
+    for (double v : row) r.push_back(Number(v));
+    correlation.push_back(r);
+  }
+  json removals = json::array(), refused = json::array(), pareto = json::array();
+  for (const auto& r : s.removals) {
+    removals.push_back({{"after", r.after},
+                        {"removed", r.removed},
+                        {"select_rmse_with", Number(r.select_rmse_with)},
+                        {"select_rmse_without", Number(r.select_rmse_without)}});
+  }
+  for (const auto& r : s.refused) {
+    refused.push_back({{"step", r.step},
+                       {"type", r.type},
+                       {"needed", r.needed},
+                       {"select_rmse", Number(r.select_rmse)},
+                       {"delta_bic", Number(r.delta_bic)}});
+  }
+  for (const auto& m : s.pareto) {
+    pareto.push_back({{"model", m.description},
+                      {"parameters", m.parameters},
+                      {"select_rmse", Number(m.select_rmse)},
+                      {"test_rmse", Number(m.test_rmse)},
+                      {"final", m.final}});
+  }
   json degree_changes = json::array();
   for (const auto& c : s.degree_changes) degree_changes.push_back({{"after", c.after}, {"from", c.from}, {"to", c.to}});
-  const int holdout_rows = static_cast<int>(record.HoldoutRows().size());
+  const std::string split_text =
+      args.split.empty() ? "" : Format(args.split[0]) + "," + Format(args.split[1]) + "," + Format(args.split[2]);
+  const std::string method =
+      !args.split.empty()
+          ? "time-ordered split " + split_text + " of the record's samples (fit, select, test)"
+          : "contiguous blocks: K = " + std::to_string(args.holdout_blocks) + " per segment" +
+                (test_source.empty() ? ", the last tests, block (s + 2) mod (K - 1) of segment s selects"
+                                     : ", block (s + 2) mod K of segment s selects") +
+                ", the rest fit";
+  const bool central = identification.differentiator.central_differences;
   return {{"schema", "qcar.identify_report"},
           {"version", 1},
           {"units",
-           {{"errors", "rmse, holdout_rmse, rms, sse: in the output column's unit (" + y_unit +
+           {{"errors", "rmse, select_rmse, rms, sse: in the output column's unit (" + y_unit +
                            "; sse in its square); bic dimensionless, from SSE in that unit"},
             {"effects", "parameters, intervals and settings in SI, in the units listed with each"},
+            {"parameters", "value, stderr and ci95 in SI, in the unit listed with each; c0..cd the raw "
+                           "polynomial coefficients in the SI input"},
             {"input_range", input_unit.symbol},
             {"frequency", "Hz"}}},
           {"input",
@@ -177,9 +222,9 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
             {"differentiator",
              source.t_column.empty()
                  ? json(nullptr)
-                 : json{{"method", args.central_differences ? "central differences" : "Savitzky-Golay"},
-                        {"window", args.central_differences ? json(nullptr) : json(args.sg_window)},
-                        {"order", args.central_differences ? json(nullptr) : json(args.sg_order)},
+                 : json{{"method", central ? "central differences" : "Savitzky-Golay"},
+                        {"window", central ? json(nullptr) : json(args.sg_window)},
+                        {"order", central ? json(nullptr) : json(args.sg_order)},
                         {"trim_edges", args.trim_edges},
                         {"output_smoothed", args.smooth_y},
                         {"lowpass_hz", args.lowpass_hz > 0 ? json(args.lowpass_hz) : json(nullptr)},
@@ -188,24 +233,54 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                                                " on x (before differentiation) and y")
                                         : json(nullptr)},
                         {"decimate", args.decimate},
+                        {"bandwidth", BandwidthJson(identification.differentiator, args.max_rate_error)},
                         {"decimation_filter",
                          args.decimate > 1 ? json("zero-phase Butterworth order 8 at 0.8 x the new Nyquist "
                                                   "frequency, on y, the input, its rate and the displacement")
                                            : json(nullptr)}}}}},
-          {"validation",
-           {{"method", "contiguous held-out blocks: block (s + 2) mod K of K in each segment s"},
-            {"blocks", args.holdout_blocks},
-            {"training_rows", record.size() - holdout_rows},
-            {"holdout_rows", holdout_rows},
-            {"acceptance", "delta BIC (training) > " + Format(args.min_delta_bic) +
-                               " and a lower held-out RMSE; the largest held-out improvement is added"}}},
-          {"baseline", Extend(ScoreJson(s.baseline, s.baseline_structure.degree), "relative_error_pct",
-                              Number(RelativeErrorPct(s.baseline_residual, record.y)))},
-          {"final", Extend(ScoreJson(s.final, s.final_structure.degree), "relative_error_pct",
-                           Number(RelativeErrorPct(s.final_residual, record.y)))},
-          {"validation_record", validation},
+          {"protocol",
+           {{"method", method},
+            {"test", test_source.empty() ? "test rows of the record" : "the record " + test_source},
+            {"fit_rows", static_cast<int>(record.FitRows().size())},
+            {"select_rows", static_cast<int>(record.SelectRows().size())},
+            {"test_rows", test_source.empty() ? static_cast<int>(record.TestRows().size()) : s.final.test.n},
+            {"chosen_by", "select"},
+            {"statement", "parameters are fitted on the fit rows; the baseline degree, each effect and each degree "
+                          "change were chosen by the error on the select rows (optimistic); the final law is "
+                          "refitted on the fit and select rows and scored once on the test rows, which no "
+                          "choice saw"},
+            {"acceptance", "delta BIC (fit rows) > " + Format(args.min_delta_bic) + ", the select RMSE lower by " +
+                               Format(100 * args.min_improvement) +
+                               " % or more and physically plausible values; the largest select improvement is "
+                               "added; after each addition an earlier effect this rule would no longer accept "
+                               "is removed (backward elimination)"}}},
+          {"fit", ProtocolScoreJson(s.final.fit, s.baseline.fit, "fit and select rows (the final refit)", false)},
+          {"select", ProtocolScoreJson(s.final.select, s.baseline.select,
+                                       "select rows, the law fitted on the fit rows", true)},
+          {"test", ProtocolScoreJson(s.final.test, s.baseline.test,
+                                     test_source.empty() ? "test rows" : "all rows of " + test_source, false)},
+          {"baseline", ScoreJson(s.baseline, s.baseline_structure.degree)},
+          {"final", ScoreJson(s.final, s.final_structure.degree)},
+          {"parameters", parameter_list},
+          {"correlation", correlation},
+          {"uncertainty",
+           {{"method", s.uncertainty.method},
+            {"rows", "fit and select rows (the final refit)"},
+            {"newey_west_lags", s.uncertainty.bandwidth},
+            {"residual_lag1_autocorrelation", Number(s.uncertainty.residual_rho)},
+            {"variance_ratio", Number(s.uncertainty.variance_ratio)},
+            {"flags",
+             {{"at_bound", "at a bound of its box: held there, one-sided interval [bound, bound + t_0.95 s]"},
+              {"unidentifiable", "in a direction the data do not determine: no standard error"},
+              {"rel_stderr_gt_1", "standard error larger than |value|: not distinguished from zero"},
+              {"corr>0.99:NAME", "|correlation| with NAME above 0.99"},
+              {"degree_at_maximum", "the polynomial degree is the largest tried"}}}}},
           {"effects_added", effects},
           {"degree_changes", degree_changes},
+          {"removals", removals},
+          {"refused", refused},
+          {"plausibility_rules", PlausibilityRules(record.traits.component)},
+          {"pareto", pareto},
           {"steps", steps},
           {"residual", residual},
           {"warnings", s.warnings},
@@ -257,8 +332,9 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
     m.degrees.push_back({fitted.degree, st.r2, st.adj_r2, st.rmse / y_to_si, st.error_pct, st.aic, st.bic,
                          st.cv_rmse / y_to_si});
   }
-  m.selection = "identify: baseline degree by " + args.select + ", effects by held-out RMSE and delta BIC > " +
-                Format(args.min_delta_bic);
+  m.selection = "identify: baseline degree by " + args.select + " on the fit rows, effects by the select RMSE (lower by " +
+                Format(100 * args.min_improvement) + " % or more), delta BIC > " + Format(args.min_delta_bic) +
+                " and plausibility";
   m.warnings = s.warnings;
   for (std::size_t e = 0; e < law.effects.size(); ++e) {
     const auto& added = s.effects_added[e];
@@ -288,10 +364,12 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
                           {"lowpass_hz", args.lowpass_hz},
                           {"lowpass_order", args.lowpass_order},
                           {"decimate", args.decimate},
-                          {"central_differences", args.central_differences},
+                          {"central_differences", identification.differentiator.central_differences},
                           {"trim_edges", args.trim_edges},
                           {"holdout_blocks", args.holdout_blocks},
+                          {"split", args.split},
                           {"min_delta_bic", args.min_delta_bic},
+                          {"min_improvement", args.min_improvement},
                           {"loss", args.loss},
                           {"select", args.select},
                           {"csv", source.csv_format}};
@@ -303,9 +381,11 @@ std::string IdentifySummaryText(const Identification& identification) {
   const IdentifySummary& s = identification.summary;
   const RecordUnits& units = identification.units;
   const InputUnit& input_unit = identification.input_unit;
+  const std::string test_source =
+      identification.test_source.empty() ? "the test rows" : "the record " + identification.test_source;
   std::ostringstream out;
   const std::string u = units.y.symbol;
-  out << "  step  effect               applicable  holdout RMSE      dBIC  result\n";
+  out << "  step  effect               applicable   select RMSE      dBIC  result\n";
   for (std::size_t step = 0; step < s.steps.size(); ++step) {
     for (const auto& t : s.steps[step]) {
       char line[256];
@@ -313,32 +393,64 @@ std::string IdentifySummaryText(const Identification& identification) {
         std::snprintf(line, sizeof line, "  %4zu  %-20s  no (%s)\n", step + 1, t.type.c_str(), t.why_not.c_str());
       } else {
         std::snprintf(line, sizeof line, "  %4zu  %-20s  yes  %14s %9s  %s\n", step + 1, t.type.c_str(),
-                      Format(t.holdout_rmse).c_str(), Format(t.delta_bic, "%.1f").c_str(),
-                      t.added ? "ADDED" : (t.qualifies ? "qualifies" : "-"));
+                      Format(t.select_rmse).c_str(), Format(t.delta_bic, "%.1f").c_str(),
+                      t.added ? "ADDED" : (t.qualifies ? "qualifies" : (t.implausible.empty() ? "-" : "implausible")));
       }
       out << line;
     }
   }
-  out << "\n              degree        RMSE          R2   error %           BIC  holdout RMSE  [" << u << "]\n";
+  out << "\n              degree  params   fit RMSE  select RMSE    test RMSE   test R2  test rel. %  [" << u
+      << "]\n";
   const auto row = [&](const char* name, const ModelScore& m, int degree) {
     char line[256];
-    std::snprintf(line, sizeof line, "  %-10s  %6d %11s %11s %9s %13s %13s\n", name, degree, Format(m.rmse).c_str(),
-                  Format(m.r2, "%.6f").c_str(), Format(m.error_pct, "%.4f").c_str(), Format(m.bic, "%.2f").c_str(),
-                  Format(m.holdout_rmse).c_str());
+    std::snprintf(line, sizeof line, "  %-10s  %6d %7d %10s %12s %12s %9s %12s\n", name, degree, m.parameters,
+                  Format(m.fit.rmse).c_str(), Format(m.select.rmse).c_str(), Format(m.test.rmse).c_str(),
+                  Format(m.test.r2, "%.4f").c_str(), Format(m.test.relative_error_pct, "%.4g").c_str());
     out << line;
   };
   row("baseline", s.baseline, s.baseline_structure.degree);
   row("final", s.final, s.final_structure.degree);
+  out << "  chosen by the select RMSE (optimistic: it made the choices); fit: the final refit on the fit and\n"
+         "  select rows; test: "
+      << test_source << ", never seen by a choice\n";
+  for (const auto& r : s.removals) {
+    out << "  removed " << r.removed << " after adding " << r.after << " (select RMSE "
+        << Format(r.select_rmse_with) << " with, " << Format(r.select_rmse_without)
+        << " " << u << " without)\n";
+  }
+  for (const auto& r : s.refused) {
+    out << "  refused " << r.type << " (step " << r.step << "): " << r.needed << "\n";
+  }
+  out << "\nPareto list (fewest parameters for each select RMSE; test RMSE of the same fit-row law, reported "
+         "only):\n  params  select RMSE    test RMSE  model\n";
+  for (const auto& m : s.pareto) {
+    char line[320];
+    std::snprintf(line, sizeof line, "  %6d %12s %12s  %s%s\n", m.parameters,
+                  Format(m.select_rmse).c_str(), Format(m.test_rmse).c_str(),
+                  m.description.c_str(), m.final ? "  (final)" : "");
+    out << line;
+  }
   out << "\neffects added:";
   if (s.effects_added.empty()) out << " none";
   out << "\n";
   for (const auto& e : s.effects_added) {
     out << "  " << e.type << (e.generalizes.empty() ? "" : " (generalizing " + e.generalizes + ")")
-        << " (holdout RMSE after " << Format(e.holdout_rmse_after) << " " << u << ")\n";
+        << " (select RMSE after " << Format(e.select_rmse_after) << " " << u << ")\n";
     for (std::size_t j = 0; j < e.names.size(); ++j) {
       out << "      " << e.names[j] << " = " << Format(e.values[j], "%.6g") << " " << e.units[j] << "  [95 %: "
           << Format(e.intervals[j][0]) << ", " << Format(e.intervals[j][1]) << "]\n";
     }
+  }
+  out << "\nparameters of the final law (SI; " << s.uncertainty.method << "):\n";
+  for (const auto& p : s.uncertainty.parameters) {
+    char line[512];
+    std::string flags;
+    for (const auto& f : p.flags) flags += (flags.empty() ? "" : ", ") + f;
+    std::snprintf(line, sizeof line, "  %-34s %13s %-12s  stderr %10s  95 %%: [%s, %s]%s%s\n", p.name.c_str(),
+                  Format(p.value).c_str(), p.unit.c_str(), Format(p.stderr_si, "%.3g").c_str(),
+                  Format(p.interval[0]).c_str(), Format(p.interval[1]).c_str(), flags.empty() ? "" : "  ",
+                  flags.c_str());
+    out << line;
   }
   out << "\nresidual signatures (correlation with the residual, polynomial projected out):\n";
   out << "  effect               signature                                   before     after\n";
@@ -391,8 +503,9 @@ Record BuildRecordOrThrow(const RecordInput& input, const RecordOptions& options
   return record;
 }
 
-bool IdentifySettings::ToOptions(bool has_time, double output_to_si, RecordOptions* record_options,
-                                 IdentifyOptions* options, std::string* option, std::string* error) const {
+bool IdentifySettings::ToOptions(bool has_time, double output_to_si, bool has_test_record,
+                                 RecordOptions* record_options, IdentifyOptions* options, std::string* option,
+                                 std::string* error) const {
   const auto fail = [&](const char* name, const std::string& why) {
     *option = name;
     *error = why;
@@ -403,6 +516,13 @@ bool IdentifySettings::ToOptions(bool has_time, double output_to_si, RecordOptio
   record_options->differentiator.window = sg_window;
   record_options->differentiator.order = sg_order;
   record_options->holdout_blocks = holdout_blocks;
+  record_options->split = split;
+  record_options->test_blocks = !has_test_record && split.empty();
+  if (!split.empty() && split.size() != 3) return fail("--split", "needs three fractions FIT,SELECT,TEST");
+  if (has_test_record && !split.empty() && split[2] > 0) {
+    return fail("--split", "with --validate the test rows are that record's: give TEST = 0");
+  }
+  if (!(max_rate_error > 0 && max_rate_error < 1)) return fail("--max-rate-error", "must be in (0, 1)");
   record_options->gap_factor = gap_factor;
   record_options->smooth_output = smooth_y;
   record_options->lowpass_hz = lowpass_hz;
@@ -427,6 +547,7 @@ bool IdentifySettings::ToOptions(bool has_time, double output_to_si, RecordOptio
     return fail("options", e.what());
   }
   options->min_delta_bic = min_delta_bic;
+  options->min_relative_improvement = min_improvement;
   options->max_effects = max_effects;
   options->allowed = effects;
   options->whiteness.lags = lb_lags;
@@ -436,9 +557,28 @@ bool IdentifySettings::ToOptions(bool has_time, double output_to_si, RecordOptio
   return true;
 }
 
+namespace {
+
+// A warning when the differentiator used misses the rate at the dominant
+// input frequency, saying what would do.
+std::string DifferentiatorWarning(const DifferentiatorCheck& c, bool central, double max_rate_error) {
+  const bool sg_ok = c.savitzky_golay_adequate, central_ok = c.central_adequate;
+  if (!std::isfinite(c.dominant_hz) || (central ? central_ok : sg_ok)) return "";
+  return "the rates may be wrong: at the dominant input frequency " + Format(c.dominant_hz, "%.4g") + " Hz (" +
+         Format(c.samples_per_period, "%.3g") + " samples per period) the " +
+         (central ? "central differences" : "Savitzky-Golay filter") + " misses the rate by " +
+         Format(100 * (central ? c.central_error : c.savitzky_golay_error), "%.3g") + " % (adequate: <= " +
+         Format(100 * max_rate_error, "%.3g") + " %)" +
+         (!sg_ok && !central_ok ? "; no differentiator is adequate: sample faster or filter the input"
+          : central             ? "; Savitzky-Golay would do (drop --central-differences)"
+                                : "; central differences would do (--central-differences)");
+}
+
+}  // namespace
+
 Identification RunIdentification(const RecordInput& input, const RecordUnits& units, const IdentifySettings& settings,
-                                 const RecordOptions& record_options, const IdentifyOptions& options,
-                                 const std::string& file) {
+                                 const RecordOptions& given_record_options, const IdentifyOptions& options,
+                                 const std::string& file, const TestRecordInput* test) {
   Identification result;
   result.units = units;
   result.input_unit = settings.x_is_position ? InputUnit{"m/s", 1.0} : InputUnit{units.x.symbol, units.x.to_si};
@@ -448,29 +588,54 @@ Identification RunIdentification(const RecordInput& input, const RecordUnits& un
                             "only " + std::to_string(distinct) + " distinct values; degree " +
                                 std::to_string(options.baseline.min_degree) + " needs more");
   }
+  RecordOptions record_options = given_record_options;
   result.record = BuildRecordOrThrow(input, record_options, file);
-  if (result.record.HoldoutRows().size() < 4 || result.record.TrainingRows().size() < 8) {
-    throw model::InputError(file, 0, units.x_name, "too few rows for held-out validation");
+  DifferentiatorChoice& differentiator = result.differentiator;
+  differentiator.central_differences = record_options.central_differences;
+  if (result.record.traits.has_time) {
+    BandwidthOptions bandwidth;
+    bandwidth.max_gain_error = settings.max_rate_error;
+    differentiator.checked = true;
+    differentiator.check = CheckDifferentiators(result.record, settings.x_is_position, record_options.differentiator,
+                                                settings.decimate, bandwidth);
+    const DifferentiatorCheck& c = differentiator.check;
+    differentiator.automatic = settings.auto_differentiator;
+    if (differentiator.automatic && !c.savitzky_golay_adequate && !record_options.central_differences &&
+        (c.central_adequate || c.central_error < c.savitzky_golay_error)) {
+      record_options.central_differences = true;
+      differentiator.central_differences = true;
+      result.record = BuildRecordOrThrow(input, record_options, file);
+    }
+    differentiator.warning =
+        DifferentiatorWarning(c, differentiator.central_differences, settings.max_rate_error);
+  }
+  const Record& record = result.record;
+  if (record.SelectRows().size() < 4 || record.FitRows().size() < 8 || (!test && record.TestRows().size() < 4)) {
+    throw model::InputError(file, 0, units.x_name, "too few rows for the fit, select and test rows");
+  }
+  std::optional<Record> test_record;
+  if (test) {
+    RecordOptions test_options = record_options;
+    test_options.split.clear();
+    test_record = BuildRecordOrThrow(test->input, test_options, test->file);
+    result.test_source = test->file.empty() ? "(test arrays)" : test->file;
   }
   try {
-    result.summary = Identify(result.record, options);
+    result.summary = Identify(record, options, test_record ? &*test_record : nullptr);
   } catch (...) {
     model::RethrowAsInputError(file, "");
   }
+  if (!differentiator.warning.empty()) {
+    result.summary.warnings.insert(result.summary.warnings.begin(), differentiator.warning);
+  }
   return result;
-}
-
-json ValidationJson(const std::string& file, const IdentifySummary& summary, const Record& other) {
-  return {{"file", file},
-          {"baseline", RecordScoreJson(summary.baseline_structure, summary.baseline_parameters, other)},
-          {"final", RecordScoreJson(summary.final_structure, summary.final_parameters, other)}};
 }
 
 ResidualTable ResidualColumns(const Identification& identification) {
   const Record& record = identification.record;
   const IdentifySummary& s = identification.summary;
   ResidualTable table;
-  table.names = {"t", "x", "y", "baseline", "final", "residual_before", "residual_after", "holdout"};
+  table.names = {"t", "x", "y", "baseline", "final", "residual_before", "residual_after", "role"};
   table.columns.assign(table.names.size(), std::vector<double>(static_cast<std::size_t>(record.size())));
   const double uy = record.output_to_si;
   for (int i = 0; i < record.size(); ++i) {
@@ -483,7 +648,7 @@ ResidualTable ResidualColumns(const Identification& identification) {
     table.columns[4][k] = (record.y[i] - s.final_residual[i]) / uy;
     table.columns[5][k] = s.baseline_residual[i] / uy;
     table.columns[6][k] = s.final_residual[i] / uy;
-    table.columns[7][k] = record.holdout[i];
+    table.columns[7][k] = static_cast<double>(record.role[i]);
   }
   return table;
 }

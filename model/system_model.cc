@@ -137,7 +137,7 @@ std::array<double, 2> ReadDomain(const FieldReader& reader, const json& value, c
 SystemFitInfo ReadFit(const FieldReader& reader, const json& value) {
   const std::string path = "fit";
   const json& object =
-      reader.Object(value, path, {"criterion", "training_rows", "training_rmse", "holdout_rmse", "init_samples",
+      reader.Object(value, path, {"criterion", "training_rows", "training_rmse", "select_rmse", "init_samples",
                                            "initial_states_si"});
   SystemFitInfo f;
   f.criterion = reader.String(object["criterion"], Member(path, "criterion"));
@@ -152,7 +152,7 @@ SystemFitInfo ReadFit(const FieldReader& reader, const json& value) {
     f.training_rows.push_back({a, b});
   }
   f.training_rmse = reader.Statistic(object["training_rmse"], Member(path, "training_rmse"));
-  f.holdout_rmse = reader.Statistic(object["holdout_rmse"], Member(path, "holdout_rmse"));
+  f.select_rmse = reader.Statistic(object["select_rmse"], Member(path, "select_rmse"));
   f.init_samples = reader.NonNegativeInteger(object["init_samples"], Member(path, "init_samples"));
   const std::string states_path = Member(path, "initial_states_si");
   const json& states = reader.Array(object["initial_states_si"], states_path);
@@ -186,7 +186,7 @@ json ToJson(const SystemModel& m) {
            {{"criterion", m.fit.criterion},
             {"training_rows", RowsJson(m.fit.training_rows)},
             {"training_rmse", NumberOrNull(m.fit.training_rmse)},
-            {"holdout_rmse", NumberOrNull(m.fit.holdout_rmse)},
+            {"select_rmse", NumberOrNull(m.fit.select_rmse)},
             {"init_samples", m.fit.init_samples},
             {"initial_states_si", m.fit.initial_states_si}}},
           {"units",
@@ -194,7 +194,7 @@ json ToJson(const SystemModel& m) {
             {"spring", "spring[k-1] multiplies y^k: equation unit / output SI unit^k"},
             {"damper", "damper[k-1] multiplies y'^k: equation unit / (output SI unit / s)^k"},
             {"domain_si", "input and output SI units"},
-            {"fit", "training_rmse, holdout_rmse in the output's unit as given (output.unit); initial_states_si per "
+            {"fit", "training_rmse, select_rmse in the output's unit as given (output.unit); initial_states_si per "
                     "training range: y (output SI unit), y' (output SI unit/s), then the effects' states (SI)"}}},
           {"provenance", ProvenanceToJson(m.provenance)}};
 }

@@ -441,15 +441,17 @@ py::tuple Compare(const py::handle& vehicle, const std::string& road, double t_e
 
 // --- identification --------------------------------------------------------------
 
-py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y, const std::vector<Array>& aux,
-                   const py::object& x_unit, const py::object& y_unit, const py::object& t_unit,
-                   const std::vector<py::object>& aux_units, const std::string& x_name, const std::string& y_name,
-                   const fit::IdentifySettings& given) {
+// The arrays of one record, in the units given (the test record's are the record's).
+fit::RecordArrays RecordArraysOf(const std::optional<Array>& t, const Array& x, const Array& y,
+                                 const std::vector<Array>& aux, const py::object& x_unit, const py::object& y_unit,
+                                 const py::object& t_unit, const std::vector<py::object>& aux_units,
+                                 const std::string& x_name, const std::string& y_name,
+                                 const fit::IdentifySettings& given, const std::string& what) {
   fit::RecordArrays arrays;
-  arrays.x = View(x, "x");
-  arrays.y = View(y, "y");
-  if (t) arrays.t = View(*t, "t");
-  for (std::size_t i = 0; i < aux.size(); ++i) arrays.aux.push_back(View(aux[i], "aux"));
+  arrays.x = View(x, (what + "x").c_str());
+  arrays.y = View(y, (what + "y").c_str());
+  if (t) arrays.t = View(*t, (what + "t").c_str());
+  for (std::size_t i = 0; i < aux.size(); ++i) arrays.aux.push_back(View(aux[i], (what + "aux").c_str()));
   arrays.x_unit = OptionalText(x_unit);
   arrays.y_unit = OptionalText(y_unit);
   arrays.t_unit = OptionalText(t_unit);
@@ -458,6 +460,29 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
   arrays.y_name = y_name;
   arrays.component = given.component;
   arrays.x_is_position = given.x_is_position;
+  return arrays;
+}
+
+// `test` (None, or the test record's t, x, y, aux in the same units and
+// columns) takes the place of the record's test rows, as --validate does.
+py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y, const std::vector<Array>& aux,
+                   const py::object& x_unit, const py::object& y_unit, const py::object& t_unit,
+                   const std::vector<py::object>& aux_units, const std::string& x_name, const std::string& y_name,
+                   const fit::IdentifySettings& given, const std::optional<Array>& test_t,
+                   const std::optional<Array>& test_x, const std::optional<Array>& test_y,
+                   const std::vector<Array>& test_aux) {
+  const fit::RecordArrays arrays =
+      RecordArraysOf(t, x, y, aux, x_unit, y_unit, t_unit, aux_units, x_name, y_name, given, "");
+  const bool has_test = test_x.has_value();
+  if (has_test != test_y.has_value()) throw model::InputError("", 0, "validate", "needs both x and y");
+  if (has_test && test_t.has_value() != t.has_value()) {
+    throw model::InputError("", 0, "validate", "has a time column exactly when the record has one");
+  }
+  fit::RecordArrays test_arrays;
+  if (has_test) {
+    test_arrays = RecordArraysOf(test_t, *test_x, *test_y, test_aux, x_unit, y_unit, t_unit, aux_units, x_name,
+                                 y_name, given, "validate.");
+  }
   fit::RecordOptions record_options;
   fit::IdentifyOptions options;
   std::string option, error;
@@ -469,14 +494,20 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
     FLAGS_minloglevel = std::max(FLAGS_minloglevel, 3);  // Ceres' stopped searches: the report has the outcome
     fit::RecordUnits units;
     const fit::RecordInput input = fit::RecordInputFromArrays(arrays, &units);
-    if (!given.ToOptions(!arrays.t.empty(), input.output_to_si, &record_options, &options, &option, &error)) {
+    if (!given.ToOptions(!arrays.t.empty(), input.output_to_si, has_test, &record_options, &options, &option,
+                         &error)) {
       throw model::InputError("", 0, option, error);
+    }
+    std::optional<fit::TestRecordInput> test;
+    if (has_test) {
+      fit::RecordUnits test_units;
+      test = fit::TestRecordInput{fit::RecordInputFromArrays(test_arrays, &test_units), "validate"};
     }
     const fit::IdentifySource source{"", "", arrays.t.empty() ? "" : "t",
                                      std::vector<std::string>(aux.size(), "aux"), nullptr};
     const fit::Identification identification =
-        fit::RunIdentification(input, units, given, record_options, options, "");
-    report = fit::IdentifyReportJson(identification, given, source, nullptr);
+        fit::RunIdentification(input, units, given, record_options, options, "", test ? &*test : nullptr);
+    report = fit::IdentifyReportJson(identification, given, source);
     model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
     summary_text = fit::IdentifySummaryText(identification);
     residuals = fit::ResidualColumns(identification);
@@ -825,9 +856,13 @@ PYBIND11_MODULE(_qcar, m) {
       .def_readwrite("trim_edges", &fit::IdentifySettings::trim_edges)
       .def_readwrite("sg_window", &fit::IdentifySettings::sg_window)
       .def_readwrite("sg_order", &fit::IdentifySettings::sg_order)
+      .def_readwrite("auto_differentiator", &fit::IdentifySettings::auto_differentiator)
+      .def_readwrite("max_rate_error", &fit::IdentifySettings::max_rate_error)
       .def_readwrite("holdout_blocks", &fit::IdentifySettings::holdout_blocks)
+      .def_readwrite("split", &fit::IdentifySettings::split)
       .def_readwrite("gap_factor", &fit::IdentifySettings::gap_factor)
       .def_readwrite("min_delta_bic", &fit::IdentifySettings::min_delta_bic)
+      .def_readwrite("min_improvement", &fit::IdentifySettings::min_improvement)
       .def_readwrite("max_effects", &fit::IdentifySettings::max_effects)
       .def_readwrite("effects", &fit::IdentifySettings::effects)
       .def_readwrite("loss", &fit::IdentifySettings::loss)
@@ -839,7 +874,7 @@ PYBIND11_MODULE(_qcar, m) {
       .def_readwrite("lb_level", &fit::IdentifySettings::lb_level);
   m.def("identify", &Identify, py::arg("t"), py::arg("x"), py::arg("y"), py::arg("aux"), py::arg("x_unit"),
         py::arg("y_unit"), py::arg("t_unit"), py::arg("aux_units"), py::arg("x_name"), py::arg("y_name"),
-        py::arg("settings"));
+        py::arg("settings"), py::arg("test_t"), py::arg("test_x"), py::arg("test_y"), py::arg("test_aux"));
 
   m.def("spec_info", &SpecInfo, py::arg("text"), py::arg("source"));
   m.def("sweep", &Sweep, py::arg("text"), py::arg("source"), py::arg("shard_index"), py::arg("shard_count"),

@@ -56,7 +56,7 @@ def parameter_table(report, truth=None):
 
 
 def steps_table(report, scale, unit):
-    lines = [f"| step | change | held-out RMSE [{unit}] | ΔBIC | result |", "|---:|---|---:|---:|---|"]
+    lines = [f"| step | change | select RMSE [{unit}] | ΔBIC | result |", "|---:|---|---:|---:|---|"]
     for i, step in enumerate(report["steps"], 1):
         for t in step:
             if not t["applicable"]:
@@ -65,7 +65,7 @@ def steps_table(report, scale, unit):
                 lines.append(f"| {i} | {t['change']} | - | - | failed: {t['message']} |")
             else:
                 result = "**added**" if t["added"] else ("qualifies" if t["qualifies"] else "-")
-                lines.append(f"| {i} | {t['change']} | {fmt(t['holdout_rmse'] * scale)} | {fmt(t['delta_bic'], '.1f')} | {result} |")
+                lines.append(f"| {i} | {t['change']} | {fmt(t['select_rmse'] * scale)} | {fmt(t['delta_bic'], '.1f')} | {result} |")
     return lines
 
 
@@ -168,7 +168,7 @@ def main():
                "**Not met on: " + ", ".join(t for t, v in zip(SILVERBOX_TESTS, final) if v > 1.0) + ".**"), ""]
     lines += ["Final model (SI; the equation `m y'' + F_d(y') + F_s(y) = u + f0` in volts, b = 1):", ""]
     lines += parameter_table(sb)
-    lines += ["", "The loop (held-out block: " + json.dumps(sb["protocol"]["holdout_rows"]) + "):", ""]
+    lines += ["", "The loop (held-out block: " + json.dumps(sb["protocol"]["select_rows"]) + "):", ""]
     lines += steps_table(sb, scale, "mV")
     r = sb["residual"]
     lines += ["", f"Residual of the training simulation: RMS {fmt(r['rms'] * scale, '.4f')} mV, Ljung-Box p = "

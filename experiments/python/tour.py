@@ -37,8 +37,8 @@ DT = 5e-5  # s: RK4 is stable for the Dahl state while rho |v| dt < 2.8
 
 def describe(name, report):
     added = [e["type"] for e in report["effects_added"]]
-    print(f"\n{name}: effects added {', '.join(added) or 'none'}; held-out RMSE "
-          f"{report['baseline']['holdout_rmse']:.4g} -> {report['final']['holdout_rmse']:.4g} N; the residual is "
+    print(f"\n{name}: effects added {', '.join(added) or 'none'}; test RMSE "
+          f"{report['test']['baseline']['rmse']:.4g} -> {report['test']['rmse']:.4g} N; the residual is "
           + ("white" if report["residual"]["white"] else "not white"))
 
 

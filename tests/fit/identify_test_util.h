@@ -74,6 +74,20 @@ inline fit::IdentifySummary IdentifySynthetic(const fit::SyntheticSpec& spec, co
   return fit::Identify(record, options);
 }
 
+// Damper dyno: three frequencies, velocity input.
+inline fit::SyntheticSpec Dyno(std::vector<double> polynomial, double amplitude, double sigma, unsigned seed) {
+  fit::SyntheticSpec s;
+  s.component = model::ComponentKind::kDamper;
+  s.polynomial = std::move(polynomial);
+  s.frequencies = {0.5, 1.2, 2.5};
+  s.amplitudes = {amplitude, amplitude, 0.6 * amplitude};
+  s.cycles = 4;
+  s.sample_rate = 200;
+  s.noise_sigma = sigma;
+  s.seed = seed;
+  return s;
+}
+
 inline std::vector<std::string> AddedTypes(const fit::IdentifySummary& s) {
   std::vector<std::string> types;
   for (const auto& e : s.effects_added) types.push_back(e.type);
@@ -97,14 +111,14 @@ inline bool InsideSingleSeedInterval(const std::array<double, 2>& interval95, do
 
 // The loop's trials, step by step, for failure messages.
 inline std::string Describe(const fit::IdentifySummary& s) {
-  std::string text = "baseline rmse " + std::to_string(s.baseline.rmse) + " holdout " +
-                     std::to_string(s.baseline.holdout_rmse) + ", final rmse " +
-                     std::to_string(s.final.rmse) + " holdout " + std::to_string(s.final.holdout_rmse) +
+  std::string text = "baseline rmse " + std::to_string(s.baseline.rmse) + " select " +
+                     std::to_string(s.baseline.select_rmse) + ", final rmse " +
+                     std::to_string(s.final.rmse) + " select " + std::to_string(s.final.select_rmse) +
                      ", degree " + std::to_string(s.baseline_structure.degree) + "\n";
   for (std::size_t step = 0; step < s.steps.size(); ++step) {
     for (const auto& t : s.steps[step]) {
       if (!t.applicable) continue;
-      text += "  step " + std::to_string(step) + " " + t.type + ": holdout " + std::to_string(t.holdout_rmse) +
+      text += "  step " + std::to_string(step) + " " + t.type + ": select " + std::to_string(t.select_rmse) +
               " dBIC " + std::to_string(t.delta_bic) + (t.added ? " ADDED" : "") + " [";
       for (double p : t.parameters) text += std::to_string(p) + " ";
       text += "]\n";

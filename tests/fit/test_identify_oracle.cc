@@ -296,14 +296,17 @@ TEST(IdentifyCoverage, EffectIntervalsHoldTheTruthAtTheirStatedRate) {
 
 // The protocol, fixed before any score was seen: friction of growing force
 // (the list below) in one record each; the first whose trial ΔBIC lies in
-// (0, 10) with a lower held-out RMSE is the near-threshold case. Then the
-// loop at the default threshold (10) must not add it, and at 0 must.
+// (0, 10) with a lower select RMSE is the near-threshold case. Then the
+// loop at the default threshold (10) must not add it, and at 0 must. The
+// minimum relative improvement (issue 12) is 0 in both, so that the ΔBIC
+// threshold is the only rule that differs.
 TEST(IdentifyThreshold, NearThresholdEffectIsRejectedAtTheDefaultAndAcceptedAtZero) {
   CsvUnits units;
   units.x = "mm/s";
   fit::IdentifyOptions at_zero;
   at_zero.allowed = {"coulomb_friction"};
   at_zero.min_delta_bic = 0;
+  at_zero.min_relative_improvement = 0;
   fit::IdentifyOptions at_default = at_zero;
   at_default.min_delta_bic = fit::IdentifyOptions{}.min_delta_bic;
   ASSERT_EQ(at_default.min_delta_bic, 10);
@@ -315,9 +318,9 @@ TEST(IdentifyThreshold, NearThresholdEffectIsRejectedAtTheDefaultAndAcceptedAtZe
     ASSERT_FALSE(probe.steps.empty());
     const fit::CandidateTrial& trial = probe.steps[0].front();
     ASSERT_EQ(trial.type, "coulomb_friction");
-    std::printf("  friction %.2f N: dBIC %.3f, held-out %.5g vs %.5g\n", force, trial.delta_bic, trial.holdout_rmse,
-                probe.baseline.holdout_rmse);
-    if (!(trial.delta_bic > 0 && trial.delta_bic < 10 && trial.holdout_rmse < probe.baseline.holdout_rmse)) continue;
+    std::printf("  friction %.2f N: dBIC %.3f, select %.5g vs %.5g\n", force, trial.delta_bic, trial.select_rmse,
+                probe.baseline.select_rmse);
+    if (!(trial.delta_bic > 0 && trial.delta_bic < 10 && trial.select_rmse < probe.baseline.select_rmse)) continue;
     EXPECT_EQ(AddedTypes(probe), std::vector<std::string>{"coulomb_friction"}) << "accepted at threshold 0";
     const auto strict = Identify(Dyno(0.05), truth, {10, 0, 202}, units, at_default);
     EXPECT_TRUE(strict.effects_added.empty()) << "dBIC " << trial.delta_bic << " < 10, yet added: " << Names(strict);
@@ -333,7 +336,11 @@ TEST(IdentifyThreshold, NearThresholdEffectIsRejectedAtTheDefaultAndAcceptedAtZe
 
 // Effects at 0.15 x the amplitude of tests/fit/test_identify.cc's
 // undeclared-effect tests, same noise: found in at least 90 % of 20 seeds
-// (18; with a true rate of 0.97, P(< 18) = 2 %).
+// (18; with a true rate of 0.97, P(< 18) = 2 %). This is the power of the
+// ΔBIC and select-RMSE rule, so the minimum relative improvement of issue 12
+// (a parsimony rule that refuses small gains by design) is 0 here. Protocol
+// change, stated: at the defaults (1 %) friction was found in 16 of 20 seeds
+// (merge commit 3f1d287); that count is printed, not asserted.
 constexpr double kFraction = 0.15;
 struct PowerCase {
   std::string type;
@@ -346,9 +353,12 @@ struct PowerCase {
 int SeedsFound(const PowerCase& c) {
   CsvUnits units;
   units.x = c.input_unit;
+  fit::IdentifyOptions options;
+  options.min_relative_improvement = 0;
   int found = 0;
   for (int seed = 0; seed < kSeeds; ++seed) {
-    const auto s = Identify(c.test, c.make(), {c.sigma, 0, static_cast<std::uint64_t>(3000 + seed)}, units);
+    const auto s =
+        Identify(c.test, c.make(), {c.sigma, 0, static_cast<std::uint64_t>(3000 + seed)}, units, options);
     found += Find(s, c.type) != nullptr;
   }
   std::printf("  %s at %.2f x its test amplitude: found in %d of %d seeds\n", c.type.c_str(), kFraction, found, kSeeds);

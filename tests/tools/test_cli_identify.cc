@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -74,16 +75,59 @@ TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
   std::ifstream in(Path("r.json"));
   const nlohmann::json report = nlohmann::json::parse(in);
   for (const char* part : {"baseline", "final"}) {
-    for (const char* field : {"rmse", "r2", "error_pct", "bic", "holdout_rmse"}) {
+    for (const char* field : {"rmse", "r2", "error_pct", "bic", "select_rmse"}) {
       EXPECT_TRUE(report[part][field].is_number()) << part << "." << field;
     }
   }
+  // The three-way protocol: three scores, the select one marked as the
+  // one that chose the model, and as many rows as the record has.
+  for (const char* part : {"fit", "select", "test"}) {
+    for (const char* field : {"rmse", "r2", "error_pct", "n"}) {
+      EXPECT_TRUE(report[part][field].is_number()) << part << "." << field;
+      EXPECT_TRUE(report[part]["baseline"][field].is_number()) << part << ".baseline." << field;
+    }
+    EXPECT_EQ(report[part]["chose_the_model"].get<bool>(), std::string(part) == "select");
+  }
+  EXPECT_EQ(report["protocol"]["chosen_by"], "select");
+  EXPECT_EQ(report["protocol"]["fit_rows"].get<int>() + report["protocol"]["select_rows"].get<int>() +
+                report["protocol"]["test_rows"].get<int>(),
+            report["input"]["n"].get<int>());
+  EXPECT_EQ(report["fit"]["n"], report["protocol"]["fit_rows"].get<int>() + report["protocol"]["select_rows"].get<int>());
+  EXPECT_LT(report["test"]["rmse"].get<double>(), report["test"]["baseline"]["rmse"].get<double>());
+  EXPECT_NE(run.output.find("chosen by the select RMSE"), std::string::npos) << run.output;
+  // Every parameter of the final law, polynomial coefficients included,
+  // with a standard error and interval, and a square correlation matrix.
+  const auto& parameters = report["parameters"];
+  const int degree = report["final"]["degree"].get<int>();
+  ASSERT_EQ(parameters.size(), static_cast<std::size_t>(degree + 1 + 2)) << parameters.dump();
+  EXPECT_EQ(parameters[0]["name"], "c0");
+  EXPECT_EQ(parameters[1]["unit"], "N/(m/s)");
+  EXPECT_EQ(parameters[degree + 1]["name"], "coulomb_friction.force");
+  for (const auto& p : parameters) {
+    EXPECT_TRUE(p["stderr"].is_number()) << p.dump();
+    EXPECT_LE(p["ci95"][0].get<double>(), p["value"].get<double>()) << p.dump();
+    EXPECT_GE(p["ci95"][1].get<double>(), p["value"].get<double>()) << p.dump();
+    EXPECT_TRUE(p["flags"].is_array());
+  }
+  // c1 in SI: 1.8 N/(mm/s) = 1800 N/(m/s), inside its interval.
+  EXPECT_LT(parameters[1]["ci95"][0].get<double>(), 1800);
+  EXPECT_GT(parameters[1]["ci95"][1].get<double>(), 1800);
+  ASSERT_EQ(report["correlation"].size(), parameters.size());
+  for (const auto& row : report["correlation"]) EXPECT_EQ(row.size(), parameters.size());
+  EXPECT_NE(report["uncertainty"]["method"].get<std::string>().find("Newey-West"), std::string::npos);
+  // Parsimony: the Pareto list holds the final model; the damper's rules are stated.
+  int finals = 0;
+  for (const auto& m : report["pareto"]) finals += m["final"].get<bool>();
+  EXPECT_EQ(finals, 1) << report["pareto"].dump();
+  EXPECT_TRUE(report["removals"].is_array());
+  EXPECT_TRUE(report["refused"].is_array());
+  EXPECT_FALSE(report["plausibility_rules"].empty());
   ASSERT_EQ(report["effects_added"].size(), 1u) << report["effects_added"].dump();
   const auto& effect = report["effects_added"][0];
   EXPECT_EQ(effect["type"], "coulomb_friction");
   EXPECT_NEAR(effect["parameters"]["force"].get<double>(), 60, 3);
   EXPECT_TRUE(effect["intervals"]["force"].is_array());
-  EXPECT_LT(effect["holdout_rmse_after"].get<double>(), report["baseline"]["holdout_rmse"].get<double>());
+  EXPECT_LT(effect["select_rmse_after"].get<double>(), report["baseline"]["select_rmse"].get<double>());
   EXPECT_TRUE(report["residual"]["white"].is_boolean());
   EXPECT_EQ(report["input"]["segments"], 2);
   EXPECT_EQ(report["input"]["differentiator"]["method"], "Savitzky-Golay");
@@ -166,6 +210,82 @@ TEST_F(IdentifyCli, SpringModelWithALagRunsInSim) {
   ASSERT_NO_FATAL_FAILURE(SimMetrics("spring", Path("plain.json"), "plain_metrics.json", &plain_metrics));
   EXPECT_NE(metrics["metrics"]["sprung_acceleration_rms"].get<double>(),
             plain_metrics["metrics"]["sprung_acceleration_rms"].get<double>());
+}
+
+// --split: a time-ordered split of the record; --validate: the test rows are
+// another record's, and the two cannot both supply test rows.
+TEST_F(IdentifyCli, SplitAndValidateGiveTheTestRows) {
+  const std::string data = Write("damper.csv", DamperCsv());
+  const std::string base = "identify " + data + " --x velocity --y force --t time --component damper ";
+  RunResult run = RunQcar(base + "--split 0.6,0.2,0.2 --quiet --report " + Path("split.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream in(Path("split.json"));
+  const nlohmann::json split = nlohmann::json::parse(in);
+  const int n = split["input"]["n"].get<int>();
+  EXPECT_NEAR(split["protocol"]["test_rows"].get<int>(), 0.2 * n, 1);
+  EXPECT_NEAR(split["protocol"]["select_rows"].get<int>(), 0.2 * n, 1);
+  EXPECT_NE(split["protocol"]["method"].get<std::string>().find("time-ordered"), std::string::npos);
+
+  const std::string other = Write("other.csv", DamperCsv());
+  run = RunQcar(base + "--validate " + other + " --quiet --report " + Path("v.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream vin(Path("v.json"));
+  const nlohmann::json validated = nlohmann::json::parse(vin);
+  EXPECT_EQ(validated["test"]["n"], n);  // all rows of the other record
+  EXPECT_EQ(validated["protocol"]["fit_rows"].get<int>() + validated["protocol"]["select_rows"].get<int>(), n);
+
+  run = RunQcar(base + "--validate " + other + " --split 0.6,0.2,0.2 --report " + Path("both.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("--split"), std::string::npos) << run.output;
+  run = RunQcar(base + "--split 0.6,0.2 --report " + Path("two.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  run = RunQcar(base + "--split 0.6,0.3,0.3 --report " + Path("sum.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(Path("both.json")));
+}
+
+// A spring rig record sampled at `samples_per_period` of its 4 Hz stroke,
+// with a damping term, so the rate matters.
+std::string StrokeCsv(double samples_per_period) {
+  std::string csv = "time [s],deflection [m],force [N]\n";
+  const double f = 4, fs = f * samples_per_period;
+  char line[160];
+  for (int i = 0; i < static_cast<int>(30 * fs); ++i) {
+    const double t = i / fs, x = 0.01 * std::sin(2 * M_PI * f * t), v = 0.01 * 2 * M_PI * f * std::cos(2 * M_PI * f * t);
+    std::snprintf(line, sizeof line, "%.6f,%.8f,%.6f\n", t, x, 20000 * x + 300 * v + 0.5 * std::sin(7.0 * i));
+    csv += line;
+  }
+  return csv;
+}
+
+// The differentiator is checked against the dominant input frequency: chosen
+// automatically when not given, with a warning when none is adequate.
+TEST_F(IdentifyCli, DifferentiatorBandwidthIsCheckedAndChosen) {
+  struct Case {
+    double samples_per_period;
+    std::string method;
+    bool warned;
+  };
+  for (const Case& c : {Case{100, "Savitzky-Golay", false}, Case{11, "central differences", false},
+                        Case{5, "central differences", true}}) {
+    const std::string data = Write("stroke.csv", StrokeCsv(c.samples_per_period));
+    const RunResult run = RunQcar("identify " + data + " --x deflection --y force --t time --component spring "
+                                  "--quiet --force --report " + Path("r.json"));
+    ASSERT_EQ(run.exit_code, 0) << run.output;
+    std::ifstream in(Path("r.json"));
+    const nlohmann::json report = nlohmann::json::parse(in);
+    const auto& d = report["input"]["differentiator"];
+    EXPECT_EQ(d["method"], c.method) << c.samples_per_period;
+    EXPECT_NEAR(d["bandwidth"]["dominant_input_hz"].get<double>(), 4, 0.1);
+    EXPECT_EQ(!d["bandwidth"]["warning"].is_null(), c.warned) << d.dump();
+    EXPECT_EQ(run.output.find("the rates may be wrong") != std::string::npos, c.warned) << run.output;
+  }
+  // Given explicitly, Savitzky-Golay is kept on the 11-sample record, with the warning.
+  const std::string data = Write("stroke.csv", StrokeCsv(11));
+  const RunResult run = RunQcar("identify " + data + " --x deflection --y force --t time --component spring "
+                                "--sg-window 11 --quiet --force --report " + Path("r.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("central differences would do"), std::string::npos) << run.output;
 }
 
 TEST_F(IdentifyCli, UsageErrorsExitWith1) {
