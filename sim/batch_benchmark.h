@@ -18,6 +18,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
@@ -94,6 +95,57 @@ inline EffectsWorkload PaperWorkloadWithEffects(int members, std::int64_t steps)
     w.setups.push_back(BuildQuarterCar(v, ModelKind::kNonlinear, model::Extrapolation::kPolynomial));
   }
   return w;
+}
+
+// The members as sweep runs for RunBatches (the sweep runner with every
+// metric): the same sine road as a Road spec (2 pi 0.954929658551372 = 6
+// rad/s), t_end = steps h. The runs point into the members and the road.
+struct SweepWorkload {
+  std::unique_ptr<Road> road;
+  std::vector<BatchRun> runs;
+};
+
+// Member i: parameters[i] with static contact force static_tire_force[i]
+// and effects (null: none).
+inline SweepWorkload SweepRuns(std::vector<const QuarterCarParameters*> parameters,
+                               const std::vector<double>& static_tire_force,
+                               const std::vector<const EffectLaws*>& effects, double h, std::int64_t steps) {
+  SweepWorkload out;
+  const double t_end = h * static_cast<double>(steps);
+  out.road = std::make_unique<Road>(Road::Parse("sine:amplitude=0.05,frequency=0.954929658551372", t_end));
+  out.runs.resize(parameters.size());
+  for (std::size_t i = 0; i < out.runs.size(); ++i) {
+    out.runs[i].parameters = parameters[i];
+    out.runs[i].static_tire_force = static_tire_force[i];
+    out.runs[i].effects = effects[i];
+    out.runs[i].road = out.road.get();
+    out.runs[i].h = h;
+    out.runs[i].steps = steps;
+    out.runs[i].t_end = t_end;
+  }
+  return out;
+}
+
+inline SweepWorkload SweepRuns(const Workload& w) {
+  std::vector<const QuarterCarParameters*> parameters;
+  std::vector<double> static_tire_force;
+  for (const QuarterCarParameters& p : w.members) {
+    parameters.push_back(&p);
+    static_tire_force.push_back(p.tire(p.tire_static_compression));
+  }
+  return SweepRuns(parameters, static_tire_force, std::vector<const EffectLaws*>(parameters.size()), w.h, w.steps);
+}
+
+inline SweepWorkload SweepRuns(const EffectsWorkload& w) {
+  std::vector<const QuarterCarParameters*> parameters;
+  std::vector<double> static_tire_force;
+  std::vector<const EffectLaws*> effects;
+  for (const QuarterCarSetup& s : w.setups) {
+    parameters.push_back(&s.parameters);
+    static_tire_force.push_back(s.equilibrium.tire_force);
+    effects.push_back(&s.effects);
+  }
+  return SweepRuns(parameters, static_tire_force, effects, w.h, w.steps);
 }
 
 inline double RunScalar(const Workload& w) {
