@@ -10,3 +10,4 @@ install(FILES identify/data/mr_damper_labcontrol/data_simulation_4.1_MRdamper.cs
               identify/data/mr_damper_labcontrol/SOURCE.md
         DESTINATION share/qcar/examples/mr_damper_labcontrol)
 add_subdirectory(benchmarks)
+add_subdirectory(rig)

@@ -243,18 +243,6 @@ class Loop {
   int substeps_ = 1;
 };
 
-ResidualSummary Summarize(const std::vector<double>& residual, double dt, const WhitenessOptions& whiteness) {
-  ResidualSummary r;
-  r.whiteness = LjungBox(residual, {0}, whiteness);
-  double sum = 0;
-  for (double e : residual) sum += e * e;
-  r.rms = std::sqrt(sum / static_cast<double>(std::max<std::size_t>(1, residual.size())));
-  // A power-of-two piece keeps the FFT fast whatever the record's length.
-  std::size_t length = 1;
-  while (2 * length <= residual.size()) length *= 2;
-  r.peak = FindDominantFrequency(std::vector<double>(residual.begin(), residual.begin() + static_cast<long>(length)), dt);
-  return r;
-}
 
 // The residual (simulated - measured) of a model over a range, from x0.
 std::vector<double> SimulationResidual(const OscillatorStructure& structure, const SystemRecord& record,
@@ -424,10 +412,10 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
   // A change qualifies on the screening fit (the first screen_samples of the
   // training pieces, compared with the current model refitted there) and is
   // confirmed on all training pieces before it is taken.
+  const ChangeRule rule{options.min_delta_bic, options.min_improvement};
   const auto qualifies = [&](const Trial& candidate, const Trial& reference, double* delta_bic) {
-    *delta_bic = reference.score.training_bic - candidate.score.training_bic;
-    return *delta_bic > options.min_delta_bic &&
-           candidate.score.holdout_rmse < (1 - options.min_improvement) * reference.score.holdout_rmse;
+    return rule.Qualifies(reference.score.training_bic, candidate.score.training_bic, reference.score.holdout_rmse,
+                          candidate.score.holdout_rmse, delta_bic);
   };
   for (int step = 0; step < options.max_changes; ++step) {
     std::vector<SystemCandidate> trials;
@@ -578,7 +566,7 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
     for (std::size_t i = 0; i < e.size(); ++i) e[i] = run.y[i] - record.y[static_cast<std::size_t>(shown.begin) + i];
     return e;
   };
-  summary.residual_before = Summarize(
+  summary.residual_before = SummarizeResidual(
       residual_of(RunFree(summary.baseline_structure, record, shown, summary.baseline_theta,
                           loop.RunOptions(InitialState::kEstimate, loop.HoldoutInitSamples()))),
       record.sample_period, options.whiteness);
@@ -589,7 +577,7 @@ SystemIdentifySummary IdentifySystem(const SystemRecord& record, const std::vect
     summary.final_residual = residual_of(
         RunFree(current.structure, record, shown, summary.final_theta, loop.RunOptions(InitialState::kEstimate, loop.HoldoutInitSamples())));
   }
-  summary.residual_after = Summarize(summary.final_residual, record.sample_period, options.whiteness);
+  summary.residual_after = SummarizeResidual(summary.final_residual, record.sample_period, options.whiteness);
 
   // The final structure by equation error, for comparison.
   EquationErrorOptions final_equation;

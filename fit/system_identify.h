@@ -49,6 +49,7 @@
 #include <vector>
 
 #include "fit/diagnostics.h"
+#include "fit/loop_rules.h"
 #include "fit/oscillator_structure.h"
 #include "fit/system_fit.h"
 #include "fit/system_record.h"
@@ -118,12 +119,6 @@ struct SystemChange {
   std::string generalizes;   // the effect it replaced (bouc_wen of hysteresis), or ""
   double holdout_rmse_after = 0;
   double delta_bic = 0;
-};
-
-struct ResidualSummary {
-  WhitenessTest whiteness;
-  DominantFrequency peak;
-  double rms = 0;  // output SI
 };
 
 struct TestResult {

@@ -26,6 +26,7 @@ endfunction()
 
 add_subdirectory(model)
 add_subdirectory(fit)
+add_subdirectory(rig)
 add_subdirectory(sim)
 add_subdirectory(tools)
 add_subdirectory(experiments)

@@ -19,6 +19,7 @@ add_executable(qcar
   sweep_checkpoint.cc
   cmd_bench.cc
   cmd_identify_system.cc
+  cmd_identify_rig.cc
   cmd_predict.cc
   input_options.cc
 )

@@ -27,6 +27,7 @@
 #include "model/table.h"
 #include "model/version.h"
 #include "tools/commands.h"
+#include "tools/identify_rig.h"
 #include "tools/outputs.h"
 #include "tools/plotting.h"
 
@@ -60,7 +61,30 @@ struct IdentifySystemArguments {
   std::string report_out, model_out, plot_out, residual_out;
   bool quiet = false;
   bool force = false;
+  RigArguments rig;  // --structure quarter-car (tools/identify_rig.h)
 };
+
+// The options both structures share, handed to the quarter car's run.
+int RunQuarterCar(const IdentifySystemArguments& args) {
+  RigArguments rig = args.rig;
+  rig.data = args.data;
+  rig.t_column = args.t_column;
+  rig.effects = args.effects;
+  rig.effects_given = args.effects_given;
+  rig.substeps = args.substeps;
+  rig.holdout_blocks = args.holdout_blocks;
+  rig.min_delta_bic = args.min_delta_bic;
+  rig.min_improvement_pct = args.min_improvement_pct;
+  rig.report_out = args.report_out;
+  rig.model_out = args.model_out;
+  rig.plot_out = args.plot_out;
+  rig.quiet = args.quiet;
+  rig.force = args.force;
+  if (!args.input.empty() || !args.output.empty()) {
+    throw CLI::ValidationError("--input/--output", "--structure quarter-car takes --road and --measure instead");
+  }
+  return RunIdentifyRig(rig);
+}
 
 std::string Format(double v, const char* format = "%.6g") {
   if (!std::isfinite(v)) return "-";
@@ -413,8 +437,12 @@ void Plot(const Context& c, const fit::SystemIdentifySummary& s) {
 
 int RunIdentifySystem(const IdentifySystemArguments& args) {
   FLAGS_minloglevel = std::max(FLAGS_minloglevel, 3);
+  if (args.structure == "quarter-car") return RunQuarterCar(args);
   if (args.structure != "oscillator") {
-    throw CLI::ValidationError("--structure", "'" + args.structure + "' is not a structure qcar identifies yet (oscillator)");
+    throw CLI::ValidationError("--structure", "'" + args.structure + "' is not a structure qcar identifies (oscillator, quarter-car)");
+  }
+  if (args.input.empty() || args.output.empty()) {
+    throw CLI::ValidationError("--input/--output", "--structure oscillator needs --input and --output");
   }
   if (args.t_column.empty() == !(args.fs > 0)) throw CLI::ValidationError("--t/--fs", "give exactly one of --t and --fs");
   const std::string bytes = model::ReadFile(args.data);
@@ -541,9 +569,10 @@ void AddIdentifySystemCommand(CLI::App& app, CommandAction& action) {
   CLI::App* cmd = app.add_subcommand(
       "identify-system", "Identify a dynamic system by simulation error; score it on held-out and test rows");
   cmd->add_option("data", args->data, "CSV file with the input and output columns")->required();
-  cmd->add_option("--structure", args->structure, "system structure (oscillator)")->check(CLI::IsMember({"oscillator"}));
-  cmd->add_option("--input", args->input, "input column, COL[:UNIT] (name or 1-based index)")->required();
-  cmd->add_option("--output", args->output, "output column, COL[:UNIT]")->required();
+  cmd->add_option("--structure", args->structure, "system structure: oscillator (default) or quarter-car (a rig record)")
+      ->check(CLI::IsMember({"oscillator", "quarter-car"}));
+  cmd->add_option("--input", args->input, "oscillator: input column, COL[:UNIT] (name or 1-based index)");
+  cmd->add_option("--output", args->output, "oscillator: output column, COL[:UNIT]");
   cmd->add_option("--t", args->t_column, "time column (uniformly sampled)");
   cmd->add_option("--fs", args->fs, "sample rate [Hz], without a time column")->check(CLI::PositiveNumber);
   cmd->add_option("--rows", args->rows, "training rows A:B (0-based, half-open; default: all rows not in --test-rows)");
@@ -579,12 +608,15 @@ void AddIdentifySystemCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--lb-lags", args->lb_lags, "Ljung-Box lags (default 20)")->check(CLI::Range(1, 10000));
   cmd->add_option("--lb-level", args->lb_level, "Ljung-Box significance level (default 0.01)")->check(CLI::Range(1e-12, 0.5));
   cmd->add_option("--report", args->report_out, "write the JSON report (qcar.system_report v1)");
-  cmd->add_option("--model-out", args->model_out, "write the model file (qcar.system_model v1) for qcar predict");
-  cmd->add_option("--plot", args->plot_out, "draw the training simulation and its residual to a PNG");
+  cmd->add_option("--model-out", args->model_out, "oscillator: the model file (qcar.system_model v1) for qcar predict; quarter-car: a directory for the "
+                  "updated component models and vehicle.json (qcar sim --vehicle DIR/vehicle.json)");
+  cmd->add_option("--plot", args->plot_out, "draw the training simulation and its residual (quarter-car: measured, baseline and final per signal) "
+                  "to a PNG");
   cmd->add_option("--residual-out", args->residual_out,
                   "write the final model's simulation over the longest training range (t, measured, simulated, "
                   "residual) to a CSV");
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
+  AddRigOptions(*cmd, args->rig);
   AddForceFlag(*cmd, args->force);
   cmd->callback([&action, args] { action = [args] { return RunIdentifySystem(*args); }; });
 }

@@ -1,0 +1,6 @@
+# The quarter-car rig identification (issue 11): the reader in the default
+# suite; the identification of generated records, several seconds of
+# processor time each, under the label "long" but for the null record.
+qcar_add_test(test_rig_record SOURCES test_rig_record.cc LIBS qcar_fit)
+qcar_add_test(test_rig_identify SOURCES test_rig_identify.cc LIBS qcar_fit FILTER "RigIdentify.NullRecordGetsNothing")
+gtest_discover_tests(test_rig_identify TEST_FILTER "-RigIdentify.NullRecordGetsNothing" PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,198 @@
+// The quarter-car rig identification (fit/rig_identify.h) against records
+// from an independent generator (tests/rig/rig_generator.h: its own
+// equations, equilibrium, effect formulas and a Dormand-Prince integrator at
+// 10 steps per output sample), with sensor noise on every channel.
+//
+// Protocol, fixed before any score was looked at: 16 s records at 500 Hz, a
+// multisine post motion of 12 mm RMS (0.5-18 Hz), seed 100 + the case's
+// index; the loop's defaults (Delta BIC 10, held-out improvement 2 %, 50 %
+// of the misfit above the noise explained, 20 % test tail). Pass:
+//   - exactly the right (component, effect) is added (for friction and
+//     hysteresis, which act on the suspension's relative velocity, the damper
+//     or the spring reported as equivalent);
+//   - on the test tail, every measured signal's final RMSE <= 1.3 x the noise
+//     the generator put on it;
+//   - the null record gets nothing; the top-mount record (outside the
+//     library) gets nothing and a residual that is not white.
+// Units, noise levels and the measured subset vary across the cases.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "fit/rig_identify.h"
+#include "fit/rig_record.h"
+#include "model/error.h"
+#include "model/strict_json.h"
+#include "model/table.h"
+#include "model/vehicle.h"
+#include "tests/rig/rig_csv.h"
+#include "tests/rig/rig_generator.h"
+
+namespace qcar {
+namespace {
+
+using testing::RigTruth;
+
+struct Case {
+  std::string name;
+  std::string effect;     // make_rig_record's names (experiments/rig)
+  std::string component;  // expected, "" for none
+  std::string type;
+  std::vector<std::string> measures;  // SIGNAL=COL[:UNIT]
+  testing::RigCsvUnits units;
+  double noise_scale = 1;
+  int seed = 100;
+};
+
+RigTruth TruthFor(const std::string& effect) {
+  RigTruth t;
+  if (effect == "spring_bump_stop") {
+    t.bump_force = 3000;
+    t.bump_threshold = 0.16;
+  } else if (effect == "spring_friction") {
+    t.spring_friction = 60;
+  } else if (effect == "damper_friction") {
+    t.damper_friction = 60;
+  } else if (effect == "damper_lag") {
+    t.damper_lag = 0.008;
+  } else if (effect == "damper_hysteresis") {
+    t.damper_dahl_force = 80;
+    t.damper_dahl_rho = 400;
+  } else if (effect == "top_mount") {
+    t.mount_stiffness = 1.5e5;
+    t.mount_damping = 300;
+  }
+  return t;
+}
+
+double NoiseOf(const std::string& signal, const testing::RigNoise& n) {
+  if (signal == "a_s") return n.a_s;
+  if (signal == "a_u") return n.a_u;
+  if (signal == "x_s") return n.x_s;
+  if (signal == "x_u") return n.x_u;
+  if (signal == "susp_travel" || signal == "susp_compression") return n.susp_travel;
+  return n.tire_force;
+}
+
+struct Outcome {
+  fit::RigRecord record;
+  fit::RigIdentifySummary summary;
+  testing::RigNoise noise;
+};
+
+Outcome Identify(const Case& c) {
+  const RigTruth truth = TruthFor(c.effect);
+  testing::RigRun run;
+  run.duration = 16;
+  run.sample_rate = 500;
+  run.seed = static_cast<unsigned>(c.seed);
+  testing::RigNoise noise;
+  for (double* v : {&noise.road, &noise.a_s, &noise.a_u, &noise.x_s, &noise.x_u, &noise.susp_travel, &noise.tire_force}) {
+    *v *= c.noise_scale;
+  }
+  const testing::RigColumnsOut generated = testing::GenerateRig(truth, run, noise);
+  const std::string csv = testing::RigCsv(generated, c.units);
+  const model::Table table = model::ParseTable(csv, c.name + ".csv");
+  fit::RigColumns columns;
+  columns.t = "t";
+  columns.road = fit::ParseColumnSpec("road", table);
+  for (const std::string& m : c.measures) columns.measures.push_back(fit::ParseRigMeasure(m, table));
+  Outcome out;
+  out.noise = noise;
+  out.record = fit::ReadRigRecord(table, columns);
+  const model::Vehicle vehicle = model::ResolveVehicle(model::VehicleDefinitionFromJson(
+      model::ParseJsonStrictly(testing::RigVehicleJson(truth), "vehicle.json"), "vehicle.json", "."));
+  out.summary = fit::IdentifyRig(vehicle, out.record, {}, fit::RigIdentifyOptions{});
+  return out;
+}
+
+void ExpectFinalAtNoise(const Outcome& o) {
+  ASSERT_FALSE(o.summary.tests.empty());
+  const fit::RigTest& tail = o.summary.tests[0];
+  ASSERT_EQ(tail.final_rmse.size(), o.record.signals.size());
+  for (std::size_t j = 0; j < o.record.signals.size(); ++j) {
+    const std::string name = fit::RigSignalName(o.record.signals[j].kind);
+    EXPECT_LE(tail.final_rmse[j], 1.3 * NoiseOf(name, o.noise)) << name;
+  }
+}
+
+void ExpectNamed(const Outcome& o, const Case& c) {
+  ASSERT_EQ(o.summary.added.size(), 1u);
+  const fit::RigEffect& e = o.summary.added[0];
+  EXPECT_EQ(e.term.type, c.type);
+  const bool component = fit::ToString(e.component) == c.component ||
+                         std::find(e.equivalent.begin(), e.equivalent.end(), c.component) != e.equivalent.end();
+  EXPECT_TRUE(component) << "named " << fit::ToString(e.component);
+}
+
+const std::vector<std::string> kFour = {"a_s=a_s", "a_u=a_u", "susp_travel=susp_travel", "tire_force=tire_force"};
+
+TEST(RigIdentify, NullRecordGetsNothing) {
+  const Case c{"null", "none", "", "", kFour, {}, 1.0, 100};
+  const Outcome o = Identify(c);
+  EXPECT_TRUE(o.summary.added.empty());
+  ExpectFinalAtNoise(o);
+}
+
+TEST(RigIdentify, DamperFrictionIsNamed) {
+  const Case c{"damper_friction", "damper_friction", "damper", "coulomb_friction", kFour, {}, 1.0, 101};
+  const Outcome o = Identify(c);
+  ExpectNamed(o, c);
+  ExpectFinalAtNoise(o);
+}
+
+TEST(RigIdentify, SpringFrictionIsNamedWithItsEquivalent) {
+  // Only body acceleration and travel measured, travel in metres, a in g.
+  testing::RigCsvUnits units;
+  units.x = "m";
+  units.x_si = 1;
+  units.a = "g";
+  units.a_si = 9.80665;
+  const Case c{"spring_friction", "spring_friction", "spring", "coulomb_friction", {"a_s=a_s", "susp_travel=susp_travel"},
+               units, 1.0, 102};
+  const Outcome o = Identify(c);
+  ExpectNamed(o, c);
+  ExpectFinalAtNoise(o);
+}
+
+TEST(RigIdentify, DamperLagIsNamed) {
+  const Case c{"damper_lag", "damper_lag", "damper", "lag", kFour, {}, 0.5, 103};
+  const Outcome o = Identify(c);
+  ExpectNamed(o, c);
+  ExpectFinalAtNoise(o);
+}
+
+TEST(RigIdentify, DamperHysteresisIsNamed) {
+  testing::RigCsvUnits units;
+  units.force = "kN";
+  units.force_si = 1000;
+  // Displacements of body and wheel instead of travel, force in kN.
+  const Case fixed{"damper_hysteresis", "damper_hysteresis", "damper", "hysteresis",
+                   {"a_s=a_s", "x_s=x_s", "x_u=x_u", "tire_force=tire_force"}, units, 1.0, 104};
+  const Outcome o = Identify(fixed);
+  ExpectNamed(o, fixed);
+  ExpectFinalAtNoise(o);
+}
+
+TEST(RigIdentify, SpringBumpStopIsNamed) {
+  const Case c{"spring_bump_stop", "spring_bump_stop", "spring", "bump_stop", kFour, {}, 2.0, 105};
+  const Outcome o = Identify(c);
+  ExpectNamed(o, c);
+  ExpectFinalAtNoise(o);
+}
+
+TEST(RigIdentify, TopMountIsFlaggedWithNothingNamed) {
+  const Case c{"top_mount", "top_mount", "", "", kFour, {}, 1.0, 106};
+  const Outcome o = Identify(c);
+  EXPECT_TRUE(o.summary.added.empty());
+  bool white = true;
+  for (const auto& r : o.summary.residual_after) white = white && r.whiteness.white;
+  EXPECT_FALSE(white);
+}
+
+}  // namespace
+}  // namespace qcar
