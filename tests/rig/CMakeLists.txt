@@ -4,3 +4,9 @@
 qcar_add_test(test_rig_record SOURCES test_rig_record.cc LIBS qcar_fit)
 qcar_add_test(test_rig_identify SOURCES test_rig_identify.cc LIBS qcar_fit FILTER "RigIdentify.NullRecordGetsNothing")
 gtest_discover_tests(test_rig_identify TEST_FILTER "-RigIdentify.NullRecordGetsNothing" PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)
+
+# Speed (not run by ctest): build/tests/rig/bench_rig
+find_package(benchmark REQUIRED)
+add_executable(bench_rig bench_rig.cc)
+qcar_target_defaults(bench_rig)
+target_link_libraries(bench_rig PRIVATE qcar_fit benchmark::benchmark)
