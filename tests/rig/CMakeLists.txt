@@ -10,3 +10,6 @@ find_package(benchmark REQUIRED)
 add_executable(bench_rig bench_rig.cc)
 qcar_target_defaults(bench_rig)
 target_link_libraries(bench_rig PRIVATE qcar_fit benchmark::benchmark)
+
+qcar_add_test(test_cli_rig SOURCES test_cli_rig.cc LIBS qcar_model)
+add_dependencies(test_cli_rig qcar)
