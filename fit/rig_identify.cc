@@ -238,8 +238,34 @@ class RigLoop {
       const SampleRange cut{r.begin, std::min(r.end, screen_end_)};
       if (cut.size() > 0) screen_.push_back(cut);
     }
-    full_inputs_ = StageInputs(record, record.size(), substeps);
-    screen_inputs_ = StageInputs(record, screen_end_, substeps);
+    SetSubsteps(substeps);
+  }
+  void SetSubsteps(int substeps) {
+    substeps_ = substeps;
+    full_inputs_ = StageInputs(record_, record_.size(), substeps);
+    screen_inputs_ = StageInputs(record_, screen_end_, substeps);
+  }
+  int substeps() const { return substeps_; }
+
+  // Step doubling: whether `m` run with twice the substeps moves some
+  // signal by more than a tenth of its noise (RMS over the record). An
+  // effect with fast dynamics (a friction's switch, a short lag) can need
+  // steps far shorter than the wheel hop does.
+  bool NeedsFinerSteps(const RigModel& m) const {
+    if (substeps_ >= 64) return false;
+    const RigSimulation coarse = Simulate(m, 0);
+    std::vector<std::vector<double>> fine;
+    std::string message;
+    if (!coarse.ok || !RunRows(m, record_, StageInputs(record_, record_.size(), 2 * substeps_), record_.size(),
+                               2 * substeps_, options_.extrapolation, &fine, &message)) {
+      return false;
+    }
+    for (std::size_t j = 0; j < fine.size(); ++j) {
+      double sse = 0;
+      for (std::size_t k = 0; k < fine[j].size(); ++k) sse += (fine[j][k] - coarse.signals[j][k]) * (fine[j][k] - coarse.signals[j][k]);
+      if (std::sqrt(sse / static_cast<double>(fine[j].size())) > 0.1 * noise_[j]) return true;
+    }
+    return false;
   }
   int simulations() const { return simulations_; }
   const std::vector<double>& full_inputs() const { return full_inputs_; }
@@ -646,13 +672,19 @@ RigIdentifySummary IdentifyRig(const model::Vehicle& vehicle, const RigRecord& r
   base.Free(options);
   Fitted current = loop.Fit(base, false, options.max_iterations);
   if (!current.ok) throw model::InputError(record.path, 0, "--vehicle", "the factor fit failed: " + current.message);
+  while (loop.NeedsFinerSteps(current.structure.model)) {
+    loop.SetSubsteps(2 * loop.substeps());
+    const Fitted again = loop.Fit(base, false, options.max_iterations);
+    if (!again.ok) break;
+    current = again;
+  }
   summary.reference = current.structure.model;
   summary.reference_score = current.score;
 
   const ChangeRule& rule = options.rule;
   for (int step = 0; step < options.max_changes; ++step) {
     // The traits follow the current model's motion.
-    const Motion now = RunMotion(current.structure.model, record, loop.full_inputs(), summary.substeps,
+    const Motion now = RunMotion(current.structure.model, record, loop.full_inputs(), loop.substeps(),
                                  options.extrapolation);
     std::vector<Change> changes = Candidates(current, current.structure.model.Build(), now, record, options);
     std::vector<RigCandidate> trials;
@@ -698,12 +730,23 @@ RigIdentifySummary IdentifyRig(const model::Vehicle& vehicle, const RigRecord& r
       chosen.holdout_misfit = refit.score.holdout_misfit;
       current = refit;
       taken = true;
+      // The model taken must be integrated accurately before the next step
+      // judges changes against it: refine the steps and refit while it is not.
+      while (loop.NeedsFinerSteps(current.structure.model)) {
+        loop.SetSubsteps(2 * loop.substeps());
+        const Fitted again = loop.Fit(current.structure, false, options.max_iterations);
+        if (!again.ok) break;
+        current = again;
+        summary.warnings.push_back("RK4 steps per sample raised to " + std::to_string(loop.substeps()) + " after " +
+                                   chosen.label + " (step doubling moved a signal by more than 0.1 of its noise)");
+      }
       break;
     }
     summary.steps.push_back(trials);
     if (!taken) break;
   }
 
+  summary.substeps = loop.substeps();
   summary.final = current.structure.model;
   summary.final_score = current.score;
   summary.final_signals = current.signals;

@@ -24,6 +24,13 @@
 // the whole simulation (the simulator runs on doubles); bounds from the
 // effects' headers (model/effects/*.h), factors within [0.5, 2].
 //
+// Steps. RK4 steps per sample from the wheel hop (omega h <= 0.25), then
+// checked by step doubling on the reference and on every model the loop
+// takes: while twice the steps move some signal by more than 0.1 of its
+// noise (RMS), the steps are doubled (up to 64) and the model refitted, so
+// an effect with fast dynamics (a friction's switch) is not judged on
+// integration error.
+//
 // Rows. The last test_fraction of the record is a test range no choice sees.
 // The rest is cut into holdout_blocks blocks, one held out (fit/
 // system_record.h, SplitForHoldout). The simulation always runs through the

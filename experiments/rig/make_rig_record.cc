@@ -47,22 +47,7 @@ int main(int argc, char** argv) {
   for (double* v : {&noise.road, &noise.a_s, &noise.a_u, &noise.x_s, &noise.x_u, &noise.susp_travel, &noise.tire_force}) {
     *v *= noise_scale;
   }
-  if (effect == "spring_bump_stop") {
-    truth.bump_force = 3000;
-    truth.bump_threshold = 0.16;
-  } else if (effect == "spring_friction") {
-    truth.spring_friction = 60;
-  } else if (effect == "damper_friction") {
-    truth.damper_friction = 60;
-  } else if (effect == "damper_lag") {
-    truth.damper_lag = 0.008;
-  } else if (effect == "damper_hysteresis") {
-    truth.damper_dahl_force = 80;
-    truth.damper_dahl_rho = 400;
-  } else if (effect == "top_mount") {
-    truth.mount_stiffness = 1.5e5;
-    truth.mount_damping = 300;
-  } else if (effect != "none") {
+  if (!qcar::testing::RigTruthFor(effect, &truth)) {
     std::cerr << "make_rig_record: unknown effect " << effect << "\n";
     return 1;
   }

@@ -217,6 +217,34 @@ inline RigColumnsOut GenerateRig(const RigTruth& truth, const RigRun& run, const
   return out;
 }
 
+// The truth of one named case (experiments/rig/make_rig_record --effect, the
+// tests): none, spring_bump_stop, spring_friction, damper_friction,
+// damper_lag, damper_hysteresis, top_mount. False for an unknown name.
+inline bool RigTruthFor(const std::string& effect, RigTruth* t) {
+  *t = RigTruth{};
+  if (effect == "spring_bump_stop") {
+    // The static compression is 0.0852 m: the stop engages 6 mm above it.
+    t->bump_force = 3000;
+    t->bump_threshold = 0.091;
+    t->bump_length = 0.02;
+  } else if (effect == "spring_friction") {
+    t->spring_friction = 60;
+  } else if (effect == "damper_friction") {
+    t->damper_friction = 60;
+  } else if (effect == "damper_lag") {
+    t->damper_lag = 0.008;
+  } else if (effect == "damper_hysteresis") {
+    t->damper_dahl_force = 80;
+    t->damper_dahl_rho = 400;
+  } else if (effect == "top_mount") {
+    t->mount_stiffness = 1.5e5;
+    t->mount_damping = 300;
+  } else if (effect != "none") {
+    return false;
+  }
+  return true;
+}
+
 // A vehicle file with the truth's laws inline (and none of its effects).
 // The polynomials are about the free length (compression z from 0).
 inline std::string RigVehicleJson(const RigTruth& truth) {

@@ -48,27 +48,6 @@ struct Case {
   int seed = 100;
 };
 
-RigTruth TruthFor(const std::string& effect) {
-  RigTruth t;
-  if (effect == "spring_bump_stop") {
-    t.bump_force = 3000;
-    t.bump_threshold = 0.16;
-  } else if (effect == "spring_friction") {
-    t.spring_friction = 60;
-  } else if (effect == "damper_friction") {
-    t.damper_friction = 60;
-  } else if (effect == "damper_lag") {
-    t.damper_lag = 0.008;
-  } else if (effect == "damper_hysteresis") {
-    t.damper_dahl_force = 80;
-    t.damper_dahl_rho = 400;
-  } else if (effect == "top_mount") {
-    t.mount_stiffness = 1.5e5;
-    t.mount_damping = 300;
-  }
-  return t;
-}
-
 double NoiseOf(const std::string& signal, const testing::RigNoise& n) {
   if (signal == "a_s") return n.a_s;
   if (signal == "a_u") return n.a_u;
@@ -85,7 +64,8 @@ struct Outcome {
 };
 
 Outcome Identify(const Case& c) {
-  const RigTruth truth = TruthFor(c.effect);
+  RigTruth truth;
+  if (!testing::RigTruthFor(c.effect, &truth)) ADD_FAILURE() << "unknown case " << c.effect;
   testing::RigRun run;
   run.duration = 16;
   run.sample_rate = 500;
@@ -121,7 +101,9 @@ void ExpectFinalAtNoise(const Outcome& o) {
 }
 
 void ExpectNamed(const Outcome& o, const Case& c) {
-  ASSERT_EQ(o.summary.added.size(), 1u);
+  std::string added;
+  for (const auto& a : o.summary.added) added += std::string(" ") + fit::ToString(a.component) + " " + a.term.type;
+  ASSERT_EQ(o.summary.added.size(), 1u) << "added:" << added;
   const fit::RigEffect& e = o.summary.added[0];
   EXPECT_EQ(e.term.type, c.type);
   const bool component = fit::ToString(e.component) == c.component ||
@@ -134,7 +116,7 @@ const std::vector<std::string> kFour = {"a_s=a_s", "a_u=a_u", "susp_travel=susp_
 TEST(RigIdentify, NullRecordGetsNothing) {
   const Case c{"null", "none", "", "", kFour, {}, 1.0, 100};
   const Outcome o = Identify(c);
-  EXPECT_TRUE(o.summary.added.empty());
+  for (const auto& a : o.summary.added) ADD_FAILURE() << "added " << fit::ToString(a.component) << " " << a.term.type;
   ExpectFinalAtNoise(o);
 }
 
@@ -188,7 +170,7 @@ TEST(RigIdentify, SpringBumpStopIsNamed) {
 TEST(RigIdentify, TopMountIsFlaggedWithNothingNamed) {
   const Case c{"top_mount", "top_mount", "", "", kFour, {}, 1.0, 106};
   const Outcome o = Identify(c);
-  EXPECT_TRUE(o.summary.added.empty());
+  for (const auto& a : o.summary.added) ADD_FAILURE() << "added " << fit::ToString(a.component) << " " << a.term.type;
   bool white = true;
   for (const auto& r : o.summary.residual_after) white = white && r.whiteness.white;
   EXPECT_FALSE(white);
