@@ -154,7 +154,7 @@ bool RigIdentifyOptions::IsValid(std::string* error) const {
   if (holdout_blocks < 2) return fail("holdout blocks must be >= 2");
   if (!(rule.min_delta_bic >= 0)) return fail("min delta BIC must be >= 0");
   if (!(rule.min_improvement >= 0 && rule.min_improvement < 1)) return fail("min improvement must be in [0, 1)");
-  if (!(min_explained >= 0 && min_explained <= 1)) return fail("min explained must be in [0, 1]");
+  if (!(max_misfit >= 1)) return fail("max misfit must be >= 1");
   if (substeps < 0 || substeps > 1000) return fail("substeps must be in [0, 1000]");
   if (max_iterations < 1 || candidate_iterations < 1) return fail("iterations must be >= 1");
   if (max_changes < 0) return fail("max changes must be >= 0");
@@ -352,8 +352,14 @@ class RigLoop {
           return true;
         }
       };
-      auto* cost = new ceres::DynamicNumericDiffCostFunction<Cost, ceres::FORWARD>(
-          new Cost{this, &structure, &pieces, rows});
+      // Screening takes forward differences (half the simulations); the
+      // fits that are kept take central ones (a converged optimum).
+      ceres::DynamicCostFunction* cost;
+      if (screen) {
+        cost = new ceres::DynamicNumericDiffCostFunction<Cost, ceres::FORWARD>(new Cost{this, &structure, &pieces, rows});
+      } else {
+        cost = new ceres::DynamicNumericDiffCostFunction<Cost, ceres::CENTRAL>(new Cost{this, &structure, &pieces, rows});
+      }
       cost->AddParameterBlock(static_cast<int>(theta.size()));
       cost->SetNumResiduals(residuals);
       {
@@ -702,7 +708,7 @@ RigIdentifySummary IdentifyRig(const model::Vehicle& vehicle, const RigRecord& r
           cand.explained = excess > 0 ? (current.score.holdout_misfit - f.score.holdout_misfit) / excess : 0;
           cand.qualifies = rule.Qualifies(current.score.training_bic, f.score.training_bic,
                                           current.score.holdout_misfit, f.score.holdout_misfit, &cand.delta_bic) &&
-                           cand.explained >= options.min_explained;
+                           f.score.holdout_misfit <= options.max_misfit;
           if (cand.qualifies) qualifying.emplace_back(f, static_cast<int>(trials.size()));
         }
       }
@@ -720,7 +726,7 @@ RigIdentifySummary IdentifyRig(const model::Vehicle& vehicle, const RigRecord& r
       if (!refit.ok ||
           !rule.Qualifies(current.score.training_bic, refit.score.training_bic, current.score.holdout_misfit,
                           refit.score.holdout_misfit, &delta_bic) ||
-          explained < options.min_explained) {
+          refit.score.holdout_misfit > options.max_misfit) {
         chosen.message = "not confirmed on all training rows";
         continue;
       }

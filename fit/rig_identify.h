@@ -20,7 +20,8 @@
 // level sigma_s, estimated from the record alone (the MAD of third
 // differences / sqrt(20), which a smooth response sampled well above its
 // bandwidth does not reach), summed over signals and rows: weighted least
-// squares. Ceres' Levenberg-Marquardt with forward-difference derivatives of
+// squares. Ceres' Levenberg-Marquardt with numerical derivatives (forward
+// differences while screening, central for the fits kept) of
 // the whole simulation (the simulator runs on doubles); bounds from the
 // effects' headers (model/effects/*.h), factors within [0.5, 2].
 //
@@ -42,10 +43,13 @@
 // by simulation error together with the factors (screened on the first
 // screen_samples rows, scored on all training rows), and takes the best by
 // held-out error among those that pass the system loop's rule (fit/
-// loop_rules.h: training Delta BIC, held-out improvement) AND explain at least
-// min_explained of the held-out misfit above the noise (rms^2 - 1 in noise
-// units): a change that removes a sliver of an effect outside the library is
-// not named for it. The one taken is refitted on all training rows and
+// loop_rules.h: training Delta BIC, held-out improvement) AND explain the
+// record: a held-out misfit (mean square error in noise units) of at most
+// max_misfit after it (4: errors within about twice the noise). An effect
+// outside the library that one of the library's terms only partly mimics
+// is therefore not named for it (the record is reported as unexplained,
+// its residual not white); the cost is that two effects missing at once,
+// neither explaining the record alone, are not named either. The one taken is refitted on all training rows and
 // confirmed. Generalizations (bouc_wen of hysteresis) follow
 // fit/generalization.h. Effects driven by the suspension's relative
 // velocity alone (coulomb_friction, hysteresis, bouc_wen) are the same force
@@ -108,10 +112,10 @@ struct RigIdentifyOptions {
   double test_fraction = 0.2;
   int holdout_blocks = 5;
   ChangeRule rule;
-  double min_explained = 0.5;
+  double max_misfit = 4;
   int max_changes = 3;
   int screen_samples = 15000;
-  int max_iterations = 30;
+  int max_iterations = 50;
   int candidate_iterations = 12;
   WhitenessOptions whiteness;
   model::Extrapolation extrapolation = model::Extrapolation::kPolynomial;

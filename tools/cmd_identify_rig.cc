@@ -179,10 +179,11 @@ json ReportJson(const RigArguments& a, const fit::RigRecord& r, const std::vecto
                return out;
              }()},
             {"acceptance", "training delta BIC > " + Format(a.min_delta_bic) + ", held-out misfit lower by " +
-                               Format(a.min_improvement_pct) + " % or more, and at least " +
-                               Format(a.min_explained_pct) + " % of the held-out misfit above the noise explained"},
+                               Format(a.min_improvement_pct) +
+                               " % or more, and a held-out misfit (mean square error in noise units) of at most " +
+                               Format(a.max_misfit) + " after it"},
             {"simulation", "qcar sim's quarter car (RK4, " + std::to_string(s.substeps) +
-                               " steps per sample, Catmull-Rom road) from static equilibrium"}}},
+                               " steps per sample, the road a cubic B-spline through its samples) from static equilibrium"}}},
           {"baseline", ScoreJson(r, s.baseline_score, s.baseline)},
           {"reference", ScoreJson(r, s.reference_score, s.reference)},
           {"final", ScoreJson(r, s.final_score, s.final)},
@@ -395,9 +396,9 @@ void AddRigOptions(CLI::App& cmd, RigArguments& a) {
       ->check(CLI::Range(1, 100000000));
   cmd.add_option("--test-fraction", a.test_fraction, "quarter-car: final fraction of the record kept as a test (0.2)")
       ->check(CLI::Range(0.0, 0.89));
-  cmd.add_option("--min-explained", a.min_explained_pct,
-                 "quarter-car: share of the held-out misfit above the noise an effect must explain, percent (50)")
-      ->check(CLI::Range(0.0, 100.0));
+  cmd.add_option("--max-misfit", a.max_misfit,
+                 "quarter-car: held-out misfit (mean square error in noise units) an effect must bring the model to (4)")
+      ->check(CLI::Range(1.0, 1e12));
   cmd.add_option("--max-changes", a.max_changes, "quarter-car: effects added at most (3)")->check(CLI::Range(0, 20));
   cmd.add_option("--extrapolate", a.extrapolate, "quarter-car: laws outside their domain, as qcar sim (polynomial)");
 }
@@ -431,7 +432,7 @@ int RunIdentifyRig(const RigArguments& a) {
   options.test_fraction = a.test_fraction;
   options.holdout_blocks = a.holdout_blocks;
   options.rule = {a.min_delta_bic, a.min_improvement_pct / 100};
-  options.min_explained = a.min_explained_pct / 100;
+  options.max_misfit = a.max_misfit;
   options.max_changes = a.max_changes;
   options.extrapolation = model::ParseExtrapolation(a.extrapolate, "--extrapolate");
   if (std::string error; !options.IsValid(&error)) throw CLI::ValidationError("identify-system options", error);

@@ -28,7 +28,7 @@ struct RigArguments {
   int holdout_blocks = 5;
   double min_delta_bic = 10;
   double min_improvement_pct = 2;
-  double min_explained_pct = 50;
+  double max_misfit = 4;
   int max_changes = 3;
   std::string extrapolate = "polynomial";
   std::string report_out, model_out, plot_out;

@@ -5,8 +5,8 @@
 //
 // Protocol, fixed before any score was looked at: 16 s records at 500 Hz, a
 // multisine post motion of 12 mm RMS (0.5-18 Hz), seed 100 + the case's
-// index; the loop's defaults (Delta BIC 10, held-out improvement 2 %, 50 %
-// of the misfit above the noise explained, 20 % test tail). Pass:
+// index; the loop's defaults (Delta BIC 10, held-out improvement 2 %, a
+// held-out misfit of at most 4 after a change, 20 % test tail). Pass:
 //   - exactly the right (component, effect) is added (for friction and
 //     hysteresis, which act on the suspension's relative velocity, the damper
 //     or the spring reported as equivalent);
