@@ -92,15 +92,7 @@ UnexplainedStructure Locate(const Record& record, const std::vector<double>& res
   // Dominant frequency on the longest segment.
   where.dominant_frequency_hz = std::numeric_limits<double>::quiet_NaN();
   if (record.traits.has_time) {
-    std::vector<int> bounds = record.segment_starts;
-    bounds.push_back(n);
-    int begin = 0, length = 0;
-    for (std::size_t s = 0; s + 1 < bounds.size(); ++s) {
-      if (bounds[s + 1] - bounds[s] > length) {
-        begin = bounds[s];
-        length = bounds[s + 1] - bounds[s];
-      }
-    }
+    const auto [begin, length] = record.LongestSegment();
     if (length >= 8) {
       const DominantFrequency peak = FindDominantFrequency(
           std::vector<double>(residual.begin() + begin, residual.begin() + begin + length), record.traits.dt_median);

@@ -5,11 +5,11 @@
 #include <cstdio>
 #include <limits>
 #include <numbers>
+#include <set>
 #include <stdexcept>
 
-#include <boost/math/distributions/students_t.hpp>
-
 #include "fit/generalization.h"
+#include "fit/plausibility.h"
 
 namespace qcar::fit {
 namespace {
@@ -30,44 +30,85 @@ std::vector<double> Residual(const ModelStructure& m, const std::vector<double>&
   return r;
 }
 
-// The law fitted on the training rows and scored on them and on the held-out rows.
-struct TrainingFit {
+// The law fitted on the fit rows and scored on them and on the select rows.
+struct SelectionFit {
   std::vector<double> parameters;
-  double training_bic = 0;
-  double holdout_rmse = 0;  // output unit
+  double fit_bic = 0;
+  double select_rmse = 0;  // output unit
 };
 
-TrainingFit ScoreTraining(const ModelStructure& m, std::vector<double> parameters, const Record& record,
-                          const std::vector<int>& train, const std::vector<int>& hold) {
+SelectionFit ScoreSelection(const ModelStructure& m, std::vector<double> parameters, const Record& record,
+                            const std::vector<int>& fit_rows, const std::vector<int>& select_rows) {
   const double u2 = record.output_to_si * record.output_to_si;
-  TrainingFit fit;
+  SelectionFit fit;
   const std::vector<double> predicted = PredictAll(m, parameters, record.samples);
-  double sse_train = 0, sse_hold = 0;
-  for (int r : train) sse_train += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
-  for (int r : hold) sse_hold += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
+  double sse_fit = 0, sse_select = 0;
+  for (int r : fit_rows) sse_fit += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
+  for (int r : select_rows) sse_select += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
   fit.parameters = std::move(parameters);
-  fit.training_bic = Bic(sse_train / u2, static_cast<int>(train.size()), m.ParameterCount());
-  fit.holdout_rmse = hold.empty() ? std::numeric_limits<double>::quiet_NaN()
-                                  : std::sqrt(sse_hold / u2 / static_cast<double>(hold.size()));
+  fit.fit_bic = Bic(sse_fit / u2, static_cast<int>(fit_rows.size()), m.ParameterCount());
+  fit.select_rmse = select_rows.empty() ? std::numeric_limits<double>::quiet_NaN()
+                                        : std::sqrt(sse_select / u2 / static_cast<double>(select_rows.size()));
   return fit;
 }
 
-ModelScore ScoreAll(const ModelStructure& m, const std::vector<double>& parameters, const Record& record,
-                    const TrainingFit& training) {
+// The final law (refitted on the model rows) scored three ways; `selection`
+// is the same structure fitted on the fit rows.
+ModelScore ScoreModel(const ModelStructure& m, const std::vector<double>& parameters, const Record& record,
+                      const SelectionFit& selection, const Record* test_record) {
   const double u2 = record.output_to_si * record.output_to_si;
-  const std::vector<int> all = record.AllRows();
+  const std::vector<int> rows = record.ModelRows();
   ModelScore s;
-  s.n = record.size();
+  s.n = static_cast<int>(rows.size());
   s.parameters = m.ParameterCount();
-  s.sse = SumOfSquares(m, parameters, record, all) / u2;
-  const double sst = SumOfSquaresAbout(record.y, all) / u2;
+  s.sse = SumOfSquares(m, parameters, record, rows) / u2;
+  const double sst = SumOfSquaresAbout(record.y, rows) / u2;
   s.rmse = std::sqrt(s.sse / std::max(1, s.n - s.parameters));
   s.r2 = sst > 0 ? 1 - s.sse / sst : std::numeric_limits<double>::quiet_NaN();
   s.error_pct = 100 * (1 - s.r2);
   s.bic = Bic(s.sse, s.n, s.parameters);
-  s.holdout_rmse = training.holdout_rmse;
-  s.training_bic = training.training_bic;
+  s.select_rmse = selection.select_rmse;
+  s.fit_bic = selection.fit_bic;
+  const std::vector<double> predicted = PredictAll(m, parameters, record.samples);
+  s.fit = ScoreRows(predicted, record, rows);
+  s.select = ScoreRows(PredictAll(m, selection.parameters, record.samples), record, record.SelectRows());
+  s.test = test_record ? ScoreRows(PredictAll(m, parameters, test_record->samples), *test_record,
+                                   test_record->AllRows())
+                       : ScoreRows(predicted, record, record.TestRows());
   return s;
+}
+
+// The fit-row law's RMS error on the test rows (or the test record): for the
+// Pareto list only, never for a choice.
+double TestRmse(const ModelStructure& m, const std::vector<double>& parameters, const Record& record,
+                const Record* test_record) {
+  const Record& source = test_record ? *test_record : record;
+  return ScoreRows(PredictAll(m, parameters, source.samples), source,
+                   test_record ? test_record->AllRows() : record.TestRows())
+      .rmse;
+}
+
+std::string Describe(const ModelStructure& m) {
+  std::string text = "degree " + std::to_string(m.degree);
+  for (const auto& e : m.effects) text += " + " + e.type();
+  return text;
+}
+
+// The law without effect `index`, its parameters cut out of `parameters`.
+std::pair<ModelStructure, std::vector<double>> Without(const ModelStructure& m, const std::vector<double>& parameters,
+                                                       int index) {
+  ModelStructure out = m;
+  out.effects.erase(out.effects.begin() + index);
+  std::vector<double> p = parameters;
+  const int offset = m.EffectOffset(index);
+  p.erase(p.begin() + offset, p.begin() + offset + static_cast<int>(m.effects[index].parameters.size()));
+  return {out, p};
+}
+
+// The addition rule: does `with` earn its place over `without`?
+bool Improves(const SelectionFit& with, const SelectionFit& without, const IdentifyOptions& options) {
+  return without.fit_bic - with.fit_bic > options.min_delta_bic &&
+         with.select_rmse < (1 - options.min_relative_improvement) * without.select_rmse;
 }
 
 // The law with its polynomial of another degree, refitted jointly on the
@@ -76,10 +117,10 @@ ModelScore ScoreAll(const ModelStructure& m, const std::vector<double>& paramete
 // `fit` uses, applied with the effects in place).
 struct DegreeChoice {
   ModelStructure structure;
-  TrainingFit fit;
+  SelectionFit fit;
 };
 
-DegreeChoice ReselectDegree(const ModelStructure& current, const TrainingFit& current_fit,
+DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& current_fit,
                             const Record& record, const std::vector<int>& train,
                             const std::vector<int>& hold, const IdentifyOptions& options) {
   DegreeChoice best{current, current_fit};
@@ -93,8 +134,8 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const TrainingFit& cu
     start.resize(static_cast<std::size_t>(degree) + 1, 0.0);
     start.insert(start.end(), current_fit.parameters.begin() + current.degree + 1, current_fit.parameters.end());
     const JointFitSummary refit = FitJointly(candidate, record, train, start, options.joint);
-    const TrainingFit scored = ScoreTraining(candidate, refit.parameters, record, train, hold);
-    if (scored.training_bic < best.fit.training_bic) best = {candidate, scored};
+    const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
+    if (scored.fit_bic < best.fit.fit_bic) best = {candidate, scored};
   }
   return best;
 }
@@ -106,6 +147,29 @@ std::string Format(const char* format, double a, double b = 0, double c = 0, dou
 }
 
 }  // namespace
+
+RowScore ScoreRows(const std::vector<double>& predicted, const Record& record, const std::vector<int>& rows) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  RowScore s;
+  s.n = static_cast<int>(rows.size());
+  if (rows.empty()) {
+    s.rmse = s.r2 = s.error_pct = s.relative_error_pct = kNaN;
+    return s;
+  }
+  const double u = record.output_to_si;
+  double sse = 0, yy = 0;
+  for (int r : rows) {
+    const double e = record.y[r] - predicted[r];
+    sse += e * e;
+    yy += record.y[r] * record.y[r];
+  }
+  const double sst = SumOfSquaresAbout(record.y, rows);
+  s.rmse = std::sqrt(sse / static_cast<double>(rows.size())) / u;
+  s.r2 = sst > 0 ? 1 - sse / sst : kNaN;
+  s.error_pct = 100 * (1 - s.r2);
+  s.relative_error_pct = yy > 0 ? 100 * std::sqrt(sse / yy) : kNaN;
+  return s;
+}
 
 double Bic(double sse, int n, int parameters) {
   const double nn = n;
@@ -123,6 +187,10 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     if (error) *error = "min_delta_bic must be >= 0";
     return false;
   }
+  if (!(min_relative_improvement >= 0 && min_relative_improvement < 1)) {
+    if (error) *error = "min_relative_improvement must be in [0, 1)";
+    return false;
+  }
   for (const std::string& type : allowed) {
     if (!model::effects::FindEffectType(type)) {
       if (error) *error = "unknown effect type '" + type + "'";
@@ -132,37 +200,78 @@ bool IdentifyOptions::IsValid(std::string* error) const {
   return true;
 }
 
-IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
+Elimination BackwardEliminate(const ModelStructure& structure, const std::vector<double>& parameters,
+                              const Record& record, const IdentifyOptions& options) {
+  const std::vector<int> train = record.FitRows(), hold = record.SelectRows();
+  Elimination out{structure, parameters, {}};
+  SelectionFit with = ScoreSelection(out.structure, out.parameters, record, train, hold);
+  for (;;) {
+    int remove = -1;
+    SelectionFit best;
+    ModelStructure best_structure;
+    const int last = static_cast<int>(out.structure.effects.size()) - 1;
+    for (int i = 0; i < last; ++i) {
+      auto [reduced, start] = Without(out.structure, out.parameters, i);
+      const JointFitSummary refit = FitJointly(reduced, record, train, start, options.joint);
+      const SelectionFit without = ScoreSelection(reduced, refit.parameters, record, train, hold);
+      if (Improves(with, without, options)) continue;
+      if (remove < 0 || without.select_rmse < best.select_rmse) {
+        remove = i;
+        best = without;
+        best_structure = reduced;
+      }
+    }
+    if (remove < 0) return out;
+    out.removals.push_back({"", out.structure.effects[remove].type(), with.select_rmse, best.select_rmse});
+    out.structure = best_structure;
+    out.parameters = best.parameters;
+    with = best;
+  }
+}
+
+IdentifySummary Identify(const Record& record, const IdentifyOptions& options, const Record* test_record) {
   if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
   IdentifySummary summary;
-  const std::vector<int> train = record.TrainingRows(), hold = record.HoldoutRows();
-  const std::vector<int> all = record.AllRows();
+  const std::vector<int> train = record.FitRows(), hold = record.SelectRows();
+  const std::vector<int> model_rows = record.ModelRows();
+  if (test_record && !record.TestRows().empty()) {
+    throw std::invalid_argument("Identify: test rows in the record and a test record");
+  }
+  if (hold.empty()) throw std::invalid_argument("Identify: no select rows");
 
-  // Baseline: the degree `fit` selects, on all data.
-  summary.degree_selection = SelectDegree(record.X(), record.y, {}, options.baseline);
+  // Baseline: the degree `fit` selects, on the fit rows.
+  std::vector<double> fit_x, fit_y;
+  for (int r : train) {
+    fit_x.push_back(record.samples[r].x);
+    fit_y.push_back(record.y[r]);
+  }
+  summary.degree_selection = SelectDegree(fit_x, fit_y, {}, options.baseline);
   const PolynomialFit& chosen = summary.degree_selection.Chosen();
   ModelStructure current;
   current.degree = chosen.degree;
   current.scaling = chosen.scaling;
   summary.baseline_structure = current;
-  summary.baseline_parameters = chosen.scaled_coefficients;
 
   JointFitOptions joint = options.joint;
-  TrainingFit fit = ScoreTraining(
+  SelectionFit fit = ScoreSelection(
       current, FitJointly(current, record, train, chosen.scaled_coefficients, joint).parameters,
       record, train, hold);
-  summary.baseline = ScoreAll(current, summary.baseline_parameters, record, fit);
-  std::vector<double> holdout_after;
+  summary.baseline_parameters = FitJointly(current, record, model_rows, fit.parameters, joint).parameters;
+  summary.baseline = ScoreModel(current, summary.baseline_parameters, record, fit, test_record);
+  std::vector<ParetoModel> scored_models = {
+      {Describe(current), current.ParameterCount(), fit.select_rmse,
+       TestRmse(current, fit.parameters, record, test_record), false}};
+  std::set<int> eliminated;  // not tried again
 
   for (int step = 0; step < options.max_effects; ++step) {
     std::vector<CandidateTrial> trials;
     int best = -1;
-    TrainingFit best_fit;
+    SelectionFit best_fit;
     ModelStructure best_structure;
     int best_replaces = -1;
     for (int kind = 0; kind < model::effects::kEffectCount; ++kind) {
       const std::string type = model::effects::EffectTypeName(kind);
-      if (current.Has(kind)) continue;
+      if (current.Has(kind) || eliminated.count(kind)) continue;
       if (!options.allowed.empty() &&
           std::find(options.allowed.begin(), options.allowed.end(), type) == options.allowed.end()) {
         continue;
@@ -194,13 +303,22 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
         position = static_cast<int>(current.effects.size());
       }
       const JointFitSummary refit = FitJointly(candidate, record, train, start_parameters, joint);
-      const TrainingFit scored = ScoreTraining(candidate, refit.parameters, record, train, hold);
-      trial.holdout_rmse = scored.holdout_rmse;
-      trial.delta_bic = fit.training_bic - scored.training_bic;
-      trial.qualifies = trial.delta_bic > options.min_delta_bic && scored.holdout_rmse < fit.holdout_rmse;
+      const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
+      trial.select_rmse = scored.select_rmse;
+      trial.delta_bic = fit.fit_bic - scored.fit_bic;
       const auto first = refit.parameters.begin() + candidate.EffectOffset(position);
       trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
-      if (trial.qualifies && (best < 0 || scored.holdout_rmse < best_fit.holdout_rmse)) {
+      const bool improves = Improves(scored, fit, options);
+      if (improves) {
+        trial.implausible = Implausibility(candidate.effects[position], trial.parameters.data(), record.traits);
+      }
+      trial.qualifies = improves && trial.implausible.empty();
+      if (!trial.implausible.empty()) {
+        summary.refused.push_back({step + 1, type, trial.implausible, scored.select_rmse, trial.delta_bic});
+      }
+      scored_models.push_back({Describe(candidate), candidate.ParameterCount(), scored.select_rmse,
+                               TestRmse(candidate, refit.parameters, record, test_record), false});
+      if (trial.qualifies && (best < 0 || scored.select_rmse < best_fit.select_rmse)) {
         best = static_cast<int>(trials.size());
         best_fit = scored;
         best_structure = candidate;
@@ -213,7 +331,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
     if (best < 0) break;
     AddedEffect added;
     added.type = trials[best].type;
-    added.holdout_rmse_after = best_fit.holdout_rmse;
+    added.select_rmse_after = best_fit.select_rmse;
     added.delta_bic = trials[best].delta_bic;
     if (best_replaces >= 0) {
       // effects_added follows the law's effects: the generalization takes the place of what it generalizes.
@@ -230,30 +348,60 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
       summary.degree_changes.push_back({added.type, current.degree, choice.structure.degree});
       current = choice.structure;
       fit = choice.fit;
-      summary.effects_added[best_replaces >= 0 ? best_replaces : summary.effects_added.size() - 1]
-          .holdout_rmse_after = fit.holdout_rmse;
+      summary.effects_added[best_replaces >= 0 ? static_cast<std::size_t>(best_replaces) : summary.effects_added.size() - 1]
+          .select_rmse_after = fit.select_rmse;
+    }
+    scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
+                             TestRmse(current, fit.parameters, record, test_record), false});
+    // A later effect can make an earlier one redundant.
+    Elimination elimination = BackwardEliminate(current, fit.parameters, record, options);
+    for (Removal& removal : elimination.removals) {
+      removal.after = added.type;
+      eliminated.insert(*model::effects::FindEffectType(removal.removed));
+      summary.effects_added.erase(std::find_if(summary.effects_added.begin(), summary.effects_added.end(),
+                                               [&](const AddedEffect& e) { return e.type == removal.removed; }));
+      summary.removals.push_back(removal);
+    }
+    if (!elimination.removals.empty()) {
+      current = elimination.structure;
+      fit = ScoreSelection(current, elimination.parameters, record, train, hold);
+      summary.effects_added.back().select_rmse_after = fit.select_rmse;
+      scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
+                               TestRmse(current, fit.parameters, record, test_record), false});
     }
   }
 
-  // Final law on all rows.
+  // The Pareto list: ascending parameters, each with a lower select RMSE than
+  // every model with fewer or as many parameters.
+  std::stable_sort(scored_models.begin(), scored_models.end(), [](const ParetoModel& a, const ParetoModel& b) {
+    return a.parameters != b.parameters ? a.parameters < b.parameters : a.select_rmse < b.select_rmse;
+  });
+  for (const ParetoModel& m : scored_models) {
+    if (!std::isfinite(m.select_rmse)) continue;
+    if (!summary.pareto.empty() && m.select_rmse >= summary.pareto.back().select_rmse) continue;
+    if (!summary.pareto.empty() && m.parameters == summary.pareto.back().parameters) continue;
+    summary.pareto.push_back(m);
+  }
+  for (ParetoModel& m : summary.pareto) m.final = m.description == Describe(current);
+
+  // Final law on the fit and select rows.
   summary.final_structure = current;
-  const JointFitSummary final_fit = FitJointly(current, record, all, fit.parameters, joint);
+  const JointFitSummary final_fit = FitJointly(current, record, model_rows, fit.parameters, joint);
   summary.final_parameters = final_fit.parameters;
-  summary.final = ScoreAll(current, summary.final_parameters, record, fit);
-  const std::vector<double> errors = StandardErrors(current, summary.final_parameters, record, all);
-  const int dof = std::max(1, record.size() - current.ParameterCount());
-  const double t = boost::math::quantile(boost::math::students_t(dof), 0.975);
+  summary.final = ScoreModel(current, summary.final_parameters, record, fit, test_record);
+  UncertaintyOptions uncertainty = options.uncertainty;
+  uncertainty.degree_at_maximum =
+      current.degree == options.baseline.max_degree && options.baseline.max_degree > options.baseline.min_degree;
+  summary.uncertainty = EstimateUncertainty(current, summary.final_parameters, record, model_rows, uncertainty);
   for (std::size_t e = 0; e < current.effects.size(); ++e) {
     AddedEffect& added = summary.effects_added[e];
     const EffectInstance& instance = current.effects[e];
     const int offset = current.EffectOffset(static_cast<int>(e));
     for (std::size_t j = 0; j < instance.parameters.size(); ++j) {
-      const double value = summary.final_parameters[offset + j];
       added.names.push_back(instance.parameters[j].name);
       added.units.push_back(instance.parameters[j].unit);
-      added.values.push_back(value);
-      const double se = errors[offset + j];
-      added.intervals.push_back({value - t * se, value + t * se});
+      added.values.push_back(summary.final_parameters[offset + j]);
+      added.intervals.push_back(summary.uncertainty.parameters[offset + j].interval);
     }
     added.settings = instance.settings;
   }
@@ -265,21 +413,35 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options) {
   summary.residual_after = DiagnoseResidual(record, summary.final_residual, summary.baseline_structure,
                                             summary.baseline_parameters, options.whiteness);
   const auto& w = summary.residual_after.whiteness;
-  if (!w.white) {
+  std::string refused_text;
+  for (const RefusedCandidate& r : summary.refused) {
+    if (current.Has(*model::effects::FindEffectType(r.type))) continue;
+    refused_text += (refused_text.empty() ? "" : "; ") + r.type + " (step " + std::to_string(r.step) +
+                    ") would have lowered the select RMSE to " + Format("%.4g", r.select_rmse) +
+                    " but needed " + r.needed;
+  }
+  if (!w.white || !refused_text.empty()) {
     summary.structure_left_unexplained = true;
     const auto& where = summary.residual_after.where;
-    std::string text = Format("structure left unexplained: the residual is not white (Ljung-Box Q = %.4g "
-                              "over %.0f lags, p = %.3g < %.3g)",
-                              w.q, w.lags, w.p_value, w.level);
+    std::string text = w.white ? std::string("structure left unexplained: the residual is white (Ljung-Box p = ") +
+                                     Format("%.3g", w.p_value) + ")"
+                               : Format("structure left unexplained: the residual is not white (Ljung-Box Q = %.4g "
+                                        "over %.0f lags, p = %.3g < %.3g)",
+                                        w.q, w.lags, w.p_value, w.level);
     if (std::isfinite(where.dominant_frequency_hz)) {
       text += Format("; dominant frequency %.4g Hz (%.0f %% of the residual power)",
                      where.dominant_frequency_hz, 100 * where.frequency_power_fraction);
     }
     text += Format("; largest residual RMS for input in [%.4g, %.4g] (SI), %.2f x the overall RMS",
                    where.input_low, where.input_high, where.range_rms_ratio);
+    if (!refused_text.empty()) text += "; refused as implausible: " + refused_text;
     summary.unexplained_text = text;
   }
   summary.warnings = summary.degree_selection.warnings;
+  if (uncertainty.degree_at_maximum) {
+    summary.warnings.push_back("the polynomial degree is the largest tried (" + std::to_string(current.degree) +
+                               "): the law may want more, or the polynomial is absorbing an effect");
+  }
   if (!final_fit.usable) summary.warnings.push_back("final joint fit not usable: " + final_fit.report);
   return summary;
 }

@@ -29,7 +29,7 @@ HoldoutSplit SplitForHoldout(const std::vector<SampleRange>& ranges, int blocks,
       const SampleRange block{range.begin + static_cast<int>(static_cast<long long>(n) * b / blocks),
                               range.begin + static_cast<int>(static_cast<long long>(n) * (b + 1) / blocks)};
       if (b == held) {
-        split.holdout.push_back(block);
+        split.select.push_back(block);
       } else if (!split.training.empty() && split.training.back().end == block.begin) {
         split.training.back().end = block.end;
       } else {

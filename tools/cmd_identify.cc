@@ -1,5 +1,6 @@
 // `qcar identify`: find the effects a polynomial force law lacks, add them,
-// and report the error before and after on held-out data (fit/identify.h).
+// and report the error before and after: fit, select and test scores
+// (fit/identify.h; the report is fit/identify_report.h's).
 // Writes a terminal table, a JSON report, optionally the final model file
 // (schema version 2, with `effects`) and a plot of the residuals.
 
@@ -76,8 +77,8 @@ void Plot(const IdentifyArguments& args, const fit::Identification& identificati
     effects += (effects.empty() ? "" : ", ") + words;
   }
   const std::string title = std::filesystem::path(args.data).filename().string() + ": " +
-                            (effects.empty() ? std::string("no effect added") : effects) + "; held-out RMSE " +
-                            Format(s.baseline.holdout_rmse, "%.4g") + " → " + Format(s.final.holdout_rmse, "%.4g") +
+                            (effects.empty() ? std::string("no effect added") : effects) + "; test RMSE " +
+                            Format(s.baseline.test.rmse, "%.4g") + " → " + Format(s.final.test.rmse, "%.4g") +
                             " " + units.y.symbol;
   std::vector<std::string> plot_args = {"--data=" + dir + "/residual.csv",
                                         "--x-name=" + units.x_name + (args.x_is_position ? " rate" : ""),
@@ -115,7 +116,8 @@ int RunIdentify(const IdentifyArguments& args) {
   fit::IdentifyOptions options;
   std::string option, error;
   // Checked once without the output unit (the file is not read yet), again with it.
-  if (!settings.ToOptions(!args.t_column.empty(), 1.0, &record_options, &options, &option, &error)) {
+  const bool has_test_record = !args.validate.empty();
+  if (!settings.ToOptions(!args.t_column.empty(), 1.0, has_test_record, &record_options, &options, &option, &error)) {
     throw CLI::ValidationError(option, error);
   }
 
@@ -142,11 +144,15 @@ int RunIdentify(const IdentifyArguments& args) {
                 {"--plot", args.plot_out, ""},
                 {"--residual-out", args.residual_out, ""}},
                args.force);
-  if (!settings.ToOptions(!args.t_column.empty(), input.output_to_si, &record_options, &options, &option, &error)) {
+  if (!settings.ToOptions(!args.t_column.empty(), input.output_to_si, has_test_record, &record_options, &options,
+                          &option, &error)) {
     throw CLI::ValidationError(option, error);
   }
+  std::optional<fit::TestRecordInput> test;
+  if (other_table) test = fit::TestRecordInput{fit::ReadRecordInput(*other_table, columns), args.validate};
+  other_table.reset();
   const fit::Identification identification =
-      fit::RunIdentification(input, units, settings, record_options, options, args.data);
+      fit::RunIdentification(input, units, settings, record_options, options, args.data, test ? &*test : nullptr);
   const fit::Record& record = identification.record;
   const fit::IdentifySummary& summary = identification.summary;
   for (const auto& warning : summary.warnings) std::cerr << "qcar identify: warning: " << warning << "\n";
@@ -159,17 +165,6 @@ int RunIdentify(const IdentifyArguments& args) {
               << "csv: " << csv_description << "\n\n"
               << fit::IdentifySummaryText(identification);
   }
-  nlohmann::json validation = nullptr;
-  if (!args.validate.empty()) {
-    const fit::Record other =
-        fit::BuildRecordOrThrow(fit::ReadRecordInput(*other_table, columns), record_options, args.validate);
-    validation = fit::ValidationJson(args.validate, summary, other);
-    if (!args.quiet) {
-      std::cout << "\nvalidation record " << args.validate << ": relative error "
-                << Format(validation["baseline"]["relative_error_pct"].get<double>(), "%.4g") << " % -> "
-                << Format(validation["final"]["relative_error_pct"].get<double>(), "%.4g") << " %\n";
-    }
-  }
   if (!args.residual_out.empty()) {
     const std::string comment = "# qcar identify residuals of " + args.data + "; x in " +
                                 identification.input_unit.symbol + ", the rest in " + units.y.symbol +
@@ -178,7 +173,7 @@ int RunIdentify(const IdentifyArguments& args) {
                            {args.force, "--residual-out"});
   }
   model::WriteOutputFile(args.report_out,
-                         fit::IdentifyReportJson(identification, settings, source, validation)
+                         fit::IdentifyReportJson(identification, settings, source)
                                  .dump(2, ' ', false, nlohmann::json::error_handler_t::replace) +
                              "\n",
                          {args.force, "--report"});
@@ -237,15 +232,24 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "write t, x, y, both laws and both residuals to a CSV (- for stdout)");
   AddForceFlag(*cmd, args->force);
   cmd->add_option("--validate", args->validate,
-                  "another record (same columns and units) to score the baseline and final laws on");
+                  "a test record (same columns and units): the test rows are its, the data file only fits and "
+                  "selects");
+  cmd->add_option("--split", args->settings.split,
+                  "FIT,SELECT,TEST fractions of a time-ordered split of the record (e.g. 0.7,0.15,0.15) instead "
+                  "of blocks")
+      ->delimiter(',')
+      ->expected(3);
   cmd->add_option("--sg-window", args->settings.sg_window, "Savitzky-Golay window, samples (odd; default 11)")
       ->check(CLI::Range(3, 100001));
   cmd->add_option("--sg-order", args->settings.sg_order, "Savitzky-Golay order (default 3)")->check(CLI::Range(1, 6));
-  cmd->add_option("--holdout-blocks", args->settings.holdout_blocks, "contiguous blocks per segment, one held out (default 5)")
+  cmd->add_option("--holdout-blocks", args->settings.holdout_blocks, "contiguous blocks per segment: the last tests, one selects (default 5)")
       ->check(CLI::Range(2, 1000));
   cmd->add_option("--gap-factor", args->settings.gap_factor, "a time step this many times the median starts a segment (1.5)");
   cmd->add_option("--min-delta-bic", args->settings.min_delta_bic, "BIC drop an addition needs (default 10)")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--min-improvement", args->settings.min_improvement,
+                  "fraction by which an addition must lower the select RMSE (default 0.01)")
+      ->check(CLI::Range(0.0, 0.99));
   cmd->add_option("--max-effects", args->settings.max_effects, "most effects added (default 6)")->check(CLI::Range(0, 20));
   cmd->add_option("--effects", args->settings.effects, "effect types to try (default: all)")->delimiter(',');
   cmd->add_option("--loss", args->settings.loss, "squared (default), huber or cauchy")
@@ -260,7 +264,15 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
       ->check(CLI::Range(1e-12, 0.5));
   cmd->add_flag("--quiet", args->quiet, "print warnings and errors only");
   AddCsvOptions(*cmd, args->csv, "DATA.csv and --validate");
-  cmd->callback([&action, args] { action = [args] { return RunIdentify(*args); }; });
+  cmd->add_option("--max-rate-error", args->settings.max_rate_error,
+                  "largest relative gain error of the differentiator at the dominant input frequency before a "
+                  "warning (default 0.1)")
+      ->check(CLI::Range(1e-6, 0.99));
+  cmd->callback([&action, args, cmd] {
+    args->settings.auto_differentiator = !args->settings.central_differences && cmd->count("--sg-window") == 0 &&
+                                         cmd->count("--sg-order") == 0;
+    action = [args] { return RunIdentify(*args); };
+  });
 }
 
 }  // namespace qcar::tools

@@ -42,7 +42,7 @@ std::string Format(double v, const char* format = "%.4g") {
 
 fit::RigRecord ReadRig(const RigArguments& a, const std::string& path) {
   const std::string bytes = model::ReadFile(path);
-  const model::Table table = model::ParseTable(bytes, path);
+  const model::Table table = model::ParseTable(bytes, path, a.csv);
   fit::RigColumns columns;
   columns.t = a.t_column;
   columns.road = fit::ParseColumnSpec(a.road, table);

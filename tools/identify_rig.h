@@ -8,10 +8,13 @@
 
 #include <CLI/CLI.hpp>
 
+#include "model/table.h"
+
 namespace qcar::tools {
 
 struct RigArguments {
   std::string data;
+  model::CsvOptions csv;  // the dialect of the record and --validate files
   std::string vehicle = "";
   std::string spring, damper, tire;
   std::string t_column;

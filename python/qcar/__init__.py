@@ -255,32 +255,54 @@ Identification = collections.namedtuple("Identification", ["report", "model", "s
 Identification.__doc__ = """What qcar.identify returns: report (the dict `qcar identify --report`
 writes), model (the final law, a ComponentModel; version 2 when effects were
 added), summary (the table `qcar identify` prints) and residuals (a dict of
-arrays: t, x, y, baseline, final, residual_before, residual_after, holdout)."""
+arrays: t, x, y, baseline, final, residual_before, residual_after, role; role
+0 fit, 1 select, 2 test)."""
+
+_DIFFERENTIATOR_SETTINGS = ("central_differences", "sg_window", "sg_order")
 
 
 def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_units=None, component="generic",
-             x_name="x", y_name="y", **settings):
+             x_name="x", y_name="y", validate=None, **settings):
     """Finds the effects a polynomial law lacks, as `qcar identify` does.
 
     t (None: no time column), x, y and aux (a list of arrays; the first is
     the displacement) are 1-D arrays in the units given (default SI).
+    validate (`--validate`) is a test record in the same units: a dict with
+    x, y, t (when the record has time) and optionally aux; its rows are the
+    test rows and the record only fits and selects.
     settings are the command's options with underscores: x_is_position,
     smooth_y, lowpass_hz, lowpass_order, decimate, central_differences,
-    trim_edges, sg_window, sg_order, holdout_blocks, gap_factor,
-    min_delta_bic, max_effects, effects (a list of types), loss, loss_scale,
-    min_degree, max_degree, select, lb_lags, lb_level. Returns an
-    Identification(report, model, summary, residuals).
+    trim_edges, sg_window, sg_order, max_rate_error, holdout_blocks,
+    split (FIT, SELECT, TEST fractions), gap_factor, min_delta_bic,
+    min_improvement, max_effects, effects (a list of types), loss,
+    loss_scale, min_degree, max_degree, select, lb_lags, lb_level. As on the
+    command line, the differentiator is chosen by the bandwidth check unless
+    central_differences, sg_window or sg_order is given (or
+    auto_differentiator=False). Returns an Identification(report, model,
+    summary, residuals).
     """
     s = _qcar.IdentifySettings()
     s.component = component
+    if "auto_differentiator" not in settings:
+        s.auto_differentiator = not any(settings.get(k) not in (None, False) for k in _DIFFERENTIATOR_SETTINGS)
     for key, value in settings.items():
         if not hasattr(s, key):
             raise InputError(f"'{key}': unknown setting (known: "
                              + ", ".join(k for k in dir(s) if not k.startswith("_")) + ")")
-        setattr(s, key, list(value) if key == "effects" else value)
+        setattr(s, key, list(value) if key in ("effects", "split") else value)
     aux = [] if aux is None else list(aux)
     aux_units = [] if aux_units is None else list(aux_units)
-    return Identification(*_qcar.identify(t, x, y, aux, x_unit, y_unit, t_unit, aux_units, x_name, y_name, s))
+    test_t = test_x = test_y = None
+    test_aux = []
+    if validate is not None:
+        unknown = set(validate) - {"t", "x", "y", "aux"}
+        if unknown or "x" not in validate or "y" not in validate:
+            raise InputError("validate: a dict with x, y, t (when the record has time) and optionally aux"
+                             + (f"; unknown keys {sorted(unknown)}" if unknown else ""))
+        test_t, test_x, test_y = validate.get("t"), validate["x"], validate["y"]
+        test_aux = list(validate.get("aux") or [])
+    return Identification(*_qcar.identify(t, x, y, aux, x_unit, y_unit, t_unit, aux_units, x_name, y_name, s,
+                                          test_t, test_x, test_y, test_aux))
 
 
 # --- vehicles and simulation -------------------------------------------------------------------------------

@@ -17,6 +17,8 @@ qcar_add_test(test_identify_oracle SOURCES test_identify_oracle.cc LIBS qcar_fit
 gtest_discover_tests(test_identify_oracle TEST_FILTER "IdentifyGap.*"
                      PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)
 qcar_add_test(test_identify_parts SOURCES test_identify_parts.cc test_lowpass.cc LIBS qcar_fit Ceres::ceres)
+# Identification you can trust (issue 12): protocol, uncertainty, parsimony, bandwidth.
+qcar_add_test(test_identify_trust SOURCES test_identify_trust.cc LIBS qcar_fit)
 qcar_add_test(test_system_fit SOURCES test_system_fit.cc LIBS qcar_fit)
 
 # Speed of the system identification (not run by ctest): build/tests/fit/bench_system

@@ -51,12 +51,13 @@ std::array<Layout, 4> Layouts() {
 
 void CheckRecord(const fit::Record& record) {
   const std::size_t n = record.y.size();
-  Require(n >= 2 && record.samples.size() == n && record.holdout.size() == n, "one sample, output and flag per row");
+  Require(n >= 2 && record.samples.size() == n && record.role.size() == n, "one sample, output and flag per row");
   Require(!record.segment_starts.empty() && record.segment_starts.front() == 0 &&
               std::is_sorted(record.segment_starts.begin(), record.segment_starts.end()) &&
               record.segment_starts.back() < record.size(),
           "segments start at 0 and ascend within the record");
-  Require(record.TrainingRows().size() + record.HoldoutRows().size() == n, "every row trains or validates");
+  Require(record.FitRows().size() + record.SelectRows().size() + record.TestRows().size() == n,
+          "every row fits, selects or tests");
   for (std::size_t i = 0; i < n; ++i) {
     const auto& s = record.samples[i];
     Require(std::isfinite(s.x) && std::isfinite(s.rate) && std::isfinite(s.motion) &&

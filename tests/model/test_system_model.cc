@@ -45,7 +45,7 @@ SystemModel Example() {
   m.output_domain_si = {-0.3, 0.3};
   m.fit.training_rows = {{40650, 105712}};
   m.fit.training_rmse = 0.247;
-  m.fit.holdout_rmse = 0.25;
+  m.fit.select_rmse = 0.25;
   m.fit.init_samples = 50;
   m.fit.initial_states_si = {{0.01, -0.2, 3.5}};
   m.provenance.file = "SNLS80mV.csv";

@@ -67,9 +67,42 @@ def test_report_and_model_equal_the_cli(tmp_path, record):
     assert model["version"] == 2 and result.model.version == 2
     assert "coulomb_friction" in result.summary and "ADDED" in result.summary
     residuals = result.residuals
-    assert set(residuals) == {"t", "x", "y", "baseline", "final", "residual_before", "residual_after", "holdout"}
+    assert set(residuals) == {"t", "x", "y", "baseline", "final", "residual_before", "residual_after", "role"}
+    assert set(np.unique(residuals["role"])) == {0, 1, 2}
     np.testing.assert_allclose(residuals["y"] - residuals["final"], residuals["residual_after"], atol=1e-9)
     assert np.std(residuals["residual_after"]) < np.std(residuals["residual_before"])
+
+
+def test_protocol_options_equal_the_cli(tmp_path, record):
+    options = ("--split", "0.6,0.2,0.2", "--min-improvement", "0.02", "--effects", "coulomb_friction,lag")
+    cli, _ = cli_report(tmp_path, record, *options)
+    result = module_report(record, split=[0.6, 0.2, 0.2], min_improvement=0.02, effects=["coulomb_friction", "lag"])
+    assert without_source(result.report, "input") == without_source(cli, "input")
+    assert result.report["protocol"]["method"].startswith("time-ordered split 0.6,0.2,0.2")
+    assert "2 %" in result.report["protocol"]["acceptance"]
+    n = len(result.residuals["role"])
+    assert abs(result.report["protocol"]["test_rows"] - 0.2 * n) <= 2
+
+
+def test_a_validate_record_is_the_test_set_as_on_the_cli(tmp_path, record):
+    lines = open(record).read().splitlines()
+    head, rows = lines[0], lines[1:]
+    fit_file, test_file = tmp_path / "fit.csv", tmp_path / "test.csv"
+    fit_file.write_text("\n".join([head] + rows[:1200]) + "\n")
+    test_file.write_text("\n".join([head] + rows[1200:]) + "\n")
+    cli, _ = cli_report(tmp_path, fit_file, "--validate", test_file, "--effects", "coulomb_friction")
+    other = qcar.read_csv(test_file)
+    result = module_report(fit_file, effects=["coulomb_friction"],
+                           validate={"t": other["t_s"], "x": other["velocity"], "y": other["force"],
+                                     "aux": [other["travel"]]})
+    assert result.report["test"]["n"] == cli["test"]["n"] == 400
+    for key in ("fit", "select", "test"):
+        assert result.report[key]["rmse"] == pytest.approx(cli[key]["rmse"], rel=1e-12)
+    assert result.report["parameters"] == cli["parameters"]
+    with pytest.raises(qcar.InputError) as e:
+        module_report(fit_file, split=[0.7, 0.15, 0.15], validate={"t": other["t_s"], "x": other["velocity"],
+                                                                    "y": other["force"], "aux": [other["travel"]]})
+    assert e.value.field == "--split"
 
 
 def test_the_identified_damper_runs_in_a_vehicle(tmp_path, record):
