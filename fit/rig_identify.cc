@@ -88,6 +88,29 @@ std::vector<double> StageInputs(const RigRecord& record, int rows, int substeps)
                                                    sim::InputHold::kCubic);
 }
 
+// The zero of a measured displacement is the mean of its rest samples,
+// which carries their noise (sigma / sqrt(N)): each simulated displacement
+// is shifted by the constant that best matches it over `rows`, a nuisance
+// parameter of every model alike. Accelerations and the tire force have an
+// absolute zero and are left alone.
+void RemoveOffsets(std::vector<std::vector<double>>& sim, const RigRecord& record,
+                   const std::vector<SampleRange>& rows) {
+  for (std::size_t j = 0; j < record.signals.size(); ++j) {
+    if (!IsDisplacement(record.signals[j].kind)) continue;
+    double sum = 0;
+    int n = 0;
+    for (const SampleRange& r : rows) {
+      for (int k = r.begin; k < r.end; ++k) {
+        sum += sim[j][static_cast<std::size_t>(k)] - record.signals[j].values[static_cast<std::size_t>(k)];
+        ++n;
+      }
+    }
+    if (n == 0) continue;
+    const double offset = sum / n;
+    for (double& v : sim[j]) v -= offset;
+  }
+}
+
 // The states along the model's run over the whole record, for the
 // effects' traits (Traits below).
 struct Motion {
@@ -297,7 +320,7 @@ class RigLoop {
           ++count;
         }
       }
-      for (const SampleRange& r : split_.holdout) {
+      for (const SampleRange& r : split_.select) {
         for (int k = r.begin; k < r.end; ++k) {
           const double e = sim[j][static_cast<std::size_t>(k)] - y[static_cast<std::size_t>(k)];
           hsse += e * e;
@@ -337,8 +360,9 @@ class RigLoop {
         const std::vector<SampleRange>* pieces;
         int rows;
         bool operator()(double const* const* p, double* r) const {
-          const RigSimulation s = loop->Simulate(structure->At(p[0]), rows);
+          RigSimulation s = loop->Simulate(structure->At(p[0]), rows);
           if (!s.ok) return false;
+          RemoveOffsets(s.signals, loop->record_, *pieces);
           int i = 0;
           for (std::size_t j = 0; j < s.signals.size(); ++j) {
             const double w = 1 / loop->noise_[j];
@@ -393,11 +417,12 @@ class RigLoop {
       }
       out.structure.model = structure.At(theta.data());
     }
-    const RigSimulation whole = Simulate(out.structure.model, 0);
+    RigSimulation whole = Simulate(out.structure.model, 0);
     if (!whole.ok) {
       out.message = whole.message;
       return out;
     }
+    RemoveOffsets(whole.signals, record_, split_.training);
     out.signals = whole.signals;
     out.score = Score(whole.signals, static_cast<int>(theta.size()));
     out.ok = true;
@@ -670,8 +695,9 @@ RigIdentifySummary IdentifyRig(const model::Vehicle& vehicle, const RigRecord& r
   Structure base;
   base.model = summary.baseline;
   {
-    const RigSimulation b = loop.Simulate(base.model, 0);
+    RigSimulation b = loop.Simulate(base.model, 0);
     if (!b.ok) throw model::InputError(record.path, 0, "--vehicle", "the vehicle as given: " + b.message);
+    RemoveOffsets(b.signals, record, summary.split.training);
     summary.baseline_signals = b.signals;
     summary.baseline_score = loop.Score(b.signals, 0);
   }
@@ -776,8 +802,10 @@ RigIdentifySummary IdentifyRig(const model::Vehicle& vehicle, const RigRecord& r
     RigTest t;
     t.name = v.path;
     t.rows = {0, v.size()};
-    const RigSimulation b = SimulateRig(summary.baseline, v, 0, summary.substeps, options.extrapolation);
-    const RigSimulation f = SimulateRig(summary.final, v, 0, summary.substeps, options.extrapolation);
+    RigSimulation b = SimulateRig(summary.baseline, v, 0, summary.substeps, options.extrapolation);
+    RigSimulation f = SimulateRig(summary.final, v, 0, summary.substeps, options.extrapolation);
+    if (b.ok) RemoveOffsets(b.signals, v, {t.rows});
+    if (f.ok) RemoveOffsets(f.signals, v, {t.rows});
     t.diverged = !b.ok || !f.ok;
     if (b.ok) t.baseline_rmse = RangeRmse(b.signals, v, t.rows);
     if (f.ok) t.final_rmse = RangeRmse(f.signals, v, t.rows);

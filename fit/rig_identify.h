@@ -32,6 +32,13 @@
 // an effect with fast dynamics (a friction's switch) is not judged on
 // integration error.
 //
+// Offsets. A measured displacement's zero is the mean of its rest samples,
+// which carries their noise (sigma / sqrt(rest samples)); every model's
+// simulated displacements are shifted by the constant that matches them
+// best over the fitted rows (a validation record: over its own rows), a
+// nuisance parameter alike for all models, so that no effect is named for
+// the rest level's noise. Accelerations and the tire force are absolute.
+//
 // Rows. The last test_fraction of the record is a test range no choice sees.
 // The rest is cut into holdout_blocks blocks, one held out (fit/
 // system_record.h, SplitForHoldout). The simulation always runs through the

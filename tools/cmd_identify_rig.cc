@@ -175,7 +175,7 @@ json ReportJson(const RigArguments& a, const fit::RigRecord& r, const std::vecto
              }()},
             {"holdout_rows", [&] {
                json out = json::array();
-               for (const auto& p : s.split.holdout) out.push_back(json::array({p.begin, p.end}));
+               for (const auto& p : s.split.select) out.push_back(json::array({p.begin, p.end}));
                return out;
              }()},
             {"acceptance", "training delta BIC > " + Format(a.min_delta_bic) + ", held-out misfit lower by " +
