@@ -636,7 +636,6 @@ Identification RunIdentification(const RecordInput& input, const RecordUnits& un
   if (!differentiator.warning.empty()) {
     result.summary.warnings.insert(result.summary.warnings.begin(), differentiator.warning);
   }
-  const Record& record = result.record;
   std::array<double, 2> x_range{record.samples.front().x, record.samples.front().x};
   for (const auto& sample : record.samples) x_range = {std::min(x_range[0], sample.x), std::max(x_range[1], sample.x)};
   const auto [low, high] = std::minmax_element(record.y.begin(), record.y.end());
