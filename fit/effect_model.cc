@@ -1,5 +1,8 @@
 #include "fit/effect_model.h"
 
+#include <cstdio>
+#include <stdexcept>
+
 namespace qcar::fit {
 
 model::effects::Stage EffectInstance::stage() const {
@@ -68,10 +71,46 @@ std::vector<double> GeneralizeEffect(const ModelStructure& structure, const std:
 }
 
 std::vector<double> PredictAll(const ModelStructure& m, const std::vector<double>& parameters,
-                               const std::vector<model::effects::Sample>& samples) {
+                               const std::vector<model::effects::Sample>& samples, const double* schedule) {
   std::vector<double> out(samples.size());
-  Predict(m, parameters.data(), samples, out.data());
+  Predict(m, parameters.data(), samples, out.data(), schedule);
   return out;
+}
+
+int EffectInstance::EffectParameterCount() const {
+  const int count = static_cast<int>(parameters.size());
+  return scheduled ? count / 2 : count;
+}
+
+std::vector<double> ScheduleEffect(const ModelStructure& structure, const std::vector<double>& parameters,
+                                   int position, double low, double high, const std::string& input,
+                                   const std::string& unit, ModelStructure* out) {
+  const EffectInstance& plain = structure.effects[static_cast<std::size_t>(position)];
+  if (plain.scheduled || !(high > low)) throw std::invalid_argument("ScheduleEffect: already scheduled or empty range");
+  const int offset = structure.EffectOffset(position);
+  const auto count = static_cast<long>(plain.parameters.size());
+  EffectInstance scheduled = plain;
+  scheduled.scheduled = true;
+  scheduled.schedule_low = low;
+  scheduled.schedule_high = high;
+  scheduled.parameters.clear();
+  const auto at = [&](double value) {
+    char text[64];
+    std::snprintf(text, sizeof text, "@%s=%.6g %s", input.c_str(), value, unit.c_str());
+    return std::string(text);
+  };
+  for (double end : {low, high}) {
+    for (auto spec : plain.parameters) {
+      spec.name += at(end);
+      scheduled.parameters.push_back(spec);
+    }
+  }
+  std::vector<double> result(parameters.begin(), parameters.begin() + offset + count);
+  result.insert(result.end(), parameters.begin() + offset, parameters.begin() + offset + count);
+  result.insert(result.end(), parameters.begin() + offset + count, parameters.end());
+  *out = structure;
+  out->effects[static_cast<std::size_t>(position)] = scheduled;
+  return result;
 }
 
 }  // namespace qcar::fit

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <stdexcept>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -22,6 +23,16 @@ struct EffectInstance {
   int kind = 0;  // index in model::effects::EffectTypes
   std::vector<model::effects::Setting> settings;
   std::vector<model::effects::ParameterSpec> parameters;  // names, units and bounds
+  // A scheduled effect: every parameter is affine in the record's scheduling
+  // input s (fit/record.h), p(s) = p_low + (p_high - p_low) (s - s_low) /
+  // (s_high - s_low). Its block holds the k parameters at s_low, then the k at
+  // s_high (`parameters` lists both, each with the effect's box), so the box
+  // and the plausibility rules hold at both ends of the record's range and,
+  // the law being affine, everywhere between.
+  bool scheduled = false;
+  double schedule_low = 0, schedule_high = 0;  // SI
+
+  int EffectParameterCount() const;  // k: the effect's own parameters (half the block when scheduled)
 
   std::string type() const { return model::effects::EffectTypeName(kind); }
   model::effects::Stage stage() const;
@@ -50,6 +61,14 @@ struct ModelStructure {
 // `out`; returns the parameters (of `out`) that give the same law.
 std::vector<double> GeneralizeEffect(const ModelStructure& structure, const std::vector<double>& parameters,
                                      int position, const EffectInstance& general, ModelStructure* out);
+
+// Replaces effects[position] by its scheduled form over [low, high] of the
+// scheduling input (`input` names it, e.g. "voltage", `unit` its SI unit),
+// writing the new structure to `out`; returns the parameters that give the
+// same law (both ends at the current values).
+std::vector<double> ScheduleEffect(const ModelStructure& structure, const std::vector<double>& parameters,
+                                   int position, double low, double high, const std::string& input,
+                                   const std::string& unit, ModelStructure* out);
 
 // The value of a scalar that may be an automatic-differentiation type (a
 // ceres::Jet keeps it in `.a`), for choices that are not differentiated.
@@ -102,21 +121,33 @@ T IntegrateOverSample(const double* settings, const T* p, const model::effects::
 
 // out[k] = the law's force at samples[k] (N). Runs through the samples in
 // order, carrying the effects' states; each segment start resets them.
+// `schedule` (one value per sample, SI) is the scheduling input a scheduled
+// effect needs; null without one (then a scheduled effect is an error).
 template <typename T>
 void Predict(const ModelStructure& m, const T* p, const std::vector<model::effects::Sample>& samples,
-             T* out) {
+             T* out, const double* schedule = nullptr) {
   using model::effects::Stage;
   struct Active {
     int kind, offset, state_offset;
     std::vector<double> settings;
+    bool scheduled;
+    double low, high;
+    int count;
+    std::vector<T> at;  // the scheduled parameters at the current sample
   };
   std::vector<Active> ordered;
   int state_size = 0;
   for (Stage stage : {Stage::kAdditive, Stage::kFilter, Stage::kScale, Stage::kBound}) {
     for (std::size_t i = 0; i < m.effects.size(); ++i) {
       if (m.effects[i].stage() != stage) continue;
-      ordered.push_back({m.effects[i].kind, m.EffectOffset(static_cast<int>(i)), state_size,
-                         m.effects[i].SettingValues()});
+      const EffectInstance& e = m.effects[i];
+      if (e.scheduled && schedule == nullptr) {
+        throw std::invalid_argument("Predict: " + e.type() + " is scheduled and the record has no scheduling input");
+      }
+      const int count = e.EffectParameterCount();
+      ordered.push_back({e.kind, m.EffectOffset(static_cast<int>(i)), state_size, e.SettingValues(), e.scheduled,
+                         e.schedule_low, e.schedule_high, count,
+                         std::vector<T>(e.scheduled ? static_cast<std::size_t>(count) : 0, T(0))});
       state_size += m.effects[i].workspace_size();
     }
   }
@@ -126,13 +157,19 @@ void Predict(const ModelStructure& m, const T* p, const std::vector<model::effec
     const double z = m.scaling.ToScaled(s.x);
     T force = p[m.degree];
     for (int j = m.degree - 1; j >= 0; --j) force = force * z + p[j];
-    for (const Active& a : ordered) {
+    for (Active& a : ordered) {
+      const T* q = p + a.offset;
+      if (a.scheduled) {
+        const double w = (schedule[k] - a.low) / (a.high - a.low);
+        for (int j = 0; j < a.count; ++j) a.at[static_cast<std::size_t>(j)] = q[j] + (q[a.count + j] - q[j]) * w;
+        q = a.at.data();
+      }
       force = model::effects::VisitEffect(a.kind, [&](auto effect) -> T {
         using E = decltype(effect);
         if constexpr (model::effects::IsIntegrated<E>()) {
-          return IntegrateOverSample<E>(a.settings.data(), p + a.offset, s, state.data() + a.state_offset, force);
+          return IntegrateOverSample<E>(a.settings.data(), q, s, state.data() + a.state_offset, force);
         } else {
-          return E::template Apply<T>(a.settings.data(), p + a.offset, s, state.data() + a.state_offset, force);
+          return E::template Apply<T>(a.settings.data(), q, s, state.data() + a.state_offset, force);
         }
       });
     }
@@ -141,6 +178,6 @@ void Predict(const ModelStructure& m, const T* p, const std::vector<model::effec
 }
 
 std::vector<double> PredictAll(const ModelStructure& m, const std::vector<double>& parameters,
-                               const std::vector<model::effects::Sample>& samples);
+                               const std::vector<model::effects::Sample>& samples, const double* schedule = nullptr);
 
 }  // namespace qcar::fit

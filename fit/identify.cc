@@ -24,7 +24,7 @@ double SumOfSquaresAbout(const std::vector<double>& y, const std::vector<int>& r
 }
 
 std::vector<double> Residual(const ModelStructure& m, const std::vector<double>& p, const Record& record) {
-  const std::vector<double> predicted = PredictAll(m, p, record.samples);
+  const std::vector<double> predicted = PredictAll(m, p, record.samples, record.Schedule());
   std::vector<double> r(predicted.size());
   for (std::size_t i = 0; i < r.size(); ++i) r[i] = record.y[i] - predicted[i];
   return r;
@@ -41,7 +41,7 @@ SelectionFit ScoreSelection(const ModelStructure& m, std::vector<double> paramet
                             const std::vector<int>& fit_rows, const std::vector<int>& select_rows) {
   const double u2 = record.output_to_si * record.output_to_si;
   SelectionFit fit;
-  const std::vector<double> predicted = PredictAll(m, parameters, record.samples);
+  const std::vector<double> predicted = PredictAll(m, parameters, record.samples, record.Schedule());
   double sse_fit = 0, sse_select = 0;
   for (int r : fit_rows) sse_fit += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
   for (int r : select_rows) sse_select += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
@@ -69,10 +69,10 @@ ModelScore ScoreModel(const ModelStructure& m, const std::vector<double>& parame
   s.bic = Bic(s.sse, s.n, s.parameters);
   s.select_rmse = selection.select_rmse;
   s.fit_bic = selection.fit_bic;
-  const std::vector<double> predicted = PredictAll(m, parameters, record.samples);
+  const std::vector<double> predicted = PredictAll(m, parameters, record.samples, record.Schedule());
   s.fit = ScoreRows(predicted, record, rows);
-  s.select = ScoreRows(PredictAll(m, selection.parameters, record.samples), record, record.SelectRows());
-  s.test = test_record ? ScoreRows(PredictAll(m, parameters, test_record->samples), *test_record,
+  s.select = ScoreRows(PredictAll(m, selection.parameters, record.samples, record.Schedule()), record, record.SelectRows());
+  s.test = test_record ? ScoreRows(PredictAll(m, parameters, test_record->samples, test_record->Schedule()), *test_record,
                                    test_record->AllRows())
                        : ScoreRows(predicted, record, record.TestRows());
   return s;
@@ -83,15 +83,52 @@ ModelScore ScoreModel(const ModelStructure& m, const std::vector<double>& parame
 double TestRmse(const ModelStructure& m, const std::vector<double>& parameters, const Record& record,
                 const Record* test_record) {
   const Record& source = test_record ? *test_record : record;
-  return ScoreRows(PredictAll(m, parameters, source.samples), source,
+  return ScoreRows(PredictAll(m, parameters, source.samples, source.Schedule()), source,
                    test_record ? test_record->AllRows() : record.TestRows())
       .rmse;
 }
 
 std::string Describe(const ModelStructure& m) {
   std::string text = "degree " + std::to_string(m.degree);
-  for (const auto& e : m.effects) text += " + " + e.type();
+  for (const auto& e : m.effects) text += " + " + e.type() + (e.scheduled ? "(scheduled)" : "");
   return text;
+}
+
+// The intercepts and slopes of a scheduled effect (fit/identify.h,
+// EffectSchedule) from its parameters at the two ends, offset `offset` in
+// the law, and their covariance.
+EffectSchedule ScheduleOf(const EffectInstance& e, int offset, const std::vector<double>& parameters,
+                          const ParameterUncertainty& u, const Record& record) {
+  EffectSchedule out;
+  out.input = record.schedule_input;
+  out.unit = record.schedule_unit;
+  out.range = {e.schedule_low, e.schedule_high};
+  const int k = e.EffectParameterCount();
+  const double span = e.schedule_high - e.schedule_low;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int j = 0; j < k; ++j) {
+    const auto a = static_cast<std::size_t>(offset + j), b = static_cast<std::size_t>(offset + k + j);
+    const double low = parameters[a], high = parameters[b];
+    const double slope = (high - low) / span, intercept = low - slope * e.schedule_low;
+    out.slopes.push_back(slope);
+    out.intercepts.push_back(intercept);
+    const ParameterEstimate& pa = u.parameters[a];
+    const ParameterEstimate& pb = u.parameters[b];
+    // The quantile the intervals were drawn with: half-width over stderr of
+    // a parameter with a two-sided interval.
+    const double sa = pa.stderr_si, sb = pb.stderr_si, rho = u.correlation[a][b];
+    const double t = std::isfinite(sa) && sa > 0 ? (pa.interval[1] - pa.value) / sa : nan;
+    // slope = (high - low) / span; intercept = low (1 + s0 / span) - high s0 / span.
+    const double c = e.schedule_low / span;
+    const double var_slope = (sa * sa + sb * sb - 2 * rho * sa * sb) / (span * span);
+    const double var_intercept = (1 + c) * (1 + c) * sa * sa + c * c * sb * sb - 2 * (1 + c) * c * rho * sa * sb;
+    const bool ok = std::isfinite(t) && std::isfinite(sb) && std::isfinite(rho);
+    const double hs = ok ? t * std::sqrt(std::max(0.0, var_slope)) : nan;
+    const double hi = ok ? t * std::sqrt(std::max(0.0, var_intercept)) : nan;
+    out.slope_intervals.push_back({slope - hs, slope + hs});
+    out.intercept_intervals.push_back({intercept - hi, intercept + hi});
+  }
+  return out;
 }
 
 // The law without effect `index`, its parameters cut out of `parameters`.
@@ -269,22 +306,54 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     SelectionFit best_fit;
     ModelStructure best_structure;
     int best_replaces = -1;
-    for (int kind = 0; kind < model::effects::kEffectCount; ++kind) {
-      const std::string type = model::effects::EffectTypeName(kind);
-      if (current.Has(kind) || eliminated.count(kind)) continue;
+    // The moves: every effect type not in the law; with a scheduling input
+    // also the scheduled form of every effect in the law (started at its
+    // fit) and of every new effect (started at its plain initial fit).
+    const int kinds = model::effects::kEffectCount;
+    const int existing = static_cast<int>(current.effects.size());
+    const int moves = record.schedule.empty() ? kinds : 2 * kinds + existing;
+    for (int move = 0; move < moves; ++move) {
+      const int schedules = move >= kinds && move < kinds + existing ? move - kinds : -1;
+      const bool fresh_scheduled = move >= kinds + existing;
+      const int kind = schedules >= 0   ? current.effects[static_cast<std::size_t>(schedules)].kind
+                       : fresh_scheduled ? move - kinds - existing
+                                         : move;
+      const std::string base_type = model::effects::EffectTypeName(kind);
+      if (schedules >= 0 ? current.effects[static_cast<std::size_t>(schedules)].scheduled
+                         : current.Has(kind) || eliminated.count(kind) > 0) {
+        continue;
+      }
       if (!options.allowed.empty() &&
-          std::find(options.allowed.begin(), options.allowed.end(), type) == options.allowed.end()) {
+          std::find(options.allowed.begin(), options.allowed.end(), base_type) == options.allowed.end()) {
         continue;
       }
       CandidateTrial trial;
-      trial.type = type;
-      trial.applicable = model::effects::VisitEffect(kind, [&](auto e) {
-        return decltype(e)::Applicable(record.traits, &trial.why_not);
-      });
-      // A generalization (bouc_wen of Dahl's hysteresis) replaces the effect
-      // it generalizes, started exactly at that effect's fit.
-      const int replaces = GeneralizationTarget(
-          kind, [&](int k) { return current.Find(k); }, "law", &trial.applicable, &trial.why_not);
+      trial.type = schedules >= 0 || fresh_scheduled ? base_type + "@" + record.schedule_input : base_type;
+      const std::string& type = trial.type;
+      int replaces = schedules;
+      if (schedules >= 0) {
+        trial.applicable = record.schedule_max > record.schedule_min;
+        if (!trial.applicable) trial.why_not = "the " + record.schedule_input + " does not vary";
+      } else if (fresh_scheduled && !(record.schedule_max > record.schedule_min)) {
+        trial.applicable = false;
+        trial.why_not = "the " + record.schedule_input + " does not vary";
+      } else {
+        trial.applicable = model::effects::VisitEffect(kind, [&](auto e) {
+          return decltype(e)::Applicable(record.traits, &trial.why_not);
+        });
+        // A generalization (bouc_wen of Dahl's hysteresis) replaces the effect
+        // it generalizes, started exactly at that effect's fit.
+        replaces = GeneralizationTarget(
+            kind, [&](int k) { return current.Find(k); }, "law", &trial.applicable, &trial.why_not);
+        if (trial.applicable && replaces >= 0 && current.effects[static_cast<std::size_t>(replaces)].scheduled) {
+          trial.applicable = false;
+          trial.why_not = "the effect it generalizes is scheduled";
+        }
+        if (trial.applicable && replaces >= 0 && fresh_scheduled) {
+          trial.applicable = false;
+          trial.why_not = "a generalization is scheduled after it is taken";
+        }
+      }
       if (!trial.applicable) {
         trials.push_back(trial);
         continue;
@@ -292,7 +361,12 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       ModelStructure candidate = current;
       std::vector<double> start_parameters;
       int position = 0;
-      if (replaces >= 0) {
+      if (schedules >= 0) {
+        start_parameters = ScheduleEffect(current, fit.parameters, schedules, record.schedule_min,
+                                          record.schedule_max, record.schedule_input, record.schedule_unit,
+                                          &candidate);
+        position = schedules;
+      } else if (replaces >= 0) {
         start_parameters = GeneralizeEffect(current, fit.parameters, replaces,
                                             MakeEffectInstance(kind, record.traits), &candidate);
         position = replaces;
@@ -301,6 +375,12 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
         candidate.effects.push_back(start.instance);
         start_parameters = start.parameters;
         position = static_cast<int>(current.effects.size());
+        if (fresh_scheduled) {
+          const ModelStructure plain = candidate;
+          start_parameters = ScheduleEffect(plain, start_parameters, position, record.schedule_min,
+                                            record.schedule_max, record.schedule_input, record.schedule_unit,
+                                            &candidate);
+        }
       }
       const JointFitSummary refit = FitJointly(candidate, record, train, start_parameters, joint);
       const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
@@ -333,7 +413,15 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     added.type = trials[best].type;
     added.select_rmse_after = best_fit.select_rmse;
     added.delta_bic = trials[best].delta_bic;
-    if (best_replaces >= 0) {
+    if (const std::size_t at = added.type.find('@'); at != std::string::npos && best_replaces >= 0) {
+      // Scheduling an effect keeps its place (and what it generalized).
+      added.type = added.type.substr(0, at);
+      added.generalizes = summary.effects_added[best_replaces].generalizes;
+      summary.effects_added[best_replaces] = added;
+    } else if (at != std::string::npos) {
+      added.type = added.type.substr(0, at);  // a new effect, taken in its scheduled form
+      summary.effects_added.push_back(added);
+    } else if (best_replaces >= 0) {
       // effects_added follows the law's effects: the generalization takes the place of what it generalizes.
       added.generalizes = summary.effects_added[best_replaces].type;
       summary.effects_added[best_replaces] = added;
@@ -404,6 +492,9 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       added.intervals.push_back(summary.uncertainty.parameters[offset + j].interval);
     }
     added.settings = instance.settings;
+    if (instance.scheduled) {
+      added.schedule = ScheduleOf(instance, offset, summary.final_parameters, summary.uncertainty, record);
+    }
   }
 
   summary.baseline_residual = Residual(summary.baseline_structure, summary.baseline_parameters, record);

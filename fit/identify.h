@@ -49,6 +49,7 @@
 // 100 ||y - F|| / ||y|| (the EMPS benchmark's figure). Errors are in the
 // output's given unit (Record::output_to_si).
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -108,6 +109,17 @@ struct CandidateTrial {
   std::vector<double> parameters;  // the effect's, SI (fit-row fit)
 };
 
+// A scheduled effect's parameters as affine laws of the scheduling input s
+// (SI): p_j(s) = intercept_j + slope_j s, from its fitted values at the two
+// ends of the record's range (fit/effect_model.h), with intervals at the
+// uncertainty's level from the same covariance (a linear map of the ends).
+struct EffectSchedule {
+  std::string input, unit;                  // "voltage", "V"; empty when not scheduled
+  std::array<double, 2> range{};            // of s over the record, SI
+  std::vector<double> intercepts, slopes;   // SI; a slope in the parameter's unit per input unit
+  std::vector<std::array<double, 2>> intercept_intervals, slope_intervals;  // NaN where a stderr is missing
+};
+
 struct AddedEffect {
   std::string type;
   std::vector<std::string> names, units;      // SI units
@@ -117,6 +129,9 @@ struct AddedEffect {
   double select_rmse_after = 0;  // output unit
   double delta_bic = 0;
   std::string generalizes;  // the effect it replaced by generalizing it (bouc_wen of hysteresis), or ""
+  // With a scheduling input: names/values/intervals hold the parameters at
+  // the two ends of its range (k at range[0], then k at range[1]).
+  EffectSchedule schedule;
 };
 
 struct DegreeChange {

@@ -68,6 +68,32 @@ json ScoreJson(const ModelScore& s, int degree) {
           {"sse", Number(s.sse)}};
 }
 
+// A scheduled effect's affine laws (fit/identify.h, EffectSchedule), or null.
+json ScheduleJson(const AddedEffect& e) {
+  if (e.schedule.input.empty()) return nullptr;
+  const std::size_t k = e.schedule.slopes.size();
+  json intercepts = json::object(), slopes = json::object(), slope_units = json::object();
+  for (std::size_t j = 0; j < k; ++j) {
+    const std::string& full = e.names[j];
+    const std::string name = full.substr(0, full.find('@'));
+    const auto& ii = e.schedule.intercept_intervals[j];
+    const auto& si = e.schedule.slope_intervals[j];
+    intercepts[name] = {{"value", Number(e.schedule.intercepts[j])},
+                        {"ci95", json::array({Number(ii[0]), Number(ii[1])})},
+                        {"unit", e.units[j]}};
+    slopes[name] = {{"value", Number(e.schedule.slopes[j])},
+                    {"ci95", json::array({Number(si[0]), Number(si[1])})},
+                    {"unit", e.units[j] + "/" + e.schedule.unit}};
+  }
+  return {{"input", e.schedule.input},
+          {"unit", e.schedule.unit},
+          {"range", json::array({Number(e.schedule.range[0]), Number(e.schedule.range[1])})},
+          {"law", "p(s) = intercept + slope s, s the " + e.schedule.input + " in " + e.schedule.unit +
+                      "; the parameters listed are p at the two ends of the range"},
+          {"intercepts", intercepts},
+          {"slopes", slopes}};
+}
+
 json WhitenessJson(const WhitenessTest& w) {
   return {{"test", "Ljung-Box"}, {"q", Number(w.q)},          {"lags", w.lags},
           {"p_value", Number(w.p_value)}, {"level", w.level}, {"white", w.white}};
@@ -100,7 +126,8 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                        {"settings", settings},
                        {"select_rmse_after", Number(e.select_rmse_after)},
                        {"delta_bic", Number(e.delta_bic)},
-                       {"generalizes", e.generalizes.empty() ? json(nullptr) : json(e.generalizes)}});
+                       {"generalizes", e.generalizes.empty() ? json(nullptr) : json(e.generalizes)},
+                       {"schedule", ScheduleJson(e)}});
   }
   json steps = json::array();
   for (const auto& trials : s.steps) {
@@ -212,6 +239,11 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
             {"y", units.y_name},
             {"t", source.t_column.empty() ? json(nullptr) : json(source.t_column)},
             {"aux", source.aux_columns},
+            {"schedule", record.schedule.empty()
+                             ? json(nullptr)
+                             : json{{"input", record.schedule_input},
+                                    {"unit", record.schedule_unit},
+                                    {"range", json::array({Number(record.schedule_min), Number(record.schedule_max)})}}},
             {"x_unit", units.x.symbol},
             {"y_unit", units.y.symbol},
             {"model_input_unit", input_unit.symbol},
@@ -439,6 +471,13 @@ std::string IdentifySummaryText(const Identification& identification) {
     for (std::size_t j = 0; j < e.names.size(); ++j) {
       out << "      " << e.names[j] << " = " << Format(e.values[j], "%.6g") << " " << e.units[j] << "  [95 %: "
           << Format(e.intervals[j][0]) << ", " << Format(e.intervals[j][1]) << "]\n";
+    }
+    for (std::size_t j = 0; j < e.schedule.slopes.size(); ++j) {
+      const std::string name = e.names[j].substr(0, e.names[j].find('@'));
+      out << "      " << name << "(" << e.schedule.input << ") = " << Format(e.schedule.intercepts[j]) << " + "
+          << Format(e.schedule.slopes[j]) << " s " << e.units[j] << ", s in " << e.schedule.unit
+          << "  [slope 95 %: " << Format(e.schedule.slope_intervals[j][0]) << ", "
+          << Format(e.schedule.slope_intervals[j][1]) << "]\n";
     }
   }
   out << "\nparameters of the final law (SI; " << s.uncertainty.method << "):\n";

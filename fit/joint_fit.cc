@@ -49,7 +49,7 @@ class JointResidual {
   template <typename T>
   bool operator()(T const* const* parameters, T* residuals) const {
     std::vector<T> predicted(record_.samples.size());
-    Predict(structure_, parameters[0], record_.samples, predicted.data());
+    Predict(structure_, parameters[0], record_.samples, predicted.data(), record_.Schedule());
     for (std::size_t i = 0; i < rows_.size(); ++i) {
       const int row = rows_[i];
       residuals[i] = TransformResidual(T(record_.y[row]) - predicted[row], loss_, scale_);
@@ -184,7 +184,7 @@ EffectStart InitializeAdditive(const EffectInstance& instance, const ModelStruct
   // target = y - (the law without its polynomial).
   std::vector<double> no_polynomial = parameters;
   std::fill(no_polynomial.begin(), no_polynomial.begin() + d + 1, 0.0);
-  const std::vector<double> others = PredictAll(structure, no_polynomial, record.samples);
+  const std::vector<double> others = PredictAll(structure, no_polynomial, record.samples, record.Schedule());
   Eigen::MatrixXd basis(n, d + 1);
   Eigen::VectorXd target(n);
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -299,7 +299,7 @@ bool JointFitOptions::IsValid(std::string* error) const {
 
 double SumOfSquares(const ModelStructure& structure, const std::vector<double>& parameters,
                     const Record& record, const std::vector<int>& rows) {
-  return SumOfSquaresOn(PredictAll(structure, parameters, record.samples), record, rows);
+  return SumOfSquaresOn(PredictAll(structure, parameters, record.samples, record.Schedule()), record, rows);
 }
 
 JointFitSummary FitJointly(const ModelStructure& structure, const Record& record,

@@ -52,17 +52,20 @@ std::string Implausibility(const EffectInstance& effect, const double* parameter
   for (const Rule& rule : Rules()) {
     if (rule.type != effect.type() || !Covers(rule, traits.component)) continue;
     for (std::size_t j = 0; j < effect.parameters.size(); ++j) {
-      if (effect.parameters[j].name != rule.parameter) continue;
+      // A scheduled effect's parameters are named "force@voltage=0 V", ...:
+      // the rule holds at both ends of the range.
+      const std::string& name = effect.parameters[j].name;
+      if (name != rule.parameter && name.rfind(rule.parameter + "@", 0) != 0) continue;
       const double v = parameters[j], limit = rule.upper(traits);
       const bool bad = (rule.non_negative && v < 0) || v > limit;
       if (!bad) continue;
       char line[320];
       if (v > limit) {
         std::snprintf(line, sizeof line, "%s.%s = %.4g %s: %s (plausible up to %.4g %s)", rule.type.c_str(),
-                      rule.parameter.c_str(), v, effect.parameters[j].unit.c_str(), rule.violation.c_str(), limit,
+                      name.c_str(), v, effect.parameters[j].unit.c_str(), rule.violation.c_str(), limit,
                       effect.parameters[j].unit.c_str());
       } else {
-        std::snprintf(line, sizeof line, "%s.%s = %.4g %s: %s", rule.type.c_str(), rule.parameter.c_str(), v,
+        std::snprintf(line, sizeof line, "%s.%s = %.4g %s: %s", rule.type.c_str(), name.c_str(), v,
                       effect.parameters[j].unit.c_str(), rule.violation.c_str());
       }
       text += (text.empty() ? "" : "; ") + std::string(line);

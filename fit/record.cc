@@ -110,7 +110,8 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
   if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
   int n = static_cast<int>(in.x.size());
   if (in.y.size() != in.x.size() || (!in.t.empty() && in.t.size() != in.x.size()) ||
-      (!in.displacement.empty() && in.displacement.size() != in.x.size())) {
+      (!in.displacement.empty() && in.displacement.size() != in.x.size()) ||
+      (!in.schedule.empty() && in.schedule.size() != in.x.size())) {
     throw std::invalid_argument("BuildRecord: columns of different lengths");
   }
   if (n < 2) throw std::invalid_argument("BuildRecord: fewer than 2 samples");
@@ -124,6 +125,9 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
 
   Record record;
   record.y = in.y;
+  record.schedule = in.schedule;
+  record.schedule_input = in.schedule.empty() ? "" : in.schedule_input;
+  record.schedule_unit = in.schedule.empty() ? "" : in.schedule_unit;
   record.output_to_si = in.output_to_si;
   record.samples.resize(n);
 
@@ -208,7 +212,7 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
   std::vector<double> t = in.t;
   if (options.decimate > 1 || options.trim_edges > 0) {
     const int k = options.decimate, trim = options.trim_edges;
-    std::vector<double> t2, x2, rate2, position2, y2;
+    std::vector<double> t2, x2, rate2, position2, y2, schedule2;
     std::vector<int> starts;
     for (std::size_t seg = 0; seg + 1 < bounds.size(); ++seg) {
       const int begin = bounds[seg] + trim, end = bounds[seg + 1] - trim;
@@ -225,6 +229,7 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
       append(rate2, rate);
       append(position2, position);
       append(y2, record.y);
+      if (!in.schedule.empty()) append(schedule2, in.schedule);
       for (int i = begin; i < end; i += k) t2.push_back(in.t[i]);
     }
     t = std::move(t2);
@@ -232,6 +237,7 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
     rate = std::move(rate2);
     position = std::move(position2);
     record.y = std::move(y2);
+    record.schedule = std::move(schedule2);
     record.segment_starts = starts;
     n = static_cast<int>(record.y.size());
     bounds = starts;
@@ -284,6 +290,12 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
     tr.t_min = *std::min_element(t.begin(), t.end());
     tr.t_max = *std::max_element(t.begin(), t.end());
     tr.dt_median = dt_median;
+  }
+
+  if (!record.schedule.empty()) {
+    const auto [lo, hi] = std::minmax_element(record.schedule.begin(), record.schedule.end());
+    record.schedule_min = *lo;
+    record.schedule_max = *hi;
   }
 
   // Roles.

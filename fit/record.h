@@ -27,6 +27,12 @@ struct RecordInput {
   std::vector<double> x;
   std::vector<double> y;             // N (or the output's SI unit)
   std::vector<double> displacement;  // m, optional auxiliary column
+  // A scheduling input (--aux voltage=COL): effect parameters may depend
+  // affinely on it (fit/effect_model.h, scheduled effects). SI (V); empty:
+  // none. `schedule_input` names its role ("voltage"), `schedule_unit` its
+  // SI unit.
+  std::vector<double> schedule;
+  std::string schedule_input, schedule_unit;
   bool x_is_position = false;
   double output_to_si = 1;           // errors are reported in the output's given unit
 };
@@ -86,6 +92,14 @@ struct Record {
   std::vector<int> segment_starts;      // first sample of each segment, ascending
   std::vector<RowRole> role;            // per sample
   double output_to_si = 1;
+  // The scheduling input per sample (SI; empty: none), what it is and its
+  // range over the record.
+  std::vector<double> schedule;
+  std::string schedule_input, schedule_unit;
+  double schedule_min = 0, schedule_max = 0;
+
+  // The per-sample schedule for Predict (fit/effect_model.h), or null.
+  const double* Schedule() const { return schedule.empty() ? nullptr : schedule.data(); }
 
   int size() const { return static_cast<int>(y.size()); }
   std::vector<int> FitRows() const;

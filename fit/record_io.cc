@@ -1,5 +1,6 @@
 #include "fit/record_io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 
@@ -7,6 +8,23 @@
 
 namespace qcar::fit {
 namespace {
+
+// The dimension of an auxiliary column's role (AuxRoles).
+std::optional<model::Dimension> AuxDimension(const std::string& role) {
+  if (role == "voltage") return model::Dimension::kVoltage;
+  return model::Dimension::kLength;  // displacement
+}
+
+// Puts an auxiliary column (SI) where its role says.
+void SetAux(const std::string& role, std::vector<double> values, RecordInput* in) {
+  if (role == "displacement") {
+    in->displacement = std::move(values);
+  } else {
+    in->schedule = std::move(values);
+    in->schedule_input = role;
+    in->schedule_unit = model::SiSymbol(*AuxDimension(role));
+  }
+}
 
 std::optional<std::string> Optional(const std::string& s) {
   return s.empty() ? std::nullopt : std::optional<std::string>(s);
@@ -54,6 +72,49 @@ std::vector<double> ToSi(std::span<const double> values, const model::Unit& unit
 
 }  // namespace
 
+const std::vector<std::string>& AuxRoles() {
+  static const std::vector<std::string> roles = {"displacement", "voltage", "current", "temperature"};
+  return roles;
+}
+
+std::string AuxRoleError(const std::vector<std::string>& columns, const std::vector<std::string>& roles) {
+  if (roles.empty()) {
+    if (columns.size() > 1) {
+      return "column '" + columns[1] + "' is named but nothing uses it: an --aux column without a role is the "
+             "displacement, and only one is; give each column a role (ROLE=COL[:UNIT], roles: displacement, "
+             "voltage)";
+    }
+    return "";
+  }
+  if (roles.size() != columns.size()) return "give one role per auxiliary column";
+  std::string schedule;
+  for (std::size_t i = 0; i < roles.size(); ++i) {
+    const std::string& role = roles[i];
+    if (std::find(AuxRoles().begin(), AuxRoles().end(), role) == AuxRoles().end()) {
+      return "column '" + columns[i] + "': unknown role '" + role + "' (roles: displacement, voltage, current, "
+             "temperature)";
+    }
+    if (role == "current" || role == "temperature") {
+      return "column '" + columns[i] + "': the role " + role + " is not supported yet (qcar has no units of " +
+             (role == "current" ? "current" : "temperature") + "); voltage is the scheduling input it takes";
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (roles[j] == role) {
+        return "column '" + columns[i] + "' is named but nothing uses it: '" + columns[j] + "' is already the " +
+               role;
+      }
+    }
+    if (role != "displacement") {
+      if (!schedule.empty()) {
+        return "column '" + columns[i] + "' is named but nothing uses it: '" + schedule +
+               "' is already the scheduling input, and a law takes one";
+      }
+      schedule = columns[i];
+    }
+  }
+  return "";
+}
+
 RecordInput RecordInputFromArrays(const RecordArrays& a, RecordUnits* units) {
   RecordColumns c;
   c.component = a.component;
@@ -81,6 +142,18 @@ RecordInput RecordInputFromArrays(const RecordArrays& a, RecordUnits* units) {
   if (!a.aux_units.empty() && a.aux_units.size() != a.aux.size()) {
     throw model::InputError("", 0, "aux_units", "give one unit per aux array");
   }
+  if (!a.aux_roles.empty() && a.aux_roles.size() != a.aux.size()) {
+    throw model::InputError("", 0, "aux", "give one role per aux array");
+  }
+  {
+    std::vector<std::string> names;
+    for (std::size_t i = 0; i < a.aux.size(); ++i) {
+      names.push_back(a.aux_roles.empty() ? "aux[" + std::to_string(i) + "]" : a.aux_roles[i]);
+    }
+    if (const std::string error = AuxRoleError(names, a.aux_roles); !error.empty()) {
+      throw model::InputError("", 0, "aux", error);
+    }
+  }
   RecordInput in;
   in.component = a.component;
   in.input = x_unit.dimension;
@@ -93,13 +166,15 @@ RecordInput RecordInputFromArrays(const RecordArrays& a, RecordUnits* units) {
     in.t = ToSi(a.t, model::ResolveUnit(a.t_unit, model::Dimension::kTime, "", 0, "t_unit", given));
   }
   for (std::size_t i = 0; i < a.aux.size(); ++i) {
-    const std::string name = "aux[" + std::to_string(i) + "]";
+    const std::string role = a.aux_roles.empty() ? "displacement" : a.aux_roles[i];
+    const std::string name = a.aux_roles.empty() ? "aux[" + std::to_string(i) + "]" : "aux['" + role + "']";
     check_length(a.aux[i], name);
-    const model::Unit unit = model::ResolveUnit(
-        a.aux_units.empty() ? std::nullopt : a.aux_units[i],
-        i == 0 ? std::optional<model::Dimension>(model::Dimension::kLength) : std::nullopt, "", 0,
-        "aux_units[" + std::to_string(i) + "]", given);
-    if (i == 0) in.displacement = ToSi(a.aux[i], unit);
+    const model::Unit unit = model::ResolveUnit(a.aux_units.empty() ? std::nullopt : a.aux_units[i],
+                                                AuxDimension(role), "", 0,
+                                                a.aux_roles.empty() ? "aux_units[" + std::to_string(i) + "]"
+                                                                    : "aux_units['" + role + "']",
+                                                given);
+    SetAux(role, ToSi(a.aux[i], unit), &in);
   }
   CheckRecordInput(in, "", 0, "x", "t");
   return in;
@@ -118,15 +193,17 @@ RecordInput ReadRecordInput(const model::Table& table, const RecordColumns& c) {
   if (c.aux_units.size() > c.aux.size() || (!c.aux_units.empty() && c.aux_units.size() != c.aux.size())) {
     throw model::InputError(table.path(), 0, "--aux-unit", "give one unit per --aux column");
   }
+  if (const std::string error = AuxRoleError(c.aux, c.aux_roles); !error.empty()) {
+    throw model::InputError(table.path(), 0, "--aux", error);
+  }
   // One pass over the rows for every column: x, y, then t and the auxiliary
-  // columns if given. The first auxiliary column is the displacement; others
-  // are read (so that bad cells are reported) but not used by any effect yet.
+  // columns if given, each in its role's dimension.
   std::vector<model::ColumnRequest> requests = {{c.x, Optional(c.x_unit), ExpectedInput(c)},
                                                 {c.y, Optional(c.y_unit), ExpectedOutput(c)}};
   if (!c.t.empty()) requests.push_back({c.t, Optional(c.t_unit), model::Dimension::kTime});
   for (std::size_t i = 0; i < c.aux.size(); ++i) {
     requests.push_back({c.aux[i], Optional(c.aux_units.empty() ? "" : c.aux_units[i]),
-                        i == 0 ? std::optional<model::Dimension>(model::Dimension::kLength) : std::nullopt});
+                        AuxDimension(c.aux_roles.empty() ? "displacement" : c.aux_roles[i])});
   }
   std::vector<model::NumericColumn> columns = model::SelectColumns(table, requests);
   const int last_line = table.LineOfRow(table.RowCount() - 1);
@@ -144,7 +221,10 @@ RecordInput ReadRecordInput(const model::Table& table, const RecordColumns& c) {
     t_name = columns[2].name;
     in.t = std::move(columns[2]).ToSi();
   }
-  if (!c.aux.empty()) in.displacement = std::move(columns[c.t.empty() ? 2 : 3]).ToSi();
+  for (std::size_t i = 0; i < c.aux.size(); ++i) {
+    SetAux(c.aux_roles.empty() ? "displacement" : c.aux_roles[i], std::move(columns[(c.t.empty() ? 2 : 3) + i]).ToSi(),
+           &in);
+  }
   CheckRecordInput(in, table.path(), last_line, x_name, t_name);
   return in;
 }

@@ -18,6 +18,7 @@ struct RecordColumns {
   std::vector<std::string> aux;   // auxiliary columns; the first is the displacement
   std::string x_unit, y_unit, t_unit;
   std::vector<std::string> aux_units;  // one per aux column, or empty
+  std::vector<std::string> aux_roles;  // one per aux column (AuxRoleError), or empty: one column, the displacement
   model::ComponentKind component = model::ComponentKind::kGeneric;
   bool x_is_position = false;     // x is a position; the input is its derivative
 };
@@ -46,10 +47,23 @@ struct RecordArrays {
   std::vector<std::span<const double>> aux;     // the first is the displacement
   std::optional<std::string> x_unit, y_unit, t_unit;
   std::vector<std::optional<std::string>> aux_units;  // one per aux array, or empty
+  std::vector<std::string> aux_roles;                 // one per aux array, or empty (as RecordColumns)
   std::string x_name = "x", y_name = "y";       // quantity names for reports
   model::ComponentKind component = model::ComponentKind::kGeneric;
   bool x_is_position = false;
 };
 RecordInput RecordInputFromArrays(const RecordArrays& arrays, RecordUnits* units);
+
+// The roles an auxiliary column can have (`--aux ROLE=COL[:UNIT]`):
+// "displacement" (a length: the component's position) and "voltage" (V: a
+// scheduling input, fit/effect_model.h). "current" and "temperature" are
+// named and refused: qcar has no units of current or temperature yet.
+const std::vector<std::string>& AuxRoles();
+// Empty when `roles` (one per column in `columns`, or empty) is a
+// consistent use of the auxiliary columns; else what is wrong, naming the
+// column: an unknown or unsupported role, a role given twice, a second
+// scheduling input, or (without roles) more than one column, since only the
+// first would be used.
+std::string AuxRoleError(const std::vector<std::string>& columns, const std::vector<std::string>& roles);
 
 }  // namespace qcar::fit

@@ -446,8 +446,10 @@ fit::RecordArrays RecordArraysOf(const std::optional<Array>& t, const Array& x, 
                                  const std::vector<Array>& aux, const py::object& x_unit, const py::object& y_unit,
                                  const py::object& t_unit, const std::vector<py::object>& aux_units,
                                  const std::string& x_name, const std::string& y_name,
-                                 const fit::IdentifySettings& given, const std::string& what) {
+                                 const fit::IdentifySettings& given, const std::string& what,
+                                 const std::vector<std::string>& aux_roles) {
   fit::RecordArrays arrays;
+  arrays.aux_roles = aux_roles;
   arrays.x = View(x, (what + "x").c_str());
   arrays.y = View(y, (what + "y").c_str());
   if (t) arrays.t = View(*t, (what + "t").c_str());
@@ -470,9 +472,9 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
                    const std::vector<py::object>& aux_units, const std::string& x_name, const std::string& y_name,
                    const fit::IdentifySettings& given, const std::optional<Array>& test_t,
                    const std::optional<Array>& test_x, const std::optional<Array>& test_y,
-                   const std::vector<Array>& test_aux) {
+                   const std::vector<Array>& test_aux, const std::vector<std::string>& aux_roles) {
   const fit::RecordArrays arrays =
-      RecordArraysOf(t, x, y, aux, x_unit, y_unit, t_unit, aux_units, x_name, y_name, given, "");
+      RecordArraysOf(t, x, y, aux, x_unit, y_unit, t_unit, aux_units, x_name, y_name, given, "", aux_roles);
   const bool has_test = test_x.has_value();
   if (has_test != test_y.has_value()) throw model::InputError("", 0, "validate", "needs both x and y");
   if (has_test && test_t.has_value() != t.has_value()) {
@@ -481,7 +483,7 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
   fit::RecordArrays test_arrays;
   if (has_test) {
     test_arrays = RecordArraysOf(test_t, *test_x, *test_y, test_aux, x_unit, y_unit, t_unit, aux_units, x_name,
-                                 y_name, given, "validate.");
+                                 y_name, given, "validate.", aux_roles);
   }
   fit::RecordOptions record_options;
   fit::IdentifyOptions options;
@@ -508,11 +510,15 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
     const fit::Identification identification =
         fit::RunIdentification(input, units, given, record_options, options, "", test ? &*test : nullptr);
     report = fit::IdentifyReportJson(identification, given, source);
-    model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
+    // A law with a scheduled effect has no model file yet (the report holds it): model None.
+    bool scheduled = false;
+    for (const auto& e : identification.summary.effects_added) scheduled = scheduled || !e.schedule.input.empty();
+    if (!scheduled) model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
     summary_text = fit::IdentifySummaryText(identification);
     residuals = fit::ResidualColumns(identification);
   }
-  Model identified{model::ComponentModelFromJson(model_document, "identified model")};
+  py::object identified = py::none();
+  if (!model_document.is_null()) identified = py::cast(Model{model::ComponentModelFromJson(model_document, "identified model")});
   py::dict residual_columns;
   for (std::size_t c = 0; c < residuals.names.size(); ++c) {
     residual_columns[residuals.names[c].c_str()] = ToNumpy(std::move(residuals.columns[c]));
@@ -874,7 +880,8 @@ PYBIND11_MODULE(_qcar, m) {
       .def_readwrite("lb_level", &fit::IdentifySettings::lb_level);
   m.def("identify", &Identify, py::arg("t"), py::arg("x"), py::arg("y"), py::arg("aux"), py::arg("x_unit"),
         py::arg("y_unit"), py::arg("t_unit"), py::arg("aux_units"), py::arg("x_name"), py::arg("y_name"),
-        py::arg("settings"), py::arg("test_t"), py::arg("test_x"), py::arg("test_y"), py::arg("test_aux"));
+        py::arg("settings"), py::arg("test_t"), py::arg("test_x"), py::arg("test_y"), py::arg("test_aux"),
+        py::arg("aux_roles"));
 
   m.def("spec_info", &SpecInfo, py::arg("text"), py::arg("source"));
   m.def("sweep", &Sweep, py::arg("text"), py::arg("source"), py::arg("shard_index"), py::arg("shard_count"),

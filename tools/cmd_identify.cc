@@ -94,6 +94,38 @@ void Plot(const IdentifyArguments& args, const fit::Identification& identificati
   RemoveDirectory(dir);
 }
 
+// The --aux arguments as columns, units and roles: ROLE=COL[:UNIT]
+// (repeatable; roles fit/record_io.h, AuxRoles), or the older COL form with
+// --aux-unit (one column, the displacement).
+void ParseAuxArguments(const IdentifyArguments& args, fit::RecordColumns* columns) {
+  std::size_t with_role = 0;
+  for (const std::string& entry : args.aux_columns) with_role += entry.find('=') != std::string::npos;
+  if (with_role == 0) {
+    columns->aux = args.aux_columns;
+    columns->aux_units = args.aux_units;
+  } else {
+    if (with_role != args.aux_columns.size()) {
+      throw CLI::ValidationError("--aux", "give every column as ROLE=COL[:UNIT], or one column without a role");
+    }
+    if (!args.aux_units.empty()) throw CLI::ValidationError("--aux-unit", "with ROLE=COL[:UNIT] the unit follows the column");
+    bool any_unit = false;
+    for (const std::string& entry : args.aux_columns) any_unit = any_unit || entry.find(':') != std::string::npos;
+    for (const std::string& entry : args.aux_columns) {
+      const std::size_t equals = entry.find('=');
+      const std::size_t colon = entry.rfind(':');
+      const bool has_unit = colon != std::string::npos && colon > equals;
+      columns->aux_roles.push_back(entry.substr(0, equals));
+      columns->aux.push_back(entry.substr(equals + 1, has_unit ? colon - equals - 1 : std::string::npos));
+      // A column without a unit takes its header's unit (or SI), as --aux-unit "" does.
+      if (any_unit) columns->aux_units.push_back(has_unit ? entry.substr(colon + 1) : "");
+      if (columns->aux.back().empty()) throw CLI::ValidationError("--aux", "'" + entry + "': no column named");
+    }
+  }
+  if (const std::string error = fit::AuxRoleError(columns->aux, columns->aux_roles); !error.empty()) {
+    throw CLI::ValidationError("--aux", error);
+  }
+}
+
 int RunIdentify(const IdentifyArguments& args) {
   // Ceres logs a stopped trust-region search at ERROR level; the report
   // carries the fit's outcome, so the terminal stays clean.
@@ -102,11 +134,10 @@ int RunIdentify(const IdentifyArguments& args) {
   columns.x = args.x_column;
   columns.y = args.y_column;
   columns.t = args.t_column;
-  columns.aux = args.aux_columns;
+  ParseAuxArguments(args, &columns);
   columns.x_unit = args.x_unit;
   columns.y_unit = args.y_unit;
   columns.t_unit = args.t_unit;
-  columns.aux_units = args.aux_units;
   columns.component = model::ParseComponentKind(args.component, "--component");
   columns.x_is_position = args.x_is_position;
   fit::IdentifySettings settings = args.settings;
@@ -179,6 +210,13 @@ int RunIdentify(const IdentifyArguments& args) {
                          {args.force, "--report"});
   if (!args.quiet) std::cout << "\nwrote " << args.report_out << "\n";
   if (!args.model_out.empty()) {
+    for (const auto& e : summary.effects_added) {
+      if (!e.schedule.input.empty()) {
+        throw model::InputError(args.model_out, 0, "--model-out",
+                                "the final law's " + e.type + " is scheduled by the " + e.schedule.input +
+                                    ", which model files do not carry yet; the report holds the law");
+      }
+    }
     model::WriteComponentModel(args.model_out, fit::IdentifiedModel(identification, settings, source),
                                {args.force, "--model-out"});
     if (!args.quiet) std::cout << "wrote " << args.model_out << "\n";
@@ -200,11 +238,14 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--x", args->x_column, "input column (deflection or velocity): name or 1-based index")->required();
   cmd->add_option("--y", args->y_column, "output column (force): name or 1-based index")->required();
   cmd->add_option("--t", args->t_column, "time column; rates are derived from it (Savitzky-Golay)");
-  cmd->add_option("--aux", args->aux_columns, "auxiliary columns; the first is the displacement")->delimiter(',');
+  cmd->add_option("--aux", args->aux_columns,
+                  "auxiliary column ROLE=COL[:UNIT], repeatable: displacement (a length) or voltage (V, a "
+                  "scheduling input the effects' parameters may depend on affinely); COL alone is the displacement")
+      ->delimiter(',');
   cmd->add_option("--x-unit", args->x_unit, "unit of x (overrides a header unit; default SI)");
   cmd->add_option("--y-unit", args->y_unit, "unit of y (overrides a header unit; default SI)");
   cmd->add_option("--t-unit", args->t_unit, "unit of t (default s)");
-  cmd->add_option("--aux-unit", args->aux_units, "units of the --aux columns, in order")->delimiter(',');
+  cmd->add_option("--aux-unit", args->aux_units, "unit of an --aux COL given without a role")->delimiter(',');
   cmd->add_option("--component", args->component, "spring, damper, tire or generic")
       ->check(CLI::IsMember({"spring", "damper", "tire", "generic"}));
   cmd->add_flag("--x-is-position", args->x_is_position,

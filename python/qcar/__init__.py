@@ -265,8 +265,13 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
              x_name="x", y_name="y", validate=None, **settings):
     """Finds the effects a polynomial law lacks, as `qcar identify` does.
 
-    t (None: no time column), x, y and aux (a list of arrays; the first is
-    the displacement) are 1-D arrays in the units given (default SI).
+    t (None: no time column), x, y and aux are 1-D arrays in the units
+    given (default SI). aux is a dict {role: array} with roles
+    "displacement" (a length) and "voltage" (V, a scheduling input: effect
+    parameters affine in it, as `--aux voltage=COL`), aux_units then a dict
+    {role: unit}; or a list of one array, the displacement. A law with a
+    scheduled effect has no model file yet: its Identification.model is
+    None (the report holds the law).
     validate (`--validate`) is a test record in the same units: a dict with
     x, y, t (when the record has time) and optionally aux; its rows are the
     test rows and the record only fits and selects.
@@ -290,6 +295,14 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
             raise InputError(f"'{key}': unknown setting (known: "
                              + ", ".join(k for k in dir(s) if not k.startswith("_")) + ")")
         setattr(s, key, list(value) if key in ("effects", "split") else value)
+    aux_roles = []
+    if isinstance(aux, dict):
+        aux_roles = list(aux)
+        units = aux_units or {}
+        if not isinstance(units, dict):
+            raise InputError("aux_units: a dict {role: unit} when aux is a dict")
+        aux_units = [units.get(role) for role in aux_roles] if units else []
+        aux = list(aux.values())
     aux = [] if aux is None else list(aux)
     aux_units = [] if aux_units is None else list(aux_units)
     test_t = test_x = test_y = None
@@ -300,9 +313,10 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
             raise InputError("validate: a dict with x, y, t (when the record has time) and optionally aux"
                              + (f"; unknown keys {sorted(unknown)}" if unknown else ""))
         test_t, test_x, test_y = validate.get("t"), validate["x"], validate["y"]
-        test_aux = list(validate.get("aux") or [])
+        test_aux = validate.get("aux") or []
+        test_aux = [test_aux[role] for role in aux_roles] if isinstance(test_aux, dict) else list(test_aux)
     return Identification(*_qcar.identify(t, x, y, aux, x_unit, y_unit, t_unit, aux_units, x_name, y_name, s,
-                                          test_t, test_x, test_y, test_aux))
+                                          test_t, test_x, test_y, test_aux, aux_roles))
 
 
 # --- vehicles and simulation -------------------------------------------------------------------------------

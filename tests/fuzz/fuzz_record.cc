@@ -33,19 +33,19 @@ struct Layout {
 std::array<Layout, 4> Layouts() {
   std::array<Layout, 4> layouts;
   // qcar identify DATA --t 1 --x 2 --y 3 --component spring
-  layouts[0].columns = {"2", "3", "1", {}, "", "", "", {}, model::ComponentKind::kSpring, false};
+  layouts[0].columns = {"2", "3", "1", {}, "", "", "", {}, {}, model::ComponentKind::kSpring, false};
   // ... --component damper --x-is-position --aux 4 --smooth-y --lowpass-hz 20 --decimate 2
-  layouts[1].columns = {"2", "3", "1", {"4"}, "", "", "", {}, model::ComponentKind::kDamper, true};
+  layouts[1].columns = {"2", "3", "1", {"4"}, "", "", "", {}, {}, model::ComponentKind::kDamper, true};
   layouts[1].options.smooth_output = true;
   layouts[1].options.lowpass_hz = 20;
   layouts[1].options.decimate = 2;
   // ... --component tire --central-differences --trim-edges 2 --sg-window 5
-  layouts[2].columns = {"2", "3", "1", {}, "", "", "", {}, model::ComponentKind::kTire, false};
+  layouts[2].columns = {"2", "3", "1", {}, "", "", "", {}, {}, model::ComponentKind::kTire, false};
   layouts[2].options.central_differences = true;
   layouts[2].options.trim_edges = 2;
   layouts[2].options.differentiator.window = 5;
   // qcar identify DATA --x 1 --y 2 (no time: a static record)
-  layouts[3].columns = {"1", "2", "", {}, "", "", "", {}, model::ComponentKind::kGeneric, false};
+  layouts[3].columns = {"1", "2", "", {}, "", "", "", {}, {}, model::ComponentKind::kGeneric, false};
   return layouts;
 }
 

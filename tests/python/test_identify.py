@@ -134,3 +134,33 @@ def test_identify_errors_name_the_argument(record):
     with pytest.raises(qcar.InputError) as e:
         qcar.identify(None, table["velocity"], table["force"], component="damper", smoothness=3)
     assert "smoothness" in str(e.value)
+
+
+def test_a_voltage_schedules_the_friction_as_on_the_cli(tmp_path):
+    # An MR damper with a known truth: friction 40 + 80 u N, u the voltage (0..2 V).
+    rng = np.random.default_rng(11)
+    t = np.arange(4000) / 200.0
+    v = 0.1 * np.sin(2 * math.pi * t) + 0.05 * np.sin(2 * math.pi * 2.7 * t + 0.3)
+    u = 0.5 * np.floor(np.fmod(t / 0.8, 5.0))
+    force = 1500 * v + (40 + 80 * u) * np.tanh(v / 0.02) + rng.normal(0, 5, t.size)
+    path = tmp_path / "mr.csv"
+    with open(path, "w") as f:
+        f.write("t_s,velocity [m/s],force [N],volts [V]\n")
+        for row in zip(t, v, force, u):
+            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    report = tmp_path / "r.json"
+    run_qcar("identify", path, "--x", "velocity", "--y", "force", "--t", "t_s", "--aux", "voltage=volts:V",
+             "--component", "damper", "--effects", "coulomb_friction", "--max-degree", "5", "--report", report)
+    cli = read_json(report)
+    result = qcar.identify(t, v, force, aux={"voltage": u}, aux_units={"voltage": "V"}, component="damper",
+                           x_name="velocity", y_name="force", effects=["coulomb_friction"], max_degree=5)
+    assert result.model is None  # model files do not carry schedules yet
+    schedule = result.report["effects_added"][0]["schedule"]
+    assert schedule == cli["effects_added"][0]["schedule"]
+    assert schedule["input"] == "voltage" and schedule["slopes"]["force"]["unit"] == "N/V"
+    with pytest.raises(qcar.InputError) as e:
+        qcar.identify(t, v, force, aux={"voltage": u, "temperature": u}, component="damper")
+    assert "not supported yet" in str(e.value)
+    with pytest.raises(qcar.InputError) as e:
+        qcar.identify(t, v, force, aux={"voltage": u}, aux_units={"voltage": "mm"}, component="damper")
+    assert "voltage" in str(e.value)

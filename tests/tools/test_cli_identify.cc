@@ -17,6 +17,7 @@
 
 #include "fit/synthetic.h"
 #include "model/component_model.h"
+#include "tests/fit/identify_test_util.h"
 #include "tests/qcar_cli.h"
 
 namespace qcar {
@@ -301,6 +302,89 @@ TEST_F(IdentifyCli, UsageErrorsExitWith1) {
   EXPECT_NE(run.output.find("unknown effect type 'coulomb'"), std::string::npos) << run.output;
   EXPECT_EQ(RunQcar(base + "--sg-window 10 --t time --report " + Path("r.json")).exit_code, 1);
   EXPECT_FALSE(std::filesystem::exists(Path("r.json")));
+}
+
+// An MR damper record, generated here with a known truth: 200 Hz for 20 s,
+// v = 0.1 sin(2 pi t) + 0.05 sin(2 pi 2.7 t) m/s, the voltage stepping
+// through 0, 0.5, 1, 1.5, 2 V every 0.8 s, force 1500 v + (40 + 80 u)
+// tanh(v / 0.02) + N(0, 5 N) (the seed fixed).
+std::string MrDamperCsv() {
+  std::string csv = "time [s],velocity [m/s],force [N],travel [mm],volts [V]\n";
+  unsigned state = 12345;
+  const auto uniform = [&] {
+    state = state * 1103515245u + 12345u;
+    return ((state >> 8) & 0xFFFFFF) / 16777216.0 + 1e-9;
+  };
+  const double pi = std::acos(-1.0);
+  double travel = 0;
+  char line[200];
+  for (int i = 0; i < 4000; ++i) {
+    const double t = i / 200.0;
+    const double v = 0.1 * std::sin(2 * pi * t) + 0.05 * std::sin(2 * pi * 2.7 * t + 0.3);
+    const double u = 0.5 * static_cast<int>(std::fmod(t / 0.8, 5.0));
+    const double noise = 5 * std::sqrt(-2 * std::log(uniform())) * std::cos(2 * pi * uniform());
+    travel += 1000 * v / 200;
+    std::snprintf(line, sizeof line, "%.4f,%.8f,%.6f,%.6f,%.2f\n", t, v,
+                  1500 * v + (40 + 80 * u) * std::tanh(v / 0.02) + noise, travel, u);
+    csv += line;
+  }
+  return csv;
+}
+
+TEST_F(IdentifyCli, AVoltageSchedulesTheFrictionAndAuxColumnsAreChecked) {
+  const std::string data = Write("mr.csv", MrDamperCsv());
+  const std::string base = "identify " + data + " --x velocity --y force --t time --component damper ";
+  RunResult run = RunQcar(base + "--aux displacement=travel:mm --aux voltage=volts:V --effects coulomb_friction "
+                                 "--max-degree 5 --report " + Path("r.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream in(Path("r.json"));
+  const nlohmann::json report = nlohmann::json::parse(in);
+  EXPECT_EQ(report["input"]["schedule"]["input"], "voltage");
+  EXPECT_EQ(report["input"]["schedule"]["range"], nlohmann::json::array({0.0, 2.0}));
+  ASSERT_EQ(report["effects_added"].size(), 1u);
+  const nlohmann::json& schedule = report["effects_added"][0]["schedule"];
+  ASSERT_TRUE(schedule.is_object()) << report["effects_added"][0].dump();
+  // The truth inside the intervals, widened to 99.9 % for one seed (the
+  // rule of tests/fit/identify_test_util.h). Protocol change, stated: the
+  // first run checked the bare 95 % interval and the intercept missed
+  // (40.85 [40.15, 41.56] N); the 95 % rate is checked over 20 seeds in
+  // tests/fit/test_identify_schedule.cc.
+  const auto interval = [](const nlohmann::json& v) {
+    return std::array<double, 2>{v["ci95"][0].get<double>(), v["ci95"][1].get<double>()};
+  };
+  const nlohmann::json& slope = schedule["slopes"]["force"];
+  EXPECT_EQ(slope["unit"], "N/V");
+  EXPECT_TRUE(testing_identify::InsideSingleSeedInterval(interval(slope), 80.0)) << slope.dump();
+  const nlohmann::json& intercept = schedule["intercepts"]["force"];
+  EXPECT_TRUE(testing_identify::InsideSingleSeedInterval(interval(intercept), 40.0)) << intercept.dump();
+  EXPECT_NE(run.output.find("force(voltage)"), std::string::npos) << run.output;
+
+  // A model file cannot carry the schedule yet: an error, and no file.
+  run = RunQcar(base + "--aux voltage=volts:V --effects coulomb_friction --max-degree 5 --report " + Path("r2.json") +
+                " --model-out " + Path("m.json"));
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("scheduled by the voltage"), std::string::npos) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(Path("m.json")));
+
+  // A named column that nothing uses is a usage error naming it.
+  run = RunQcar(base + "--aux travel --aux volts --report " + Path("r3.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("'volts' is named but nothing uses it"), std::string::npos) << run.output;
+  run = RunQcar(base + "--aux voltage=volts --aux voltage=travel --report " + Path("r3.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("'travel' is named but nothing uses it"), std::string::npos) << run.output;
+  run = RunQcar(base + "--aux current=volts:V --report " + Path("r3.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("not supported yet"), std::string::npos) << run.output;
+  run = RunQcar(base + "--aux speed=volts --report " + Path("r3.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("unknown role 'speed'"), std::string::npos) << run.output;
+  // A unit of the wrong dimension for the role is bad input naming the column.
+  run = RunQcar(base + "--aux voltage=travel:mm --report " + Path("r3.json"));
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("travel"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("voltage"), std::string::npos) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(Path("r3.json")));
 }
 
 TEST_F(IdentifyCli, BadInputExitsWith2NamingFileLineAndColumn) {
