@@ -176,7 +176,7 @@ RecordInput RecordInputFromArrays(const RecordArrays& a, RecordUnits* units) {
                                                 AuxDimension(role), "", 0,
                                                 a.aux_roles.empty() ? "aux_units[" + std::to_string(i) + "]"
                                                                     : "aux_units['" + role + "']",
-                                                given);
+                                                given, a.assume_si);
     SetAux(role, ToSi(a.aux[i], unit), &in);
   }
   CheckRecordInput(in, "", 0, "x", "t");

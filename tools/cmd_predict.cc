@@ -45,7 +45,6 @@ struct PredictArguments {
   std::string input_hold;  // "": the model's
   bool quiet = false;
   bool force = false;
-  model::CsvOptions csv;
 };
 
 std::string Shortest(double v) {
@@ -218,7 +217,6 @@ void AddPredictCommand(CLI::App& app, CommandAction& action) {
       ->required();
   cmd->add_option("data", args->data, "CSV file with the input (and optionally the measured output)")->required();
   cmd->add_option("--input", args->input, "input column, COL[:UNIT]")->required();
-  AddCsvOptions(*cmd, args->csv, "DATA.csv");
   cmd->add_option("--output", args->output, "measured output column, COL[:UNIT]: score the prediction");
   cmd->add_option("--t", args->t_column, "time column, COL[:UNIT] (uniformly sampled)");
   cmd->add_option("--fs", args->fs, "sample rate [Hz], without a time column")->check(CLI::PositiveNumber);
