@@ -206,7 +206,8 @@ RecordInput ReadRecordInput(const model::Table& table, const RecordColumns& c) {
   if (!c.t.empty()) requests.push_back({c.t, Optional(c.t_unit), model::Dimension::kTime, "--t-unit"});
   for (std::size_t i = 0; i < c.aux.size(); ++i) {
     requests.push_back({c.aux[i], Optional(c.aux_units.empty() ? "" : c.aux_units[i]),
-                        AuxDimension(c.aux_roles.empty() ? "displacement" : c.aux_roles[i]), "--aux-unit"});
+                        AuxDimension(c.aux_roles.empty() ? "displacement" : c.aux_roles[i]),
+                        c.aux_roles.empty() ? "--aux-unit" : "--aux"});
   }
   std::vector<model::NumericColumn> columns = model::SelectColumns(table, requests);
   const int last_line = table.LineOfRow(table.RowCount() - 1);

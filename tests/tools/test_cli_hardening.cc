@@ -444,7 +444,7 @@ TEST_F(Hardening, DashIsStandardOutput) {
     ASSERT_EQ(r.exit_code, 0) << option << r.err;
     if (std::string(option) == "--residual-out") {
       EXPECT_EQ(r.out.rfind("t [s],x [m/s],y [N],baseline [N],final [N],residual_before [N],residual_after [N],"
-                            "holdout [1]\n",
+                            "role [1]\n",
                             0),
                 0u)
           << r.out.substr(0, 200);

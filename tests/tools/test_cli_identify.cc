@@ -392,9 +392,11 @@ TEST_F(IdentifyCli, AVoltageSchedulesTheFrictionAndAuxColumnsAreChecked) {
   run = RunQcar(base + "--aux speed=volts --report " + Path("r3.json"));
   EXPECT_EQ(run.exit_code, 1) << run.output;
   EXPECT_NE(run.output.find("unknown role 'speed'"), std::string::npos) << run.output;
-  // A unit of the wrong dimension for the role is bad input naming the column.
+  // A unit of the wrong dimension for the role is a bad option value (exit 1,
+  // as every unit option of the wrong kind) naming the option and the column.
   run = RunQcar(base + "--aux voltage=travel:mm --report " + Path("r3.json"));
-  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("'--aux'"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("travel"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("voltage"), std::string::npos) << run.output;
   EXPECT_FALSE(std::filesystem::exists(Path("r3.json")));

@@ -88,7 +88,7 @@ class OutputCsvTest(unittest.TestCase):
             "--component", "damper", "--effects", "coulomb_friction", "--max-degree", "3", "--quiet",
             "--report", self.path("r.json"), "--residual-out", self.path("res.csv"))
         header, _ = self.check_csv(self.path("res.csv"), numeric=["t [s]", "x [m/s]", "y [N]", "residual_after [N]"])
-        self.assertEqual(header[-1], "holdout [1]")
+        self.assertEqual(header[-1], "role [1]")
 
     def test_system_simulation_and_prediction(self):
         data = os.path.join(SOURCE, "experiments", "benchmarks", "data", "silverbox", "SNLS80mV.csv")
