@@ -168,7 +168,7 @@ def main():
                "**Not met on: " + ", ".join(t for t, v in zip(SILVERBOX_TESTS, final) if v > 1.0) + ".**"), ""]
     lines += ["Final model (SI; the equation `m y'' + F_d(y') + F_s(y) = u + f0` in volts, b = 1):", ""]
     lines += parameter_table(sb)
-    lines += ["", "The loop (held-out block: " + json.dumps(sb["protocol"]["select_rows"]) + "):", ""]
+    lines += ["", "The loop (select block: " + json.dumps(sb["protocol"]["select_rows"]) + "):", ""]
     lines += steps_table(sb, scale, "mV")
     r = sb["residual"]
     lines += ["", f"Residual of the training simulation: RMS {fmt(r['rms'] * scale, '.4f')} mV, Ljung-Box p = "
