@@ -19,8 +19,11 @@ HERE=$(cd "$(dirname "$0")" && pwd)
 QCAR="$BUILD/qcar"
 mkdir -p "$OUT"
 cd "$OUT"
+# Debian's interpreter (the one with python3-numpy), as the plot scripts use.
+PYTHON=/usr/bin/python3
+[ -x "$PYTHON" ] || PYTHON=python3
 
-python3 "$HERE/make_component_tests.py" .
+"$PYTHON" "$HERE/make_component_tests.py" .
 "$QCAR" fit spring.csv --x deflection --y force --component spring --x-convention "compression positive" \
   --y-convention "resisting compression positive" --max-degree 5 --json spring.json --quiet --force
 "$QCAR" fit damper.csv --x velocity --y force --component damper --x-convention "compression positive" \
@@ -37,7 +40,7 @@ JSON
 "$QCAR" identify-system rig.csv --structure quarter-car --vehicle vehicle.json --t t --road road \
   --measure a_s=a_s --measure a_u=a_u --measure susp_travel=susp_travel --measure tire_force=tire_force \
   --validate rig_validate.csv --report report.json --model-out identified --plot rig.png --force | tee identify.txt
-python3 - <<'PY'
+"$PYTHON" - <<'PY'
 import json
 r = json.load(open("report.json"))
 lines = ["| signal | unit | noise | baseline | factors only | final | test tail: baseline | final | validation: baseline | final |",
@@ -58,7 +61,7 @@ open("table.md", "w").write("\n".join(lines) + "\n")
 print("\n".join(lines))
 PY
 # qcar sim with the identified vehicle, on the first 5 s of the rig's post motion.
-python3 -c "
+"$PYTHON" -c "
 import csv
 rows = list(csv.reader(open('rig.csv')))
 with open('road_profile.csv', 'w') as f:
