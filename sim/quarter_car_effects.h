@@ -151,4 +151,12 @@ class QuarterCarWithEffects {
   double inverse_unsprung_;
 };
 
+// The forces of either car at state y (an observer's view; the effect
+// states' derivatives are discarded).
+inline QuarterCarForces ForcesOf(const QuarterCar& car, const State& y, double road) { return car.Forces(y, road); }
+inline QuarterCarForces ForcesOf(const QuarterCarWithEffects& car, const EffectState& y, double road) {
+  EffectState scratch;
+  return car.Forces(y, road, scratch);
+}
+
 }  // namespace qcar::sim

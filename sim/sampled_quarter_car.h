@@ -14,7 +14,6 @@
 
 #include <cmath>
 #include <cstddef>
-#include <type_traits>
 
 #include "sim/quarter_car.h"
 #include "sim/quarter_car_effects.h"
@@ -38,14 +37,7 @@ bool RunQuarterCarSampled(const QuarterCarSetup& setup, const double* stage_inpu
                                         !(std::abs(x[kUnsprungPosition]) < divergence_limit)) {
                                       return false;
                                     }
-                                    QuarterCarForces f;
-                                    if constexpr (std::is_same_v<StateT, State>) {
-                                      f = system.Forces(x, road[k]);
-                                    } else {
-                                      StateT scratch;
-                                      f = system.Forces(x, road[k], scratch);
-                                    }
-                                    observe(k, x, dydt, f);
+                                    observe(k, x, dydt, ForcesOf(system, x, road[k]));
                                     return true;
                                   });
   };

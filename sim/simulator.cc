@@ -67,13 +67,6 @@ model::ForceLaw Tangent(const StaticLaw& law, const model::ForceLaw& polynomial,
 // 4-state path runs the same arithmetic as before effects existed).
 inline const State& Mechanical(const State& y) { return y; }
 inline State Mechanical(const EffectState& y) { return {y[0], y[1], y[2], y[3]}; }
-inline QuarterCarForces ForcesOf(const QuarterCar& model, const State& y, double road) {
-  return model.Forces(y, road);
-}
-inline QuarterCarForces ForcesOf(const QuarterCarWithEffects& model, const EffectState& y, double road) {
-  EffectState scratch;
-  return model.Forces(y, road, scratch);
-}
 inline bool DivergedState(const State& y, double limit) { return Diverged(y, limit); }
 inline bool DivergedState(const EffectState& y, double limit) {
   bool diverged = false;
