@@ -70,6 +70,23 @@ json ScoreJson(const ModelScore& s, int degree) {
           {"sse", Number(s.sse)}};
 }
 
+// "N" per "V": "N/V"; a compound unit in brackets, "(N*s/m)/V"; "1" per "V": "1/V".
+std::string SlopeUnit(const std::string& unit, const std::string& per) {
+  const bool compound = unit.find_first_of("/*.^") != std::string::npos;
+  return (compound ? "(" + unit + ")" : unit.empty() ? std::string("1") : unit) + "/" + per;
+}
+
+// The column of the scheduling input `role` among `--aux ROLE=COL[:UNIT]`
+// (the role itself when the entries name no column, as from arrays).
+std::string ScheduleColumn(const IdentifySource& source, const std::string& role) {
+  for (const std::string& entry : source.aux_columns) {
+    if (entry.rfind(role + "=", 0) != 0) continue;
+    const std::string rest = entry.substr(role.size() + 1);
+    return rest.substr(0, rest.find(':'));
+  }
+  return role;
+}
+
 // A scheduled effect's affine laws (fit/identify.h, EffectSchedule), or null.
 json ScheduleJson(const AddedEffect& e) {
   if (e.schedule.input.empty()) return nullptr;
@@ -85,7 +102,7 @@ json ScheduleJson(const AddedEffect& e) {
                         {"unit", e.units[j]}};
     slopes[name] = {{"value", Number(e.schedule.slopes[j])},
                     {"ci95", json::array({Number(si[0]), Number(si[1])})},
-                    {"unit", e.units[j] + "/" + e.schedule.unit}};
+                    {"unit", SlopeUnit(e.units[j], e.schedule.unit)}};
   }
   return {{"input", e.schedule.input},
           {"unit", e.schedule.unit},
@@ -381,12 +398,30 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
     term.parameters = added.values;
     term.parameter_units = added.units;
     term.intervals = added.intervals;
+    if (!added.schedule.input.empty()) {
+      // The file holds p(s) = intercept + slope s under the plain names
+      // (the report's names are those of the two ends, "force@voltage=0 V").
+      const std::size_t k = added.schedule.slopes.size();
+      term.parameter_names.resize(k);
+      term.parameter_units.resize(k);
+      for (std::string& name : term.parameter_names) name = name.substr(0, name.find('@'));
+      term.parameters = added.schedule.intercepts;
+      term.intervals = added.schedule.intercept_intervals;
+      term.slopes = added.schedule.slopes;
+      term.slope_intervals = added.schedule.slope_intervals;
+      for (const std::string& unit : term.parameter_units) term.slope_units.push_back(SlopeUnit(unit, added.schedule.unit));
+    }
     for (const auto& setting : added.settings) {
       term.setting_names.push_back(setting.name);
       term.settings.push_back(setting.value);
       term.setting_units.push_back(setting.unit);
     }
     m.effects.push_back(term);
+  }
+  if (!record.schedule.empty()) {
+    m.schedule = model::ScheduleInput{record.schedule_input, ScheduleColumn(source, record.schedule_input),
+                                      record.schedule_unit, "as measured",
+                                      {record.schedule_min, record.schedule_max}};
   }
   m.provenance.file = source.file;
   m.provenance.sha256 = source.sha256;

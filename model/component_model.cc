@@ -97,16 +97,33 @@ json ProvenanceJson(const Provenance& provenance) {
           {"version", provenance.version}};
 }
 
-json EffectJson(const EffectTerm& effect) {
-  json parameters = json::object(), units = json::object(), intervals = json::object();
-  for (std::size_t i = 0; i < effect.parameters.size(); ++i) {
-    const std::string& name = effect.parameter_names.at(i);
-    parameters[name] = effect.parameters[i];
-    units[name] = effect.parameter_units.at(i);
-    const bool known = i < effect.intervals.size();
-    intervals[name] = json::array({NumberOrNull(known ? effect.intervals[i][0] : kNaN),
-                                   NumberOrNull(known ? effect.intervals[i][1] : kNaN)});
+// The named values of an effect as a {name: value} object.
+json NamedValues(const std::vector<std::string>& names, const std::vector<double>& values) {
+  json out = json::object();
+  for (std::size_t i = 0; i < values.size(); ++i) out[names.at(i)] = values[i];
+  return out;
+}
+
+json NamedIntervals(const std::vector<std::string>& names, const std::vector<std::array<double, 2>>& intervals,
+                    std::size_t count) {
+  json out = json::object();
+  for (std::size_t i = 0; i < count; ++i) {
+    const bool known = i < intervals.size();
+    out[names.at(i)] = json::array({NumberOrNull(known ? intervals[i][0] : kNaN), NumberOrNull(known ? intervals[i][1] : kNaN)});
   }
+  return out;
+}
+
+// `with_schedule`: the version-4 form, whose every effect has a `schedule`
+// (null for a plain effect). Without it a scheduled effect has no form.
+json EffectJson(const EffectTerm& effect, bool with_schedule) {
+  if (effect.scheduled() && !with_schedule) {
+    throw InputError("", 0, "effects", "a scheduled " + effect.type + " effect has no form in this file");
+  }
+  json units = json::object();
+  for (std::size_t i = 0; i < effect.parameters.size(); ++i) units[effect.parameter_names.at(i)] = effect.parameter_units.at(i);
+  json parameters = NamedValues(effect.parameter_names, effect.parameters);
+  json intervals = NamedIntervals(effect.parameter_names, effect.intervals, effect.parameters.size());
   json settings = json::object(), settings_units = json::object();
   for (std::size_t i = 0; i < effect.settings.size(); ++i) {
     settings[effect.setting_names.at(i)] = effect.settings[i];
@@ -121,7 +138,7 @@ json EffectJson(const EffectTerm& effect) {
       return 0;
     });
   }
-  return {{"type", effect.type},
+  json document = {{"type", effect.type},
           {"stage", stage},
           {"state_size", state_size},
           {"parameters", std::move(parameters)},
@@ -129,6 +146,28 @@ json EffectJson(const EffectTerm& effect) {
           {"intervals", std::move(intervals)},
           {"settings", std::move(settings)},
           {"settings_units", std::move(settings_units)}};
+  if (with_schedule) {
+    document["schedule"] = nullptr;
+    if (effect.scheduled()) {
+      json slope_units = json::object();
+      for (std::size_t i = 0; i < effect.slopes.size(); ++i) {
+        slope_units[effect.parameter_names.at(i)] = effect.slope_units.at(i);
+      }
+      document["schedule"] = {{"slopes", NamedValues(effect.parameter_names, effect.slopes)},
+                              {"slope_units", std::move(slope_units)},
+                              {"slope_intervals",
+                               NamedIntervals(effect.parameter_names, effect.slope_intervals, effect.slopes.size())}};
+    }
+  }
+  return document;
+}
+
+json ScheduleJson(const ScheduleInput& schedule) {
+  return {{"role", schedule.role},
+          {"name", schedule.name},
+          {"unit", schedule.unit},
+          {"convention", schedule.convention},
+          {"domain", schedule.domain}};
 }
 
 json UncertaintyJson(const std::optional<CoefficientUncertainty>& uncertainty) {
@@ -406,10 +445,13 @@ RobustSummary ReadRobust(const FieldReader& reader, const json& value) {
 // One entry of `effects`: a registered type, exactly its parameters and
 // settings (by name), finite values, unit strings, and intervals that are
 // [low, high] pairs of numbers or nulls.
-EffectTerm ReadEffect(const FieldReader& reader, const json& value, const std::string& path) {
-  const json& object = reader.Object(value, path,
-                                     {"type", "stage", "state_size", "parameters", "units",
-                                      "intervals", "settings", "settings_units"});
+// `with_schedule`: the version-4 form, with a `schedule` field (null, or
+// the slopes of exactly the effect's parameters).
+EffectTerm ReadEffect(const FieldReader& reader, const json& value, const std::string& path, bool with_schedule) {
+  std::vector<std::string_view> fields = {"type",      "stage",    "state_size", "parameters",
+                                          "units",     "intervals", "settings",  "settings_units"};
+  if (with_schedule) fields.push_back("schedule");
+  const json& object = reader.Object(value, path, fields);
   EffectTerm effect;
   effect.type = reader.String(object["type"], Member(path, "type"));
   const std::optional<int> index = effects::FindEffectType(effect.type);
@@ -474,7 +516,51 @@ EffectTerm ReadEffect(const FieldReader& reader, const json& value, const std::s
     effect.setting_units.push_back(
         reader.String(settings_units[name], Member(Member(path, "settings_units"), name)));
   }
+  if (with_schedule && !object["schedule"].is_null()) {
+    const std::string schedule_path = Member(path, "schedule");
+    const json& schedule = reader.Object(object["schedule"], schedule_path, {"slopes", "slope_units", "slope_intervals"});
+    const auto named_in = [&](const char* key) -> const json& {
+      const std::string object_path = Member(schedule_path, key);
+      const json& map = schedule[key];
+      if (!map.is_object()) reader.Fail(object_path, "expected an object, found " + Describe(map));
+      std::vector<std::string_view> names(parameter_names.begin(), parameter_names.end());
+      return reader.Object(map, object_path, names);
+    };
+    const json& slopes = named_in("slopes");
+    const json& slope_units = named_in("slope_units");
+    const json& slope_intervals = named_in("slope_intervals");
+    for (const std::string& name : parameter_names) {
+      effect.slopes.push_back(reader.Finite(slopes[name], Member(Member(schedule_path, "slopes"), name)));
+      effect.slope_units.push_back(reader.String(slope_units[name], Member(Member(schedule_path, "slope_units"), name)));
+      const std::string interval_path = Member(Member(schedule_path, "slope_intervals"), name);
+      const std::vector<double> bounds = reader.StatisticArray(slope_intervals[name], interval_path);
+      reader.RequireSize(bounds.size(), 2, interval_path, "[low, high]");
+      effect.slope_intervals.push_back({bounds[0], bounds[1]});
+    }
+    if (effect.slopes.empty()) reader.Fail(schedule_path, "a " + effect.type + " effect has no parameter to schedule");
+  }
   return effect;
+}
+
+// The scheduling input of a version-4 model: a known role, the SI symbol of
+// its dimension (slopes are per that unit), a domain [min, max] in SI.
+ScheduleInput ReadSchedule(const FieldReader& reader, const json& value) {
+  const json& object = reader.Object(value, "schedule", {"role", "name", "unit", "convention", "domain"});
+  ScheduleInput schedule;
+  schedule.role = reader.String(object["role"], "schedule.role");
+  const std::optional<Dimension> dimension = ScheduleRoleDimension(schedule.role);
+  if (!dimension) {
+    reader.Fail("schedule.role", "unknown scheduling role '" + schedule.role + "' (expected voltage, current or temperature)");
+  }
+  schedule.name = reader.String(object["name"], "schedule.name");
+  schedule.unit = reader.String(object["unit"], "schedule.unit");
+  if (schedule.unit != SiSymbol(*dimension)) {
+    reader.Fail("schedule.unit", "a " + schedule.role + " schedule is written in SI, '" + SiSymbol(*dimension) +
+                                     "', found '" + schedule.unit + "'");
+  }
+  schedule.convention = reader.String(object["convention"], "schedule.convention");
+  schedule.domain = ReadInterval(reader, object["domain"], "schedule.domain");
+  return schedule;
 }
 
 // Schema name and version come first: a file of another kind or version
@@ -494,13 +580,10 @@ int CheckSchema(const FieldReader& reader, const json& root) {
   }
   if (!root.contains("version")) reader.Fail("version", "missing required field");
   const int version = reader.Integer(root["version"], "version");
-  if (version != kComponentModelVersion && version != kComponentModelEffectsVersion &&
-      version != kComponentModelUncertaintyVersion) {
+  if (version < kComponentModelVersion || version > kComponentModelScheduleVersion) {
     reader.Fail("version", "unsupported schema version " + std::to_string(version) +
-                               " (this qcar reads versions " +
-                               std::to_string(kComponentModelVersion) + ", " +
-                               std::to_string(kComponentModelEffectsVersion) + " and " +
-                               std::to_string(kComponentModelUncertaintyVersion) + ")");
+                               " (this qcar reads versions " + std::to_string(kComponentModelVersion) + " to " +
+                               std::to_string(kComponentModelScheduleVersion) + ")");
   }
   return version;
 }
@@ -509,7 +592,7 @@ int CheckSchema(const FieldReader& reader, const json& root) {
 
 }  // namespace
 
-nlohmann::json EffectTermToJson(const EffectTerm& effect) { return EffectJson(effect); }
+nlohmann::json EffectTermToJson(const EffectTerm& effect) { return EffectJson(effect, false); }
 
 nlohmann::json ProvenanceToJson(const Provenance& provenance) { return ProvenanceJson(provenance); }
 
@@ -518,7 +601,12 @@ Provenance ProvenanceFromJson(const nlohmann::json& value, const std::string& so
 }
 
 EffectTerm EffectTermFromJson(const nlohmann::json& value, const std::string& source, const std::string& path) {
-  return ReadEffect(FieldReader(source), value, path);
+  return ReadEffect(FieldReader(source), value, path, false);
+}
+
+std::optional<Dimension> ScheduleRoleDimension(const std::string& role) {
+  if (role == "voltage") return Dimension::kVoltage;
+  return std::nullopt;
 }
 
 const char* ToString(ComponentKind kind) {
@@ -542,8 +630,11 @@ json ToJson(const ComponentModel& model) {
   json degrees = json::array();
   for (const DegreeSummary& summary : model.degrees) degrees.push_back(DegreeJson(summary));
   const bool has_effects = !model.effects.empty();
+  const bool scheduled = model.schedule.has_value();
   json document = {{"schema", kComponentModelSchema},
-          {"version", has_effects ? kComponentModelEffectsVersion : kComponentModelUncertaintyVersion},
+          {"version", scheduled     ? kComponentModelScheduleVersion
+                      : has_effects ? kComponentModelEffectsVersion
+                                    : kComponentModelUncertaintyVersion},
           {"component", ToString(model.component)},
           {"input", QuantityJson(model.input)},
           {"output", QuantityJson(model.output)},
@@ -560,13 +651,19 @@ json ToJson(const ComponentModel& model) {
           {"warnings", model.warnings},
           {"provenance", ProvenanceJson(model.provenance)},
           {"units", UnitsJson(model)}};
-  if (!has_effects) {
+  if (!has_effects && !scheduled) {
     document["uncertainty"] = UncertaintyJson(model.uncertainty);
     document["robust"] = RobustJson(model.robust);
   } else {
     json list = json::array();
-    for (const EffectTerm& effect : model.effects) list.push_back(EffectJson(effect));
+    for (const EffectTerm& effect : model.effects) list.push_back(EffectJson(effect, scheduled));
     document["effects"] = std::move(list);
+    if (scheduled) {
+      document["schedule"] = ScheduleJson(*model.schedule);
+      document["units"]["schedule"] = "domain: " + model.schedule->unit +
+                                      " (SI); a scheduled effect's parameters p_i(s) = parameters[i] + slopes[i] s, "
+                                      "s in " + model.schedule->unit + ", slopes in the units beside them";
+    }
     document["units"]["effects"] =
         "each effect's parameters and settings are SI, in the units listed beside them; the "
         "force is the polynomial plus the effects, combined by stage: additive terms, then "
@@ -586,9 +683,10 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
     fields.insert(fields.end(), extra.begin(), extra.end());
     return reader.Object(json_value, "", fields);
   };
-  const json& root = version == kComponentModelVersion          ? fields_of({})
-                     : version == kComponentModelEffectsVersion ? fields_of({"effects"})
-                                                                : fields_of({"uncertainty", "robust"});
+  const json& root = version == kComponentModelVersion            ? fields_of({})
+                     : version == kComponentModelEffectsVersion   ? fields_of({"effects"})
+                     : version == kComponentModelScheduleVersion  ? fields_of({"effects", "schedule"})
+                                                                  : fields_of({"uncertainty", "robust"});
 
   ComponentModel model;
   const std::string component = reader.String(root["component"], "component");
@@ -627,10 +725,18 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
   if (!root["units"].is_object()) {
     reader.Fail("units", "expected an object, found " + Describe(root["units"]));
   }
-  if (version == kComponentModelEffectsVersion) {
+  if (version == kComponentModelEffectsVersion || version == kComponentModelScheduleVersion) {
+    const bool with_schedule = version == kComponentModelScheduleVersion;
     const json& list = reader.Array(root["effects"], "effects");
     for (std::size_t i = 0; i < list.size(); ++i) {
-      model.effects.push_back(ReadEffect(reader, list[i], Element("effects", i)));
+      model.effects.push_back(ReadEffect(reader, list[i], Element("effects", i), with_schedule));
+    }
+    if (with_schedule) {
+      model.schedule = ReadSchedule(reader, root["schedule"]);
+      if (std::none_of(model.effects.begin(), model.effects.end(), [](const EffectTerm& e) { return e.scheduled(); })) {
+        reader.Fail("schedule", "no effect is scheduled: a version-4 model needs at least one effect whose "
+                                "'schedule' is not null (a plain law is version 2)");
+      }
     }
   }
   if (version == kComponentModelUncertaintyVersion) {
@@ -641,7 +747,13 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
 }
 
 std::string ComponentModelText(const ComponentModel& model, const std::string& name) {
-  if (!model.effects.empty() && (model.uncertainty || model.robust)) {
+  for (std::size_t i = 0; i < model.effects.size(); ++i) {
+    if (model.effects[i].scheduled() && !model.schedule) {
+      throw InputError(name, 0, "effects[" + std::to_string(i) + "].schedule",
+                       "refusing to write an invalid model: a scheduled effect needs the model's schedule");
+    }
+  }
+  if ((!model.effects.empty() || model.schedule) && (model.uncertainty || model.robust)) {
     throw InputError(name, 0, "uncertainty",
                      "refusing to write an invalid model: no schema version holds both effects and an "
                      "uncertainty or robust summary");

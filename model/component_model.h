@@ -5,9 +5,12 @@
 //   version 2: a polynomial plus `effects` (written by `qcar identify`);
 //   version 3: a polynomial plus `uncertainty` (the coefficient covariance
 //              that `qcar eval --interval` needs) and `robust` (the IRLS
-//              summary of `qcar fit --robust`), each an object or null.
+//              summary of `qcar fit --robust`), each an object or null;
+//   version 4: version 2 plus a scheduling input (`schedule`) on which some
+//              effects' parameters depend affinely (each effect's
+//              `schedule`: null, or the slopes of its parameters).
 // A model without effects is written as version 3, one with effects as
-// version 2; all three are read. A newer field gets a new version rather than
+// version 2, one with scheduled effects as version 4; all four are read. A newer field gets a new version rather than
 // an optional field, so an older qcar says "unsupported schema version"
 // instead of "unknown field". Field names are fixed (see README, "The JSON
 // model file"); the reader rejects unknown and missing fields, so a typo in a
@@ -26,6 +29,7 @@
 
 #include "model/output_file.h"
 #include "model/polynomial.h"
+#include "model/units.h"
 
 namespace qcar::model {
 
@@ -33,6 +37,7 @@ inline constexpr const char* kComponentModelSchema = "qcar.component_model";
 inline constexpr int kComponentModelVersion = 1;             // polynomial only
 inline constexpr int kComponentModelEffectsVersion = 2;      // with `effects`
 inline constexpr int kComponentModelUncertaintyVersion = 3;  // with `uncertainty`, `robust`
+inline constexpr int kComponentModelScheduleVersion = 4;     // with `schedule` (scheduled effects)
 
 enum class ComponentKind { kSpring, kDamper, kTire, kGeneric };
 const char* ToString(ComponentKind kind);
@@ -93,7 +98,29 @@ struct EffectTerm {
   std::vector<std::string> setting_names;    // fixed values chosen when the effect was added
   std::vector<double> settings;
   std::vector<std::string> setting_units;
+  // A scheduled effect (version 4): every parameter is affine in the model's
+  // scheduling input s (ComponentModel::schedule, SI), p_i(s) = parameters[i]
+  // + slopes[i] s, so `parameters` are the intercepts p_i(0) and `intervals`
+  // theirs. Empty for a plain effect.
+  std::vector<double> slopes;                          // parameter's SI unit per SI unit of s
+  std::vector<std::string> slope_units;                // e.g. "N/V"
+  std::vector<std::array<double, 2>> slope_intervals;  // 95 %; NaN when unknown
+  bool scheduled() const { return !slopes.empty(); }
 };
+
+// The input a scheduled law depends on (version 4). One per model: a law
+// takes one scheduling input.
+struct ScheduleInput {
+  std::string role;        // "voltage", "current" or "temperature" (ScheduleRoleDimension)
+  std::string name;        // the record's column it came from
+  std::string unit;        // the SI symbol of the role's dimension ("V", "A", "K"): slopes are per this unit
+  std::string convention;  // its sign convention in words
+  std::array<double, 2> domain{0, 0};  // [min, max] over the record, SI: where the affine law was fitted
+};
+
+// The dimension of a scheduling role, nullopt for a name that is not one.
+std::optional<Dimension> ScheduleRoleDimension(const std::string& role);
+
 
 // One effect as the model files hold it (the `effects` entries, README "The
 // JSON model file"): written with its stage and state size, read strictly
@@ -160,6 +187,7 @@ struct ComponentModel {
   std::vector<std::string> warnings;        // fit warnings, verbatim
   Provenance provenance;
   std::vector<EffectTerm> effects;          // empty: a polynomial model (version 1 or 3)
+  std::optional<ScheduleInput> schedule;    // with scheduled effects (version 4)
   std::optional<CoefficientUncertainty> uncertainty;  // none: not known (older file, dof 0, rank deficient)
   std::optional<RobustSummary> robust;                // none: a least-squares fit
 };
@@ -175,8 +203,11 @@ struct ComponentModel {
 nlohmann::json ToJson(const ComponentModel& model);
 
 // Validates and converts. `source` names the file for messages. Reads
-// versions 1, 2 and 3; `effects` must be present in version 2 only, with
-// known types and exactly their parameters and settings; `uncertainty` and
+// versions 1 to 4; `effects` must be present in versions 2 and 4 only, with
+// known types and exactly their parameters and settings; `schedule` in
+// version 4 only, with a known role, the SI unit of its dimension, a domain
+// [min, max], and at least one effect whose `schedule` holds exactly its
+// parameters' slopes (the effect `schedule` is null or absent elsewhere); `uncertainty` and
 // `robust` must be present (object or null) in version 3 only. An
 // uncertainty must be square (degree + 1), symmetric, with a non-negative
 // diagonal, sigma >= 0, 1 <= parameters <= degree + 1, dof >= 1.

@@ -26,6 +26,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,12 +45,16 @@ struct LawMotion {
   double q = 0;             // the law's input
   double rate = 0;          // dq/dt (springs, tires); unused for a damper
   double displacement = 0;  // the component's compression from static (dampers)
+  double schedule = 0;      // the scheduling input (SI) of a scheduled law; unused otherwise
 };
 
 struct LawEffect {
   int type = -1;         // registry index (model/effects/registry.h)
   int state_offset = 0;  // first of its states in the law's state block
+  // At the rest value s0 of the scheduling input for a scheduled effect
+  // (p(s) = parameters + slopes (s - s0)); slopes are 0 for a plain one.
   std::array<double, kMaxEffectValues> parameters{};
+  std::array<double, kMaxEffectValues> slopes{};
   std::array<double, kMaxEffectValues> settings{};
 };
 
@@ -257,11 +262,17 @@ class LawEffects {
   // whether the law's input rate is available to the integrator (false for
   // the tire: the road's slope is not an input of the step). Throws
   // InputError naming the file and the field for what cannot be simulated:
-  // rate_dependence on a velocity input (its rate is an acceleration, which
+  // a scheduled effect without a schedule (below), rate_dependence on a velocity input (its rate is an acceleration, which
   // would make the equations of motion implicit), an effect needing the rate
   // where it is unknown, more than kMaxLawEffects effects.
+  // A scheduled term (EffectTerm::scheduled) needs `schedule_at_rest`, the
+  // value s0 of its scheduling input at rest (SI): its parameters are held
+  // at p(s0) for statics and moved to p(s) by Force at LawMotion::schedule.
+  // Without it a scheduled term is refused: it is never run with its
+  // intercepts as if they were the law.
   static LawEffects Build(const std::vector<EffectTerm>& terms, const std::string& file, bool velocity_input,
-                          bool rate_known, double sign, double force_scale, double input_scale) {
+                          bool rate_known, double sign, double force_scale, double input_scale,
+                          std::optional<double> schedule_at_rest = std::nullopt) {
     LawEffects out;
     out.velocity_input_ = velocity_input;
     if (terms.size() > static_cast<std::size_t>(kMaxLawEffects)) {
@@ -274,6 +285,11 @@ class LawEffects {
       const std::string field = "effects[" + std::to_string(i) + "]";
       const auto index = effects::FindEffectType(term.type);
       if (!index) throw InputError(file, 0, field + ".type", "unknown effect type '" + term.type + "'");
+      if (term.scheduled() && !schedule_at_rest) {
+        throw InputError(file, 0, field + ".schedule",
+                         "the " + term.type + " effect is scheduled (its parameters depend on the model's "
+                         "scheduling input), and this run has no schedule for it (qcar sim --schedule)");
+      }
       if (term.parameters.size() > kMaxEffectValues || term.settings.size() > kMaxEffectValues) {
         throw InputError(file, 0, field, "too many parameters for the simulator");
       }
@@ -294,6 +310,12 @@ class LawEffects {
       LawEffect e;
       e.type = *index;
       std::copy(term.parameters.begin(), term.parameters.end(), e.parameters.begin());
+      if (term.scheduled()) {
+        out.scheduled_ = true;
+        std::copy(term.slopes.begin(), term.slopes.end(), e.slopes.begin());
+        for (std::size_t k = 0; k < term.slopes.size(); ++k) e.parameters[k] += e.slopes[k] * *schedule_at_rest;
+        out.schedule_at_rest_ = *schedule_at_rest;
+      }
       std::copy(term.settings.begin(), term.settings.end(), e.settings.begin());
       const int stage = effects::VisitEffect(*index, [](auto x) { return static_cast<int>(decltype(x)::kStage); });
       staged.emplace_back(stage, e);
@@ -329,15 +351,30 @@ class LawEffects {
   // effect states) and writes the states' time derivatives to `derivative`.
   // The same as LawEffectLanes at one lane (lanes(), which the batched
   // engine replicates).
+  // A scheduled law runs a copy of its chain with the parameters at
+  // m.schedule, p(s) = p(s0) + slope (s - s0).
   double Force(double polynomial, const LawMotion& m, const double* state, double* derivative) const {
     double out;
-    lane_.Force(&polynomial, &m.q, &m.rate, &m.displacement, state, derivative, &out);
+    if (!scheduled_) {
+      lane_.Force(&polynomial, &m.q, &m.rate, &m.displacement, state, derivative, &out);
+      return out;
+    }
+    LawEffectLanes<1> lane = lane_;
+    const double shift = m.schedule - schedule_at_rest_;
+    for (int i = 0; i < count_; ++i) {
+      const LawEffect& e = effects_[static_cast<std::size_t>(i)];
+      for (int k = 0; k < kMaxEffectValues; ++k) {
+        lane.parameters_[i][k][0] = e.parameters[static_cast<std::size_t>(k)] + e.slopes[static_cast<std::size_t>(k)] * shift;
+      }
+    }
+    lane.Force(&polynomial, &m.q, &m.rate, &m.displacement, state, derivative, &out);
     return out;
   }
+  bool scheduled() const { return scheduled_; }
   const LawEffectLanes<1>& lanes() const { return lane_; }
 
   // The force at rest at input q (rate 0, displacement 0, drift as at the
-  // start of the test) with every stateful effect at its rest state; writes
+  // start of the test, a scheduled law at s0) with every stateful effect at its rest state; writes
   // those rest states to `rest_state` when it is not null.
   double StaticForce(double polynomial, double q, double* rest_state = nullptr) const {
     LawMotion m;
@@ -364,7 +401,9 @@ class LawEffects {
   LinkAt Link() const { return {this}; }
 
   std::array<LawEffect, kMaxLawEffects> effects_{};
-  LawEffectLanes<1> lane_;  // the chain as Force runs it
+  LawEffectLanes<1> lane_;  // the chain as Force runs it (a scheduled one at s0)
+  bool scheduled_ = false;
+  double schedule_at_rest_ = 0;
   int count_ = 0;
   int state_count_ = 0;
   bool velocity_input_ = false;

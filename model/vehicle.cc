@@ -213,6 +213,7 @@ struct RigLaw {
   std::string input_unit;
   double input_to_si = 1.0;
   std::vector<EffectTerm> effects;
+  std::optional<ScheduleInput> schedule;
 };
 
 RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std::string& field) {
@@ -236,6 +237,7 @@ RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std
     // A version-2 model (qcar identify) adds effects to its polynomial; they
     // travel with the law and the simulator runs them (model/law_effects.h).
     rig.effects = component.effects;
+    rig.schedule = component.schedule;
     const Dimension expected = role == "damper" ? Dimension::kVelocity : Dimension::kLength;
     const Unit input = ParseUnit(component.input.unit, name_of_law + ": input.unit");
     const Unit output = ParseUnit(component.output.unit, name_of_law + ": output.unit");
@@ -293,6 +295,7 @@ ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& rol
   out.rig_input_to_si = rig.input_to_si;
   if (!rig.note.empty()) out.notes.push_back(rig.note);
   out.effects = rig.effects;
+  out.schedule = rig.schedule;
   const bool is_damper = role == "damper";
 
   switch (spec.scaling.method) {

@@ -117,6 +117,9 @@ struct ComponentLaws {
   // and scale; `law` is their polynomial part. The simulator maps them with
   // the file's sense and `scale` (model/law_effects.h).
   std::vector<EffectTerm> effects;
+  // A version-4 file's scheduling input: some of `effects` are scheduled,
+  // and a run must give the input over time (qcar sim --schedule).
+  std::optional<ScheduleInput> schedule;
 };
 
 struct Vehicle {

@@ -517,10 +517,7 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
     const fit::Identification identification =
         fit::RunIdentification(input, units, given, record_options, options, "", test ? &*test : nullptr);
     report = fit::IdentifyReportJson(identification, given, source);
-    // A law with a scheduled effect has no model file yet (the report holds it): model None.
-    bool scheduled = false;
-    for (const auto& e : identification.summary.effects_added) scheduled = scheduled || !e.schedule.input.empty();
-    if (!scheduled) model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
+    model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
     summary_text = fit::IdentifySummaryText(identification);
     residuals = fit::ResidualColumns(identification);
   }

@@ -25,9 +25,11 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <memory>
 
 #include "model/law_effects.h"
 #include "sim/quarter_car.h"
+#include "sim/road.h"
 
 namespace qcar::sim {
 
@@ -36,12 +38,26 @@ using EffectState = std::array<double, 4 + kMaxEffectStates>;
 
 // The effect chains of the three laws and where their states sit in
 // EffectState (after the four mechanical states).
+//
+// Scheduled laws. A law whose effects depend on a scheduling input s(t)
+// (sim/road.h, ScheduleSignal) needs the time at every RK stage, which the
+// step does not pass (its input is the road height). The time is therefore
+// carried as one more state, the clock, with dt/dt = 1 and t(0) = 0: RK4
+// integrates it exactly (to rounding), so each stage sees s at its own time,
+// in the dt and the dt/2 runs alike. The clock takes the slot after the
+// effect states; a run without a schedule has none.
 struct EffectLaws {
   model::LawEffects spring, damper, tire;
   int spring_offset = 4, damper_offset = 4, tire_offset = 4;
+  // The scheduling inputs of the scheduled laws (null for the others).
+  std::shared_ptr<const ScheduleSignal> spring_schedule, damper_schedule, tire_schedule;
+  int clock_offset = -1;  // the clock's slot, or -1 without a schedule
 
   bool any() const { return !spring.empty() || !damper.empty() || !tire.empty(); }
-  int state_count() const { return spring.state_count() + damper.state_count() + tire.state_count(); }
+  bool scheduled() const { return spring_schedule || damper_schedule || tire_schedule; }
+  int state_count() const {
+    return spring.state_count() + damper.state_count() + tire.state_count() + (scheduled() ? 1 : 0);
+  }
   // The shortest lag time constant of the three laws (infinity without a lag):
   // an explicit step must stay well below it.
   double ShortestLag() const {
@@ -59,7 +75,12 @@ struct EffectLaws {
     spring_offset = 4;
     damper_offset = spring_offset + spring.state_count();
     tire_offset = damper_offset + damper.state_count();
+    clock_offset = scheduled() ? tire_offset + tire.state_count() : -1;
     return state_count() <= kMaxEffectStates;
+  }
+  // The scheduling input at the time the clock of `y` shows (0 without one).
+  static double ScheduleAt(const std::shared_ptr<const ScheduleSignal>& signal, double t) {
+    return signal ? signal->At(t) : 0.0;
   }
 };
 
@@ -103,13 +124,19 @@ class QuarterCarWithEffects {
     for (int i = 4; i < 4 + kMaxEffectStates; ++i) derivative[static_cast<std::size_t>(i)] = 0.0;
     const double* state = y.data();
     double* d = derivative.data();
-    model::LawMotion spring{f.spring_compression, f.damper_rate, 0.0};
+    double t = 0;
+    if (e_.clock_offset >= 0) {
+      t = y[static_cast<std::size_t>(e_.clock_offset)];
+      derivative[static_cast<std::size_t>(e_.clock_offset)] = 1.0;
+    }
+    model::LawMotion spring{f.spring_compression, f.damper_rate, 0.0, EffectLaws::ScheduleAt(e_.spring_schedule, t)};
     f.spring_force = e_.spring.Force(p_.spring(f.spring_compression), spring, state + e_.spring_offset,
                                      d + e_.spring_offset);
-    model::LawMotion damper{f.damper_rate, 0.0, y[kUnsprungPosition] - y[kSprungPosition]};
+    model::LawMotion damper{f.damper_rate, 0.0, y[kUnsprungPosition] - y[kSprungPosition],
+                            EffectLaws::ScheduleAt(e_.damper_schedule, t)};
     f.damper_force = e_.damper.Force(p_.damper(f.damper_rate), damper, state + e_.damper_offset,
                                      d + e_.damper_offset);
-    model::LawMotion tire{f.tire_compression, 0.0, 0.0};
+    model::LawMotion tire{f.tire_compression, 0.0, 0.0, EffectLaws::ScheduleAt(e_.tire_schedule, t)};
     const double tire_law = e_.tire.Force(p_.tire(f.tire_compression), tire, state + e_.tire_offset,
                                           d + e_.tire_offset);
     f.tire_force = QuarterCar::ContactFromLaw(f.tire_compression, tire_law);
@@ -130,7 +157,8 @@ class QuarterCarWithEffects {
   void operator()(const EffectState& y, double road, EffectState& dydt) const { Derivative(y, road, dydt); }
 
   // Static equilibrium: mechanical states 0, each effect at its rest state
-  // (lag F = F_in, Dahl z = 0) at the static compressions.
+  // (lag F = F_in, Dahl z = 0) at the static compressions, a scheduled law
+  // at s(0), the clock at 0.
   EffectState InitialState() const {
     EffectState y{};
     e_.spring.StaticForce(p_.spring(p_.spring_static_compression), p_.spring_static_compression,

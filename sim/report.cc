@@ -144,10 +144,11 @@ const std::vector<ModelKind>& CompareKinds() {
   return kinds;
 }
 
-std::vector<QuarterCarSetup> CompareSetups(const model::Vehicle& vehicle, model::Extrapolation extrapolation) {
+std::vector<QuarterCarSetup> CompareSetups(const model::Vehicle& vehicle, model::Extrapolation extrapolation,
+                                           const std::vector<ScheduleSignal>& schedules) {
   std::vector<QuarterCarSetup> setups;
   for (ModelKind kind : CompareKinds()) {
-    setups.push_back(BuildQuarterCar(vehicle, kind, extrapolation));
+    setups.push_back(BuildQuarterCar(vehicle, kind, extrapolation, schedules));
   }
   return setups;
 }

@@ -52,7 +52,8 @@ struct Comparison {
 // The models compared, in order.
 const std::vector<ModelKind>& CompareKinds();
 // The setups are built first (one per CompareKinds()), then run in order.
-std::vector<QuarterCarSetup> CompareSetups(const model::Vehicle& vehicle, model::Extrapolation extrapolation);
+std::vector<QuarterCarSetup> CompareSetups(const model::Vehicle& vehicle, model::Extrapolation extrapolation,
+                                           const std::vector<ScheduleSignal>& schedules = {});
 Comparison Compare(const std::vector<QuarterCarSetup>& setups, const Road& road, SimulationOptions options);
 
 // 100 (nonlinear - reference) / |reference|; nullopt when either is

@@ -145,14 +145,7 @@ double CatmullRom(const SampledRoad& road, double t) {
   return p1 + 0.5 * s * (p2 - p0 + s * (2 * p0 - 5 * p1 + 4 * p2 - p3 + s * (3 * (p1 - p2) + p3 - p0)));
 }
 
-double Linear(const SampledRoad& road, double t) {
-  if (t <= road.time.front()) return road.height.front();
-  if (t >= road.time.back()) return road.height.back();
-  const auto upper = std::upper_bound(road.time.begin(), road.time.end(), t);
-  const std::size_t i = static_cast<std::size_t>(upper - road.time.begin());
-  const double w = (t - road.time[i - 1]) / (road.time[i] - road.time[i - 1]);
-  return road.height[i - 1] + w * (road.height[i] - road.height[i - 1]);
-}
+double Linear(const SampledRoad& road, double t) { return InterpolateHeld(road.time, road.height, t); }
 
 struct Evaluate {
   double t;
@@ -355,6 +348,15 @@ Road Road::Parse(const std::string& spec, double t_end, const model::CsvOptions&
   // Steps and bumps start at zero by construction; keep them exact.
   if (std::holds_alternative<StepRoad>(road.shape_)) road.offset_ = 0.0;
   return road;
+}
+
+double InterpolateHeld(const std::vector<double>& x, const std::vector<double>& y, double at) {
+  if (at <= x.front()) return y.front();
+  if (at >= x.back()) return y.back();
+  const auto upper = std::upper_bound(x.begin(), x.end(), at);
+  const std::size_t i = static_cast<std::size_t>(upper - x.begin());
+  const double w = (at - x[i - 1]) / (x[i] - x[i - 1]);
+  return y[i - 1] + w * (y[i] - y[i - 1]);
 }
 
 double Road::operator()(double t) const { return std::visit(Evaluate{t}, shape_) - offset_; }

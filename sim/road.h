@@ -68,6 +68,21 @@ struct SampledRoad {
   double period = 0.0;         // > 0: r(t + period) = r(t)
 };
 
+// Linear interpolation of samples (x strictly increasing) at `at`, the end
+// values held outside them: a file road's rule, and a schedule's.
+double InterpolateHeld(const std::vector<double>& x, const std::vector<double>& y, double at);
+
+// A scheduling input over the run's time (qcar sim --schedule): the value a
+// scheduled law's parameters depend on (model/component_model.h,
+// ScheduleInput), constant or sampled on the road's time base and
+// interpolated linearly, end values held (InterpolateHeld).
+struct ScheduleSignal {
+  std::string role;           // "voltage"
+  std::vector<double> time;   // s, strictly increasing; empty for a constant
+  std::vector<double> value;  // SI; one value for a constant
+  double At(double t) const { return time.empty() ? value.front() : InterpolateHeld(time, value, t); }
+};
+
 class Road {
  public:
   // Parses a spec; `t_end` sizes the default ISO 8608 length; `csv` is the

@@ -34,17 +34,43 @@ const model::ForceLaw& Pick(const model::ComponentLaws& component, ModelKind kin
   return component.linear_fit;
 }
 
+// The signal of the scheduling input of law `c` among `schedules`, checked
+// to stay inside the domain the law's schedule was fitted on; null for a
+// law without a schedule or without a signal (LawEffects::Build then
+// refuses its scheduled effects).
+std::shared_ptr<const ScheduleSignal> SignalFor(const model::ComponentLaws& c,
+                                                const std::vector<ScheduleSignal>& schedules) {
+  if (!c.schedule) return nullptr;
+  for (const ScheduleSignal& signal : schedules) {
+    if (signal.role != c.schedule->role) continue;
+    const auto [low, high] = std::minmax_element(signal.value.begin(), signal.value.end());
+    const auto [from, to] = c.schedule->domain;
+    if (!(*low >= from && *high <= to)) {
+      throw model::InputError(c.source, 0, "schedule.domain",
+                              "the " + c.role + " law's " + c.schedule->role + " schedule was fitted over [" +
+                                  Number(from) + ", " + Number(to) + "] " + c.schedule->unit + "; the run's " +
+                                  (signal.time.empty() ? "value " + Number(*low)
+                                                       : "values reach [" + Number(*low) + ", " + Number(*high) + "]") +
+                                  " " + c.schedule->unit);
+    }
+    return std::make_shared<const ScheduleSignal>(signal);
+  }
+  return nullptr;
+}
+
 // The effect chains of the vehicle's laws (model/law_effects.h).
-EffectLaws BuildEffectLaws(const model::Vehicle& vehicle) {
-  auto build = [](const model::ComponentLaws& c, bool velocity_input, bool rate_known) {
-    const double sign = c.rig_sense == model::Sense::kExtension ? -1.0 : 1.0;
-    return model::LawEffects::Build(c.effects, c.source, velocity_input, rate_known, sign, c.scale.force,
-                                    c.scale.input);
-  };
+EffectLaws BuildEffectLaws(const model::Vehicle& vehicle, const std::vector<ScheduleSignal>& schedules) {
   EffectLaws e;
-  e.spring = build(vehicle.spring, false, true);
-  e.damper = build(vehicle.damper, true, true);
-  e.tire = build(vehicle.tire, false, false);
+  auto build = [&](const model::ComponentLaws& c, bool velocity_input, bool rate_known,
+                   std::shared_ptr<const ScheduleSignal>& signal) {
+    const double sign = c.rig_sense == model::Sense::kExtension ? -1.0 : 1.0;
+    signal = SignalFor(c, schedules);
+    return model::LawEffects::Build(c.effects, c.source, velocity_input, rate_known, sign, c.scale.force,
+                                    c.scale.input, signal ? std::optional<double>(signal->At(0.0)) : std::nullopt);
+  };
+  e.spring = build(vehicle.spring, false, true, e.spring_schedule);
+  e.damper = build(vehicle.damper, true, true, e.damper_schedule);
+  e.tire = build(vehicle.tire, false, false, e.tire_schedule);
   if (!e.Place()) {
     throw model::InputError(vehicle.source, 0, "effects",
                             "the laws' effects have " + std::to_string(e.state_count()) +
@@ -102,7 +128,7 @@ ModelKind ParseModelKind(const std::string& text, const std::string& context) {
 }
 
 QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
-                                model::Extrapolation extrapolation) {
+                                model::Extrapolation extrapolation, const std::vector<ScheduleSignal>& schedules) {
   QuarterCarSetup setup;
   setup.kind = kind;
   for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
@@ -124,7 +150,7 @@ QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
   if (has_effects && kind == ModelKind::kLinearFit) {
     setup.warnings.push_back("--model linear-fit runs the linear fits, which carry none of the laws' effects");
   } else if (has_effects) {
-    effects = BuildEffectLaws(vehicle);
+    effects = BuildEffectLaws(vehicle, schedules);
     for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
       for (const model::EffectTerm& term : c->effects) {
         if (term.type == "drift") {
@@ -146,6 +172,9 @@ QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
       setup.warnings.push_back("--model tangent-linear linearises each law with its memoryless effects at the "
                                "static point; stateful effects (lag, hysteresis) are taken at rest and their "
                                "dynamics ignored");
+      if (effects.scheduled()) {
+        setup.warnings.push_back("--model tangent-linear holds a scheduled law's input at its value at t = 0");
+      }
       effects = EffectLaws{};
     } else {
       p.spring = p.spring.TangentAt(p.spring_static_compression);

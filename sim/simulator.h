@@ -59,8 +59,17 @@ struct QuarterCarSetup {
 // Throws InputError when the kind needs a linear fit the vehicle lacks, or
 // there is no static equilibrium (or it lies outside a law's domain under
 // Extrapolation::kError).
+//
+// Scheduled laws (version-4 component models) need a ScheduleSignal of
+// their role in `schedules`: the effects run with their parameters at s(t)
+// (kNonlinear), the statics and the tangent-linear model at s(0). Throws
+// InputError for a scheduled law without a signal (naming its
+// effects[i].schedule) and for a signal that leaves the law's schedule
+// domain (naming its schedule.domain). Signals no law uses are ignored here
+// (the command line refuses them).
 QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
-                                model::Extrapolation extrapolation);
+                                model::Extrapolation extrapolation,
+                                const std::vector<ScheduleSignal>& schedules = {});
 
 // Work limits, checked before anything is allocated or integrated, so that a
 // typo in --t-end or --dt is a clear error instead of hours of work or an

@@ -211,13 +211,6 @@ int RunIdentify(const IdentifyArguments& args) {
                          {args.force, "--report"});
   if (!args.quiet) std::cout << "\nwrote " << args.report_out << "\n";
   if (!args.model_out.empty()) {
-    for (const auto& e : summary.effects_added) {
-      if (!e.schedule.input.empty()) {
-        throw model::InputError(args.model_out, 0, "--model-out",
-                                "the final law's " + e.type + " is scheduled by the " + e.schedule.input +
-                                    ", which model files do not carry yet; the report holds the law");
-      }
-    }
     model::WriteComponentModel(args.model_out, fit::IdentifiedModel(identification, settings, source),
                                {args.force, "--model-out"});
     if (!args.quiet) std::cout << "wrote " << args.model_out << "\n";
@@ -271,7 +264,7 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "drop N samples at both ends of every segment after filtering and differentiation (needs --t)")
       ->check(CLI::Range(0, 100000000));
   cmd->add_option("--report", args->report_out, "write the JSON report (- for stdout)")->required();
-  cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2; - for stdout)");
+  cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2, v4 with a scheduled effect; - for stdout)");
   cmd->add_option("--plot", args->plot_out, "draw the residual before and after (PNG, or PDF/SVG by extension; - for stdout)");
   cmd->add_option("--residual-out", args->residual_out,
                   "write t, x, y, both laws and both residuals to a CSV (- for stdout)");

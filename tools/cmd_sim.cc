@@ -1,5 +1,6 @@
 // qcar sim and qcar compare: run a quarter car over a road.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include "model/error.h"
 #include "model/force_law.h"
 #include "model/output_file.h"
+#include "model/table.h"
 #include "model/vehicle.h"
 #include "model/version.h"
 #include "sim/report.h"
@@ -44,6 +46,7 @@ struct SimArguments {
   std::string out, json_path, plot;
   bool force = false;
   model::CsvOptions road_csv;  // for a file: road
+  std::vector<std::string> schedules;  // --schedule ROLE=VALUE[:UNIT]
 };
 
 void AddCommonOptions(CLI::App& command, SimArguments& a) {
@@ -82,8 +85,109 @@ void AddCommonOptions(CLI::App& command, SimArguments& a) {
   command.add_option("--out", a.out, "time series CSV (SI, units in the header; - for stdout)");
   command.add_option("--json", a.json_path, "metrics JSON (- for stdout)");
   command.add_option("--plot", a.plot, "figure of the responses (PNG/PDF/SVG, via matplotlib; - for stdout)");
+  command.add_option("--schedule", a.schedules,
+                     "ROLE=VALUE[:UNIT] or ROLE=FILE:COL[:UNIT], repeatable: a scheduled law's input (voltage), constant "
+                     "or a column of a time file (first column t, linear, end values held)")
+      ->delimiter(',');
   AddForceFlag(command, a.force);
   AddCsvOptions(command, a.road_csv, "a file: road");
+}
+
+std::string Format(double value, int precision = 6) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.*g", precision, value);
+  return buffer;
+}
+
+// A --schedule's value: a number, or nullopt when `text` is not one.
+std::optional<double> ScheduleNumber(const std::string& text) {
+  double value = 0;
+  std::size_t used = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  if (used != text.size() || !std::isfinite(value)) return std::nullopt;
+  return value;
+}
+
+// The signals of every --schedule: ROLE=VALUE[:UNIT] (a constant) or
+// ROLE=FILE:COL[:UNIT] (a column of a CSV whose first column is the time,
+// on the road's time base; read with the road's CSV options). Then the
+// checks against the vehicle: a scheduled law without a schedule for its
+// role, and a schedule that no law uses, are usage errors.
+std::vector<sim::ScheduleSignal> ReadSchedules(const std::vector<std::string>& entries, const model::Vehicle& vehicle,
+                                               const model::CsvOptions& csv) {
+  std::vector<sim::ScheduleSignal> signals;
+  for (const std::string& entry : entries) {
+    const std::size_t equals = entry.find('=');
+    if (equals == std::string::npos || equals == 0) {
+      throw CLI::ValidationError("--schedule", "'" + entry + "': expected ROLE=VALUE[:UNIT] or ROLE=FILE:COL[:UNIT]");
+    }
+    sim::ScheduleSignal signal;
+    signal.role = entry.substr(0, equals);
+    const std::string rest = entry.substr(equals + 1);
+    const std::optional<model::Dimension> dimension = model::ScheduleRoleDimension(signal.role);
+    if (!dimension) {
+      throw CLI::ValidationError("--schedule", "'" + entry + "': unknown role '" + signal.role + "' (roles: voltage)");
+    }
+    for (const sim::ScheduleSignal& other : signals) {
+      if (other.role == signal.role) throw CLI::ValidationError("--schedule", "'" + entry + "': the " + signal.role + " is given twice");
+    }
+    const std::size_t colon = rest.find(':');
+    const std::string head = rest.substr(0, colon);
+    if (const std::optional<double> value = ScheduleNumber(head)) {
+      const std::string unit = colon == std::string::npos ? model::SiSymbol(*dimension) : rest.substr(colon + 1);
+      const model::Unit parsed = model::ParseUnit(unit, "--schedule");
+      if (parsed.dimension != *dimension) {
+        throw CLI::ValidationError("--schedule", "'" + entry + "': '" + unit + "' does not measure a " + signal.role +
+                                                     " (e.g. " + model::SiSymbol(*dimension) + ")");
+      }
+      signal.value = {*value * parsed.to_si};
+    } else {
+      if (colon == std::string::npos || colon + 1 == rest.size()) {
+        throw CLI::ValidationError("--schedule", "'" + entry + "': '" + head +
+                                                     "' is neither a number nor FILE:COL (the column of a time file)");
+      }
+      const std::string column_and_unit = rest.substr(colon + 1);
+      const std::size_t unit_colon = column_and_unit.find(':');
+      const std::string column = column_and_unit.substr(0, unit_colon);
+      const std::optional<std::string> unit =
+          unit_colon == std::string::npos ? std::nullopt : std::optional<std::string>(column_and_unit.substr(unit_colon + 1));
+      const model::Table table = model::ReadTable(head, csv);
+      std::vector<model::NumericColumn> columns = model::SelectColumns(
+          table, {{"1", std::nullopt, model::Dimension::kTime}, {column, unit, *dimension, "--schedule"}});
+      signal.time = std::move(columns[0]).ToSi();
+      signal.value = std::move(columns[1]).ToSi();
+      if (signal.time.size() < 2) throw model::InputError(head, 0, "--schedule", "a schedule file needs at least 2 rows");
+      for (std::size_t i = 1; i < signal.time.size(); ++i) {
+        if (!(signal.time[i] > signal.time[i - 1])) {
+          throw model::InputError(head, table.LineOfRow(static_cast<int>(i)), table.names()[0],
+                                  "the time must increase strictly");
+        }
+      }
+    }
+    bool used = false;
+    for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
+      used = used || (c->schedule && c->schedule->role == signal.role);
+    }
+    if (!used) {
+      throw CLI::ValidationError("--schedule", "'" + entry + "' is given but nothing uses it: no law of the vehicle "
+                                                   "is scheduled by the " + signal.role);
+    }
+    signals.push_back(std::move(signal));
+  }
+  for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
+    if (!c->schedule) continue;
+    const model::ScheduleInput& in = *c->schedule;
+    if (std::any_of(signals.begin(), signals.end(), [&](const sim::ScheduleSignal& s) { return s.role == in.role; })) continue;
+    throw CLI::ValidationError("--schedule", "the " + c->role + " law (" + c->source + ") is scheduled by the " +
+                                                 in.role + " (fitted over [" + Format(in.domain[0]) + ", " +
+                                                 Format(in.domain[1]) + "] " + in.unit + "): give --schedule " +
+                                                 in.role + "=VALUE[:UNIT] or " + in.role + "=FILE:COL[:UNIT]");
+  }
+  return signals;
 }
 
 model::Vehicle LoadVehicle(const SimArguments& a) {
@@ -92,12 +196,6 @@ model::Vehicle LoadVehicle(const SimArguments& a) {
   if (!a.damper.empty()) model::OverrideComponentLaw(definition.damper, a.damper);
   if (!a.tire.empty()) model::OverrideComponentLaw(definition.tire, a.tire);
   return model::ResolveVehicle(definition);
-}
-
-std::string Format(double value, int precision = 6) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.*g", precision, value);
-  return buffer;
 }
 
 // "ts.csv" + "linear-fit" -> "ts-linear-fit.csv".
@@ -131,6 +229,7 @@ struct RunInputs {
   sim::Road road;
   model::Extrapolation extrapolation;
   sim::SimulationOptions options;
+  std::vector<sim::ScheduleSignal> schedules;
 };
 
 RunInputs Prepare(const SimArguments& a, bool keep_series) {
@@ -148,8 +247,9 @@ RunInputs Prepare(const SimArguments& a, bool keep_series) {
   const model::Extrapolation extrapolation = model::ParseExtrapolation(a.extrapolate, "--extrapolate");
   if (!a.plot.empty()) FigureExtension(a.plot, "--plot");
   model::Vehicle vehicle = LoadVehicle(a);
+  std::vector<sim::ScheduleSignal> schedules = ReadSchedules(a.schedules, vehicle, a.road_csv);
   sim::Road road = sim::Road::Parse(a.road, a.t_end, a.road_csv);
-  return {std::move(vehicle), std::move(road), extrapolation, options};
+  return {std::move(vehicle), std::move(road), extrapolation, options, std::move(schedules)};
 }
 
 // Every input is read by now (the vehicle, its law files, a road file):
@@ -198,7 +298,7 @@ int RunSim(const SimArguments& a) {
   RunInputs in = Prepare(a, !a.out.empty() || !a.plot.empty());
   CheckSimOutputs(a, {a.out}, false);
   const sim::ModelKind kind = sim::ParseModelKind(a.model, "--model");
-  const sim::QuarterCarSetup setup = sim::BuildQuarterCar(in.vehicle, kind, in.extrapolation);
+  const sim::QuarterCarSetup setup = sim::BuildQuarterCar(in.vehicle, kind, in.extrapolation, in.schedules);
   const sim::SimulationSummary s = sim::Simulate(setup, in.road, in.options);
 
   PrintSetup(in.vehicle, s);
@@ -236,7 +336,7 @@ int RunCompare(const SimArguments& a) {
     for (sim::ModelKind kind : kinds) series_files.push_back(WithSuffix(a.out, sim::ToString(kind)));
   }
   CheckSimOutputs(a, series_files, true);
-  const sim::Comparison comparison = sim::Compare(sim::CompareSetups(in.vehicle, in.extrapolation), in.road,
+  const sim::Comparison comparison = sim::Compare(sim::CompareSetups(in.vehicle, in.extrapolation, in.schedules), in.road,
                                                   in.options);
   const std::vector<sim::SimulationSummary>& runs = comparison.runs;
 

@@ -7,6 +7,8 @@ qcar_add_test(test_model_io
 qcar_add_test(test_matlab SOURCES test_matlab.cc LIBS qcar_model PkgConfig::MATIO)
 # Version 2 of the model file, with effects (issue 5).
 qcar_add_test(test_model_effects SOURCES test_component_model_effects.cc LIBS qcar_model)
+# Version 4, with a scheduling input (issue 12).
+qcar_add_test(test_model_schedule SOURCES test_component_model_schedule.cc LIBS qcar_model)
 qcar_add_test(test_system_model SOURCES test_system_model.cc LIBS qcar_model)
 
 # Speed of the CSV reader (not run by ctest): build/tests/model/bench_table

@@ -1,0 +1,154 @@
+// Version 4 of the component model file: effects whose parameters are affine
+// in a scheduling input (written by `qcar identify --aux voltage=COL`).
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "model/atomic_file.h"
+#include "model/component_model.h"
+#include "model/error.h"
+#include "model_test_util.h"
+
+namespace qcar::model {
+namespace {
+
+using nlohmann::json;
+using testing::CatchInputError;
+using testing::ExpectErrorAt;
+using testing::ScratchDir;
+
+ComponentModel ScheduledModel() {
+  ComponentModel m;
+  m.component = ComponentKind::kDamper;
+  m.input = {"velocity", "m/s", "extension (rebound) positive"};
+  m.output = {"force", "N", "force resisting the input positive"};
+  m.degree = 1;
+  m.coefficients = {0.25, 1500};
+  m.coefficients_si = {0.25, 1500};
+  m.scaling = {0, 0.5};
+  m.scaled_coefficients = {0.25, 750};
+  m.domain = {-0.5, 0.5};
+  m.domain_si = {-0.5, 0.5};
+  m.stats.n = 4000;
+  m.stats.dof = 3994;
+  m.selection = "identify";
+  m.provenance.version = "0.1.0";
+  EffectTerm coulomb;
+  coulomb.type = "coulomb_friction";
+  coulomb.parameter_names = {"force", "smoothing_velocity"};
+  coulomb.parameters = {39.712345678901234, 0.020000000000000004};
+  coulomb.parameter_units = {"N", "m/s"};
+  coulomb.intervals = {{39.1, 40.3}, {std::nan(""), std::nan("")}};
+  coulomb.slopes = {80.123456789012345, -1.25e-4};
+  coulomb.slope_units = {"N/V", "(m/s)/V"};
+  coulomb.slope_intervals = {{79.8, 80.4}, {-2e-4, -0.5e-4}};
+  EffectTerm lag;  // a plain effect beside the scheduled one
+  lag.type = "lag";
+  lag.parameter_names = {"time_constant"};
+  lag.parameters = {0.004};
+  lag.parameter_units = {"s"};
+  m.effects = {coulomb, lag};
+  m.schedule = ScheduleInput{"voltage", "Y", "V", "as measured", {0.0, 2.25}};
+  return m;
+}
+
+TEST(ComponentModelSchedule, ScheduledEffectsMakeVersion4AndRoundTripBitExactly) {
+  const ScratchDir dir;
+  const ComponentModel written = ScheduledModel();
+  WriteComponentModel(dir.File("mr.json"), written);
+  const json document = json::parse(ReadFile(dir.File("mr.json")));
+  EXPECT_EQ(document["version"], 4);
+  EXPECT_EQ(document["schedule"]["role"], "voltage");
+  EXPECT_EQ(document["schedule"]["unit"], "V");
+  EXPECT_EQ(document["effects"][0]["schedule"]["slope_units"]["force"], "N/V");
+  EXPECT_TRUE(document["effects"][1]["schedule"].is_null());
+  EXPECT_FALSE(document.contains("uncertainty"));
+
+  const ComponentModel back = ReadComponentModel(dir.File("mr.json"));
+  ASSERT_TRUE(back.schedule.has_value());
+  EXPECT_EQ(back.schedule->role, "voltage");
+  EXPECT_EQ(back.schedule->name, "Y");
+  EXPECT_EQ(back.schedule->convention, "as measured");
+  EXPECT_EQ(back.schedule->domain[0], 0.0);
+  EXPECT_EQ(back.schedule->domain[1], 2.25);
+  ASSERT_EQ(back.effects.size(), 2u);
+  EXPECT_EQ(back.effects[0].parameters, written.effects[0].parameters);
+  EXPECT_EQ(back.effects[0].slopes, written.effects[0].slopes);
+  EXPECT_EQ(back.effects[0].slope_units, written.effects[0].slope_units);
+  EXPECT_EQ(back.effects[0].slope_intervals[1][0], -2e-4);
+  EXPECT_TRUE(std::isnan(back.effects[0].intervals[1][0]));
+  EXPECT_FALSE(back.effects[1].scheduled());
+  EXPECT_EQ(back.effects[1].parameters[0], 0.004);
+  // And the text is a fixed point: written again, byte for byte the same.
+  EXPECT_EQ(ComponentModelText(back, "again"), ComponentModelText(written, "first"));
+}
+
+TEST(ComponentModelSchedule, OtherVersionsCannotCarryASchedule) {
+  json v2 = ToJson(ScheduledModel());
+  v2["version"] = 2;
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v2, "mr.json"); }), "mr.json", 0, "schedule",
+                "unknown field");
+  json v2_effect = ToJson(ScheduledModel());
+  v2_effect["version"] = 2;
+  v2_effect.erase("schedule");
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v2_effect, "mr.json"); }), "mr.json", 0,
+                "effects[0].schedule", "unknown field");
+  json v5 = ToJson(ScheduledModel());
+  v5["version"] = 5;
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v5, "mr.json"); }), "mr.json", 0, "version",
+                "unsupported schema version 5 (this qcar reads versions 1 to 4)");
+  // A scheduled effect cannot be written without the model's schedule.
+  ComponentModel orphan = ScheduledModel();
+  orphan.schedule.reset();
+  ExpectErrorAt(CatchInputError([&] { ComponentModelText(orphan, "out.json"); }), "out.json", 0,
+                "effects[0].schedule", "needs the model's schedule");
+}
+
+TEST(ComponentModelSchedule, ReaderRejectsBadSchedulesNamingTheField) {
+  const json good = ToJson(ScheduledModel());
+  struct Case {
+    const char* pointer;
+    json value;
+    const char* field;
+    const char* fragment;
+  };
+  const std::vector<Case> cases = {
+      {"/schedule/role", json("pressure"), "schedule.role", "unknown scheduling role 'pressure'"},
+      {"/schedule/unit", json("mV"), "schedule.unit", "written in SI, 'V', found 'mV'"},
+      {"/schedule/domain", json::array({2.0, 1.0}), "schedule.domain", "greater than max"},
+      {"/schedule/domain", json::array({0.0}), "schedule.domain", "[min, max]"},
+      {"/schedule/extra", json(1), "schedule.extra", "unknown field"},
+      {"/effects/0/schedule/slopes/force", json("80"), "effects[0].schedule.slopes.force",
+       "expected a finite number"},
+      {"/effects/0/schedule/slopes/extra", json(1.0), "effects[0].schedule.slopes.extra", "unknown field"},
+      {"/effects/0/schedule/slope_units/force", json(1), "effects[0].schedule.slope_units.force",
+       "expected a string"},
+      {"/effects/0/schedule/slope_intervals/force", json::array({1.0}), "effects[0].schedule.slope_intervals.force",
+       "[low, high]"},
+      {"/effects/0/schedule/offsets", json::object(), "effects[0].schedule.offsets", "unknown field"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.pointer);
+    json document = good;
+    document[json::json_pointer(c.pointer)] = c.value;
+    ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(document, "mr.json"); }), "mr.json", 0, c.field,
+                  c.fragment);
+  }
+  json missing = good;
+  missing["effects"][0]["schedule"]["slopes"].erase("smoothing_velocity");
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(missing, "mr.json"); }), "mr.json", 0,
+                "effects[0].schedule.slopes.smoothing_velocity", "missing required field");
+  json no_effect_field = good;
+  no_effect_field["effects"][1].erase("schedule");
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(no_effect_field, "mr.json"); }), "mr.json", 0,
+                "effects[1].schedule", "missing required field");
+  json unused = good;
+  unused["effects"][0]["schedule"] = nullptr;
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(unused, "mr.json"); }), "mr.json", 0, "schedule",
+                "no effect is scheduled");
+}
+
+}  // namespace
+}  // namespace qcar::model
