@@ -1,8 +1,8 @@
 // `qcar sim --schedule`: a law whose effects are scheduled (a version-4
-// component model) run with its scheduling input held constant. The oracle
-// is a plain version-2 law whose parameters the test computes by hand from
-// the affine law, p(V) = intercept + slope V; both files are written here as
-// JSON text, not by the model writer.
+// component model) run with its scheduling input constant or from a time
+// file. The oracle is a plain version-2 law whose parameters the test
+// computes by hand from the affine law, p(V) = intercept + slope V; both
+// files are written here as JSON text, not by the model writer.
 
 #include <cmath>
 #include <fstream>
@@ -123,13 +123,78 @@ TEST_F(ScheduleCli, MissingUnusedAndBadSchedulesAreClearErrors) {
   const auto outside = RunQcar(std::string("sim") + kRoad + damper + " --schedule voltage=2.5");
   EXPECT_EQ(outside.exit_code, 2) << outside.output;
   EXPECT_NE(outside.output.find("mr.json: 'schedule.domain'"), std::string::npos) << outside.output;
-  EXPECT_NE(outside.output.find("the voltage 2.5 V lies outside the domain"), std::string::npos) << outside.output;
+  EXPECT_NE(outside.output.find("schedule was fitted over [0, 2] V; the run's value 2.5 V"), std::string::npos)
+      << outside.output;
   for (const char* bad : {"voltage=1:mm", "pressure=1", "voltage", "voltage=abc", "voltage=1,voltage=2"}) {
     SCOPED_TRACE(bad);
     const auto r = RunQcar(std::string("sim") + kRoad + damper + " --schedule " + bad);
     EXPECT_EQ(r.exit_code, 1) << r.output;
     EXPECT_NE(r.output.find("--schedule"), std::string::npos) << r.output;
   }
+}
+
+// Rows of a --out series, header dropped.
+std::vector<std::string> Rows(const std::string& text) {
+  std::vector<std::string> rows;
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) rows.push_back(line);
+  return rows;
+}
+
+TEST_F(ScheduleCli, AScheduleFromATimeFileActsAtItsTimes) {
+  // A constant column is the constant schedule, byte for byte.
+  WriteText(dir_ / "flat.csv", "t [s],u [V]\n0,1.5\n0.7,1.5\n2,1.5\n");
+  const auto file = RunQcar(std::string("sim") + kRoad + " --damper " + Path("mr.json") + " --schedule voltage=" +
+                            Path("flat.csv") + ":u --out " + Path("f.csv"));
+  ASSERT_EQ(file.exit_code, 0) << file.output;
+  const auto constant = RunQcar(std::string("sim") + kRoad + " --damper " + Path("mr.json") +
+                                " --schedule voltage=1.5 --out " + Path("c.csv"));
+  ASSERT_EQ(constant.exit_code, 0) << constant.output;
+  EXPECT_EQ(ReadText(dir_ / "f.csv"), ReadText(dir_ / "c.csv"));
+
+  // 0 V until t = 0.5 s, then 2000 mV: the run is the 0 V run until then
+  // (the bump is over by 0.1 s; the car still moves) and differs after.
+  WriteText(dir_ / "step.csv", "t [s],u [mV]\n0,0\n0.5,0\n0.501,2000\n3,2000\n");
+  const auto stepped = RunQcar(std::string("sim") + kRoad + " --damper " + Path("mr.json") + " --schedule voltage=" +
+                               Path("step.csv") + ":u --out " + Path("s.csv"));
+  ASSERT_EQ(stepped.exit_code, 0) << stepped.output;
+  const auto zero = RunQcar(std::string("sim") + kRoad + " --damper " + Path("mr.json") +
+                            " --schedule voltage=0 --out " + Path("z.csv"));
+  ASSERT_EQ(zero.exit_code, 0) << zero.output;
+  const std::vector<std::string> s = Rows(ReadText(dir_ / "s.csv")), z = Rows(ReadText(dir_ / "z.csv"));
+  ASSERT_EQ(s.size(), z.size());
+  std::size_t same_before = 0, differ_after = 0, before = 0, after = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double t = std::stod(s[i].substr(0, s[i].find(',')));
+    if (t < 0.499) {
+      ++before;
+      same_before += s[i] == z[i];
+    } else if (t > 0.6) {
+      ++after;
+      differ_after += s[i] != z[i];
+    }
+  }
+  EXPECT_GT(before, 100u);
+  EXPECT_GT(after, 100u);
+  EXPECT_EQ(same_before, before);
+  EXPECT_EQ(differ_after, after);
+
+  // The file's values must stay in the schedule's domain, and its time increase.
+  WriteText(dir_ / "high.csv", "t [s],u [V]\n0,0\n1,2.5\n");
+  const auto high = RunQcar(std::string("sim") + kRoad + " --damper " + Path("mr.json") + " --schedule voltage=" +
+                            Path("high.csv") + ":u");
+  EXPECT_EQ(high.exit_code, 2) << high.output;
+  EXPECT_NE(high.output.find("the run's values reach [0, 2.5] V"), std::string::npos) << high.output;
+  WriteText(dir_ / "back.csv", "t [s],u [V]\n0,0\n1,1\n1,1\n");
+  const auto back = RunQcar(std::string("sim") + kRoad + " --damper " + Path("mr.json") + " --schedule voltage=" +
+                            Path("back.csv") + ":u");
+  EXPECT_EQ(back.exit_code, 2) << back.output;
+  EXPECT_NE(back.output.find("back.csv:4: 't': the time must increase strictly"), std::string::npos) << back.output;
+  const auto wrong_unit = RunQcar(std::string("sim") + kRoad + " --damper " + Path("mr.json") +
+                                  " --schedule voltage=" + Path("high.csv") + ":u:mm");
+  EXPECT_EQ(wrong_unit.exit_code, 1) << wrong_unit.output;
 }
 
 TEST_F(ScheduleCli, CompareNeedsTheScheduleToo) {

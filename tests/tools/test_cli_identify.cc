@@ -372,12 +372,28 @@ TEST_F(IdentifyCli, AVoltageSchedulesTheFrictionAndAuxColumnsAreChecked) {
   EXPECT_TRUE(testing_identify::InsideSingleSeedInterval(interval(intercept), 40.0)) << intercept.dump();
   EXPECT_NE(run.output.find("force(voltage)"), std::string::npos) << run.output;
 
-  // A model file cannot carry the schedule yet: an error, and no file.
+  // The model file carries the schedule (version 4): the same affine law as
+  // the report, the column and the domain; and qcar sim runs it.
   run = RunQcar(base + "--aux voltage=volts:V --effects coulomb_friction --max-degree 5 --report " + Path("r2.json") +
                 " --model-out " + Path("m.json"));
-  EXPECT_EQ(run.exit_code, 2) << run.output;
-  EXPECT_NE(run.output.find("scheduled by the voltage"), std::string::npos) << run.output;
-  EXPECT_FALSE(std::filesystem::exists(Path("m.json")));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream model_in(Path("m.json"));
+  const nlohmann::json model = nlohmann::json::parse(model_in);
+  std::ifstream report2_in(Path("r2.json"));
+  const nlohmann::json report2 = nlohmann::json::parse(report2_in);
+  EXPECT_EQ(model["version"], 4);
+  EXPECT_EQ(model["schedule"]["role"], "voltage");
+  EXPECT_EQ(model["schedule"]["name"], "volts");
+  EXPECT_EQ(model["schedule"]["domain"], nlohmann::json::array({0.0, 2.0}));
+  const nlohmann::json& effect = model["effects"][0];
+  const nlohmann::json& law = report2["effects_added"][0]["schedule"];
+  EXPECT_EQ(effect["schedule"]["slope_units"]["force"], "N/V");
+  EXPECT_NEAR(effect["schedule"]["slopes"]["force"].get<double>(), law["slopes"]["force"]["value"].get<double>(),
+              1e-9 * 80);
+  EXPECT_NEAR(effect["parameters"]["force"].get<double>(), law["intercepts"]["force"]["value"].get<double>(), 1e-9 * 40);
+  run = RunQcar("sim --vehicle light --damper " + Path("m.json") +
+                " --road bump:height=0.05,length=1,speed=10 --t-end 1 --schedule voltage=1");
+  EXPECT_EQ(run.exit_code, 0) << run.output;
 
   // A named column that nothing uses is a usage error naming it.
   run = RunQcar(base + "--aux travel --aux volts --report " + Path("r3.json"));
