@@ -11,7 +11,7 @@ namespace {
 
 // The dimension of an auxiliary column's role (AuxRoles).
 std::optional<model::Dimension> AuxDimension(const std::string& role) {
-  if (role == "voltage") return model::Dimension::kVoltage;
+  if (const auto schedule = model::ScheduleRoleDimension(role)) return schedule;  // voltage, current, temperature
   return model::Dimension::kLength;  // displacement
 }
 
@@ -66,7 +66,7 @@ void CheckRecordInput(const RecordInput& in, const std::string& file, int last_l
 
 std::vector<double> ToSi(std::span<const double> values, const model::Unit& unit) {
   std::vector<double> si(values.begin(), values.end());
-  for (double& v : si) v *= unit.to_si;
+  for (double& v : si) v = unit.ToSi(v);
   return si;
 }
 
@@ -82,7 +82,7 @@ std::string AuxRoleError(const std::vector<std::string>& columns, const std::vec
     if (columns.size() > 1) {
       return "column '" + columns[1] + "' is named but nothing uses it: an --aux column without a role is the "
              "displacement, and only one is; give each column a role (ROLE=COL[:UNIT], roles: displacement, "
-             "voltage)";
+             "voltage, current, temperature)";
     }
     return "";
   }
@@ -93,10 +93,6 @@ std::string AuxRoleError(const std::vector<std::string>& columns, const std::vec
     if (std::find(AuxRoles().begin(), AuxRoles().end(), role) == AuxRoles().end()) {
       return "column '" + columns[i] + "': unknown role '" + role + "' (roles: displacement, voltage, current, "
              "temperature)";
-    }
-    if (role == "current" || role == "temperature") {
-      return "column '" + columns[i] + "': the role " + role + " is not supported yet (qcar has no units of " +
-             (role == "current" ? "current" : "temperature") + "); voltage is the scheduling input it takes";
     }
     for (std::size_t j = 0; j < i; ++j) {
       if (roles[j] == role) {

@@ -243,11 +243,13 @@ Quantity ReadQuantity(const FieldReader& reader, const json& value, const std::s
   quantity.unit = reader.String(object["unit"], Member(path, "unit"));
   quantity.convention = reader.String(object["convention"], Member(path, "convention"));
   // The simulator converts with this unit, so an unknown one is caught here.
+  double offset = 0;
   try {
-    ParseUnit(quantity.unit);
+    offset = ParseUnit(quantity.unit).offset_si;
   } catch (const InputError& error) {
     reader.Fail(Member(path, "unit"), error.what());
   }
+  if (offset != 0) reader.Fail(Member(path, "unit"), "'" + quantity.unit + "' is offset from SI: a law's input and output are converted by a factor");
   return quantity;
 }
 
@@ -606,6 +608,8 @@ EffectTerm EffectTermFromJson(const nlohmann::json& value, const std::string& so
 
 std::optional<Dimension> ScheduleRoleDimension(const std::string& role) {
   if (role == "voltage") return Dimension::kVoltage;
+  if (role == "current") return Dimension::kCurrent;
+  if (role == "temperature") return Dimension::kTemperature;
   return std::nullopt;
 }
 

@@ -896,12 +896,12 @@ Table ReadTable(const std::string& path, const CsvOptions& options) {
 
 std::vector<double> NumericColumn::ToSi() const& {
   std::vector<double> si(values.size());
-  std::transform(values.begin(), values.end(), si.begin(), [this](double value) { return value * unit.to_si; });
+  std::transform(values.begin(), values.end(), si.begin(), [this](double value) { return unit.ToSi(value); });
   return si;
 }
 
 std::vector<double> NumericColumn::ToSi() && {
-  for (double& value : values) value *= unit.to_si;
+  for (double& value : values) value = unit.ToSi(value);
   return std::move(values);
 }
 

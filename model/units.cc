@@ -1,6 +1,7 @@
 #include "model/units.h"
 
 #include <array>
+#include <cstdio>
 
 #include "model/error.h"
 
@@ -11,6 +12,7 @@ struct UnitEntry {
   const char* symbol;
   Dimension dimension;
   double to_si;
+  double offset_si = 0;
 };
 
 // Exact by definition: the inch is 25.4 mm, standard gravity 9.80665 m/s^2 and
@@ -55,6 +57,10 @@ constexpr std::array kUnits{
     UnitEntry{"Hz", Dimension::kFrequency, 1.0},
     UnitEntry{"V", Dimension::kVoltage, 1.0},
     UnitEntry{"mV", Dimension::kVoltage, 1e-3},
+    UnitEntry{"A", Dimension::kCurrent, 1.0},
+    UnitEntry{"mA", Dimension::kCurrent, 1e-3},
+    UnitEntry{"K", Dimension::kTemperature, 1.0},
+    UnitEntry{"degC", Dimension::kTemperature, 1.0, 273.15},  // ITS-90: 0 degC = 273.15 K
 };
 
 std::string QuotedSymbolList() {
@@ -70,7 +76,7 @@ std::string QuotedSymbolList() {
 
 std::optional<Unit> LookupUnit(const std::string& symbol) {
   for (const UnitEntry& entry : kUnits) {
-    if (symbol == entry.symbol) return Unit{symbol, entry.dimension, entry.to_si};
+    if (symbol == entry.symbol) return Unit{symbol, entry.dimension, entry.to_si, entry.offset_si};
   }
   return std::nullopt;
 }
@@ -116,6 +122,14 @@ Unit ResolveUnit(const std::optional<std::string>& symbol, std::optional<Dimensi
                          ", expected a unit of " + DimensionName(*expected) + " such as '" + SiSymbol(*expected) +
                          "'");
   }
+  if (unit.offset_si != 0 && !expected) {
+    char offset[32];
+    std::snprintf(offset, sizeof offset, "%g", unit.offset_si);
+    throw InputError(file, line, field,
+                     origin + ": '" + unit.symbol + "' is offset from SI (" + SiSymbol(unit.dimension) + " = " +
+                         unit.symbol + " + " + offset + "); only a temperature column takes it (--aux temperature=COL:" +
+                         unit.symbol + ")");
+  }
   if (source) *source = from;
   return unit;
 }
@@ -139,6 +153,8 @@ const char* SiSymbol(Dimension dimension) {
     case Dimension::kMass: return "kg";
     case Dimension::kFrequency: return "Hz";
     case Dimension::kVoltage: return "V";
+    case Dimension::kCurrent: return "A";
+    case Dimension::kTemperature: return "K";
   }
   return "?";  // unreachable for valid enumerators
 }
@@ -156,6 +172,8 @@ const char* DimensionName(Dimension dimension) {
     case Dimension::kMass: return "mass";
     case Dimension::kFrequency: return "frequency";
     case Dimension::kVoltage: return "voltage";
+    case Dimension::kCurrent: return "current";
+    case Dimension::kTemperature: return "temperature";
   }
   return "unknown dimension";  // unreachable for valid enumerators
 }

@@ -21,6 +21,8 @@ enum class Dimension {
   kMass,          // kg
   kFrequency,     // Hz
   kVoltage,       // V (an electrical signal: Silverbox measures its input and output in volts)
+  kCurrent,       // A (an MR damper's coil current)
+  kTemperature,   // K (a damper's oil temperature)
 };
 
 // Where a selected column's unit came from, for provenance records.
@@ -36,7 +38,12 @@ const char* ToString(UnitSource source);
 struct Unit {
   std::string symbol;   // as written by the user, e.g. "mm/s"
   Dimension dimension;  // what it measures
-  double to_si;         // value_in_si = value * to_si
+  double to_si;         // value_in_si = value * to_si (+ offset_si)
+  // Only degC has one (K = degC + 273.15). A factor alone converts every
+  // other unit, and differences of any: ResolveUnit accepts an offset unit
+  // only for a temperature column, whose readers add it (ToSi).
+  double offset_si = 0;
+  double ToSi(double value) const { return value * to_si + offset_si; }
 };
 
 // Parses a unit symbol. Accepted (case-sensitive, as in SI): "" or "1" (none),
@@ -60,6 +67,8 @@ std::optional<Unit> LookupUnit(const std::string& symbol);
 // errors are InputError(file, line, field, origin + ": ..."), e.g. "'mm/s'
 // measures velocity, expected a unit of length such as 'm'". Shared by the
 // CSV reader (model/table.h) and the Python module's array arguments.
+// A unit with an offset (degC) is refused unless `expected` is a
+// temperature: a column of no stated dimension is converted by a factor.
 Unit ResolveUnit(const std::optional<std::string>& symbol, std::optional<Dimension> expected, const std::string& file,
                  int line, const std::string& field, const std::string& origin, bool assume_si,
                  UnitSource* source = nullptr);

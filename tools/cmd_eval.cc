@@ -65,6 +65,12 @@ int RunEval(const EvalArguments& args) {
       std::printf("%.17g,%.17g,%.17g,%.17g%s\n", x, band.fitted, band.low, band.high, inside ? "" : ",outside");
     }
   }
+  if (!m.effects.empty()) {
+    // Effects need a record's rates and time (and a schedule's input): eval gives the polynomial part.
+    std::cerr << "qcar eval: warning: " << args.model << " has " << m.effects.size() << " effect(s)"
+              << (m.schedule ? ", scheduled by the " + m.schedule->role : std::string())
+              << ", which eval does not include: the values are its polynomial part alone\n";
+  }
   if (outside > 0) {
     std::cerr << "qcar eval: warning: " << outside << " of " << args.inputs.size()
               << " inputs lie outside the fitted domain [" << m.domain[0] << ", " << m.domain[1]

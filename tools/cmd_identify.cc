@@ -233,8 +233,9 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--y", args->y_column, "output column (force): name or 1-based index")->required();
   cmd->add_option("--t", args->t_column, "time column; rates are derived from it (Savitzky-Golay)");
   cmd->add_option("--aux", args->aux_columns,
-                  "auxiliary column ROLE=COL[:UNIT], repeatable: displacement (a length) or voltage (V, a "
-                  "scheduling input the effects' parameters may depend on affinely); COL alone is the displacement")
+                  "auxiliary column ROLE=COL[:UNIT], repeatable: displacement (a length), or one scheduling input the "
+                  "effects' parameters may depend on affinely: voltage (V, mV), current (A, mA) or temperature "
+                  "(K, degC); COL alone is the displacement")
       ->delimiter(',');
   AddUnitOption(*cmd, "--x-unit", args->x_unit,
                 "unit of x (overrides a header unit; needed when the header gives none, unless --assume-si)");

@@ -86,7 +86,8 @@ void AddCommonOptions(CLI::App& command, SimArguments& a) {
   command.add_option("--json", a.json_path, "metrics JSON (- for stdout)");
   command.add_option("--plot", a.plot, "figure of the responses (PNG/PDF/SVG, via matplotlib; - for stdout)");
   command.add_option("--schedule", a.schedules,
-                     "ROLE=VALUE[:UNIT] or ROLE=FILE:COL[:UNIT], repeatable: a scheduled law's input (voltage), constant "
+                     "ROLE=VALUE[:UNIT] or ROLE=FILE:COL[:UNIT], repeatable: a scheduled law's input (voltage, current or "
+                     "temperature), constant "
                      "or a column of a time file (first column t, linear, end values held)")
       ->delimiter(',');
   AddForceFlag(command, a.force);
@@ -130,7 +131,7 @@ std::vector<sim::ScheduleSignal> ReadSchedules(const std::vector<std::string>& e
     const std::string rest = entry.substr(equals + 1);
     const std::optional<model::Dimension> dimension = model::ScheduleRoleDimension(signal.role);
     if (!dimension) {
-      throw CLI::ValidationError("--schedule", "'" + entry + "': unknown role '" + signal.role + "' (roles: voltage)");
+      throw CLI::ValidationError("--schedule", "'" + entry + "': unknown role '" + signal.role + "' (roles: voltage, current, temperature)");
     }
     for (const sim::ScheduleSignal& other : signals) {
       if (other.role == signal.role) throw CLI::ValidationError("--schedule", "'" + entry + "': the " + signal.role + " is given twice");
@@ -144,7 +145,7 @@ std::vector<sim::ScheduleSignal> ReadSchedules(const std::vector<std::string>& e
         throw CLI::ValidationError("--schedule", "'" + entry + "': '" + unit + "' does not measure a " + signal.role +
                                                      " (e.g. " + model::SiSymbol(*dimension) + ")");
       }
-      signal.value = {*value * parsed.to_si};
+      signal.value = {parsed.ToSi(*value)};
     } else {
       if (colon == std::string::npos || colon + 1 == rest.size()) {
         throw CLI::ValidationError("--schedule", "'" + entry + "': '" + head +

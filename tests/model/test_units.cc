@@ -16,7 +16,7 @@ constexpr Dimension kAllDimensions[] = {
     Dimension::kDimensionless, Dimension::kLength,  Dimension::kVelocity,
     Dimension::kAcceleration,  Dimension::kForce,   Dimension::kTime,
     Dimension::kStiffness,     Dimension::kDamping, Dimension::kMass,
-    Dimension::kFrequency, Dimension::kVoltage,
+    Dimension::kFrequency, Dimension::kVoltage, Dimension::kCurrent, Dimension::kTemperature,
 };
 
 TEST(Units, EveryDocumentedSymbolParses) {
@@ -25,7 +25,7 @@ TEST(Units, EveryDocumentedSymbolParses) {
       "mm/s",  "cm/s",  "in/s", "m/s^2",  "mm/s^2", "g",    "N",    "kN",
       "daN",   "lbf",   "s",    "ms",     "N/m",    "N/mm", "kN/m", "kN/mm",
       "N*s/m", "N.s/m", "Ns/m", "N*s/mm", "kN*s/m", "kg",   "t",    "Hz",
-      "V",     "mV"};
+      "V",     "mV",    "A",    "mA",     "K",      "degC"};
   EXPECT_EQ(KnownUnitSymbols(), documented);
   for (const std::string& symbol : documented) {
     const Unit unit = ParseUnit(symbol);
@@ -76,11 +76,32 @@ TEST(Units, FactorsAndDimensions) {
       {"Hz", Dimension::kFrequency, 1.0},
       {"V", Dimension::kVoltage, 1.0},
       {"mV", Dimension::kVoltage, 0.001},
+      {"A", Dimension::kCurrent, 1.0},
+      {"mA", Dimension::kCurrent, 0.001},
+      {"K", Dimension::kTemperature, 1.0},
+      {"degC", Dimension::kTemperature, 1.0},
   };
   for (const UnitCase& c : cases) {
     const Unit unit = ParseUnit(c.symbol);
     EXPECT_EQ(unit.dimension, c.dimension) << c.symbol;
     EXPECT_EQ(unit.to_si, c.to_si) << c.symbol;
+  }
+}
+
+TEST(Units, CelsiusIsOffsetAndTakenOnlyForATemperature) {
+  // ITS-90: 0 degC = 273.15 K; 20 degC = 293.15 K; a difference converts by the factor alone.
+  EXPECT_DOUBLE_EQ(ParseUnit("degC").ToSi(20.0), 293.15);
+  EXPECT_EQ(ParseUnit("degC").ToSi(-273.15), 0.0);
+  EXPECT_EQ(ParseUnit("K").ToSi(20.0), 20.0);
+  EXPECT_EQ(ParseUnit("mA").ToSi(250.0), 0.25);
+  EXPECT_EQ(ResolveUnit(std::string("degC"), Dimension::kTemperature, "f.csv", 1, "temp", "header", false).offset_si,
+            273.15);
+  // A column of no stated dimension is converted by a factor: degC is refused there.
+  try {
+    ResolveUnit(std::string("degC"), std::nullopt, "f.csv", 1, "temp", "header", false);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'degC' is offset from SI (K = degC + 273.15)"), std::string::npos) << e.what();
   }
 }
 

@@ -1,5 +1,6 @@
 """qcar.identify against `qcar identify` on a damper record with a known truth:
 a viscous cubic plus Coulomb friction, 25 N, and 2 N of noise (generated here)."""
+import json
 import math
 
 import numpy as np
@@ -168,14 +169,17 @@ def test_a_voltage_schedules_the_friction_as_on_the_cli(tmp_path):
     result = qcar.identify(t, v, force, aux={"voltage": u}, aux_units={"voltage": "V"}, component="damper",
                            x_unit="m/s", y_unit="N", t_unit="s",
                            x_name="velocity", y_name="force", effects=["coulomb_friction"], max_degree=5)
-    assert result.model is None  # model files do not carry schedules yet
+    document = json.loads(result.model.to_json())  # the model file carries the schedule (version 4)
+    assert document["version"] == 4 and document["schedule"]["role"] == "voltage"
+    assert document["effects"][0]["schedule"]["slopes"]["force"] == pytest.approx(
+        cli["effects_added"][0]["schedule"]["slopes"]["force"]["value"], rel=1e-9)
     schedule = result.report["effects_added"][0]["schedule"]
     assert schedule == cli["effects_added"][0]["schedule"]
     assert schedule["input"] == "voltage" and schedule["slopes"]["force"]["unit"] == "N/V"
     with pytest.raises(qcar.InputError) as e:
         qcar.identify(t, v, force, aux={"voltage": u, "temperature": u}, component="damper", x_unit="m/s",
                       y_unit="N", t_unit="s", aux_units={"voltage": "V", "temperature": "K"})
-    assert "not supported yet" in str(e.value)
+    assert "nothing uses it" in str(e.value) and "a law takes one" in str(e.value)
     with pytest.raises(qcar.InputError) as e:
         qcar.identify(t, v, force, aux={"voltage": u}, aux_units={"voltage": "mm"}, component="damper",
                       x_unit="m/s", y_unit="N", t_unit="s")

@@ -395,6 +395,30 @@ TEST_F(IdentifyCli, AVoltageSchedulesTheFrictionAndAuxColumnsAreChecked) {
                 " --road bump:height=0.05,length=1,speed=10 --t-end 1 --schedule voltage=1");
   EXPECT_EQ(run.exit_code, 0) << run.output;
 
+  // The same column read as a temperature in degC: converted to K with its
+  // offset (0..2 degC = 273.15..275.15 K), the slope per K the same 80 N.
+  run = RunQcar(base + "--aux temperature=volts:degC --effects coulomb_friction --max-degree 5 --report " +
+                Path("rt.json") + " --model-out " + Path("mt.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream thermal_in(Path("mt.json"));
+  const nlohmann::json thermal = nlohmann::json::parse(thermal_in);
+  EXPECT_EQ(thermal["schedule"]["role"], "temperature");
+  EXPECT_EQ(thermal["schedule"]["unit"], "K");
+  EXPECT_NEAR(thermal["schedule"]["domain"][0].get<double>(), 273.15, 1e-9);
+  EXPECT_NEAR(thermal["schedule"]["domain"][1].get<double>(), 275.15, 1e-9);
+  EXPECT_EQ(thermal["effects"][0]["schedule"]["slope_units"]["force"], "N/K");
+  std::ifstream thermal_report_in(Path("rt.json"));
+  const nlohmann::json thermal_slope =
+      nlohmann::json::parse(thermal_report_in)["effects_added"][0]["schedule"]["slopes"]["force"];
+  EXPECT_TRUE(testing_identify::InsideSingleSeedInterval(interval(thermal_slope), 80.0)) << thermal_slope.dump();
+  run = RunQcar("sim --vehicle light --damper " + Path("mt.json") +
+                " --road bump:height=0.05,length=1,speed=10 --t-end 1 --schedule temperature=1:degC");
+  EXPECT_EQ(run.exit_code, 0) << run.output;
+  run = RunQcar("sim --vehicle light --damper " + Path("mt.json") +
+                " --road bump:height=0.05,length=1,speed=10 --t-end 1 --schedule temperature=1");
+  EXPECT_EQ(run.exit_code, 2) << run.output;  // 1 K: far outside the domain
+  EXPECT_NE(run.output.find("schedule.domain"), std::string::npos) << run.output;
+
   // A named column that nothing uses is a usage error naming it.
   run = RunQcar(base + "--aux travel --aux volts --report " + Path("r3.json"));
   EXPECT_EQ(run.exit_code, 1) << run.output;
@@ -404,7 +428,7 @@ TEST_F(IdentifyCli, AVoltageSchedulesTheFrictionAndAuxColumnsAreChecked) {
   EXPECT_NE(run.output.find("'travel' is named but nothing uses it"), std::string::npos) << run.output;
   run = RunQcar(base + "--aux current=volts:V --report " + Path("r3.json"));
   EXPECT_EQ(run.exit_code, 1) << run.output;
-  EXPECT_NE(run.output.find("not supported yet"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("measures voltage, expected a unit of current"), std::string::npos) << run.output;
   run = RunQcar(base + "--aux speed=volts --report " + Path("r3.json"));
   EXPECT_EQ(run.exit_code, 1) << run.output;
   EXPECT_NE(run.output.find("unknown role 'speed'"), std::string::npos) << run.output;
