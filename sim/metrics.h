@@ -132,7 +132,7 @@ class DomainMonitorLanes {
       min_[l] = counted ? std::min(min_[l], v[l]) : min_[l];
       max_[l] = counted ? std::max(max_[l], v[l]) : max_[l];
     }
-    if (!AnyLane<W>([&](int l) { return u[l] > 0.0 && (v[l] < lower_[l] || v[l] > upper_[l]); })) return;
+    if (!AnyLane<W>([&](int l) { return (u[l] > 0.0) & ((v[l] < lower_[l]) | (v[l] > upper_[l])); })) return;
     for (int l = 0; l < W; ++l) {
       const bool counted = u[l] > 0.0;
       const double beyond = v[l] < lower_[l] ? lower_[l] - v[l] : v[l] > upper_[l] ? v[l] - upper_[l] : 0.0;
@@ -257,7 +257,7 @@ class LaneMetricsObserver {
     // Lift-off: a sample with zero contact force is airborne; an event is
     // the first airborne sample after one in contact. Nothing changes while
     // every lane stays on the ground.
-    if (AnyLane<W>([&](int l) { return !(contact[l] > 0.0 && in_contact_[l] > 0.0); })) {
+    if (AnyLane<W>([&](int l) { return !((contact[l] > 0.0) & (in_contact_[l] > 0.0)); })) {
       for (int l = 0; l < W; ++l) {
         const bool in_contact = contact[l] > 0.0;
         const bool lifts = !in_contact && in_contact_[l] > 0.0;
