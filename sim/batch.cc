@@ -8,6 +8,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <thread>
 #include <tuple>
 #include <type_traits>
@@ -23,12 +24,57 @@ constexpr int kStages = Method::kStages;
 constexpr int W = kBatchLanes;
 constexpr std::int64_t kBlock = 64;  // steps per road tabulation (64 x 4 x 16 doubles = 32 KiB)
 
+// The stages of a step that need a road height of their own: a stage at the
+// previous stage's time reuses its height (RK4: 3 of 4).
+constexpr int kDistinctStages = [] {
+  int d = 1;
+  for (int s = 1; s < kStages; ++s) d += Method::C[s] != Method::C[s - 1] ? 1 : 0;
+  return d;
+}();
+// Stage s reads height slot kStageSlot[s] of its step.
+constexpr std::array<int, kStages> kStageSlot = [] {
+  std::array<int, kStages> slot{};
+  for (int s = 1; s < kStages; ++s) slot[s] = slot[s - 1] + (Method::C[s] != Method::C[s - 1] ? 1 : 0);
+  return slot;
+}();
+
+// The road heights step n needs, one per distinct stage time, at the time
+// expressions of Simulate (so the same heights): out[kStageSlot[s]] is the
+// height of stage s.
+void StepHeights(const Road& road, std::int64_t n, double h, double* out) {
+  const double t = static_cast<double>(n) * h;
+  for (int s = 0; s < kStages; ++s) {
+    if (s > 0 && Method::C[s] == Method::C[s - 1]) continue;
+    out[kStageSlot[s]] = road(s == 0 ? t : t + Method::C[s] * h);
+  }
+}
+
+// A road's heights over a whole run (StepHeights of steps 0 .. steps - 1,
+// steps x kDistinctStages values), evaluated once for all the batches that
+// drive over it instead of once per batch: a sweep's members often share
+// one road (1024 members, 64 batches).
+using RoadTable = std::vector<double>;
+RoadTable TabulateRoad(const Road& road, double h, std::int64_t steps) {
+  RoadTable table(static_cast<std::size_t>(steps * kDistinctStages));
+  for (std::int64_t n = 0; n < steps; ++n) StepHeights(road, n, h, &table[static_cast<std::size_t>(n * kDistinctStages)]);
+  return table;
+}
+// Roads are tabulated when more than one batch drives over them and the
+// table is at most this large (10^6 steps of RK4), all tables of one call
+// together at most kRoadTablesBytes.
+constexpr std::size_t kRoadTableBytes = std::size_t{24} << 20;
+constexpr std::size_t kRoadTablesBytes = std::size_t{256} << 20;
+
 // Runs up to W members that share h and steps, in lockstep: Effects false on
-// BatchQuarterCar (no lane has effects), true on BatchQuarterCarWithEffects.
-template <bool Effects>
-void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* const> results) {
-  using Car = std::conditional_t<Effects, BatchQuarterCarWithEffects<W>, BatchQuarterCar<W>>;
-  using StateT = std::conditional_t<Effects, BatchEffectState<W>, BatchState<W>>;
+// BatchQuarterCar (no lane has effects), true on BatchQuarterCarWithEffects
+// with S effect states per lane. tables[l]: lane l's road tabulated over the
+// run (TabulateRoad), or null.
+template <bool Effects, int S = 0>
+void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTable* const> tables,
+                 std::span<BatchResult* const> results) {
+  using EffectsCar = BatchQuarterCarWithEffects<W, S>;
+  using Car = std::conditional_t<Effects, EffectsCar, BatchQuarterCar<W>>;
+  using StateT = std::conditional_t<Effects, BatchEffectState<W, S>, BatchState<W>>;
   const int count = static_cast<int>(lanes.size());
   const BatchRun& first = *lanes[0];
   const double h = first.h;
@@ -105,9 +151,9 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
       if (jump_step[lane] != n || !alive[lane]) continue;
       const Road& road = *lanes[lane]->road;
       if constexpr (Effects) {
-        EffectState y_lane = BatchQuarterCarWithEffects<W>::Gather(before, l), unused;
+        EffectState y_lane = EffectsCar::Gather(before, l), unused;
         StepAcrossJump<Method>(car.lane(l), road, t0, *road.jump_time(), t1, y_lane, unused);
-        BatchQuarterCarWithEffects<W>::Scatter(y, l, y_lane);
+        EffectsCar::Scatter(y, l, y_lane);
       } else {
         State y_lane = LaneState<W>(before, l), unused;
         StepAcrossJump<Method>(QuarterCar(*lanes[lane]->parameters), road, t0, *road.jump_time(), t1, y_lane, unused);
@@ -123,7 +169,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
     results[static_cast<std::size_t>(l)]->error = std::move(why);
     // Keeps the dead lane's arithmetic finite.
     if constexpr (Effects) {
-      BatchQuarterCarWithEffects<W>::Scatter(y, l, EffectState{});
+      EffectsCar::Scatter(y, l, EffectState{});
     } else {
       SetLaneState<W>(y, l, State{0, 0, 0, 0});
     }
@@ -145,19 +191,21 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
   for (std::int64_t block_start = 0; block_start < steps && living > 0; block_start += kBlock) {
     const std::int64_t block_end = std::min(steps, block_start + kBlock);
     for (std::int64_t n = block_start; n < block_end; ++n) {
-      const double t = static_cast<double>(n) * h;
       const auto i = static_cast<std::size_t>(n - block_start);
-      // Each distinct road once (the same time expressions as Simulate, so
-      // the same heights; a stage at the previous stage's time reuses its
-      // height), then every lane from its road's first lane.
+      // Each distinct road once (StepHeights, or its table), then every
+      // lane from its road's first lane.
       for (int l = 0; l < W; ++l) {
         if (road_source[static_cast<std::size_t>(l)] != l) continue;
-        const Road& road = *lanes[static_cast<std::size_t>(l < count ? l : 0)]->road;
+        const std::size_t lane = static_cast<std::size_t>(l < count ? l : 0);
+        double computed[kDistinctStages];
+        const double* heights = computed;
+        if (tables[lane]) {
+          heights = tables[lane]->data() + n * kDistinctStages;
+        } else {
+          StepHeights(*lanes[lane]->road, n, h, computed);
+        }
         for (int s = 0; s < kStages; ++s) {
-          const std::size_t at = i * kStages + static_cast<std::size_t>(s);
-          inputs[at][static_cast<std::size_t>(l)] = s > 0 && Method::C[s] == Method::C[s - 1]
-                                                        ? inputs[at - 1][static_cast<std::size_t>(l)]
-                                                        : road(s == 0 ? t : t + Method::C[s] * h);
+          inputs[i * kStages + static_cast<std::size_t>(s)][static_cast<std::size_t>(l)] = heights[kStageSlot[s]];
         }
       }
       for (int s = 0; s < kStages; ++s) {
@@ -197,7 +245,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<BatchResult* 
     r.error.clear();
     r.domains.clear();
     if constexpr (Effects) {
-      r.final_state = BatchQuarterCarWithEffects<W>::Gather(y, l);
+      r.final_state = EffectsCar::Gather(y, l);
     } else {
       const State mechanical = LaneState<W>(y, l);
       r.final_state = EffectState{};
@@ -281,28 +329,56 @@ void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, 
         .push_back(i);
   }
   std::vector<std::vector<std::size_t>> batches;
-  std::vector<bool> batch_effects;
+  std::vector<int> batch_effect_states;  // -1: no effects, else the effect states per lane
   for (auto& [key, members] : groups) {
     for (std::size_t start = 0; start < members.size(); start += W) {
       const std::size_t end = std::min(members.size(), start + W);
       batches.emplace_back(members.begin() + static_cast<std::ptrdiff_t>(start),
                            members.begin() + static_cast<std::ptrdiff_t>(end));
-      batch_effects.push_back(std::get<0>(key));
+      batch_effect_states.push_back(std::get<0>(key) ? runs[members[start]].effects->state_count() : -1);
     }
   }
+  // The roads that more than one batch drives over (with the same h and
+  // steps), tabulated once (in parallel, one road per task).
+  using RoadKey = std::tuple<const Road*, double, std::int64_t>;
+  std::map<RoadKey, std::set<std::size_t>> road_batches;
+  for (std::size_t b = 0; b < batches.size(); ++b) {
+    for (std::size_t i : batches[b]) road_batches[{runs[i].road, runs[i].h, runs[i].steps}].insert(b);
+  }
+  std::map<RoadKey, RoadTable> tables;
+  std::vector<std::pair<const RoadKey*, RoadTable*>> to_tabulate;
+  std::size_t table_bytes = 0;
+  for (const auto& [key, users] : road_batches) {
+    const std::size_t bytes = static_cast<std::size_t>(std::get<2>(key) * kDistinctStages) * sizeof(double);
+    if (users.size() < 2 || bytes > kRoadTableBytes || table_bytes + bytes > kRoadTablesBytes) continue;
+    table_bytes += bytes;
+    auto [it, inserted] = tables.try_emplace(key);
+    to_tabulate.emplace_back(&it->first, &it->second);
+  }
+  ParallelFor(to_tabulate.size(), threads, [&](std::size_t k) {
+    const auto& [road, h, steps] = *to_tabulate[k].first;
+    *to_tabulate[k].second = TabulateRoad(*road, h, steps);
+  });
   std::mutex done_mutex;
   ParallelFor(batches.size(), threads, [&](std::size_t b) {
     const std::vector<std::size_t>& members = batches[b];
     std::vector<const BatchRun*> lanes;
+    std::vector<const RoadTable*> lane_tables;
     std::vector<BatchResult*> out;
     for (std::size_t i : members) {
       lanes.push_back(&runs[i]);
+      const auto table = tables.find({runs[i].road, runs[i].h, runs[i].steps});
+      lane_tables.push_back(table == tables.end() ? nullptr : &table->second);
       out.push_back(&results[i]);
     }
-    if (batch_effects[b]) {
-      RunLockstep<true>(lanes, out);
-    } else {
-      RunLockstep<false>(lanes, out);
+    static_assert(kMaxEffectStates == 4, "extend the state-count switch");
+    switch (batch_effect_states[b]) {
+      case -1: RunLockstep<false>(lanes, lane_tables, out); break;
+      case 0: RunLockstep<true, 0>(lanes, lane_tables, out); break;
+      case 1: RunLockstep<true, 1>(lanes, lane_tables, out); break;
+      case 2: RunLockstep<true, 2>(lanes, lane_tables, out); break;
+      case 3: RunLockstep<true, 3>(lanes, lane_tables, out); break;
+      default: RunLockstep<true, 4>(lanes, lane_tables, out); break;
     }
     if (done) {
       std::lock_guard<std::mutex> lock(done_mutex);

@@ -242,9 +242,15 @@ class BatchQuarterCar {
 // for all lanes, and each lane through the same operations as the scalar
 // QuarterCarWithEffects, so the lanes agree with Simulate. The polynomials,
 // contact rule and mechanics are BatchQuarterCar's lane loops.
+// The batch state holds the effect states the chains actually have, S of
+// them (0 .. kMaxEffectStates; every lane of a batch has the same chains, so
+// the same S): the RK combinations then run over 4 + S components per lane,
+// not the scalar EffectState's 4 + kMaxEffectStates. The slots past S are
+// zero in the scalar path and stay zero there, so a lane's numbers are the
+// same either way.
 inline constexpr int kEffectStateSize = 4 + kMaxEffectStates;
-template <int W>
-using BatchEffectState = std::array<double, kEffectStateSize * W>;
+template <int W, int S = kMaxEffectStates>
+using BatchEffectState = std::array<double, (4 + S) * W>;
 
 // Whether two members' effect chains have the same structure (the same
 // effect types in the same order on each law), so that they can share a batch.
@@ -253,9 +259,13 @@ inline bool SameEffectStructure(const EffectLaws& a, const EffectLaws& b) {
          a.tire.lanes().SameStructure(b.tire.lanes());
 }
 
-template <int W>
+template <int W, int S = kMaxEffectStates>
 class BatchQuarterCarWithEffects {
+  static_assert(0 <= S && S <= kMaxEffectStates);
+
  public:
+  using StateType = BatchEffectState<W, S>;
+
   // Lane l runs lanes[l] with effects[l]; lanes past lanes.size() repeat
   // lane 0. 1 <= lanes.size() == effects.size() <= W; every effects[l] has
   // the structure of effects[0] (SameEffectStructure).
@@ -269,6 +279,7 @@ class BatchQuarterCarWithEffects {
       if (!SameEffectStructure(e, *effects[0])) {
         throw std::invalid_argument("BatchQuarterCarWithEffects: lanes with different effect chains");
       }
+      if (e.state_count() != S) throw std::invalid_argument("BatchQuarterCarWithEffects: not S effect states");
       cars_.emplace_back(*lanes[i], e);
       spring_.SetLane(l, e.spring.lanes());
       damper_.SetLane(l, e.damper.lanes());
@@ -279,26 +290,26 @@ class BatchQuarterCarWithEffects {
     tire_offset_ = effects[0]->tire_offset;
   }
 
-  static EffectState Gather(const BatchEffectState<W>& y, int l) {
-    EffectState out;
-    for (int s = 0; s < kEffectStateSize; ++s) {
+  // Lane l's state as the scalar path holds it (the slots past S zero), and back.
+  static EffectState Gather(const StateType& y, int l) {
+    EffectState out{};
+    for (int s = 0; s < 4 + S; ++s) {
       out[static_cast<std::size_t>(s)] = y[static_cast<std::size_t>(s * W + l)];
     }
     return out;
   }
-  static void Scatter(BatchEffectState<W>& y, int l, const EffectState& lane) {
-    for (int s = 0; s < kEffectStateSize; ++s) {
+  static void Scatter(StateType& y, int l, const EffectState& lane) {
+    for (int s = 0; s < 4 + S; ++s) {
       y[static_cast<std::size_t>(s * W + l)] = lane[static_cast<std::size_t>(s)];
     }
   }
 
   // dy/dt of every lane and the law inputs and forces there, lane l with
   // road height road[l]: QuarterCarWithEffects::Derivative lane-wise.
-  void Derivative(const BatchEffectState<W>& y, const Lanes<W>& road, BatchEffectState<W>& dydt,
-                  BatchForces<W>& f) const {
+  void Derivative(const StateType& y, const Lanes<W>& road, StateType& dydt, BatchForces<W>& f) const {
     alignas(64) double polynomial[W], displacement[W], zero[W];
     mechanics_.Inputs(y, road, f.spring_compression, f.damper_rate, f.tire_compression);
-    for (int i = 4 * W; i < kEffectStateSize * W; ++i) dydt[static_cast<std::size_t>(i)] = 0.0;
+    for (int i = 4 * W; i < (4 + S) * W; ++i) dydt[static_cast<std::size_t>(i)] = 0.0;
     for (int l = 0; l < W; ++l) {
       displacement[l] = y[kUnsprungPosition * W + l] - y[kSprungPosition * W + l];
       zero[l] = 0.0;
@@ -317,7 +328,7 @@ class BatchQuarterCarWithEffects {
     mechanics_.Accelerations(y, f, dydt);
   }
 
-  void operator()(const BatchEffectState<W>& y, const Lanes<W>& road, BatchEffectState<W>& dydt) const {
+  void operator()(const StateType& y, const Lanes<W>& road, StateType& dydt) const {
     BatchForces<W> unused;
     Derivative(y, road, dydt, unused);
   }
@@ -326,8 +337,8 @@ class BatchQuarterCarWithEffects {
   const QuarterCarWithEffects& lane(int l) const { return cars_[static_cast<std::size_t>(l)]; }
 
   // Every lane at its static equilibrium with its effects at rest.
-  BatchEffectState<W> InitialState() const {
-    BatchEffectState<W> y{};
+  StateType InitialState() const {
+    StateType y{};
     for (int l = 0; l < W; ++l) Scatter(y, l, cars_[static_cast<std::size_t>(l)].InitialState());
     return y;
   }
