@@ -175,16 +175,47 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
     }
     --living;
   };
-  // The sample at time t of every lane: state `at`, its derivative and the
-  // forces there; ends the lanes that stop at a domain excursion.
-  auto observe = [&](double t, const StateT& at, const StateT& dydt) {
-    observer.Observe(t, {&at[kSprungPosition * W], &at[kUnsprungPosition * W], &dydt[kSprungVelocity * W],
-                         forces.spring_compression, forces.damper_rate, forces.tire_compression, forces.tire_force});
+  // The samples of up to kObserveBlock steps, observed together (the
+  // observer keeps its accumulators in registers over a block). A lane that
+  // stops at a domain excursion is ended when its block is observed: its
+  // message is that of its first excursion either way, and a lane that
+  // diverges has its pending samples observed first, so that it ends as the
+  // scalar path would, at the excursion.
+  constexpr int kObserveBlock = LaneMetricsObserver<W>::kMaxBlock;
+  struct SampleBlock {
+    alignas(64) double x_s[kObserveBlock * W], x_u[kObserveBlock * W], a_s[kObserveBlock * W];
+    alignas(64) double spring_compression[kObserveBlock * W], damper_rate[kObserveBlock * W];
+    alignas(64) double tire_compression[kObserveBlock * W], tire_force[kObserveBlock * W];
+    double t[kObserveBlock];
+    int count = 0;
+  };
+  auto pending = std::make_unique<SampleBlock>();
+  auto flush = [&] {
+    SampleBlock& b = *pending;
+    if (b.count == 0) return;
+    observer.Observe(b.t, {b.x_s, b.x_u, b.a_s, b.spring_compression, b.damper_rate, b.tire_compression, b.tire_force},
+                     b.count);
+    b.count = 0;
     if (!observer.any_stop()) return;
     for (int l = 0; l < count; ++l) {
       if (!alive[static_cast<std::size_t>(l)]) continue;
       if (std::string why = observer.StopMessage(l); !why.empty()) kill(l, model::InputError("", 0, "--extrapolate", why).what());
     }
+  };
+  // The sample at time t of every lane: state `at`, its derivative and the
+  // forces there.
+  auto observe = [&](double t, const StateT& at, const StateT& dydt) {
+    SampleBlock& b = *pending;
+    const int at_n = b.count++ * W;
+    std::copy_n(&at[kSprungPosition * W], W, b.x_s + at_n);
+    std::copy_n(&at[kUnsprungPosition * W], W, b.x_u + at_n);
+    std::copy_n(&dydt[kSprungVelocity * W], W, b.a_s + at_n);
+    std::copy_n(forces.spring_compression, W, b.spring_compression + at_n);
+    std::copy_n(forces.damper_rate, W, b.damper_rate + at_n);
+    std::copy_n(forces.tire_compression, W, b.tire_compression + at_n);
+    std::copy_n(forces.tire_force, W, b.tire_force + at_n);
+    b.t[b.count - 1] = t;
+    if (b.count == kObserveBlock) flush();
   };
   std::array<bool, W> diverged;
 
@@ -224,6 +255,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
       RungeKuttaStepFrom<Method>(car, &inputs[i * kStages], h, y, derivative);
       if (n == next_jump) step_jumping_lanes(n);
       if (!DivergedLanes<W, kComponents>(y.data(), limit.data(), diverged.data())) continue;
+      flush();
       for (int l = 0; l < count; ++l) {
         if (!alive[static_cast<std::size_t>(l)] || !diverged[static_cast<std::size_t>(l)]) continue;
         kill(l, DivergenceMessage(t + h, LaneState<W>(y, l), limit[static_cast<std::size_t>(l)], h, ""));
@@ -238,6 +270,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
     car.Derivative(y, road_end, derivative, forces);
     observe(first.t_end, y, derivative);
   }
+  flush();
   for (int l = 0; l < count; ++l) {
     if (!alive[static_cast<std::size_t>(l)]) continue;
     BatchResult& r = *results[static_cast<std::size_t>(l)];

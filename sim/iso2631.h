@@ -22,6 +22,8 @@
 #include <complex>
 #include <cstddef>
 
+#include "sim/lane_vector.h"
+
 namespace qcar::sim {
 
 // |Wk(j 2 pi f)| of the analog weighting.
@@ -60,18 +62,36 @@ class WkFilterLanes {
   explicit WkFilterLanes(double sample_rate_hz) : coefficients_(sample_rate_hz) {}
 
   // Filters one sample of every lane in place (m/s^2 in, weighted m/s^2 out).
-  void operator()(double* x) {
+  void operator()(double* x) { Filter(x, x, 1); }
+
+  // Filters `count` samples of every lane, sample n of lane l at [n W + l]
+  // (in and out may be the same): the sections' states of G lanes stay in
+  // registers over the block (sim/lane_vector.h).
+  void Filter(const double* in, double* out, int count) {
+    constexpr int G = kLaneGroup<W>;
+    static_assert(W % G == 0);
+    using V = LaneVector<G>;
     const auto& sections = coefficients_.sections();
-    for (std::size_t k = 0; k < sections.size(); ++k) {
-      const WkSections::Biquad q = sections[k];
-      double* s1 = s1_[k];
-      double* s2 = s2_[k];
-      for (int l = 0; l < W; ++l) {
-        const double in = x[l];
-        const double y = q.b0 * in + s1[l];
-        s1[l] = q.b1 * in - q.a1 * y + s2[l];
-        s2[l] = q.b2 * in - q.a2 * y;
-        x[l] = y;
+    for (int c = 0; c < W; c += G) {
+      typename V::type s1[4], s2[4];
+      for (int k = 0; k < 4; ++k) {
+        s1[k] = V::Load(&s1_[k][c]);
+        s2[k] = V::Load(&s2_[k][c]);
+      }
+      for (int n = 0; n < count; ++n) {
+        typename V::type x = V::Load(in + n * W + c);
+        for (int k = 0; k < 4; ++k) {
+          const WkSections::Biquad& q = sections[static_cast<std::size_t>(k)];
+          const typename V::type y = q.b0 * x + s1[k];
+          s1[k] = q.b1 * x - q.a1 * y + s2[k];
+          s2[k] = q.b2 * x - q.a2 * y;
+          x = y;
+        }
+        V::Store(out + n * W + c, x);
+      }
+      for (int k = 0; k < 4; ++k) {
+        V::Store(&s1_[k][c], s1[k]);
+        V::Store(&s2_[k][c], s2[k]);
       }
     }
   }

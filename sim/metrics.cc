@@ -54,8 +54,8 @@ std::string DomainStopMessage(const std::string& component, const std::string& q
 }
 
 void MetricsObserver::Observe(double t, const State& y, const State& dydt, const QuarterCarForces& f) {
-  lanes_.Observe(t, {&y[kSprungPosition], &y[kUnsprungPosition], &dydt[kSprungVelocity], &f.spring_compression,
-                     &f.damper_rate, &f.tire_compression, &f.tire_force});
+  lanes_.Observe(&t, {&y[kSprungPosition], &y[kUnsprungPosition], &dydt[kSprungVelocity], &f.spring_compression,
+                     &f.damper_rate, &f.tire_compression, &f.tire_force}, 1);
   if (lanes_.any_stop()) {
     if (std::string why = lanes_.StopMessage(0); !why.empty()) throw model::InputError("", 0, "--extrapolate", why);
   }

@@ -22,6 +22,7 @@
 
 #include "model/force_law.h"
 #include "sim/iso2631.h"
+#include "sim/lane_vector.h"
 #include "sim/quarter_car.h"
 #include "sim/road.h"
 
@@ -118,30 +119,44 @@ class DomainMonitorLanes {
     any_stop_ = any_stop_ || stop_[l];
   }
 
-  // value[l] at time t, counted for lanes where `use` is null or use[l] > 0.
-  void Observe(const double* value, const double* use, double t, double dt) {
-    alignas(64) double v[W], u[W];
-    for (int l = 0; l < W; ++l) {
-      v[l] = value[l];
-      u[l] = use ? use[l] : 1.0;
+  // `count` samples of every lane, sample n of lane l (at time t[n]) value[n W + l], each
+  // counted for lanes where `use` is null or use[n W + l] > 0.
+  void Observe(const double* value, const double* use, const double* t, int count, double dt) {
+    constexpr int G = kLaneGroup<W>;
+    static_assert(W % G == 0);
+    using V = LaneVector<G>;
+    // Every lane's range, and whether some sample is outside its lane's
+    // domain; the excursion bookkeeping only then (rare: most runs stay in
+    // their laws' domains).
+    std::int64_t any_outside = 0;
+    for (int c = 0; c < W; c += G) {
+      typename V::type lo = V::Load(&min_[c]), hi = V::Load(&max_[c]);
+      const typename V::type lower = V::Load(&lower_[c]), upper = V::Load(&upper_[c]);
+      typename V::mask outside{};
+      for (int n = 0; n < count; ++n) {
+        const typename V::type v = V::Load(value + n * W + c);
+        const typename V::mask counted = use ? V::Load(use + n * W + c) > 0.0 : typename V::mask{} - 1;
+        lo = counted ? V::Min(lo, v) : lo;
+        hi = counted ? V::Max(hi, v) : hi;
+        outside |= counted & ((v < lower) | (v > upper));
+      }
+      V::Store(&min_[c], lo);
+      V::Store(&max_[c], hi);
+      for (int l = 0; l < G; ++l) any_outside |= outside[l];
     }
-    // Every lane's range; the excursion bookkeeping only when some lane is
-    // outside (rare: most runs stay in their laws' domains).
-    for (int l = 0; l < W; ++l) {
-      const bool counted = u[l] > 0.0;
-      min_[l] = counted ? std::min(min_[l], v[l]) : min_[l];
-      max_[l] = counted ? std::max(max_[l], v[l]) : max_[l];
-    }
-    if (!AnyLane<W>([&](int l) { return (u[l] > 0.0) & ((v[l] < lower_[l]) | (v[l] > upper_[l])); })) return;
-    for (int l = 0; l < W; ++l) {
-      const bool counted = u[l] > 0.0;
-      const double beyond = v[l] < lower_[l] ? lower_[l] - v[l] : v[l] > upper_[l] ? v[l] - upper_[l] : 0.0;
-      const bool outside = counted && beyond > 0.0;
-      const bool first = outside && first_time_[l] < 0;
-      first_value_[l] = first ? v[l] : first_value_[l];
-      first_time_[l] = first ? t : first_time_[l];
-      time_outside_[l] = outside ? time_outside_[l] + dt : time_outside_[l];
-      max_beyond_[l] = outside ? std::max(max_beyond_[l], beyond) : max_beyond_[l];
+    if (any_outside == 0) return;
+    for (int n = 0; n < count; ++n) {
+      for (int l = 0; l < W; ++l) {
+        const double v = value[n * W + l];
+        const bool counted = !use || use[n * W + l] > 0.0;
+        const double beyond = v < lower_[l] ? lower_[l] - v : v > upper_[l] ? v - upper_[l] : 0.0;
+        const bool outside = counted && beyond > 0.0;
+        const bool first = outside && first_time_[l] < 0;
+        first_value_[l] = first ? v : first_value_[l];
+        first_time_[l] = first ? t[n] : first_time_[l];
+        time_outside_[l] = outside ? time_outside_[l] + dt : time_outside_[l];
+        max_beyond_[l] = outside ? std::max(max_beyond_[l], beyond) : max_beyond_[l];
+      }
     }
   }
 
@@ -149,6 +164,8 @@ class DomainMonitorLanes {
   bool any_stop() const { return any_stop_; }
   // Lane l stops outside its domain and has left it.
   bool Stopped(int l) const { return stop_[l] && first_time_[l] >= 0; }
+  // When lane l first left its domain (s; -1 if never).
+  double first_time(int l) const { return first_time_[l]; }
   // What the run reports when lane l stops (its first excursion).
   std::string StopMessage(int l) const;
 
@@ -227,69 +244,103 @@ class LaneMetricsObserver {
     tire_.Set(l, p.tire, p.tire_static_compression);
   }
 
-  // The sample of every lane at time t (lanes the driver has ended are
-  // observed too; their results are not read).
-  void Observe(double t, const LaneSample& s) {
-    alignas(64) double xs[W], xu[W], as[W], weighted[W], ft[W], contact[W];
-    for (int l = 0; l < W; ++l) {
-      xs[l] = s.x_s[l];
-      xu[l] = s.x_u[l];
-      as[l] = s.a_s[l];
-      ft[l] = s.tire_force[l];
-      weighted[l] = as[l];
-    }
-    wk_(weighted);
-    for (int l = 0; l < W; ++l) {
-      const double travel = xs[l] - xu[l];
-      xs_peak_[l] = std::max(xs_peak_[l], std::abs(xs[l]));
-      as_peak_[l] = std::max(as_peak_[l], std::abs(as[l]));
-      xu_peak_[l] = std::max(xu_peak_[l], std::abs(xu[l]));
-      sum_xs2_[l] += xs[l] * xs[l];
-      sum_xu2_[l] += xu[l] * xu[l];
-      sum_as2_[l] += as[l] * as[l];
-      sum_wk2_[l] += weighted[l] * weighted[l];
-      travel_min_[l] = std::min(travel_min_[l], travel);
-      travel_max_[l] = std::max(travel_max_[l], travel);
-      const double dynamic = ft[l] - static_tire_force_[l];
-      sum_dt2_[l] += dynamic * dynamic;
-      contact[l] = ft[l] > 0.0 ? 1.0 : 0.0;
+  // Up to kMaxBlock samples a call.
+  static constexpr int kMaxBlock = 32;
+
+  // `count` samples of every lane, sample n at time t[n], lane l's values at
+  // [n W + l] of each of s's arrays (lanes the driver has ended are observed
+  // too; their results are not read). 1 <= count <= kMaxBlock. A lane's
+  // metrics are the same whether its samples come one at a time or in
+  // blocks: each accumulator takes them in time order.
+  void Observe(const double* t, const LaneSample& s, int count) {
+    constexpr int G = kLaneGroup<W>;
+    static_assert(W % G == 0);
+    using V = LaneVector<G>;
+    using T = typename V::type;
+    alignas(64) double weighted[kMaxBlock * W], contact[kMaxBlock * W];
+    wk_.Filter(s.a_s, weighted, count);
+    // Peaks, sums and ranges, with the accumulators of G lanes in registers.
+    for (int c = 0; c < W; c += G) {
+      T xs_peak = V::Load(&xs_peak_[c]), as_peak = V::Load(&as_peak_[c]), xu_peak = V::Load(&xu_peak_[c]);
+      T sum_xs2 = V::Load(&sum_xs2_[c]), sum_xu2 = V::Load(&sum_xu2_[c]), sum_as2 = V::Load(&sum_as2_[c]);
+      T sum_wk2 = V::Load(&sum_wk2_[c]), sum_dt2 = V::Load(&sum_dt2_[c]);
+      T travel_min = V::Load(&travel_min_[c]), travel_max = V::Load(&travel_max_[c]);
+      const T static_tire_force = V::Load(&static_tire_force_[c]);
+      for (int n = 0; n < count; ++n) {
+        const int at = n * W + c;
+        const T xs = V::Load(s.x_s + at), xu = V::Load(s.x_u + at), as = V::Load(s.a_s + at);
+        const T ft = V::Load(s.tire_force + at), w = V::Load(weighted + at);
+        const T travel = xs - xu;
+        xs_peak = V::Max(xs_peak, V::Abs(xs));
+        as_peak = V::Max(as_peak, V::Abs(as));
+        xu_peak = V::Max(xu_peak, V::Abs(xu));
+        sum_xs2 += xs * xs;
+        sum_xu2 += xu * xu;
+        sum_as2 += as * as;
+        sum_wk2 += w * w;
+        travel_min = V::Min(travel_min, travel);
+        travel_max = V::Max(travel_max, travel);
+        const T dynamic = ft - static_tire_force;
+        sum_dt2 += dynamic * dynamic;
+        V::Store(contact + at, ft > 0.0 ? V::Splat(1.0) : V::Splat(0.0));
+      }
+      V::Store(&xs_peak_[c], xs_peak);
+      V::Store(&as_peak_[c], as_peak);
+      V::Store(&xu_peak_[c], xu_peak);
+      V::Store(&sum_xs2_[c], sum_xs2);
+      V::Store(&sum_xu2_[c], sum_xu2);
+      V::Store(&sum_as2_[c], sum_as2);
+      V::Store(&sum_wk2_[c], sum_wk2);
+      V::Store(&sum_dt2_[c], sum_dt2);
+      V::Store(&travel_min_[c], travel_min);
+      V::Store(&travel_max_[c], travel_max);
     }
     // Lift-off: a sample with zero contact force is airborne; an event is
     // the first airborne sample after one in contact. Nothing changes while
     // every lane stays on the ground.
-    if (AnyLane<W>([&](int l) { return !((contact[l] > 0.0) & (in_contact_[l] > 0.0)); })) {
-      for (int l = 0; l < W; ++l) {
-        const bool in_contact = contact[l] > 0.0;
-        const bool lifts = !in_contact && in_contact_[l] > 0.0;
-        airborne_steps_[l] += in_contact ? 0.0 : 1.0;
-        lift_off_events_[l] += lifts ? 1.0 : 0.0;
-        first_lift_off_[l] = lifts && first_lift_off_[l] < 0 ? t : first_lift_off_[l];
-        in_contact_[l] = contact[l];
+    std::int64_t airborne = 0;
+    for (int l = 0; l < W; ++l) airborne |= in_contact_[l] > 0.0 ? std::int64_t{0} : std::int64_t{1};
+    for (int i = 0; i < count * W; ++i) airborne |= contact[i] > 0.0 ? std::int64_t{0} : std::int64_t{1};
+    if (airborne != 0) {
+      for (int n = 0; n < count; ++n) {
+        for (int l = 0; l < W; ++l) {
+          const bool in_contact = contact[n * W + l] > 0.0;
+          const bool lifts = !in_contact && in_contact_[l] > 0.0;
+          airborne_steps_[l] += in_contact ? 0.0 : 1.0;
+          lift_off_events_[l] += lifts ? 1.0 : 0.0;
+          first_lift_off_[l] = lifts && first_lift_off_[l] < 0 ? t[n] : first_lift_off_[l];
+          in_contact_[l] = contact[n * W + l];
+        }
       }
     }
     // Steps: the peak of x_s towards the step, the last time outside the 2 %
     // band (read only for lanes with a step).
     if (any_step_) {
-      for (int l = 0; l < W; ++l) {
-        step_peak_[l] = std::max(step_peak_[l], step_sign_[l] * xs[l]);
-        last_outside_band_[l] =
-            std::abs(xs[l] - step_height_[l]) > 0.02 * std::abs(step_height_[l]) ? t : last_outside_band_[l];
+      for (int n = 0; n < count; ++n) {
+        for (int l = 0; l < W; ++l) {
+          const double xs = s.x_s[n * W + l];
+          step_peak_[l] = std::max(step_peak_[l], step_sign_[l] * xs);
+          last_outside_band_[l] =
+              std::abs(xs - step_height_[l]) > 0.02 * std::abs(step_height_[l]) ? t[n] : last_outside_band_[l];
+        }
       }
     }
-    spring_.Observe(s.spring_compression, nullptr, t, h_);
-    damper_.Observe(s.damper_rate, nullptr, t, h_);
-    tire_.Observe(s.tire_compression, contact, t, h_);
+    spring_.Observe(s.spring_compression, nullptr, t, count, h_);
+    damper_.Observe(s.damper_rate, nullptr, t, count, h_);
+    tire_.Observe(s.tire_compression, contact, t, count, h_);
   }
 
   // Whether any lane stops at a domain excursion (Extrapolation::kError).
   bool any_stop() const { return spring_.any_stop() || damper_.any_stop() || tire_.any_stop(); }
-  // The message lane l stops with, or "" while it runs on (spring, damper,
-  // tire in that order, as the scalar path checks them).
+  // The message lane l stops with, or "" while it runs on: its earliest
+  // excursion among the stopping monitors (spring, damper, tire in that order
+  // at the same time, as the scalar path checks them after each sample).
   std::string StopMessage(int l) const {
+    const DomainMonitorLanes<W>* first = nullptr;
     for (const DomainMonitorLanes<W>* monitor : {&spring_, &damper_, &tire_}) {
-      if (monitor->Stopped(l)) return monitor->StopMessage(l);
+      if (monitor->Stopped(l) && (!first || monitor->first_time(l) < first->first_time(l))) first = monitor;
     }
-    return "";
+    return first ? first->StopMessage(l) : "";
   }
 
   // Lane l's metrics after `samples` observations ending with x_s = x_s_final

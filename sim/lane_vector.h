@@ -1,0 +1,52 @@
+#pragma once
+// G lanes of a batch as one GCC vector (G = 8 doubles: one AVX-512
+// register; fewer lanes, down to the scalar path's one, otherwise). Loops
+// over a block of samples that update per-lane accumulators hold them in
+// such vectors, so they stay in registers across the block, where a loop
+// over arrays of lanes would load and store them at every sample.
+//
+// Each operation is the one the scalar code performs, lane by lane: Max and
+// Min are std::max and std::min (the first argument when neither is
+// greater), Abs is std::abs (the sign bit cleared), so a lane's numbers do
+// not depend on G.
+
+#include <cstdint>
+#include <cstring>
+
+namespace qcar::sim {
+
+template <int G>
+struct LaneVector {
+  static_assert(G == 1 || G == 2 || G == 4 || G == 8);
+  typedef double type __attribute__((vector_size(8 * G)));
+  typedef std::int64_t mask __attribute__((vector_size(8 * G)));
+
+  static type Load(const double* p) {
+    type v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+  }
+  static void Store(double* p, const type& v) { std::memcpy(p, &v, sizeof v); }
+  static type Splat(double x) { return type{} + x; }
+  static type Abs(const type& x) {
+    mask m;
+    std::memcpy(&m, &x, sizeof m);
+    m &= mask{} + std::int64_t{0x7fffffffffffffff};
+    return Bits(m);
+  }
+  static type Max(const type& a, const type& b) { return a < b ? b : a; }
+  static type Min(const type& a, const type& b) { return b < a ? b : a; }
+
+ private:
+  static type Bits(const mask& m) {
+    type v;
+    std::memcpy(&v, &m, sizeof v);
+    return v;
+  }
+};
+
+// The lane-vector width for a batch of W lanes.
+template <int W>
+inline constexpr int kLaneGroup = W < 8 ? W : 8;
+
+}  // namespace qcar::sim
