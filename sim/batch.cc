@@ -93,6 +93,9 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
       }
     }
   }
+  // Every lane on lane 0's road (a sweep over vehicle parameters): one
+  // broadcast per stage instead of a copy per lane.
+  const bool one_road = std::all_of(road_source.begin(), road_source.end(), [](int source) { return source == 0; });
   const Car car = [&] {
     if constexpr (Effects) {
       std::array<const EffectLaws*, W> effects;
@@ -241,7 +244,11 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
       }
       for (int s = 0; s < kStages; ++s) {
         Lanes<W>& stage = inputs[i * kStages + static_cast<std::size_t>(s)];
-        for (int l = 0; l < W; ++l) stage[static_cast<std::size_t>(l)] = stage[static_cast<std::size_t>(road_source[static_cast<std::size_t>(l)])];
+        if (one_road) {
+          stage.fill(stage[0]);
+        } else {
+          for (int l = 0; l < W; ++l) stage[static_cast<std::size_t>(l)] = stage[static_cast<std::size_t>(road_source[static_cast<std::size_t>(l)])];
+        }
       }
     }
     for (std::int64_t n = block_start; n < block_end && living > 0; ++n) {
