@@ -14,7 +14,8 @@
 // its loops over "the N state components" simply run over 4 W of them, and
 // the system is BatchQuarterCar below. The road enters as one height per lane
 // per stage (Lanes<W>), tabulated outside the step loop; members that share a
-// road share its evaluations.
+// road share its evaluations, also across batches (RunBatches tabulates a
+// road that several batches drive over once, for the whole run).
 //
 // Same numbers as the scalar path. Each lane performs exactly the operations
 // of QuarterCar (sim/quarter_car.h) in the same order: the same Horner
@@ -38,13 +39,14 @@
 //
 // Effects. Members whose laws carry effects (version-2 models) run on
 // BatchQuarterCarWithEffects below, in batches of their own (one structure of
-// effect chains per batch, so each chain runs lane-wise), so this 4-state
-// kernel is unchanged by them.
+// effect chains per batch, so each chain runs lane-wise, and a state sized to
+// the chains' effect states), so this 4-state kernel is unchanged by them.
 //
 // No allocation and no virtual call happens per step. The metrics of a batch
-// are one LaneMetricsObserver<W> (sim/metrics.h), fed at each step's start
-// with the forces of the step's first stage (RungeKuttaStepFrom: the RK4 step
-// reuses that derivative, so observing costs no extra law evaluation).
+// are one LaneMetricsObserver<W> (sim/metrics.h), fed with each step's start
+// and the forces of the step's first stage (RungeKuttaStepFrom: the RK4 step
+// reuses that derivative, so observing costs no extra law evaluation), in
+// blocks of LaneMetricsObserver<W>::kMaxBlock steps.
 
 #include <algorithm>
 #include <array>
