@@ -23,6 +23,6 @@ target_link_libraries(qcar_fit PRIVATE Ceres::ceres NLopt::nlopt)
 
 # --- System identification by simulation error (issue 10): fit/ uses sim/'s RK engine ---
 target_sources(qcar_fit PRIVATE covariance.cc system_record.cc oscillator_structure.cc system_fit.cc
-               system_identify.cc synthetic_system.cc system_record_io.cc system_model_io.cc
+               system_identify.cc synthetic_system.cc system_record_io.cc system_model_io.cc identify_system_report.cc
                loop_rules.cc rig_record.cc rig_identify.cc)
 target_link_libraries(qcar_fit PUBLIC qcar_sim)

@@ -9,4 +9,13 @@ std::string Describe(const nlohmann::json& value) {
   return value.type_name();
 }
 
+nlohmann::json CsvFormatJson(const CsvFormat& format) {
+  if (format.IsMatlab()) return {{"format", "mat"}, {"mat_version", format.matlab_version}};
+  return {{"format", "csv"},
+          {"delimiter", format.single_column ? nlohmann::json(nullptr) : nlohmann::json(format.DelimiterText())},
+          {"delimiter_detected", format.delimiter_detected},
+          {"decimal_mark", format.decimal_comma ? "," : "."},
+          {"trailing_delimiter", format.trailing_delimiter}};
+}
+
 }  // namespace qcar::model

@@ -18,6 +18,7 @@
 
 #include "model/error.h"
 #include "model/strict_json.h"
+#include "model/table.h"
 
 namespace qcar::model {
 
@@ -137,5 +138,11 @@ class FieldReader {
 
   std::string source_;
 };
+
+// The CSV dialect read, as reports and provenance records give it:
+// {"format": "csv", "delimiter": ";", "delimiter_detected": true,
+//  "decimal_mark": ",", "trailing_delimiter": false} ("delimiter": null for a
+// single column); {"format": "mat", "mat_version": "7.3"} for a .mat file.
+nlohmann::json CsvFormatJson(const CsvFormat& format);
 
 }  // namespace qcar::model

@@ -31,6 +31,7 @@
 #include "fit/bands.h"
 #include "fit/component_fit.h"
 #include "fit/identify_report.h"
+#include "fit/identify_system_report.h"
 #include "fit/record_io.h"
 #include "model/atomic_file.h"
 #include "model/component_model.h"
@@ -533,6 +534,34 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
   return py::make_tuple(ToPython(report), identified, summary_text, residual_columns);
 }
 
+// --- system identification -------------------------------------------------------
+
+// `qcar identify-system` on a record file: the report, the terminal summary,
+// the oscillator's model document (None for the quarter car) and, with
+// `model_out`, the quarter car's component files and vehicle written to that
+// directory (as --model-out).
+py::tuple IdentifySystem(const fit::IdentifySystemSettings& settings, const std::string& model_out, bool force) {
+  json report, model_document;
+  std::string summary_text;
+  std::vector<std::string> warnings;
+  {
+    py::gil_scoped_release release;
+    FLAGS_minloglevel = std::max(FLAGS_minloglevel, 3);
+    fit::SystemIdentification identification = fit::PrepareSystemIdentification(settings);
+    if (!model_out.empty() && !identification.rig) {
+      throw model::InputError("", 0, "model_out", "is the quarter car's directory; the oscillator's model is returned");
+    }
+    fit::IdentifySystemRun(identification);
+    report = fit::SystemReportJson(identification);
+    summary_text = fit::SystemSummaryText(identification);
+    warnings = fit::SystemWarnings(identification);
+    if (identification.oscillator) model_document = model::ToJson(fit::IdentifiedSystemModel(identification));
+    if (!model_out.empty()) fit::WriteRigModels(identification, model_out, {force, "model_out"});
+  }
+  return py::make_tuple(ToPython(report), model_document.is_null() ? py::object(py::none()) : ToPython(model_document),
+                        summary_text, warnings);
+}
+
 // --- sweeps ----------------------------------------------------------------------
 
 sim::SweepSpec ParseSpec(const std::string& text, const std::string& source, std::int64_t max_steps) {
@@ -922,6 +951,35 @@ PYBIND11_MODULE(_qcar, m) {
         py::arg("y_unit"), py::arg("t_unit"), py::arg("aux_units"), py::arg("x_name"), py::arg("y_name"),
         py::arg("settings"), py::arg("test_t"), py::arg("test_x"), py::arg("test_y"), py::arg("test_aux"),
         py::arg("aux_roles"), py::arg("assume_si"));
+
+  py::class_<fit::IdentifySystemSettings>(m, "IdentifySystemSettings")
+      .def(py::init<>())
+      .def_property(
+          "delimiter",
+          [](const fit::IdentifySystemSettings& s) { return std::string(s.csv.delimiter ? 1 : 0, s.csv.delimiter); },
+          [](fit::IdentifySystemSettings& s, const std::string& text) {
+            s.csv.delimiter = model::ParseDelimiterName(text);
+            if (s.csv.delimiter == '\0') {
+              throw model::InputError("", 0, "delimiter", "'" + text + "': use ',', ';', '|' or tab");
+            }
+          })
+      .def_property(
+          "decimal_comma", [](const fit::IdentifySystemSettings& s) { return s.csv.decimal_comma; },
+          [](fit::IdentifySystemSettings& s, bool v) { s.csv.decimal_comma = v; })
+      .def_property(
+          "assume_si", [](const fit::IdentifySystemSettings& s) { return s.csv.assume_si; },
+          [](fit::IdentifySystemSettings& s, bool v) { s.csv.assume_si = v; })
+#define QCAR_FIELD(name) .def_readwrite(#name, &fit::IdentifySystemSettings::name)
+      QCAR_FIELD(data) QCAR_FIELD(structure) QCAR_FIELD(t_column) QCAR_FIELD(effects) QCAR_FIELD(effects_given)
+      QCAR_FIELD(substeps) QCAR_FIELD(holdout_blocks) QCAR_FIELD(min_delta_bic) QCAR_FIELD(min_improvement_pct)
+      QCAR_FIELD(input) QCAR_FIELD(output) QCAR_FIELD(fs) QCAR_FIELD(rows) QCAR_FIELD(test_rows)
+      QCAR_FIELD(init_samples) QCAR_FIELD(max_degree) QCAR_FIELD(input_hold) QCAR_FIELD(initial_state)
+      QCAR_FIELD(test_initial) QCAR_FIELD(shooting_samples) QCAR_FIELD(mass) QCAR_FIELD(lb_lags) QCAR_FIELD(lb_level)
+      QCAR_FIELD(vehicle) QCAR_FIELD(spring) QCAR_FIELD(damper) QCAR_FIELD(tire) QCAR_FIELD(road) QCAR_FIELD(measures)
+      QCAR_FIELD(validate) QCAR_FIELD(fit_masses) QCAR_FIELD(no_law_factors) QCAR_FIELD(rest_samples)
+      QCAR_FIELD(test_fraction) QCAR_FIELD(max_misfit) QCAR_FIELD(max_changes) QCAR_FIELD(extrapolate);
+#undef QCAR_FIELD
+  m.def("identify_system", &IdentifySystem, py::arg("settings"), py::arg("model_out"), py::arg("force"));
 
   m.def("spec_info", &SpecInfo, py::arg("text"), py::arg("source"));
   m.def("sweep", &Sweep, py::arg("text"), py::arg("source"), py::arg("shard_index"), py::arg("shard_count"),

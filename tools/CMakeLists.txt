@@ -4,6 +4,7 @@ add_library(qcar_tools STATIC
   outputs.cc
   plotting.cc
   process.cc
+  yardstick.cc
   usage.cc
 )
 qcar_target_defaults(qcar_tools)
@@ -20,7 +21,6 @@ add_executable(qcar
   sweep_checkpoint.cc
   cmd_bench.cc
   cmd_identify_system.cc
-  cmd_identify_rig.cc
   cmd_predict.cc
   input_options.cc
 )

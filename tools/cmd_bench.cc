@@ -33,6 +33,7 @@
 #include "sim/batch_benchmark.h"
 #include "tools/commands.h"
 #include "tools/process.h"
+#include "tools/yardstick.h"
 
 namespace qcar::tools {
 namespace {
@@ -56,31 +57,6 @@ double ProcessCpuSeconds() {
   return seconds(usage.ru_utime) + seconds(usage.ru_stime);
 }
 
-// Compiles the yardstick's source with the command in its header
-// (c++ -O3 -march=native -fopenmp-simd; $CXX when set) into a fresh
-// temporary directory, as an argument vector. Returns the binary's path.
-std::string BuildReference(const std::string& source, const std::string& origin) {
-  std::string pattern = (std::filesystem::temp_directory_path() / "qcar-bench-XXXXXX").string();
-  if (!mkdtemp(pattern.data())) {
-    throw model::InputError("", 0, origin, "cannot create a temporary directory to build '" + source + "'");
-  }
-  const std::string binary = (std::filesystem::path(pattern) / "reference_rk4").string();
-  const char* cxx = std::getenv("CXX");
-  const ProcessResult build = RunProcess(
-      {cxx && *cxx ? cxx : "c++", "-O3", "-march=native", "-fopenmp-simd", source, "-o", binary});
-  if (!build.Succeeded()) {
-    throw model::InputError("", 0, origin,
-                            "building yardstick '" + source + "' " + build.Describe() +
-                                (build.err.empty() ? "" : ": " + build.err));
-  }
-  return binary;
-}
-
-bool IsSourceFile(const std::string& path) {
-  const std::string extension = std::filesystem::path(path).extension().string();
-  return extension == ".cpp" || extension == ".cc" || extension == ".cxx";
-}
-
 template <class F>
 double MeasureMsteps(F&& work, double member_steps) {
   const auto start = std::chrono::steady_clock::now();
@@ -88,27 +64,6 @@ double MeasureMsteps(F&& work, double member_steps) {
   (void)checksum;
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return member_steps / seconds / 1e6;
-}
-
-// Runs the yardstick as the argument vector PATH MODE MEMBERS STEPS (never
-// through a shell: PATH may hold any characters) and reads its
-// "msteps_per_s=X". A yardstick that cannot be run or prints no figure is
-// bad input (exit 2), named by the option or variable it came from.
-double RunReference(const std::string& path, const std::string& origin, const std::string& mode, int members,
-                    std::int64_t steps) {
-  const ProcessResult run = RunProcess({path, mode, std::to_string(members), std::to_string(steps)});
-  if (!run.Succeeded()) {
-    throw model::InputError("", 0, origin,
-                            "yardstick '" + path + "' " + run.Describe() + (run.err.empty() ? "" : ": " + run.err));
-  }
-  const std::size_t at = run.out.find("msteps_per_s=");
-  char* end = nullptr;
-  const double value = at == std::string::npos ? 0.0 : std::strtod(run.out.c_str() + at + 13, &end);
-  if (at == std::string::npos || end == run.out.c_str() + at + 13 || !(value > 0)) {
-    throw model::InputError("", 0, origin,
-                            "yardstick '" + path + "' printed no positive 'msteps_per_s=X' for '" + mode + "'");
-  }
-  return value;
 }
 
 std::string CpuModel() {

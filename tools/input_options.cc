@@ -100,13 +100,5 @@ std::string UnitHelp() {
   return text;
 }
 
-nlohmann::json CsvFormatJson(const model::CsvFormat& format) {
-  if (format.IsMatlab()) return {{"format", "mat"}, {"mat_version", format.matlab_version}};
-  return {{"format", "csv"},
-          {"delimiter", format.single_column ? nlohmann::json(nullptr) : nlohmann::json(format.DelimiterText())},
-          {"delimiter_detected", format.delimiter_detected},
-          {"decimal_mark", format.decimal_comma ? "," : "."},
-          {"trailing_delimiter", format.trailing_delimiter}};
-}
 
 }  // namespace qcar::tools

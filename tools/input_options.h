@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "model/json_fields.h"
 #include "model/table.h"
 
 namespace qcar::tools {
@@ -40,10 +41,7 @@ CLI::Option* AddUnitOption(CLI::App& command, const std::string& name, std::stri
 // the header spellings that carry a unit: for help footers.
 std::string UnitHelp();
 
-// The format a table was read with, for provenance records:
-// {"format": "csv", "delimiter": ";", "delimiter_detected": true,
-//  "decimal_mark": ",", "trailing_delimiter": false} ("delimiter": null for a
-// single column); {"format": "mat", "mat_version": "7.3"} for a .mat file.
-nlohmann::json CsvFormatJson(const model::CsvFormat& format);
+// The format a table was read with, for provenance records (model/json_fields.h).
+using model::CsvFormatJson;
 
 }  // namespace qcar::tools

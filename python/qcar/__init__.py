@@ -26,7 +26,8 @@ InputError = _qcar.InputError
 ComponentModel = _qcar.ComponentModel
 IdentifySettings = _qcar.IdentifySettings
 
-__all__ = ["InputError", "Table", "read_csv", "Fit", "Interval", "ComponentModel", "load_model", "fit", "identify", "Identification", "Vehicle",
+__all__ = ["InputError", "Table", "read_csv", "Fit", "Interval", "ComponentModel", "load_model", "fit", "identify", "Identification",
+           "identify_system", "SystemIdentification", "Vehicle",
            "presets", "simulate", "Simulation", "compare", "Comparison", "SweepSpec", "sweep", "SweepResult",
            "merge_sweep_shards", "read_sweep"]
 
@@ -323,6 +324,61 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
         test_aux = [test_aux[role] for role in aux_roles] if isinstance(test_aux, dict) else list(test_aux)
     return Identification(*_qcar.identify(t, x, y, aux, x_unit, y_unit, t_unit, aux_units, x_name, y_name, s,
                                           test_t, test_x, test_y, test_aux, aux_roles, assume_si))
+
+
+# --- system identification (`qcar identify-system`) --------------------------------------------------
+
+SystemIdentification = collections.namedtuple("SystemIdentification", ["report", "model", "summary", "warnings"])
+
+# Arguments whose names differ from the options' (t is --t, measure is --measure).
+_SYSTEM_RENAMED = {"t": "t_column", "measure": "measures", "min_improvement": "min_improvement_pct"}
+
+
+def identify_system(data, *, structure="oscillator", measure=None, validate=None, effects=None, model_out=None,
+                    force=False, **settings):
+    """Identifies a dynamic system from a record file, as `qcar identify-system` does.
+
+    data is the record (CSV or .mat), read as the command reads it. The
+    other arguments are the command's options with underscores, given as on
+    the command line (columns as "COL[:UNIT]", rows as "A:B"):
+      oscillator: input, output, t or fs, rows, test_rows (a list),
+        init_samples, max_degree, input_hold, initial_state, test_initial (a
+        list of NAME=RULE), shooting_samples, mass, lb_lags, lb_level;
+      quarter-car: vehicle, spring, damper, tire, road, t, measure (a dict
+        {signal: "COL[:UNIT]"} or a list of "SIGNAL=COL[:UNIT]"), validate (a
+        list of files), fit_masses, no_law_factors, rest_samples,
+        test_fraction, max_misfit, max_changes, extrapolate; model_out=DIR
+        writes the updated component files and DIR/vehicle.json (as
+        --model-out, replacing files only with force=True);
+      both: effects (a list of types; [] for none), substeps, holdout_blocks,
+        min_delta_bic, min_improvement (percent), delimiter, decimal_comma,
+        assume_si.
+    Returns a SystemIdentification(report, model, summary, warnings): the
+    qcar.system_report document, the oscillator's qcar.system_model document
+    (None for the quarter car), the summary the command prints and its
+    warnings. The computation runs with the GIL released.
+    """
+    s = _qcar.IdentifySystemSettings()
+    s.data = os.fspath(data)
+    s.structure = structure
+    if effects is not None:
+        s.effects = list(effects) or ["none"]
+        s.effects_given = True
+    if measure is not None:
+        settings["measures"] = [f"{k}={v}" for k, v in measure.items()] if isinstance(measure, dict) else list(measure)
+    if validate is not None:
+        settings["validate"] = [os.fspath(v) for v in ([validate] if isinstance(validate, (str, os.PathLike))
+                                                       else validate)]
+    for key, value in settings.items():
+        name = _SYSTEM_RENAMED.get(key, key)
+        if name in ("data", "structure", "effects", "effects_given") or not hasattr(s, name):
+            raise InputError(f"'{key}': unknown setting of identify_system")
+        if value is None:
+            continue
+        if isinstance(value, os.PathLike):
+            value = os.fspath(value)
+        setattr(s, name, list(value) if name in ("test_rows", "test_initial", "measures", "validate") else value)
+    return SystemIdentification(*_qcar.identify_system(s, "" if model_out is None else os.fspath(model_out), force))
 
 
 # --- vehicles and simulation -------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ gtest_discover_tests(test_rig_identify TEST_FILTER "-RigIdentify.NullRecordGetsN
 find_package(benchmark REQUIRED)
 add_executable(bench_rig bench_rig.cc)
 qcar_target_defaults(bench_rig)
-target_link_libraries(bench_rig PRIVATE qcar_fit benchmark::benchmark)
+target_link_libraries(bench_rig PRIVATE qcar_fit qcar_tools benchmark::benchmark)
 
 qcar_add_test(test_cli_rig SOURCES test_cli_rig.cc LIBS qcar_model)
 add_dependencies(test_cli_rig qcar)

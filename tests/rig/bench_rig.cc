@@ -7,10 +7,18 @@
 // so the loop runs a full step that adds an effect and a second that adds
 // nothing. The counters give the processor time, the simulations run and
 // what was added (1: the damper lag, as expected).
+//
+// With $QCAR_REFERENCE_RK4 (the yardstick, reference_rk4.cpp or a build of
+// it; never looked up by itself) the yardstick's batched and scalar kernels
+// run before and after it in the same run, on `qcar bench`'s default
+// workload (1024 and 128 members, 10^4 steps), as M steps/s counters: the
+// figure to compare a loaded machine's rig time against.
 
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <ctime>
+#include <string>
 
 #include "fit/rig_identify.h"
 #include "fit/rig_record.h"
@@ -19,9 +27,32 @@
 #include "model/vehicle.h"
 #include "tests/rig/rig_csv.h"
 #include "tests/rig/rig_generator.h"
+#include "tools/yardstick.h"
 
 namespace qcar {
 namespace {
+
+// The yardstick's binary, built once from its source when it is one; "" without $QCAR_REFERENCE_RK4.
+const std::string& Yardstick() {
+  static const std::string path = [] {
+    const char* env = std::getenv("QCAR_REFERENCE_RK4");
+    if (!env || !*env) return std::string();
+    return tools::IsSourceFile(env) ? tools::BuildReference(env, "$QCAR_REFERENCE_RK4") : std::string(env);
+  }();
+  return path;
+}
+
+void BM_Yardstick(benchmark::State& state, const char* mode, int members) {
+  if (Yardstick().empty()) {
+    state.SkipWithError("$QCAR_REFERENCE_RK4 is not set");
+    return;
+  }
+  double msteps = 0;
+  for (auto _ : state) msteps = tools::RunReference(Yardstick(), "$QCAR_REFERENCE_RK4", mode, members, 10000);
+  state.counters["msteps_per_s"] = msteps;
+}
+BENCHMARK_CAPTURE(BM_Yardstick, batched_before, "batched", 1024)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Yardstick, scalar_before, "scalar", 128)->Iterations(1)->UseRealTime();
 
 void BM_RigIdentify60s(benchmark::State& state) {
   testing::RigTruth truth;
@@ -56,6 +87,8 @@ void BM_RigIdentify60s(benchmark::State& state) {
                                     : 0;
 }
 BENCHMARK(BM_RigIdentify60s)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Yardstick, batched_after, "batched", 1024)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Yardstick, scalar_after, "scalar", 128)->Iterations(1)->UseRealTime();
 
 }  // namespace
 }  // namespace qcar

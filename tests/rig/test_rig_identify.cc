@@ -46,6 +46,10 @@ struct Case {
   testing::RigCsvUnits units;
   double noise_scale = 1;
   int seed = 100;
+  double amplitude = 0.012;  // m RMS of the post motion (the protocol's; larger for lift-off)
+  // The vehicle file's masses as factors of the truth's, and --fit-masses.
+  double sprung_mass_factor = 1, unsprung_mass_factor = 1;
+  bool fit_masses = false;
 };
 
 double NoiseOf(const std::string& signal, const testing::RigNoise& n) {
@@ -61,6 +65,7 @@ struct Outcome {
   fit::RigRecord record;
   fit::RigIdentifySummary summary;
   testing::RigNoise noise;
+  int lift_off_samples = 0;  // the generator's count of samples with the wheel off the post
 };
 
 Outcome Identify(const Case& c) {
@@ -70,6 +75,7 @@ Outcome Identify(const Case& c) {
   run.duration = 16;
   run.sample_rate = 500;
   run.seed = static_cast<unsigned>(c.seed);
+  run.amplitude = c.amplitude;
   testing::RigNoise noise;
   for (double* v : {&noise.road, &noise.a_s, &noise.a_u, &noise.x_s, &noise.x_u, &noise.susp_travel, &noise.tire_force}) {
     *v *= c.noise_scale;
@@ -83,10 +89,16 @@ Outcome Identify(const Case& c) {
   for (const std::string& m : c.measures) columns.measures.push_back(fit::ParseRigMeasure(m, table));
   Outcome out;
   out.noise = noise;
+  out.lift_off_samples = generated.lift_off_samples;
   out.record = fit::ReadRigRecord(table, columns);
+  RigTruth given = truth;
+  given.sprung_mass *= c.sprung_mass_factor;
+  given.unsprung_mass *= c.unsprung_mass_factor;
   const model::Vehicle vehicle = model::ResolveVehicle(model::VehicleDefinitionFromJson(
-      model::ParseJsonStrictly(testing::RigVehicleJson(truth), "vehicle.json"), "vehicle.json", "."));
-  out.summary = fit::IdentifyRig(vehicle, out.record, {}, fit::RigIdentifyOptions{});
+      model::ParseJsonStrictly(testing::RigVehicleJson(given), "vehicle.json"), "vehicle.json", "."));
+  fit::RigIdentifyOptions options;
+  options.fit_masses = c.fit_masses;
+  out.summary = fit::IdentifyRig(vehicle, out.record, {}, options);
   return out;
 }
 
@@ -163,6 +175,44 @@ TEST(RigIdentify, DamperHysteresisIsNamed) {
 TEST(RigIdentify, SpringBumpStopIsNamed) {
   const Case c{"spring_bump_stop", "spring_bump_stop", "spring", "bump_stop", kFour, {}, 2.0, 105};
   const Outcome o = Identify(c);
+  ExpectNamed(o, c);
+  ExpectFinalAtNoise(o);
+}
+
+TEST(RigIdentify, DamperLagIsNamedFromSuspensionCompression) {
+  // Travel logged as compression (extension negative), with body acceleration only.
+  const Case c{"damper_lag_compression", "damper_lag", "damper", "lag", {"a_s=a_s", "susp_compression=susp_compression"},
+               {}, 1.0, 107};
+  const Outcome o = Identify(c);
+  ExpectNamed(o, c);
+  ExpectFinalAtNoise(o);
+}
+
+TEST(RigIdentify, FitMassesRecoversMassErrors) {
+  // The vehicle file's sprung mass 10 % heavy and unsprung mass 10 % light,
+  // nothing else missing: --fit-masses must bring both back (sprung within
+  // 1 %, unsprung within 5 %) and name no effect for them.
+  Case c{"mass_error", "none", "", "", kFour, {}, 1.0, 108};
+  c.sprung_mass_factor = 1.1;
+  c.unsprung_mass_factor = 0.9;
+  c.fit_masses = true;
+  const Outcome o = Identify(c);
+  for (const auto& a : o.summary.added) ADD_FAILURE() << "added " << fit::ToString(a.component) << " " << a.term.type;
+  const RigTruth truth;
+  const fit::RigModel& m = o.summary.final;
+  EXPECT_NEAR(m.vehicle.sprung_mass * m.mass_factor[0], truth.sprung_mass, 0.01 * truth.sprung_mass);
+  EXPECT_NEAR(m.vehicle.unsprung_mass * m.mass_factor[1], truth.unsprung_mass, 0.05 * truth.unsprung_mass);
+  ExpectFinalAtNoise(o);
+}
+
+TEST(RigIdentify, DamperFrictionIsNamedThroughLiftOff) {
+  // A post motion large enough that the wheel leaves the post: the record
+  // must hold lift-off, and the identification must still name the friction
+  // and reach the noise on every signal, the tire force's zeros included.
+  Case c{"damper_friction_lift_off", "damper_friction", "damper", "coulomb_friction", kFour, {}, 1.0, 109};
+  c.amplitude = 0.03;
+  const Outcome o = Identify(c);
+  EXPECT_GT(o.lift_off_samples, 0);
   ExpectNamed(o, c);
   ExpectFinalAtNoise(o);
 }
