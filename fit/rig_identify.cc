@@ -594,6 +594,12 @@ std::vector<Change> Candidates(const Fitted& current, const model::Vehicle& vehi
           ch.candidate.label += side > 0 ? " (upper end)" : " (lower end)";
         }
         Structure s = current.structure;
+        // The fit starts from the laws and masses as given, not from the
+        // current factors: those stand in for what is missing (a spring 29 %
+        // stiffer in place of a bump stop, tests/rig) and hold the new effect
+        // in a local minimum where it only mimics them.
+        s.model.law_factor = {1, 1, 1};
+        s.model.mass_factor = {1, 1};
         RigEffect effect{c, TermOf(instance), {}};
         if (c == RigComponent::kDamper && SuspensionVelocityEffect(type)) effect.equivalent = {"spring"};
         if (replaces >= 0) {

@@ -47,8 +47,10 @@
 //
 // Loop. The reference is the vehicle with its factors fitted. Each step tries
 // every (component, effect) pair the library and the simulator allow, fitted
-// by simulation error together with the factors (screened on the first
-// screen_samples rows, scored on all training rows), and takes the best by
+// by simulation error together with the factors (started from 1, the laws
+// as given: the reference's factors stand in for what is missing and trap
+// the effect's fit; screened on the first screen_samples rows, scored on
+// all training rows), and takes the best by
 // held-out error among those that pass the system loop's rule (fit/
 // loop_rules.h: training Delta BIC, held-out improvement) AND explain the
 // record: a held-out misfit (mean square error in noise units) of at most
