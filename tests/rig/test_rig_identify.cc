@@ -15,6 +15,11 @@
 //   - the null record gets nothing; the top-mount record (outside the
 //     library) gets nothing and a residual that is not white.
 // Units, noise levels and the measured subset vary across the cases.
+// Added later, each with its pass rule fixed before its first run: travel
+// logged as susp_compression; --fit-masses on a vehicle file whose masses
+// are off by +10 % (sprung) and -10 % (unsprung), to be recovered within 1 %
+// and 5 % with nothing named; a post motion of 30 mm RMS that lifts the
+// wheel off the post (the test asserts the generator counted lift-off).
 
 #include <gtest/gtest.h>
 
