@@ -26,15 +26,18 @@ namespace {
 
 using nlohmann::json;
 
-// --- oscillator ------------------------------------------------------------------
-namespace oscillator_report {
-
-std::string Format(double v, const char* format = "%.6g") {
+// A number as the summaries print it ("-" when not finite).
+std::string FormatNumber(double v, const char* format) {
   if (!std::isfinite(v)) return "-";
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, format, v);
   return buffer;
 }
+
+// --- oscillator ------------------------------------------------------------------
+namespace oscillator_report {
+
+std::string Format(double v, const char* format = "%.6g") { return FormatNumber(v, format); }
 
 json RowsJson(const std::vector<fit::SampleRange>& ranges) {
   json out = json::array();
@@ -374,12 +377,7 @@ std::string SimulationCsv(const Context& c, const fit::SystemIdentifySummary& s,
 // --- quarter car -----------------------------------------------------------------
 namespace rig_report {
 
-std::string Format(double v, const char* format = "%.4g") {
-  if (!std::isfinite(v)) return "-";
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, format, v);
-  return buffer;
-}
+std::string Format(double v, const char* format = "%.4g") { return FormatNumber(v, format); }
 
 // Per signal: SI values in the column's unit, keyed by signal name.
 json PerSignal(const fit::RigRecord& r, const std::vector<double>& si) {
