@@ -8,6 +8,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "fit/confound.h"
 #include "fit/generalization.h"
 #include "fit/plausibility.h"
 #include "fit/polyfit.h"
@@ -158,6 +159,21 @@ struct DegreeChoice {
   SelectionFit fit;
 };
 
+// `current` refitted with its polynomial at `degree` (padded with zeros or
+// truncated, the effects started at their fit).
+DegreeChoice RefitAtDegree(const ModelStructure& current, const SelectionFit& current_fit, int degree,
+                           const Record& record, const std::vector<int>& train, const std::vector<int>& hold,
+                           const IdentifyOptions& options) {
+  ModelStructure candidate = current;
+  candidate.degree = degree;
+  std::vector<double> start(current_fit.parameters.begin(),
+                            current_fit.parameters.begin() + std::min(degree, current.degree) + 1);
+  start.resize(static_cast<std::size_t>(degree) + 1, 0.0);
+  start.insert(start.end(), current_fit.parameters.begin() + current.degree + 1, current_fit.parameters.end());
+  const JointFitSummary refit = FitJointly(candidate, record, train, start, options.joint);
+  return {candidate, ScoreSelection(candidate, refit.parameters, record, train, hold)};
+}
+
 DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& current_fit,
                             const Record& record, const std::vector<int>& train,
                             const std::vector<int>& hold, const IdentifyOptions& options) {
@@ -165,15 +181,25 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
   const int distinct = CountDistinct(record.X(), {}, kDistinctCountCap);
   for (int degree = options.baseline.min_degree; degree <= options.baseline.max_degree; ++degree) {
     if (degree == current.degree || degree + 1 >= distinct) continue;
-    ModelStructure candidate = current;
-    candidate.degree = degree;
-    std::vector<double> start(current_fit.parameters.begin(),
-                              current_fit.parameters.begin() + std::min(degree, current.degree) + 1);
-    start.resize(static_cast<std::size_t>(degree) + 1, 0.0);
-    start.insert(start.end(), current_fit.parameters.begin() + current.degree + 1, current_fit.parameters.end());
-    const JointFitSummary refit = FitJointly(candidate, record, train, start, options.joint);
-    const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
-    if (scored.fit_bic < best.fit.fit_bic) best = {candidate, scored};
+    DegreeChoice c = RefitAtDegree(current, current_fit, degree, record, train, hold, options);
+    if (c.fit.fit_bic < best.fit.fit_bic) best = std::move(c);
+  }
+  return best;
+}
+
+// A candidate judged at the degree it needs: an effect can make the
+// polynomial's top terms redundant (even powers imitating the kink of an
+// asymmetry), and judged at the current degree it would pay for terms it
+// has replaced. Walks down from the current degree while the training BIC
+// falls, so a candidate that needs every term costs one extra fit.
+DegreeChoice DescendDegree(const ModelStructure& candidate, const SelectionFit& candidate_fit, const Record& record,
+                           const std::vector<int>& train, const std::vector<int>& hold,
+                           const IdentifyOptions& options) {
+  DegreeChoice best{candidate, candidate_fit};
+  for (int degree = candidate.degree - 1; degree >= options.baseline.min_degree; --degree) {
+    DegreeChoice lower = RefitAtDegree(best.structure, best.fit, degree, record, train, hold, options);
+    if (!(lower.fit.fit_bic < best.fit.fit_bic)) break;
+    best = std::move(lower);
   }
   return best;
 }
@@ -182,6 +208,26 @@ std::string Format(const char* format, double a, double b = 0, double c = 0, dou
   char buffer[256];
   std::snprintf(buffer, sizeof buffer, format, a, b, c, d);
   return buffer;
+}
+
+// Empty when a drift candidate's gain is evidence of a change over time;
+// else why it is not (fit/confound.h): the current law's residual and the
+// drift's regressor, (t - t_ref) times the current force, after every
+// function of the input alone is projected out.
+std::string DriftIsInputShape(const ModelStructure& current, const std::vector<double>& parameters,
+                              const Record& record, const std::vector<int>& train, double min_delta_bic) {
+  const std::vector<double> predicted = PredictAll(current, parameters, record.samples, record.Schedule());
+  const double t_ref = 0.5 * (record.traits.t_min + record.traits.t_max);
+  std::vector<double> residual(predicted.size()), regressor(predicted.size());
+  for (std::size_t i = 0; i < predicted.size(); ++i) {
+    residual[i] = record.y[i] - predicted[i];
+    regressor[i] = (record.samples[i].t - t_ref) * predicted[i];
+  }
+  const InputShapeNull null = GainBeyondInputShape(record.X(), residual, regressor, train);
+  if (null.delta_bic > min_delta_bic) return "";
+  return Format("drift: its gain is a function of the input alone (dBIC %.3g once %.0f input bins are fitted, "
+                "threshold %.3g): a shape the polynomial lacks, not a change over time",
+                null.delta_bic, null.bins, min_delta_bic);
 }
 
 }  // namespace
@@ -383,21 +429,27 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
         }
       }
       const JointFitSummary refit = FitJointly(candidate, record, train, start_parameters, joint);
-      const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
+      DegreeChoice judged = DescendDegree(candidate, ScoreSelection(candidate, refit.parameters, record, train, hold),
+                                          record, train, hold, options);
+      candidate = std::move(judged.structure);
+      const SelectionFit& scored = judged.fit;
       trial.select_rmse = scored.select_rmse;
       trial.delta_bic = fit.fit_bic - scored.fit_bic;
-      const auto first = refit.parameters.begin() + candidate.EffectOffset(position);
+      const auto first = scored.parameters.begin() + candidate.EffectOffset(position);
       trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
       const bool improves = Improves(scored, fit, options);
       if (improves) {
         trial.implausible = Implausibility(candidate.effects[position], trial.parameters.data(), record.traits);
+        if (trial.implausible.empty() && base_type == model::effects::Drift::kType && schedules < 0) {
+          trial.implausible = DriftIsInputShape(current, fit.parameters, record, train, options.min_delta_bic);
+        }
       }
       trial.qualifies = improves && trial.implausible.empty();
       if (!trial.implausible.empty()) {
         summary.refused.push_back({step + 1, type, trial.implausible, scored.select_rmse, trial.delta_bic});
       }
       scored_models.push_back({Describe(candidate), candidate.ParameterCount(), scored.select_rmse,
-                               TestRmse(candidate, refit.parameters, record, test_record), false});
+                               TestRmse(candidate, scored.parameters, record, test_record), false});
       if (trial.qualifies && (best < 0 || scored.select_rmse < best_fit.select_rmse)) {
         best = static_cast<int>(trials.size());
         best_fit = scored;
@@ -427,6 +479,9 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       summary.effects_added[best_replaces] = added;
     } else {
       summary.effects_added.push_back(added);
+    }
+    if (best_structure.degree != current.degree) {  // judged at a lower degree (DescendDegree)
+      summary.degree_changes.push_back({added.type, current.degree, best_structure.degree});
     }
     current = best_structure;
     fit = best_fit;

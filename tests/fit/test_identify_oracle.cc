@@ -385,9 +385,13 @@ TEST(IdentifyPower, FrictionAndHysteresisAtAFractionOfTheirTestAmplitudeAreFound
 }
 
 // A known gap (label long, outside the default suite; fails today with
-// 2 of 20): asymmetry k max(v, 0) = k v / 2 + k |v| / 2, and at 0.15 x the
-// even part is absorbed by the baseline polynomial's even powers before the
-// effect is tried. Reported with issue 16.
+// 14 of 20): asymmetry k max(v, 0) = k v / 2 + k |v| / 2. At 0.15 x the even
+// part is absorbed by the baseline's even powers (degree 4-6 instead of the
+// truth's 3). Judging each candidate at the degree it needs (DescendDegree
+// in fit/identify.cc) took this from 2 to 14 of 20; of the 6 misses, 3 have
+// dBIC 5-10 (below the threshold) and 3 a dBIC of 18-23 with a held-out
+// RMSE 0.1-0.6 % worse: the held-out blocks are too few to see a gain this
+// small. Reported with issue 16.
 TEST(IdentifyGap, AsymmetryAtAFractionOfItsTestAmplitudeIsFoundInNineOfTenSeeds) {
   RigTest asymmetric = Dyno(0.04);
   asymmetric.frequencies = {0.8, 1.6, 3.0};
@@ -442,13 +446,12 @@ void ExpectJustified(const fit::IdentifySummary& s, const std::set<std::string>&
   EXPECT_TRUE(explained || s.structure_left_unexplained) << what << ": neither explained nor flagged";
 }
 
-// A known gap (label long, outside the default suite; fails today):
-// the loop names drift in every seed. The degree-9 polynomial leaves an
-// RMSE of about 1.6 sigma, a shape error that differs between the test's
-// segments (their velocity ranges differ), and the held-out blocks lie
-// inside the same segments, so a time trend "validates". Reported with
-// issue 16.
-TEST(IdentifyGap, VelocitySquaredDampingGetsOnlyAMemorylessOddApproximation) {
+// The loop named drift here in every seed before drift had to survive the
+// input-shape null (fit/confound.h): the degree-9 polynomial leaves an RMSE
+// of about 1.6 sigma, a shape error that differs between the test's segments
+// (their velocity ranges differ), and the held-out blocks lie inside the same
+// segments, so a time trend "validated".
+TEST(IdentifyMisspecified, VelocitySquaredDampingGetsOnlyAMemorylessOddApproximation) {
   // Orifice damping c_q v |v|: odd and memoryless, smooth but not a
   // polynomial. Justified: a polynomial alone, or Coulomb friction (odd and
   // memoryless). Not: asymmetry (the truth is odd), lag, hysteresis or drift

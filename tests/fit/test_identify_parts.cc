@@ -2,7 +2,8 @@
 // every effect's autodiff Jacobian against central differences, the effects'
 // discrete recursions against closed-form solutions, the Savitzky-Golay
 // differentiator on analytic signals, the Ljung-Box test's size and power,
-// segment detection, and the joint fit recovering known parameters.
+// segment detection, the joint fit recovering known parameters, and the
+// input-shape null that a drift must survive.
 
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
@@ -13,6 +14,7 @@
 #include <numbers>
 #include <random>
 
+#include "fit/confound.h"
 #include "fit/differentiate.h"
 #include "fit/diagnostics.h"
 #include "fit/effect_model.h"
@@ -350,6 +352,49 @@ TEST(JointFit, HuberLossResistsOutliers) {
   EXPECT_GT(std::abs(a.parameters[0] - 5000), 5);  // the outliers shift the level by ~12 N
   EXPECT_NEAR(b.parameters[0], 5000, 1.0);
   EXPECT_NEAR(b.parameters[1] / 0.25, 20000, 40);
+}
+
+// Four segments at rising amplitude, one after the other: a residual that is
+// a function of the input alone correlates with time through the amplitude.
+// The naive regression on (t - t_ref) x takes it as a trend; the input-shape
+// null must not, and must keep a real trend.
+TEST(InputShapeNull, ShapeConfoundedWithTimeIsRefusedAndARealTrendKept) {
+  constexpr int kPerSegment = 2000;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0, 1.0);
+  std::vector<double> x, t, shape, trend, regressor;
+  std::vector<int> rows;
+  for (int segment = 0; segment < 4; ++segment) {
+    const double amplitude = 0.25 * (segment + 1);
+    for (int i = 0; i < kPerSegment; ++i) {
+      const double time = segment * 10 + 10.0 * i / kPerSegment;
+      const double v = amplitude * std::sin(2 * kPi * 1.1 * time);
+      rows.push_back(static_cast<int>(x.size()));
+      x.push_back(v);
+      t.push_back(time);
+      regressor.push_back((time - 20) * v);
+      shape.push_back(8 * v * std::abs(v) - 5 * v + noise(rng));  // memoryless, not linear in v
+      // A real scale drift; at 0.02 /s even the naive gain was 69, too weak to test with.
+      trend.push_back(0.1 * (time - 20) * v + noise(rng));
+    }
+  }
+  // The naive one-regressor gain, written here from the definition: n ln(SSE0 / SSE1) - ln n.
+  auto naive = [&](const std::vector<double>& r) {
+    double rr = 0, gr = 0, gg = 0;
+    for (int i : rows) rr += r[i] * r[i], gr += regressor[i] * r[i], gg += regressor[i] * regressor[i];
+    const double n = static_cast<double>(rows.size());
+    return n * std::log(rr / (rr - gr * gr / gg)) - std::log(n);
+  };
+  const double naive_shape = naive(shape);
+  ASSERT_GT(naive_shape, 100) << "the generator must make the confound strong";
+  const fit::InputShapeNull shape_null = fit::GainBeyondInputShape(x, shape, regressor, rows);
+  EXPECT_EQ(shape_null.bins, 64);
+  EXPECT_LT(shape_null.delta_bic, 10) << "naive gain " << naive_shape;
+  const fit::InputShapeNull trend_null = fit::GainBeyondInputShape(x, trend, regressor, rows);
+  EXPECT_GT(trend_null.delta_bic, 100) << "naive gain " << naive(trend);
+  // Few rows: at least 20 per bin.
+  const std::vector<int> few(rows.begin(), rows.begin() + 100);
+  EXPECT_EQ(fit::GainBeyondInputShape(x, shape, regressor, few).bins, 5);
 }
 
 }  // namespace
