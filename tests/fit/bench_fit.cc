@@ -1,5 +1,8 @@
-// Speed of FitPolynomial on large records. Run: build/tests/fit/bench_fit
-// The target: 10^6 points at degree 10 well under a second.
+// Speed of FitPolynomial on large records, and of the identification loop
+// (fit/identify_benchmark.h). Run: build/tests/fit/bench_fit
+// The targets: 10^6 points at degree 10 well under a second;
+// identify on 10^5 damper samples <= 10 s with stateful effects, <= 2 s
+// with memoryless ones (1 core).
 
 #include <cmath>
 #include <random>
@@ -8,6 +11,8 @@
 #include <benchmark/benchmark.h>
 
 #include "fit/fit_benchmark.h"
+#include "fit/identify.h"
+#include "fit/identify_benchmark.h"
 #include "fit/polyfit.h"
 #include "fit/select.h"
 
@@ -50,6 +55,24 @@ BENCHMARK(BM_FitPolynomial)
     ->Args({1000000, 4, 5})
     ->Args({10000, 10, 5})
     ->Unit(benchmark::kMillisecond);
+
+// `qcar identify` on the damper workload: range(0) samples, range(1) 1 for
+// lag + Dahl hysteresis, 0 for Coulomb friction.
+void BM_Identify(benchmark::State& state) {
+  const qcar::fit::Record record =
+      qcar::fit::bench::DamperRecord(static_cast<int>(state.range(0)), state.range(1) != 0);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(qcar::fit::Identify(record, qcar::fit::IdentifyOptions{}));
+  }
+  state.SetItemsProcessed(state.iterations() * record.size());
+}
+BENCHMARK(BM_Identify)
+    ->Args({100000, 1})
+    ->Args({100000, 0})
+    ->Args({10000, 1})
+    ->MeasureProcessCPUTime()
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1);
 
 }  // namespace
 
