@@ -119,13 +119,17 @@ T IntegrateOverSample(const double* settings, const T* p, const model::effects::
   return E::SimForce(settings, p, static_cast<const T*>(state), s, force);
 }
 
-// out[k] = the law's force at samples[k] (N). Runs through the samples in
-// order, carrying the effects' states; each segment start resets them.
-// `schedule` (one value per sample, SI) is the scheduling input a scheduled
-// effect needs; null without one (then a scheduled effect is an error).
-template <typename T>
-void Predict(const ModelStructure& m, const T* p, const std::vector<model::effects::Sample>& samples,
-             T* out, const double* schedule = nullptr) {
+// sink(k, F) with F the law's force at samples[k] (N), k ascending. Runs
+// through the samples in order, carrying the effects' states; each segment
+// start resets them. `schedule` (one value per sample, SI) is the scheduling
+// input a scheduled effect needs; null without one (then a scheduled effect
+// is an error). On Ceres Jets this is forward-mode differentiation: the
+// states carry their sensitivities to the parameters from sample to sample,
+// so one sweep gives the force and its gradient at every sample, and a sink
+// can use them without storing n Jets.
+template <typename T, typename Sink>
+void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::effects::Sample>& samples,
+                 const double* schedule, Sink&& sink) {
   using model::effects::Stage;
   struct Active {
     int kind, offset, state_offset;
@@ -173,8 +177,15 @@ void Predict(const ModelStructure& m, const T* p, const std::vector<model::effec
         }
       });
     }
-    out[k] = force;
+    sink(k, static_cast<const T&>(force));
   }
+}
+
+// out[k] = the law's force at samples[k] (N); see PredictEach.
+template <typename T>
+void Predict(const ModelStructure& m, const T* p, const std::vector<model::effects::Sample>& samples,
+             T* out, const double* schedule = nullptr) {
+  PredictEach(m, p, samples, schedule, [out](std::size_t k, const T& force) { out[k] = force; });
 }
 
 std::vector<double> PredictAll(const ModelStructure& m, const std::vector<double>& parameters,

@@ -11,6 +11,7 @@
 #include "fit/generalization.h"
 #include "fit/plausibility.h"
 #include "fit/polyfit.h"
+#include "sim/batch.h"
 
 namespace qcar::fit {
 namespace {
@@ -163,8 +164,14 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
                             const std::vector<int>& hold, const IdentifyOptions& options) {
   DegreeChoice best{current, current_fit};
   const int distinct = CountDistinct(record.X(), {}, kDistinctCountCap);
+  std::vector<int> degrees;
   for (int degree = options.baseline.min_degree; degree <= options.baseline.max_degree; ++degree) {
-    if (degree == current.degree || degree + 1 >= distinct) continue;
+    if (degree != current.degree && degree + 1 < distinct) degrees.push_back(degree);
+  }
+  // Each degree refitted on its own thread, then compared in ascending order.
+  std::vector<DegreeChoice> tried(degrees.size());
+  sim::ParallelFor(degrees.size(), options.threads, [&](std::size_t i) {
+    const int degree = degrees[i];
     ModelStructure candidate = current;
     candidate.degree = degree;
     std::vector<double> start(current_fit.parameters.begin(),
@@ -172,8 +179,10 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
     start.resize(static_cast<std::size_t>(degree) + 1, 0.0);
     start.insert(start.end(), current_fit.parameters.begin() + current.degree + 1, current_fit.parameters.end());
     const JointFitSummary refit = FitJointly(candidate, record, train, start, options.joint);
-    const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
-    if (scored.fit_bic < best.fit.fit_bic) best = {candidate, scored};
+    tried[i] = {candidate, ScoreSelection(candidate, refit.parameters, record, train, hold)};
+  });
+  for (const DegreeChoice& choice : tried) {
+    if (choice.fit.fit_bic < best.fit.fit_bic) best = choice;
   }
   return best;
 }
@@ -220,6 +229,10 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     if (error) *error = "identify fits the constant term (no through-origin or fixed intercept)";
     return false;
   }
+  if (initializer_samples < 0 || threads < 0) {
+    if (error) *error = "initializer_samples and threads must be >= 0";
+    return false;
+  }
   if (!(min_delta_bic >= 0)) {
     if (error) *error = "min_delta_bic must be >= 0";
     return false;
@@ -247,10 +260,16 @@ Elimination BackwardEliminate(const ModelStructure& structure, const std::vector
     SelectionFit best;
     ModelStructure best_structure;
     const int last = static_cast<int>(out.structure.effects.size()) - 1;
-    for (int i = 0; i < last; ++i) {
-      auto [reduced, start] = Without(out.structure, out.parameters, i);
+    // Each removal refitted on its own thread, then compared in order.
+    std::vector<std::pair<ModelStructure, SelectionFit>> tried(static_cast<std::size_t>(std::max(last, 0)));
+    sim::ParallelFor(tried.size(), options.threads, [&](std::size_t i) {
+      auto [reduced, start] = Without(out.structure, out.parameters, static_cast<int>(i));
       const JointFitSummary refit = FitJointly(reduced, record, train, start, options.joint);
-      const SelectionFit without = ScoreSelection(reduced, refit.parameters, record, train, hold);
+      tried[i] = {reduced, ScoreSelection(reduced, refit.parameters, record, train, hold)};
+    });
+    for (int i = 0; i < last; ++i) {
+      const ModelStructure& reduced = tried[static_cast<std::size_t>(i)].first;
+      const SelectionFit& without = tried[static_cast<std::size_t>(i)].second;
       if (Improves(with, without, options)) continue;
       if (remove < 0 || without.select_rmse < best.select_rmse) {
         remove = i;
@@ -299,6 +318,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       {Describe(current), current.ParameterCount(), fit.select_rmse,
        TestRmse(current, fit.parameters, record, test_record), false}};
   std::set<int> eliminated;  // not tried again
+  const Record coarse = ThinnedCopy(record, options.initializer_samples);
+  const std::vector<int> coarse_train = coarse.FitRows();
 
   for (int step = 0; step < options.max_effects; ++step) {
     std::vector<CandidateTrial> trials;
@@ -312,6 +333,22 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     const int kinds = model::effects::kEffectCount;
     const int existing = static_cast<int>(current.effects.size());
     const int moves = record.schedule.empty() ? kinds : 2 * kinds + existing;
+    // The moves are listed first (which are tried, and why not), then every
+    // applicable one is started and refitted on its own thread (each reads
+    // only the current law and the record), then the results are taken in
+    // the order of the moves, so the outcome does not depend on the threads.
+    struct Move {
+      CandidateTrial trial;
+      int kind = 0, schedules = -1, replaces = -1;
+      bool fresh_scheduled = false;
+      // Results of the evaluation.
+      ModelStructure candidate;
+      JointFitSummary refit;
+      SelectionFit scored;
+      int position = 0;
+      double test_rmse = 0;
+    };
+    std::vector<Move> listed;
     for (int move = 0; move < moves; ++move) {
       const int schedules = move >= kinds && move < kinds + existing ? move - kinds : -1;
       const bool fresh_scheduled = move >= kinds + existing;
@@ -329,7 +366,6 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       }
       CandidateTrial trial;
       trial.type = schedules >= 0 || fresh_scheduled ? base_type + "@" + record.schedule_input : base_type;
-      const std::string& type = trial.type;
       int replaces = schedules;
       if (schedules >= 0) {
         trial.applicable = record.schedule_max > record.schedule_min;
@@ -354,39 +390,60 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
           trial.why_not = "a generalization is scheduled after it is taken";
         }
       }
-      if (!trial.applicable) {
-        trials.push_back(trial);
-        continue;
-      }
-      ModelStructure candidate = current;
+      Move m;
+      m.trial = std::move(trial);
+      m.kind = kind;
+      m.schedules = schedules;
+      m.replaces = replaces;
+      m.fresh_scheduled = fresh_scheduled;
+      listed.push_back(std::move(m));
+    }
+    std::vector<std::size_t> applicable;
+    for (std::size_t i = 0; i < listed.size(); ++i) {
+      if (listed[i].trial.applicable) applicable.push_back(i);
+    }
+    sim::ParallelFor(applicable.size(), options.threads, [&](std::size_t task) {
+      Move& m = listed[applicable[task]];
+      ModelStructure& candidate = m.candidate;
+      candidate = current;
       std::vector<double> start_parameters;
-      int position = 0;
-      if (schedules >= 0) {
-        start_parameters = ScheduleEffect(current, fit.parameters, schedules, record.schedule_min,
+      if (m.schedules >= 0) {
+        start_parameters = ScheduleEffect(current, fit.parameters, m.schedules, record.schedule_min,
                                           record.schedule_max, record.schedule_input, record.schedule_unit,
                                           &candidate);
-        position = schedules;
-      } else if (replaces >= 0) {
-        start_parameters = GeneralizeEffect(current, fit.parameters, replaces,
-                                            MakeEffectInstance(kind, record.traits), &candidate);
-        position = replaces;
+        m.position = m.schedules;
+      } else if (m.replaces >= 0) {
+        start_parameters = GeneralizeEffect(current, fit.parameters, m.replaces,
+                                            MakeEffectInstance(m.kind, record.traits), &candidate);
+        m.position = m.replaces;
       } else {
-        const EffectStart start = InitializeEffect(kind, current, fit.parameters, record, train, joint);
+        const EffectStart start = InitializeEffect(m.kind, current, fit.parameters, coarse, coarse_train, joint);
         candidate.effects.push_back(start.instance);
         start_parameters = start.parameters;
-        position = static_cast<int>(current.effects.size());
-        if (fresh_scheduled) {
+        m.position = static_cast<int>(current.effects.size());
+        if (m.fresh_scheduled) {
           const ModelStructure plain = candidate;
-          start_parameters = ScheduleEffect(plain, start_parameters, position, record.schedule_min,
+          start_parameters = ScheduleEffect(plain, start_parameters, m.position, record.schedule_min,
                                             record.schedule_max, record.schedule_input, record.schedule_unit,
                                             &candidate);
         }
       }
-      const JointFitSummary refit = FitJointly(candidate, record, train, start_parameters, joint);
-      const SelectionFit scored = ScoreSelection(candidate, refit.parameters, record, train, hold);
+      m.refit = FitJointly(candidate, record, train, start_parameters, joint);
+      m.scored = ScoreSelection(candidate, m.refit.parameters, record, train, hold);
+      m.test_rmse = TestRmse(candidate, m.refit.parameters, record, test_record);
+    });
+    for (Move& m : listed) {
+      CandidateTrial& trial = m.trial;
+      if (!trial.applicable) {
+        trials.push_back(trial);
+        continue;
+      }
+      const ModelStructure& candidate = m.candidate;
+      const SelectionFit& scored = m.scored;
+      const int position = m.position;
       trial.select_rmse = scored.select_rmse;
       trial.delta_bic = fit.fit_bic - scored.fit_bic;
-      const auto first = refit.parameters.begin() + candidate.EffectOffset(position);
+      const auto first = m.refit.parameters.begin() + candidate.EffectOffset(position);
       trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
       const bool improves = Improves(scored, fit, options);
       if (improves) {
@@ -394,15 +451,14 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       }
       trial.qualifies = improves && trial.implausible.empty();
       if (!trial.implausible.empty()) {
-        summary.refused.push_back({step + 1, type, trial.implausible, scored.select_rmse, trial.delta_bic});
+        summary.refused.push_back({step + 1, trial.type, trial.implausible, scored.select_rmse, trial.delta_bic});
       }
-      scored_models.push_back({Describe(candidate), candidate.ParameterCount(), scored.select_rmse,
-                               TestRmse(candidate, refit.parameters, record, test_record), false});
+      scored_models.push_back({Describe(candidate), candidate.ParameterCount(), scored.select_rmse, m.test_rmse, false});
       if (trial.qualifies && (best < 0 || scored.select_rmse < best_fit.select_rmse)) {
         best = static_cast<int>(trials.size());
         best_fit = scored;
         best_structure = candidate;
-        best_replaces = replaces;
+        best_replaces = m.replaces;
       }
       trials.push_back(trial);
     }

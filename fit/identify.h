@@ -72,6 +72,14 @@ struct IdentifyOptions {
   // term is eliminated when it no longer does).
   double min_relative_improvement = 0.01;
   int max_effects = 6;
+  // The initializer's global search (fit/joint_fit.h) runs on a thinned copy
+  // of the record of at most this many samples (fit/record.h, ThinnedCopy);
+  // the joint refit that follows it uses every sample. 0: the whole record.
+  int initializer_samples = 20000;
+  // Threads the candidates of one step (and the degrees of a reselection)
+  // are evaluated on; 0: all hardware threads. The result does not depend on
+  // it: each candidate is fitted on its own, and they are compared in order.
+  int threads = 0;
   // Effect types the loop may try (empty: all registered).
   std::vector<std::string> allowed;
 

@@ -596,6 +596,7 @@ bool IdentifySettings::ToOptions(bool has_time, double output_to_si, bool has_te
   options->min_delta_bic = min_delta_bic;
   options->min_relative_improvement = min_improvement;
   options->max_effects = max_effects;
+  options->threads = threads;
   options->allowed = effects;
   options->whiteness.lags = lb_lags;
   options->whiteness.level = lb_level;

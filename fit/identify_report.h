@@ -42,6 +42,7 @@ struct IdentifySettings {
   double min_delta_bic = 10;
   double min_improvement = 0.01;  // relative select-RMSE drop an addition needs
   int max_effects = 6;
+  int threads = 0;  // candidate evaluation threads (0: all); the result does not depend on it
   std::vector<std::string> effects;  // types to try; empty: all
   std::string loss = "squared";      // squared, huber, cauchy
   double loss_scale = 0;             // output units

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <stdexcept>
+#include <type_traits>
 
 #include <Eigen/Dense>
 #include <ceres/ceres.h>
@@ -40,39 +42,95 @@ T TransformResidual(const T& e, RobustLoss loss, double scale) {
   return e;
 }
 
-class JointResidual {
+// The joint fit's cost: the residuals on `rows` and, when asked, their
+// Jacobian, from one forward sweep through the record (PredictEach on Jets of
+// width B, fit/effect_model.h): the effects' states carry their derivatives
+// from sample to sample, so the states are integrated once per evaluation,
+// not once per block of derivatives, and no n-long array of Jets is kept (the
+// sink writes each row of the Jacobian as its sample is reached). B is the
+// smallest of 4, 8, 12, 16, 24, 32 that holds every parameter; a law with
+// more than 32 takes ceil(k / 32) sweeps of 32 columns each.
+class SweepCost : public ceres::CostFunction {
  public:
-  JointResidual(const ModelStructure& structure, const Record& record, const std::vector<int>& rows,
-                RobustLoss loss, double scale)
-      : structure_(structure), record_(record), rows_(rows), loss_(loss), scale_(scale) {}
+  SweepCost(const ModelStructure& structure, const Record& record, const std::vector<int>& rows, RobustLoss loss,
+            double scale)
+      : structure_(structure), record_(record), loss_(loss), scale_(scale),
+        position_(static_cast<std::size_t>(record.size()), -1) {
+    for (std::size_t i = 0; i < rows.size(); ++i) position_[static_cast<std::size_t>(rows[i])] = static_cast<int>(i);
+    mutable_parameter_block_sizes()->push_back(structure.ParameterCount());
+    set_num_residuals(static_cast<int>(rows.size()));
+  }
 
-  template <typename T>
-  bool operator()(T const* const* parameters, T* residuals) const {
-    std::vector<T> predicted(record_.samples.size());
-    Predict(structure_, parameters[0], record_.samples, predicted.data(), record_.Schedule());
-    for (std::size_t i = 0; i < rows_.size(); ++i) {
-      const int row = rows_[i];
-      residuals[i] = TransformResidual(T(record_.y[row]) - predicted[row], loss_, scale_);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    if (jacobians == nullptr || jacobians[0] == nullptr) {
+      PredictEach(structure_, parameters[0], record_.samples, record_.Schedule(), [&](std::size_t sample, double force) {
+        if (const int i = position_[sample]; i >= 0) {
+          residuals[i] = TransformResidual(record_.y[sample] - force, loss_, scale_);
+        }
+      });
+      return true;
     }
+    const auto k = static_cast<std::size_t>(structure_.ParameterCount());
+    ForEachColumnBlock(parameters[0], [&](int i, int first, int width, double residual, const double* gradient) {
+      residuals[i] = residual;
+      std::copy(gradient, gradient + width, jacobian_row(jacobians[0], i, k) + first);
+    });
     return true;
   }
 
+  // visit(i, first, width, residual, gradient): row i of `rows`, its
+  // (transformed) residual and columns first..first+width-1 of its gradient,
+  // in sample order; all columns in one sweep when the law has at most 32
+  // parameters (first = 0, width = k), else in blocks of 32, one sweep each.
+  template <typename Visit>
+  void ForEachColumnBlock(const double* p, Visit&& visit) const {
+    const int k = structure_.ParameterCount();
+    const auto sweep = [&](auto width) {
+      constexpr int B = decltype(width)::value;
+      for (int first = 0; first < k; first += B) Sweep<B>(p, first, visit);
+    };
+    if (k <= 4) sweep(std::integral_constant<int, 4>{});
+    else if (k <= 8) sweep(std::integral_constant<int, 8>{});
+    else if (k <= 12) sweep(std::integral_constant<int, 12>{});
+    else if (k <= 16) sweep(std::integral_constant<int, 16>{});
+    else if (k <= 24) sweep(std::integral_constant<int, 24>{});
+    else sweep(std::integral_constant<int, 32>{});
+  }
+
  private:
+  static double* jacobian_row(double* jacobian, int i, std::size_t k) {
+    return jacobian + static_cast<std::size_t>(i) * k;
+  }
+
+  // Columns first..first+B-1 of the gradients (and the residuals).
+  template <int B, typename Visit>
+  void Sweep(const double* p, int first, Visit& visit) const {
+    using Jet = ceres::Jet<double, B>;
+    const int k = structure_.ParameterCount();
+    const int width = std::min(B, k - first);
+    std::vector<Jet> q(static_cast<std::size_t>(k));
+    for (int j = 0; j < k; ++j) {
+      q[static_cast<std::size_t>(j)] = Jet(p[j]);
+      if (j >= first && j < first + B) q[static_cast<std::size_t>(j)].v[j - first] = 1;
+    }
+    PredictEach(structure_, q.data(), record_.samples, record_.Schedule(), [&](std::size_t sample, const Jet& force) {
+      const int i = position_[sample];
+      if (i < 0) return;
+      const Jet r = TransformResidual(Jet(record_.y[sample]) - force, loss_, scale_);
+      visit(i, first, width, r.a, r.v.data());
+    });
+  }
+
   const ModelStructure& structure_;
   const Record& record_;
-  const std::vector<int>& rows_;
   RobustLoss loss_;
   double scale_;
+  std::vector<int> position_;  // index into rows of each sample, or -1
 };
 
-using JointCost = ceres::DynamicAutoDiffCostFunction<JointResidual, 8>;
-
-std::unique_ptr<JointCost> MakeCost(const ModelStructure& structure, const Record& record,
+std::unique_ptr<SweepCost> MakeCost(const ModelStructure& structure, const Record& record,
                                     const std::vector<int>& rows, RobustLoss loss, double scale) {
-  auto cost = std::make_unique<JointCost>(new JointResidual(structure, record, rows, loss, scale));
-  cost->AddParameterBlock(structure.ParameterCount());
-  cost->SetNumResiduals(static_cast<int>(rows.size()));
-  return cost;
+  return std::make_unique<SweepCost>(structure, record, rows, loss, scale);
 }
 
 struct Bounds {
@@ -355,6 +413,25 @@ bool ResidualJacobian(const ModelStructure& structure, const std::vector<double>
   const double* parameter_blocks[] = {parameters.data()};
   double* jacobians[] = {jacobian->data()};
   return cost->Evaluate(parameter_blocks, residuals->data(), jacobians);
+}
+
+void ForEachResidualRow(const ModelStructure& structure, const std::vector<double>& parameters,
+                        const Record& record, const std::vector<int>& rows,
+                        const std::function<void(int, double, const double*)>& visit) {
+  const int k = structure.ParameterCount();
+  if (static_cast<int>(parameters.size()) != k) throw std::invalid_argument("ForEachResidualRow: wrong parameter count");
+  if (k > 32) {
+    std::vector<double> residuals, jacobian;
+    ResidualJacobian(structure, parameters, record, rows, &residuals, &jacobian);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      visit(static_cast<int>(i), residuals[i], jacobian.data() + i * static_cast<std::size_t>(k));
+    }
+    return;
+  }
+  const SweepCost cost(structure, record, rows, RobustLoss::kSquared, 0);
+  cost.ForEachColumnBlock(parameters.data(), [&](int i, int, int, double residual, const double* gradient) {
+    visit(i, residual, gradient);
+  });
 }
 
 EffectStart InitializeEffect(int kind, const ModelStructure& structure,

@@ -5,8 +5,11 @@
 //
 // Joint fit. All parameters of a ModelStructure are one Ceres parameter
 // block; the residuals y_i - F(x_i) over the chosen rows are computed by one
-// functor in time order (states such as a lag's need the whole sequence), and
-// differentiated by automatic differentiation (ceres::DynamicAutoDiffCostFunction).
+// cost function in time order (states such as a lag's need the whole
+// sequence), with their Jacobian by forward-mode automatic differentiation in
+// the same sweep: Ceres Jets carry the derivatives of the effects' states
+// from sample to sample (fit/effect_model.h, PredictEach), one sweep per
+// evaluation for laws of up to 32 parameters.
 // Levenberg-Marquardt with dense QR; effect parameters are kept inside the
 // bounds their headers give. A robust loss is optional. Because one functor
 // returns all residuals, Ceres' LossFunction (which acts on a residual
@@ -27,6 +30,7 @@
 // polished by BOBYQA. A bump stop tries both ends. The joint fit then starts
 // from the best point.
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -74,6 +78,15 @@ double SumOfSquares(const ModelStructure& structure, const std::vector<double>& 
 bool ResidualJacobian(const ModelStructure& structure, const std::vector<double>& parameters,
                       const Record& record, const std::vector<int>& rows, std::vector<double>* residuals,
                       std::vector<double>* jacobian);
+
+// visit(i, e_i, gradient_i) for each of `rows` in sample order (i its index
+// in `rows`): the residual y - F there and its gradient with respect to every
+// parameter (ParameterCount values, valid during the call), from one forward
+// sweep through the record: nothing n-long is stored (a law of more than 32
+// parameters falls back to ResidualJacobian).
+void ForEachResidualRow(const ModelStructure& structure, const std::vector<double>& parameters,
+                        const Record& record, const std::vector<int>& rows,
+                        const std::function<void(int, double, const double*)>& visit);
 
 struct EffectStart {
   EffectInstance instance;

@@ -321,4 +321,39 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
   return record;
 }
 
+Record ThinnedCopy(const Record& record, int max_samples) {
+  const int n = record.size();
+  if (max_samples < 1 || n <= max_samples) return record;
+  const int factor = (n + max_samples - 1) / max_samples;
+  Record out;
+  out.traits = record.traits;
+  out.output_to_si = record.output_to_si;
+  out.schedule_input = record.schedule_input;
+  out.schedule_unit = record.schedule_unit;
+  out.schedule_min = record.schedule_min;
+  out.schedule_max = record.schedule_max;
+  int since = 0;  // samples since the last kept one of the segment
+  for (int i = 0; i < n; ++i) {
+    const model::effects::Sample& s = record.samples[static_cast<std::size_t>(i)];
+    if (s.segment_start) {
+      since = 0;
+    } else if (++since < factor) {
+      continue;
+    }
+    model::effects::Sample kept = s;
+    if (!s.segment_start) {
+      const model::effects::Sample& before = out.samples.back();
+      kept.dt = s.t - before.t;
+      kept.motion_previous = before.motion;
+      since = 0;
+    }
+    if (kept.segment_start) out.segment_starts.push_back(static_cast<int>(out.samples.size()));
+    out.samples.push_back(kept);
+    out.y.push_back(record.y[static_cast<std::size_t>(i)]);
+    out.role.push_back(record.role[static_cast<std::size_t>(i)]);
+    if (!record.schedule.empty()) out.schedule.push_back(record.schedule[static_cast<std::size_t>(i)]);
+  }
+  return out;
+}
+
 }  // namespace qcar::fit

@@ -111,6 +111,17 @@ struct Record {
   std::pair<int, int> LongestSegment() const;  // first sample and length
 };
 
+// A thinned copy for a global search that evaluates a law many times (the
+// effect initializer, fit/joint_fit.h): every factor-th sample of each
+// segment (its first included), factor = ceil(size / max_samples), with dt
+// and motion_previous spanning the kept samples, so the stateful effects'
+// updates (exact for an input linear between samples, or integrated in
+// substeps) run on the longer steps. The roles, the output and the
+// scheduling input are those of the kept samples; the traits stay the full
+// record's, so effect bounds and settings are the same. A record of at most
+// max_samples is returned as it is.
+Record ThinnedCopy(const Record& record, int max_samples);
+
 // Builds the record: segments from gaps and restarts in t; per segment the
 // rate (and, with x_is_position, the velocity and its rate) by Savitzky-Golay
 // at the segment's median step; the displacement from the auxiliary column,

@@ -9,7 +9,6 @@
 
 #include <Eigen/Dense>
 #include <boost/math/distributions/students_t.hpp>
-#include <ceres/ceres.h>
 
 #include "fit/joint_fit.h"
 #include "model/polynomial.h"
@@ -18,37 +17,16 @@ namespace qcar::fit {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-// r(q) = J (q - q0): the law linearized at the optimum. ceres::Covariance
-// only needs the Jacobian there, which this returns exactly.
-class LinearizedResidual : public ceres::CostFunction {
- public:
-  LinearizedResidual(const RowMatrix& jacobian, const std::vector<double>& at)
-      : jacobian_(jacobian), at_(at) {
-    mutable_parameter_block_sizes()->push_back(static_cast<int>(jacobian.cols()));
-    set_num_residuals(static_cast<int>(jacobian.rows()));
-  }
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    const auto k = jacobian_.cols();
-    Eigen::Map<const Eigen::VectorXd> q(parameters[0], k);
-    Eigen::Map<const Eigen::VectorXd> q0(at_.data(), k);
-    Eigen::Map<Eigen::VectorXd>(residuals, jacobian_.rows()) = jacobian_ * (q - q0);
-    if (jacobians && jacobians[0]) Eigen::Map<RowMatrix>(jacobians[0], jacobian_.rows(), k) = jacobian_;
-    return true;
-  }
-
- private:
-  const RowMatrix& jacobian_;
-  const std::vector<double>& at_;
-};
-
-// (J^T J)^+ by ceres::Covariance, with the parameters in `held` constant:
-// their columns are left out and their rows and columns of the result are 0
-// (the same as a SubsetManifold, which Ceres 2.1's covariance mishandles).
-// False when Ceres cannot compute it.
-bool Bread(const RowMatrix& full_jacobian, const std::vector<int>& held, Eigen::MatrixXd* bread) {
-  const int k = static_cast<int>(full_jacobian.cols());
+// (J^T J)^+ from R (J = Q R, k x k upper triangular: R^T R = J^T J), with
+// the parameters in `held` constant: their columns are left out and their
+// rows and columns of the result are 0. The same computation as
+// ceres::Covariance's DENSE_SVD with null_space_rank = -1 on J (the
+// singular values and right vectors of R are J's): V diag(1/sigma^2) V^T,
+// with the singular values below sqrt(1e-14) of the largest (eigenvalues of
+// J^T J below 1e-14 of the largest) dropped. False when R is not finite.
+bool Bread(const Eigen::MatrixXd& r, const std::vector<int>& held, Eigen::MatrixXd* bread) {
+  const int k = static_cast<int>(r.cols());
   std::vector<int> free_columns;
   for (int j = 0; j < k; ++j) {
     if (std::find(held.begin(), held.end(), j) == held.end()) free_columns.push_back(j);
@@ -56,26 +34,101 @@ bool Bread(const RowMatrix& full_jacobian, const std::vector<int>& held, Eigen::
   *bread = Eigen::MatrixXd::Zero(k, k);
   const int m = static_cast<int>(free_columns.size());
   if (m == 0) return true;
-  RowMatrix jacobian(full_jacobian.rows(), m);
-  for (int j = 0; j < m; ++j) jacobian.col(j) = full_jacobian.col(free_columns[j]);
-  std::vector<double> q(static_cast<std::size_t>(m), 0.0);
-  const std::vector<double> at = q;
-  ceres::Problem problem;
-  problem.AddResidualBlock(new LinearizedResidual(jacobian, at), nullptr, q.data());
-  ceres::Covariance::Options options;
-  options.algorithm_type = ceres::DENSE_SVD;
-  options.null_space_rank = -1;
-  options.num_threads = 1;
-  ceres::Covariance covariance(options);
-  const std::vector<std::pair<const double*, const double*>> blocks = {{q.data(), q.data()}};
-  if (!covariance.Compute(blocks, &problem)) return false;
-  RowMatrix out(m, m);
-  if (!covariance.GetCovarianceBlock(q.data(), q.data(), out.data())) return false;
+  Eigen::MatrixXd reduced(r.rows(), m);
+  for (int j = 0; j < m; ++j) reduced.col(j) = r.col(free_columns[j]);
+  if (!reduced.allFinite()) return false;
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(reduced, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd& sigma = svd.singularValues();
+  Eigen::VectorXd inverse_squared = Eigen::VectorXd::Zero(sigma.size());
+  const double min_ratio = std::sqrt(1e-14);
+  for (Eigen::Index i = 0; i < sigma.size(); ++i) {
+    if (!(sigma(0) > 0) || sigma(i) / sigma(0) < min_ratio) break;
+    inverse_squared(i) = 1 / (sigma(i) * sigma(i));
+  }
+  const Eigen::MatrixXd out = svd.matrixV() * inverse_squared.asDiagonal() * svd.matrixV().transpose();
   for (int i = 0; i < m; ++i) {
     for (int j = 0; j < m; ++j) (*bread)(free_columns[i], free_columns[j]) = out(i, j);
   }
   return true;
 }
+
+// J's R factor and the Newey-West meat, accumulated over the rows as a
+// forward sweep delivers them, in memory independent of n.
+//
+// R: the rows are gathered in blocks of kBlock below the current R and the
+// stack is reduced by Householder QR (a tall-skinny QR), so R^T R = J^T J to
+// the accuracy of a QR of J itself.
+//
+// Meat: with g_r = e_r j_r at sample r (0 at samples not in the rows), the
+// Bartlett-weighted sum sum_{|l| <= L} (1 - |l|/(L+1)) sum_r g_r g_{r-l}^T
+// over pairs within one segment equals (1/(L+1)) sum_w G_w G_w^T, G_w the
+// sum of g over the window of samples [w - L, w] of the segment, for every
+// window end w from the segment's first sample to L past its last: a pair
+// at distance l <= L shares L + 1 - l windows. So the meat costs O(k^2) per
+// sample whatever L is. The running window sum is recomputed from the ring
+// of the last L + 1 g's every L + 1 samples, so its rounding does not grow.
+class SandwichAccumulator {
+ public:
+  SandwichAccumulator(int k, int lags) : k_(k), lags_(lags), ring_(static_cast<std::size_t>(lags + 1) * k, 0.0),
+                                         window_(Eigen::VectorXd::Zero(k)), meat_(Eigen::MatrixXd::Zero(k, k)),
+                                         r_(Eigen::MatrixXd::Zero(0, k)), block_(kBlock, k) {}
+
+  // A sample of the segment; `gradient` null for a sample not in the rows.
+  void Sample(double residual, const double* gradient) {
+    if (gradient) {
+      block_.row(filled_++) = Eigen::Map<const Eigen::RowVectorXd>(gradient, k_);
+      if (filled_ == kBlock) Reduce();
+    }
+    double* slot = ring_.data() + static_cast<std::size_t>(at_) * k_;
+    Eigen::Map<Eigen::VectorXd> g(slot, k_);
+    window_ -= g;  // the g leaving the window (0 until L + 1 samples are in)
+    if (gradient) {
+      g = residual * Eigen::Map<const Eigen::VectorXd>(gradient, k_);
+    } else {
+      g.setZero();
+    }
+    window_ += g;
+    at_ = (at_ + 1) % (lags_ + 1);
+    if (at_ == 0) window_ = Eigen::Map<const Eigen::MatrixXd>(ring_.data(), k_, lags_ + 1).rowwise().sum();
+    meat_.selfadjointView<Eigen::Lower>().rankUpdate(window_);
+  }
+  // After a segment's last sample: the windows that reach past it.
+  void EndSegment() {
+    for (int t = 0; t < lags_; ++t) Sample(0, nullptr);
+    std::fill(ring_.begin(), ring_.end(), 0.0);
+    window_.setZero();
+    at_ = 0;
+  }
+  Eigen::MatrixXd R() {
+    Reduce();
+    return r_;
+  }
+  Eigen::MatrixXd Meat() const {
+    Eigen::MatrixXd full = meat_.selfadjointView<Eigen::Lower>();
+    return full / (lags_ + 1.0);
+  }
+
+ private:
+  static constexpr int kBlock = 256;
+  void Reduce() {
+    if (filled_ == 0) return;
+    Eigen::MatrixXd stack(r_.rows() + filled_, k_);
+    stack << r_, block_.topRows(filled_);
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(stack);
+    const Eigen::Index rows = std::min<Eigen::Index>(stack.rows(), k_);
+    r_ = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>();
+    filled_ = 0;
+  }
+
+  int k_, lags_;
+  std::vector<double> ring_;  // the last L + 1 g's, column after column
+  int at_ = 0;
+  Eigen::VectorXd window_;
+  Eigen::MatrixXd meat_;      // lower triangle
+  Eigen::MatrixXd r_;
+  Eigen::MatrixXd block_;
+  int filled_ = 0;
+};
 
 // Andrews' AR(1) plug-in bandwidth for the Bartlett kernel.
 int AndrewsBandwidth(double rho, int n) {
@@ -146,19 +199,15 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
     return out;
   }
 
-  std::vector<double> residual_values, jacobian_values;
-  if (!ResidualJacobian(structure, parameters, record, rows, &residual_values, &jacobian_values)) {
+  // The residuals first (the bandwidth depends on them), then one forward
+  // sweep for J's R factor and the meat.
+  const std::vector<double> predicted = PredictAll(structure, parameters, record.samples, record.Schedule());
+  Eigen::VectorXd e(n);
+  for (int i = 0; i < n; ++i) e(i) = record.y[rows[i]] - predicted[rows[i]];
+  if (!e.allFinite()) {
     out.method = "none: the law cannot be evaluated at the optimum";
     return out;
   }
-  const RowMatrix jacobian_raw = Eigen::Map<const RowMatrix>(jacobian_values.data(), n, k);
-  const Eigen::Map<const Eigen::VectorXd> e(residual_values.data(), n);
-  Eigen::VectorXd scale(k);
-  for (int j = 0; j < k; ++j) {
-    const double norm = jacobian_raw.col(j).norm();
-    scale(j) = norm > 0 ? 1 / norm : 0;
-  }
-  const RowMatrix jacobian = jacobian_raw * scale.asDiagonal();
 
   // At a bound: within 1e-9 of the box width (or of the value's size for a half-open box).
   std::vector<int> held;
@@ -171,53 +220,68 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
     if (bound_side[j] != 0) held.push_back(j);
   }
 
-  // Residual lag-1 autocorrelation and the pairs of consecutive samples.
+  // Residual lag-1 autocorrelation over consecutive samples of one segment.
   std::vector<int> segment(static_cast<std::size_t>(record.size()), 0);
   for (int i = 0, s = -1; i < record.size(); ++i) {
     if (record.samples[i].segment_start) ++s;
     segment[i] = std::max(s, 0);
   }
-  // position[r] = index into rows of sample r, or -1.
-  std::vector<int> position(static_cast<std::size_t>(record.size()), -1);
-  for (int i = 0; i < n; ++i) position[rows[i]] = i;
-  const auto partner = [&](int i, int lag) {
-    const int r = rows[i] - lag;
-    if (r < 0 || segment[r] != segment[rows[i]]) return -1;
-    return position[r];
-  };
   double e2 = e.squaredNorm(), e1 = 0;
-  for (int i = 0; i < n; ++i) {
-    if (const int p = partner(i, 1); p >= 0) e1 += e(i) * e(p);
+  for (int i = 1; i < n; ++i) {
+    if (rows[i] - 1 == rows[i - 1] && segment[rows[i]] == segment[rows[i - 1]]) e1 += e(i) * e(i - 1);
   }
   out.residual_rho = e2 > 0 ? e1 / e2 : 0;
   const double sse = e2;
   const double sigma2 = sse / (n - k);
+  out.bandwidth = options.autocorrelation ? AndrewsBandwidth(out.residual_rho, n) : 0;
+
+  // The sweep: the rows in sample order, with the samples between two rows of
+  // a segment as zeros of the meat (the lags count samples).
+  SandwichAccumulator accumulator(k, out.bandwidth);
+  int previous = -1;
+  bool finite = true;
+  ForEachResidualRow(structure, parameters, record, rows, [&](int i, double residual, const double* gradient) {
+    const int r = rows[i];
+    if (previous >= 0) {
+      const int gap = r - previous - 1;
+      if (segment[r] != segment[previous] || gap > out.bandwidth) {
+        accumulator.EndSegment();
+      } else {
+        for (int t = 0; t < gap; ++t) accumulator.Sample(0, nullptr);
+      }
+    }
+    for (int j = 0; j < k; ++j) finite = finite && std::isfinite(gradient[j]);
+    accumulator.Sample(residual, gradient);
+    previous = r;
+  });
+  accumulator.EndSegment();
+  if (!finite) {
+    out.method = "none: the law cannot be evaluated at the optimum";
+    return out;
+  }
+  const Eigen::MatrixXd r_raw = accumulator.R();
+  // Unit-norm columns (D = diag(1/|J_j|); R's columns have J's norms).
+  Eigen::VectorXd scale(k);
+  for (int j = 0; j < k; ++j) {
+    const double norm = r_raw.col(j).norm();
+    scale(j) = norm > 0 ? 1 / norm : 0;
+  }
+  const Eigen::MatrixXd r_factor = r_raw * scale.asDiagonal();
+  const Eigen::MatrixXd meat = scale.asDiagonal() * accumulator.Meat() * scale.asDiagonal();
 
   const auto sandwich = [&](const std::vector<int>& held_here, Eigen::MatrixXd* covariance) {
     Eigen::MatrixXd bread;
-    if (!Bread(jacobian, held_here, &bread)) return false;
+    if (!Bread(r_factor, held_here, &bread)) return false;
     if (!options.autocorrelation) {
       *covariance = sigma2 * bread;
       return true;
     }
-    Eigen::MatrixXd meat = jacobian.transpose() * e.cwiseAbs2().asDiagonal() * jacobian;
-    for (int lag = 1; lag <= out.bandwidth; ++lag) {
-      const double w = 1 - lag / (out.bandwidth + 1.0);
-      Eigen::MatrixXd cross = Eigen::MatrixXd::Zero(k, k);
-      for (int i = 0; i < n; ++i) {
-        const int p = partner(i, lag);
-        if (p < 0) continue;
-        cross.noalias() += (e(i) * e(p)) * jacobian.row(i).transpose() * jacobian.row(p);
-      }
-      meat += w * (cross + cross.transpose());
-    }
     *covariance = (static_cast<double>(n) / (n - k)) * bread * meat * bread;
     return true;
   };
-  out.bandwidth = options.autocorrelation ? AndrewsBandwidth(out.residual_rho, n) : 0;
   Eigen::MatrixXd covariance, free_covariance;
   if (!sandwich(held, &covariance)) {
-    out.method = "none: Ceres could not compute the covariance";
+    out.method = "none: the covariance could not be computed";
     return out;
   }
   if (!held.empty() && !sandwich({}, &free_covariance)) free_covariance = Eigen::MatrixXd::Constant(k, k, kNaN);
@@ -228,7 +292,7 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
     // Variance ratio: corrected over classical, the median over free parameters.
     Eigen::MatrixXd bread;
     std::vector<double> ratios;
-    if (options.autocorrelation && Bread(jacobian, held, &bread)) {
+    if (options.autocorrelation && Bread(r_factor, held, &bread)) {
       const Eigen::MatrixXd classical = sigma2 * (scale.asDiagonal() * bread * scale.asDiagonal());
       for (int j = 0; j < k; ++j) {
         if (classical(j, j) > 0 && covariance(j, j) > 0) ratios.push_back(covariance(j, j) / classical(j, j));
@@ -291,13 +355,13 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
   char method[320];
   if (options.autocorrelation) {
     std::snprintf(method, sizeof method,
-                  "Ceres covariance (J^T J)^+ at the optimum in a Newey-West sandwich (Bartlett, L = %d lags by "
+                  "covariance (J^T J)^+ at the optimum (SVD of J's R factor) in a Newey-West sandwich (Bartlett, L = %d lags by "
                   "Andrews' AR(1) rule, residual lag-1 autocorrelation %.3f); median variance %.3g x the classical "
                   "sigma^2 (J^T J)^-1; t quantiles with %d dof",
                   out.bandwidth, out.residual_rho, out.variance_ratio, n - k);
   } else {
     std::snprintf(method, sizeof method,
-                  "Ceres covariance sigma^2 (J^T J)^+ at the optimum, sigma^2 = SSE/(n - k), no autocorrelation "
+                  "covariance sigma^2 (J^T J)^+ at the optimum (SVD of J's R factor), sigma^2 = SSE/(n - k), no autocorrelation "
                   "correction; t quantiles with %d dof",
                   n - k);
   }

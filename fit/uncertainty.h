@@ -6,9 +6,15 @@
 // fitted on, e the residuals, n rows, k free parameters. The parameters are
 // first rescaled so that each column of J has unit norm (D = diag(1/|J_j|)),
 // which keeps the conditioning independent of units. The bread
-// B = (J^T J)^+ comes from ceres::Covariance (DENSE_SVD; directions with
-// eigenvalue below 1e-14 of the largest are dropped, and a parameter in
-// such a direction gets no standard error: flag "unidentifiable").
+// B = (J^T J)^+ is computed as ceres::Covariance's DENSE_SVD would on J
+// (directions with eigenvalue below 1e-14 of the largest are dropped, and a
+// parameter in such a direction gets no standard error: flag
+// "unidentifiable"), but from the SVD of J's k x k R factor, which has J's
+// singular values and right vectors: J is never stored. The rows of J come
+// from one forward sweep (fit/joint_fit.h, ForEachResidualRow) and are
+// reduced to R by a blocked Householder QR as they arrive, and the meat
+// below is accumulated in the same sweep, so time is O(n k^2) and memory
+// O(k^2 + L k) besides the residuals, whatever the bandwidth L.
 //
 // Residual-autocorrelation correction. Residuals of a time record are
 // rarely white, and sigma^2 (J^T J)^-1 then understates the variance
@@ -75,7 +81,7 @@ struct ParameterUncertainty {
   std::string method;          // one line for reports
 };
 
-// `parameters` must be the law's optimum on `rows`. Throws
+// `parameters` must be the law's optimum on `rows` (ascending). Throws
 // std::invalid_argument for invalid options or sizes.
 ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const std::vector<double>& parameters,
                                          const Record& record, const std::vector<int>& rows,

@@ -296,6 +296,10 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "fraction by which an addition must lower the select RMSE (default 0.01)")
       ->check(CLI::Range(0.0, 0.99));
   cmd->add_option("--max-effects", args->settings.max_effects, "most effects added (default 6)")->check(CLI::Range(0, 20));
+  cmd->add_option("--threads", args->settings.threads,
+                  "threads the candidates of a step are fitted on (default: all hardware threads; the result "
+                  "does not depend on it)")
+      ->check(CLI::Range(0, 1024));
   cmd->add_option("--effects", args->settings.effects, "effect types to try (default: all)")->delimiter(',');
   cmd->add_option("--loss", args->settings.loss, "squared (default), huber or cauchy")
       ->check(OneOf({"squared", "huber", "cauchy"}));

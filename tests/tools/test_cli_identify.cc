@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -173,6 +174,23 @@ TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
 
 // A spring record with an undeclared first-order lag: qcar identify writes a
 // model with the lag, and qcar sim runs it with the lag as a simulator state.
+// The candidates of a step are fitted on --threads threads and compared in
+// order: the report is the same byte for byte at 1 and 2 threads.
+TEST_F(IdentifyCli, ReportIsTheSameAtOneAndTwoThreads) {
+  const std::string data = Write("damper.csv", DamperCsv());
+  std::string reports[2];
+  for (int threads : {1, 2}) {
+    const std::string report = Path("r" + std::to_string(threads) + ".json");
+    const RunResult run = RunQcar("identify " + data + " --x velocity --y force --t time --aux travel --component " +
+                                  "damper --quiet --threads " + std::to_string(threads) + " --report " + report);
+    ASSERT_EQ(run.exit_code, 0) << run.output;
+    std::ifstream in(report);
+    reports[threads - 1].assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  EXPECT_FALSE(reports[0].empty());
+  EXPECT_EQ(reports[0], reports[1]);
+}
+
 TEST_F(IdentifyCli, SpringModelWithALagRunsInSim) {
   fit::SyntheticSpec spec;
   spec.component = model::ComponentKind::kSpring;

@@ -1,0 +1,321 @@
+// The one-sweep evaluation of the identification (issue 15): the joint
+// fit's residual Jacobian, carried forward with the effects' states
+// (fit/joint_fit.h, ForEachResidualRow and ResidualJacobian), against central
+// differences of the plain double prediction; the streamed uncertainty
+// (fit/uncertainty.h: R factor by blocked QR, Newey-West meat by window
+// sums) against the dense computation written out here (finite-difference
+// Jacobian, SVD of J, the lag-by-lag sandwich); the thinned record; and the
+// identification giving the same report at 1 and 2 threads.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "fit/effect_model.h"
+#include "fit/identify.h"
+#include "fit/joint_fit.h"
+#include "fit/record.h"
+#include "fit/synthetic.h"
+#include "fit/uncertainty.h"
+#include "model/effects/registry.h"
+
+namespace qcar {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// A damper record: three sine segments at 200 Hz with a scheduling input
+// (a voltage ramp) and noise, so that a law has something to be wrong about.
+fit::Record Dyno(int per_segment, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0, 4);
+  fit::RecordInput in;
+  in.component = model::ComponentKind::kDamper;
+  in.input = model::Dimension::kVelocity;
+  double t0 = 0;
+  const double frequencies[] = {0.7, 1.6, 3.1}, amplitudes[] = {0.03, 0.02, 0.012};
+  for (int seg = 0; seg < 3; ++seg) {
+    const double w = 2 * kPi * frequencies[seg];
+    for (int i = 0; i < per_segment; ++i) {
+      const double t = i / 200.0;
+      const double v = amplitudes[seg] * w * std::cos(w * t + 0.3);
+      in.t.push_back(t0 + t);
+      in.x.push_back(v);
+      in.displacement.push_back(amplitudes[seg] * std::sin(w * t + 0.3));
+      in.y.push_back(900 * v + 120 * v * v * v + 60 * std::tanh(v / 0.02) + noise(rng));
+      in.schedule.push_back(1 + 0.5 * seg + 0.1 * std::sin(0.9 * (t0 + t)));
+    }
+    t0 += per_segment / 200.0 + 0.7;
+  }
+  in.schedule_input = "voltage";
+  in.schedule_unit = "V";
+  return fit::BuildRecord(in, fit::RecordOptions{});
+}
+
+int Kind(const char* type) { return *model::effects::FindEffectType(type); }
+
+// A law with the named effects, the polynomial of `degree`, parameters
+// strictly inside every box (log-centred for wide positive boxes).
+struct Law {
+  fit::ModelStructure structure;
+  std::vector<double> parameters;
+};
+Law MakeLaw(const fit::Record& record, int degree, const std::vector<std::pair<const char*, bool>>& effects) {
+  Law law;
+  law.structure.degree = degree;
+  law.structure.scaling = {0, 0.4};
+  law.parameters = {3, 350, 20, 15};
+  law.parameters.resize(static_cast<std::size_t>(degree) + 1, 2.0);
+  for (const auto& [type, scheduled] : effects) {
+    fit::ModelStructure plain = law.structure;
+    plain.effects.push_back(fit::MakeEffectInstance(Kind(type), record.traits));
+    const auto& specs = plain.effects.back().parameters;
+    for (std::size_t j = 0; j < specs.size(); ++j) {
+      const auto& s = specs[j];
+      const bool logarithmic = s.lower > 0 && s.upper > 100 * s.lower;
+      const double fraction = 0.31 + 0.07 * static_cast<double>(j);
+      law.parameters.push_back(logarithmic ? std::sqrt(s.lower * s.upper) : s.lower + fraction * (s.upper - s.lower));
+    }
+    if (std::string(type) == "bouc_wen") law.parameters.back() = 1.3;  // nu away from 1
+    law.structure = plain;
+    if (scheduled) {
+      const int position = static_cast<int>(plain.effects.size()) - 1;
+      law.parameters = fit::ScheduleEffect(plain, law.parameters, position, record.schedule_min,
+                                           record.schedule_max, "voltage", "V", &law.structure);
+      // Different values at the two ends.
+      const int offset = law.structure.EffectOffset(position);
+      const int count = law.structure.effects.back().EffectParameterCount();
+      for (int j = 0; j < count; ++j) law.parameters[offset + count + j] *= 1.17;
+    }
+  }
+  return law;
+}
+
+// Every 3rd sample, so that the rows skip samples.
+std::vector<int> SomeRows(const fit::Record& record) {
+  std::vector<int> rows;
+  for (int i = 0; i < record.size(); i += 3) rows.push_back(i);
+  return rows;
+}
+
+// d(y - F)/dp by central differences of the double prediction, relative
+// step 1e-6; the worst error over rows against the scale of each column.
+void ExpectJacobianMatchesDifferences(const Law& law, const fit::Record& record) {
+  const std::vector<int> rows = SomeRows(record);
+  const int k = law.structure.ParameterCount();
+  std::vector<std::vector<double>> streamed(rows.size());
+  std::vector<double> streamed_residual(rows.size());
+  int visited = 0, last = -1;
+  fit::ForEachResidualRow(law.structure, law.parameters, record, rows, [&](int i, double e, const double* g) {
+    EXPECT_GT(i, last);
+    last = i;
+    ++visited;
+    streamed_residual[static_cast<std::size_t>(i)] = e;
+    streamed[static_cast<std::size_t>(i)].assign(g, g + k);
+  });
+  ASSERT_EQ(visited, static_cast<int>(rows.size()));
+  std::vector<double> residuals, jacobian;
+  ASSERT_TRUE(fit::ResidualJacobian(law.structure, law.parameters, record, rows, &residuals, &jacobian));
+  const std::vector<double> predicted = fit::PredictAll(law.structure, law.parameters, record.samples, record.Schedule());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    // The Jets' values are the doubles' up to the order of rounding.
+    EXPECT_NEAR(residuals[i], record.y[rows[i]] - predicted[rows[i]], 1e-9 * std::abs(record.y[rows[i]]) + 1e-9);
+    EXPECT_EQ(streamed_residual[i], residuals[i]);
+  }
+  for (int j = 0; j < k; ++j) {
+    const double h = 1e-6 * std::max(std::abs(law.parameters[j]), 1e-3);
+    std::vector<double> plus = law.parameters, minus = law.parameters;
+    plus[j] += h;
+    minus[j] -= h;
+    const auto fp = fit::PredictAll(law.structure, plus, record.samples, record.Schedule());
+    const auto fm = fit::PredictAll(law.structure, minus, record.samples, record.Schedule());
+    double worst = 0, scale = 0, force = 0;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      force = std::max(force, std::abs(predicted[rows[i]]));
+      const double numeric = -(fp[rows[i]] - fm[rows[i]]) / (2 * h);
+      const double analytic = jacobian[i * static_cast<std::size_t>(k) + static_cast<std::size_t>(j)];
+      EXPECT_EQ(streamed[i][static_cast<std::size_t>(j)], analytic);
+      worst = std::max(worst, std::abs(numeric - analytic));
+      scale = std::max(scale, std::abs(numeric));
+    }
+    EXPECT_GT(scale, 0) << "the force does not depend on parameter " << j;
+    // Truncation 1e-5 relative, plus the differences' rounding, about
+    // 10 eps |F| / h (a high polynomial coefficient moves F by less).
+    EXPECT_LE(worst, 1e-5 * scale + 2e-15 * force / h + 1e-9) << "parameter " << j;
+  }
+}
+
+// Stateful effects in every stage, their states feeding one another (the
+// lag filters the hysteresis, drift scales the lag's output): 13
+// parameters, one sweep of width 16.
+TEST(SweepJacobian, StatefulLawMatchesCentralDifferences) {
+  const fit::Record record = Dyno(500, 1);
+  const Law law = MakeLaw(record, 2,
+                          {{"coulomb_friction", false}, {"hysteresis", false}, {"lag", false}, {"drift", false}});
+  EXPECT_EQ(law.structure.ParameterCount(), 9);
+  ExpectJacobianMatchesDifferences(law, record);
+  const Law integrated = MakeLaw(record, 3, {{"bouc_wen", false}, {"lag", false}, {"coulomb_friction", false}});
+  EXPECT_EQ(integrated.structure.ParameterCount(), 11);
+  ExpectJacobianMatchesDifferences(integrated, record);
+}
+
+// Scheduled effects, and a law of more than 32 parameters (two sweeps).
+TEST(SweepJacobian, ScheduledAndWideLawsMatchCentralDifferences) {
+  const fit::Record record = Dyno(300, 2);
+  const Law scheduled = MakeLaw(record, 3, {{"hysteresis", true}, {"lag", true}, {"coulomb_friction", false}});
+  EXPECT_EQ(scheduled.structure.ParameterCount(), 4 + 4 + 2 + 2);
+  ExpectJacobianMatchesDifferences(scheduled, record);
+  const Law wide = MakeLaw(record, 10,
+                           {{"bouc_wen", true}, {"hysteresis", true}, {"coulomb_friction", true}, {"lag", true},
+                            {"asymmetry", true},
+                            {"rate_dependence", false}, {"drift", false}});
+  EXPECT_GT(wide.structure.ParameterCount(), 32);
+  ExpectJacobianMatchesDifferences(wide, record);
+}
+
+// The streamed uncertainty equals the dense one written out here: J by
+// central differences, (J^T J)^+ by the SVD of the column-scaled J, the
+// Newey-West meat lag by lag, within 1e-6 relative (the differences' error).
+TEST(StreamedUncertainty, EqualsTheDenseSandwich) {
+  const fit::Record record = Dyno(400, 3);
+  // Not fitted: the residual keeps structure, so the bandwidth is large.
+  const Law law = MakeLaw(record, 3, {{"coulomb_friction", false}, {"hysteresis", false}});
+  // Blocks of rows with gaps of 3 and 40 samples between them (shorter and
+  // longer than the bandwidth).
+  std::vector<int> rows;
+  for (int i = 0; i < record.size(); ++i) {
+    if (i % 100 >= 97 || (i % 300 >= 150 && i % 300 < 190)) continue;
+    rows.push_back(i);
+  }
+  const int k = law.structure.ParameterCount(), n = static_cast<int>(rows.size());
+  // Dense J of the residuals and e.
+  Eigen::MatrixXd jacobian(n, k);
+  Eigen::VectorXd e(n);
+  const auto predicted = fit::PredictAll(law.structure, law.parameters, record.samples, record.Schedule());
+  for (int i = 0; i < n; ++i) e(i) = record.y[rows[i]] - predicted[rows[i]];
+  for (int j = 0; j < k; ++j) {
+    const double h = 1e-6 * std::max(std::abs(law.parameters[j]), 1e-3);
+    std::vector<double> plus = law.parameters, minus = law.parameters;
+    plus[j] += h;
+    minus[j] -= h;
+    const auto fp = fit::PredictAll(law.structure, plus, record.samples, record.Schedule());
+    const auto fm = fit::PredictAll(law.structure, minus, record.samples, record.Schedule());
+    for (int i = 0; i < n; ++i) jacobian(i, j) = -(fp[rows[i]] - fm[rows[i]]) / (2 * h);
+  }
+  for (bool autocorrelation : {true, false}) {
+    SCOPED_TRACE(autocorrelation);
+    fit::UncertaintyOptions options;
+    options.autocorrelation = autocorrelation;
+    const fit::ParameterUncertainty u = fit::EstimateUncertainty(law.structure, law.parameters, record, rows, options);
+    for (const auto& p : u.parameters) ASSERT_TRUE(p.flags.empty() || p.flags[0] != "at_bound") << p.name;
+    Eigen::VectorXd scale(k);
+    for (int j = 0; j < k; ++j) scale(j) = 1 / jacobian.col(j).norm();
+    const Eigen::MatrixXd scaled = jacobian * scale.asDiagonal();
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(scaled, Eigen::ComputeThinV);
+    const Eigen::VectorXd s = svd.singularValues();
+    ASSERT_GT(s(k - 1) / s(0), 1e-6);  // well conditioned: nothing dropped
+    const Eigen::MatrixXd bread = svd.matrixV() * s.cwiseAbs2().cwiseInverse().asDiagonal() * svd.matrixV().transpose();
+    Eigen::MatrixXd covariance;
+    const int lags = u.bandwidth;
+    if (autocorrelation) {
+      EXPECT_GT(lags, 0);
+      Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(k, k);
+      for (int i = 0; i < n; ++i) {
+        for (int p = 0; p < n; ++p) {
+          const int lag = rows[i] - rows[p];
+          if (lag < 0 || lag > lags) continue;
+          bool same_segment = true;
+          for (int r = rows[p] + 1; r <= rows[i]; ++r) same_segment = same_segment && !record.samples[r].segment_start;
+          if (!same_segment) continue;
+          const double w = 1 - lag / (lags + 1.0);
+          const Eigen::MatrixXd term = e(i) * e(p) * scaled.row(i).transpose() * scaled.row(p);
+          meat += lag == 0 ? term : w * (term + term.transpose());
+        }
+      }
+      covariance = static_cast<double>(n) / (n - k) * bread * meat * bread;
+    } else {
+      EXPECT_EQ(lags, 0);
+      covariance = e.squaredNorm() / (n - k) * bread;
+    }
+    covariance = scale.asDiagonal() * covariance * scale.asDiagonal();
+    // Effect parameters are reported as they are; compare their standard errors.
+    for (int j = law.structure.degree + 1; j < k; ++j) {
+      const double expected = std::sqrt(covariance(j, j));
+      EXPECT_NEAR(u.parameters[j].stderr_si, expected, 1e-6 * expected) << u.parameters[j].name;
+    }
+  }
+}
+
+// The thinned copy keeps the first sample of each segment and every
+// factor-th after it, with dt and the previous motion spanning the kept ones.
+TEST(ThinnedCopy, KeepsEveryFactorthSampleOfEachSegment) {
+  const fit::Record record = Dyno(301, 4);
+  EXPECT_EQ(fit::ThinnedCopy(record, record.size()).size(), record.size());
+  const fit::Record thin = fit::ThinnedCopy(record, record.size() / 4);
+  ASSERT_EQ(thin.segment_starts.size(), record.segment_starts.size());
+  EXPECT_EQ(thin.size(), 3 * 61);  // samples 0, 5, ..., 300 of each segment (factor 5)
+  for (int i = 0; i < thin.size(); ++i) {
+    const auto& s = thin.samples[i];
+    const int segment = i / 61, within = i % 61;
+    const int source = record.segment_starts[segment] + 5 * within;
+    EXPECT_EQ(s.t, record.samples[source].t);
+    EXPECT_EQ(s.segment_start, within == 0);
+    EXPECT_EQ(thin.y[i], record.y[source]);
+    EXPECT_EQ(thin.role[i], record.role[source]);
+    EXPECT_EQ(thin.schedule[i], record.schedule[source]);
+    if (within > 0) {
+      EXPECT_NEAR(s.dt, 5 / 200.0, 1e-12);
+      EXPECT_EQ(s.motion_previous, thin.samples[i - 1].motion);
+    }
+  }
+}
+
+// One candidate per thread or all on one: the same report, byte for byte.
+TEST(IdentifyThreads, ReportIsTheSameAtOneAndTwoThreads) {
+  fit::SyntheticSpec spec;
+  spec.component = model::ComponentKind::kDamper;
+  spec.polynomial = {0, 800, 0, 150};
+  spec.frequencies = {0.5, 1.2, 2.5};
+  spec.amplitudes = {0.02, 0.012, 0.008};
+  spec.cycles = 4;
+  spec.noise_sigma = 8;
+  spec.seed = 21;
+  spec.effects = {{"lag", {0.02}}, {"hysteresis", {200, 333}}};
+  const fit::SyntheticRecord generated = fit::GenerateRecord(spec);
+  fit::RecordInput in;
+  in.component = model::ComponentKind::kDamper;
+  in.input = model::Dimension::kVelocity;
+  in.t = generated.t;
+  in.x = generated.x;
+  in.y = generated.y;
+  in.displacement = generated.displacement;
+  const fit::Record record = fit::BuildRecord(in, fit::RecordOptions{});
+  fit::IdentifySummary summaries[2];
+  for (int threads : {1, 2}) {
+    fit::IdentifyOptions options;
+    options.threads = threads;
+    summaries[threads - 1] = fit::Identify(record, options);
+  }
+  const fit::IdentifySummary &a = summaries[0], &b = summaries[1];
+  EXPECT_GE(a.effects_added.size(), 1u);
+  EXPECT_EQ(a.final_parameters, b.final_parameters);
+  ASSERT_EQ(a.steps.size(), b.steps.size());
+  for (std::size_t step = 0; step < a.steps.size(); ++step) {
+    ASSERT_EQ(a.steps[step].size(), b.steps[step].size());
+    for (std::size_t i = 0; i < a.steps[step].size(); ++i) {
+      EXPECT_EQ(a.steps[step][i].type, b.steps[step][i].type);
+      EXPECT_EQ(a.steps[step][i].select_rmse, b.steps[step][i].select_rmse);
+      EXPECT_EQ(a.steps[step][i].parameters, b.steps[step][i].parameters);
+    }
+  }
+  for (std::size_t j = 0; j < a.uncertainty.parameters.size(); ++j) {
+    const double sa = a.uncertainty.parameters[j].stderr_si, sb = b.uncertainty.parameters[j].stderr_si;
+    EXPECT_TRUE(sa == sb || (std::isnan(sa) && std::isnan(sb))) << sa << " " << sb;
+  }
+}
+
+}  // namespace
+}  // namespace qcar
