@@ -1,8 +1,10 @@
 // qcar bench: RK4 steps per second of the scalar path, the batched engine
 // (1 thread and all threads), the batched sweep runner with metrics, members
 // with stateful effects, and Boost.Odeint's runge_kutta4, on the workload of
-// sim/batch_benchmark.h; and the seconds of the all-degrees fit of 10^6
-// points (fit/fit_benchmark.h). With --reference PATH (or
+// sim/batch_benchmark.h; the seconds of the all-degrees fit of 10^6
+// points (fit/fit_benchmark.h); and the seconds of `identify` on a 10^5-sample
+// damper record with stateful and with memoryless effects, on 1 thread
+// (fit/identify_benchmark.h), measured once per run. With --reference PATH (or
 // $QCAR_REFERENCE_RK4; never looked up by itself: it is not part of qcar) it
 // also runs a yardstick that prints "MODE msteps_per_s=X ..." (a build of
 // reference_rk4.cpp, not part of qcar: a source file is compiled at bench
@@ -27,6 +29,8 @@
 #include <nlohmann/json.hpp>
 
 #include "fit/fit_benchmark.h"
+#include "fit/identify.h"
+#include "fit/identify_benchmark.h"
 #include "fit/select.h"
 #include "model/error.h"
 #include "sim/batch.h"
@@ -45,6 +49,7 @@ struct BenchArguments {
   std::int64_t steps = 10000;
   int threads = 0;
   int fit_points = 1000000;
+  int identify_samples = 100000;
   std::string reference;
 };
 
@@ -196,6 +201,29 @@ int RunBench(const BenchArguments& a) {
     }
   }
 
+  // Identification, once (tens of seconds): wall and CPU seconds on 1 thread,
+  // the "1 core" targets (10 s stateful, 2 s memoryless).
+  struct IdentifyTiming {
+    double wall = 0, cpu = 0;
+    int samples = 0;
+    std::string effects;
+  };
+  const auto time_identify = [&](bool stateful) {
+    const fit::Record record = fit::bench::DamperRecord(a.identify_samples, stateful);
+    fit::IdentifyOptions options;
+    options.threads = 1;
+    IdentifyTiming timing;
+    timing.samples = record.size();
+    const double cpu = ProcessCpuSeconds();
+    const auto start = std::chrono::steady_clock::now();
+    const fit::IdentifySummary summary = fit::Identify(record, options);
+    timing.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    timing.cpu = ProcessCpuSeconds() - cpu;
+    for (const auto& e : summary.effects_added) timing.effects += (timing.effects.empty() ? "" : "+") + e.type;
+    return timing;
+  };
+  const IdentifyTiming id_stateful = time_identify(true), id_memoryless = time_identify(false);
+
   auto spread = [](const Series& s) { return nlohmann::json{{"min", s.Min()}, {"max", s.Max()}}; };
   nlohmann::json out = {
       {"unit", "million RK4 steps per second (member-steps), median of the repetitions"},
@@ -217,8 +245,19 @@ int RunBench(const BenchArguments& a) {
       {"fit_workload", "SelectDegree of " + std::to_string(a.fit_points) +
                            " points (spring record, fit/fit_benchmark.h), degrees 1-10, 5-fold CV, BIC; chosen " +
                            std::to_string(fit_degree) + "; seconds wall and CPU (all threads)"},
+      {"identify_1e5_stateful_s", id_stateful.wall},
+      {"identify_1e5_stateful_cpu_s", id_stateful.cpu},
+      {"identify_1e5_memoryless_s", id_memoryless.wall},
+      {"identify_1e5_memoryless_cpu_s", id_memoryless.cpu},
+      {"identify_workload",
+       "Identify on 1 thread, default options, damper record of fit/identify_benchmark.h: " +
+           std::to_string(id_stateful.samples) + " samples with lag + Dahl hysteresis (found: " +
+           id_stateful.effects + "), " + std::to_string(id_memoryless.samples) +
+           " with Coulomb friction (found: " + id_memoryless.effects + "); seconds wall and CPU, measured once"},
       {"ratios",
-       {{"sweep_metrics_vs_batched", s_sweep.Median() / s_one.Median()},
+       {{"identify_stateful_vs_target", id_stateful.wall / 10.0},
+        {"identify_memoryless_vs_target", id_memoryless.wall / 2.0},
+        {"sweep_metrics_vs_batched", s_sweep.Median() / s_one.Median()},
         {"batched_effects_vs_batched", s_effects.Median() / s_one.Median()}}},
       {"spread", {{"scalar", spread(s_scalar)}, {"batched_1thread", spread(s_one)}, {"batched_all", spread(s_all)},
                   {"sweep_1thread", spread(s_sweep)}, {"batched_effects_1thread", spread(s_effects)},
@@ -261,6 +300,10 @@ int RunBench(const BenchArguments& a) {
               s_effects.Median() / s_one.Median());
   std::printf("fit of %d points, degrees 1-10, 5-fold CV (chosen %d): %.4f s wall, %.4f s CPU (median)\n",
               a.fit_points, fit_degree, s_fit.Median(), s_fit_cpu.Median());
+  std::printf("identify, 1 thread, %d samples, lag + hysteresis (found %s): %.2f s wall, %.2f s CPU (target 10 s)\n",
+              id_stateful.samples, id_stateful.effects.c_str(), id_stateful.wall, id_stateful.cpu);
+  std::printf("identify, 1 thread, %d samples, Coulomb friction (found %s): %.2f s wall, %.2f s CPU (target 2 s)\n",
+              id_memoryless.samples, id_memoryless.effects.c_str(), id_memoryless.wall, id_memoryless.cpu);
   return kExitOk;
 }
 
@@ -279,6 +322,9 @@ void AddBenchCommand(CLI::App& app, CommandAction& action) {
       ->check(CLI::NonNegativeNumber);
   bench->add_option("--fit-points", arguments.fit_points, "points of the all-degrees fit (default 1000000)")
       ->check(CLI::Range(100, 100000000));
+  bench->add_option("--identify-samples", arguments.identify_samples,
+                    "samples of the identification records (default 100000)")
+      ->check(CLI::Range(1000, 10000000));
   bench->add_option("--reference", arguments.reference,
                     "yardstick run as 'PATH batched|scalar MEMBERS STEPS'; a .cpp/.cc source is compiled first "
                     "(default $QCAR_REFERENCE_RK4; skipped without either)");

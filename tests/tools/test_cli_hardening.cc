@@ -163,17 +163,20 @@ TEST_F(Hardening, BenchBuildsAYardstickFromSourceAndReportsTheIssueFields) {
   std::ofstream(source) << "#include <cstdio>\nint main(int, char** argv) { std::printf(\"%s msteps_per_s=7.5\\n\", "
                            "argv[1]); }\n";
   const SeparateResult r = RunQcarArgv({"bench", "--json", "--repetitions", "1", "--members", "8", "--steps", "10",
-                                        "--fit-points", "500", "--reference", source});
+                                        "--fit-points", "500", "--identify-samples", "2000", "--reference", source});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json out = nlohmann::json::parse(r.out);
   EXPECT_EQ(out["reference_batched"], 7.5);
   EXPECT_EQ(out["reference"], source);
   for (const char* field : {"sweep_metrics_1thread", "batched_effects_1thread", "fit_1e6_all_degrees_s",
-                            "fit_1e6_all_degrees_cpu_s"}) {
+                            "fit_1e6_all_degrees_cpu_s", "identify_1e5_stateful_s", "identify_1e5_stateful_cpu_s",
+                            "identify_1e5_memoryless_s", "identify_1e5_memoryless_cpu_s"}) {
     ASSERT_TRUE(out.contains(field)) << field;
     EXPECT_GT(out[field].get<double>(), 0.0) << field;
   }
   EXPECT_DOUBLE_EQ(out["ratios"]["batched_vs_reference"].get<double>(), out["batched_1thread"].get<double>() / 7.5);
+  EXPECT_DOUBLE_EQ(out["ratios"]["identify_stateful_vs_target"].get<double>(),
+                   out["identify_1e5_stateful_s"].get<double>() / 10.0);
   EXPECT_DOUBLE_EQ(out["ratios"]["batched_effects_vs_batched"].get<double>(),
                    out["batched_effects_1thread"].get<double>() / out["batched_1thread"].get<double>());
 
