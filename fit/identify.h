@@ -15,7 +15,9 @@
 // 2. Each step tries every applicable effect not yet in the law: the
 //    initializer (fit/joint_fit.h) starts it, Ceres refits the whole law
 //    jointly on the fit rows, and the select RMSE and the fit-row BIC are
-//    computed. A candidate qualifies when its BIC is lower by more than
+//    computed. (The initializer's global search runs on a thinned copy of
+//    the record, `initializer_samples`; the candidates are fitted in
+//    parallel, `threads`, and compared in their fixed order.) A candidate qualifies when its BIC is lower by more than
 //    min_delta_bic AND its select RMSE is lower than (1 -
 //    min_relative_improvement) times the current one AND its parameters are
 //    physically plausible for the component (fit/plausibility.h); the
