@@ -39,10 +39,9 @@ inline SyntheticSpec DamperSpec(int samples, bool stateful) {
   return spec;
 }
 
-// The record `qcar identify` builds from the generator's columns (time,
-// velocity, force, displacement), default record options.
-inline Record DamperRecord(int samples, bool stateful) {
-  const SyntheticRecord generated = GenerateRecord(DamperSpec(samples, stateful));
+// The record `qcar identify` builds from a damper generator's columns
+// (time, velocity, force, displacement), default record options.
+inline Record DamperRecordOf(const SyntheticRecord& generated) {
   RecordInput input;
   input.component = model::ComponentKind::kDamper;
   input.input = model::Dimension::kVelocity;
@@ -51,6 +50,10 @@ inline Record DamperRecord(int samples, bool stateful) {
   input.y = generated.y;
   input.displacement = generated.displacement;
   return BuildRecord(input, RecordOptions{});
+}
+
+inline Record DamperRecord(int samples, bool stateful) {
+  return DamperRecordOf(GenerateRecord(DamperSpec(samples, stateful)));
 }
 
 }  // namespace qcar::fit::bench

@@ -16,6 +16,7 @@
 
 #include "fit/effect_model.h"
 #include "fit/identify.h"
+#include "fit/identify_benchmark.h"
 #include "fit/joint_fit.h"
 #include "fit/record.h"
 #include "fit/synthetic.h"
@@ -101,6 +102,16 @@ std::vector<int> SomeRows(const fit::Record& record) {
   return rows;
 }
 
+// The law's force at every sample with parameter j moved by +h and -h.
+std::pair<std::vector<double>, std::vector<double>> Perturbed(const Law& law, const fit::Record& record, int j,
+                                                              double h) {
+  std::vector<double> plus = law.parameters, minus = law.parameters;
+  plus[j] += h;
+  minus[j] -= h;
+  return {fit::PredictAll(law.structure, plus, record.samples, record.Schedule()),
+          fit::PredictAll(law.structure, minus, record.samples, record.Schedule())};
+}
+
 // d(y - F)/dp by central differences of the double prediction, relative
 // step 1e-6; the worst error over rows against the scale of each column.
 void ExpectJacobianMatchesDifferences(const Law& law, const fit::Record& record) {
@@ -127,11 +138,7 @@ void ExpectJacobianMatchesDifferences(const Law& law, const fit::Record& record)
   }
   for (int j = 0; j < k; ++j) {
     const double h = 1e-6 * std::max(std::abs(law.parameters[j]), 1e-3);
-    std::vector<double> plus = law.parameters, minus = law.parameters;
-    plus[j] += h;
-    minus[j] -= h;
-    const auto fp = fit::PredictAll(law.structure, plus, record.samples, record.Schedule());
-    const auto fm = fit::PredictAll(law.structure, minus, record.samples, record.Schedule());
+    const auto [fp, fm] = Perturbed(law, record, j, h);
     double worst = 0, scale = 0, force = 0;
     for (std::size_t i = 0; i < rows.size(); ++i) {
       force = std::max(force, std::abs(predicted[rows[i]]));
@@ -198,11 +205,7 @@ TEST(StreamedUncertainty, EqualsTheDenseSandwich) {
   for (int i = 0; i < n; ++i) e(i) = record.y[rows[i]] - predicted[rows[i]];
   for (int j = 0; j < k; ++j) {
     const double h = 1e-6 * std::max(std::abs(law.parameters[j]), 1e-3);
-    std::vector<double> plus = law.parameters, minus = law.parameters;
-    plus[j] += h;
-    minus[j] -= h;
-    const auto fp = fit::PredictAll(law.structure, plus, record.samples, record.Schedule());
-    const auto fm = fit::PredictAll(law.structure, minus, record.samples, record.Schedule());
+    const auto [fp, fm] = Perturbed(law, record, j, h);
     for (int i = 0; i < n; ++i) jacobian(i, j) = -(fp[rows[i]] - fm[rows[i]]) / (2 * h);
   }
   for (bool autocorrelation : {true, false}) {
@@ -275,24 +278,10 @@ TEST(ThinnedCopy, KeepsEveryFactorthSampleOfEachSegment) {
 
 // One candidate per thread or all on one: the same report, byte for byte.
 TEST(IdentifyThreads, ReportIsTheSameAtOneAndTwoThreads) {
-  fit::SyntheticSpec spec;
-  spec.component = model::ComponentKind::kDamper;
-  spec.polynomial = {0, 800, 0, 150};
-  spec.frequencies = {0.5, 1.2, 2.5};
-  spec.amplitudes = {0.02, 0.012, 0.008};
-  spec.cycles = 4;
-  spec.noise_sigma = 8;
+  // The bench's stateful damper record at 4 cycles a segment (2 587 samples), another seed.
+  fit::SyntheticSpec spec = fit::bench::DamperSpec(2600, true);
   spec.seed = 21;
-  spec.effects = {{"lag", {0.02}}, {"hysteresis", {200, 333}}};
-  const fit::SyntheticRecord generated = fit::GenerateRecord(spec);
-  fit::RecordInput in;
-  in.component = model::ComponentKind::kDamper;
-  in.input = model::Dimension::kVelocity;
-  in.t = generated.t;
-  in.x = generated.x;
-  in.y = generated.y;
-  in.displacement = generated.displacement;
-  const fit::Record record = fit::BuildRecord(in, fit::RecordOptions{});
+  const fit::Record record = fit::bench::DamperRecordOf(fit::GenerateRecord(spec));
   fit::IdentifySummary summaries[2];
   for (int threads : {1, 2}) {
     fit::IdentifyOptions options;
