@@ -15,7 +15,9 @@
 // 2. Each step tries every applicable effect not yet in the law: the
 //    initializer (fit/joint_fit.h) starts it, Ceres refits the whole law
 //    jointly on the fit rows, and the select RMSE and the fit-row BIC are
-//    computed. A candidate qualifies when its BIC is lower by more than
+//    computed. (The initializer's global search runs on a thinned copy of
+//    the record, `initializer_samples`; the candidates are fitted in
+//    parallel, `threads`, and compared in their fixed order.) A candidate qualifies when its BIC is lower by more than
 //    min_delta_bic AND its select RMSE is lower than (1 -
 //    min_relative_improvement) times the current one AND its parameters are
 //    physically plausible for the component (fit/plausibility.h); the
@@ -72,6 +74,14 @@ struct IdentifyOptions {
   // term is eliminated when it no longer does).
   double min_relative_improvement = 0.01;
   int max_effects = 6;
+  // The initializer's global search (fit/joint_fit.h) runs on a thinned copy
+  // of the record of at most this many samples (fit/record.h, ThinnedCopy);
+  // the joint refit that follows it uses every sample. 0: the whole record.
+  int initializer_samples = 20000;
+  // Threads the candidates of one step (and the degrees of a reselection)
+  // are evaluated on; 0: all hardware threads. The result does not depend on
+  // it: each candidate is fitted on its own, and they are compared in order.
+  int threads = 0;
   // Effect types the loop may try (empty: all registered).
   std::vector<std::string> allowed;
 
