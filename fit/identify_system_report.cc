@@ -177,7 +177,7 @@ json ReportJson(const Context& c, const fit::SystemIdentifySummary& s) {
             {"frequency", "Hz"}}},
           {"input",
            {{"file", c.args.data},
-            {"sha256", c.sha256},
+            {"sha256", c.sha256.empty() ? json(nullptr) : json(c.sha256)},
             {"input", c.signals.input_name},
             {"input_unit", c.signals.input_unit.symbol},
             {"output", c.signals.output_name},
@@ -486,7 +486,7 @@ json ReportJson(const IdentifySystemSettings& a, const std::string& sha256, cons
             {"parameters", "SI, in the coordinates of the component's law file"}}},
           {"input",
            {{"file", a.data},
-            {"sha256", sha256},
+            {"sha256", sha256.empty() ? json(nullptr) : json(sha256)},
             {"road", r.road_column},
             {"road_unit", r.road_unit.symbol},
             {"sample_rate_hz", 1 / r.sample_period},
@@ -690,10 +690,20 @@ namespace {
   throw model::OptionValueError("", 0, option, message);
 }
 
-RigRecord ReadRig(const IdentifySystemSettings& a, const std::string& path, std::string* sha256) {
+// A record's table: the one given in memory, else the file `path` (its
+// bytes' hash in `sha256`; "" for arrays).
+model::Table RecordTable(const std::string& path, std::optional<model::Table>* given, const model::CsvOptions& csv,
+                         std::string* sha256) {
+  if (given && *given) {
+    if (sha256) sha256->clear();
+    return std::move(**given);
+  }
   std::string bytes = model::ReadFile(path);
   if (sha256) *sha256 = model::Sha256Hex(bytes);
-  const model::Table table = model::ParseTable(std::move(bytes), path, a.csv);
+  return model::ParseTable(std::move(bytes), path, csv);
+}
+
+RigRecord ReadRig(const IdentifySystemSettings& a, const model::Table& table) {
   RigColumns columns;
   columns.t = a.t_column;
   columns.road = ParseColumnSpec(a.road, table);
@@ -702,7 +712,7 @@ RigRecord ReadRig(const IdentifySystemSettings& a, const std::string& path, std:
   return ReadRigRecord(table, columns);
 }
 
-void PrepareRig(SystemIdentification& id) {
+void PrepareRig(SystemIdentification& id, SystemRecordTables& tables) {
   const IdentifySystemSettings& a = id.settings;
   if (!a.input.empty() || !a.output.empty()) {
     BadOption("--input/--output", "--structure quarter-car takes --road and --measure instead");
@@ -711,8 +721,14 @@ void PrepareRig(SystemIdentification& id) {
   if (a.road.empty()) BadOption("--road", "--structure quarter-car needs --road COL[:UNIT]");
   if (a.t_column.empty()) BadOption("--t", "--structure quarter-car needs the time column --t");
   RigRun run;
-  run.record = ReadRig(a, a.data, &id.sha256);
-  for (const std::string& v : a.validate) run.validation.push_back(ReadRig(a, v, nullptr));
+  run.record = ReadRig(a, RecordTable(a.data, &tables.data, a.csv, &id.sha256));
+  if (!tables.validate.empty() && tables.validate.size() != a.validate.size()) {
+    throw std::logic_error("SystemRecordTables::validate: one entry per --validate record");
+  }
+  for (std::size_t i = 0; i < a.validate.size(); ++i) {
+    std::optional<model::Table>* given = tables.validate.empty() ? nullptr : &tables.validate[i];
+    run.validation.push_back(ReadRig(a, RecordTable(a.validate[i], given, a.csv, nullptr)));
+  }
   run.definition = model::LoadVehicleDefinition(a.vehicle);
   if (!a.spring.empty()) model::OverrideComponentLaw(run.definition.spring, a.spring);
   if (!a.damper.empty()) model::OverrideComponentLaw(run.definition.damper, a.damper);
@@ -737,16 +753,15 @@ void PrepareRig(SystemIdentification& id) {
   id.rig = std::move(run);
 }
 
-void PrepareOscillator(SystemIdentification& id) {
+void PrepareOscillator(SystemIdentification& id, SystemRecordTables& tables) {
   const IdentifySystemSettings& args = id.settings;
   if (args.input.empty() || args.output.empty()) {
     BadOption("--input/--output", "--structure oscillator needs --input and --output");
   }
   if (args.t_column.empty() == !(args.fs > 0)) BadOption("--t/--fs", "give exactly one of --t and --fs");
   OscillatorRun run;
-  std::string bytes = model::ReadFile(args.data);
-  id.sha256 = model::Sha256Hex(bytes);
-  const model::Table table = model::ParseTable(std::move(bytes), args.data, args.csv);
+  if (!args.validate.empty()) BadOption("--validate", "--structure oscillator takes --test-rows instead");
+  const model::Table table = RecordTable(args.data, &tables.data, args.csv, &id.sha256);
   run.format = table.format();
   SystemColumns columns;
   columns.input = ParseColumnSpec(args.input, table);
@@ -837,13 +852,13 @@ const RigRun& Rig(const SystemIdentification& id) {
 
 }  // namespace
 
-SystemIdentification PrepareSystemIdentification(const IdentifySystemSettings& settings) {
+SystemIdentification PrepareSystemIdentification(const IdentifySystemSettings& settings, SystemRecordTables tables) {
   SystemIdentification id;
   id.settings = settings;
   if (settings.structure == "quarter-car") {
-    PrepareRig(id);
+    PrepareRig(id, tables);
   } else if (settings.structure == "oscillator") {
-    PrepareOscillator(id);
+    PrepareOscillator(id, tables);
   } else {
     BadOption("--structure", "'" + settings.structure + "' is not a structure qcar identifies (oscillator, quarter-car)");
   }

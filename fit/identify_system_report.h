@@ -93,9 +93,19 @@ struct RigRun {
 
 struct SystemIdentification {
   IdentifySystemSettings settings;
-  std::string sha256;  // of the record file's bytes
+  std::string sha256;  // of the record file's bytes; "" for a record in memory
   std::optional<OscillatorRun> oscillator;  // exactly one of the two
   std::optional<RigRun> rig;
+};
+
+// Records given in memory instead of read from files (the Python module's
+// arrays, model::MemoryTable): `data` replaces the file settings.data, and
+// validate[i], when set, the file settings.validate[i] (validate is empty or
+// has one entry per --validate record). The settings' names then only name
+// the records in messages and the report, whose sha256 is null for them.
+struct SystemRecordTables {
+  std::optional<model::Table> data;
+  std::vector<std::optional<model::Table>> validate;
 };
 
 // Reads the record (and --validate records, the vehicle) and checks the
@@ -103,7 +113,8 @@ struct SystemIdentification {
 // between this and IdentifySystemRun. A bad option value throws
 // model::OptionValueError naming the option (the CLI's usage error), bad
 // input model::InputError naming the file.
-SystemIdentification PrepareSystemIdentification(const IdentifySystemSettings& settings);
+SystemIdentification PrepareSystemIdentification(const IdentifySystemSettings& settings,
+                                                 SystemRecordTables tables = {});
 // The identification itself (library errors rethrown as InputError naming
 // the file); fills the run's summary.
 void IdentifySystemRun(SystemIdentification& identification);

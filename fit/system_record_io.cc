@@ -85,8 +85,10 @@ SystemRecord ReadSystemRecord(const model::Table& table, const SystemColumns& co
     if (!(median > 0)) throw model::InputError(table.path(), 0, t.name, "time does not increase");
     for (std::size_t i = 0; i < steps.size(); ++i) {
       if (std::abs(steps[i] - median) > 0.01 * median) {
-        throw model::InputError(table.path(), table.LineOfRow(static_cast<int>(i + 1)), t.name,
-                                "time steps are not uniform (this one is " + std::to_string(steps[i]) +
+        const int line = table.LineOfRow(static_cast<int>(i + 1));
+        throw model::InputError(table.path(), line, t.name,
+                                (line > 0 ? "" : "row " + std::to_string(i + 1) + " (0-based): ") +
+                                    "time steps are not uniform (this one is " + std::to_string(steps[i]) +
                                     " s, the median " + std::to_string(median) +
                                     " s); a system is identified on uniformly sampled data");
       }

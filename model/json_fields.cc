@@ -11,6 +11,7 @@ std::string Describe(const nlohmann::json& value) {
 
 nlohmann::json CsvFormatJson(const CsvFormat& format) {
   if (format.IsMatlab()) return {{"format", "mat"}, {"mat_version", format.matlab_version}};
+  if (format.in_memory) return {{"format", "arrays"}};
   return {{"format", "csv"},
           {"delimiter", format.single_column ? nlohmann::json(nullptr) : nlohmann::json(format.DelimiterText())},
           {"delimiter_detected", format.delimiter_detected},

@@ -428,6 +428,7 @@ std::string CsvFormat::DelimiterText() const { return std::string(1, delimiter);
 
 std::string CsvFormat::Describe() const {
   if (IsMatlab()) return "MATLAB " + matlab_version + " MAT-file" + (matlab_version == "7.3" ? " (HDF5)" : "");
+  if (in_memory) return "arrays in memory";
   std::string text = single_column ? std::string("one column (no delimiter)")
                                    : "delimiter " + Quoted(delimiter) +
                                          (delimiter_detected ? " (detected)" : " (given)");
@@ -548,6 +549,42 @@ struct TableAccess {
                        "no numeric vector or matrix in this .mat file" + (others.empty() ? "" : ": " + others));
     }
     return table;
+  }
+
+  // Columns in memory: named as a file's header cells; no bytes, no lines.
+  static Table Memory(std::vector<MemoryColumn> columns, std::string name, bool assume_si) {
+    Table table;
+    table.path_ = std::move(name);
+    table.assume_si_ = assume_si;
+    table.format_.in_memory = true;
+    table.format_.delimiter_detected = false;
+    table.has_header_ = true;
+    if (columns.empty()) throw InputError(table.path_, 0, "", "no columns");
+    for (MemoryColumn& column : columns) {
+      const HeaderCell header = SplitHeaderCell(column.header);
+      if (std::find(table.headers_.begin(), table.headers_.end(), column.header) != table.headers_.end()) {
+        throw InputError(table.path_, 0, column.header, "two columns have this name");
+      }
+      table.names_.push_back(header.name);
+      table.units_.push_back(header.unit);
+      table.unit_from_suffix_.push_back(header.from_suffix);
+      table.headers_.push_back(std::move(column.header));
+      if (column.values.size() > static_cast<std::size_t>(INT_MAX)) ThrowTooManyLines(table.path_);
+      const std::span<const double> first = table.memory_columns_.empty() ? column.values : table.memory_columns_[0];
+      if (column.values.size() != first.size()) {
+        throw InputError(table.path_, 0, table.headers_.back(),
+                         "has " + std::to_string(column.values.size()) + " rows but '" + table.headers_[0] +
+                             "' has " + std::to_string(first.size()) + ": a record's columns must be of equal length");
+      }
+      table.row_count_ = static_cast<int>(column.values.size());
+      table.memory_columns_.push_back(column.values);
+    }
+    table.field_count_ = static_cast<int>(table.names_.size());
+    return table;
+  }
+  static bool InMemory(const Table& table) { return table.format_.in_memory; }
+  static std::span<const double> MemoryValues(const Table& table, int index) {
+    return table.memory_columns_[static_cast<std::size_t>(index)];
   }
 
   static bool IsMatlab(const Table& table) { return table.format_.IsMatlab(); }
@@ -672,7 +709,7 @@ std::string AvailableColumns(const Table& table) {
   std::string list;
   for (int i = 0; i < table.ColumnCount(); ++i) {
     if (!list.empty()) list += ", ";
-    if (TableAccess::IsMatlab(table)) {
+    if (TableAccess::IsMatlab(table) || TableAccess::InMemory(table)) {
       list += "'" + table.headers()[i] + "'";
       continue;
     }
@@ -720,7 +757,10 @@ std::string MissingUnitMessage(const Table& table, int index, const ColumnReques
   const std::string unit = known ? SiSymbol(*request.expected) : "mm";
   const std::string& name = table.names()[static_cast<std::size_t>(index)];
   std::string where;
-  if (TableAccess::IsMatlab(table)) {
+  if (TableAccess::InMemory(table)) {
+    where = "the column's name gives none (" + std::string(known ? "" : "e.g. ") + "'" + name + " [" + unit + "]' or '" +
+            name + "_" + SuffixSpelling(unit) + "' would)";
+  } else if (TableAccess::IsMatlab(table)) {
     where = "a .mat variable carries none (unless its name ends in one, " + std::string(known ? "as" : "e.g.") +
             " '" + name + "_" + SuffixSpelling(unit) + "')";
   } else if (table.has_header()) {
@@ -822,6 +862,22 @@ void ConvertMatlab(const Table& table, const std::vector<int>& indices, std::vec
   }
 }
 
+// A MemoryTable's selected columns: checked for finite values, and copied.
+void ConvertMemory(const Table& table, const std::vector<int>& indices, std::vector<std::vector<double>*> outputs) {
+  for (std::size_t c = 0; c < indices.size(); ++c) {
+    const std::span<const double> values = TableAccess::MemoryValues(table, indices[c]);
+    const std::string label = table.ColumnLabel(indices[c]);
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      if (!std::isfinite(values[i])) {
+        throw InputError(table.path(), 0, label,
+                         "row " + std::to_string(i) + " (0-based) is " + (std::isnan(values[i]) ? "NaN" : "infinite") +
+                             "; only finite numbers are accepted");
+      }
+    }
+    outputs[c]->assign(values.begin(), values.end());
+  }
+}
+
 }  // namespace
 
 int Table::LineOfRow(int row) const {
@@ -833,13 +889,14 @@ int Table::LineOfRow(int row) const {
 }
 
 std::string Table::ColumnLabel(int index) const {
-  if (format_.IsMatlab() && index < ColumnCount()) return headers_[index];
+  if ((format_.IsMatlab() || format_.in_memory) && index < ColumnCount()) return headers_[index];
   if (has_header_ && index < ColumnCount() && !names_[index].empty()) return names_[index];
   return ColumnNumber(index);
 }
 
 std::vector<std::string> Table::TextColumn(int index) const {
   if (format_.IsMatlab()) throw InputError(path_, 0, ColumnLabel(index), "a .mat file holds no text columns");
+  if (format_.in_memory) throw InputError(path_, 0, ColumnLabel(index), "arrays in memory hold no text columns");
   return TableAccess::Texts(*this, index);
 }
 
@@ -888,6 +945,10 @@ Table ParseTable(std::string text, std::string name, const CsvOptions& options) 
   return TableAccess::Parse(InputBytes(std::move(text)), std::move(name), options);
 }
 
+Table MemoryTable(std::vector<MemoryColumn> columns, std::string name, bool assume_si) {
+  return TableAccess::Memory(std::move(columns), std::move(name), assume_si);
+}
+
 Table ReadTable(const std::string& path, const CsvOptions& options) {
   InputBytes bytes = MapFile(path, InputKind::kData);
   if (IsMatlabFile(bytes.view(), path)) return TableAccess::ParseMatlab(std::move(bytes), path, options);
@@ -925,13 +986,15 @@ std::vector<NumericColumn> SelectColumns(const Table& table, const std::vector<C
     int& slot = slot_of_field[static_cast<std::size_t>(column.index)];
     if (slot < 0) {
       slot = static_cast<int>(outputs.size());
-      if (!table.format().IsMatlab()) column.values.reserve(static_cast<std::size_t>(table.RowCount()));
+      if (!table.format().IsMatlab() && !table.format().in_memory) column.values.reserve(static_cast<std::size_t>(table.RowCount()));
       outputs.push_back(&column.values);
       converted.push_back(column.index);
     }
   }
   if (table.format().IsMatlab()) {
     ConvertMatlab(table, converted, outputs);
+  } else if (table.format().in_memory) {
+    ConvertMemory(table, converted, outputs);
   } else {
     TableAccess::Convert(table, slot_of_field, outputs);
   }

@@ -11,6 +11,7 @@
 // costs its own size plus 8 bytes per selected value, not a string per cell.
 
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -48,6 +49,8 @@ struct CsvFormat {
   // "" for delimited text; "4", "5.0" or "7.3" for a MATLAB .mat file (the
   // fields below then do not apply).
   std::string matlab_version;
+  // Columns held in memory (MemoryTable), not a file: the fields below do not apply.
+  bool in_memory = false;
   char delimiter = ',';
   bool delimiter_detected = true;  // false: given by the user
   bool single_column = false;      // no delimiter occurs, so none was needed
@@ -156,6 +159,8 @@ class Table {
   // variables, for messages.
   std::vector<MatlabColumn> matlab_columns_;
   std::vector<MatlabOther> matlab_others_;
+  // A MemoryTable: the caller's values, parallel to names_.
+  std::vector<std::span<const double>> memory_columns_;
   int field_count_ = 0;  // cells per line as written: ColumnCount() + 1 with a trailing delimiter
   int row_count_ = 0;
   // (row, line) wherever a row does not start on the line after the previous
@@ -176,6 +181,21 @@ Table ReadTable(const std::string& path, const CsvOptions& options = {});
 
 // Parses text held in memory, as ReadTable would the file `name`.
 Table ParseTable(std::string text, std::string name, const CsvOptions& options = {});
+
+// A column held in memory (the Python module's dict of arrays): `header` is
+// read as a header cell ("a_s", "x [mm]": SplitHeaderCell), the values are
+// the caller's and must outlive the Table.
+struct MemoryColumn {
+  std::string header;
+  std::span<const double> values;
+};
+// A table over columns in memory, selected and converted as a file's columns
+// are (the same column specs, unit rules and assume_si), so that arrays give
+// the same record as a file holding the same numbers. It has no lines:
+// messages name `name` (what the caller calls the data), the column and, for
+// a bad value, its 0-based row. Throws InputError for no columns, two with
+// the same header, or columns of unequal length.
+Table MemoryTable(std::vector<MemoryColumn> columns, std::string name, bool assume_si);
 
 
 // Splits a header cell into its name and unit. Recognised spellings, the
@@ -238,7 +258,8 @@ ColumnChoice ResolveColumn(const Table& table, const ColumnRequest& request);
 // InputError with file, line and column name (the first such cell in file
 // order). Cells of other columns are not looked at. From a .mat file the
 // selected columns must be of equal length (else InputError naming the file
-// and both variables), and every value finite (naming the element).
+// and both variables); from a .mat file or a MemoryTable every value must be
+// finite (naming the element, or the 0-based row).
 std::vector<NumericColumn> SelectColumns(const Table& table, const std::vector<ColumnRequest>& requests);
 
 // One column, as SelectColumns.

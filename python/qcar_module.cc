@@ -536,18 +536,46 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
 
 // --- system identification -------------------------------------------------------
 
-// `qcar identify-system` on a record file: the report, the terminal summary,
-// the oscillator's model document (None for the quarter car) and, with
-// `model_out`, the quarter car's component files and vehicle written to that
-// directory (as --model-out).
-py::tuple IdentifySystem(const fit::IdentifySystemSettings& settings, const std::string& model_out, bool force) {
+// A record given as (header, array) pairs, or None for a file: a table over
+// the arrays (used in place when contiguous float64), which `keep` holds
+// alive. `name` names the record in messages.
+std::optional<model::Table> ColumnTable(const py::object& columns, const std::string& name, bool assume_si,
+                                        std::vector<Array>& keep) {
+  if (columns.is_none()) return std::nullopt;
+  std::vector<model::MemoryColumn> memory;
+  for (const py::handle item : columns) {
+    const py::tuple pair = item.cast<py::tuple>();
+    const std::string header = pair[0].cast<std::string>();
+    Array array = Array::ensure(pair[1]);
+    if (!array) throw model::InputError(name, 0, header, "expected an array of numbers");
+    if (array.ndim() != 1) throw model::InputError(name, 0, header, "expected a 1-D array");
+    memory.push_back({header, {array.data(), static_cast<std::size_t>(array.shape(0))}});
+    keep.push_back(std::move(array));
+  }
+  return model::MemoryTable(std::move(memory), name, assume_si);
+}
+
+// `qcar identify-system` on a record file or arrays (`data_columns`, and per
+// --validate record `validate_columns`, see ColumnTable): the report, the
+// terminal summary, the oscillator's model document (None for the quarter
+// car) and, with `model_out`, the quarter car's component files and vehicle
+// written to that directory (as --model-out).
+py::tuple IdentifySystem(const fit::IdentifySystemSettings& settings, const std::string& model_out, bool force,
+                         const py::object& data_columns, const std::vector<py::object>& validate_columns) {
   json report, model_document;
   std::string summary_text;
   std::vector<std::string> warnings;
+  std::vector<Array> keep;
+  fit::SystemRecordTables tables;
+  tables.data = ColumnTable(data_columns, settings.data, settings.csv.assume_si, keep);
+  for (std::size_t i = 0; i < validate_columns.size(); ++i) {
+    const std::string name = i < settings.validate.size() ? settings.validate[i] : "validate";
+    tables.validate.push_back(ColumnTable(validate_columns[i], name, settings.csv.assume_si, keep));
+  }
   {
     py::gil_scoped_release release;
     FLAGS_minloglevel = std::max(FLAGS_minloglevel, 3);
-    fit::SystemIdentification identification = fit::PrepareSystemIdentification(settings);
+    fit::SystemIdentification identification = fit::PrepareSystemIdentification(settings, std::move(tables));
     if (!model_out.empty() && !identification.rig) {
       throw model::InputError("", 0, "model_out", "is the quarter car's directory; the oscillator's model is returned");
     }
@@ -979,7 +1007,8 @@ PYBIND11_MODULE(_qcar, m) {
       QCAR_FIELD(validate) QCAR_FIELD(fit_masses) QCAR_FIELD(no_law_factors) QCAR_FIELD(rest_samples)
       QCAR_FIELD(test_fraction) QCAR_FIELD(max_misfit) QCAR_FIELD(max_changes) QCAR_FIELD(extrapolate);
 #undef QCAR_FIELD
-  m.def("identify_system", &IdentifySystem, py::arg("settings"), py::arg("model_out"), py::arg("force"));
+  m.def("identify_system", &IdentifySystem, py::arg("settings"), py::arg("model_out"), py::arg("force"),
+        py::arg("data_columns") = py::none(), py::arg("validate_columns") = std::vector<py::object>());
 
   m.def("spec_info", &SpecInfo, py::arg("text"), py::arg("source"));
   m.def("sweep", &Sweep, py::arg("text"), py::arg("source"), py::arg("shard_index"), py::arg("shard_count"),

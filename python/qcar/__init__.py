@@ -334,11 +334,34 @@ SystemIdentification = collections.namedtuple("SystemIdentification", ["report",
 _SYSTEM_RENAMED = {"t": "t_column", "measure": "measures", "min_improvement": "min_improvement_pct"}
 
 
+def _is_path(data):
+    return isinstance(data, (str, os.PathLike))
+
+
+def _record_columns(data, name):
+    """None for a record file; else the (header, array) pairs of a dict of
+    1-D arrays or a DataFrame's columns, handed to C++ as they are."""
+    if _is_path(data):
+        return None
+    if hasattr(data, "columns") and hasattr(data, "__getitem__"):  # a pandas DataFrame
+        return [(str(c), data[c].to_numpy()) for c in data.columns]
+    if isinstance(data, collections.abc.Mapping):
+        return [(str(k), v) for k, v in data.items()]
+    raise InputError(f"{name}: expected a record file path, a dict of 1-D arrays or a DataFrame")
+
+
 def identify_system(data, *, structure="oscillator", measure=None, validate=None, effects=None, model_out=None,
                     force=False, **settings):
-    """Identifies a dynamic system from a record file, as `qcar identify-system` does.
+    """Identifies a dynamic system from a record, as `qcar identify-system` does.
 
-    data is the record (CSV or .mat), read as the command reads it. The
+    data is the record: a file (CSV or .mat), read as the command reads it,
+    or in memory, a dict {column: 1-D array} or a pandas DataFrame. Columns in
+    memory are named and selected as a file's header cells ("a_s", "x [mm]"),
+    with the same COL[:UNIT] specs and unit rules (no unit guessed unless
+    assume_si=True), and give the same record as a file of the same numbers;
+    contiguous float64 arrays are used without a copy. Messages name them
+    "data" (validate records "validate[i]"), the column and a bad value's
+    0-based row; the report's input sha256 is then null. The
     other arguments are the command's options with underscores, given as on
     the command line (columns as "COL[:UNIT]", rows as "A:B"):
       oscillator: input, output, t or fs, rows, test_rows (a list),
@@ -346,7 +369,8 @@ def identify_system(data, *, structure="oscillator", measure=None, validate=None
         list of NAME=RULE), shooting_samples, mass, lb_lags, lb_level;
       quarter-car: vehicle, spring, damper, tire, road, t, measure (a dict
         {signal: "COL[:UNIT]"} or a list of "SIGNAL=COL[:UNIT]"), validate (a
-        list of files), fit_masses, no_law_factors, rest_samples,
+        record or a list of records, each a file, a dict or a DataFrame, with
+        the same columns), fit_masses, no_law_factors, rest_samples,
         test_fraction, max_misfit, max_changes, extrapolate; model_out=DIR
         writes the updated component files and DIR/vehicle.json (as
         --model-out, replacing files only with force=True);
@@ -359,16 +383,21 @@ def identify_system(data, *, structure="oscillator", measure=None, validate=None
     warnings. The computation runs with the GIL released.
     """
     s = _qcar.IdentifySystemSettings()
-    s.data = os.fspath(data)
+    data_columns = _record_columns(data, "data")
+    s.data = "data" if data_columns is not None else os.fspath(data)
     s.structure = structure
     if effects is not None:
         s.effects = list(effects) or ["none"]
         s.effects_given = True
     if measure is not None:
         settings["measures"] = [f"{k}={v}" for k, v in measure.items()] if isinstance(measure, dict) else list(measure)
+    validate_columns = []
     if validate is not None:
-        settings["validate"] = [os.fspath(v) for v in ([validate] if isinstance(validate, (str, os.PathLike))
-                                                       else validate)]
+        one = _is_path(validate) or hasattr(validate, "columns") or isinstance(validate, collections.abc.Mapping)
+        records = [validate] if one else list(validate)
+        validate_columns = [_record_columns(v, f"validate[{i}]") for i, v in enumerate(records)]
+        settings["validate"] = [f"validate[{i}]" if c is not None else os.fspath(v)
+                                for i, (v, c) in enumerate(zip(records, validate_columns))]
     for key, value in settings.items():
         name = _SYSTEM_RENAMED.get(key, key)
         if name in ("data", "structure", "effects", "effects_given") or not hasattr(s, name):
@@ -378,7 +407,8 @@ def identify_system(data, *, structure="oscillator", measure=None, validate=None
         if isinstance(value, os.PathLike):
             value = os.fspath(value)
         setattr(s, name, list(value) if name in ("test_rows", "test_initial", "measures", "validate") else value)
-    return SystemIdentification(*_qcar.identify_system(s, "" if model_out is None else os.fspath(model_out), force))
+    return SystemIdentification(*_qcar.identify_system(s, "" if model_out is None else os.fspath(model_out), force,
+                                                       data_columns, validate_columns))
 
 
 # --- vehicles and simulation -------------------------------------------------------------------------------
