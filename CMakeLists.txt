@@ -23,15 +23,6 @@ endif()
 # that machine's instruction set (FMA for double-double arithmetic in the fit,
 # SIMD width for the batched simulator). Turn off for portable binaries.
 option(QCAR_NATIVE "Optimize for the building machine (-march=native)" ON)
-# Eigen's heap alignment is part of its ABI: with AVX (-march=native) it
-# defaults to 32 bytes and its own aligned allocator, while Debian's Ceres
-# (libceres.a, built for baseline x86-64) uses 16 bytes and plain malloc.
-# Both instantiate the same Eigen templates, the linker keeps one copy of
-# each, and memory allocated by one convention was freed by the other: a
-# "double free or corruption" abort inside Ceres' covariance (BDCSVD) on a
-# 10^5-sample identify. qcar's Eigen code keeps AVX; only the alignment
-# convention follows Ceres'.
-add_compile_definitions(EIGEN_MAX_ALIGN_BYTES=16)
 if(QCAR_NATIVE)
   add_compile_options(-march=native)
   # GCC 12 reports false "uninitialized" warnings inside Eigen's AVX-512
