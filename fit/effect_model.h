@@ -119,6 +119,22 @@ T IntegrateOverSample(const double* settings, const T* p, const model::effects::
   return E::SimForce(settings, p, static_cast<const T*>(state), s, force);
 }
 
+namespace internal {
+// On Jets of more than 4 derivatives, LocalJet<T>::type is the Jet of 4:
+// the width an additive effect's own sensitivities are carried in (see
+// PredictEach). On doubles (and narrow Jets) it is T itself.
+template <typename T>
+struct LocalJet {
+  using type = T;
+};
+template <template <typename, int> class Jet, int N>
+  requires(N > 4)
+struct LocalJet<Jet<double, N>> {
+  using type = Jet<double, 4>;
+};
+inline constexpr int kLocalWidth = 4;
+}  // namespace internal
+
 // sink(k, F) with F the law's force at samples[k] (N), k ascending. Runs
 // through the samples in order, carrying the effects' states; each segment
 // start resets them. `schedule` (one value per sample, SI) is the scheduling
@@ -127,10 +143,28 @@ T IntegrateOverSample(const double* settings, const T* p, const model::effects::
 // states carry their sensitivities to the parameters from sample to sample,
 // so one sweep gives the force and its gradient at every sample, and a sink
 // can use them without storing n Jets.
+//
+// Sparse sensitivities. An additive effect's term depends on its own
+// parameters only (model/effects/effect.h: the polynomial plus every
+// additive term), and so does its state. On wide Jets a plain additive
+// effect of at most 4 parameters is therefore evaluated on a Jet of 4 seeded
+// with its own parameters, and its term is added by the chain rule,
+// dF/dtheta += sum_j dterm/dq_j dq_j/dtheta (dq_j/dtheta is q_j's seed). The
+// value and the derivatives are the same; a Bouc-Wen state's RK4 substeps
+// then carry 4 derivatives, not the whole law's. (A scheduled effect's
+// parameters vary from sample to sample, so its state's sensitivities do not
+// factor this way: it takes the whole-law Jets.)
+//
+// With `base` (one value per sample, N), base[k] takes the polynomial's
+// place and p's polynomial coefficients are not read: a search that holds
+// the polynomial and the additive terms of a law computes them once
+// (PredictAll of that part) and sweeps only the rest.
 template <typename T, typename Sink>
 void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::effects::Sample>& samples,
-                 const double* schedule, Sink&& sink) {
+                 const double* schedule, Sink&& sink, const double* base = nullptr) {
   using model::effects::Stage;
+  using Local = typename internal::LocalJet<T>::type;
+  constexpr bool kSparse = !std::is_same_v<Local, T>;
   struct Active {
     int kind, offset, state_offset;
     std::vector<double> settings;
@@ -138,6 +172,8 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
     double low, high;
     int count;
     std::vector<T> at;  // the scheduled parameters at the current sample
+    bool sparse = false;              // evaluated on Local (see above)
+    std::vector<Local> local, local_state;  // its parameters seeded 0..count-1, its state
   };
   std::vector<Active> ordered;
   int state_size = 0;
@@ -151,17 +187,45 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
       const int count = e.EffectParameterCount();
       ordered.push_back({e.kind, m.EffectOffset(static_cast<int>(i)), state_size, e.SettingValues(), e.scheduled,
                          e.schedule_low, e.schedule_high, count,
-                         std::vector<T>(e.scheduled ? static_cast<std::size_t>(count) : 0, T(0))});
+                         std::vector<T>(e.scheduled ? static_cast<std::size_t>(count) : 0, T(0)), false, {}, {}});
+      Active& a = ordered.back();
+      if constexpr (kSparse) {
+        a.sparse = stage == Stage::kAdditive && !e.scheduled && count <= internal::kLocalWidth;
+        if (a.sparse) {
+          for (int j = 0; j < count; ++j) a.local.push_back(Local(p[a.offset + j].a, j));
+          a.local_state.assign(static_cast<std::size_t>(e.workspace_size()), Local(0));
+        }
+      }
       state_size += m.effects[i].workspace_size();
     }
   }
   std::vector<T> state(static_cast<std::size_t>(state_size), T(0));
   for (std::size_t k = 0; k < samples.size(); ++k) {
     const auto& s = samples[k];
-    const double z = m.scaling.ToScaled(s.x);
-    T force = p[m.degree];
-    for (int j = m.degree - 1; j >= 0; --j) force = force * z + p[j];
+    T force;
+    if (base) {
+      force = T(base[k]);
+    } else {
+      const double z = m.scaling.ToScaled(s.x);
+      force = p[m.degree];
+      for (int j = m.degree - 1; j >= 0; --j) force = force * z + p[j];
+    }
     for (Active& a : ordered) {
+      if constexpr (kSparse) {
+        if (a.sparse) {
+          const Local term = model::effects::VisitEffect(a.kind, [&](auto effect) -> Local {
+            using E = decltype(effect);
+            if constexpr (model::effects::IsIntegrated<E>()) {
+              return IntegrateOverSample<E>(a.settings.data(), a.local.data(), s, a.local_state.data(), Local(0));
+            } else {
+              return E::template Apply<Local>(a.settings.data(), a.local.data(), s, a.local_state.data(), Local(0));
+            }
+          });
+          force.a += term.a;
+          for (int j = 0; j < a.count; ++j) force.v += term.v[j] * p[a.offset + j].v;
+          continue;
+        }
+      }
       const T* q = p + a.offset;
       if (a.scheduled) {
         const double w = (schedule[k] - a.low) / (a.high - a.low);

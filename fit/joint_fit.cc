@@ -1,18 +1,19 @@
 #include "fit/joint_fit.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <functional>
 #include <limits>
-#include <memory>
 #include <stdexcept>
 #include <type_traits>
 
 #include <Eigen/Dense>
-#include <ceres/ceres.h>
+#include <ceres/jet.h>
 #include <nlopt.hpp>
 
 #include "fit/covariance.h"
+#include "fit/streamed_qr.h"
 
 namespace qcar::fit {
 namespace {
@@ -42,40 +43,68 @@ T TransformResidual(const T& e, RobustLoss loss, double scale) {
   return e;
 }
 
-// The joint fit's cost: the residuals on `rows` and, when asked, their
-// Jacobian, from one forward sweep through the record (PredictEach on Jets of
-// width B, fit/effect_model.h): the effects' states carry their derivatives
-// from sample to sample, so the states are integrated once per evaluation,
-// not once per block of derivatives, and no n-long array of Jets is kept (the
-// sink writes each row of the Jacobian as its sample is reached). B is the
-// smallest of 4, 8, 12, 16, 24, 32 that holds every parameter; a law with
-// more than 32 takes ceil(k / 32) sweeps of 32 columns each.
-class SweepCost : public ceres::CostFunction {
+// The joint fit's cost: the residuals on `rows` and their Jacobian from one
+// forward sweep through the record (PredictEach on Jets of width B,
+// fit/effect_model.h): the effects' states carry their derivatives from
+// sample to sample, so the states are integrated once per evaluation, not
+// once per block of derivatives, and no n-long array of Jets is kept (each
+// row goes to its consumer as its sample is reached). B is the smallest of
+// 4, 8, 12, 16, 24, 32 that holds every parameter; a law with more than 32
+// takes ceil(k / 32) sweeps of 32 columns each.
+class SweepCost {
  public:
   SweepCost(const ModelStructure& structure, const Record& record, const std::vector<int>& rows, RobustLoss loss,
             double scale)
-      : structure_(structure), record_(record), loss_(loss), scale_(scale),
+      : structure_(structure), record_(record), loss_(loss), scale_(scale), rows_(static_cast<int>(rows.size())),
         position_(static_cast<std::size_t>(record.size()), -1) {
     for (std::size_t i = 0; i < rows.size(); ++i) position_[static_cast<std::size_t>(rows[i])] = static_cast<int>(i);
-    mutable_parameter_block_sizes()->push_back(structure.ParameterCount());
-    set_num_residuals(static_cast<int>(rows.size()));
   }
 
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    if (jacobians == nullptr || jacobians[0] == nullptr) {
-      PredictEach(structure_, parameters[0], record_.samples, record_.Schedule(), [&](std::size_t sample, double force) {
-        if (const int i = position_[sample]; i >= 0) {
-          residuals[i] = TransformResidual(record_.y[sample] - force, loss_, scale_);
-        }
-      });
-      return true;
-    }
-    const auto k = static_cast<std::size_t>(structure_.ParameterCount());
-    ForEachColumnBlock(parameters[0], [&](int i, int first, int width, double residual, const double* gradient) {
-      residuals[i] = residual;
-      std::copy(gradient, gradient + width, jacobian_row(jacobians[0], i, k) + first);
+  // 0.5 * the sum of the squared (transformed) residuals at p, from one
+  // sweep on doubles; not finite where the law cannot be evaluated.
+  double Cost(const double* p) const {
+    double sum = 0;
+    PredictEach(structure_, p, record_.samples, record_.Schedule(), [&](std::size_t sample, double force) {
+      if (position_[sample] >= 0) {
+        const double r = TransformResidual(record_.y[sample] - force, loss_, scale_);
+        sum += r * r;
+      }
     });
-    return true;
+    return 0.5 * sum;
+  }
+
+  // The R factor of [J | e] (k + 1 columns) at p, streamed from the sweep
+  // (fit/streamed_qr.h), and the cost; false where the law cannot be
+  // evaluated. A law of more than 32 parameters takes a sweep per 32
+  // columns, so its rows are kept (n x k) until the last one.
+  bool Linearize(const double* p, Eigen::MatrixXd* r, double* cost) const {
+    const int k = structure_.ParameterCount();
+    internal::StreamedQr qr(k + 1);
+    double sum = 0;
+    if (k <= 32) {
+      ForEachColumnBlock(p, [&](int, int, int, double residual, const double* gradient) {
+        double* row = qr.NextRow();
+        std::copy(gradient, gradient + k, row);
+        row[k] = residual;
+        sum += residual * residual;
+      });
+    } else {
+      const std::size_t n = static_cast<std::size_t>(rows_), width = static_cast<std::size_t>(k) + 1;
+      std::vector<double> rows(n * width);
+      ForEachColumnBlock(p, [&](int i, int first, int columns, double residual, const double* gradient) {
+        double* row = rows.data() + static_cast<std::size_t>(i) * width;
+        std::copy(gradient, gradient + columns, row + first);
+        row[k] = residual;
+      });
+      for (std::size_t i = 0; i < n; ++i) {
+        const double* row = rows.data() + i * width;
+        std::copy(row, row + width, qr.NextRow());
+        sum += row[k] * row[k];
+      }
+    }
+    *r = qr.R();
+    *cost = 0.5 * sum;
+    return std::isfinite(*cost) && r->allFinite();
   }
 
   // visit(i, first, width, residual, gradient): row i of `rows`, its
@@ -98,10 +127,6 @@ class SweepCost : public ceres::CostFunction {
   }
 
  private:
-  static double* jacobian_row(double* jacobian, int i, std::size_t k) {
-    return jacobian + static_cast<std::size_t>(i) * k;
-  }
-
   // Columns first..first+B-1 of the gradients (and the residuals).
   template <int B, typename Visit>
   void Sweep(const double* p, int first, Visit& visit) const {
@@ -125,13 +150,10 @@ class SweepCost : public ceres::CostFunction {
   const Record& record_;
   RobustLoss loss_;
   double scale_;
+  int rows_;
   std::vector<int> position_;  // index into rows of each sample, or -1
 };
 
-std::unique_ptr<SweepCost> MakeCost(const ModelStructure& structure, const Record& record,
-                                    const std::vector<int>& rows, RobustLoss loss, double scale) {
-  return std::make_unique<SweepCost>(structure, record, rows, loss, scale);
-}
 
 struct Bounds {
   std::vector<double> lower, upper;
@@ -150,6 +172,171 @@ Bounds BoundsOf(const ModelStructure& structure) {
     }
   }
   return b;
+}
+
+// ------------------------------------------------------------- minimizer
+
+// Levenberg-Marquardt with box bounds on the reduced system (see joint_fit.h).
+// At x the sweep gives R and Q^T e of [J | e] = Q [[R, Q^T e], [0, .]]; the
+// step minimizes |R d + Q^T e|^2 + mu |D d|^2 over the free parameters in
+// Jacobi-scaled coordinates (column j scaled by 1 / (1 + |J_j|), D^2 the
+// scaled J^T J's diagonal clamped to [1e-6, 1e32], mu = 1 / radius), and
+// the candidate is x + d projected on the box. A parameter at a bound that
+// the gradient pushes outward is held for the step. The radius starts at
+// 1e4 and follows the gain ratio rho = actual / predicted decrease: a step
+// with rho > 1e-3 is taken and the radius divided by max(1/3, 1 - (2 rho -
+// 1)^3); a refused one divides it by 2, 4, 8, ... (Ceres' defaults, so the
+// iterates are those of Ceres' LEVENBERG_MARQUARDT to rounding and
+// tolerance). Stops when the projected gradient's largest entry is below
+// 1e-10, the step below parameter_tolerance (|x| + parameter_tolerance),
+// the cost change below function_tolerance * cost, after max_iterations
+// steps, or after 5 consecutive steps where the law cannot be evaluated.
+// Each candidate after a taken step is evaluated with its derivatives (most
+// are taken), after a refused one without (the next is likely refused too).
+JointFitSummary MinimizeLevenbergMarquardt(const SweepCost& cost, const Bounds& bounds,
+                                           const std::vector<double>& initial, const JointFitOptions& options) {
+  const int k = static_cast<int>(initial.size());
+  JointFitSummary summary;
+  std::vector<double> x = initial;
+  for (int j = 0; j < k; ++j) x[j] = std::clamp(x[j], bounds.lower[j], bounds.upper[j]);
+  const auto clamp_to_box = [&](const Eigen::VectorXd& point) {
+    Eigen::VectorXd out(k);
+    for (int j = 0; j < k; ++j) out(j) = std::clamp(point(j), bounds.lower[j], bounds.upper[j]);
+    return out;
+  };
+  Eigen::MatrixXd r_aug;
+  double x_cost = 0;
+  if (!cost.Linearize(x.data(), &r_aug, &x_cost)) {
+    summary.parameters = initial;
+    summary.cost = x_cost;
+    summary.usable = false;
+    summary.report = "Levenberg-Marquardt: the law cannot be evaluated at the start";
+    return summary;
+  }
+  const double initial_cost = x_cost;
+  Eigen::VectorXd xv = Eigen::Map<const Eigen::VectorXd>(x.data(), k);
+  Eigen::MatrixXd r = r_aug.topLeftCorner(std::min<Eigen::Index>(r_aug.rows(), k), k);
+  Eigen::VectorXd qte = r_aug.col(k).head(r.rows());
+  double radius = 1e4, decrease = 2;
+  int iterations = 0, invalid = 0;
+  bool derivatives_next = true;  // evaluate the next candidate with its derivatives
+  const char* why = "maximum iterations";
+  const double gradient_tolerance = 1e-10;
+  while (iterations < options.max_iterations) {
+    const Eigen::VectorXd gradient = r.transpose() * qte;  // J^T e
+    double projected = 0;
+    for (int j = 0; j < k; ++j) {
+      const double moved = std::clamp(xv(j) - gradient(j), bounds.lower[j], bounds.upper[j]);
+      projected = std::max(projected, std::abs(xv(j) - moved));
+    }
+    if (projected <= gradient_tolerance) {
+      why = "converged (gradient tolerance)";
+      break;
+    }
+    // The step over the free parameters, in scaled coordinates.
+    std::vector<int> free;
+    Eigen::VectorXd column_scale(k);
+    for (int j = 0; j < k; ++j) {
+      column_scale(j) = 1 / (1 + r.col(j).norm());
+      const bool held = (xv(j) <= bounds.lower[j] && gradient(j) > 0) || (xv(j) >= bounds.upper[j] && gradient(j) < 0);
+      if (!held) free.push_back(j);
+    }
+    const auto m = static_cast<Eigen::Index>(free.size());
+    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(r.rows() + m, m);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(r.rows() + m);
+    b.head(r.rows()) = -qte;
+    const double mu = 1 / radius;
+    for (Eigen::Index c = 0; c < m; ++c) {
+      const int j = free[static_cast<std::size_t>(c)];
+      a.col(c).head(r.rows()) = r.col(j) * column_scale(j);
+      const double diagonal = std::clamp(a.col(c).head(r.rows()).squaredNorm(), 1e-6, 1e32);
+      a(r.rows() + c, c) = std::sqrt(mu * diagonal);
+    }
+    const Eigen::VectorXd y = a.householderQr().solve(b);
+    Eigen::VectorXd step = Eigen::VectorXd::Zero(k);
+    for (Eigen::Index c = 0; c < m; ++c) {
+      const int j = free[static_cast<std::size_t>(c)];
+      step(j) = y(c) * column_scale(j);
+    }
+    ++iterations;
+    const Eigen::VectorXd candidate = clamp_to_box(xv + step);
+    const Eigen::VectorXd taken = candidate - xv;
+    if (!taken.allFinite()) {
+      if (++invalid > 5) {
+        why = "no finite step";
+        break;
+      }
+      radius /= decrease;
+      decrease *= 2;
+      continue;
+    }
+    if (taken.norm() <= options.parameter_tolerance * (xv.norm() + options.parameter_tolerance)) {
+      why = "converged (parameter tolerance)";
+      break;
+    }
+    const double predicted = 0.5 * (qte.squaredNorm() - (qte + r * taken).squaredNorm());
+    Eigen::MatrixXd candidate_r_aug;
+    double candidate_cost = 0;
+    bool finite = false;
+    if (derivatives_next) {
+      finite = cost.Linearize(candidate.data(), &candidate_r_aug, &candidate_cost);
+    } else {
+      candidate_cost = cost.Cost(candidate.data());
+      finite = std::isfinite(candidate_cost);
+    }
+    if (!finite) {
+      if (++invalid > 5) {
+        why = "the law cannot be evaluated near the point";
+        break;
+      }
+      radius /= decrease;
+      decrease *= 2;
+      derivatives_next = false;
+      continue;
+    }
+    invalid = 0;
+    const double actual = x_cost - candidate_cost;
+    const bool tolerance_reached = std::abs(actual) <= options.function_tolerance * x_cost;
+    const double ratio = predicted > 0 ? actual / predicted : -1;
+    if ((ratio > 1e-3 || tolerance_reached) && actual > 0) {
+      xv = candidate;
+      x_cost = candidate_cost;
+      if (tolerance_reached) {
+        why = "converged (function tolerance)";
+        break;
+      }
+      if (!derivatives_next && !cost.Linearize(xv.data(), &candidate_r_aug, &candidate_cost)) {
+        why = "derivatives not finite";
+        break;
+      }
+      r = candidate_r_aug.topLeftCorner(std::min<Eigen::Index>(candidate_r_aug.rows(), k), k);
+      qte = candidate_r_aug.col(k).head(r.rows());
+      radius = std::min(1e16, radius / std::max(1.0 / 3.0, 1 - std::pow(2 * ratio - 1, 3)));
+      decrease = 2;
+      derivatives_next = true;
+    } else {
+      if (tolerance_reached) {
+        why = "converged (function tolerance)";
+        break;
+      }
+      radius /= decrease;
+      decrease *= 2;
+      derivatives_next = false;
+      if (radius < 1e-32) {
+        why = "converged (trust region below 1e-32)";
+        break;
+      }
+    }
+  }
+  summary.parameters.assign(xv.data(), xv.data() + k);
+  summary.cost = x_cost;
+  summary.iterations = iterations;
+  summary.usable = true;
+  char text[200];
+  std::snprintf(text, sizeof text, "Levenberg-Marquardt: %d iterations, cost %.6e -> %.6e, %s", iterations,
+                initial_cost, x_cost, why);
+  summary.report = text;
+  return summary;
 }
 
 // ------------------------------------------------------------ initializer
@@ -304,16 +491,37 @@ EffectStart InitializeAdditive(const EffectInstance& instance, const ModelStruct
   return start;
 }
 
-// Search over all of the effect's parameters, the rest held.
+// Search over all of the effect's parameters, the rest held. The law's
+// polynomial and additive terms do not change in the search, so they are
+// computed once (`base`) and each evaluation sweeps only the new effect and
+// the law's later stages (PredictEach with a base, fit/effect_model.h): the
+// same numbers as the whole law's, without re-integrating a hysteresis state
+// hundreds of times.
 EffectStart InitializeHeld(const EffectInstance& instance, const ModelStructure& structure,
                            const std::vector<double>& parameters, const Record& record,
                            const std::vector<int>& rows, const JointFitOptions& options) {
-  ModelStructure with = structure;
-  with.effects.push_back(instance);
+  ModelStructure additive, rest;
+  additive.degree = structure.degree;
+  additive.scaling = rest.scaling = structure.scaling;
+  std::vector<double> additive_parameters(parameters.begin(), parameters.begin() + structure.degree + 1);
+  std::vector<double> rest_parameters = {0.0};  // rest.degree = 0: a coefficient the base replaces
+  for (std::size_t e = 0; e < structure.effects.size(); ++e) {
+    const auto first = parameters.begin() + structure.EffectOffset(static_cast<int>(e));
+    const auto last = first + static_cast<long>(structure.effects[e].parameters.size());
+    const bool in_base = structure.effects[e].stage() == model::effects::Stage::kAdditive;
+    (in_base ? additive : rest).effects.push_back(structure.effects[e]);
+    std::vector<double>& to = in_base ? additive_parameters : rest_parameters;
+    to.insert(to.end(), first, last);
+  }
+  rest.effects.push_back(instance);
+  const std::vector<double> base = PredictAll(additive, additive_parameters, record.samples, record.Schedule());
+  std::vector<double> predicted(record.samples.size());
   const auto objective = [&](const std::vector<double>& effect_parameters) {
-    std::vector<double> p = parameters;
+    std::vector<double> p = rest_parameters;
     p.insert(p.end(), effect_parameters.begin(), effect_parameters.end());
-    return SumOfSquares(with, p, record, rows);
+    PredictEach(rest, p.data(), record.samples, record.Schedule(),
+                [&](std::size_t k, double force) { predicted[k] = force; }, base.data());
+    return SumOfSquaresOn(predicted, record, rows);
   };
   double best = 0;
   const std::vector<double> found =
@@ -367,38 +575,9 @@ JointFitSummary FitJointly(const ModelStructure& structure, const Record& record
   if (static_cast<int>(initial.size()) != structure.ParameterCount()) {
     throw std::invalid_argument("FitJointly: wrong number of parameters");
   }
-  JointFitSummary summary;
-  summary.parameters = initial;
   const Bounds bounds = BoundsOf(structure);
-  for (std::size_t i = 0; i < initial.size(); ++i) {
-    summary.parameters[i] = std::clamp(summary.parameters[i], bounds.lower[i], bounds.upper[i]);
-  }
-  ceres::Problem problem;
-  problem.AddResidualBlock(
-      MakeCost(structure, record, rows, options.loss, options.loss_scale).release(), nullptr,
-      summary.parameters.data());
-  for (std::size_t i = 0; i < initial.size(); ++i) {
-    const int index = static_cast<int>(i);
-    if (std::isfinite(bounds.lower[i])) problem.SetParameterLowerBound(summary.parameters.data(), index, bounds.lower[i]);
-    if (std::isfinite(bounds.upper[i])) problem.SetParameterUpperBound(summary.parameters.data(), index, bounds.upper[i]);
-  }
-  ceres::Solver::Options solver;
-  solver.linear_solver_type = ceres::DENSE_QR;
-  solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  solver.max_num_iterations = options.max_iterations;
-  solver.function_tolerance = options.function_tolerance;
-  solver.parameter_tolerance = options.parameter_tolerance;
-  solver.logging_type = ceres::SILENT;
-  solver.minimizer_progress_to_stdout = false;
-  solver.num_threads = 1;
-  ceres::Solver::Summary result;
-  ceres::Solve(solver, &problem, &result);
-  summary.cost = result.final_cost;
-  summary.iterations = static_cast<int>(result.iterations.size());
-  summary.usable = result.IsSolutionUsable();
-  summary.report = result.BriefReport();
-  if (!summary.usable) summary.parameters = initial;
-  return summary;
+  const SweepCost cost(structure, record, rows, options.loss, options.loss_scale);
+  return MinimizeLevenbergMarquardt(cost, bounds, initial, options);
 }
 
 bool ResidualJacobian(const ModelStructure& structure, const std::vector<double>& parameters,
@@ -407,12 +586,16 @@ bool ResidualJacobian(const ModelStructure& structure, const std::vector<double>
   const int k = structure.ParameterCount();
   const int n = static_cast<int>(rows.size());
   if (static_cast<int>(parameters.size()) != k) throw std::invalid_argument("ResidualJacobian: wrong parameter count");
-  auto cost = MakeCost(structure, record, rows, RobustLoss::kSquared, 0);
+  const SweepCost cost(structure, record, rows, RobustLoss::kSquared, 0);
   residuals->assign(static_cast<std::size_t>(n), 0.0);
   jacobian->assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(k), 0.0);
-  const double* parameter_blocks[] = {parameters.data()};
-  double* jacobians[] = {jacobian->data()};
-  return cost->Evaluate(parameter_blocks, residuals->data(), jacobians);
+  bool finite = true;
+  cost.ForEachColumnBlock(parameters.data(), [&](int i, int first, int width, double residual, const double* gradient) {
+    (*residuals)[static_cast<std::size_t>(i)] = residual;
+    std::copy(gradient, gradient + width, jacobian->data() + static_cast<std::size_t>(i) * k + first);
+    finite = finite && std::isfinite(residual);
+  });
+  return finite;
 }
 
 void ForEachResidualRow(const ModelStructure& structure, const std::vector<double>& parameters,

@@ -3,20 +3,20 @@
 // effect's parameters where the joint fit can find the right optimum
 // (NLopt).
 //
-// Joint fit. All parameters of a ModelStructure are one Ceres parameter
-// block; the residuals y_i - F(x_i) over the chosen rows are computed by one
-// cost function in time order (states such as a lag's need the whole
-// sequence), with their Jacobian by forward-mode automatic differentiation in
-// the same sweep: Ceres Jets carry the derivatives of the effects' states
-// from sample to sample (fit/effect_model.h, PredictEach), one sweep per
-// evaluation for laws of up to 32 parameters.
-// Levenberg-Marquardt with dense QR; effect parameters are kept inside the
-// bounds their headers give. A robust loss is optional. Because one functor
-// returns all residuals, Ceres' LossFunction (which acts on a residual
-// block's squared norm) cannot be used per point; instead each residual e is
-// replaced by sign(e) sqrt(rho(e^2)), whose square is rho(e^2): the same
-// objective as a per-point loss, and exact for Huber (e unchanged within
-// the scale) and Cauchy.
+// Joint fit. The residuals y_i - F(x_i) over the chosen rows are computed in
+// time order (states such as a lag's need the whole sequence), with their
+// Jacobian by forward-mode automatic differentiation in the same sweep:
+// Ceres Jets carry the derivatives of the effects' states from sample to
+// sample (fit/effect_model.h, PredictEach), one sweep per evaluation for laws
+// of up to 32 parameters. Levenberg-Marquardt (Ceres' trust-region rules,
+// fit/joint_fit.cc) on the reduced system: each row [j_i, e_i] is folded
+// into the (k+1) x (k+1) R factor of [J | e] as the sweep reaches it
+// (fit/streamed_qr.h), so the n x k Jacobian is never stored and a step is
+// a k x k solve with QR's accuracy; memory is O(k^2) besides the record.
+// Effect parameters are kept inside the bounds their headers give. A robust
+// loss is optional: each residual e is replaced by sign(e) sqrt(rho(e^2)),
+// whose square is rho(e^2): the same objective as a per-point loss, and exact
+// for Huber (e unchanged within the scale) and Cauchy.
 //
 // Initializer. A candidate effect is added to the current law with the
 // current parameters held. For an additive effect F += g * shape(theta) the
@@ -58,8 +58,8 @@ struct JointFitSummary {
   std::vector<double> parameters;
   double cost = 0;       // 0.5 * sum of (transformed) squared residuals at the end
   int iterations = 0;
-  bool usable = false;   // Ceres returned a usable solution
-  std::string report;    // Ceres' brief report
+  bool usable = false;   // false only when the law cannot be evaluated at the start
+  std::string report;    // one line: iterations, cost before and after, why it stopped
 };
 
 // Fits every parameter of `structure` to record.y on `rows`, from `initial`.

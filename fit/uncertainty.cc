@@ -11,6 +11,7 @@
 #include <boost/math/distributions/students_t.hpp>
 
 #include "fit/joint_fit.h"
+#include "fit/streamed_qr.h"
 #include "model/polynomial.h"
 
 namespace qcar::fit {
@@ -55,9 +56,7 @@ bool Bread(const Eigen::MatrixXd& r, const std::vector<int>& held, Eigen::Matrix
 // J's R factor and the Newey-West meat, accumulated over the rows as a
 // forward sweep delivers them, in memory independent of n.
 //
-// R: the rows are gathered in blocks of kBlock below the current R and the
-// stack is reduced by Householder QR (a tall-skinny QR), so R^T R = J^T J to
-// the accuracy of a QR of J itself.
+// R: a streamed tall-skinny QR of J (fit/streamed_qr.h).
 //
 // Meat: with g_r = e_r j_r at sample r (0 at samples not in the rows), the
 // Bartlett-weighted sum sum_{|l| <= L} (1 - |l|/(L+1)) sum_r g_r g_{r-l}^T
@@ -71,14 +70,11 @@ class SandwichAccumulator {
  public:
   SandwichAccumulator(int k, int lags) : k_(k), lags_(lags), ring_(static_cast<std::size_t>(lags + 1) * k, 0.0),
                                          window_(Eigen::VectorXd::Zero(k)), meat_(Eigen::MatrixXd::Zero(k, k)),
-                                         r_(Eigen::MatrixXd::Zero(0, k)), block_(kBlock, k) {}
+                                         qr_(k) {}
 
   // A sample of the segment; `gradient` null for a sample not in the rows.
   void Sample(double residual, const double* gradient) {
-    if (gradient) {
-      block_.row(filled_++) = Eigen::Map<const Eigen::RowVectorXd>(gradient, k_);
-      if (filled_ == kBlock) Reduce();
-    }
+    if (gradient) std::copy(gradient, gradient + k_, qr_.NextRow());
     double* slot = ring_.data() + static_cast<std::size_t>(at_) * k_;
     Eigen::Map<Eigen::VectorXd> g(slot, k_);
     window_ -= g;  // the g leaving the window (0 until L + 1 samples are in)
@@ -99,35 +95,19 @@ class SandwichAccumulator {
     window_.setZero();
     at_ = 0;
   }
-  Eigen::MatrixXd R() {
-    Reduce();
-    return r_;
-  }
+  Eigen::MatrixXd R() { return qr_.R(); }
   Eigen::MatrixXd Meat() const {
     Eigen::MatrixXd full = meat_.selfadjointView<Eigen::Lower>();
     return full / (lags_ + 1.0);
   }
 
  private:
-  static constexpr int kBlock = 256;
-  void Reduce() {
-    if (filled_ == 0) return;
-    Eigen::MatrixXd stack(r_.rows() + filled_, k_);
-    stack << r_, block_.topRows(filled_);
-    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(stack);
-    const Eigen::Index rows = std::min<Eigen::Index>(stack.rows(), k_);
-    r_ = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>();
-    filled_ = 0;
-  }
-
   int k_, lags_;
   std::vector<double> ring_;  // the last L + 1 g's, column after column
   int at_ = 0;
   Eigen::VectorXd window_;
   Eigen::MatrixXd meat_;      // lower triangle
-  Eigen::MatrixXd r_;
-  Eigen::MatrixXd block_;
-  int filled_ = 0;
+  internal::StreamedQr qr_;
 };
 
 // Andrews' AR(1) plug-in bandwidth for the Bartlett kernel.

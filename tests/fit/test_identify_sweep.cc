@@ -4,8 +4,10 @@
 // differences of the plain double prediction; the streamed uncertainty
 // (fit/uncertainty.h: R factor by blocked QR, Newey-West meat by window
 // sums) against the dense computation written out here (finite-difference
-// Jacobian, SVD of J, the lag-by-lag sandwich); the thinned record; and the
-// identification giving the same report at 1 and 2 threads.
+// Jacobian, SVD of J, the lag-by-lag sandwich); the joint fit's minimizer
+// (a linear optimum, a stationary point, a bound) and the initializer's
+// cached terms; the thinned record; and the identification giving the same
+// report at 1 and 2 threads.
 
 #include <gtest/gtest.h>
 
@@ -273,6 +275,133 @@ TEST(ThinnedCopy, KeepsEveryFactorthSampleOfEachSegment) {
       EXPECT_NEAR(s.dt, 5 / 200.0, 1e-12);
       EXPECT_EQ(s.motion_previous, thin.samples[i - 1].motion);
     }
+  }
+}
+
+// The joint fit's Levenberg-Marquardt (fit/joint_fit.cc, reduced system
+// from the streamed QR of [J | e]). A polynomial law is linear in its
+// coefficients: the fit must land on the least-squares solution computed
+// here by Eigen's column-pivoting QR of the Vandermonde matrix.
+TEST(JointFitMinimizer, PolynomialLawReachesTheLinearLeastSquaresSolution) {
+  const fit::Record record = Dyno(400, 5);
+  const std::vector<int> rows = SomeRows(record);
+  fit::ModelStructure m;
+  m.degree = 4;
+  m.scaling = {0, 0.4};
+  const auto fitted = fit::FitJointly(m, record, rows, std::vector<double>(5, 0.0), fit::JointFitOptions{});
+  ASSERT_TRUE(fitted.usable) << fitted.report;
+  Eigen::MatrixXd a(static_cast<Eigen::Index>(rows.size()), 5);
+  Eigen::VectorXd y(static_cast<Eigen::Index>(rows.size()));
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const double z = record.samples[rows[i]].x / 0.4;
+    for (int j = 0; j < 5; ++j) a(static_cast<Eigen::Index>(i), j) = std::pow(z, j);
+    y(static_cast<Eigen::Index>(i)) = record.y[rows[i]];
+  }
+  const Eigen::VectorXd expected = a.colPivHouseholderQr().solve(y);
+  for (int j = 0; j < 5; ++j) {
+    EXPECT_NEAR(fitted.parameters[j], expected(j), 1e-9 * expected.cwiseAbs().maxCoeff()) << "coefficient " << j;
+  }
+  EXPECT_LE(fitted.iterations, 5) << fitted.report;
+}
+
+// A stateful law fitted from a start away from its optimum ends at a
+// stationary point: every column of the Jacobian is orthogonal to the
+// residual (cosine below 1e-5), judged on the Jacobian computed afresh;
+// a parameter on a bound (the record has no hysteresis and no lag, so their
+// gain and time constant go to their lower bounds) has a gradient that
+// pushes it out of the box, or none.
+TEST(JointFitMinimizer, StatefulLawEndsWhereTheGradientVanishes) {
+  const fit::Record record = Dyno(400, 6);
+  const std::vector<int> rows = SomeRows(record);
+  Law law = MakeLaw(record, 3, {{"coulomb_friction", false}, {"hysteresis", false}, {"lag", false}});
+  const auto fitted = fit::FitJointly(law.structure, record, rows, law.parameters, fit::JointFitOptions{});
+  ASSERT_TRUE(fitted.usable) << fitted.report;
+  std::vector<double> residuals, jacobian;
+  ASSERT_TRUE(fit::ResidualJacobian(law.structure, fitted.parameters, record, rows, &residuals, &jacobian));
+  const int k = law.structure.ParameterCount();
+  const double start_sse = fit::SumOfSquares(law.structure, law.parameters, record, rows);
+  double sse = 0;
+  for (double e : residuals) sse += e * e;
+  EXPECT_LT(sse, start_sse);
+  std::vector<double> lower(static_cast<std::size_t>(k), -INFINITY), upper(static_cast<std::size_t>(k), INFINITY);
+  for (std::size_t e = 0; e < law.structure.effects.size(); ++e) {
+    const auto& specs = law.structure.effects[e].parameters;
+    for (std::size_t j = 0; j < specs.size(); ++j) {
+      lower[law.structure.EffectOffset(static_cast<int>(e)) + j] = specs[j].lower;
+      upper[law.structure.EffectOffset(static_cast<int>(e)) + j] = specs[j].upper;
+    }
+  }
+  int at_bound = 0;
+  for (int j = 0; j < k; ++j) {
+    double dot = 0, norm2 = 0;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const double g = jacobian[i * static_cast<std::size_t>(k) + static_cast<std::size_t>(j)];
+      dot += g * residuals[i];
+      norm2 += g * g;
+    }
+    // d(cost)/dp_j = dot (e = y - F, the Jacobian's columns are de/dp).
+    const double tolerance = 1e-5 * std::sqrt(norm2 * sse);
+    if (fitted.parameters[j] == lower[j]) {
+      ++at_bound;
+      EXPECT_GE(dot, -tolerance) << "parameter " << j << " at its lower bound";
+    } else if (fitted.parameters[j] == upper[j]) {
+      ++at_bound;
+      EXPECT_LE(dot, tolerance) << "parameter " << j << " at its upper bound";
+    } else {
+      EXPECT_LE(std::abs(dot), tolerance) << "parameter " << j << ": " << fitted.report;
+    }
+  }
+  EXPECT_EQ(at_bound, 2);
+}
+
+// A parameter whose optimum lies outside its box stops on the bound: a
+// friction force that would have to be negative (the record's friction
+// is -40 N) is held at its lower bound, 0, and the rest is fitted.
+TEST(JointFitMinimizer, ParameterPushedOutOfItsBoxStopsOnTheBound) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 2);
+  fit::RecordInput in;
+  in.component = model::ComponentKind::kDamper;
+  in.input = model::Dimension::kVelocity;
+  for (int i = 0; i < 2000; ++i) {
+    const double t = i / 200.0, v = 0.1 * std::cos(2 * kPi * 1.1 * t);
+    in.t.push_back(t);
+    in.x.push_back(v);
+    in.y.push_back(700 * v - 40 * std::tanh(v / 0.01) + noise(rng));
+  }
+  const fit::Record record = fit::BuildRecord(in, fit::RecordOptions{});
+  fit::ModelStructure m;
+  m.degree = 1;
+  m.scaling = {0, 0.1};
+  m.effects.push_back(fit::MakeEffectInstance(Kind("coulomb_friction"), record.traits));
+  ASSERT_EQ(m.effects[0].parameters[0].lower, 0.0);
+  const auto fitted = fit::FitJointly(m, record, record.AllRows(), {0, 70, 30, 0.01}, fit::JointFitOptions{});
+  ASSERT_TRUE(fitted.usable) << fitted.report;
+  EXPECT_EQ(fitted.parameters[2], 0.0) << fitted.report;
+  // With the friction at 0 the rest is the straight line's least squares.
+  double szz = 0, szy = 0, sz = 0, sy = 0;
+  const double n = record.size();
+  for (int i = 0; i < record.size(); ++i) {
+    const double z = record.samples[i].x / 0.1;
+    szz += z * z, szy += z * record.y[i], sz += z, sy += record.y[i];
+  }
+  const double slope = (n * szy - sz * sy) / (n * szz - sz * sz);
+  EXPECT_NEAR(fitted.parameters[1], slope, 1e-6 * std::abs(slope)) << fitted.report;
+}
+
+// The initializer's held search sweeps only the new effect and the law's
+// later stages on top of the cached polynomial and additive terms: its
+// start's sum of squares is the whole law's, to the last bit.
+TEST(JointFitInitializer, HeldSearchScoresTheWholeLaw) {
+  const fit::Record record = Dyno(400, 8);
+  const Law law = MakeLaw(record, 3, {{"bouc_wen", false}, {"lag", false}});
+  for (const char* type : {"coulomb_friction", "drift"}) {
+    const fit::EffectStart start =
+        fit::InitializeEffect(Kind(type), law.structure, law.parameters, record, record.AllRows(), fit::JointFitOptions{});
+    fit::ModelStructure with = law.structure;
+    with.effects.push_back(start.instance);
+    EXPECT_EQ(start.sse, fit::SumOfSquares(with, start.parameters, record, record.AllRows())) << type;
+    EXPECT_LT(start.sse, fit::SumOfSquares(law.structure, law.parameters, record, record.AllRows()) * (1 + 1e-12)) << type;
   }
 }
 
