@@ -11,7 +11,7 @@
 #   bash tools/sanitize.sh model sim   only the tests under tests/model and tests/sim
 #
 # $QCAR_SANITIZE_BUILD is the build directory (default build-sanitize),
-# $QCAR_SANITIZE_JOBS the parallel jobs (default: all cores).
+# $QCAR_SANITIZE_JOBS the parallel build jobs and tests (default: all cores).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${QCAR_SANITIZE_BUILD:-$root/build-sanitize}"
@@ -33,7 +33,7 @@ export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 
 if (($# == 0)); then
   cmake --build "$build" -j"$jobs"
-  ctest --test-dir "$build" --output-on-failure -LE long
+  ctest --test-dir "$build" --output-on-failure -LE long -j"$jobs"
 else
   # The qcar binary (CLI tests run it), then each area's tests.
   cmake --build "$build" -j"$jobs" --target qcar
@@ -41,6 +41,6 @@ else
     make -C "$build/tests/$area" -j"$jobs" --no-print-directory
   done
   for area in "$@"; do
-    ctest --test-dir "$build/tests/$area" --output-on-failure -LE long
+    ctest --test-dir "$build/tests/$area" --output-on-failure -LE long -j"$jobs"
   done
 fi
