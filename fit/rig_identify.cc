@@ -51,7 +51,7 @@ bool SuspensionVelocityEffect(const std::string& type) {
 // The simulator's run of `model` over the first `rows` rows of the record
 // (stage inputs tabulated for them): the signals at every sample, or false
 // with the reason.
-bool RunRows(const RigModel& model, const RigRecord& record, const std::vector<double>& stage_inputs, int rows,
+bool RunRows(const RigModel& model, const RigRecord& record, const sim::SampledRoadInputs& road, int rows,
              int substeps, model::Extrapolation extrapolation, std::vector<std::vector<double>>* signals,
              std::string* message) {
   sim::QuarterCarSetup setup;
@@ -63,7 +63,7 @@ bool RunRows(const RigModel& model, const RigRecord& record, const std::vector<d
   }
   signals->assign(record.signals.size(), std::vector<double>(static_cast<std::size_t>(rows)));
   const bool ok = sim::RunQuarterCarSampled(
-      setup, stage_inputs.data(), record.road.data(), static_cast<std::size_t>(rows), substeps, record.sample_period,
+      setup, road.stages.data(), road.samples.data(), static_cast<std::size_t>(rows), substeps, record.sample_period,
       1.0, [&](std::size_t k, const auto& y, const auto& dydt, const sim::QuarterCarForces& f) {
         for (std::size_t j = 0; j < record.signals.size(); ++j) {
           double v = 0;
@@ -83,9 +83,11 @@ bool RunRows(const RigModel& model, const RigRecord& record, const std::vector<d
   return ok;
 }
 
-std::vector<double> StageInputs(const RigRecord& record, int rows, int substeps) {
-  return sim::TabulateStageInputs<sim::ClassicRk4>(record.road, 0, static_cast<std::size_t>(rows), substeps,
-                                                   sim::InputHold::kCubic);
+// The post motion of the first `rows` rows, height and slope (the tire's
+// rate), as the simulator takes it.
+sim::SampledRoadInputs StageInputs(const RigRecord& record, int rows, int substeps) {
+  return sim::TabulateRoadInputs(record.road, 0, static_cast<std::size_t>(rows), substeps, sim::InputHold::kCubic,
+                                  record.sample_period);
 }
 
 // The zero of a measured displacement is the mean of its rest samples,
@@ -117,7 +119,7 @@ struct Motion {
   sim::QuarterCarSetup setup;
   std::vector<double> x_s, v_s, x_u, v_u, road;
 };
-Motion RunMotion(const RigModel& model, const RigRecord& record, const std::vector<double>& stage_inputs,
+Motion RunMotion(const RigModel& model, const RigRecord& record, const sim::SampledRoadInputs& road,
                  int substeps, model::Extrapolation extrapolation) {
   Motion m;
   m.setup = sim::BuildQuarterCar(model.Build(), sim::ModelKind::kNonlinear, extrapolation);
@@ -125,7 +127,7 @@ Motion RunMotion(const RigModel& model, const RigRecord& record, const std::vect
   for (auto* v : {&m.x_s, &m.v_s, &m.x_u, &m.v_u}) v->resize(n);
   m.road = record.road;
   const bool ok = sim::RunQuarterCarSampled(
-      m.setup, stage_inputs.data(), record.road.data(), n, substeps, record.sample_period, 1.0,
+      m.setup, road.stages.data(), road.samples.data(), n, substeps, record.sample_period, 1.0,
       [&](std::size_t k, const auto& y, const auto&, const sim::QuarterCarForces&) {
         m.x_s[k] = y[sim::kSprungPosition];
         m.v_s[k] = y[sim::kSprungVelocity];
@@ -291,7 +293,7 @@ class RigLoop {
     return false;
   }
   int simulations() const { return simulations_; }
-  const std::vector<double>& full_inputs() const { return full_inputs_; }
+  const sim::SampledRoadInputs& full_inputs() const { return full_inputs_; }
 
   // rows: 0 (the whole record), screen_end_ or train_end_ (whose stage
   // inputs are those of the whole record: the same spline, cut).
@@ -437,7 +439,7 @@ class RigLoop {
   int train_end_;
   int screen_end_ = 0;
   std::vector<SampleRange> screen_;
-  std::vector<double> full_inputs_, screen_inputs_;
+  sim::SampledRoadInputs full_inputs_, screen_inputs_;
   mutable int simulations_ = 0;
 };
 

@@ -259,8 +259,9 @@ class LawEffects {
 
   // The chain of `terms` (from `file`) for a law whose input is a velocity
   // (dampers) or a length, with sign s and scales a, b as above. rate_known:
-  // whether the law's input rate is available to the integrator (false for
-  // the tire: the road's slope is not an input of the step). Throws
+  // whether the law's input rate is available to the integrator (the
+  // quarter car knows all three: the tire's from the road's slope,
+  // sim/quarter_car_effects.h). Throws
   // InputError naming the file and the field for what cannot be simulated:
   // a scheduled effect without a schedule (below), rate_dependence on a velocity input (its rate is an acceleration, which
   // would make the equations of motion implicit), an effect needing the rate
@@ -299,13 +300,12 @@ class LawEffects {
                          "(added inertia); qcar sim does not run it, since it would make the equations of "
                          "motion implicit");
       }
-      const bool needs_rate = term.type == "rate_dependence" ||
-                              (!velocity_input && (term.type == "coulomb_friction" || term.type == "hysteresis" ||
-                                                   term.type == "bouc_wen"));
+      const bool needs_rate = NeedsRate(term.type, velocity_input);
+      out.reads_rate_ = out.reads_rate_ || needs_rate;
       if (needs_rate && !rate_known) {
         throw InputError(file, 0, field + ".type",
-                         term.type + " needs the rate of the law's input, which qcar sim does not have for "
-                                     "this component (the tire's rate needs the road's slope)");
+                         term.type + " needs the rate of the law's input, which this simulation does not have "
+                                     "for this component");
       }
       LawEffect e;
       e.type = *index;
@@ -340,6 +340,15 @@ class LawEffects {
     lane.count_ = out.count_;
     return out;
   }
+
+  // Whether an effect of type `type` reads the rate of a law's input (of a
+  // length input: a velocity input's rate would be an acceleration).
+  static bool NeedsRate(const std::string& type, bool velocity_input) {
+    return type == "rate_dependence" ||
+           (!velocity_input && (type == "coulomb_friction" || type == "hysteresis" || type == "bouc_wen"));
+  }
+  // Whether some effect of the chain reads LawMotion::rate.
+  bool reads_rate() const { return reads_rate_; }
 
   int count() const { return count_; }
   int state_count() const { return state_count_; }
@@ -403,6 +412,7 @@ class LawEffects {
   std::array<LawEffect, kMaxLawEffects> effects_{};
   LawEffectLanes<1> lane_;  // the chain as Force runs it (a scheduled one at s0)
   bool scheduled_ = false;
+  bool reads_rate_ = false;
   double schedule_at_rest_ = 0;
   int count_ = 0;
   int state_count_ = 0;

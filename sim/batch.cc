@@ -49,6 +49,15 @@ void StepHeights(const Road& road, std::int64_t n, double h, double* out) {
   }
 }
 
+// The same for the road's slopes (the cars with effects: a tire's rate).
+void StepSlopes(const Road& road, std::int64_t n, double h, double* out) {
+  const double t = static_cast<double>(n) * h;
+  for (int s = 0; s < kStages; ++s) {
+    if (s > 0 && Method::C[s] == Method::C[s - 1]) continue;
+    out[kStageSlot[s]] = road.Slope(s == 0 ? t : t + Method::C[s] * h);
+  }
+}
+
 // A road's heights over a whole run (StepHeights of steps 0 .. steps - 1,
 // steps x kDistinctStages values), evaluated once for all the batches that
 // drive over it instead of once per batch: a sweep's members often share
@@ -75,6 +84,8 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
   using EffectsCar = BatchQuarterCarWithEffects<W, S>;
   using Car = std::conditional_t<Effects, EffectsCar, BatchQuarterCar<W>>;
   using StateT = std::conditional_t<Effects, BatchEffectState<W, S>, BatchState<W>>;
+  // The stage input: heights, or heights and slopes (a tire's rate).
+  using InputT = std::conditional_t<Effects, LaneRoadPoints<W>, Lanes<W>>;
   const int count = static_cast<int>(lanes.size());
   const BatchRun& first = *lanes[0];
   const double h = first.h;
@@ -129,6 +140,8 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
     for (int l = 0; l < count; ++l) {
       std::string why = LagStepWarning(*lanes[static_cast<std::size_t>(l)]->effects, h);
       if (!why.empty()) results[static_cast<std::size_t>(l)]->warnings.push_back(std::move(why));
+      why = JumpSlopeWarning(*lanes[static_cast<std::size_t>(l)]->effects, *lanes[static_cast<std::size_t>(l)]->road);
+      if (!why.empty()) results[static_cast<std::size_t>(l)]->warnings.push_back(std::move(why));
     }
   }
   StateT before, derivative;
@@ -164,7 +177,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
       }
     }
   };
-  std::vector<Lanes<W>> inputs(static_cast<std::size_t>(kBlock * kStages));
+  std::vector<InputT> inputs(static_cast<std::size_t>(kBlock * kStages));
 
   auto kill = [&](int l, std::string why) {
     alive[static_cast<std::size_t>(l)] = false;
@@ -239,16 +252,26 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
           StepHeights(*lanes[lane]->road, n, h, computed);
         }
         for (int s = 0; s < kStages; ++s) {
-          inputs[i * kStages + static_cast<std::size_t>(s)][static_cast<std::size_t>(l)] = heights[kStageSlot[s]];
+          HeightsOf(inputs[i * kStages + static_cast<std::size_t>(s)])[static_cast<std::size_t>(l)] = heights[kStageSlot[s]];
+        }
+        if constexpr (Effects) {
+          double slopes[kDistinctStages];
+          StepSlopes(*lanes[lane]->road, n, h, slopes);
+          for (int s = 0; s < kStages; ++s) {
+            inputs[i * kStages + static_cast<std::size_t>(s)].slope[static_cast<std::size_t>(l)] = slopes[kStageSlot[s]];
+          }
         }
       }
-      for (int s = 0; s < kStages; ++s) {
-        Lanes<W>& stage = inputs[i * kStages + static_cast<std::size_t>(s)];
+      auto share = [&](Lanes<W>& stage) {
         if (one_road) {
           stage.fill(stage[0]);
         } else {
           for (int l = 0; l < W; ++l) stage[static_cast<std::size_t>(l)] = stage[static_cast<std::size_t>(road_source[static_cast<std::size_t>(l)])];
         }
+      };
+      for (int s = 0; s < kStages; ++s) {
+        share(HeightsOf(inputs[i * kStages + static_cast<std::size_t>(s)]));
+        if constexpr (Effects) share(inputs[i * kStages + static_cast<std::size_t>(s)].slope);
       }
     }
     for (std::int64_t n = block_start; n < block_end && living > 0; ++n) {
@@ -270,9 +293,11 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
     }
   }
   if (living > 0) {
-    Lanes<W> road_end;
+    InputT road_end;
     for (int l = 0; l < W; ++l) {
-      road_end[static_cast<std::size_t>(l)] = (*lanes[static_cast<std::size_t>(l < count ? l : 0)]->road)(first.t_end);
+      const Road& road = *lanes[static_cast<std::size_t>(l < count ? l : 0)]->road;
+      HeightsOf(road_end)[static_cast<std::size_t>(l)] = road(first.t_end);
+      if constexpr (Effects) road_end.slope[static_cast<std::size_t>(l)] = road.Slope(first.t_end);
     }
     car.Derivative(y, road_end, derivative, forces);
     observe(first.t_end, y, derivative);

@@ -13,7 +13,8 @@
 // One RK4. The step itself is sim/runge_kutta.h's RungeKuttaStep, unchanged:
 // its loops over "the N state components" simply run over 4 W of them, and
 // the system is BatchQuarterCar below. The road enters as one height per lane
-// per stage (Lanes<W>), tabulated outside the step loop; members that share a
+// per stage (Lanes<W>; with effects a height and a slope, LaneRoadPoints<W>),
+// tabulated outside the step loop; members that share a
 // road share its evaluations, also across batches (RunBatches tabulates a
 // road that several batches drive over once, for the whole run).
 //
@@ -254,6 +255,23 @@ inline constexpr int kEffectStateSize = 4 + kMaxEffectStates;
 template <int W, int S = kMaxEffectStates>
 using BatchEffectState = std::array<double, (4 + S) * W>;
 
+// Every lane's road point at one stage (RoadPoint lane-wise): the stage
+// input of the cars with effects, whose tire's rate needs the road's slope.
+// The 4-state kernel keeps taking the heights alone (Lanes<W>).
+template <int W>
+struct LaneRoadPoints {
+  alignas(64) Lanes<W> height;
+  alignas(64) Lanes<W> slope;
+};
+template <std::size_t N>
+std::array<double, N>& HeightsOf(std::array<double, N>& road) {
+  return road;
+}
+template <int W>
+Lanes<W>& HeightsOf(LaneRoadPoints<W>& road) {
+  return road.height;
+}
+
 // Whether two members' effect chains have the same structure (the same
 // effect types in the same order on each law), so that they can share a batch.
 inline bool SameEffectStructure(const EffectLaws& a, const EffectLaws& b) {
@@ -306,14 +324,16 @@ class BatchQuarterCarWithEffects {
     }
   }
 
-  // dy/dt of every lane and the law inputs and forces there, lane l with
-  // road height road[l]: QuarterCarWithEffects::Derivative lane-wise.
-  void Derivative(const StateType& y, const Lanes<W>& road, StateType& dydt, BatchForces<W>& f) const {
-    alignas(64) double polynomial[W], displacement[W], zero[W];
-    mechanics_.Inputs(y, road, f.spring_compression, f.damper_rate, f.tire_compression);
+  // dy/dt of every lane and the law inputs and forces there, lane l on
+  // road point (road.height[l], road.slope[l]): QuarterCarWithEffects::
+  // Derivative lane-wise.
+  void Derivative(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt, BatchForces<W>& f) const {
+    alignas(64) double polynomial[W], displacement[W], zero[W], tire_rate[W];
+    mechanics_.Inputs(y, road.height, f.spring_compression, f.damper_rate, f.tire_compression);
     for (int i = 4 * W; i < (4 + S) * W; ++i) dydt[static_cast<std::size_t>(i)] = 0.0;
     for (int l = 0; l < W; ++l) {
       displacement[l] = y[kUnsprungPosition * W + l] - y[kSprungPosition * W + l];
+      tire_rate[l] = road.slope[l] - y[kUnsprungVelocity * W + l];
       zero[l] = 0.0;
     }
     const double* state = y.data();
@@ -325,12 +345,12 @@ class BatchQuarterCarWithEffects {
     damper_.Force(polynomial, f.damper_rate, zero, displacement, state + damper_offset_ * W, d + damper_offset_ * W,
                   f.damper_force);
     mechanics_.tire()(f.tire_compression, polynomial);
-    tire_.Force(polynomial, f.tire_compression, zero, zero, state + tire_offset_ * W, d + tire_offset_ * W,
+    tire_.Force(polynomial, f.tire_compression, tire_rate, zero, state + tire_offset_ * W, d + tire_offset_ * W,
                 f.tire_force);
     mechanics_.Accelerations(y, f, dydt);
   }
 
-  void operator()(const StateType& y, const Lanes<W>& road, StateType& dydt) const {
+  void operator()(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt) const {
     BatchForces<W> unused;
     Derivative(y, road, dydt, unused);
   }

@@ -29,6 +29,7 @@
 #include <array>
 
 #include "model/force_law.h"
+#include "sim/road_point.h"
 
 namespace qcar::sim {
 
@@ -95,6 +96,11 @@ class QuarterCar {
     dydt[kUnsprungPosition] = y[kUnsprungVelocity];
     dydt[kUnsprungVelocity] = (tire - suspension) * inverse_unsprung_ - p_.gravity;
   }
+
+  // The same at a road point: the 4-state car needs the height alone (the
+  // sampled-record driver, sim/sampled_quarter_car.h, passes both to either car).
+  void operator()(const State& y, const RoadPoint& road, State& dydt) const { (*this)(y, road.height, dydt); }
+  QuarterCarForces Forces(const State& y, const RoadPoint& road) const { return Forces(y, road.height); }
 
   const QuarterCarParameters& parameters() const { return p_; }
 

@@ -16,9 +16,11 @@
 //   spring: q = z = z0 + x_u - x_s, rate = zdot = v_u - v_s
 //   damper: q = zdot; displacement = x_u - x_s, the compression from the
 //           static point (assumed to be the rig's displacement zero)
-//   tire:   q = e = e0 + r - x_u; its rate needs the road's slope, which the
-//           step does not have, so rate-dependent tire effects are rejected
-//           when the chain is built (model/law_effects.h).
+//   tire:   q = e = e0 + r - x_u, rate = edot = rdot - v_u, with the road's
+//           slope rdot (sim/road.h): so this car's stage input is a
+//           RoadPoint (height, slope), where the 4-state car takes the
+//           height alone. Tire damping c edot, a tire's friction or
+//           hysteresis, run on that rate.
 // The tire contact rule (no pull, no force off the ground) applies to the
 // tire's force after its effects, lift_off included.
 
@@ -41,7 +43,7 @@ using EffectState = std::array<double, 4 + kMaxEffectStates>;
 //
 // Scheduled laws. A law whose effects depend on a scheduling input s(t)
 // (sim/road.h, ScheduleSignal) needs the time at every RK stage, which the
-// step does not pass (its input is the road height). The time is therefore
+// step does not pass (its input is the road). The time is therefore
 // carried as one more state, the clock, with dt/dt = 1 and t(0) = 0: RK4
 // integrates it exactly (to rounding), so each stage sees s at its own time,
 // in the dt and the dt/2 runs alike. The clock takes the slot after the
@@ -116,11 +118,12 @@ class QuarterCarWithEffects {
 
   // The mechanical forces; `derivative` (may be the caller's dydt) receives
   // the effect states' derivatives.
-  QuarterCarForces Forces(const EffectState& y, double road, EffectState& derivative) const {
+  QuarterCarForces Forces(const EffectState& y, const RoadPoint& road, EffectState& derivative) const {
     QuarterCarForces f;
     f.spring_compression = p_.spring_static_compression + (y[kUnsprungPosition] - y[kSprungPosition]);
     f.damper_rate = y[kUnsprungVelocity] - y[kSprungVelocity];
-    f.tire_compression = p_.tire_static_compression + (road - y[kUnsprungPosition]);
+    f.tire_compression = p_.tire_static_compression + (road.height - y[kUnsprungPosition]);
+    const double tire_rate = road.slope - y[kUnsprungVelocity];
     for (int i = 4; i < 4 + kMaxEffectStates; ++i) derivative[static_cast<std::size_t>(i)] = 0.0;
     const double* state = y.data();
     double* d = derivative.data();
@@ -136,15 +139,15 @@ class QuarterCarWithEffects {
                             EffectLaws::ScheduleAt(e_.damper_schedule, t)};
     f.damper_force = e_.damper.Force(p_.damper(f.damper_rate), damper, state + e_.damper_offset,
                                      d + e_.damper_offset);
-    model::LawMotion tire{f.tire_compression, 0.0, 0.0, EffectLaws::ScheduleAt(e_.tire_schedule, t)};
+    model::LawMotion tire{f.tire_compression, tire_rate, 0.0, EffectLaws::ScheduleAt(e_.tire_schedule, t)};
     const double tire_law = e_.tire.Force(p_.tire(f.tire_compression), tire, state + e_.tire_offset,
                                           d + e_.tire_offset);
     f.tire_force = QuarterCar::ContactFromLaw(f.tire_compression, tire_law);
     return f;
   }
 
-  // dy/dt at state y with road height `road`, and the forces there.
-  QuarterCarForces Derivative(const EffectState& y, double road, EffectState& dydt) const {
+  // dy/dt at state y on the road point `road`, and the forces there.
+  QuarterCarForces Derivative(const EffectState& y, const RoadPoint& road, EffectState& dydt) const {
     const QuarterCarForces f = Forces(y, road, dydt);
     const double suspension = f.spring_force + f.damper_force;
     dydt[kSprungPosition] = y[kSprungVelocity];
@@ -153,8 +156,8 @@ class QuarterCarWithEffects {
     dydt[kUnsprungVelocity] = (f.tire_force - suspension) * inverse_unsprung_ - p_.gravity;
     return f;
   }
-  // dy/dt at state y with road height `road`.
-  void operator()(const EffectState& y, double road, EffectState& dydt) const { Derivative(y, road, dydt); }
+  // dy/dt at state y on the road point `road`.
+  void operator()(const EffectState& y, const RoadPoint& road, EffectState& dydt) const { Derivative(y, road, dydt); }
 
   // Static equilibrium: mechanical states 0, each effect at its rest state
   // (lag F = F_in, Dahl z = 0) at the static compressions, a scheduled law
@@ -181,10 +184,26 @@ class QuarterCarWithEffects {
 
 // The forces of either car at state y (an observer's view; the effect
 // states' derivatives are discarded).
-inline QuarterCarForces ForcesOf(const QuarterCar& car, const State& y, double road) { return car.Forces(y, road); }
-inline QuarterCarForces ForcesOf(const QuarterCarWithEffects& car, const EffectState& y, double road) {
+template <class Input>
+QuarterCarForces ForcesOf(const QuarterCar& car, const State& y, const Input& road) {
+  return car.Forces(y, road);
+}
+inline QuarterCarForces ForcesOf(const QuarterCarWithEffects& car, const EffectState& y, const RoadPoint& road) {
   EffectState scratch;
   return car.Forces(y, road, scratch);
 }
+
+// What each car takes from a road at time t, for the drivers that serve
+// both (sim/simulator.cc, StepAcrossJump): the height, or the height and
+// its slope. LeftInputAt is the same on the road's left limit (an ideal
+// step's level before its jump; its slope is 0 on either side).
+inline double RoadInputAt(const QuarterCar&, const Road& road, double t) { return road(t); }
+inline RoadPoint RoadInputAt(const QuarterCarWithEffects&, const Road& road, double t) { return road.PointAt(t); }
+inline double LeftInputAt(const QuarterCar&, const Road& road, double t) { return road.LeftLimit(t); }
+inline RoadPoint LeftInputAt(const QuarterCarWithEffects&, const Road& road, double t) {
+  return {road.LeftLimit(t), road.Slope(t)};
+}
+inline double HeightOf(double road) { return road; }
+inline double HeightOf(const RoadPoint& road) { return road.height; }
 
 }  // namespace qcar::sim

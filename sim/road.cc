@@ -124,7 +124,12 @@ double Uniform53(std::mt19937_64& engine) {
   return static_cast<double>(engine() >> 11) * 0x1.0p-53;
 }
 
-double CatmullRom(const SampledRoad& road, double t) {
+// The Catmull-Rom cell holding t: its four control heights and where t is
+// in it (s in [0, 1)), shared by the height and its slope.
+struct CatmullRomCell {
+  double p0, p1, p2, p3, s, spacing;
+};
+CatmullRomCell CellAt(const SampledRoad& road, double t) {
   const std::size_t n = road.height.size();
   const double spacing = road.time[1] - road.time[0];
   double u = (t - road.time[0]) / spacing;
@@ -134,15 +139,25 @@ double CatmullRom(const SampledRoad& road, double t) {
     if (u < 0) u += cells;
   }
   const double cell = std::floor(u);
-  const double s = u - cell;
   const auto at = [&](long i) {
     const long size = static_cast<long>(n);
     if (road.period > 0) return road.height[static_cast<std::size_t>(((i % size) + size) % size)];
     return road.height[static_cast<std::size_t>(std::clamp(i, 0L, size - 1))];
   };
   const long i = static_cast<long>(cell);
-  const double p0 = at(i - 1), p1 = at(i), p2 = at(i + 1), p3 = at(i + 2);
+  return {at(i - 1), at(i), at(i + 1), at(i + 2), u - cell, spacing};
+}
+
+double CatmullRom(const SampledRoad& road, double t) {
+  const auto [p0, p1, p2, p3, s, spacing] = CellAt(road, t);
   return p1 + 0.5 * s * (p2 - p0 + s * (2 * p0 - 5 * p1 + 4 * p2 - p3 + s * (3 * (p1 - p2) + p3 - p0)));
+}
+
+// d/dt of CatmullRom: the cubic's derivative in s over the spacing.
+double CatmullRomSlope(const SampledRoad& road, double t) {
+  const auto [p0, p1, p2, p3, s, spacing] = CellAt(road, t);
+  const double a = p2 - p0, b = 2 * p0 - 5 * p1 + 4 * p2 - p3, c = 3 * (p1 - p2) + p3 - p0;
+  return 0.5 * (a + s * (2 * b + s * 3 * c)) / spacing;
 }
 
 double Linear(const SampledRoad& road, double t) { return InterpolateHeld(road.time, road.height, t); }
@@ -165,6 +180,30 @@ struct Evaluate {
     return 0.5 * r.height * (1 - std::cos(2 * std::numbers::pi * x / r.length));
   }
   double operator()(const SampledRoad& r) const { return r.cubic ? CatmullRom(r, t) : Linear(r, t); }
+};
+
+// dr/dt of each shape, the derivative of Evaluate's formulas.
+struct EvaluateSlope {
+  double t;
+  double operator()(const SineRoad& r) const {
+    const double w = 2 * std::numbers::pi * r.frequency;
+    return r.amplitude * w * std::cos(w * t);
+  }
+  double operator()(const StepRoad& r) const {
+    if (r.rise <= 0 || t < r.start || t >= r.start + r.rise) return 0.0;  // an ideal step: see road.h
+    const double s = (t - r.start) / r.rise;
+    return r.height / r.rise * 30 * s * s * (1 - s) * (1 - s);
+  }
+  double operator()(const BumpRoad& r) const {
+    const double x = r.speed * t - r.start;
+    const double total = r.double_cosine ? 2 * r.length : r.length;
+    if (x <= 0 || x >= total) return 0.0;
+    const double k = 2 * std::numbers::pi / r.length;
+    return 0.5 * r.height * k * r.speed * std::sin(k * x);
+  }
+  double operator()(const SampledRoad& r) const {
+    return r.cubic ? CatmullRomSlope(r, t) : InterpolateHeldSlope(r.time, r.height, t);
+  }
 };
 
 }  // namespace
@@ -359,7 +398,16 @@ double InterpolateHeld(const std::vector<double>& x, const std::vector<double>& 
   return y[i - 1] + w * (y[i] - y[i - 1]);
 }
 
+double InterpolateHeldSlope(const std::vector<double>& x, const std::vector<double>& y, double at) {
+  if (at < x.front() || at >= x.back()) return 0.0;
+  const auto upper = std::upper_bound(x.begin(), x.end(), at);
+  const std::size_t i = static_cast<std::size_t>(upper - x.begin());
+  return (y[i] - y[i - 1]) / (x[i] - x[i - 1]);
+}
+
 double Road::operator()(double t) const { return std::visit(Evaluate{t}, shape_) - offset_; }
+
+double Road::Slope(double t) const { return std::visit(EvaluateSlope{t}, shape_); }
 
 std::optional<StepRoad> Road::step() const {
   if (const auto* s = std::get_if<StepRoad>(&shape_)) return *s;

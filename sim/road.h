@@ -1,7 +1,20 @@
 #pragma once
 // Road inputs: the height r(t) under the tire, in metres, upward positive,
 // measured from the road's level at t = 0 (so that the run starts from the
-// static equilibrium on level road).
+// static equilibrium on level road), and its slope dr/dt (m/s), which a
+// rate-dependent tire effect (tire damping c de/dt, de/dt = dr/dt - v_u)
+// needs at every RK stage.
+//
+// Slopes are those of the height as it is evaluated, so the two stay
+// consistent: the exact derivative of a sine, a smooth step and a bump; for
+// a sampled road the derivative of its interpolant (the cell's chord for
+// linear interpolation, 0 where end values are held; the Catmull-Rom
+// cubic's derivative for ISO 8608). An ideal step (rise 0) has slope 0:
+// its jump's derivative is a Dirac impulse, which the simulator does not
+// apply (a damped tire would take the impulse c H on the wheel); the
+// drivers integrate across the jump in two pieces, each on a level road.
+// Give the step a rise (the quintic, whose slope is exact) to run a damped
+// tire over it.
 //
 // Specs (`qcar sim --road SPEC`; numbers in SI, key=value pairs separated by
 // commas, in any order):
@@ -47,6 +60,7 @@
 #include <vector>
 
 #include "model/table.h"
+#include "sim/road_point.h"
 
 namespace qcar::sim {
 
@@ -71,6 +85,9 @@ struct SampledRoad {
 // Linear interpolation of samples (x strictly increasing) at `at`, the end
 // values held outside them: a file road's rule, and a schedule's.
 double InterpolateHeld(const std::vector<double>& x, const std::vector<double>& y, double at);
+// Its derivative: the slope of the cell holding `at` (the cell starting at
+// `at` on a sample), 0 outside the samples where the end values are held.
+double InterpolateHeldSlope(const std::vector<double>& x, const std::vector<double>& y, double at);
 
 // A scheduling input over the run's time (qcar sim --schedule): the value a
 // scheduled law's parameters depend on (model/component_model.h,
@@ -92,6 +109,9 @@ class Road {
 
   // r(t), m.
   double operator()(double t) const;
+  // dr/dt at t, m/s (see the note above for ideal steps and sampled roads).
+  double Slope(double t) const;
+  RoadPoint PointAt(double t) const { return {(*this)(t), Slope(t)}; }
 
   const std::string& spec() const { return spec_; }
   // The CSV dialect a `file:` profile was read in (to be stated); none for

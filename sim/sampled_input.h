@@ -57,12 +57,28 @@ std::vector<double> TabulateStageInputs(const std::vector<double>& u, std::size_
   return TabulateStageInputs(u, first, count, substeps, hold, Method::C, Method::kStages);
 }
 
+// The time derivative of the same reconstruction (units of u per second,
+// samples `sample_period` s apart), at the same stage times and in the same
+// layout: what a rate-dependent tire effect needs of a measured road. It is
+// the reconstruction's own derivative, so height and slope agree: zoh 0 (a
+// staircase is level between its jumps, whose impulses are not applied),
+// linear the cell's chord (u_k+1 - u_k) / T, cubic the spline's derivative.
+std::vector<double> TabulateStageSlopes(const std::vector<double>& u, std::size_t first, std::size_t count,
+                                        int substeps, InputHold hold, const double* c, int stages,
+                                        double sample_period);
+// The same derivative at the samples themselves, count values: at sample k
+// the cell starting there (linear), the last sample its cell's end.
+std::vector<double> SampleSlopes(const std::vector<double>& u, std::size_t first, std::size_t count,
+                                 InputHold hold, double sample_period);
+
 // Steps `system` over `count` samples of a tabulated input. observe(k, x)
 // sees the state at sample k (k = 0 .. count-1, before stepping on) and
 // returns false to stop (a diverging run); RunSampled returns whether it got
-// through every sample. `x` ends at the last sample reached.
-template <class Method, class System, class State, class Observer>
-bool RunSampled(const System& system, const double* stage_inputs, std::size_t count, int substeps,
+// through every sample. `x` ends at the last sample reached. The stage
+// input is the system's: a double, or a (height, slope) pair for a quarter
+// car whose tire effects need the road's slope (sim/sampled_quarter_car.h).
+template <class Method, class System, class State, class Observer, class Input>
+bool RunSampled(const System& system, const Input* stage_inputs, std::size_t count, int substeps,
                 double sample_period, State& x, Observer&& observe) {
   const double h = sample_period / substeps;
   State derivative;
@@ -70,7 +86,7 @@ bool RunSampled(const System& system, const double* stage_inputs, std::size_t co
     if (!observe(k, static_cast<const State&>(x))) return false;
     if (k + 1 == count) break;
     for (int j = 0; j < substeps; ++j) {
-      const double* inputs = stage_inputs + (k * static_cast<std::size_t>(substeps) + j) * Method::kStages;
+      const Input* inputs = stage_inputs + (k * static_cast<std::size_t>(substeps) + j) * Method::kStages;
       RungeKuttaStep<Method>(system, inputs, h, x, derivative);
     }
   }

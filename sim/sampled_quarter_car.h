@@ -11,9 +11,15 @@
 // road's samples measured from that level. observe(k, y, dydt, forces) sees
 // sample k; a run whose displacement leaves `divergence_limit` (m) or stops
 // being finite ends early and returns false.
+//
+// The road is given as RoadPoints, height and slope (SampledRoadInputs below): a
+// tire effect that needs the tire's deflection rate (tire damping) reads the
+// slope; the slope is the derivative of the same reconstruction as the
+// height (sim/sampled_input.h, TabulateStageSlopes), so the two agree.
 
 #include <cmath>
 #include <cstddef>
+#include <vector>
 
 #include "sim/quarter_car.h"
 #include "sim/quarter_car_effects.h"
@@ -23,8 +29,33 @@
 
 namespace qcar::sim {
 
+// A record's road as the quarter car takes it: (height, slope) at every stage
+// time of every substep (RunSampled's layout), and at every sample (what the
+// observer's forces are evaluated at: the sample itself and its slope).
+struct SampledRoadInputs {
+  std::vector<RoadPoint> stages, samples;
+};
+
+// Tabulates samples u[first .. first + count) of a road sampled every
+// `sample_period` s, reconstructed by `hold`, for `substeps` RK4 steps per
+// sample. Done once per record: every model simulated on it shares the table.
+inline SampledRoadInputs TabulateRoadInputs(const std::vector<double>& u, std::size_t first, std::size_t count,
+                                       int substeps, InputHold hold, double sample_period) {
+  using Method = ClassicRk4;
+  const std::vector<double> heights = TabulateStageInputs<Method>(u, first, count, substeps, hold);
+  const std::vector<double> slopes =
+      TabulateStageSlopes(u, first, count, substeps, hold, Method::C, Method::kStages, sample_period);
+  const std::vector<double> sample_slopes = SampleSlopes(u, first, count, hold, sample_period);
+  SampledRoadInputs out;
+  out.stages.resize(heights.size());
+  for (std::size_t i = 0; i < heights.size(); ++i) out.stages[i] = {heights[i], slopes[i]};
+  out.samples.resize(count);
+  for (std::size_t k = 0; k < count; ++k) out.samples[k] = {u[first + k], sample_slopes[k]};
+  return out;
+}
+
 template <class Observer>
-bool RunQuarterCarSampled(const QuarterCarSetup& setup, const double* stage_inputs, const double* road,
+bool RunQuarterCarSampled(const QuarterCarSetup& setup, const RoadPoint* stage_inputs, const RoadPoint* road,
                           std::size_t count, int substeps, double sample_period, double divergence_limit,
                           Observer&& observe) {
   const auto run = [&](const auto& system, auto y) {

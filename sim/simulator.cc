@@ -70,7 +70,7 @@ EffectLaws BuildEffectLaws(const model::Vehicle& vehicle, const std::vector<Sche
   };
   e.spring = build(vehicle.spring, false, true, e.spring_schedule);
   e.damper = build(vehicle.damper, true, true, e.damper_schedule);
-  e.tire = build(vehicle.tire, false, false, e.tire_schedule);
+  e.tire = build(vehicle.tire, false, true, e.tire_schedule);  // its rate from the road's slope
   if (!e.Place()) {
     throw model::InputError(vehicle.source, 0, "effects",
                             "the laws' effects have " + std::to_string(e.state_count()) +
@@ -314,13 +314,17 @@ void Run(const QuarterCarSetup& setup, const System& model, const StateT& y0, co
     }
   }
 
+  // What the model takes of the road: its height, or its height and slope.
+  using Input = decltype(RoadInputAt(model, road, 0.0));
+  auto input_at = [&](double t) { return RoadInputAt(model, road, t); };
+
   // Observes the state at step n (time t) with its derivative.
-  auto observe = [&](std::int64_t n, double t, double r, const StateT& y, const StateT& dydt) {
+  auto observe = [&](std::int64_t n, double t, const Input& r, const StateT& y, const StateT& dydt) {
     const QuarterCarForces f = ForcesOf(model, y, r);
     observer.Observe(t, Mechanical(y), Mechanical(dydt), f);
     if (options.keep_series && n % options.every == 0) {
       series.t.push_back(t);
-      series.road.push_back(r);
+      series.road.push_back(HeightOf(r));
       series.x_s.push_back(y[kSprungPosition]);
       series.v_s.push_back(y[kSprungVelocity]);
       series.a_s.push_back(dydt[kSprungVelocity]);
@@ -337,7 +341,7 @@ void Run(const QuarterCarSetup& setup, const System& model, const StateT& y0, co
   error.computed = options.estimate_error;
   // The dt/2 run at the sample time t: its metrics, and the errors of the
   // dt run's states and forces there.
-  auto compare = [&](double t, double r, const StateT& coarse, const QuarterCarForces& f, const StateT& fine,
+  auto compare = [&](double t, const Input& r, const StateT& coarse, const QuarterCarForces& f, const StateT& fine,
                      const StateT& fine_derivative) {
     const QuarterCarForces g = ForcesOf(model, fine, r);
     try {
@@ -362,9 +366,9 @@ void Run(const QuarterCarSetup& setup, const System& model, const StateT& y0, co
   StateT y = y0;
   StateT fine = y0;
   StateT derivative, fine_derivative, unused;
-  std::vector<double> coarse_inputs(static_cast<std::size_t>(kBlock * kStages));
-  std::vector<double> fine_inputs(options.estimate_error ? static_cast<std::size_t>(2 * kBlock * kStages) : 0);
-  std::vector<double> step_roads(static_cast<std::size_t>(kBlock));
+  std::vector<Input> coarse_inputs(static_cast<std::size_t>(kBlock * kStages));
+  std::vector<Input> fine_inputs(options.estimate_error ? static_cast<std::size_t>(2 * kBlock * kStages) : 0);
+  std::vector<Input> step_roads(static_cast<std::size_t>(kBlock));
   const double half = 0.5 * h;
   // The step across which the road jumps, integrated in two pieces.
   const std::int64_t jump_step = JumpStep(road, h, steps);
@@ -398,15 +402,15 @@ void Run(const QuarterCarSetup& setup, const System& model, const StateT& y0, co
     for (std::int64_t n = block_start; n < block_end; ++n) {
       const double t = static_cast<double>(n) * h;
       const auto i = static_cast<std::size_t>(n - block_start);
-      step_roads[i] = road(t);
+      step_roads[i] = input_at(t);
       for (int s = 0; s < kStages; ++s) {
-        coarse_inputs[i * kStages + static_cast<std::size_t>(s)] = s == 0 ? step_roads[i] : road(t + Method::C[s] * h);
+        coarse_inputs[i * kStages + static_cast<std::size_t>(s)] = s == 0 ? step_roads[i] : input_at(t + Method::C[s] * h);
       }
       if (options.estimate_error) {
         for (int part = 0; part < 2; ++part) {
           for (int s = 0; s < kStages; ++s) {
             fine_inputs[(2 * i + static_cast<std::size_t>(part)) * kStages + static_cast<std::size_t>(s)] =
-                road(t + (part + Method::C[s]) * half);
+                input_at(t + (part + Method::C[s]) * half);
           }
         }
       }
@@ -427,7 +431,7 @@ void Run(const QuarterCarSetup& setup, const System& model, const StateT& y0, co
     }
   }
   {
-    const double r = road(options.t_end);
+    const Input r = input_at(options.t_end);
     model(y, r, derivative);
     const QuarterCarForces f = observe(steps, options.t_end, r, y, derivative);
     if (options.estimate_error) {
@@ -501,6 +505,13 @@ std::string LagStepWarning(const EffectLaws& effects, double h) {
          " s): RK4 is near or past its stability limit; use a smaller --dt";
 }
 
+std::string JumpSlopeWarning(const EffectLaws& effects, const Road& road) {
+  if (!effects.tire.reads_rate() || !road.jump_time()) return "";
+  return "the road's ideal step has no slope (its jump's impulse on a damped tire is not applied): the tire's "
+         "rate-dependent effects see a level road on either side of the jump; give the step a rise to run "
+         "them over it";
+}
+
 SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const SimulationOptions& options) {
   if (const std::string why = options.Validate(); !why.empty()) {
     throw model::InputError("", 0, "", why);
@@ -544,6 +555,7 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
 
   if (setup.effects.any()) {
     if (std::string why = LagStepWarning(setup.effects, h); !why.empty()) out.warnings.push_back(std::move(why));
+    if (std::string why = JumpSlopeWarning(setup.effects, road); !why.empty()) out.warnings.push_back(std::move(why));
     const QuarterCarWithEffects model(setup.parameters, setup.effects);
     if (options.estimate_error) {
       Run<true>(setup, model, model.InitialState(), road, options, steps, h, out);

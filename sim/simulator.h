@@ -171,6 +171,10 @@ struct SimulationSummary {
 // The warning Simulate gives when step h is too long for the shortest lag of
 // `effects` (RK4's stability limit), or "" (shared with sim/batch.cc).
 std::string LagStepWarning(const EffectLaws& effects, double h);
+// The warning for a tire effect that reads the tire's rate (tire damping) on
+// a road that jumps (an ideal step): the jump's slope, a Dirac impulse, is
+// not applied (sim/road.h), or "" (shared with sim/batch.cc).
+std::string JumpSlopeWarning(const EffectLaws& effects, const Road& road);
 
 // Throws InputError for invalid options, a run above the work limits (steps,
 // time-series rows), a diverging or NaN solution, or the first excursion out
@@ -196,13 +200,15 @@ std::int64_t JumpStep(const Road& road, double h, std::int64_t steps);
 template <class Method, class System, class StateT>
 void StepAcrossJump(const System& system, const Road& road, double t0, double jump, double t1, StateT& y,
                     StateT& derivative_at_start) {
-  double inputs[Method::kStages];
+  decltype(RoadInputAt(system, road, t0)) inputs[Method::kStages];
   const double before = jump - t0;
-  for (int s = 0; s < Method::kStages; ++s) inputs[s] = road.LeftLimit(std::min(t0 + Method::C[s] * before, jump));
+  for (int s = 0; s < Method::kStages; ++s) {
+    inputs[s] = LeftInputAt(system, road, std::min(t0 + Method::C[s] * before, jump));
+  }
   RungeKuttaStep<Method>(system, inputs, before, y, derivative_at_start);
   const double after = t1 - jump;
   if (!(after > 0)) return;
-  for (int s = 0; s < Method::kStages; ++s) inputs[s] = road(jump + Method::C[s] * after);
+  for (int s = 0; s < Method::kStages; ++s) inputs[s] = RoadInputAt(system, road, jump + Method::C[s] * after);
   StateT unused;
   RungeKuttaStep<Method>(system, inputs, after, y, unused);
 }

@@ -8,7 +8,8 @@
 // the library's smoothed ones), and its own integrator, the fifth-order
 // Dormand-Prince solution (Dormand & Prince 1980, the 5th-order weights of
 // their 5(4) pair, no step control) at `substeps` steps per output sample,
-// not qcar's RK4. The road is a multisine, evaluated exactly at every stage.
+// not qcar's RK4. The road is a multisine, evaluated exactly at every stage,
+// and so is its slope (its analytic derivative), which tire damping reads.
 // Sensor noise: Gaussian, independent per channel (std::mt19937_64 and
 // std::normal_distribution, seeded).
 //
@@ -38,6 +39,9 @@ struct RigTruth {
   double spring_friction = 0, damper_friction = 0, friction_velocity = 0.01;       // N, m/s
   double damper_lag = 0;                                                           // s
   double damper_dahl_force = 0, damper_dahl_rho = 0;                               // N, 1/m
+  // Tire damping c de/dt on the tire's deflection rate de/dt = dr/dt - v_u
+  // (N*s/m), added to the tire's law before the contact rule (no pull).
+  double tire_damping = 0;
   // Out of library: a top mount, a mass between the strut and the body on a
   // spring and damper of its own (a series compliance with its own state).
   double mount_stiffness = 0, mount_damping = 0, mount_mass = 2;
@@ -90,6 +94,19 @@ struct Multisine {
     for (std::size_t i = 0; i < omega.size(); ++i) s += amplitude[i] * (std::sin(omega[i] * u + phase[i]) - std::sin(phase[i]));
     return window * s;
   }
+  // d/dt of operator(): (window s)' = window' s + window s'.
+  double Slope(double t) const {
+    if (t <= rest) return 0;
+    const double u = t - rest;
+    const double window = u < 1.0 ? 0.5 * (1 - std::cos(std::numbers::pi * u)) : 1.0;
+    const double window_rate = u < 1.0 ? 0.5 * std::numbers::pi * std::sin(std::numbers::pi * u) : 0.0;
+    double s = 0, s_rate = 0;
+    for (std::size_t i = 0; i < omega.size(); ++i) {
+      s += amplitude[i] * (std::sin(omega[i] * u + phase[i]) - std::sin(phase[i]));
+      s_rate += amplitude[i] * omega[i] * std::cos(omega[i] * u + phase[i]);
+    }
+    return window_rate * s + window * s_rate;
+  }
 };
 
 }  // namespace rig_internal
@@ -123,7 +140,9 @@ inline RigColumnsOut GenerateRig(const RigTruth& truth, const RigRun& run, const
     }
     for (double& a : road.amplitude) a *= run.amplitude / std::sqrt(power);
   }
-  const auto tire_force = [&](double e) { return e > 0 ? std::max(0.0, Poly(truth.tire, e)) : 0.0; };
+  const auto tire_force = [&](double e, double e_rate) {
+    return e > 0 ? std::max(0.0, Poly(truth.tire, e) + truth.tire_damping * e_rate) : 0.0;
+  };
   const auto strut = [&](const State& y, double top_x, double top_v, State* d) {
     // Compression of the strut between the wheel and its top (the body, or the mount mass).
     const double z = z0 + y[2] - top_x, zdot = y[3] - top_v;
@@ -149,7 +168,7 @@ inline RigColumnsOut GenerateRig(const RigTruth& truth, const RigRun& run, const
     const double r = road(t);
     const double top_x = mount ? y[6] : y[0], top_v = mount ? y[7] : y[1];
     const double f_strut = strut(y, top_x, top_v, &d);
-    const double f_tire = tire_force(e0 + r - y[2]);
+    const double f_tire = tire_force(e0 + r - y[2], road.Slope(t) - y[3]);
     d[0] = y[1];
     d[2] = y[3];
     d[3] = (f_tire - f_strut) / truth.unsprung_mass - g;
@@ -183,7 +202,7 @@ inline RigColumnsOut GenerateRig(const RigTruth& truth, const RigRun& run, const
     State d;
     rhs(t, y, d);
     const double r = road(t);
-    const double f_tire = tire_force(e0 + r - y[2]);
+    const double f_tire = tire_force(e0 + r - y[2], road.Slope(t) - y[3]);
     if (!(e0 + r - y[2] > 0)) ++out.lift_off_samples;
     out.t.push_back(t);
     out.clean_a_s.push_back(d[1]);
@@ -219,7 +238,8 @@ inline RigColumnsOut GenerateRig(const RigTruth& truth, const RigRun& run, const
 
 // The truth of one named case (experiments/rig/make_rig_record --effect, the
 // tests): none, spring_bump_stop, spring_friction, damper_friction,
-// damper_lag, damper_hysteresis, top_mount. False for an unknown name.
+// damper_lag, damper_hysteresis, tire_damping, top_mount. False for an
+// unknown name.
 inline bool RigTruthFor(const std::string& effect, RigTruth* t) {
   *t = RigTruth{};
   if (effect == "spring_bump_stop") {
@@ -236,6 +256,10 @@ inline bool RigTruthFor(const std::string& effect, RigTruth* t) {
   } else if (effect == "damper_hysteresis") {
     t->damper_dahl_force = 80;
     t->damper_dahl_rho = 400;
+  } else if (effect == "tire_damping") {
+    // About 7 % of the wheel-hop mode's critical damping on the tire
+    // (2 sqrt(kt m_u) = 5.7 kN*s/m): a quasi-static tire test cannot show it.
+    t->tire_damping = 400;
   } else if (effect == "top_mount") {
     t->mount_stiffness = 1.5e5;
     t->mount_damping = 300;

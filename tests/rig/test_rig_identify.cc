@@ -20,6 +20,14 @@
 // are off by +10 % (sprung) and -10 % (unsprung), to be recovered within 1 %
 // and 5 % with nothing named; a post motion of 30 mm RMS that lifts the
 // wheel off the post (the test asserts the generator counted lift-off).
+// Tire damping (added with the road's slope in the simulator), its pass
+// rule fixed before its first run: the truth 400 N*s/m (about 7 % of the
+// wheel hop's critical damping) on the protocol's record, seed 110: exactly
+// tire rate_dependence named, its coefficient within 15 % of the truth, and
+// every signal's final RMSE within 1.3 x its noise. In the default suite,
+// cheaper (two simulations): the vehicle with the truth's term simulated on
+// that record reaches 1.3 x the noise on every signal, and without it the
+// tire force misses by more than 2 x its noise.
 
 #include <gtest/gtest.h>
 
@@ -73,7 +81,15 @@ struct Outcome {
   int lift_off_samples = 0;  // the generator's count of samples with the wheel off the post
 };
 
-Outcome Identify(const Case& c) {
+// The case's record, its truth and the vehicle file's resolved vehicle.
+struct Generated {
+  fit::RigRecord record;
+  testing::RigNoise noise;
+  int lift_off_samples = 0;
+  model::Vehicle vehicle;
+};
+
+Generated Generate(const Case& c) {
   RigTruth truth;
   if (!testing::RigTruthFor(c.effect, &truth)) ADD_FAILURE() << "unknown case " << c.effect;
   testing::RigRun run;
@@ -92,18 +108,27 @@ Outcome Identify(const Case& c) {
   columns.t = "t";
   columns.road = fit::ParseColumnSpec("road", table);
   for (const std::string& m : c.measures) columns.measures.push_back(fit::ParseRigMeasure(m, table));
-  Outcome out;
+  Generated out;
   out.noise = noise;
   out.lift_off_samples = generated.lift_off_samples;
   out.record = fit::ReadRigRecord(table, columns);
   RigTruth given = truth;
   given.sprung_mass *= c.sprung_mass_factor;
   given.unsprung_mass *= c.unsprung_mass_factor;
-  const model::Vehicle vehicle = model::ResolveVehicle(model::VehicleDefinitionFromJson(
+  out.vehicle = model::ResolveVehicle(model::VehicleDefinitionFromJson(
       model::ParseJsonStrictly(testing::RigVehicleJson(given), "vehicle.json"), "vehicle.json", "."));
+  return out;
+}
+
+Outcome Identify(const Case& c) {
+  Generated g = Generate(c);
+  Outcome out;
+  out.noise = g.noise;
+  out.lift_off_samples = g.lift_off_samples;
+  out.record = std::move(g.record);
   fit::RigIdentifyOptions options;
   options.fit_masses = c.fit_masses;
-  out.summary = fit::IdentifyRig(vehicle, out.record, {}, options);
+  out.summary = fit::IdentifyRig(g.vehicle, out.record, {}, options);
   return out;
 }
 
@@ -220,6 +245,58 @@ TEST(RigIdentify, DamperFrictionIsNamedThroughLiftOff) {
   EXPECT_GT(o.lift_off_samples, 0);
   ExpectNamed(o, c);
   ExpectFinalAtNoise(o);
+}
+
+const Case kTireDamping{"tire_damping", "tire_damping", "tire", "rate_dependence", kFour, {}, 1.0, 110};
+
+TEST(RigIdentify, TireDampingIsNamed) {
+  const Outcome o = Identify(kTireDamping);
+  ExpectNamed(o, kTireDamping);
+  ASSERT_FALSE(o.summary.added.empty());
+  ASSERT_EQ(o.summary.added[0].term.parameters.size(), 1u);
+  RigTruth truth;
+  testing::RigTruthFor("tire_damping", &truth);
+  EXPECT_NEAR(o.summary.added[0].term.parameters[0], truth.tire_damping, 0.15 * truth.tire_damping);
+  ExpectFinalAtNoise(o);
+}
+
+// The simulator's tire damping (the road's slope from the record's cubic
+// reconstruction) against the generator's (the multisine's exact slope),
+// without the loop: the truth's term explains the record, its absence does not.
+TEST(RigIdentify, TireDampingTruthSimulatesAtTheNoise) {
+  const Generated g = Generate(kTireDamping);
+  RigTruth truth;
+  testing::RigTruthFor("tire_damping", &truth);
+  fit::RigModel with;
+  with.vehicle = g.vehicle;
+  model::EffectTerm term;
+  term.type = "rate_dependence";
+  term.parameter_names = {"coefficient"};
+  term.parameters = {truth.tire_damping};
+  term.parameter_units = {"N*s/m"};
+  with.effects.push_back({fit::RigComponent::kTire, term, {}});
+  fit::RigModel without;
+  without.vehicle = g.vehicle;
+  const auto rmse = [&](const fit::RigModel& m) {
+    const fit::RigSimulation s = fit::SimulateRig(m, g.record, 0, 2, model::Extrapolation::kPolynomial);
+    EXPECT_TRUE(s.ok) << s.message;
+    std::vector<double> out;
+    for (std::size_t j = 0; j < g.record.signals.size() && s.ok; ++j) {
+      double sum = 0;
+      const std::vector<double>& measured = g.record.signals[j].values;
+      for (std::size_t k = 0; k < measured.size(); ++k) sum += std::pow(s.signals[j][k] - measured[k], 2);
+      out.push_back(std::sqrt(sum / static_cast<double>(measured.size())));
+    }
+    return out;
+  };
+  const std::vector<double> damped = rmse(with), plain = rmse(without);
+  ASSERT_EQ(damped.size(), g.record.signals.size());
+  ASSERT_EQ(plain.size(), g.record.signals.size());
+  for (std::size_t j = 0; j < g.record.signals.size(); ++j) {
+    const std::string name = fit::RigSignalName(g.record.signals[j].kind);
+    EXPECT_LE(damped[j], 1.3 * NoiseOf(name, g.noise)) << name;
+    if (name == "tire_force") EXPECT_GT(plain[j], 2 * NoiseOf(name, g.noise)) << name;
+  }
 }
 
 TEST(RigIdentify, TopMountIsFlaggedWithNothingNamed) {

@@ -19,3 +19,5 @@ qcar_target_defaults(bench_sim)
 target_link_libraries(bench_sim PRIVATE qcar_sim benchmark::benchmark)
 # The oscillator structure and the input holds (issue 10).
 qcar_add_test(sim_oscillator_test SOURCES oscillator_test.cc LIBS qcar_sim)
+# Tire damping (the road's slope at every RK stage) in every engine (issue 11).
+qcar_add_test(sim_tire_damping_test SOURCES tire_damping_test.cc LIBS qcar_sim)

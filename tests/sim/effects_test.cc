@@ -219,7 +219,7 @@ TEST(SimEffects, StaticEquilibriumTakesEffectsAtRest) {
   const EffectState y0 = model.InitialState();
   EXPECT_NEAR(y0[4], 300 * 9.80665, 1e-6);  // the lag's state: the spring force at rest
   EffectState d;
-  model(y0, 0.0, d);
+  model(y0, RoadPoint{}, d);
   for (double x : d) EXPECT_NEAR(x, 0.0, 1e-9);
 }
 
@@ -233,7 +233,8 @@ TEST(SimEffects, HysteresisDamperDissipatesAndMatchesDahl) {
   const QuarterCarSetup setup = BuildQuarterCar(v, ModelKind::kNonlinear, {});
   const QuarterCarWithEffects model(setup.parameters, setup.effects);
   const double h = 1e-4, f = 2;
-  const auto road = [&](double t) { return 0.01 * std::sin(2 * std::numbers::pi * f * t); };
+  const double w = 2 * std::numbers::pi * f;
+  const auto road = [&](double t) { return RoadPoint{0.01 * std::sin(w * t), 0.01 * w * std::cos(w * t)}; };
   const int steps = 20000;  // 2 s, 4 cycles
   EffectState y = model.InitialState(), derivative;
   std::vector<double> rate, force_h, z_sim;
@@ -245,7 +246,7 @@ TEST(SimEffects, HysteresisDamperDissipatesAndMatchesDahl) {
     force_h.push_back(forces.damper_force - 1200 * forces.damper_rate);  // the hysteretic part
     z_sim.push_back(y[4]);
     if (n == steps) break;
-    const double inputs[4] = {road(t), road(t + 0.5 * h), road(t + 0.5 * h), road(t + h)};
+    const RoadPoint inputs[4] = {road(t), road(t + 0.5 * h), road(t + 0.5 * h), road(t + h)};
     RungeKuttaStep<ClassicRk4>(model, inputs, h, y, derivative);
   }
   // Energy into the hysteresis over the last two cycles (trapezoid of F v dt).
@@ -285,7 +286,8 @@ TEST(SimEffects, BoucWenDamperIsDahlInItsSpecialCaseAndRunsInGeneral) {
     const QuarterCarSetup setup = BuildQuarterCar(v, ModelKind::kNonlinear, {});
     const QuarterCarWithEffects model(setup.parameters, setup.effects);
     const double h = 1e-4;
-    const auto road = [&](double t) { return 0.01 * std::sin(2 * std::numbers::pi * 2 * t); };
+    const double w = 2 * std::numbers::pi * 2;
+    const auto road = [&](double t) { return RoadPoint{0.01 * std::sin(w * t), 0.01 * w * std::cos(w * t)}; };
     EffectState y = model.InitialState(), derivative;
     double energy = 0;
     for (int n = 0; n < 10000; ++n) {
@@ -294,7 +296,7 @@ TEST(SimEffects, BoucWenDamperIsDahlInItsSpecialCaseAndRunsInGeneral) {
       const QuarterCarForces f = model.Forces(y, road(t), scratch);
       force->push_back(f.damper_force);
       energy += h * (f.damper_force - 1200 * f.damper_rate) * f.damper_rate;
-      const double inputs[4] = {road(t), road(t + 0.5 * h), road(t + 0.5 * h), road(t + h)};
+      const RoadPoint inputs[4] = {road(t), road(t + 0.5 * h), road(t + 0.5 * h), road(t + h)};
       RungeKuttaStep<ClassicRk4>(model, inputs, h, y, derivative);
     }
     return energy;
@@ -321,14 +323,15 @@ TEST(SimEffects, Rk4OrderWithAnEffectState) {
   const QuarterCarSetup setup = BuildQuarterCar(v, ModelKind::kNonlinear, {});
   ASSERT_EQ(setup.effects.state_count(), 2);
   const QuarterCarWithEffects model(setup.parameters, setup.effects);
-  const auto road = [](double t) { return 0.01 * std::sin(2 * std::numbers::pi * 3 * t); };
+  const double w = 2 * std::numbers::pi * 3;
+  const auto road = [w](double t) { return RoadPoint{0.01 * std::sin(w * t), 0.01 * w * std::cos(w * t)}; };
   const double t_end = 0.5;
   auto run = [&](int steps) {
     const double h = t_end / steps;
     EffectState y = model.InitialState(), d;
     for (int n = 0; n < steps; ++n) {
       const double t = n * h;
-      const double inputs[4] = {road(t), road(t + 0.5 * h), road(t + 0.5 * h), road(t + h)};
+      const RoadPoint inputs[4] = {road(t), road(t + 0.5 * h), road(t + 0.5 * h), road(t + h)};
       RungeKuttaStep<ClassicRk4>(model, inputs, h, y, d);
     }
     return y;
@@ -363,10 +366,12 @@ TEST(SimEffects, RejectsWhatItCannotSimulate) {
     EXPECT_NE(what.find("effects[0].type"), std::string::npos) << what;
     EXPECT_NE(what.find("acceleration"), std::string::npos) << what;
   }
+  // Tire effects that read the tire's rate run (the rate from the road's
+  // slope, tests/sim/tire_damping_test.cc); they were refused before it.
   model::Vehicle t = Car();
   t.tire.effects = {Dahl(10, 100)};
   t.tire.source = "tire.json";
-  EXPECT_THROW(BuildQuarterCar(t, ModelKind::kNonlinear, {}), model::InputError);
+  EXPECT_TRUE(BuildQuarterCar(t, ModelKind::kNonlinear, {}).effects.tire.reads_rate());
   // The linear fit carries no effects: it runs on the 4-state path, with a warning.
   const QuarterCarSetup linear = BuildQuarterCar(t, ModelKind::kLinearFit, {});
   EXPECT_FALSE(linear.effects.any());
@@ -390,7 +395,7 @@ TEST(SimEffects, ExtensionSenseFlipsEffectInputsAndForce) {
   EffectState yb = y;
   yb[4] = -0.5;                // the same z counted in extension
   EffectState da, db;
-  const QuarterCarForces fa = ma.Forces(y, 0.0, da), fb = mb.Forces(yb, 0.0, db);
+  const QuarterCarForces fa = ma.Forces(y, RoadPoint{}, da), fb = mb.Forces(yb, RoadPoint{}, db);
   EXPECT_NEAR(fa.damper_force, fb.damper_force, 1e-9);
   EXPECT_NEAR(da[4], -db[4], 1e-9);
   EXPECT_GT(da[4], 0.0);

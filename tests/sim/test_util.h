@@ -61,6 +61,17 @@ inline model::EffectTerm BoucWen(double alpha, double beta_gamma, double beta_de
   return t;
 }
 
+// rate_dependence: c times the law input's rate (on a tire, tire damping
+// c de/dt, c in N*s/m).
+inline model::EffectTerm RateDependence(double c) {
+  model::EffectTerm t;
+  t.type = "rate_dependence";
+  t.parameter_names = {"coefficient"};
+  t.parameters = {c};
+  t.parameter_units = {"N*s/m"};
+  return t;
+}
+
 inline model::EffectTerm Dahl(double force, double rho) {
   model::EffectTerm t;
   t.type = "hysteresis";

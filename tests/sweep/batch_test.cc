@@ -27,6 +27,7 @@ namespace {
 
 using testing::Dahl;
 using testing::Lag;
+using testing::RateDependence;
 
 constexpr int W = kBatchLanes;
 
@@ -217,8 +218,9 @@ TEST(BatchRunner, MetricsMatchSimulateBitwiseAndDivergenceIsRecorded) {
   EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values (all within 1e-12 relative)";
 }
 
-// Members whose laws carry effects (a lag, a Dahl hysteresis damper, both)
-// run on the batched effects kernel, mixed in one RunBatches call with
+// Members whose laws carry effects (a lag, a Dahl hysteresis damper, both
+// with tire damping, which reads the road's slope) run on the batched
+// effects kernel, mixed in one RunBatches call with
 // plain members, and agree with Simulate (metrics) and with the scalar
 // QuarterCarWithEffects integration (final state, effect states included).
 TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
@@ -231,7 +233,11 @@ TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
     switch (i % 4) {
       case 0: v.damper.effects = {Lag(0.004 + 0.001 * i)}; break;
       case 1: v.damper.effects = {Dahl(100 + 10 * i, 300)}; break;
-      case 2: v.spring.effects = {Lag(0.01)}; v.damper.effects = {Dahl(150, 400)}; break;
+      case 2:
+        v.spring.effects = {Lag(0.01)};
+        v.damper.effects = {Dahl(150, 400)};
+        v.tire.effects = {RateDependence(150 + 10 * i)};
+        break;
       default: break;  // no effects: the 4-state kernel, batched apart
     }
     // Odd members on their own sine, but members 5 and 9 on an ideal step at
@@ -256,7 +262,7 @@ TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
     // The scalar loop of Simulate, for the final state.
     const QuarterCarWithEffects car(m.setup.parameters, m.setup.effects);
     EffectState y = car.InitialState(), derivative;
-    double inputs[ClassicRk4::kStages];
+    RoadPoint inputs[ClassicRk4::kStages];
     const BatchRun run = ToRun(m);
     const std::int64_t jump_step = JumpStep(*m.road, run.h, run.steps);
     for (std::int64_t n = 0; n < run.steps; ++n) {
@@ -266,7 +272,7 @@ TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
                                    derivative);
         continue;
       }
-      for (int k = 0; k < ClassicRk4::kStages; ++k) inputs[k] = (*m.road)(t + ClassicRk4::C[k] * run.h);
+      for (int k = 0; k < ClassicRk4::kStages; ++k) inputs[k] = m.road->PointAt(t + ClassicRk4::C[k] * run.h);
       RungeKuttaStep<ClassicRk4>(car, inputs, run.h, y, derivative);
     }
     const int states = 4 + m.setup.effects.state_count();
