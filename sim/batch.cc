@@ -38,24 +38,22 @@ constexpr std::array<int, kStages> kStageSlot = [] {
   return slot;
 }();
 
-// The road heights step n needs, one per distinct stage time, at the time
-// expressions of Simulate (so the same heights): out[kStageSlot[s]] is the
-// height of stage s.
-void StepHeights(const Road& road, std::int64_t n, double h, double* out) {
+// value(t) at the stage times step n needs, one per distinct stage time, at
+// the time expressions of Simulate (so the same times): out[kStageSlot[s]]
+// is stage s's.
+template <class Value>
+void AtStageTimes(const Value& value, std::int64_t n, double h, double* out) {
   const double t = static_cast<double>(n) * h;
   for (int s = 0; s < kStages; ++s) {
     if (s > 0 && Method::C[s] == Method::C[s - 1]) continue;
-    out[kStageSlot[s]] = road(s == 0 ? t : t + Method::C[s] * h);
+    out[kStageSlot[s]] = value(s == 0 ? t : t + Method::C[s] * h);
   }
 }
-
-// The same for the road's slopes (the cars with effects: a tire's rate).
+// The road heights step n needs, and their slopes (the cars with effects:
+// a tire's rate).
+void StepHeights(const Road& road, std::int64_t n, double h, double* out) { AtStageTimes(road, n, h, out); }
 void StepSlopes(const Road& road, std::int64_t n, double h, double* out) {
-  const double t = static_cast<double>(n) * h;
-  for (int s = 0; s < kStages; ++s) {
-    if (s > 0 && Method::C[s] == Method::C[s - 1]) continue;
-    out[kStageSlot[s]] = road.Slope(s == 0 ? t : t + Method::C[s] * h);
-  }
+  AtStageTimes([&](double t) { return road.Slope(t); }, n, h, out);
 }
 
 // A road's heights over a whole run (StepHeights of steps 0 .. steps - 1,
@@ -177,7 +175,11 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
       }
     }
   };
-  std::vector<InputT> inputs(static_cast<std::size_t>(kBlock * kStages));
+  std::vector<InputT> inputs(static_cast<std::size_t>(kBlock * kStages));  // slopes 0 unless read
+  // Whether the lanes' tires read the road's slope (one structure per batch,
+  // so all lanes or none): the slopes are evaluated only then.
+  [[maybe_unused]] bool reads_slope = false;
+  if constexpr (Effects) reads_slope = first.effects->tire.reads_rate();
 
   auto kill = [&](int l, std::string why) {
     alive[static_cast<std::size_t>(l)] = false;
@@ -255,6 +257,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
           HeightsOf(inputs[i * kStages + static_cast<std::size_t>(s)])[static_cast<std::size_t>(l)] = heights[kStageSlot[s]];
         }
         if constexpr (Effects) {
+          if (!reads_slope) continue;
           double slopes[kDistinctStages];
           StepSlopes(*lanes[lane]->road, n, h, slopes);
           for (int s = 0; s < kStages; ++s) {
@@ -262,16 +265,22 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
           }
         }
       }
-      auto share = [&](Lanes<W>& stage) {
+      for (int s = 0; s < kStages; ++s) {
+        Lanes<W>& stage = HeightsOf(inputs[i * kStages + static_cast<std::size_t>(s)]);
         if (one_road) {
           stage.fill(stage[0]);
         } else {
           for (int l = 0; l < W; ++l) stage[static_cast<std::size_t>(l)] = stage[static_cast<std::size_t>(road_source[static_cast<std::size_t>(l)])];
         }
-      };
-      for (int s = 0; s < kStages; ++s) {
-        share(HeightsOf(inputs[i * kStages + static_cast<std::size_t>(s)]));
-        if constexpr (Effects) share(inputs[i * kStages + static_cast<std::size_t>(s)].slope);
+        if constexpr (Effects) {
+          if (!reads_slope) continue;
+          Lanes<W>& slope = inputs[i * kStages + static_cast<std::size_t>(s)].slope;
+          if (one_road) {
+            slope.fill(slope[0]);
+          } else {
+            for (int l = 0; l < W; ++l) slope[static_cast<std::size_t>(l)] = slope[static_cast<std::size_t>(road_source[static_cast<std::size_t>(l)])];
+          }
+        }
       }
     }
     for (std::int64_t n = block_start; n < block_end && living > 0; ++n) {
@@ -297,7 +306,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
     for (int l = 0; l < W; ++l) {
       const Road& road = *lanes[static_cast<std::size_t>(l < count ? l : 0)]->road;
       HeightsOf(road_end)[static_cast<std::size_t>(l)] = road(first.t_end);
-      if constexpr (Effects) road_end.slope[static_cast<std::size_t>(l)] = road.Slope(first.t_end);
+      if constexpr (Effects) road_end.slope[static_cast<std::size_t>(l)] = reads_slope ? road.Slope(first.t_end) : 0.0;
     }
     car.Derivative(y, road_end, derivative, forces);
     observe(first.t_end, y, derivative);

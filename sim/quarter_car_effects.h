@@ -195,13 +195,17 @@ inline QuarterCarForces ForcesOf(const QuarterCarWithEffects& car, const EffectS
 
 // What each car takes from a road at time t, for the drivers that serve
 // both (sim/simulator.cc, StepAcrossJump): the height, or the height and
-// its slope. LeftInputAt is the same on the road's left limit (an ideal
-// step's level before its jump; its slope is 0 on either side).
+// its slope. The slope is evaluated only when a tire effect reads it (else
+// 0, never read), so that cars whose effects do not need it pay nothing.
+// LeftInputAt is the same on the road's left limit (an ideal step's level
+// before its jump; its slope is 0 on either side).
 inline double RoadInputAt(const QuarterCar&, const Road& road, double t) { return road(t); }
-inline RoadPoint RoadInputAt(const QuarterCarWithEffects&, const Road& road, double t) { return road.PointAt(t); }
+inline RoadPoint RoadInputAt(const QuarterCarWithEffects& car, const Road& road, double t) {
+  return {road(t), car.effects().tire.reads_rate() ? road.Slope(t) : 0.0};
+}
 inline double LeftInputAt(const QuarterCar&, const Road& road, double t) { return road.LeftLimit(t); }
-inline RoadPoint LeftInputAt(const QuarterCarWithEffects&, const Road& road, double t) {
-  return {road.LeftLimit(t), road.Slope(t)};
+inline RoadPoint LeftInputAt(const QuarterCarWithEffects& car, const Road& road, double t) {
+  return {road.LeftLimit(t), car.effects().tire.reads_rate() ? road.Slope(t) : 0.0};
 }
 inline double HeightOf(double road) { return road; }
 inline double HeightOf(const RoadPoint& road) { return road.height; }

@@ -33,6 +33,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -256,7 +257,10 @@ TEST(RigIdentify, TireDampingIsNamed) {
   ASSERT_EQ(o.summary.added[0].term.parameters.size(), 1u);
   RigTruth truth;
   testing::RigTruthFor("tire_damping", &truth);
-  EXPECT_NEAR(o.summary.added[0].term.parameters[0], truth.tire_damping, 0.15 * truth.tire_damping);
+  const double c = o.summary.added[0].term.parameters[0];
+  RecordProperty("tire_damping_identified", std::to_string(c));
+  std::printf("  tire damping identified: %.2f N*s/m (truth %.0f)\n", c, truth.tire_damping);
+  EXPECT_NEAR(c, truth.tire_damping, 0.15 * truth.tire_damping);
   ExpectFinalAtNoise(o);
 }
 
