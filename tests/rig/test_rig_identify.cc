@@ -259,7 +259,7 @@ TEST(RigIdentify, TireDampingIsNamed) {
   testing::RigTruthFor("tire_damping", &truth);
   const double c = o.summary.added[0].term.parameters[0];
   RecordProperty("tire_damping_identified", std::to_string(c));
-  std::printf("  tire damping identified: %.2f N*s/m (truth %.0f)\n", c, truth.tire_damping);
+  std::printf("  tire damping identified: %.6f N*s/m (truth %.0f)\n", c, truth.tire_damping);
   EXPECT_NEAR(c, truth.tire_damping, 0.15 * truth.tire_damping);
   ExpectFinalAtNoise(o);
 }
@@ -299,7 +299,9 @@ TEST(RigIdentify, TireDampingTruthSimulatesAtTheNoise) {
   for (std::size_t j = 0; j < g.record.signals.size(); ++j) {
     const std::string name = fit::RigSignalName(g.record.signals[j].kind);
     EXPECT_LE(damped[j], 1.3 * NoiseOf(name, g.noise)) << name;
-    if (name == "tire_force") EXPECT_GT(plain[j], 2 * NoiseOf(name, g.noise)) << name;
+    if (name == "tire_force") {
+      EXPECT_GT(plain[j], 2 * NoiseOf(name, g.noise)) << name;
+    }
   }
 }
 

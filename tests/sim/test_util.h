@@ -2,6 +2,10 @@
 // Helpers shared by the simulator tests.
 
 #include <array>
+#include <cmath>
+#include <complex>
+#include <numbers>
+#include <vector>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -39,14 +43,18 @@ inline model::Vehicle LinearVehicle(double ms, double mus, double k, double c, d
 }
 
 // Effect terms as `qcar identify` writes them, for models with effects.
-inline model::EffectTerm Lag(double tau) {
+// An effect with one parameter.
+inline model::EffectTerm OneParameterTerm(const std::string& type, const std::string& name, double value,
+                                          const std::string& unit) {
   model::EffectTerm t;
-  t.type = "lag";
-  t.parameter_names = {"time_constant"};
-  t.parameters = {tau};
-  t.parameter_units = {"s"};
+  t.type = type;
+  t.parameter_names = {name};
+  t.parameters = {value};
+  t.parameter_units = {unit};
   return t;
 }
+
+inline model::EffectTerm Lag(double tau) { return OneParameterTerm("lag", "time_constant", tau, "s"); }
 
 // The general Bouc-Wen hysteresis (model/effects/bouc_wen.h).
 inline model::EffectTerm BoucWen(double alpha, double beta_gamma, double beta_delta, double nu, double z_ref) {
@@ -64,12 +72,7 @@ inline model::EffectTerm BoucWen(double alpha, double beta_gamma, double beta_de
 // rate_dependence: c times the law input's rate (on a tire, tire damping
 // c de/dt, c in N*s/m).
 inline model::EffectTerm RateDependence(double c) {
-  model::EffectTerm t;
-  t.type = "rate_dependence";
-  t.parameter_names = {"coefficient"};
-  t.parameters = {c};
-  t.parameter_units = {"N*s/m"};
-  return t;
+  return OneParameterTerm("rate_dependence", "coefficient", c, "N*s/m");
 }
 
 inline model::EffectTerm Dahl(double force, double rho) {
@@ -79,6 +82,22 @@ inline model::EffectTerm Dahl(double force, double rho) {
   t.parameters = {force, rho};
   t.parameter_units = {"N", "1/m"};
   return t;
+}
+
+// The complex amplitude a + i b of x = a sin(w t) + b cos(w t) (w = 2 pi f)
+// over the last `samples` samples of x (whole periods, the last sample
+// closing the window): x = |H| R sin(w t + arg H) for a road R sin(w t).
+inline std::complex<double> ProjectOnSine(const std::vector<double>& t, const std::vector<double>& x, double f,
+                                          std::size_t samples) {
+  const double w = 2 * std::numbers::pi * f;
+  const std::size_t start = x.size() - 1 - samples;
+  double sin_part = 0, cos_part = 0;
+  for (std::size_t i = start; i < start + samples; ++i) {
+    sin_part += x[i] * std::sin(w * t[i]);
+    cos_part += x[i] * std::cos(w * t[i]);
+  }
+  const double n = static_cast<double>(samples);
+  return {2 * sin_part / n, 2 * cos_part / n};
 }
 
 // The shared CLI runner (tests/qcar_cli.h).

@@ -57,19 +57,7 @@ Response Exact(double ct, double f) {
   return {tire * suspension / d, xu, tire * (1.0 - xu)};
 }
 
-// x = a sin(w t) + b cos(w t) over the last `samples` samples (whole
-// periods), as the complex amplitude a + i b (x = |H| R sin(w t + arg H)).
-std::complex<double> Project(const std::vector<double>& t, const std::vector<double>& x, double f,
-                             std::size_t samples) {
-  const std::size_t start = x.size() - 1 - samples;
-  double sin_part = 0, cos_part = 0;
-  for (std::size_t i = start; i < start + samples; ++i) {
-    sin_part += x[i] * std::sin(2 * kPi * f * t[i]);
-    cos_part += x[i] * std::cos(2 * kPi * f * t[i]);
-  }
-  const double n = static_cast<double>(samples);
-  return {2 * sin_part / n, 2 * cos_part / n};
-}
+using testing::ProjectOnSine;
 
 double Relative(std::complex<double> a, std::complex<double> b) { return std::abs(a - b) / std::abs(b); }
 
@@ -108,9 +96,9 @@ TEST(TireDamping, SimulateMatchesTheFrequencyResponse) {
     std::vector<double> dynamic(run.series.tire_force);
     for (double& x : dynamic) x -= setup.equilibrium.tire_force;
     const Response exact = Exact(kCt, f);
-    const double error_s = Relative(Project(run.series.t, run.series.x_s, f, samples) / kAmplitude, exact.sprung);
-    const double error_u = Relative(Project(run.series.t, run.series.x_u, f, samples) / kAmplitude, exact.unsprung);
-    const double error_f = Relative(Project(run.series.t, dynamic, f, samples) / kAmplitude, exact.tire);
+    const double error_s = Relative(ProjectOnSine(run.series.t, run.series.x_s, f, samples) / kAmplitude, exact.sprung);
+    const double error_u = Relative(ProjectOnSine(run.series.t, run.series.x_u, f, samples) / kAmplitude, exact.unsprung);
+    const double error_f = Relative(ProjectOnSine(run.series.t, dynamic, f, samples) / kAmplitude, exact.tire);
     std::printf("  f = %5.1f Hz: errors x_s %.2e, x_u %.2e, tire force %.2e\n", f, error_s, error_u, error_f);
     EXPECT_LT(error_s, 1e-4) << f;
     EXPECT_LT(error_u, 1e-4) << f;
@@ -174,8 +162,8 @@ TEST(TireDamping, SampledRecordMatchesTheFrequencyResponse) {
   ASSERT_TRUE(ok);
   const Response exact = Exact(kCt, f);
   const std::size_t samples = 10 * 100;
-  const double error_u = Relative(Project(t, x_u, f, samples) / kAmplitude, exact.unsprung);
-  const double error_f = Relative(Project(t, tire, f, samples) / kAmplitude, exact.tire);
+  const double error_u = Relative(ProjectOnSine(t, x_u, f, samples) / kAmplitude, exact.unsprung);
+  const double error_f = Relative(ProjectOnSine(t, tire, f, samples) / kAmplitude, exact.tire);
   std::printf("  sampled at 1 kHz, cubic: errors x_u %.2e, tire force %.2e\n", error_u, error_f);
   EXPECT_LT(error_u, 1e-4);
   EXPECT_LT(error_f, 1e-4);

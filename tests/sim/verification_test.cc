@@ -39,20 +39,8 @@ TransferFunctions Analytic(double ms, double mus, double k, double c, double kt,
   return {kt * suspension / d, kt * body / d};
 }
 
-// Complex amplitude of x over the last `periods` whole periods, for a road
-// R sin(w t): x ~ Re(H R e^{i w t}) shifted to sin, i.e. x = |H| R sin(w t + arg H).
-std::complex<double> Project(const std::vector<double>& t, const std::vector<double>& x, double f,
-                             std::size_t samples) {
-  const std::size_t start = x.size() - 1 - samples;  // the last sample closes the window
-  double sin_part = 0, cos_part = 0;
-  for (std::size_t i = start; i < start + samples; ++i) {
-    sin_part += x[i] * std::sin(2 * kPi * f * t[i]);
-    cos_part += x[i] * std::cos(2 * kPi * f * t[i]);
-  }
-  // x = a sin + b cos = |H| sin(w t + phi) with a = |H| cos phi, b = |H| sin phi.
-  const double n = static_cast<double>(samples);
-  return {2 * sin_part / n, 2 * cos_part / n};
-}
+// The complex amplitude of x over the last whole periods: testing::ProjectOnSine.
+using testing::ProjectOnSine;
 
 TEST(Verification1_SineRoad, LinearSteadyStateMatchesTransferFunction) {
   const double ms = 300, mus = 40, k = 18000, c = 1200, kt = 180000, amplitude = 1e-3;
@@ -75,8 +63,8 @@ TEST(Verification1_SineRoad, LinearSteadyStateMatchesTransferFunction) {
     const double f_road = f;
     const SimulationSummary run = Simulate(setup, road, options);
     const std::size_t samples = static_cast<std::size_t>(measure_periods * steps_per_period);
-    const std::complex<double> hs = Project(run.series.t, run.series.x_s, f_road, samples) / amplitude;
-    const std::complex<double> hu = Project(run.series.t, run.series.x_u, f_road, samples) / amplitude;
+    const std::complex<double> hs = ProjectOnSine(run.series.t, run.series.x_s, f_road, samples) / amplitude;
+    const std::complex<double> hu = ProjectOnSine(run.series.t, run.series.x_u, f_road, samples) / amplitude;
     const TransferFunctions exact = Analytic(ms, mus, k, c, kt, f_road);
     const double error_s = std::abs(hs - exact.sprung) / std::abs(exact.sprung);
     const double error_u = std::abs(hu - exact.unsprung) / std::abs(exact.unsprung);
