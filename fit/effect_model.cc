@@ -1,5 +1,6 @@
 #include "fit/effect_model.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <stdexcept>
 
@@ -36,13 +37,13 @@ EffectInstance MakeEffectInstance(int kind, const model::effects::RecordTraits& 
 }
 
 int ModelStructure::ParameterCount() const {
-  int count = degree + 1;
+  int count = PolynomialParameterCount();
   for (const auto& e : effects) count += static_cast<int>(e.parameters.size());
   return count;
 }
 
 int ModelStructure::EffectOffset(int effect) const {
-  int offset = degree + 1;
+  int offset = PolynomialParameterCount();
   for (int i = 0; i < effect; ++i) offset += static_cast<int>(effects[i].parameters.size());
   return offset;
 }
@@ -110,6 +111,38 @@ std::vector<double> ScheduleEffect(const ModelStructure& structure, const std::v
   result.insert(result.end(), parameters.begin() + offset + count, parameters.end());
   *out = structure;
   out->effects[static_cast<std::size_t>(position)] = scheduled;
+  return result;
+}
+
+std::vector<double> SchedulePolynomial(const ModelStructure& structure, const std::vector<double>& parameters,
+                                       double low, double high, ModelStructure* out) {
+  if (structure.scheduled || !(high > low)) {
+    throw std::invalid_argument("SchedulePolynomial: already scheduled or empty range");
+  }
+  const long n = structure.degree + 1;
+  std::vector<double> result(parameters.begin(), parameters.begin() + n);
+  result.insert(result.end(), parameters.begin(), parameters.end());
+  *out = structure;
+  out->scheduled = true;
+  out->schedule_low = low;
+  out->schedule_high = high;
+  return result;
+}
+
+std::vector<double> WithDegree(const ModelStructure& structure, const std::vector<double>& parameters, int degree,
+                               ModelStructure* out) {
+  const int blocks = structure.scheduled ? 2 : 1;
+  const long old_size = structure.degree + 1;
+  const long kept = std::min(degree, structure.degree) + 1;
+  std::vector<double> result;
+  for (int b = 0; b < blocks; ++b) {
+    const auto first = parameters.begin() + b * old_size;
+    result.insert(result.end(), first, first + kept);
+    result.resize(static_cast<std::size_t>((b + 1) * (degree + 1)), 0.0);
+  }
+  result.insert(result.end(), parameters.begin() + blocks * old_size, parameters.end());
+  *out = structure;
+  out->degree = degree;
   return result;
 }
 

@@ -2,6 +2,7 @@
 // A force law made of a polynomial and effects from the library, with its
 // parameters in one flat vector so that Ceres can fit them jointly:
 //   [scaled polynomial coefficients a_0..a_d][effect 0 parameters][effect 1]...
+// (a scheduled polynomial holds a_0..a_d at s_low, then a_0..a_d at s_high).
 // The polynomial is in z = (x - center) / scale (SI input), as in
 // fit/polyfit.h, so its coefficients stay well conditioned. Predict is a
 // template so the same code runs on doubles and on Ceres Jets.
@@ -49,7 +50,15 @@ struct ModelStructure {
   int degree = 0;
   model::Scaling scaling;  // SI input
   std::vector<EffectInstance> effects;
+  // A scheduled polynomial: every coefficient affine in the scheduling input
+  // s, a_j(s) = a_j,low + (a_j,high - a_j,low) (s - s_low) / (s_high -
+  // s_low), held by its two ends as a scheduled effect is (the ends have the
+  // same conditioning as the plain coefficients; the intercept at s = 0 of a
+  // temperature in K would not).
+  bool scheduled = false;
+  double schedule_low = 0, schedule_high = 0;  // SI
 
+  int PolynomialParameterCount() const { return (degree + 1) * (scheduled ? 2 : 1); }
   int ParameterCount() const;
   int EffectOffset(int effect) const;  // first parameter of effects[effect]
   bool Has(int kind) const;
@@ -69,6 +78,17 @@ std::vector<double> GeneralizeEffect(const ModelStructure& structure, const std:
 std::vector<double> ScheduleEffect(const ModelStructure& structure, const std::vector<double>& parameters,
                                    int position, double low, double high, const std::string& input,
                                    const std::string& unit, ModelStructure* out);
+
+// The polynomial of `structure` made scheduled over [low, high] (SI),
+// writing the new structure to `out`; returns the parameters that give the
+// same law (both ends at the current coefficients).
+std::vector<double> SchedulePolynomial(const ModelStructure& structure, const std::vector<double>& parameters,
+                                       double low, double high, ModelStructure* out);
+
+// The law with its polynomial at `degree` (each block padded with zeros or
+// truncated, the effects' parameters kept), written to `out`.
+std::vector<double> WithDegree(const ModelStructure& structure, const std::vector<double>& parameters, int degree,
+                               ModelStructure* out);
 
 // The value of a scalar that may be an automatic-differentiation type (a
 // ceres::Jet keeps it in `.a`), for choices that are not differentiated.
@@ -122,8 +142,8 @@ T IntegrateOverSample(const double* settings, const T* p, const model::effects::
 // sink(k, F) with F the law's force at samples[k] (N), k ascending. Runs
 // through the samples in order, carrying the effects' states; each segment
 // start resets them. `schedule` (one value per sample, SI) is the scheduling
-// input a scheduled effect needs; null without one (then a scheduled effect
-// is an error). On Ceres Jets this is forward-mode differentiation: the
+// input a scheduled effect or polynomial needs; null without one (then a
+// scheduled term is an error). On Ceres Jets this is forward-mode differentiation: the
 // states carry their sensitivities to the parameters from sample to sample,
 // so one sweep gives the force and its gradient at every sample, and a sink
 // can use them without storing n Jets.
@@ -141,6 +161,11 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
   };
   std::vector<Active> ordered;
   int state_size = 0;
+  if (m.scheduled && schedule == nullptr) {
+    throw std::invalid_argument("Predict: the polynomial is scheduled and the record has no scheduling input");
+  }
+  const int d = m.degree;
+  std::vector<T> coefficients(static_cast<std::size_t>(d) + 1, T(0));
   for (Stage stage : {Stage::kAdditive, Stage::kFilter, Stage::kScale, Stage::kBound}) {
     for (std::size_t i = 0; i < m.effects.size(); ++i) {
       if (m.effects[i].stage() != stage) continue;
@@ -159,8 +184,14 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
   for (std::size_t k = 0; k < samples.size(); ++k) {
     const auto& s = samples[k];
     const double z = m.scaling.ToScaled(s.x);
-    T force = p[m.degree];
-    for (int j = m.degree - 1; j >= 0; --j) force = force * z + p[j];
+    const T* c = p;
+    if (m.scheduled) {
+      const double w = (schedule[k] - m.schedule_low) / (m.schedule_high - m.schedule_low);
+      for (int j = 0; j <= d; ++j) coefficients[static_cast<std::size_t>(j)] = p[j] + (p[d + 1 + j] - p[j]) * w;
+      c = coefficients.data();
+    }
+    T force = c[d];
+    for (int j = d - 1; j >= 0; --j) force = force * z + c[j];
     for (Active& a : ordered) {
       const T* q = p + a.offset;
       if (a.scheduled) {

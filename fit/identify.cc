@@ -92,27 +92,28 @@ double TestRmse(const ModelStructure& m, const std::vector<double>& parameters, 
 }
 
 std::string Describe(const ModelStructure& m) {
-  std::string text = "degree " + std::to_string(m.degree);
+  std::string text = "degree " + std::to_string(m.degree) + (m.scheduled ? "(scheduled)" : "");
   for (const auto& e : m.effects) text += " + " + e.type() + (e.scheduled ? "(scheduled)" : "");
   return text;
 }
 
-// The intercepts and slopes of a scheduled effect (fit/identify.h,
-// EffectSchedule) from its parameters at the two ends, offset `offset` in
-// the law, and their covariance.
-EffectSchedule ScheduleOf(const EffectInstance& e, int offset, const std::vector<double>& parameters,
+// The intercepts and slopes of k scheduled parameters (fit/identify.h,
+// EffectSchedule) from their values at the two ends [low, high] of the
+// scheduling input (the k at `low` from `offset` in the law, then the k at
+// `high`), and their covariance: an effect's parameters, or the polynomial's
+// raw coefficients (as the uncertainty reports them).
+EffectSchedule ScheduleOf(double schedule_low, double schedule_high, int k, int offset,
                           const ParameterUncertainty& u, const Record& record) {
   EffectSchedule out;
   out.input = record.schedule_input;
   out.unit = record.schedule_unit;
-  out.range = {e.schedule_low, e.schedule_high};
-  const int k = e.EffectParameterCount();
-  const double span = e.schedule_high - e.schedule_low;
+  out.range = {schedule_low, schedule_high};
+  const double span = schedule_high - schedule_low;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (int j = 0; j < k; ++j) {
     const auto a = static_cast<std::size_t>(offset + j), b = static_cast<std::size_t>(offset + k + j);
-    const double low = parameters[a], high = parameters[b];
-    const double slope = (high - low) / span, intercept = low - slope * e.schedule_low;
+    const double low = u.parameters[a].value, high = u.parameters[b].value;
+    const double slope = (high - low) / span, intercept = low - slope * schedule_low;
     out.slopes.push_back(slope);
     out.intercepts.push_back(intercept);
     const ParameterEstimate& pa = u.parameters[a];
@@ -122,7 +123,7 @@ EffectSchedule ScheduleOf(const EffectInstance& e, int offset, const std::vector
     const double sa = pa.stderr_si, sb = pb.stderr_si, rho = u.correlation[a][b];
     const double t = std::isfinite(sa) && sa > 0 ? (pa.interval[1] - pa.value) / sa : nan;
     // slope = (high - low) / span; intercept = low (1 + s0 / span) - high s0 / span.
-    const double c = e.schedule_low / span;
+    const double c = schedule_low / span;
     const double var_slope = (sa * sa + sb * sb - 2 * rho * sa * sb) / (span * span);
     const double var_intercept = (1 + c) * (1 + c) * sa * sa + c * c * sb * sb - 2 * (1 + c) * c * rho * sa * sb;
     const bool ok = std::isfinite(t) && std::isfinite(sb) && std::isfinite(rho);
@@ -165,12 +166,8 @@ struct DegreeChoice {
 DegreeChoice RefitAtDegree(const ModelStructure& current, const SelectionFit& current_fit, int degree,
                            const Record& record, const std::vector<int>& train, const std::vector<int>& hold,
                            const IdentifyOptions& options) {
-  ModelStructure candidate = current;
-  candidate.degree = degree;
-  std::vector<double> start(current_fit.parameters.begin(),
-                            current_fit.parameters.begin() + std::min(degree, current.degree) + 1);
-  start.resize(static_cast<std::size_t>(degree) + 1, 0.0);
-  start.insert(start.end(), current_fit.parameters.begin() + current.degree + 1, current_fit.parameters.end());
+  ModelStructure candidate;
+  const std::vector<double> start = WithDegree(current, current_fit.parameters, degree, &candidate);
   const JointFitSummary refit = FitJointly(candidate, record, train, start, options.joint);
   return {candidate, ScoreSelection(candidate, refit.parameters, record, train, hold)};
 }
@@ -372,6 +369,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     SelectionFit best_fit;
     ModelStructure best_structure;
     int best_replaces = -1;
+    bool best_polynomial = false;
     // The moves: every effect type not in the law; with a scheduling input
     // also the scheduled form of every effect in the law (started at its
     // fit) and of every new effect (started at its plain initial fit).
@@ -386,6 +384,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       CandidateTrial trial;
       int kind = 0, schedules = -1, replaces = -1;
       bool fresh_scheduled = false;
+      bool polynomial = false;  // the scheduled baseline (position -1)
       // Results of the evaluation.
       ModelStructure candidate;
       SelectionFit scored;
@@ -442,6 +441,18 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       m.fresh_scheduled = fresh_scheduled;
       listed.push_back(std::move(m));
     }
+    // The scheduled baseline: the polynomial's coefficients affine in the
+    // scheduling input, judged by the same rule as an effect.
+    if (!record.schedule.empty() && !current.scheduled && options.schedule_polynomial) {
+      Move m;
+      m.trial.type = std::string(kScheduledPolynomial) + "@" + record.schedule_input;
+      m.polynomial = true;
+      if (!(record.schedule_max > record.schedule_min)) {
+        m.trial.applicable = false;
+        m.trial.why_not = "the " + record.schedule_input + " does not vary";
+      }
+      listed.push_back(std::move(m));
+    }
     std::vector<std::size_t> applicable;
     for (std::size_t i = 0; i < listed.size(); ++i) {
       if (listed[i].trial.applicable) applicable.push_back(i);
@@ -451,7 +462,11 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       ModelStructure& candidate = m.candidate;
       candidate = current;
       std::vector<double> start_parameters;
-      if (m.schedules >= 0) {
+      if (m.polynomial) {
+        start_parameters = SchedulePolynomial(current, fit.parameters, record.schedule_min, record.schedule_max,
+                                              &candidate);
+        m.position = -1;
+      } else if (m.schedules >= 0) {
         start_parameters = ScheduleEffect(current, fit.parameters, m.schedules, record.schedule_min,
                                           record.schedule_max, record.schedule_input, record.schedule_unit,
                                           &candidate);
@@ -490,10 +505,17 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       const int position = m.position;
       trial.select_rmse = scored.select_rmse;
       trial.delta_bic = fit.fit_bic - scored.fit_bic;
-      const auto first = scored.parameters.begin() + candidate.EffectOffset(position);
-      trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
+      if (m.polynomial) {
+        trial.parameters.assign(scored.parameters.begin(),
+                                scored.parameters.begin() + candidate.PolynomialParameterCount());
+      } else {
+        const auto first = scored.parameters.begin() + candidate.EffectOffset(position);
+        trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
+      }
       const bool improves = Improves(scored, fit, options);
-      if (improves) {
+      // A scheduled polynomial has no plausibility rules (fit/plausibility.h
+      // holds effects' signs and ranges).
+      if (improves && !m.polynomial) {
         trial.implausible = Implausibility(candidate.effects[position], trial.parameters.data(), record.traits);
         if (trial.implausible.empty() && model::effects::EffectTypeName(m.kind) == model::effects::Drift::kType &&
             m.schedules < 0) {
@@ -510,6 +532,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
         best_fit = scored;
         best_structure = candidate;
         best_replaces = m.replaces;
+        best_polynomial = m.polynomial;
       }
       trials.push_back(trial);
     }
@@ -520,7 +543,21 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     added.type = trials[best].type;
     added.select_rmse_after = best_fit.select_rmse;
     added.delta_bic = trials[best].delta_bic;
-    if (const std::size_t at = added.type.find('@'); at != std::string::npos && best_replaces >= 0) {
+    // select_rmse_after of the addition, where it is kept.
+    const auto record_after = [&](double select_rmse) {
+      if (best_polynomial) {
+        summary.polynomial_select_rmse_after = select_rmse;
+      } else {
+        summary.effects_added[best_replaces >= 0 ? static_cast<std::size_t>(best_replaces)
+                                                 : summary.effects_added.size() - 1]
+            .select_rmse_after = select_rmse;
+      }
+    };
+    if (best_polynomial) {
+      summary.polynomial_scheduled_at_step = step + 1;
+      summary.polynomial_delta_bic = added.delta_bic;
+      summary.polynomial_select_rmse_after = added.select_rmse_after;
+    } else if (const std::size_t at = added.type.find('@'); at != std::string::npos && best_replaces >= 0) {
       // Scheduling an effect keeps its place (and what it generalized).
       added.type = added.type.substr(0, at);
       added.generalizes = summary.effects_added[best_replaces].generalizes;
@@ -546,8 +583,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       summary.degree_changes.push_back({added.type, current.degree, choice.structure.degree});
       current = choice.structure;
       fit = choice.fit;
-      summary.effects_added[best_replaces >= 0 ? static_cast<std::size_t>(best_replaces) : summary.effects_added.size() - 1]
-          .select_rmse_after = fit.select_rmse;
+      record_after(fit.select_rmse);
     }
     scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
                              TestRmse(current, fit.parameters, record, test_record), false});
@@ -563,7 +599,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     if (!elimination.removals.empty()) {
       current = elimination.structure;
       fit = ScoreSelection(current, elimination.parameters, record, train, hold);
-      summary.effects_added.back().select_rmse_after = fit.select_rmse;
+      if (!best_polynomial && !summary.effects_added.empty()) summary.effects_added.back().select_rmse_after = fit.select_rmse;
+      if (best_polynomial) summary.polynomial_select_rmse_after = fit.select_rmse;
       scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
                                TestRmse(current, fit.parameters, record, test_record), false});
     }
@@ -603,8 +640,13 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     }
     added.settings = instance.settings;
     if (instance.scheduled) {
-      added.schedule = ScheduleOf(instance, offset, summary.final_parameters, summary.uncertainty, record);
+      added.schedule = ScheduleOf(instance.schedule_low, instance.schedule_high, instance.EffectParameterCount(),
+                                  offset, summary.uncertainty, record);
     }
+  }
+  if (current.scheduled) {
+    summary.polynomial_schedule =
+        ScheduleOf(current.schedule_low, current.schedule_high, current.degree + 1, 0, summary.uncertainty, record);
   }
 
   summary.baseline_residual = Residual(summary.baseline_structure, summary.baseline_parameters, record);

@@ -30,6 +30,13 @@
 //    noise hid. Then backward elimination (BackwardEliminate): every earlier
 //    effect is tried out of the law; one the addition rule would no longer
 //    accept is removed (and not tried again).
+//    With a scheduling input (fit/record.h) the moves also include the
+//    scheduled form of each effect (its parameters affine in the input) and
+//    the scheduled baseline, "polynomial@voltage": every polynomial
+//    coefficient affine in the input (fit/effect_model.h), started with both
+//    ends at the current coefficients and judged by the same rule (BIC,
+//    select RMSE; it has no plausibility rules). It is not removed again by
+//    backward elimination.
 // 3. Repeat until none qualifies (or max_effects are in). Every model
 //    scored is kept for the Pareto list (parameters, select RMSE, test
 //    RMSE): the models no other beats with as few parameters, so a user can
@@ -84,6 +91,9 @@ struct IdentifyOptions {
   int threads = 0;
   // Effect types the loop may try (empty: all registered).
   std::vector<std::string> allowed;
+  // With a scheduling input: whether the loop may propose the scheduled
+  // baseline (every polynomial coefficient affine in the input).
+  bool schedule_polynomial = true;
 
   bool IsValid(std::string* error) const;
 };
@@ -169,12 +179,22 @@ struct ParetoModel {
   bool final = false;
 };
 
+// The candidate name of the scheduled baseline ("polynomial@voltage").
+inline constexpr const char* kScheduledPolynomial = "polynomial";
+
 struct IdentifySummary {
   ModelStructure baseline_structure, final_structure;
   std::vector<double> baseline_parameters;  // SI, polynomial refitted on the fit and select rows
   std::vector<double> final_parameters;     // SI, joint refit on the fit and select rows
   ModelScore baseline, final;
   std::vector<AddedEffect> effects_added;   // in the order added
+  // The scheduled baseline, when the loop took it: the step (1-based; 0:
+  // not taken), its delta BIC and select RMSE after, and the raw SI
+  // coefficients' affine laws c_j(s) = intercept_j + slope_j s with
+  // intervals (input empty when the polynomial is not scheduled).
+  int polynomial_scheduled_at_step = 0;
+  double polynomial_delta_bic = 0, polynomial_select_rmse_after = 0;
+  EffectSchedule polynomial_schedule;
   std::vector<std::vector<CandidateTrial>> steps;  // the trials of each step
   ResidualDiagnostics residual_before, residual_after;
   // Every parameter of the final law with its standard error, interval,

@@ -113,6 +113,34 @@ json ScheduleJson(const AddedEffect& e) {
           {"slopes", slopes}};
 }
 
+// The scheduled baseline (fit/identify.h, polynomial_schedule): the raw SI
+// coefficients' affine laws, or null when the polynomial is not scheduled.
+json PolynomialScheduleJson(const IdentifySummary& s) {
+  const EffectSchedule& p = s.polynomial_schedule;
+  if (p.input.empty()) return nullptr;
+  json coefficients = json::array();
+  for (std::size_t j = 0; j < p.slopes.size(); ++j) {
+    const std::string& unit = s.uncertainty.parameters[j].unit;
+    coefficients.push_back(
+        {{"name", "c" + std::to_string(j)},
+         {"intercept", {{"value", Number(p.intercepts[j])},
+                        {"ci95", json::array({Number(p.intercept_intervals[j][0]), Number(p.intercept_intervals[j][1])})},
+                        {"unit", unit}}},
+         {"slope", {{"value", Number(p.slopes[j])},
+                    {"ci95", json::array({Number(p.slope_intervals[j][0]), Number(p.slope_intervals[j][1])})},
+                    {"unit", SlopeUnit(unit, p.unit)}}}});
+  }
+  return {{"input", p.input},
+          {"unit", p.unit},
+          {"range", json::array({Number(p.range[0]), Number(p.range[1])})},
+          {"step", s.polynomial_scheduled_at_step},
+          {"delta_bic", Number(s.polynomial_delta_bic)},
+          {"select_rmse_after", Number(s.polynomial_select_rmse_after)},
+          {"law", "c_k(s) = intercept + slope s (raw SI coefficients), s the " + p.input + " in " + p.unit +
+                      "; the parameters listed are c_k at the two ends of the range"},
+          {"coefficients", std::move(coefficients)}};
+}
+
 json WhitenessJson(const WhitenessTest& w) {
   return {{"test", "Ljung-Box"}, {"q", Number(w.q)},          {"lags", w.lags},
           {"p_value", Number(w.p_value)}, {"level", w.level}, {"white", w.white}};
@@ -330,6 +358,7 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
               {"corr>0.99:NAME", "|correlation| with NAME above 0.99"},
               {"degree_at_maximum", "the polynomial degree is the largest tried"}}}}},
           {"effects_added", effects},
+          {"polynomial_schedule", PolynomialScheduleJson(s)},
           {"degree_changes", degree_changes},
           {"removals", removals},
           {"refused", refused},
@@ -358,13 +387,31 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
   m.output = {units.y_name, units.y.symbol,
               m.component == model::ComponentKind::kGeneric ? "as measured" : "force resisting the input positive"};
   const ModelStructure& law = s.final_structure;
-  const std::vector<double> scaled_si(s.final_parameters.begin(), s.final_parameters.begin() + law.degree + 1);
+  std::vector<double> scaled_si(s.final_parameters.begin(), s.final_parameters.begin() + law.degree + 1);
   const double y_to_si = record.output_to_si;
   m.degree = law.degree;
   m.scaling = {law.scaling.center / input_unit.to_si, law.scaling.scale / input_unit.to_si};
+  std::vector<double> scaled_slopes_si;  // a scheduled polynomial: per SI unit of s
+  if (law.scheduled) {
+    // The two ends as intercept (s = 0) and slope, coefficient by coefficient.
+    const double span = law.schedule_high - law.schedule_low;
+    for (int j = 0; j <= law.degree; ++j) {
+      const double low = scaled_si[j], high = s.final_parameters[law.degree + 1 + j];
+      scaled_slopes_si.push_back((high - low) / span);
+      scaled_si[j] = low - scaled_slopes_si.back() * law.schedule_low;
+    }
+  }
   for (double c : scaled_si) m.scaled_coefficients.push_back(c / y_to_si);
   m.coefficients = model::ScaledToRaw(m.scaled_coefficients, m.scaling);
   m.coefficients_si = model::ScaledToRaw(scaled_si, law.scaling);
+  if (law.scheduled) {
+    model::CoefficientSchedule schedule;
+    for (double c : scaled_slopes_si) schedule.scaled_slopes.push_back(c / y_to_si);
+    schedule.slopes = model::ScaledToRaw(schedule.scaled_slopes, m.scaling);
+    schedule.slopes_si = model::ScaledToRaw(scaled_slopes_si, law.scaling);
+    schedule.slope_intervals_si = s.polynomial_schedule.slope_intervals;
+    m.coefficient_schedule = schedule;
+  }
   m.domain_si = {record.traits.x_min, record.traits.x_max};
   m.domain = {record.traits.x_min / input_unit.to_si, record.traits.x_max / input_unit.to_si};
   const ModelScore& f = s.final;
@@ -418,7 +465,9 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
     }
     m.effects.push_back(term);
   }
-  if (!record.schedule.empty()) {
+  const bool any_scheduled = law.scheduled || std::any_of(law.effects.begin(), law.effects.end(),
+                                                          [](const EffectInstance& e) { return e.scheduled; });
+  if (!record.schedule.empty() && any_scheduled) {
     m.schedule = model::ScheduleInput{record.schedule_input, ScheduleColumn(source, record.schedule_input),
                                       record.schedule_unit, "as measured",
                                       {record.schedule_min, record.schedule_max}};
@@ -521,6 +570,16 @@ std::string IdentifySummaryText(const Identification& identification) {
           << Format(e.schedule.slopes[j]) << " s " << e.units[j] << ", s in " << e.schedule.unit
           << "  [slope 95 %: " << Format(e.schedule.slope_intervals[j][0]) << ", "
           << Format(e.schedule.slope_intervals[j][1]) << "]\n";
+    }
+  }
+  if (const EffectSchedule& p = s.polynomial_schedule; !p.input.empty()) {
+    out << "\nscheduled baseline (step " << s.polynomial_scheduled_at_step << "; select RMSE after "
+        << Format(s.polynomial_select_rmse_after) << " " << u << "): raw SI coefficients, s the " << p.input
+        << " in " << p.unit << "\n";
+    for (std::size_t j = 0; j < p.slopes.size(); ++j) {
+      out << "      c" << j << "(s) = " << Format(p.intercepts[j]) << " + " << Format(p.slopes[j]) << " s "
+          << s.uncertainty.parameters[j].unit << "  [slope 95 %: " << Format(p.slope_intervals[j][0]) << ", "
+          << Format(p.slope_intervals[j][1]) << "]\n";
     }
   }
   out << "\nparameters of the final law (SI; " << s.uncertainty.method << "):\n";
@@ -633,6 +692,7 @@ bool IdentifySettings::ToOptions(bool has_time, double output_to_si, bool has_te
   options->max_effects = max_effects;
   options->threads = threads;
   options->allowed = effects;
+  options->schedule_polynomial = schedule_polynomial;
   options->whiteness.lags = lb_lags;
   options->whiteness.level = lb_level;
   options->joint.loss_scale = loss_scale * output_to_si;

@@ -44,6 +44,7 @@ struct IdentifySettings {
   int max_effects = 6;
   int threads = 0;  // candidate evaluation threads (0: all); the result does not depend on it
   std::vector<std::string> effects;  // types to try; empty: all
+  bool schedule_polynomial = true;   // may propose the scheduled baseline (fit/identify.h)
   std::string loss = "squared";      // squared, huber, cauchy
   double loss_scale = 0;             // output units
   int min_degree = 1, max_degree = 10;
@@ -122,7 +123,8 @@ Identification RunIdentification(const RecordInput& input, const RecordUnits& un
 // intervals and flags, correlation, Pareto list, steps, residual.
 nlohmann::json IdentifyReportJson(const Identification& identification, const IdentifySettings& settings,
                                   const IdentifySource& source);
-// The final law as a component model (version 2 when effects were added).
+// The final law as a component model (version 2 when effects were added,
+// 4 with a scheduled effect, 5 with a scheduled polynomial).
 model::ComponentModel IdentifiedModel(const Identification& identification, const IdentifySettings& settings,
                                       const IdentifySource& source);
 // The terminal summary: every trial, baseline vs final, the effects with

@@ -449,8 +449,9 @@ EffectStart InitializeEffect(int kind, const ModelStructure& structure,
   EffectStart best;
   best.sse = std::numeric_limits<double>::infinity();
   for (const EffectInstance& variant : variants) {
+    // (Variable projection solves one polynomial block: not a scheduled one.)
     const bool projectable =
-        variant.stage() == model::effects::Stage::kAdditive && AllAdditive(structure);
+        variant.stage() == model::effects::Stage::kAdditive && AllAdditive(structure) && !structure.scheduled;
     EffectStart start = projectable
                             ? InitializeAdditive(variant, structure, parameters, record, rows, options)
                             : InitializeHeld(variant, structure, parameters, record, rows, options);

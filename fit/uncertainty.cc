@@ -178,10 +178,23 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
   std::vector<double> lower(static_cast<std::size_t>(k), -std::numeric_limits<double>::infinity());
   std::vector<double> upper(static_cast<std::size_t>(k), std::numeric_limits<double>::infinity());
   const int d = structure.degree;
-  const std::vector<double> raw =
-      model::ScaledToRaw(std::vector<double>(parameters.begin(), parameters.begin() + d + 1), structure.scaling);
-  for (int j = 0; j <= d; ++j) {
-    out.parameters.push_back({"c" + std::to_string(j), PowerUnit(out_unit, in_unit, j), raw[j], kNaN, {kNaN, kNaN}, {}});
+  // A scheduled polynomial: its coefficients at both ends of the scheduling
+  // input, "c0@voltage=0 V", ..., each block in raw coefficients.
+  const int blocks = structure.scheduled ? 2 : 1;
+  for (int b = 0; b < blocks; ++b) {
+    const auto first = parameters.begin() + b * (d + 1);
+    const std::vector<double> raw = model::ScaledToRaw(std::vector<double>(first, first + d + 1), structure.scaling);
+    std::string at;
+    if (structure.scheduled) {
+      char text[64];
+      std::snprintf(text, sizeof text, "@%s=%.6g %s", record.schedule_input.c_str(),
+                    b == 0 ? structure.schedule_low : structure.schedule_high, record.schedule_unit.c_str());
+      at = text;
+    }
+    for (int j = 0; j <= d; ++j) {
+      out.parameters.push_back(
+          {"c" + std::to_string(j) + at, PowerUnit(out_unit, in_unit, j), raw[j], kNaN, {kNaN, kNaN}, {}});
+    }
   }
   for (std::size_t e = 0; e < structure.effects.size(); ++e) {
     const int offset = structure.EffectOffset(static_cast<int>(e));
@@ -307,8 +320,10 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
   // The polynomial block in raw coefficients: T C T^T.
   const std::vector<std::vector<double>> t_rows = model::ScaledToRawMatrix(d, structure.scaling);
   Eigen::MatrixXd transform = Eigen::MatrixXd::Identity(k, k);
-  for (int i = 0; i <= d; ++i) {
-    for (int j = 0; j <= d; ++j) transform(i, j) = t_rows[i][j];
+  for (int b = 0; b < blocks; ++b) {
+    for (int i = 0; i <= d; ++i) {
+      for (int j = 0; j <= d; ++j) transform(b * (d + 1) + i, b * (d + 1) + j) = t_rows[i][j];
+    }
   }
   const Eigen::MatrixXd reported = transform * covariance * transform.transpose();
   std::vector<bool> unidentified(static_cast<std::size_t>(k), false);

@@ -40,7 +40,8 @@
 //
 // The polynomial is reported by its raw SI coefficients c0..cd (the fit's
 // scaled coefficients carried across by model::ScaledToRawMatrix, with their
-// covariance T C T^T). Flags: "at_bound", "unidentifiable" (no standard
+// covariance T C T^T); a scheduled polynomial by its raw coefficients at
+// both ends of the scheduling input, "c0@voltage=0 V", ... Flags: "at_bound", "unidentifiable" (no standard
 // error), "rel_stderr_gt_1" (stderr > |value|: not distinguished from zero),
 // "corr>0.99:NAME" (|correlation| above `correlation_limit` with NAME), and
 // "degree_at_maximum" on the highest coefficient when the caller says the

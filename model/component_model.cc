@@ -170,6 +170,17 @@ json ScheduleJson(const ScheduleInput& schedule) {
           {"domain", schedule.domain}};
 }
 
+json CoefficientScheduleJson(const CoefficientSchedule& schedule) {
+  json intervals = json::array();
+  for (const auto& [low, high] : schedule.slope_intervals_si) {
+    intervals.push_back(json::array({NumberOrNull(low), NumberOrNull(high)}));
+  }
+  return {{"slopes", schedule.slopes},
+          {"slopes_si", schedule.slopes_si},
+          {"scaled_slopes", schedule.scaled_slopes},
+          {"slope_intervals_si", std::move(intervals)}};
+}
+
 json UncertaintyJson(const std::optional<CoefficientUncertainty>& uncertainty) {
   if (!uncertainty) return nullptr;
   return {{"method", uncertainty->method},
@@ -544,6 +555,30 @@ EffectTerm ReadEffect(const FieldReader& reader, const json& value, const std::s
   return effect;
 }
 
+// The scheduled coefficients of a version-5 model: degree + 1 slopes in
+// each of the three forms, and as many intervals (null bounds: unknown).
+CoefficientSchedule ReadCoefficientSchedule(const FieldReader& reader, const json& value, int degree) {
+  const json& object = reader.Object(value, "coefficient_schedule",
+                                     {"slopes", "slopes_si", "scaled_slopes", "slope_intervals_si"});
+  const std::size_t count = static_cast<std::size_t>(degree) + 1;
+  CoefficientSchedule schedule;
+  for (const auto& [field, target] : {std::pair{"slopes", &schedule.slopes}, std::pair{"slopes_si", &schedule.slopes_si},
+                                      std::pair{"scaled_slopes", &schedule.scaled_slopes}}) {
+    const std::string path = Member("coefficient_schedule", field);
+    *target = reader.FiniteArray(object[field], path);
+    reader.RequireSize(target->size(), count, path, "degree + 1");
+  }
+  const std::string path = Member("coefficient_schedule", "slope_intervals_si");
+  const json& intervals = reader.Array(object["slope_intervals_si"], path);
+  reader.RequireSize(intervals.size(), count, path, "degree + 1");
+  for (std::size_t i = 0; i < intervals.size(); ++i) {
+    const std::vector<double> bounds = reader.StatisticArray(intervals[i], Element(path, i));
+    reader.RequireSize(bounds.size(), 2, Element(path, i), "[low, high]");
+    schedule.slope_intervals_si.push_back({bounds[0], bounds[1]});
+  }
+  return schedule;
+}
+
 // The scheduling input of a version-4 model: a known role, the SI symbol of
 // its dimension (slopes are per that unit), a domain [min, max] in SI.
 ScheduleInput ReadSchedule(const FieldReader& reader, const json& value) {
@@ -582,10 +617,10 @@ int CheckSchema(const FieldReader& reader, const json& root) {
   }
   if (!root.contains("version")) reader.Fail("version", "missing required field");
   const int version = reader.Integer(root["version"], "version");
-  if (version < kComponentModelVersion || version > kComponentModelScheduleVersion) {
+  if (version < kComponentModelVersion || version > kComponentModelCoefficientScheduleVersion) {
     reader.Fail("version", "unsupported schema version " + std::to_string(version) +
                                " (this qcar reads versions " + std::to_string(kComponentModelVersion) + " to " +
-                               std::to_string(kComponentModelScheduleVersion) + ")");
+                               std::to_string(kComponentModelCoefficientScheduleVersion) + ")");
   }
   return version;
 }
@@ -636,7 +671,8 @@ json ToJson(const ComponentModel& model) {
   const bool has_effects = !model.effects.empty();
   const bool scheduled = model.schedule.has_value();
   json document = {{"schema", kComponentModelSchema},
-          {"version", scheduled     ? kComponentModelScheduleVersion
+          {"version", model.coefficient_schedule ? kComponentModelCoefficientScheduleVersion
+                      : scheduled                ? kComponentModelScheduleVersion
                       : has_effects ? kComponentModelEffectsVersion
                                     : kComponentModelUncertaintyVersion},
           {"component", ToString(model.component)},
@@ -668,6 +704,14 @@ json ToJson(const ComponentModel& model) {
                                       " (SI); a scheduled effect's parameters p_i(s) = parameters[i] + slopes[i] s, "
                                       "s in " + model.schedule->unit + ", slopes in the units beside them";
     }
+    if (model.coefficient_schedule) {
+      document["coefficient_schedule"] = CoefficientScheduleJson(*model.coefficient_schedule);
+      const std::string per = " per " + (model.schedule ? model.schedule->unit : std::string("SI unit of s"));
+      document["units"]["coefficient_schedule"] =
+          "c_k(s) = coefficients[k] + slopes[k] s (likewise _si, scaled_): coefficients are the values at s = 0; "
+          "slopes in the units of coefficients" + per + ", slopes_si and slope_intervals_si (95 %) in those of "
+          "coefficients_si" + per + ", scaled_slopes in those of scaled_coefficients" + per;
+    }
     document["units"]["effects"] =
         "each effect's parameters and settings are SI, in the units listed beside them; the "
         "force is the polynomial plus the effects, combined by stage: additive terms, then "
@@ -690,6 +734,8 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
   const json& root = version == kComponentModelVersion            ? fields_of({})
                      : version == kComponentModelEffectsVersion   ? fields_of({"effects"})
                      : version == kComponentModelScheduleVersion  ? fields_of({"effects", "schedule"})
+                     : version == kComponentModelCoefficientScheduleVersion
+                         ? fields_of({"effects", "schedule", "coefficient_schedule"})
                                                                   : fields_of({"uncertainty", "robust"});
 
   ComponentModel model;
@@ -729,15 +775,18 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
   if (!root["units"].is_object()) {
     reader.Fail("units", "expected an object, found " + Describe(root["units"]));
   }
-  if (version == kComponentModelEffectsVersion || version == kComponentModelScheduleVersion) {
-    const bool with_schedule = version == kComponentModelScheduleVersion;
+  if (version == kComponentModelEffectsVersion || version == kComponentModelScheduleVersion ||
+      version == kComponentModelCoefficientScheduleVersion) {
+    const bool with_schedule = version != kComponentModelEffectsVersion;
     const json& list = reader.Array(root["effects"], "effects");
     for (std::size_t i = 0; i < list.size(); ++i) {
       model.effects.push_back(ReadEffect(reader, list[i], Element("effects", i), with_schedule));
     }
     if (with_schedule) {
       model.schedule = ReadSchedule(reader, root["schedule"]);
-      if (std::none_of(model.effects.begin(), model.effects.end(), [](const EffectTerm& e) { return e.scheduled(); })) {
+      if (version == kComponentModelCoefficientScheduleVersion) {
+        model.coefficient_schedule = ReadCoefficientSchedule(reader, root["coefficient_schedule"], model.degree);
+      } else if (std::none_of(model.effects.begin(), model.effects.end(), [](const EffectTerm& e) { return e.scheduled(); })) {
         reader.Fail("schedule", "no effect is scheduled: a version-4 model needs at least one effect whose "
                                 "'schedule' is not null (a plain law is version 2)");
       }
@@ -751,6 +800,10 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
 }
 
 std::string ComponentModelText(const ComponentModel& model, const std::string& name) {
+  if (model.coefficient_schedule && !model.schedule) {
+    throw InputError(name, 0, "coefficient_schedule",
+                     "refusing to write an invalid model: scheduled coefficients need the model's schedule");
+  }
   for (std::size_t i = 0; i < model.effects.size(); ++i) {
     if (model.effects[i].scheduled() && !model.schedule) {
       throw InputError(name, 0, "effects[" + std::to_string(i) + "].schedule",
@@ -781,6 +834,12 @@ void WriteComponentModel(const std::string& path, const ComponentModel& model, c
 }
 
 double EvaluateModel(const ComponentModel& model, double x) {
+  if (model.coefficient_schedule) {
+    throw InputError("", 0, "coefficient_schedule",
+                     "the polynomial's coefficients depend on the " +
+                         (model.schedule ? model.schedule->role : std::string("scheduling input")) +
+                         "; evaluating it needs that input (qcar sim --schedule runs it)");
+  }
   return EvaluatePolynomial(model.scaled_coefficients, model.scaling.ToScaled(x));
 }
 

@@ -8,9 +8,13 @@
 //              summary of `qcar fit --robust`), each an object or null;
 //   version 4: version 2 plus a scheduling input (`schedule`) on which some
 //              effects' parameters depend affinely (each effect's
-//              `schedule`: null, or the slopes of its parameters).
+//              `schedule`: null, or the slopes of its parameters);
+//   version 5: version 4 plus `coefficient_schedule`: the polynomial's
+//              coefficients affine in the scheduling input too (effects
+//              may then be plain or scheduled).
 // A model without effects is written as version 3, one with effects as
-// version 2, one with scheduled effects as version 4; all four are read. A newer field gets a new version rather than
+// version 2, one with scheduled effects as version 4, one with scheduled
+// coefficients as version 5; all five are read. A newer field gets a new version rather than
 // an optional field, so an older qcar says "unsupported schema version"
 // instead of "unknown field". Field names are fixed (see README, "The JSON
 // model file"); the reader rejects unknown and missing fields, so a typo in a
@@ -38,6 +42,7 @@ inline constexpr int kComponentModelVersion = 1;             // polynomial only
 inline constexpr int kComponentModelEffectsVersion = 2;      // with `effects`
 inline constexpr int kComponentModelUncertaintyVersion = 3;  // with `uncertainty`, `robust`
 inline constexpr int kComponentModelScheduleVersion = 4;     // with `schedule` (scheduled effects)
+inline constexpr int kComponentModelCoefficientScheduleVersion = 5;  // with `coefficient_schedule`
 
 enum class ComponentKind { kSpring, kDamper, kTire, kGeneric };
 const char* ToString(ComponentKind kind);
@@ -118,6 +123,19 @@ struct ScheduleInput {
   std::array<double, 2> domain{0, 0};  // [min, max] over the record, SI: where the affine law was fitted
 };
 
+// A scheduled polynomial (version 5): every coefficient affine in the
+// model's scheduling input s (ComponentModel::schedule, SI),
+//   c_k(s) = coefficients[k] + slopes[k] s,
+// and likewise for coefficients_si and scaled_coefficients, so a version-5
+// model's coefficients are the intercepts at s = 0. Each slope is in its
+// coefficient's unit per SI unit of s (e.g. N / (mm/s)^k per V).
+struct CoefficientSchedule {
+  std::vector<double> slopes;         // of `coefficients` (given units)
+  std::vector<double> slopes_si;      // of `coefficients_si`
+  std::vector<double> scaled_slopes;  // of `scaled_coefficients` (output unit per SI unit of s)
+  std::vector<std::array<double, 2>> slope_intervals_si;  // 95 % of slopes_si; NaN when unknown (or empty)
+};
+
 // The dimension of a scheduling role, nullopt for a name that is not one.
 std::optional<Dimension> ScheduleRoleDimension(const std::string& role);
 
@@ -187,7 +205,8 @@ struct ComponentModel {
   std::vector<std::string> warnings;        // fit warnings, verbatim
   Provenance provenance;
   std::vector<EffectTerm> effects;          // empty: a polynomial model (version 1 or 3)
-  std::optional<ScheduleInput> schedule;    // with scheduled effects (version 4)
+  std::optional<ScheduleInput> schedule;    // with scheduled effects (version 4) or coefficients (version 5)
+  std::optional<CoefficientSchedule> coefficient_schedule;  // scheduled coefficients (version 5)
   std::optional<CoefficientUncertainty> uncertainty;  // none: not known (older file, dof 0, rank deficient)
   std::optional<RobustSummary> robust;                // none: a least-squares fit
 };
@@ -203,11 +222,14 @@ struct ComponentModel {
 nlohmann::json ToJson(const ComponentModel& model);
 
 // Validates and converts. `source` names the file for messages. Reads
-// versions 1 to 4; `effects` must be present in versions 2 and 4 only, with
+// versions 1 to 5; `effects` must be present in versions 2, 4 and 5 only, with
 // known types and exactly their parameters and settings; `schedule` in
 // version 4 only, with a known role, the SI unit of its dimension, a domain
 // [min, max], and at least one effect whose `schedule` holds exactly its
-// parameters' slopes (the effect `schedule` is null or absent elsewhere); `uncertainty` and
+// parameters' slopes (the effect `schedule` is null or absent elsewhere);
+// version 5 as version 4 with `coefficient_schedule` an object of degree + 1
+// `slopes`, `slopes_si`, `scaled_slopes` and `slope_intervals_si` (and no
+// scheduled effect needed); `uncertainty` and
 // `robust` must be present (object or null) in version 3 only. An
 // uncertainty must be square (degree + 1), symmetric, with a non-negative
 // diagonal, sigma >= 0, 1 <= parameters <= degree + 1, dof >= 1.
@@ -237,6 +259,8 @@ std::string ComponentModelText(const ComponentModel& model, const std::string& n
 // The polynomial at x (input units), from the accurate scaled form (see
 // fit/polyfit.h). A version-2 model's effects are not included: they need a
 // record's rates and time. `qcar eval` and the Python module evaluate here.
+// Throws InputError (field coefficient_schedule) for scheduled coefficients,
+// which need the scheduling input's value.
 double EvaluateModel(const ComponentModel& model, double x);
 // Whether x (input units) lies in the fitted domain.
 bool InModelDomain(const ComponentModel& model, double x);

@@ -119,6 +119,15 @@ ForceLaw ForceLaw::Scaled(double force_scale, double input_scale) const {
   return out;
 }
 
+ForceLaw ForceLaw::Plus(const ForceLaw& other, double factor) const {
+  if (!std::isfinite(factor)) throw InputError("", 0, "", "a law's schedule shift is not finite");
+  ForceLaw out = *this;
+  out.degree_ = std::max(degree_, other.degree_);
+  for (int k = 0; k <= other.degree_; ++k) out.coefficients_[k] += factor * other.coefficients_[k];
+  out.UpdateEnds();
+  return out;
+}
+
 ForceLaw ForceLaw::TangentAt(double q0) const {
   const double value = (*this)(q0);
   const double slope = Slope(q0);

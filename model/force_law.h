@@ -121,6 +121,14 @@ class ForceLaw {
   // a rig-tested component mapped onto a vehicle (model/similarity.h).
   ForceLaw Scaled(double force_scale, double input_scale) const;
 
+  // F(q) + factor G(q) on this law's domain, with its policy: a law whose
+  // coefficients are affine in a scheduling input s, taken at another s,
+  // F(q, s) = F(q, s0) + (s - s0) dF/ds(q) (model/vehicle.h, law_slope).
+  // With G on the same domain the kLinear continuation of the result is
+  // that of F plus factor times that of G (both are taken at the same ends).
+  // Throws InputError when G has a higher degree than kMaxLawDegree allows.
+  ForceLaw Plus(const ForceLaw& other, double factor) const;
+
   // F(q0) + F'(q0) (q - q0) on the same domain.
   ForceLaw TangentAt(double q0) const;
 

@@ -33,6 +33,7 @@
 #include "model/component_model.h"
 #include "model/effects/registry.h"
 #include "model/error.h"
+#include "model/force_law.h"
 
 namespace qcar::model {
 
@@ -270,11 +271,28 @@ class LawEffects {
   // at p(s0) for statics and moved to p(s) by Force at LawMotion::schedule.
   // Without it a scheduled term is refused: it is never run with its
   // intercepts as if they were the law.
+  // `polynomial_slope`: a scheduled polynomial's dF/ds (model/vehicle.h,
+  // law_slope; vehicle scale, compression coordinates, with the run's
+  // extrapolation policy); Force then adds (s - s0) dF/ds(q) to the
+  // polynomial's value, which the caller gives at s0. It needs
+  // `schedule_at_rest` like a scheduled effect (refused naming
+  // coefficient_schedule without it).
   static LawEffects Build(const std::vector<EffectTerm>& terms, const std::string& file, bool velocity_input,
                           bool rate_known, double sign, double force_scale, double input_scale,
-                          std::optional<double> schedule_at_rest = std::nullopt) {
+                          std::optional<double> schedule_at_rest = std::nullopt,
+                          const std::optional<ForceLaw>& polynomial_slope = std::nullopt) {
     LawEffects out;
     out.velocity_input_ = velocity_input;
+    if (polynomial_slope) {
+      if (!schedule_at_rest) {
+        throw InputError(file, 0, "coefficient_schedule",
+                         "the law's polynomial is scheduled (its coefficients depend on the model's scheduling "
+                         "input), and this run has no schedule for it (qcar sim --schedule)");
+      }
+      out.polynomial_slope_ = *polynomial_slope;
+      out.polynomial_scheduled_ = out.scheduled_ = true;
+      out.schedule_at_rest_ = *schedule_at_rest;
+    }
     if (terms.size() > static_cast<std::size_t>(kMaxLawEffects)) {
       throw InputError(file, 0, "effects",
                        "qcar sim runs at most " + std::to_string(kMaxLawEffects) + " effects per law");
@@ -343,7 +361,8 @@ class LawEffects {
 
   int count() const { return count_; }
   int state_count() const { return state_count_; }
-  bool empty() const { return count_ == 0; }
+  // No effect and fixed coefficients: the polynomial alone.
+  bool empty() const { return count_ == 0 && !polynomial_scheduled_; }
   const LawEffect& effect(int i) const { return effects_[static_cast<std::size_t>(i)]; }
 
   // The force at `m` given the polynomial's value there (vehicle scale,
@@ -352,7 +371,8 @@ class LawEffects {
   // The same as LawEffectLanes at one lane (lanes(), which the batched
   // engine replicates).
   // A scheduled law runs a copy of its chain with the parameters at
-  // m.schedule, p(s) = p(s0) + slope (s - s0).
+  // m.schedule, p(s) = p(s0) + slope (s - s0), on its polynomial at
+  // m.schedule (F(q, s0) + (s - s0) dF/ds(q) when that is scheduled).
   double Force(double polynomial, const LawMotion& m, const double* state, double* derivative) const {
     double out;
     if (!scheduled_) {
@@ -361,6 +381,7 @@ class LawEffects {
     }
     LawEffectLanes<1> lane = lane_;
     const double shift = m.schedule - schedule_at_rest_;
+    if (polynomial_scheduled_) polynomial += shift * polynomial_slope_(m.q);
     for (int i = 0; i < count_; ++i) {
       const LawEffect& e = effects_[static_cast<std::size_t>(i)];
       for (int k = 0; k < kMaxEffectValues; ++k) {
@@ -402,6 +423,8 @@ class LawEffects {
 
   std::array<LawEffect, kMaxLawEffects> effects_{};
   LawEffectLanes<1> lane_;  // the chain as Force runs it (a scheduled one at s0)
+  ForceLaw polynomial_slope_;  // dF/ds of a scheduled polynomial
+  bool polynomial_scheduled_ = false;
   bool scheduled_ = false;
   double schedule_at_rest_ = 0;
   int count_ = 0;

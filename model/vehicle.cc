@@ -214,6 +214,8 @@ struct RigLaw {
   double input_to_si = 1.0;
   std::vector<EffectTerm> effects;
   std::optional<ScheduleInput> schedule;
+  std::optional<ForceLaw> law_slope;  // a version-5 law's dF/ds (ComponentLaws)
+  double schedule_reference = 0;
 };
 
 RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std::string& field) {
@@ -263,11 +265,22 @@ RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std
     rig.input_to_si = input.to_si;
     rig.law = ForceLaw(component.coefficients_si, component.domain_si[0], component.domain_si[1],
                        name_of_law + ": coefficients_si");
+    if (component.coefficient_schedule) {
+      // The file's coefficients are the intercepts at s = 0; the law is held
+      // at the middle of the schedule's domain (ComponentLaws::law_slope).
+      rig.law_slope = ForceLaw(component.coefficient_schedule->slopes_si, component.domain_si[0],
+                               component.domain_si[1], name_of_law + ": coefficient_schedule.slopes_si");
+      rig.schedule_reference = 0.5 * (component.schedule->domain[0] + component.schedule->domain[1]);
+      rig.law = rig.law.Plus(*rig.law_slope, rig.schedule_reference);
+    }
   }
   if (role == "tire" && rig.sense != Sense::kCompression) {
     throw InputError(rig.source, 0, field, "a tire law must count compression positive");
   }
-  if (rig.sense == Sense::kExtension) rig.law = rig.law.Reversed();
+  if (rig.sense == Sense::kExtension) {
+    rig.law = rig.law.Reversed();
+    if (rig.law_slope) rig.law_slope = rig.law_slope->Reversed();
+  }
   return rig;
 }
 
@@ -330,6 +343,10 @@ ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& rol
     }
   }
   out.law = rig.law.Scaled(out.scale.force, out.scale.input);
+  if (rig.law_slope) {
+    out.law_slope = rig.law_slope->Scaled(out.scale.force, out.scale.input);
+    out.schedule_reference = rig.schedule_reference;
+  }
 
   if (!out.effects.empty() && spec.scaling.method == ScalingSpec::Method::kSimilarity) {
     out.notes.push_back(rig.source + ": the similarity factors are computed from the polynomial part of the "
@@ -342,22 +359,23 @@ ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& rol
                        linear.source + " has degree " + std::to_string(linear.law.degree()) +
                            "; a linear fit must have degree 1");
     }
-    if (!linear.effects.empty()) {
+    if (!linear.effects.empty() || linear.law_slope) {
       throw InputError(definition.source, 0, role + ".linear_fit",
-                       linear.source + " has effects; a linear fit must be a plain polynomial");
+                       linear.source + " has effects or scheduled coefficients; a linear fit must be a plain polynomial");
     }
     out.linear_fit = linear.law.Scaled(out.scale.force, out.scale.input);
     out.linear_fit_source = linear.source;
     out.has_linear_fit = true;
     if (!linear.note.empty()) out.notes.push_back(linear.note);
-  } else if (out.law.degree() <= 1 && out.effects.empty()) {
+  } else if (out.law.degree() <= 1 && out.effects.empty() && !out.law_slope) {
     out.linear_fit = out.law;
     out.linear_fit_source = "the law itself (it is linear)";
     out.has_linear_fit = true;
   } else if (out.law.bounded()) {
     out.linear_fit = out.law.LeastSquaresLine();
     out.linear_fit_source = "least-squares line of " + out.source + " over its domain" +
-                            (out.effects.empty() ? "" : " (its polynomial part; effects ignored)");
+                            (out.effects.empty() ? "" : " (its polynomial part; effects ignored)") +
+                            (out.law_slope ? " at the middle of its schedule's domain" : "");
     out.has_linear_fit = true;
   }
   return out;

@@ -120,6 +120,16 @@ struct ComponentLaws {
   // A version-4 file's scheduling input: some of `effects` are scheduled,
   // and a run must give the input over time (qcar sim --schedule).
   std::optional<ScheduleInput> schedule;
+  // A version-5 file's scheduled polynomial: dF/ds, the law's change per SI
+  // unit of the scheduling input (same coordinates, scale and domain as
+  // `law`), and `law` is then the polynomial at s = schedule_reference, the
+  // middle of the schedule's domain (so what reads `law` alone -- the
+  // similarity scaling, the linear-fit reference -- sees a law the data
+  // covered). Unset for a law whose coefficients are fixed.
+  std::optional<ForceLaw> law_slope;
+  double schedule_reference = 0;  // SI
+  // The polynomial at scheduling input s (SI): `law` itself without a slope.
+  ForceLaw LawAt(double s) const { return law_slope ? law.Plus(*law_slope, s - schedule_reference) : law; }
 };
 
 struct Vehicle {

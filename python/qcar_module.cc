@@ -13,6 +13,9 @@
 // The Python-side conveniences (pandas, tqdm, the result classes) live in
 // python/qcar/__init__.py.
 
+#include <cmath>
+#include <map>
+
 #include <pybind11/functional.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -400,16 +403,37 @@ SimInputs PrepareSimulation(const py::handle& vehicle, const std::string& road, 
   return {std::move(resolved), std::move(parsed), extrapolation, options};
 }
 
+// Constant scheduling inputs {role: SI value} (qcar sim --schedule
+// ROLE=VALUE): a known role, a finite value, and a law that uses it.
+std::vector<sim::ScheduleSignal> ConstantSchedules(const std::map<std::string, double>& schedule,
+                                                   const model::Vehicle& vehicle) {
+  std::vector<sim::ScheduleSignal> signals;
+  for (const auto& [role, value] : schedule) {
+    if (!model::ScheduleRoleDimension(role)) {
+      throw model::InputError("", 0, "schedule", "unknown role '" + role + "' (roles: voltage, current, temperature)");
+    }
+    if (!std::isfinite(value)) throw model::InputError("", 0, "schedule", "the " + role + " is not finite");
+    bool used = false;
+    for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
+      used = used || (c->schedule && c->schedule->role == role);
+    }
+    if (!used) throw model::InputError("", 0, "schedule", "the " + role + " is given but no law is scheduled by it");
+    signals.push_back({role, {}, {value}});
+  }
+  return signals;
+}
+
 py::tuple Simulate(const py::handle& vehicle, const std::string& road, double t_end, const std::optional<double>& dt,
                    const std::string& model_kind, int every, const std::string& extrapolate, std::int64_t max_steps,
-                   std::int64_t max_rows, bool series) {
+                   std::int64_t max_rows, bool series, const std::map<std::string, double>& schedule) {
   SimInputs in = PrepareSimulation(vehicle, road, t_end, dt, every, extrapolate, max_steps, max_rows, series);
   const sim::ModelKind kind = sim::ParseModelKind(model_kind, "model");
+  const std::vector<sim::ScheduleSignal> schedules = ConstantSchedules(schedule, in.vehicle);
   sim::SimulationSummary summary;
   json document;
   {
     py::gil_scoped_release release;
-    const sim::QuarterCarSetup setup = sim::BuildQuarterCar(in.vehicle, kind, in.extrapolation);
+    const sim::QuarterCarSetup setup = sim::BuildQuarterCar(in.vehicle, kind, in.extrapolation, schedules);
     summary = sim::Simulate(setup, in.road, in.options);
     document = sim::SimMetricsDocument(summary, in.vehicle, road, in.extrapolation);
   }
@@ -933,7 +957,7 @@ PYBIND11_MODULE(_qcar, m) {
 
   m.def("simulate", &Simulate, py::arg("vehicle"), py::arg("road"), py::arg("t_end"), py::arg("dt"),
         py::arg("model"), py::arg("every"), py::arg("extrapolate"), py::arg("max_steps"), py::arg("max_rows"),
-        py::arg("series"));
+        py::arg("series"), py::arg("schedule"));
   m.def("compare", &Compare, py::arg("vehicle"), py::arg("road"), py::arg("t_end"), py::arg("dt"), py::arg("every"),
         py::arg("extrapolate"), py::arg("max_steps"), py::arg("max_rows"), py::arg("series"));
   m.attr("DEFAULT_MAX_STEPS") = sim::kDefaultMaxSteps;

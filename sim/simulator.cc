@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 #include "model/error.h"
 #include "sim/iso2631.h"
@@ -58,15 +59,20 @@ std::shared_ptr<const ScheduleSignal> SignalFor(const model::ComponentLaws& c,
   return nullptr;
 }
 
-// The effect chains of the vehicle's laws (model/law_effects.h).
-EffectLaws BuildEffectLaws(const model::Vehicle& vehicle, const std::vector<ScheduleSignal>& schedules) {
+// The effect chains of the vehicle's laws (model/law_effects.h), with a
+// scheduled polynomial's dF/ds under the run's extrapolation policy.
+EffectLaws BuildEffectLaws(const model::Vehicle& vehicle, const std::vector<ScheduleSignal>& schedules,
+                           model::Extrapolation extrapolation) {
   EffectLaws e;
   auto build = [&](const model::ComponentLaws& c, bool velocity_input, bool rate_known,
                    std::shared_ptr<const ScheduleSignal>& signal) {
     const double sign = c.rig_sense == model::Sense::kExtension ? -1.0 : 1.0;
     signal = SignalFor(c, schedules);
+    std::optional<model::ForceLaw> slope = c.law_slope;
+    if (slope) slope->set_extrapolation(extrapolation);
     return model::LawEffects::Build(c.effects, c.source, velocity_input, rate_known, sign, c.scale.force,
-                                    c.scale.input, signal ? std::optional<double>(signal->At(0.0)) : std::nullopt);
+                                    c.scale.input, signal ? std::optional<double>(signal->At(0.0)) : std::nullopt,
+                                    slope);
   };
   e.spring = build(vehicle.spring, false, true, e.spring_schedule);
   e.damper = build(vehicle.damper, true, true, e.damper_schedule);
@@ -142,15 +148,31 @@ QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
   p.spring = Pick(vehicle.spring, source);
   p.damper = Pick(vehicle.damper, source);
   p.tire = Pick(vehicle.tire, source);
+  // A scheduled polynomial starts at s(0); its effect chain moves it with s(t).
+  for (auto [c, law] : {std::pair{&vehicle.spring, &p.spring}, std::pair{&vehicle.damper, &p.damper},
+                        std::pair{&vehicle.tire, &p.tire}}) {
+    if (!c->law_slope || source == ModelKind::kLinearFit) continue;
+    const std::shared_ptr<const ScheduleSignal> signal = SignalFor(*c, schedules);
+    if (!signal) {
+      throw model::InputError(c->source, 0, "coefficient_schedule",
+                              "the " + c->role + " law's polynomial is scheduled by the " + c->schedule->role +
+                                  " (its coefficients depend on it), and this run has no schedule for it "
+                                  "(qcar sim --schedule)");
+    }
+    *law = c->LawAt(signal->At(0.0));
+  }
   for (model::ForceLaw* law : {&p.spring, &p.damper, &p.tire}) law->set_extrapolation(extrapolation);
 
-  const bool has_effects =
-      !vehicle.spring.effects.empty() || !vehicle.damper.effects.empty() || !vehicle.tire.effects.empty();
+  bool has_effects = false;
+  for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
+    has_effects = has_effects || !c->effects.empty() || c->law_slope.has_value();
+  }
   EffectLaws effects;
   if (has_effects && kind == ModelKind::kLinearFit) {
-    setup.warnings.push_back("--model linear-fit runs the linear fits, which carry none of the laws' effects");
+    setup.warnings.push_back("--model linear-fit runs the linear fits, which carry none of the laws' effects "
+                             "or schedules");
   } else if (has_effects) {
-    effects = BuildEffectLaws(vehicle, schedules);
+    effects = BuildEffectLaws(vehicle, schedules, extrapolation);
     for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
       for (const model::EffectTerm& term : c->effects) {
         if (term.type == "drift") {

@@ -60,11 +60,12 @@ struct QuarterCarSetup {
 // there is no static equilibrium (or it lies outside a law's domain under
 // Extrapolation::kError).
 //
-// Scheduled laws (version-4 component models) need a ScheduleSignal of
-// their role in `schedules`: the effects run with their parameters at s(t)
-// (kNonlinear), the statics and the tangent-linear model at s(0). Throws
-// InputError for a scheduled law without a signal (naming its
-// effects[i].schedule) and for a signal that leaves the law's schedule
+// Scheduled laws (version-4 and -5 component models) need a ScheduleSignal
+// of their role in `schedules`: the effects and a scheduled polynomial run
+// with their parameters at s(t) (kNonlinear), the statics and the
+// tangent-linear model at s(0). Throws InputError for a scheduled law
+// without a signal (naming its effects[i].schedule or coefficient_schedule)
+// and for a signal that leaves the law's schedule
 // domain (naming its schedule.domain). Signals no law uses are ignored here
 // (the command line refuses them).
 QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,

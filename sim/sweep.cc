@@ -320,7 +320,15 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& path, std::
     // Reads the component model files (their effects included) once, so a
     // broken file stops the sweep here (exit 2, naming the file and field)
     // rather than failing every run.
-    (void)model::ResolveVehicle(spec.vehicle);
+    // A sweep has no schedule input: a scheduled law is refused here, naming
+    // its file, rather than by every run.
+    const model::Vehicle vehicle = model::ResolveVehicle(spec.vehicle);
+    for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
+      if (!c->schedule) continue;
+      throw model::InputError(c->source, 0, c->law_slope ? "coefficient_schedule" : "schedule",
+                              "the " + c->role + " law is scheduled by the " + c->schedule->role +
+                                  ", and qcar sweep takes no schedule (run it with qcar sim --schedule)");
+    }
   } catch (const model::InputError& e) {
     Fail(path, "vehicle", e.what());
   }

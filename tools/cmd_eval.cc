@@ -31,6 +31,11 @@ struct EvalArguments {
 
 int RunEval(const EvalArguments& args) {
   const model::ComponentModel m = model::ReadComponentModel(args.model);
+  if (m.coefficient_schedule) {
+    throw model::InputError(args.model, 0, "coefficient_schedule",
+                            "the polynomial's coefficients depend on the " + m.schedule->role +
+                                ", which qcar eval does not take (qcar sim --schedule runs the law)");
+  }
   if (!args.unit.empty()) {
     // A unit of the wrong kind is a usage error (exit 1), as for every unit option.
     const model::Unit model_unit = model::ParseUnit(m.input.unit, args.model + ": input.unit");

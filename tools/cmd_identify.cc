@@ -265,7 +265,7 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "drop N samples at both ends of every segment after filtering and differentiation (needs --t)")
       ->check(CLI::Range(0, 100000000));
   cmd->add_option("--report", args->report_out, "write the JSON report (- for stdout)")->required();
-  cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2, v4 with a scheduled effect; - for stdout)");
+  cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2, v4 with a scheduled effect, v5 with a scheduled polynomial; - for stdout)");
   cmd->add_option("--plot", args->plot_out, "draw the residual before and after (PNG, or PDF/SVG by extension; - for stdout)");
   cmd->add_option("--residual-out", args->residual_out,
                   "write t, x, y, both laws and both residuals to a CSV (- for stdout)");
@@ -290,6 +290,9 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "fraction by which an addition must lower the select RMSE (default 0.01)")
       ->check(CLI::Range(0.0, 0.99));
   cmd->add_option("--max-effects", args->settings.max_effects, "most effects added (default 6)")->check(CLI::Range(0, 20));
+  cmd->add_flag("!--no-polynomial-schedule", args->settings.schedule_polynomial,
+                "with a scheduling input (--aux voltage=...), do not propose the scheduled baseline (polynomial "
+                "coefficients affine in it)");
   cmd->add_option("--threads", args->settings.threads,
                   "threads the candidates of a step are fitted on (default: all hardware threads; the result "
                   "does not depend on it)")

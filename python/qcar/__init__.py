@@ -493,16 +493,17 @@ class Simulation(dict):
 
 
 def simulate(vehicle, road, t_end, *, dt=None, model="nonlinear", every=1, extrapolate="polynomial",
-             max_steps=_qcar.DEFAULT_MAX_STEPS, max_rows=_qcar.DEFAULT_MAX_ROWS, series=True):
+             max_steps=_qcar.DEFAULT_MAX_STEPS, max_rows=_qcar.DEFAULT_MAX_ROWS, series=True, schedule=None):
     """Runs one quarter car as `qcar sim` does; returns a Simulation.
 
     vehicle: a Vehicle, a preset name or a vehicle file; road: a road spec as
     `qcar sim --road` takes it ("sine:amplitude=0.02,frequency=2",
     "iso8608:class=C,speed=20", ...); t_end and dt in s (dt None: the default
     step); model: nonlinear, linear-fit or tangent-linear; series=False skips
-    the time series (metrics only)."""
+    the time series (metrics only); schedule: {role: value in SI} for a
+    scheduled law (`qcar sim --schedule voltage=1.5`), constant over the run."""
     columns, metrics, csv = _qcar.simulate(_vehicle(vehicle), road, t_end, dt, model, every, extrapolate,
-                                           max_steps, max_rows, series)
+                                           max_steps, max_rows, series, dict(schedule or {}))
     return Simulation(columns, metrics, csv)
 
 

@@ -134,5 +134,115 @@ TEST(IdentifySchedule, NoScheduleNoScheduledCandidates) {
   }
 }
 
+// ---------------------------------------------------------------- scheduled baseline
+//
+// A damper whose viscous and cubic coefficients depend on the voltage, with no
+// effect: F = c1(u) v + c3(u) v^3 + N(0, 5 N), c1(u) = 1500 + 600 u N s/m,
+// c3(u) = 40000 - 8000 u N s^3/m^3, the same velocity and voltage steps as
+// MrDamper. Written from the formula, sharing no code with the loop.
+constexpr double kC1 = 1500, kC1Slope = 600, kC3 = 40000, kC3Slope = -8000;
+
+fit::RecordInput VoltageDamper(double c1_slope, double c3_slope, unsigned seed) {
+  fit::RecordInput in = MrDamper(0, 0, seed);
+  std::mt19937 rng(seed + 1000);
+  std::normal_distribution<double> noise(0, 5);
+  for (std::size_t i = 0; i < in.x.size(); ++i) {
+    const double v = in.x[i], u = in.schedule[i];
+    in.y[i] = (kC1 + c1_slope * u) * v + (kC3 + c3_slope * u) * v * v * v + noise(rng);
+  }
+  return in;
+}
+
+fit::IdentifySummary IdentifyBaseline(const fit::RecordInput& in, bool schedule_polynomial = true) {
+  const fit::Record record = fit::BuildRecord(in, {});
+  fit::IdentifyOptions options;
+  options.allowed = {"coulomb_friction"};
+  options.baseline.max_degree = 5;
+  options.schedule_polynomial = schedule_polynomial;
+  return fit::Identify(record, options);
+}
+
+bool Tried(const fit::IdentifySummary& s, const std::string& type) {
+  for (const auto& step : s.steps) {
+    for (const auto& trial : step) {
+      if (trial.type == type) return true;
+    }
+  }
+  return false;
+}
+
+TEST(IdentifySchedule, PredictRunsTheScheduledPolynomialAffineInTheInput) {
+  // Oracle: the coefficients interpolated by hand, z = (x - 0.1) / 0.5.
+  fit::ModelStructure m;
+  m.degree = 2;
+  m.scaling = {0.1, 0.5};
+  m.scheduled = true;
+  m.schedule_low = 1;
+  m.schedule_high = 3;
+  const std::vector<double> p = {1, 2, 3, 5, -4, 7};  // a at s = 1, then at s = 3
+  std::vector<model::effects::Sample> samples(3);
+  const double x[] = {-0.3, 0.2, 0.6}, s[] = {1, 2.5, 4};
+  for (int i = 0; i < 3; ++i) samples[i].x = x[i];
+  const std::vector<double> f = fit::PredictAll(m, p, samples, s);
+  for (int i = 0; i < 3; ++i) {
+    const double w = (s[i] - 1) / 2, z = (x[i] - 0.1) / 0.5;
+    const double a0 = 1 + 4 * w, a1 = 2 - 6 * w, a2 = 3 + 4 * w;
+    EXPECT_NEAR(f[i], a0 + a1 * z + a2 * z * z, 1e-12) << i;
+  }
+  EXPECT_THROW(fit::PredictAll(m, p, samples), std::invalid_argument);  // no scheduling input
+}
+
+TEST(IdentifySchedule, AVoltageDependentPolynomialIsRecoveredWithinItsIntervals) {
+  const fit::IdentifySummary s = IdentifyBaseline(VoltageDamper(kC1Slope, kC3Slope, 11));
+  EXPECT_TRUE(s.effects_added.empty()) << s.effects_added[0].type;
+  ASSERT_TRUE(s.final_structure.scheduled) << "the polynomial was not scheduled";
+  EXPECT_GE(s.polynomial_scheduled_at_step, 1);
+  const fit::EffectSchedule& p = s.polynomial_schedule;
+  ASSERT_EQ(p.input, "voltage");
+  EXPECT_EQ(p.range[0], 0.0);
+  EXPECT_EQ(p.range[1], 2.0);
+  ASSERT_GE(p.slopes.size(), 4u) << "degree " << s.final_structure.degree;
+  const auto show = [&](std::size_t j) {
+    return "c" + std::to_string(j) + ": " + std::to_string(p.intercepts[j]) + " + " + std::to_string(p.slopes[j]) +
+           " u, slope [" + std::to_string(p.slope_intervals[j][0]) + ", " + std::to_string(p.slope_intervals[j][1]) +
+           "]";
+  };
+  std::printf("  scheduled baseline, degree %d: %s; %s\n", s.final_structure.degree, show(1).c_str(), show(3).c_str());
+  // The raw SI coefficients' intercepts and slopes inside their intervals ...
+  const double intercept[] = {0, kC1, 0, kC3}, slope[] = {0, kC1Slope, 0, kC3Slope};
+  for (std::size_t j = 0; j < 4; ++j) {
+    EXPECT_TRUE(Inside(p.slope_intervals[j], slope[j])) << show(j);
+    EXPECT_TRUE(Inside(p.intercept_intervals[j], intercept[j])) << show(j);
+  }
+  for (std::size_t j = 4; j < p.slopes.size(); ++j) EXPECT_TRUE(Inside(p.slope_intervals[j], 0.0)) << show(j);
+  // ... and the viscous slope's interval tight enough to mean something.
+  EXPECT_LT(p.slope_intervals[1][1] - p.slope_intervals[1][0], 0.1 * kC1Slope) << show(1);
+  // The report's parameters are the coefficients at the two ends.
+  const int d = s.final_structure.degree;
+  ASSERT_EQ(s.uncertainty.parameters.size(), static_cast<std::size_t>(2 * (d + 1)));
+  EXPECT_EQ(s.uncertainty.parameters[1].name, "c1@voltage=0 V");
+  EXPECT_EQ(s.uncertainty.parameters[d + 2].name, "c1@voltage=2 V");
+  EXPECT_NEAR(s.uncertainty.parameters[d + 2].value, p.intercepts[1] + 2 * p.slopes[1], 1e-9 * kC1);
+  // Unseen test rows: the scheduled law does much better than the baseline.
+  EXPECT_LT(s.final.test.rmse, 0.5 * s.baseline.test.rmse);
+  EXPECT_LT(s.final.test.rmse, 6.0);  // noise 5 N
+}
+
+// The same damper without a voltage dependence: the scheduled baseline is
+// tried and refused (d + 1 more parameters for no gain).
+TEST(IdentifySchedule, AFixedPolynomialIsNotScheduled) {
+  const fit::IdentifySummary s = IdentifyBaseline(VoltageDamper(0, 0, 12));
+  EXPECT_TRUE(Tried(s, "polynomial@voltage"));
+  EXPECT_FALSE(s.final_structure.scheduled);
+  EXPECT_TRUE(s.polynomial_schedule.input.empty());
+}
+
+// schedule_polynomial = false (--no-polynomial-schedule): not proposed.
+TEST(IdentifySchedule, TheScheduledBaselineCanBeSwitchedOff) {
+  const fit::IdentifySummary s = IdentifyBaseline(VoltageDamper(kC1Slope, kC3Slope, 13), false);
+  EXPECT_FALSE(Tried(s, "polynomial@voltage"));
+  EXPECT_FALSE(s.final_structure.scheduled);
+}
+
 }  // namespace
 }  // namespace qcar

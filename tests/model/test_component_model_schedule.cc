@@ -97,8 +97,18 @@ TEST(ComponentModelSchedule, OtherVersionsCannotCarryASchedule) {
                 "effects[0].schedule", "unknown field");
   json v5 = ToJson(ScheduledModel());
   v5["version"] = 5;
-  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v5, "mr.json"); }), "mr.json", 0, "version",
-                "unsupported schema version 5 (this qcar reads versions 1 to 4)");
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v5, "mr.json"); }), "mr.json", 0,
+                "coefficient_schedule", "missing required field");
+  json v6 = ToJson(ScheduledModel());
+  v6["version"] = 6;
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v6, "mr.json"); }), "mr.json", 0, "version",
+                "unsupported schema version 6 (this qcar reads versions 1 to 5)");
+  // Scheduled coefficients are version 5 only.
+  json v4 = ToJson(ScheduledModel());
+  v4["coefficient_schedule"] = {{"slopes", {0.0, 1.0}}, {"slopes_si", {0.0, 1.0}}, {"scaled_slopes", {0.0, 0.5}},
+                                {"slope_intervals_si", {{nullptr, nullptr}, {nullptr, nullptr}}}};
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v4, "mr.json"); }), "mr.json", 0,
+                "coefficient_schedule", "unknown field");
   // A scheduled effect cannot be written without the model's schedule.
   ComponentModel orphan = ScheduledModel();
   orphan.schedule.reset();
@@ -148,6 +158,91 @@ TEST(ComponentModelSchedule, ReaderRejectsBadSchedulesNamingTheField) {
   unused["effects"][0]["schedule"] = nullptr;
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(unused, "mr.json"); }), "mr.json", 0, "schedule",
                 "no effect is scheduled");
+}
+
+// ------------------------------------------------------------ version 5
+
+// ScheduledModel with its coefficients affine in the voltage too: c1(u) =
+// 1500 + 250.5 u N s/m, c0(u) = 0.25 - 0.125 u N (scaled by 0.5: 750 + 125.25 u).
+ComponentModel ScheduledPolynomialModel() {
+  ComponentModel m = ScheduledModel();
+  CoefficientSchedule schedule;
+  schedule.slopes = {-0.125, 250.5};
+  schedule.slopes_si = {-0.125, 250.5};
+  schedule.scaled_slopes = {-0.125, 125.25};
+  schedule.slope_intervals_si = {{-0.25, 1.0e-3}, {std::nan(""), std::nan("")}};
+  m.coefficient_schedule = schedule;
+  m.effects[0].slopes.clear();  // version 5 needs no scheduled effect
+  m.effects[0].slope_units.clear();
+  m.effects[0].slope_intervals.clear();
+  return m;
+}
+
+TEST(ComponentModelSchedule, ScheduledCoefficientsMakeVersion5AndRoundTripBitExactly) {
+  const ScratchDir dir;
+  const ComponentModel written = ScheduledPolynomialModel();
+  WriteComponentModel(dir.File("mr5.json"), written);
+  const json document = json::parse(ReadFile(dir.File("mr5.json")));
+  EXPECT_EQ(document["version"], 5);
+  EXPECT_EQ(document["coefficient_schedule"]["slopes_si"][1], 250.5);
+  EXPECT_TRUE(document["coefficient_schedule"]["slope_intervals_si"][1][0].is_null());
+  EXPECT_TRUE(document["units"]["coefficient_schedule"].is_string());
+  EXPECT_NE(document["units"]["coefficient_schedule"].get<std::string>().find("per V"), std::string::npos);
+
+  const ComponentModel back = ReadComponentModel(dir.File("mr5.json"));
+  ASSERT_TRUE(back.coefficient_schedule.has_value());
+  EXPECT_EQ(back.coefficient_schedule->slopes, written.coefficient_schedule->slopes);
+  EXPECT_EQ(back.coefficient_schedule->slopes_si, written.coefficient_schedule->slopes_si);
+  EXPECT_EQ(back.coefficient_schedule->scaled_slopes, written.coefficient_schedule->scaled_slopes);
+  EXPECT_EQ(back.coefficient_schedule->slope_intervals_si[0][1], 1.0e-3);
+  EXPECT_TRUE(std::isnan(back.coefficient_schedule->slope_intervals_si[1][0]));
+  EXPECT_EQ(back.coefficients, written.coefficients);
+  EXPECT_FALSE(back.effects[0].scheduled());
+  EXPECT_EQ(back.schedule->role, "voltage");
+  EXPECT_EQ(ComponentModelText(back, "again"), ComponentModelText(written, "first"));
+
+  // A version-4 model still reads as it did, without scheduled coefficients.
+  WriteComponentModel(dir.File("mr4.json"), ScheduledModel());
+  const ComponentModel v4 = ReadComponentModel(dir.File("mr4.json"));
+  EXPECT_FALSE(v4.coefficient_schedule.has_value());
+  EXPECT_TRUE(v4.effects[0].scheduled());
+}
+
+TEST(ComponentModelSchedule, ScheduledCoefficientsAreCheckedAndNotEvaluatedWithoutTheInput) {
+  const json good = ToJson(ScheduledPolynomialModel());
+  struct Case {
+    const char* pointer;
+    json value;
+    const char* field;
+    const char* fragment;
+  };
+  const std::vector<Case> cases = {
+      {"/coefficient_schedule/slopes", json::array({1.0}), "coefficient_schedule.slopes", "degree + 1"},
+      {"/coefficient_schedule/slopes_si/1", json("x"), "coefficient_schedule.slopes_si[1]", "expected a finite number"},
+      {"/coefficient_schedule/scaled_slopes", json(nullptr), "coefficient_schedule.scaled_slopes", "expected an array"},
+      {"/coefficient_schedule/slope_intervals_si/0", json::array({1.0}), "coefficient_schedule.slope_intervals_si[0]",
+       "[low, high]"},
+      {"/coefficient_schedule/offsets", json::array(), "coefficient_schedule.offsets", "unknown field"},
+      {"/coefficient_schedule", json(nullptr), "coefficient_schedule", "expected an object"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.pointer);
+    json document = good;
+    document[json::json_pointer(c.pointer)] = c.value;
+    ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(document, "mr5.json"); }), "mr5.json", 0, c.field,
+                  c.fragment);
+  }
+  json no_schedule = good;
+  no_schedule.erase("schedule");
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(no_schedule, "mr5.json"); }), "mr5.json", 0, "schedule",
+                "missing required field");
+  ComponentModel orphan = ScheduledPolynomialModel();
+  orphan.schedule.reset();
+  ExpectErrorAt(CatchInputError([&] { ComponentModelText(orphan, "out.json"); }), "out.json", 0,
+                "coefficient_schedule", "need the model's schedule");
+  // eval has no scheduling input: the intercepts are not passed off as the law.
+  ExpectErrorAt(CatchInputError([&] { EvaluateModel(ScheduledPolynomialModel(), 0.1); }), "", 0,
+                "coefficient_schedule", "depend on the voltage");
 }
 
 }  // namespace

@@ -4,9 +4,14 @@
 // computes by hand from the affine law, p(V) = intercept + slope V; both
 // files are written here as JSON text, not by the model writer.
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -202,6 +207,167 @@ TEST_F(ScheduleCli, CompareNeedsTheScheduleToo) {
   const auto compare = RunQcar(std::string("compare") + kRoad + " --damper " + Path("mr.json"));
   EXPECT_EQ(compare.exit_code, 1) << compare.output;
   EXPECT_NE(compare.output.find("give --schedule voltage="), std::string::npos) << compare.output;
+}
+
+// ------------------------------------------------- scheduled polynomials (v5)
+//
+// A damper whose polynomial coefficients are affine in the voltage: c(u) =
+// {0, 1500, 0, 4000} + u {0, 250, 0, -500} (N, N s/m, ..., N s^3/m^3) over [0, 2] V,
+// with or without a plain Coulomb friction. The oracle is the fixed law
+// whose coefficients the test computes by hand at the run's voltage (binary
+// fractions: exact), written as a version-3 (no effect) or version-2 file.
+json PolynomialDamper(const std::vector<double>& coefficients, const json& slopes, bool with_friction) {
+  json document = Damper(60.0, 0.03125, nullptr);
+  document["degree"] = static_cast<int>(coefficients.size()) - 1;
+  document["coefficients"] = coefficients;
+  document["coefficients_si"] = coefficients;
+  document["scaled_coefficients"] = coefficients;
+  document["stats"]["rank"] = static_cast<int>(coefficients.size());
+  if (!with_friction) document["effects"] = json::array();
+  if (slopes.is_null()) {
+    if (!with_friction) {
+      document["version"] = 3;
+      document.erase("effects");
+      document["uncertainty"] = nullptr;
+      document["robust"] = nullptr;
+    }
+    return document;
+  }
+  document["version"] = 5;
+  for (json& effect : document["effects"]) effect["schedule"] = nullptr;
+  document["schedule"] = {{"role", "voltage"}, {"name", "Y"}, {"unit", "V"}, {"convention", "as measured"},
+                          {"domain", {0.0, 2.0}}};
+  document["coefficient_schedule"] = {{"slopes", slopes},
+                                      {"slopes_si", slopes},
+                                      {"scaled_slopes", slopes},
+                                      {"slope_intervals_si", json::array()}};
+  for (std::size_t k = 0; k < coefficients.size(); ++k) {
+    document["coefficient_schedule"]["slope_intervals_si"].push_back({nullptr, nullptr});
+  }
+  return document;
+}
+
+// Every number of two --out series, row by row.
+std::vector<std::vector<double>> Numbers(const std::string& text) {
+  std::vector<std::vector<double>> rows;
+  for (const std::string& row : Rows(text)) {
+    std::vector<double> values;
+    std::istringstream cells(row);
+    std::string cell;
+    while (std::getline(cells, cell, ',')) values.push_back(std::stod(cell));
+    rows.push_back(values);
+  }
+  return rows;
+}
+
+// The light car's spring and tire with the damper unscaled: a similarity
+// scaling is fixed once per law (for a scheduled polynomial from the law at
+// the middle of its schedule's domain), so the oracle's own law would get
+// other factors.
+json UnscaledDamperCar(const std::string& damper) {
+  return {{"schema", "qcar.vehicle"}, {"version", 1}, {"name", "scheduled"},
+          {"sprung_mass", 300.0},    {"unsprung_mass", 40.0}, {"gravity", 9.80665},
+          {"spring", {{"law", "builtin:paper_spring_nonlinear.json"},
+                      {"scaling", {{"method", "similarity"}, {"operating_point", 200.0}, {"rate", 18000.0}}}}},
+          {"damper", {{"law", damper}}},
+          {"tire", {{"law", "builtin:paper_tire_nonlinear.json"},
+                    {"scaling", {{"method", "similarity"}, {"operating_point", 2.0}, {"rate", 180000.0}}}}}};
+}
+
+class PolynomialScheduleCli : public ScheduleCli {
+ protected:
+  void SetUp() override {
+    ScheduleCli::SetUp();
+    const json slopes = {0.0, 250.0, 0.0, -500.0};
+    WriteText(dir_ / "poly5.json", PolynomialDamper({0.0, 1500.0, 0.0, 4000.0}, slopes, false).dump(2));
+    WriteText(dir_ / "poly5_friction.json", PolynomialDamper({0.0, 1500.0, 0.0, 4000.0}, slopes, true).dump(2));
+    WriteText(dir_ / "car.json", UnscaledDamperCar(Path("poly5.json")).dump(2));
+    road_ = " --vehicle " + Path("car.json") + " --road bump:height=0.05,length=1,speed=10 --t-end 1.5";
+  }
+  std::string road_;
+};
+
+TEST_F(PolynomialScheduleCli, AtConstantVoltageTheScheduledPolynomialIsTheFixedLawAtThatVoltage) {
+  // By hand at 1.5 V: 1500 + 1.5 * 250 = 1875, 4000 - 1.5 * 500 = 3250.
+  WriteText(dir_ / "fixed.json", PolynomialDamper({0.0, 1875.0, 0.0, 3250.0}, nullptr, false).dump(2));
+  WriteText(dir_ / "fixed_friction.json", PolynomialDamper({0.0, 1875.0, 0.0, 3250.0}, nullptr, true).dump(2));
+  const auto run = [&](const std::string& damper, const std::string& schedule, const std::string& out) {
+    const auto r = RunQcar("sim" + road_ + " --damper " + Path(damper) + schedule + " --out " + Path(out));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  };
+  // With a friction both laws run on the effects engine: byte for byte.
+  run("poly5_friction.json", " --schedule voltage=1.5", "a.csv");
+  run("fixed_friction.json", "", "b.csv");
+  EXPECT_EQ(ReadText(dir_ / "a.csv"), ReadText(dir_ / "b.csv"));
+  // Without one the fixed law runs on the 4-state engine, the scheduled one on
+  // the engine with a clock state: the same to rounding.
+  run("poly5.json", " --schedule voltage=1.5", "c.csv");
+  run("fixed.json", "", "d.csv");
+  const auto c = Numbers(ReadText(dir_ / "c.csv")), d = Numbers(ReadText(dir_ / "d.csv"));
+  ASSERT_EQ(c.size(), d.size());
+  ASSERT_GT(c.size(), 100u);
+  double worst = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    ASSERT_EQ(c[i].size(), d[i].size());
+    for (std::size_t j = 0; j < c[i].size(); ++j) {
+      worst = std::max(worst, std::abs(c[i][j] - d[i][j]) / std::max(1e-6, std::abs(d[i][j])));
+    }
+  }
+  std::printf("  scheduled vs fixed polynomial at 1.5 V: largest relative difference %.3g\n", worst);
+  EXPECT_LT(worst, 1e-9);
+  // The schedule matters: at 0 V (1500, 4000) the run differs.
+  run("poly5.json", " --schedule voltage=0", "e.csv");
+  EXPECT_NE(ReadText(dir_ / "c.csv"), ReadText(dir_ / "e.csv"));
+}
+
+TEST_F(PolynomialScheduleCli, AVoltageStepMovesTheCoefficientsAtItsTime) {
+  WriteText(dir_ / "step.csv", "t [s],u [V]\n0,0\n0.5,0\n0.501,2\n3,2\n");
+  const auto stepped = RunQcar("sim" + road_ + " --schedule voltage=" + Path("step.csv") + ":u --out " + Path("s.csv"));
+  ASSERT_EQ(stepped.exit_code, 0) << stepped.output;
+  const auto zero = RunQcar("sim" + road_ + " --schedule voltage=0 --out " + Path("z.csv"));
+  ASSERT_EQ(zero.exit_code, 0) << zero.output;
+  const std::vector<std::string> s = Rows(ReadText(dir_ / "s.csv")), z = Rows(ReadText(dir_ / "z.csv"));
+  ASSERT_EQ(s.size(), z.size());
+  std::size_t same_before = 0, before = 0, differ_after = 0, after = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double t = std::stod(s[i].substr(0, s[i].find(',')));
+    if (t < 0.499) {
+      ++before;
+      same_before += s[i] == z[i];
+    } else if (t > 0.6) {
+      ++after;
+      differ_after += s[i] != z[i];
+    }
+  }
+  EXPECT_GT(before, 100u);
+  EXPECT_EQ(same_before, before);
+  EXPECT_EQ(differ_after, after);
+}
+
+TEST_F(PolynomialScheduleCli, WithoutAScheduleTheScheduledPolynomialIsRefusedClearly) {
+  const auto sim = RunQcar("sim" + road_);
+  EXPECT_EQ(sim.exit_code, 1) << sim.output;
+  EXPECT_NE(sim.output.find("is scheduled by the voltage (fitted over [0, 2] V): give --schedule voltage="),
+            std::string::npos)
+      << sim.output;
+  const auto compare = RunQcar(std::string("compare") + kRoad + " --damper " + Path("poly5.json"));
+  EXPECT_EQ(compare.exit_code, 1) << compare.output;
+  EXPECT_NE(compare.output.find("give --schedule voltage="), std::string::npos) << compare.output;
+  // eval has no scheduling input.
+  const auto eval = RunQcar("eval " + Path("poly5.json") + " 0.1");
+  EXPECT_EQ(eval.exit_code, 2) << eval.output;
+  EXPECT_NE(eval.output.find("poly5.json: 'coefficient_schedule'"), std::string::npos) << eval.output;
+  // A sweep has no schedule: refused when the spec is read, naming the law's file.
+  const auto car = RunQcar("sim" + road_ + " --schedule voltage=1");
+  EXPECT_EQ(car.exit_code, 0) << car.output;  // the vehicle itself runs
+  WriteText(dir_ / "sweep.json", R"({"schema": "qcar.sweep", "version": 1, "vehicle": "car.json",
+    "road": "sine:amplitude=0.02,frequency=1.5", "t_end": 1.0,
+    "axes": [{"parameter": "sprung_mass", "values": [250, 300]}]})");
+  const auto sweep = RunQcar("sweep " + Path("sweep.json") + " --out " + Path("sweep.csv"));
+  EXPECT_EQ(sweep.exit_code, 2) << sweep.output;
+  EXPECT_NE(sweep.output.find("poly5.json: 'coefficient_schedule'"), std::string::npos) << sweep.output;
+  EXPECT_NE(sweep.output.find("qcar sweep takes no schedule"), std::string::npos) << sweep.output;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.csv"));
 }
 
 }  // namespace

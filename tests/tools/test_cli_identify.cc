@@ -362,6 +362,60 @@ std::string MrDamperCsv() {
   return csv;
 }
 
+// The same dyno run with the damping affine in the voltage and no friction:
+// force (1500 + 600 u) v + N(0, 5 N).
+std::string VoltageDamperCsv() {
+  std::string csv = "time [s],velocity [m/s],force [N],volts [V]\n";
+  unsigned state = 4321;
+  const auto uniform = [&] {
+    state = state * 1103515245u + 12345u;
+    return ((state >> 8) & 0xFFFFFF) / 16777216.0 + 1e-9;
+  };
+  const double pi = std::acos(-1.0);
+  char line[200];
+  for (int i = 0; i < 4000; ++i) {
+    const double t = i / 200.0;
+    const double v = 0.1 * std::sin(2 * pi * t) + 0.05 * std::sin(2 * pi * 2.7 * t + 0.3);
+    const double u = 0.5 * static_cast<int>(std::fmod(t / 0.8, 5.0));
+    const double noise = 5 * std::sqrt(-2 * std::log(uniform())) * std::cos(2 * pi * uniform());
+    std::snprintf(line, sizeof line, "%.4f,%.8f,%.6f,%.2f\n", t, v, (1500 + 600 * u) * v + noise, u);
+    csv += line;
+  }
+  return csv;
+}
+
+TEST_F(IdentifyCli, AVoltageSchedulesThePolynomialAndTheModelFileIsVersion5) {
+  const std::string data = Write("vd.csv", VoltageDamperCsv());
+  RunResult run = RunQcar("identify " + data + " --x velocity --y force --t time --component damper --aux voltage=volts:V "
+                          "--effects coulomb_friction --max-degree 3 --report " + Path("r.json") + " --model-out " +
+                          Path("m.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream report_in(Path("r.json"));
+  const nlohmann::json report = nlohmann::json::parse(report_in);
+  const nlohmann::json& schedule = report["polynomial_schedule"];
+  ASSERT_TRUE(schedule.is_object()) << report["steps"].dump();
+  EXPECT_EQ(schedule["input"], "voltage");
+  const nlohmann::json& c1 = schedule["coefficients"][1];
+  EXPECT_EQ(c1["name"], "c1");
+  EXPECT_EQ(c1["slope"]["unit"], "(N/(m/s))/V");
+  const std::array<double, 2> ci{c1["slope"]["ci95"][0].get<double>(), c1["slope"]["ci95"][1].get<double>()};
+  EXPECT_TRUE(testing_identify::InsideSingleSeedInterval(ci, 600.0)) << c1.dump();
+  EXPECT_NE(run.output.find("scheduled baseline"), std::string::npos) << run.output;
+
+  std::ifstream model_in(Path("m.json"));
+  const nlohmann::json model = nlohmann::json::parse(model_in);
+  EXPECT_EQ(model["version"], 5);
+  EXPECT_EQ(model["schedule"]["name"], "volts");
+  EXPECT_NEAR(model["coefficient_schedule"]["slopes_si"][1].get<double>(), c1["slope"]["value"].get<double>(), 1e-9 * 600);
+  EXPECT_NEAR(model["coefficients_si"][1].get<double>(), c1["intercept"]["value"].get<double>(), 1e-9 * 1500);
+  run = RunQcar("sim --vehicle light --damper " + Path("m.json") +
+                " --road bump:height=0.05,length=1,speed=10 --t-end 1 --schedule voltage=1");
+  EXPECT_EQ(run.exit_code, 0) << run.output;
+  run = RunQcar("sim --vehicle light --damper " + Path("m.json") + " --road bump:height=0.05,length=1,speed=10 --t-end 1");
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("give --schedule voltage="), std::string::npos) << run.output;
+}
+
 TEST_F(IdentifyCli, AVoltageSchedulesTheFrictionAndAuxColumnsAreChecked) {
   const std::string data = Write("mr.csv", MrDamperCsv());
   const std::string base = "identify " + data + " --x velocity --y force --t time --component damper ";
