@@ -1,4 +1,5 @@
 """qcar.Vehicle, qcar.simulate and qcar.compare against `qcar sim` / `qcar compare`."""
+import json
 import numpy as np
 import pytest
 
@@ -101,3 +102,42 @@ def test_pickled_vehicles_and_models_travel(tmp_path):
     assert pickle.loads(pickle.dumps(car)).to_dict() == car.to_dict()
     fit = qcar.fit(np.linspace(0, 1, 30), np.linspace(0, 1, 30) ** 2, degree=2, assume_si=True)
     assert pickle.loads(pickle.dumps(fit.model)).to_json() == fit.to_json()
+
+
+def scheduled_damper(path):
+    """A version-5 damper written here: c(u) = {0, 1500, 0, 4000} + u {0, 250, 0, -500} over [0, 2] V."""
+    stats = {"n": 100, "dof": 96, "sse": None, "sst": None, "r2": None, "adj_r2": None, "rmse": None,
+             "error_pct": None, "aic": None, "bic": None, "cond": None, "rank": 4, "cv_rmse": None,
+             "stderr": [], "ci95": []}
+    c, slopes = [0.0, 1500.0, 0.0, 4000.0], [0.0, 250.0, 0.0, -500.0]
+    document = {
+        "schema": "qcar.component_model", "version": 5, "component": "damper",
+        "input": {"name": "velocity", "unit": "m/s", "convention": "extension (rebound) positive"},
+        "output": {"name": "force", "unit": "N", "convention": "force resisting the input positive"},
+        "degree": 3, "coefficients": c, "coefficients_si": c, "scaling": {"center": 0.0, "scale": 1.0},
+        "scaled_coefficients": c, "domain": [-1.0, 1.0], "domain_si": [-1.0, 1.0], "stats": stats,
+        "degrees": [], "selection": "by hand", "warnings": [],
+        "provenance": {"file": "", "sha256": "", "columns": {}, "options": {}, "version": "test"},
+        "units": {}, "effects": [],
+        "schedule": {"role": "voltage", "name": "Y", "unit": "V", "convention": "as measured", "domain": [0.0, 2.0]},
+        "coefficient_schedule": {"slopes": slopes, "slopes_si": slopes, "scaled_slopes": slopes,
+                                 "slope_intervals_si": [[None, None]] * 4}}
+    path.write_text(json.dumps(document))
+    return path
+
+
+def test_simulate_takes_a_constant_schedule_like_qcar_sim(tmp_path):
+    damper = scheduled_damper(tmp_path / "mr5.json")
+    metrics = tmp_path / "m.json"
+    run_qcar("sim", "--vehicle", "light", "--damper", damper, "--road", ROAD, "--t-end", "2",
+             "--schedule", "voltage=1.5", "--json", metrics)
+    car = qcar.Vehicle("light").replace(damper=str(damper))
+    run = qcar.simulate(car, ROAD, 2, schedule={"voltage": 1.5})
+    assert run.metrics["metrics"] == read_json(metrics)["metrics"]
+    assert qcar.simulate(car, ROAD, 2, schedule={"voltage": 0.0}).metrics["metrics"] != run.metrics["metrics"]
+    with pytest.raises(qcar.InputError, match="coefficient_schedule"):
+        qcar.simulate(car, ROAD, 2)
+    with pytest.raises(qcar.InputError, match="unknown role 'pressure'"):
+        qcar.simulate(car, ROAD, 2, schedule={"pressure": 1.0})
+    with pytest.raises(qcar.InputError, match="schedule.domain"):
+        qcar.simulate(car, ROAD, 2, schedule={"voltage": 2.5})

@@ -4,9 +4,7 @@
 // computes by hand from the affine law, p(V) = intercept + slope V; both
 // files are written here as JSON text, not by the model writer.
 
-#include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -148,6 +146,29 @@ std::vector<std::string> Rows(const std::string& text) {
   return rows;
 }
 
+// A run whose schedule steps at t = 0.5 s against the run held at the
+// value before the step: the same rows before 0.499 s, different rows
+// after 0.6 s (and more than 100 of each).
+void ExpectSameBeforeAndDifferentAfterTheStep(const std::string& stepped, const std::string& held) {
+  const std::vector<std::string> s = Rows(stepped), z = Rows(held);
+  ASSERT_EQ(s.size(), z.size());
+  std::size_t same_before = 0, differ_after = 0, before = 0, after = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double t = std::stod(s[i].substr(0, s[i].find(',')));
+    if (t < 0.499) {
+      ++before;
+      same_before += s[i] == z[i];
+    } else if (t > 0.6) {
+      ++after;
+      differ_after += s[i] != z[i];
+    }
+  }
+  EXPECT_GT(before, 100u);
+  EXPECT_GT(after, 100u);
+  EXPECT_EQ(same_before, before);
+  EXPECT_EQ(differ_after, after);
+}
+
 TEST_F(ScheduleCli, AScheduleFromATimeFileActsAtItsTimes) {
   // A constant column is the constant schedule, byte for byte.
   WriteText(dir_ / "flat.csv", "t [s],u [V]\n0,1.5\n0.7,1.5\n2,1.5\n");
@@ -168,23 +189,7 @@ TEST_F(ScheduleCli, AScheduleFromATimeFileActsAtItsTimes) {
   const auto zero = RunQcar(std::string("sim") + kRoad + " --damper " + Path("mr.json") +
                             " --schedule voltage=0 --out " + Path("z.csv"));
   ASSERT_EQ(zero.exit_code, 0) << zero.output;
-  const std::vector<std::string> s = Rows(ReadText(dir_ / "s.csv")), z = Rows(ReadText(dir_ / "z.csv"));
-  ASSERT_EQ(s.size(), z.size());
-  std::size_t same_before = 0, differ_after = 0, before = 0, after = 0;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    const double t = std::stod(s[i].substr(0, s[i].find(',')));
-    if (t < 0.499) {
-      ++before;
-      same_before += s[i] == z[i];
-    } else if (t > 0.6) {
-      ++after;
-      differ_after += s[i] != z[i];
-    }
-  }
-  EXPECT_GT(before, 100u);
-  EXPECT_GT(after, 100u);
-  EXPECT_EQ(same_before, before);
-  EXPECT_EQ(differ_after, after);
+  ExpectSameBeforeAndDifferentAfterTheStep(ReadText(dir_ / "s.csv"), ReadText(dir_ / "z.csv"));
 
   // The file's values must stay in the schedule's domain, and its time increase.
   WriteText(dir_ / "high.csv", "t [s],u [V]\n0,0\n1,2.5\n");
@@ -247,19 +252,6 @@ json PolynomialDamper(const std::vector<double>& coefficients, const json& slope
   return document;
 }
 
-// Every number of two --out series, row by row.
-std::vector<std::vector<double>> Numbers(const std::string& text) {
-  std::vector<std::vector<double>> rows;
-  for (const std::string& row : Rows(text)) {
-    std::vector<double> values;
-    std::istringstream cells(row);
-    std::string cell;
-    while (std::getline(cells, cell, ',')) values.push_back(std::stod(cell));
-    rows.push_back(values);
-  }
-  return rows;
-}
-
 // The light car's spring and tire with the damper unscaled: a similarity
 // scaling is fixed once per law (for a scheduled polynomial from the law at
 // the middle of its schedule's domain), so the oracle's own law would get
@@ -295,26 +287,16 @@ TEST_F(PolynomialScheduleCli, AtConstantVoltageTheScheduledPolynomialIsTheFixedL
     const auto r = RunQcar("sim" + road_ + " --damper " + Path(damper) + schedule + " --out " + Path(out));
     EXPECT_EQ(r.exit_code, 0) << r.output;
   };
-  // With a friction both laws run on the effects engine: byte for byte.
+  // With a plain friction beside it both laws run on the effects engine.
   run("poly5_friction.json", " --schedule voltage=1.5", "a.csv");
   run("fixed_friction.json", "", "b.csv");
   EXPECT_EQ(ReadText(dir_ / "a.csv"), ReadText(dir_ / "b.csv"));
-  // Without one the fixed law runs on the 4-state engine, the scheduled one on
-  // the engine with a clock state: the same to rounding.
+  // Without one the fixed law runs on the 4-state engine and the scheduled
+  // one on the engine with effect states (its clock): the same bytes too.
   run("poly5.json", " --schedule voltage=1.5", "c.csv");
   run("fixed.json", "", "d.csv");
-  const auto c = Numbers(ReadText(dir_ / "c.csv")), d = Numbers(ReadText(dir_ / "d.csv"));
-  ASSERT_EQ(c.size(), d.size());
-  ASSERT_GT(c.size(), 100u);
-  double worst = 0;
-  for (std::size_t i = 0; i < c.size(); ++i) {
-    ASSERT_EQ(c[i].size(), d[i].size());
-    for (std::size_t j = 0; j < c[i].size(); ++j) {
-      worst = std::max(worst, std::abs(c[i][j] - d[i][j]) / std::max(1e-6, std::abs(d[i][j])));
-    }
-  }
-  std::printf("  scheduled vs fixed polynomial at 1.5 V: largest relative difference %.3g\n", worst);
-  EXPECT_LT(worst, 1e-9);
+  EXPECT_EQ(ReadText(dir_ / "c.csv"), ReadText(dir_ / "d.csv"));
+  EXPECT_GT(Rows(ReadText(dir_ / "c.csv")).size(), 1000u);
   // The schedule matters: at 0 V (1500, 4000) the run differs.
   run("poly5.json", " --schedule voltage=0", "e.csv");
   EXPECT_NE(ReadText(dir_ / "c.csv"), ReadText(dir_ / "e.csv"));
@@ -326,22 +308,7 @@ TEST_F(PolynomialScheduleCli, AVoltageStepMovesTheCoefficientsAtItsTime) {
   ASSERT_EQ(stepped.exit_code, 0) << stepped.output;
   const auto zero = RunQcar("sim" + road_ + " --schedule voltage=0 --out " + Path("z.csv"));
   ASSERT_EQ(zero.exit_code, 0) << zero.output;
-  const std::vector<std::string> s = Rows(ReadText(dir_ / "s.csv")), z = Rows(ReadText(dir_ / "z.csv"));
-  ASSERT_EQ(s.size(), z.size());
-  std::size_t same_before = 0, before = 0, differ_after = 0, after = 0;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    const double t = std::stod(s[i].substr(0, s[i].find(',')));
-    if (t < 0.499) {
-      ++before;
-      same_before += s[i] == z[i];
-    } else if (t > 0.6) {
-      ++after;
-      differ_after += s[i] != z[i];
-    }
-  }
-  EXPECT_GT(before, 100u);
-  EXPECT_EQ(same_before, before);
-  EXPECT_EQ(differ_after, after);
+  ExpectSameBeforeAndDifferentAfterTheStep(ReadText(dir_ / "s.csv"), ReadText(dir_ / "z.csv"));
 }
 
 TEST_F(PolynomialScheduleCli, WithoutAScheduleTheScheduledPolynomialIsRefusedClearly) {

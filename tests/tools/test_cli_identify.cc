@@ -337,11 +337,11 @@ TEST_F(IdentifyCli, UsageErrorsExitWith1) {
 
 // An MR damper record, generated here with a known truth: 200 Hz for 20 s,
 // v = 0.1 sin(2 pi t) + 0.05 sin(2 pi 2.7 t) m/s, the voltage stepping
-// through 0, 0.5, 1, 1.5, 2 V every 0.8 s, force 1500 v + (40 + 80 u)
-// tanh(v / 0.02) + N(0, 5 N) (the seed fixed).
-std::string MrDamperCsv() {
+// through 0, 0.5, 1, 1.5, 2 V every 0.8 s, force (1500 + c u) v + (f0 + f1 u)
+// tanh(v / 0.02) + N(0, 5 N) (the seed fixed; by default c = 0, f0 = 40 N, f1 = 80 N/V).
+std::string MrDamperCsv(double c = 0, double f0 = 40, double f1 = 80, unsigned seed = 12345) {
   std::string csv = "time [s],velocity [m/s],force [N],travel [mm],volts [V]\n";
-  unsigned state = 12345;
+  unsigned state = seed;
   const auto uniform = [&] {
     state = state * 1103515245u + 12345u;
     return ((state >> 8) & 0xFFFFFF) / 16777216.0 + 1e-9;
@@ -356,36 +356,15 @@ std::string MrDamperCsv() {
     const double noise = 5 * std::sqrt(-2 * std::log(uniform())) * std::cos(2 * pi * uniform());
     travel += 1000 * v / 200;
     std::snprintf(line, sizeof line, "%.4f,%.8f,%.6f,%.6f,%.2f\n", t, v,
-                  1500 * v + (40 + 80 * u) * std::tanh(v / 0.02) + noise, travel, u);
-    csv += line;
-  }
-  return csv;
-}
-
-// The same dyno run with the damping affine in the voltage and no friction:
-// force (1500 + 600 u) v + N(0, 5 N).
-std::string VoltageDamperCsv() {
-  std::string csv = "time [s],velocity [m/s],force [N],volts [V]\n";
-  unsigned state = 4321;
-  const auto uniform = [&] {
-    state = state * 1103515245u + 12345u;
-    return ((state >> 8) & 0xFFFFFF) / 16777216.0 + 1e-9;
-  };
-  const double pi = std::acos(-1.0);
-  char line[200];
-  for (int i = 0; i < 4000; ++i) {
-    const double t = i / 200.0;
-    const double v = 0.1 * std::sin(2 * pi * t) + 0.05 * std::sin(2 * pi * 2.7 * t + 0.3);
-    const double u = 0.5 * static_cast<int>(std::fmod(t / 0.8, 5.0));
-    const double noise = 5 * std::sqrt(-2 * std::log(uniform())) * std::cos(2 * pi * uniform());
-    std::snprintf(line, sizeof line, "%.4f,%.8f,%.6f,%.2f\n", t, v, (1500 + 600 * u) * v + noise, u);
+                  (1500 + c * u) * v + (f0 + f1 * u) * std::tanh(v / 0.02) + noise, travel, u);
     csv += line;
   }
   return csv;
 }
 
 TEST_F(IdentifyCli, AVoltageSchedulesThePolynomialAndTheModelFileIsVersion5) {
-  const std::string data = Write("vd.csv", VoltageDamperCsv());
+  // The damping affine in the voltage and no friction: (1500 + 600 u) v + noise.
+  const std::string data = Write("vd.csv", MrDamperCsv(600, 0, 0, 4321));
   RunResult run = RunQcar("identify " + data + " --x velocity --y force --t time --component damper --aux voltage=volts:V "
                           "--effects coulomb_friction --max-degree 3 --report " + Path("r.json") + " --model-out " +
                           Path("m.json"));
