@@ -228,6 +228,24 @@ TEST(IdentifySchedule, AVoltageDependentPolynomialIsRecoveredWithinItsIntervals)
   EXPECT_LT(s.final.test.rmse, 6.0);  // noise 5 N
 }
 
+// The stated rate over 20 seeds, fixed before the run as for the friction
+// above: at least 16 of 20 for each of c1's and c3's slopes (P(< 16) = 0.3 %
+// at a true rate of 0.95).
+TEST(IdentifySchedule, CoefficientSlopeIntervalsCoverAtTheirStatedRate) {
+  int c1 = 0, c3 = 0;
+  for (unsigned seed = 200; seed < 220; ++seed) {
+    const fit::IdentifySummary s = IdentifyBaseline(VoltageDamper(kC1Slope, kC3Slope, seed));
+    const fit::EffectSchedule& p = s.polynomial_schedule;
+    ASSERT_EQ(p.input, "voltage") << "seed " << seed;
+    ASSERT_GE(p.slopes.size(), 4u) << "seed " << seed;
+    c1 += p.slope_intervals[1][0] <= kC1Slope && kC1Slope <= p.slope_intervals[1][1];
+    c3 += p.slope_intervals[3][0] <= kC3Slope && kC3Slope <= p.slope_intervals[3][1];
+  }
+  std::printf("  scheduled baseline, 95 %% slope intervals over 20 seeds: c1 %d, c3 %d\n", c1, c3);
+  EXPECT_GE(c1, 16);
+  EXPECT_GE(c3, 16);
+}
+
 // The same damper without a voltage dependence: the scheduled baseline is
 // tried and refused (d + 1 more parameters for no gain).
 TEST(IdentifySchedule, AFixedPolynomialIsNotScheduled) {
