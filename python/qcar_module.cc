@@ -989,6 +989,7 @@ PYBIND11_MODULE(_qcar, m) {
       .def_readwrite("min_improvement", &fit::IdentifySettings::min_improvement)
       .def_readwrite("max_effects", &fit::IdentifySettings::max_effects)
       .def_readwrite("effects", &fit::IdentifySettings::effects)
+      .def_readwrite("schedule_polynomial", &fit::IdentifySettings::schedule_polynomial)
       .def_readwrite("loss", &fit::IdentifySettings::loss)
       .def_readwrite("loss_scale", &fit::IdentifySettings::loss_scale)
       .def_readwrite("min_degree", &fit::IdentifySettings::min_degree)

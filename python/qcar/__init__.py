@@ -275,10 +275,10 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
     argument, unless assume_si=True (`qcar identify --assume-si`: SI,
     recorded in the report and model). aux is a dict {role: array} with roles
     "displacement" (a length) and "voltage" (V, a scheduling input: effect
-    parameters affine in it, as `--aux voltage=COL`), aux_units then a dict
-    {role: unit}; or a list of one array, the displacement. A law with a
-    scheduled effect has no model file yet: its Identification.model is
-    None (the report holds the law).
+    parameters and polynomial coefficients affine in it, as `--aux
+    voltage=COL`), aux_units then a dict {role: unit}; or a list of one
+    array, the displacement. A scheduled law's model is version 4 (scheduled
+    effects) or 5 (scheduled coefficients).
     validate (`--validate`) is a test record in the same units: a dict with
     x, y, t (when the record has time) and optionally aux; its rows are the
     test rows and the record only fits and selects.
@@ -286,7 +286,8 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
     smooth_y, lowpass_hz, lowpass_order, decimate, central_differences,
     trim_edges, sg_window, sg_order, max_rate_error, holdout_blocks,
     split (FIT, SELECT, TEST fractions), gap_factor, min_delta_bic,
-    min_improvement, max_effects, effects (a list of types), loss,
+    min_improvement, max_effects, effects (a list of types),
+    schedule_polynomial (False: `--no-polynomial-schedule`), loss,
     loss_scale, min_degree, max_degree, select, lb_lags, lb_level. As on the
     command line, the differentiator is chosen by the bandwidth check unless
     central_differences, sg_window or sg_order is given (or
