@@ -503,7 +503,11 @@ EffectStart InitializeHeld(const EffectInstance& instance, const ModelStructure&
   ModelStructure additive, rest;
   additive.degree = structure.degree;
   additive.scaling = rest.scaling = structure.scaling;
-  std::vector<double> additive_parameters(parameters.begin(), parameters.begin() + structure.degree + 1);
+  additive.scheduled = structure.scheduled;
+  additive.schedule_low = structure.schedule_low;
+  additive.schedule_high = structure.schedule_high;
+  std::vector<double> additive_parameters(parameters.begin(),
+                                          parameters.begin() + structure.PolynomialParameterCount());
   std::vector<double> rest_parameters = {0.0};  // rest.degree = 0: a coefficient the base replaces
   for (std::size_t e = 0; e < structure.effects.size(); ++e) {
     const auto first = parameters.begin() + structure.EffectOffset(static_cast<int>(e));
@@ -632,8 +636,9 @@ EffectStart InitializeEffect(int kind, const ModelStructure& structure,
   EffectStart best;
   best.sse = std::numeric_limits<double>::infinity();
   for (const EffectInstance& variant : variants) {
+    // (Variable projection solves one polynomial block: not a scheduled one.)
     const bool projectable =
-        variant.stage() == model::effects::Stage::kAdditive && AllAdditive(structure);
+        variant.stage() == model::effects::Stage::kAdditive && AllAdditive(structure) && !structure.scheduled;
     EffectStart start = projectable
                             ? InitializeAdditive(variant, structure, parameters, record, rows, options)
                             : InitializeHeld(variant, structure, parameters, record, rows, options);

@@ -275,10 +275,10 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
     argument, unless assume_si=True (`qcar identify --assume-si`: SI,
     recorded in the report and model). aux is a dict {role: array} with roles
     "displacement" (a length) and "voltage" (V, a scheduling input: effect
-    parameters affine in it, as `--aux voltage=COL`), aux_units then a dict
-    {role: unit}; or a list of one array, the displacement. A law with a
-    scheduled effect has no model file yet: its Identification.model is
-    None (the report holds the law).
+    parameters and polynomial coefficients affine in it, as `--aux
+    voltage=COL`), aux_units then a dict {role: unit}; or a list of one
+    array, the displacement. A scheduled law's model is version 4 (scheduled
+    effects) or 5 (scheduled coefficients).
     validate (`--validate`) is a test record in the same units: a dict with
     x, y, t (when the record has time) and optionally aux; its rows are the
     test rows and the record only fits and selects.
@@ -286,7 +286,8 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
     smooth_y, lowpass_hz, lowpass_order, decimate, central_differences,
     trim_edges, sg_window, sg_order, max_rate_error, holdout_blocks,
     split (FIT, SELECT, TEST fractions), gap_factor, min_delta_bic,
-    min_improvement, max_effects, effects (a list of types), loss,
+    min_improvement, max_effects, effects (a list of types),
+    schedule_polynomial (False: `--no-polynomial-schedule`), loss,
     loss_scale, min_degree, max_degree, select, lb_lags, lb_level. As on the
     command line, the differentiator is chosen by the bandwidth check unless
     central_differences, sg_window or sg_order is given (or
@@ -493,16 +494,17 @@ class Simulation(dict):
 
 
 def simulate(vehicle, road, t_end, *, dt=None, model="nonlinear", every=1, extrapolate="polynomial",
-             max_steps=_qcar.DEFAULT_MAX_STEPS, max_rows=_qcar.DEFAULT_MAX_ROWS, series=True):
+             max_steps=_qcar.DEFAULT_MAX_STEPS, max_rows=_qcar.DEFAULT_MAX_ROWS, series=True, schedule=None):
     """Runs one quarter car as `qcar sim` does; returns a Simulation.
 
     vehicle: a Vehicle, a preset name or a vehicle file; road: a road spec as
     `qcar sim --road` takes it ("sine:amplitude=0.02,frequency=2",
     "iso8608:class=C,speed=20", ...); t_end and dt in s (dt None: the default
     step); model: nonlinear, linear-fit or tangent-linear; series=False skips
-    the time series (metrics only)."""
+    the time series (metrics only); schedule: {role: value in SI} for a
+    scheduled law (`qcar sim --schedule voltage=1.5`), constant over the run."""
     columns, metrics, csv = _qcar.simulate(_vehicle(vehicle), road, t_end, dt, model, every, extrapolate,
-                                           max_steps, max_rows, series)
+                                           max_steps, max_rows, series, dict(schedule or {}))
     return Simulation(columns, metrics, csv)
 
 
