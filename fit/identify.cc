@@ -33,32 +33,80 @@ std::vector<double> Residual(const ModelStructure& m, const std::vector<double>&
   return r;
 }
 
-// The law fitted on the fit rows and scored on them and on the select rows.
-struct SelectionFit {
-  std::vector<double> parameters;
-  double fit_bic = 0;
-  double select_rmse = 0;  // output unit
+// The rows a law is judged on: it is fitted on the model rows (fit and
+// select) and compared by its BIC there; its select RMSE is cross-validated
+// over the record's selection folds (fit/record.h, Record::Folds).
+struct Protocol {
+  std::vector<int> model;
+  std::vector<Record::Fold> folds;
 };
 
-SelectionFit ScoreSelection(const ModelStructure& m, std::vector<double> parameters, const Record& record,
-                            const std::vector<int>& fit_rows, const std::vector<int>& select_rows) {
+Protocol MakeProtocol(const Record& record) { return {record.ModelRows(), record.Folds()}; }
+
+// A law fitted on the model rows, its BIC there and (once Validate has run)
+// its cross-validated select RMSE.
+struct SelectionFit {
+  std::vector<double> parameters;  // SI, the model-row optimum
+  double bic = 0;                  // on the model rows
+  double select_rmse = std::numeric_limits<double>::quiet_NaN();  // output unit
+  // Each held-out row's prediction by the fold law that held it out (SI);
+  // NaN on the other rows.
+  std::vector<double> held_out;
+};
+
+SelectionFit FitModelRows(const ModelStructure& m, const std::vector<double>& start, const Record& record,
+                          const Protocol& protocol, const JointFitOptions& joint) {
   const double u2 = record.output_to_si * record.output_to_si;
   SelectionFit fit;
-  const std::vector<double> predicted = PredictAll(m, parameters, record.samples, record.Schedule());
-  double sse_fit = 0, sse_select = 0;
-  for (int r : fit_rows) sse_fit += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
-  for (int r : select_rows) sse_select += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
-  fit.parameters = std::move(parameters);
-  fit.fit_bic = Bic(sse_fit / u2, static_cast<int>(fit_rows.size()), m.ParameterCount());
-  fit.select_rmse = select_rows.empty() ? std::numeric_limits<double>::quiet_NaN()
-                                        : std::sqrt(sse_select / u2 / static_cast<double>(select_rows.size()));
+  fit.parameters = FitJointly(m, record, protocol.model, start, joint).parameters;
+  fit.bic = Bic(SumOfSquares(m, fit.parameters, record, protocol.model) / u2,
+                static_cast<int>(protocol.model.size()), m.ParameterCount());
   return fit;
 }
 
+// K-fold block cross-validation: per fold the law is refitted on the rows
+// the fold keeps, started from the model-row optimum (a local refinement,
+// so a law with several optima stays in the basin all the rows chose), and
+// scored on the block it holds out; the select RMSE pools the held-out
+// errors of every fold. Serial, so the sum's order is fixed.
+void Validate(const ModelStructure& m, const Record& record, const Protocol& protocol, const JointFitOptions& joint,
+              SelectionFit* fit) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  fit->held_out.assign(record.y.size(), nan);
+  double sse = 0;
+  std::size_t n = 0;
+  for (const Record::Fold& fold : protocol.folds) {
+    if (fold.held_out.empty() || fold.fit.empty()) continue;
+    const std::vector<double> law = FitJointly(m, record, fold.fit, fit->parameters, joint).parameters;
+    const std::vector<double> predicted = PredictAll(m, law, record.samples, record.Schedule());
+    for (int r : fold.held_out) {
+      const double e = record.y[r] - predicted[r];
+      sse += e * e;
+      fit->held_out[r] = predicted[r];
+    }
+    n += fold.held_out.size();
+  }
+  fit->select_rmse = n == 0 ? nan : std::sqrt(sse / (record.output_to_si * record.output_to_si) / static_cast<double>(n));
+}
+
+SelectionFit FitAndValidate(const ModelStructure& m, const std::vector<double>& start, const Record& record,
+                            const Protocol& protocol, const JointFitOptions& joint) {
+  SelectionFit fit = FitModelRows(m, start, record, protocol, joint);
+  Validate(m, record, protocol, joint, &fit);
+  return fit;
+}
+
+std::vector<int> HeldOutRows(const Protocol& protocol) {
+  std::vector<int> rows;
+  for (const Record::Fold& fold : protocol.folds) rows.insert(rows.end(), fold.held_out.begin(), fold.held_out.end());
+  std::sort(rows.begin(), rows.end());
+  return rows;
+}
+
 // The final law (refitted on the model rows) scored three ways; `selection`
-// is the same structure fitted on the fit rows.
+// is the same structure as the loop judged it (its folds' held-out rows).
 ModelScore ScoreModel(const ModelStructure& m, const std::vector<double>& parameters, const Record& record,
-                      const SelectionFit& selection, const Record* test_record) {
+                      const SelectionFit& selection, const Protocol& protocol, const Record* test_record) {
   const double u2 = record.output_to_si * record.output_to_si;
   const std::vector<int> rows = record.ModelRows();
   ModelScore s;
@@ -71,10 +119,10 @@ ModelScore ScoreModel(const ModelStructure& m, const std::vector<double>& parame
   s.error_pct = 100 * (1 - s.r2);
   s.bic = Bic(s.sse, s.n, s.parameters);
   s.select_rmse = selection.select_rmse;
-  s.fit_bic = selection.fit_bic;
+  s.fit_bic = selection.bic;
   const std::vector<double> predicted = PredictAll(m, parameters, record.samples, record.Schedule());
   s.fit = ScoreRows(predicted, record, rows);
-  s.select = ScoreRows(PredictAll(m, selection.parameters, record.samples, record.Schedule()), record, record.SelectRows());
+  s.select = ScoreRows(selection.held_out, record, HeldOutRows(protocol));
   s.test = test_record ? ScoreRows(PredictAll(m, parameters, test_record->samples, test_record->Schedule()), *test_record,
                                    test_record->AllRows())
                        : ScoreRows(predicted, record, record.TestRows());
@@ -147,37 +195,34 @@ std::pair<ModelStructure, std::vector<double>> Without(const ModelStructure& m, 
 
 // The addition rule: does `with` earn its place over `without`?
 bool Improves(const SelectionFit& with, const SelectionFit& without, const IdentifyOptions& options) {
-  return without.fit_bic - with.fit_bic > options.min_delta_bic &&
+  return without.bic - with.bic > options.min_delta_bic &&
          with.select_rmse < (1 - options.min_relative_improvement) * without.select_rmse;
 }
 
 // The law with its polynomial of another degree, refitted jointly on the
-// training rows from the current effects and a padded or truncated
-// polynomial; returns the degree whose training BIC is lowest (the policy
-// `fit` uses, applied with the effects in place).
+// model rows from the current effects and a padded or truncated
+// polynomial; returns the degree whose model-row BIC is lowest (the policy
+// `fit` uses, applied with the effects in place), cross-validated.
 struct DegreeChoice {
   ModelStructure structure;
   SelectionFit fit;
 };
 
 // `current` refitted with its polynomial at `degree` (padded with zeros or
-// truncated, the effects started at their fit).
+// truncated, the effects started at their fit); not cross-validated.
 DegreeChoice RefitAtDegree(const ModelStructure& current, const SelectionFit& current_fit, int degree,
-                           const Record& record, const std::vector<int>& train, const std::vector<int>& hold,
-                           const IdentifyOptions& options) {
+                           const Record& record, const Protocol& protocol, const IdentifyOptions& options) {
   ModelStructure candidate = current;
   candidate.degree = degree;
   std::vector<double> start(current_fit.parameters.begin(),
                             current_fit.parameters.begin() + std::min(degree, current.degree) + 1);
   start.resize(static_cast<std::size_t>(degree) + 1, 0.0);
   start.insert(start.end(), current_fit.parameters.begin() + current.degree + 1, current_fit.parameters.end());
-  const JointFitSummary refit = FitJointly(candidate, record, train, start, options.joint);
-  return {candidate, ScoreSelection(candidate, refit.parameters, record, train, hold)};
+  return {candidate, FitModelRows(candidate, start, record, protocol, options.joint)};
 }
 
 DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& current_fit,
-                            const Record& record, const std::vector<int>& train,
-                            const std::vector<int>& hold, const IdentifyOptions& options) {
+                            const Record& record, const Protocol& protocol, const IdentifyOptions& options) {
   DegreeChoice best{current, current_fit};
   const int distinct = CountDistinct(record.X(), {}, kDistinctCountCap);
   std::vector<int> degrees;
@@ -187,28 +232,34 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
   // Each degree refitted on its own thread, then compared in ascending order.
   std::vector<DegreeChoice> tried(degrees.size());
   sim::ParallelFor(degrees.size(), options.threads, [&](std::size_t i) {
-    tried[i] = RefitAtDegree(current, current_fit, degrees[i], record, train, hold, options);
+    tried[i] = RefitAtDegree(current, current_fit, degrees[i], record, protocol, options);
   });
+  bool changed = false;
   for (DegreeChoice& choice : tried) {
-    if (choice.fit.fit_bic < best.fit.fit_bic) best = std::move(choice);
+    if (choice.fit.bic < best.fit.bic) {
+      best = std::move(choice);
+      changed = true;
+    }
   }
+  if (changed) Validate(best.structure, record, protocol, options.joint, &best.fit);
   return best;
 }
 
 // A candidate judged at the degree it needs: an effect can make the
 // polynomial's top terms redundant (even powers imitating the kink of an
 // asymmetry), and judged at the current degree it would pay for terms it
-// has replaced. Walks down from the current degree while the training BIC
-// falls, so a candidate that needs every term costs one extra fit.
+// has replaced. Walks down from the current degree while the model-row BIC
+// falls, so a candidate that needs every term costs one extra fit; the
+// degree it stops at is cross-validated.
 DegreeChoice DescendDegree(const ModelStructure& candidate, const SelectionFit& candidate_fit, const Record& record,
-                           const std::vector<int>& train, const std::vector<int>& hold,
-                           const IdentifyOptions& options) {
+                           const Protocol& protocol, const IdentifyOptions& options) {
   DegreeChoice best{candidate, candidate_fit};
   for (int degree = candidate.degree - 1; degree >= options.baseline.min_degree; --degree) {
-    DegreeChoice lower = RefitAtDegree(best.structure, best.fit, degree, record, train, hold, options);
-    if (!(lower.fit.fit_bic < best.fit.fit_bic)) break;
+    DegreeChoice lower = RefitAtDegree(best.structure, best.fit, degree, record, protocol, options);
+    if (!(lower.fit.bic < best.fit.bic)) break;
     best = std::move(lower);
   }
+  Validate(best.structure, record, protocol, options.joint, &best.fit);
   return best;
 }
 
@@ -218,12 +269,23 @@ std::string Format(const char* format, double a, double b = 0, double c = 0, dou
   return buffer;
 }
 
-// Empty when a drift candidate's gain is evidence of a change over time;
-// else why it is not (fit/confound.h): the current law's residual and the
-// drift's regressor, (t - t_ref) times the current force, after every
-// function of the input alone is projected out.
+// Empty when a candidate's gain direction `regressor` still earns its BIC
+// once every function of the input alone is projected out of it and of the
+// current residual (fit/confound.h); else why not: the gain was a shape the
+// polynomial lacks, not the `claim` the effect makes.
+std::string GainIsInputShape(const std::string& type, const std::string& claim, const std::vector<double>& residual,
+                             const std::vector<double>& regressor, const Record& record, const std::vector<int>& rows,
+                             double min_delta_bic) {
+  const InputShapeNull null = GainBeyondInputShape(record.X(), residual, regressor, rows);
+  if (null.delta_bic > min_delta_bic) return "";
+  return Format((type + ": its gain is a function of the input alone (dBIC %.3g once %.0f input bins are fitted, "
+                        "threshold %.3g): a shape the polynomial lacks, not " + claim).c_str(),
+                null.delta_bic, null.bins, min_delta_bic);
+}
+
+// A drift's regressor: (t - t_ref) times the current force.
 std::string DriftIsInputShape(const ModelStructure& current, const std::vector<double>& parameters,
-                              const Record& record, const std::vector<int>& train, double min_delta_bic) {
+                              const Record& record, const std::vector<int>& model_rows, double min_delta_bic) {
   const std::vector<double> predicted = PredictAll(current, parameters, record.samples, record.Schedule());
   const double t_ref = 0.5 * (record.traits.t_min + record.traits.t_max);
   std::vector<double> residual(predicted.size()), regressor(predicted.size());
@@ -231,11 +293,38 @@ std::string DriftIsInputShape(const ModelStructure& current, const std::vector<d
     residual[i] = record.y[i] - predicted[i];
     regressor[i] = (record.samples[i].t - t_ref) * predicted[i];
   }
-  const InputShapeNull null = GainBeyondInputShape(record.X(), residual, regressor, train);
-  if (null.delta_bic > min_delta_bic) return "";
-  return Format("drift: its gain is a function of the input alone (dBIC %.3g once %.0f input bins are fitted, "
-                "threshold %.3g): a shape the polynomial lacks, not a change over time",
-                null.delta_bic, null.bins, min_delta_bic);
+  return GainIsInputShape("drift", "a change over time", residual, regressor, record, model_rows, min_delta_bic);
+}
+
+// What an effect claims beyond the model input, for the same null: a memory
+// of the motion (a simulator state), the rate, the displacement; "" for the
+// effects that are functions of the input (friction, asymmetry, bump stop,
+// lift-off) and for drift (its own regressor above).
+std::string ClaimBeyondTheInput(int kind) {
+  const std::string type = model::effects::EffectTypeName(kind);
+  if (model::effects::VisitEffect(kind, [](auto e) { return decltype(e)::kStateSize > 0; })) {
+    return "a memory of the motion";
+  }
+  if (type == model::effects::RateDependence::kType) return "a dependence on the rate";
+  if (type == model::effects::PositionDependence::kType) return "a dependence on the displacement";
+  return "";
+}
+
+// The candidate's gain direction: what it changes in the current law's
+// prediction (a change of the polynomial alone is projected out with the
+// rest of the input's functions).
+std::string CandidateIsInputShape(const std::string& type, const std::string& claim, const ModelStructure& current,
+                                  const std::vector<double>& current_parameters, const ModelStructure& candidate,
+                                  const std::vector<double>& candidate_parameters, const Record& record,
+                                  const std::vector<int>& model_rows, double min_delta_bic) {
+  const std::vector<double> before = PredictAll(current, current_parameters, record.samples, record.Schedule());
+  const std::vector<double> after = PredictAll(candidate, candidate_parameters, record.samples, record.Schedule());
+  std::vector<double> residual(before.size()), regressor(before.size());
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    residual[i] = record.y[i] - before[i];
+    regressor[i] = after[i] - before[i];
+  }
+  return GainIsInputShape(type, claim, residual, regressor, record, model_rows, min_delta_bic);
 }
 
 }  // namespace
@@ -295,11 +384,14 @@ bool IdentifyOptions::IsValid(std::string* error) const {
   return true;
 }
 
-Elimination BackwardEliminate(const ModelStructure& structure, const std::vector<double>& parameters,
-                              const Record& record, const IdentifyOptions& options) {
-  const std::vector<int> train = record.FitRows(), hold = record.SelectRows();
-  Elimination out{structure, parameters, {}};
-  SelectionFit with = ScoreSelection(out.structure, out.parameters, record, train, hold);
+namespace {
+
+// BackwardEliminate from a law already judged (`with`, cross-validated);
+// `with` ends as the judged fit of what is left.
+Elimination Eliminate(const ModelStructure& structure, const Record& record, const Protocol& protocol,
+                      const IdentifyOptions& options, SelectionFit* judged) {
+  SelectionFit& with = *judged;
+  Elimination out{structure, with.parameters, {}};
   for (;;) {
     int remove = -1;
     SelectionFit best;
@@ -309,8 +401,7 @@ Elimination BackwardEliminate(const ModelStructure& structure, const std::vector
     std::vector<std::pair<ModelStructure, SelectionFit>> tried(static_cast<std::size_t>(std::max(last, 0)));
     sim::ParallelFor(tried.size(), options.threads, [&](std::size_t i) {
       auto [reduced, start] = Without(out.structure, out.parameters, static_cast<int>(i));
-      const JointFitSummary refit = FitJointly(reduced, record, train, start, options.joint);
-      tried[i] = {reduced, ScoreSelection(reduced, refit.parameters, record, train, hold)};
+      tried[i] = {reduced, FitAndValidate(reduced, start, record, protocol, options.joint)};
     });
     for (int i = 0; i < last; ++i) {
       const ModelStructure& reduced = tried[static_cast<std::size_t>(i)].first;
@@ -330,19 +421,28 @@ Elimination BackwardEliminate(const ModelStructure& structure, const std::vector
   }
 }
 
+}  // namespace
+
+Elimination BackwardEliminate(const ModelStructure& structure, const std::vector<double>& parameters,
+                              const Record& record, const IdentifyOptions& options) {
+  const Protocol protocol = MakeProtocol(record);
+  SelectionFit with = FitAndValidate(structure, parameters, record, protocol, options.joint);
+  return Eliminate(structure, record, protocol, options, &with);
+}
+
 IdentifySummary Identify(const Record& record, const IdentifyOptions& options, const Record* test_record) {
   if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
   IdentifySummary summary;
-  const std::vector<int> train = record.FitRows(), hold = record.SelectRows();
-  const std::vector<int> model_rows = record.ModelRows();
+  const Protocol protocol = MakeProtocol(record);
+  const std::vector<int>& model_rows = protocol.model;
   if (test_record && !record.TestRows().empty()) {
     throw std::invalid_argument("Identify: test rows in the record and a test record");
   }
-  if (hold.empty()) throw std::invalid_argument("Identify: no select rows");
+  if (record.SelectRows().empty()) throw std::invalid_argument("Identify: no select rows");
 
-  // Baseline: the degree `fit` selects, on the fit rows.
+  // Baseline: the degree `fit` selects, on the model rows.
   std::vector<double> fit_x, fit_y;
-  for (int r : train) {
+  for (int r : model_rows) {
     fit_x.push_back(record.samples[r].x);
     fit_y.push_back(record.y[r]);
   }
@@ -354,17 +454,15 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
   summary.baseline_structure = current;
 
   JointFitOptions joint = options.joint;
-  SelectionFit fit = ScoreSelection(
-      current, FitJointly(current, record, train, chosen.scaled_coefficients, joint).parameters,
-      record, train, hold);
-  summary.baseline_parameters = FitJointly(current, record, model_rows, fit.parameters, joint).parameters;
-  summary.baseline = ScoreModel(current, summary.baseline_parameters, record, fit, test_record);
+  SelectionFit fit = FitAndValidate(current, chosen.scaled_coefficients, record, protocol, joint);
+  summary.baseline_parameters = fit.parameters;
+  summary.baseline = ScoreModel(current, summary.baseline_parameters, record, fit, protocol, test_record);
   std::vector<ParetoModel> scored_models = {
       {Describe(current), current.ParameterCount(), fit.select_rmse,
        TestRmse(current, fit.parameters, record, test_record), false}};
   std::set<int> eliminated;  // not tried again
   const Record coarse = ThinnedCopy(record, options.initializer_samples);
-  const std::vector<int> coarse_train = coarse.FitRows();
+  const std::vector<int> coarse_train = coarse.ModelRows();
 
   for (int step = 0; step < options.max_effects; ++step) {
     std::vector<CandidateTrial> trials;
@@ -472,9 +570,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
                                             &candidate);
         }
       }
-      const JointFitSummary refit = FitJointly(candidate, record, train, start_parameters, joint);
-      DegreeChoice judged = DescendDegree(candidate, ScoreSelection(candidate, refit.parameters, record, train, hold),
-                                          record, train, hold, options);
+      DegreeChoice judged = DescendDegree(candidate, FitModelRows(candidate, start_parameters, record, protocol, joint),
+                                          record, protocol, options);
       candidate = std::move(judged.structure);
       m.scored = std::move(judged.fit);
       m.test_rmse = TestRmse(candidate, m.scored.parameters, record, test_record);
@@ -489,7 +586,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       const SelectionFit& scored = m.scored;
       const int position = m.position;
       trial.select_rmse = scored.select_rmse;
-      trial.delta_bic = fit.fit_bic - scored.fit_bic;
+      trial.delta_bic = fit.bic - scored.bic;
       const auto first = scored.parameters.begin() + candidate.EffectOffset(position);
       trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
       const bool improves = Improves(scored, fit, options);
@@ -497,7 +594,12 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
         trial.implausible = Implausibility(candidate.effects[position], trial.parameters.data(), record.traits);
         if (trial.implausible.empty() && model::effects::EffectTypeName(m.kind) == model::effects::Drift::kType &&
             m.schedules < 0) {
-          trial.implausible = DriftIsInputShape(current, fit.parameters, record, train, options.min_delta_bic);
+          trial.implausible = DriftIsInputShape(current, fit.parameters, record, model_rows, options.min_delta_bic);
+        }
+        if (const std::string claim = ClaimBeyondTheInput(m.kind);
+            trial.implausible.empty() && !claim.empty() && m.schedules < 0) {
+          trial.implausible = CandidateIsInputShape(trial.type, claim, current, fit.parameters, candidate,
+                                                    scored.parameters, record, model_rows, options.min_delta_bic);
         }
       }
       trial.qualifies = improves && trial.implausible.empty();
@@ -541,7 +643,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     current = best_structure;
     fit = best_fit;
     // An effect can take over what a higher (or need a lower) degree did.
-    const DegreeChoice choice = ReselectDegree(current, fit, record, train, hold, options);
+    const DegreeChoice choice = ReselectDegree(current, fit, record, protocol, options);
     if (choice.structure.degree != current.degree) {
       summary.degree_changes.push_back({added.type, current.degree, choice.structure.degree});
       current = choice.structure;
@@ -552,7 +654,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
                              TestRmse(current, fit.parameters, record, test_record), false});
     // A later effect can make an earlier one redundant.
-    Elimination elimination = BackwardEliminate(current, fit.parameters, record, options);
+    Elimination elimination = Eliminate(current, record, protocol, options, &fit);
     for (Removal& removal : elimination.removals) {
       removal.after = added.type;
       eliminated.insert(*model::effects::FindEffectType(removal.removed));
@@ -562,7 +664,6 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     }
     if (!elimination.removals.empty()) {
       current = elimination.structure;
-      fit = ScoreSelection(current, elimination.parameters, record, train, hold);
       summary.effects_added.back().select_rmse_after = fit.select_rmse;
       scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
                                TestRmse(current, fit.parameters, record, test_record), false});
@@ -586,7 +687,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
   summary.final_structure = current;
   const JointFitSummary final_fit = FitJointly(current, record, model_rows, fit.parameters, joint);
   summary.final_parameters = final_fit.parameters;
-  summary.final = ScoreModel(current, summary.final_parameters, record, fit, test_record);
+  summary.final = ScoreModel(current, summary.final_parameters, record, fit, protocol, test_record);
   UncertaintyOptions uncertainty = options.uncertainty;
   uncertainty.degree_at_maximum =
       current.degree == options.baseline.max_degree && options.baseline.max_degree > options.baseline.min_degree;

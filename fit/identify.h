@@ -3,19 +3,26 @@
 // effects the record holds that the polynomial lacks, add them one at a time,
 // and report the error before and after on data no choice has seen.
 //
-// Three-way protocol (fit/record.h, RowRole). Parameters are fitted on the
-// fit rows; every choice (the baseline degree, which effect is added, the
-// degree after an addition) is made by the error on the select rows; the
-// test rows (or a separate test record) are scored once, at the end, with
-// the final law. So the select scores are optimistic (they chose the model)
-// and the test scores are not.
+// Three-way protocol (fit/record.h, RowRole). Laws are fitted on the model
+// rows (fit and select); every choice (the baseline degree, which effect is
+// added, the degree after an addition, each removal) is made by their BIC
+// there and by a select RMSE cross-validated over the selection folds
+// (Record::Folds: K-fold by blocks, each non-test block of each segment
+// held out once, the law refitted on the other model rows); the test rows
+// (or a separate test record) are scored once, at the end, with the final
+// law. So the select scores are optimistic (they chose the model) and the
+// test scores are not. Why K folds and not the one select block: a small
+// effect's gain (0.1-1 % of the RMSE) is below what one block in five can
+// resolve; pooling every block's held-out error uses all the model rows,
+// and so does the BIC, which would otherwise see only the fit rows. The
+// price: each judged law costs one fit per fold more (warm-started).
 //
 // 1. Baseline: the polynomial degree chosen by fit::SelectDegree (same
-//    options and policy as `qcar fit`) on the fit rows, refitted there.
+//    options and policy as `qcar fit`) on the model rows, refitted there.
 // 2. Each step tries every applicable effect not yet in the law: the
 //    initializer (fit/joint_fit.h) starts it, Ceres refits the whole law
-//    jointly on the fit rows, and the select RMSE and the fit-row BIC are
-//    computed. (The initializer's global search runs on a thinned copy of
+//    jointly on the model rows, and its BIC and cross-validated select RMSE
+//    are computed. (The initializer's global search runs on a thinned copy of
 //    the record, `initializer_samples`; the candidates are fitted in
 //    parallel, `threads`, and compared in their fixed order.) A candidate qualifies when its BIC is lower by more than
 //    min_delta_bic AND its select RMSE is lower than (1 -
@@ -25,7 +32,7 @@
 //    would have qualified but for plausibility is refused and reported as
 //    structure left unexplained, with the values it would have needed.
 //    After each addition the polynomial degree is chosen again (lowest
-//    fit-row BIC over min_degree..max_degree, the law refitted jointly),
+//    model-row BIC over min_degree..max_degree, the law refitted jointly),
 //    since an effect can take over what extra degrees did, or expose what the
 //    noise hid. Then backward elimination (BackwardEliminate): every earlier
 //    effect is tried out of the law; one the addition rule would no longer
@@ -99,11 +106,11 @@ struct ModelScore {
   int parameters = 0;      // fitted parameters
   double sse = 0;          // output unit^2
   double rmse = 0, r2 = 0, error_pct = 0, bic = 0;
-  double select_rmse = 0;  // the law fitted on the fit rows, RMS error on the select rows
-  double fit_bic = 0;      // its BIC on the fit rows (what the loop compares)
-  // fit: the final refit on the fit and select rows; select: the fit-row law
-  // on the select rows (these chose the model); test: the final refit on the
-  // test rows or the test record (no choice saw them).
+  double select_rmse = 0;  // cross-validated over the selection folds: RMS of the held-out errors
+  double fit_bic = 0;      // the BIC the loop compared (model rows; the final law's bic up to its refit)
+  // fit: the final refit on the fit and select rows; select: the fold laws
+  // on the rows they held out (these chose the model); test: the final refit
+  // on the test rows or the test record (no choice saw them).
   RowScore fit, select, test;
 };
 
@@ -116,7 +123,7 @@ struct CandidateTrial {
   bool qualifies = false;
   bool added = false;
   std::string implausible;   // non-empty: better, but only with these values (fit/plausibility.h)
-  std::vector<double> parameters;  // the effect's, SI (fit-row fit)
+  std::vector<double> parameters;  // the effect's, SI (model-row fit)
 };
 
 // A scheduled effect's parameters as affine laws of the scheduling input s
@@ -165,7 +172,7 @@ struct RefusedCandidate {
 struct ParetoModel {
   std::string description;  // "degree 3 + coulomb_friction"
   int parameters = 0;
-  double select_rmse = 0, test_rmse = 0;  // output unit; the fit-row law
+  double select_rmse = 0, test_rmse = 0;  // output unit; cross-validated, and the model-row law's
   bool final = false;
 };
 
@@ -200,14 +207,14 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options,
 
 // Backward elimination on the select score: repeatedly removes the effect
 // (never the last, the one just added) whose removal the addition rule
-// would not have rejected -- the law without it is refitted on the fit rows,
+// would not have rejected -- the law without it is refitted on the model rows,
 // and the effect stays only if the law with it has a select RMSE lower by
-// min_relative_improvement and a fit-row BIC lower by min_delta_bic. Of
+// min_relative_improvement and a model-row BIC lower by min_delta_bic. Of
 // several removable effects the one whose removal leaves the lowest select
-// RMSE goes first. `parameters` are the law's fit-row optimum.
+// RMSE goes first. `parameters` start the law's model-row fit.
 struct Elimination {
   ModelStructure structure;
-  std::vector<double> parameters;  // fit-row optimum of what is left
+  std::vector<double> parameters;  // model-row optimum of what is left
   std::vector<Removal> removals;   // in order (`after` left empty)
 };
 Elimination BackwardEliminate(const ModelStructure& structure, const std::vector<double>& parameters,

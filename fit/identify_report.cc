@@ -298,19 +298,22 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
             {"fit_rows", static_cast<int>(record.FitRows().size())},
             {"select_rows", static_cast<int>(record.SelectRows().size())},
             {"test_rows", test_source.empty() ? static_cast<int>(record.TestRows().size()) : s.final.test.n},
+            {"selection_folds", static_cast<int>(record.Folds().size())},
             {"chosen_by", "select"},
-            {"statement", "parameters are fitted on the fit rows; the baseline degree, each effect and each degree "
-                          "change were chosen by the error on the select rows (optimistic); the final law is "
-                          "refitted on the fit and select rows and scored once on the test rows, which no "
-                          "choice saw"},
-            {"acceptance", "delta BIC (fit rows) > " + Format(args.min_delta_bic) + ", the select RMSE lower by " +
+            {"statement", "laws are fitted on the fit and select rows; the baseline degree, each effect and each "
+                          "degree change were chosen by their BIC there and by the select RMSE cross-validated "
+                          "over the selection folds (each non-test block held out once, the law refitted "
+                          "without it; optimistic, it made the choices); the final law is scored once on the "
+                          "test rows, which no choice saw"},
+            {"acceptance", "delta BIC (fit and select rows) > " + Format(args.min_delta_bic) +
+                               ", the cross-validated select RMSE lower by " +
                                Format(100 * args.min_improvement) +
                                " % or more and physically plausible values; the largest select improvement is "
                                "added; after each addition an earlier effect this rule would no longer accept "
                                "is removed (backward elimination)"}}},
           {"fit", ProtocolScoreJson(s.final.fit, s.baseline.fit, "fit and select rows (the final refit)", false)},
           {"select", ProtocolScoreJson(s.final.select, s.baseline.select,
-                                       "select rows, the law fitted on the fit rows", true)},
+                                       "every fold's held-out rows, each predicted by the law fitted without it", true)},
           {"test", ProtocolScoreJson(s.final.test, s.baseline.test,
                                      test_source.empty() ? "test rows" : "all rows of " + test_source, false)},
           {"baseline", ScoreJson(s.baseline, s.baseline_structure.degree)},
@@ -386,7 +389,8 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
     m.degrees.push_back({fitted.degree, st.r2, st.adj_r2, st.rmse / y_to_si, st.error_pct, st.aic, st.bic,
                          st.cv_rmse / y_to_si});
   }
-  m.selection = "identify: baseline degree by " + args.select + " on the fit rows, effects by the select RMSE (lower by " +
+  m.selection = "identify: baseline degree by " + args.select + " on the fit and select rows, effects by the "
+                "cross-validated select RMSE (lower by " +
                 Format(100 * args.min_improvement) + " % or more), delta BIC > " + Format(args.min_delta_bic) +
                 " and plausibility";
   m.warnings = s.warnings;
@@ -454,6 +458,7 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
 
 std::string IdentifySummaryText(const Identification& identification) {
   const IdentifySummary& s = identification.summary;
+  const Record& record = identification.record;
   const RecordUnits& units = identification.units;
   const InputUnit& input_unit = identification.input_unit;
   const std::string test_source =
@@ -485,8 +490,9 @@ std::string IdentifySummaryText(const Identification& identification) {
   };
   row("baseline", s.baseline, s.baseline_structure.degree);
   row("final", s.final, s.final_structure.degree);
-  out << "  chosen by the select RMSE (optimistic: it made the choices); fit: the final refit on the fit and\n"
-         "  select rows; test: "
+  out << "  chosen by the select RMSE cross-validated over " << record.Folds().size()
+      << " folds (optimistic: it made the choices); fit: the final\n"
+         "  refit on the fit and select rows; test: "
       << test_source << ", never seen by a choice\n";
   for (const auto& r : s.removals) {
     out << "  removed " << r.removed << " after adding " << r.after << " (select RMSE "

@@ -72,6 +72,18 @@ std::vector<int> Record::AllRows() const {
   return rows;
 }
 
+std::vector<Record::Fold> Record::Folds() const {
+  if (fold.empty()) return {{FitRows(), SelectRows()}};
+  std::vector<Fold> out(static_cast<std::size_t>(folds));
+  for (int i = 0; i < size(); ++i) {
+    if (role[i] == RowRole::kTest) continue;
+    for (int f = 0; f < folds; ++f) {
+      (fold[i] == f ? out[f].held_out : out[f].fit).push_back(i);
+    }
+  }
+  return out;
+}
+
 std::vector<double> Record::X() const {
   std::vector<double> x;
   x.reserve(samples.size());
@@ -304,19 +316,30 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
     const int fit_end = static_cast<int>(std::lround(options.split[0] * n));
     const int select_end = static_cast<int>(std::lround((options.split[0] + options.split[1]) * n));
     for (int i = fit_end; i < n; ++i) record.role[i] = i < select_end ? RowRole::kSelect : RowRole::kTest;
+    record.fold.assign(n, -1);
+    for (int i = fit_end; i < select_end; ++i) record.fold[i] = 0;
     return record;
   }
   const int blocks = options.holdout_blocks;
-  const auto mark = [&](int begin, int length, int block, RowRole role) {
+  const int selectable = options.test_blocks ? blocks - 1 : blocks;
+  record.fold.assign(n, -1);
+  record.folds = selectable;
+  const auto mark = [&](int begin, int length, int block, RowRole role, int fold) {
     const int from = begin + static_cast<int>(static_cast<long>(length) * block / blocks);
     const int to = begin + static_cast<int>(static_cast<long>(length) * (block + 1) / blocks);
-    for (int i = from; i < to; ++i) record.role[i] = role;
+    for (int i = from; i < to; ++i) {
+      record.role[i] = role;
+      record.fold[i] = fold;
+    }
   };
   for (std::size_t seg = 0; seg + 1 < bounds.size(); ++seg) {
     const int begin = bounds[seg], length = bounds[seg + 1] - bounds[seg];
-    const int selectable = options.test_blocks ? blocks - 1 : blocks;
-    mark(begin, length, static_cast<int>((seg + 2) % static_cast<std::size_t>(selectable)), RowRole::kSelect);
-    if (options.test_blocks) mark(begin, length, blocks - 1, RowRole::kTest);
+    const int first = static_cast<int>((seg + 2) % static_cast<std::size_t>(selectable));
+    for (int block = 0; block < selectable; ++block) {
+      mark(begin, length, block, block == first ? RowRole::kSelect : RowRole::kFit,
+           (block - first + selectable) % selectable);
+    }
+    if (options.test_blocks) mark(begin, length, blocks - 1, RowRole::kTest, -1);
   }
   return record;
 }
@@ -332,6 +355,7 @@ Record ThinnedCopy(const Record& record, int max_samples) {
   out.schedule_unit = record.schedule_unit;
   out.schedule_min = record.schedule_min;
   out.schedule_max = record.schedule_max;
+  out.folds = record.folds;
   int since = 0;  // samples since the last kept one of the segment
   for (int i = 0; i < n; ++i) {
     const model::effects::Sample& s = record.samples[static_cast<std::size_t>(i)];
@@ -351,6 +375,7 @@ Record ThinnedCopy(const Record& record, int max_samples) {
     out.samples.push_back(kept);
     out.y.push_back(record.y[static_cast<std::size_t>(i)]);
     out.role.push_back(record.role[static_cast<std::size_t>(i)]);
+    if (!record.fold.empty()) out.fold.push_back(record.fold[static_cast<std::size_t>(i)]);
     if (!record.schedule.empty()) out.schedule.push_back(record.schedule[static_cast<std::size_t>(i)]);
   }
   return out;

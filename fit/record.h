@@ -91,6 +91,12 @@ struct Record {
   model::effects::RecordTraits traits;
   std::vector<int> segment_starts;      // first sample of each segment, ascending
   std::vector<RowRole> role;            // per sample
+  // The selection folds (fit/identify.h): fold[i] is the fold that holds
+  // row i out, 0 .. folds - 1, or -1 for a row no fold holds out (test
+  // rows; the fit rows of a `split`). Fold 0 holds out the select rows.
+  // Empty: one fold, the select rows.
+  std::vector<int> fold;
+  int folds = 1;
   double output_to_si = 1;
   // The scheduling input per sample (SI; empty: none), what it is and its
   // range over the record.
@@ -107,6 +113,12 @@ struct Record {
   std::vector<int> TestRows() const;
   std::vector<int> ModelRows() const;  // fit and select: what the final law is refitted on
   std::vector<int> AllRows() const;
+  // Per fold: the model rows it fits on (those it does not hold out) and
+  // the rows it holds out, both ascending.
+  struct Fold {
+    std::vector<int> fit, held_out;
+  };
+  std::vector<Fold> Folds() const;
   std::vector<double> X() const;
   std::pair<int, int> LongestSegment() const;  // first sample and length
 };
@@ -130,7 +142,11 @@ Record ThinnedCopy(const Record& record, int max_samples);
 // K = holdout_blocks contiguous blocks; with test_blocks the last one tests
 // and block (s + 2) mod (K - 1) of segment s selects, else block
 // (s + 2) mod K selects; the rest fit. So every segment is fitted, selected
-// and tested on, never by random points. With `split` the roles follow the
+// and tested on, never by random points. The selection folds rotate the
+// select block over the segment's other non-test blocks: fold f holds out
+// block (s + 2 + f) mod (K - 1) (or mod K), so every non-test block is held
+// out once and fold 0 is the select rows. With `split`, one fold: the select
+// rows. With `split` the roles follow the
 // sample order of the whole record instead. With lowpass_hz or decimate (both need time) the signals are filtered as
 // RecordOptions says; segments and held-out blocks are those of the
 // decimated samples. Throws std::invalid_argument for inconsistent sizes, or

@@ -11,8 +11,8 @@ target_link_libraries(bench_fit PRIVATE qcar_fit benchmark::benchmark)
 qcar_add_test(test_identify SOURCES test_identify.cc LIBS qcar_fit)
 # Identification against truths written in the test (issue 16): parameters
 # inside their intervals, coverage, the ΔBIC threshold, power, AR(1) noise,
-# mis-specified truths. About 25 s of CPU. IdentifyGap.* fail today (each
-# says why) and run outside the default suite (label long): ctest -R ^IdentifyGap
+# mis-specified truths. IdentifyGap.* would be known gaps (none open), run
+# outside the default suite (label long): ctest -R ^IdentifyGap
 qcar_add_test(test_identify_oracle SOURCES test_identify_oracle.cc LIBS qcar_fit FILTER "-IdentifyGap.*")
 gtest_discover_tests(test_identify_oracle TEST_FILTER "IdentifyGap.*"
                      PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)

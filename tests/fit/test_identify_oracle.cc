@@ -11,13 +11,13 @@
 //     and over 20 seeds they do so at the stated rate (binomial margin);
 //   - an effect whose ΔBIC falls between 0 and 10 is rejected at the default
 //     threshold and accepted at 0;
-//   - effects at 0.15 x the amplitude of the undeclared-effect tests are
-//     found in at least 90 % of seeds;
+//   - effects at 0.15 x the amplitude of the undeclared-effect tests
+//     (friction, hysteresis, asymmetry) are found in at least 90 % of seeds;
 //   - AR(1) noise (rho = 0.7) adds no effect unless the residual verdict says
 //     the structure is left unexplained;
 //   - mis-specified truths get only a justified approximation, or are flagged.
-// Tests named IdentifyGap.* fail today and are registered outside the
-// default suite (label long; ctest -R ^IdentifyGap); each says why.
+// A known gap is named IdentifyGap.* and registered outside the default
+// suite (label long; ctest -R ^IdentifyGap), saying why; none is open.
 //
 // Waiting on issue 12 (parameter intervals for the polynomial part, branch
 // trust): coverage of the polynomial coefficients' intervals. Today only the
@@ -384,15 +384,16 @@ TEST(IdentifyPower, FrictionAndHysteresisAtAFractionOfTheirTestAmplitudeAreFound
   EXPECT_GE(SeedsFound(hysteresis), 18);
 }
 
-// A known gap (label long, outside the default suite; fails today with
-// 14 of 20): asymmetry k max(v, 0) = k v / 2 + k |v| / 2. At 0.15 x the even
-// part is absorbed by the baseline's even powers (degree 4-6 instead of the
-// truth's 3). Judging each candidate at the degree it needs (DescendDegree
-// in fit/identify.cc) took this from 2 to 14 of 20; of the 6 misses, 3 have
-// dBIC 5-10 (below the threshold) and 3 a dBIC of 18-23 with a held-out
-// RMSE 0.1-0.6 % worse: the held-out blocks are too few to see a gain this
-// small. Reported with issue 16.
-TEST(IdentifyGap, AsymmetryAtAFractionOfItsTestAmplitudeIsFoundInNineOfTenSeeds) {
+// Asymmetry k max(v, 0) = k v / 2 + k |v| / 2. At 0.15 x the even part is
+// absorbed by the baseline's even powers (degree 4-6 instead of the truth's
+// 3). Judging each candidate at the degree it needs (DescendDegree in
+// fit/identify.cc) took this from 2 to 14 of 20. Of the 6 misses left, 3 had
+// a dBIC of 5-10 on the fit rows and 3 a dBIC of 18-23 but an RMSE 0.1-0.6 %
+// worse on the one select block: too little data to see a gain this small.
+// Choosing by the BIC on all the model rows and a select RMSE cross-validated
+// over every non-test block (issue 16) finds it in 20 of 20. Until then this
+// was IdentifyGap (label long); it costs about 8 s of CPU.
+TEST(IdentifyPower, AsymmetryAtAFractionOfItsTestAmplitudeIsFoundInNineOfTenSeeds) {
   RigTest asymmetric = Dyno(0.04);
   asymmetric.frequencies = {0.8, 1.6, 3.0};
   const PowerCase asymmetry{"asymmetry", 15, asymmetric, [] {

@@ -8,6 +8,7 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -277,6 +278,52 @@ TEST(Record, SegmentsComeFromGapsAndRestartsInTime) {
   for (int seg = 0; seg < 3; ++seg) EXPECT_EQ(record.role[seg * 50 + 49], fit::RowRole::kTest);
 }
 
+// The selection folds (identify's K-fold cross-validation): with the
+// default 5 blocks, 4 folds; each holds out one contiguous block of every
+// segment (a fifth of it), never a test row; every non-test row is held out
+// by exactly one fold and fitted on by the others; fold 0 is the select rows.
+TEST(Record, SelectionFoldsHoldOutEveryNonTestBlockOnce) {
+  fit::RecordInput in;
+  in.component = model::ComponentKind::kDamper;
+  in.input = model::Dimension::kVelocity;
+  for (int seg = 0; seg < 3; ++seg) {
+    for (int i = 0; i < 50; ++i) {
+      in.t.push_back(seg * 1.0 + i * 0.01);
+      in.x.push_back(std::sin(i * 0.1));
+      in.y.push_back(std::cos(i * 0.1));
+    }
+  }
+  const fit::Record record = fit::BuildRecord(in, fit::RecordOptions{});
+  const std::vector<fit::Record::Fold> folds = record.Folds();
+  ASSERT_EQ(folds.size(), 4u);
+  EXPECT_EQ(folds[0].held_out, record.SelectRows());
+  std::vector<int> times_held(150, 0);
+  for (const auto& fold : folds) {
+    EXPECT_EQ(fold.fit.size() + fold.held_out.size(), 120u);
+    for (int seg = 0; seg < 3; ++seg) {
+      int held = 0, runs = 0;
+      for (int r : fold.held_out) {
+        if (r / 50 != seg) continue;
+        ++held;
+        runs += (r == seg * 50 || std::find(fold.held_out.begin(), fold.held_out.end(), r - 1) == fold.held_out.end());
+      }
+      EXPECT_EQ(held, 10);
+      EXPECT_EQ(runs, 1);
+    }
+    for (int r : fold.held_out) {
+      EXPECT_NE(record.role[r], fit::RowRole::kTest);
+      EXPECT_EQ(std::find(fold.fit.begin(), fold.fit.end(), r), fold.fit.end());
+      ++times_held[r];
+    }
+    for (int r : fold.fit) EXPECT_NE(record.role[r], fit::RowRole::kTest);
+  }
+  for (int r = 0; r < 150; ++r) EXPECT_EQ(times_held[r], record.role[r] == fit::RowRole::kTest ? 0 : 1) << r;
+  // A thinned copy keeps them.
+  const fit::Record thin = fit::ThinnedCopy(record, 75);
+  ASSERT_EQ(thin.Folds().size(), 4u);
+  EXPECT_EQ(thin.Folds()[0].held_out, thin.SelectRows());
+}
+
 TEST(Record, SplitIsTimeOrderedOverTheWholeRecord) {
   fit::RecordInput in;
   in.input = model::Dimension::kVelocity;
@@ -295,6 +342,10 @@ TEST(Record, SplitIsTimeOrderedOverTheWholeRecord) {
   EXPECT_EQ(record.SelectRows().front(), 140);
   EXPECT_EQ(record.TestRows().front(), 170);
   EXPECT_EQ(record.TestRows().back(), 199);
+  // One selection fold: the select rows, fitted on the fit rows.
+  ASSERT_EQ(record.Folds().size(), 1u);
+  EXPECT_EQ(record.Folds()[0].held_out, record.SelectRows());
+  EXPECT_EQ(record.Folds()[0].fit, record.FitRows());
   // Fractions that do not sum to 1, or no select rows, are refused.
   options.split = {0.7, 0.2, 0.2};
   EXPECT_THROW(fit::BuildRecord(in, options), std::invalid_argument);

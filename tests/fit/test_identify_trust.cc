@@ -78,6 +78,24 @@ TEST(IdentifyProtocol, TestRowsReachNoChoice) {
   EXPECT_EQ(a.final.test.n, static_cast<int>(record.TestRows().size()));
 }
 
+// The select score is cross-validated (fit/identify.h): every model row is
+// held out by one fold and predicted by a law fitted without it, so the
+// pooled held-out error exceeds the final law's in-sample error on the same
+// rows (for least squares by about k / n, here about 0.5 %). A fold law that
+// had seen its held-out rows would give the in-sample error.
+TEST(IdentifyProtocol, SelectScoresAreHeldOutByEveryFold) {
+  const SyntheticSpec spec = FrictionDyno(41);
+  const fit::Record record =
+      RecordFromCsv(ToCsv(fit::GenerateRecord(spec), DamperUnits()), spec.component, DamperUnits());
+  ASSERT_EQ(record.Folds().size(), 4u);
+  const fit::IdentifySummary s = fit::Identify(record, fit::IdentifyOptions{});
+  EXPECT_EQ(s.final.select.n, static_cast<int>(record.ModelRows().size()));
+  EXPECT_EQ(s.final.fit.n, s.final.select.n);
+  EXPECT_GT(s.final.select.rmse, 1.0001 * s.final.fit.rmse);
+  EXPECT_LT(s.final.select.rmse, 1.3 * spec.noise_sigma);
+  EXPECT_NEAR(s.final.select_rmse, s.final.select.rmse, 1e-12 * s.final.select.rmse);  // the same errors
+}
+
 // A separate test record: the data record fits and selects with all its rows,
 // and the test score is over all the other record's rows.
 TEST(IdentifyProtocol, TestRecordIsScoredWholly) {
@@ -360,7 +378,11 @@ TEST(IdentifyParsimony, ImplausibleCandidateIsRefused) {
   }
   ASSERT_NE(refused, nullptr);
   EXPECT_NE(refused->needed.find("negative stiffness"), std::string::npos) << refused->needed;
-  EXPECT_NE(refused->needed.find("-4"), std::string::npos) << refused->needed;  // about -4000 N/m
+  // The value it needed is about the truth, -4000 N/m (the text printed "-4..." until the
+  // selection was cross-validated over every block and the same fit gave -3997).
+  const std::size_t equals = refused->needed.find("= ");
+  ASSERT_NE(equals, std::string::npos) << refused->needed;
+  EXPECT_NEAR(std::stod(refused->needed.substr(equals + 2)), -4000, 400) << refused->needed;
   EXPECT_TRUE(s.structure_left_unexplained);
   EXPECT_NE(s.unexplained_text.find("refused as implausible"), std::string::npos) << s.unexplained_text;
   EXPECT_NE(s.unexplained_text.find("position_dependence (step 1)"), std::string::npos) << s.unexplained_text;
