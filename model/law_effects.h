@@ -33,6 +33,7 @@
 #include "model/component_model.h"
 #include "model/effects/registry.h"
 #include "model/error.h"
+#include "model/force_law.h"
 
 namespace qcar::model {
 
@@ -259,8 +260,9 @@ class LawEffects {
 
   // The chain of `terms` (from `file`) for a law whose input is a velocity
   // (dampers) or a length, with sign s and scales a, b as above. rate_known:
-  // whether the law's input rate is available to the integrator (false for
-  // the tire: the road's slope is not an input of the step). Throws
+  // whether the law's input rate is available to the integrator (the
+  // quarter car knows all three: the tire's from the road's slope,
+  // sim/quarter_car_effects.h). Throws
   // InputError naming the file and the field for what cannot be simulated:
   // a scheduled effect without a schedule (below), rate_dependence on a velocity input (its rate is an acceleration, which
   // would make the equations of motion implicit), an effect needing the rate
@@ -270,11 +272,28 @@ class LawEffects {
   // at p(s0) for statics and moved to p(s) by Force at LawMotion::schedule.
   // Without it a scheduled term is refused: it is never run with its
   // intercepts as if they were the law.
+  // `polynomial_slope`: a scheduled polynomial's dF/ds (model/vehicle.h,
+  // law_slope; vehicle scale, compression coordinates, with the run's
+  // extrapolation policy); Force then adds (s - s0) dF/ds(q) to the
+  // polynomial's value, which the caller gives at s0. It needs
+  // `schedule_at_rest` like a scheduled effect (refused naming
+  // coefficient_schedule without it).
   static LawEffects Build(const std::vector<EffectTerm>& terms, const std::string& file, bool velocity_input,
                           bool rate_known, double sign, double force_scale, double input_scale,
-                          std::optional<double> schedule_at_rest = std::nullopt) {
+                          std::optional<double> schedule_at_rest = std::nullopt,
+                          const std::optional<ForceLaw>& polynomial_slope = std::nullopt) {
     LawEffects out;
     out.velocity_input_ = velocity_input;
+    if (polynomial_slope) {
+      if (!schedule_at_rest) {
+        throw InputError(file, 0, "coefficient_schedule",
+                         "the law's polynomial is scheduled (its coefficients depend on the model's scheduling "
+                         "input), and this run has no schedule for it (qcar sim --schedule)");
+      }
+      out.polynomial_slope_ = *polynomial_slope;
+      out.polynomial_scheduled_ = out.scheduled_ = true;
+      out.schedule_at_rest_ = *schedule_at_rest;
+    }
     if (terms.size() > static_cast<std::size_t>(kMaxLawEffects)) {
       throw InputError(file, 0, "effects",
                        "qcar sim runs at most " + std::to_string(kMaxLawEffects) + " effects per law");
@@ -299,13 +318,12 @@ class LawEffects {
                          "(added inertia); qcar sim does not run it, since it would make the equations of "
                          "motion implicit");
       }
-      const bool needs_rate = term.type == "rate_dependence" ||
-                              (!velocity_input && (term.type == "coulomb_friction" || term.type == "hysteresis" ||
-                                                   term.type == "bouc_wen"));
+      const bool needs_rate = NeedsRate(term.type, velocity_input);
+      out.reads_rate_ = out.reads_rate_ || needs_rate;
       if (needs_rate && !rate_known) {
         throw InputError(file, 0, field + ".type",
-                         term.type + " needs the rate of the law's input, which qcar sim does not have for "
-                                     "this component (the tire's rate needs the road's slope)");
+                         term.type + " needs the rate of the law's input, which this simulation does not have "
+                                     "for this component");
       }
       LawEffect e;
       e.type = *index;
@@ -341,9 +359,19 @@ class LawEffects {
     return out;
   }
 
+  // Whether an effect of type `type` reads the rate of a law's input (of a
+  // length input: a velocity input's rate would be an acceleration).
+  static bool NeedsRate(const std::string& type, bool velocity_input) {
+    return type == "rate_dependence" ||
+           (!velocity_input && (type == "coulomb_friction" || type == "hysteresis" || type == "bouc_wen"));
+  }
+  // Whether some effect of the chain reads LawMotion::rate.
+  bool reads_rate() const { return reads_rate_; }
+
   int count() const { return count_; }
   int state_count() const { return state_count_; }
-  bool empty() const { return count_ == 0; }
+  // No effect and fixed coefficients: the polynomial alone.
+  bool empty() const { return count_ == 0 && !polynomial_scheduled_; }
   const LawEffect& effect(int i) const { return effects_[static_cast<std::size_t>(i)]; }
 
   // The force at `m` given the polynomial's value there (vehicle scale,
@@ -352,7 +380,8 @@ class LawEffects {
   // The same as LawEffectLanes at one lane (lanes(), which the batched
   // engine replicates).
   // A scheduled law runs a copy of its chain with the parameters at
-  // m.schedule, p(s) = p(s0) + slope (s - s0).
+  // m.schedule, p(s) = p(s0) + slope (s - s0), on its polynomial at
+  // m.schedule (F(q, s0) + (s - s0) dF/ds(q) when that is scheduled).
   double Force(double polynomial, const LawMotion& m, const double* state, double* derivative) const {
     double out;
     if (!scheduled_) {
@@ -361,6 +390,7 @@ class LawEffects {
     }
     LawEffectLanes<1> lane = lane_;
     const double shift = m.schedule - schedule_at_rest_;
+    if (polynomial_scheduled_) polynomial += shift * polynomial_slope_(m.q);
     for (int i = 0; i < count_; ++i) {
       const LawEffect& e = effects_[static_cast<std::size_t>(i)];
       for (int k = 0; k < kMaxEffectValues; ++k) {
@@ -402,7 +432,10 @@ class LawEffects {
 
   std::array<LawEffect, kMaxLawEffects> effects_{};
   LawEffectLanes<1> lane_;  // the chain as Force runs it (a scheduled one at s0)
+  ForceLaw polynomial_slope_;  // dF/ds of a scheduled polynomial
+  bool polynomial_scheduled_ = false;
   bool scheduled_ = false;
+  bool reads_rate_ = false;
   double schedule_at_rest_ = 0;
   int count_ = 0;
   int state_count_ = 0;

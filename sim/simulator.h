@@ -60,11 +60,12 @@ struct QuarterCarSetup {
 // there is no static equilibrium (or it lies outside a law's domain under
 // Extrapolation::kError).
 //
-// Scheduled laws (version-4 component models) need a ScheduleSignal of
-// their role in `schedules`: the effects run with their parameters at s(t)
-// (kNonlinear), the statics and the tangent-linear model at s(0). Throws
-// InputError for a scheduled law without a signal (naming its
-// effects[i].schedule) and for a signal that leaves the law's schedule
+// Scheduled laws (version-4 and -5 component models) need a ScheduleSignal
+// of their role in `schedules`: the effects and a scheduled polynomial run
+// with their parameters at s(t) (kNonlinear), the statics and the
+// tangent-linear model at s(0). Throws InputError for a scheduled law
+// without a signal (naming its effects[i].schedule or coefficient_schedule)
+// and for a signal that leaves the law's schedule
 // domain (naming its schedule.domain). Signals no law uses are ignored here
 // (the command line refuses them).
 QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
@@ -171,6 +172,10 @@ struct SimulationSummary {
 // The warning Simulate gives when step h is too long for the shortest lag of
 // `effects` (RK4's stability limit), or "" (shared with sim/batch.cc).
 std::string LagStepWarning(const EffectLaws& effects, double h);
+// The warning for a tire effect that reads the tire's rate (tire damping) on
+// a road that jumps (an ideal step): the jump's slope, a Dirac impulse, is
+// not applied (sim/road.h), or "" (shared with sim/batch.cc).
+std::string JumpSlopeWarning(const EffectLaws& effects, const Road& road);
 
 // Throws InputError for invalid options, a run above the work limits (steps,
 // time-series rows), a diverging or NaN solution, or the first excursion out
@@ -196,13 +201,15 @@ std::int64_t JumpStep(const Road& road, double h, std::int64_t steps);
 template <class Method, class System, class StateT>
 void StepAcrossJump(const System& system, const Road& road, double t0, double jump, double t1, StateT& y,
                     StateT& derivative_at_start) {
-  double inputs[Method::kStages];
+  decltype(RoadInputAt(system, road, t0)) inputs[Method::kStages];
   const double before = jump - t0;
-  for (int s = 0; s < Method::kStages; ++s) inputs[s] = road.LeftLimit(std::min(t0 + Method::C[s] * before, jump));
+  for (int s = 0; s < Method::kStages; ++s) {
+    inputs[s] = LeftInputAt(system, road, std::min(t0 + Method::C[s] * before, jump));
+  }
   RungeKuttaStep<Method>(system, inputs, before, y, derivative_at_start);
   const double after = t1 - jump;
   if (!(after > 0)) return;
-  for (int s = 0; s < Method::kStages; ++s) inputs[s] = road(jump + Method::C[s] * after);
+  for (int s = 0; s < Method::kStages; ++s) inputs[s] = RoadInputAt(system, road, jump + Method::C[s] * after);
   StateT unused;
   RungeKuttaStep<Method>(system, inputs, after, y, unused);
 }
