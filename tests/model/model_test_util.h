@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "model/error.h"
 
 namespace qcar::model::testing {
@@ -81,6 +83,28 @@ inline void ExpectErrorAt(const InputError& error, const std::string& file, int 
     EXPECT_TRUE(Contains(what, "'" + field + "'")) << what;
   }
   EXPECT_TRUE(Contains(what, fragment)) << "missing \"" << fragment << "\" in: " << what;
+}
+
+// One bad value planted at a JSON pointer of a good document, and what the
+// reader's error must name: the field and a fragment of the message.
+struct JsonPatchCase {
+  const char* pointer;
+  nlohmann::json value;
+  const char* field;
+  const char* fragment;
+};
+
+// Each case on its own copy of `good`, read by `read(document, file)`: every
+// one must be an InputError naming `file` and the case's field.
+inline void ExpectPatchesRejected(const nlohmann::json& good, const std::vector<JsonPatchCase>& cases,
+                                  const std::string& file,
+                                  const std::function<void(const nlohmann::json&, const std::string&)>& read) {
+  for (const JsonPatchCase& c : cases) {
+    SCOPED_TRACE(c.pointer);
+    nlohmann::json document = good;
+    document[nlohmann::json::json_pointer(c.pointer)] = c.value;
+    ExpectErrorAt(CatchInputError([&] { read(document, file); }), file, 0, c.field, c.fragment);
+  }
 }
 
 }  // namespace qcar::model::testing

@@ -17,6 +17,8 @@ namespace {
 using nlohmann::json;
 using testing::CatchInputError;
 using testing::ExpectErrorAt;
+using testing::ExpectPatchesRejected;
+using testing::JsonPatchCase;
 using testing::ScratchDir;
 
 ComponentModel PolynomialModel() {
@@ -129,13 +131,7 @@ TEST(ComponentModelEffects, Version1MustNotCarryEffectsAndVersion2MustCarryThem)
 
 TEST(ComponentModelEffects, ReaderRejectsBadEffectsNamingTheField) {
   const json good = ToJson(ModelWithEffects());
-  struct Case {
-    const char* pointer;
-    json value;
-    const char* field;
-    const char* fragment;
-  };
-  const std::vector<Case> cases = {
+  const std::vector<JsonPatchCase> cases = {
       {"/effects/0/type", json("seal_friction"), "effects[0].type", "unknown effect type 'seal_friction'"},
       {"/effects/0/parameters/force", json("80"), "effects[0].parameters.force", "expected a finite number"},
       {"/effects/0/parameters/extra", json(1.0), "effects[0].parameters.extra", "unknown field"},
@@ -145,13 +141,9 @@ TEST(ComponentModelEffects, ReaderRejectsBadEffectsNamingTheField) {
       {"/effects/1/intervals/power", json::array({1.0}), "effects[1].intervals.power", "[low, high]"},
       {"/effects/0/units/force", json(3), "effects[0].units.force", "expected a string"},
   };
-  for (const Case& c : cases) {
-    SCOPED_TRACE(c.pointer);
-    json document = good;
-    document[json::json_pointer(c.pointer)] = c.value;
-    ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(document, "m.json"); }), "m.json", 0, c.field,
-                  c.fragment);
-  }
+  ExpectPatchesRejected(good, cases, "m.json", [](const json& document, const std::string& file) {
+    ComponentModelFromJson(document, file);
+  });
   json missing = good;
   missing["effects"][0]["parameters"].erase("smoothing_velocity");
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(missing, "m.json"); }), "m.json", 0,

@@ -17,6 +17,8 @@ namespace {
 using nlohmann::json;
 using testing::CatchInputError;
 using testing::ExpectErrorAt;
+using testing::ExpectPatchesRejected;
+using testing::JsonPatchCase;
 using testing::ScratchDir;
 
 ComponentModel ScheduledModel() {
@@ -118,13 +120,7 @@ TEST(ComponentModelSchedule, OtherVersionsCannotCarryASchedule) {
 
 TEST(ComponentModelSchedule, ReaderRejectsBadSchedulesNamingTheField) {
   const json good = ToJson(ScheduledModel());
-  struct Case {
-    const char* pointer;
-    json value;
-    const char* field;
-    const char* fragment;
-  };
-  const std::vector<Case> cases = {
+  const std::vector<JsonPatchCase> cases = {
       {"/schedule/role", json("pressure"), "schedule.role", "unknown scheduling role 'pressure'"},
       {"/schedule/unit", json("mV"), "schedule.unit", "written in SI, 'V', found 'mV'"},
       {"/schedule/domain", json::array({2.0, 1.0}), "schedule.domain", "greater than max"},
@@ -139,13 +135,9 @@ TEST(ComponentModelSchedule, ReaderRejectsBadSchedulesNamingTheField) {
        "[low, high]"},
       {"/effects/0/schedule/offsets", json::object(), "effects[0].schedule.offsets", "unknown field"},
   };
-  for (const Case& c : cases) {
-    SCOPED_TRACE(c.pointer);
-    json document = good;
-    document[json::json_pointer(c.pointer)] = c.value;
-    ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(document, "mr.json"); }), "mr.json", 0, c.field,
-                  c.fragment);
-  }
+  ExpectPatchesRejected(good, cases, "mr.json", [](const json& document, const std::string& file) {
+    ComponentModelFromJson(document, file);
+  });
   json missing = good;
   missing["effects"][0]["schedule"]["slopes"].erase("smoothing_velocity");
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(missing, "mr.json"); }), "mr.json", 0,
@@ -210,13 +202,7 @@ TEST(ComponentModelSchedule, ScheduledCoefficientsMakeVersion5AndRoundTripBitExa
 
 TEST(ComponentModelSchedule, ScheduledCoefficientsAreCheckedAndNotEvaluatedWithoutTheInput) {
   const json good = ToJson(ScheduledPolynomialModel());
-  struct Case {
-    const char* pointer;
-    json value;
-    const char* field;
-    const char* fragment;
-  };
-  const std::vector<Case> cases = {
+  const std::vector<JsonPatchCase> cases = {
       {"/coefficient_schedule/slopes", json::array({1.0}), "coefficient_schedule.slopes", "degree + 1"},
       {"/coefficient_schedule/slopes_si/1", json("x"), "coefficient_schedule.slopes_si[1]", "expected a finite number"},
       {"/coefficient_schedule/scaled_slopes", json(nullptr), "coefficient_schedule.scaled_slopes", "expected an array"},
@@ -225,13 +211,9 @@ TEST(ComponentModelSchedule, ScheduledCoefficientsAreCheckedAndNotEvaluatedWitho
       {"/coefficient_schedule/offsets", json::array(), "coefficient_schedule.offsets", "unknown field"},
       {"/coefficient_schedule", json(nullptr), "coefficient_schedule", "expected an object"},
   };
-  for (const Case& c : cases) {
-    SCOPED_TRACE(c.pointer);
-    json document = good;
-    document[json::json_pointer(c.pointer)] = c.value;
-    ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(document, "mr5.json"); }), "mr5.json", 0, c.field,
-                  c.fragment);
-  }
+  ExpectPatchesRejected(good, cases, "mr5.json", [](const json& document, const std::string& file) {
+    ComponentModelFromJson(document, file);
+  });
   json no_schedule = good;
   no_schedule.erase("schedule");
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(no_schedule, "mr5.json"); }), "mr5.json", 0, "schedule",
