@@ -136,7 +136,8 @@ TEST_F(Hardening, BenchRunsAYardstickFromAnArgumentVector) {
   std::ofstream(script) << "#!/bin/sh\necho \"$1 $2 $3\" >> '" << log << "'\necho \"$1 msteps_per_s=12.5 more\"\n";
   ASSERT_EQ(::chmod(script.c_str(), 0755), 0);
   const SeparateResult r =
-      RunQcarArgv({"bench", "--json", "--repetitions", "1", "--members", "8", "--steps", "10", "--reference", script});
+      RunQcarArgv({"bench", "--json", "--repetitions", "1", "--members", "8", "--steps", "10", "--fit-points", "1000",
+                   "--identify-samples", "1000", "--reference", script});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json out = nlohmann::json::parse(r.out);
   EXPECT_EQ(out["reference_batched"], 12.5);
