@@ -55,6 +55,7 @@ struct SweepArguments {
   bool force = false;
   std::int64_t max_runs = 0;   // set from kDefaultMaxRuns
   std::int64_t max_steps = 0;  // set from sim::kDefaultMaxSteps
+  double checkpoint_every_s = 0.25;
   std::vector<std::string> merge_inputs;
   std::string merge_out;
 };
@@ -101,6 +102,9 @@ int RunSweep(const SweepArguments& a) {
   if (a.out.empty()) throw CLI::ValidationError("--out", "qcar sweep needs --out RESULTS.csv");
   if (a.max_runs < 1) throw CLI::ValidationError("--max-runs", "must be at least 1");
   if (a.max_steps < 1) throw CLI::ValidationError("--max-steps", "must be at least 1");
+  if (!(a.checkpoint_every_s >= 0 && a.checkpoint_every_s <= 86400)) {  // NaN fails too
+    throw CLI::ValidationError("--checkpoint-every", "must be between 0 and 86400 seconds");
+  }
   const sim::Shard shard = ParseShard(a.shard);
   const sim::SweepSpec spec =
       sim::ParseSweepSpec(model::ReadFile(a.spec, model::InputKind::kDocument), a.spec, a.max_steps);
@@ -126,6 +130,7 @@ int RunSweep(const SweepArguments& a) {
   SweepCheckpoint checkpoint = fresh ? SweepCheckpoint::Create(partial, preamble)
                                      : SweepCheckpoint::Resume(partial, preamble, runs, done, notes);
   if (fresh) done.assign(static_cast<std::size_t>(in_shard), false);
+  checkpoint.set_flush_interval_s(a.checkpoint_every_s);
   for (const std::string& note : notes) std::cerr << "qcar: " << note << "\n";
   const auto already = static_cast<std::int64_t>(std::count(done.begin(), done.end(), true));
   if (!fresh) {
@@ -227,6 +232,8 @@ void AddSweepCommand(CLI::App& app, CommandAction& action) {
   arguments.max_steps = sim::kDefaultMaxSteps;
   sweep->add_option("--max-runs", arguments.max_runs, "most runs this process takes on (default 1000000)");
   sweep->add_option("--max-steps", arguments.max_steps, "most RK4 steps per run (default 100000000)");
+  sweep->add_option("--checkpoint-every", arguments.checkpoint_every_s,
+                    "seconds between fsyncs of the checkpoint (default 0.25; 0: after every batch of runs)");
   CLI::App* merge = sweep->add_subcommand("merge", "Join shard result files, checking completeness and duplicates");
   merge->add_option("files", arguments.merge_inputs, "shard result files")->required();
   merge->add_option("--out", arguments.merge_out, "merged results CSV (- for stdout)")->required();

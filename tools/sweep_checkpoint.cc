@@ -259,7 +259,8 @@ SweepCheckpoint::SweepCheckpoint(SweepCheckpoint&& other) noexcept
       fd_(other.fd_),
       preamble_(std::move(other.preamble_)),
       pending_(std::move(other.pending_)),
-      last_flush_ns_(other.last_flush_ns_) {
+      last_flush_ns_(other.last_flush_ns_),
+      flush_interval_ns_(other.flush_interval_ns_) {
   other.fd_ = -1;
 }
 
@@ -357,7 +358,7 @@ SweepCheckpoint SweepCheckpoint::Resume(const std::string& path, const std::stri
 
 void SweepCheckpoint::Append(const std::string& rows) {
   pending_ += rows;
-  if (NowNs() - last_flush_ns_ > 250'000'000) Flush();
+  if (NowNs() - last_flush_ns_ >= flush_interval_ns_) Flush();
 }
 
 void SweepCheckpoint::Flush() {

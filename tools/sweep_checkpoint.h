@@ -66,8 +66,11 @@ class SweepCheckpoint {
   ~SweepCheckpoint();
 
   // Rows (each ending in '\n'); durable at the next Flush, which Append runs
-  // at most every 0.25 s.
+  // once `flush_interval_s` has passed since the last one (0: every Append).
+  // Each Flush is an fsync, so the interval trades work lost at a kill
+  // against time spent waiting on the disk.
   void Append(const std::string& rows);
+  void set_flush_interval_s(double seconds) { flush_interval_ns_ = static_cast<std::int64_t>(seconds * 1e9); }
   void Flush();
 
   // Every run of `shard` exactly once: writes `header` and then the rows
@@ -88,6 +91,7 @@ class SweepCheckpoint {
   std::string preamble_;
   std::string pending_;
   std::int64_t last_flush_ns_ = 0;
+  std::int64_t flush_interval_ns_ = 250'000'000;
 };
 
 }  // namespace qcar::tools

@@ -355,7 +355,7 @@ pid_t Spawn(const std::vector<std::string>& args) {
 
 TEST(Sweep, ResumeAfterSigkillEqualsAnUninterruptedRun) {
   const fs::path dir = TempDir("sweep-kill");
-  // 192 runs of 20 s at 0.25 ms: about 2 s on one thread with metrics.
+  // 192 runs of 20 s at 0.25 ms: 0.28 s on one thread with metrics (Zen 5).
   WriteText(dir / "s.json", R"({"schema": "qcar.sweep", "version": 1, "vehicle": "light",
     "road": "sine:amplitude=0.02,frequency=1.5", "t_end": 20, "dt": 0.00025,
     "axes": [{"parameter": "damper.rate_scale", "range": [0.5, 2], "count": 12},
@@ -368,12 +368,16 @@ TEST(Sweep, ResumeAfterSigkillEqualsAnUninterruptedRun) {
 
   const fs::path out = dir / "killed.csv";
   const fs::path partial = dir / "killed.csv.partial";
-  const pid_t pid = Spawn({"sweep", (dir / "s.json").string(), "--out", out.string(), "--threads", "1"});
+  // Every batch is made durable at once, so rows show up long before the end
+  // on any machine (with the default 0.25 s a fast machine ran all 192 runs
+  // before the first fsync).
+  const pid_t pid = Spawn({"sweep", (dir / "s.json").string(), "--out", out.string(), "--threads", "1",
+                           "--checkpoint-every", "0"});
   ASSERT_GT(pid, 0);
   // Wait for a checkpoint with some rows, then kill -9 mid-sweep.
   std::size_t rows_at_kill = 0;
-  for (int i = 0; i < 2000; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  for (int i = 0; i < 10000; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
     if (fs::exists(partial)) {
       rows_at_kill = LinesAfter(ReadText(partial), 3).size();
       if (rows_at_kill >= 16) break;
@@ -555,13 +559,21 @@ TEST(SweepCounts, HugeSweepsAreRefusedBeforeAnythingIsAllocated) {
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("long.json: 't_end'"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("--max-steps"), std::string::npos) << r.output;
+  // The checkpoint interval is a duration: negative, NaN and absurd values are usage errors.
+  for (const char* every : {"-1", "nan", "1e9"}) {
+    r = RunQcar("sweep " + Q(dir / "s.json") + " --out " + Q(dir / "e.csv") + " --checkpoint-every " + every);
+    EXPECT_EQ(r.exit_code, 1) << every << ": " << r.output;
+    EXPECT_NE(r.output.find("--checkpoint-every: must be between 0 and 86400 seconds"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir / "e.csv.partial"));
+  }
 }
 
 TEST(SweepCheckpoint, ASecondWriterFailsAtOnceNamingTheFirstsPid) {
   const fs::path dir = TempDir("sweep-lock");
-  // 96 runs of 20 s at 0.25 ms on one thread: a few seconds.
+  // 96 runs of 100 s at 0.25 ms on one thread: 0.7 s on Zen 5, several times
+  // what the two refused sweeps below take to start and fail.
   WriteText(dir / "s.json", R"({"schema": "qcar.sweep", "version": 1, "vehicle": "light",
-    "road": "sine:amplitude=0.02,frequency=1.5", "t_end": 20, "dt": 0.00025,
+    "road": "sine:amplitude=0.02,frequency=1.5", "t_end": 100, "dt": 0.00025,
     "axes": [{"parameter": "damper.rate_scale", "range": [0.5, 2], "count": 8},
              {"parameter": "road.frequency", "range": [0.5, 12], "count": 12}],
     "metrics": ["sprung_acceleration_wk_rms"]})");
