@@ -4,6 +4,7 @@ add_library(qcar_model
   json_fields.cc
   system_model.cc
   error.cc
+  format_number.cc
   matlab_file.cc
   output_file.cc
   plausibility.cc

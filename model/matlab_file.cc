@@ -93,7 +93,10 @@ const char* ClassName(const matvar_t& var) {
 
 std::string Shape(const matvar_t& var) {
   std::string shape;
-  for (int i = 0; i < var.rank; ++i) shape += (i ? "x" : "") + std::to_string(var.dims[i]);
+  for (int i = 0; i < var.rank; ++i) {
+    if (i > 0) shape += 'x';  // (a "" + to_string temporary trips GCC 12's -Wrestrict false positive)
+    shape += std::to_string(var.dims[i]);
+  }
   return shape.empty() ? "0x0" : shape;
 }
 

@@ -4,14 +4,11 @@
 #include <cmath>
 #include <cstdio>
 
+#include "model/error.h"
+#include "model/format_number.h"
+
 namespace qcar::model {
 namespace {
-
-std::string Number(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.3g", value);
-  return buffer;
-}
 
 double Largest(const std::array<double, 2>& range) { return std::max(std::abs(range[0]), std::abs(range[1])); }
 
@@ -39,15 +36,15 @@ std::vector<std::string> PlausibilityWarnings(ComponentKind kind, const std::arr
   const double input = Largest(input_si);
   if (input > range->input_si) {
     const char* si = kind == ComponentKind::kDamper ? "m/s" : "m";
-    warnings.push_back("implausible " + component + " " + range->input_quantity + ": it reaches " + Number(input) +
-                       " " + si + ", beyond the " + Number(range->input_si) + " " + si +
+    warnings.push_back("implausible " + component + " " + range->input_quantity + ": it reaches " + FormatNumber(input, 3) +
+                       " " + si + ", beyond the " + FormatNumber(range->input_si, 3) + " " + si +
                        " a road vehicle's " + component + " sees; check the unit of '" + input_column +
                        "' (read in " + input_unit + ")");
   }
   const double output = Largest(output_si);
   if (output > range->output_si) {
-    warnings.push_back("implausible " + component + " force: it reaches " + Number(output) + " N, beyond the " +
-                       Number(range->output_si) + " N a road vehicle's suspension sees; check the unit of '" +
+    warnings.push_back("implausible " + component + " force: it reaches " + FormatNumber(output, 3) + " N, beyond the " +
+                       FormatNumber(range->output_si, 3) + " N a road vehicle's suspension sees; check the unit of '" +
                        output_column + "' (read in " + output_unit + ")");
   }
   return warnings;

@@ -4,39 +4,30 @@
 #include <sstream>
 
 #include "model/error.h"
+#include "model/format_number.h"
 
 namespace qcar::model {
-namespace {
-
-std::string Number(double value) {
-  std::ostringstream out;
-  out.precision(6);
-  out << value;
-  return out.str();
-}
-
-}  // namespace
 
 ScaleFactors SimilarityForLoadAndRate(const ForceLaw& rig, double x0, double load, double rate,
                                       const std::string& context) {
   if (!(load > 0) || !std::isfinite(load)) {
-    throw InputError("", 0, context, "static load must be positive, got " + Number(load) + " N");
+    throw InputError("", 0, context, "static load must be positive, got " + FormatNumber(load) + " N");
   }
   if (!(rate > 0) || !std::isfinite(rate)) {
-    throw InputError("", 0, context, "nominal rate must be positive, got " + Number(rate));
+    throw InputError("", 0, context, "nominal rate must be positive, got " + FormatNumber(rate));
   }
   const double force = rig.Polynomial(x0);
   const double slope = rig.Slope(x0);
   if (!(force > 0)) {
     throw InputError("", 0, context,
-                     "the law's force at the operating point " + Number(x0) + " (SI) is " +
-                         Number(force) + " N; similarity scaling needs a positive load there "
+                     "the law's force at the operating point " + FormatNumber(x0) + " (SI) is " +
+                         FormatNumber(force) + " N; similarity scaling needs a positive load there "
                          "(choose another operating_point)");
   }
   if (!(slope > 0)) {
     throw InputError("", 0, context,
-                     "the law's rate at the operating point " + Number(x0) + " (SI) is " +
-                         Number(slope) + "; similarity scaling needs a positive rate there "
+                     "the law's rate at the operating point " + FormatNumber(x0) + " (SI) is " +
+                         FormatNumber(slope) + "; similarity scaling needs a positive rate there "
                          "(choose another operating_point)");
   }
   ScaleFactors factors;
@@ -48,16 +39,16 @@ ScaleFactors SimilarityForLoadAndRate(const ForceLaw& rig, double x0, double loa
 ScaleFactors SimilarityForRate(const ForceLaw& rig, double v0, double rate, double input_scale,
                                const std::string& context) {
   if (!(rate > 0) || !std::isfinite(rate)) {
-    throw InputError("", 0, context, "nominal damping must be positive, got " + Number(rate));
+    throw InputError("", 0, context, "nominal damping must be positive, got " + FormatNumber(rate));
   }
   if (!(input_scale > 0) || !std::isfinite(input_scale)) {
-    throw InputError("", 0, context, "input_scale must be positive, got " + Number(input_scale));
+    throw InputError("", 0, context, "input_scale must be positive, got " + FormatNumber(input_scale));
   }
   const double slope = rig.Slope(v0);
   if (!(slope > 0)) {
     throw InputError("", 0, context,
-                     "the law's damping at the operating velocity " + Number(v0) + " m/s is " +
-                         Number(slope) + " N*s/m; similarity scaling needs it positive");
+                     "the law's damping at the operating velocity " + FormatNumber(v0) + " m/s is " +
+                         FormatNumber(slope) + " N*s/m; similarity scaling needs it positive");
   }
   ScaleFactors factors;
   factors.input = input_scale;

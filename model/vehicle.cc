@@ -10,6 +10,7 @@
 #include "model/builtin_files.h"
 #include "model/component_model.h"
 #include "model/error.h"
+#include "model/format_number.h"
 #include "model/strict_json.h"
 #include "model/suggest.h"
 #include "model/units.h"
@@ -25,13 +26,6 @@ std::string Join(const std::vector<std::string>& items) {
   std::string out;
   for (const auto& item : items) out += (out.empty() ? "" : ", ") + item;
   return out;
-}
-
-std::string Number(double value) {
-  std::ostringstream out;
-  out.precision(6);
-  out << value;
-  return out.str();
 }
 
 // Reads one JSON object strictly: every key must be asked for, and Finish()
@@ -324,8 +318,8 @@ ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& rol
       const double x0 = OperatingPoint(spec.scaling, rig, is_damper);
       if (rig.law.bounded() && !rig.law.Contains(x0)) {
         throw InputError(definition.source, 0, field + ".operating_point",
-                         "operating point " + Number(x0) + " (SI) lies outside the law's domain [" +
-                             Number(rig.law.lower()) + ", " + Number(rig.law.upper()) + "] (SI) of " +
+                         "operating point " + FormatNumber(x0) + " (SI) lies outside the law's domain [" +
+                             FormatNumber(rig.law.lower()) + ", " + FormatNumber(rig.law.upper()) + "] (SI) of " +
                              rig.source);
       }
       if (is_damper) {

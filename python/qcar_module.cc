@@ -39,6 +39,7 @@
 #include "model/atomic_file.h"
 #include "model/component_model.h"
 #include "model/error.h"
+#include "model/format_number.h"
 #include "model/output_file.h"
 #include "model/polynomial.h"
 #include "model/strict_json.h"
@@ -48,6 +49,7 @@
 #include "model/version.h"
 #include "sim/report.h"
 #include "sim/road.h"
+#include "sim/schedule_check.h"
 #include "sim/simulator.h"
 #include "sim/sweep.h"
 #include "sim/sweep_file.h"
@@ -340,8 +342,36 @@ model::VehicleDefinition DefinitionOf(const py::handle& vehicle) {
   throw model::InputError("", 0, "vehicle", "expected a qcar.Vehicle, a preset name or a vehicle file path");
 }
 
-py::dict LawInfo(const model::ComponentLaws& c) {
-  std::vector<double> coefficients(c.law.coefficients().begin(), c.law.coefficients().begin() + c.law.degree() + 1);
+std::vector<double> CoefficientsOf(const model::ForceLaw& law) {
+  return {law.coefficients().begin(), law.coefficients().begin() + law.degree() + 1};
+}
+
+// A law as the simulator holds it. A scheduled polynomial's coefficients
+// depend on its input s: they are given at `at` (SI; default: the middle of
+// the schedule's domain, where the model file's law was centred), and
+// "schedule" says at which s and gives the slopes dc/ds, so nothing shows
+// one voltage's coefficients as the law's.
+py::dict LawInfo(const model::ComponentLaws& c, const std::optional<double>& at) {
+  if (at && !c.schedule) {
+    throw model::InputError(c.source, 0, "schedule", "the " + c.role + " law is not scheduled");
+  }
+  if (at && !(*at >= c.schedule->domain[0] && *at <= c.schedule->domain[1])) {
+    throw model::InputError(c.source, 0, "schedule.domain",
+                            "the " + c.role + " law's " + c.schedule->role + " schedule was fitted over [" +
+                                model::FormatNumber(c.schedule->domain[0]) + ", " + model::FormatNumber(c.schedule->domain[1]) +
+                                "] " + c.schedule->unit);
+  }
+  std::vector<double> coefficients = CoefficientsOf(at ? c.LawAt(*at) : c.law);
+  py::object schedule = py::none();
+  if (c.schedule) {
+    py::dict d;
+    d["role"] = c.schedule->role;
+    d["unit"] = c.schedule->unit;
+    d["domain_si"] = py::make_tuple(c.schedule->domain[0], c.schedule->domain[1]);
+    d["coefficients_at_si"] = at.value_or(c.law_slope ? c.schedule_reference : std::nan(""));
+    d["coefficient_slopes_si"] = c.law_slope ? py::object(ToNumpy(CoefficientsOf(*c.law_slope))) : py::none();
+    schedule = d;
+  }
   py::list effects;
   for (const auto& e : c.effects) effects.append(e.type);
   py::dict d;
@@ -354,6 +384,7 @@ py::dict LawInfo(const model::ComponentLaws& c) {
   d["rig_sense"] = model::ToString(c.rig_sense);
   d["effects"] = effects;
   d["linear_fit_source"] = c.linear_fit_source;
+  d["schedule"] = schedule;
   return d;
 }
 
@@ -403,32 +434,51 @@ SimInputs PrepareSimulation(const py::handle& vehicle, const std::string& road, 
   return {std::move(resolved), std::move(parsed), extrapolation, options};
 }
 
-// Constant scheduling inputs {role: SI value} (qcar sim --schedule
-// ROLE=VALUE): a known role, a finite value, and a law that uses it.
-std::vector<sim::ScheduleSignal> ConstantSchedules(const std::map<std::string, double>& schedule,
-                                                   const model::Vehicle& vehicle) {
+// Scheduling inputs {role: value} in SI, as qcar sim --schedule takes them:
+// a number (ROLE=VALUE, constant over the run) or a pair (time s, value)
+// of equal-length arrays (ROLE=FILE:COL, held at the ends and linear in
+// between). A known role, a valid signal (ScheduleSignal::Check) and a law
+// that uses it; a scheduled law without one is refused by BuildQuarterCar.
+std::vector<sim::ScheduleSignal> Schedules(const py::dict& schedule, const model::Vehicle& vehicle) {
   std::vector<sim::ScheduleSignal> signals;
-  for (const auto& [role, value] : schedule) {
+  for (const auto& [key, given] : schedule) {
+    const std::string role = py::str(key);
+    const std::string field = "schedule[" + role + "]";
     if (!model::ScheduleRoleDimension(role)) {
       throw model::InputError("", 0, "schedule", "unknown role '" + role + "' (roles: voltage, current, temperature)");
     }
-    if (!std::isfinite(value)) throw model::InputError("", 0, "schedule", "the " + role + " is not finite");
+    sim::ScheduleSignal signal{role, {}, {}};
+    if (py::isinstance<py::float_>(given) || py::isinstance<py::int_>(given)) {
+      signal.value = {given.cast<double>()};
+    } else if (py::isinstance<py::sequence>(given) && py::len(given) == 2 && !py::isinstance<py::str>(given)) {
+      const py::sequence pair = given.cast<py::sequence>();
+      const Array time = pair[0].cast<Array>(), value = pair[1].cast<Array>();
+      const std::span<const double> t = View(time, (field + "[0]").c_str()), v = View(value, (field + "[1]").c_str());
+      signal.time.assign(t.begin(), t.end());
+      signal.value.assign(v.begin(), v.end());
+    } else {
+      throw model::InputError("", 0, field, "expected a number or a pair (time [s], value) of arrays, in SI");
+    }
+    std::size_t row = 0;
+    if (const std::string why = sim::CheckScheduleSignal(signal, &row); !why.empty()) {
+      throw model::InputError("", 0, signal.time.empty() ? field : field + " row " + std::to_string(row), why);
+    }
     bool used = false;
     for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
       used = used || (c->schedule && c->schedule->role == role);
     }
     if (!used) throw model::InputError("", 0, "schedule", "the " + role + " is given but no law is scheduled by it");
-    signals.push_back({role, {}, {value}});
+    signals.push_back(std::move(signal));
   }
   return signals;
 }
 
 py::tuple Simulate(const py::handle& vehicle, const std::string& road, double t_end, const std::optional<double>& dt,
                    const std::string& model_kind, int every, const std::string& extrapolate, std::int64_t max_steps,
-                   std::int64_t max_rows, bool series, const std::map<std::string, double>& schedule) {
+                   std::int64_t max_rows, bool series, const py::dict& schedule) {
   SimInputs in = PrepareSimulation(vehicle, road, t_end, dt, every, extrapolate, max_steps, max_rows, series);
   const sim::ModelKind kind = sim::ParseModelKind(model_kind, "model");
-  const std::vector<sim::ScheduleSignal> schedules = ConstantSchedules(schedule, in.vehicle);
+  const std::vector<sim::ScheduleSignal> schedules = Schedules(schedule, in.vehicle);
   sim::SimulationSummary summary;
   json document;
   {
@@ -447,13 +497,14 @@ py::tuple Simulate(const py::handle& vehicle, const std::string& road, double t_
 
 py::tuple Compare(const py::handle& vehicle, const std::string& road, double t_end, const std::optional<double>& dt,
                   int every, const std::string& extrapolate, std::int64_t max_steps, std::int64_t max_rows,
-                  bool series) {
+                  bool series, const py::dict& schedule) {
   SimInputs in = PrepareSimulation(vehicle, road, t_end, dt, every, extrapolate, max_steps, max_rows, series);
+  const std::vector<sim::ScheduleSignal> schedules = Schedules(schedule, in.vehicle);
   sim::Comparison comparison;
   json document;
   {
     py::gil_scoped_release release;
-    comparison = sim::Compare(sim::CompareSetups(in.vehicle, in.extrapolation), in.road, in.options);
+    comparison = sim::Compare(sim::CompareSetups(in.vehicle, in.extrapolation, schedules), in.road, in.options);
     document = sim::CompareDocument(comparison, in.vehicle, road, in.extrapolation);
   }
   py::dict runs;
@@ -927,17 +978,28 @@ PYBIND11_MODULE(_qcar, m) {
            [](const Vehicle& self) { return model::VehicleDefinitionToJson(self.definition).dump(2) + "\n"; })
       .def("replace", &Replace)
       .def("laws",
-           [](const Vehicle& self) {
+           [](const Vehicle& self, const py::dict& schedule) {
              const model::Vehicle v = [&] {
                py::gil_scoped_release release;
                return model::ResolveVehicle(self.definition);
              }();
+             const std::vector<sim::ScheduleSignal> signals = Schedules(schedule, v);
+             for (const sim::ScheduleSignal& s : signals) {
+               if (!s.time.empty()) throw model::InputError("", 0, "schedule[" + s.role + "]", "expected a number");
+             }
+             auto at = [&](const model::ComponentLaws& c) -> std::optional<double> {
+               for (const sim::ScheduleSignal& s : signals) {
+                 if (c.schedule && c.schedule->role == s.role) return s.value.front();
+               }
+               return std::nullopt;
+             };
              py::dict d;
-             d["spring"] = LawInfo(v.spring);
-             d["damper"] = LawInfo(v.damper);
-             d["tire"] = LawInfo(v.tire);
+             d["spring"] = LawInfo(v.spring, at(v.spring));
+             d["damper"] = LawInfo(v.damper, at(v.damper));
+             d["tire"] = LawInfo(v.tire, at(v.tire));
              return d;
-           })
+           },
+           py::arg("schedule"))
       .def_property_readonly("name", [](const Vehicle& self) { return self.definition.name; })
       .def_property_readonly("source", [](const Vehicle& self) { return self.definition.source; })
       .def_property_readonly("description", [](const Vehicle& self) { return self.definition.description; })
@@ -959,7 +1021,7 @@ PYBIND11_MODULE(_qcar, m) {
         py::arg("model"), py::arg("every"), py::arg("extrapolate"), py::arg("max_steps"), py::arg("max_rows"),
         py::arg("series"), py::arg("schedule"));
   m.def("compare", &Compare, py::arg("vehicle"), py::arg("road"), py::arg("t_end"), py::arg("dt"), py::arg("every"),
-        py::arg("extrapolate"), py::arg("max_steps"), py::arg("max_rows"), py::arg("series"));
+        py::arg("extrapolate"), py::arg("max_steps"), py::arg("max_rows"), py::arg("series"), py::arg("schedule"));
   m.attr("DEFAULT_MAX_STEPS") = sim::kDefaultMaxSteps;
   m.attr("DEFAULT_MAX_ROWS") = sim::kDefaultMaxSeriesRows;
   m.attr("DEFAULT_MAX_RUNS") = sim::kDefaultMaxRuns;

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "model/error.h"
+#include "model/format_number.h"
 
 namespace qcar::sim {
 namespace {
@@ -17,13 +18,6 @@ struct Root {
   int iterations = 0;
   bool inside_domain = true;
 };
-
-std::string Number(double value) {
-  std::ostringstream out;
-  out.precision(6);
-  out << value;
-  return out.str();
-}
 
 // First sign change of F - load with F increasing, scanning [lo, hi].
 template <class Law>
@@ -82,8 +76,8 @@ Root SolveLaw(const Law& law, double load, double min_q, const std::string& what
     if (!bracket) {
       throw model::InputError("", 0, what,
                               "no static equilibrium: the law never carries the static load of " +
-                                  Number(load) + " N with a positive rate between " + Number(wide_lo) +
-                                  " and " + Number(wide_hi) + " m of compression");
+                                  model::FormatNumber(load) + " N with a positive rate between " + model::FormatNumber(wide_lo) +
+                                  " and " + model::FormatNumber(wide_hi) + " m of compression");
     }
   }
   Root root = SolveInBracket(law, load, (*bracket)[0], (*bracket)[1], options);

@@ -1,4 +1,5 @@
 #include "sim/road.h"
+#include "sim/schedule_check.h"
 
 #include <algorithm>
 #include <cmath>
@@ -403,6 +404,27 @@ double InterpolateHeldSlope(const std::vector<double>& x, const std::vector<doub
   const auto upper = std::upper_bound(x.begin(), x.end(), at);
   const std::size_t i = static_cast<std::size_t>(upper - x.begin());
   return (y[i] - y[i - 1]) / (x[i] - x[i - 1]);
+}
+
+std::string CheckScheduleSignal(const ScheduleSignal& signal, std::size_t* row) {
+  const auto& [role, time, value] = signal;
+  auto bad = [&](std::size_t i, const std::string& why) {
+    if (row != nullptr) *row = i;
+    return why;
+  };
+  if (time.empty()) {
+    if (value.size() != 1) return bad(0, "a constant schedule has exactly one value");
+    if (!std::isfinite(value[0])) return bad(0, "the " + role + " is not finite");
+    return "";
+  }
+  if (time.size() < 2) return bad(0, "a schedule time series needs at least 2 rows");
+  if (value.size() != time.size()) return bad(0, "a schedule time series needs as many values as times");
+  for (std::size_t i = 0; i < time.size(); ++i) {
+    if (!std::isfinite(time[i])) return bad(i, "the time is not finite");
+    if (!std::isfinite(value[i])) return bad(i, "the " + role + " is not finite");
+    if (i > 0 && !(time[i] > time[i - 1])) return bad(i, "the time must increase strictly");
+  }
+  return "";
 }
 
 double Road::operator()(double t) const { return std::visit(Evaluate{t}, shape_) - offset_; }

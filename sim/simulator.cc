@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "model/error.h"
+#include "model/format_number.h"
 #include "sim/iso2631.h"
 
 namespace qcar::sim {
@@ -17,13 +18,6 @@ namespace {
 using Method = ClassicRk4;
 constexpr int kStages = Method::kStages;
 constexpr std::int64_t kBlock = 1024;  // steps per road tabulation
-
-std::string Number(double value, int precision = 6) {
-  std::ostringstream out;
-  out.precision(precision);
-  out << value;
-  return out.str();
-}
 
 const model::ForceLaw& Pick(const model::ComponentLaws& component, ModelKind kind) {
   if (kind != ModelKind::kLinearFit) return component.law;
@@ -49,9 +43,9 @@ std::shared_ptr<const ScheduleSignal> SignalFor(const model::ComponentLaws& c,
     if (!(*low >= from && *high <= to)) {
       throw model::InputError(c.source, 0, "schedule.domain",
                               "the " + c.role + " law's " + c.schedule->role + " schedule was fitted over [" +
-                                  Number(from) + ", " + Number(to) + "] " + c.schedule->unit + "; the run's " +
-                                  (signal.time.empty() ? "value " + Number(*low)
-                                                       : "values reach [" + Number(*low) + ", " + Number(*high) + "]") +
+                                  model::FormatNumber(from) + ", " + model::FormatNumber(to) + "] " + c.schedule->unit + "; the run's " +
+                                  (signal.time.empty() ? "value " + model::FormatNumber(*low)
+                                                       : "values reach [" + model::FormatNumber(*low) + ", " + model::FormatNumber(*high) + "]") +
                                   " " + c.schedule->unit);
     }
     return std::make_shared<const ScheduleSignal>(signal);
@@ -209,9 +203,9 @@ QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
 
   auto check_static = [&](const std::string& role, const model::ForceLaw& law, double q, const char* what) {
     if (law.Contains(q)) return;
-    const std::string message = role + ": the static " + what + " " + Number(q) +
-                                " m lies outside the law's fitted domain [" + Number(law.lower()) + ", " +
-                                Number(law.upper()) + "] m";
+    const std::string message = role + ": the static " + what + " " + model::FormatNumber(q) +
+                                " m lies outside the law's fitted domain [" + model::FormatNumber(law.lower()) + ", " +
+                                model::FormatNumber(law.upper()) + "] m";
     if (extrapolation == model::Extrapolation::kError) {
       throw model::InputError("", 0, "--extrapolate", message + "; the policy is 'error'");
     }
@@ -249,9 +243,9 @@ StepGrid ChooseStepGrid(double t_end, double requested, std::int64_t max_steps) 
   const double count = std::ceil(t_end / requested - 1e-9);
   if (!(count <= static_cast<double>(max_steps))) {
     throw model::InputError("", 0, "",
-                            "the run needs " + Number(count, 3) + " RK4 steps (t_end " + Number(t_end) + " s / dt " +
-                                Number(requested) + " s), more than the limit of " +
-                                Number(static_cast<double>(max_steps), 3) +
+                            "the run needs " + model::FormatNumber(count, 3) + " RK4 steps (t_end " + model::FormatNumber(t_end) + " s / dt " +
+                                model::FormatNumber(requested) + " s), more than the limit of " +
+                                model::FormatNumber(static_cast<double>(max_steps), 3) +
                                 ": shorten t_end, lengthen dt, or raise the limit with --max-steps");
   }
   StepGrid grid;
@@ -494,8 +488,8 @@ void WarnAboutStep(const SimulationOptions& options, const SimulationSummary& s,
   const double f_max = s.effective.natural_frequencies_hz[1];
   const bool user_dt = options.dt > 0;
   if (user_dt && f_max > 0 && s.dt > 1.0 / (10.0 * f_max)) {
-    warnings.push_back("--dt " + Number(s.dt) + " s exceeds 1/(10 f_max) = " + Number(1.0 / (10.0 * f_max)) +
-                       " s (f_max = " + Number(f_max, 4) +
+    warnings.push_back("--dt " + model::FormatNumber(s.dt) + " s exceeds 1/(10 f_max) = " + model::FormatNumber(1.0 / (10.0 * f_max)) +
+                       " s (f_max = " + model::FormatNumber(f_max, 4) +
                        " Hz, the wheel-hop mode): fewer than 10 steps per period of the fastest mode");
   }
   if (!s.error.computed || !(s.error.worst_relative > kErrorWarningLevel)) return;
@@ -503,7 +497,7 @@ void WarnAboutStep(const SimulationOptions& options, const SimulationSummary& s,
   int listed = 0;
   auto add = [&](const std::string& what, double relative) {
     if (!(relative > kErrorWarningLevel)) return;
-    if (listed++ < 4) list += (list.empty() ? "" : ", ") + what + " " + Number(relative, 2);
+    if (listed++ < 4) list += (list.empty() ? "" : ", ") + what + " " + model::FormatNumber(relative, 2);
   };
   add("suspension force", s.error.suspension_force_relative);
   add("tire force", s.error.tire_force_relative);
@@ -511,9 +505,9 @@ void WarnAboutStep(const SimulationOptions& options, const SimulationSummary& s,
   if (listed > 4) list += " and " + std::to_string(listed - 4) + " more";
   // RK4's error falls as dt^4: the step that would bring the worst to the level.
   const double suggested = s.dt * std::pow(kErrorWarningLevel / s.error.worst_relative, 0.25);
-  warnings.push_back(std::string(user_dt ? "--dt " : "the default dt ") + Number(s.dt) +
-                     " s: the step-doubling estimate puts relative errors above " + Number(kErrorWarningLevel) +
-                     " on " + list + (std::isfinite(suggested) ? "; try --dt " + Number(RoundDownNice(suggested)) : "") +
+  warnings.push_back(std::string(user_dt ? "--dt " : "the default dt ") + model::FormatNumber(s.dt) +
+                     " s: the step-doubling estimate puts relative errors above " + model::FormatNumber(kErrorWarningLevel) +
+                     " on " + list + (std::isfinite(suggested) ? "; try --dt " + model::FormatNumber(RoundDownNice(suggested)) : "") +
                      " (errors relative to each metric's value, forces to their static load)");
 }
 
@@ -523,7 +517,7 @@ std::string LagStepWarning(const EffectLaws& effects, double h) {
   // RK4 is stable for a lag only while h/tau stays below about 2.78.
   const double tau = effects.ShortestLag();
   if (!(h > 2.5 * tau)) return "";
-  return "dt = " + Number(h) + " s exceeds 2.5 times the shortest lag time constant (" + Number(tau) +
+  return "dt = " + model::FormatNumber(h) + " s exceeds 2.5 times the shortest lag time constant (" + model::FormatNumber(tau) +
          " s): RK4 is near or past its stability limit; use a smaller --dt";
 }
 
@@ -571,7 +565,7 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
     }
   }
   if (1.0 / h < 400.0) {
-    out.warnings.push_back("dt = " + Number(h) + " s samples below 400 Hz: the Wk weighting (band limit "
+    out.warnings.push_back("dt = " + model::FormatNumber(h) + " s samples below 400 Hz: the Wk weighting (band limit "
                            "100 Hz) is approximate; use a smaller --dt for comfort metrics");
   }
 

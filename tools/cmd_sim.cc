@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "model/error.h"
+#include "model/format_number.h"
 #include "model/force_law.h"
 #include "model/output_file.h"
 #include "model/table.h"
@@ -20,6 +21,7 @@
 #include "model/version.h"
 #include "sim/report.h"
 #include "sim/road.h"
+#include "sim/schedule_check.h"
 #include "sim/simulator.h"
 #include "tools/commands.h"
 #include "tools/input_options.h"
@@ -94,12 +96,6 @@ void AddCommonOptions(CLI::App& command, SimArguments& a) {
   AddCsvOptions(command, a.road_csv, "a file: road");
 }
 
-std::string Format(double value, int precision = 6) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.*g", precision, value);
-  return buffer;
-}
-
 // A --schedule's value: a number, or nullopt when `text` is not one.
 std::optional<double> ScheduleNumber(const std::string& text) {
   double value = 0;
@@ -161,12 +157,10 @@ std::vector<sim::ScheduleSignal> ReadSchedules(const std::vector<std::string>& e
           table, {{"1", std::nullopt, model::Dimension::kTime}, {column, unit, *dimension, "--schedule"}});
       signal.time = std::move(columns[0]).ToSi();
       signal.value = std::move(columns[1]).ToSi();
-      if (signal.time.size() < 2) throw model::InputError(head, 0, "--schedule", "a schedule file needs at least 2 rows");
-      for (std::size_t i = 1; i < signal.time.size(); ++i) {
-        if (!(signal.time[i] > signal.time[i - 1])) {
-          throw model::InputError(head, table.LineOfRow(static_cast<int>(i)), table.names()[0],
-                                  "the time must increase strictly");
-        }
+      std::size_t row = 0;
+      if (const std::string why = sim::CheckScheduleSignal(signal, &row); !why.empty()) {
+        if (signal.time.size() < 2) throw model::InputError(head, 0, "--schedule", why);
+        throw model::InputError(head, table.LineOfRow(static_cast<int>(row)), table.names()[0], why);
       }
     }
     bool used = false;
@@ -184,8 +178,8 @@ std::vector<sim::ScheduleSignal> ReadSchedules(const std::vector<std::string>& e
     const model::ScheduleInput& in = *c->schedule;
     if (std::any_of(signals.begin(), signals.end(), [&](const sim::ScheduleSignal& s) { return s.role == in.role; })) continue;
     throw CLI::ValidationError("--schedule", "the " + c->role + " law (" + c->source + ") is scheduled by the " +
-                                                 in.role + " (fitted over [" + Format(in.domain[0]) + ", " +
-                                                 Format(in.domain[1]) + "] " + in.unit + "): give --schedule " +
+                                                 in.role + " (fitted over [" + model::FormatNumber(in.domain[0]) + ", " +
+                                                 model::FormatNumber(in.domain[1]) + "] " + in.unit + "): give --schedule " +
                                                  in.role + "=VALUE[:UNIT] or " + in.role + "=FILE:COL[:UNIT]");
   }
   return signals;
@@ -216,13 +210,13 @@ void PrintRoadFormat(const sim::Road& road) {
 
 void PrintSetup(const model::Vehicle& vehicle, const sim::SimulationSummary& s) {
   std::cout << "vehicle " << vehicle.name << " (" << vehicle.source << "), model " << sim::ToString(s.kind)
-            << ", dt " << Format(s.dt) << " s, " << s.steps << " RK4 steps\n";
-  std::cout << "static: spring deflection " << Format(s.equilibrium.spring_compression) << " m, tire deflection "
-            << Format(s.equilibrium.tire_compression) << " m\n";
-  std::cout << "effective: ms " << Format(s.effective.ms) << " kg, mus " << Format(s.effective.mus) << " kg, ks "
-            << Format(s.effective.ks) << " N/m, cs " << Format(s.effective.cs) << " N*s/m, kt "
-            << Format(s.effective.kt) << " N/m; natural frequencies " << Format(s.effective.natural_frequencies_hz[0], 4)
-            << " and " << Format(s.effective.natural_frequencies_hz[1], 4) << " Hz\n";
+            << ", dt " << model::FormatNumber(s.dt) << " s, " << s.steps << " RK4 steps\n";
+  std::cout << "static: spring deflection " << model::FormatNumber(s.equilibrium.spring_compression) << " m, tire deflection "
+            << model::FormatNumber(s.equilibrium.tire_compression) << " m\n";
+  std::cout << "effective: ms " << model::FormatNumber(s.effective.ms) << " kg, mus " << model::FormatNumber(s.effective.mus) << " kg, ks "
+            << model::FormatNumber(s.effective.ks) << " N/m, cs " << model::FormatNumber(s.effective.cs) << " N*s/m, kt "
+            << model::FormatNumber(s.effective.kt) << " N/m; natural frequencies " << model::FormatNumber(s.effective.natural_frequencies_hz[0], 4)
+            << " and " << model::FormatNumber(s.effective.natural_frequencies_hz[1], 4) << " Hz\n";
 }
 
 struct RunInputs {
@@ -305,14 +299,14 @@ int RunSim(const SimArguments& a) {
   PrintSetup(in.vehicle, s);
   PrintRoadFormat(in.road);
   for (const sim::MetricRow& row : sim::MetricRows(s)) {
-    std::printf("  %-32s %14s %s\n", row.label, row.value ? Format(*row.value).c_str() : "-", row.unit);
+    std::printf("  %-32s %14s %s\n", row.label, row.value ? model::FormatNumber(*row.value).c_str() : "-", row.unit);
   }
   std::printf("  %-32s %14s\n", "lift-off events", std::to_string(s.metrics.lift_off_events).c_str());
   std::printf("error estimate (step doubling): x_s %s m (%s of its peak), x_u %s m; suspension force %s N, "
               "tire force %s N (%s of the static load); worst relative %s (%s)\n",
-              Format(s.error.x_s, 3).c_str(), Format(s.error.x_s_relative, 3).c_str(), Format(s.error.x_u, 3).c_str(),
-              Format(s.error.suspension_force, 3).c_str(), Format(s.error.tire_force, 3).c_str(),
-              Format(s.error.tire_force_relative, 3).c_str(), Format(s.error.worst_relative, 3).c_str(),
+              model::FormatNumber(s.error.x_s, 3).c_str(), model::FormatNumber(s.error.x_s_relative, 3).c_str(), model::FormatNumber(s.error.x_u, 3).c_str(),
+              model::FormatNumber(s.error.suspension_force, 3).c_str(), model::FormatNumber(s.error.tire_force, 3).c_str(),
+              model::FormatNumber(s.error.tire_force_relative, 3).c_str(), model::FormatNumber(s.error.worst_relative, 3).c_str(),
               s.error.worst.empty() ? "-" : s.error.worst.c_str());
   PrintWarnings(s.warnings, "");
 
@@ -342,14 +336,14 @@ int RunCompare(const SimArguments& a) {
   const std::vector<sim::SimulationSummary>& runs = comparison.runs;
 
   std::cout << "vehicle " << in.vehicle.name << " (" << in.vehicle.source << "), road " << a.road << ", dt "
-            << Format(runs[0].dt) << " s, " << runs[0].steps << " RK4 steps\n";
+            << model::FormatNumber(runs[0].dt) << " s, " << runs[0].steps << " RK4 steps\n";
   PrintRoadFormat(in.road);
   std::printf("%-32s %-6s %13s %13s %13s %12s %12s\n", "metric", "unit", "nonlinear", "linear-fit",
               "tangent-lin", "NL vs LF %", "NL vs TL %");
   const auto rows0 = sim::MetricRows(runs[0]);
   const auto rows1 = sim::MetricRows(runs[1]);
   const auto rows2 = sim::MetricRows(runs[2]);
-  auto cell = [](std::optional<double> v) { return v ? Format(*v, 5) : std::string("-"); };
+  auto cell = [](std::optional<double> v) { return v ? model::FormatNumber(*v, 5) : std::string("-"); };
   for (std::size_t i = 0; i < rows0.size(); ++i) {
     const auto d1 = sim::PercentDifference(rows0[i].value, rows1[i].value);
     const auto d2 = sim::PercentDifference(rows0[i].value, rows2[i].value);
@@ -357,17 +351,17 @@ int RunCompare(const SimArguments& a) {
                 cell(rows1[i].value).c_str(), cell(rows2[i].value).c_str(), cell(d1).c_str(), cell(d2).c_str());
   }
   std::printf("%-32s %-6s %13s %13s %13s\n", "static spring deflection", "m",
-              Format(runs[0].equilibrium.spring_compression, 5).c_str(),
-              Format(runs[1].equilibrium.spring_compression, 5).c_str(),
-              Format(runs[2].equilibrium.spring_compression, 5).c_str());
-  std::printf("%-32s %-6s %13s %13s %13s\n", "effective ks", "N/m", Format(runs[0].effective.ks, 5).c_str(),
-              Format(runs[1].effective.ks, 5).c_str(), Format(runs[2].effective.ks, 5).c_str());
-  std::printf("%-32s %-6s %13s %13s %13s\n", "effective cs", "N*s/m", Format(runs[0].effective.cs, 5).c_str(),
-              Format(runs[1].effective.cs, 5).c_str(), Format(runs[2].effective.cs, 5).c_str());
-  std::printf("%-32s %-6s %13s %13s %13s\n", "effective kt", "N/m", Format(runs[0].effective.kt, 5).c_str(),
-              Format(runs[1].effective.kt, 5).c_str(), Format(runs[2].effective.kt, 5).c_str());
-  std::printf("%-32s %-6s %13s %13s %13s\n", "error estimate x_s", "m", Format(runs[0].error.x_s, 3).c_str(),
-              Format(runs[1].error.x_s, 3).c_str(), Format(runs[2].error.x_s, 3).c_str());
+              model::FormatNumber(runs[0].equilibrium.spring_compression, 5).c_str(),
+              model::FormatNumber(runs[1].equilibrium.spring_compression, 5).c_str(),
+              model::FormatNumber(runs[2].equilibrium.spring_compression, 5).c_str());
+  std::printf("%-32s %-6s %13s %13s %13s\n", "effective ks", "N/m", model::FormatNumber(runs[0].effective.ks, 5).c_str(),
+              model::FormatNumber(runs[1].effective.ks, 5).c_str(), model::FormatNumber(runs[2].effective.ks, 5).c_str());
+  std::printf("%-32s %-6s %13s %13s %13s\n", "effective cs", "N*s/m", model::FormatNumber(runs[0].effective.cs, 5).c_str(),
+              model::FormatNumber(runs[1].effective.cs, 5).c_str(), model::FormatNumber(runs[2].effective.cs, 5).c_str());
+  std::printf("%-32s %-6s %13s %13s %13s\n", "effective kt", "N/m", model::FormatNumber(runs[0].effective.kt, 5).c_str(),
+              model::FormatNumber(runs[1].effective.kt, 5).c_str(), model::FormatNumber(runs[2].effective.kt, 5).c_str());
+  std::printf("%-32s %-6s %13s %13s %13s\n", "error estimate x_s", "m", model::FormatNumber(runs[0].error.x_s, 3).c_str(),
+              model::FormatNumber(runs[1].error.x_s, 3).c_str(), model::FormatNumber(runs[2].error.x_s, 3).c_str());
   std::cout << "differences: 100 (nonlinear - reference) / |reference|\n";
   for (std::size_t i = 0; i < runs.size(); ++i) PrintWarnings(runs[i].warnings, std::string(sim::ToString(kinds[i])) + ": ");
 

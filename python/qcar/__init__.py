@@ -439,8 +439,14 @@ class Vehicle:
         changes = {k: v.model if isinstance(v, Fit) else v for k, v in changes.items()}
         return Vehicle(_native=self._native.replace(changes))
 
-    def laws(self):
-        return self._native.laws()
+    def laws(self, schedule=None):
+        """{spring, damper, tire} -> the law the simulator runs: coefficients_si
+        (SI, compression coordinates), domain_si, effects, ... A scheduled
+        law's "schedule" gives its role, unit, domain_si, the slopes dc/ds
+        of a scheduled polynomial, and coefficients_at_si, the input the
+        coefficients are given at: schedule={role: value in SI} chooses it
+        (default: the middle of the schedule's domain)."""
+        return self._native.laws(dict(schedule or {}))
 
     def to_dict(self):
         """The vehicle file's content (file laws as absolute paths, models inlined)."""
@@ -501,8 +507,11 @@ def simulate(vehicle, road, t_end, *, dt=None, model="nonlinear", every=1, extra
     `qcar sim --road` takes it ("sine:amplitude=0.02,frequency=2",
     "iso8608:class=C,speed=20", ...); t_end and dt in s (dt None: the default
     step); model: nonlinear, linear-fit or tangent-linear; series=False skips
-    the time series (metrics only); schedule: {role: value in SI} for a
-    scheduled law (`qcar sim --schedule voltage=1.5`), constant over the run."""
+    the time series (metrics only); schedule: for a scheduled law, {role:
+    value in SI}, constant over the run (`qcar sim --schedule voltage=1.5`),
+    or {role: (time in s, value in SI)}, two arrays of equal length, held
+    before the first and after the last time and linear in between
+    (`qcar sim --schedule voltage=FILE:COL`)."""
     columns, metrics, csv = _qcar.simulate(_vehicle(vehicle), road, t_end, dt, model, every, extrapolate,
                                            max_steps, max_rows, series, dict(schedule or {}))
     return Simulation(columns, metrics, csv)
@@ -520,10 +529,11 @@ class Comparison(dict):
 
 
 def compare(vehicle, road, t_end, *, dt=None, every=1, extrapolate="polynomial", max_steps=_qcar.DEFAULT_MAX_STEPS,
-            max_rows=_qcar.DEFAULT_MAX_ROWS, series=True):
-    """Runs nonlinear, linear-fit and tangent-linear as `qcar compare` does."""
+            max_rows=_qcar.DEFAULT_MAX_ROWS, series=True, schedule=None):
+    """Runs nonlinear, linear-fit and tangent-linear as `qcar compare` does;
+    schedule as for simulate (`qcar compare --schedule`)."""
     runs, metrics = _qcar.compare(_vehicle(vehicle), road, t_end, dt, every, extrapolate, max_steps, max_rows,
-                                  series)
+                                  series, dict(schedule or {}))
     return Comparison(runs, metrics)
 
 

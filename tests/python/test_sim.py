@@ -141,3 +141,53 @@ def test_simulate_takes_a_constant_schedule_like_qcar_sim(tmp_path):
         qcar.simulate(car, ROAD, 2, schedule={"pressure": 1.0})
     with pytest.raises(qcar.InputError, match="schedule.domain"):
         qcar.simulate(car, ROAD, 2, schedule={"voltage": 2.5})
+
+
+def test_a_schedule_time_series_and_compare_take_schedules_like_the_cli(tmp_path):
+    damper = scheduled_damper(tmp_path / "mr5.json")
+    car = qcar.Vehicle("light").replace(damper=str(damper))
+    # A voltage ramp 0 -> 2 V over the run, as a time file for the CLI and as arrays here.
+    t, u = np.array([0.0, 0.5, 2.0]), np.array([0.0, 2.0, 0.5])
+    volts = tmp_path / "volts.csv"
+    volts.write_text("t [s],u [V]\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(t, u)))
+    metrics = tmp_path / "m.json"
+    run_qcar("sim", "--vehicle", "light", "--damper", damper, "--road", ROAD, "--t-end", "2",
+             "--schedule", f"voltage={volts}:u", "--json", metrics)
+    run = qcar.simulate(car, ROAD, 2, schedule={"voltage": (t, u)})
+    assert run.metrics["metrics"] == read_json(metrics)["metrics"]
+    assert run.metrics["metrics"] != qcar.simulate(car, ROAD, 2, schedule={"voltage": 0.5}).metrics["metrics"]
+    compared = tmp_path / "c.json"
+    run_qcar("compare", "--vehicle", "light", "--damper", damper, "--road", ROAD, "--t-end", "2",
+             "--schedule", "voltage=1.5", "--json", compared)
+    runs, cli = qcar.compare(car, ROAD, 2, schedule={"voltage": 1.5}).metrics, read_json(compared)
+    assert runs.pop("vehicle_source") == "builtin:light.json (changed in Python)"
+    assert cli.pop("vehicle_source") == "builtin:light.json"
+    assert runs == cli
+    with pytest.raises(qcar.InputError, match="coefficient_schedule"):
+        qcar.compare(car, ROAD, 2)
+    for bad, why in [((t[:1], u[:1]), "at least 2 rows"), ((t, u[:2]), "as many values as times"),
+                     ((np.array([0.0, 0.5, 0.5]), u), "row 2.*increase strictly"),
+                     ((t, np.array([0.0, np.nan, 1.0])), "row 1.*not finite"), ("1.5", "a number or a pair")]:
+        with pytest.raises(qcar.InputError, match=why):
+            qcar.simulate(car, ROAD, 2, schedule={"voltage": bad})
+
+
+def test_laws_say_where_a_scheduled_polynomial_is_taken(tmp_path):
+    car = qcar.Vehicle("light").replace(damper=str(scheduled_damper(tmp_path / "mr5.json")),
+                                        damper_scaling={"method": "none"})
+    c, slopes = np.array([0.0, 1500.0, 0.0, 4000.0]), np.array([0.0, 250.0, 0.0, -500.0])
+    law = car.laws()["damper"]
+    assert law["schedule"]["role"] == "voltage" and law["schedule"]["unit"] == "V"
+    assert law["schedule"]["domain_si"] == (0.0, 2.0)
+    # By default: the middle of the domain, and said so.
+    assert law["schedule"]["coefficients_at_si"] == 1.0
+    np.testing.assert_allclose(law["coefficients_si"], c + 1.0 * slopes, rtol=1e-12)
+    np.testing.assert_allclose(law["schedule"]["coefficient_slopes_si"], slopes, rtol=1e-12)
+    at = car.laws(schedule={"voltage": 0.25})["damper"]
+    assert at["schedule"]["coefficients_at_si"] == 0.25
+    np.testing.assert_allclose(at["coefficients_si"], c + 0.25 * slopes, rtol=1e-12)
+    assert car.laws()["spring"]["schedule"] is None
+    with pytest.raises(qcar.InputError, match="schedule.domain"):
+        car.laws(schedule={"voltage": 3.0})
+    with pytest.raises(qcar.InputError, match="no law is scheduled by it"):
+        qcar.Vehicle("light").laws(schedule={"voltage": 1.0})
