@@ -24,6 +24,8 @@ const std::vector<Rule>& Rules() {
   static const std::vector<Rule> rules = {
       {{ComponentKind::kSpring, ComponentKind::kDamper, ComponentKind::kTire}, "coulomb_friction", "force", unlimited,
        true, "coulomb_friction.force >= 0 (friction opposes the motion)", "negative friction"},
+      {{ComponentKind::kSpring, ComponentKind::kDamper, ComponentKind::kTire}, "coulomb_sign", "force", unlimited,
+       true, "coulomb_sign.force >= 0 (friction opposes the motion)", "negative friction"},
       {{ComponentKind::kSpring, ComponentKind::kDamper, ComponentKind::kTire}, "hysteresis", "force", unlimited, true,
        "hysteresis.force >= 0 (friction opposes the motion)", "negative friction"},
       {{ComponentKind::kSpring, ComponentKind::kTire}, "rate_dependence", "coefficient", unlimited, true,

@@ -221,9 +221,18 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
     }
   }
 
-  std::vector<double> t = in.t;
+  const model::Dimension input = in.x_is_position ? model::Dimension::kVelocity : in.input;
+  const bool velocity_input = input == model::Dimension::kVelocity;
+  std::vector<double> t = in.t, motion_sign;
   if (options.decimate > 1 || options.trim_edges > 0) {
     const int k = options.decimate, trim = options.trim_edges;
+    // IDIM's sign column: sign(motion) at the full rate, decimated in
+    // parallel (model/effects/coulomb_sign.h).
+    std::vector<double> full_sign;
+    if (k > 1) {
+      full_sign.resize(x.size());
+      for (std::size_t i = 0; i < x.size(); ++i) full_sign[i] = model::effects::Sign(velocity_input ? x[i] : rate[i]);
+    }
     std::vector<double> t2, x2, rate2, position2, y2, schedule2;
     std::vector<int> starts;
     for (std::size_t seg = 0; seg + 1 < bounds.size(); ++seg) {
@@ -242,6 +251,7 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
       append(position2, position);
       append(y2, record.y);
       if (!in.schedule.empty()) append(schedule2, in.schedule);
+      if (k > 1) append(motion_sign, full_sign);
       for (int i = begin; i < end; i += k) t2.push_back(in.t[i]);
     }
     t = std::move(t2);
@@ -267,13 +277,12 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
     }
   }
 
-  const model::Dimension input = in.x_is_position ? model::Dimension::kVelocity : in.input;
-  const bool velocity_input = input == model::Dimension::kVelocity;
   for (int i = 0; i < n; ++i) {
     auto& s = record.samples[i];
     s.x = x[i];
     s.rate = rate[i];
     s.motion = velocity_input ? x[i] : rate[i];
+    if (!motion_sign.empty()) s.motion_sign = motion_sign[i];
     s.motion_previous = s.segment_start ? s.motion : record.samples[i - 1].motion;
     s.displacement = position[i];
     s.y = record.y[i];
@@ -303,6 +312,7 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
     tr.t_max = *std::max_element(t.begin(), t.end());
     tr.dt_median = dt_median;
   }
+  tr.decimate = options.decimate;
 
   if (!record.schedule.empty()) {
     const auto [lo, hi] = std::minmax_element(record.schedule.begin(), record.schedule.end());

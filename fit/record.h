@@ -67,7 +67,9 @@ struct RecordOptions {
   // 0.8 x the new Nyquist frequency, zero phase) is applied identically to
   // the output, the model input, its rate and the displacement, then every
   // factor-th sample is kept (the first of each segment included). Errors are
-  // then computed on the decimated samples.
+  // then computed on the decimated samples. The sign of the full-rate motion
+  // is decimated the same way into Sample::motion_sign (IDIM's sign column,
+  // model/effects/coulomb_sign.h).
   int decimate = 1;
   // Rates by central differences (fit/differentiate.h: CentralDifference,
   // twice for a second derivative) instead of Savitzky-Golay.

@@ -40,6 +40,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,11 @@ struct BasicSample {
   Scalar rate = Scalar(0);  // dx/dt from the smoothing differentiator; 0 without time
   Scalar motion = Scalar(0);  // the component's velocity, m/s: x for a velocity input, else rate
   double motion_previous = 0;  // motion at the previous sample of the segment (= motion at a start)
+  // On a decimated record (fit/record.h): sign(motion) at the full rate,
+  // filtered and decimated in parallel with the force (IDIM's sign column,
+  // in [-1, 1]); NaN elsewhere (a simulator's samples, an undecimated
+  // record), where an effect takes the sign of motion itself (coulomb_sign).
+  double motion_sign = std::numeric_limits<double>::quiet_NaN();
   Scalar displacement = Scalar(0);  // the component's position, m: x for a length input, else the
                                     // auxiliary displacement column, else the integrated motion
   // For diagnostics only (never in a force term): the measured output and the
@@ -98,6 +104,7 @@ struct RecordTraits {
   double y_min = 0, y_max = 0;    // output range, N
   double t_min = 0, t_max = 0;    // s
   double dt_median = 0;           // s
+  int decimate = 1;               // the record's decimation factor; > 1: samples carry motion_sign
   // What the component's displacement is measured in: a length for every
   // component record; for a system model whose output is another signal (the
   // Silverbox oscillator's output is a voltage) its dimension, so that the

@@ -17,6 +17,7 @@
 #include "model/effects/bouc_wen.h"
 #include "model/effects/bump_stop.h"
 #include "model/effects/coulomb_friction.h"
+#include "model/effects/coulomb_sign.h"
 #include "model/effects/drift.h"
 #include "model/effects/effect.h"
 #include "model/effects/hysteresis.h"
@@ -28,7 +29,7 @@
 namespace qcar::model::effects {
 
 using EffectTypes = std::tuple<Asymmetry, CoulombFriction, Lag, Hysteresis, BoucWen, BumpStop, LiftOff,
-                               RateDependence, PositionDependence, Drift>;
+                               RateDependence, PositionDependence, Drift, CoulombSign>;
 
 inline constexpr int kEffectCount = static_cast<int>(std::tuple_size_v<EffectTypes>);
 

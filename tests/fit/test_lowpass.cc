@@ -6,9 +6,12 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
+#include <string>
 #include <vector>
 
 #include "fit/differentiate.h"
+#include "fit/identify.h"
 #include "fit/lowpass.h"
 #include "fit/record.h"
 
@@ -241,6 +244,84 @@ TEST(LowPass, RecordTrimsEveryEdgeBeforeDecimation) {
   }
   options.trim_edges = 500;  // the first segment (1000 samples) would be empty
   EXPECT_THROW(fit::BuildRecord(in, options), std::invalid_argument);
+}
+
+TEST(LowPass, RecordDecimatesTheSignOfTheFullRateMotionInParallel) {
+  fit::RecordInput in = TwoSegmentInput(true);
+  fit::RecordOptions options;
+  options.central_differences = true;
+  options.trim_edges = 7;
+  const fit::Record plain = fit::BuildRecord(in, options);
+  for (const auto& s : plain.samples) EXPECT_TRUE(std::isnan(s.motion_sign));  // not decimated: no column
+  EXPECT_EQ(plain.traits.decimate, 1);
+  options.decimate = 3;
+  const fit::Record r = fit::BuildRecord(in, options);
+  EXPECT_EQ(r.traits.decimate, 3);
+  const std::vector<double> v = fit::CentralDifference(Slice(in.x, 0, 1000), 1e-3);
+  std::vector<double> sign;
+  for (double value : Slice(v, 7, 993)) sign.push_back(value > 0 ? 1.0 : (value < 0 ? -1.0 : 0.0));
+  const std::vector<double> decimated = fit::Decimate(sign, 3);
+  int smooth = 0;  // samples where the decimated sign is not +-1: near a crossing
+  for (int j = 0; j < 329; ++j) {
+    EXPECT_NEAR(r.samples[j].motion_sign, decimated[j], 1e-12) << j;
+    if (std::abs(std::abs(r.samples[j].motion_sign) - 1) > 0.05) ++smooth;
+  }
+  EXPECT_GT(smooth, 0);
+}
+
+// A generated record with the benchmark's asymmetric law (EMPS, IDIM): force
+// = M a + c1 v + k max(v, 0) + Fc sign(v) + c0 at 1 kHz, known exactly from
+// an analytic position, plus white noise; decimated by 10. coulomb_sign, on
+// the parallel-decimated sign, recovers the truth, and so the two Coulomb
+// levels Fc+ = Fc + c0, Fc- = Fc - c0; coulomb_friction, on the decimated
+// velocity, cannot follow the filtered step and fits worse.
+TEST(LowPass, CoulombSignRecoversAsymmetricCoulombLevelsOnADecimatedRecord) {
+  const double mass = 95, c1 = 200, k = -40, fc = 20, c0 = 1.5, sigma = 0.5, dt = 1e-3;
+  fit::RecordInput in;
+  in.component = model::ComponentKind::kGeneric;
+  in.input = model::Dimension::kLength;
+  in.x_is_position = true;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, sigma);
+  for (int i = 0; i < 20000; ++i) {
+    const double t = i * dt, w1 = 2 * kPi * 0.7, w2 = 2 * kPi * 2.3;
+    in.t.push_back(t);
+    in.x.push_back(0.02 * std::sin(w1 * t) + 0.005 * std::sin(w2 * t + 0.4));
+    const double v = 0.02 * w1 * std::cos(w1 * t) + 0.005 * w2 * std::cos(w2 * t + 0.4);
+    const double a = -0.02 * w1 * w1 * std::sin(w1 * t) - 0.005 * w2 * w2 * std::sin(w2 * t + 0.4);
+    const double sign = v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0);
+    in.y.push_back(mass * a + c1 * v + k * std::max(v, 0.0) + fc * sign + c0 + noise(rng));
+  }
+  fit::RecordOptions record_options;
+  record_options.central_differences = true;
+  record_options.trim_edges = 50;
+  record_options.decimate = 10;
+  const fit::Record record = fit::BuildRecord(in, record_options);
+  const auto run = [&](const std::string& coulomb) {
+    fit::IdentifyOptions options;
+    options.baseline.max_degree = 1;
+    options.allowed = {"rate_dependence", "asymmetry", coulomb};
+    options.threads = 1;
+    return fit::Identify(record, options);
+  };
+  const fit::IdentifySummary sharp = run("coulomb_sign");
+  double fitted_fc = NAN, fitted_k = NAN, fitted_mass = NAN;
+  for (const auto& e : sharp.effects_added) {
+    if (e.type == "coulomb_sign") fitted_fc = e.values[0];
+    if (e.type == "asymmetry") fitted_k = e.values[0];
+    if (e.type == "rate_dependence") fitted_mass = e.values[0];
+  }
+  ASSERT_EQ(sharp.effects_added.size(), 3u);
+  const double fitted_c0 = sharp.final_parameters[0];
+  EXPECT_NEAR(fitted_fc + fitted_c0, fc + c0, 0.2);  // Fc+
+  EXPECT_NEAR(fitted_fc - fitted_c0, fc - c0, 0.2);  // Fc-
+  EXPECT_NEAR(fitted_k, k, 2.0);
+  EXPECT_NEAR(fitted_mass, mass, 0.5);
+  // The decimation filter passes 0.08 of the white noise's band: the residual
+  // is that noise, sigma sqrt(0.08) = 0.14 N.
+  EXPECT_LT(sharp.final.fit.rmse, 1.3 * sigma * std::sqrt(0.08));
+  const fit::IdentifySummary smooth = run("coulomb_friction");
+  EXPECT_GT(smooth.final.fit.rmse, 2 * sharp.final.fit.rmse);
 }
 
 }  // namespace

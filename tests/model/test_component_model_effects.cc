@@ -9,6 +9,7 @@
 #include "model/atomic_file.h"
 #include "model/component_model.h"
 #include "model/error.h"
+#include "model/law_effects.h"
 #include "model_test_util.h"
 
 namespace qcar::model {
@@ -91,6 +92,38 @@ TEST(ComponentModelEffects, EffectsMakeVersion2AndRoundTripBitExactly) {
   }
   EXPECT_TRUE(std::isnan(back.effects[0].intervals[1][0]));
   EXPECT_EQ(back.effects[1].intervals[2][1], 2.5);
+}
+
+// coulomb_sign (model/effects/coulomb_sign.h) round-trips through the file
+// and, as the simulator evaluates it (model/law_effects.h), adds Fc sign(v)
+// with the sharp sign, 0 at rest; a decimated record's sample carries its
+// parallel-decimated sign instead, which the same law then uses.
+TEST(ComponentModelEffects, CoulombSignRoundTripsAndAddsTheSharpSign) {
+  ComponentModel m = PolynomialModel();
+  EffectTerm sign;
+  sign.type = "coulomb_sign";
+  sign.parameter_names = {"force"};
+  sign.parameters = {20.408731516563270};
+  sign.parameter_units = {"N"};
+  sign.intervals = {{20.08, 20.73}};
+  m.effects = {sign};
+  const json document = ToJson(m);
+  EXPECT_EQ(document["effects"][0]["stage"], "additive");
+  const ComponentModel back = ComponentModelFromJson(document, "m.json");
+  ASSERT_EQ(back.effects.size(), 1u);
+  EXPECT_EQ(back.effects[0].parameters, sign.parameters);
+  const int type = *effects::FindEffectType("coulomb_sign");
+  const double fc = back.effects[0].parameters[0];
+  const auto force = [&](const effects::Sample& s) {
+    const auto link = [&](int) { return EffectLink<double>{type, 0, nullptr, &fc}; };
+    return EffectChainForce<double>(1, link, s, nullptr, nullptr, 100.0);
+  };
+  EXPECT_EQ(force(FileSample(1, true, 1e-9, 0, 0)), 100 + fc);
+  EXPECT_EQ(force(FileSample(1, true, -0.3, 0, 0)), 100 - fc);
+  EXPECT_EQ(force(FileSample(1, true, 0, 0, 0)), 100.0);
+  effects::Sample decimated = FileSample(1, true, 0.3, 0, 0);
+  decimated.motion_sign = 0.25;
+  EXPECT_EQ(force(decimated), 100 + 0.25 * fc);
 }
 
 TEST(ComponentModelEffects, StatefulEffectsDeclareTheirSimulatorStates) {
