@@ -13,8 +13,26 @@ import numpy as np
 
 DAHL = {"Kx": 0.7682, "Kw": 57.42, "rho": 27.45}  # maincode.m, test 4.1
 
+# The cross-test table (run.sh): at each voltage the test identified on first,
+# then the tests scored; the authors' per-test Dahl fit as printed in
+# Ensaios.ods (sheet, column; rho, Kx, Kw with v in mm/s, rho per mm).
+LAB_GROUPS = [
+    ("0 V", ["ensaio1.1", "ensaio4.1", "ensaio7.1"]),
+    ("0.8712 V", ["ensaio1.2.2", "ensaio4.2.2", "ensaio7.2.2"]),
+    ("1.98 V", ["ensaio.B.1", "ensaio.B.5", "ensaio.B.9"]),
+]
+LAB_PRINTED = {  # Ensaios.ods "Modo Alternativo" rows: Rho, Kx, Kw
+    "ensaio1.1": (27.4527, 0.7682051, 57.42103), "ensaio4.1": (39.2073, 0.704, 53.488),
+    "ensaio7.1": (40.0764, 0.7716418, 50.26597),  # Planilha3
+    "ensaio1.2.2": (19.42648, 1.064, 236.636), "ensaio4.2.2": (18.90631, 1.533333, 200.2333),
+    "ensaio7.2.2": (22.24213, 1.4875, 197.9437),  # Planilha4, second block
+    "ensaio.B.1": (10.94951197, 2.26976, 412.4875804), "ensaio.B.5": (10.17363123, 2.13898, 398.5762712),
+    "ensaio.B.9": (10.80185154, 2.79428, 359.0914286),  # Planilha5, B block
+}
 
-def dahl_error(path, rho_scale):
+
+def dahl_error(path, rho_scale, params=None):
+    par = params or DAHL
     d = np.loadtxt(path, delimiter=",", skiprows=1)
     t, _, v, force = d.T
     w, pred = 0.0, np.empty_like(force)
@@ -27,8 +45,8 @@ def dahl_error(path, rho_scale):
             for sign_of, dist in pieces:
                 s = np.sign(sign_of)
                 if s != 0:
-                    w = s + (w - s) * np.exp(-DAHL["rho"] * dist)
-        pred[i] = DAHL["Kx"] * v[i] + DAHL["Kw"] * w
+                    w = s + (w - s) * np.exp(-par["rho"] * dist)
+        pred[i] = par["Kx"] * v[i] + par["Kw"] * w
     e = force - pred
     return {"rmse": float(np.sqrt(np.mean(e ** 2))),
             "error_pct": float(100 * np.sum(e ** 2) / np.sum((force - force.mean()) ** 2)),
@@ -46,6 +64,82 @@ def effects_table(report):
     if not report["effects_added"]:
         lines.append("| – | none | | |")
     return "\n".join(lines)
+
+
+def lab_cross_section(work, dahl_mm):
+    """The Labcontrol cross-test table (run.sh): RMSE [N] and error % = 100 (1 - R^2) on each scored test."""
+    fmt = lambda rmse, err: f"{rmse:.4g} ({err:.3g} %)"
+    out = ["## Labcontrol MR damper: cross-test at each voltage\n",
+           "At each voltage the law is identified on the first test and scored unchanged on the others (`--validate`); "
+           "the first row of each voltage is the identification test itself (the final refit on it). Every record's "
+           "force and displacement are centred on their means first (the force sensor's offset differs between tests; "
+           "the authors' own file for test 4.1, `data_simulation_4.1_MRdamper.csv`, is `ensaio1.1` shifted by "
+           "constants). Voltages from the test log Ensaios.ods (its voltage table lists the mean Kx, Kw, ρ of each "
+           "series at 0, 0.8712 and 1.98 V, which are the means of these series). Entries: RMSE in N (error % = "
+           "100 (1 − R²)). Columns: the authors' Dahl law with the parameters printed for the identification test "
+           "(F = Kx v + Kw z, dz/dt = ρ (v − |v| z), v in mm/s, ρ per mm, no offset: 3 parameters, fitted by the "
+           "authors on that test); the same with the parameters printed for the scored test itself (their in-sample "
+           "figure); the Dahl law refitted by qcar (`--max-degree 1 --effects hysteresis`: c0 + Kx v + Kw z, "
+           "4 parameters); the free loop (`qcar identify`, degree and effects chosen on the identification test "
+           "alone).\n",
+           "| voltage | identified on | scored on | authors' Dahl, identification test's parameters | "
+           "authors' Dahl, scored test's own parameters | qcar Dahl refit (4) | qcar free loop (parameters) |",
+           "|---|---|---|---|---|---|---|"]
+    for voltage, tests in LAB_GROUPS:
+        train = tests[0]
+        for scored in tests:
+            other = tests[1] if scored == train else scored
+            free = json.load(open(f"{work}/labx_free_{train}_{other}.json"))
+            dahl = json.load(open(f"{work}/labx_dahl_{train}_{other}.json"))
+            part = "fit" if scored == train else "test"
+            path = f"{work}/lab_{scored}.csv"
+            rho, kx, kw = LAB_PRINTED[train]
+            a = dahl_error(path, 1.0, {"Kx": kx, "Kw": kw, "rho": rho})
+            rho, kx, kw = LAB_PRINTED[scored]
+            own = dahl_error(path, 1.0, {"Kx": kx, "Kw": kw, "rho": rho})
+            names = ", ".join(e["type"] for e in free["effects_added"])
+            out.append(f"| {voltage} | {train} | {scored}{' (itself)' if scored == train else ''} | "
+                       f"{fmt(a['rmse'], a['error_pct'])} | {fmt(own['rmse'], own['error_pct'])} | "
+                       f"{fmt(dahl[part]['rmse'], dahl[part]['error_pct'])} | "
+                       f"{fmt(free[part]['rmse'], free[part]['error_pct'])}, {free['final']['parameters']} "
+                       f"(degree {free['final']['degree']}; {names}) |")
+    out.append("")
+    cross = [(v, t) for v, tests in LAB_GROUPS for t in tests[1:]]
+    free_wins = dahl_wins = 0
+    for voltage, tests in LAB_GROUPS:
+        for scored in tests[1:]:
+            free = json.load(open(f"{work}/labx_free_{tests[0]}_{scored}.json"))["test"]["rmse"]
+            dahl = json.load(open(f"{work}/labx_dahl_{tests[0]}_{scored}.json"))["test"]["rmse"]
+            rho, kx, kw = LAB_PRINTED[tests[0]]
+            authors = dahl_error(f"{work}/lab_{scored}.csv", 1.0, {"Kx": kx, "Kw": kw, "rho": rho})["rmse"]
+            free_wins += free < min(dahl, authors)
+            dahl_wins += dahl < authors
+    sizes = [json.load(open(f"{work}/labx_free_{tests[0]}_{tests[1]}.json"))["final"]["parameters"]
+             for _, tests in LAB_GROUPS]
+    first = LAB_GROUPS[0][1][0]
+    refit = json.load(open(f"{work}/labx_dahl_{first}_{LAB_GROUPS[0][1][1]}.json"))["fit"]["rmse"]
+    rho, kx, kw = LAB_PRINTED[first]
+    printed = dahl_error(f"{work}/lab_{first}.csv", 1.0, {"Kx": kx, "Kw": kw, "rho": rho})["rmse"]
+    out.append(f"Reading. On {free_wins} of the {len(cross)} cross tests the free loop has the lowest RMSE; it has "
+               f"{min(sizes)} to {max(sizes)} parameters against the Dahl law's 3 or 4, so this is not a comparison "
+               "at equal size. At equal size, qcar's Dahl refit (4 parameters: the authors' 3 and an offset) beats "
+               f"the authors' printed parameters on {dahl_wins} of the {len(cross)} cross tests. In-sample on test "
+               f"4.1 (`{first}`, centred) the refit gives {refit:.3g} N (least squares) where the printed parameters "
+               f"give {printed:.3g} N (on the authors' own uncentred file, section above, they give "
+               f"{dahl_mm['rmse']:.4g} N). "
+               "The authors' parameters were fitted by their own procedure, not stated in the repository, possibly by "
+               "simulation error; the two Dahl columns share the law and the samples, not the criterion.\n")
+    return out
+
+
+def at_bounds(report):
+    """A sentence naming the final law's parameters flagged at a bound, or ''."""
+    names = [p["name"] for p in report["parameters"] if "at_bound" in p["flags"]]
+    if not names:
+        return ""
+    return (" Of its parameters " + ", ".join(f"`{n}`" for n in names) + (" sits" if len(names) == 1 else " sit") +
+            " at a bound (no symmetric interval): the terms they belong to improve the fit as shapes, and their "
+            "values are not identified physical constants.")
 
 
 def score_row(name, report, law):
@@ -94,8 +188,10 @@ def main():
     out.append(effects_table(lab) + "\n")
     out.append(f"Residual: {lab['residual']['statement']}.\n")
     out.append("![Labcontrol residuals](labcontrol.png)\n")
+    out += lab_cross_section(a.work, dahl_mm)
     # EMPS
     sym, asym, sgr, notrim = load("emps_sym"), load("emps_asym"), load("emps_sg"), load("emps_notrim")
+    asym_tanh = load("emps_asym_tanh")
     try:
         ref = json.load(open(f"{a.work}/idim_reference.json"))
     except OSError:
@@ -126,10 +222,12 @@ def main():
     mass = lambda r: next((e["parameters"]["coefficient"] for e in r["effects_added"]
                            if e["type"] == "rate_dependence"), float("nan"))
     names = lambda r: ", ".join(e["type"] for e in r["effects_added"]) or "none"
-    for label, r in (("benchmark's symmetric law (`--effects rate_dependence,coulomb_friction`)", sym),
-                     ("benchmark's asymmetric law (`+ asymmetry`)", asym),
+    for label, r in (("benchmark's symmetric law (`--effects rate_dependence,coulomb_sign`)", sym),
+                     ("benchmark's asymmetric law (`--effects rate_dependence,coulomb_sign,asymmetry`)", asym),
+                     ("the same with `coulomb_friction` (tanh of the decimated qd) for `coulomb_sign`", asym_tanh),
                      ("the loop, free to choose (section below)", lin)):
-        out.append(f"| {label} | {names(r)} | {rel(r):.4g} | {test(r):.4g} | {mass(r):.5g} |")
+        out.append(f"| {label} ({r['final']['parameters']} parameters) | {names(r)} | {rel(r):.4g} | {test(r):.4g} "
+                   f"| {mass(r):.5g} |")
     out.append("| published, symmetric | | 4.0834 | 5.9824 | 95.1089 |")
     out.append("| published, asymmetric | | 3.1117 | – | 95.1540 |\n")
     out.append("**What the earlier gap was made of** (the loop, degree 1, on each protocol; errors on each "
@@ -149,19 +247,53 @@ def main():
             out.append(f"| {row['law']} | {row['decimation_filter']} | {row['sign']} | {row['train_pct']:.4g} | "
                        f"{row['test_pct']:.4g} | {row['mass_kg']:.5g} |")
         out.append("")
+    try:
+        oracle = json.load(open(f"{a.work}/emps_ls_oracle.json"))
+    except OSError:
+        oracle = None
+    if oracle:
+        out.append("**The least-squares optimum, checked independently** (`emps_ls_oracle.py`: numpy `lstsq` on the "
+                   "benchmark's asymmetric law M qdd + Fv+ qd+ + Fv− qd− + Fc+ [qd > 0] + Fc− [qd < 0], 5 parameters; "
+                   "no qcar code). qcar's own samples are its `--residual-out` (qd, force) with qdd recovered from a "
+                   "run whose law is c0 + M qdd; the scipy re-do of qcar's pipeline reproduces them to the stated "
+                   "median deviation (relative to the peak; the filters' edge padding differs).\n")
+        out.append("| samples | sign(qd) columns | DATA_EMPS % | DATA_EMPS_PULSES % | M [kg] | deviation from qcar's samples |")
+        out.append("|---|---|---|---|---|---|")
+        for row in oracle:
+            dev = "–" if row["deviation"] is None else f"{row['deviation']:.2g}"
+            out.append(f"| {row['samples']} | {row['sign']} | {row['train_pct']:.4g} | {row['test_pct']:.4g} | "
+                       f"{row['mass_kg']:.5g} | {dev} |")
+        out.append("")
+        ls = oracle[-1]
+        out.append(f"Why qcar's benchmark law first missed the optimum ({rel(asym_tanh):.4g} % / {test(asym_tanh):.4g} % "
+                   f"against {ls['train_pct']:.4g} "
+                   f"% / {ls['test_pct']:.4g} %). Not the law, the bounds, the refit or the differentiator: with "
+                   f"`coulomb_friction` for the Coulomb term qcar reaches "
+                   f"{rel(asym_tanh):.4g} % / {test(asym_tanh):.4g} %, the least-squares optimum on its own samples "
+                   f"({oracle[0]['train_pct']:.4g} % / {oracle[0]['test_pct']:.4g} %, first row). The difference is "
+                   "the sign column: IDIM computes sign(qd) at 1 kHz and filters and decimates it in parallel with "
+                   "the force, which gives a smooth step at each reversal whose width follows the acceleration; "
+                   "`coulomb_friction` evaluates tanh(qd / v_s) on the decimated velocity, and no v_s makes that "
+                   "step (v_s goes to its lower bound). qcar's records now carry the parallel-decimated sign "
+                   "(`Sample::motion_sign`) and the effect `coulomb_sign` (Fc sign(v), with c0 the two levels "
+                   f"Fc+ = c0 + Fc, Fc− = Fc − c0) uses it: {rel(asym):.4g} % / {test(asym):.4g} % with "
+                   f"{asym['final']['parameters']} parameters, at the optimum of the last row.\n")
+    lin_test, asym_test = test(lin), test(asym)
+    verdict = (f"lowers the test figure from {asym_test:.4g} % to {lin_test:.4g} %" if lin_test < asym_test else
+               f"does not lower the test figure ({asym_test:.4g} % with the benchmark's law, {lin_test:.4g} % free): "
+               "the terms it adds fit the training record's structure but not the pulses'")
     out.append("Reading. The relative error is the same definition (100 ‖e‖/‖y‖) throughout; what changed "
                "is which samples it is computed on and how the rates are taken. Filtering at 40 Hz and "
-               "decimating (second row) is what brings the test record from about 8 % to below the published "
-               "figure: at 1 kHz the error is dominated by content above 40 Hz (differentiated encoder noise), "
-               "which the benchmark's figure never sees. Dropping the edge samples (third row) removes the "
-               "filters' and differences' start-up transients, which weigh on the training figure. The scipy "
-               "re-do shows the remaining protocol differences are small: the published protocol itself gives "
-               "3.21 % here (the PDF prints 3.1117 %; its script's exact edge and decimation-phase details are "
-               "not reproduced), and evaluating sign(qd) on the decimated velocity (as qcar's effects are "
-               "evaluated, rather than decimating the sign column) costs about 0.1–0.15 points. With only the "
-               "benchmark's asymmetric law qcar gives the figure of the second table row; the loop's further "
-               "effects (position dependence, a small Dahl hysteresis), accepted on held-out RMSE and BIC, "
-               "bring the training figure to the published one and lower the test figure too.\n")
+               "decimating (second row of the protocol table) is what brings the test record from about 8 % to "
+               "near the published figure: at 1 kHz the error is dominated by content above 40 Hz (differentiated "
+               "encoder noise), which the benchmark's figure never sees. Dropping the edge samples (third row) "
+               "removes the filters' and differences' start-up transients, which weigh on the training figure. "
+               "The scipy re-do of the reference script shows what remains: its own Chebyshev decimation and "
+               "one-sided trimming give the figures of its first rows (the PDF prints 3.1117 %; the script's exact "
+               "edge and decimation-phase details are not reproduced), and evaluating sign(qd) after decimation "
+               "instead of decimating it costs the 0.1–0.2 points that `coulomb_sign` now recovers. The loop free "
+               f"to choose (degree 1) reaches {rel(lin):.4g} % on the training record with "
+               f"{lin['final']['parameters']} parameters and {verdict}." + at_bounds(lin) + "\n")
     for title, r in (("The loop, polynomial limited to degree 1 (the benchmark's viscous term)", lin),
                      ("The loop, polynomial degree chosen freely (BIC, 1..10)", free)):
         out.append(f"### {title}\n")
