@@ -54,7 +54,7 @@ fit::Record Dyno(int per_segment, unsigned seed) {
     t0 += per_segment / 200.0 + 0.7;
   }
   in.schedule_input = "voltage";
-  in.schedule_unit = "V";
+  in.schedule_unit = std::string("V");  // (assigning the literal trips GCC 12's -Wrestrict false positive)
   return fit::BuildRecord(in, fit::RecordOptions{});
 }
 
