@@ -8,6 +8,8 @@
 #include <set>
 #include <stdexcept>
 
+#include <Eigen/Dense>
+
 #include "fit/confound.h"
 #include "fit/generalization.h"
 #include "fit/plausibility.h"
@@ -52,13 +54,16 @@ struct SelectionFit {
   // Each held-out row's prediction by the fold law that held it out (SI);
   // NaN on the other rows.
   std::vector<double> held_out;
+  double trust_radius = 1e4;
 };
 
 SelectionFit FitModelRows(const ModelStructure& m, const std::vector<double>& start, const Record& record,
                           const Protocol& protocol, const JointFitOptions& joint) {
   const double u2 = record.output_to_si * record.output_to_si;
   SelectionFit fit;
-  fit.parameters = FitJointly(m, record, protocol.model, start, joint).parameters;
+  const JointFitSummary s = FitJointly(m, record, protocol.model, start, joint);
+  fit.parameters = s.parameters;
+  fit.trust_radius = s.trust_radius;
   fit.bic = Bic(SumOfSquares(m, fit.parameters, record, protocol.model) / u2,
                 static_cast<int>(protocol.model.size()), m.ParameterCount());
   return fit;
@@ -66,11 +71,18 @@ SelectionFit FitModelRows(const ModelStructure& m, const std::vector<double>& st
 
 // K-fold block cross-validation: per fold the law is refitted on the rows
 // the fold keeps, started from the model-row optimum (a local refinement,
-// so a law with several optima stays in the basin all the rows chose), and
+// so a law with several optima stays in the basin all the rows chose) and
+// at the trust radius the model-row fit ended with (at most
+// kFoldTrustRadiusCap: a fold's optimum is near, so Levenberg-Marquardt need
+// not grow its radius back from the default 1e4 step by step), and
 // scored on the block it holds out; the select RMSE pools the held-out
 // errors of every fold. Serial, so the sum's order is fixed.
-void Validate(const ModelStructure& m, const Record& record, const Protocol& protocol, const JointFitOptions& joint,
+constexpr double kFoldTrustRadiusCap = 1e8;
+
+void Validate(const ModelStructure& m, const Record& record, const Protocol& protocol, const JointFitOptions& model_joint,
               SelectionFit* fit) {
+  JointFitOptions joint = model_joint;
+  joint.initial_trust_radius = std::min(fit->trust_radius, kFoldTrustRadiusCap);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   fit->held_out.assign(record.y.size(), nan);
   double sse = 0;
@@ -209,12 +221,41 @@ struct DegreeChoice {
   SelectionFit fit;
 };
 
-// `current` refitted with its polynomial at `degree` (padded with zeros or
-// truncated, the effects started at their fit); not cross-validated.
+// The start of a lower degree: the polynomial of `degree` closest (least
+// squares over the model rows' inputs) to the current polynomial, so the
+// force the effects see hardly changes and the effects start near their
+// optimum; truncating the top terms instead moves the force by up to their
+// size (the refits then started at 10-100 times the optimum's cost). A
+// higher degree is padded with zeros (exact), and a scheduled polynomial is
+// truncated (WithDegree).
+std::vector<double> StartAtDegree(const ModelStructure& current, const std::vector<double>& parameters, int degree,
+                                  const Record& record, const std::vector<int>& rows, ModelStructure* out) {
+  std::vector<double> start = WithDegree(current, parameters, degree, out);
+  if (degree >= current.degree || current.scheduled || rows.empty()) return start;
+  const auto n = static_cast<Eigen::Index>(rows.size());
+  Eigen::MatrixXd basis(n, degree + 1);
+  Eigen::VectorXd target(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double z = current.scaling.ToScaled(record.samples[static_cast<std::size_t>(rows[static_cast<std::size_t>(i)])].x);
+    double force = parameters[static_cast<std::size_t>(current.degree)];
+    for (int j = current.degree - 1; j >= 0; --j) force = force * z + parameters[static_cast<std::size_t>(j)];
+    target(i) = force;
+    double power = 1;
+    for (int j = 0; j <= degree; ++j, power *= z) basis(i, j) = power;
+  }
+  const Eigen::VectorXd c = basis.colPivHouseholderQr().solve(target);
+  if (!c.allFinite()) return start;
+  for (int j = 0; j <= degree; ++j) start[static_cast<std::size_t>(j)] = c(j);
+  return start;
+}
+
+// `current` refitted with its polynomial at `degree` (StartAtDegree, the
+// effects started at their fit); not cross-validated.
 DegreeChoice RefitAtDegree(const ModelStructure& current, const SelectionFit& current_fit, int degree,
                            const Record& record, const Protocol& protocol, const IdentifyOptions& options) {
   ModelStructure candidate;
-  const std::vector<double> start = WithDegree(current, current_fit.parameters, degree, &candidate);
+  const std::vector<double> start = StartAtDegree(current, current_fit.parameters, degree, record,
+                                                   protocol.model, &candidate);
   return {candidate, FitModelRows(candidate, start, record, protocol, options.joint)};
 }
 
@@ -247,16 +288,21 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
 // asymmetry), and judged at the current degree it would pay for terms it
 // has replaced. Walks down from the current degree while the model-row BIC
 // falls, so a candidate that needs every term costs one extra fit; the
-// degree it stops at is cross-validated.
-DegreeChoice DescendDegree(const ModelStructure& candidate, const SelectionFit& candidate_fit, const Record& record,
-                           const Protocol& protocol, const IdentifyOptions& options) {
+// degree it stops at is cross-validated, unless its BIC does not beat
+// `bic_to_beat` (the current law's) by more than min_delta_bic: then the
+// addition rule rejects it whatever its select RMSE, which is left NaN
+// (IdentifyOptions::cross_validate_rejected).
+DegreeChoice DescendDegree(const ModelStructure& candidate, const SelectionFit& candidate_fit, double bic_to_beat,
+                           const Record& record, const Protocol& protocol, const IdentifyOptions& options) {
   DegreeChoice best{candidate, candidate_fit};
   for (int degree = candidate.degree - 1; degree >= options.baseline.min_degree; --degree) {
     DegreeChoice lower = RefitAtDegree(best.structure, best.fit, degree, record, protocol, options);
     if (!(lower.fit.bic < best.fit.bic)) break;
     best = std::move(lower);
   }
-  Validate(best.structure, record, protocol, options.joint, &best.fit);
+  if (options.cross_validate_rejected || bic_to_beat - best.fit.bic > options.min_delta_bic) {
+    Validate(best.structure, record, protocol, options.joint, &best.fit);
+  }
   return best;
 }
 
@@ -360,6 +406,10 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     if (error) *error = "identify fits the constant term (no through-origin or fixed intercept)";
     return false;
   }
+  if (!(selection_function_tolerance > 0 && selection_function_tolerance < 1)) {
+    if (error) *error = "selection_function_tolerance must be in (0, 1)";
+    return false;
+  }
   if (initializer_samples < 0 || threads < 0) {
     if (error) *error = "initializer_samples and threads must be >= 0";
     return false;
@@ -418,17 +468,28 @@ Elimination Eliminate(const ModelStructure& structure, const Record& record, con
   }
 }
 
+// The options of the loop's fits: the joint fit's function tolerance
+// loosened to selection_function_tolerance (the final refit keeps it).
+IdentifyOptions ForSelection(const IdentifyOptions& given) {
+  IdentifyOptions options = given;
+  options.joint.function_tolerance = std::max(given.joint.function_tolerance, given.selection_function_tolerance);
+  return options;
+}
+
 }  // namespace
 
 Elimination BackwardEliminate(const ModelStructure& structure, const std::vector<double>& parameters,
-                              const Record& record, const IdentifyOptions& options) {
+                              const Record& record, const IdentifyOptions& given) {
+  if (std::string error; !given.IsValid(&error)) throw std::invalid_argument(error);
+  const IdentifyOptions options = ForSelection(given);
   const Protocol protocol = MakeProtocol(record);
   SelectionFit with = FitAndValidate(structure, parameters, record, protocol, options.joint);
   return Eliminate(structure, record, protocol, options, &with);
 }
 
-IdentifySummary Identify(const Record& record, const IdentifyOptions& options, const Record* test_record) {
-  if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
+IdentifySummary Identify(const Record& record, const IdentifyOptions& given, const Record* test_record) {
+  if (std::string error; !given.IsValid(&error)) throw std::invalid_argument(error);
+  const IdentifyOptions options = ForSelection(given);
   IdentifySummary summary;
   const Protocol protocol = MakeProtocol(record);
   const std::vector<int>& model_rows = protocol.model;
@@ -586,7 +647,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
         }
       }
       DegreeChoice judged = DescendDegree(candidate, FitModelRows(candidate, start_parameters, record, protocol, joint),
-                                          record, protocol, options);
+                                          fit.bic, record, protocol, options);
       candidate = std::move(judged.structure);
       m.scored = std::move(judged.fit);
       m.test_rmse = TestRmse(candidate, m.scored.parameters, record, test_record);
@@ -722,7 +783,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
 
   // Final law on the fit and select rows.
   summary.final_structure = current;
-  const JointFitSummary final_fit = FitJointly(current, record, model_rows, fit.parameters, joint);
+  const JointFitSummary final_fit = FitJointly(current, record, model_rows, fit.parameters, given.joint);
   summary.final_parameters = final_fit.parameters;
   summary.final = ScoreModel(current, summary.final_parameters, record, fit, protocol, test_record);
   UncertaintyOptions uncertainty = options.uncertainty;

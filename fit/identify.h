@@ -101,6 +101,20 @@ struct IdentifyOptions {
   // With a scheduling input: whether the loop may propose the scheduled
   // baseline (every polynomial coefficient affine in the input).
   bool schedule_polynomial = true;
+  // A candidate whose model-row BIC does not beat the current law's by more
+  // than min_delta_bic fails the addition rule whatever its select RMSE, so
+  // by default its K-fold refits are skipped and its select_rmse is NaN
+  // ("-" in the report, null in JSON; it is then not in the Pareto list).
+  // true: every candidate is cross-validated (the same choices, slower).
+  bool cross_validate_rejected = false;
+  // The loop's joint fits (every law it judges, and their K-fold refits)
+  // stop when a step changes the cost by less than this fraction (or
+  // joint.function_tolerance, whichever is looser); the final refit uses
+  // joint.function_tolerance (1e-10). On the `qcar bench` records 1e-7
+  // against 1e-10 moved the select RMSEs by at most 2.1e-6 relative and the
+  // BICs by less than 0.03, far inside the rules' 1 % and 10, and made no
+  // choice differ.
+  double selection_function_tolerance = 1e-7;
 
   bool IsValid(std::string* error) const;
 };
@@ -128,7 +142,7 @@ struct CandidateTrial {
   std::string type;
   bool applicable = true;
   std::string why_not;       // when not applicable
-  double select_rmse = 0;    // output unit
+  double select_rmse = 0;    // output unit; NaN when not cross-validated (IdentifyOptions::cross_validate_rejected)
   double delta_bic = 0;      // current BIC - candidate BIC (positive: better)
   bool qualifies = false;
   bool added = false;

@@ -49,7 +49,7 @@ T TransformResidual(const T& e, RobustLoss loss, double scale) {
 // sample to sample, so the states are integrated once per evaluation, not
 // once per block of derivatives, and no n-long array of Jets is kept (each
 // row goes to its consumer as its sample is reached). B is the smallest of
-// 4, 8, 12, 16, 24, 32 that holds every parameter; a law with more than 32
+// 4, 8, 12, 16, 20, 24, 32 that holds every parameter; a law with more than 32
 // takes ceil(k / 32) sweeps of 32 columns each.
 class SweepCost {
  public:
@@ -122,6 +122,7 @@ class SweepCost {
     else if (k <= 8) sweep(std::integral_constant<int, 8>{});
     else if (k <= 12) sweep(std::integral_constant<int, 12>{});
     else if (k <= 16) sweep(std::integral_constant<int, 16>{});
+    else if (k <= 20) sweep(std::integral_constant<int, 20>{});
     else if (k <= 24) sweep(std::integral_constant<int, 24>{});
     else sweep(std::integral_constant<int, 32>{});
   }
@@ -183,7 +184,7 @@ Bounds BoundsOf(const ModelStructure& structure) {
 // scaled J^T J's diagonal clamped to [1e-6, 1e32], mu = 1 / radius), and
 // the candidate is x + d projected on the box. A parameter at a bound that
 // the gradient pushes outward is held for the step. The radius starts at
-// 1e4 and follows the gain ratio rho = actual / predicted decrease: a step
+// initial_trust_radius (1e4) and follows the gain ratio rho = actual / predicted decrease: a step
 // with rho > 1e-3 is taken and the radius divided by max(1/3, 1 - (2 rho -
 // 1)^3); a refused one divides it by 2, 4, 8, ... (Ceres' defaults, so the
 // iterates are those of Ceres' LEVENBERG_MARQUARDT to rounding and
@@ -217,7 +218,7 @@ JointFitSummary MinimizeLevenbergMarquardt(const SweepCost& cost, const Bounds& 
   Eigen::VectorXd xv = Eigen::Map<const Eigen::VectorXd>(x.data(), k);
   Eigen::MatrixXd r = r_aug.topLeftCorner(std::min<Eigen::Index>(r_aug.rows(), k), k);
   Eigen::VectorXd qte = r_aug.col(k).head(r.rows());
-  double radius = 1e4, decrease = 2;
+  double radius = options.initial_trust_radius, decrease = 2;
   int iterations = 0, invalid = 0;
   bool derivatives_next = true;  // evaluate the next candidate with its derivatives
   const char* why = "maximum iterations";
@@ -331,6 +332,7 @@ JointFitSummary MinimizeLevenbergMarquardt(const SweepCost& cost, const Bounds& 
   summary.parameters.assign(xv.data(), xv.data() + k);
   summary.cost = x_cost;
   summary.iterations = iterations;
+  summary.trust_radius = radius;
   summary.usable = true;
   char text[200];
   std::snprintf(text, sizeof text, "Levenberg-Marquardt: %d iterations, cost %.6e -> %.6e, %s", iterations,
@@ -563,6 +565,7 @@ bool JointFitOptions::IsValid(std::string* error) const {
   };
   if (loss != RobustLoss::kSquared && !(loss_scale > 0)) return fail("a robust loss needs a scale > 0");
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  if (!(initial_trust_radius > 0)) return fail("initial_trust_radius must be > 0");
   if (initializer_evaluations < 10) return fail("initializer_evaluations must be >= 10");
   return true;
 }

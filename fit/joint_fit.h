@@ -49,7 +49,11 @@ struct JointFitOptions {
   int max_iterations = 100;
   double function_tolerance = 1e-10;
   double parameter_tolerance = 1e-10;
-  int initializer_evaluations = 150;  // per searched dimension (DIRECT-L), plus as many for BOBYQA
+  int initializer_evaluations = 150;
+  // Levenberg-Marquardt's first trust radius (Ceres' default); a refit from
+  // a nearby optimum may start at the radius that fit ended with
+  // (JointFitSummary::trust_radius), so that it need not grow it back.
+  double initial_trust_radius = 1e4;  // per searched dimension (DIRECT-L), plus as many for BOBYQA
 
   bool IsValid(std::string* error) const;
 };
@@ -58,6 +62,7 @@ struct JointFitSummary {
   std::vector<double> parameters;
   double cost = 0;       // 0.5 * sum of (transformed) squared residuals at the end
   int iterations = 0;
+  double trust_radius = 0;  // Levenberg-Marquardt's at the end
   bool usable = false;   // false only when the law cannot be evaluated at the start
   std::string report;    // one line: iterations, cost before and after, why it stopped
 };
