@@ -110,11 +110,12 @@ struct IdentifyOptions {
   // The loop's joint fits (every law it judges, and their K-fold refits)
   // stop when a step changes the cost by less than this fraction (or
   // joint.function_tolerance, whichever is looser); the final refit uses
-  // joint.function_tolerance (1e-10). On the `qcar bench` records 1e-7
-  // against 1e-10 moved the select RMSEs by at most 2.1e-6 relative and the
-  // BICs by less than 0.03, far inside the rules' 1 % and 10, and made no
-  // choice differ.
-  double selection_function_tolerance = 1e-7;
+  // joint.function_tolerance (1e-10). Against 1e-10, 1e-8 moved the
+  // candidates' select RMSEs by at most 2e-7 relative on the `qcar bench`
+  // records and 3.2e-6 on a small one (tests/fit/test_identify_sweep.cc),
+  // far inside the rules' 1 % and 10 in BIC, and made no choice differ
+  // (1e-7 moved one friction candidate's by 1.4e-3, so it is not the default).
+  double selection_function_tolerance = 1e-8;
 
   bool IsValid(std::string* error) const;
 };

@@ -13,6 +13,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -425,7 +426,9 @@ TEST(IdentifyThreads, ReportIsTheSameAtOneAndTwoThreads) {
     ASSERT_EQ(a.steps[step].size(), b.steps[step].size());
     for (std::size_t i = 0; i < a.steps[step].size(); ++i) {
       EXPECT_EQ(a.steps[step][i].type, b.steps[step][i].type);
-      EXPECT_EQ(a.steps[step][i].select_rmse, b.steps[step][i].select_rmse);
+      // NaN: not cross-validated (its BIC already rejected it), at both thread counts.
+      const double sa = a.steps[step][i].select_rmse, sb = b.steps[step][i].select_rmse;
+      EXPECT_TRUE(sa == sb || (std::isnan(sa) && std::isnan(sb))) << sa << " " << sb;
       EXPECT_EQ(a.steps[step][i].parameters, b.steps[step][i].parameters);
     }
   }
@@ -433,6 +436,109 @@ TEST(IdentifyThreads, ReportIsTheSameAtOneAndTwoThreads) {
     const double sa = a.uncertainty.parameters[j].stderr_si, sb = b.uncertainty.parameters[j].stderr_si;
     EXPECT_TRUE(sa == sb || (std::isnan(sa) && std::isnan(sb))) << sa << " " << sb;
   }
+}
+
+// The bench's stateful damper record at 4 cycles a segment (2 587 samples,
+// truth: lag + Dahl hysteresis), seed 21, as above.
+fit::Record SmallStatefulRecord() {
+  fit::SyntheticSpec spec = fit::bench::DamperSpec(2600, true);
+  spec.seed = 21;
+  return fit::bench::DamperRecordOf(fit::GenerateRecord(spec));
+}
+
+std::vector<std::string> AddedTypesOf(const fit::IdentifySummary& s) {
+  std::vector<std::string> types;
+  for (const auto& e : s.effects_added) types.push_back(e.type);
+  return types;
+}
+
+// Skipping the K-fold refits of candidates whose BIC gain is at most
+// min_delta_bic changes no choice: the same effects and final law, bit for
+// bit, and the same select RMSE for every candidate that was
+// cross-validated; the skipped ones are NaN (and finite when every
+// candidate is cross-validated).
+TEST(IdentifySelection, BicRejectedCandidatesAreNotCrossValidatedAndChangeNoChoice) {
+  const fit::Record record = SmallStatefulRecord();
+  fit::IdentifyOptions fast;
+  fast.threads = 1;
+  fit::IdentifyOptions all = fast;
+  all.cross_validate_rejected = true;
+  const fit::IdentifySummary a = fit::Identify(record, fast), b = fit::Identify(record, all);
+  EXPECT_GE(a.effects_added.size(), 1u);
+  EXPECT_EQ(AddedTypesOf(a), AddedTypesOf(b));
+  EXPECT_EQ(a.final_parameters, b.final_parameters);
+  ASSERT_EQ(a.steps.size(), b.steps.size());
+  int skipped = 0, validated = 0;
+  for (std::size_t step = 0; step < a.steps.size(); ++step) {
+    ASSERT_EQ(a.steps[step].size(), b.steps[step].size());
+    for (std::size_t i = 0; i < a.steps[step].size(); ++i) {
+      const fit::CandidateTrial &ta = a.steps[step][i], &tb = b.steps[step][i];
+      ASSERT_EQ(ta.type, tb.type);
+      if (!ta.applicable) continue;
+      EXPECT_EQ(ta.delta_bic, tb.delta_bic) << ta.type;
+      EXPECT_EQ(ta.qualifies, tb.qualifies) << ta.type;
+      EXPECT_TRUE(std::isfinite(tb.select_rmse)) << ta.type;
+      if (ta.delta_bic > fast.min_delta_bic) {
+        EXPECT_EQ(ta.select_rmse, tb.select_rmse) << ta.type;
+        ++validated;
+      } else {
+        EXPECT_TRUE(std::isnan(ta.select_rmse)) << ta.type << " " << ta.select_rmse;
+        ++skipped;
+      }
+    }
+  }
+  EXPECT_GE(skipped, 1) << "no candidate was rejected by its BIC: the rule was not exercised";
+  EXPECT_GE(validated, 1);
+}
+
+// The loop's fits at selection_function_tolerance (1e-8) against the final
+// refit's 1e-10: the same effects, and each candidate's select RMSE within
+// 1e-4 relative and its BIC gain within 0.1 (the rules' margins are 1 % and
+// 10; at 1e-7 coulomb_friction's moved by 1.4e-3 here, so the default is
+// 1e-8).
+TEST(IdentifySelection, SelectionToleranceMovesTheScoresFarLessThanTheRulesMargins) {
+  const fit::Record record = SmallStatefulRecord();
+  fit::IdentifyOptions loose;
+  loose.threads = 1;
+  fit::IdentifyOptions tight = loose;
+  tight.selection_function_tolerance = 1e-10;
+  const fit::IdentifySummary a = fit::Identify(record, loose), b = fit::Identify(record, tight);
+  EXPECT_EQ(AddedTypesOf(a), AddedTypesOf(b));
+  ASSERT_EQ(a.steps.size(), b.steps.size());
+  int compared = 0;
+  double largest_relative = 0, largest_bic = 0;
+  for (std::size_t step = 0; step < a.steps.size(); ++step) {
+    ASSERT_EQ(a.steps[step].size(), b.steps[step].size());
+    for (std::size_t i = 0; i < a.steps[step].size(); ++i) {
+      const fit::CandidateTrial &ta = a.steps[step][i], &tb = b.steps[step][i];
+      if (!ta.applicable) continue;
+      EXPECT_NEAR(ta.delta_bic, tb.delta_bic, 0.1) << ta.type;
+      if (std::isfinite(ta.select_rmse) && std::isfinite(tb.select_rmse)) {
+        EXPECT_NEAR(ta.select_rmse, tb.select_rmse, 1e-4 * tb.select_rmse) << ta.type;
+        largest_relative = std::max(largest_relative, std::abs(ta.select_rmse - tb.select_rmse) / tb.select_rmse);
+        ++compared;
+      }
+      largest_bic = std::max(largest_bic, std::abs(ta.delta_bic - tb.delta_bic));
+    }
+  }
+  std::printf("  largest change: select RMSE %.3g relative, dBIC %.3g (%d compared)\n", largest_relative, largest_bic,
+              compared);
+  EXPECT_GE(compared, 1);
+}
+
+TEST(IdentifySelection, TolerancesOutOfRangeAreRefused) {
+  fit::IdentifyOptions options;
+  std::string error;
+  EXPECT_TRUE(options.IsValid(&error)) << error;
+  for (double bad : {0.0, -1e-7, 1.0, std::numeric_limits<double>::quiet_NaN()}) {
+    options.selection_function_tolerance = bad;
+    EXPECT_FALSE(options.IsValid(&error)) << bad;
+    EXPECT_NE(error.find("selection_function_tolerance"), std::string::npos) << error;
+  }
+  fit::JointFitOptions joint;
+  joint.initial_trust_radius = 0;
+  EXPECT_FALSE(joint.IsValid(&error));
+  EXPECT_NE(error.find("initial_trust_radius"), std::string::npos) << error;
 }
 
 }  // namespace
