@@ -272,7 +272,8 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
           {"version", 1},
           {"units",
            {{"errors", "rmse, select_rmse, rms, sse: in the output column's unit (" + y_unit +
-                           "; sse in its square); bic dimensionless, from SSE in that unit"},
+                           "; sse in its square); bic dimensionless, from SSE in that unit; a candidate's select_rmse is null "
+                           "when it was not cross-validated (its BIC gain was at most the threshold)"},
             {"effects", "parameters, intervals and settings in SI, in the units listed with each"},
             {"parameters", "value, stderr and ci95 in SI, in the unit listed with each; c0..cd the raw "
                            "polynomial coefficients in the SI input"},
