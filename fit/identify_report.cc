@@ -370,6 +370,7 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
           {"steps", steps},
           {"residual", residual},
           {"warnings", s.warnings},
+          {"joint_law", identification.joint ? JointLawReportJson(*identification.joint, y_unit) : json(nullptr)},
           {"qcar_version", kVersion}};
 }
 
@@ -502,6 +503,9 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
                           {"csv", source.csv_format},
                           {"assume_si", source.assume_si}};
   m.provenance.version = kVersion;
+  if (identification.joint && identification.joint->chosen) {
+    ApplyJointLaw(*identification.joint, input_unit.to_si, record.output_to_si, &m);
+  }
   return m;
 }
 
@@ -624,6 +628,7 @@ std::string IdentifySummaryText(const Identification& identification) {
         << Format(where.input_high / input_unit.to_si) << "] " << input_unit.symbol << " ("
         << Format(where.range_rms_ratio, "%.2f") << " x the overall RMS)\n";
   }
+  if (identification.joint) out << JointLawSummaryText(*identification.joint, units.y.symbol);
   return out.str();
 }
 
@@ -769,8 +774,21 @@ Identification RunIdentification(const RecordInput& input, const RecordUnits& un
     test_record = BuildRecordOrThrow(test->input, test_options, test->file);
     result.test_source = test->file.empty() ? "(test arrays)" : test->file;
   }
+  JointLawOptions joint;
+  if (!settings.joint.empty()) {
+    joint.roles = settings.joint;
+    joint.max_degree = settings.joint_max_degree;
+    std::string why;
+    if (!joint.IsValid(&why)) throw model::InputError(file, 0, "--joint", why);
+    for (const std::string& role : joint.roles) {
+      if (!RecordHasRegressor(record, role, &why)) throw model::InputError(file, 0, "--joint", why);
+    }
+  }
   try {
     result.summary = Identify(record, options, test_record ? &*test_record : nullptr);
+    if (!settings.joint.empty()) {
+      result.joint = IdentifyJointLaw(record, test_record ? &*test_record : nullptr, result.summary, joint, options);
+    }
   } catch (...) {
     model::RethrowAsInputError(file, "");
   }

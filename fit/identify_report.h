@@ -6,6 +6,7 @@
 // (tools/cmd_identify.cc) and the Python module's qcar.identify() both call
 // these, so a script gets the CLI's report field for field.
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 
 #include "fit/bandwidth.h"
 #include "fit/identify.h"
+#include "fit/identify_joint.h"
 #include "fit/record.h"
 #include "fit/record_io.h"
 #include "model/component_model.h"
@@ -51,6 +53,10 @@ struct IdentifySettings {
   std::string select = "bic";
   int lb_lags = 20;
   double lb_level = 0.01;
+  // --joint: the regressors of a joint law besides the input (fit/identify_joint.h),
+  // tried after the loop; empty: none. Its largest total degree.
+  std::vector<std::string> joint;
+  int joint_max_degree = 4;
 
   // The record and loop options these settings ask for, for a record with
   // or without time whose output unit is output_to_si SI units, with or
@@ -94,6 +100,7 @@ struct Identification {
   InputUnit input_unit;
   DifferentiatorChoice differentiator;
   std::string test_source;  // "" for the record's own test rows, else the test record's name
+  std::optional<JointLawIdentification> joint;  // with --joint
 };
 
 // The record from its input (filtering, decimation, held-out blocks), with

@@ -1,6 +1,7 @@
 add_library(qcar_model
   atomic_file.cc
   component_model.cc
+  joint_law.cc
   json_fields.cc
   system_model.cc
   error.cc

@@ -617,10 +617,10 @@ int CheckSchema(const FieldReader& reader, const json& root) {
   }
   if (!root.contains("version")) reader.Fail("version", "missing required field");
   const int version = reader.Integer(root["version"], "version");
-  if (version < kComponentModelVersion || version > kComponentModelCoefficientScheduleVersion) {
+  if (version < kComponentModelVersion || version > kComponentModelJointVersion) {
     reader.Fail("version", "unsupported schema version " + std::to_string(version) +
                                " (this qcar reads versions " + std::to_string(kComponentModelVersion) + " to " +
-                               std::to_string(kComponentModelCoefficientScheduleVersion) + ")");
+                               std::to_string(kComponentModelJointVersion) + ")");
   }
   return version;
 }
@@ -671,7 +671,8 @@ json ToJson(const ComponentModel& model) {
   const bool has_effects = !model.effects.empty();
   const bool scheduled = model.schedule.has_value();
   json document = {{"schema", kComponentModelSchema},
-          {"version", model.coefficient_schedule ? kComponentModelCoefficientScheduleVersion
+          {"version", model.joint                ? kComponentModelJointVersion
+                      : model.coefficient_schedule ? kComponentModelCoefficientScheduleVersion
                       : scheduled                ? kComponentModelScheduleVersion
                       : has_effects ? kComponentModelEffectsVersion
                                     : kComponentModelUncertaintyVersion},
@@ -691,7 +692,17 @@ json ToJson(const ComponentModel& model) {
           {"warnings", model.warnings},
           {"provenance", ProvenanceJson(model.provenance)},
           {"units", UnitsJson(model)}};
-  if (!has_effects && !scheduled) {
+  if (model.joint) {
+    json list = json::array();
+    for (const EffectTerm& effect : model.effects) list.push_back(EffectJson(effect, false));
+    document["effects"] = std::move(list);
+    document["joint"] = JointLawToJson(*model.joint);
+    document["units"]["joint"] =
+        "regressors in SI (center, scale, domain in the unit beside each), counted in the sense of input.convention "
+        "(velocity = d displacement/dt); the force is the polynomial plus sum_m scaled_coefficients[m] prod_k "
+        "((r_k - center_k) / scale_k)^monomials[m][k] plus the effects; scaled_coefficients, stderr, ci95 (95 %) in "
+        "N (SI output)";
+  } else if (!has_effects && !scheduled) {
     document["uncertainty"] = UncertaintyJson(model.uncertainty);
     document["robust"] = RobustJson(model.robust);
   } else {
@@ -736,6 +747,7 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
                      : version == kComponentModelScheduleVersion  ? fields_of({"effects", "schedule"})
                      : version == kComponentModelCoefficientScheduleVersion
                          ? fields_of({"effects", "schedule", "coefficient_schedule"})
+                     : version == kComponentModelJointVersion     ? fields_of({"effects", "joint"})
                                                                   : fields_of({"uncertainty", "robust"});
 
   ComponentModel model;
@@ -792,6 +804,18 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
       }
     }
   }
+  if (version == kComponentModelJointVersion) {
+    const json& list = reader.Array(root["effects"], "effects");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      model.effects.push_back(ReadEffect(reader, list[i], Element("effects", i), false));
+    }
+    const Dimension input = ParseUnit(model.input.unit).dimension;
+    if (input != Dimension::kVelocity && input != Dimension::kLength) {
+      reader.Fail("joint", "a joint law needs an input that is a displacement or a velocity, found '" +
+                               model.input.unit + "'");
+    }
+    model.joint = JointLawFromJson(root["joint"], source, input == Dimension::kVelocity ? "velocity" : "displacement");
+  }
   if (version == kComponentModelUncertaintyVersion) {
     if (!root["uncertainty"].is_null()) model.uncertainty = ReadUncertainty(reader, root["uncertainty"], model.degree);
     if (!root["robust"].is_null()) model.robust = ReadRobust(reader, root["robust"]);
@@ -810,7 +834,11 @@ std::string ComponentModelText(const ComponentModel& model, const std::string& n
                        "refusing to write an invalid model: a scheduled effect needs the model's schedule");
     }
   }
-  if ((!model.effects.empty() || model.schedule) && (model.uncertainty || model.robust)) {
+  if (model.joint && model.schedule) {
+    throw InputError(name, 0, "joint",
+                     "refusing to write an invalid model: no schema version holds both a joint law and a schedule");
+  }
+  if ((!model.effects.empty() || model.schedule || model.joint) && (model.uncertainty || model.robust)) {
     throw InputError(name, 0, "uncertainty",
                      "refusing to write an invalid model: no schema version holds both effects and an "
                      "uncertainty or robust summary");
@@ -839,6 +867,11 @@ double EvaluateModel(const ComponentModel& model, double x) {
                      "the polynomial's coefficients depend on the " +
                          (model.schedule ? model.schedule->role : std::string("scheduling input")) +
                          "; evaluating it needs that input (qcar sim --schedule runs it)");
+  }
+  if (model.joint) {
+    throw InputError("", 0, "joint",
+                     "the law is a joint polynomial in several regressors; evaluating it needs all of them "
+                     "(qcar sim runs it)");
   }
   return EvaluatePolynomial(model.scaled_coefficients, model.scaling.ToScaled(x));
 }

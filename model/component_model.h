@@ -11,10 +11,12 @@
 //              `schedule`: null, or the slopes of its parameters);
 //   version 5: version 4 plus `coefficient_schedule`: the polynomial's
 //              coefficients affine in the scheduling input too (effects
-//              may then be plain or scheduled).
+//              may then be plain or scheduled);
+//   version 6: version 2 plus `joint`, a joint polynomial in several
+//              regressors (model/joint_law.h) added to the polynomial.
 // A model without effects is written as version 3, one with effects as
 // version 2, one with scheduled effects as version 4, one with scheduled
-// coefficients as version 5; all five are read. A newer field gets a new version rather than
+// coefficients as version 5, one with a joint law as version 6; all six are read. A newer field gets a new version rather than
 // an optional field, so an older qcar says "unsupported schema version"
 // instead of "unknown field". Field names are fixed (see README, "The JSON
 // model file"); the reader rejects unknown and missing fields, so a typo in a
@@ -31,6 +33,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/joint_law.h"
 #include "model/output_file.h"
 #include "model/polynomial.h"
 #include "model/units.h"
@@ -43,6 +46,7 @@ inline constexpr int kComponentModelEffectsVersion = 2;      // with `effects`
 inline constexpr int kComponentModelUncertaintyVersion = 3;  // with `uncertainty`, `robust`
 inline constexpr int kComponentModelScheduleVersion = 4;     // with `schedule` (scheduled effects)
 inline constexpr int kComponentModelCoefficientScheduleVersion = 5;  // with `coefficient_schedule`
+inline constexpr int kComponentModelJointVersion = 6;        // with `joint` (model/joint_law.h)
 
 enum class ComponentKind { kSpring, kDamper, kTire, kGeneric };
 const char* ToString(ComponentKind kind);
@@ -207,6 +211,7 @@ struct ComponentModel {
   std::vector<EffectTerm> effects;          // empty: a polynomial model (version 1 or 3)
   std::optional<ScheduleInput> schedule;    // with scheduled effects (version 4) or coefficients (version 5)
   std::optional<CoefficientSchedule> coefficient_schedule;  // scheduled coefficients (version 5)
+  std::optional<JointLaw> joint;            // a joint law in several regressors (version 6)
   std::optional<CoefficientUncertainty> uncertainty;  // none: not known (older file, dof 0, rank deficient)
   std::optional<RobustSummary> robust;                // none: a least-squares fit
 };
@@ -229,7 +234,8 @@ nlohmann::json ToJson(const ComponentModel& model);
 // parameters' slopes (the effect `schedule` is null or absent elsewhere);
 // version 5 as version 4 with `coefficient_schedule` an object of degree + 1
 // `slopes`, `slopes_si`, `scaled_slopes` and `slope_intervals_si` (and no
-// scheduled effect needed); `uncertainty` and
+// scheduled effect needed); version 6 as version 2 with `joint`
+// (model/joint_law.h: its first regressor the input's role); `uncertainty` and
 // `robust` must be present (object or null) in version 3 only. An
 // uncertainty must be square (degree + 1), symmetric, with a non-negative
 // diagonal, sigma >= 0, 1 <= parameters <= degree + 1, dof >= 1.
@@ -260,7 +266,8 @@ std::string ComponentModelText(const ComponentModel& model, const std::string& n
 // fit/polyfit.h). A version-2 model's effects are not included: they need a
 // record's rates and time. `qcar eval` and the Python module evaluate here.
 // Throws InputError (field coefficient_schedule) for scheduled coefficients,
-// which need the scheduling input's value.
+// which need the scheduling input's value, and (field joint) for a joint
+// law, which needs its other regressors.
 double EvaluateModel(const ComponentModel& model, double x);
 // Whether x (input units) lies in the fitted domain.
 bool InModelDomain(const ComponentModel& model, double x);

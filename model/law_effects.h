@@ -34,6 +34,7 @@
 #include "model/effects/registry.h"
 #include "model/error.h"
 #include "model/force_law.h"
+#include "model/joint_law.h"
 
 namespace qcar::model {
 
@@ -180,6 +181,8 @@ class LawEffectLanes {
     to_file_[l] = chain.to_file_[from];
     from_file_[l] = chain.from_file_[from];
     input_to_file_[l] = chain.input_to_file_[from];
+    joint_[l] = chain.joint_[from];
+    has_joint_ = chain.has_joint_;
   }
 
   // Lane l's sign s and scales a (force), b (input) (see above).
@@ -193,7 +196,9 @@ class LawEffectLanes {
   // batch must).
   template <int V>
   bool SameStructure(const LawEffectLanes<V>& other) const {
-    if (count_ != other.count_ || velocity_input_ != other.velocity_input_) return false;
+    if (count_ != other.count_ || velocity_input_ != other.velocity_input_ || has_joint_ != other.has_joint_) {
+      return false;
+    }
     for (int i = 0; i < count_; ++i) {
       if (type_[i] != other.type_[i]) return false;
     }
@@ -207,12 +212,18 @@ class LawEffectLanes {
   // first effect state: state j of lane l at [j W + l].
   void Force(const double* polynomial, const double* q, const double* rate, const double* displacement,
              const double* state, double* derivative, double* out) const {
-    if (count_ == 0) {  // no effect: the polynomial itself, not mapped there and back
+    if (count_ == 0 && !has_joint_) {  // no effect: the polynomial itself, not mapped there and back
       for (int l = 0; l < W; ++l) out[l] = polynomial[l];
       return;
     }
     alignas(64) double force[W];
     for (int l = 0; l < W; ++l) force[l] = polynomial[l] * to_file_[l];
+    if (has_joint_) {  // an additive term in the file's coordinates, before the chain
+      for (int l = 0; l < W; ++l) {
+        const effects::Sample s = FileSample(input_to_file_[l], velocity_input_, q[l], rate[l], displacement[l]);
+        force[l] += joint_[l](s.displacement, s.motion);
+      }
+    }
     for (int i = 0; i < count_; ++i) {
       effects::VisitEffect(type_[i], [&](auto e) {
         using E = decltype(e);
@@ -252,6 +263,9 @@ class LawEffectLanes {
   // F_file = s F_veh / a, F_veh = a s F_file and k = s / b per lane, as
   // factors: no division on the per-step path.
   alignas(64) double to_file_[W], from_file_[W], input_to_file_[W];
+  // The joint term of each lane's law (model/joint_law.h), if any lane has one.
+  JointTerm joint_[W];
+  bool has_joint_ = false;
 };
 
 class LawEffects {
@@ -359,6 +373,20 @@ class LawEffects {
     return out;
   }
 
+  // Adds a joint law (model/joint_law.h) of the same file, run in the file's
+  // coordinates like the effects, under the run's extrapolation policy.
+  // Throws InputError (file, joint field) for what the simulator cannot run:
+  // an acceleration regressor.
+  void SetJoint(const JointLaw& law, const std::string& file, Extrapolation policy) {
+    lane_.joint_[0] = JointTerm(law, file, policy);
+    lane_.has_joint_ = true;
+    for (const JointRegressor& r : law.regressors) {
+      if (!velocity_input_ && r.role == "velocity") reads_rate_ = true;
+    }
+  }
+  bool has_joint() const { return lane_.has_joint_; }
+  const JointTerm& joint() const { return lane_.joint_[0]; }
+
   // Whether an effect of type `type` reads the rate of a law's input (of a
   // length input: a velocity input's rate would be an acceleration).
   static bool NeedsRate(const std::string& type, bool velocity_input) {
@@ -371,7 +399,7 @@ class LawEffects {
   int count() const { return count_; }
   int state_count() const { return state_count_; }
   // No effect and fixed coefficients: the polynomial alone.
-  bool empty() const { return count_ == 0 && !polynomial_scheduled_; }
+  bool empty() const { return count_ == 0 && !polynomial_scheduled_ && !lane_.has_joint_; }
   const LawEffect& effect(int i) const { return effects_[static_cast<std::size_t>(i)]; }
 
   // The force at `m` given the polynomial's value there (vehicle scale,
@@ -410,8 +438,10 @@ class LawEffects {
     LawMotion m;
     m.q = q;
     std::array<double, 2 * kMaxLawEffects> local{};
-    if (count_ == 0) return polynomial;  // as Force
-    const double f = EffectChainRest(count_, Link(), ToSample(m), local.data(), polynomial * lane_.to_file_[0]);
+    if (count_ == 0 && !lane_.has_joint_) return polynomial;  // as Force
+    const effects::Sample s = ToSample(m);
+    const double start = polynomial * lane_.to_file_[0] + lane_.joint_[0](s.displacement, s.motion);
+    const double f = EffectChainRest(count_, Link(), s, local.data(), start);
     if (rest_state) std::copy(local.begin(), local.begin() + state_count_, rest_state);
     return f * lane_.from_file_[0];
   }

@@ -216,6 +216,7 @@ struct RigLaw {
   std::optional<ScheduleInput> schedule;
   std::optional<ForceLaw> law_slope;  // a version-5 law's dF/ds (ComponentLaws)
   double schedule_reference = 0;
+  std::optional<JointLaw> joint;      // a version-6 law's joint term (ComponentLaws)
 };
 
 RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std::string& field) {
@@ -240,6 +241,7 @@ RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std
     // travel with the law and the simulator runs them (model/law_effects.h).
     rig.effects = component.effects;
     rig.schedule = component.schedule;
+    rig.joint = component.joint;
     const Dimension expected = role == "damper" ? Dimension::kVelocity : Dimension::kLength;
     const Unit input = ParseUnit(component.input.unit, name_of_law + ": input.unit");
     const Unit output = ParseUnit(component.output.unit, name_of_law + ": output.unit");
@@ -309,6 +311,7 @@ ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& rol
   if (!rig.note.empty()) out.notes.push_back(rig.note);
   out.effects = rig.effects;
   out.schedule = rig.schedule;
+  out.joint = rig.joint;
   const bool is_damper = role == "damper";
 
   switch (spec.scaling.method) {
@@ -359,7 +362,7 @@ ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& rol
                        linear.source + " has degree " + std::to_string(linear.law.degree()) +
                            "; a linear fit must have degree 1");
     }
-    if (!linear.effects.empty() || linear.law_slope) {
+    if (!linear.effects.empty() || linear.law_slope || linear.joint) {
       throw InputError(definition.source, 0, role + ".linear_fit",
                        linear.source + " has effects or scheduled coefficients; a linear fit must be a plain polynomial");
     }
@@ -367,14 +370,14 @@ ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& rol
     out.linear_fit_source = linear.source;
     out.has_linear_fit = true;
     if (!linear.note.empty()) out.notes.push_back(linear.note);
-  } else if (out.law.degree() <= 1 && out.effects.empty() && !out.law_slope) {
+  } else if (out.law.degree() <= 1 && out.effects.empty() && !out.law_slope && !out.joint) {
     out.linear_fit = out.law;
     out.linear_fit_source = "the law itself (it is linear)";
     out.has_linear_fit = true;
   } else if (out.law.bounded()) {
     out.linear_fit = out.law.LeastSquaresLine();
     out.linear_fit_source = "least-squares line of " + out.source + " over its domain" +
-                            (out.effects.empty() ? "" : " (its polynomial part; effects ignored)") +
+                            (out.effects.empty() && !out.joint ? "" : " (its polynomial part; effects and joint term ignored)") +
                             (out.law_slope ? " at the middle of its schedule's domain" : "");
     out.has_linear_fit = true;
   }

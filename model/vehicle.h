@@ -128,6 +128,9 @@ struct ComponentLaws {
   // covered). Unset for a law whose coefficients are fixed.
   std::optional<ForceLaw> law_slope;
   double schedule_reference = 0;  // SI
+  // A version-6 file's joint law (model/joint_law.h), in the file's
+  // coordinates like `effects`; `law` is its pure part in the input.
+  std::optional<JointLaw> joint;
   // The polynomial at scheduling input s (SI): `law` itself without a slope.
   ForceLaw LawAt(double s) const { return law_slope ? law.Plus(*law_slope, s - schedule_reference) : law; }
 };

@@ -353,6 +353,7 @@ py::dict LawInfo(const model::ComponentLaws& c) {
   d["input_scale"] = c.scale.input;
   d["rig_sense"] = model::ToString(c.rig_sense);
   d["effects"] = effects;
+  d["joint"] = c.joint ? py::object(py::str(model::JointLawToJson(*c.joint).dump())) : py::object(py::none());
   d["linear_fit_source"] = c.linear_fit_source;
   return d;
 }
@@ -996,7 +997,9 @@ PYBIND11_MODULE(_qcar, m) {
       .def_readwrite("max_degree", &fit::IdentifySettings::max_degree)
       .def_readwrite("select", &fit::IdentifySettings::select)
       .def_readwrite("lb_lags", &fit::IdentifySettings::lb_lags)
-      .def_readwrite("lb_level", &fit::IdentifySettings::lb_level);
+      .def_readwrite("lb_level", &fit::IdentifySettings::lb_level)
+      .def_readwrite("joint", &fit::IdentifySettings::joint)
+      .def_readwrite("joint_max_degree", &fit::IdentifySettings::joint_max_degree);
   m.def("identify", &Identify, py::arg("t"), py::arg("x"), py::arg("y"), py::arg("aux"), py::arg("x_unit"),
         py::arg("y_unit"), py::arg("t_unit"), py::arg("aux_units"), py::arg("x_name"), py::arg("y_name"),
         py::arg("settings"), py::arg("test_t"), py::arg("test_x"), py::arg("test_y"), py::arg("test_aux"),

@@ -70,9 +70,11 @@ EffectLaws BuildEffectLaws(const model::Vehicle& vehicle, const std::vector<Sche
     signal = SignalFor(c, schedules);
     std::optional<model::ForceLaw> slope = c.law_slope;
     if (slope) slope->set_extrapolation(extrapolation);
-    return model::LawEffects::Build(c.effects, c.source, velocity_input, rate_known, sign, c.scale.force,
-                                    c.scale.input, signal ? std::optional<double>(signal->At(0.0)) : std::nullopt,
-                                    slope);
+    model::LawEffects chain =
+        model::LawEffects::Build(c.effects, c.source, velocity_input, rate_known, sign, c.scale.force, c.scale.input,
+                                 signal ? std::optional<double>(signal->At(0.0)) : std::nullopt, slope);
+    if (c.joint) chain.SetJoint(*c.joint, c.source, extrapolation);
+    return chain;
   };
   e.spring = build(vehicle.spring, false, true, e.spring_schedule);
   e.damper = build(vehicle.damper, true, true, e.damper_schedule);
@@ -165,12 +167,12 @@ QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
 
   bool has_effects = false;
   for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
-    has_effects = has_effects || !c->effects.empty() || c->law_slope.has_value();
+    has_effects = has_effects || !c->effects.empty() || c->law_slope.has_value() || c->joint.has_value();
   }
   EffectLaws effects;
   if (has_effects && kind == ModelKind::kLinearFit) {
-    setup.warnings.push_back("--model linear-fit runs the linear fits, which carry none of the laws' effects "
-                             "or schedules");
+    setup.warnings.push_back("--model linear-fit runs the linear fits, which carry none of the laws' effects, "
+                             "schedules or joint terms");
   } else if (has_effects) {
     effects = BuildEffectLaws(vehicle, schedules, extrapolation);
     for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {

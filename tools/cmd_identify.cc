@@ -265,7 +265,7 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "drop N samples at both ends of every segment after filtering and differentiation (needs --t)")
       ->check(CLI::Range(0, 100000000));
   cmd->add_option("--report", args->report_out, "write the JSON report (- for stdout)")->required();
-  cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2, v4 with a scheduled effect, v5 with a scheduled polynomial; - for stdout)");
+  cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2, v4 with a scheduled effect, v5 with a scheduled polynomial, v6 with a --joint law; - for stdout)");
   cmd->add_option("--plot", args->plot_out, "draw the residual before and after (PNG, or PDF/SVG by extension; - for stdout)");
   cmd->add_option("--residual-out", args->residual_out,
                   "write t, x, y, both laws and both residuals to a CSV (- for stdout)");
@@ -298,6 +298,14 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "does not depend on it)")
       ->check(CLI::Range(0, 1024));
   cmd->add_option("--effects", args->settings.effects, "effect types to try (default: all)")->delimiter(',');
+  cmd->add_option("--joint", args->settings.joint,
+                  "after the loop, try a joint law: a polynomial in the input and these regressors at once "
+                  "(displacement, velocity, acceleration; cross terms included), chosen by the loop's rule "
+                  "against its final law; the model file is then version 6")
+      ->delimiter(',');
+  cmd->add_option("--joint-max-degree", args->settings.joint_max_degree,
+                  "largest total degree of the --joint law (default 4)")
+      ->check(CLI::Range(1, 7));
   cmd->add_option("--loss", args->settings.loss, "squared (default), huber or cauchy")
       ->check(OneOf({"squared", "huber", "cauchy"}));
   cmd->add_option("--loss-scale", args->settings.loss_scale, "robust loss scale, output units")->check(CLI::NonNegativeNumber);

@@ -141,6 +141,7 @@ for _key in ("component", "input", "output", "degree", "scaling", "domain", "dom
 ComponentModel.uncertainty = property(lambda self: self.document.get("uncertainty"))
 ComponentModel.robust = property(lambda self: self.document.get("robust"))
 ComponentModel.effects = property(lambda self: self.document.get("effects", []))
+ComponentModel.joint = property(lambda self: self.document.get("joint"))  # a version-6 joint law, or None
 ComponentModel.coefficients = property(lambda self: _array(self.document["coefficients"]))
 ComponentModel.coefficients_si = property(lambda self: _array(self.document["coefficients_si"]))
 ComponentModel.to_dict = lambda self: json.loads(self.to_json())
@@ -288,7 +289,9 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
     split (FIT, SELECT, TEST fractions), gap_factor, min_delta_bic,
     min_improvement, max_effects, effects (a list of types),
     schedule_polynomial (False: `--no-polynomial-schedule`), loss,
-    loss_scale, min_degree, max_degree, select, lb_lags, lb_level. As on the
+    loss_scale, min_degree, max_degree, select, lb_lags, lb_level, joint (a
+    list of regressor roles: `--joint`, the model is then version 6 when the
+    joint law is chosen), joint_max_degree. As on the
     command line, the differentiator is chosen by the bandwidth check unless
     central_differences, sg_window or sg_order is given (or
     auto_differentiator=False). Returns an Identification(report, model,
@@ -302,7 +305,7 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
         if not hasattr(s, key):
             raise InputError(f"'{key}': unknown setting (known: "
                              + ", ".join(k for k in dir(s) if not k.startswith("_")) + ")")
-        setattr(s, key, list(value) if key in ("effects", "split") else value)
+        setattr(s, key, list(value) if key in ("effects", "split", "joint") else value)
     aux_roles = []
     if isinstance(aux, dict):
         aux_roles = list(aux)

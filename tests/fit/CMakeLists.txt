@@ -23,6 +23,8 @@ qcar_add_test(test_identify_trust SOURCES test_identify_trust.cc LIBS qcar_fit)
 qcar_add_test(test_identify_schedule SOURCES test_identify_schedule.cc LIBS qcar_fit)
 # The one-sweep Jacobian, the streamed uncertainty, threads (issue 15).
 qcar_add_test(test_identify_sweep SOURCES test_identify_sweep.cc LIBS qcar_fit)
+# A joint law in several regressors (issue 12, several inputs).
+qcar_add_test(test_joint_law_fit SOURCES test_joint_law_fit.cc LIBS qcar_fit)
 qcar_add_test(test_system_fit SOURCES test_system_fit.cc LIBS qcar_fit)
 
 # Speed of the system identification (not run by ctest): build/tests/fit/bench_system

@@ -4,8 +4,8 @@
     python3 tests/fuzz/make_seeds.py [QCAR_BINARY]
 
 Each seed goes to tests/fuzz/corpus/TARGET/seed-NAME. With the qcar binary,
-model files written by `qcar fit` and `qcar identify` (version 2, effects)
-are seeds too. `tools/fuzz.sh merge TARGET` then minimizes the corpus
+model files written by `qcar fit` and `qcar identify` (version 2, effects;
+version 6, a joint law) are seeds too. `tools/fuzz.sh merge TARGET` then minimizes the corpus
 (libFuzzer -merge=1), which keeps only the inputs that add coverage.
 
 Sources: experiments/examples (the spring rig record), the measured records
@@ -92,6 +92,24 @@ def models(qcar):
                                      "--component", "spring", "--report", os.path.join(tmp, "report.json"),
                                      "--model-out", os.path.join(tmp, "identify_spring.json")],
         }
+        # A joint-law damper (version 6): a record generated here, F = 1500 v
+        # + 20000 d + 60000 d v + N(0, 5 N) on a two-tone stroke, identified
+        # with --joint displacement.
+        import math
+        import random
+        noise = random.Random(1)
+        dyno = os.path.join(tmp, "joint_dyno.csv")
+        with open(dyno, "w") as f:
+            f.write("t [s],v [m/s],F [N],d [m]\n")
+            for i in range(3000):
+                t, w1, w2 = 0.002 * i, 2 * math.pi * 0.7, 2 * math.pi * 1.9
+                d = 0.02 * math.sin(w1 * t) + 0.015 * math.sin(w2 * t + 1)
+                v = 0.02 * w1 * math.cos(w1 * t) + 0.015 * w2 * math.cos(w2 * t + 1)
+                f.write(f"{t:.6f},{v:.9g},{1500 * v + 20000 * d + 60000 * d * v + noise.gauss(0, 5):.9g},{d:.9g}\n")
+        runs["identify_joint_damper.json"] = [
+            qcar, "identify", dyno, "--x", "v", "--y", "F", "--t", "t", "--aux", "displacement=d",
+            "--component", "damper", "--effects", "position_dependence", "--joint", "displacement",
+            "--report", os.path.join(tmp, "report_joint.json"), "--model-out", os.path.join(tmp, "identify_joint_damper.json")]
         for name, command in runs.items():
             subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             with open(os.path.join(tmp, name), "rb") as f:

@@ -9,7 +9,7 @@ add_dependencies(sim_cli_test qcar)  # it runs the qcar binary
 # the step warnings and the work limits (issue 9).
 qcar_add_test(sim_error_estimate_test SOURCES error_estimate_test.cc LIBS qcar_sim)
 # Laws with effects (version-2 component models) in the simulator.
-qcar_add_test(sim_effects_test SOURCES effects_test.cc LIBS qcar_sim)
+qcar_add_test(sim_effects_test SOURCES effects_test.cc joint_law_test.cc LIBS qcar_sim)
 
 # Speed of the per-step path (Google Benchmark; not run by ctest):
 #   cmake --build BUILD --target bench_sim && BUILD/tests/sim/bench_sim

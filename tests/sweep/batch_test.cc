@@ -579,3 +579,51 @@ TEST(BatchContact, ATireLawThatPullsAtSmallCompressionGivesNoPullMatchingAnIndep
 
 }  // namespace
 }  // namespace qcar::sim
+
+namespace qcar::sim {
+namespace {
+
+// Members whose damper has a joint law (model/joint_law.h) in velocity and
+// displacement, each its own coefficients, batched together (and with
+// plain members), agree with Simulate, under both extrapolation policies
+// that run (the strokes leave the joint law's displacement domain).
+TEST(BatchRunner, MembersWithAJointLawDamperMatchSimulateBitwise) {
+  const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
+  model::JointLaw law;
+  law.regressors = {{"velocity", "v", "m/s", "compression positive", 0.0, 0.5, {-1.0, 1.0}},
+                    {"displacement", "d", "m", "compression positive", 0.0, 0.01, {-0.01, 0.01}}};
+  law.total_degree = 2;
+  law.monomials = {{0, 1}, {1, 1}, {0, 2}};
+  std::vector<Member> members;
+  for (int i = 0; i < 10; ++i) {
+    model::Vehicle v = light;
+    if (i % 5 != 4) {
+      law.scaled_coefficients = {100.0 + 10 * i, 200.0 - 15 * i, 30.0 * i};
+      v.damper.joint = law;
+    }
+    const model::Extrapolation policy = i % 2 == 0 ? model::Extrapolation::kLinear : model::Extrapolation::kPolynomial;
+    members.push_back(MetricsMember(BuildQuarterCar(v, ModelKind::kNonlinear, policy),
+                                    std::make_shared<Road>(Road::Parse("sine:amplitude=0.03,frequency=" +
+                                                                       std::to_string(1 + i % 3), 1.0)),
+                                    1.0, 1e-3));
+  }
+  const std::vector<BatchResult> results = RunMembers(members, 2);
+  int joint = 0;
+  for (std::size_t i = 0; i < members.size(); ++i) {
+    const std::string who = "member " + std::to_string(i);
+    const SimulationSummary s = Simulate(members[i].setup, *members[i].road, members[i].options);
+    ASSERT_TRUE(results[i].ok) << who << ": " << results[i].error;
+    ExpectSameMetrics(results[i].metrics, s.metrics, who);
+    joint += members[i].setup.effects.damper.has_joint() ? 1 : 0;
+  }
+  EXPECT_EQ(joint, 8);
+  EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values";
+  // The term acts: member 0 differs from the same car without it.
+  model::Vehicle plain = light;
+  const SimulationSummary without = Simulate(BuildQuarterCar(plain, ModelKind::kNonlinear, model::Extrapolation::kLinear),
+                                             *members[0].road, members[0].options);
+  EXPECT_NE(without.metrics.sprung_acceleration_rms, results[0].metrics.sprung_acceleration_rms);
+}
+
+}  // namespace
+}  // namespace qcar::sim

@@ -1,0 +1,151 @@
+#include "fit/identify_joint.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "model/polynomial.h"
+
+namespace qcar::fit {
+namespace {
+
+using json = nlohmann::json;
+
+json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::string Text(double v) {
+  if (!std::isfinite(v)) return "-";
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.6g", v);
+  return buffer;
+}
+
+json ScoreJson(const RowScore& s, const std::string& rows) {
+  return {{"n", s.n}, {"rmse", Num(s.rmse)}, {"r2", Num(s.r2)}, {"error_pct", Num(s.error_pct)}, {"rows", rows}};
+}
+
+}  // namespace
+
+JointLawIdentification IdentifyJointLaw(const Record& record, const Record* test_record, const IdentifySummary& loop,
+                                        const JointLawOptions& joint, const IdentifyOptions& options) {
+  JointLawIdentification out;
+  out.fit = FitJointLaw(record, joint);
+  out.predicted = PredictJointLaw(out.fit, record);
+  out.fit_score = ScoreRows(out.predicted, record, record.FitRows());
+  out.select_score = ScoreRows(out.predicted, record, record.SelectRows());
+  if (test_record) {
+    out.test_score = ScoreRows(PredictJointLaw(out.fit, *test_record), *test_record, test_record->AllRows());
+  } else {
+    out.test_score = ScoreRows(out.predicted, record, record.TestRows());
+  }
+  out.delta_bic = loop.final.fit_bic - out.fit.bic;
+  out.loop_select_rmse = loop.final.select_rmse;
+  const bool bic_better = out.delta_bic > options.min_delta_bic;
+  const bool select_better = out.fit.select_rmse < (1 - options.min_relative_improvement) * out.loop_select_rmse;
+  out.chosen = bic_better && select_better;
+  out.reason = std::string(out.chosen ? "chosen" : "not chosen") + ": delta BIC " + Text(out.delta_bic) +
+               (bic_better ? " > " : " <= ") + Text(options.min_delta_bic) + ", select RMSE " +
+               Text(out.fit.select_rmse) + " vs the loop's " + Text(out.loop_select_rmse) +
+               (select_better ? " (lower by " : " (not lower by ") + Text(100 * options.min_relative_improvement) +
+               " % or more)";
+  return out;
+}
+
+json JointLawReportJson(const JointLawIdentification& joint, const std::string& output_unit) {
+  const JointLawFit& f = joint.fit;
+  json regressors = json::array();
+  for (const auto& r : f.law.regressors) {
+    regressors.push_back({{"role", r.role}, {"unit", r.unit}, {"center", r.center}, {"scale", r.scale},
+                          {"domain", r.domain}});
+  }
+  json parameters = json::array();
+  for (std::size_t j = 0; j < f.names.size(); ++j) {
+    parameters.push_back({{"name", f.names[j]},
+                          {"value", Num(f.values[j])},
+                          {"unit", "N (coefficient of a monomial in scaled regressors)"},
+                          {"stderr", Num(f.stderrs[j])},
+                          {"ci95", {Num(f.ci95[j][0]), Num(f.ci95[j][1])}},
+                          {"flags", json::array()}});
+  }
+  json correlation = json::array();
+  for (const auto& row : f.correlation) {
+    json line = json::array();
+    for (double c : row) line.push_back(Num(c));
+    correlation.push_back(std::move(line));
+  }
+  json degrees = json::array();
+  for (const auto& d : f.degrees) {
+    degrees.push_back({{"total_degree", d.degree}, {"parameters", d.parameters}, {"bic", Num(d.bic)},
+                       {"select_rmse", Num(d.select_rmse)}});
+  }
+  return {{"regressors", std::move(regressors)},
+          {"total_degree", f.law.total_degree},
+          {"degree_selection", "lowest model-row BIC (the loop's reselection rule)"},
+          {"degrees", std::move(degrees)},
+          {"monomials", f.law.monomials},
+          {"parameters", std::move(parameters)},
+          {"correlation", std::move(correlation)},
+          {"units", "scores in " + output_unit + "; regressors SI; parameters in N"},
+          {"fit", ScoreJson(joint.fit_score, "fit rows (law fitted on the fit and select rows)")},
+          {"select", ScoreJson(joint.select_score, "select rows (law fitted on the fit and select rows)")},
+          {"select_rmse_cv", Num(f.select_rmse)},
+          {"test", ScoreJson(joint.test_score, "test rows (no choice saw them)")},
+          {"delta_bic", Num(joint.delta_bic)},
+          {"loop_select_rmse_cv", Num(joint.loop_select_rmse)},
+          {"chosen", joint.chosen},
+          {"reason", joint.reason}};
+}
+
+void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, double output_to_si,
+                   model::ComponentModel* model) {
+  const JointLawFit& f = joint.fit;
+  const model::JointRegressor& input = f.law.regressors[0];
+  const model::Scaling scaling_si{input.center, input.scale};
+  model->degree = f.law.total_degree;
+  model->scaling = {input.center / input_to_si, input.scale / input_to_si};
+  model->scaled_coefficients.clear();
+  for (double c : f.polynomial) model->scaled_coefficients.push_back(c / output_to_si);
+  model->coefficients = model::ScaledToRaw(model->scaled_coefficients, model->scaling);
+  model->coefficients_si = model::ScaledToRaw(f.polynomial, scaling_si);
+  model->effects.clear();
+  model->schedule.reset();
+  model->coefficient_schedule.reset();
+  model->joint = f.law;
+  for (model::JointRegressor& r : model->joint->regressors) {
+    r.convention = "in the sense of the input (" + model->input.convention + "); velocity = d displacement / dt";
+  }
+  model->joint->regressors[0].name = model->input.name;
+  for (std::size_t k = 1; k < model->joint->regressors.size(); ++k) {
+    model->joint->regressors[k].name = model->joint->regressors[k].role;
+  }
+  const double u2 = output_to_si * output_to_si;
+  const int p = static_cast<int>(f.values.size());
+  model->stats.n = f.n;
+  model->stats.dof = f.dof;
+  model->stats.sse = f.sse / u2;
+  model->stats.rmse = std::sqrt(f.sse / u2 / std::max(1, f.dof));
+  model->stats.bic = f.bic;
+  model->stats.aic = f.bic - (p + 1) * std::log(static_cast<double>(f.n)) + 2.0 * (p + 1);
+  model->stats.r2 = joint.fit_score.r2;  // on the fit rows
+  model->stats.error_pct = joint.fit_score.error_pct;
+  model->stats.adj_r2 = std::nan("");
+  model->stats.sst = std::nan("");
+  model->stats.rank = p;
+  model->stats.stderr_raw.clear();
+  model->stats.ci95.clear();
+  model->selection = "identify --joint: total degree " + std::to_string(f.law.total_degree) +
+                     " by the lowest model-row BIC; " + joint.reason;
+}
+
+std::string JointLawSummaryText(const JointLawIdentification& joint, const std::string& output_unit) {
+  const JointLawFit& f = joint.fit;
+  std::string roles;
+  for (const auto& r : f.law.regressors) roles += (roles.empty() ? "" : " x ") + r.role;
+  std::string text = "\njoint law in " + roles + ", total degree " + std::to_string(f.law.total_degree) + " (" +
+                     std::to_string(f.values.size()) + " parameters)\n";
+  text += "  select RMSE (cross-validated) " + Text(f.select_rmse) + " " + output_unit + " vs the loop's " +
+          Text(joint.loop_select_rmse) + "; test RMSE " + Text(joint.test_score.rmse) + " " + output_unit + "\n";
+  text += "  " + joint.reason + "\n";
+  return text;
+}
+
+}  // namespace qcar::fit
