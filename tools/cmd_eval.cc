@@ -36,6 +36,11 @@ int RunEval(const EvalArguments& args) {
                             "the polynomial's coefficients depend on the " + m.schedule->role +
                                 ", which qcar eval does not take (qcar sim --schedule runs the law)");
   }
+  if (m.joint) {
+    throw model::InputError(args.model, 0, "joint",
+                            "the law is a joint polynomial in several regressors, which qcar eval does not take "
+                            "(qcar sim runs the law)");
+  }
   if (!args.unit.empty()) {
     // A unit of the wrong kind is a usage error (exit 1), as for every unit option.
     const model::Unit model_unit = model::ParseUnit(m.input.unit, args.model + ": input.unit");

@@ -302,7 +302,8 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "after the loop, try a joint law: a polynomial in the input and these regressors at once "
                   "(displacement, velocity, acceleration; cross terms included), chosen by the loop's rule "
                   "against its final law; the model file is then version 6")
-      ->delimiter(',');
+      ->delimiter(',')
+      ->check(OneOf({"displacement", "velocity", "acceleration"}));
   cmd->add_option("--joint-max-degree", args->settings.joint_max_degree,
                   "largest total degree of the --joint law (default 4)")
       ->check(CLI::Range(1, 7));

@@ -184,3 +184,39 @@ def test_a_voltage_schedules_the_friction_as_on_the_cli(tmp_path):
         qcar.identify(t, v, force, aux={"voltage": u}, aux_units={"voltage": "mm"}, component="damper",
                       x_unit="m/s", y_unit="N", t_unit="s")
     assert "voltage" in str(e.value)
+
+
+def test_a_joint_law_is_chosen_and_simulated_as_on_the_cli(tmp_path):
+    # A damper whose force-velocity slope changes with stroke: F = 1500 v +
+    # 20000 d + 60000 d v + N(0, 5 N), v = dd/dt of a two-tone stroke (SI).
+    rng = np.random.default_rng(5)
+    t = np.arange(3000) * 0.002
+    w1, w2 = 2 * math.pi * 0.7, 2 * math.pi * 1.9
+    d = 0.02 * np.sin(w1 * t) + 0.015 * np.sin(w2 * t + 1)
+    v = 0.02 * w1 * np.cos(w1 * t) + 0.015 * w2 * np.cos(w2 * t + 1)
+    force = 1500 * v + 20000 * d + 60000 * d * v + rng.normal(0, 5, t.size)
+    path = tmp_path / "dyno.csv"
+    with open(path, "w") as f:
+        f.write("t_s,velocity [m/s],force [N],travel [m]\n")
+        for row in zip(t, v, force, d):
+            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    report, model = tmp_path / "r.json", tmp_path / "m.json"
+    run_qcar("identify", path, "--x", "velocity", "--y", "force", "--t", "t_s", "--t-unit", "s",
+             "--aux", "displacement=travel", "--component", "damper", "--effects", "position_dependence",
+             "--joint", "displacement", "--report", report, "--model-out", model)
+    cli = read_json(report)["joint_law"]
+    result = qcar.identify(t, v, force, aux={"displacement": d}, aux_units={"displacement": "m"}, component="damper",
+                           x_unit="m/s", y_unit="N", t_unit="s", x_name="velocity", y_name="force",
+                           effects=["position_dependence"], joint=["displacement"])
+    assert result.report["joint_law"]["chosen"] and cli["chosen"]
+    assert result.report["joint_law"]["parameters"] == cli["parameters"]
+    assert result.model.version == 6 and result.model.joint["total_degree"] == 2
+    car = qcar.Vehicle("light").replace(damper=result.model)
+    run = qcar.simulate(car, "sine:amplitude=0.01,frequency=1.5", 1)
+    car.save(tmp_path / "car.json")
+    sim = tmp_path / "sim.json"
+    run_qcar("sim", "--vehicle", tmp_path / "car.json", "--road", "sine:amplitude=0.01,frequency=1.5", "--t-end", "1",
+             "--json", sim)
+    assert run.metrics["metrics"] == read_json(sim)["metrics"]
+    plain = qcar.simulate("light", "sine:amplitude=0.01,frequency=1.5", 1)
+    assert plain.metrics["metrics"] != run.metrics["metrics"]

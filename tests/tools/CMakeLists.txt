@@ -5,6 +5,9 @@ add_dependencies(test_cli_fit qcar)
 qcar_add_test(test_cli_identify SOURCES test_cli_identify.cc LIBS qcar_fit qcar_model)
 add_dependencies(test_cli_identify qcar)
 # `qcar identify --lowpass-hz / --decimate` end to end.
+# `qcar identify --joint` (issue 12, a joint law in several regressors).
+qcar_add_test(test_cli_identify_joint SOURCES test_cli_identify_joint.cc LIBS qcar_fit qcar_model)
+add_dependencies(test_cli_identify_joint qcar)
 qcar_add_test(test_cli_identify_filter SOURCES test_cli_identify_filter.cc LIBS qcar_fit qcar_model)
 add_dependencies(test_cli_identify_filter qcar)
 # `qcar identify-system` and `qcar predict` end to end (issue 10).

@@ -1,0 +1,117 @@
+// `qcar identify --joint` end to end: a damper record generated here (in
+// mm/s and mm, F = 1500 v + 20000 d + 60000 d v + N(0, 5 N), SI truth)
+// gives a report whose joint_law is chosen, with parameters, intervals and
+// correlation, and a version-6 model (regressors in SI) that `qcar sim`
+// runs and `qcar eval` refuses; bad --joint requests fail naming --joint.
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "model/component_model.h"
+#include "tests/qcar_cli.h"
+
+namespace qcar {
+namespace {
+
+using qcar::testing::RunQcar;
+using RunResult = qcar::testing::CommandResult;
+
+class IdentifyJointCli : public qcar::testing::TempDirTest {
+ protected:
+  std::string DamperCsv(bool with_time = true) {
+    std::mt19937 rng(7);
+    std::normal_distribution<double> noise(0.0, 5.0);
+    std::string csv = with_time ? "time [s],velocity [mm/s],force [N],travel [mm]\n" : "velocity [mm/s],force [N]\n";
+    const double w1 = 2 * std::numbers::pi * 0.7, w2 = 2 * std::numbers::pi * 1.9;
+    char line[160];
+    for (int i = 0; i < 3000; ++i) {
+      const double t = 0.002 * i;
+      const double d = 0.02 * std::sin(w1 * t) + 0.015 * std::sin(w2 * t + 1);
+      const double v = 0.02 * w1 * std::cos(w1 * t) + 0.015 * w2 * std::cos(w2 * t + 1);
+      const double f = 1500 * v + 20000 * d + 60000 * d * v + noise(rng);
+      if (with_time) {
+        std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g\n", t, 1000 * v, f, 1000 * d);
+      } else {
+        std::snprintf(line, sizeof line, "%.9g,%.9g\n", 1000 * v, f);
+      }
+      csv += line;
+    }
+    return csv;
+  }
+};
+
+TEST_F(IdentifyJointCli, ChosenJointLawIsReportedWrittenAsVersion6AndSimulated) {
+  const std::string data = Write("dyno.csv", DamperCsv());
+  const RunResult run = RunQcar("identify " + data +
+                                " --x velocity --y force --t time --aux displacement=travel --component damper "
+                                "--effects position_dependence --joint displacement --report " +
+                                Path("r.json") + " --model-out " + Path("m.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("joint law in velocity x displacement"), std::string::npos) << run.output;
+  std::ifstream in(Path("r.json"));
+  const nlohmann::json report = nlohmann::json::parse(in);
+  const nlohmann::json& joint = report["joint_law"];
+  ASSERT_TRUE(joint.is_object()) << report.dump();
+  EXPECT_TRUE(joint["chosen"].get<bool>()) << joint["reason"];
+  EXPECT_EQ(joint["total_degree"], 2);
+  ASSERT_EQ(joint["parameters"].size(), 6u);
+  ASSERT_EQ(joint["correlation"].size(), 6u);
+  for (const auto& p : joint["parameters"]) {
+    EXPECT_TRUE(p["stderr"].is_number()) << p.dump();
+    EXPECT_LE(p["ci95"][0].get<double>(), p["value"].get<double>());
+    EXPECT_GE(p["ci95"][1].get<double>(), p["value"].get<double>());
+  }
+  for (const char* part : {"fit", "select", "test"}) EXPECT_TRUE(joint[part]["rmse"].is_number()) << part;
+  EXPECT_LT(joint["test"]["rmse"].get<double>(), 6.0);  // the 5 N noise; the loop's is far above
+  EXPECT_GT(report["test"]["rmse"].get<double>(), 20.0);
+
+  const model::ComponentModel m = model::ReadComponentModel(Path("m.json"));
+  ASSERT_TRUE(m.joint.has_value());
+  EXPECT_TRUE(m.effects.empty());
+  EXPECT_EQ(m.input.unit, "mm/s");
+  // Regressors in SI: the stroke reaches 35 mm = 0.035 m at most.
+  EXPECT_EQ(m.joint->regressors[1].role, "displacement");
+  EXPECT_LT(m.joint->regressors[1].domain[1], 0.036);
+  EXPECT_GT(m.joint->regressors[1].domain[1], 0.030);
+  // The file's pure part in SI: 1500 N/(m/s) within a few percent.
+  EXPECT_NEAR(m.coefficients_si[1], 1500, 60);
+
+  const RunResult sim = RunQcar("sim --vehicle light --damper " + Path("m.json") +
+                                " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " + Path("s.json"));
+  EXPECT_EQ(sim.exit_code, 0) << sim.output;
+  const RunResult eval = RunQcar("eval " + Path("m.json") + " 10");
+  EXPECT_NE(eval.exit_code, 0);
+  EXPECT_NE(eval.output.find("joint"), std::string::npos) << eval.output;
+}
+
+TEST_F(IdentifyJointCli, BadJointRequestsFailNamingTheOption) {
+  const std::string data = Write("dyno.csv", DamperCsv());
+  const RunResult unknown = RunQcar("identify " + data +
+                                    " --x velocity --y force --t time --aux displacement=travel --component damper "
+                                    "--joint jerk --report " + Path("r.json"));
+  EXPECT_EQ(unknown.exit_code, 1);  // a usage error
+  EXPECT_NE(unknown.output.find("--joint"), std::string::npos) << unknown.output;
+  EXPECT_NE(unknown.output.find("jerk"), std::string::npos) << unknown.output;
+  const RunResult input = RunQcar("identify " + data +
+                                  " --x velocity --y force --t time --aux displacement=travel --component damper "
+                                  "--joint velocity --report " + Path("r.json"));
+  EXPECT_EQ(input.exit_code, 2);  // what the record holds
+  EXPECT_NE(input.output.find("model input itself"), std::string::npos) << input.output;
+  const std::string untimed = Write("untimed.csv", DamperCsv(false));
+  const RunResult none = RunQcar("identify " + untimed +
+                                 " --x velocity --y force --component damper --joint displacement --report " +
+                                 Path("r.json"));
+  EXPECT_EQ(none.exit_code, 2);
+  EXPECT_NE(none.output.find("--joint"), std::string::npos) << none.output;
+  EXPECT_NE(none.output.find("no displacement"), std::string::npos) << none.output;
+}
+
+}  // namespace
+}  // namespace qcar
