@@ -64,7 +64,7 @@ json JointLawReportJson(const JointLawIdentification& joint, const std::string& 
                           {"unit", "N (coefficient of a monomial in scaled regressors)"},
                           {"stderr", Num(f.stderrs[j])},
                           {"ci95", {Num(f.ci95[j][0]), Num(f.ci95[j][1])}},
-                          {"flags", json::array()}});
+                          {"flags", f.flags[j]}});
   }
   json correlation = json::array();
   for (const auto& row : f.correlation) {

@@ -206,6 +206,18 @@ JointLawFit FitJointLaw(const Record& record, const JointLawOptions& options) {
       best.ci95[j] = {beta[j] - t * best.stderrs[j], beta[j] + t * best.stderrs[j]};
       for (int k = 0; k < p; ++k) best.correlation[j][k] = cov(j, k) / std::sqrt(cov(j, j) * cov(k, k));
     }
+    best.flags.assign(p, {});
+    for (int j = 0; j < p; ++j) {
+      if (!full_rank) {
+        best.flags[j].push_back("unidentifiable");
+        continue;
+      }
+      if (best.stderrs[j] > std::abs(beta[j])) best.flags[j].push_back("rel_stderr_gt_1");
+      for (int k = 0; k < p; ++k) {
+        if (k != j && std::abs(best.correlation[j][k]) > 0.99) best.flags[j].push_back("corr>0.99:" + best.names[k]);
+      }
+    }
+    if (d == options.max_degree) best.flags[d].push_back("degree_at_maximum");
     best.law.stderr_scaled.assign(best.stderrs.begin() + d + 1, best.stderrs.end());
     best.law.ci95.assign(best.ci95.begin() + d + 1, best.ci95.end());
   }

@@ -51,6 +51,11 @@ struct JointLawFit {
   std::vector<double> values, stderrs;
   std::vector<std::array<double, 2>> ci95;
   std::vector<std::vector<double>> correlation;
+  // The identifiability flags of fit/uncertainty.h, per coefficient:
+  // "unidentifiable" (rank-deficient design: no standard errors),
+  // "rel_stderr_gt_1", "corr>0.99:NAME", and "degree_at_maximum" on the
+  // highest pure power when the total degree chosen is max_degree.
+  std::vector<std::vector<std::string>> flags;
   std::vector<JointDegreeTrial> degrees;
   int n = 0, dof = 0;
   double sse = 0;          // SI output^2, model rows

@@ -48,7 +48,7 @@ std::string JointRoleUnit(const std::string& role);
 
 struct JointRegressor {
   std::string role;        // "displacement", "velocity" or "acceleration"
-  std::string name;        // the record's column (or "integrated velocity")
+  std::string name;        // the input column's name for the input; the role for the others
   std::string unit;        // the role's SI symbol
   std::string convention;  // sign convention in words (that of the model's input)
   double center = 0;       // SI: z = (r - center) / scale

@@ -1,7 +1,8 @@
 // A vehicle whose damper has a joint law (model/joint_law.h), F = 1200 v +
 // J(v, d) with cross terms, against an integration written here: the laws
 // spelled out by hand (not qcar's evaluator), the statics solved by hand,
-// classical RK4 at a quarter of the step. And an acceleration regressor is
+// classical RK4 at a quarter of the step; likewise a spring whose
+// stiffness depends on its rate. And an acceleration regressor is
 // refused when the vehicle is loaded, naming the file and the field.
 
 #include <array>
@@ -42,28 +43,29 @@ double HandDamper(double v, double d) {
   return 1200 * v + 300 * zv * zd + 800 * zd - 150 * zv * zv * zd;
 }
 
-TEST(SimJointLaw, DamperWithCrossTermsMatchesAnIndependentIntegration) {
-  const model::Vehicle car = CarWith(testing_joint::JointDamper());
-  const QuarterCarSetup setup = BuildQuarterCar(car, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
-  ASSERT_TRUE(setup.effects.any());
-  // Statics: k z0 + F(0, 0) = ms g (the joint term is not 0 at rest here).
-  const double z0 = (kMs * kG - HandDamper(0, 0)) / kK, e0 = (kMs + kMus) * kG / kKt;
-  EXPECT_NEAR(setup.parameters.spring_static_compression, z0, 1e-9 * z0);
-  EXPECT_NEAR(setup.parameters.tire_static_compression, e0, 1e-9 * e0);
+using Y = std::array<double, 4>;  // x_s, v_s, x_u, v_u
 
-  const double amplitude = 0.02, frequency = 1.5, t_end = 2, dt = 1e-3;
+// The run written here: classical RK4 at a quarter of dt on the sine road,
+// the suspension force given by hand as a function of the state; the final
+// state and the RMS of x_s over the samples at multiples of dt.
+struct Reference {
+  Y final{};
+  double xs_rms = 0;
+};
+template <typename Suspension>
+Reference Integrate(const Suspension& suspension, double e0, double amplitude, double frequency, double t_end,
+                    double dt) {
   auto road = [&](double t) { return amplitude * std::sin(2 * std::numbers::pi * frequency * t); };
-  using Y = std::array<double, 4>;  // x_s, v_s, x_u, v_u
   auto derivative = [&](const Y& y, double t) {
-    const double suspension = kK * (z0 + y[2] - y[0]) + HandDamper(y[3] - y[1], y[2] - y[0]);
+    const double s = suspension(y);
     const double e = e0 + road(t) - y[2];
     const double contact = e > 0 ? kKt * e : 0.0;
-    return Y{y[1], suspension / kMs - kG, y[3], (contact - suspension) / kMus - kG};
+    return Y{y[1], s / kMs - kG, y[3], (contact - s) / kMus - kG};
   };
   const int substeps = 4, steps = static_cast<int>(std::lround(t_end / dt));
   const double h = dt / substeps;
   Y y{};
-  double sum_xs2 = y[0] * y[0];
+  double sum_xs2 = 0;
   for (int n = 0; n < steps * substeps; ++n) {
     const double t = n * h;
     Y stage;
@@ -77,15 +79,35 @@ TEST(SimJointLaw, DamperWithCrossTermsMatchesAnIndependentIntegration) {
     for (int i = 0; i < 4; ++i) y[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
     if ((n + 1) % substeps == 0) sum_xs2 += y[0] * y[0];
   }
+  return {y, std::sqrt(sum_xs2 / (steps + 1))};
+}
+
+SimulationOptions Options(double t_end, double dt) {
   SimulationOptions options;
   options.t_end = t_end;
   options.dt = dt;
   options.estimate_error = false;
+  return options;
+}
+
+TEST(SimJointLaw, DamperWithCrossTermsMatchesAnIndependentIntegration) {
+  const model::Vehicle car = CarWith(testing_joint::JointDamper());
+  const QuarterCarSetup setup = BuildQuarterCar(car, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
+  ASSERT_TRUE(setup.effects.any());
+  // Statics: k z0 + F(0, 0) = ms g (the joint term is not 0 at rest here).
+  const double z0 = (kMs * kG - HandDamper(0, 0)) / kK, e0 = (kMs + kMus) * kG / kKt;
+  EXPECT_NEAR(setup.parameters.spring_static_compression, z0, 1e-9 * z0);
+  EXPECT_NEAR(setup.parameters.tire_static_compression, e0, 1e-9 * e0);
+
+  const double amplitude = 0.02, frequency = 1.5, t_end = 2, dt = 1e-3;
+  const Reference reference = Integrate(
+      [&](const Y& y) { return kK * (z0 + y[2] - y[0]) + HandDamper(y[3] - y[1], y[2] - y[0]); }, e0, amplitude,
+      frequency, t_end, dt);
+  const SimulationOptions options = Options(t_end, dt);
   const SimulationSummary run = Simulate(setup, Road::Parse("sine:amplitude=0.02,frequency=1.5", t_end), options);
-  const double xs_rms = std::sqrt(sum_xs2 / (steps + 1));
-  EXPECT_NEAR(run.series.x_s.back(), y[0], 1e-6 * amplitude);
-  EXPECT_NEAR(run.series.v_u.back(), y[3], 1e-5 * amplitude * 2 * std::numbers::pi * frequency);
-  EXPECT_NEAR(run.metrics.sprung_displacement_rms, xs_rms, 1e-6 * xs_rms);
+  EXPECT_NEAR(run.series.x_s.back(), reference.final[0], 1e-6 * amplitude);
+  EXPECT_NEAR(run.series.v_u.back(), reference.final[3], 1e-5 * amplitude * 2 * std::numbers::pi * frequency);
+  EXPECT_NEAR(run.metrics.sprung_displacement_rms, reference.xs_rms, 1e-6 * reference.xs_rms);
 
   // The same car without the joint term is measurably different: the term
   // matters at this amplitude (else the comparison above would be empty).
@@ -95,7 +117,55 @@ TEST(SimJointLaw, DamperWithCrossTermsMatchesAnIndependentIntegration) {
       BuildQuarterCar(CarWith(plain), ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
   const SimulationSummary plain_run =
       Simulate(plain_setup, Road::Parse("sine:amplitude=0.02,frequency=1.5", t_end), options);
-  EXPECT_GT(std::abs(plain_run.metrics.sprung_displacement_rms - xs_rms), 1e-3 * xs_rms);
+  EXPECT_GT(std::abs(plain_run.metrics.sprung_displacement_rms - reference.xs_rms), 1e-3 * reference.xs_rms);
+}
+
+// A spring whose stiffness depends on its rate: F = 18000 q + J(q, qdot),
+// J = 2000 z_q z_r + 500 z_r (q the compression, qdot its rate; z_q = (q -
+// 0.1) / 0.05 m, z_r = qdot / 0.3 m/s), the damper a plain 1200 N s/m.
+TEST(SimJointLaw, SpringWithARateDependentStiffnessMatchesAnIndependentIntegration) {
+  model::ComponentModel spring;
+  spring.component = model::ComponentKind::kSpring;
+  spring.input = {"q", "m", "compression positive"};
+  spring.output = {"F", "N", "force pushing the ends apart positive"};
+  spring.degree = 1;
+  spring.coefficients = spring.coefficients_si = spring.scaled_coefficients = {0.0, kK};
+  spring.scaling = {0.0, 1.0};
+  spring.domain = spring.domain_si = {0.0, 0.5};
+  spring.selection = "test";
+  model::JointLaw j;
+  j.regressors = {{"displacement", "q", "m", "compression positive", 0.1, 0.05, {0.0, 0.5}},
+                  {"velocity", "qdot", "m/s", "compression positive", 0.0, 0.3, {-2.0, 2.0}}};
+  j.total_degree = 2;
+  j.monomials = {{1, 1}, {0, 1}};
+  j.scaled_coefficients = {2000.0, 500.0};
+  j.stderr_scaled = {std::nan(""), std::nan("")};
+  j.ci95 = {{std::nan(""), std::nan("")}, {std::nan(""), std::nan("")}};
+  spring.joint = j;
+  const nlohmann::json json = {
+      {"schema", "qcar.vehicle"}, {"version", 1}, {"name", "rate-spring"}, {"sprung_mass", kMs},
+      {"unsprung_mass", kMus}, {"gravity", kG},
+      {"spring", {{"law", model::ToJson(spring)}}},
+      {"damper", {{"law", {{"coefficients_si", {0.0, 1200.0}}}}}},
+      {"tire", {{"law", {{"coefficients_si", {0.0, kKt}}}}}},
+  };
+  const model::Vehicle car = model::ResolveVehicle(model::VehicleDefinitionFromJson(json, "rate-spring.json", ""));
+  const QuarterCarSetup setup = BuildQuarterCar(car, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
+  auto hand_spring = [](double q, double rate) {
+    const double zq = (q - 0.1) / 0.05, zr = rate / 0.3;
+    return kK * q + 2000 * zq * zr + 500 * zr;
+  };
+  // Statics: at rest the rate is 0 and J(q, 0) = 0, so k z0 = ms g.
+  const double z0 = kMs * kG / kK, e0 = (kMs + kMus) * kG / kKt;
+  EXPECT_NEAR(setup.parameters.spring_static_compression, z0, 1e-9 * z0);
+  const double amplitude = 0.02, frequency = 1.5, t_end = 2, dt = 1e-3;
+  const Reference reference = Integrate(
+      [&](const Y& y) { return hand_spring(z0 + y[2] - y[0], y[3] - y[1]) + 1200 * (y[3] - y[1]); }, e0, amplitude,
+      frequency, t_end, dt);
+  const SimulationSummary run =
+      Simulate(setup, Road::Parse("sine:amplitude=0.02,frequency=1.5", t_end), Options(t_end, dt));
+  EXPECT_NEAR(run.series.x_s.back(), reference.final[0], 1e-6 * amplitude);
+  EXPECT_NEAR(run.metrics.sprung_displacement_rms, reference.xs_rms, 1e-6 * reference.xs_rms);
 }
 
 TEST(SimJointLaw, AnAccelerationRegressorIsRefusedAtLoad) {
