@@ -353,7 +353,8 @@ py::dict LawInfo(const model::ComponentLaws& c) {
   d["input_scale"] = c.scale.input;
   d["rig_sense"] = model::ToString(c.rig_sense);
   d["effects"] = effects;
-  d["joint"] = c.joint ? py::object(py::str(model::JointLawToJson(*c.joint).dump())) : py::object(py::none());
+  d["joint"] = c.joint ? py::module_::import("json").attr("loads")(model::JointLawToJson(*c.joint).dump())
+                     : py::object(py::none());  // the file's `joint` object
   d["linear_fit_source"] = c.linear_fit_source;
   return d;
 }

@@ -101,10 +101,15 @@ TEST(ComponentModelSchedule, OtherVersionsCannotCarryASchedule) {
   v5["version"] = 5;
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v5, "mr.json"); }), "mr.json", 0,
                 "coefficient_schedule", "missing required field");
+  // Version 6 (a joint law) has no schedule; version 7 is not known.
   json v6 = ToJson(ScheduledModel());
   v6["version"] = 6;
-  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v6, "mr.json"); }), "mr.json", 0, "version",
-                "unsupported schema version 6 (this qcar reads versions 1 to 5)");
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v6, "mr.json"); }), "mr.json", 0, "schedule",
+                "unknown field");
+  json v7 = ToJson(ScheduledModel());
+  v7["version"] = 7;
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v7, "mr.json"); }), "mr.json", 0, "version",
+                "unsupported schema version 7 (this qcar reads versions 1 to 6)");
   // Scheduled coefficients are version 5 only.
   json v4 = ToJson(ScheduledModel());
   v4["coefficient_schedule"] = {{"slopes", {0.0, 1.0}}, {"slopes_si", {0.0, 1.0}}, {"scaled_slopes", {0.0, 0.5}},
