@@ -248,4 +248,15 @@ bool JointTerm::Contains(double displacement, double velocity) const {
   return true;
 }
 
+bool JointTerm::Domain(const std::string& role, double* lower, double* upper) const {
+  const int wanted = role == "displacement" ? 0 : 1;
+  for (int k = 0; k < regressors_; ++k) {
+    if (role_[k] != wanted) continue;
+    *lower = lower_[k];
+    *upper = upper_[k];
+    return true;
+  }
+  return false;
+}
+
 }  // namespace qcar::model

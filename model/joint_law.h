@@ -107,6 +107,10 @@ class JointTerm {
   double Polynomial(const double* r, double* gradient = nullptr) const;
   // Whether (d, v) lies in every regressor's domain.
   bool Contains(double displacement, double velocity) const;
+  // The domain of the regressor with `role` ("displacement" or "velocity"),
+  // file coordinates; false when the term does not read it.
+  bool Domain(const std::string& role, double* lower, double* upper) const;
+  Extrapolation policy() const { return policy_; }
 
  private:
   double Linear(const double* r) const;

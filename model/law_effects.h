@@ -385,6 +385,9 @@ class LawEffects {
     }
   }
   bool has_joint() const { return lane_.has_joint_; }
+  // The factor k = s / b that takes the law's vehicle-scale input (and its
+  // displacement, its rate) to the file's coordinates (see above).
+  double input_to_file() const { return lane_.input_to_file_[0]; }
   const JointTerm& joint() const { return lane_.joint_[0]; }
 
   // Whether an effect of type `type` reads the rate of a law's input (of a

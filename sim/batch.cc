@@ -125,7 +125,8 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
     const BatchRun& run = *lanes[static_cast<std::size_t>(l < count ? l : 0)];
     limit[static_cast<std::size_t>(l)] = run.divergence_limit;
     if (l >= count) continue;
-    observer.SetLane(l, *run.parameters, run.static_tire_force, run.road->step());
+    observer.SetLane(l, *run.parameters, run.static_tire_force, run.road->step(),
+                     run.effects ? JointDomainsOf(*run.effects) : JointDomains{});
     alive[static_cast<std::size_t>(l)] = true;
   }
   int living = count;

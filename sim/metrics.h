@@ -95,6 +95,16 @@ struct LaneSample {
 // step. A lane whose law stops outside its domain (Extrapolation::kError)
 // records its first excursion; the driver asks Stopped() and ends that lane
 // with StopMessage() (the scalar path throws it as InputError).
+// The domains of a joint law's other regressors (model/joint_law.h) that
+// the car's state gives, vehicle coordinates, SI: the damper's compression
+// from static and the spring's compression rate, each watched like a law's
+// input (stop: the run's policy is kError).
+struct JointDomains {
+  bool damper_stroke = false, spring_rate = false, stop = false;
+  double damper_stroke_lower = 0, damper_stroke_upper = 0;
+  double spring_rate_lower = 0, spring_rate_upper = 0;
+};
+
 template <int W>
 class DomainMonitorLanes {
  public:
@@ -117,6 +127,15 @@ class DomainMonitorLanes {
     stop_[l] = law.extrapolation() == model::Extrapolation::kError;
     static_outside_[l] = !law.Contains(static_point);
     any_stop_ = any_stop_ || stop_[l];
+  }
+
+  // A domain that is not a law's (JointDomains), with the point at rest.
+  void SetRange(int l, double lower, double upper, bool stop, double static_point) {
+    lower_[l] = lower;
+    upper_[l] = upper;
+    stop_[l] = stop;
+    static_outside_[l] = !(static_point >= lower && static_point <= upper);
+    any_stop_ = any_stop_ || stop;
   }
 
   // `count` samples of every lane, sample n of lane l (at time t[n]) value[n W + l], each
@@ -232,7 +251,9 @@ class LaneMetricsObserver {
 
   // Lane l observes the run of `parameters` with static contact force
   // `static_tire_force` (N) over a road with that step (if any).
-  void SetLane(int l, const QuarterCarParameters& p, double static_tire_force, const std::optional<StepRoad>& step) {
+  // `joint`: the domains of joint-law regressors to watch besides the laws' inputs.
+  void SetLane(int l, const QuarterCarParameters& p, double static_tire_force, const std::optional<StepRoad>& step,
+               const JointDomains& joint = {}) {
     static_tire_force_[l] = static_tire_force;
     has_step_[l] = step.has_value();
     step_height_[l] = step ? step->height : 0.0;
@@ -242,6 +263,13 @@ class LaneMetricsObserver {
     spring_.Set(l, p.spring, p.spring_static_compression);
     damper_.Set(l, p.damper, 0.0);
     tire_.Set(l, p.tire, p.tire_static_compression);
+    has_stroke_[l] = joint.damper_stroke;
+    has_rate_[l] = joint.spring_rate;
+    any_joint_ = any_joint_ || joint.damper_stroke || joint.spring_rate;
+    if (joint.damper_stroke) {
+      stroke_.SetRange(l, joint.damper_stroke_lower, joint.damper_stroke_upper, joint.stop, 0.0);
+    }
+    if (joint.spring_rate) rate_.SetRange(l, joint.spring_rate_lower, joint.spring_rate_upper, joint.stop, 0.0);
   }
 
   // Up to kMaxBlock samples a call.
@@ -328,16 +356,24 @@ class LaneMetricsObserver {
     spring_.Observe(s.spring_compression, nullptr, t, count, h_);
     damper_.Observe(s.damper_rate, nullptr, t, count, h_);
     tire_.Observe(s.tire_compression, contact, t, count, h_);
+    if (any_joint_) {  // lanes without a joint law watch an unbounded domain
+      alignas(64) double stroke[kMaxBlock * W];
+      for (int i = 0; i < count * W; ++i) stroke[i] = s.x_u[i] - s.x_s[i];
+      stroke_.Observe(stroke, nullptr, t, count, h_);
+      rate_.Observe(s.damper_rate, nullptr, t, count, h_);
+    }
   }
 
   // Whether any lane stops at a domain excursion (Extrapolation::kError).
-  bool any_stop() const { return spring_.any_stop() || damper_.any_stop() || tire_.any_stop(); }
+  bool any_stop() const {
+    return spring_.any_stop() || damper_.any_stop() || tire_.any_stop() || stroke_.any_stop() || rate_.any_stop();
+  }
   // The message lane l stops with, or "" while it runs on: its earliest
   // excursion among the stopping monitors (spring, damper, tire in that order
   // at the same time, as the scalar path checks them after each sample).
   std::string StopMessage(int l) const {
     const DomainMonitorLanes<W>* first = nullptr;
-    for (const DomainMonitorLanes<W>* monitor : {&spring_, &damper_, &tire_}) {
+    for (const DomainMonitorLanes<W>* monitor : {&spring_, &damper_, &tire_, &stroke_, &rate_}) {
       if (monitor->Stopped(l) && (!first || monitor->first_time(l) < first->first_time(l))) first = monitor;
     }
     return first ? first->StopMessage(l) : "";
@@ -362,6 +398,10 @@ class LaneMetricsObserver {
   DomainMonitorLanes<W> spring_{"spring", "compression [m]"};
   DomainMonitorLanes<W> damper_{"damper", "shortening rate [m/s]"};
   DomainMonitorLanes<W> tire_{"tire", "compression [m]"};
+  DomainMonitorLanes<W> stroke_{"damper", "compression from static, a joint-law regressor [m]"};
+  DomainMonitorLanes<W> rate_{"spring", "compression rate, a joint-law regressor [m/s]"};
+  bool has_stroke_[W] = {}, has_rate_[W] = {};
+  bool any_joint_ = false;
 };
 
 // Lane l's metrics from the accumulated sums, with the run's warnings: the
@@ -388,8 +428,10 @@ void LaneMetricsObserver<W>::Finish(int l, double x_s_final, double t_end, std::
                           sum_xs2_[l], sum_as2_[l],           sum_wk2_[l],     sum_xu2_[l],
                           sum_dt2_[l], travel_min_[l],        travel_max_[l],  step_peak_[l],
                           last_outside_band_[l], airborne_steps_[l], lift_off_events_[l], first_lift_off_[l]};
-  FinishMetrics(totals, x_s_final, t_end, samples, {spring_.Excursion(l), damper_.Excursion(l), tire_.Excursion(l)},
-                metrics, domains, warnings);
+  std::vector<DomainExcursion> excursions = {spring_.Excursion(l), damper_.Excursion(l), tire_.Excursion(l)};
+  if (has_stroke_[l]) excursions.push_back(stroke_.Excursion(l));
+  if (has_rate_[l]) excursions.push_back(rate_.Excursion(l));
+  FinishMetrics(totals, x_s_final, t_end, samples, std::move(excursions), metrics, domains, warnings);
 }
 
 // The scalar path's observer (Simulate): LaneMetricsObserver at W = 1.
@@ -397,9 +439,9 @@ void LaneMetricsObserver<W>::Finish(int l, double x_s_final, double t_end, std::
 class MetricsObserver {
  public:
   MetricsObserver(const QuarterCarParameters& parameters, double static_tire_force, const std::optional<StepRoad>& step,
-                  double h)
+                  double h, const JointDomains& joint = {})
       : lanes_(h) {
-    lanes_.SetLane(0, parameters, static_tire_force, step);
+    lanes_.SetLane(0, parameters, static_tire_force, step, joint);
   }
 
   // The sample at time t: state y, its derivative and the forces there.

@@ -87,6 +87,30 @@ EffectLaws BuildEffectLaws(const model::Vehicle& vehicle, const std::vector<Sche
   return e;
 }
 
+}  // namespace
+
+JointDomains JointDomainsOf(const EffectLaws& effects) {
+  JointDomains out;
+  // file value = k vehicle value (model/law_effects.h), so the vehicle range
+  // is the file's divided by k, reversed for an extension-positive file.
+  auto to_vehicle = [](const model::LawEffects& law, const char* role, double* lower, double* upper) {
+    if (!law.has_joint() || !law.joint().Domain(role, lower, upper)) return false;
+    const double k = law.input_to_file();
+    const double a = *lower / k, b = *upper / k;
+    *lower = std::min(a, b);
+    *upper = std::max(a, b);
+    return true;
+  };
+  out.damper_stroke = to_vehicle(effects.damper, "displacement", &out.damper_stroke_lower, &out.damper_stroke_upper);
+  out.spring_rate = to_vehicle(effects.spring, "velocity", &out.spring_rate_lower, &out.spring_rate_upper);
+  for (const model::LawEffects* law : {&effects.damper, &effects.spring}) {
+    out.stop = out.stop || (law->has_joint() && law->joint().policy() == model::Extrapolation::kError);
+  }
+  return out;
+}
+
+namespace {
+
 // The tangent of a law with effects at q0, on the polynomial's domain.
 model::ForceLaw Tangent(const StaticLaw& law, const model::ForceLaw& polynomial, double q0) {
   const double slope = law.Slope(q0);
@@ -324,10 +348,11 @@ void Run(const QuarterCarSetup& setup, const System& model, const StateT& y0, co
   const QuarterCarParameters& p = setup.parameters;
   const std::optional<StepRoad> step = road.step();
   out.metrics.is_step = step.has_value();
-  MetricsObserver observer(p, setup.equilibrium.tire_force, step, h);
+  const JointDomains joint = JointDomainsOf(setup.effects);
+  MetricsObserver observer(p, setup.equilibrium.tire_force, step, h, joint);
   // The dt/2 run's own metrics, sampled at the same times (ErrorEstimate).
   std::optional<MetricsObserver> fine_observer;
-  if (options.estimate_error) fine_observer.emplace(p, setup.equilibrium.tire_force, step, h);
+  if (options.estimate_error) fine_observer.emplace(p, setup.equilibrium.tire_force, step, h, joint);
 
   TimeSeries& series = out.series;
   if (options.keep_series) {

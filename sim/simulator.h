@@ -72,6 +72,11 @@ QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
                                 model::Extrapolation extrapolation,
                                 const std::vector<ScheduleSignal>& schedules = {});
 
+// The domains of the joint laws' other regressors (model/joint_law.h) in
+// vehicle coordinates, for the domain monitor (sim/metrics.h): the damper's
+// displacement and the spring's velocity regressor, where the laws have them.
+JointDomains JointDomainsOf(const EffectLaws& effects);
+
 // Work limits, checked before anything is allocated or integrated, so that a
 // typo in --t-end or --dt is a clear error instead of hours of work or an
 // out-of-memory crash. Both can be raised (qcar sim --max-steps, --max-rows;

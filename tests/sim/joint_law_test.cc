@@ -168,6 +168,34 @@ TEST(SimJointLaw, SpringWithARateDependentStiffnessMatchesAnIndependentIntegrati
   EXPECT_NEAR(run.metrics.sprung_displacement_rms, reference.xs_rms, 1e-6 * reference.xs_rms);
 }
 
+// Leaving the joint law's displacement domain (here +-2 mm of stroke; the
+// velocity stays inside) is watched like a law's input: reported as an
+// excursion under 'linear', and the run stops under 'error'.
+TEST(SimJointLaw, TheOtherRegressorsDomainIsMonitored) {
+  model::ComponentModel m = testing_joint::JointDamper();
+  m.joint->regressors[1].domain = {-0.002, 0.002};
+  const model::Vehicle car = CarWith(m);
+  const Road road = Road::Parse("sine:amplitude=0.02,frequency=1.5", 1.0);
+  const SimulationSummary linear =
+      Simulate(BuildQuarterCar(car, ModelKind::kNonlinear, model::Extrapolation::kLinear), road, Options(1.0, 1e-3));
+  ASSERT_EQ(linear.domains.size(), 4u);  // spring, damper, tire and the damper's stroke
+  EXPECT_EQ(linear.domains[1].time_outside, 0.0);  // the damper's velocity stays inside
+  EXPECT_GT(linear.domains[3].time_outside, 0.0);
+  EXPECT_EQ(linear.domains[3].lower, -0.002);
+  EXPECT_GT(std::max(-linear.domains[3].min_value, linear.domains[3].max_value), 0.002);
+  try {
+    Simulate(BuildQuarterCar(car, ModelKind::kNonlinear, model::Extrapolation::kError), road, Options(1.0, 1e-3));
+    FAIL() << "the run went on outside the joint law's domain";
+  } catch (const model::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("joint-law regressor"), std::string::npos) << e.what();
+  }
+  // Without a joint law the car has its three monitors only.
+  model::ComponentModel plain = testing_joint::JointDamper();
+  plain.joint.reset();
+  EXPECT_EQ(Simulate(BuildQuarterCar(CarWith(plain), ModelKind::kNonlinear, model::Extrapolation::kLinear), road,
+                     Options(1.0, 1e-3)).domains.size(), 3u);
+}
+
 TEST(SimJointLaw, AnAccelerationRegressorIsRefusedAtLoad) {
   model::ComponentModel m = testing_joint::JointDamper();
   m.joint->regressors[1] = {"acceleration", "a", "m/s^2", "compression positive", 0.0, 1.0, {-5.0, 5.0}};

@@ -618,6 +618,16 @@ TEST(BatchRunner, MembersWithAJointLawDamperMatchSimulateBitwise) {
   }
   EXPECT_EQ(joint, 8);
   EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values";
+  // The joint laws' stroke domain (+-10 mm) is left and reported alike.
+  for (std::size_t i = 0; i < members.size(); ++i) {
+    const SimulationSummary s = Simulate(members[i].setup, *members[i].road, members[i].options);
+    ASSERT_EQ(results[i].domains.size(), s.domains.size()) << i;
+    ASSERT_EQ(s.domains.size(), i % 5 != 4 ? 4u : 3u) << i;
+    for (std::size_t k = 0; k < s.domains.size(); ++k) {
+      EXPECT_EQ(results[i].domains[k].time_outside, s.domains[k].time_outside) << i << " " << k;
+    }
+  }
+  EXPECT_GT(results[0].domains[3].time_outside, 0.0);
   // The term acts: member 0 differs from the same car without it.
   model::Vehicle plain = light;
   const SimulationSummary without = Simulate(BuildQuarterCar(plain, ModelKind::kNonlinear, model::Extrapolation::kLinear),
