@@ -37,13 +37,13 @@ EffectInstance MakeEffectInstance(int kind, const model::effects::RecordTraits& 
 }
 
 int ModelStructure::ParameterCount() const {
-  int count = PolynomialParameterCount();
+  int count = PolynomialParameterCount() + (schedule_lag ? 1 : 0);
   for (const auto& e : effects) count += static_cast<int>(e.parameters.size());
   return count;
 }
 
 int ModelStructure::EffectOffset(int effect) const {
-  int offset = PolynomialParameterCount();
+  int offset = PolynomialParameterCount() + (schedule_lag ? 1 : 0);
   for (int i = 0; i < effect; ++i) offset += static_cast<int>(effects[i].parameters.size());
   return offset;
 }
@@ -126,6 +126,20 @@ std::vector<double> SchedulePolynomial(const ModelStructure& structure, const st
   out->scheduled = true;
   out->schedule_low = low;
   out->schedule_high = high;
+  return result;
+}
+
+std::vector<double> LagSchedule(const ModelStructure& structure, const std::vector<double>& parameters, double tau,
+                                double lower, double upper, ModelStructure* out) {
+  if (structure.schedule_lag || !(lower > 0 && lower <= tau && tau <= upper)) {
+    throw std::invalid_argument("LagSchedule: already lagged, or tau outside (0, upper]");
+  }
+  std::vector<double> result = parameters;
+  result.insert(result.begin() + structure.ScheduleLagOffset(), tau);
+  *out = structure;
+  out->schedule_lag = true;
+  out->schedule_lag_lower = lower;
+  out->schedule_lag_upper = upper;
   return result;
 }
 

@@ -1,8 +1,9 @@
 #pragma once
 // A force law made of a polynomial and effects from the library, with its
 // parameters in one flat vector so that Ceres can fit them jointly:
-//   [scaled polynomial coefficients a_0..a_d][effect 0 parameters][effect 1]...
-// (a scheduled polynomial holds a_0..a_d at s_low, then a_0..a_d at s_high).
+//   [scaled polynomial coefficients a_0..a_d][tau_s][effect 0 parameters][effect 1]...
+// (a scheduled polynomial holds a_0..a_d at s_low, then a_0..a_d at s_high;
+// tau_s, the scheduling input's lag, is there only with schedule_lag).
 // The polynomial is in z = (x - center) / scale (SI input), as in
 // fit/polyfit.h, so its coefficients stay well conditioned. Predict is a
 // template so the same code runs on doubles and on Ceres Jets.
@@ -57,8 +58,17 @@ struct ModelStructure {
   // temperature in K would not).
   bool scheduled = false;
   double schedule_low = 0, schedule_high = 0;  // SI
+  // The scheduling input's lag: every scheduled term sees u, the first-order
+  // response of the measured input s, tau_s du/dt = s - u (an MR fluid's
+  // field builds up behind the coil voltage; Spencer, Dyke, Sain and Carlson
+  // 1997, du/dt = -eta (u - v)), discretized as the `lag` effect
+  // (model/effects/lag.h), u = s at each segment start. tau_s (s) is the one
+  // parameter after the polynomial, boxed in [lower, upper].
+  bool schedule_lag = false;
+  double schedule_lag_lower = 0, schedule_lag_upper = 0;  // s
 
   int PolynomialParameterCount() const { return (degree + 1) * (scheduled ? 2 : 1); }
+  int ScheduleLagOffset() const { return PolynomialParameterCount(); }  // tau_s, with schedule_lag
   int ParameterCount() const;
   int EffectOffset(int effect) const;  // first parameter of effects[effect]
   bool Has(int kind) const;
@@ -84,6 +94,12 @@ std::vector<double> ScheduleEffect(const ModelStructure& structure, const std::v
 // same law (both ends at the current coefficients).
 std::vector<double> SchedulePolynomial(const ModelStructure& structure, const std::vector<double>& parameters,
                                        double low, double high, ModelStructure* out);
+
+// `structure` with the scheduling input lagged (schedule_lag, tau_s in
+// [lower, upper] s), written to `out`; returns the parameters with tau_s
+// inserted at `tau`.
+std::vector<double> LagSchedule(const ModelStructure& structure, const std::vector<double>& parameters, double tau,
+                                double lower, double upper, ModelStructure* out);
 
 // The law with its polynomial at `degree` (each block padded with zeros or
 // truncated, the effects' parameters kept), written to `out`.
@@ -225,8 +241,20 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
     }
   }
   std::vector<T> state(static_cast<std::size_t>(state_size), T(0));
+  if (m.schedule_lag && schedule == nullptr) {
+    throw std::invalid_argument("Predict: the scheduling input is lagged and the record has no scheduling input");
+  }
+  // The scheduling input the scheduled terms see: s, or its lag u (a T: tau_s is fitted).
+  T lagged(0);
+  T lag_state[2] = {T(0), T(0)};
+  const auto schedule_at = [&](std::size_t k) -> T {
+    return m.schedule_lag ? lagged : T(schedule[k]);
+  };
   for (std::size_t k = 0; k < samples.size(); ++k) {
     const auto& s = samples[k];
+    if (m.schedule_lag) {
+      lagged = model::effects::Lag::Apply<T>(nullptr, p + m.ScheduleLagOffset(), s, lag_state, T(schedule[k]));
+    }
     T force;
     if (base) {
       force = T(base[k]);
@@ -234,7 +262,7 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
       const double z = m.scaling.ToScaled(s.x);
       const T* c = p;
       if (m.scheduled) {
-        const double w = (schedule[k] - m.schedule_low) / (m.schedule_high - m.schedule_low);
+        const T w = (schedule_at(k) - m.schedule_low) / (m.schedule_high - m.schedule_low);
         for (int j = 0; j <= d; ++j) coefficients[static_cast<std::size_t>(j)] = p[j] + (p[d + 1 + j] - p[j]) * w;
         c = coefficients.data();
       }
@@ -259,7 +287,7 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
       }
       const T* q = p + a.offset;
       if (a.scheduled) {
-        const double w = (schedule[k] - a.low) / (a.high - a.low);
+        const T w = (schedule_at(k) - a.low) / (a.high - a.low);
         for (int j = 0; j < a.count; ++j) a.at[static_cast<std::size_t>(j)] = q[j] + (q[a.count + j] - q[j]) * w;
         q = a.at.data();
       }

@@ -142,7 +142,32 @@ double TestRmse(const ModelStructure& m, const std::vector<double>& parameters, 
 std::string Describe(const ModelStructure& m) {
   std::string text = "degree " + std::to_string(m.degree) + (m.scheduled ? "(scheduled)" : "");
   for (const auto& e : m.effects) text += " + " + e.type() + (e.scheduled ? "(scheduled)" : "");
+  if (m.schedule_lag) text += " + lagged schedule";
   return text;
+}
+
+bool HasScheduledTerm(const ModelStructure& m) {
+  return m.scheduled || std::any_of(m.effects.begin(), m.effects.end(), [](const auto& e) { return e.scheduled; });
+}
+
+// The law with its scheduling input lagged, started at the time constant of
+// a geometric grid (factor 2, over the `lag` effect's box: 0.2 steps to 5 %
+// of the record) with the lowest model-row error, the rest held: the error
+// is not convex in tau_s, so the joint fit starts in the right basin.
+std::vector<double> StartScheduleLag(const ModelStructure& current, const std::vector<double>& parameters,
+                                     const Record& record, const std::vector<int>& rows, ModelStructure* out) {
+  const model::effects::ParameterSpec box = model::effects::Lag::Parameters(record.traits).at(0);
+  double best_tau = box.initial, best_sse = std::numeric_limits<double>::infinity();
+  for (double tau = box.lower; tau <= box.upper; tau *= 2) {
+    ModelStructure lagged;
+    const std::vector<double> p = LagSchedule(current, parameters, tau, box.lower, box.upper, &lagged);
+    const double sse = SumOfSquares(lagged, p, record, rows);
+    if (sse < best_sse) {
+      best_sse = sse;
+      best_tau = tau;
+    }
+  }
+  return LagSchedule(current, parameters, best_tau, box.lower, box.upper, out);
 }
 
 // The intercepts and slopes of k scheduled parameters (fit/identify.h,
@@ -467,7 +492,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     SelectionFit best_fit;
     ModelStructure best_structure;
     int best_replaces = -1;
-    bool best_polynomial = false;
+    bool best_polynomial = false, best_lag = false;
     // The moves: every effect type not in the law; with a scheduling input
     // also the scheduled form of every effect in the law (started at its
     // fit) and of every new effect (started at its plain initial fit).
@@ -483,6 +508,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       int kind = 0, schedules = -1, replaces = -1;
       bool fresh_scheduled = false;
       bool polynomial = false;  // the scheduled baseline (position -1)
+      bool lag = false;         // the scheduling input's lag (position -1)
       // Results of the evaluation.
       ModelStructure candidate;
       SelectionFit scored;
@@ -551,6 +577,13 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       }
       listed.push_back(std::move(m));
     }
+    // The scheduling input's lag, once the law has a term it acts on.
+    if (!record.schedule.empty() && !current.schedule_lag && options.schedule_lag && HasScheduledTerm(current)) {
+      Move m;
+      m.trial.type = record.schedule_input + kScheduleLagSuffix;
+      m.lag = true;
+      listed.push_back(std::move(m));
+    }
     std::vector<std::size_t> applicable;
     for (std::size_t i = 0; i < listed.size(); ++i) {
       if (listed[i].trial.applicable) applicable.push_back(i);
@@ -563,6 +596,9 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       if (m.polynomial) {
         start_parameters = SchedulePolynomial(current, fit.parameters, record.schedule_min, record.schedule_max,
                                               &candidate);
+        m.position = -1;
+      } else if (m.lag) {
+        start_parameters = StartScheduleLag(current, fit.parameters, record, protocol.model, &candidate);
         m.position = -1;
       } else if (m.schedules >= 0) {
         start_parameters = ScheduleEffect(current, fit.parameters, m.schedules, record.schedule_min,
@@ -605,6 +641,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       if (m.polynomial) {
         trial.parameters.assign(scored.parameters.begin(),
                                 scored.parameters.begin() + candidate.PolynomialParameterCount());
+      } else if (m.lag) {
+        trial.parameters = {scored.parameters[static_cast<std::size_t>(candidate.ScheduleLagOffset())]};
       } else {
         const auto first = scored.parameters.begin() + candidate.EffectOffset(position);
         trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
@@ -612,7 +650,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       const bool improves = Improves(scored, fit, options);
       // A scheduled polynomial has no plausibility rules (fit/plausibility.h
       // holds effects' signs and ranges).
-      if (improves && !m.polynomial) {
+      if (improves && !m.polynomial && !m.lag) {
         trial.implausible = Implausibility(candidate.effects[position], trial.parameters.data(), record.traits);
         if (trial.implausible.empty() && model::effects::EffectTypeName(m.kind) == model::effects::Drift::kType &&
             m.schedules < 0) {
@@ -635,6 +673,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
         best_structure = candidate;
         best_replaces = m.replaces;
         best_polynomial = m.polynomial;
+        best_lag = m.lag;
       }
       trials.push_back(trial);
     }
@@ -649,6 +688,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     const auto record_after = [&](double select_rmse) {
       if (best_polynomial) {
         summary.polynomial_select_rmse_after = select_rmse;
+      } else if (best_lag) {
+        summary.schedule_lag_select_rmse_after = select_rmse;
       } else {
         summary.effects_added[best_replaces >= 0 ? static_cast<std::size_t>(best_replaces)
                                                  : summary.effects_added.size() - 1]
@@ -659,6 +700,10 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
       summary.polynomial_scheduled_at_step = step + 1;
       summary.polynomial_delta_bic = added.delta_bic;
       summary.polynomial_select_rmse_after = added.select_rmse_after;
+    } else if (best_lag) {
+      summary.schedule_lag_at_step = step + 1;
+      summary.schedule_lag_delta_bic = added.delta_bic;
+      summary.schedule_lag_select_rmse_after = added.select_rmse_after;
     } else if (const std::size_t at = added.type.find('@'); at != std::string::npos && best_replaces >= 0) {
       // Scheduling an effect keeps its place (and what it generalized).
       added.type = added.type.substr(0, at);
@@ -700,8 +745,11 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
     }
     if (!elimination.removals.empty()) {
       current = elimination.structure;
-      if (!best_polynomial && !summary.effects_added.empty()) summary.effects_added.back().select_rmse_after = fit.select_rmse;
+      if (!best_polynomial && !best_lag && !summary.effects_added.empty()) {
+        summary.effects_added.back().select_rmse_after = fit.select_rmse;
+      }
       if (best_polynomial) summary.polynomial_select_rmse_after = fit.select_rmse;
+      if (best_lag) summary.schedule_lag_select_rmse_after = fit.select_rmse;
       scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
                                TestRmse(current, fit.parameters, record, test_record), false});
     }

@@ -101,6 +101,9 @@ struct IdentifyOptions {
   // With a scheduling input: whether the loop may propose the scheduled
   // baseline (every polynomial coefficient affine in the input).
   bool schedule_polynomial = true;
+  // With a scheduled term in the law: whether the loop may propose the
+  // scheduling input's lag (ModelStructure::schedule_lag, "voltage_lag").
+  bool schedule_lag = true;
 
   bool IsValid(std::string* error) const;
 };
@@ -188,6 +191,9 @@ struct ParetoModel {
 
 // The candidate name of the scheduled baseline ("polynomial@voltage").
 inline constexpr const char* kScheduledPolynomial = "polynomial";
+// The candidate name of the scheduling input's lag is the input's role and
+// this ("voltage_lag").
+inline constexpr const char* kScheduleLagSuffix = "_lag";
 
 struct IdentifySummary {
   ModelStructure baseline_structure, final_structure;
@@ -202,6 +208,11 @@ struct IdentifySummary {
   int polynomial_scheduled_at_step = 0;
   double polynomial_delta_bic = 0, polynomial_select_rmse_after = 0;
   EffectSchedule polynomial_schedule;
+  // The scheduling input's lag, when the loop took it: the step (1-based; 0:
+  // not taken), its delta BIC and select RMSE after. Its time constant is in
+  // `uncertainty` ("voltage_lag.time_constant", s).
+  int schedule_lag_at_step = 0;
+  double schedule_lag_delta_bic = 0, schedule_lag_select_rmse_after = 0;
   std::vector<std::vector<CandidateTrial>> steps;  // the trials of each step
   ResidualDiagnostics residual_before, residual_after;
   // Every parameter of the final law with its standard error, interval,

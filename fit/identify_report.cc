@@ -141,6 +141,23 @@ json PolynomialScheduleJson(const IdentifySummary& s) {
           {"coefficients", std::move(coefficients)}};
 }
 
+// The scheduling input's lag (fit/identify.h, schedule_lag_at_step), or null
+// when the loop did not take it.
+json ScheduleLagJson(const IdentifySummary& s, const Record& record) {
+  if (!s.final_structure.schedule_lag) return nullptr;
+  const ParameterEstimate& tau =
+      s.uncertainty.parameters[static_cast<std::size_t>(s.final_structure.ScheduleLagOffset())];
+  return {{"input", record.schedule_input},
+          {"step", s.schedule_lag_at_step},
+          {"delta_bic", Number(s.schedule_lag_delta_bic)},
+          {"select_rmse_after", Number(s.schedule_lag_select_rmse_after)},
+          {"law", "tau du/dt = s - u: every scheduled term sees u, the first-order lag of the measured " +
+                      record.schedule_input + " s (u = s at each segment start)"},
+          {"time_constant", {{"value", Number(tau.value)},
+                             {"ci95", json::array({Number(tau.interval[0]), Number(tau.interval[1])})},
+                             {"unit", "s"}}}};
+}
+
 json WhitenessJson(const WhitenessTest& w) {
   return {{"test", "Ljung-Box"}, {"q", Number(w.q)},          {"lags", w.lags},
           {"p_value", Number(w.p_value)}, {"level", w.level}, {"white", w.white}};
@@ -362,6 +379,7 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
               {"degree_at_maximum", "the polynomial degree is the largest tried"}}}}},
           {"effects_added", effects},
           {"polynomial_schedule", PolynomialScheduleJson(s)},
+          {"schedule_lag", ScheduleLagJson(s, record)},
           {"degree_changes", degree_changes},
           {"removals", removals},
           {"refused", refused},
@@ -390,6 +408,11 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
   m.output = {units.y_name, units.y.symbol,
               m.component == model::ComponentKind::kGeneric ? "as measured" : "force resisting the input positive"};
   const ModelStructure& law = s.final_structure;
+  if (law.schedule_lag) {
+    throw std::invalid_argument("--model-out: the law's " + record.schedule_input +
+                                " is lagged, which the model file cannot carry yet; the report holds the law "
+                                "(or identify with --no-schedule-lag)");
+  }
   std::vector<double> scaled_si(s.final_parameters.begin(), s.final_parameters.begin() + law.degree + 1);
   const double y_to_si = record.output_to_si;
   m.degree = law.degree;
@@ -578,6 +601,14 @@ std::string IdentifySummaryText(const Identification& identification) {
           << Format(e.schedule.slope_intervals[j][1]) << "]\n";
     }
   }
+  if (s.final_structure.schedule_lag) {
+    const ParameterEstimate& tau =
+        s.uncertainty.parameters[static_cast<std::size_t>(s.final_structure.ScheduleLagOffset())];
+    out << "\n" << record.schedule_input << " lag (step " << s.schedule_lag_at_step
+        << "; select RMSE after " << Format(s.schedule_lag_select_rmse_after) << " " << u
+        << "): the scheduled terms see u, tau du/dt = s - u, tau = " << Format(tau.value) << " s  [95 %: "
+        << Format(tau.interval[0]) << ", " << Format(tau.interval[1]) << "]\n";
+  }
   if (const EffectSchedule& p = s.polynomial_schedule; !p.input.empty()) {
     out << "\nscheduled baseline (step " << s.polynomial_scheduled_at_step << "; select RMSE after "
         << Format(s.polynomial_select_rmse_after) << " " << u << "): raw SI coefficients, s the " << p.input
@@ -699,6 +730,7 @@ bool IdentifySettings::ToOptions(bool has_time, double output_to_si, bool has_te
   options->threads = threads;
   options->allowed = effects;
   options->schedule_polynomial = schedule_polynomial;
+  options->schedule_lag = schedule_lag;
   options->whiteness.lags = lb_lags;
   options->whiteness.level = lb_level;
   options->joint.loss_scale = loss_scale * output_to_si;

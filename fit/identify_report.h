@@ -45,6 +45,7 @@ struct IdentifySettings {
   int threads = 0;  // candidate evaluation threads (0: all); the result does not depend on it
   std::vector<std::string> effects;  // types to try; empty: all
   bool schedule_polynomial = true;   // may propose the scheduled baseline (fit/identify.h)
+  bool schedule_lag = true;          // may propose the scheduling input's lag (fit/identify.h)
   std::string loss = "squared";      // squared, huber, cauchy
   double loss_scale = 0;             // output units
   int min_degree = 1, max_degree = 10;

@@ -171,6 +171,10 @@ Bounds BoundsOf(const ModelStructure& structure) {
       b.upper[offset + j] = specs[j].upper;
     }
   }
+  if (structure.schedule_lag) {
+    b.lower[structure.ScheduleLagOffset()] = structure.schedule_lag_lower;
+    b.upper[structure.ScheduleLagOffset()] = structure.schedule_lag_upper;
+  }
   return b;
 }
 
@@ -506,9 +510,13 @@ EffectStart InitializeHeld(const EffectInstance& instance, const ModelStructure&
   additive.scheduled = structure.scheduled;
   additive.schedule_low = structure.schedule_low;
   additive.schedule_high = structure.schedule_high;
-  std::vector<double> additive_parameters(parameters.begin(),
-                                          parameters.begin() + structure.PolynomialParameterCount());
+  // A lagged scheduling input: both parts see it, tau_s held.
+  additive.schedule_lag = rest.schedule_lag = structure.schedule_lag;
+  additive.schedule_lag_lower = rest.schedule_lag_lower = structure.schedule_lag_lower;
+  additive.schedule_lag_upper = rest.schedule_lag_upper = structure.schedule_lag_upper;
+  std::vector<double> additive_parameters(parameters.begin(), parameters.begin() + structure.EffectOffset(0));
   std::vector<double> rest_parameters = {0.0};  // rest.degree = 0: a coefficient the base replaces
+  if (structure.schedule_lag) rest_parameters.push_back(parameters[structure.ScheduleLagOffset()]);
   for (std::size_t e = 0; e < structure.effects.size(); ++e) {
     const auto first = parameters.begin() + structure.EffectOffset(static_cast<int>(e));
     const auto last = first + static_cast<long>(structure.effects[e].parameters.size());

@@ -176,6 +176,12 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
           {"c" + std::to_string(j) + at, PowerUnit(out_unit, in_unit, j), raw[j], kNaN, {kNaN, kNaN}, {}});
     }
   }
+  if (structure.schedule_lag) {  // tau_s, after the polynomial
+    const int at = structure.ScheduleLagOffset();
+    out.parameters.push_back({record.schedule_input + "_lag.time_constant", "s", parameters[at], kNaN, {kNaN, kNaN}, {}});
+    lower[at] = structure.schedule_lag_lower;
+    upper[at] = structure.schedule_lag_upper;
+  }
   for (std::size_t e = 0; e < structure.effects.size(); ++e) {
     const int offset = structure.EffectOffset(static_cast<int>(e));
     const auto& specs = structure.effects[e].parameters;

@@ -293,6 +293,9 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_flag("!--no-polynomial-schedule", args->settings.schedule_polynomial,
                 "with a scheduling input (--aux voltage=...), do not propose the scheduled baseline (polynomial "
                 "coefficients affine in it)");
+  cmd->add_flag("!--no-schedule-lag", args->settings.schedule_lag,
+                "with a scheduled term in the law, do not propose the scheduling input's first-order lag "
+                "(voltage_lag: tau du/dt = s - u, e.g. an MR fluid's field behind the coil voltage)");
   cmd->add_option("--threads", args->settings.threads,
                   "threads the candidates of a step are fitted on (default: all hardware threads; the result "
                   "does not depend on it)")
