@@ -127,4 +127,14 @@ inline std::string Describe(const fit::IdentifySummary& s) {
   return text;
 }
 
+// Whether the loop tried a candidate of this type at some step.
+inline bool Tried(const fit::IdentifySummary& s, const std::string& type) {
+  for (const auto& step : s.steps) {
+    for (const auto& trial : step) {
+      if (trial.type == type) return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace qcar::testing_identify

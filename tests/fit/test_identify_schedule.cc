@@ -162,15 +162,6 @@ fit::IdentifySummary IdentifyBaseline(const fit::RecordInput& in, bool schedule_
   return fit::Identify(record, options);
 }
 
-bool Tried(const fit::IdentifySummary& s, const std::string& type) {
-  for (const auto& step : s.steps) {
-    for (const auto& trial : step) {
-      if (trial.type == type) return true;
-    }
-  }
-  return false;
-}
-
 TEST(IdentifySchedule, PredictRunsTheScheduledPolynomialAffineInTheInput) {
   // Oracle: the coefficients interpolated by hand, z = (x - 0.1) / 0.5.
   fit::ModelStructure m;
@@ -250,7 +241,7 @@ TEST(IdentifySchedule, CoefficientSlopeIntervalsCoverAtTheirStatedRate) {
 // tried and refused (d + 1 more parameters for no gain).
 TEST(IdentifySchedule, AFixedPolynomialIsNotScheduled) {
   const fit::IdentifySummary s = IdentifyBaseline(VoltageDamper(0, 0, 12));
-  EXPECT_TRUE(Tried(s, "polynomial@voltage"));
+  EXPECT_TRUE(testing_identify::Tried(s, "polynomial@voltage"));
   EXPECT_FALSE(s.final_structure.scheduled);
   EXPECT_TRUE(s.polynomial_schedule.input.empty());
 }
@@ -258,7 +249,7 @@ TEST(IdentifySchedule, AFixedPolynomialIsNotScheduled) {
 // schedule_polynomial = false (--no-polynomial-schedule): not proposed.
 TEST(IdentifySchedule, TheScheduledBaselineCanBeSwitchedOff) {
   const fit::IdentifySummary s = IdentifyBaseline(VoltageDamper(kC1Slope, kC3Slope, 13), false);
-  EXPECT_FALSE(Tried(s, "polynomial@voltage"));
+  EXPECT_FALSE(testing_identify::Tried(s, "polynomial@voltage"));
   EXPECT_FALSE(s.final_structure.scheduled);
 }
 

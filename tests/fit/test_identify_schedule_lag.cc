@@ -82,15 +82,6 @@ fit::IdentifySummary IdentifyLagged(const fit::RecordInput& in) {
   return fit::Identify(record, options);
 }
 
-bool Tried(const fit::IdentifySummary& s, const std::string& type) {
-  for (const auto& step : s.steps) {
-    for (const auto& trial : step) {
-      if (trial.type == type) return true;
-    }
-  }
-  return false;
-}
-
 TEST(IdentifyScheduleLag, TheVoltageLagOfAScheduledDahlForceIsRecovered) {
   const double tau = 0.03;  // s: 15 samples
   const fit::IdentifySummary s = IdentifyLagged(LaggedDamper(tau, 21));
@@ -119,7 +110,7 @@ TEST(IdentifyScheduleLag, AnUnlaggedScheduleIsNotLagged) {
   const fit::IdentifySummary s = IdentifyLagged(LaggedDamper(0, 22));
   ASSERT_EQ(s.effects_added.size(), 1u);
   ASSERT_EQ(s.effects_added[0].schedule.input, "voltage");
-  EXPECT_TRUE(Tried(s, "voltage_lag")) << "the lag was never tried";
+  EXPECT_TRUE(testing_identify::Tried(s, "voltage_lag")) << "the lag was never tried";
   EXPECT_FALSE(s.final_structure.schedule_lag);
   EXPECT_EQ(s.schedule_lag_at_step, 0);
 }
