@@ -219,6 +219,10 @@ std::pair<ModelStructure, std::vector<double>> Without(const ModelStructure& m, 
   return {out, p};
 }
 
+bool WithinBudget(const ModelStructure& m, const IdentifyOptions& options) {
+  return options.max_parameters == 0 || m.ParameterCount() <= options.max_parameters;
+}
+
 // The addition rule: does `with` earn its place over `without`?
 bool Improves(const SelectionFit& with, const SelectionFit& without, const IdentifyOptions& options) {
   return without.bic - with.bic > options.min_delta_bic &&
@@ -249,7 +253,10 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
   const int distinct = CountDistinct(record.X(), {}, kDistinctCountCap);
   std::vector<int> degrees;
   for (int degree = options.baseline.min_degree; degree <= options.baseline.max_degree; ++degree) {
-    if (degree != current.degree && degree + 1 < distinct) degrees.push_back(degree);
+    const int blocks = current.scheduled ? 2 : 1;
+    const bool affordable = options.max_parameters == 0 ||
+                            current.ParameterCount() + (degree - current.degree) * blocks <= options.max_parameters;
+    if (degree != current.degree && degree + 1 < distinct && affordable) degrees.push_back(degree);
   }
   // Each degree refitted on its own thread, then compared in ascending order.
   std::vector<DegreeChoice> tried(degrees.size());
@@ -272,13 +279,14 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
 // asymmetry), and judged at the current degree it would pay for terms it
 // has replaced. Walks down from the current degree while the model-row BIC
 // falls, so a candidate that needs every term costs one extra fit; the
-// degree it stops at is cross-validated.
+// degree it stops at is cross-validated. Over the parameter budget it walks
+// down until the law fits the budget.
 DegreeChoice DescendDegree(const ModelStructure& candidate, const SelectionFit& candidate_fit, const Record& record,
                            const Protocol& protocol, const IdentifyOptions& options) {
   DegreeChoice best{candidate, candidate_fit};
   for (int degree = candidate.degree - 1; degree >= options.baseline.min_degree; --degree) {
     DegreeChoice lower = RefitAtDegree(best.structure, best.fit, degree, record, protocol, options);
-    if (!(lower.fit.bic < best.fit.bic)) break;
+    if (!(lower.fit.bic < best.fit.bic) && WithinBudget(best.structure, options)) break;
     best = std::move(lower);
   }
   Validate(best.structure, record, protocol, options.joint, &best.fit);
@@ -385,8 +393,8 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     if (error) *error = "identify fits the constant term (no through-origin or fixed intercept)";
     return false;
   }
-  if (initializer_samples < 0 || threads < 0) {
-    if (error) *error = "initializer_samples and threads must be >= 0";
+  if (initializer_samples < 0 || threads < 0 || max_parameters < 0) {
+    if (error) *error = "initializer_samples, threads and max_parameters must be >= 0";
     return false;
   }
   if (!(min_delta_bic >= 0)) {
@@ -662,7 +670,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& options, c
                                                     scored.parameters, record, model_rows, options.min_delta_bic);
         }
       }
-      trial.qualifies = improves && trial.implausible.empty();
+      trial.qualifies = improves && trial.implausible.empty() && WithinBudget(candidate, options);
       if (!trial.implausible.empty()) {
         summary.refused.push_back({step + 1, trial.type, trial.implausible, scored.select_rmse, trial.delta_bic});
       }

@@ -104,6 +104,11 @@ struct IdentifyOptions {
   // With a scheduled term in the law: whether the loop may propose the
   // scheduling input's lag (ModelStructure::schedule_lag, "voltage_lag").
   bool schedule_lag = true;
+  // The parameter budget: a candidate whose law has more parameters is judged
+  // at the highest lower degree that fits (fit/identify.cc, DescendDegree)
+  // and does not qualify if none does; a degree reselection stays within it.
+  // The baseline polynomial is not bounded. 0: no budget.
+  int max_parameters = 0;
 
   bool IsValid(std::string* error) const;
 };

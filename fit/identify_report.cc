@@ -731,6 +731,7 @@ bool IdentifySettings::ToOptions(bool has_time, double output_to_si, bool has_te
   options->allowed = effects;
   options->schedule_polynomial = schedule_polynomial;
   options->schedule_lag = schedule_lag;
+  options->max_parameters = max_parameters;
   options->whiteness.lags = lb_lags;
   options->whiteness.level = lb_level;
   options->joint.loss_scale = loss_scale * output_to_si;

@@ -46,6 +46,7 @@ struct IdentifySettings {
   std::vector<std::string> effects;  // types to try; empty: all
   bool schedule_polynomial = true;   // may propose the scheduled baseline (fit/identify.h)
   bool schedule_lag = true;          // may propose the scheduling input's lag (fit/identify.h)
+  int max_parameters = 0;            // the parameter budget (fit/identify.h); 0: none
   std::string loss = "squared";      // squared, huber, cauchy
   double loss_scale = 0;             // output units
   int min_degree = 1, max_degree = 10;

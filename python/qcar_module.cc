@@ -991,6 +991,7 @@ PYBIND11_MODULE(_qcar, m) {
       .def_readwrite("effects", &fit::IdentifySettings::effects)
       .def_readwrite("schedule_polynomial", &fit::IdentifySettings::schedule_polynomial)
       .def_readwrite("schedule_lag", &fit::IdentifySettings::schedule_lag)
+      .def_readwrite("max_parameters", &fit::IdentifySettings::max_parameters)
       .def_readwrite("loss", &fit::IdentifySettings::loss)
       .def_readwrite("loss_scale", &fit::IdentifySettings::loss_scale)
       .def_readwrite("min_degree", &fit::IdentifySettings::min_degree)

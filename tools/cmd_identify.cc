@@ -293,6 +293,10 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_flag("!--no-polynomial-schedule", args->settings.schedule_polynomial,
                 "with a scheduling input (--aux voltage=...), do not propose the scheduled baseline (polynomial "
                 "coefficients affine in it)");
+  cmd->add_option("--max-parameters", args->settings.max_parameters,
+                  "parameter budget of the law the loop builds: a candidate over it is judged at a lower degree "
+                  "that fits, else not taken (default 0: none; the baseline polynomial is not bounded)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("!--no-schedule-lag", args->settings.schedule_lag,
                 "with a scheduled term in the law, do not propose the scheduling input's first-order lag "
                 "(voltage_lag: tau du/dt = s - u, e.g. an MR fluid's field behind the coil voltage)");

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <string>
 #include <vector>
@@ -98,6 +99,8 @@ TEST(IdentifyScheduleLag, TheVoltageLagOfAScheduledDahlForceIsRecovered) {
   EXPECT_TRUE(testing_identify::InsideSingleSeedInterval(lag.interval, tau))
       << lag.value << " [" << lag.interval[0] << ", " << lag.interval[1] << "]";
   EXPECT_NEAR(lag.value, tau, 0.05 * tau);
+  std::printf("  voltage lag: tau = %.5g s [%.5g, %.5g] (truth %.5g)\n", lag.value, lag.interval[0], lag.interval[1],
+              tau);
   // The Dahl force's intercept and slope in the voltage, within 5 %.
   EXPECT_NEAR(e.schedule.intercepts[0], kForce0, 0.05 * kForce0);
   EXPECT_NEAR(e.schedule.slopes[0], kForceSlope, 0.05 * kForceSlope);
@@ -113,6 +116,28 @@ TEST(IdentifyScheduleLag, AnUnlaggedScheduleIsNotLagged) {
   EXPECT_TRUE(testing_identify::Tried(s, "voltage_lag")) << "the lag was never tried";
   EXPECT_FALSE(s.final_structure.schedule_lag);
   EXPECT_EQ(s.schedule_lag_at_step, 0);
+}
+
+// A parameter budget below the free loop's law: the loop stays within it
+// (the lag, or a degree, is given up), and a budget at the free law's size
+// changes nothing.
+TEST(IdentifyScheduleLag, TheLoopStaysWithinAParameterBudget) {
+  const fit::Record record = fit::BuildRecord(LaggedDamper(0.03, 23), {});
+  fit::IdentifyOptions options;
+  options.allowed = {"hysteresis"};
+  options.baseline.max_degree = 3;
+  options.schedule_polynomial = false;
+  const fit::IdentifySummary free = fit::Identify(record, options);
+  const int size = free.final_structure.ParameterCount();
+  ASSERT_TRUE(free.final_structure.schedule_lag);
+  options.max_parameters = size;
+  const fit::IdentifySummary same = fit::Identify(record, options);
+  EXPECT_EQ(same.final_structure.ParameterCount(), size);
+  EXPECT_EQ(same.final.test.rmse, free.final.test.rmse);
+  options.max_parameters = size - 1;
+  const fit::IdentifySummary bounded = fit::Identify(record, options);
+  EXPECT_LE(bounded.final_structure.ParameterCount(), size - 1);
+  EXPECT_GE(bounded.final.select_rmse, free.final.select_rmse);
 }
 
 TEST(IdentifyScheduleLag, PredictLagsTheScheduleExactlyForAnInputLinearOverEachStep) {
