@@ -62,5 +62,6 @@ lab="$here/data/mr_damper_labcontrol/data_simulation_4.1_MRdamper.csv"
   --aux displacement_mm --aux-unit mm --component damper --report "$work/labcontrol.json" \
   --residual-out "$work/labcontrol.csv" --plot "$here/labcontrol.png" > "$work/labcontrol.txt"
 
+sh "$here/dyke/run.sh" "$build"  # Dyke/NEES MR damper: its own report, experiments/identify/dyke/report.md
 "$python" "$here/make_report.py" --work "$work" --lab "$lab" --out "$here/report.md"
 echo "wrote $here/report.md"
