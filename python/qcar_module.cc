@@ -542,7 +542,10 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
     const fit::Identification identification =
         fit::RunIdentification(input, units, given, record_options, options, "", test ? &*test : nullptr);
     report = fit::IdentifyReportJson(identification, given, source);
-    model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
+    // A lagged scheduling input is not in the model file format yet: no model.
+    if (!identification.summary.final_structure.schedule_lag) {
+      model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
+    }
     summary_text = fit::IdentifySummaryText(identification);
     residuals = fit::ResidualColumns(identification);
   }
