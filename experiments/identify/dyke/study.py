@@ -64,8 +64,11 @@ def run(qcar, data, work, name, extra, reuse):
 
 
 def describe(r):
-    pareto = [p for p in r["pareto"] if p.get("final")]
-    return pareto[0]["model"] if pareto else "?"
+    """The final law as the loop's Pareto list names it, from the report's fields."""
+    text = f"degree {r['final']['degree']}" + ("(scheduled)" if r.get("polynomial_schedule") else "")
+    for e in r["effects_added"]:
+        text += f" + {e['type']}" + ("(scheduled)" if e.get("schedule") else "")
+    return text + (" + lagged schedule" if r.get("schedule_lag") else "")
 
 
 def fmt(x, spec=".2f"):
@@ -138,7 +141,7 @@ def main():
     L.append("## Commands\n")
     for name, (desc, r) in results.items():
         L.append(f"- `{name}`: {desc}, {r['_cpu_s']:.0f} CPU s, {r['_wall_s']:.0f} s wall:  \n  `{r['_command']}`")
-    L.append(f"\nMachine: {platform.machine()} ({os.cpu_count()} vCPUs; AMD EPYC Zen 5, shared), load average at "
+    L.append(f"\nMachine: {platform.machine()} ({os.cpu_count()} vCPUs; AMD EPYC Zen 5, shared), load average when this report was written "
              f"the end {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f}.\n")
     L.append(f"## The reported model (`{CHOSEN}`)\n")
     lag = chosen.get("schedule_lag")
@@ -153,6 +156,10 @@ def main():
         ci = p.get("ci95") or [None, None]
         L.append(f"| `{p['name']}` | {p['value']:.6g} | {p['unit']} | [{fmt(ci[0], '.4g')}, {fmt(ci[1], '.4g')}] | "
                  f"{', '.join(p.get('flags', []))} |")
+    L.append("\nThe record is identified as a `generic` component (the target command gives no `--component`), "
+             "so no sign or range rules (fit/plausibility.h) apply: the friction force at the low end of the "
+             "voltage's range is negative, which `--component damper` would refuse; the voltage is below 0 V "
+             "in few samples, and the Dahl and polynomial terms share the low-voltage force with it.")
     L.append("\nSteps of the loop (select RMSE, N; the added candidate of each step):\n")
     for i, step in enumerate(chosen["steps"], 1):
         added = [t for t in step if t.get("added")]
