@@ -142,7 +142,7 @@ def main():
     for name, (desc, r) in results.items():
         L.append(f"- `{name}`: {desc}, {r['_cpu_s']:.0f} CPU s, {r['_wall_s']:.0f} s wall:  \n  `{r['_command']}`")
     L.append(f"\nMachine: {platform.machine()} ({os.cpu_count()} vCPUs; AMD EPYC Zen 5, shared), load average when this report was written "
-             f"the end {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f}.\n")
+             f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f}.\n")
     L.append(f"## The reported model (`{CHOSEN}`)\n")
     lag = chosen.get("schedule_lag")
     if lag:
