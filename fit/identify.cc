@@ -154,7 +154,32 @@ double TestRmse(const ModelStructure& m, const std::vector<double>& parameters, 
 std::string Describe(const ModelStructure& m) {
   std::string text = "degree " + std::to_string(m.degree) + (m.scheduled ? "(scheduled)" : "");
   for (const auto& e : m.effects) text += " + " + e.type() + (e.scheduled ? "(scheduled)" : "");
+  if (m.schedule_lag) text += " + lagged schedule";
   return text;
+}
+
+bool HasScheduledTerm(const ModelStructure& m) {
+  return m.scheduled || std::any_of(m.effects.begin(), m.effects.end(), [](const auto& e) { return e.scheduled; });
+}
+
+// The law with its scheduling input lagged, started at the time constant of
+// a geometric grid (factor 2, over the `lag` effect's box: 0.2 steps to 5 %
+// of the record) with the lowest model-row error, the rest held: the error
+// is not convex in tau_s, so the joint fit starts in the right basin.
+std::vector<double> StartScheduleLag(const ModelStructure& current, const std::vector<double>& parameters,
+                                     const Record& record, const std::vector<int>& rows, ModelStructure* out) {
+  const model::effects::ParameterSpec box = model::effects::Lag::Parameters(record.traits).at(0);
+  double best_tau = box.initial, best_sse = std::numeric_limits<double>::infinity();
+  for (double tau = box.lower; tau <= box.upper; tau *= 2) {
+    ModelStructure lagged;
+    const std::vector<double> p = LagSchedule(current, parameters, tau, box.lower, box.upper, &lagged);
+    const double sse = SumOfSquares(lagged, p, record, rows);
+    if (sse < best_sse) {
+      best_sse = sse;
+      best_tau = tau;
+    }
+  }
+  return LagSchedule(current, parameters, best_tau, box.lower, box.upper, out);
 }
 
 // The intercepts and slopes of k scheduled parameters (fit/identify.h,
@@ -204,6 +229,10 @@ std::pair<ModelStructure, std::vector<double>> Without(const ModelStructure& m, 
   const int offset = m.EffectOffset(index);
   p.erase(p.begin() + offset, p.begin() + offset + static_cast<int>(m.effects[index].parameters.size()));
   return {out, p};
+}
+
+bool WithinBudget(const ModelStructure& m, const IdentifyOptions& options) {
+  return options.max_parameters == 0 || m.ParameterCount() <= options.max_parameters;
 }
 
 // The addition rule: does `with` earn its place over `without`?
@@ -265,7 +294,10 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
   const int distinct = CountDistinct(record.X(), {}, kDistinctCountCap);
   std::vector<int> degrees;
   for (int degree = options.baseline.min_degree; degree <= options.baseline.max_degree; ++degree) {
-    if (degree != current.degree && degree + 1 < distinct) degrees.push_back(degree);
+    const int blocks = current.scheduled ? 2 : 1;
+    const bool affordable = options.max_parameters == 0 ||
+                            current.ParameterCount() + (degree - current.degree) * blocks <= options.max_parameters;
+    if (degree != current.degree && degree + 1 < distinct && affordable) degrees.push_back(degree);
   }
   // Each degree refitted on its own thread, then compared in ascending order.
   std::vector<DegreeChoice> tried(degrees.size());
@@ -291,13 +323,14 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
 // degree it stops at is cross-validated, unless its BIC does not beat
 // `bic_to_beat` (the current law's) by more than min_delta_bic: then the
 // addition rule rejects it whatever its select RMSE, which is left NaN
-// (IdentifyOptions::cross_validate_rejected).
+// (IdentifyOptions::cross_validate_rejected). Over the parameter budget it
+// walks down until the law fits the budget.
 DegreeChoice DescendDegree(const ModelStructure& candidate, const SelectionFit& candidate_fit, double bic_to_beat,
                            const Record& record, const Protocol& protocol, const IdentifyOptions& options) {
   DegreeChoice best{candidate, candidate_fit};
   for (int degree = candidate.degree - 1; degree >= options.baseline.min_degree; --degree) {
     DegreeChoice lower = RefitAtDegree(best.structure, best.fit, degree, record, protocol, options);
-    if (!(lower.fit.bic < best.fit.bic)) break;
+    if (!(lower.fit.bic < best.fit.bic) && WithinBudget(best.structure, options)) break;
     best = std::move(lower);
   }
   if (options.cross_validate_rejected || bic_to_beat - best.fit.bic > options.min_delta_bic) {
@@ -410,8 +443,8 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     if (error) *error = "selection_function_tolerance must be in (0, 1)";
     return false;
   }
-  if (initializer_samples < 0 || threads < 0) {
-    if (error) *error = "initializer_samples and threads must be >= 0";
+  if (initializer_samples < 0 || threads < 0 || max_parameters < 0) {
+    if (error) *error = "initializer_samples, threads and max_parameters must be >= 0";
     return false;
   }
   if (!(min_delta_bic >= 0)) {
@@ -528,7 +561,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     SelectionFit best_fit;
     ModelStructure best_structure;
     int best_replaces = -1;
-    bool best_polynomial = false;
+    bool best_polynomial = false, best_lag = false;
     // The moves: every effect type not in the law; with a scheduling input
     // also the scheduled form of every effect in the law (started at its
     // fit) and of every new effect (started at its plain initial fit).
@@ -544,6 +577,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       int kind = 0, schedules = -1, replaces = -1;
       bool fresh_scheduled = false;
       bool polynomial = false;  // the scheduled baseline (position -1)
+      bool lag = false;         // the scheduling input's lag (position -1)
       // Results of the evaluation.
       ModelStructure candidate;
       SelectionFit scored;
@@ -612,6 +646,13 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       }
       listed.push_back(std::move(m));
     }
+    // The scheduling input's lag, once the law has a term it acts on.
+    if (!record.schedule.empty() && !current.schedule_lag && options.schedule_lag && HasScheduledTerm(current)) {
+      Move m;
+      m.trial.type = record.schedule_input + kScheduleLagSuffix;
+      m.lag = true;
+      listed.push_back(std::move(m));
+    }
     std::vector<std::size_t> applicable;
     for (std::size_t i = 0; i < listed.size(); ++i) {
       if (listed[i].trial.applicable) applicable.push_back(i);
@@ -624,6 +665,9 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       if (m.polynomial) {
         start_parameters = SchedulePolynomial(current, fit.parameters, record.schedule_min, record.schedule_max,
                                               &candidate);
+        m.position = -1;
+      } else if (m.lag) {
+        start_parameters = StartScheduleLag(current, fit.parameters, record, protocol.model, &candidate);
         m.position = -1;
       } else if (m.schedules >= 0) {
         start_parameters = ScheduleEffect(current, fit.parameters, m.schedules, record.schedule_min,
@@ -666,6 +710,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       if (m.polynomial) {
         trial.parameters.assign(scored.parameters.begin(),
                                 scored.parameters.begin() + candidate.PolynomialParameterCount());
+      } else if (m.lag) {
+        trial.parameters = {scored.parameters[static_cast<std::size_t>(candidate.ScheduleLagOffset())]};
       } else {
         const auto first = scored.parameters.begin() + candidate.EffectOffset(position);
         trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
@@ -673,7 +719,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       const bool improves = Improves(scored, fit, options);
       // A scheduled polynomial has no plausibility rules (fit/plausibility.h
       // holds effects' signs and ranges).
-      if (improves && !m.polynomial) {
+      if (improves && !m.polynomial && !m.lag) {
         trial.implausible = Implausibility(candidate.effects[position], trial.parameters.data(), record.traits);
         if (trial.implausible.empty() && model::effects::EffectTypeName(m.kind) == model::effects::Drift::kType &&
             m.schedules < 0) {
@@ -685,7 +731,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
                                                     scored.parameters, record, model_rows, options.min_delta_bic);
         }
       }
-      trial.qualifies = improves && trial.implausible.empty();
+      trial.qualifies = improves && trial.implausible.empty() && WithinBudget(candidate, options);
       if (!trial.implausible.empty()) {
         summary.refused.push_back({step + 1, trial.type, trial.implausible, scored.select_rmse, trial.delta_bic});
       }
@@ -696,6 +742,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
         best_structure = candidate;
         best_replaces = m.replaces;
         best_polynomial = m.polynomial;
+        best_lag = m.lag;
       }
       trials.push_back(trial);
     }
@@ -710,6 +757,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     const auto record_after = [&](double select_rmse) {
       if (best_polynomial) {
         summary.polynomial_select_rmse_after = select_rmse;
+      } else if (best_lag) {
+        summary.schedule_lag_select_rmse_after = select_rmse;
       } else {
         summary.effects_added[best_replaces >= 0 ? static_cast<std::size_t>(best_replaces)
                                                  : summary.effects_added.size() - 1]
@@ -720,6 +769,10 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       summary.polynomial_scheduled_at_step = step + 1;
       summary.polynomial_delta_bic = added.delta_bic;
       summary.polynomial_select_rmse_after = added.select_rmse_after;
+    } else if (best_lag) {
+      summary.schedule_lag_at_step = step + 1;
+      summary.schedule_lag_delta_bic = added.delta_bic;
+      summary.schedule_lag_select_rmse_after = added.select_rmse_after;
     } else if (const std::size_t at = added.type.find('@'); at != std::string::npos && best_replaces >= 0) {
       // Scheduling an effect keeps its place (and what it generalized).
       added.type = added.type.substr(0, at);
@@ -761,8 +814,11 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     }
     if (!elimination.removals.empty()) {
       current = elimination.structure;
-      if (!best_polynomial && !summary.effects_added.empty()) summary.effects_added.back().select_rmse_after = fit.select_rmse;
+      if (!best_polynomial && !best_lag && !summary.effects_added.empty()) {
+        summary.effects_added.back().select_rmse_after = fit.select_rmse;
+      }
       if (best_polynomial) summary.polynomial_select_rmse_after = fit.select_rmse;
+      if (best_lag) summary.schedule_lag_select_rmse_after = fit.select_rmse;
       scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
                                TestRmse(current, fit.parameters, record, test_record), false});
     }

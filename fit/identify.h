@@ -116,6 +116,14 @@ struct IdentifyOptions {
   // far inside the rules' 1 % and 10 in BIC, and made no choice differ
   // (1e-7 moved one friction candidate's by 1.4e-3, so it is not the default).
   double selection_function_tolerance = 1e-8;
+  // With a scheduled term in the law: whether the loop may propose the
+  // scheduling input's lag (ModelStructure::schedule_lag, "voltage_lag").
+  bool schedule_lag = true;
+  // The parameter budget: a candidate whose law has more parameters is judged
+  // at the highest lower degree that fits (fit/identify.cc, DescendDegree)
+  // and does not qualify if none does; a degree reselection stays within it.
+  // The baseline polynomial is not bounded. 0: no budget.
+  int max_parameters = 0;
 
   bool IsValid(std::string* error) const;
 };
@@ -203,6 +211,9 @@ struct ParetoModel {
 
 // The candidate name of the scheduled baseline ("polynomial@voltage").
 inline constexpr const char* kScheduledPolynomial = "polynomial";
+// The candidate name of the scheduling input's lag is the input's role and
+// this ("voltage_lag").
+inline constexpr const char* kScheduleLagSuffix = "_lag";
 
 struct IdentifySummary {
   ModelStructure baseline_structure, final_structure;
@@ -217,6 +228,11 @@ struct IdentifySummary {
   int polynomial_scheduled_at_step = 0;
   double polynomial_delta_bic = 0, polynomial_select_rmse_after = 0;
   EffectSchedule polynomial_schedule;
+  // The scheduling input's lag, when the loop took it: the step (1-based; 0:
+  // not taken), its delta BIC and select RMSE after. Its time constant is in
+  // `uncertainty` ("voltage_lag.time_constant", s).
+  int schedule_lag_at_step = 0;
+  double schedule_lag_delta_bic = 0, schedule_lag_select_rmse_after = 0;
   std::vector<std::vector<CandidateTrial>> steps;  // the trials of each step
   ResidualDiagnostics residual_before, residual_after;
   // Every parameter of the final law with its standard error, interval,

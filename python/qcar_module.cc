@@ -595,7 +595,10 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
     const fit::Identification identification =
         fit::RunIdentification(input, units, given, record_options, options, "", test ? &*test : nullptr);
     report = fit::IdentifyReportJson(identification, given, source);
-    model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
+    // A lagged scheduling input is not in the model file format yet: no model.
+    if (!identification.summary.final_structure.schedule_lag) {
+      model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
+    }
     summary_text = fit::IdentifySummaryText(identification);
     residuals = fit::ResidualColumns(identification);
   }
@@ -1054,6 +1057,8 @@ PYBIND11_MODULE(_qcar, m) {
       .def_readwrite("max_effects", &fit::IdentifySettings::max_effects)
       .def_readwrite("effects", &fit::IdentifySettings::effects)
       .def_readwrite("schedule_polynomial", &fit::IdentifySettings::schedule_polynomial)
+      .def_readwrite("schedule_lag", &fit::IdentifySettings::schedule_lag)
+      .def_readwrite("max_parameters", &fit::IdentifySettings::max_parameters)
       .def_readwrite("loss", &fit::IdentifySettings::loss)
       .def_readwrite("loss_scale", &fit::IdentifySettings::loss_scale)
       .def_readwrite("min_degree", &fit::IdentifySettings::min_degree)

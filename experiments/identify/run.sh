@@ -106,5 +106,6 @@ for group in "ensaio1.1 ensaio4.1 ensaio7.1" "ensaio1.2.2 ensaio4.2.2 ensaio7.2.
   done
 done
 
+sh "$here/dyke/run.sh" "$build"  # Dyke/NEES MR damper: its own report, experiments/identify/dyke/report.md
 "$python" "$here/make_report.py" --work "$work" --lab "$lab" --out "$here/report.md"
 echo "wrote $here/report.md"
