@@ -21,6 +21,7 @@ import argparse
 import json
 
 import numpy as np
+import scipy.io
 import scipy.signal as sg
 
 GTAU = 35.15065188
@@ -41,9 +42,9 @@ def qcar_samples(work, name):
 
 
 def redo(path, parallel):
-    d = np.genfromtxt(path, delimiter=",", names=True)
+    m = scipy.io.loadmat(path)
     low = sg.butter(4, 100 / 500, output="sos")
-    q, force = sg.sosfiltfilt(low, d["qm_m"]), sg.sosfiltfilt(low, GTAU * d["vir"])
+    q, force = sg.sosfiltfilt(low, m["qm"].ravel()), sg.sosfiltfilt(low, GTAU * m["vir"].ravel())
     v = np.gradient(q, 1e-3)
     a = np.gradient(v, 1e-3)
     keep = slice(50, len(v) - 50)
@@ -73,8 +74,8 @@ def main():
     rows.append({"samples": "qcar's (--residual-out)", "sign": "of the decimated qd", "train_pct": rel(y, x, beta),
                  "test_pct": rel(yt, xt, beta), "mass_kg": float(beta[0]), "deviation": None})
     for parallel in (False, True):
-        vd, ad, yd, x = redo(f"{a.data}/DATA_EMPS.csv", parallel)
-        vdt, adt, ydt, xt = redo(f"{a.data}/DATA_EMPS_PULSES.csv", parallel)
+        vd, ad, yd, x = redo(f"{a.data}/DATA_EMPS.mat", parallel)
+        vdt, adt, ydt, xt = redo(f"{a.data}/DATA_EMPS_PULSES.mat", parallel)
         beta = np.linalg.lstsq(x, yd, rcond=None)[0]
         # Deviation from qcar's samples away from the ends (the two filters'
         # edge padding differs): the median over the record, relative to the peak.

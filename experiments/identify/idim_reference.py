@@ -11,14 +11,15 @@ import argparse
 import json
 
 import numpy as np
+import scipy.io
 import scipy.signal as sg
 
 GTAU = 35.15065188
 
 
 def load(path):
-    d = np.genfromtxt(path, delimiter=",", names=True)
-    return d["qm_m"], GTAU * d["vir"]
+    m = scipy.io.loadmat(path)
+    return m["qm"].ravel(), GTAU * m["vir"].ravel()
 
 
 def decimate(x, r, kind):
@@ -61,8 +62,8 @@ def main():
     rows = []
     for asym in (False, True):
         for kind, sign_after in (("chebyshev", False), ("butterworth", False), ("butterworth", True)):
-            train, beta = run(f"{a.data}/DATA_EMPS.csv", kind, sign_after, asym)
-            test, _ = run(f"{a.data}/DATA_EMPS_PULSES.csv", kind, sign_after, asym, beta)
+            train, beta = run(f"{a.data}/DATA_EMPS.mat", kind, sign_after, asym)
+            test, _ = run(f"{a.data}/DATA_EMPS_PULSES.mat", kind, sign_after, asym, beta)
             rows.append({"law": "asymmetric" if asym else "symmetric", "decimation_filter": kind,
                          "sign": "evaluated after decimation" if sign_after else "decimated (parallel)",
                          "train_pct": train, "test_pct": test, "mass_kg": float(beta[0])})

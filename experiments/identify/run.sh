@@ -4,7 +4,7 @@
 #
 #   sh experiments/identify/run.sh [BUILD_DIR]     (default: build)
 #
-# Needs a built qcar in BUILD_DIR and Debian's python3 with numpy/matplotlib.
+# Needs a built qcar in BUILD_DIR and Debian's python3 with numpy/scipy/matplotlib.
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:-build}
@@ -15,10 +15,15 @@ python=/usr/bin/python3
 [ -x "$python" ] || python=python3
 
 # EMPS: force [N] = gtau * vir, gtau = 35.15065188 N/V (SOURCE.md); the
-# position qm is the input, differentiated by qcar (--x-is-position).
+# position qm is the input, differentiated by qcar (--x-is-position). qcar
+# reads the original .mat files but cannot scale a column, so the force is
+# derived here from the .mat variables t, qm and vir (scipy.io.loadmat; t and
+# qm at %.17g, i.e. the same doubles, the force at %.12g).
 for set in DATA_EMPS DATA_EMPS_PULSES; do
-  awk -F, 'NR == 1 { print "t_s,qm_m,force_N"; next } { printf "%s,%s,%.12g\n", $1, $2, 35.15065188 * $4 }' \
-    "$here/data/emps/$set.csv" > "$work/$set.force.csv"
+  "$python" -c 'import sys, scipy.io
+m = scipy.io.loadmat(sys.argv[1]); t, qm, vir = (m[k].ravel() for k in ("t", "qm", "vir"))
+sys.stdout.write("t_s,qm_m,force_N\n" + "".join("%.17g,%.17g,%.12g\n" % (a, b, 35.15065188 * c) for a, b, c in zip(t, qm, vir)))' \
+    "$here/data/emps/$set.mat" > "$work/$set.force.csv"
 done
 
 # The IDIM protocol of the benchmark's reference script (EMPS.zip, IDIM-LS;
@@ -62,13 +67,9 @@ emps="$emps_in $idim"
 "$qcar" identify $emps_in --max-degree 1 --sg-window 21 --smooth-y --quiet --report "$work/emps_sg.json"
 "$qcar" identify $emps_in --max-degree 1 --lowpass-hz 100 --central-differences --decimate 10 --quiet \
   --report "$work/emps_notrim.json"
-# The reference protocol itself in scipy (optional: skipped without scipy).
-if "$python" -c "import scipy" 2>/dev/null; then
-  "$python" "$here/idim_reference.py" --data "$here/data/emps" --out "$work/idim_reference.json"
-  "$python" "$here/emps_ls_oracle.py" --data "$here/data/emps" --work "$work" --out "$work/emps_ls_oracle.json"
-else
-  rm -f "$work/idim_reference.json" "$work/emps_ls_oracle.json"
-fi
+# The reference protocol itself in scipy, and the least-squares oracle.
+"$python" "$here/idim_reference.py" --data "$here/data/emps" --out "$work/idim_reference.json"
+"$python" "$here/emps_ls_oracle.py" --data "$here/data/emps" --work "$work" --out "$work/emps_ls_oracle.json"
 
 # Labcontrol MR damper, test 4.1 (12.375 mm, 0.8403 Hz), the test the authors'
 # Dahl parameters in maincode.m were fitted for.

@@ -43,7 +43,7 @@ def seed(target, name, data):
 def tables():
     seed("table", "spring_rig.csv", read("experiments/examples/spring_rig.csv", 80))
     seed("table", "mr_damper.csv", read("experiments/identify/data/mr_damper_labcontrol/data_simulation_4.1_MRdamper.csv", 40))
-    seed("table", "emps.csv", read("experiments/identify/data/emps/DATA_EMPS.csv", 40))
+    seed("table", "emps.csv", read("experiments/identify/data/emps/DATA_EMPS_first500.csv", 40))
     seed("table", "bump_speed_results.csv", read("experiments/sweeps/bump_speed.csv", 12))
     seed("table", "pareto_results.csv", read("experiments/sweeps/pareto.csv", 12))
     seed("table", "nist_norris.dat", read("tests/data/nist/Norris.dat", 70))
@@ -180,7 +180,7 @@ def records():
         t, d, _, f = line.split(",")
         rows.append(",".join([t, d, f, d]))
     seed("record", "mr_damper_position.csv", "\n".join(rows) + "\n")
-    seed("record", "emps.csv", read("experiments/identify/data/emps/DATA_EMPS.csv", 60))
+    seed("record", "emps.csv", read("experiments/identify/data/emps/DATA_EMPS_first500.csv", 60))
     # Two segments (a gap, then time restarting) of a known linear spring,
     # F = 20 N/mm x, x = 10 mm sin(2 pi t).
     import math

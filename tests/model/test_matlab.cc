@@ -1,7 +1,7 @@
 // MATLAB .mat files through the table interface (model/matlab_file.h,
 // model/table.h). The test files are written here with libmatio itself, in
 // version 5 and version 7.3 (HDF5); the measured EMPS record is read in its
-// original .mat form and compared with the CSV made from it by scipy.
+// original .mat form and compared with excerpts made from it by scipy.
 
 #include <matio.h>
 
@@ -186,26 +186,45 @@ TEST(Matlab, NotAMatFile) {
   EXPECT_EQ(error.file(), path);
 }
 
-// The measured EMPS record in its original .mat form (SOURCE.md beside it)
-// against the CSV made from it with scipy.io.loadmat at %.17g: the same
-// doubles, bit for bit.
-TEST(Matlab, EmpsMatEqualsItsCsv) {
-  const std::string dir = std::string(QCAR_SOURCE_DIR) + "/experiments/identify/data/emps/";
-  const Table mat = ReadTable(dir + "DATA_EMPS.mat");
-  const Table csv = ReadTable(dir + "DATA_EMPS.csv");
+// The measured EMPS records in their original .mat form (SOURCE.md beside
+// them) against excerpts made from them with scipy.io.loadmat at %.17g
+// (DATA_EMPS_first500.csv, DATA_EMPS_PULSES_first100.csv): the first rows
+// are the same doubles, bit for bit, and each variable has 24841 rows.
+void ExpectMatStartsWithCsv(const std::string& mat_path, const std::string& csv_path,
+                            const std::vector<ColumnRequest>& mat_columns,
+                            const std::vector<ColumnRequest>& csv_columns, std::size_t csv_rows) {
+  const Table mat = ReadTable(mat_path);
   EXPECT_EQ(mat.format().matlab_version, "5.0");
-  const std::vector<NumericColumn> from_mat =
-      SelectColumns(mat, {{"t", "s", Dimension::kTime}, {"qm", "m", Dimension::kLength},
-                          {"qg", "m", Dimension::kLength}, {"vir", "1", std::nullopt}});
-  const std::vector<NumericColumn> from_csv =
-      SelectColumns(csv, {{"t_s", std::nullopt, Dimension::kTime}, {"qm", std::nullopt, Dimension::kLength},
-                          {"qg_m", std::nullopt, Dimension::kLength}, {"vir", "1", std::nullopt}});
+  const std::vector<NumericColumn> from_mat = SelectColumns(mat, mat_columns);
+  const std::vector<NumericColumn> from_csv = SelectColumns(ReadTable(csv_path), csv_columns);
   ASSERT_EQ(from_mat.size(), from_csv.size());
   for (std::size_t c = 0; c < from_mat.size(); ++c) {
     ASSERT_EQ(from_mat[c].values.size(), 24841u) << from_mat[c].name;
-    EXPECT_EQ(from_mat[c].values, from_csv[c].values) << from_mat[c].name;
+    ASSERT_EQ(from_csv[c].values.size(), csv_rows) << from_csv[c].name;
+    const std::vector<double> first(from_mat[c].values.begin(), from_mat[c].values.begin() + csv_rows);
+    EXPECT_EQ(first, from_csv[c].values) << from_mat[c].name;
   }
+}
+
+TEST(Matlab, EmpsMatStartsWithItsExcerpt) {
+  const std::string dir = std::string(QCAR_SOURCE_DIR) + "/experiments/identify/data/emps/";
+  ExpectMatStartsWithCsv(dir + "DATA_EMPS.mat", dir + "DATA_EMPS_first500.csv",
+                         {{"t", "s", Dimension::kTime}, {"qm", "m", Dimension::kLength},
+                          {"qg", "m", Dimension::kLength}, {"vir", "1", std::nullopt}},
+                         {{"t_s", std::nullopt, Dimension::kTime}, {"qm", std::nullopt, Dimension::kLength},
+                          {"qg_m", std::nullopt, Dimension::kLength}, {"vir", "1", std::nullopt}},
+                         500);
+  // The PULSES record's force pulses are uint8 in the .mat, read as 0..5.
+  ExpectMatStartsWithCsv(dir + "DATA_EMPS_PULSES.mat", dir + "DATA_EMPS_PULSES_first100.csv",
+                         {{"t", "s", Dimension::kTime}, {"qm", "m", Dimension::kLength},
+                          {"qg", "m", Dimension::kLength}, {"vir", "1", std::nullopt},
+                          {"pulses_N", std::nullopt, Dimension::kForce}},
+                         {{"t_s", std::nullopt, Dimension::kTime}, {"qm_m", std::nullopt, Dimension::kLength},
+                          {"qg_m", std::nullopt, Dimension::kLength}, {"vir", "1", std::nullopt},
+                          {"pulses_N", std::nullopt, Dimension::kForce}},
+                         100);
   // The scalars are columns of one element; mixing them with vectors is refused.
+  const Table mat = ReadTable(dir + "DATA_EMPS.mat");
   const std::string mixed = CatchInputError([&] { SelectColumns(mat, {{"t", "s", {}}, {"gtau", "1", {}}}); }).what();
   EXPECT_TRUE(Contains(mixed, "equal length")) << mixed;
 }
