@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs what qcar needs to build, test and plot on Debian 12, as root.
+# Installs what qcar needs to build, test and plot on Debian 12, as root
+# (scipy: the experiments' independent oracles and .mat reading).
 # Non-interactive and idempotent: packages already present are not touched,
 # and apt-get runs only when something is missing.
 #   bash tools/bootstrap.sh          what the build, the tests and CI need
@@ -10,7 +11,7 @@ packages=(
   build-essential cmake pkg-config
   libeigen3-dev libceres-dev libnlopt-cxx-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libboost-dev libqd-dev libssl-dev libmatio-dev
-  python3 python3-numpy python3-matplotlib
+  python3 python3-numpy python3-matplotlib python3-scipy
   pybind11-dev python3-dev python3-pytest python3-distributed
 )
 if [[ "${1:-}" == "--fuzz" ]]; then

@@ -27,14 +27,6 @@ using testing::Lag;
 
 model::Vehicle Car() { return testing::LinearVehicle(300, 40, 18000, 1200, 180000); }
 
-SimulationOptions Options(double t_end, double dt) {
-  SimulationOptions o;
-  o.t_end = t_end;
-  o.dt = dt;
-  o.estimate_error = false;
-  return o;
-}
-
 // (1) A model without effects runs bit for bit as before effects existed:
 // the metrics of the light preset equal those the pre-effects build printed
 // (qcar sim --vehicle light --road sine:amplitude=0.01,frequency=2 --t-end 1
@@ -174,7 +166,7 @@ double MaxAbs(const std::vector<double>& a) {
 // changes the response.
 TEST(SimEffects, LagWithTinyTauReproducesThePlainLaw) {
   const Road road = Road::Parse("sine:amplitude=0.01,frequency=2", 1.0);
-  const SimulationOptions options = Options(1.0, 2e-5);
+  const SimulationOptions options = testing::FixedStepOptions(1.0, 2e-5);
   model::Vehicle plain = Car();
   const SimulationSummary base = Simulate(BuildQuarterCar(plain, ModelKind::kNonlinear, {}), road, options);
 
@@ -194,7 +186,7 @@ TEST(SimEffects, LagWithTinyTauReproducesThePlainLaw) {
   model::Vehicle edge = Car();
   edge.damper.effects = {Lag(3.9e-5)};
   const SimulationSummary edge_run =
-      Simulate(BuildQuarterCar(edge, ModelKind::kNonlinear, {}), road, Options(0.2, 1e-4));
+      Simulate(BuildQuarterCar(edge, ModelKind::kNonlinear, {}), road, testing::FixedStepOptions(0.2, 1e-4));
   bool warned = false;
   for (const std::string& w : edge_run.warnings) warned = warned || w.find("lag time constant") != std::string::npos;
   EXPECT_TRUE(warned);

@@ -16,6 +16,7 @@
 #include "model/vehicle.h"
 #include "sim/simulator.h"
 #include "tests/model/joint_law_test_util.h"
+#include "tests/sim/test_util.h"
 
 namespace qcar::sim {
 namespace {
@@ -82,14 +83,6 @@ Reference Integrate(const Suspension& suspension, double e0, double amplitude, d
   return {y, std::sqrt(sum_xs2 / (steps + 1))};
 }
 
-SimulationOptions Options(double t_end, double dt) {
-  SimulationOptions options;
-  options.t_end = t_end;
-  options.dt = dt;
-  options.estimate_error = false;
-  return options;
-}
-
 TEST(SimJointLaw, DamperWithCrossTermsMatchesAnIndependentIntegration) {
   const model::Vehicle car = CarWith(testing_joint::JointDamper());
   const QuarterCarSetup setup = BuildQuarterCar(car, ModelKind::kNonlinear, model::Extrapolation::kPolynomial);
@@ -103,7 +96,7 @@ TEST(SimJointLaw, DamperWithCrossTermsMatchesAnIndependentIntegration) {
   const Reference reference = Integrate(
       [&](const Y& y) { return kK * (z0 + y[2] - y[0]) + HandDamper(y[3] - y[1], y[2] - y[0]); }, e0, amplitude,
       frequency, t_end, dt);
-  const SimulationOptions options = Options(t_end, dt);
+  const SimulationOptions options = testing::FixedStepOptions(t_end, dt);
   const SimulationSummary run = Simulate(setup, Road::Parse("sine:amplitude=0.02,frequency=1.5", t_end), options);
   EXPECT_NEAR(run.series.x_s.back(), reference.final[0], 1e-6 * amplitude);
   EXPECT_NEAR(run.series.v_u.back(), reference.final[3], 1e-5 * amplitude * 2 * std::numbers::pi * frequency);
@@ -163,7 +156,7 @@ TEST(SimJointLaw, SpringWithARateDependentStiffnessMatchesAnIndependentIntegrati
       [&](const Y& y) { return hand_spring(z0 + y[2] - y[0], y[3] - y[1]) + 1200 * (y[3] - y[1]); }, e0, amplitude,
       frequency, t_end, dt);
   const SimulationSummary run =
-      Simulate(setup, Road::Parse("sine:amplitude=0.02,frequency=1.5", t_end), Options(t_end, dt));
+      Simulate(setup, Road::Parse("sine:amplitude=0.02,frequency=1.5", t_end), testing::FixedStepOptions(t_end, dt));
   EXPECT_NEAR(run.series.x_s.back(), reference.final[0], 1e-6 * amplitude);
   EXPECT_NEAR(run.metrics.sprung_displacement_rms, reference.xs_rms, 1e-6 * reference.xs_rms);
 }
@@ -177,14 +170,14 @@ TEST(SimJointLaw, TheOtherRegressorsDomainIsMonitored) {
   const model::Vehicle car = CarWith(m);
   const Road road = Road::Parse("sine:amplitude=0.02,frequency=1.5", 1.0);
   const SimulationSummary linear =
-      Simulate(BuildQuarterCar(car, ModelKind::kNonlinear, model::Extrapolation::kLinear), road, Options(1.0, 1e-3));
+      Simulate(BuildQuarterCar(car, ModelKind::kNonlinear, model::Extrapolation::kLinear), road, testing::FixedStepOptions(1.0, 1e-3));
   ASSERT_EQ(linear.domains.size(), 4u);  // spring, damper, tire and the damper's stroke
   EXPECT_EQ(linear.domains[1].time_outside, 0.0);  // the damper's velocity stays inside
   EXPECT_GT(linear.domains[3].time_outside, 0.0);
   EXPECT_EQ(linear.domains[3].lower, -0.002);
   EXPECT_GT(std::max(-linear.domains[3].min_value, linear.domains[3].max_value), 0.002);
   try {
-    Simulate(BuildQuarterCar(car, ModelKind::kNonlinear, model::Extrapolation::kError), road, Options(1.0, 1e-3));
+    Simulate(BuildQuarterCar(car, ModelKind::kNonlinear, model::Extrapolation::kError), road, testing::FixedStepOptions(1.0, 1e-3));
     FAIL() << "the run went on outside the joint law's domain";
   } catch (const model::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("joint-law regressor"), std::string::npos) << e.what();
@@ -193,7 +186,7 @@ TEST(SimJointLaw, TheOtherRegressorsDomainIsMonitored) {
   model::ComponentModel plain = testing_joint::JointDamper();
   plain.joint.reset();
   EXPECT_EQ(Simulate(BuildQuarterCar(CarWith(plain), ModelKind::kNonlinear, model::Extrapolation::kLinear), road,
-                     Options(1.0, 1e-3)).domains.size(), 3u);
+                     testing::FixedStepOptions(1.0, 1e-3)).domains.size(), 3u);
 }
 
 TEST(SimJointLaw, AnAccelerationRegressorIsRefusedAtLoad) {

@@ -20,9 +20,21 @@
 
 #include "model/component_model.h"
 #include "model/vehicle.h"
+#include "sim/simulator.h"
 #include "tests/qcar_cli.h"
 
 namespace qcar::sim::testing {
+
+// Options for a run compared with a reference integration: a fixed step and
+// no step-doubling error estimate (it would double the work and the
+// comparison is the check).
+inline SimulationOptions FixedStepOptions(double t_end, double dt) {
+  SimulationOptions options;
+  options.t_end = t_end;
+  options.dt = dt;
+  options.estimate_error = false;
+  return options;
+}
 
 // A vehicle with inline linear laws through the origin (no preloads), from
 // the same JSON path a user's file takes.
