@@ -31,9 +31,16 @@ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1:strict_init_order=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 
+# The tests that load the Python module into the (uninstrumented) python3
+# interpreter need the sanitizer runtimes preloaded, and leak detection off:
+# the interpreter keeps its objects at exit by design, which is not ours.
+in_python='^(python\.|figures\.PythonTourFigures$)'
+
 if (($# == 0)); then
   cmake --build "$build" -j"$jobs"
-  ctest --test-dir "$build" --output-on-failure -LE long -j"$jobs"
+  ctest --test-dir "$build" --output-on-failure -LE long -E "$in_python" -j"$jobs"
+  LD_PRELOAD="$(gcc -print-file-name=libasan.so) $(gcc -print-file-name=libubsan.so)" \
+    ASAN_OPTIONS="detect_leaks=0" ctest --test-dir "$build" --output-on-failure -LE long -R "$in_python" -j"$jobs"
 else
   # The qcar binary (CLI tests run it), then each area's tests.
   cmake --build "$build" -j"$jobs" --target qcar
