@@ -465,11 +465,7 @@ std::vector<sim::ScheduleSignal> Schedules(const py::dict& schedule, const model
     if (const std::string why = sim::CheckScheduleSignal(signal, &row); !why.empty()) {
       throw model::InputError("", 0, signal.time.empty() ? field : field + " row " + std::to_string(row), why);
     }
-    bool used = false;
-    for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
-      used = used || (c->schedule && c->schedule->role == role);
-    }
-    if (!used) throw model::InputError("", 0, "schedule", "the " + role + " is given but no law is scheduled by it");
+    if (!sim::ScheduledBy(vehicle, role)) throw model::InputError("", 0, "schedule", "the " + role + " is given but no law is scheduled by it");
     signals.push_back(std::move(signal));
   }
   return signals;

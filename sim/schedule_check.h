@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <string>
 
+#include "model/vehicle.h"
 #include "sim/road.h"
 
 namespace qcar::sim {
@@ -13,5 +14,14 @@ namespace qcar::sim {
 // row (0-based) where there is one, so each reader (a schedule file, Python
 // arrays) can name its own line or index.
 std::string CheckScheduleSignal(const ScheduleSignal& signal, std::size_t* row = nullptr);
+
+// Whether a law of `vehicle` is scheduled by `role`: a schedule nothing
+// uses is refused by every reader (it is likely a typo for another role).
+inline bool ScheduledBy(const model::Vehicle& vehicle, const std::string& role) {
+  for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
+    if (c->schedule && c->schedule->role == role) return true;
+  }
+  return false;
+}
 
 }  // namespace qcar::sim

@@ -163,11 +163,7 @@ std::vector<sim::ScheduleSignal> ReadSchedules(const std::vector<std::string>& e
         throw model::InputError(head, table.LineOfRow(static_cast<int>(row)), table.names()[0], why);
       }
     }
-    bool used = false;
-    for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
-      used = used || (c->schedule && c->schedule->role == signal.role);
-    }
-    if (!used) {
+    if (!sim::ScheduledBy(vehicle, signal.role)) {
       throw CLI::ValidationError("--schedule", "'" + entry + "' is given but nothing uses it: no law of the vehicle "
                                                    "is scheduled by the " + signal.role);
     }
