@@ -4,9 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <numbers>
 #include <set>
 #include <stdexcept>
+#include <tuple>
 
 #include <Eigen/Dense>
 
@@ -14,6 +16,7 @@
 #include "fit/generalization.h"
 #include "fit/plausibility.h"
 #include "fit/polyfit.h"
+#include "fit/unschedule.h"
 #include "sim/batch.h"
 
 namespace qcar::fit {
@@ -466,38 +469,105 @@ bool IdentifyOptions::IsValid(std::string* error) const {
 
 namespace {
 
+// What backward elimination may not take out: the last effect (the one
+// just added) and the term the step just added (a schedule of the
+// polynomial or of effects[effect_schedule], or the scheduling input's lag).
+struct KeptTerms {
+  bool polynomial_schedule = false, lag = false;
+  int effect_schedule = -1;
+};
+
+// One removal of an elimination and what it took out: an effect, or a
+// schedule (the term stays, constant in the scheduling input), or the lag.
+struct RemovedTerm {
+  enum What { kEffect, kPolynomialSchedule, kEffectSchedule, kScheduleLag } what = kEffect;
+  int kind = 0;  // the effect's, for kEffect and kEffectSchedule
+};
+
+struct EliminationSteps {
+  Elimination elimination;
+  std::vector<RemovedTerm> terms;  // one per elimination.removals
+};
+
+// The mean of the scheduling input over `rows`: where an un-scheduled term
+// starts (the constant closest to the affine law on those rows).
+double MeanSchedule(const Record& record, const std::vector<int>& rows) {
+  double sum = 0;
+  for (int r : rows) sum += record.schedule[static_cast<std::size_t>(r)];
+  return rows.empty() ? 0.5 * (record.schedule_min + record.schedule_max) : sum / static_cast<double>(rows.size());
+}
+
 // BackwardEliminate from a law already judged (`with`, cross-validated);
-// `with` ends as the judged fit of what is left.
-Elimination Eliminate(const ModelStructure& structure, const Record& record, const Protocol& protocol,
-                      const IdentifyOptions& options, SelectionFit* judged) {
+// `with` ends as the judged fit of what is left. The terms tried out: every
+// effect but the last, every schedule (the polynomial's, each effect's: its
+// slopes dropped, the term kept constant) and the lag, except those in
+// `kept`; the last scheduled term is un-scheduled only once the lag is out
+// (the lag acts on the scheduled terms only).
+EliminationSteps Eliminate(const ModelStructure& structure, const Record& record, const Protocol& protocol,
+                           const IdentifyOptions& options, SelectionFit* judged, KeptTerms kept) {
   SelectionFit& with = *judged;
-  Elimination out{structure, with.parameters, {}};
+  EliminationSteps out{{structure, with.parameters, {}}, {}};
+  ModelStructure& law = out.elimination.structure;
+  std::vector<double>& parameters = out.elimination.parameters;
+  const double at = record.schedule.empty() ? 0 : MeanSchedule(record, protocol.model);
   for (;;) {
-    int remove = -1;
-    SelectionFit best;
-    ModelStructure best_structure;
-    const int last = static_cast<int>(out.structure.effects.size()) - 1;
-    // Each removal refitted on its own thread, then compared in order.
-    std::vector<std::pair<ModelStructure, SelectionFit>> tried(static_cast<std::size_t>(std::max(last, 0)));
-    sim::ParallelFor(tried.size(), options.threads, [&](std::size_t i) {
-      auto [reduced, start] = Without(out.structure, out.parameters, static_cast<int>(i));
-      tried[i] = {reduced, FitAndValidate(reduced, start, record, protocol, options.joint)};
-    });
+    struct Trial {
+      RemovedTerm term;
+      int position = -1;  // the effect removed or un-scheduled
+      std::string name;
+      ModelStructure reduced;
+      std::vector<double> start;
+      SelectionFit fit;
+    };
+    std::vector<Trial> tried;
+    const auto add = [&](RemovedTerm::What what, int kind, int position, std::string name) -> Trial& {
+      Trial& t = tried.emplace_back();
+      t.term = {what, kind};
+      t.position = position;
+      t.name = std::move(name);
+      return t;
+    };
+    const int last = static_cast<int>(law.effects.size()) - 1;
     for (int i = 0; i < last; ++i) {
-      const ModelStructure& reduced = tried[static_cast<std::size_t>(i)].first;
-      const SelectionFit& without = tried[static_cast<std::size_t>(i)].second;
+      if (i == kept.effect_schedule) continue;  // just scheduled: its addition is not undone
+      Trial& t = add(RemovedTerm::kEffect, law.effects[static_cast<std::size_t>(i)].kind, i, law.effects[i].type());
+      std::tie(t.reduced, t.start) = Without(law, parameters, i);
+    }
+    int scheduled_terms = law.scheduled ? 1 : 0;
+    for (const EffectInstance& e : law.effects) scheduled_terms += e.scheduled ? 1 : 0;
+    const bool may_unschedule = !law.schedule_lag || scheduled_terms > 1;
+    if (law.scheduled && !kept.polynomial_schedule && may_unschedule) {
+      Trial& t = add(RemovedTerm::kPolynomialSchedule, 0, -1, std::string(kScheduledPolynomial) + "@" + record.schedule_input);
+      t.start = UnschedulePolynomial(law, parameters, at, &t.reduced);
+    }
+    for (int i = 0; i <= last; ++i) {
+      const EffectInstance& e = law.effects[static_cast<std::size_t>(i)];
+      if (!e.scheduled || i == kept.effect_schedule || !may_unschedule) continue;
+      Trial& t = add(RemovedTerm::kEffectSchedule, e.kind, i, e.type() + "@" + record.schedule_input);
+      t.start = UnscheduleEffect(law, parameters, i, at, &t.reduced);
+    }
+    if (law.schedule_lag && !kept.lag) {
+      Trial& t = add(RemovedTerm::kScheduleLag, 0, -1, record.schedule_input + kScheduleLagSuffix);
+      t.start = UnlagSchedule(law, parameters, &t.reduced);
+    }
+    // Each reduction refitted on its own thread, then compared in order.
+    sim::ParallelFor(tried.size(), options.threads, [&](std::size_t i) {
+      tried[i].fit = FitAndValidate(tried[i].reduced, tried[i].start, record, protocol, options.joint);
+    });
+    int remove = -1;
+    for (int i = 0; i < static_cast<int>(tried.size()); ++i) {
+      const SelectionFit& without = tried[static_cast<std::size_t>(i)].fit;
       if (Improves(with, without, options)) continue;
-      if (remove < 0 || without.select_rmse < best.select_rmse) {
-        remove = i;
-        best = without;
-        best_structure = reduced;
-      }
+      if (remove < 0 || without.select_rmse < tried[static_cast<std::size_t>(remove)].fit.select_rmse) remove = i;
     }
     if (remove < 0) return out;
-    out.removals.push_back({"", out.structure.effects[remove].type(), with.select_rmse, best.select_rmse});
-    out.structure = best_structure;
-    out.parameters = best.parameters;
-    with = best;
+    Trial& best = tried[static_cast<std::size_t>(remove)];
+    out.elimination.removals.push_back({"", best.name, with.select_rmse, best.fit.select_rmse});
+    out.terms.push_back(best.term);
+    if (best.term.what == RemovedTerm::kEffect && best.position < kept.effect_schedule) --kept.effect_schedule;
+    law = std::move(best.reduced);
+    parameters = best.fit.parameters;
+    with = std::move(best.fit);
   }
 }
 
@@ -517,7 +587,7 @@ Elimination BackwardEliminate(const ModelStructure& structure, const std::vector
   const IdentifyOptions options = ForSelection(given);
   const Protocol protocol = MakeProtocol(record);
   SelectionFit with = FitAndValidate(structure, parameters, record, protocol, options.joint);
-  return Eliminate(structure, record, protocol, options, &with);
+  return Eliminate(structure, record, protocol, options, &with, {}).elimination;
 }
 
 IdentifySummary Identify(const Record& record, const IdentifyOptions& given, const Record* test_record) {
@@ -552,6 +622,13 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       {Describe(current), current.ParameterCount(), fit.select_rmse,
        TestRmse(current, fit.parameters, record, test_record), false}};
   std::set<int> eliminated;  // not tried again
+  // Schedules backward elimination took out, not proposed again: effects'
+  // kinds, the polynomial's, the lag.
+  std::set<int> unscheduled;
+  bool polynomial_unscheduled = false, lag_removed = false;
+  // The entries of effects_added an effect's scheduling replaced, given back
+  // if elimination un-schedules it.
+  std::map<std::string, AddedEffect> before_scheduling;
   const Record coarse = ThinnedCopy(record, options.initializer_samples);
   const std::vector<int> coarse_train = coarse.ModelRows();
 
@@ -592,7 +669,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
                        : fresh_scheduled ? move - kinds - existing
                                          : move;
       const std::string base_type = model::effects::EffectTypeName(kind);
-      if (schedules >= 0 ? current.effects[static_cast<std::size_t>(schedules)].scheduled
+      if (schedules >= 0 ? current.effects[static_cast<std::size_t>(schedules)].scheduled || unscheduled.count(kind) > 0
                          : current.Has(kind) || eliminated.count(kind) > 0) {
         continue;
       }
@@ -636,7 +713,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     }
     // The scheduled baseline: the polynomial's coefficients affine in the
     // scheduling input, judged by the same rule as an effect.
-    if (!record.schedule.empty() && !current.scheduled && options.schedule_polynomial) {
+    if (!record.schedule.empty() && !current.scheduled && options.schedule_polynomial && !polynomial_unscheduled) {
       Move m;
       m.trial.type = std::string(kScheduledPolynomial) + "@" + record.schedule_input;
       m.polynomial = true;
@@ -647,7 +724,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       listed.push_back(std::move(m));
     }
     // The scheduling input's lag, once the law has a term it acts on.
-    if (!record.schedule.empty() && !current.schedule_lag && options.schedule_lag && HasScheduledTerm(current)) {
+    if (!record.schedule.empty() && !current.schedule_lag && options.schedule_lag && !lag_removed &&
+        HasScheduledTerm(current)) {
       Move m;
       m.trial.type = record.schedule_input + kScheduleLagSuffix;
       m.lag = true;
@@ -777,6 +855,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       // Scheduling an effect keeps its place (and what it generalized).
       added.type = added.type.substr(0, at);
       added.generalizes = summary.effects_added[best_replaces].generalizes;
+      before_scheduling[added.type] = summary.effects_added[best_replaces];
       summary.effects_added[best_replaces] = added;
     } else if (at != std::string::npos) {
       added.type = added.type.substr(0, at);  // a new effect, taken in its scheduled form
@@ -803,22 +882,61 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     }
     scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
                              TestRmse(current, fit.parameters, record, test_record), false});
-    // A later effect can make an earlier one redundant.
-    Elimination elimination = Eliminate(current, record, protocol, options, &fit);
-    for (Removal& removal : elimination.removals) {
-      removal.after = added.type;
-      eliminated.insert(*model::effects::FindEffectType(removal.removed));
-      summary.effects_added.erase(std::find_if(summary.effects_added.begin(), summary.effects_added.end(),
-                                               [&](const AddedEffect& e) { return e.type == removal.removed; }));
+    // A later term can make an earlier one redundant, an effect or a schedule.
+    KeptTerms kept;
+    kept.polynomial_schedule = best_polynomial;
+    kept.lag = best_lag;
+    if (trials[best].type.find('@') != std::string::npos && !best_polynomial) {
+      kept.effect_schedule = best_replaces >= 0 ? best_replaces : static_cast<int>(current.effects.size()) - 1;
+    }
+    const EliminationSteps elimination = Eliminate(current, record, protocol, options, &fit, kept);
+    for (std::size_t r = 0; r < elimination.terms.size(); ++r) {
+      Removal removal = elimination.elimination.removals[r];
+      removal.after = trials[best].type;  // the move, "coulomb_friction@voltage" for a scheduled one
+      const RemovedTerm& term = elimination.terms[r];
+      const auto entry = [&](const std::string& type) {
+        return std::find_if(summary.effects_added.begin(), summary.effects_added.end(),
+                            [&](const AddedEffect& e) { return e.type == type; });
+      };
+      const std::string type = model::effects::EffectTypeName(term.kind);
+      switch (term.what) {
+        case RemovedTerm::kEffect:
+          eliminated.insert(term.kind);
+          summary.effects_added.erase(entry(type));
+          break;
+        case RemovedTerm::kEffectSchedule:
+          // The effect stays, constant in the input: its entry before it was
+          // scheduled, or (taken scheduled) the entry of that addition.
+          unscheduled.insert(term.kind);
+          if (const auto was = before_scheduling.find(type); was != before_scheduling.end()) {
+            *entry(type) = was->second;
+            before_scheduling.erase(was);
+          }
+          break;
+        case RemovedTerm::kPolynomialSchedule:
+          polynomial_unscheduled = true;
+          summary.polynomial_scheduled_at_step = 0;
+          summary.polynomial_delta_bic = summary.polynomial_select_rmse_after = 0;
+          break;
+        case RemovedTerm::kScheduleLag:
+          lag_removed = true;
+          summary.schedule_lag_at_step = 0;
+          summary.schedule_lag_delta_bic = summary.schedule_lag_select_rmse_after = 0;
+          break;
+      }
       summary.removals.push_back(removal);
     }
-    if (!elimination.removals.empty()) {
-      current = elimination.structure;
-      if (!best_polynomial && !best_lag && !summary.effects_added.empty()) {
-        summary.effects_added.back().select_rmse_after = fit.select_rmse;
+    if (!elimination.terms.empty()) {
+      current = elimination.elimination.structure;
+      if (best_polynomial) {
+        summary.polynomial_select_rmse_after = fit.select_rmse;
+      } else if (best_lag) {
+        summary.schedule_lag_select_rmse_after = fit.select_rmse;
+      } else if (const auto e = std::find_if(summary.effects_added.begin(), summary.effects_added.end(),
+                                             [&](const AddedEffect& a) { return a.type == added.type; });
+                 e != summary.effects_added.end()) {
+        e->select_rmse_after = fit.select_rmse;
       }
-      if (best_polynomial) summary.polynomial_select_rmse_after = fit.select_rmse;
-      if (best_lag) summary.schedule_lag_select_rmse_after = fit.select_rmse;
       scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
                                TestRmse(current, fit.parameters, record, test_record), false});
     }

@@ -35,15 +35,16 @@
 //    model-row BIC over min_degree..max_degree, the law refitted jointly),
 //    since an effect can take over what extra degrees did, or expose what the
 //    noise hid. Then backward elimination (BackwardEliminate): every earlier
-//    effect is tried out of the law; one the addition rule would no longer
-//    accept is removed (and not tried again).
+//    effect, and every schedule (the polynomial's or an effect's slopes, the
+//    term kept constant; the lag), is tried out of the law; one the addition
+//    rule would no longer accept is removed (and not tried again).
 //    With a scheduling input (fit/record.h) the moves also include the
 //    scheduled form of each effect (its parameters affine in the input) and
 //    the scheduled baseline, "polynomial@voltage": every polynomial
 //    coefficient affine in the input (fit/effect_model.h), started with both
 //    ends at the current coefficients and judged by the same rule (BIC,
-//    select RMSE; it has no plausibility rules). It is not removed again by
-//    backward elimination.
+//    select RMSE; it has no plausibility rules). Backward elimination may
+//    un-schedule it again.
 // 3. Repeat until none qualifies (or max_effects are in). Every model
 //    scored is kept for the Pareto list (parameters, select RMSE, test
 //    RMSE): the models no other beats with as few parameters, so a user can
@@ -190,8 +191,8 @@ struct DegreeChange {
 };
 
 struct Removal {
-  std::string after;    // the effect whose addition made it redundant
-  std::string removed;
+  std::string after;    // the move whose addition made it redundant ("coulomb_friction@voltage" when scheduled)
+  std::string removed;  // an effect's type, a schedule ("polynomial@voltage", "TYPE@voltage") or "voltage_lag"
   double select_rmse_with = 0, select_rmse_without = 0;  // output unit
 };
 
@@ -256,13 +257,16 @@ struct IdentifySummary {
 IdentifySummary Identify(const Record& record, const IdentifyOptions& options,
                          const Record* test_record = nullptr);
 
-// Backward elimination on the select score: repeatedly removes the effect
-// (never the last, the one just added) whose removal the addition rule
-// would not have rejected -- the law without it is refitted on the model rows,
-// and the effect stays only if the law with it has a select RMSE lower by
-// min_relative_improvement and a model-row BIC lower by min_delta_bic. Of
-// several removable effects the one whose removal leaves the lowest select
-// RMSE goes first. `parameters` start the law's model-row fit.
+// Backward elimination on the select score: repeatedly removes the term
+// whose removal the addition rule would not have rejected -- an effect (never
+// the last, the one just added), a schedule (the polynomial's or an effect's
+// slopes: the term made constant, fit/unschedule.h; named "polynomial@voltage",
+// "TYPE@voltage") or the scheduling input's lag ("voltage_lag"; the last
+// scheduled term is tried only once it is out). The law without it is refitted
+// on the model rows, and the term stays only if the law with it has a select
+// RMSE lower by min_relative_improvement and a model-row BIC lower by
+// min_delta_bic. Of several removable terms the one whose removal leaves the
+// lowest select RMSE goes first. `parameters` start the law's model-row fit.
 struct Elimination {
   ModelStructure structure;
   std::vector<double> parameters;  // model-row optimum of what is left

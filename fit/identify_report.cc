@@ -572,7 +572,12 @@ std::string IdentifySummaryText(const Identification& identification) {
          "  refit on the fit and select rows; test: "
       << test_source << ", never seen by a choice\n";
   for (const auto& r : s.removals) {
-    out << "  removed " << r.removed << " after adding " << r.after << " (select RMSE "
+    // A schedule's removal (TYPE@input) keeps the term, constant in the input.
+    const std::size_t at = r.removed.find('@');
+    out << "  " << (at == std::string::npos ? "removed " + r.removed
+                                             : "un-scheduled " + r.removed + " (kept, constant in the " +
+                                                   r.removed.substr(at + 1) + ")")
+        << " after adding " << r.after << " (select RMSE "
         << Format(r.select_rmse_with) << " with, " << Format(r.select_rmse_without)
         << " " << u << " without)\n";
   }

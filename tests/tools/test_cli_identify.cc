@@ -338,8 +338,11 @@ TEST_F(IdentifyCli, UsageErrorsExitWith1) {
 // An MR damper record, generated here with a known truth: 200 Hz for 20 s,
 // v = 0.1 sin(2 pi t) + 0.05 sin(2 pi 2.7 t) m/s, the voltage stepping
 // through 0, 0.5, 1, 1.5, 2 V every 0.8 s, force (1500 + c u) v + (f0 + f1 u)
-// tanh(v / 0.02) + N(0, 5 N) (the seed fixed; by default c = 0, f0 = 40 N, f1 = 80 N/V).
-std::string MrDamperCsv(double c = 0, double f0 = 40, double f1 = 80, unsigned seed = 12345) {
+// tanh(v / 0.02) + k d + N(0, 5 N) (the seed fixed; by default c = 0, f0 = 40 N, f1 = 80 N/V,
+// k = 0), d = a u + the integrated velocity (the rig moves the stroke's middle with the voltage;
+// a = 0 by default), the travel column.
+std::string MrDamperCsv(double c = 0, double f0 = 40, double f1 = 80, unsigned seed = 12345, double k = 0,
+                        double a = 0) {
   std::string csv = "time [s],velocity [m/s],force [N],travel [mm],volts [V]\n";
   unsigned state = seed;
   const auto uniform = [&] {
@@ -355,8 +358,9 @@ std::string MrDamperCsv(double c = 0, double f0 = 40, double f1 = 80, unsigned s
     const double u = 0.5 * static_cast<int>(std::fmod(t / 0.8, 5.0));
     const double noise = 5 * std::sqrt(-2 * std::log(uniform())) * std::cos(2 * pi * uniform());
     travel += 1000 * v / 200;
+    const double d = a * u + travel / 1000;  // m
     std::snprintf(line, sizeof line, "%.4f,%.8f,%.6f,%.6f,%.2f\n", t, v,
-                  (1500 + c * u) * v + (f0 + f1 * u) * std::tanh(v / 0.02) + noise, travel, u);
+                  (1500 + c * u) * v + (f0 + f1 * u) * std::tanh(v / 0.02) + k * d + noise, 1000 * d, u);
     csv += line;
   }
   return csv;
@@ -393,6 +397,32 @@ TEST_F(IdentifyCli, AVoltageSchedulesThePolynomialAndTheModelFileIsVersion5) {
   run = RunQcar("sim --vehicle light --damper " + Path("m.json") + " --road bump:height=0.05,length=1,speed=10 --t-end 1");
   EXPECT_EQ(run.exit_code, 1) << run.output;
   EXPECT_NE(run.output.find("give --schedule voltage="), std::string::npos) << run.output;
+}
+
+// The stroke's middle moved with the voltage (5 cm/V) on a damper with a
+// stiffness (2000 N/m) and a friction the voltage sets (10 + 80 u N): the
+// loop schedules the polynomial first (its slopes imitate both), and once
+// the stiffness and the scheduled friction are in, elimination drops the
+// slopes: a removal named polynomial@voltage, and a version-4 model file.
+TEST_F(IdentifyCli, BackwardEliminationUnschedulesThePolynomial) {
+  const std::string data = Write("offset.csv", MrDamperCsv(0, 10, 80, 777, 2000, 0.05));
+  RunResult run = RunQcar("identify " + data + " --x velocity --y force --t time --component damper "
+                          "--aux displacement=travel:mm,voltage=volts:V --effects coulomb_friction,position_dependence "
+                          "--max-degree 5 --report " + Path("r.json") + " --model-out " + Path("m.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream report_in(Path("r.json"));
+  const nlohmann::json report = nlohmann::json::parse(report_in);
+  ASSERT_EQ(report["removals"].size(), 1u) << report["removals"].dump() << "\n" << run.output;
+  const nlohmann::json& removal = report["removals"][0];
+  EXPECT_EQ(removal["removed"], "polynomial@voltage");
+  EXPECT_LT(removal["select_rmse_without"].get<double>(), removal["select_rmse_with"].get<double>() / 0.99);
+  EXPECT_TRUE(report["polynomial_schedule"].is_null()) << report["polynomial_schedule"].dump();
+  EXPECT_NE(run.output.find("un-scheduled polynomial@voltage (kept, constant in the voltage) after adding"),
+            std::string::npos) << run.output;
+  std::ifstream model_in(Path("m.json"));
+  const nlohmann::json model = nlohmann::json::parse(model_in);
+  EXPECT_EQ(model["version"], 4);
+  EXPECT_FALSE(model.contains("coefficient_schedule")) << model.dump();
 }
 
 TEST_F(IdentifyCli, AVoltageSchedulesTheFrictionAndAuxColumnsAreChecked) {
