@@ -23,6 +23,43 @@ json ScoreJson(const RowScore& s, const std::string& rows) {
   return {{"n", s.n}, {"rmse", Num(s.rmse)}, {"r2", Num(s.r2)}, {"error_pct", Num(s.error_pct)}, {"rows", rows}};
 }
 
+// The joint law with the loop's effects (fit/joint_with_effects.h).
+json WithEffectsJson(const JointWithEffects& w) {
+  if (!w.tried) {
+    return {{"tried", false}, {"why_not", w.why_not}, {"held_by_joint", w.held_by_joint}, {"chosen", false},
+            {"reason", w.reason}};
+  }
+  json effects = json::array();
+  for (std::size_t i = 0; i < w.structure.effects.size(); ++i) {
+    const EffectInstance& e = w.structure.effects[i];
+    json values = json::object();
+    for (std::size_t j = 0; j < e.parameters.size(); ++j) {
+      values[e.parameters[j].name] = {{"value", Num(w.parameters[static_cast<std::size_t>(w.structure.EffectOffset(static_cast<int>(i))) + j])},
+                                      {"unit", e.parameters[j].unit}};
+    }
+    effects.push_back({{"type", e.type()}, {"parameters", std::move(values)}});
+  }
+  return {{"tried", true},
+          {"effects", std::move(effects)},
+          {"held_by_joint", w.held_by_joint},
+          {"polynomial_scaled", w.parameters.size() > 0
+                                    ? json(std::vector<double>(w.parameters.begin(), w.parameters.begin() + w.structure.degree + 1))
+                                    : json::array()},
+          {"joint_scaled_coefficients", w.law.scaled_coefficients},
+          {"parameters", w.parameter_count},
+          {"rounds", w.rounds},
+          {"fit", ScoreJson(w.fit_score, "fit rows (law fitted on the fit and select rows)")},
+          {"select", ScoreJson(w.select_score, "select rows (law fitted on the fit and select rows)")},
+          {"select_rmse_cv", Num(w.select_rmse)},
+          {"test", ScoreJson(w.test_score, "test rows (no choice saw them)")},
+          {"delta_bic_over_loop", Num(w.delta_bic_loop)},
+          {"delta_bic_over_joint", Num(w.delta_bic_joint)},
+          {"units", "effect parameters SI; polynomial and joint coefficients in N, of monomials in the scaled regressors; "
+                    "no intervals (not computed for this fit)"},
+          {"chosen", w.chosen},
+          {"reason", w.reason}};
+}
+
 }  // namespace
 
 JointLawIdentification IdentifyJointLaw(const Record& record, const Record* test_record, const IdentifySummary& loop,
@@ -47,6 +84,7 @@ JointLawIdentification IdentifyJointLaw(const Record& record, const Record* test
                Text(out.fit.select_rmse) + " vs the loop's " + Text(out.loop_select_rmse) +
                (select_better ? " (lower by " : " (not lower by ") + Text(100 * options.min_relative_improvement) +
                " % or more)";
+  out.with_effects = FitJointLawWithEffects(record, test_record, loop, out.fit, options);
   return out;
 }
 
@@ -92,24 +130,46 @@ json JointLawReportJson(const JointLawIdentification& joint, const std::string& 
           {"delta_bic", Num(joint.delta_bic)},
           {"loop_select_rmse_cv", Num(joint.loop_select_rmse)},
           {"chosen", joint.chosen},
-          {"reason", joint.reason}};
+          {"reason", joint.reason},
+          {"with_effects", WithEffectsJson(joint.with_effects)}};
 }
 
 void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, double output_to_si,
                    model::ComponentModel* model) {
   const JointLawFit& f = joint.fit;
+  const JointWithEffects& w = joint.with_effects;
+  const bool with_effects = w.chosen;
   const model::JointRegressor& input = f.law.regressors[0];
   const model::Scaling scaling_si{input.center, input.scale};
+  const std::vector<double> polynomial =
+      with_effects ? std::vector<double>(w.parameters.begin(), w.parameters.begin() + w.structure.degree + 1)
+                   : f.polynomial;
   model->degree = f.law.total_degree;
   model->scaling = {input.center / input_to_si, input.scale / input_to_si};
   model->scaled_coefficients.clear();
-  for (double c : f.polynomial) model->scaled_coefficients.push_back(c / output_to_si);
+  for (double c : polynomial) model->scaled_coefficients.push_back(c / output_to_si);
   model->coefficients = model::ScaledToRaw(model->scaled_coefficients, model->scaling);
-  model->coefficients_si = model::ScaledToRaw(f.polynomial, scaling_si);
-  model->effects.clear();
+  model->coefficients_si = model::ScaledToRaw(polynomial, scaling_si);
+  if (with_effects) {
+    // The loop's effects (IdentifiedModel wrote them in the law's order) at
+    // this fit's values, less those the joint law holds as monomials.
+    std::vector<model::EffectTerm> kept;
+    for (const model::EffectTerm& term : model->effects) {
+      const int i = w.structure.Find(*model::effects::FindEffectType(term.type));
+      if (i < 0) continue;
+      model::EffectTerm fitted = term;
+      const auto offset = static_cast<std::size_t>(w.structure.EffectOffset(i));
+      for (std::size_t j = 0; j < fitted.parameters.size(); ++j) fitted.parameters[j] = w.parameters[offset + j];
+      fitted.intervals.clear();
+      kept.push_back(std::move(fitted));
+    }
+    model->effects = std::move(kept);
+  } else {
+    model->effects.clear();
+  }
   model->schedule.reset();
   model->coefficient_schedule.reset();
-  model->joint = f.law;
+  model->joint = with_effects ? w.law : f.law;
   for (model::JointRegressor& r : model->joint->regressors) {
     r.convention = "in the sense of the input (" + model->input.convention + "); velocity = d displacement / dt";
   }
@@ -118,22 +178,26 @@ void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, doub
     model->joint->regressors[k].name = model->joint->regressors[k].role;
   }
   const double u2 = output_to_si * output_to_si;
-  const int p = static_cast<int>(f.values.size());
+  const int p = with_effects ? w.parameter_count : static_cast<int>(f.values.size());
+  const double bic = with_effects ? w.bic : f.bic;
+  const double sse = (with_effects ? w.sse : f.sse) / u2;
   model->stats.n = f.n;
-  model->stats.dof = f.dof;
-  model->stats.sse = f.sse / u2;
-  model->stats.rmse = std::sqrt(f.sse / u2 / std::max(1, f.dof));
-  model->stats.bic = f.bic;
-  model->stats.aic = f.bic - (p + 1) * std::log(static_cast<double>(f.n)) + 2.0 * (p + 1);
-  model->stats.r2 = joint.fit_score.r2;  // on the fit rows
-  model->stats.error_pct = joint.fit_score.error_pct;
+  model->stats.dof = f.n - p;
+  model->stats.sse = sse;
+  model->stats.rmse = std::sqrt(sse / std::max(1, f.n - p));
+  model->stats.bic = bic;
+  model->stats.aic = bic - (p + 1) * std::log(static_cast<double>(f.n)) + 2.0 * (p + 1);
+  const RowScore& fit_rows = with_effects ? w.fit_score : joint.fit_score;
+  model->stats.r2 = fit_rows.r2;  // on the fit rows
+  model->stats.error_pct = fit_rows.error_pct;
   model->stats.adj_r2 = std::nan("");
   model->stats.sst = std::nan("");
   model->stats.rank = p;
   model->stats.stderr_raw.clear();
   model->stats.ci95.clear();
   model->selection = "identify --joint: total degree " + std::to_string(f.law.total_degree) +
-                     " by the lowest model-row BIC; " + joint.reason;
+                     " by the lowest model-row BIC; " + joint.reason +
+                     (with_effects ? "; with the loop's effects: " + w.reason : "");
 }
 
 std::string JointLawSummaryText(const JointLawIdentification& joint, const std::string& output_unit) {
@@ -145,6 +209,19 @@ std::string JointLawSummaryText(const JointLawIdentification& joint, const std::
   text += "  select RMSE (cross-validated) " + Text(f.select_rmse) + " " + output_unit + " vs the loop's " +
           Text(joint.loop_select_rmse) + "; test RMSE " + Text(joint.test_score.rmse) + " " + output_unit + "\n";
   text += "  " + joint.reason + "\n";
+  const JointWithEffects& w = joint.with_effects;
+  std::string held;
+  for (const std::string& type : w.held_by_joint) held += (held.empty() ? "" : ", ") + type;
+  if (!held.empty()) text += "  the joint law holds the loop's " + held + " as a monomial\n";
+  if (w.tried) {
+    std::string effects;
+    for (const EffectInstance& e : w.structure.effects) effects += (effects.empty() ? "" : " + ") + e.type();
+    text += "  with the loop's effects (" + effects + ", " + std::to_string(w.parameter_count) +
+            " parameters): select RMSE (cross-validated) " + Text(w.select_rmse) + " " + output_unit +
+            "; test RMSE " + Text(w.test_score.rmse) + " " + output_unit + "\n  " + w.reason + "\n";
+  } else {
+    text += "  with the loop's effects: " + w.reason + "\n";
+  }
   return text;
 }
 

@@ -5,8 +5,10 @@
 // against the loop's final law by the loop's addition rule -- a model-row
 // BIC lower by more than min_delta_bic AND a cross-validated select RMSE
 // lower by min_relative_improvement. Chosen, it replaces the final law in
-// the model file (version 6, no effects: a joint law with effects is not
-// fitted yet); either way the report's `joint_law` object shows it.
+// the model file (version 6, no effects); either way the report's
+// `joint_law` object shows it. Then the joint law with the loop's effects
+// (fit/joint_with_effects.h) is fitted where it can be and judged against
+// both; chosen, it is the model file's law (version 6 with the effects).
 
 #include <string>
 #include <vector>
@@ -15,6 +17,7 @@
 
 #include "fit/identify.h"
 #include "fit/joint_law_fit.h"
+#include "fit/joint_with_effects.h"
 #include "fit/record.h"
 #include "model/component_model.h"
 
@@ -30,6 +33,7 @@ struct JointLawIdentification {
   bool chosen = false;
   std::string reason;                   // why chosen or not, one sentence
   std::vector<double> predicted;        // SI, every sample of the record
+  JointWithEffects with_effects;        // the joint law with the loop's effects (tried or why not)
 };
 
 JointLawIdentification IdentifyJointLaw(const Record& record, const Record* test_record,
@@ -43,9 +47,11 @@ JointLawIdentification IdentifyJointLaw(const Record& record, const Record* test
 nlohmann::json JointLawReportJson(const JointLawIdentification& joint, const std::string& output_unit);
 
 // Makes `model` (the loop's final law as IdentifiedModel writes it) the
-// joint law: its polynomial the pure part, `joint` the rest, no effects;
-// the statistics those of the joint law on the model rows. `input_to_si`:
-// the model input's unit; the regressors take the input's convention.
+// joint law: its polynomial the pure part, `joint` the rest; no effects, or
+// with joint.with_effects chosen, the loop's effects at that fit's values
+// (no intervals); the statistics those of the law on the model rows.
+// `input_to_si`: the model input's unit; the regressors take the input's
+// convention.
 void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, double output_to_si,
                    model::ComponentModel* model);
 

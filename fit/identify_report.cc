@@ -527,7 +527,7 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
                           {"csv", source.csv_format},
                           {"assume_si", source.assume_si}};
   m.provenance.version = kVersion;
-  if (identification.joint && identification.joint->chosen) {
+  if (identification.joint && (identification.joint->chosen || identification.joint->with_effects.chosen)) {
     ApplyJointLaw(*identification.joint, input_unit.to_si, record.output_to_si, &m);
   }
   return m;

@@ -226,6 +226,15 @@ JointLawFit FitJointLaw(const Record& record, const JointLawOptions& options) {
   return best;
 }
 
+void JointMonomialRow(const model::JointLaw& law, const model::effects::Sample& s, double* row) {
+  Regressors g;
+  for (const model::JointRegressor& r : law.regressors) g.roles.push_back(r.role);
+  g.scaled = law.regressors;
+  std::vector<double> full(static_cast<std::size_t>(law.total_degree + 1) + law.monomials.size());
+  DesignRow(g, law.monomials, law.total_degree, s, full.data());
+  std::copy(full.begin() + law.total_degree + 1, full.end(), row);
+}
+
 std::vector<double> PredictJointLaw(const JointLawFit& fit, const Record& record) {
   const int d = fit.law.total_degree;
   Regressors g;

@@ -76,4 +76,8 @@ JointLawFit FitJointLaw(const Record& record, const JointLawOptions& options);
 // The fitted law (polynomial part plus joint term) at every sample, SI.
 std::vector<double> PredictJointLaw(const JointLawFit& fit, const Record& record);
 
+// The joint monomials of `law` (law.monomials, not the pure powers) at
+// sample s, in its scaled regressors: law.monomials.size() values to `row`.
+void JointMonomialRow(const model::JointLaw& law, const model::effects::Sample& s, double* row);
+
 }  // namespace qcar::fit

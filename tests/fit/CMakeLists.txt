@@ -38,3 +38,4 @@ target_compile_definitions(bench_system PRIVATE QCAR_SOURCE_DIR="${PROJECT_SOURC
 qcar_add_test(test_system_identify SOURCES test_system_identify.cc LIBS qcar_fit FILTER "-*BoucWen*")
 gtest_discover_tests(test_system_identify TEST_FILTER "*BoucWen*" PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)
 qcar_add_test(test_identify_unschedule SOURCES test_identify_unschedule.cc LIBS qcar_fit)
+qcar_add_test(test_joint_with_effects SOURCES test_joint_with_effects.cc LIBS qcar_fit)

@@ -25,7 +25,8 @@ using RunResult = qcar::testing::CommandResult;
 
 class IdentifyJointCli : public qcar::testing::TempDirTest {
  protected:
-  std::string DamperCsv(bool with_time = true) {
+  // `friction`: + friction tanh(v / 0.02) N (0: none).
+  std::string DamperCsv(bool with_time = true, double friction = 0) {
     std::mt19937 rng(7);
     std::normal_distribution<double> noise(0.0, 5.0);
     std::string csv = with_time ? "time [s],velocity [mm/s],force [N],travel [mm]\n" : "velocity [mm/s],force [N]\n";
@@ -35,7 +36,7 @@ class IdentifyJointCli : public qcar::testing::TempDirTest {
       const double t = 0.002 * i;
       const double d = 0.02 * std::sin(w1 * t) + 0.015 * std::sin(w2 * t + 1);
       const double v = 0.02 * w1 * std::cos(w1 * t) + 0.015 * w2 * std::cos(w2 * t + 1);
-      const double f = 1500 * v + 20000 * d + 60000 * d * v + noise(rng);
+      const double f = 1500 * v + 20000 * d + 60000 * d * v + friction * std::tanh(v / 0.02) + noise(rng);
       if (with_time) {
         std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g\n", t, 1000 * v, f, 1000 * d);
       } else {
@@ -89,6 +90,37 @@ TEST_F(IdentifyJointCli, ChosenJointLawIsReportedWrittenAsVersion6AndSimulated) 
   const RunResult eval = RunQcar("eval " + Path("m.json") + " 10");
   EXPECT_NE(eval.exit_code, 0);
   EXPECT_NE(eval.output.find("joint"), std::string::npos) << eval.output;
+}
+
+// With a friction as well (40 tanh(v / 0.02) N), neither law holds the
+// truth alone: the joint law with the loop's friction is chosen, written as
+// version 6 with the effect (the loop's position_dependence left out: the
+// joint law's d monomial), and `qcar sim` runs it.
+TEST_F(IdentifyJointCli, JointLawWithTheLoopsEffectsIsChosenWrittenAndSimulated) {
+  const std::string data = Write("dyno.csv", DamperCsv(true, 40));
+  const RunResult run = RunQcar("identify " + data +
+                                " --x velocity --y force --t time --aux displacement=travel --component damper "
+                                "--effects coulomb_friction,position_dependence --joint displacement --report " +
+                                Path("r.json") + " --model-out " + Path("m.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("with the loop's effects (coulomb_friction,"), std::string::npos) << run.output;
+  std::ifstream in(Path("r.json"));
+  const nlohmann::json report = nlohmann::json::parse(in);
+  const nlohmann::json& with = report["joint_law"]["with_effects"];
+  ASSERT_TRUE(with["tried"].get<bool>()) << with.dump();
+  EXPECT_TRUE(with["chosen"].get<bool>()) << with["reason"];
+  EXPECT_EQ(with["held_by_joint"], nlohmann::json::array({"position_dependence"})) << with.dump();
+  EXPECT_LT(with["test"]["rmse"].get<double>(), 6.0);  // the 5 N noise
+  EXPECT_LT(with["test"]["rmse"].get<double>(), report["joint_law"]["test"]["rmse"].get<double>());
+
+  const model::ComponentModel m = model::ReadComponentModel(Path("m.json"));
+  ASSERT_TRUE(m.joint.has_value());
+  ASSERT_EQ(m.effects.size(), 1u);
+  EXPECT_EQ(m.effects[0].type, "coulomb_friction");
+  EXPECT_NEAR(m.effects[0].parameters[0], 40, 4);  // N
+  const RunResult sim = RunQcar("sim --vehicle light --damper " + Path("m.json") +
+                                " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " + Path("s.json"));
+  EXPECT_EQ(sim.exit_code, 0) << sim.output;
 }
 
 TEST_F(IdentifyJointCli, BadJointRequestsFailNamingTheOption) {
