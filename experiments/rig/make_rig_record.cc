@@ -2,8 +2,9 @@
 // component laws (tests/rig/rig_generator.h, the tests' generator):
 //   make_rig_record OUT.csv VEHICLE.json [--effect NAME] [--duration S]
 //                   [--rate HZ] [--seed N] [--amplitude M] [--noise-scale K]
-// NAME: none (default), spring_bump_stop, spring_friction, damper_friction,
-// damper_lag, damper_hysteresis, top_mount (out of the library).
+// NAME: none (default), spring_bump_stop, spring_friction, spring_hysteresis,
+// damper_friction, damper_lag, damper_hysteresis, tire_damping, top_mount (out
+// of the library).
 
 #include <cstdio>
 #include <cstdlib>

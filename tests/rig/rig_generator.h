@@ -39,6 +39,7 @@ struct RigTruth {
   double spring_friction = 0, damper_friction = 0, friction_velocity = 0.01;       // N, m/s
   double damper_lag = 0;                                                           // s
   double damper_dahl_force = 0, damper_dahl_rho = 0;                               // N, 1/m
+  double spring_dahl_force = 0, spring_dahl_rho = 0;                               // N, 1/m
   // Tire damping c de/dt on the tire's deflection rate de/dt = dr/dt - v_u
   // (N*s/m), added to the tire's law before the contact rule (no pull).
   double tire_damping = 0;
@@ -111,11 +112,11 @@ struct Multisine {
 
 }  // namespace rig_internal
 
-// Generates the record. States: x_s, v_s, x_u, v_u, lag force, Dahl z,
-// mount mass position and velocity.
+// Generates the record. States: x_s, v_s, x_u, v_u, lag force, the damper's
+// Dahl z, mount mass position and velocity, the spring's Dahl z.
 inline RigColumnsOut GenerateRig(const RigTruth& truth, const RigRun& run, const RigNoise& noise) {
   using namespace rig_internal;
-  using State = std::array<double, 8>;
+  using State = std::array<double, 9>;
   const double g = truth.gravity;
   const bool mount = truth.mount_stiffness > 0;
   // Static equilibrium: the strut carries the body (and the mount mass), the tire the corner.
@@ -152,6 +153,10 @@ inline RigColumnsOut GenerateRig(const RigTruth& truth, const RigRun& run, const
       spring += truth.bump_force * std::pow(depth, truth.bump_power);
     }
     spring += truth.spring_friction * std::tanh(zdot / truth.friction_velocity);
+    if (truth.spring_dahl_force > 0) {
+      spring += truth.spring_dahl_force * y[8];
+      if (d) (*d)[8] = truth.spring_dahl_rho * (zdot - std::abs(zdot) * y[8]);
+    }
     double damper = Poly(truth.damper, zdot) + truth.damper_friction * std::tanh(zdot / truth.friction_velocity);
     if (truth.damper_dahl_force > 0) {
       damper += truth.damper_dahl_force * y[5];
@@ -220,26 +225,26 @@ inline RigColumnsOut GenerateRig(const RigTruth& truth, const RigRun& run, const
       const double s = t + j * h;
       State k1, k2, k3, k4, k5, k6, w;
       rhs(s, y, k1);
-      for (int i = 0; i < 8; ++i) w[i] = y[i] + h * a21 * k1[i];
+      for (std::size_t i = 0; i < y.size(); ++i) w[i] = y[i] + h * a21 * k1[i];
       rhs(s + h / 5, w, k2);
-      for (int i = 0; i < 8; ++i) w[i] = y[i] + h * (a31 * k1[i] + a32 * k2[i]);
+      for (std::size_t i = 0; i < y.size(); ++i) w[i] = y[i] + h * (a31 * k1[i] + a32 * k2[i]);
       rhs(s + 3 * h / 10, w, k3);
-      for (int i = 0; i < 8; ++i) w[i] = y[i] + h * (a41 * k1[i] + a42 * k2[i] + a43 * k3[i]);
+      for (std::size_t i = 0; i < y.size(); ++i) w[i] = y[i] + h * (a41 * k1[i] + a42 * k2[i] + a43 * k3[i]);
       rhs(s + 4 * h / 5, w, k4);
-      for (int i = 0; i < 8; ++i) w[i] = y[i] + h * (a51 * k1[i] + a52 * k2[i] + a53 * k3[i] + a54 * k4[i]);
+      for (std::size_t i = 0; i < y.size(); ++i) w[i] = y[i] + h * (a51 * k1[i] + a52 * k2[i] + a53 * k3[i] + a54 * k4[i]);
       rhs(s + 8 * h / 9, w, k5);
-      for (int i = 0; i < 8; ++i) w[i] = y[i] + h * (a61 * k1[i] + a62 * k2[i] + a63 * k3[i] + a64 * k4[i] + a65 * k5[i]);
+      for (std::size_t i = 0; i < y.size(); ++i) w[i] = y[i] + h * (a61 * k1[i] + a62 * k2[i] + a63 * k3[i] + a64 * k4[i] + a65 * k5[i]);
       rhs(s + h, w, k6);
-      for (int i = 0; i < 8; ++i) y[i] += h * (b1 * k1[i] + b3 * k3[i] + b4 * k4[i] + b5 * k5[i] + b6 * k6[i]);
+      for (std::size_t i = 0; i < y.size(); ++i) y[i] += h * (b1 * k1[i] + b3 * k3[i] + b4 * k4[i] + b5 * k5[i] + b6 * k6[i]);
     }
   }
   return out;
 }
 
 // The truth of one named case (experiments/rig/make_rig_record --effect, the
-// tests): none, spring_bump_stop, spring_friction, damper_friction,
-// damper_lag, damper_hysteresis, tire_damping, top_mount. False for an
-// unknown name.
+// tests): none, spring_bump_stop, spring_friction, spring_hysteresis,
+// damper_friction, damper_lag, damper_hysteresis, tire_damping, top_mount.
+// False for an unknown name.
 inline bool RigTruthFor(const std::string& effect, RigTruth* t) {
   *t = RigTruth{};
   if (effect == "spring_bump_stop") {
@@ -249,6 +254,11 @@ inline bool RigTruthFor(const std::string& effect, RigTruth* t) {
     t->bump_length = 0.02;
   } else if (effect == "spring_friction") {
     t->spring_friction = 60;
+  } else if (effect == "spring_hysteresis") {
+    // A Dahl loop in the spring (interleaf or bushing friction), the same
+    // size as the damper case's.
+    t->spring_dahl_force = 80;
+    t->spring_dahl_rho = 400;
   } else if (effect == "damper_friction") {
     t->damper_friction = 60;
   } else if (effect == "damper_lag") {

@@ -27,7 +27,9 @@
 // every signal's final RMSE within 1.3 x its noise. In the default suite,
 // cheaper (two simulations): the vehicle with the truth's term simulated on
 // that record reaches 1.3 x the noise on every signal, and without it the
-// tire force misses by more than 2 x its noise.
+// tire force misses by more than 2 x its noise. A Dahl loop in the spring
+// (80 N, rho 400 1/m, seed 111), its pass rule the other cases' and fixed
+// before its first run.
 
 #include <gtest/gtest.h>
 
@@ -179,6 +181,20 @@ TEST(RigIdentify, SpringFrictionIsNamedWithItsEquivalent) {
   units.a_si = 9.80665;
   const Case c{"spring_friction", "spring_friction", "spring", "coulomb_friction", {"a_s=a_s", "susp_travel=susp_travel"},
                units, 1.0, 102};
+  const Outcome o = Identify(c);
+  ExpectNamed(o, c);
+  ExpectFinalAtNoise(o);
+}
+
+TEST(RigIdentify, SpringHysteresisIsNamedWithItsEquivalent) {
+  // A Dahl loop in the spring acts on the strut's relative motion, as one in
+  // the damper would, so either name passes if the other is listed as its
+  // equivalent. Travel logged as compression in mm, accelerations in g.
+  testing::RigCsvUnits units;
+  units.a = "g";
+  units.a_si = 9.80665;
+  const Case c{"spring_hysteresis", "spring_hysteresis", "spring", "hysteresis",
+               {"a_s=a_s", "a_u=a_u", "susp_compression=susp_compression", "tire_force=tire_force"}, units, 1.0, 111};
   const Outcome o = Identify(c);
   ExpectNamed(o, c);
   ExpectFinalAtNoise(o);
