@@ -17,6 +17,7 @@
 #include "fit/identify_joint.h"
 #include "fit/joint_law_fit.h"
 #include "fit/record.h"
+#include "tests/fit/joint_test_util.h"
 
 namespace qcar::fit {
 namespace {
@@ -25,23 +26,10 @@ constexpr double kSigma = 5.0;  // N
 
 double Truth(double v, double d, double cross) { return 1500 * v + 20000 * d + cross * d * v; }
 
+// The record the truth above gives (tests/fit/joint_test_util.h: the same
+// samples and noise as this file's generator before it was shared).
 Record DamperRecord(double cross, unsigned seed) {
-  RecordInput in;
-  in.component = model::ComponentKind::kDamper;
-  in.input = model::Dimension::kVelocity;
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> noise(0.0, kSigma);
-  const double dt = 0.002, w1 = 2 * std::numbers::pi * 0.7, w2 = 2 * std::numbers::pi * 1.9;
-  for (int i = 0; i < 4000; ++i) {
-    const double t = i * dt;
-    const double d = 0.02 * std::sin(w1 * t) + 0.015 * std::sin(w2 * t + 1);
-    const double v = 0.02 * w1 * std::cos(w1 * t) + 0.015 * w2 * std::cos(w2 * t + 1);
-    in.t.push_back(t);
-    in.x.push_back(v);
-    in.displacement.push_back(d);
-    in.y.push_back(Truth(v, d, cross) + noise(rng));
-  }
-  return BuildRecord(in, RecordOptions{});
+  return testing_joint::TwoToneDamperRecord(cross, 0, kSigma, seed);
 }
 
 JointLawOptions Displacement() {
