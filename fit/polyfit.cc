@@ -66,14 +66,22 @@ constexpr double kConvergedStep = 1e-26;
 
 // What one sweep over the data yields for coefficients a: the gradient
 // g = A^T W r and the SSE = r^T W r, with r = target - sum_j a_j z^(first + j),
-// all in double-double.
+// and the response sums about `shift` (fit/residual_kernel.h), all in
+// double-double.
 struct ResidualPass {
   std::vector<dd_real> gradient;
   dd_real sse = 0.0;
+  double shift = 0;
+  dd_real weight = 0.0, shifted = 0.0, squares = 0.0;
+
+  // sum w (y - mean)^2 with mean = shift + shifted / weight (0 when not
+  // centred, where shift is 0): about a shift within rounding of the mean,
+  // the correction shifted^2 / weight is tiny and cancels nothing.
+  dd_real ResponseSquares(bool centred) const { return centred ? squares - shifted * shifted / weight : squares; }
 };
 
 // The sweep over rows [begin, end) (fit/residual_kernel.h).
-ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>& a, int first,
+ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>& a, int first, double shift,
                           int begin, int end) {
   const int p = static_cast<int>(a.size());
   double a_hi[kMaxDegree + 1], a_lo[kMaxDegree + 1];
@@ -84,26 +92,29 @@ ResidualPass PassOverRows(const ScaledPoints& points, const std::vector<dd_real>
   const ResidualKernelInput input{points.x.data(), points.y.data(), points.w.empty() ? nullptr : points.w.data(),
                                   points.center,   points.inverse_scale, points.intercept,
                                   a_hi,            a_lo,            p,
-                                  first};
-  double sse[2], gradient[2 * (kMaxDegree + 1)];
-  ResidualKernel(input, begin, end, sse, gradient);
+                                  first,           shift};
+  const ResidualKernelSums sums = ResidualKernel(input, begin, end);
   ResidualPass pass;
-  pass.sse = dd_real(sse[0], sse[1]);
-  for (int j = 0; j < p; ++j) pass.gradient.push_back(dd_real(gradient[2 * j], gradient[2 * j + 1]));
+  pass.sse = dd_real(sums.sse[0], sums.sse[1]);
+  for (int j = 0; j < p; ++j) pass.gradient.push_back(dd_real(sums.gradient[2 * j], sums.gradient[2 * j + 1]));
+  pass.shift = shift;
+  pass.weight = dd_real(sums.weight[0], sums.weight[1]);
+  pass.shifted = dd_real(sums.shifted[0], sums.shifted[1]);
+  pass.squares = dd_real(sums.squares[0], sums.squares[1]);
   return pass;
 }
 
 // The sweep in fixed blocks, run on up to hardware_concurrency threads and
 // summed in block order, so the result does not depend on the thread count.
 ResidualPass ComputeResidualPass(const ScaledPoints& points, const std::vector<dd_real>& a,
-                                 int first) {
+                                 int first, double shift) {
   const int n = points.size();
   constexpr int kBlocks = 64;
   constexpr int kParallelFrom = 20000;  // below this, threads cost more than they save
   std::vector<ResidualPass> blocks(kBlocks);
   auto run_blocks = [&](int from, int stride) {
     for (int b = from; b < kBlocks; b += stride) {
-      blocks[b] = PassOverRows(points, a, first, FoldBegin(n, kBlocks, b), FoldBegin(n, kBlocks, b + 1));
+      blocks[b] = PassOverRows(points, a, first, shift, FoldBegin(n, kBlocks, b), FoldBegin(n, kBlocks, b + 1));
     }
   };
   const int threads = n < kParallelFrom ? 1 : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -114,6 +125,9 @@ ResidualPass ComputeResidualPass(const ScaledPoints& points, const std::vector<d
   ResidualPass total = blocks[0];
   for (int b = 1; b < kBlocks; ++b) {
     total.sse += blocks[b].sse;
+    total.weight += blocks[b].weight;
+    total.shifted += blocks[b].shifted;
+    total.squares += blocks[b].squares;
     for (std::size_t j = 0; j < total.gradient.size(); ++j) total.gradient[j] += blocks[b].gradient[j];
   }
   return total;
@@ -149,44 +163,27 @@ ScaledPoints ScalePoints(std::span<const double> x, std::span<const double> y,
   return points;
 }
 
-// sum w and sum w y, or with `mean` sum w (y - mean)^2, in double-double,
-// kLanes points side by side (qcar::dd) so that the loops vectorize.
-struct ResponseSums {
-  dd_real weight = 0.0, weighted_y = 0.0, squares = 0.0;
-};
-
-ResponseSums SumResponse(const ScaledPoints& points, const dd_real* mean) {
+// The weighted mean of y in double precision: the shift of the residual
+// passes' response sums, which only has to be near the mean.
+double ApproximateMean(const ScaledPoints& points) {
   constexpr int kLanes = 8;
-  alignas(64) double a_hi[kLanes] = {}, a_lo[kLanes] = {}, b_hi[kLanes] = {}, b_lo[kLanes] = {};
-  const double* y = points.y.data();
-  const double* w = points.w.empty() ? nullptr : points.w.data();
-  const double m_hi = mean ? mean->x[0] : 0.0, m_lo = mean ? mean->x[1] : 0.0;
+  double wy[kLanes] = {}, ws[kLanes] = {};
   const int n = points.size();
-  auto rows = [&](int i, int lanes) {
-    for (int l = 0; l < lanes; ++l) {
-      const double wt = w ? w[i + l] : 1.0;
-      double h, lo;
-      if (mean) {
-        dd::Add(y[i + l], 0.0, -m_hi, -m_lo, h, lo);
-        dd::Mul(h, lo, h, lo, h, lo);
-        dd::MulDouble(h, lo, wt, h, lo);
-        dd::Add(a_hi[l], a_lo[l], h, lo, a_hi[l], a_lo[l]);
-      } else {
-        dd::Add(a_hi[l], a_lo[l], wt, 0.0, a_hi[l], a_lo[l]);
-        const double p = y[i + l] * wt;
-        dd::Add(b_hi[l], b_lo[l], p, std::fma(y[i + l], wt, -p), b_hi[l], b_lo[l]);
-      }
-    }
-  };
   int i = 0;
-  for (; i + kLanes <= n; i += kLanes) rows(i, kLanes);
-  if (i < n) rows(i, n - i);
-  ResponseSums sums;
-  for (int l = 0; l < kLanes; ++l) {
-    (mean ? sums.squares : sums.weight) += dd_real(a_hi[l], a_lo[l]);
-    sums.weighted_y += dd_real(b_hi[l], b_lo[l]);
+  for (; i + kLanes <= n; i += kLanes) {
+    for (int l = 0; l < kLanes; ++l) {
+      const double wt = points.Weight(i + l);
+      wy[l] += wt * points.y[static_cast<std::size_t>(i + l)];
+      ws[l] += wt;
+    }
   }
-  return sums;
+  for (; i < n; ++i) {
+    wy[0] += points.Weight(i) * points.y[static_cast<std::size_t>(i)];
+    ws[0] += points.Weight(i);
+  }
+  double sum_wy = 0, sum_w = 0;
+  for (int l = 0; l < kLanes; ++l) sum_wy += wy[l], sum_w += ws[l];
+  return sum_wy / sum_w;
 }
 
 // Solves (A^T W A) d = g given A P = Q R, i.e. d = P R^-1 R^-T P^T g.
@@ -537,7 +534,10 @@ PolynomialFit FitPolynomialImpl(std::span<const double> x, std::span<const doubl
   // Corrected semi-normal refinement: g = A^T W r in double-double. A step
   // at double-double resolution means converged; a step that no longer
   // shrinks is the limit of what the residuals resolve and is not applied.
-  ResidualPass pass = ComputeResidualPass(points, a, first);
+  // The response sums ride along every pass, about the mean when the fit is centred.
+  const bool centred = first == 0 || options.fixed_intercept.has_value();
+  const double shift = centred ? ApproximateMean(points) : 0.0;
+  ResidualPass pass = ComputeResidualPass(points, a, first, shift);
   double previous_step = std::numeric_limits<double>::infinity();
   for (int it = 0; full_rank && it < options.max_refinement_iterations; ++it) {
     Eigen::VectorXd g(p);
@@ -553,7 +553,7 @@ PolynomialFit FitPolynomialImpl(std::span<const double> x, std::span<const doubl
     if (step_norm > 0.5 * previous_step) break;
     for (int j = 0; j < p; ++j) a[j] += step(j);
     ++fit.refinement_iterations;
-    pass = ComputeResidualPass(points, a, first);
+    pass = ComputeResidualPass(points, a, first, shift);
     previous_step = step_norm;
   }
   if (full_rank && options.max_refinement_iterations > 0 && !fit.refinement_converged) {
@@ -576,11 +576,9 @@ PolynomialFit FitPolynomialImpl(std::span<const double> x, std::span<const doubl
   internal::FitSums sums;
   sums.n = n;
   sums.sse = to_double(pass.sse);
-  const ResponseSums response = SumResponse(points, nullptr);
   for (double v : points.w) sums.log_weight_sum += std::log(v);
-  sums.centred = first == 0 || options.fixed_intercept.has_value();
-  const dd_real mean = sums.centred ? response.weighted_y / response.weight : dd_real(0.0);
-  const dd_real sst = SumResponse(points, &mean).squares;
+  sums.centred = centred;
+  const dd_real sst = pass.ResponseSquares(centred);
   sums.sst = to_double(sst);
   sums.r2 = sums.sst > 0 ? to_double(1.0 - pass.sse / sst) : kNaN;
   for (double yi : points.y) sums.y_max = std::max(sums.y_max, std::fabs(yi));

@@ -1,69 +1,126 @@
 #include "fit/residual_kernel.h"
 
+#include <cstring>
+
 #include "model/double_double.h"
 
 namespace qcar::fit::internal {
+namespace {
 
-// kLanes rows side by side in plain double-double arithmetic
-// (model/double_double.h, qcar::dd) so that the lane loops vectorize; each
-// lane keeps its own sums, added at the end.
-void ResidualKernel(const ResidualKernelInput& in, int begin, int end, double* sse, double* gradient) {
-  constexpr int kLanes = 8;
-  const int p = in.p, first = in.first;
-  const double* a_hi = in.a_hi;
-  const double* a_lo = in.a_lo;
-  alignas(64) double g_hi[kMaxResidualTerms][kLanes] = {}, g_lo[kMaxResidualTerms][kLanes] = {};
-  alignas(64) double sse_hi[kLanes] = {}, sse_lo[kLanes] = {};
-  const double* x = in.x;
-  const double* y = in.y;
-  const double* w = in.w;
-  auto rows = [&](int i, int lanes) {
-    alignas(64) double zh[kLanes], zl[kLanes], fh[kLanes], fl[kLanes], th[kLanes], tl[kLanes];
-    alignas(64) double yh[kLanes], yl[kLanes], wt[kLanes];
-    for (int l = 0; l < lanes; ++l) {
-      dd::TwoSum(x[i + l], -in.center, zh[l], zl[l]);
-      zh[l] *= in.inverse_scale;
-      zl[l] *= in.inverse_scale;
-      dd::TwoSum(y[i + l], -in.intercept, yh[l], yl[l]);
-      wt[l] = w ? w[i + l] : 1.0;
-      fh[l] = a_hi[p - 1];
-      fl[l] = a_lo[p - 1];
-    }
-    for (int j = p - 2; j >= 0; --j) {
-      for (int l = 0; l < lanes; ++l) {
-        dd::Mul(fh[l], fl[l], zh[l], zl[l], fh[l], fl[l]);
-        dd::Add(fh[l], fl[l], a_hi[j], a_lo[j], fh[l], fl[l]);
-      }
-    }
-    for (int l = 0; l < lanes; ++l) {
-      if (first == 1) dd::Mul(fh[l], fl[l], zh[l], zl[l], fh[l], fl[l]);
-      double rh, rl;
-      dd::Add(yh[l], yl[l], -fh[l], -fl[l], rh, rl);
-      dd::MulDouble(rh, rl, wt[l], th[l], tl[l]);
-      double qh, ql;
-      dd::Mul(th[l], tl[l], rh, rl, qh, ql);
-      dd::Add(sse_hi[l], sse_lo[l], qh, ql, sse_hi[l], sse_lo[l]);
-      if (first == 1) dd::Mul(th[l], tl[l], zh[l], zl[l], th[l], tl[l]);
-    }
-    for (int j = 0; j < p; ++j) {
-      for (int l = 0; l < lanes; ++l) {
-        dd::Add(g_hi[j][l], g_lo[j][l], th[l], tl[l], g_hi[j][l], g_lo[j][l]);
-        dd::Mul(th[l], tl[l], zh[l], zl[l], th[l], tl[l]);
-      }
-    }
-  };
-  int i = begin;
-  for (; i + kLanes <= end; i += kLanes) rows(i, kLanes);
-  if (i < end) rows(i, end - i);
-  sse[0] = sse[1] = 0;
-  for (int j = 0; j < p; ++j) gradient[2 * j] = gradient[2 * j + 1] = 0;
-  for (int l = 0; l < kLanes; ++l) {
-    dd::Add(sse[0], sse[1], sse_hi[l], sse_lo[l], sse[0], sse[1]);
-    for (int j = 0; j < p; ++j) {
-      dd::Add(gradient[2 * j], gradient[2 * j + 1], g_hi[j][l], g_lo[j][l], gradient[2 * j], gradient[2 * j + 1]);
-    }
-  }
+// kLanes rows side by side, each lane's numbers in one GCC vector so that
+// the double-double operations (model/double_double.h) run on all lanes at
+// once and the sums stay in registers across the block; each lane keeps its
+// own sums, added in lane order at the end. The number of terms, the first
+// power and whether there are weights are template parameters, so the loops
+// over terms unroll.
+constexpr int kLanes = 8;
+typedef double Lanes __attribute__((vector_size(8 * kLanes)));
+
+Lanes Load(const double* p) {
+  Lanes v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
 }
 
+struct LaneSums {
+  Lanes sse_hi{}, sse_lo{}, w_hi{}, w_lo{}, s_hi{}, s_lo{}, q_hi{}, q_lo{};
+  Lanes g_hi[kMaxResidualTerms]{}, g_lo[kMaxResidualTerms]{};
+};
+
+template <int P, int First, bool Weighted>
+void Group(const ResidualKernelInput& in, const double* x, const double* y, const double* w, LaneSums& s) {
+  Lanes zh, zl, yh, yl;
+  dd::TwoSum(Load(x), Lanes{} - in.center, zh, zl);
+  zh *= in.inverse_scale;
+  zl *= in.inverse_scale;
+  dd::TwoSum(Load(y), Lanes{} - in.intercept, yh, yl);
+  const Lanes wt = Weighted ? Load(w) : Lanes{} + 1.0;
+  Lanes fh = Lanes{} + in.a_hi[P - 1], fl = Lanes{} + in.a_lo[P - 1];
+  for (int j = P - 2; j >= 0; --j) {
+    dd::Mul(fh, fl, zh, zl, fh, fl);
+    dd::Add(fh, fl, Lanes{} + in.a_hi[j], Lanes{} + in.a_lo[j], fh, fl);
+  }
+  if (First == 1) dd::Mul(fh, fl, zh, zl, fh, fl);
+  Lanes rh, rl, th, tl, qh, ql;
+  dd::Add(yh, yl, -fh, -fl, rh, rl);
+  if (Weighted) {
+    dd::MulDouble(rh, rl, wt, th, tl);
+  } else {
+    th = rh;  // times 1: exact
+    tl = rl;
+  }
+  dd::Mul(th, tl, rh, rl, qh, ql);
+  dd::Add(s.sse_hi, s.sse_lo, qh, ql, s.sse_hi, s.sse_lo);
+  if (First == 1) dd::Mul(th, tl, zh, zl, th, tl);
+  for (int j = 0; j < P; ++j) {
+    dd::Add(s.g_hi[j], s.g_lo[j], th, tl, s.g_hi[j], s.g_lo[j]);
+    if (j + 1 < P) dd::Mul(th, tl, zh, zl, th, tl);
+  }
+  // The response about the shift: y - m is exact in double-double.
+  Lanes dh, dl;
+  dd::TwoSum(Load(y), Lanes{} - in.shift, dh, dl);
+  if (Weighted) {
+    dd::Add(s.w_hi, s.w_lo, wt, Lanes{}, s.w_hi, s.w_lo);
+    dd::MulDouble(dh, dl, wt, th, tl);
+  } else {
+    th = dh;
+    tl = dl;
+  }
+  dd::Add(s.s_hi, s.s_lo, th, tl, s.s_hi, s.s_lo);
+  dd::Mul(th, tl, dh, dl, qh, ql);
+  dd::Add(s.q_hi, s.q_lo, qh, ql, s.q_hi, s.q_lo);
+}
+
+void AddPair(double* sum, double hi, double lo) { dd::Add(sum[0], sum[1], hi, lo, sum[0], sum[1]); }
+
+template <int P, int First, bool Weighted>
+ResidualKernelSums Rows(const ResidualKernelInput& in, int begin, int end) {
+  LaneSums s;
+  int i = begin;
+  for (; i + kLanes <= end; i += kLanes) {
+    Group<P, First, Weighted>(in, in.x + i, in.y + i, Weighted ? in.w + i : nullptr, s);
+  }
+  if (i < end) {
+    // The last rows padded to a full group with weight 0 (their sums are
+    // exact zeros); the rows themselves keep weight 1 when there are none.
+    double x[kLanes], y[kLanes], w[kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+      const bool row = i + l < end;
+      x[l] = row ? in.x[i + l] : in.center;
+      y[l] = row ? in.y[i + l] : in.intercept;
+      w[l] = row ? (Weighted ? in.w[i + l] : 1.0) : 0.0;
+    }
+    Group<P, First, true>(in, x, y, w, s);
+  }
+  ResidualKernelSums out{};
+  for (int l = 0; l < kLanes; ++l) {
+    AddPair(out.sse, s.sse_hi[l], s.sse_lo[l]);
+    for (int j = 0; j < P; ++j) AddPair(out.gradient + 2 * j, s.g_hi[j][l], s.g_lo[j][l]);
+    AddPair(out.weight, s.w_hi[l], s.w_lo[l]);
+    AddPair(out.shifted, s.s_hi[l], s.s_lo[l]);
+    AddPair(out.squares, s.q_hi[l], s.q_lo[l]);
+  }
+  if (!Weighted) out.weight[0] = end - begin, out.weight[1] = 0;  // exact: the rows counted
+  return out;
+}
+
+template <int P>
+ResidualKernelSums Dispatch(const ResidualKernelInput& in, int begin, int end) {
+  if (in.p != P) {
+    if constexpr (P < kMaxResidualTerms) {
+      return Dispatch<P + 1>(in, begin, end);
+    } else {
+      return {};
+    }
+  }
+  if (in.w) return in.first == 1 ? Rows<P, 1, true>(in, begin, end) : Rows<P, 0, true>(in, begin, end);
+  return in.first == 1 ? Rows<P, 1, false>(in, begin, end) : Rows<P, 0, false>(in, begin, end);
+}
+
+}  // namespace
+
+ResidualKernelSums ResidualKernel(const ResidualKernelInput& in, int begin, int end) {
+  return Dispatch<1>(in, begin, end);
+}
 
 }  // namespace qcar::fit::internal

@@ -14,45 +14,64 @@
 #include <qd/dd_real.h>
 
 #include <cmath>
+#include <type_traits>
 
 // QD's double-double operations on (hi, lo) pairs of plain doubles, with
 // the same formulas as QD's defaults (sloppy addition, the product through
 // a fused multiply-add), for loops over independent points that the compiler
 // turns into vector instructions: dd_real's operators, called point by
-// point, are not vectorized.
+// point, are not vectorized. T is double or a GCC vector of doubles (a
+// kernel's lanes held in one register); each lane gets the scalar formula.
 namespace qcar::dd {
 
-inline void QuickTwoSum(double a, double b, double& sum, double& error) {
+// a * b - c with one rounding (lane by lane for a vector).
+template <class T>
+inline T MulSubtractFused(T a, T b, T c) {
+  if constexpr (std::is_floating_point_v<T>) {
+    return std::fma(a, b, -c);
+  } else {
+    T r;
+    for (int l = 0; l < static_cast<int>(sizeof(T) / sizeof(double)); ++l) r[l] = std::fma(a[l], b[l], -c[l]);
+    return r;
+  }
+}
+
+template <class T>
+inline void QuickTwoSum(T a, T b, T& sum, T& error) {
   sum = a + b;
   error = b - (sum - a);
 }
 
-inline void TwoSum(double a, double b, double& sum, double& error) {
+template <class T>
+inline void TwoSum(T a, T b, T& sum, T& error) {
   sum = a + b;
-  const double bb = sum - a;
+  const T bb = sum - a;
   error = (a - (sum - bb)) + (b - bb);
 }
 
 // (h, l) = (ah, al) + (bh, bl)
-inline void Add(double ah, double al, double bh, double bl, double& h, double& l) {
-  double s, e;
+template <class T>
+inline void Add(T ah, T al, T bh, T bl, T& h, T& l) {
+  T s, e;
   TwoSum(ah, bh, s, e);
   e += al + bl;
   QuickTwoSum(s, e, h, l);
 }
 
 // (h, l) = (ah, al) * (bh, bl)
-inline void Mul(double ah, double al, double bh, double bl, double& h, double& l) {
-  const double p = ah * bh;
-  double e = std::fma(ah, bh, -p);
+template <class T>
+inline void Mul(T ah, T al, T bh, T bl, T& h, T& l) {
+  const T p = ah * bh;
+  T e = MulSubtractFused(ah, bh, p);
   e += ah * bl + al * bh;
   QuickTwoSum(p, e, h, l);
 }
 
 // (h, l) = (ah, al) * b
-inline void MulDouble(double ah, double al, double b, double& h, double& l) {
-  const double p = ah * b;
-  double e = std::fma(ah, b, -p);
+template <class T>
+inline void MulDouble(T ah, T al, T b, T& h, T& l) {
+  const T p = ah * b;
+  T e = MulSubtractFused(ah, b, p);
   e += al * b;
   QuickTwoSum(p, e, h, l);
 }
