@@ -3,6 +3,7 @@ add_library(qcar_fit
   polyfit.cc
   orthogonal.cc
   residual_kernel.cc
+  orthogonal_kernel.cc
   select.cc
   bands.cc
   robust.cc
@@ -10,10 +11,12 @@ add_library(qcar_fit
 qcar_target_defaults(qcar_fit)
 target_link_libraries(qcar_fit PUBLIC qcar_model Eigen3::Eigen PRIVATE qd::qd Boost::headers Threads::Threads)
 
-# The refinement's double-double residual pass gains from 512-bit vectors
-# like the batched engine (sim/CMakeLists.txt says why the top level leaves
-# AVX-512 out with GCC 12); fit/residual_kernel.cc includes no Eigen.
+# The refinement's double-double residual pass and the all-degrees fit's two
+# passes gain from 512-bit vectors like the batched engine (sim/CMakeLists.txt
+# says why the top level leaves AVX-512 out with GCC 12); neither
+# fit/residual_kernel.cc nor fit/orthogonal_kernel.cc includes Eigen.
 qcar_source_with_avx512(residual_kernel.cc)
+qcar_source_with_avx512(orthogonal_kernel.cc)
 
 # --- Identification: effects, joint fit, the loop, the synthetic generator (issue 5) ---
 target_sources(qcar_fit PRIVATE differentiate.cc record.cc effect_model.cc joint_fit.cc

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "fit/orthogonal_kernel.h"
 #include "fit/polyfit_internal.h"
 
 namespace qcar::fit {
@@ -17,9 +18,9 @@ namespace {
 using namespace internal;
 
 constexpr int kMaxDegree = 10;
-constexpr int kTerms = kMaxDegree + 1;        // Chebyshev coefficients of degree <= 10
-constexpr int kMoments = 2 * kMaxDegree + 1;  // T_0..T_20: inner products of degree-10 polynomials
-constexpr int kLanes = 8;                     // points summed side by side (SIMD)
+constexpr int kTerms = kOrthogonalTerms;
+constexpr int kMoments = kOrthogonalMoments;
+static_assert(kTerms == kMaxDegree + 1 && kMoments == 2 * kMaxDegree + 1);
 constexpr int kBlockPoints = 16384;           // fixed blocks: sums independent of threads
 constexpr int kParallelFrom = 50000;
 // A new direction smaller than this times its parent z q_k is not separated
@@ -49,42 +50,13 @@ struct Data {
   double mid, inverse_half;  // u = (x - mid) * inverse_half
 };
 
-// The sums over points [begin, end), kLanes points side by side so that the
-// lane loops become vector instructions; T_{k+1} = 2 u T_k - T_{k-1} is
-// stable for |u| <= 1.
+// The sums over points [begin, end) (fit/orthogonal_kernel.h).
 ChebyshevSums SumRange(const Data& d, int begin, int end) {
-  alignas(64) double m[kMoments][kLanes] = {}, my[kTerms][kLanes] = {};
-  auto accumulate = [&](int i, int lanes) {
-    alignas(64) double u[kLanes], wt[kLanes], wty[kLanes], previous[kLanes], current[kLanes];
-    for (int l = 0; l < lanes; ++l) {
-      u[l] = (d.x[i + l] - d.mid) * d.inverse_half;
-      wt[l] = d.w ? d.w[i + l] : 1.0;
-      const double t = d.y[i + l] - d.intercept;
-      wty[l] = wt[l] * t;
-      m[0][l] += wt[l];
-      my[0][l] += wty[l];
-      previous[l] = 1.0;
-      current[l] = u[l];
-    }
-    for (int k = 1; k < kMoments; ++k) {
-      for (int l = 0; l < lanes; ++l) {
-        m[k][l] += wt[l] * current[l];
-        if (k < kTerms) my[k][l] += wty[l] * current[l];
-        const double next = 2 * u[l] * current[l] - previous[l];
-        previous[l] = current[l];
-        current[l] = next;
-      }
-    }
-  };
-  int i = begin;
-  for (; i + kLanes <= end; i += kLanes) accumulate(i, kLanes);
-  if (i < end) accumulate(i, end - i);
-  ChebyshevSums sums;
-  for (int l = 0; l < kLanes; ++l) {
-    for (int k = 0; k < kMoments; ++k) sums.m[k] += m[k][l];
-    for (int k = 0; k < kTerms; ++k) sums.my[k] += my[k][l];
-  }
-  return sums;
+  const MomentSums sums = SumMoments({d.x, d.y, d.w, d.intercept}, d.mid, d.inverse_half, begin, end);
+  ChebyshevSums out;
+  std::copy(std::begin(sums.m), std::end(sums.m), out.m.begin());
+  std::copy(std::begin(sums.my), std::end(sums.my), out.my.begin());
+  return out;
 }
 
 // Polynomials as Chebyshev coefficients in u, with z = (u - beta) / alpha.
@@ -169,11 +141,11 @@ Orthonormal Orthonormalize(const ChebyshevSums& s, const Basis& basis, int first
 // What the residual pass accumulates over one block: per number of terms
 // p (index p - 1) the SSE of the full fit and the held-out SSE of the
 // training fit of the block's fold, and the sum w (t - mean)^2.
-struct ResidualSums {
+struct BlockResiduals {
   std::array<double, kTerms> sse{}, held_out{};
   double sst = 0;
 
-  void Add(const ResidualSums& o) {
+  void Add(const BlockResiduals& o) {
     for (int k = 0; k < kTerms; ++k) {
       sse[k] += o.sse[k];
       held_out[k] += o.held_out[k];
@@ -182,63 +154,26 @@ struct ResidualSums {
   }
 };
 
+Recurrence RecurrenceOf(const Orthonormal& o) {
+  return {static_cast<int>(o.c.size()), o.q0, o.a.data(), o.b.data(), o.c.data()};
+}
+
 // The residuals t - f_p(x) of every fit, evaluated point by point through
-// the recurrence (Forsythe's method): in double precision they carry no
-// cancellation beyond eps |t|, where sum w t^2 - sum c_k^2 would lose
-// log10(sum w t^2 / SSE) digits. `held` is the fold's training basis (null
-// without cross-validation).
-ResidualSums ResidualRange(const Data& d, const model::Scaling& scaling, int first, const Orthonormal& full,
-                           const Orthonormal* held, double mean, int begin, int end) {
-  const int terms = static_cast<int>(full.c.size());
-  const int held_terms = held ? static_cast<int>(held->c.size()) : 0;
-  const double inverse_scale = 1 / scaling.scale;
-  alignas(64) double sse[kTerms][kLanes] = {}, out[kTerms][kLanes] = {}, sst[kLanes] = {};
-  // Adds sum w (t - f_p)^2 for p = 1..count of basis `o` into acc.
-  auto evaluate = [&](const Orthonormal& o, int count, const double* z, const double* t, const double* wt,
-                      int lanes, double (*acc)[kLanes]) {
-    alignas(64) double q[kLanes], previous[kLanes], fitted[kLanes];
-    for (int l = 0; l < lanes; ++l) {
-      q[l] = first == 1 ? o.q0 * z[l] : o.q0;
-      previous[l] = 0;
-      fitted[l] = 0;
-    }
-    for (int k = 0; k < count; ++k) {
-      const double ck = o.c[k];
-      const bool more = k + 1 < count;
-      const double ak = more ? o.a[k] : 0, bk = o.b[k], inverse_next = more ? 1 / o.b[k + 1] : 0;
-      for (int l = 0; l < lanes; ++l) {
-        fitted[l] += ck * q[l];
-        const double r = t[l] - fitted[l];
-        acc[k][l] += wt[l] * r * r;
-        const double next = ((z[l] - ak) * q[l] - bk * previous[l]) * inverse_next;
-        previous[l] = q[l];
-        q[l] = next;
-      }
-    }
-  };
-  auto points = [&](int i, int lanes) {
-    alignas(64) double z[kLanes], t[kLanes], wt[kLanes];
-    for (int l = 0; l < lanes; ++l) {
-      z[l] = (d.x[i + l] - scaling.center) * inverse_scale;
-      t[l] = d.y[i + l] - d.intercept;
-      wt[l] = d.w ? d.w[i + l] : 1.0;
-      sst[l] += wt[l] * (t[l] - mean) * (t[l] - mean);
-    }
-    evaluate(full, terms, z, t, wt, lanes, sse);
-    if (held) evaluate(*held, held_terms, z, t, wt, lanes, out);
-  };
-  int i = begin;
-  for (; i + kLanes <= end; i += kLanes) points(i, kLanes);
-  if (i < end) points(i, end - i);
-  ResidualSums sums;
-  for (int l = 0; l < kLanes; ++l) {
-    for (int k = 0; k < kTerms; ++k) {
-      sums.sse[k] += sse[k][l];
-      sums.held_out[k] += out[k][l];
-    }
-    sums.sst += sst[l];
-  }
-  return sums;
+// the recurrence (Forsythe's method, fit/orthogonal_kernel.h): in double
+// precision they carry no cancellation beyond eps |t|, where
+// sum w t^2 - sum c_k^2 would lose log10(sum w t^2 / SSE) digits. `held` is
+// the fold's training basis (null without cross-validation).
+BlockResiduals ResidualRange(const Data& d, const model::Scaling& scaling, int first, const Orthonormal& full,
+                             const Orthonormal* held, double mean, int begin, int end) {
+  const Recurrence full_recurrence = RecurrenceOf(full);
+  const Recurrence held_recurrence = held ? RecurrenceOf(*held) : Recurrence{};
+  const ResidualSums sums = SumResiduals({d.x, d.y, d.w, d.intercept}, scaling.center, 1 / scaling.scale, first,
+                                         mean, full_recurrence, held ? &held_recurrence : nullptr, begin, end);
+  BlockResiduals out;
+  std::copy(std::begin(sums.sse), std::end(sums.sse), out.sse.begin());
+  std::copy(std::begin(sums.held_out), std::end(sums.held_out), out.held_out.begin());
+  out.sst = sums.sst;
+  return out;
 }
 
 // Fixed blocks of every fold, spread over the hardware threads and summed
@@ -348,10 +283,10 @@ std::vector<PolynomialFit> FitAllDegrees(std::span<const double> x_in, std::span
   sums.n = n;
   sums.centred = first == 0 || options.fixed_intercept.has_value();
   const double mean = sums.centred ? total.my[0] / total.m[0] : 0.0;
-  const std::vector<ResidualSums> residuals = SumBlocksByFold<ResidualSums>(n, folds, [&](int f, int begin, int end) {
+  const std::vector<BlockResiduals> residuals = SumBlocksByFold<BlockResiduals>(n, folds, [&](int f, int begin, int end) {
     return ResidualRange(data, scaling, first, all, cross_validate ? &training[f] : nullptr, mean, begin, end);
   });
-  ResidualSums residual_total;
+  BlockResiduals residual_total;
   for (const auto& r : residuals) residual_total.Add(r);
   sums.sst = residual_total.sst;
   for (double v : y) sums.y_max = std::max(sums.y_max, std::fabs(v));
