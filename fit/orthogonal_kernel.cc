@@ -1,48 +1,24 @@
 #include "fit/orthogonal_kernel.h"
 
-#include <cstring>
 #include <initializer_list>
+
+#include "fit/kernel_lanes.h"
 
 namespace qcar::fit::internal {
 namespace {
 
-// kLanes points side by side, each lane's numbers in one GCC vector; each
-// lane keeps its own sums, added in lane order at the end, so the sums do not
-// depend on how the block is split into calls of the loops below. The last
-// points of a range are padded to a full group with weight 0 (their terms
-// are exact zeros).
-constexpr int kLanes = 8;
-typedef double Lanes __attribute__((vector_size(8 * kLanes)));
-
-Lanes Load(const double* p) {
-  Lanes v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-
+// Points side by side in lanes (fit/kernel_lanes.h). The sums do not depend
+// on how a block is split into calls of the loops below.
 double LaneSum(const Lanes& v) {
   double sum = 0;
   for (int l = 0; l < kLanes; ++l) sum += v[l];
   return sum;
 }
 
-// Runs group(x, y, w, weighted) over [begin, end) in full groups and a padded tail.
 template <bool Weighted, class Group>
 void ForGroups(const OrthogonalPoints& points, double pad_x, int begin, int end, const Group& group) {
-  int i = begin;
-  for (; i + kLanes <= end; i += kLanes) {
-    group(Load(points.x + i), Load(points.y + i), Weighted ? Load(points.w + i) : Lanes{} + 1.0);
-  }
-  if (i < end) {
-    double x[kLanes], y[kLanes], w[kLanes];
-    for (int l = 0; l < kLanes; ++l) {
-      const bool row = i + l < end;
-      x[l] = row ? points.x[i + l] : pad_x;
-      y[l] = row ? points.y[i + l] : points.intercept;
-      w[l] = row ? (Weighted ? points.w[i + l] : 1.0) : 0.0;
-    }
-    group(Load(x), Load(y), Load(w));
-  }
+  ForLaneGroups<Weighted>(points.x, points.y, points.w, pad_x, points.intercept, begin, end,
+                          [&](Lanes x, Lanes y, Lanes w, auto) { group(x, y, w); });
 }
 
 // T_{k+1} = 2 u T_k - T_{k-1}, stable for |u| <= 1.

@@ -1,40 +1,27 @@
 #include "fit/residual_kernel.h"
 
-#include <cstring>
-
+#include "fit/kernel_lanes.h"
 #include "model/double_double.h"
 
 namespace qcar::fit::internal {
 namespace {
 
-// kLanes rows side by side, each lane's numbers in one GCC vector so that
-// the double-double operations (model/double_double.h) run on all lanes at
-// once and the sums stay in registers across the block; each lane keeps its
-// own sums, added in lane order at the end. The number of terms, the first
-// power and whether there are weights are template parameters, so the loops
-// over terms unroll.
-constexpr int kLanes = 8;
-typedef double Lanes __attribute__((vector_size(8 * kLanes)));
-
-Lanes Load(const double* p) {
-  Lanes v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-
+// Rows side by side in lanes (fit/kernel_lanes.h), the double-double
+// operations (model/double_double.h) on all lanes at once. The number of
+// terms, the first power and whether there are weights are template
+// parameters, so the loops over terms unroll.
 struct LaneSums {
   Lanes sse_hi{}, sse_lo{}, w_hi{}, w_lo{}, s_hi{}, s_lo{}, q_hi{}, q_lo{};
   Lanes g_hi[kMaxResidualTerms]{}, g_lo[kMaxResidualTerms]{};
 };
 
 template <int P, int First, bool Weighted>
-void Group(const ResidualKernelInput& in, const double* x, const double* y, const double* w, LaneSums& s) {
+void Group(const ResidualKernelInput& in, Lanes x, Lanes y, Lanes wt, LaneSums& s) {
   Lanes zh, zl, yh, yl;
-  dd::TwoSum(Load(x), Lanes{} - in.center, zh, zl);
+  dd::TwoSum(x, Lanes{} - in.center, zh, zl);
   zh *= in.inverse_scale;
   zl *= in.inverse_scale;
-  dd::TwoSum(Load(y), Lanes{} - in.intercept, yh, yl);
-  const Lanes wt = Weighted ? Load(w) : Lanes{} + 1.0;
+  dd::TwoSum(y, Lanes{} - in.intercept, yh, yl);
   Lanes fh = Lanes{} + in.a_hi[P - 1], fl = Lanes{} + in.a_lo[P - 1];
   for (int j = P - 2; j >= 0; --j) {
     dd::Mul(fh, fl, zh, zl, fh, fl);
@@ -58,7 +45,7 @@ void Group(const ResidualKernelInput& in, const double* x, const double* y, cons
   }
   // The response about the shift: y - m is exact in double-double.
   Lanes dh, dl;
-  dd::TwoSum(Load(y), Lanes{} - in.shift, dh, dl);
+  dd::TwoSum(y, Lanes{} - in.shift, dh, dl);
   if (Weighted) {
     dd::Add(s.w_hi, s.w_lo, wt, Lanes{}, s.w_hi, s.w_lo);
     dd::MulDouble(dh, dl, wt, th, tl);
@@ -76,22 +63,10 @@ void AddPair(double* sum, double hi, double lo) { dd::Add(sum[0], sum[1], hi, lo
 template <int P, int First, bool Weighted>
 ResidualKernelSums Rows(const ResidualKernelInput& in, int begin, int end) {
   LaneSums s;
-  int i = begin;
-  for (; i + kLanes <= end; i += kLanes) {
-    Group<P, First, Weighted>(in, in.x + i, in.y + i, Weighted ? in.w + i : nullptr, s);
-  }
-  if (i < end) {
-    // The last rows padded to a full group with weight 0 (their sums are
-    // exact zeros); the rows themselves keep weight 1 when there are none.
-    double x[kLanes], y[kLanes], w[kLanes];
-    for (int l = 0; l < kLanes; ++l) {
-      const bool row = i + l < end;
-      x[l] = row ? in.x[i + l] : in.center;
-      y[l] = row ? in.y[i + l] : in.intercept;
-      w[l] = row ? (Weighted ? in.w[i + l] : 1.0) : 0.0;
-    }
-    Group<P, First, true>(in, x, y, w, s);
-  }
+  ForLaneGroups<Weighted>(in.x, in.y, in.w, in.center, in.intercept, begin, end,
+                          [&](Lanes x, Lanes y, Lanes w, auto weighted) {
+                            Group<P, First, decltype(weighted)::value>(in, x, y, w, s);
+                          });
   ResidualKernelSums out{};
   for (int l = 0; l < kLanes; ++l) {
     AddPair(out.sse, s.sse_hi[l], s.sse_lo[l]);
