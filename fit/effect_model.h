@@ -218,7 +218,7 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
   }
   const int d = m.degree;
   std::vector<T> coefficients(static_cast<std::size_t>(d) + 1, T(0));
-  for (Stage stage : {Stage::kAdditive, Stage::kFilter, Stage::kScale, Stage::kBound}) {
+  for (Stage stage : {Stage::kPreFilter, Stage::kAdditive, Stage::kFilter, Stage::kScale, Stage::kBound}) {
     for (std::size_t i = 0; i < m.effects.size(); ++i) {
       if (m.effects[i].stage() != stage) continue;
       const EffectInstance& e = m.effects[i];

@@ -29,6 +29,18 @@ int GeneralizationTarget(int kind, const Find& find, const std::string& where, b
   return replaces;
 }
 
+// A prefilter (polynomial_lag) acts on the polynomial before the additive
+// terms; with none in the law it is the law of the filter it refines (lag),
+// so it is not tried: clears *applicable and says why.
+inline void RequireAdditiveForPrefilter(int kind, bool law_has_additive, bool* applicable, std::string* why_not) {
+  const auto stage = model::effects::VisitEffect(kind, [](auto e) { return decltype(e)::kStage; });
+  if (*applicable && stage == model::effects::Stage::kPreFilter && !law_has_additive) {
+    *applicable = false;
+    *why_not = "no additive effect in the law: it would be the same law as " +
+               model::effects::EffectTypeName(model::effects::GeneralizedEffect(kind));
+  }
+}
+
 }  // namespace qcar::fit
 
 #endif  // QCAR_FIT_GENERALIZATION_H_

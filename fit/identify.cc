@@ -158,6 +158,11 @@ std::string Describe(const ModelStructure& m) {
   return text;
 }
 
+bool HasAdditiveEffect(const ModelStructure& m) {
+  return std::any_of(m.effects.begin(), m.effects.end(),
+                     [](const auto& e) { return e.stage() == model::effects::Stage::kAdditive; });
+}
+
 bool HasScheduledTerm(const ModelStructure& m) {
   return m.scheduled || std::any_of(m.effects.begin(), m.effects.end(), [](const auto& e) { return e.scheduled; });
 }
@@ -617,6 +622,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
         // it generalizes, started exactly at that effect's fit.
         replaces = GeneralizationTarget(
             kind, [&](int k) { return current.Find(k); }, "law", &trial.applicable, &trial.why_not);
+        RequireAdditiveForPrefilter(kind, HasAdditiveEffect(current), &trial.applicable, &trial.why_not);
         if (trial.applicable && replaces >= 0 && current.effects[static_cast<std::size_t>(replaces)].scheduled) {
           trial.applicable = false;
           trial.why_not = "the effect it generalizes is scheduled";

@@ -522,7 +522,10 @@ EffectStart InitializeHeld(const EffectInstance& instance, const ModelStructure&
   for (std::size_t e = 0; e < structure.effects.size(); ++e) {
     const auto first = parameters.begin() + structure.EffectOffset(static_cast<int>(e));
     const auto last = first + static_cast<long>(structure.effects[e].parameters.size());
-    const bool in_base = structure.effects[e].stage() == model::effects::Stage::kAdditive;
+    // The base is what reaches the filters: the polynomial through its
+    // prefilters, plus the additive terms.
+    const model::effects::Stage stage = structure.effects[e].stage();
+    const bool in_base = stage == model::effects::Stage::kPreFilter || stage == model::effects::Stage::kAdditive;
     (in_base ? additive : rest).effects.push_back(structure.effects[e]);
     std::vector<double>& to = in_base ? additive_parameters : rest_parameters;
     to.insert(to.end(), first, last);

@@ -581,6 +581,13 @@ std::vector<Change> Candidates(const Fitted& current, const model::Vehicle& vehi
       const int replaces = GeneralizationTarget(
           kind, [&](int special) { return FindEffect(current.structure.model, c, special); },
           std::string(ToString(c)) + "'s law", &general_ok, &why);
+      bool has_additive = false;
+      for (int other = 0; other < model::effects::kEffectCount; ++other) {
+        const auto stage = model::effects::VisitEffect(other, [](auto e) { return decltype(e)::kStage; });
+        has_additive = has_additive || (stage == model::effects::Stage::kAdditive &&
+                                        FindEffect(current.structure.model, c, other) >= 0);
+      }
+      RequireAdditiveForPrefilter(kind, has_additive, &general_ok, &why);
       if (!general_ok) {
         not_applicable(why);
         continue;

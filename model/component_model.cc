@@ -725,8 +725,8 @@ json ToJson(const ComponentModel& model) {
     }
     document["units"]["effects"] =
         "each effect's parameters and settings are SI, in the units listed beside them; the "
-        "force is the polynomial plus the effects, combined by stage: additive terms, then "
-        "filter (lag), scale (drift), bound (lift_off)";
+        "force is the polynomial plus the effects, combined by stage: prefilter (polynomial_lag, "
+        "on the polynomial alone), additive terms, then filter (lag), scale (drift), bound (lift_off)";
   }
   return document;
 }

@@ -60,14 +60,17 @@ struct EffectLaws {
   int state_count() const {
     return spring.state_count() + damper.state_count() + tire.state_count() + (scheduled() ? 1 : 0);
   }
-  // The shortest lag time constant of the three laws (infinity without a lag):
+  // The shortest lag time constant of the three laws (lag or polynomial_lag;
+  // infinity without one):
   // an explicit step must stay well below it.
   double ShortestLag() const {
     double tau = std::numeric_limits<double>::infinity();
     const auto lag = model::effects::FindEffectType(model::effects::Lag::kType);
+    const auto polynomial_lag = model::effects::FindEffectType(model::effects::PolynomialLag::kType);
     for (const model::LawEffects* law : {&spring, &damper, &tire}) {
       for (int i = 0; i < law->count(); ++i) {
-        if (law->effect(i).type == lag) tau = std::min(tau, law->effect(i).parameters[0]);
+        const int type = law->effect(i).type;
+        if (type == lag || type == polynomial_lag) tau = std::min(tau, law->effect(i).parameters[0]);
       }
     }
     return tau;

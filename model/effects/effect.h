@@ -30,9 +30,9 @@
 // another and is tried only from that one's fit; model/effects/registry.h).
 //
 // Everything is SI (model/units.h). The force of a model is built in stages:
-// the polynomial plus every kAdditive term, then kFilter effects (a lag acts on
-// that sum), then kScale (drift multiplies it), then kBound (lift-off bounds
-// the result). Within a stage, effects apply in the order they were added.
+// kPreFilter effects on the polynomial alone (polynomial_lag), plus every
+// kAdditive term, then kFilter effects (a lag acts on that sum), then kScale
+// (drift multiplies it), then kBound (lift-off bounds the result). Within a stage, effects apply in the order they were added.
 // The stage order is fixed here, not by the loop, so a model file means the
 // same law whatever order its effects were found in.
 //
@@ -49,9 +49,11 @@
 
 namespace qcar::model::effects {
 
-enum class Stage { kAdditive, kFilter, kScale, kBound };
+// In the order applied (code compares and sorts by this order).
+enum class Stage { kPreFilter, kAdditive, kFilter, kScale, kBound };
 inline const char* ToString(Stage stage) {
   switch (stage) {
+    case Stage::kPreFilter: return "prefilter";
     case Stage::kAdditive: return "additive";
     case Stage::kFilter: return "filter";
     case Stage::kScale: return "scale";

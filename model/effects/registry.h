@@ -23,13 +23,14 @@
 #include "model/effects/hysteresis.h"
 #include "model/effects/lag.h"
 #include "model/effects/lift_off.h"
+#include "model/effects/polynomial_lag.h"
 #include "model/effects/position_dependence.h"
 #include "model/effects/rate_dependence.h"
 
 namespace qcar::model::effects {
 
 using EffectTypes = std::tuple<Asymmetry, CoulombFriction, Lag, Hysteresis, BoucWen, BumpStop, LiftOff,
-                               RateDependence, PositionDependence, Drift, CoulombSign>;
+                               RateDependence, PositionDependence, Drift, CoulombSign, PolynomialLag>;
 
 inline constexpr int kEffectCount = static_cast<int>(std::tuple_size_v<EffectTypes>);
 

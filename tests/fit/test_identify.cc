@@ -147,6 +147,32 @@ TEST(IdentifyUndeclared, BoucWenHysteresisInAnMrDamper) {
   EXPECT_LT(std::abs(e.values[2] - (-200.0)), half) << e.values[2];
 }
 
+// A lag of the hydraulic force with Dahl friction in parallel: the
+// generator lags the polynomial alone and adds the Dahl term unlagged, so
+// `lag` (which delays the whole sum) is not the truth; polynomial_lag,
+// tried in its place, is. Pass rule fixed before the first run: exactly
+// hysteresis and polynomial_lag (the latter generalizing lag), both
+// truths inside their intervals, the final RMSE within 1.3 sigma, and no
+// drift or other term.
+TEST(IdentifyUndeclared, LagOfThePolynomialWithDahlFrictionInParallel) {
+  SyntheticSpec spec = Dyno({0, 800, 0, 150}, 0.02, 8, 23);
+  spec.amplitudes = {0.02, 0.012, 0.008};
+  spec.cycles = 6;
+  spec.effects = {{"lag", {0.02}}, {"hysteresis", {200, 333}}};
+  CsvUnits units;
+  units.x = "mm/s";
+  const auto s = IdentifySynthetic(spec, units);
+  std::vector<std::string> types = AddedTypes(s);
+  std::sort(types.begin(), types.end());
+  EXPECT_EQ(types, (std::vector<std::string>{"hysteresis", "polynomial_lag"})) << Describe(s);
+  for (const auto& e : s.effects_added) {
+    if (e.type == "polynomial_lag") EXPECT_EQ(e.generalizes, "lag");
+  }
+  EXPECT_LE(s.final.rmse, 1.3 * 8) << Describe(s);
+  ExpectTruthInIntervals(s, "polynomial_lag", {0.02});
+  ExpectTruthInIntervals(s, "hysteresis", {200, 333});
+}
+
 TEST(IdentifyUndeclared, BumpStopInASpringInMillimetres) {
   SyntheticSpec spec = Strokes(ComponentKind::kSpring, {0, 20000, 50000}, 0.0, 0.1, 10, 15);
   spec.effects = {{"bump_stop", {5e6, 0.08, 2}}};

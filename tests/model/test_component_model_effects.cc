@@ -138,6 +138,18 @@ TEST(ComponentModelEffects, StatefulEffectsDeclareTheirSimulatorStates) {
   EXPECT_EQ(document["effects"][0]["stage"], "filter");
   EXPECT_EQ(document["effects"][0]["state_size"], 1);
   EXPECT_EQ(ComponentModelFromJson(document, "m.json").effects[0].parameters[0], 0.02);
+
+  // polynomial_lag: the same state, its own stage, checked on reading.
+  EffectTerm polynomial_lag = lag;
+  polynomial_lag.type = "polynomial_lag";
+  m.effects = {polynomial_lag};
+  json prefilter = ToJson(m);
+  EXPECT_EQ(prefilter["effects"][0]["stage"], "prefilter");
+  EXPECT_EQ(prefilter["effects"][0]["state_size"], 1);
+  EXPECT_EQ(ComponentModelFromJson(prefilter, "m.json").effects[0].type, "polynomial_lag");
+  prefilter["effects"][0]["stage"] = "filter";
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(prefilter, "m.json"); }), "m.json", 0,
+                "effects[0].stage", "has stage \"prefilter\"");
 }
 
 TEST(ComponentModelEffects, Version1MustNotCarryEffectsAndVersion2MustCarryThem) {

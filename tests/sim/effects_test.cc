@@ -267,6 +267,81 @@ TEST(SimEffects, HysteresisDamperDissipatesAndMatchesDahl) {
   EXPECT_GT(MaxAbs(z_sim), 0.5);  // the loop is not trivial: z saturates towards +-1
 }
 
+// (3a) polynomial_lag delays the polynomial alone: with Coulomb friction on
+// the same damper, the force is the lagged polynomial plus the unlagged
+// friction, while `lag` delays their sum. Oracles in the test: the friction
+// written out, and the lag's ODE integrated by forward Euler at 100 substeps
+// with the rate interpolated linearly. The friction is listed before the lag,
+// so the stage order (prefilter first) is what puts the lag on the
+// polynomial.
+TEST(SimEffects, PolynomialLagDelaysThePolynomialAloneAndLagTheSum) {
+  const double tau = 0.01, friction = 80, smoothing = 0.02, damping = 1200;
+  model::EffectTerm coulomb;
+  coulomb.type = "coulomb_friction";
+  coulomb.parameter_names = {"force", "smoothing_velocity"};
+  coulomb.parameters = {friction, smoothing};
+  coulomb.parameter_units = {"N", "m/s"};
+  const double h = 1e-4, w = 2 * std::numbers::pi * 2;
+  const auto road = [&](double t) { return RoadPoint{0.01 * std::sin(w * t), 0.01 * w * std::cos(w * t)}; };
+  const int steps = 10000;  // 1 s
+  struct Run {
+    std::vector<double> rate, force, state;
+  };
+  const auto run = [&](const std::string& lag_type) {
+    model::Vehicle v = Car();
+    v.damper.effects = {coulomb, testing::OneParameterTerm(lag_type, "time_constant", tau, "s")};
+    const QuarterCarSetup setup = BuildQuarterCar(v, ModelKind::kNonlinear, {});
+    const QuarterCarWithEffects model(setup.parameters, setup.effects);
+    EffectState y = model.InitialState(), derivative;
+    Run out;
+    for (int n = 0; n <= steps; ++n) {
+      const double t = n * h;
+      EffectState scratch;
+      const QuarterCarForces forces = model.Forces(y, road(t), scratch);
+      out.rate.push_back(forces.damper_rate);
+      out.force.push_back(forces.damper_force);
+      out.state.push_back(y[4]);
+      if (n == steps) break;
+      const RoadPoint inputs[4] = {road(t), road(t + 0.5 * h), road(t + 0.5 * h), road(t + h)};
+      RungeKuttaStep<ClassicRk4>(model, inputs, h, y, derivative);
+    }
+    return out;
+  };
+  const auto coulomb_force = [&](double v) { return friction * std::tanh(v / smoothing); };
+  // The lag's ODE, tau dF/dt = input - F, integrated independently.
+  const auto integrate = [&](const Run& r, const auto& input) {
+    double f = r.state[0], max_error = 0, peak = 0;
+    const int sub = 100;
+    for (int n = 0; n < steps; ++n) {
+      for (int j = 0; j < sub; ++j) {
+        const double v = r.rate[n] + (r.rate[n + 1] - r.rate[n]) * (j + 0.5) / sub;
+        f += (h / sub) * (input(v) - f) / tau;
+      }
+      max_error = std::max(max_error, std::abs(f - r.state[n + 1]));
+      peak = std::max(peak, std::abs(f));
+    }
+    return max_error / peak;
+  };
+  const Run polynomial = run("polynomial_lag");
+  const Run sum = run("lag");
+  double force_error = 0, peak = 0, difference = 0;
+  for (int n = 0; n <= steps; ++n) {
+    force_error = std::max(force_error, std::abs(polynomial.force[n] - polynomial.state[n] - coulomb_force(polynomial.rate[n])));
+    EXPECT_NEAR(sum.force[n], sum.state[n], 1e-9 * (1 + std::abs(sum.state[n])));
+    peak = std::max(peak, std::abs(polynomial.force[n]));
+    difference = std::max(difference, std::abs(polynomial.force[n] - sum.force[n]));
+  }
+  EXPECT_LT(force_error, 1e-9 * peak);
+  const double polynomial_error = integrate(polynomial, [&](double v) { return damping * v; });
+  const double sum_error = integrate(sum, [&](double v) { return damping * v + coulomb_force(v); });
+  RecordProperty("polynomial_lag_relative_state_error", std::to_string(polynomial_error));
+  RecordProperty("lag_relative_state_error", std::to_string(sum_error));
+  EXPECT_LT(polynomial_error, 1e-3);
+  EXPECT_LT(sum_error, 1e-3);
+  // Lagging the friction or not is visible: the friction's step is not delayed.
+  EXPECT_GT(difference, 0.2 * friction);
+}
+
 // (3b) Bouc-Wen in the simulator: with nu = 1, beta_delta = 0, alpha =
 // rho k_w and beta_gamma = rho it is Dahl's law (z_BW = k_w z_D), step for
 // step; a general one (delta != 0, nu != 1) runs and dissipates.
