@@ -7,8 +7,9 @@
 // (amplitudes 20, 12, 8 mm) sampled at 200 Hz, as many cycles per segment as
 // make about `samples` samples; a cubic static law 800 v + 150 v^3 (N, v in
 // m/s), Gaussian noise of 8 N from a fixed seed, and either
-//   stateful:   a first-order lag tau = 20 ms and a Dahl hysteresis
-//               {k_w = 200 N, rho = 333 1/m}, or
+//   stateful:   a first-order lag tau = 20 ms of the static law and a Dahl
+//               hysteresis {k_w = 200 N, rho = 333 1/m} unlagged beside it
+//               (the library's polynomial_lag + hysteresis), or
 //   memoryless: Coulomb friction {Fc = 150 N, v_s = 10 mm/s}.
 
 #include <cmath>
