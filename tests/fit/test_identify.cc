@@ -162,6 +162,7 @@ TEST(IdentifyUndeclared, LagOfThePolynomialWithDahlFrictionInParallel) {
   CsvUnits units;
   units.x = "mm/s";
   const auto s = IdentifySynthetic(spec, units);
+  if (std::getenv("QCAR_VERBOSE")) std::cout << Describe(s);
   std::vector<std::string> types = AddedTypes(s);
   std::sort(types.begin(), types.end());
   EXPECT_EQ(types, (std::vector<std::string>{"hysteresis", "polynomial_lag"})) << Describe(s);
