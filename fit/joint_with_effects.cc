@@ -106,8 +106,8 @@ std::string WhyNot(const ModelStructure& law) {
   for (const EffectInstance& e : law.effects) {
     if (e.scheduled) return e.type() + " is scheduled (no model file version holds a joint law and a schedule)";
     if (e.stage() != model::effects::Stage::kAdditive) {
-      return e.type() + " acts on the whole force, not additively (the fit holds the joint term on the output's side, "
-                        "which is the same only for additive effects)";
+      return e.type() + " is not an additive term (the fit holds the joint term on the output's side, which is the "
+                        "same law only for additive effects)";
     }
   }
   return "";

@@ -121,7 +121,7 @@ TEST(JointLawWithEffects, NotTriedWithoutAnAdditiveEffect) {
   lagged.final_parameters.push_back(0.01);
   w = FitJointLawWithEffects(record, nullptr, lagged, fit, options);
   EXPECT_FALSE(w.tried);
-  EXPECT_NE(w.why_not.find("lag acts on the whole force"), std::string::npos) << w.why_not;
+  EXPECT_NE(w.why_not.find("lag is not an additive term"), std::string::npos) << w.why_not;
 }
 
 }  // namespace
