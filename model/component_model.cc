@@ -163,11 +163,18 @@ json EffectJson(const EffectTerm& effect, bool with_schedule) {
 }
 
 json ScheduleJson(const ScheduleInput& schedule) {
-  return {{"role", schedule.role},
-          {"name", schedule.name},
-          {"unit", schedule.unit},
-          {"convention", schedule.convention},
-          {"domain", schedule.domain}};
+  json document = {{"role", schedule.role},
+                   {"name", schedule.name},
+                   {"unit", schedule.unit},
+                   {"convention", schedule.convention},
+                   {"domain", schedule.domain}};
+  if (schedule.lag) {  // version 7 only: an older version has no `lag`
+    document["lag"] = {{"time_constant", schedule.lag->time_constant},
+                       {"unit", "s"},
+                       {"ci95", json::array({NumberOrNull(schedule.lag->ci95[0]), NumberOrNull(schedule.lag->ci95[1])})},
+                       {"model", kScheduleLagLaw}};
+  }
+  return document;
 }
 
 json CoefficientScheduleJson(const CoefficientSchedule& schedule) {
@@ -581,8 +588,36 @@ CoefficientSchedule ReadCoefficientSchedule(const FieldReader& reader, const jso
 
 // The scheduling input of a version-4 model: a known role, the SI symbol of
 // its dimension (slopes are per that unit), a domain [min, max] in SI.
-ScheduleInput ReadSchedule(const FieldReader& reader, const json& value) {
-  const json& object = reader.Object(value, "schedule", {"role", "name", "unit", "convention", "domain"});
+// The lag of a version-7 schedule: tau > 0 in s, a 95 % interval (null
+// entries when unknown, low <= high otherwise), and the law it is the time
+// constant of, verbatim, so that a file meaning another lag is not run as this one.
+ScheduleLag ReadScheduleLag(const FieldReader& reader, const json& value) {
+  const std::string path = "schedule.lag";
+  const json& object = reader.Object(value, path, {"time_constant", "unit", "ci95", "model"});
+  ScheduleLag lag;
+  const std::string tau_path = Member(path, "time_constant");
+  lag.time_constant = reader.Finite(object["time_constant"], tau_path);
+  if (!(lag.time_constant > 0)) reader.Fail(tau_path, "must be > 0 (s), found " + object["time_constant"].dump());
+  const std::string unit = reader.String(object["unit"], Member(path, "unit"));
+  if (unit != "s") reader.Fail(Member(path, "unit"), "the time constant is written in s, found '" + unit + "'");
+  const std::string ci_path = Member(path, "ci95");
+  const std::vector<double> bounds = reader.StatisticArray(object["ci95"], ci_path);
+  reader.RequireSize(bounds.size(), 2, ci_path, "[low, high]");
+  if (bounds[0] > bounds[1]) {
+    reader.Fail(ci_path, "low " + json(bounds[0]).dump() + " is greater than high " + json(bounds[1]).dump());
+  }
+  lag.ci95 = {bounds[0], bounds[1]};
+  const std::string law = reader.String(object["model"], Member(path, "model"));
+  if (law != kScheduleLagLaw) {
+    reader.Fail(Member(path, "model"), std::string("expected \"") + kScheduleLagLaw + "\", found \"" + law + "\"");
+  }
+  return lag;
+}
+
+ScheduleInput ReadSchedule(const FieldReader& reader, const json& value, bool with_lag) {
+  std::vector<std::string_view> fields = {"role", "name", "unit", "convention", "domain"};
+  if (with_lag) fields.push_back("lag");
+  const json& object = reader.Object(value, "schedule", fields);
   ScheduleInput schedule;
   schedule.role = reader.String(object["role"], "schedule.role");
   const std::optional<Dimension> dimension = ScheduleRoleDimension(schedule.role);
@@ -597,6 +632,7 @@ ScheduleInput ReadSchedule(const FieldReader& reader, const json& value) {
   }
   schedule.convention = reader.String(object["convention"], "schedule.convention");
   schedule.domain = ReadInterval(reader, object["domain"], "schedule.domain");
+  if (with_lag) schedule.lag = ReadScheduleLag(reader, object["lag"]);
   return schedule;
 }
 
@@ -617,10 +653,10 @@ int CheckSchema(const FieldReader& reader, const json& root) {
   }
   if (!root.contains("version")) reader.Fail("version", "missing required field");
   const int version = reader.Integer(root["version"], "version");
-  if (version < kComponentModelVersion || version > kComponentModelJointVersion) {
+  if (version < kComponentModelVersion || version > kComponentModelLatestVersion) {
     reader.Fail("version", "unsupported schema version " + std::to_string(version) +
                                " (this qcar reads versions " + std::to_string(kComponentModelVersion) + " to " +
-                               std::to_string(kComponentModelJointVersion) + ")");
+                               std::to_string(kComponentModelLatestVersion) + ")");
   }
   return version;
 }
@@ -672,6 +708,7 @@ json ToJson(const ComponentModel& model) {
   const bool scheduled = model.schedule.has_value();
   json document = {{"schema", kComponentModelSchema},
           {"version", model.joint                ? kComponentModelJointVersion
+                      : scheduled && model.schedule->lag ? kComponentModelScheduleLagVersion
                       : model.coefficient_schedule ? kComponentModelCoefficientScheduleVersion
                       : scheduled                ? kComponentModelScheduleVersion
                       : has_effects ? kComponentModelEffectsVersion
@@ -715,6 +752,12 @@ json ToJson(const ComponentModel& model) {
                                       " (SI); a scheduled effect's parameters p_i(s) = parameters[i] + slopes[i] s, "
                                       "s in " + model.schedule->unit + ", slopes in the units beside them";
     }
+    if (model.schedule && model.schedule->lag) {
+      document["units"]["schedule"] = document["units"]["schedule"].get<std::string>() +
+                                      "; lag: every scheduled term sees u, tau du/dt = s - u, u(0) = s(0), "
+                                      "time_constant tau and ci95 (95 %) in s";
+      document["coefficient_schedule"] = nullptr;  // version 7: an object or null
+    }
     if (model.coefficient_schedule) {
       document["coefficient_schedule"] = CoefficientScheduleJson(*model.coefficient_schedule);
       const std::string per = " per " + (model.schedule ? model.schedule->unit : std::string("SI unit of s"));
@@ -748,6 +791,8 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
                      : version == kComponentModelCoefficientScheduleVersion
                          ? fields_of({"effects", "schedule", "coefficient_schedule"})
                      : version == kComponentModelJointVersion     ? fields_of({"effects", "joint"})
+                     : version == kComponentModelScheduleLagVersion
+                         ? fields_of({"effects", "schedule", "coefficient_schedule"})
                                                                   : fields_of({"uncertainty", "robust"});
 
   ComponentModel model;
@@ -788,19 +833,23 @@ ComponentModel ComponentModelFromJson(const json& json_value, const std::string&
     reader.Fail("units", "expected an object, found " + Describe(root["units"]));
   }
   if (version == kComponentModelEffectsVersion || version == kComponentModelScheduleVersion ||
-      version == kComponentModelCoefficientScheduleVersion) {
+      version == kComponentModelCoefficientScheduleVersion || version == kComponentModelScheduleLagVersion) {
     const bool with_schedule = version != kComponentModelEffectsVersion;
+    const bool with_lag = version == kComponentModelScheduleLagVersion;
     const json& list = reader.Array(root["effects"], "effects");
     for (std::size_t i = 0; i < list.size(); ++i) {
       model.effects.push_back(ReadEffect(reader, list[i], Element("effects", i), with_schedule));
     }
     if (with_schedule) {
-      model.schedule = ReadSchedule(reader, root["schedule"]);
-      if (version == kComponentModelCoefficientScheduleVersion) {
+      model.schedule = ReadSchedule(reader, root["schedule"], with_lag);
+      const bool coefficients_scheduled = version == kComponentModelCoefficientScheduleVersion ||
+                                          (with_lag && !root["coefficient_schedule"].is_null());
+      if (coefficients_scheduled) {
         model.coefficient_schedule = ReadCoefficientSchedule(reader, root["coefficient_schedule"], model.degree);
       } else if (std::none_of(model.effects.begin(), model.effects.end(), [](const EffectTerm& e) { return e.scheduled(); })) {
-        reader.Fail("schedule", "no effect is scheduled: a version-4 model needs at least one effect whose "
-                                "'schedule' is not null (a plain law is version 2)");
+        reader.Fail("schedule", "no effect is scheduled: a version-" + std::to_string(version) +
+                                    " model needs at least one effect whose 'schedule' is not null"
+                                    " (or scheduled coefficients; a plain law is version 2)");
       }
     }
   }

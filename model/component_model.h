@@ -13,10 +13,14 @@
 //              coefficients affine in the scheduling input too (effects
 //              may then be plain or scheduled);
 //   version 6: version 2 plus `joint`, a joint polynomial in several
-//              regressors (model/joint_law.h) added to the polynomial.
+//              regressors (model/joint_law.h) added to the polynomial;
+//   version 7: version 4 or 5 (`coefficient_schedule` an object or null)
+//              whose scheduling input is lagged: `schedule.lag`, the time
+//              constant of tau du/dt = s - u (ScheduleLag).
 // A model without effects is written as version 3, one with effects as
 // version 2, one with scheduled effects as version 4, one with scheduled
-// coefficients as version 5, one with a joint law as version 6; all six are read. A newer field gets a new version rather than
+// coefficients as version 5, one with a joint law as version 6, a scheduled
+// one with a lagged input as version 7; all seven are read. A newer field gets a new version rather than
 // an optional field, so an older qcar says "unsupported schema version"
 // instead of "unknown field". Field names are fixed (see README, "The JSON
 // model file"); the reader rejects unknown and missing fields, so a typo in a
@@ -27,6 +31,7 @@
 // data were given; `coefficients_si` and `domain_si` are in SI.
 
 #include <array>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -47,6 +52,8 @@ inline constexpr int kComponentModelUncertaintyVersion = 3;  // with `uncertaint
 inline constexpr int kComponentModelScheduleVersion = 4;     // with `schedule` (scheduled effects)
 inline constexpr int kComponentModelCoefficientScheduleVersion = 5;  // with `coefficient_schedule`
 inline constexpr int kComponentModelJointVersion = 6;        // with `joint` (model/joint_law.h)
+inline constexpr int kComponentModelScheduleLagVersion = 7;  // with `schedule.lag`
+inline constexpr int kComponentModelLatestVersion = kComponentModelScheduleLagVersion;
 
 enum class ComponentKind { kSpring, kDamper, kTire, kGeneric };
 const char* ToString(ComponentKind kind);
@@ -117,6 +124,20 @@ struct EffectTerm {
   bool scheduled() const { return !slopes.empty(); }
 };
 
+// The scheduling input's first-order lag (version 7): every scheduled term
+// (effects and coefficients alike) sees u instead of the measured s,
+//   tau du/dt = s - u,   u(0) = s(0)
+// (an MR fluid's field builds up behind the coil voltage; Spencer, Dyke,
+// Sain and Carlson 1997). `qcar identify` fits tau (fit/identify.h,
+// voltage_lag) with u = s at each segment start; `qcar sim` integrates u
+// as one more state from u(0) = s(0).
+struct ScheduleLag {
+  double time_constant = 0;  // tau, s (> 0)
+  std::array<double, 2> ci95{std::numeric_limits<double>::quiet_NaN(),
+                             std::numeric_limits<double>::quiet_NaN()};  // 95 %, s; NaN when unknown
+};
+inline constexpr const char* kScheduleLagLaw = "tau du/dt = s - u, u(0) = s(0)";
+
 // The input a scheduled law depends on (version 4). One per model: a law
 // takes one scheduling input.
 struct ScheduleInput {
@@ -125,6 +146,7 @@ struct ScheduleInput {
   std::string unit;        // the SI symbol of the role's dimension ("V", "A", "K"): slopes are per this unit
   std::string convention;  // its sign convention in words
   std::array<double, 2> domain{0, 0};  // [min, max] over the record, SI: where the affine law was fitted
+  std::optional<ScheduleLag> lag;      // version 7: the scheduled terms see the lagged input
 };
 
 // A scheduled polynomial (version 5): every coefficient affine in the
@@ -236,7 +258,11 @@ nlohmann::json ToJson(const ComponentModel& model);
 // `slopes`, `slopes_si`, `scaled_slopes` and `slope_intervals_si` (and no
 // scheduled effect needed); version 6 as version 2 with `joint`
 // (model/joint_law.h: its first regressor the input's role); `uncertainty` and
-// `robust` must be present (object or null) in version 3 only. An
+// `robust` must be present (object or null) in version 3 only; version 7 as
+// version 4 (`coefficient_schedule` null) or 5 (an object), with
+// `schedule.lag` an object {time_constant > 0, unit "s", ci95 [lo, hi] (null
+// entries when unknown), model kScheduleLagLaw} (a `lag` in an older
+// version's schedule is an unknown field). An
 // uncertainty must be square (degree + 1), symmetric, with a non-negative
 // diagonal, sigma >= 0, 1 <= parameters <= degree + 1, dof >= 1.
 // Throws InputError for a wrong schema name, an unknown version, a missing or unknown

@@ -495,8 +495,8 @@ TEST(ComponentModelReader, RejectsWrongSchemaAndVersion) {
   ExpectRejected({
       {"/schema", json("qcar.vehicle"), "schema", "not a component model"},
       {"/schema", json(1), "schema", "expected a string"},
-      {"/version", json(7), "version",
-       "unsupported schema version 7 (this qcar reads versions 1 to 6)"},
+      {"/version", json(8), "version",
+       "unsupported schema version 8 (this qcar reads versions 1 to 7)"},
       {"/version", json(0), "version", "unsupported schema version 0"},
       {"/version", json("1"), "version", "expected an integer"},
       {"/version", json(1.0), "version", "expected an integer"},
@@ -506,11 +506,11 @@ TEST(ComponentModelReader, RejectsWrongSchemaAndVersion) {
 TEST(ComponentModelReader, VersionIsCheckedBeforeFields) {
   // A newer file may have new fields; the message must be about the version.
   json document = ToJson(MakeFittedModel());
-  document["version"] = 7;
-  document["new_in_version_7"] = true;
+  document["version"] = 8;
+  document["new_in_version_8"] = true;
   document.erase("stats");
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(document, "spring.json"); }),
-                "spring.json", 0, "version", "unsupported schema version 7");
+                "spring.json", 0, "version", "unsupported schema version 8");
 }
 
 TEST(ComponentModelReader, RejectsNonObjectDocument) {

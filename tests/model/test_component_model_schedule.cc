@@ -101,15 +101,23 @@ TEST(ComponentModelSchedule, OtherVersionsCannotCarryASchedule) {
   v5["version"] = 5;
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v5, "mr.json"); }), "mr.json", 0,
                 "coefficient_schedule", "missing required field");
-  // Version 6 (a joint law) has no schedule; version 7 is not known.
+  // Version 6 (a joint law) has no schedule; version 7 needs the schedule's
+  // lag and coefficient_schedule; version 8 is not known.
   json v6 = ToJson(ScheduledModel());
   v6["version"] = 6;
   ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v6, "mr.json"); }), "mr.json", 0, "schedule",
                 "unknown field");
   json v7 = ToJson(ScheduledModel());
   v7["version"] = 7;
-  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v7, "mr.json"); }), "mr.json", 0, "version",
-                "unsupported schema version 7 (this qcar reads versions 1 to 6)");
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v7, "mr.json"); }), "mr.json", 0,
+                "coefficient_schedule", "missing required field");
+  v7["coefficient_schedule"] = nullptr;
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v7, "mr.json"); }), "mr.json", 0, "schedule.lag",
+                "missing required field");
+  json v8 = ToJson(ScheduledModel());
+  v8["version"] = 8;
+  ExpectErrorAt(CatchInputError([&] { ComponentModelFromJson(v8, "mr.json"); }), "mr.json", 0, "version",
+                "unsupported schema version 8 (this qcar reads versions 1 to 7)");
   // Scheduled coefficients are version 5 only.
   json v4 = ToJson(ScheduledModel());
   v4["coefficient_schedule"] = {{"slopes", {0.0, 1.0}}, {"slopes_si", {0.0, 1.0}}, {"scaled_slopes", {0.0, 0.5}},
