@@ -410,11 +410,6 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
   m.output = {units.y_name, units.y.symbol,
               m.component == model::ComponentKind::kGeneric ? "as measured" : "force resisting the input positive"};
   const ModelStructure& law = s.final_structure;
-  if (law.schedule_lag) {
-    throw std::invalid_argument("--model-out: the law's " + record.schedule_input +
-                                " is lagged, which the model file cannot carry yet; the report holds the law "
-                                "(or identify with --no-schedule-lag)");
-  }
   std::vector<double> scaled_si(s.final_parameters.begin(), s.final_parameters.begin() + law.degree + 1);
   const double y_to_si = record.output_to_si;
   m.degree = law.degree;
@@ -500,6 +495,11 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
     m.schedule = model::ScheduleInput{record.schedule_input, ScheduleColumn(source, record.schedule_input),
                                       record.schedule_unit, "as measured",
                                       {record.schedule_min, record.schedule_max}};
+    // (A lag with no scheduled term left would act on nothing: the law is the same without it.)
+    if (law.schedule_lag) {  // version 7: tau of tau du/dt = s - u, with its 95 % interval
+      const auto at = static_cast<std::size_t>(law.ScheduleLagOffset());
+      m.schedule->lag = model::ScheduleLag{s.final_parameters[at], s.uncertainty.parameters[at].interval};
+    }
   }
   m.provenance.file = source.file;
   m.provenance.sha256 = source.sha256;

@@ -370,6 +370,8 @@ py::dict LawInfo(const model::ComponentLaws& c, const std::optional<double>& at)
     d["domain_si"] = py::make_tuple(c.schedule->domain[0], c.schedule->domain[1]);
     d["coefficients_at_si"] = at.value_or(c.law_slope ? c.schedule_reference : std::nan(""));
     d["coefficient_slopes_si"] = c.law_slope ? py::object(ToNumpy(CoefficientsOf(*c.law_slope))) : py::none();
+    // A lagged input (version 7): the scheduled terms see u, tau du/dt = s - u.
+    d["lag_time_constant_s"] = c.schedule->lag ? py::object(py::float_(c.schedule->lag->time_constant)) : py::none();
     schedule = d;
   }
   py::list effects;
@@ -591,10 +593,7 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
     const fit::Identification identification =
         fit::RunIdentification(input, units, given, record_options, options, "", test ? &*test : nullptr);
     report = fit::IdentifyReportJson(identification, given, source);
-    // A lagged scheduling input is not in the model file format yet: no model.
-    if (!identification.summary.final_structure.schedule_lag) {
-      model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
-    }
+    model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
     summary_text = fit::IdentifySummaryText(identification);
     residuals = fit::ResidualColumns(identification);
   }

@@ -48,20 +48,51 @@ using EffectState = std::array<double, 4 + kMaxEffectStates>;
 // integrates it exactly (to rounding), so each stage sees s at its own time,
 // in the dt and the dt/2 runs alike. The clock takes the slot after the
 // effect states; a run without a schedule has none.
+//
+// A lagged scheduling input (version-7 files, model/component_model.h,
+// ScheduleLag): the law's scheduled terms see u, tau du/dt = s(t) - u, not
+// s(t). u is one more state (after the clock), integrated by the same RK
+// step with s read at each stage's time, from u(0) = s(0) -- the rest the
+// statics assume, and what `qcar identify` starts the lag at (u = s at a
+// segment start), so the file's law is run as it was fitted.
+struct ScheduledInput {
+  std::shared_ptr<const ScheduleSignal> signal;  // null: the law is not scheduled
+  double lag = 0;                                // tau (s) of a lagged input; 0 without a lag
+  int lag_offset = -1;                           // u's slot, or -1 without a lag
+
+  explicit operator bool() const { return signal != nullptr; }
+  bool lagged() const { return signal && lag > 0; }
+  // The value the law's scheduled terms see at state y and time t; a lagged
+  // input also writes du/dt to `derivative`.
+  template <class State>
+  double At(const State& y, double t, State& derivative) const {
+    if (!signal) return 0.0;
+    const double s = signal->At(t);
+    if (lag_offset < 0) return s;
+    const double u = y[static_cast<std::size_t>(lag_offset)];
+    derivative[static_cast<std::size_t>(lag_offset)] = (s - u) / lag;
+    return u;
+  }
+};
+
 struct EffectLaws {
   model::LawEffects spring, damper, tire;
   int spring_offset = 4, damper_offset = 4, tire_offset = 4;
-  // The scheduling inputs of the scheduled laws (null for the others).
-  std::shared_ptr<const ScheduleSignal> spring_schedule, damper_schedule, tire_schedule;
+  // The scheduling inputs of the scheduled laws (null signals for the others).
+  ScheduledInput spring_schedule, damper_schedule, tire_schedule;
   int clock_offset = -1;  // the clock's slot, or -1 without a schedule
 
   bool any() const { return !spring.empty() || !damper.empty() || !tire.empty(); }
   bool scheduled() const { return spring_schedule || damper_schedule || tire_schedule; }
-  int state_count() const {
-    return spring.state_count() + damper.state_count() + tire.state_count() + (scheduled() ? 1 : 0);
+  int lagged_inputs() const {
+    return int{spring_schedule.lagged()} + int{damper_schedule.lagged()} + int{tire_schedule.lagged()};
   }
-  // The shortest lag time constant of the three laws (infinity without a lag):
-  // an explicit step must stay well below it.
+  int state_count() const {
+    return spring.state_count() + damper.state_count() + tire.state_count() + (scheduled() ? 1 : 0) +
+           lagged_inputs();
+  }
+  // The shortest lag time constant of the three laws and their scheduling
+  // inputs (infinity without a lag): an explicit step must stay well below it.
   double ShortestLag() const {
     double tau = std::numeric_limits<double>::infinity();
     const auto lag = model::effects::FindEffectType(model::effects::Lag::kType);
@@ -69,6 +100,9 @@ struct EffectLaws {
       for (int i = 0; i < law->count(); ++i) {
         if (law->effect(i).type == lag) tau = std::min(tau, law->effect(i).parameters[0]);
       }
+    }
+    for (const ScheduledInput* input : {&spring_schedule, &damper_schedule, &tire_schedule}) {
+      if (input->lagged()) tau = std::min(tau, input->lag);
     }
     return tau;
   }
@@ -78,11 +112,11 @@ struct EffectLaws {
     damper_offset = spring_offset + spring.state_count();
     tire_offset = damper_offset + damper.state_count();
     clock_offset = scheduled() ? tire_offset + tire.state_count() : -1;
+    int next = clock_offset + 1;
+    for (ScheduledInput* input : {&spring_schedule, &damper_schedule, &tire_schedule}) {
+      input->lag_offset = input->lagged() ? next++ : -1;
+    }
     return state_count() <= kMaxEffectStates;
-  }
-  // The scheduling input at the time the clock of `y` shows (0 without one).
-  static double ScheduleAt(const std::shared_ptr<const ScheduleSignal>& signal, double t) {
-    return signal ? signal->At(t) : 0.0;
   }
 };
 
@@ -132,14 +166,14 @@ class QuarterCarWithEffects {
       t = y[static_cast<std::size_t>(e_.clock_offset)];
       derivative[static_cast<std::size_t>(e_.clock_offset)] = 1.0;
     }
-    model::LawMotion spring{f.spring_compression, f.damper_rate, 0.0, EffectLaws::ScheduleAt(e_.spring_schedule, t)};
+    model::LawMotion spring{f.spring_compression, f.damper_rate, 0.0, e_.spring_schedule.At(y, t, derivative)};
     f.spring_force = e_.spring.Force(p_.spring(f.spring_compression), spring, state + e_.spring_offset,
                                      d + e_.spring_offset);
     model::LawMotion damper{f.damper_rate, 0.0, y[kUnsprungPosition] - y[kSprungPosition],
-                            EffectLaws::ScheduleAt(e_.damper_schedule, t)};
+                            e_.damper_schedule.At(y, t, derivative)};
     f.damper_force = e_.damper.Force(p_.damper(f.damper_rate), damper, state + e_.damper_offset,
                                      d + e_.damper_offset);
-    model::LawMotion tire{f.tire_compression, tire_rate, 0.0, EffectLaws::ScheduleAt(e_.tire_schedule, t)};
+    model::LawMotion tire{f.tire_compression, tire_rate, 0.0, e_.tire_schedule.At(y, t, derivative)};
     const double tire_law = e_.tire.Force(p_.tire(f.tire_compression), tire, state + e_.tire_offset,
                                           d + e_.tire_offset);
     f.tire_force = QuarterCar::ContactFromLaw(f.tire_compression, tire_law);
@@ -161,9 +195,12 @@ class QuarterCarWithEffects {
 
   // Static equilibrium: mechanical states 0, each effect at its rest state
   // (lag F = F_in, Dahl z = 0) at the static compressions, a scheduled law
-  // at s(0), the clock at 0.
+  // at s(0), the clock at 0, a lagged scheduling input at u(0) = s(0).
   EffectState InitialState() const {
     EffectState y{};
+    for (const ScheduledInput* input : {&e_.spring_schedule, &e_.damper_schedule, &e_.tire_schedule}) {
+      if (input->lagged()) y[static_cast<std::size_t>(input->lag_offset)] = input->signal->At(0.0);
+    }
     e_.spring.StaticForce(p_.spring(p_.spring_static_compression), p_.spring_static_compression,
                           y.data() + e_.spring_offset);
     e_.damper.StaticForce(p_.damper(0.0), 0.0, y.data() + e_.damper_offset);

@@ -58,10 +58,11 @@ std::shared_ptr<const ScheduleSignal> SignalFor(const model::ComponentLaws& c,
 EffectLaws BuildEffectLaws(const model::Vehicle& vehicle, const std::vector<ScheduleSignal>& schedules,
                            model::Extrapolation extrapolation) {
   EffectLaws e;
-  auto build = [&](const model::ComponentLaws& c, bool velocity_input, bool rate_known,
-                   std::shared_ptr<const ScheduleSignal>& signal) {
+  auto build = [&](const model::ComponentLaws& c, bool velocity_input, bool rate_known, ScheduledInput& input) {
     const double sign = c.rig_sense == model::Sense::kExtension ? -1.0 : 1.0;
-    signal = SignalFor(c, schedules);
+    const std::shared_ptr<const ScheduleSignal> signal = SignalFor(c, schedules);
+    input.signal = signal;
+    input.lag = signal && c.schedule->lag ? c.schedule->lag->time_constant : 0.0;
     std::optional<model::ForceLaw> slope = c.law_slope;
     if (slope) slope->set_extrapolation(extrapolation);
     model::LawEffects chain =

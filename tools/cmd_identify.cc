@@ -265,7 +265,7 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "drop N samples at both ends of every segment after filtering and differentiation (needs --t)")
       ->check(CLI::Range(0, 100000000));
   cmd->add_option("--report", args->report_out, "write the JSON report (- for stdout)")->required();
-  cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2, v4 with a scheduled effect, v5 with a scheduled polynomial, v6 with a --joint law; - for stdout)");
+  cmd->add_option("--model-out", args->model_out, "write the final model file (qcar.component_model v2, v4 with a scheduled effect, v5 with a scheduled polynomial, v6 with a --joint law, v7 with a lagged scheduling input; - for stdout)");
   cmd->add_option("--plot", args->plot_out, "draw the residual before and after (PNG, or PDF/SVG by extension; - for stdout)");
   cmd->add_option("--residual-out", args->residual_out,
                   "write t, x, y, both laws and both residuals to a CSV (- for stdout)");
