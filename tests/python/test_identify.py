@@ -220,3 +220,46 @@ def test_a_joint_law_is_chosen_and_simulated_as_on_the_cli(tmp_path):
     assert run.metrics["metrics"] == read_json(sim)["metrics"]
     plain = qcar.simulate("light", "sine:amplitude=0.01,frequency=1.5", 1)
     assert plain.metrics["metrics"] != run.metrics["metrics"]
+
+
+def test_a_lagged_voltage_gives_the_version_7_model_as_on_the_cli(tmp_path):
+    # An MR damper whose friction 40 + 80 u N follows the field u, which lags
+    # the command s by tau = 30 ms (tau du/dt = s - u, u(0) = s(0); RK4 here,
+    # 20 substeps a sample).
+    rate, tau, substeps = 500.0, 0.03, 20
+    t = np.arange(10000) / rate
+    command = lambda time: 1 + np.tanh(4 * np.sin(2 * math.pi * 2 * time))
+    u = np.empty_like(t)
+    u[0] = command(0.0)
+    h = 1 / (rate * substeps)
+    for k in range(1, t.size):
+        x = u[k - 1]
+        for j in range(substeps):
+            s = t[k - 1] + j * h
+            k1 = (command(s) - x) / tau
+            k2 = (command(s + h / 2) - (x + h / 2 * k1)) / tau
+            k3 = (command(s + h / 2) - (x + h / 2 * k2)) / tau
+            k4 = (command(s + h) - (x + h * k3)) / tau
+            x += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        u[k] = x
+    v = 0.1 * np.sin(2 * math.pi * t) + 0.05 * np.sin(2 * math.pi * 2.7 * t + 0.3)
+    force = 1500 * v + (40 + 80 * u) * np.tanh(v / 0.02) + np.random.default_rng(5).normal(0, 5, t.size)
+    s = command(t)
+    path = tmp_path / "mr.csv"
+    with open(path, "w") as f:
+        f.write("t_s,velocity [m/s],force [N],volts [V]\n")
+        for row in zip(t, v, force, s):
+            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    model_file = tmp_path / "m.json"
+    run_qcar("identify", path, "--x", "velocity", "--y", "force", "--t", "t_s", "--t-unit", "s", "--aux", "voltage=volts:V",
+             "--component", "damper", "--effects", "coulomb_friction", "--max-degree", "3", "--no-polynomial-schedule",
+             "--report", tmp_path / "r.json", "--model-out", model_file)
+    result = qcar.identify(t, v, force, aux={"voltage": s}, aux_units={"voltage": "V"}, component="damper",
+                           x_unit="m/s", y_unit="N", t_unit="s", x_name="velocity", y_name="force",
+                           effects=["coulomb_friction"], max_degree=3, schedule_polynomial=False)
+    document = json.loads(result.model.to_json())
+    assert document["version"] == 7
+    lag = document["schedule"]["lag"]
+    assert lag == read_json(model_file)["schedule"]["lag"]
+    assert lag["time_constant"] == result.report["schedule_lag"]["time_constant"]["value"]
+    assert lag["time_constant"] == pytest.approx(tau, rel=0.05)

@@ -191,3 +191,28 @@ def test_laws_say_where_a_scheduled_polynomial_is_taken(tmp_path):
         car.laws(schedule={"voltage": 3.0})
     with pytest.raises(qcar.InputError, match="no law is scheduled by it"):
         qcar.Vehicle("light").laws(schedule={"voltage": 1.0})
+
+
+def test_a_lagged_schedule_runs_as_in_qcar_sim(tmp_path):
+    # The version-5 damper with its voltage lagged by 30 ms (version 7).
+    document = json.loads(scheduled_damper(tmp_path / "mr5.json").read_text())
+    document["version"] = 7
+    document["schedule"]["lag"] = {"time_constant": 0.03, "unit": "s", "ci95": [None, None],
+                                   "model": "tau du/dt = s - u, u(0) = s(0)"}
+    damper = tmp_path / "mr7.json"
+    damper.write_text(json.dumps(document))
+    car, unlagged = (qcar.Vehicle("light").replace(damper=str(p)) for p in (damper, tmp_path / "mr5.json"))
+    assert car.laws()["damper"]["schedule"]["lag_time_constant_s"] == 0.03
+    assert unlagged.laws()["damper"]["schedule"]["lag_time_constant_s"] is None
+    t, u = np.array([0.0, 0.3, 0.301, 2.0]), np.array([0.0, 0.0, 2.0, 2.0])
+    volts = tmp_path / "volts.csv"
+    volts.write_text("t [s],u [V]\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(t, u)))
+    metrics = tmp_path / "m.json"
+    run_qcar("sim", "--vehicle", "light", "--damper", damper, "--road", ROAD, "--t-end", "2",
+             "--schedule", f"voltage={volts}:u", "--json", metrics)
+    run = qcar.simulate(car, ROAD, 2, schedule={"voltage": (t, u)})
+    assert run.metrics["metrics"] == read_json(metrics)["metrics"]
+    assert run.metrics["metrics"] != qcar.simulate(unlagged, ROAD, 2, schedule={"voltage": (t, u)}).metrics["metrics"]
+    # At a constant voltage the lag is a no-op, bit for bit.
+    assert qcar.simulate(car, ROAD, 2, schedule={"voltage": 1.5}).to_csv() == \
+        qcar.simulate(unlagged, ROAD, 2, schedule={"voltage": 1.5}).to_csv()
