@@ -9,7 +9,6 @@ qcar_add_test(test_matlab SOURCES test_matlab.cc LIBS qcar_model PkgConfig::MATI
 qcar_add_test(test_model_effects SOURCES test_component_model_effects.cc LIBS qcar_model)
 # Version 4, with a scheduling input (issue 12).
 qcar_add_test(test_model_schedule SOURCES test_component_model_schedule.cc LIBS qcar_model)
-qcar_add_test(test_model_schedule_lag SOURCES test_component_model_schedule_lag.cc LIBS qcar_model)
 # Version 6, with a joint law in several regressors (issue 12).
 qcar_add_test(test_model_joint SOURCES test_joint_law.cc LIBS qcar_model)
 qcar_add_test(test_system_model SOURCES test_system_model.cc LIBS qcar_model)

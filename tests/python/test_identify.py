@@ -150,6 +150,15 @@ def test_identify_errors_name_the_argument(record):
     assert e.value.field == "y_unit"
 
 
+def write_mr_record(path, t, v, force, volts):
+    """An MR damper record as a CSV for `qcar identify` (t in s, SI units in the header)."""
+    with open(path, "w") as f:
+        f.write("t_s,velocity [m/s],force [N],volts [V]\n")
+        for row in zip(t, v, force, volts):
+            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    return path
+
+
 def test_a_voltage_schedules_the_friction_as_on_the_cli(tmp_path):
     # An MR damper with a known truth: friction 40 + 80 u N, u the voltage (0..2 V).
     rng = np.random.default_rng(11)
@@ -157,11 +166,7 @@ def test_a_voltage_schedules_the_friction_as_on_the_cli(tmp_path):
     v = 0.1 * np.sin(2 * math.pi * t) + 0.05 * np.sin(2 * math.pi * 2.7 * t + 0.3)
     u = 0.5 * np.floor(np.fmod(t / 0.8, 5.0))
     force = 1500 * v + (40 + 80 * u) * np.tanh(v / 0.02) + rng.normal(0, 5, t.size)
-    path = tmp_path / "mr.csv"
-    with open(path, "w") as f:
-        f.write("t_s,velocity [m/s],force [N],volts [V]\n")
-        for row in zip(t, v, force, u):
-            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    path = write_mr_record(tmp_path / "mr.csv", t, v, force, u)
     report = tmp_path / "r.json"
     run_qcar("identify", path, "--x", "velocity", "--y", "force", "--t", "t_s", "--t-unit", "s", "--aux", "voltage=volts:V",
              "--component", "damper", "--effects", "coulomb_friction", "--max-degree", "5", "--report", report)
@@ -245,11 +250,7 @@ def test_a_lagged_voltage_gives_the_version_7_model_as_on_the_cli(tmp_path):
     v = 0.1 * np.sin(2 * math.pi * t) + 0.05 * np.sin(2 * math.pi * 2.7 * t + 0.3)
     force = 1500 * v + (40 + 80 * u) * np.tanh(v / 0.02) + np.random.default_rng(5).normal(0, 5, t.size)
     s = command(t)
-    path = tmp_path / "mr.csv"
-    with open(path, "w") as f:
-        f.write("t_s,velocity [m/s],force [N],volts [V]\n")
-        for row in zip(t, v, force, s):
-            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    path = write_mr_record(tmp_path / "mr.csv", t, v, force, s)
     model_file = tmp_path / "m.json"
     run_qcar("identify", path, "--x", "velocity", "--y", "force", "--t", "t_s", "--t-unit", "s", "--aux", "voltage=volts:V",
              "--component", "damper", "--effects", "coulomb_friction", "--max-degree", "3", "--no-polynomial-schedule",

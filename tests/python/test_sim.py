@@ -143,16 +143,22 @@ def test_simulate_takes_a_constant_schedule_like_qcar_sim(tmp_path):
         qcar.simulate(car, ROAD, 2, schedule={"voltage": 2.5})
 
 
-def test_a_schedule_time_series_and_compare_take_schedules_like_the_cli(tmp_path):
-    damper = scheduled_damper(tmp_path / "mr5.json")
-    car = qcar.Vehicle("light").replace(damper=str(damper))
-    # A voltage ramp 0 -> 2 V over the run, as a time file for the CLI and as arrays here.
-    t, u = np.array([0.0, 0.5, 2.0]), np.array([0.0, 2.0, 0.5])
+def sim_with_volts_file(tmp_path, damper, t, u):
+    """`qcar sim` with the damper scheduled by the voltage (t, u) from a time file; its metrics file."""
     volts = tmp_path / "volts.csv"
     volts.write_text("t [s],u [V]\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(t, u)))
     metrics = tmp_path / "m.json"
     run_qcar("sim", "--vehicle", "light", "--damper", damper, "--road", ROAD, "--t-end", "2",
              "--schedule", f"voltage={volts}:u", "--json", metrics)
+    return metrics
+
+
+def test_a_schedule_time_series_and_compare_take_schedules_like_the_cli(tmp_path):
+    damper = scheduled_damper(tmp_path / "mr5.json")
+    car = qcar.Vehicle("light").replace(damper=str(damper))
+    # A voltage ramp 0 -> 2 V over the run, as a time file for the CLI and as arrays here.
+    t, u = np.array([0.0, 0.5, 2.0]), np.array([0.0, 2.0, 0.5])
+    metrics = sim_with_volts_file(tmp_path, damper, t, u)
     run = qcar.simulate(car, ROAD, 2, schedule={"voltage": (t, u)})
     assert run.metrics["metrics"] == read_json(metrics)["metrics"]
     assert run.metrics["metrics"] != qcar.simulate(car, ROAD, 2, schedule={"voltage": 0.5}).metrics["metrics"]
@@ -205,11 +211,7 @@ def test_a_lagged_schedule_runs_as_in_qcar_sim(tmp_path):
     assert car.laws()["damper"]["schedule"]["lag_time_constant_s"] == 0.03
     assert unlagged.laws()["damper"]["schedule"]["lag_time_constant_s"] is None
     t, u = np.array([0.0, 0.3, 0.301, 2.0]), np.array([0.0, 0.0, 2.0, 2.0])
-    volts = tmp_path / "volts.csv"
-    volts.write_text("t [s],u [V]\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(t, u)))
-    metrics = tmp_path / "m.json"
-    run_qcar("sim", "--vehicle", "light", "--damper", damper, "--road", ROAD, "--t-end", "2",
-             "--schedule", f"voltage={volts}:u", "--json", metrics)
+    metrics = sim_with_volts_file(tmp_path, damper, t, u)
     run = qcar.simulate(car, ROAD, 2, schedule={"voltage": (t, u)})
     assert run.metrics["metrics"] == read_json(metrics)["metrics"]
     assert run.metrics["metrics"] != qcar.simulate(unlagged, ROAD, 2, schedule={"voltage": (t, u)}).metrics["metrics"]

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -46,8 +47,8 @@ double HandDamper(double v, double d) {
 
 using Y = std::array<double, 4>;  // x_s, v_s, x_u, v_u
 
-// The run written here: classical RK4 at a quarter of dt on the sine road,
-// the suspension force given by hand as a function of the state; the final
+// The run written here (testing::LinearTireCarReference) with the
+// suspension force given by hand as a function of the state: the final
 // state and the RMS of x_s over the samples at multiples of dt.
 struct Reference {
   Y final{};
@@ -56,31 +57,11 @@ struct Reference {
 template <typename Suspension>
 Reference Integrate(const Suspension& suspension, double e0, double amplitude, double frequency, double t_end,
                     double dt) {
-  auto road = [&](double t) { return amplitude * std::sin(2 * std::numbers::pi * frequency * t); };
-  auto derivative = [&](const Y& y, double t) {
-    const double s = suspension(y);
-    const double e = e0 + road(t) - y[2];
-    const double contact = e > 0 ? kKt * e : 0.0;
-    return Y{y[1], s / kMs - kG, y[3], (contact - s) / kMus - kG};
-  };
-  const int substeps = 4, steps = static_cast<int>(std::lround(t_end / dt));
-  const double h = dt / substeps;
-  Y y{};
+  const std::vector<Y> states = testing::LinearTireCarReference(
+      [&](const Y& y, double) { return suspension(y); }, kMs, kMus, kKt, kG, e0, amplitude, frequency, t_end, dt);
   double sum_xs2 = 0;
-  for (int n = 0; n < steps * substeps; ++n) {
-    const double t = n * h;
-    Y stage;
-    const Y k1 = derivative(y, t);
-    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h / 2 * k1[i];
-    const Y k2 = derivative(stage, t + h / 2);
-    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h / 2 * k2[i];
-    const Y k3 = derivative(stage, t + h / 2);
-    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h * k3[i];
-    const Y k4 = derivative(stage, t + h);
-    for (int i = 0; i < 4; ++i) y[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
-    if ((n + 1) % substeps == 0) sum_xs2 += y[0] * y[0];
-  }
-  return {y, std::sqrt(sum_xs2 / (steps + 1))};
+  for (const Y& y : states) sum_xs2 += y[0] * y[0];
+  return {states.back(), std::sqrt(sum_xs2 / static_cast<double>(states.size()))};
 }
 
 TEST(SimJointLaw, DamperWithCrossTermsMatchesAnIndependentIntegration) {

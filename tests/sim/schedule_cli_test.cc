@@ -136,39 +136,6 @@ TEST_F(ScheduleCli, MissingUnusedAndBadSchedulesAreClearErrors) {
   }
 }
 
-// Rows of a --out series, header dropped.
-std::vector<std::string> Rows(const std::string& text) {
-  std::vector<std::string> rows;
-  std::istringstream in(text);
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) rows.push_back(line);
-  return rows;
-}
-
-// A run whose schedule steps at t = 0.5 s against the run held at the
-// value before the step: the same rows before 0.499 s, different rows
-// after 0.6 s (and more than 100 of each).
-void ExpectSameBeforeAndDifferentAfterTheStep(const std::string& stepped, const std::string& held) {
-  const std::vector<std::string> s = Rows(stepped), z = Rows(held);
-  ASSERT_EQ(s.size(), z.size());
-  std::size_t same_before = 0, differ_after = 0, before = 0, after = 0;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    const double t = std::stod(s[i].substr(0, s[i].find(',')));
-    if (t < 0.499) {
-      ++before;
-      same_before += s[i] == z[i];
-    } else if (t > 0.6) {
-      ++after;
-      differ_after += s[i] != z[i];
-    }
-  }
-  EXPECT_GT(before, 100u);
-  EXPECT_GT(after, 100u);
-  EXPECT_EQ(same_before, before);
-  EXPECT_EQ(differ_after, after);
-}
-
 TEST_F(ScheduleCli, AScheduleFromATimeFileActsAtItsTimes) {
   // A constant column is the constant schedule, byte for byte.
   WriteText(dir_ / "flat.csv", "t [s],u [V]\n0,1.5\n0.7,1.5\n2,1.5\n");
@@ -189,7 +156,7 @@ TEST_F(ScheduleCli, AScheduleFromATimeFileActsAtItsTimes) {
   const auto zero = RunQcar(std::string("sim") + kRoad + " --damper " + Path("mr.json") +
                             " --schedule voltage=0 --out " + Path("z.csv"));
   ASSERT_EQ(zero.exit_code, 0) << zero.output;
-  ExpectSameBeforeAndDifferentAfterTheStep(ReadText(dir_ / "s.csv"), ReadText(dir_ / "z.csv"));
+  testing::ExpectSameBeforeAndDifferentAfterTheStep(ReadText(dir_ / "s.csv"), ReadText(dir_ / "z.csv"));
 
   // The file's values must stay in the schedule's domain, and its time increase.
   WriteText(dir_ / "high.csv", "t [s],u [V]\n0,0\n1,2.5\n");
@@ -296,7 +263,7 @@ TEST_F(PolynomialScheduleCli, AtConstantVoltageTheScheduledPolynomialIsTheFixedL
   run("poly5.json", " --schedule voltage=1.5", "c.csv");
   run("fixed.json", "", "d.csv");
   EXPECT_EQ(ReadText(dir_ / "c.csv"), ReadText(dir_ / "d.csv"));
-  EXPECT_GT(Rows(ReadText(dir_ / "c.csv")).size(), 1000u);
+  EXPECT_GT(testing::SeriesRows(ReadText(dir_ / "c.csv")).size(), 1000u);
   // The schedule matters: at 0 V (1500, 4000) the run differs.
   run("poly5.json", " --schedule voltage=0", "e.csv");
   EXPECT_NE(ReadText(dir_ / "c.csv"), ReadText(dir_ / "e.csv"));
@@ -308,7 +275,7 @@ TEST_F(PolynomialScheduleCli, AVoltageStepMovesTheCoefficientsAtItsTime) {
   ASSERT_EQ(stepped.exit_code, 0) << stepped.output;
   const auto zero = RunQcar("sim" + road_ + " --schedule voltage=0 --out " + Path("z.csv"));
   ASSERT_EQ(zero.exit_code, 0) << zero.output;
-  ExpectSameBeforeAndDifferentAfterTheStep(ReadText(dir_ / "s.csv"), ReadText(dir_ / "z.csv"));
+  testing::ExpectSameBeforeAndDifferentAfterTheStep(ReadText(dir_ / "s.csv"), ReadText(dir_ / "z.csv"));
 }
 
 TEST_F(PolynomialScheduleCli, WithoutAScheduleTheScheduledPolynomialIsRefusedClearly) {

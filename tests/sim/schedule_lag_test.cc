@@ -73,39 +73,21 @@ ScheduleSignal Ramp() { return {"voltage", {0.0, kT0, kT1, 10.0}, {0.0, 0.0, kHi
 
 TEST(SimScheduleLag, ARampThroughTheLagMatchesAHandWrittenRk4WithTheClosedFormLag) {
   const double t_end = 1.0, dt = 1e-4;
-  const auto road = [](double t) { return 0.01 * std::sin(2 * std::numbers::pi * 2 * t); };
 
-  // Oracle. Statics: no preload in any law, the friction is 0 at rest, so
-  // the spring's static compression is ms g / k and the tire's (ms + mus) g / kt.
+  // Oracle (testing::LinearTireCarReference). Statics: no preload in any
+  // law and no friction at rest, so the spring's static compression is
+  // ms g / k and the tire's (ms + mus) g / kt.
   const double z0 = kMs * kG / kK, e0 = (kMs + kMus) * kG / kKt;
-  using Y = std::array<double, 4>;  // x_s, v_s, x_u, v_u
-  const auto derivative = [&](const Y& y, double t) {
+  const auto suspension = [&](const std::array<double, 4>& y, double t) {
     const double v = y[3] - y[1];
-    const double damper = kC * v + (kForce0 + kForceSlope * LaggedRamp(t)) * std::tanh(v / kSmoothing);
-    const double suspension = kK * (z0 + y[2] - y[0]) + damper;
-    const double e = e0 + road(t) - y[2];
-    const double contact = e > 0 ? kKt * e : 0.0;
-    return Y{y[1], suspension / kMs - kG, y[3], (contact - suspension) / kMus - kG};
+    return kK * (z0 + y[2] - y[0]) + kC * v + (kForce0 + kForceSlope * LaggedRamp(t)) * std::tanh(v / kSmoothing);
   };
-  const int substeps = 4, steps = static_cast<int>(std::lround(t_end / dt));
-  const double h = dt / substeps;
-  Y y{};
-  std::vector<double> x_s{0.0}, v_s{0.0};
-  for (int n = 0; n < steps * substeps; ++n) {
-    const double t = n * h;
-    const Y k1 = derivative(y, t);
-    Y stage;
-    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h / 2 * k1[i];
-    const Y k2 = derivative(stage, t + h / 2);
-    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h / 2 * k2[i];
-    const Y k3 = derivative(stage, t + h / 2);
-    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h * k3[i];
-    const Y k4 = derivative(stage, t + h);
-    for (int i = 0; i < 4; ++i) y[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
-    if ((n + 1) % substeps == 0) {
-      x_s.push_back(y[0]);
-      v_s.push_back(y[1]);
-    }
+  const std::vector<std::array<double, 4>> reference =
+      testing::LinearTireCarReference(suspension, kMs, kMus, kKt, kG, e0, 0.01, 2, t_end, dt);
+  std::vector<double> x_s, v_s;
+  for (const auto& y : reference) {
+    x_s.push_back(y[0]);
+    v_s.push_back(y[1]);
   }
 
   const Road sine = Road::Parse("sine:amplitude=0.01,frequency=2", t_end);

@@ -16,6 +16,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "model/component_model.h"
@@ -135,6 +136,78 @@ inline std::string ReadText(const std::filesystem::path& path) {
   std::stringstream text;
   text << in.rdbuf();
   return text.str();
+}
+
+// The reference run of a test car with a linear tire, written out here and
+// sharing no code with the simulator: the quarter car's equations, the
+// suspension force (spring plus damper) given by the test as a function of
+// the state y = {x_s, v_s, x_u, v_u} and the time, a tire kt that only
+// pushes (static compression e0), the road a sin(2 pi f t), classical RK4 at
+// a quarter of dt. Returns the states at multiples of dt, t = 0 (rest) first.
+template <typename Suspension>
+std::vector<std::array<double, 4>> LinearTireCarReference(const Suspension& suspension, double ms, double mus,
+                                                          double kt, double g, double e0, double amplitude,
+                                                          double frequency, double t_end, double dt) {
+  using Y = std::array<double, 4>;
+  const auto road = [&](double t) { return amplitude * std::sin(2 * std::numbers::pi * frequency * t); };
+  const auto derivative = [&](const Y& y, double t) {
+    const double s = suspension(y, t);
+    const double e = e0 + road(t) - y[2];
+    const double contact = e > 0 ? kt * e : 0.0;
+    return Y{y[1], s / ms - g, y[3], (contact - s) / mus - g};
+  };
+  const int substeps = 4, steps = static_cast<int>(std::lround(t_end / dt));
+  const double h = dt / substeps;
+  Y y{};
+  std::vector<Y> states{y};
+  for (int n = 0; n < steps * substeps; ++n) {
+    const double t = n * h;
+    Y stage;
+    const Y k1 = derivative(y, t);
+    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h / 2 * k1[i];
+    const Y k2 = derivative(stage, t + h / 2);
+    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h / 2 * k2[i];
+    const Y k3 = derivative(stage, t + h / 2);
+    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h * k3[i];
+    const Y k4 = derivative(stage, t + h);
+    for (int i = 0; i < 4; ++i) y[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    if ((n + 1) % substeps == 0) states.push_back(y);
+  }
+  return states;
+}
+
+// The rows of a `qcar sim --out` series, header dropped.
+inline std::vector<std::string> SeriesRows(const std::string& text) {
+  std::vector<std::string> rows;
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) rows.push_back(line);
+  return rows;
+}
+
+// A run whose schedule steps at `step` (s) against the run held at the value
+// before the step: the same rows before `step` - 1 ms, different rows after
+// `differ_from` (and more than 100 of each).
+inline void ExpectSameBeforeAndDifferentAfterTheStep(const std::string& stepped, const std::string& held,
+                                                     double step = 0.5, double differ_from = 0.6) {
+  const std::vector<std::string> s = SeriesRows(stepped), z = SeriesRows(held);
+  ASSERT_EQ(s.size(), z.size());
+  std::size_t same_before = 0, differ_after = 0, before = 0, after = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double t = std::stod(s[i].substr(0, s[i].find(',')));
+    if (t < step - 1e-3) {
+      ++before;
+      same_before += s[i] == z[i];
+    } else if (t > differ_from) {
+      ++after;
+      differ_after += s[i] != z[i];
+    }
+  }
+  EXPECT_GT(before, 100u);
+  EXPECT_GT(after, 100u);
+  EXPECT_EQ(same_before, before);
+  EXPECT_EQ(differ_after, after);
 }
 
 }  // namespace qcar::sim::testing

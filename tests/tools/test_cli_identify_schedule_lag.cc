@@ -19,6 +19,7 @@
 
 #include "tests/fit/identify_test_util.h"
 #include "tests/qcar_cli.h"
+#include "tests/sim/test_util.h"
 
 namespace qcar {
 namespace {
@@ -63,20 +64,7 @@ std::string LaggedMrDamperCsv() {
   return csv;
 }
 
-// Rows of a --out series, header dropped.
-std::vector<std::string> Rows(const std::string& text) {
-  std::vector<std::string> rows;
-  std::istringstream in(text);
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) rows.push_back(line);
-  return rows;
-}
-
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using sim::testing::ReadText;
 
 class IdentifyScheduleLagCli : public qcar::testing::TempDirTest {};
 
@@ -118,23 +106,8 @@ TEST_F(IdentifyScheduleLagCli, TheLaggedLawIsWrittenAsVersion7AndQcarSimRunsItWi
   ASSERT_EQ(run.exit_code, 0) << run.output;
   run = RunQcar(sim + " --damper " + Path("unlagged.json") + " --out " + Path("plain.csv"));
   ASSERT_EQ(run.exit_code, 0) << run.output;
-  const std::vector<std::string> a = Rows(ReadText(Path("lagged.csv"))), b = Rows(ReadText(Path("plain.csv")));
-  ASSERT_EQ(a.size(), b.size());
-  std::size_t before = 0, same_before = 0, after = 0, differ_after = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const double t = std::stod(a[i].substr(0, a[i].find(',')));
-    if (t < 0.499) {
-      ++before;
-      same_before += a[i] == b[i];
-    } else if (t > 0.51) {
-      ++after;
-      differ_after += a[i] != b[i];
-    }
-  }
-  EXPECT_GT(before, 100u);
-  EXPECT_EQ(same_before, before);
-  EXPECT_GT(after, 100u);
-  EXPECT_EQ(differ_after, after);
+  sim::testing::ExpectSameBeforeAndDifferentAfterTheStep(ReadText(Path("lagged.csv")), ReadText(Path("plain.csv")), 0.5,
+                                                        0.51);
 
   // At a constant voltage the lag is a no-op: the same bytes.
   const std::string constant = "sim --vehicle light --road bump:height=0.05,length=1,speed=10 --t-end 1.5 "

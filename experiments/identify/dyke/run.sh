@@ -6,6 +6,8 @@
 #
 #   sh experiments/identify/dyke/run.sh [BUILD_DIR]     (default: build)
 #
+# Also writes the reported model to BUILD_DIR/identify-work/dyke/lag20.model.json
+# (version 7, the voltage lag in schedule.lag) and tries qcar sim on it.
 # Needs a built qcar in BUILD_DIR and Debian's python3. Takes about 15 CPU
 # minutes (three identifications of 74,068 samples).
 set -eu

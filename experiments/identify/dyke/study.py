@@ -43,6 +43,8 @@ def run(qcar, data, work, name, extra, reuse):
     text = os.path.join(work, name + ".txt")
     timing = os.path.join(work, name + ".time.json")
     cmd = [qcar, "identify", data] + TARGET + extra + ["--report", report, "--force"]
+    if name == CHOSEN:  # the reported model as a model file (version 7: the voltage lag in schedule.lag)
+        cmd += ["--model-out", os.path.join(work, name + ".model.json")]
     if reuse and os.path.exists(report) and os.path.exists(timing):
         with open(report) as f, open(timing) as g:
             r = json.load(f)
@@ -57,10 +59,33 @@ def run(qcar, data, work, name, extra, reuse):
     with open(report) as f:
         r = json.load(f)
     r["_cpu_s"], r["_wall_s"] = cpu, time.time() - start
-    r["_command"] = " ".join(["qcar", "identify", os.path.basename(data)] + TARGET + extra)
+    r["_command"] = " ".join(["qcar", "identify", os.path.basename(data)] + TARGET + extra +
+                             (["--model-out", name + ".model.json"] if name == CHOSEN else []))
     with open(timing, "w") as g:
         json.dump({k: r[k] for k in ("_cpu_s", "_wall_s", "_command")}, g)
     return r
+
+
+def try_sim(qcar, data, work, model_file):
+    """`qcar sim` on the model file, the record's first 2 s of voltage as the schedule: (command, exit
+    code, last line of its output)."""
+    volts = os.path.join(work, "voltage_2s.csv")
+    with open(data) as f, open(volts, "w") as out:
+        header = [h.strip('"') for h in f.readline().strip().split(",")]
+        t, y = header.index("t"), header.index("Y")
+        out.write("t [s],voltage [V]\n")
+        for line in f:
+            row = line.strip().split(",")
+            if float(row[t]) > 2.0:
+                break
+            out.write(f"{row[t]},{row[y]}\n")
+    cmd = [qcar, "sim", "--vehicle", "light", "--damper", model_file, "--schedule",
+           f"voltage={volts}:voltage", "--road", "sine:amplitude=0.01,frequency=1.5", "--t-end", "2"]
+    done = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = [l for l in done.stdout.splitlines() if l.strip()]
+    shown = " ".join(["qcar", "sim", "--vehicle", "light", "--damper", os.path.basename(model_file), "--schedule",
+                      "voltage=voltage_2s.csv:voltage", "--road", "sine:amplitude=0.01,frequency=1.5", "--t-end", "2"])
+    return shown, done.returncode, (lines[-1] if lines else "").replace(work + os.sep, "")
 
 
 def describe(r):
@@ -160,6 +185,34 @@ def main():
              "so no sign or range rules (fit/plausibility.h) apply: the friction force at the low end of the "
              "voltage's range is negative, which `--component damper` would refuse; the voltage is below 0 V "
              "in few samples, and the Dahl and polynomial terms share the low-voltage force with it.")
+    model_file = os.path.join(a.work, CHOSEN + ".model.json")
+    if os.path.exists(model_file):
+        with open(model_file) as f:
+            m = json.load(f)
+        lag_field = m["schedule"].get("lag")
+        L.append(f"\n## The model file and `qcar sim`\n")
+        L.append(f"`--model-out {CHOSEN}.model.json` writes the law as a version-{m['version']} component model "
+                 f"(`qcar.component_model`): the effects {', '.join(e['type'] for e in m['effects'])}, the voltage "
+                 f"schedule over [{m['schedule']['domain'][0]:.5g}, {m['schedule']['domain'][1]:.5g}] V"
+                 + (f" and its lag, `schedule.lag`: tau = {lag_field['time_constant'] * 1e3:.4g} ms "
+                    f"([{lag_field['ci95'][0] * 1e3:.4g}, {lag_field['ci95'][1] * 1e3:.4g}] ms)" if lag_field else "")
+                 + ".")
+        shown, code, last = try_sim(a.qcar, data, a.work, model_file)
+        L.append(f"\n`{shown}` (the record's first 2 s of voltage as the schedule) exits {code}"
+                 + (": it runs." if code == 0 else f": `{last}`"))
+        if code != 0:
+            # What else stands in the way, with the sense given by hand (an assumption, not the record's).
+            probe = dict(m)
+            probe["input"] = dict(m["input"], convention="extension positive")
+            probe_file = os.path.join(a.work, CHOSEN + ".extension.model.json")
+            with open(probe_file, "w") as f:
+                json.dump(probe, f, indent=2)
+            _, code2, last2 = try_sim(a.qcar, data, a.work, probe_file)
+            L.append(f"\nWith `input.convention` set to \"extension positive\" by hand in a copy (the record does "
+                     f"not say which way its velocity is positive): exit {code2}"
+                     + (": it runs." if code2 == 0 else f", `{last2}`.") +
+                     " The lagged voltage itself is run by `qcar sim` (README, **Lagged scheduling input**); this "
+                     "law also needs what `qcar sim` does not run for a damper.")
     L.append("\nSteps of the loop (select RMSE, N; the added candidate of each step):\n")
     for i, step in enumerate(chosen["steps"], 1):
         added = [t for t in step if t.get("added")]
