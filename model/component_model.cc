@@ -586,8 +586,6 @@ CoefficientSchedule ReadCoefficientSchedule(const FieldReader& reader, const jso
   return schedule;
 }
 
-// The scheduling input of a version-4 model: a known role, the SI symbol of
-// its dimension (slopes are per that unit), a domain [min, max] in SI.
 // The lag of a version-7 schedule: tau > 0 in s, a 95 % interval (null
 // entries when unknown, low <= high otherwise), and the law it is the time
 // constant of, verbatim, so that a file meaning another lag is not run as this one.
@@ -614,6 +612,9 @@ ScheduleLag ReadScheduleLag(const FieldReader& reader, const json& value) {
   return lag;
 }
 
+// The scheduling input of a version-4 model: a known role, the SI symbol of
+// its dimension (slopes are per that unit), a domain [min, max] in SI,
+// and in version 7 (`with_lag`) its lag.
 ScheduleInput ReadSchedule(const FieldReader& reader, const json& value, bool with_lag) {
   std::vector<std::string_view> fields = {"role", "name", "unit", "convention", "domain"};
   if (with_lag) fields.push_back("lag");

@@ -249,7 +249,7 @@ struct ComponentModel {
 nlohmann::json ToJson(const ComponentModel& model);
 
 // Validates and converts. `source` names the file for messages. Reads
-// versions 1 to 5; `effects` must be present in versions 2, 4 and 5 only, with
+// versions 1 to 7; `effects` must be present in versions 2, 4 to 7 only, with
 // known types and exactly their parameters and settings; `schedule` in
 // version 4 only, with a known role, the SI unit of its dimension, a domain
 // [min, max], and at least one effect whose `schedule` holds exactly its
