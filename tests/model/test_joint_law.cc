@@ -107,7 +107,7 @@ TEST(JointLawFile, BadFilesAreRejectedNamingTheField) {
     std::string field;
   };
   const std::vector<Case> cases = {
-      {"unknown version", [](json& j) { j["version"] = 7; }, "version"},
+      {"unknown version", [](json& j) { j["version"] = 8; }, "version"},
       {"joint missing", [](json& j) { j.erase("joint"); }, "joint"},
       {"joint in version 3", [](json& j) { j["version"] = 3; j.erase("effects"); }, "joint"},
       {"unknown role", [](json& j) { j["joint"]["regressors"][1]["role"] = "jerk"; }, "joint.regressors[1].role"},
