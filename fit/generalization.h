@@ -29,6 +29,21 @@ int GeneralizationTarget(int kind, const Find& find, const std::string& where, b
   return replaces;
 }
 
+// The position, found by `find(kind) -> int`, of an effect in the law that
+// generalizes `kind` (bouc_wen for hysteresis), or -1. The component loop
+// (fit/identify.h) does not try `kind` beside it: the general term already
+// reaches the special case (Dahl is Bouc-Wen at nu = 1, beta_delta = 0), and
+// a second hysteretic state of the special form is a different law the loop
+// does not propose (on the `qcar bench` record it cost 5 s and was never
+// taken).
+template <typename Find>
+int GeneralizedBy(int kind, const Find& find) {
+  for (int general = 0; general < model::effects::kEffectCount; ++general) {
+    if (model::effects::GeneralizedEffect(general) == kind && find(general) >= 0) return find(general);
+  }
+  return -1;
+}
+
 }  // namespace qcar::fit
 
 #endif  // QCAR_FIT_GENERALIZATION_H_

@@ -57,6 +57,9 @@ struct SelectionFit {
   double trust_radius = 1e4;
 };
 
+// At most this trust radius carried from a nearby fit (Validate below).
+constexpr double kFoldTrustRadiusCap = 1e8;
+
 SelectionFit FitModelRows(const ModelStructure& m, const std::vector<double>& start, const Record& record,
                           const Protocol& protocol, const JointFitOptions& joint) {
   const double u2 = record.output_to_si * record.output_to_si;
@@ -70,41 +73,42 @@ SelectionFit FitModelRows(const ModelStructure& m, const std::vector<double>& st
 }
 
 // K-fold block cross-validation: per fold the law is refitted on the rows
-// the fold keeps, started from the model-row optimum (a local refinement,
+// the fold keeps (FitFolds, fit/fold_refit.h: by default two steps, the
+// first on a linearization the folds share, where they suffice), started from
+// the model-row optimum (a local refinement,
 // so a law with several optima stays in the basin all the rows chose) and
 // at the trust radius the model-row fit ended with (at most
 // kFoldTrustRadiusCap: a fold's optimum is near, so Levenberg-Marquardt need
 // not grow its radius back from the default 1e4 step by step), and
 // scored on the block it holds out; the select RMSE pools the held-out
 // errors of every fold. Serial, so the sum's order is fixed.
-constexpr double kFoldTrustRadiusCap = 1e8;
 
 void Validate(const ModelStructure& m, const Record& record, const Protocol& protocol, const JointFitOptions& model_joint,
-              SelectionFit* fit) {
+              FoldRefit mode, SelectionFit* fit) {
   JointFitOptions joint = model_joint;
   joint.initial_trust_radius = std::min(fit->trust_radius, kFoldTrustRadiusCap);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   fit->held_out.assign(record.y.size(), nan);
   double sse = 0;
   std::size_t n = 0;
-  for (const Record::Fold& fold : protocol.folds) {
-    if (fold.held_out.empty() || fold.fit.empty()) continue;
-    const std::vector<double> law = FitJointly(m, record, fold.fit, fit->parameters, joint).parameters;
-    const std::vector<double> predicted = PredictAll(m, law, record.samples, record.Schedule());
-    for (int r : fold.held_out) {
+  const std::vector<FoldLaw> laws = FitFolds(m, record, protocol.folds, fit->parameters, joint, mode);
+  for (std::size_t f = 0; f < laws.size(); ++f) {
+    if (laws[f].parameters.empty()) continue;
+    const std::vector<double>& predicted = laws[f].predicted;
+    for (int r : protocol.folds[f].held_out) {
       const double e = record.y[r] - predicted[r];
       sse += e * e;
       fit->held_out[r] = predicted[r];
     }
-    n += fold.held_out.size();
+    n += protocol.folds[f].held_out.size();
   }
   fit->select_rmse = n == 0 ? nan : std::sqrt(sse / (record.output_to_si * record.output_to_si) / static_cast<double>(n));
 }
 
 SelectionFit FitAndValidate(const ModelStructure& m, const std::vector<double>& start, const Record& record,
-                            const Protocol& protocol, const JointFitOptions& joint) {
+                            const Protocol& protocol, const JointFitOptions& joint, FoldRefit mode) {
   SelectionFit fit = FitModelRows(m, start, record, protocol, joint);
-  Validate(m, record, protocol, joint, &fit);
+  Validate(m, record, protocol, joint, mode, &fit);
   return fit;
 }
 
@@ -299,19 +303,50 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
                             current.ParameterCount() + (degree - current.degree) * blocks <= options.max_parameters;
     if (degree != current.degree && degree + 1 < distinct && affordable) degrees.push_back(degree);
   }
-  // Each degree refitted on its own thread, then compared in ascending order.
+  // The lower degrees and the highest first, each on its own thread. A
+  // degree between the current and the highest nests in the highest (its
+  // top coefficients at zero), so its SSE is at least the highest's and its
+  // BIC at least the highest's less ln n per parameter it has fewer: one
+  // whose bound cannot beat the best BIC so far is not refitted (it could
+  // not be chosen). The rest are refitted, then all compared in ascending
+  // order.
   std::vector<DegreeChoice> tried(degrees.size());
-  sim::ParallelFor(degrees.size(), options.threads, [&](std::size_t i) {
-    tried[i] = RefitAtDegree(current, current_fit, degrees[i], record, protocol, options);
-  });
+  std::vector<char> fitted(degrees.size(), 0);
+  const auto refit = [&](const std::vector<std::size_t>& which) {
+    sim::ParallelFor(which.size(), options.threads, [&](std::size_t i) {
+      tried[which[i]] = RefitAtDegree(current, current_fit, degrees[which[i]], record, protocol, options);
+      fitted[which[i]] = 1;
+    });
+  };
+  std::vector<std::size_t> first, between;
+  for (std::size_t i = 0; i < degrees.size(); ++i) {
+    const bool highest = i + 1 == degrees.size() && degrees[i] > current.degree;
+    (degrees[i] < current.degree || highest ? first : between).push_back(i);
+  }
+  refit(first);
+  if (!between.empty()) {
+    const DegreeChoice& highest = tried.back();
+    double best_bic = best.fit.bic;
+    for (std::size_t i : first) best_bic = std::min(best_bic, tried[i].fit.bic);
+    const double log_n = std::log(static_cast<double>(protocol.model.size()));
+    const int per_degree = current.scheduled ? 2 : 1;
+    std::vector<std::size_t> needed;
+    for (std::size_t i : between) {
+      const int fewer = (degrees.back() - degrees[i]) * per_degree;
+      if (highest.fit.bic - fewer * log_n < best_bic) needed.push_back(i);
+    }
+    refit(needed);
+  }
   bool changed = false;
-  for (DegreeChoice& choice : tried) {
+  for (std::size_t i = 0; i < tried.size(); ++i) {
+    if (!fitted[i]) continue;
+    DegreeChoice& choice = tried[i];
     if (choice.fit.bic < best.fit.bic) {
       best = std::move(choice);
       changed = true;
     }
   }
-  if (changed) Validate(best.structure, record, protocol, options.joint, &best.fit);
+  if (changed) Validate(best.structure, record, protocol, options.joint, options.fold_refit, &best.fit);
   return best;
 }
 
@@ -328,13 +363,24 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
 DegreeChoice DescendDegree(const ModelStructure& candidate, const SelectionFit& candidate_fit, double bic_to_beat,
                            const Record& record, const Protocol& protocol, const IdentifyOptions& options) {
   DegreeChoice best{candidate, candidate_fit};
-  for (int degree = candidate.degree - 1; degree >= options.baseline.min_degree; --degree) {
+  // Each degree less removes at most ln n from the BIC (its SSE cannot fall:
+  // the lower polynomial nests in the higher). A candidate that could not
+  // beat bic_to_beat by min_delta_bic even at min_degree is rejected whatever
+  // the descent finds, so it is not descended (within the budget; every
+  // candidate is with cross_validate_rejected).
+  const double log_n = std::log(static_cast<double>(protocol.model.size()));
+  const int per_degree = candidate.scheduled ? 2 : 1;
+  const double best_reachable =
+      candidate_fit.bic - (candidate.degree - options.baseline.min_degree) * per_degree * log_n;
+  const bool hopeless = !options.cross_validate_rejected && WithinBudget(candidate, options) &&
+                        !(bic_to_beat - best_reachable > options.min_delta_bic);
+  for (int degree = candidate.degree - 1; degree >= options.baseline.min_degree && !hopeless; --degree) {
     DegreeChoice lower = RefitAtDegree(best.structure, best.fit, degree, record, protocol, options);
     if (!(lower.fit.bic < best.fit.bic) && WithinBudget(best.structure, options)) break;
     best = std::move(lower);
   }
   if (options.cross_validate_rejected || bic_to_beat - best.fit.bic > options.min_delta_bic) {
-    Validate(best.structure, record, protocol, options.joint, &best.fit);
+    Validate(best.structure, record, protocol, options.joint, options.fold_refit, &best.fit);
   }
   return best;
 }
@@ -481,7 +527,7 @@ Elimination Eliminate(const ModelStructure& structure, const Record& record, con
     std::vector<std::pair<ModelStructure, SelectionFit>> tried(static_cast<std::size_t>(std::max(last, 0)));
     sim::ParallelFor(tried.size(), options.threads, [&](std::size_t i) {
       auto [reduced, start] = Without(out.structure, out.parameters, static_cast<int>(i));
-      tried[i] = {reduced, FitAndValidate(reduced, start, record, protocol, options.joint)};
+      tried[i] = {reduced, FitAndValidate(reduced, start, record, protocol, options.joint, options.fold_refit)};
     });
     for (int i = 0; i < last; ++i) {
       const ModelStructure& reduced = tried[static_cast<std::size_t>(i)].first;
@@ -516,7 +562,7 @@ Elimination BackwardEliminate(const ModelStructure& structure, const std::vector
   if (std::string error; !given.IsValid(&error)) throw std::invalid_argument(error);
   const IdentifyOptions options = ForSelection(given);
   const Protocol protocol = MakeProtocol(record);
-  SelectionFit with = FitAndValidate(structure, parameters, record, protocol, options.joint);
+  SelectionFit with = FitAndValidate(structure, parameters, record, protocol, options.joint, options.fold_refit);
   return Eliminate(structure, record, protocol, options, &with);
 }
 
@@ -545,7 +591,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
   summary.baseline_structure = current;
 
   JointFitOptions joint = options.joint;
-  SelectionFit fit = FitAndValidate(current, chosen.scaled_coefficients, record, protocol, joint);
+  SelectionFit fit = FitAndValidate(current, chosen.scaled_coefficients, record, protocol, joint, options.fold_refit);
   summary.baseline_parameters = fit.parameters;
   summary.baseline = ScoreModel(current, summary.baseline_parameters, record, fit, protocol, test_record);
   std::vector<ParetoModel> scored_models = {
@@ -613,6 +659,13 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
         trial.applicable = model::effects::VisitEffect(kind, [&](auto e) {
           return decltype(e)::Applicable(record.traits, &trial.why_not);
         });
+        // Not beside its own generalization (fit/generalization.h, GeneralizedBy).
+        if (const int general = GeneralizedBy(kind, [&](int k) { return current.Find(k); });
+            trial.applicable && general >= 0) {
+          trial.applicable = false;
+          trial.why_not = "generalized by " + current.effects[static_cast<std::size_t>(general)].type() +
+                          ", which is in the law";
+        }
         // A generalization (bouc_wen of Dahl's hysteresis) replaces the effect
         // it generalizes, started exactly at that effect's fit.
         replaces = GeneralizationTarget(

@@ -37,6 +37,9 @@
 //    noise hid. Then backward elimination (BackwardEliminate): every earlier
 //    effect is tried out of the law; one the addition rule would no longer
 //    accept is removed (and not tried again).
+//    An effect is not tried beside an effect in the law that generalizes it
+//    (hysteresis beside bouc_wen, fit/generalization.h, GeneralizedBy): the
+//    general term already reaches it.
 //    With a scheduling input (fit/record.h) the moves also include the
 //    scheduled form of each effect (its parameters affine in the input) and
 //    the scheduled baseline, "polynomial@voltage": every polynomial
@@ -71,6 +74,7 @@
 
 #include "fit/diagnostics.h"
 #include "fit/effect_model.h"
+#include "fit/fold_refit.h"
 #include "fit/joint_fit.h"
 #include "fit/record.h"
 #include "fit/select.h"
@@ -116,6 +120,12 @@ struct IdentifyOptions {
   // far inside the rules' 1 % and 10 in BIC, and made no choice differ
   // (1e-7 moved one friction candidate's by 1.4e-3, so it is not the default).
   double selection_function_tolerance = 1e-8;
+  // The K-fold refits (fit/fold_refit.h): by default each fold law is two
+  // Levenberg-Marquardt steps from the model-row optimum, the first on a
+  // linearization the folds share, kept where the second's gain ratio shows
+  // the fold's optimum reached (else that fold is refitted in full); kFull
+  // refits every fold.
+  FoldRefit fold_refit = FoldRefit::kTwoSteps;
   // With a scheduled term in the law: whether the loop may propose the
   // scheduling input's lag (ModelStructure::schedule_lag, "voltage_lag").
   bool schedule_lag = true;

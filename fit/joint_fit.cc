@@ -13,6 +13,7 @@
 #include <nlopt.hpp>
 
 #include "fit/covariance.h"
+#include "fit/fold_refit.h"
 #include "fit/streamed_qr.h"
 
 namespace qcar::fit {
@@ -181,6 +182,50 @@ Bounds BoundsOf(const ModelStructure& structure) {
 
 // ------------------------------------------------------------- minimizer
 
+// The largest change a projected gradient step x - J^T e would make on the box.
+double ProjectedGradient(const Eigen::VectorXd& xv, const Eigen::VectorXd& gradient, const Bounds& bounds) {
+  double projected = 0;
+  for (Eigen::Index j = 0; j < xv.size(); ++j) {
+    const double moved = std::clamp(xv(j) - gradient(j), bounds.lower[j], bounds.upper[j]);
+    projected = std::max(projected, std::abs(xv(j) - moved));
+  }
+  return projected;
+}
+
+// The step d of MinimizeLevenbergMarquardt below at x (not yet projected on
+// the box), from the R factor `r` of J, Q^T e and the gradient J^T e.
+Eigen::VectorXd LevenbergMarquardtStep(const Eigen::MatrixXd& r, const Eigen::VectorXd& qte,
+                                       const Eigen::VectorXd& gradient, const Eigen::VectorXd& xv,
+                                       const Bounds& bounds, double radius) {
+  const auto k = static_cast<int>(xv.size());
+  // The step over the free parameters, in scaled coordinates.
+  std::vector<int> free;
+  Eigen::VectorXd column_scale(k);
+  for (int j = 0; j < k; ++j) {
+    column_scale(j) = 1 / (1 + r.col(j).norm());
+    const bool held = (xv(j) <= bounds.lower[j] && gradient(j) > 0) || (xv(j) >= bounds.upper[j] && gradient(j) < 0);
+    if (!held) free.push_back(j);
+  }
+  const auto m = static_cast<Eigen::Index>(free.size());
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(r.rows() + m, m);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(r.rows() + m);
+  b.head(r.rows()) = -qte;
+  const double mu = 1 / radius;
+  for (Eigen::Index c = 0; c < m; ++c) {
+    const int j = free[static_cast<std::size_t>(c)];
+    a.col(c).head(r.rows()) = r.col(j) * column_scale(j);
+    const double diagonal = std::clamp(a.col(c).head(r.rows()).squaredNorm(), 1e-6, 1e32);
+    a(r.rows() + c, c) = std::sqrt(mu * diagonal);
+  }
+  const Eigen::VectorXd y = a.householderQr().solve(b);
+  Eigen::VectorXd step = Eigen::VectorXd::Zero(k);
+  for (Eigen::Index c = 0; c < m; ++c) {
+    const int j = free[static_cast<std::size_t>(c)];
+    step(j) = y(c) * column_scale(j);
+  }
+  return step;
+}
+
 // Levenberg-Marquardt with box bounds on the reduced system (see joint_fit.h).
 // At x the sweep gives R and Q^T e of [J | e] = Q [[R, Q^T e], [0, .]]; the
 // step minimizes |R d + Q^T e|^2 + mu |D d|^2 over the free parameters in
@@ -197,7 +242,9 @@ Bounds BoundsOf(const ModelStructure& structure) {
 // the cost change below function_tolerance * cost, after max_iterations
 // steps, or after 5 consecutive steps where the law cannot be evaluated.
 // Each candidate after a taken step is evaluated with its derivatives (most
-// are taken), after a refused one without (the next is likely refused too).
+// are taken), after a refused one without (the next is likely refused too),
+// and so is one whose predicted decrease is below the function tolerance
+// (the fit likely stops there).
 JointFitSummary MinimizeLevenbergMarquardt(const SweepCost& cost, const Bounds& bounds,
                                            const std::vector<double>& initial, const JointFitOptions& options) {
   const int k = static_cast<int>(initial.size());
@@ -229,40 +276,11 @@ JointFitSummary MinimizeLevenbergMarquardt(const SweepCost& cost, const Bounds& 
   const double gradient_tolerance = 1e-10;
   while (iterations < options.max_iterations) {
     const Eigen::VectorXd gradient = r.transpose() * qte;  // J^T e
-    double projected = 0;
-    for (int j = 0; j < k; ++j) {
-      const double moved = std::clamp(xv(j) - gradient(j), bounds.lower[j], bounds.upper[j]);
-      projected = std::max(projected, std::abs(xv(j) - moved));
-    }
-    if (projected <= gradient_tolerance) {
+    if (ProjectedGradient(xv, gradient, bounds) <= gradient_tolerance) {
       why = "converged (gradient tolerance)";
       break;
     }
-    // The step over the free parameters, in scaled coordinates.
-    std::vector<int> free;
-    Eigen::VectorXd column_scale(k);
-    for (int j = 0; j < k; ++j) {
-      column_scale(j) = 1 / (1 + r.col(j).norm());
-      const bool held = (xv(j) <= bounds.lower[j] && gradient(j) > 0) || (xv(j) >= bounds.upper[j] && gradient(j) < 0);
-      if (!held) free.push_back(j);
-    }
-    const auto m = static_cast<Eigen::Index>(free.size());
-    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(r.rows() + m, m);
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(r.rows() + m);
-    b.head(r.rows()) = -qte;
-    const double mu = 1 / radius;
-    for (Eigen::Index c = 0; c < m; ++c) {
-      const int j = free[static_cast<std::size_t>(c)];
-      a.col(c).head(r.rows()) = r.col(j) * column_scale(j);
-      const double diagonal = std::clamp(a.col(c).head(r.rows()).squaredNorm(), 1e-6, 1e32);
-      a(r.rows() + c, c) = std::sqrt(mu * diagonal);
-    }
-    const Eigen::VectorXd y = a.householderQr().solve(b);
-    Eigen::VectorXd step = Eigen::VectorXd::Zero(k);
-    for (Eigen::Index c = 0; c < m; ++c) {
-      const int j = free[static_cast<std::size_t>(c)];
-      step(j) = y(c) * column_scale(j);
-    }
+    const Eigen::VectorXd step = LevenbergMarquardtStep(r, qte, gradient, xv, bounds, radius);
     ++iterations;
     const Eigen::VectorXd candidate = clamp_to_box(xv + step);
     const Eigen::VectorXd taken = candidate - xv;
@@ -283,6 +301,11 @@ JointFitSummary MinimizeLevenbergMarquardt(const SweepCost& cost, const Bounds& 
     Eigen::MatrixXd candidate_r_aug;
     double candidate_cost = 0;
     bool finite = false;
+    // A step the linear model predicts to change the cost by less than the
+    // function tolerance most likely ends the fit, and then its derivatives
+    // would go unused: it is evaluated without them (and linearized after
+    // only if the fit goes on).
+    if (predicted <= options.function_tolerance * x_cost) derivatives_next = false;
     if (derivatives_next) {
       finite = cost.Linearize(candidate.data(), &candidate_r_aug, &candidate_cost);
     } else {
@@ -656,6 +679,141 @@ EffectStart InitializeEffect(int kind, const ModelStructure& structure,
     if (start.sse < best.sse) best = std::move(start);
   }
   return best;
+}
+
+}  // namespace qcar::fit
+
+namespace qcar::fit {
+
+std::vector<FoldLaw> FitFolds(const ModelStructure& structure, const Record& record,
+                              const std::vector<Record::Fold>& folds, const std::vector<double>& optimum,
+                              const JointFitOptions& options, FoldRefit mode) {
+  if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
+  const int k = structure.ParameterCount();
+  if (static_cast<int>(optimum.size()) != k) throw std::invalid_argument("FitFolds: wrong number of parameters");
+  const Bounds bounds = BoundsOf(structure);
+  const int count = static_cast<int>(folds.size());
+  std::vector<FoldLaw> laws(folds.size());
+  const auto used = [&](int f) { return !folds[f].held_out.empty() && !folds[f].fit.empty(); };
+  const auto refit = [&](int f) {
+    const SweepCost cost(structure, record, folds[f].fit, options.loss, options.loss_scale);
+    laws[f].parameters = MinimizeLevenbergMarquardt(cost, bounds, optimum, options).parameters;
+    laws[f].predicted = PredictAll(structure, laws[f].parameters, record.samples, record.Schedule());
+    laws[f].stepped = false;
+  };
+  // Blocks: the rows fold f holds out are block f; the model rows no fold
+  // holds out (a split's fit rows) are block `count`.
+  std::vector<int> block(static_cast<std::size_t>(record.size()), -1);
+  for (int f = 0; f < count; ++f) {
+    for (int r : folds[f].held_out) block[r] = f;
+  }
+  for (int f = 0; f < count; ++f) {
+    for (int r : folds[f].fit) {
+      if (block[r] < 0) block[r] = count;
+    }
+  }
+  std::vector<int> rows;
+  for (int r = 0; r < record.size(); ++r) {
+    if (block[r] >= 0) rows.push_back(r);
+  }
+  bool linearized = mode == FoldRefit::kTwoSteps && k <= 32;
+  std::vector<internal::StreamedQr> factors;
+  std::vector<double> block_cost(static_cast<std::size_t>(count) + 1, 0.0);
+  if (linearized) {
+    for (int b = 0; b <= count; ++b) factors.emplace_back(k + 1);
+    std::vector<double> x = optimum;
+    for (int j = 0; j < k; ++j) x[j] = std::clamp(x[j], bounds.lower[j], bounds.upper[j]);
+    const SweepCost cost(structure, record, rows, options.loss, options.loss_scale);
+    cost.ForEachColumnBlock(x.data(), [&](int i, int, int, double residual, const double* gradient) {
+      const int b = block[rows[i]];
+      double* row = factors[b].NextRow();
+      std::copy(gradient, gradient + k, row);
+      row[k] = residual;
+      block_cost[b] += 0.5 * residual * residual;
+    });
+    for (double c : block_cost) linearized = linearized && std::isfinite(c);
+  }
+  // One Levenberg-Marquardt step at x from the R factor of [J | e] there
+  // (r, Q^T e; the cost at x is x_cost), projected on the box: the point, the
+  // decrease the linear model predicts, the force at every sample and the
+  // fold's cost there.
+  struct StepResult {
+    Eigen::VectorXd x;
+    double predicted = 0, cost = 0;
+    std::vector<double> predicted_force;
+  };
+  const auto TakeStep = [&](const Eigen::MatrixXd& r, const Eigen::VectorXd& qte, const Eigen::VectorXd& x,
+                            double x_cost, const std::vector<int>& fit_rows) {
+    StepResult out{x, 0, x_cost, {}};
+    const Eigen::VectorXd gradient = r.transpose() * qte;
+    if (ProjectedGradient(x, gradient, bounds) > 1e-10) {
+      const Eigen::VectorXd step = LevenbergMarquardtStep(r, qte, gradient, x, bounds, kFoldStepTrustRadius);
+      for (int j = 0; j < k; ++j) out.x(j) = std::clamp(x(j) + step(j), bounds.lower[j], bounds.upper[j]);
+      const Eigen::VectorXd taken = out.x - x;
+      out.predicted = 0.5 * (qte.squaredNorm() - (qte + r * taken).squaredNorm());
+    }
+    out.predicted_force = PredictAll(structure, std::vector<double>(out.x.data(), out.x.data() + k), record.samples,
+                                     record.Schedule());
+    out.cost = 0;
+    for (int row : fit_rows) {
+      const double e = TransformResidual(record.y[row] - out.predicted_force[row], options.loss, options.loss_scale);
+      out.cost += 0.5 * e * e;
+    }
+    return out;
+  };
+  for (int f = 0; f < count; ++f) {
+    if (!used(f)) continue;
+    if (!linearized) {
+      refit(f);
+      continue;
+    }
+    // The R factor of [J | e] on the fold's rows, from the other blocks'.
+    Eigen::Index stacked = 0;
+    for (int b = 0; b <= count; ++b) {
+      if (b != f) stacked += factors[b].R().rows();
+    }
+    Eigen::MatrixXd stack(stacked, k + 1);
+    double x_cost = 0;
+    for (int b = 0, at = 0; b <= count; ++b) {
+      if (b == f) continue;
+      const Eigen::MatrixXd& r = factors[b].R();
+      stack.middleRows(at, r.rows()) = r;
+      at += static_cast<int>(r.rows());
+      x_cost += block_cost[b];
+    }
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(stack);
+    const Eigen::Index top = std::min<Eigen::Index>(stacked, k);
+    const Eigen::MatrixXd r = qr.matrixQR().topLeftCorner(top, k).triangularView<Eigen::Upper>();
+    const Eigen::VectorXd qte = qr.matrixQR().col(k).head(top);
+    Eigen::VectorXd xv(k);
+    for (int j = 0; j < k; ++j) xv(j) = std::clamp(optimum[j], bounds.lower[j], bounds.upper[j]);
+    // Step 1, on the shared linearization at x*; it must lower the fold's cost.
+    StepResult first = TakeStep(r, qte, xv, x_cost, folds[f].fit);
+    bool kept = std::isfinite(first.cost) && first.cost <= x_cost;
+    // Step 2, on the fold's own linearization at step 1's end; kept when its
+    // gain ratio is within kTwoStepGainTolerance of 1.
+    FoldLaw& law = laws[f];
+    if (kept) {
+      const SweepCost fold_cost(structure, record, folds[f].fit, options.loss, options.loss_scale);
+      Eigen::MatrixXd r_aug;
+      double cost = 0;
+      kept = fold_cost.Linearize(first.x.data(), &r_aug, &cost);
+      if (kept) {
+        const Eigen::Index rows2 = std::min<Eigen::Index>(r_aug.rows(), k);
+        const StepResult second =
+            TakeStep(r_aug.topLeftCorner(rows2, k), r_aug.col(k).head(rows2), first.x, cost, folds[f].fit);
+        const double actual = cost - second.cost;
+        kept = std::isfinite(second.cost) &&
+               std::abs(actual - second.predicted) <=
+                   std::max(kTwoStepGainTolerance * second.predicted, options.function_tolerance * cost);
+        law.parameters.assign(second.x.data(), second.x.data() + k);
+        law.predicted = second.predicted_force;
+      }
+    }
+    law.stepped = kept;
+    if (!kept) refit(f);
+  }
+  return laws;
 }
 
 }  // namespace qcar::fit

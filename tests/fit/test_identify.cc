@@ -145,6 +145,25 @@ TEST(IdentifyUndeclared, BoucWenHysteresisInAnMrDamper) {
   const auto& e = s.effects_added[0];
   const double half = 1.8 * 0.5 * (e.intervals[2][1] - e.intervals[2][0]);
   EXPECT_LT(std::abs(e.values[2] - (-200.0)), half) << e.values[2];
+  // Once bouc_wen is in the law, the Dahl term it generalizes is not tried
+  // beside it (fit/generalization.h, GeneralizedBy).
+  std::size_t taken = s.steps.size();
+  for (std::size_t step = 0; step < s.steps.size(); ++step) {
+    for (const auto& trial : s.steps[step]) {
+      if (trial.type == "bouc_wen" && trial.added) taken = step;
+    }
+  }
+  ASSERT_LT(taken + 1, s.steps.size()) << "no step after bouc_wen was taken";
+  for (std::size_t step = taken + 1; step < s.steps.size(); ++step) {
+    int seen = 0;
+    for (const auto& trial : s.steps[step]) {
+      if (trial.type != "hysteresis") continue;
+      ++seen;
+      EXPECT_FALSE(trial.applicable);
+      EXPECT_NE(trial.why_not.find("generalized by bouc_wen"), std::string::npos) << trial.why_not;
+    }
+    EXPECT_EQ(seen, 1) << "step " << step + 1;
+  }
 }
 
 TEST(IdentifyUndeclared, BumpStopInASpringInMillimetres) {

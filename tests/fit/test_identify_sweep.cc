@@ -18,6 +18,7 @@
 #include <random>
 
 #include "fit/effect_model.h"
+#include "fit/fold_refit.h"
 #include "fit/identify.h"
 #include "fit/identify_benchmark.h"
 #include "fit/joint_fit.h"
@@ -524,6 +525,95 @@ TEST(IdentifySelection, SelectionToleranceMovesTheScoresFarLessThanTheRulesMargi
   std::printf("  largest change: select RMSE %.3g relative, dBIC %.3g (%d compared)\n", largest_relative, largest_bic,
               compared);
   EXPECT_GE(compared, 1);
+}
+
+// The fold laws of the K-fold selection (fit/fold_refit.h). On a polynomial
+// law (linear least squares) the shared-linearization step from the
+// model-row optimum is the exact leave-block-out solution, solved here
+// densely on each fold's rows, and the second step stays there; the gain
+// ratios are 1, so the steps are kept.
+TEST(FoldRefit, TwoStepsAreTheLeaveBlockOutSolutionOfALinearLaw) {
+  const fit::Record record = Dyno(400, 5);
+  const std::vector<int> model_rows = record.ModelRows();
+  const std::vector<fit::Record::Fold> folds = record.Folds();
+  ASSERT_GE(folds.size(), 3u);
+  fit::ModelStructure m;
+  m.degree = 3;
+  m.scaling = {0, 0.4};
+  fit::JointFitOptions joint;
+  const auto optimum = fit::FitJointly(m, record, model_rows, std::vector<double>(4, 0.0), joint);
+  ASSERT_TRUE(optimum.usable) << optimum.report;
+  joint.initial_trust_radius = 1e8;  // as the loop's fold refits start (at most)
+  const std::vector<fit::FoldLaw> laws =
+      fit::FitFolds(m, record, folds, optimum.parameters, joint, fit::FoldRefit::kTwoSteps);
+  ASSERT_EQ(laws.size(), folds.size());
+  for (std::size_t f = 0; f < folds.size(); ++f) {
+    const std::vector<int>& rows = folds[f].fit;
+    Eigen::MatrixXd a(static_cast<Eigen::Index>(rows.size()), 4);
+    Eigen::VectorXd y(static_cast<Eigen::Index>(rows.size()));
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const double z = record.samples[rows[i]].x / 0.4;
+      for (int j = 0; j < 4; ++j) a(static_cast<Eigen::Index>(i), j) = std::pow(z, j);
+      y(static_cast<Eigen::Index>(i)) = record.y[rows[i]];
+    }
+    const Eigen::VectorXd expected = a.colPivHouseholderQr().solve(y);
+    EXPECT_TRUE(laws[f].stepped) << "fold " << f;
+    ASSERT_EQ(laws[f].parameters.size(), 4u);
+    for (int j = 0; j < 4; ++j) {
+      EXPECT_NEAR(laws[f].parameters[j], expected(j), 1e-7 * expected.cwiseAbs().maxCoeff()) << f << " " << j;
+      EXPECT_NE(laws[f].parameters[j], optimum.parameters[j]) << "the fold law did not move";
+    }
+    for (int r : folds[f].held_out) {
+      const double z = record.samples[r].x / 0.4;
+      const double force = expected(0) + z * (expected(1) + z * (expected(2) + z * expected(3)));
+      EXPECT_NEAR(laws[f].predicted[r], force, 1e-6 * (1 + std::abs(force))) << r;
+    }
+  }
+}
+
+// The loop with two-step fold laws against full fold refits, on the bench's
+// stateful record (small) and on a memoryless one (Coulomb friction): the
+// same effects, degrees and decisions, each candidate's select RMSE within
+// 1e-4 relative (the rule's margin is 1e-2) and its BIC gain the same.
+TEST(IdentifySelection, TwoStepFoldLawsChangeNoChoice) {
+  fit::SyntheticSpec memoryless = fit::bench::DamperSpec(2600, false);
+  memoryless.seed = 22;
+  for (const fit::Record& record : {SmallStatefulRecord(), fit::bench::DamperRecordOf(fit::GenerateRecord(memoryless))}) {
+    fit::IdentifyOptions fast;
+    fast.threads = 1;
+    fit::IdentifyOptions full = fast;
+    full.fold_refit = fit::FoldRefit::kFull;
+    const fit::IdentifySummary a = fit::Identify(record, fast), b = fit::Identify(record, full);
+    EXPECT_GE(a.effects_added.size(), 1u);
+    EXPECT_EQ(AddedTypesOf(a), AddedTypesOf(b));
+    EXPECT_EQ(a.final_structure.degree, b.final_structure.degree);
+    EXPECT_EQ(a.degree_changes.size(), b.degree_changes.size());
+    EXPECT_EQ(a.removals.size(), b.removals.size());
+    ASSERT_EQ(a.steps.size(), b.steps.size());
+    int compared = 0;
+    double largest = 0;
+    for (std::size_t step = 0; step < a.steps.size(); ++step) {
+      ASSERT_EQ(a.steps[step].size(), b.steps[step].size());
+      for (std::size_t i = 0; i < a.steps[step].size(); ++i) {
+        const fit::CandidateTrial &ta = a.steps[step][i], &tb = b.steps[step][i];
+        ASSERT_EQ(ta.type, tb.type);
+        if (!ta.applicable) continue;
+        EXPECT_EQ(ta.delta_bic, tb.delta_bic) << ta.type;
+        EXPECT_EQ(ta.qualifies, tb.qualifies) << ta.type;
+        EXPECT_EQ(ta.added, tb.added) << ta.type;
+        EXPECT_EQ(std::isfinite(ta.select_rmse), std::isfinite(tb.select_rmse)) << ta.type;
+        if (std::isfinite(ta.select_rmse) && std::isfinite(tb.select_rmse)) {
+          EXPECT_NEAR(ta.select_rmse, tb.select_rmse, 1e-4 * tb.select_rmse) << ta.type;
+          largest = std::max(largest, std::abs(ta.select_rmse - tb.select_rmse) / tb.select_rmse);
+          ++compared;
+        }
+      }
+    }
+    EXPECT_NEAR(a.final.select_rmse, b.final.select_rmse, 1e-4 * b.final.select_rmse);
+    std::printf("  two-step fold laws vs full refits: select RMSE within %.3g relative (%d candidates)\n", largest,
+                compared);
+    EXPECT_GE(compared, 2);
+  }
 }
 
 TEST(IdentifySelection, TolerancesOutOfRangeAreRefused) {
