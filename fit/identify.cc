@@ -366,13 +366,12 @@ DegreeChoice DescendDegree(const ModelStructure& candidate, const SelectionFit& 
   // Each degree less removes at most ln n from the BIC (its SSE cannot fall:
   // the lower polynomial nests in the higher). A candidate that could not
   // beat bic_to_beat by min_delta_bic even at min_degree is rejected whatever
-  // the descent finds, so it is not descended (within the budget; every
-  // candidate is with cross_validate_rejected).
+  // the descent finds, so it is not descended (unless over the budget).
   const double log_n = std::log(static_cast<double>(protocol.model.size()));
   const int per_degree = candidate.scheduled ? 2 : 1;
   const double best_reachable =
       candidate_fit.bic - (candidate.degree - options.baseline.min_degree) * per_degree * log_n;
-  const bool hopeless = !options.cross_validate_rejected && WithinBudget(candidate, options) &&
+  const bool hopeless = WithinBudget(candidate, options) &&
                         !(bic_to_beat - best_reachable > options.min_delta_bic);
   for (int degree = candidate.degree - 1; degree >= options.baseline.min_degree && !hopeless; --degree) {
     DegreeChoice lower = RefitAtDegree(best.structure, best.fit, degree, record, protocol, options);
