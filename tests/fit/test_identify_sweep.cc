@@ -280,6 +280,20 @@ TEST(ThinnedCopy, KeepsEveryFactorthSampleOfEachSegment) {
   }
 }
 
+// The least-squares coefficients of the polynomial of `coefficients` terms
+// in z = x / 0.4 on `rows`, by Eigen's column-pivoting QR of the
+// Vandermonde matrix (the oracle of the polynomial laws below).
+Eigen::VectorXd DenseLeastSquares(const fit::Record& record, const std::vector<int>& rows, int coefficients) {
+  Eigen::MatrixXd a(static_cast<Eigen::Index>(rows.size()), coefficients);
+  Eigen::VectorXd y(static_cast<Eigen::Index>(rows.size()));
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const double z = record.samples[rows[i]].x / 0.4;
+    for (int j = 0; j < coefficients; ++j) a(static_cast<Eigen::Index>(i), j) = std::pow(z, j);
+    y(static_cast<Eigen::Index>(i)) = record.y[rows[i]];
+  }
+  return a.colPivHouseholderQr().solve(y);
+}
+
 // The joint fit's Levenberg-Marquardt (fit/joint_fit.cc, reduced system
 // from the streamed QR of [J | e]). A polynomial law is linear in its
 // coefficients: the fit must land on the least-squares solution computed
@@ -292,14 +306,7 @@ TEST(JointFitMinimizer, PolynomialLawReachesTheLinearLeastSquaresSolution) {
   m.scaling = {0, 0.4};
   const auto fitted = fit::FitJointly(m, record, rows, std::vector<double>(5, 0.0), fit::JointFitOptions{});
   ASSERT_TRUE(fitted.usable) << fitted.report;
-  Eigen::MatrixXd a(static_cast<Eigen::Index>(rows.size()), 5);
-  Eigen::VectorXd y(static_cast<Eigen::Index>(rows.size()));
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const double z = record.samples[rows[i]].x / 0.4;
-    for (int j = 0; j < 5; ++j) a(static_cast<Eigen::Index>(i), j) = std::pow(z, j);
-    y(static_cast<Eigen::Index>(i)) = record.y[rows[i]];
-  }
-  const Eigen::VectorXd expected = a.colPivHouseholderQr().solve(y);
+  const Eigen::VectorXd expected = DenseLeastSquares(record, rows, 5);
   for (int j = 0; j < 5; ++j) {
     EXPECT_NEAR(fitted.parameters[j], expected(j), 1e-9 * expected.cwiseAbs().maxCoeff()) << "coefficient " << j;
   }
@@ -549,14 +556,7 @@ TEST(FoldRefit, TwoStepsAreTheLeaveBlockOutSolutionOfALinearLaw) {
   ASSERT_EQ(laws.size(), folds.size());
   for (std::size_t f = 0; f < folds.size(); ++f) {
     const std::vector<int>& rows = folds[f].fit;
-    Eigen::MatrixXd a(static_cast<Eigen::Index>(rows.size()), 4);
-    Eigen::VectorXd y(static_cast<Eigen::Index>(rows.size()));
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      const double z = record.samples[rows[i]].x / 0.4;
-      for (int j = 0; j < 4; ++j) a(static_cast<Eigen::Index>(i), j) = std::pow(z, j);
-      y(static_cast<Eigen::Index>(i)) = record.y[rows[i]];
-    }
-    const Eigen::VectorXd expected = a.colPivHouseholderQr().solve(y);
+    const Eigen::VectorXd expected = DenseLeastSquares(record, rows, 4);
     EXPECT_TRUE(laws[f].stepped) << "fold " << f;
     ASSERT_EQ(laws[f].parameters.size(), 4u);
     for (int j = 0; j < 4; ++j) {
