@@ -30,18 +30,34 @@ int GeneralizationTarget(int kind, const Find& find, const std::string& where, b
 }
 
 // The position, found by `find(kind) -> int`, of an effect in the law that
-// generalizes `kind` (bouc_wen for hysteresis), or -1. The component loop
-// (fit/identify.h) does not try `kind` beside it: the general term already
-// reaches the special case (Dahl is Bouc-Wen at nu = 1, beta_delta = 0), and
-// a second hysteretic state of the special form is a different law the loop
-// does not propose (on the `qcar bench` record it cost 5 s and was never
-// taken).
+// generalizes `kind` at the same stage (bouc_wen for hysteresis), or -1. The
+// component loop (fit/identify.h) does not try `kind` beside it: the general
+// term already reaches the special case (Dahl is Bouc-Wen at nu = 1,
+// beta_delta = 0), and a second hysteretic state of the special form is a
+// different law the loop does not propose (on the `qcar bench` record it cost
+// 5 s and was never taken). A refinement at another stage (polynomial_lag of
+// lag) does not reach the special case, so it does not count.
 template <typename Find>
 int GeneralizedBy(int kind, const Find& find) {
+  const auto stage = [](int k) { return model::effects::VisitEffect(k, [](auto e) { return decltype(e)::kStage; }); };
   for (int general = 0; general < model::effects::kEffectCount; ++general) {
-    if (model::effects::GeneralizedEffect(general) == kind && find(general) >= 0) return find(general);
+    if (model::effects::GeneralizedEffect(general) == kind && stage(general) == stage(kind) && find(general) >= 0) {
+      return find(general);
+    }
   }
   return -1;
+}
+
+// A prefilter (polynomial_lag) acts on the polynomial before the additive
+// terms; with none in the law it is the law of the filter it refines (lag),
+// so it is not tried: clears *applicable and says why.
+inline void RequireAdditiveForPrefilter(int kind, bool law_has_additive, bool* applicable, std::string* why_not) {
+  const auto stage = model::effects::VisitEffect(kind, [](auto e) { return decltype(e)::kStage; });
+  if (*applicable && stage == model::effects::Stage::kPreFilter && !law_has_additive) {
+    *applicable = false;
+    *why_not = "no additive effect in the law: it would be the same law as " +
+               model::effects::EffectTypeName(model::effects::GeneralizedEffect(kind));
+  }
 }
 
 }  // namespace qcar::fit
