@@ -7,7 +7,7 @@
 namespace qcar::fit {
 
 model::effects::Stage EffectInstance::stage() const {
-  return model::effects::VisitEffect(kind, [](auto e) { return decltype(e)::kStage; });
+  return model::effects::EffectStage(kind);
 }
 
 int EffectInstance::state_size() const {

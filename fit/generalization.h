@@ -39,9 +39,10 @@ int GeneralizationTarget(int kind, const Find& find, const std::string& where, b
 // lag) does not reach the special case, so it does not count.
 template <typename Find>
 int GeneralizedBy(int kind, const Find& find) {
-  const auto stage = [](int k) { return model::effects::VisitEffect(k, [](auto e) { return decltype(e)::kStage; }); };
+  using model::effects::EffectStage;
   for (int general = 0; general < model::effects::kEffectCount; ++general) {
-    if (model::effects::GeneralizedEffect(general) == kind && stage(general) == stage(kind) && find(general) >= 0) {
+    if (model::effects::GeneralizedEffect(general) == kind && EffectStage(general) == EffectStage(kind) &&
+        find(general) >= 0) {
       return find(general);
     }
   }
@@ -52,8 +53,7 @@ int GeneralizedBy(int kind, const Find& find) {
 // terms; with none in the law it is the law of the filter it refines (lag),
 // so it is not tried: clears *applicable and says why.
 inline void RequireAdditiveForPrefilter(int kind, bool law_has_additive, bool* applicable, std::string* why_not) {
-  const auto stage = model::effects::VisitEffect(kind, [](auto e) { return decltype(e)::kStage; });
-  if (*applicable && stage == model::effects::Stage::kPreFilter && !law_has_additive) {
+  if (*applicable && model::effects::EffectStage(kind) == model::effects::Stage::kPreFilter && !law_has_additive) {
     *applicable = false;
     *why_not = "no additive effect in the law: it would be the same law as " +
                model::effects::EffectTypeName(model::effects::GeneralizedEffect(kind));

@@ -10,8 +10,7 @@ bool OscillatorAllowsEffect(int kind) {
   if (type == model::effects::RateDependence::kType || type == model::effects::PositionDependence::kType) {
     return false;
   }
-  const model::effects::Stage stage =
-      model::effects::VisitEffect(kind, [](auto e) { return decltype(e)::kStage; });
+  const model::effects::Stage stage = model::effects::EffectStage(kind);
   return stage == model::effects::Stage::kAdditive || stage == model::effects::Stage::kFilter;
 }
 

@@ -583,8 +583,7 @@ std::vector<Change> Candidates(const Fitted& current, const model::Vehicle& vehi
           std::string(ToString(c)) + "'s law", &general_ok, &why);
       bool has_additive = false;
       for (int other = 0; other < model::effects::kEffectCount; ++other) {
-        const auto stage = model::effects::VisitEffect(other, [](auto e) { return decltype(e)::kStage; });
-        has_additive = has_additive || (stage == model::effects::Stage::kAdditive &&
+        has_additive = has_additive || (model::effects::EffectStage(other) == model::effects::Stage::kAdditive &&
                                         FindEffect(current.structure.model, c, other) >= 0);
       }
       RequireAdditiveForPrefilter(kind, has_additive, &general_ok, &why);

@@ -349,7 +349,7 @@ class LawEffects {
         out.schedule_at_rest_ = *schedule_at_rest;
       }
       std::copy(term.settings.begin(), term.settings.end(), e.settings.begin());
-      const int stage = effects::VisitEffect(*index, [](auto x) { return static_cast<int>(decltype(x)::kStage); });
+      const int stage = static_cast<int>(effects::EffectStage(*index));
       staged.emplace_back(stage, e);
     }
     std::stable_sort(staged.begin(), staged.end(), [](const auto& l, const auto& r) { return l.first < r.first; });

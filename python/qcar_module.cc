@@ -355,12 +355,7 @@ py::dict LawInfo(const model::ComponentLaws& c, const std::optional<double>& at)
   if (at && !c.schedule) {
     throw model::InputError(c.source, 0, "schedule", "the " + c.role + " law is not scheduled");
   }
-  if (at && !(*at >= c.schedule->domain[0] && *at <= c.schedule->domain[1])) {
-    throw model::InputError(c.source, 0, "schedule.domain",
-                            "the " + c.role + " law's " + c.schedule->role + " schedule was fitted over [" +
-                                model::FormatNumber(c.schedule->domain[0]) + ", " + model::FormatNumber(c.schedule->domain[1]) +
-                                "] " + c.schedule->unit);
-  }
+  if (at) sim::CheckScheduleDomain(c, sim::ScheduleSignal{c.schedule->role, {}, {*at}});
   std::vector<double> coefficients = CoefficientsOf(at ? c.LawAt(*at) : c.law);
   py::object schedule = py::none();
   if (c.schedule) {

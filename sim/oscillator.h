@@ -70,8 +70,7 @@ struct OscillatorLaw {
     std::array<int, model::kMaxLawEffects> order{};
     for (int i = 0; i < effect_count; ++i) order[static_cast<std::size_t>(i)] = i;
     const auto stage = [&](int i) {
-      return model::effects::VisitEffect(effect_type[static_cast<std::size_t>(i)],
-                                         [](auto e) { return static_cast<int>(decltype(e)::kStage); });
+      return static_cast<int>(model::effects::EffectStage(effect_type[static_cast<std::size_t>(i)]));
     };
     std::stable_sort(order.begin(), order.begin() + effect_count,
                      [&](int a, int b) { return stage(a) < stage(b); });

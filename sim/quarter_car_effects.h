@@ -96,12 +96,9 @@ struct EffectLaws {
   // must stay well below it.
   double ShortestLag() const {
     double tau = std::numeric_limits<double>::infinity();
-    const auto lag = model::effects::FindEffectType(model::effects::Lag::kType);
-    const auto polynomial_lag = model::effects::FindEffectType(model::effects::PolynomialLag::kType);
     for (const model::LawEffects* law : {&spring, &damper, &tire}) {
       for (int i = 0; i < law->count(); ++i) {
-        const int type = law->effect(i).type;
-        if (type == lag || type == polynomial_lag) tau = std::min(tau, law->effect(i).parameters[0]);
+        if (model::effects::IsLagEffect(law->effect(i).type)) tau = std::min(tau, law->effect(i).parameters[0]);
       }
     }
     for (const ScheduledInput* input : {&spring_schedule, &damper_schedule, &tire_schedule}) {

@@ -15,6 +15,11 @@ namespace qcar::sim {
 // arrays) can name its own line or index.
 std::string CheckScheduleSignal(const ScheduleSignal& signal, std::size_t* row = nullptr);
 
+// Throws InputError (the law's file, `schedule.domain`) when `signal`'s
+// values leave the domain law `c`'s schedule was fitted on: the affine law
+// is not extrapolated. `c` must be scheduled.
+void CheckScheduleDomain(const model::ComponentLaws& c, const ScheduleSignal& signal);
+
 // Whether a law of `vehicle` is scheduled by `role`: a schedule nothing
 // uses is refused by every reader (it is likely a typo for another role).
 inline bool ScheduledBy(const model::Vehicle& vehicle, const std::string& role) {

@@ -11,8 +11,24 @@
 #include "model/error.h"
 #include "model/format_number.h"
 #include "sim/iso2631.h"
+#include "sim/schedule_check.h"
 
 namespace qcar::sim {
+
+void CheckScheduleDomain(const model::ComponentLaws& c, const ScheduleSignal& signal) {
+  const auto [low, high] = std::minmax_element(signal.value.begin(), signal.value.end());
+  const auto [from, to] = c.schedule->domain;
+  if (*low >= from && *high <= to) return;
+  throw model::InputError(c.source, 0, "schedule.domain",
+                          "the " + c.role + " law's " + c.schedule->role + " schedule was fitted over [" +
+                              model::FormatNumber(from) + ", " + model::FormatNumber(to) + "] " + c.schedule->unit +
+                              "; the run's " +
+                              (signal.time.empty() ? "value " + model::FormatNumber(*low)
+                                                   : "values reach [" + model::FormatNumber(*low) + ", " +
+                                                         model::FormatNumber(*high) + "]") +
+                              " " + c.schedule->unit);
+}
+
 namespace {
 
 using Method = ClassicRk4;
@@ -38,16 +54,7 @@ std::shared_ptr<const ScheduleSignal> SignalFor(const model::ComponentLaws& c,
   if (!c.schedule) return nullptr;
   for (const ScheduleSignal& signal : schedules) {
     if (signal.role != c.schedule->role) continue;
-    const auto [low, high] = std::minmax_element(signal.value.begin(), signal.value.end());
-    const auto [from, to] = c.schedule->domain;
-    if (!(*low >= from && *high <= to)) {
-      throw model::InputError(c.source, 0, "schedule.domain",
-                              "the " + c.role + " law's " + c.schedule->role + " schedule was fitted over [" +
-                                  model::FormatNumber(from) + ", " + model::FormatNumber(to) + "] " + c.schedule->unit + "; the run's " +
-                                  (signal.time.empty() ? "value " + model::FormatNumber(*low)
-                                                       : "values reach [" + model::FormatNumber(*low) + ", " + model::FormatNumber(*high) + "]") +
-                                  " " + c.schedule->unit);
-    }
+    CheckScheduleDomain(c, signal);
     return std::make_shared<const ScheduleSignal>(signal);
   }
   return nullptr;

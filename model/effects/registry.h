@@ -86,6 +86,17 @@ inline std::vector<std::string> EffectTypeNames() {
   return names;
 }
 
+// The stage of the effect with registry index `index` (model/effects/effect.h).
+inline Stage EffectStage(int index) {
+  return VisitEffect(index, [](auto e) { return decltype(e)::kStage; });
+}
+
+// Whether the effect's state and parameter are a first-order lag's
+// (model/effects/lag.h: lag, and polynomial_lag at another stage).
+inline bool IsLagEffect(int index) {
+  return VisitEffect(index, [](auto e) { return std::is_base_of_v<Lag, decltype(e)>; });
+}
+
 // kGeneralizes: the registry index of the effect this one generalizes (it is
 // tried only as a refinement of that one, started from its fit), or -1.
 inline int GeneralizedEffect(int index) {
