@@ -45,7 +45,7 @@ inline constexpr int kMaxEffectValues = 4;  // parameters or settings per effect
 // coordinates, vehicle scale, SI.
 struct LawMotion {
   double q = 0;             // the law's input
-  double rate = 0;          // dq/dt (springs, tires); unused for a damper
+  double rate = 0;          // dq/dt: springs, tires; a damper's d(zdot)/dt (LawEffects::Acceleration)
   double displacement = 0;  // the component's compression from static (dampers)
   double schedule = 0;      // the scheduling input (SI) of a scheduled law; unused otherwise
 };
@@ -129,7 +129,8 @@ T EffectChainRest(int count, const LinkAt& link, const effects::BasicSample<S>& 
 }
 
 // The sample a chain sees, in its file's coordinates, for a law at input q
-// with rate `rate` (springs, tires) and compression from static
+// with rate `rate` (springs, tires; a damper's is the relative acceleration,
+// read only by an acceleration term) and compression from static
 // `displacement` (dampers), k = s / b (see above). t = 0: drift runs as at
 // the start of the test record (the simulator has no test time).
 inline effects::Sample FileSample(double k, bool velocity_input, double q, double rate, double displacement) {
@@ -138,7 +139,7 @@ inline effects::Sample FileSample(double k, bool velocity_input, double q, doubl
   s.segment_start = false;
   s.x = k * q;
   if (velocity_input) {
-    s.rate = 0;
+    s.rate = k * rate;
     s.motion = s.x;
     s.displacement = k * displacement;
   } else {
@@ -278,9 +279,9 @@ class LawEffects {
   // quarter car knows all three: the tire's from the road's slope,
   // sim/quarter_car_effects.h). Throws
   // InputError naming the file and the field for what cannot be simulated:
-  // a scheduled effect without a schedule (below), rate_dependence on a velocity input (its rate is an acceleration, which
-  // would make the equations of motion implicit), an effect needing the rate
-  // where it is unknown, more than kMaxLawEffects effects.
+  // a scheduled effect without a schedule (below), an acceleration term the
+  // quarter car cannot make explicit (Acceleration below), an effect needing
+  // the rate where it is unknown, more than kMaxLawEffects effects.
   // A scheduled term (EffectTerm::scheduled) needs `schedule_at_rest`, the
   // value s0 of its scheduling input at rest (SI): its parameters are held
   // at p(s0) for statics and moved to p(s) by Force at LawMotion::schedule.
@@ -312,7 +313,7 @@ class LawEffects {
       throw InputError(file, 0, "effects",
                        "qcar sim runs at most " + std::to_string(kMaxLawEffects) + " effects per law");
     }
-    std::vector<std::pair<int, LawEffect>> staged;
+    std::vector<StagedEffect> staged;
     for (std::size_t i = 0; i < terms.size(); ++i) {
       const EffectTerm& term = terms[i];
       const std::string field = "effects[" + std::to_string(i) + "]";
@@ -325,12 +326,6 @@ class LawEffects {
       }
       if (term.parameters.size() > kMaxEffectValues || term.settings.size() > kMaxEffectValues) {
         throw InputError(file, 0, field, "too many parameters for the simulator");
-      }
-      if (term.type == "rate_dependence" && velocity_input) {
-        throw InputError(file, 0, field + ".type",
-                         "rate_dependence on a velocity input is a force proportional to an acceleration "
-                         "(added inertia); qcar sim does not run it, since it would make the equations of "
-                         "motion implicit");
       }
       const bool needs_rate = NeedsRate(term.type, velocity_input);
       out.reads_rate_ = out.reads_rate_ || needs_rate;
@@ -350,13 +345,14 @@ class LawEffects {
       }
       std::copy(term.settings.begin(), term.settings.end(), e.settings.begin());
       const int stage = static_cast<int>(effects::EffectStage(*index));
-      staged.emplace_back(stage, e);
+      staged.push_back({stage, static_cast<int>(i), e});
     }
-    std::stable_sort(staged.begin(), staged.end(), [](const auto& l, const auto& r) { return l.first < r.first; });
+    std::stable_sort(staged.begin(), staged.end(), [](const auto& l, const auto& r) { return l.stage < r.stage; });
+    if (velocity_input) out.ClassifyAcceleration(terms, file, staged);
     LawEffectLanes<1>& lane = out.lane_;
     lane.velocity_input_ = velocity_input;
     lane.SetScales(0, sign, force_scale, input_scale);
-    for (const auto& [stage, e] : staged) {
+    for (const auto& [stage, term, e] : staged) {
       LawEffect placed = e;
       placed.state_offset = out.state_count_;
       out.state_count_ += effects::VisitEffect(e.type, [](auto x) { return decltype(x)::kStateSize; });
@@ -393,8 +389,39 @@ class LawEffects {
   // Whether an effect of type `type` reads the rate of a law's input (of a
   // length input: a velocity input's rate would be an acceleration).
   static bool NeedsRate(const std::string& type, bool velocity_input) {
-    return type == "rate_dependence" ||
-           (!velocity_input && (type == "coulomb_friction" || type == "hysteresis" || type == "bouc_wen"));
+    return !velocity_input && (type == "rate_dependence" || type == "coulomb_friction" || type == "hysteresis" ||
+                               type == "bouc_wen");
+  }
+
+  // An acceleration term: rate_dependence on a velocity input (a damper's),
+  // c times the rate of the velocity, i.e. a force proportional to the
+  // relative acceleration zddot = a_u - a_s (an inertance: the inertia of
+  // moving parts or of fluid). The force depends on the accelerations the
+  // force itself produces; the quarter car (sim/quarter_car_effects.h) runs
+  // it explicitly in two cases:
+  //   kLagged: a lag follows it in the chain. The law's force is then the
+  //     lag's state F (explicit); only dF/dt = (F_in - F) / tau reads zddot,
+  //     which the state (F included) gives at every RK stage.
+  //   kInertance: only additive effects follow it, so the force is
+  //     F0 + b zddot, affine in zddot with b = Inertance(s): b moves into a
+  //     2x2 mass matrix [[m_s + b, -b], [-b, m_u + b]] solved per stage.
+  // Anything else (a scale or bound effect after it with no lag between) is
+  // refused by Build, naming the file and the effect.
+  enum class Acceleration { kNone, kLagged, kInertance };
+  Acceleration acceleration() const { return acceleration_; }
+  // The file's field of the (first) acceleration term, e.g. "effects[2]".
+  const std::string& acceleration_field() const { return acceleration_field_; }
+  // b (kg, vehicle scale, compression coordinates) at scheduling input s:
+  // the sum of the acceleration terms' c(s) times a / b_in. The sense
+  // cancels: the flip changes the sign of both the rate and the force.
+  double Inertance(double s) const {
+    double c = 0;
+    for (int i = 0; i < count_; ++i) {
+      const LawEffect& e = effects_[static_cast<std::size_t>(i)];
+      if (e.type != RateDependenceType()) continue;
+      c += e.parameters[0] + (scheduled_ ? e.slopes[0] * (s - schedule_at_rest_) : 0.0);
+    }
+    return c * lane_.from_file_[0] * lane_.input_to_file_[0];
   }
   // Whether some effect of the chain reads LawMotion::rate.
   bool reads_rate() const { return reads_rate_; }
@@ -450,6 +477,47 @@ class LawEffects {
   }
 
  private:
+  static int RateDependenceType() {
+    static const int index = *effects::FindEffectType("rate_dependence");
+    return index;
+  }
+
+  // An effect of the chain being built: its stage, its index in the file's
+  // `effects`, and the effect.
+  struct StagedEffect {
+    int stage;
+    int term;
+    LawEffect effect;
+  };
+
+  // Sets acceleration_ from the chain in stage order, or refuses a chain
+  // whose acceleration term cannot be run explicitly.
+  void ClassifyAcceleration(const std::vector<EffectTerm>& terms, const std::string& file,
+                            const std::vector<StagedEffect>& staged) {
+    std::size_t first = 0;
+    while (first < staged.size() && staged[first].effect.type != RateDependenceType()) ++first;
+    if (first == staged.size()) return;
+    acceleration_field_ = "effects[" + std::to_string(staged[first].term) + "]";
+    acceleration_ = Acceleration::kInertance;
+    for (std::size_t k = first + 1; k < staged.size(); ++k) {
+      const auto stage = static_cast<effects::Stage>(staged[k].stage);
+      if (stage == effects::Stage::kFilter) {
+        acceleration_ = Acceleration::kLagged;
+        return;
+      }
+      if (stage != effects::Stage::kAdditive) {
+        const int other = staged[k].term;
+        throw InputError(file, 0, acceleration_field_ + ".type",
+                         "rate_dependence on a velocity input is a force proportional to the relative "
+                         "acceleration (an inertance), and it feeds effects[" + std::to_string(other) + "] (" +
+                             terms[static_cast<std::size_t>(other)].type +
+                             ") with no lag between: the force would depend nonlinearly on the accelerations it "
+                             "causes (implicit equations of motion), which qcar sim does not solve; it runs an "
+                             "inertance followed by additive effects only, or by a lag");
+      }
+    }
+  }
+
   effects::Sample ToSample(const LawMotion& m) const {
     return FileSample(lane_.input_to_file_[0], velocity_input_, m.q, m.rate, m.displacement);
   }
@@ -469,6 +537,8 @@ class LawEffects {
   bool polynomial_scheduled_ = false;
   bool scheduled_ = false;
   bool reads_rate_ = false;
+  Acceleration acceleration_ = Acceleration::kNone;
+  std::string acceleration_field_;
   double schedule_at_rest_ = 0;
   int count_ = 0;
   int state_count_ = 0;

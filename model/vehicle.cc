@@ -194,6 +194,12 @@ ComponentSpec ParseComponent(const json& value, const std::string& file, const s
   if (const json* scaling = reader.Optional("scaling")) {
     component.scaling = ParseScaling(*scaling, file, role + ".scaling", role == "damper");
   }
+  if (const json* sense = reader.Optional("law_sense")) {
+    const std::string text = reader.AsString(*sense, "law_sense");
+    if (text == "compression") component.law_sense = Sense::kCompression;
+    else if (text == "extension") component.law_sense = Sense::kExtension;
+    else reader.Fail(reader.Field("law_sense"), "must be \"compression\" or \"extension\"");
+  }
   reader.Finish();
   return component;
 }
@@ -204,6 +210,7 @@ struct RigLaw {
   std::string note;
   std::string source;
   Sense sense = Sense::kCompression;
+  std::string sense_from = "file";  // ComponentLaws::rig_sense_from
   std::string input_unit;
   double input_to_si = 1.0;
   std::vector<EffectTerm> effects;
@@ -213,11 +220,25 @@ struct RigLaw {
   std::optional<JointLaw> joint;      // a version-6 law's joint term (ComponentLaws)
 };
 
-RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std::string& field) {
+// `declared`: the sense the user declared for the file (ComponentSpec::
+// law_sense), used when the file names none and checked against it when it
+// names one.
+RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std::string& field,
+               const std::optional<Sense>& declared = std::nullopt) {
   RigLaw rig;
+  auto check_declared = [&](Sense named, const std::string& where) {
+    if (declared && *declared != named) {
+      throw InputError(rig.source, 0, where,
+                       std::string("counts ") + ToString(named) + " positive, and law_sense (qcar sim --sense " +
+                           role + "=...) declares " + ToString(*declared) +
+                           "; a declared sense is for a file that names none");
+    }
+  };
   if (reference.file.empty() && !reference.model) {
     rig.source = "inline";
     rig.sense = reference.sense;
+    rig.sense_from = "inline";
+    check_declared(rig.sense, field + ".sense");
     rig.input_unit = role == "damper" ? "m/s" : "m";
     rig.law = ForceLaw(reference.coefficients_si, reference.lower, reference.upper, field);
   } else {
@@ -249,13 +270,32 @@ RigLaw LoadLaw(const LawReference& reference, const std::string& role, const std
                        "a " + role + " law needs a force output, got '" + component.output.unit + "'");
     }
     rig.source = name_of_law;
+    std::optional<Sense> named;
     try {
-      rig.sense = ParseSense(component.input.convention, name_of_law + ": input.convention");
+      named = ParseSense(component.input.convention, name_of_law + ": input.convention");
     } catch (const InputError&) {
-      if (role == "damper") throw;
-      rig.sense = Sense::kCompression;
-      rig.note = name_of_law + ": input.convention '" + component.input.convention +
-                 "' names no sense; taken as compression positive";
+    }
+    if (named) {
+      check_declared(*named, "input.convention");
+      rig.sense = *named;
+    } else {
+      if (declared) {
+        rig.sense = *declared;
+        rig.sense_from = "declared";
+      } else if (role == "damper") {
+        throw InputError(name_of_law, 0, "input.convention",
+                         "'" + component.input.convention +
+                             "' does not name one sense ('compression' or 'extension' positive), and a damper "
+                             "law must have one: declare the sense in which the file's velocity is positive "
+                             "with qcar sim --sense damper=compression or --sense damper=extension (a vehicle "
+                             "file: \"law_sense\" in its damper object)");
+      } else {
+        rig.sense = Sense::kCompression;
+        rig.sense_from = "assumed";
+        rig.note = name_of_law + ": input.convention '" + component.input.convention +
+                   "' names no sense; taken as compression positive (declare it with qcar sim --sense " + role +
+                   "=compression|extension)";
+      }
     }
     rig.input_unit = component.input.unit;
     rig.input_to_si = input.to_si;
@@ -295,11 +335,12 @@ double OperatingPoint(const ScalingSpec& spec, const RigLaw& rig, bool is_damper
 ComponentLaws ResolveComponent(const ComponentSpec& spec, const std::string& role,
                                const VehicleDefinition& definition, double damper_force_at_rest) {
   const std::string field = role + ".scaling";
-  const RigLaw rig = LoadLaw(spec.law, role, role + ".law");
+  const RigLaw rig = LoadLaw(spec.law, role, role + ".law", spec.law_sense);
   ComponentLaws out;
   out.role = role;
   out.source = rig.source;
   out.rig_sense = rig.sense;
+  out.rig_sense_from = rig.sense_from;
   out.rig_input_unit = rig.input_unit;
   out.rig_input_to_si = rig.input_to_si;
   if (!rig.note.empty()) out.notes.push_back(rig.note);
@@ -465,6 +506,7 @@ void OverrideComponentLaw(ComponentSpec& component, const std::string& path) {
   component.law = LawReference{};
   component.law.file = path;
   component.linear_fit.reset();
+  component.law_sense.reset();
 }
 
 void OverrideComponentLaw(ComponentSpec& component, const ComponentModel& model, const std::string& label) {
@@ -472,6 +514,7 @@ void OverrideComponentLaw(ComponentSpec& component, const ComponentModel& model,
   component.law.model = std::make_shared<const ComponentModel>(model);
   component.law.label = label;
   component.linear_fit.reset();
+  component.law_sense.reset();
 }
 
 namespace {
@@ -508,6 +551,7 @@ json ScalingJson(const ScalingSpec& spec, bool is_damper) {
 json ComponentJson(const ComponentSpec& component, bool is_damper) {
   json out = {{"law", LawJson(component.law)}, {"scaling", ScalingJson(component.scaling, is_damper)}};
   if (component.linear_fit) out["linear_fit"] = LawJson(*component.linear_fit);
+  if (component.law_sense) out["law_sense"] = ToString(*component.law_sense);
   return out;
 }
 

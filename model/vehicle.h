@@ -16,7 +16,12 @@
 //     "law": LAW,                the law the simulator runs ("nonlinear")
 //     "linear_fit": LAW,         optional: the linear law fitted to the same
 //                                data (the paper's comparison, --model linear-fit)
-//     "scaling": SCALING         optional: rig-to-vehicle map (model/similarity.h)
+//     "scaling": SCALING,        optional: rig-to-vehicle map (model/similarity.h)
+//     "law_sense": "compression"|"extension"   optional: the sense of a law
+//                                file whose input.convention names none ("as
+//                                measured"), declared by the user (qcar sim
+//                                --sense ROLE=SENSE); a file that names its
+//                                own sense must agree with it
 //   }
 //   LAW = "FILE.json"            a component model file (qcar fit's output),
 //                                relative to the vehicle file's folder
@@ -86,6 +91,9 @@ struct ComponentSpec {
   LawReference law;
   std::optional<LawReference> linear_fit;
   ScalingSpec scaling;
+  // The sense of `law`'s file declared by the user ("law_sense"): never
+  // guessed, so a damper file that names no sense needs it.
+  std::optional<Sense> law_sense;
 };
 
 struct VehicleDefinition {
@@ -109,7 +117,12 @@ struct ComponentLaws {
   std::string linear_fit_source;
   ScaleFactors scale;         // what was applied (1, 1 without scaling)
   std::string scaling;        // "none", "factors" or "similarity"
-  Sense rig_sense = Sense::kCompression;  // sense declared by the law's file
+  Sense rig_sense = Sense::kCompression;  // sense of the law's file
+  // Where rig_sense comes from: "file" (its input.convention), "declared"
+  // (law_sense, qcar sim --sense: the file names none), "assumed" (a spring
+  // or tire file naming none, taken as compression; `notes` says so) or
+  // "inline" (an inline law's "sense").
+  std::string rig_sense_from = "file";
   std::string rig_input_unit;             // the file's input unit, e.g. "mm"
   double rig_input_to_si = 1.0;
   std::vector<std::string> notes;         // assumptions made while loading, for warnings
@@ -155,7 +168,8 @@ VehicleDefinition LoadVehicleDefinition(const std::string& preset_or_path);
 // Replaces a component's law by a component model file (qcar sim --spring J).
 // Its linear-fit reference becomes the least-squares line of the new law over
 // its domain (of its polynomial part when J has effects), since the data
-// behind J are not at hand; the scaling is kept.
+// behind J are not at hand; the scaling is kept, a declared law_sense
+// (which was about the old file) is dropped.
 void OverrideComponentLaw(ComponentSpec& component, const std::string& path);
 
 // The same with a component model in memory (a script's fit), named
@@ -170,7 +184,7 @@ nlohmann::json VehicleDefinitionToJson(const VehicleDefinition& definition);
 // Reads the law files and applies the scaling. A spring or tire file whose
 // input.convention names no sense (e.g. written by qcar fit without one) is
 // taken as compression positive, the way such rigs are run, and a note says
-// so; a damper must declare its sense.
+// so; a damper must declare its sense, in the file or by law_sense.
 Vehicle ResolveVehicle(const VehicleDefinition& definition);
 
 // Names of the presets, and of the built-in files (presets and component models).

@@ -315,17 +315,23 @@ Vehicle Replace(const Vehicle& base, const py::dict& edits) {
     const std::string key = py::str(item.first).cast<std::string>();
     if (key == "spring" || key == "damper" || key == "tire" || item.second.is_none()) continue;
     const std::size_t suffix = key.rfind("_scaling");
+    const std::size_t sense = key.rfind("_sense");
     if (suffix != std::string::npos && suffix + 8 == key.size()) {
       const std::string role = key.substr(0, suffix);
       (void)Component(definition, role);
       document[role]["scaling"] = FromPython(item.second);
+    } else if (sense != std::string::npos && sense + 6 == key.size()) {  // law_sense (qcar sim --sense)
+      const std::string role = key.substr(0, sense);
+      (void)Component(definition, role);
+      document[role]["law_sense"] = FromPython(item.second);
     } else if (key == "sprung_mass" || key == "unsprung_mass" || key == "gravity" || key == "name" ||
                key == "description") {
       document[key] = FromPython(item.second);
     } else {
       throw model::InputError("", 0, key,
                               "unknown vehicle field (known: sprung_mass, unsprung_mass, gravity, name, description, "
-                              "spring, damper, tire, spring_scaling, damper_scaling, tire_scaling)");
+                              "spring, damper, tire, spring_scaling, damper_scaling, tire_scaling, spring_sense, damper_sense, "
+                              "tire_sense)");
     }
   }
   const std::string& source = base.definition.source;

@@ -23,6 +23,19 @@
 //           hysteresis, run on that rate.
 // The tire contact rule (no pull, no force off the ground) applies to the
 // tire's force after its effects, lift_off included.
+//
+// A damper's acceleration term (model/law_effects.h, LawEffects::
+// Acceleration), c times the rate of its velocity: the damper's rate
+// is the relative acceleration zddot = a_u - a_s, which the forces decide.
+//   kLagged (a lag after it): the damper's force is the lag's state, so the
+//     accelerations follow from the state; the damper's chain is then run
+//     a second time with that zddot, for the derivatives of its states.
+//   kInertance (additive effects after it): F_d = F0 + b zddot, F0 the
+//     chain at zddot = 0, so
+//       (m_s + b) a_s - b a_u       = F_spring + F0 - m_s g
+//       -b a_s + (m_u + b) a_u      = F_tire - F_spring - F0 - m_u g,
+//     solved per stage (det = m_s m_u + b (m_s + m_u) > 0, checked when
+//     the car is built, sim/simulator.cc).
 
 #include <algorithm>
 #include <array>
@@ -81,6 +94,11 @@ struct EffectLaws {
   // The scheduling inputs of the scheduled laws (null signals for the others).
   ScheduledInput spring_schedule, damper_schedule, tire_schedule;
   int clock_offset = -1;  // the clock's slot, or -1 without a schedule
+  // 1 + b / mu (mu = m_s m_u / (m_s + m_u)) at its largest over the damper's
+  // schedule, for a damper whose acceleration term a lag follows: the lag
+  // then relaxes that much faster (tau / (1 + b / mu)), which ShortestLag
+  // counts. 1 otherwise.
+  double damper_lag_speedup = 1;
 
   bool any() const { return !spring.empty() || !damper.empty() || !tire.empty(); }
   bool scheduled() const { return spring_schedule || damper_schedule || tire_schedule; }
@@ -97,8 +115,11 @@ struct EffectLaws {
   double ShortestLag() const {
     double tau = std::numeric_limits<double>::infinity();
     for (const model::LawEffects* law : {&spring, &damper, &tire}) {
+      const double speedup = law == &damper ? damper_lag_speedup : 1.0;
       for (int i = 0; i < law->count(); ++i) {
-        if (model::effects::IsLagEffect(law->effect(i).type)) tau = std::min(tau, law->effect(i).parameters[0]);
+        if (model::effects::IsLagEffect(law->effect(i).type)) {
+          tau = std::min(tau, law->effect(i).parameters[0] / speedup);
+        }
       }
     }
     for (const ScheduledInput* input : {&spring_schedule, &damper_schedule, &tire_schedule}) {
@@ -151,8 +172,11 @@ class QuarterCarWithEffects {
         inverse_unsprung_(1.0 / parameters.unsprung_mass) {}
 
   // The mechanical forces; `derivative` (may be the caller's dydt) receives
-  // the effect states' derivatives.
-  QuarterCarForces Forces(const EffectState& y, const RoadPoint& road, EffectState& derivative) const {
+  // the effect states' derivatives. A damper's acceleration term is taken at
+  // zddot = 0 here (Derivative completes it); `damper_motion`, when given,
+  // receives the damper's motion.
+  QuarterCarForces Forces(const EffectState& y, const RoadPoint& road, EffectState& derivative,
+                          model::LawMotion* damper_motion = nullptr) const {
     QuarterCarForces f;
     f.spring_compression = p_.spring_static_compression + (y[kUnsprungPosition] - y[kSprungPosition]);
     f.damper_rate = y[kUnsprungVelocity] - y[kSprungVelocity];
@@ -173,6 +197,7 @@ class QuarterCarWithEffects {
                             e_.damper_schedule.At(y, t, derivative)};
     f.damper_force = e_.damper.Force(p_.damper(f.damper_rate), damper, state + e_.damper_offset,
                                      d + e_.damper_offset);
+    if (damper_motion) *damper_motion = damper;
     model::LawMotion tire{f.tire_compression, tire_rate, 0.0, e_.tire_schedule.At(y, t, derivative)};
     const double tire_law = e_.tire.Force(p_.tire(f.tire_compression), tire, state + e_.tire_offset,
                                           d + e_.tire_offset);
@@ -180,14 +205,32 @@ class QuarterCarWithEffects {
     return f;
   }
 
-  // dy/dt at state y on the road point `road`, and the forces there.
+  // dy/dt at state y on the road point `road`, and the forces there (the
+  // damper's with its acceleration term).
   QuarterCarForces Derivative(const EffectState& y, const RoadPoint& road, EffectState& dydt) const {
-    const QuarterCarForces f = Forces(y, road, dydt);
-    const double suspension = f.spring_force + f.damper_force;
+    using Acceleration = model::LawEffects::Acceleration;
+    model::LawMotion damper;
+    QuarterCarForces f = Forces(y, road, dydt, &damper);
     dydt[kSprungPosition] = y[kSprungVelocity];
-    dydt[kSprungVelocity] = suspension * inverse_sprung_ - p_.gravity;
     dydt[kUnsprungPosition] = y[kUnsprungVelocity];
+    if (e_.damper.acceleration() == Acceleration::kInertance) {
+      const double b = e_.damper.Inertance(damper.schedule);
+      const double ms = p_.sprung_mass, mu = p_.unsprung_mass;
+      const double body = f.spring_force + f.damper_force - ms * p_.gravity;
+      const double wheel = f.tire_force - f.spring_force - f.damper_force - mu * p_.gravity;
+      const double det = ms * mu + b * (ms + mu);
+      dydt[kSprungVelocity] = ((mu + b) * body + b * wheel) / det;
+      dydt[kUnsprungVelocity] = (b * body + (ms + b) * wheel) / det;
+      f.damper_force += b * (dydt[kUnsprungVelocity] - dydt[kSprungVelocity]);
+      return f;
+    }
+    const double suspension = f.spring_force + f.damper_force;
+    dydt[kSprungVelocity] = suspension * inverse_sprung_ - p_.gravity;
     dydt[kUnsprungVelocity] = (f.tire_force - suspension) * inverse_unsprung_ - p_.gravity;
+    if (e_.damper.acceleration() == Acceleration::kLagged) {
+      damper.rate = dydt[kUnsprungVelocity] - dydt[kSprungVelocity];
+      (void)e_.damper.Force(p_.damper(damper.q), damper, y.data() + e_.damper_offset, dydt.data() + e_.damper_offset);
+    }
     return f;
   }
   // dy/dt at state y on the road point `road`.
@@ -220,13 +263,17 @@ class QuarterCarWithEffects {
 };
 
 // The forces of either car at state y (an observer's view; the effect
-// states' derivatives are discarded).
+// states' derivatives are discarded). A damper's inertance is part of its
+// force, which needs the accelerations: the whole derivative is evaluated.
 template <class Input>
 QuarterCarForces ForcesOf(const QuarterCar& car, const State& y, const Input& road) {
   return car.Forces(y, road);
 }
 inline QuarterCarForces ForcesOf(const QuarterCarWithEffects& car, const EffectState& y, const RoadPoint& road) {
   EffectState scratch;
+  if (car.effects().damper.acceleration() == model::LawEffects::Acceleration::kInertance) {
+    return car.Derivative(y, road, scratch);
+  }
   return car.Forces(y, road, scratch);
 }
 

@@ -96,7 +96,8 @@ json SummaryJson(const SimulationSummary& s, const model::Vehicle& vehicle) {
                 {"scaling", c.scaling},
                 {"force_scale", c.scale.force},
                 {"input_scale", c.scale.input},
-                {"rig_sense", model::ToString(c.rig_sense)}};
+                {"rig_sense", model::ToString(c.rig_sense)},
+                {"rig_sense_from", c.rig_sense_from}};
   };
   return {
       {"model", ToString(s.kind)},

@@ -60,6 +60,36 @@ std::shared_ptr<const ScheduleSignal> SignalFor(const model::ComponentLaws& c,
   return nullptr;
 }
 
+// A damper's acceleration term (model/law_effects.h) with inertance b: the
+// mass matrix [[m_s + b, -b], [-b, m_u + b]] must stay positive definite,
+// 1 + b / mu > 0 with mu = m_s m_u / (m_s + m_u) (else no explicit motion
+// exists, and a lag after the term would grow instead of decay), at every
+// scheduling input the law may see (b is affine in it: the domain's ends).
+// Sets the lag's speed-up 1 + b / mu for ShortestLag.
+void CheckDamperInertance(const model::Vehicle& vehicle, EffectLaws& e) {
+  using Acceleration = model::LawEffects::Acceleration;
+  if (e.damper.acceleration() == Acceleration::kNone) return;
+  const model::ComponentLaws& c = vehicle.damper;
+  const double mu = vehicle.sprung_mass * vehicle.unsprung_mass / (vehicle.sprung_mass + vehicle.unsprung_mass);
+  std::vector<double> inputs = {0.0};
+  if (c.schedule) inputs = {c.schedule->domain[0], c.schedule->domain[1]};
+  double speedup = 0;
+  for (double s : inputs) {
+    const double b = e.damper.Inertance(s);
+    if (!(1 + b / mu > 0)) {
+      throw model::InputError(c.source, 0, e.damper.acceleration_field() + ".parameters.coefficient",
+                              "the damper's inertance b = " + model::FormatNumber(b) + " kg" +
+                                  (c.schedule ? " (at " + c.schedule->role + " " + model::FormatNumber(s) + " " +
+                                                    c.schedule->unit + ")"
+                                              : std::string()) +
+                                  " is at or below -m_s m_u / (m_s + m_u) = " + model::FormatNumber(-mu) +
+                                  " kg: the car's mass matrix is not positive definite, so its motion is undefined");
+    }
+    speedup = std::max(speedup, 1 + b / mu);
+  }
+  if (e.damper.acceleration() == Acceleration::kLagged) e.damper_lag_speedup = speedup;
+}
+
 // The effect chains of the vehicle's laws (model/law_effects.h), with a
 // scheduled polynomial's dF/ds under the run's extrapolation policy.
 EffectLaws BuildEffectLaws(const model::Vehicle& vehicle, const std::vector<ScheduleSignal>& schedules,
@@ -81,6 +111,7 @@ EffectLaws BuildEffectLaws(const model::Vehicle& vehicle, const std::vector<Sche
   e.spring = build(vehicle.spring, false, true, e.spring_schedule);
   e.damper = build(vehicle.damper, true, true, e.damper_schedule);
   e.tire = build(vehicle.tire, false, true, e.tire_schedule);  // its rate from the road's slope
+  CheckDamperInertance(vehicle, e);
   if (!e.Place()) {
     throw model::InputError(vehicle.source, 0, "effects",
                             "the laws' effects have " + std::to_string(e.state_count()) +
@@ -222,6 +253,11 @@ QuarterCarSetup BuildQuarterCar(const model::Vehicle& vehicle, ModelKind kind,
       setup.warnings.push_back("--model tangent-linear linearises each law with its memoryless effects at the "
                                "static point; stateful effects (lag, hysteresis) are taken at rest and their "
                                "dynamics ignored");
+      if (effects.damper.acceleration() != model::LawEffects::Acceleration::kNone) {
+        const double s0 = effects.damper_schedule ? effects.damper_schedule.signal->At(0.0) : 0.0;
+        setup.warnings.push_back("--model tangent-linear drops the damper's acceleration term (inertance " +
+                                 model::FormatNumber(effects.damper.Inertance(s0)) + " kg)");
+      }
       if (effects.scheduled()) {
         setup.warnings.push_back("--model tangent-linear holds a scheduled law's input at its value at t = 0");
       }
@@ -608,10 +644,17 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
     if (std::string why = LagStepWarning(setup.effects, h); !why.empty()) out.warnings.push_back(std::move(why));
     if (std::string why = JumpSlopeWarning(setup.effects, road); !why.empty()) out.warnings.push_back(std::move(why));
     const QuarterCarWithEffects model(setup.parameters, setup.effects);
-    if (options.estimate_error) {
-      Run<true>(setup, model, model.InitialState(), road, options, steps, h, out);
-    } else {
-      Run<false>(setup, model, model.InitialState(), road, options, steps, h, out);
+    try {
+      if (options.estimate_error) {
+        Run<true>(setup, model, model.InitialState(), road, options, steps, h, out);
+      } else {
+        Run<false>(setup, model, model.InitialState(), road, options, steps, h, out);
+      }
+    } catch (const model::InputError& e) {
+      // A step past a lag's stability limit is the likely cause: say so.
+      const std::string lag = LagStepWarning(setup.effects, h);
+      if (lag.empty()) throw;
+      throw model::InputError(e.file(), e.line(), e.field(), model::BareMessage(e) + " (" + lag + ")");
     }
   } else {
     const QuarterCar model(setup.parameters);

@@ -329,6 +329,15 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& path, std::
                               "the " + c->role + " law is scheduled by the " + c->schedule->role +
                                   ", and qcar sweep takes no schedule (run it with qcar sim --schedule)");
     }
+    // Nor does the batched engine run a damper's acceleration term (an
+    // inertance, model/law_effects.h): refused, never run without it.
+    for (std::size_t i = 0; i < vehicle.damper.effects.size(); ++i) {
+      if (vehicle.damper.effects[i].type != "rate_dependence") continue;
+      throw model::InputError(vehicle.damper.source, 0, "effects[" + std::to_string(i) + "].type",
+                              "rate_dependence on the damper's velocity is an inertance (a force proportional to "
+                              "the relative acceleration), which qcar sweep's batched engine does not run (qcar "
+                              "sim runs it)");
+    }
   } catch (const model::InputError& e) {
     Fail(path, "vehicle", e.what());
   }

@@ -49,6 +49,7 @@ struct SimArguments {
   bool force = false;
   model::CsvOptions road_csv;  // for a file: road
   std::vector<std::string> schedules;  // --schedule ROLE=VALUE[:UNIT]
+  std::vector<std::string> senses;     // --sense ROLE=compression|extension
 };
 
 void AddCommonOptions(CLI::App& command, SimArguments& a) {
@@ -92,8 +93,35 @@ void AddCommonOptions(CLI::App& command, SimArguments& a) {
                      "temperature), constant "
                      "or a column of a time file (first column t, linear, end values held)")
       ->delimiter(',');
+  command.add_option("--sense", a.senses,
+                     "ROLE=compression|extension, repeatable: the sense in which a law file that names none "
+                     "(input.convention 'as measured') counts its input positive (the vehicle file's law_sense)")
+      ->delimiter(',');
   AddForceFlag(command, a.force);
   AddCsvOptions(command, a.road_csv, "a file: road");
+}
+
+// Each --sense ROLE=SENSE as the component's declared law_sense
+// (model/vehicle.h): ROLE spring, damper or tire, each at most once.
+void DeclareSenses(const std::vector<std::string>& entries, model::VehicleDefinition& definition) {
+  std::vector<std::string> seen;
+  for (const std::string& entry : entries) {
+    const std::size_t equals = entry.find('=');
+    const std::string role = entry.substr(0, equals), sense = equals == std::string::npos ? "" : entry.substr(equals + 1);
+    model::ComponentSpec* component = role == "spring"   ? &definition.spring
+                                      : role == "damper" ? &definition.damper
+                                      : role == "tire"   ? &definition.tire
+                                                         : nullptr;
+    if (!component || (sense != "compression" && sense != "extension")) {
+      throw CLI::ValidationError("--sense", "'" + entry + "': expected ROLE=compression or ROLE=extension, ROLE "
+                                                           "spring, damper or tire");
+    }
+    if (std::find(seen.begin(), seen.end(), role) != seen.end()) {
+      throw CLI::ValidationError("--sense", "'" + entry + "': the " + role + "'s sense is given twice");
+    }
+    seen.push_back(role);
+    component->law_sense = sense == "compression" ? model::Sense::kCompression : model::Sense::kExtension;
+  }
 }
 
 // A --schedule's value: a number, or nullopt when `text` is not one.
@@ -186,6 +214,7 @@ model::Vehicle LoadVehicle(const SimArguments& a) {
   if (!a.spring.empty()) model::OverrideComponentLaw(definition.spring, a.spring);
   if (!a.damper.empty()) model::OverrideComponentLaw(definition.damper, a.damper);
   if (!a.tire.empty()) model::OverrideComponentLaw(definition.tire, a.tire);
+  DeclareSenses(a.senses, definition);
   return model::ResolveVehicle(definition);
 }
 

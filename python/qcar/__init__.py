@@ -438,7 +438,9 @@ class Vehicle:
     def replace(self, **changes):
         """A copy with changes: sprung_mass, unsprung_mass, gravity, name,
         description, spring/damper/tire (a law), spring_scaling/
-        damper_scaling/tire_scaling (a scaling object as in vehicle files)."""
+        damper_scaling/tire_scaling (a scaling object as in vehicle files),
+        spring_sense/damper_sense/tire_sense ("compression" or "extension":
+        the sense of a law file that names none, `qcar sim --sense`)."""
         changes = {k: v.model if isinstance(v, Fit) else v for k, v in changes.items()}
         return Vehicle(_native=self._native.replace(changes))
 

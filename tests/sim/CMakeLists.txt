@@ -12,6 +12,8 @@ qcar_add_test(sim_error_estimate_test SOURCES error_estimate_test.cc LIBS qcar_s
 qcar_add_test(sim_effects_test SOURCES effects_test.cc joint_law_test.cc LIBS qcar_sim)
 # A lagged scheduling input (version-7 component models) in the simulator.
 qcar_add_test(sim_schedule_lag_test SOURCES schedule_lag_test.cc LIBS qcar_sim)
+# A damper's acceleration term (an inertance; with a lag after it, the Dyke law).
+qcar_add_test(sim_inertance_test SOURCES inertance_test.cc LIBS qcar_sim)
 
 # Speed of the per-step path (Google Benchmark; not run by ctest):
 #   cmake --build BUILD --target bench_sim && BUILD/tests/sim/bench_sim
