@@ -3,7 +3,7 @@
 qcar_add_test(sim_verification_test SOURCES verification_test.cc LIBS qcar_sim)
 qcar_add_test(sim_unit_test SOURCES force_law_test.cc vehicle_test.cc road_test.cc iso2631_test.cc
               LIBS qcar_sim)
-qcar_add_test(sim_cli_test SOURCES cli_test.cc schedule_cli_test.cc LIBS qcar_sim)
+qcar_add_test(sim_cli_test SOURCES cli_test.cc schedule_cli_test.cc sense_cli_test.cc LIBS qcar_sim)
 add_dependencies(sim_cli_test qcar)  # it runs the qcar binary
 # The error estimate against exact solutions, the step across a road's jump,
 # the step warnings and the work limits (issue 9).

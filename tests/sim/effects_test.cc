@@ -422,11 +422,19 @@ TEST(SimEffects, RejectsWhatItCannotSimulate) {
   inertia.type = "rate_dependence";
   inertia.parameter_names = {"coefficient"};
   inertia.parameters = {2.0};
-  v.damper.effects = {inertia};
+  // An inertance (rate_dependence on the damper's velocity) feeding lift_off
+  // with no lag between (tests/sim/inertance_test.cc runs the cases it can).
+  model::EffectTerm floor;
+  floor.type = "lift_off";
+  floor.parameter_names = {"floor"};
+  floor.parameters = {-5000};
+  floor.setting_names = {"smoothing"};
+  floor.settings = {10};
+  v.damper.effects = {inertia, floor};
   v.damper.source = "damper.json";
   try {
     BuildQuarterCar(v, ModelKind::kNonlinear, {});
-    FAIL() << "rate_dependence on a damper must be rejected";
+    FAIL() << "rate_dependence on a damper feeding lift_off must be rejected";
   } catch (const model::InputError& e) {
     const std::string what = e.what();
     EXPECT_NE(what.find("damper.json"), std::string::npos) << what;

@@ -161,9 +161,12 @@ TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
   EXPECT_EQ(compare.exit_code, 0) << compare.output;
 
   // What the simulator cannot run exits 2 naming the file and the field: a
-  // damper force proportional to the rate of its velocity input.
+  // damper force proportional to the rate of its velocity input (an
+  // inertance) feeding lift_off with no lag between (tests/sim/inertance_test.cc;
+  // the inertance alone, or with a lag after it, runs).
   model::ComponentModel inertia = m;
   inertia.effects[0] = model::EffectTerm{"rate_dependence", {"coefficient"}, {0.5}, {"kg"}, {}, {}, {}, {}};
+  inertia.effects.push_back(model::EffectTerm{"lift_off", {"floor"}, {-5000}, {"N"}, {}, {"smoothing"}, {10}, {"N"}});
   model::WriteComponentModel(Path("inertia.json"), inertia);
   const RunResult bad = RunQcar("sim --vehicle light --damper " + Path("inertia.json") +
                                 " --road sine:amplitude=0.01,frequency=1 --t-end 0.1");
