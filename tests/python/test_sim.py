@@ -218,3 +218,45 @@ def test_a_lagged_schedule_runs_as_in_qcar_sim(tmp_path):
     # At a constant voltage the lag is a no-op, bit for bit.
     assert qcar.simulate(car, ROAD, 2, schedule={"voltage": 1.5}).to_csv() == \
         qcar.simulate(unlagged, ROAD, 2, schedule={"voltage": 1.5}).to_csv()
+
+
+def as_measured_damper(path):
+    """A version-2 damper law whose input names no sense (qcar identify without --component):
+    1500 v + 300 v^2 + 3 kg dv/dt (an inertance), then a 2 ms force lag."""
+    def effect(kind, name, value, unit, stage, states):
+        return {"type": kind, "stage": stage, "state_size": states, "parameters": {name: value},
+                "units": {name: unit}, "intervals": {name: [None, None]}, "settings": {}, "settings_units": {}}
+    stats = {k: None for k in ("sse", "sst", "r2", "adj_r2", "rmse", "error_pct", "aic", "bic", "cond", "cv_rmse")}
+    stats.update({"n": 100, "dof": 96, "rank": 3, "stderr": [], "ci95": []})
+    path.write_text(json.dumps({
+        "schema": "qcar.component_model", "version": 2, "component": "generic",
+        "input": {"name": "V", "unit": "m/s", "convention": "as measured"},
+        "output": {"name": "F", "unit": "N", "convention": "as measured"},
+        "degree": 2, "coefficients": [0.0, 1500.0, 300.0], "coefficients_si": [0.0, 1500.0, 300.0],
+        "scaling": {"center": 0.0, "scale": 1.0}, "scaled_coefficients": [0.0, 1500.0, 300.0],
+        "domain": [-1.0, 1.0], "domain_si": [-1.0, 1.0], "stats": stats, "degrees": [], "selection": "by hand",
+        "warnings": [], "units": {},
+        "provenance": {"file": "", "sha256": "", "columns": {}, "options": {}, "version": "test"},
+        "effects": [effect("rate_dependence", "coefficient", 3.0, "kg", "additive", 0),
+                    effect("lag", "time_constant", 0.002, "s", "filter", 1)]}))
+    return path
+
+
+def test_a_declared_sense_and_an_inertance_run_as_in_qcar_sim(tmp_path):
+    damper = as_measured_damper(tmp_path / "measured.json")
+    metrics = tmp_path / "m.json"
+    run_qcar("sim", "--vehicle", "light", "--damper", damper, "--sense", "damper=extension", "--road", ROAD,
+             "--t-end", "2", "--dt", "2e-4", "--json", metrics)
+    car = qcar.Vehicle("light").replace(damper=str(damper), damper_sense="extension")
+    run = qcar.simulate(car, ROAD, 2, dt=2e-4)
+    cli = read_json(metrics)
+    assert run.metrics["metrics"] == cli["metrics"]
+    assert cli["components"]["damper"]["rig_sense_from"] == "declared"
+    other = qcar.simulate(qcar.Vehicle("light").replace(damper=str(damper), damper_sense="compression"), ROAD, 2,
+                          dt=2e-4)
+    assert other.metrics["metrics"] != run.metrics["metrics"]
+    # Without a declaration, or with a bad one, a clear error.
+    with pytest.raises(Exception, match="input.convention"):
+        qcar.simulate(qcar.Vehicle("light").replace(damper=str(damper)), ROAD, 2, dt=2e-4)
+    with pytest.raises(Exception, match="law_sense"):
+        qcar.Vehicle("light").replace(damper=str(damper), damper_sense="sideways")

@@ -66,9 +66,19 @@ def run(qcar, data, work, name, extra, reuse):
     return r
 
 
-def try_sim(qcar, data, work, model_file):
-    """`qcar sim` on the model file, the record's first 2 s of voltage as the schedule: (command, exit
-    code, last line of its output)."""
+# The record does not say in which sense its velocity is positive, and a
+# damper law must have one (qcar sim refuses to guess): the study declares
+# extension positive (--sense damper=extension), an assumption. Why that one:
+# the law's force at rest is c0 = -102 N in the record's own sign; counted
+# extension positive that is a push of 102 N between the ends (as a damper's
+# gas charge pushes), compression positive a pull. The other sense is run
+# too, to show how much the choice matters.
+SENSE = "extension"
+SIM_DT = "5e-5"  # s: the law's force lag is 0.16-0.39 ms; qcar sim's default 1 ms step is unstable for it
+
+
+def voltage_schedule(data, work):
+    """The record's first 2 s of voltage, as a --schedule time file."""
     volts = os.path.join(work, "voltage_2s.csv")
     with open(data) as f, open(volts, "w") as out:
         header = [h.strip('"') for h in f.readline().strip().split(",")]
@@ -79,13 +89,29 @@ def try_sim(qcar, data, work, model_file):
             if float(row[t]) > 2.0:
                 break
             out.write(f"{row[t]},{row[y]}\n")
-    cmd = [qcar, "sim", "--vehicle", "light", "--damper", model_file, "--schedule",
-           f"voltage={volts}:voltage", "--road", "sine:amplitude=0.01,frequency=1.5", "--t-end", "2"]
-    done = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return volts
+
+
+def try_sim(qcar, volts, work, model_file, options):
+    """`qcar sim` on the model file with `options` (a list): (command as shown, exit code, last line of its
+    output, its --json document or None, CPU seconds)."""
+    tail = ["--road", "sine:amplitude=0.01,frequency=1.5", "--t-end", "2"] + options
+    metrics = os.path.join(work, "sim.json")
+    if os.path.exists(metrics):
+        os.remove(metrics)
+    cmd = [qcar, "sim", "--vehicle", "light", "--damper", model_file, "--schedule", f"voltage={volts}:voltage"] + tail
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    done = subprocess.run(cmd + ["--json", metrics], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     lines = [l for l in done.stdout.splitlines() if l.strip()]
     shown = " ".join(["qcar", "sim", "--vehicle", "light", "--damper", os.path.basename(model_file), "--schedule",
-                      "voltage=voltage_2s.csv:voltage", "--road", "sine:amplitude=0.01,frequency=1.5", "--t-end", "2"])
-    return shown, done.returncode, (lines[-1] if lines else "").replace(work + os.sep, "")
+                      "voltage=voltage_2s.csv:voltage"] + tail)
+    document = None
+    if done.returncode == 0:
+        with open(metrics) as f:
+            document = json.load(f)
+    return shown, done.returncode, (lines[-1] if lines else "").replace(work + os.sep, ""), document, cpu
 
 
 def describe(r):
@@ -197,22 +223,69 @@ def main():
                  + (f" and its lag, `schedule.lag`: tau = {lag_field['time_constant'] * 1e3:.4g} ms "
                     f"([{lag_field['ci95'][0] * 1e3:.4g}, {lag_field['ci95'][1] * 1e3:.4g}] ms)" if lag_field else "")
                  + ".")
-        shown, code, last = try_sim(a.qcar, data, a.work, model_file)
-        L.append(f"\n`{shown}` (the record's first 2 s of voltage as the schedule) exits {code}"
-                 + (": it runs." if code == 0 else f": `{last}`"))
+        volts = voltage_schedule(data, a.work)
+        shown, code, last, _, _ = try_sim(a.qcar, volts, a.work, model_file, [])
+        L.append(f"\nWithout a declared sense, `{shown}` (the record's first 2 s of voltage as the schedule) exits "
+                 f"{code}" + (": it runs." if code == 0 else f": `{last}`"))
+        shown, code, last, sim, cpu = try_sim(a.qcar, volts, a.work, model_file,
+                                              ["--sense", f"damper={SENSE}", "--dt", SIM_DT])
+        with open(volts) as f:
+            f.readline()
+            s0 = float(f.readline().split(",")[1])
+        c0 = m["coefficients_si"][0] + (m["coefficient_schedule"]["slopes_si"][0] if m.get("coefficient_schedule") else 0) * s0
+        L.append(f"\nWith the sense declared (an assumption: the record does not say it; extension positive makes the "
+                 f"law's force at rest, {c0:.0f} N in the record's sign at the schedule's first {s0:.3g} V, a push "
+                 f"between the ends, as a damper's gas charge pushes) and a step below the force lag's time "
+                 f"constant:\n")
+        L.append(f"`{shown}`\n")
         if code != 0:
-            # What else stands in the way, with the sense given by hand (an assumption, not the record's).
-            probe = dict(m)
-            probe["input"] = dict(m["input"], convention="extension positive")
-            probe_file = os.path.join(a.work, CHOSEN + ".extension.model.json")
-            with open(probe_file, "w") as f:
-                json.dump(probe, f, indent=2)
-            _, code2, last2 = try_sim(a.qcar, data, a.work, probe_file)
-            L.append(f"\nWith `input.convention` set to \"extension positive\" by hand in a copy (the record does "
-                     f"not say which way its velocity is positive): exit {code2}"
-                     + (": it runs." if code2 == 0 else f", `{last2}`.") +
-                     " The lagged voltage itself is run by `qcar sim` (README, **Lagged scheduling input**); this "
-                     "law also needs what `qcar sim` does not run for a damper.")
+            L.append(f"exits {code}: `{last}`")
+        else:
+            d = sim["components"]["damper"]
+            rd = next(e for e in m["effects"] if e["type"] == "rate_dependence")["parameters"]["coefficient"]
+            b = rd * d["force_scale"] / d["input_scale"]
+            mt = sim["metrics"]
+            L.append(f"runs (exit 0, {cpu:.2f} CPU s, {sim['steps']} RK4 steps). The JSON records the declared sense "
+                     f"(`components.damper.rig_sense` = \"{d['rig_sense']}\", `rig_sense_from` = "
+                     f"\"{d['rig_sense_from']}\"). The light car's damper scaling (similarity to 1200 N*s/m at rest, "
+                     f"from the law's polynomial part at the middle of its schedule's domain) multiplies the law's forces by {d['force_scale']:.4g}, so the "
+                     f"rate_dependence term, {rd:.4g} kg on the rig, is an inertance b = {b:.4g} kg between body "
+                     f"and wheel; the law's lag follows it, so its state is the damper's force and the relative "
+                     f"acceleration is explicit at every RK stage (README, **Inertance**). Key outputs:\n")
+            L.append("| quantity | value |")
+            L.append("|---|---|")
+            L.append(f"| static damper force | {sim['static']['damper_force']:.4g} N |")
+            L.append(f"| sprung displacement, peak | {mt['sprung_displacement_peak'] * 1e3:.4g} mm |")
+            L.append(f"| sprung acceleration, RMS | {mt['sprung_acceleration_rms']:.4g} m/s^2 |")
+            L.append(f"| suspension travel, p-p | {mt['suspension_travel_peak_to_peak'] * 1e3:.4g} mm |")
+            L.append(f"| dynamic tire load RMS / static | {mt['dynamic_tire_load_rms_ratio']:.4g} |")
+            L.append(f"| error estimate, worst relative | {sim['error_estimate']['worst']['relative']:.2g} "
+                     f"({sim['error_estimate']['worst']['what']}) |")
+            warnings = [w.replace(a.work + os.sep, "") for w in sim["warnings"]]
+            L.append(f"\nWarnings: {'; '.join(warnings) or 'none'}.\n")
+
+            def force_at(kind):  # an effect's force parameter (N, rig scale) at the schedule's first value
+                e = next(e for e in m["effects"] if e["type"] == kind)
+                return e["parameters"]["force"] + (e["schedule"]["slopes"]["force"] if e.get("schedule") else 0) * s0
+            L.append(f"The suspension travel of {mt['suspension_travel_peak_to_peak'] * 1e3:.3g} mm p-p on a 20 mm "
+                     f"p-p road says the scaled MR damper holds the suspension nearly rigid at the record's voltage: "
+                     f"at {s0:.3g} V its friction force is {force_at('coulomb_friction'):.0f} N and its Dahl force "
+                     f"{force_at('hysteresis'):.0f} N on the rig, times {d['force_scale']:.3g}, and its force at rest "
+                     f"({c0:.0f} N times {d['force_scale']:.3g}) carries {sim['static']['damper_force']:.0f} N of the "
+                     f"body's weight. The similarity factor is taken from the polynomial's slope alone, which this "
+                     f"law's friction terms dwarf; the run shows that the identified model runs, not how this "
+                     f"damper would ride in the light car.")
+            other = "compression" if SENSE == "extension" else "extension"
+            _, code2, last2, sim2, _ = try_sim(a.qcar, volts, a.work, model_file,
+                                               ["--sense", f"damper={other}", "--dt", SIM_DT])
+            if code2 == 0:
+                mt2 = sim2["metrics"]
+                L.append(f"\nDeclared {other} positive instead: static damper force {sim2['static']['damper_force']:.4g} N, "
+                         f"suspension travel {mt2['suspension_travel_peak_to_peak'] * 1e3:.4g} mm p-p, sprung "
+                         f"acceleration RMS {mt2['sprung_acceleration_rms']:.4g} m/s^2: the sense matters through the "
+                         f"law's even terms.")
+            else:
+                L.append(f"\nDeclared {other} positive instead: exit {code2}, `{last2}`.")
     L.append("\nSteps of the loop (select RMSE, N; the added candidate of each step):\n")
     for i, step in enumerate(chosen["steps"], 1):
         added = [t for t in step if t.get("added")]
