@@ -8,7 +8,8 @@
 //  - a lag after the term (the Dyke MR-damper law's structure): the car's
 //    five equations (x_s, v_s, x_u, v_u and the lag's force F) with
 //    dF/dt = (c zdot + b zddot - F) / tau, zddot from the state, integrated
-//    by classical RK4 written here at a quarter of the simulator's step.
+//    by classical RK4 written in the tests (testing::ReferenceRk4) at a
+//    quarter of the simulator's step.
 
 #include <array>
 #include <cmath>
@@ -126,24 +127,7 @@ TEST(SimInertance, ALagAfterTheAccelerationTermMatchesAHandWrittenRk4) {
       const double input = kC * (y[3] - y[1]) + inertance * (a_u - a_s);
       return Y{y[1], a_s, y[3], a_u, (input - y[4]) / tau};
     };
-    const int substeps = 4, steps = static_cast<int>(std::lround(t_end / dt));
-    const double h = dt / substeps;
-    Y y{};  // rest: F = F_in = 0
-    std::vector<Y> states{y};
-    for (int n = 0; n < steps * substeps; ++n) {
-      const double t = n * h;
-      Y stage;
-      const Y k1 = derivative(y, t);
-      for (int i = 0; i < 5; ++i) stage[i] = y[i] + h / 2 * k1[i];
-      const Y k2 = derivative(stage, t + h / 2);
-      for (int i = 0; i < 5; ++i) stage[i] = y[i] + h / 2 * k2[i];
-      const Y k3 = derivative(stage, t + h / 2);
-      for (int i = 0; i < 5; ++i) stage[i] = y[i] + h * k3[i];
-      const Y k4 = derivative(stage, t + h);
-      for (int i = 0; i < 5; ++i) y[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
-      if ((n + 1) % substeps == 0) states.push_back(y);
-    }
-    return states;
+    return testing::ReferenceRk4(derivative, Y{}, t_end, dt);  // from rest: F = F_in = 0
   };
   const std::vector<Y> expected = reference(b), without = reference(0);
   const Road road = Road::Parse("sine:amplitude=0.01,frequency=3", t_end);

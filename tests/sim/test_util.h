@@ -138,6 +138,32 @@ inline std::string ReadText(const std::filesystem::path& path) {
   return text.str();
 }
 
+// Classical RK4 written out for reference runs (sharing no code with the
+// simulator): dy/dt = derivative(y, t) from y0 at t = 0, at a quarter of dt;
+// the states at multiples of dt, y0 first.
+template <std::size_t N, typename Derivative>
+std::vector<std::array<double, N>> ReferenceRk4(const Derivative& derivative, std::array<double, N> y, double t_end,
+                                                double dt) {
+  using Y = std::array<double, N>;
+  const int substeps = 4, steps = static_cast<int>(std::lround(t_end / dt));
+  const double h = dt / substeps;
+  std::vector<Y> states{y};
+  for (int n = 0; n < steps * substeps; ++n) {
+    const double t = n * h;
+    Y stage;
+    const Y k1 = derivative(y, t);
+    for (std::size_t i = 0; i < N; ++i) stage[i] = y[i] + h / 2 * k1[i];
+    const Y k2 = derivative(stage, t + h / 2);
+    for (std::size_t i = 0; i < N; ++i) stage[i] = y[i] + h / 2 * k2[i];
+    const Y k3 = derivative(stage, t + h / 2);
+    for (std::size_t i = 0; i < N; ++i) stage[i] = y[i] + h * k3[i];
+    const Y k4 = derivative(stage, t + h);
+    for (std::size_t i = 0; i < N; ++i) y[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    if ((n + 1) % substeps == 0) states.push_back(y);
+  }
+  return states;
+}
+
 // The reference run of a test car with a linear tire, written out here and
 // sharing no code with the simulator: the quarter car's equations, the
 // suspension force (spring plus damper) given by the test as a function of
@@ -156,24 +182,7 @@ std::vector<std::array<double, 4>> LinearTireCarReference(const Suspension& susp
     const double contact = e > 0 ? kt * e : 0.0;
     return Y{y[1], s / ms - g, y[3], (contact - s) / mus - g};
   };
-  const int substeps = 4, steps = static_cast<int>(std::lround(t_end / dt));
-  const double h = dt / substeps;
-  Y y{};
-  std::vector<Y> states{y};
-  for (int n = 0; n < steps * substeps; ++n) {
-    const double t = n * h;
-    Y stage;
-    const Y k1 = derivative(y, t);
-    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h / 2 * k1[i];
-    const Y k2 = derivative(stage, t + h / 2);
-    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h / 2 * k2[i];
-    const Y k3 = derivative(stage, t + h / 2);
-    for (int i = 0; i < 4; ++i) stage[i] = y[i] + h * k3[i];
-    const Y k4 = derivative(stage, t + h);
-    for (int i = 0; i < 4; ++i) y[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
-    if ((n + 1) % substeps == 0) states.push_back(y);
-  }
-  return states;
+  return ReferenceRk4(derivative, Y{}, t_end, dt);
 }
 
 // The rows of a `qcar sim --out` series, header dropped.
