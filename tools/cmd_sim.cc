@@ -228,6 +228,16 @@ void PrintWarnings(const std::vector<std::string>& warnings, const std::string& 
   for (const std::string& w : warnings) std::cerr << "qcar: warning: " << prefix << w << "\n";
 }
 
+// States the sense of each law whose file names none and was declared
+// (--sense, law_sense): the run depends on that declaration.
+void PrintDeclaredSenses(const model::Vehicle& vehicle) {
+  for (const model::ComponentLaws* c : {&vehicle.spring, &vehicle.damper, &vehicle.tire}) {
+    if (c->rig_sense_from != "declared") continue;
+    std::cout << c->role << " law " << c->source << ": its file names no sense; run as " << model::ToString(c->rig_sense)
+              << " positive, as declared (--sense " << c->role << "=" << model::ToString(c->rig_sense) << ")\n";
+  }
+}
+
 // States how a `file:` road was read (the CSV dialect, detected or given).
 void PrintRoadFormat(const sim::Road& road) {
   if (road.file_format()) std::cout << "road file: csv " << road.file_format()->Describe() << "\n";
@@ -322,6 +332,7 @@ int RunSim(const SimArguments& a) {
   const sim::SimulationSummary s = sim::Simulate(setup, in.road, in.options);
 
   PrintSetup(in.vehicle, s);
+  PrintDeclaredSenses(in.vehicle);
   PrintRoadFormat(in.road);
   for (const sim::MetricRow& row : sim::MetricRows(s)) {
     std::printf("  %-32s %14s %s\n", row.label, row.value ? model::FormatNumber(*row.value).c_str() : "-", row.unit);
@@ -362,6 +373,7 @@ int RunCompare(const SimArguments& a) {
 
   std::cout << "vehicle " << in.vehicle.name << " (" << in.vehicle.source << "), road " << a.road << ", dt "
             << model::FormatNumber(runs[0].dt) << " s, " << runs[0].steps << " RK4 steps\n";
+  PrintDeclaredSenses(in.vehicle);
   PrintRoadFormat(in.road);
   std::printf("%-32s %-6s %13s %13s %13s %12s %12s\n", "metric", "unit", "nonlinear", "linear-fit",
               "tangent-lin", "NL vs LF %", "NL vs TL %");

@@ -91,8 +91,13 @@ TEST_F(SenseCli, ADeclaredSenseRunsTheFileAsIfItNamedThatSense) {
     SCOPED_TRACE(sense);
     const auto declared = Sim("measured.json", " --sense damper=" + sense, "declared-" + sense);
     ASSERT_EQ(declared.exit_code, 0) << declared.output;
+    EXPECT_NE(declared.output.find("its file names no sense; run as " + sense + " positive, as declared (--sense damper=" +
+                                   sense + ")"),
+              std::string::npos)
+        << declared.output;
     const auto named = Sim(sense + ".json", "", "named-" + sense);
     ASSERT_EQ(named.exit_code, 0) << named.output;
+    EXPECT_EQ(named.output.find("as declared"), std::string::npos) << named.output;
     EXPECT_EQ(ReadText(dir_ / ("declared-" + sense + ".csv")), ReadText(dir_ / ("named-" + sense + ".csv")));
     const json d = Json("declared-" + sense)["components"]["damper"], n = Json("named-" + sense)["components"]["damper"];
     EXPECT_EQ(d["rig_sense"], sense);
