@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "fit/uncertainty_report.h"
 #include "model/polynomial.h"
 
 namespace qcar::fit {
@@ -34,8 +35,12 @@ json WithEffectsJson(const JointWithEffects& w) {
     const EffectInstance& e = w.structure.effects[i];
     json values = json::object();
     for (std::size_t j = 0; j < e.parameters.size(); ++j) {
-      values[e.parameters[j].name] = {{"value", Num(w.parameters[static_cast<std::size_t>(w.structure.EffectOffset(static_cast<int>(i))) + j])},
-                                      {"unit", e.parameters[j].unit}};
+      const ParameterEstimate& p =
+          w.uncertainty.parameters[static_cast<std::size_t>(w.structure.EffectOffset(static_cast<int>(i))) + j];
+      values[e.parameters[j].name] = {{"value", Num(p.value)},
+                                      {"unit", e.parameters[j].unit},
+                                      {"stderr", Num(p.stderr_si)},
+                                      {"ci95", {Num(p.interval[0]), Num(p.interval[1])}}};
     }
     effects.push_back({{"type", e.type()}, {"parameters", std::move(values)}});
   }
@@ -46,7 +51,10 @@ json WithEffectsJson(const JointWithEffects& w) {
                                     ? json(std::vector<double>(w.parameters.begin(), w.parameters.begin() + w.structure.degree + 1))
                                     : json::array()},
           {"joint_scaled_coefficients", w.law.scaled_coefficients},
-          {"parameters", w.parameter_count},
+          {"parameter_count", w.parameter_count},
+          {"parameters", ParameterListJson(w.uncertainty)},
+          {"correlation", CorrelationJson(w.uncertainty)},
+          {"uncertainty", UncertaintyMethodJson(w.uncertainty, "fit and select rows (the model-row fit)")},
           {"rounds", w.rounds},
           {"fit", ScoreJson(w.fit_score, "fit rows (law fitted on the fit and select rows)")},
           {"select", ScoreJson(w.select_score, "select rows (law fitted on the fit and select rows)")},
@@ -54,8 +62,9 @@ json WithEffectsJson(const JointWithEffects& w) {
           {"test", ScoreJson(w.test_score, "test rows (no choice saw them)")},
           {"delta_bic_over_loop", Num(w.delta_bic_loop)},
           {"delta_bic_over_joint", Num(w.delta_bic_joint)},
-          {"units", "effect parameters SI; polynomial and joint coefficients in N, of monomials in the scaled regressors; "
-                    "no intervals (not computed for this fit)"},
+          {"units", "effect parameters SI; polynomial_scaled and joint_scaled_coefficients in N, of monomials in the "
+                    "scaled regressors; `parameters`: the pure part's raw SI coefficients c0..cd, the effects' "
+                    "(SI), the joint monomials' scaled coefficients (N), each with stderr and 95 % interval"},
           {"chosen", w.chosen},
           {"reason", w.reason}};
 }
@@ -159,8 +168,11 @@ void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, doub
       if (i < 0) continue;
       model::EffectTerm fitted = term;
       const auto offset = static_cast<std::size_t>(w.structure.EffectOffset(i));
-      for (std::size_t j = 0; j < fitted.parameters.size(); ++j) fitted.parameters[j] = w.parameters[offset + j];
       fitted.intervals.clear();
+      for (std::size_t j = 0; j < fitted.parameters.size(); ++j) {
+        fitted.parameters[j] = w.parameters[offset + j];
+        fitted.intervals.push_back(w.uncertainty.parameters[offset + j].interval);
+      }
       kept.push_back(std::move(fitted));
     }
     model->effects = std::move(kept);
@@ -195,6 +207,16 @@ void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, doub
   model->stats.rank = p;
   model->stats.stderr_raw.clear();
   model->stats.ci95.clear();
+  if (with_effects) {
+    // The pure part's raw coefficients (c0..cd, SI, first in the
+    // uncertainty) in the file's units, like `coefficients`.
+    for (int j = 0; j <= w.structure.degree; ++j) {
+      const ParameterEstimate& c = w.uncertainty.parameters[static_cast<std::size_t>(j)];
+      const double to_file = std::pow(input_to_si, j) / output_to_si;
+      model->stats.stderr_raw.push_back(c.stderr_si * to_file);
+      model->stats.ci95.push_back({c.interval[0] * to_file, c.interval[1] * to_file});
+    }
+  }
   model->selection = "identify --joint: total degree " + std::to_string(f.law.total_degree) +
                      " by the lowest model-row BIC; " + joint.reason +
                      (with_effects ? "; with the loop's effects: " + w.reason : "");
@@ -219,6 +241,8 @@ std::string JointLawSummaryText(const JointLawIdentification& joint, const std::
     text += "  with the loop's effects (" + effects + ", " + std::to_string(w.parameter_count) +
             " parameters): select RMSE (cross-validated) " + Text(w.select_rmse) + " " + output_unit +
             "; test RMSE " + Text(w.test_score.rmse) + " " + output_unit + "\n  " + w.reason + "\n";
+    text += "  its parameters (SI; joint monomials of the scaled regressors in N; " + w.uncertainty.method + "):\n" +
+            ParameterTableText(w.uncertainty);
   } else {
     text += "  with the loop's effects: " + w.reason + "\n";
   }

@@ -49,7 +49,9 @@ nlohmann::json JointLawReportJson(const JointLawIdentification& joint, const std
 // Makes `model` (the loop's final law as IdentifiedModel writes it) the
 // joint law: its polynomial the pure part, `joint` the rest; no effects, or
 // with joint.with_effects chosen, the loop's effects at that fit's values
-// (no intervals); the statistics those of the law on the model rows.
+// and intervals, the joint monomials' stderr/ci95 and the pure part's raw
+// coefficients' (stats.stderr, stats.ci95) from its uncertainty; the
+// statistics those of the law on the model rows.
 // `input_to_si`: the model input's unit; the regressors take the input's
 // convention.
 void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, double output_to_si,

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "fit/plausibility.h"
+#include "fit/uncertainty_report.h"
 #include "model/effects/registry.h"
 #include "model/error.h"
 #include "model/plausibility.h"
@@ -238,20 +239,6 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                                {"rms", Number(s.residual_before.rms / record.output_to_si)},
                                {"where", where(s.residual_before)}}},
                    {"correlations", correlations}};
-  json parameter_list = json::array(), correlation = json::array();
-  for (const auto& p : s.uncertainty.parameters) {
-    parameter_list.push_back({{"name", p.name},
-                              {"value", Number(p.value)},
-                              {"unit", p.unit},
-                              {"stderr", Number(p.stderr_si)},
-                              {"ci95", json::array({Number(p.interval[0]), Number(p.interval[1])})},
-                              {"flags", p.flags}});
-  }
-  for (const auto& row : s.uncertainty.correlation) {
-    json r = json::array();
-    for (double v : row) r.push_back(Number(v));
-    correlation.push_back(r);
-  }
   json removals = json::array(), refused = json::array(), pareto = json::array();
   for (const auto& r : s.removals) {
     removals.push_back({{"after", r.after},
@@ -364,20 +351,9 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                                      test_source.empty() ? "test rows" : "all rows of " + test_source, false)},
           {"baseline", ScoreJson(s.baseline, s.baseline_structure.degree)},
           {"final", ScoreJson(s.final, s.final_structure.degree)},
-          {"parameters", parameter_list},
-          {"correlation", correlation},
-          {"uncertainty",
-           {{"method", s.uncertainty.method},
-            {"rows", "fit and select rows (the final refit)"},
-            {"newey_west_lags", s.uncertainty.bandwidth},
-            {"residual_lag1_autocorrelation", Number(s.uncertainty.residual_rho)},
-            {"variance_ratio", Number(s.uncertainty.variance_ratio)},
-            {"flags",
-             {{"at_bound", "at a bound of its box: held there, one-sided interval [bound, bound + t_0.95 s]"},
-              {"unidentifiable", "in a direction the data do not determine: no standard error"},
-              {"rel_stderr_gt_1", "standard error larger than |value|: not distinguished from zero"},
-              {"corr>0.99:NAME", "|correlation| with NAME above 0.99"},
-              {"degree_at_maximum", "the polynomial degree is the largest tried"}}}}},
+          {"parameters", ParameterListJson(s.uncertainty)},
+          {"correlation", CorrelationJson(s.uncertainty)},
+          {"uncertainty", UncertaintyMethodJson(s.uncertainty, "fit and select rows (the final refit)")},
           {"effects_added", effects},
           {"polynomial_schedule", PolynomialScheduleJson(s)},
           {"schedule_lag", ScheduleLagJson(s, record)},
@@ -629,17 +605,7 @@ std::string IdentifySummaryText(const Identification& identification) {
           << Format(p.slope_intervals[j][1]) << "]\n";
     }
   }
-  out << "\nparameters of the final law (SI; " << s.uncertainty.method << "):\n";
-  for (const auto& p : s.uncertainty.parameters) {
-    char line[512];
-    std::string flags;
-    for (const auto& f : p.flags) flags += (flags.empty() ? "" : ", ") + f;
-    std::snprintf(line, sizeof line, "  %-34s %13s %-12s  stderr %10s  95 %%: [%s, %s]%s%s\n", p.name.c_str(),
-                  Format(p.value).c_str(), p.unit.c_str(), Format(p.stderr_si, "%.3g").c_str(),
-                  Format(p.interval[0]).c_str(), Format(p.interval[1]).c_str(), flags.empty() ? "" : "  ",
-                  flags.c_str());
-    out << line;
-  }
+  out << "\nparameters of the final law (SI; " << s.uncertainty.method << "):\n" << ParameterTableText(s.uncertainty);
   out << "\nresidual signatures (correlation with the residual, polynomial projected out):\n";
   out << "  effect               signature                                   before     after\n";
   for (std::size_t i = 0; i < s.residual_before.correlations.size(); ++i) {

@@ -145,17 +145,36 @@ JointWithEffects FitJointLawWithEffects(const Record& record, const Record* test
   start.parameters.insert(start.parameters.end(), final_parameters.begin() + final_law.EffectOffset(0),
                           final_parameters.end());
   start.cross = joint.law.scaled_coefficients;
-  JointFitOptions fit_options = options.joint;
-  fit_options.function_tolerance = std::max(fit_options.function_tolerance, options.selection_function_tolerance);
+  JointFitOptions fold_options = options.joint;
+  fold_options.function_tolerance = std::max(fold_options.function_tolerance, options.selection_function_tolerance);
   const std::vector<double> monomials = MonomialRows(joint.law, record);
   const std::vector<int> rows = record.ModelRows();
-  const Combined c = FitCombined(m, record, monomials, rows, start, fit_options);
+  const Combined c = FitCombined(m, record, monomials, rows, start, options.joint);
   out.parameters = c.parameters;
   out.rounds = c.rounds;
   out.law = joint.law;
   out.law.scaled_coefficients = c.cross;
-  out.law.stderr_scaled.assign(c.cross.size(), kNaN);
-  out.law.ci95.assign(c.cross.size(), {kNaN, kNaN});
+
+  // Every parameter's uncertainty in one Jacobian, the monomials as linear terms.
+  LinearTerms terms;
+  const int d = m.degree;
+  terms.names.assign(joint.names.begin() + d + 1, joint.names.end());
+  terms.units.assign(c.cross.size(), record.traits.OutputSi());
+  terms.values = c.cross;
+  terms.columns = monomials;
+  UncertaintyOptions uncertainty = options.uncertainty;
+  const auto& top_flags = joint.flags[static_cast<std::size_t>(d)];
+  uncertainty.degree_at_maximum =
+      std::find(top_flags.begin(), top_flags.end(), "degree_at_maximum") != top_flags.end();
+  out.uncertainty = EstimateUncertainty(m, c.parameters, record, rows, uncertainty, terms);
+  const std::size_t first_joint = out.uncertainty.parameters.size() - c.cross.size();
+  out.law.stderr_scaled.clear();  // (the joint law alone's)
+  out.law.ci95.clear();
+  for (std::size_t k = 0; k < c.cross.size(); ++k) {
+    const ParameterEstimate& p = out.uncertainty.parameters[first_joint + k];
+    out.law.stderr_scaled.push_back(p.stderr_si);
+    out.law.ci95.push_back(p.interval);
+  }
   out.parameter_count = m.ParameterCount() + static_cast<int>(c.cross.size());
   const double u = record.output_to_si;
   out.sse = c.sse;
@@ -168,7 +187,7 @@ JointWithEffects FitJointLawWithEffects(const Record& record, const Record* test
   for (const Record::Fold& fold : record.Folds()) {
     if (fold.held_out.empty() || fold.fit.empty()) continue;
     const std::vector<double> predicted =
-        PredictCombined(m, FitCombined(m, record, monomials, fold.fit, c, fit_options), record, monomials);
+        PredictCombined(m, FitCombined(m, record, monomials, fold.fit, c, fold_options), record, monomials);
     for (int r : fold.held_out) held_sse += (record.y[r] - predicted[r]) * (record.y[r] - predicted[r]);
     held_n += fold.held_out.size();
   }

@@ -27,8 +27,14 @@
 // minus that law; until the model-row SSE falls by less than a relative
 // 1e-9 (each block lowers it, so it converges), at most 200 rounds. The
 // select RMSE is cross-validated over the record's folds (each fold's fit
-// started at the model-row one) as the loop's. No standard errors: the
-// report gives values only.
+// started at the model-row one) as the loop's. The model-row fit's effect
+// block runs to the loop's final-refit tolerance (joint.function_tolerance),
+// the folds' to the selection tolerance.
+//
+// Uncertainty: at the model-row optimum, every parameter at once -- the pure
+// part, the effects and the joint monomials -- by the loop's estimator
+// (fit/uncertainty.h: one Jacobian over all of them, not per block, in the
+// Newey-West sandwich, the same flags), the monomials as its LinearTerms.
 
 #include <string>
 #include <vector>
@@ -37,6 +43,7 @@
 #include "fit/identify.h"
 #include "fit/joint_law_fit.h"
 #include "fit/record.h"
+#include "fit/uncertainty.h"
 #include "model/joint_law.h"
 
 namespace qcar::fit {
@@ -50,7 +57,11 @@ struct JointWithEffects {
   std::vector<std::string> held_by_joint;
   ModelStructure structure;        // the joint law's pure part (its degree, the input's scaling) and the effects
   std::vector<double> parameters;  // of `structure`, SI (model-row fit)
-  model::JointLaw law;             // the joint monomials; scaled_coefficients from this fit, no intervals
+  model::JointLaw law;             // the joint monomials; scaled_coefficients, stderr_scaled, ci95 from this fit
+  // Every parameter: the pure part's raw SI coefficients c0..cd, each
+  // effect's (TYPE.NAME), then the joint monomials' scaled coefficients
+  // ("joint v^1 d^1", N), with stderr, 95 % intervals, flags, correlation.
+  ParameterUncertainty uncertainty;
   int parameter_count = 0;         // structure's and the joint monomials'
   int rounds = 0;                  // of the model-row fit
   double sse = 0;                  // model rows, SI output^2

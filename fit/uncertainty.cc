@@ -146,11 +146,23 @@ bool UncertaintyOptions::IsValid(std::string* error) const {
 
 ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const std::vector<double>& parameters,
                                          const Record& record, const std::vector<int>& rows,
-                                         const UncertaintyOptions& options) {
+                                         const UncertaintyOptions& options, const LinearTerms& linear) {
   if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
-  const int k = structure.ParameterCount();
+  const int k_law = structure.ParameterCount();
+  const int q = static_cast<int>(linear.values.size());
+  const int k = k_law + q;
   const int n = static_cast<int>(rows.size());
-  if (static_cast<int>(parameters.size()) != k) throw std::invalid_argument("EstimateUncertainty: wrong size");
+  if (static_cast<int>(parameters.size()) != k_law) throw std::invalid_argument("EstimateUncertainty: wrong size");
+  if (linear.names.size() != linear.values.size() || linear.units.size() != linear.values.size() ||
+      linear.columns.size() != static_cast<std::size_t>(q) * record.samples.size()) {
+    throw std::invalid_argument("EstimateUncertainty: wrong size of the linear terms");
+  }
+  // The linear terms' part of the force at sample s.
+  const auto linear_force = [&](int s) {
+    double sum = 0;
+    for (int m = 0; m < q; ++m) sum += linear.columns[static_cast<std::size_t>(s) * q + m] * linear.values[m];
+    return sum;
+  };
   ParameterUncertainty out;
 
   // Names, units, bounds, in the law's order (polynomial raw SI coefficients first).
@@ -192,6 +204,9 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
       upper[offset + j] = specs[j].upper;
     }
   }
+  for (int m = 0; m < q; ++m) {
+    out.parameters.push_back({linear.names[m], linear.units[m], linear.values[m], kNaN, {kNaN, kNaN}, {}});
+  }
   out.correlation.assign(static_cast<std::size_t>(k), std::vector<double>(static_cast<std::size_t>(k), kNaN));
   if (n <= k) {
     out.method = "none: no more rows than parameters";
@@ -202,7 +217,7 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
   // sweep for J's R factor and the meat.
   const std::vector<double> predicted = PredictAll(structure, parameters, record.samples, record.Schedule());
   Eigen::VectorXd e(n);
-  for (int i = 0; i < n; ++i) e(i) = record.y[rows[i]] - predicted[rows[i]];
+  for (int i = 0; i < n; ++i) e(i) = record.y[rows[i]] - predicted[rows[i]] - linear_force(rows[i]);
   if (!e.allFinite()) {
     out.method = "none: the law cannot be evaluated at the optimum";
     return out;
@@ -212,10 +227,11 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
   std::vector<int> held;
   std::vector<int> bound_side(static_cast<std::size_t>(k), 0);
   for (int j = 0; j < k; ++j) {
-    const double width = std::isfinite(upper[j] - lower[j]) ? upper[j] - lower[j] : std::abs(parameters[j]);
+    const double value = j < k_law ? parameters[j] : linear.values[j - k_law];
+    const double width = std::isfinite(upper[j] - lower[j]) ? upper[j] - lower[j] : std::abs(value);
     const double tolerance = 1e-9 * std::max(width, 1e-300);
-    if (std::isfinite(lower[j]) && parameters[j] - lower[j] <= tolerance) bound_side[j] = -1;
-    if (std::isfinite(upper[j]) && upper[j] - parameters[j] <= tolerance) bound_side[j] = +1;
+    if (std::isfinite(lower[j]) && value - lower[j] <= tolerance) bound_side[j] = -1;
+    if (std::isfinite(upper[j]) && upper[j] - value <= tolerance) bound_side[j] = +1;
     if (bound_side[j] != 0) held.push_back(j);
   }
 
@@ -236,11 +252,21 @@ ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const 
 
   // The sweep: the rows in sample order, with the samples between two rows of
   // a segment as zeros of the meat (the lags count samples).
+  // A linear term's column of the residuals' Jacobian is minus its monomial.
   SandwichAccumulator accumulator(k, out.bandwidth);
+  std::vector<double> row_gradient(static_cast<std::size_t>(k));
   int previous = -1;
   bool finite = true;
-  ForEachResidualRow(structure, parameters, record, rows, [&](int i, double residual, const double* gradient) {
+  ForEachResidualRow(structure, parameters, record, rows, [&](int i, double law_residual, const double* law_gradient) {
     const int r = rows[i];
+    const double* gradient = law_gradient;
+    double residual = law_residual;
+    if (q > 0) {
+      std::copy(law_gradient, law_gradient + k_law, row_gradient.begin());
+      for (int m = 0; m < q; ++m) row_gradient[k_law + m] = -linear.columns[static_cast<std::size_t>(r) * q + m];
+      gradient = row_gradient.data();
+      residual -= linear_force(r);
+    }
     if (previous >= 0) {
       const int gap = r - previous - 1;
       if (segment[r] != segment[previous] || gap > out.bandwidth) {

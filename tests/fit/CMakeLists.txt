@@ -39,3 +39,9 @@ qcar_add_test(test_system_identify SOURCES test_system_identify.cc LIBS qcar_fit
 gtest_discover_tests(test_system_identify TEST_FILTER "*BoucWen*" PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)
 qcar_add_test(test_identify_unschedule SOURCES test_identify_unschedule.cc LIBS qcar_fit)
 qcar_add_test(test_joint_with_effects SOURCES test_joint_with_effects.cc LIBS qcar_fit)
+# Intervals of the joint law with the loop's effects (issue 12, item 2):
+# the 200-seed coverage is label long (ctest -R JointLawWithEffectsCoverageLong).
+qcar_add_test(test_joint_with_effects_intervals SOURCES test_joint_with_effects_intervals.cc LIBS qcar_fit
+              FILTER "-*CoverageLong.*")
+gtest_discover_tests(test_joint_with_effects_intervals TEST_FILTER "*CoverageLong.*"
+                     PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)

@@ -112,12 +112,60 @@ TEST_F(IdentifyJointCli, JointLawWithTheLoopsEffectsIsChosenWrittenAndSimulated)
   EXPECT_EQ(with["held_by_joint"], nlohmann::json::array({"position_dependence"})) << with.dump();
   EXPECT_LT(with["test"]["rmse"].get<double>(), 6.0);  // the 5 N noise
   EXPECT_LT(with["test"]["rmse"].get<double>(), report["joint_law"]["test"]["rmse"].get<double>());
+  // Every parameter of the combined law with a standard error and an
+  // interval, in the loop's `parameters` shape, and its correlation matrix.
+  const nlohmann::json& parameters = with["parameters"];
+  ASSERT_TRUE(parameters.is_array()) << with.dump();
+  EXPECT_EQ(parameters.size(), with["parameter_count"].get<std::size_t>());
+  EXPECT_EQ(parameters[0]["name"], "c0");
+  bool friction = false, cross = false;
+  for (const nlohmann::json& p : parameters) {
+    EXPECT_TRUE(p["stderr"].is_number()) << p.dump();
+    EXPECT_TRUE(p["flags"].is_array()) << p.dump();
+    ASSERT_TRUE(p["ci95"][0].is_number() && p["ci95"][1].is_number()) << p.dump();
+    EXPECT_LT(p["ci95"][0].get<double>(), p["value"].get<double>()) << p.dump();
+    EXPECT_GT(p["ci95"][1].get<double>(), p["value"].get<double>()) << p.dump();
+    friction = friction || p["name"] == "coulomb_friction.force";
+    cross = cross || p["name"] == "joint v^1 d^1";
+  }
+  EXPECT_TRUE(friction && cross) << parameters.dump();
+  ASSERT_EQ(with["correlation"].size(), parameters.size());
+  for (std::size_t i = 0; i < parameters.size(); ++i) {
+    EXPECT_DOUBLE_EQ(with["correlation"][i][i].get<double>(), 1.0);
+  }
+  EXPECT_NE(with["uncertainty"]["method"].get<std::string>().find("Newey-West"), std::string::npos);
+  EXPECT_TRUE(with["effects"][0]["parameters"]["force"]["ci95"][0].is_number()) << with["effects"].dump();
+  EXPECT_NE(run.output.find("its parameters (SI;"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("coulomb_friction.force"), std::string::npos) << run.output;
 
   const model::ComponentModel m = model::ReadComponentModel(Path("m.json"));
   ASSERT_TRUE(m.joint.has_value());
   ASSERT_EQ(m.effects.size(), 1u);
   EXPECT_EQ(m.effects[0].type, "coulomb_friction");
   EXPECT_NEAR(m.effects[0].parameters[0], 40, 4);  // N
+  // The file's intervals: the effect's, the joint monomials' and the pure part's (file units, like `coefficients`).
+  ASSERT_EQ(m.effects[0].intervals.size(), m.effects[0].parameters.size());
+  for (std::size_t j = 0; j < m.effects[0].parameters.size(); ++j) {
+    EXPECT_LT(m.effects[0].intervals[j][0], m.effects[0].parameters[j]) << j;
+    EXPECT_GT(m.effects[0].intervals[j][1], m.effects[0].parameters[j]) << j;
+  }
+  ASSERT_EQ(m.joint->stderr_scaled.size(), m.joint->scaled_coefficients.size());
+  for (std::size_t j = 0; j < m.joint->scaled_coefficients.size(); ++j) {
+    EXPECT_TRUE(std::isfinite(m.joint->stderr_scaled[j]) && m.joint->stderr_scaled[j] > 0) << j;
+    EXPECT_LT(m.joint->ci95[j][0], m.joint->scaled_coefficients[j]) << j;
+    EXPECT_GT(m.joint->ci95[j][1], m.joint->scaled_coefficients[j]) << j;
+  }
+  ASSERT_EQ(m.stats.ci95.size(), m.coefficients.size());
+  for (std::size_t j = 0; j < m.coefficients.size(); ++j) {
+    EXPECT_LT(m.stats.ci95[j][0], m.coefficients[j]) << j;
+    EXPECT_GT(m.stats.ci95[j][1], m.coefficients[j]) << j;
+  }
+  // The report's c1 (SI) and the file's (N per mm/s: the CSV's units) are one coefficient.
+  std::size_t c1 = 0;
+  while (c1 < parameters.size() && parameters[c1]["name"] != "c1") ++c1;
+  ASSERT_LT(c1, parameters.size());
+  EXPECT_NEAR(m.stats.stderr_raw[1], parameters[c1]["stderr"].get<double>() * m.coefficients[1] / m.coefficients_si[1],
+              1e-9 * m.stats.stderr_raw[1]);
   const RunResult sim = RunQcar("sim --vehicle light --damper " + Path("m.json") +
                                 " --road sine:amplitude=0.01,frequency=1 --t-end 0.5 --json " + Path("s.json"));
   EXPECT_EQ(sim.exit_code, 0) << sim.output;
