@@ -8,6 +8,7 @@
 #include <Eigen/Dense>
 
 #include "fit/joint_fit.h"
+#include "fit/linear_terms.h"
 #include "fit/plausibility.h"
 
 namespace qcar::fit {
@@ -166,7 +167,7 @@ JointWithEffects FitJointLawWithEffects(const Record& record, const Record* test
   const auto& top_flags = joint.flags[static_cast<std::size_t>(d)];
   uncertainty.degree_at_maximum =
       std::find(top_flags.begin(), top_flags.end(), "degree_at_maximum") != top_flags.end();
-  out.uncertainty = EstimateUncertainty(m, c.parameters, record, rows, uncertainty, terms);
+  out.uncertainty = EstimateUncertaintyWithLinearTerms(m, c.parameters, record, rows, uncertainty, terms);
   const std::size_t first_joint = out.uncertainty.parameters.size() - c.cross.size();
   out.law.stderr_scaled.clear();  // (the joint law alone's)
   out.law.ci95.clear();

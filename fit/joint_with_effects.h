@@ -34,7 +34,8 @@
 // Uncertainty: at the model-row optimum, every parameter at once -- the pure
 // part, the effects and the joint monomials -- by the loop's estimator
 // (fit/uncertainty.h: one Jacobian over all of them, not per block, in the
-// Newey-West sandwich, the same flags), the monomials as its LinearTerms.
+// Newey-West sandwich, the same flags), the monomials as linear terms
+// (fit/linear_terms.h).
 
 #include <string>
 #include <vector>

@@ -11,6 +11,7 @@
 #include <boost/math/distributions/students_t.hpp>
 
 #include "fit/joint_fit.h"
+#include "fit/linear_terms.h"
 #include "fit/streamed_qr.h"
 #include "model/polynomial.h"
 
@@ -146,7 +147,14 @@ bool UncertaintyOptions::IsValid(std::string* error) const {
 
 ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const std::vector<double>& parameters,
                                          const Record& record, const std::vector<int>& rows,
-                                         const UncertaintyOptions& options, const LinearTerms& linear) {
+                                         const UncertaintyOptions& options) {
+  return EstimateUncertaintyWithLinearTerms(structure, parameters, record, rows, options, LinearTerms{});
+}
+
+ParameterUncertainty EstimateUncertaintyWithLinearTerms(const ModelStructure& structure,
+                                                        const std::vector<double>& parameters, const Record& record,
+                                                        const std::vector<int>& rows, const UncertaintyOptions& options,
+                                                        const LinearTerms& linear) {
   if (std::string error; !options.IsValid(&error)) throw std::invalid_argument(error);
   const int k_law = structure.ParameterCount();
   const int q = static_cast<int>(linear.values.size());

@@ -74,7 +74,7 @@ struct ParameterEstimate {
 };
 
 struct ParameterUncertainty {
-  std::vector<ParameterEstimate> parameters;  // c0..cd, each effect's in the law's order, then LinearTerms
+  std::vector<ParameterEstimate> parameters;  // c0..cd, then each effect's, in the law's order
   std::vector<std::vector<double>> correlation;  // same order; NaN rows/columns for no stderr
   int bandwidth = 0;           // Newey-West lags L (0: classical)
   double residual_rho = 0;     // lag-1 autocorrelation of the residuals
@@ -82,23 +82,10 @@ struct ParameterUncertainty {
   std::string method;          // one line for reports
 };
 
-// Parameters a law holds besides those of its ModelStructure, entering the
-// force linearly: F += sum_k columns[s q + k] values[k] at sample s (q =
-// values.size(), every sample of the record, SI). The joint monomials of a
-// joint law fitted with the loop's effects (fit/joint_with_effects.h) are
-// such terms; they are estimated with the law's own parameters, in one
-// Jacobian, so their covariance with them is known.
-struct LinearTerms {
-  std::vector<std::string> names, units;
-  std::vector<double> values;
-  std::vector<double> columns;  // record.size() x q, row-major
-};
-
-// `parameters` must be the law's optimum on `rows` (ascending), together
-// with `linear` when given: its terms are reported after the law's (no
-// bounds). Throws std::invalid_argument for invalid options or sizes.
+// `parameters` must be the law's optimum on `rows` (ascending). Throws
+// std::invalid_argument for invalid options or sizes.
 ParameterUncertainty EstimateUncertainty(const ModelStructure& structure, const std::vector<double>& parameters,
                                          const Record& record, const std::vector<int>& rows,
-                                         const UncertaintyOptions& options, const LinearTerms& linear = {});
+                                         const UncertaintyOptions& options);
 
 }  // namespace qcar::fit

@@ -4,7 +4,8 @@
 // `correlation` matrix, the `uncertainty` object (method, Newey-West lags,
 // the flags' meaning) and the terminal table. One form for the loop's final
 // law (fit/identify_report.h) and the joint law with the loop's effects
-// (fit/identify_joint.h), so a reader parses both alike.
+// (fit/identify_joint.h), so a reader parses both alike. Defined in
+// fit/identify_report.cc with the rest of the report's formatting.
 
 #include <string>
 

@@ -25,6 +25,7 @@
 #include "fit/identify_joint.h"
 #include "fit/joint_law_fit.h"
 #include "fit/joint_with_effects.h"
+#include "fit/linear_terms.h"
 #include "fit/record.h"
 #include "fit/uncertainty.h"
 #include "tests/fit/joint_test_util.h"
@@ -170,7 +171,8 @@ TEST(JointLawWithEffectsIntervals, JacobianMatchesCentralDifferencesOfTheCombine
     SCOPED_TRACE(autocorrelation);
     UncertaintyOptions options;
     options.autocorrelation = autocorrelation;
-    const ParameterUncertainty u = EstimateUncertainty(w.structure, w.parameters, record, rows, options, terms);
+    const ParameterUncertainty u =
+        EstimateUncertaintyWithLinearTerms(w.structure, w.parameters, record, rows, options, terms);
     ASSERT_EQ(static_cast<int>(u.parameters.size()), k);
     Eigen::MatrixXd covariance;
     if (autocorrelation) {
@@ -222,8 +224,8 @@ TEST(JointLawWithEffectsIntervals, ALinearTermEqualsTheEffectWithTheSameColumn) 
   terms.values = {fitted.back()};
   for (const auto& s : record.samples) terms.columns.push_back(s.displacement);
   const ParameterUncertainty as_term =
-      EstimateUncertainty(plain, std::vector<double>(fitted.begin(), fitted.end() - 1), record, rows,
-                          UncertaintyOptions{}, terms);
+      EstimateUncertaintyWithLinearTerms(plain, std::vector<double>(fitted.begin(), fitted.end() - 1), record, rows,
+                                         UncertaintyOptions{}, terms);
   ASSERT_EQ(as_term.parameters.size(), as_effect.parameters.size());
   EXPECT_EQ(as_term.bandwidth, as_effect.bandwidth);
   for (std::size_t j = 0; j < as_term.parameters.size(); ++j) {
