@@ -74,7 +74,9 @@ json WithEffectsJson(const JointWithEffects& w) {
 JointLawIdentification IdentifyJointLaw(const Record& record, const Record* test_record, const IdentifySummary& loop,
                                         const JointLawOptions& joint, const IdentifyOptions& options) {
   JointLawIdentification out;
-  out.fit = FitJointLaw(record, joint);
+  JointLawOptions joint_options = joint;
+  joint_options.uncertainty = options.uncertainty;
+  out.fit = FitJointLaw(record, joint_options);
   out.predicted = PredictJointLaw(out.fit, record);
   out.fit_score = ScoreRows(out.predicted, record, record.FitRows());
   out.select_score = ScoreRows(out.predicted, record, record.SelectRows());
@@ -104,21 +106,6 @@ json JointLawReportJson(const JointLawIdentification& joint, const std::string& 
     regressors.push_back({{"role", r.role}, {"unit", r.unit}, {"center", r.center}, {"scale", r.scale},
                           {"domain", r.domain}});
   }
-  json parameters = json::array();
-  for (std::size_t j = 0; j < f.names.size(); ++j) {
-    parameters.push_back({{"name", f.names[j]},
-                          {"value", Num(f.values[j])},
-                          {"unit", "N (coefficient of a monomial in scaled regressors)"},
-                          {"stderr", Num(f.stderrs[j])},
-                          {"ci95", {Num(f.ci95[j][0]), Num(f.ci95[j][1])}},
-                          {"flags", f.flags[j]}});
-  }
-  json correlation = json::array();
-  for (const auto& row : f.correlation) {
-    json line = json::array();
-    for (double c : row) line.push_back(Num(c));
-    correlation.push_back(std::move(line));
-  }
   json degrees = json::array();
   for (const auto& d : f.degrees) {
     degrees.push_back({{"total_degree", d.degree}, {"parameters", d.parameters}, {"bic", Num(d.bic)},
@@ -129,9 +116,11 @@ json JointLawReportJson(const JointLawIdentification& joint, const std::string& 
           {"degree_selection", "lowest model-row BIC (the loop's reselection rule)"},
           {"degrees", std::move(degrees)},
           {"monomials", f.law.monomials},
-          {"parameters", std::move(parameters)},
-          {"correlation", std::move(correlation)},
-          {"units", "scores in " + output_unit + "; regressors SI; parameters in N"},
+          {"parameters", ParameterListJson(f.uncertainty)},
+          {"correlation", CorrelationJson(f.uncertainty)},
+          {"uncertainty", UncertaintyMethodJson(f.uncertainty, "fit and select rows (the model-row fit)")},
+          {"units", "scores in " + output_unit + "; regressors SI; parameters: the pure part's raw SI coefficients "
+                    "c0..cd, then the joint monomials' coefficients in N (of monomials in the scaled regressors)"},
           {"fit", ScoreJson(joint.fit_score, "fit rows (law fitted on the fit and select rows)")},
           {"select", ScoreJson(joint.select_score, "select rows (law fitted on the fit and select rows)")},
           {"select_rmse_cv", Num(f.select_rmse)},
@@ -205,17 +194,16 @@ void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, doub
   model->stats.adj_r2 = std::nan("");
   model->stats.sst = std::nan("");
   model->stats.rank = p;
+  // The pure part's raw coefficients (c0..cd, SI, first in the
+  // uncertainty) in the file's units, like `coefficients`.
   model->stats.stderr_raw.clear();
   model->stats.ci95.clear();
-  if (with_effects) {
-    // The pure part's raw coefficients (c0..cd, SI, first in the
-    // uncertainty) in the file's units, like `coefficients`.
-    for (int j = 0; j <= w.structure.degree; ++j) {
-      const ParameterEstimate& c = w.uncertainty.parameters[static_cast<std::size_t>(j)];
-      const double to_file = std::pow(input_to_si, j) / output_to_si;
-      model->stats.stderr_raw.push_back(c.stderr_si * to_file);
-      model->stats.ci95.push_back({c.interval[0] * to_file, c.interval[1] * to_file});
-    }
+  const ParameterUncertainty& uncertainty = with_effects ? w.uncertainty : f.uncertainty;
+  for (int j = 0; j <= f.law.total_degree; ++j) {
+    const ParameterEstimate& c = uncertainty.parameters[static_cast<std::size_t>(j)];
+    const double to_file = std::pow(input_to_si, j) / output_to_si;
+    model->stats.stderr_raw.push_back(c.stderr_si * to_file);
+    model->stats.ci95.push_back({c.interval[0] * to_file, c.interval[1] * to_file});
   }
   model->selection = "identify --joint: total degree " + std::to_string(f.law.total_degree) +
                      " by the lowest model-row BIC; " + joint.reason +
@@ -231,6 +219,8 @@ std::string JointLawSummaryText(const JointLawIdentification& joint, const std::
   text += "  select RMSE (cross-validated) " + Text(f.select_rmse) + " " + output_unit + " vs the loop's " +
           Text(joint.loop_select_rmse) + "; test RMSE " + Text(joint.test_score.rmse) + " " + output_unit + "\n";
   text += "  " + joint.reason + "\n";
+  const std::string table_head = "(SI; joint monomials of the scaled regressors in N; ";
+  if (joint.chosen) text += "  its parameters " + table_head + f.uncertainty.method + "):\n" + ParameterTableText(f.uncertainty);
   const JointWithEffects& w = joint.with_effects;
   std::string held;
   for (const std::string& type : w.held_by_joint) held += (held.empty() ? "" : ", ") + type;
@@ -241,8 +231,7 @@ std::string JointLawSummaryText(const JointLawIdentification& joint, const std::
     text += "  with the loop's effects (" + effects + ", " + std::to_string(w.parameter_count) +
             " parameters): select RMSE (cross-validated) " + Text(w.select_rmse) + " " + output_unit +
             "; test RMSE " + Text(w.test_score.rmse) + " " + output_unit + "\n  " + w.reason + "\n";
-    text += "  its parameters (SI; joint monomials of the scaled regressors in N; " + w.uncertainty.method + "):\n" +
-            ParameterTableText(w.uncertainty);
+    text += "  its parameters " + table_head + w.uncertainty.method + "):\n" + ParameterTableText(w.uncertainty);
   } else {
     text += "  with the loop's effects: " + w.reason + "\n";
   }

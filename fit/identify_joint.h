@@ -41,17 +41,17 @@ JointLawIdentification IdentifyJointLaw(const Record& record, const Record* test
                                         const IdentifyOptions& options);
 
 // The report's `joint_law` object: regressors, total degree, the degree
-// table, `parameters` [{name, value, unit, stderr, ci95}] and `correlation`
-// in the order of JointLawFit::names, the fit/select/test scores, the
-// comparison with the loop's final law.
+// table, `parameters` [{name, value, unit, stderr, ci95, flags}],
+// `correlation` and `uncertainty` as the loop's (JointLawFit::uncertainty),
+// the fit/select/test scores, the comparison with the loop's final law.
 nlohmann::json JointLawReportJson(const JointLawIdentification& joint, const std::string& output_unit);
 
 // Makes `model` (the loop's final law as IdentifiedModel writes it) the
 // joint law: its polynomial the pure part, `joint` the rest; no effects, or
 // with joint.with_effects chosen, the loop's effects at that fit's values
-// and intervals, the joint monomials' stderr/ci95 and the pure part's raw
-// coefficients' (stats.stderr, stats.ci95) from its uncertainty; the
-// statistics those of the law on the model rows.
+// and intervals. The joint monomials' stderr/ci95 and the pure part's raw
+// coefficients' (stats.stderr, stats.ci95) come from the chosen law's
+// uncertainty; the statistics are those of the law on the model rows.
 // `input_to_si`: the model input's unit; the regressors take the input's
 // convention.
 void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, double output_to_si,

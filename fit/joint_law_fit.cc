@@ -6,9 +6,9 @@
 #include <stdexcept>
 
 #include <Eigen/Dense>
-#include <boost/math/distributions/students_t.hpp>
 
 #include "fit/identify.h"
+#include "fit/linear_terms.h"
 
 namespace qcar::fit {
 namespace {
@@ -179,50 +179,40 @@ JointLawFit FitJointLaw(const Record& record, const JointLawOptions& options) {
     best.law.monomials = monomials;
     best.polynomial.assign(beta.data(), beta.data() + d + 1);
     best.law.scaled_coefficients.assign(beta.data() + d + 1, beta.data() + p);
-    // Covariance sigma^2 (X^T X)^-1 from the QR: (X^T X)^-1 = P R^-1 R^-T P^T.
-    const double sigma2 = sse / std::max(1, best.dof);
-    Eigen::MatrixXd r = qr.matrixR().topLeftCorner(p, p).triangularView<Eigen::Upper>();
-    const Eigen::MatrixXd r_inv = r.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(p, p));
-    const Eigen::MatrixXd permuted = r_inv * r_inv.transpose();
-    const Eigen::MatrixXd cov = sigma2 * (qr.colsPermutation() * permuted * qr.colsPermutation().transpose());
-    const bool full_rank = qr.rank() == p;
-    const double t = boost::math::quantile(
-        boost::math::complement(boost::math::students_t(static_cast<double>(std::max(1, best.dof))), 0.025));
-    best.names.clear();
     best.values.assign(beta.data(), beta.data() + p);
-    best.stderrs.assign(p, kNaN);
-    best.ci95.assign(p, {kNaN, kNaN});
-    best.correlation.assign(p, std::vector<double>(p, kNaN));
-    for (int j = 0; j <= d; ++j) best.names.push_back("polynomial z^" + std::to_string(j));
-    for (const auto& e : monomials) {
-      std::string name = "joint";
-      for (int k = 0; k < regressors; ++k) {
-        if (e[k] > 0) name += std::string(" ") + Symbol(g.roles[k]) + "^" + std::to_string(e[k]);
-      }
-      best.names.push_back(name);
-    }
-    for (int j = 0; j < p && full_rank; ++j) {
-      best.stderrs[j] = std::sqrt(cov(j, j));
-      best.ci95[j] = {beta[j] - t * best.stderrs[j], beta[j] + t * best.stderrs[j]};
-      for (int k = 0; k < p; ++k) best.correlation[j][k] = cov(j, k) / std::sqrt(cov(j, j) * cov(k, k));
-    }
-    best.flags.assign(p, {});
-    for (int j = 0; j < p; ++j) {
-      if (!full_rank) {
-        best.flags[j].push_back("unidentifiable");
-        continue;
-      }
-      if (best.stderrs[j] > std::abs(beta[j])) best.flags[j].push_back("rel_stderr_gt_1");
-      for (int k = 0; k < p; ++k) {
-        if (k != j && std::abs(best.correlation[j][k]) > 0.99) best.flags[j].push_back("corr>0.99:" + best.names[k]);
-      }
-    }
-    if (d == options.max_degree) best.flags[d].push_back("degree_at_maximum");
-    best.law.stderr_scaled.assign(best.stderrs.begin() + d + 1, best.stderrs.end());
-    best.law.ci95.assign(best.ci95.begin() + d + 1, best.ci95.end());
   }
   if (best.degrees.empty()) throw std::invalid_argument("joint law: too few model rows for total degree 1");
   best.law.regressors = g.scaled;
+
+  // Every coefficient's uncertainty by the loop's estimator: the pure part
+  // as a one-input polynomial, the monomials as linear terms.
+  const int d = best.law.total_degree;
+  const std::size_t q = best.law.monomials.size();
+  ModelStructure pure;
+  pure.degree = d;
+  pure.scaling = {g.scaled[0].center, g.scaled[0].scale};
+  LinearTerms terms;
+  for (const auto& e : best.law.monomials) {
+    std::string name = "joint";
+    for (int k = 0; k < regressors; ++k) {
+      if (e[k] > 0) name += std::string(" ") + Symbol(g.roles[k]) + "^" + std::to_string(e[k]);
+    }
+    terms.names.push_back(name);
+    terms.units.push_back(record.traits.OutputSi());
+  }
+  terms.values = best.law.scaled_coefficients;
+  terms.columns.resize(record.samples.size() * q);
+  for (std::size_t i = 0; i < record.samples.size(); ++i) {
+    JointMonomialRow(best.law, record.samples[i], terms.columns.data() + i * q);
+  }
+  UncertaintyOptions uncertainty = options.uncertainty;
+  uncertainty.degree_at_maximum = d == options.max_degree;
+  best.uncertainty = EstimateUncertaintyWithLinearTerms(pure, best.polynomial, record, rows, uncertainty, terms);
+  for (std::size_t m = 0; m < q; ++m) {
+    const ParameterEstimate& c = best.uncertainty.parameters[static_cast<std::size_t>(d) + 1 + m];
+    best.law.stderr_scaled.push_back(c.stderr_si);
+    best.law.ci95.push_back(c.interval);
+  }
   return best;
 }
 

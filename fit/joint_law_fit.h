@@ -14,14 +14,17 @@
 // degree is also scored by the cross-validated select RMSE over the
 // record's selection folds, the score the loop compares laws by. The chosen
 // law is refitted on the model rows (fit and select; the test rows stay
-// unseen) and gets standard errors sigma^2 (X^T X)^-1 with sigma^2 = SSE /
-// (n - p), 95 % t-intervals and the correlation of every coefficient.
+// unseen) and gets standard errors, 95 % t-intervals, correlations and flags
+// for every coefficient from the loop's estimator (fit/uncertainty.h, with
+// the joint monomials as linear terms: fit/linear_terms.h), so a residual's
+// autocorrelation widens them by the same Newey-West sandwich as the loop's.
 
 #include <array>
 #include <string>
 #include <vector>
 
 #include "fit/record.h"
+#include "fit/uncertainty.h"
 #include "model/joint_law.h"
 
 namespace qcar::fit {
@@ -31,6 +34,7 @@ struct JointLawOptions {
   // "velocity", "acceleration"): what the record must have.
   std::vector<std::string> roles;
   int max_degree = 4;  // total degree, 1..model::kMaxJointDegree
+  UncertaintyOptions uncertainty;  // its degree_at_maximum is set by the fit
 
   bool IsValid(std::string* error) const;
 };
@@ -44,18 +48,15 @@ struct JointDegreeTrial {
 struct JointLawFit {
   model::JointLaw law;               // the monomials with a regressor after the input
   std::vector<double> polynomial;    // the pure part in z_0, ascending, SI output (degree = law.total_degree)
-  // Every coefficient, the pure part first (c0..cd), then law.monomials:
-  // names ("joint v^1 d^1"), values (N, of scaled monomials), standard
-  // errors, intervals and the correlation matrix in that order.
-  std::vector<std::string> names;
-  std::vector<double> values, stderrs;
-  std::vector<std::array<double, 2>> ci95;
-  std::vector<std::vector<double>> correlation;
-  // The identifiability flags of fit/uncertainty.h, per coefficient:
-  // "unidentifiable" (rank-deficient design: no standard errors),
-  // "rel_stderr_gt_1", "corr>0.99:NAME", and "degree_at_maximum" on the
-  // highest pure power when the total degree chosen is max_degree.
-  std::vector<std::vector<std::string>> flags;
+  // The design's coefficients, the pure part in z_0 first, then
+  // law.monomials' (N, of scaled monomials): what the law evaluates.
+  std::vector<double> values;
+  // Every coefficient as reported: the pure part's raw SI coefficients
+  // c0..cd, then the monomials ("joint v^1 d^1", N, = law.scaled_coefficients),
+  // with stderr, 95 % interval, flags (fit/uncertainty.h: "unidentifiable",
+  // "rel_stderr_gt_1", "corr>0.99:NAME", "degree_at_maximum" on c_d when
+  // the total degree chosen is max_degree) and the correlation matrix.
+  ParameterUncertainty uncertainty;
   std::vector<JointDegreeTrial> degrees;
   int n = 0, dof = 0;
   double sse = 0;          // SI output^2, model rows

@@ -159,12 +159,14 @@ JointWithEffects FitJointLawWithEffects(const Record& record, const Record* test
   // Every parameter's uncertainty in one Jacobian, the monomials as linear terms.
   LinearTerms terms;
   const int d = m.degree;
-  terms.names.assign(joint.names.begin() + d + 1, joint.names.end());
-  terms.units.assign(c.cross.size(), record.traits.OutputSi());
+  for (std::size_t k = static_cast<std::size_t>(d) + 1; k < joint.uncertainty.parameters.size(); ++k) {
+    terms.names.push_back(joint.uncertainty.parameters[k].name);
+    terms.units.push_back(joint.uncertainty.parameters[k].unit);
+  }
   terms.values = c.cross;
   terms.columns = monomials;
   UncertaintyOptions uncertainty = options.uncertainty;
-  const auto& top_flags = joint.flags[static_cast<std::size_t>(d)];
+  const auto& top_flags = joint.uncertainty.parameters[static_cast<std::size_t>(d)].flags;
   uncertainty.degree_at_maximum =
       std::find(top_flags.begin(), top_flags.end(), "degree_at_maximum") != top_flags.end();
   out.uncertainty = EstimateUncertaintyWithLinearTerms(m, c.parameters, record, rows, uncertainty, terms);

@@ -69,9 +69,10 @@ TEST(JointLawFit, RecoversALawWithACrossTerm) {
   // The residual is the noise: RMSE within 5 % of sigma.
   EXPECT_NEAR(std::sqrt(fit.sse / fit.dof), kSigma, 0.05 * kSigma);
   // Every coefficient has an interval and the correlation is a correlation.
+  ASSERT_EQ(fit.uncertainty.parameters.size(), fit.values.size());
   for (std::size_t j = 0; j < fit.values.size(); ++j) {
-    EXPECT_TRUE(std::isfinite(fit.stderrs[j]));
-    EXPECT_NEAR(fit.correlation[j][j], 1.0, 1e-12);
+    EXPECT_TRUE(std::isfinite(fit.uncertainty.parameters[j].stderr_si)) << fit.uncertainty.parameters[j].name;
+    EXPECT_NEAR(fit.uncertainty.correlation[j][j], 1.0, 1e-12);
   }
 }
 

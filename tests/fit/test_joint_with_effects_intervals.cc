@@ -15,6 +15,8 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -54,9 +56,9 @@ JointWithEffects Combined(unsigned seed, Record* record_out = nullptr) {
 }
 
 // The truth of every reported parameter, by name, in the law's scaling.
-double TruthOf(const std::string& name, const JointWithEffects& w) {
-  const model::JointRegressor& rv = w.law.regressors[0];
-  const model::JointRegressor& rd = w.law.regressors[1];
+double TruthOf(const std::string& name, const model::JointLaw& law) {
+  const model::JointRegressor& rv = law.regressors[0];
+  const model::JointRegressor& rd = law.regressors[1];
   if (name == "coulomb_friction.force") return kFriction;
   if (name == "coulomb_friction.smoothing_velocity") return kSmoothing;
   if (name == "c0") return 20000 * rd.center;
@@ -264,7 +266,7 @@ Coverage Cover(unsigned first_seed, int seeds) {
         c.covered.push_back(0);
         at = c.names.end() - 1;
       }
-      const double truth = TruthOf(p.name, w);
+      const double truth = TruthOf(p.name, w.law);
       c.covered[static_cast<std::size_t>(at - c.names.begin())] += p.interval[0] <= truth && truth <= p.interval[1];
       if (p.name == "coulomb_friction.force") {
         c.friction.push_back(p.value);
@@ -317,6 +319,68 @@ TEST(JointLawWithEffectsCoverageLong, IntervalsHoldTheTruthAtTheirStatedRateOver
               std::sqrt(var), se[100], ratio);
   EXPECT_GE(ratio, 0.8);
   EXPECT_LE(ratio, 1.25);
+}
+
+// The joint law alone (no friction in the truth) with AR(1) noise, rho 0.7
+// (marginal SD 5 N), generated here: its intervals come from the same
+// Newey-West sandwich as the loop's. Over 120 seeds, each coefficient in
+// the law of at least 60 of them covers its truth in [0.85, 0.995] of those
+// (BIC, which takes the noise for white, gives some seeds a higher total
+// degree: their extra coefficients are printed, not judged). The rule was
+// fixed after a scratch run on seeds 1-100 (not these): the cross
+// coefficient covered in 91 of 100 with this estimator, 51 of 100 with the
+// classical sigma^2 (X^T X)^-1 it replaced.
+Record Ar1JointRecord(unsigned seed, double rho) {
+  RecordInput in;
+  in.component = model::ComponentKind::kDamper;
+  in.input = model::Dimension::kVelocity;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> innovation(0.0, kSigma * std::sqrt(1 - rho * rho));
+  const double dt = 0.002, w1 = 2 * std::numbers::pi * 0.7, w2 = 2 * std::numbers::pi * 1.9;
+  double e = innovation(rng) / std::sqrt(1 - rho * rho);
+  for (int i = 0; i < 4000; ++i) {
+    const double t = i * dt;
+    const double d = 0.02 * std::sin(w1 * t) + 0.015 * std::sin(w2 * t + 1);
+    const double v = 0.02 * w1 * std::cos(w1 * t) + 0.015 * w2 * std::cos(w2 * t + 1);
+    in.t.push_back(t);
+    in.x.push_back(v);
+    in.displacement.push_back(d);
+    in.y.push_back(1500 * v + 20000 * d + kCross * d * v + e);
+    e = rho * e + innovation(rng);
+  }
+  return BuildRecord(in, RecordOptions{});
+}
+
+TEST(JointLawAloneCoverage, IntervalsHoldTheTruthWithAutocorrelatedNoise) {
+  constexpr int kSeeds = 120;
+  std::vector<std::string> names;
+  std::vector<int> covered, present;
+  for (unsigned seed = 201; seed < 201 + kSeeds; ++seed) {
+    JointLawOptions options;
+    options.roles = {"displacement"};
+    const JointLawFit fit = FitJointLaw(Ar1JointRecord(seed, 0.7), options);
+    for (const ParameterEstimate& p : fit.uncertainty.parameters) {
+      auto at = std::find(names.begin(), names.end(), p.name);
+      if (at == names.end()) {
+        names.push_back(p.name);
+        covered.push_back(0);
+        present.push_back(0);
+        at = names.end() - 1;
+      }
+      const double truth = TruthOf(p.name, fit.law);
+      const auto j = static_cast<std::size_t>(at - names.begin());
+      covered[j] += p.interval[0] <= truth && truth <= p.interval[1];
+      ++present[j];
+    }
+  }
+  for (std::size_t j = 0; j < names.size(); ++j) {
+    std::printf("  %-16s truth inside the 95 %% interval in %d of the %d seeds whose law has it\n", names[j].c_str(),
+                covered[j], present[j]);
+    if (present[j] < 60) continue;
+    EXPECT_GE(covered[j], 0.85 * present[j]) << names[j];
+    EXPECT_LE(covered[j], 0.995 * present[j]) << names[j];
+  }
+  EXPECT_NE(std::find(names.begin(), names.end(), "joint v^1 d^1"), names.end());
 }
 
 }  // namespace
