@@ -15,8 +15,6 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
-#include <numbers>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -322,7 +320,7 @@ TEST(JointLawWithEffectsCoverageLong, IntervalsHoldTheTruthAtTheirStatedRateOver
 }
 
 // The joint law alone (no friction in the truth) with AR(1) noise, rho 0.7
-// (marginal SD 5 N), generated here: its intervals come from the same
+// (marginal SD 5 N; tests/fit/joint_test_util.h): its intervals come from the same
 // Newey-West sandwich as the loop's. Over 120 seeds, each coefficient in
 // the law of at least 60 of them covers its truth in [0.85, 0.995] of those
 // (BIC, which takes the noise for white, gives some seeds a higher total
@@ -330,27 +328,6 @@ TEST(JointLawWithEffectsCoverageLong, IntervalsHoldTheTruthAtTheirStatedRateOver
 // fixed after a scratch run on seeds 1-100 (not these): the cross
 // coefficient covered in 91 of 100 with this estimator, 51 of 100 with the
 // classical sigma^2 (X^T X)^-1 it replaced.
-Record Ar1JointRecord(unsigned seed, double rho) {
-  RecordInput in;
-  in.component = model::ComponentKind::kDamper;
-  in.input = model::Dimension::kVelocity;
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> innovation(0.0, kSigma * std::sqrt(1 - rho * rho));
-  const double dt = 0.002, w1 = 2 * std::numbers::pi * 0.7, w2 = 2 * std::numbers::pi * 1.9;
-  double e = innovation(rng) / std::sqrt(1 - rho * rho);
-  for (int i = 0; i < 4000; ++i) {
-    const double t = i * dt;
-    const double d = 0.02 * std::sin(w1 * t) + 0.015 * std::sin(w2 * t + 1);
-    const double v = 0.02 * w1 * std::cos(w1 * t) + 0.015 * w2 * std::cos(w2 * t + 1);
-    in.t.push_back(t);
-    in.x.push_back(v);
-    in.displacement.push_back(d);
-    in.y.push_back(1500 * v + 20000 * d + kCross * d * v + e);
-    e = rho * e + innovation(rng);
-  }
-  return BuildRecord(in, RecordOptions{});
-}
-
 TEST(JointLawAloneCoverage, IntervalsHoldTheTruthWithAutocorrelatedNoise) {
   constexpr int kSeeds = 120;
   std::vector<std::string> names;
@@ -358,7 +335,7 @@ TEST(JointLawAloneCoverage, IntervalsHoldTheTruthWithAutocorrelatedNoise) {
   for (unsigned seed = 201; seed < 201 + kSeeds; ++seed) {
     JointLawOptions options;
     options.roles = {"displacement"};
-    const JointLawFit fit = FitJointLaw(Ar1JointRecord(seed, 0.7), options);
+    const JointLawFit fit = FitJointLaw(testing_joint::TwoToneDamperRecord(kCross, 0, kSigma, seed, 0.7), options);
     for (const ParameterEstimate& p : fit.uncertainty.parameters) {
       auto at = std::find(names.begin(), names.end(), p.name);
       if (at == names.end()) {
