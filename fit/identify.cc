@@ -402,13 +402,13 @@ std::string Format(const char* format, double a, double b = 0, double c = 0, dou
 // once every function of the input alone is projected out of it and of the
 // current residual (fit/confound.h); else why not: the gain was a shape the
 // polynomial lacks, not the `claim` the effect makes.
-std::string GainIsInputShape(const std::string& type, const std::string& claim, const std::vector<double>& residual,
+std::string GainIsInputShape(const std::string& claim, const std::vector<double>& residual,
                              const std::vector<double>& regressor, const Record& record, const std::vector<int>& rows,
                              double min_delta_bic) {
   const InputShapeNull null = GainBeyondInputShape(record.X(), residual, regressor, rows);
   if (null.delta_bic > min_delta_bic) return "";
-  return Format((type + ": its gain is a function of the input alone (dBIC %.3g once %.0f input bins are fitted, "
-                        "threshold %.3g): a shape the polynomial lacks, not " + claim).c_str(),
+  return Format(("its gain is a function of the input alone (dBIC %.3g once %.0f input bins are fitted, "
+                 "threshold %.3g): a shape the polynomial lacks, not " + claim).c_str(),
                 null.delta_bic, null.bins, min_delta_bic);
 }
 
@@ -422,7 +422,7 @@ std::string DriftIsInputShape(const ModelStructure& current, const std::vector<d
     residual[i] = record.y[i] - predicted[i];
     regressor[i] = (record.samples[i].t - t_ref) * predicted[i];
   }
-  return GainIsInputShape("drift", "a change over time", residual, regressor, record, model_rows, min_delta_bic);
+  return GainIsInputShape("a change over time", residual, regressor, record, model_rows, min_delta_bic);
 }
 
 // What an effect claims beyond the model input, for the same null: a memory
@@ -442,7 +442,7 @@ std::string ClaimBeyondTheInput(int kind) {
 // The candidate's gain direction: what it changes in the current law's
 // prediction (a change of the polynomial alone is projected out with the
 // rest of the input's functions).
-std::string CandidateIsInputShape(const std::string& type, const std::string& claim, const ModelStructure& current,
+std::string CandidateIsInputShape(const std::string& claim, const ModelStructure& current,
                                   const std::vector<double>& current_parameters, const ModelStructure& candidate,
                                   const std::vector<double>& candidate_parameters, const Record& record,
                                   const std::vector<int>& model_rows, double min_delta_bic) {
@@ -453,7 +453,7 @@ std::string CandidateIsInputShape(const std::string& type, const std::string& cl
     residual[i] = record.y[i] - before[i];
     regressor[i] = after[i] - before[i];
   }
-  return GainIsInputShape(type, claim, residual, regressor, record, model_rows, min_delta_bic);
+  return GainIsInputShape(claim, residual, regressor, record, model_rows, min_delta_bic);
 }
 
 }  // namespace
@@ -682,7 +682,14 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
   const Record coarse = ThinnedCopy(record, options.initializer_samples);
   const std::vector<int> coarse_train = coarse.ModelRows();
 
-  for (int step = 0; step < options.max_effects; ++step) {
+  // One step more than max_effects, only when the loop stops there with
+  // refusals: each refused move tried once against the final law (nothing is
+  // added). A loop that stops because nothing qualifies has already tried
+  // every move against the final law in its last step.
+  std::set<std::string> refused_moves;
+  for (int step = 0; step <= options.max_effects; ++step) {
+    const bool retry = step == options.max_effects;
+    if (retry && refused_moves.empty()) break;
     std::vector<CandidateTrial> trials;
     int best = -1;
     SelectionFit best_fit;
@@ -789,6 +796,9 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       m.lag = true;
       listed.push_back(std::move(m));
     }
+    if (retry) {
+      std::erase_if(listed, [&](const Move& m) { return refused_moves.count(m.trial.type) == 0; });
+    }
     std::vector<std::size_t> applicable;
     for (std::size_t i = 0; i < listed.size(); ++i) {
       if (listed[i].trial.applicable) applicable.push_back(i);
@@ -855,22 +865,30 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       const bool improves = Improves(scored, fit, options);
       // A scheduled polynomial has no plausibility rules (fit/plausibility.h
       // holds effects' signs and ranges).
+      std::vector<NeededValue> needed_values;
       if (improves && !m.polynomial && !m.lag) {
-        trial.implausible = Implausibility(candidate.effects[position], trial.parameters.data(), record.traits);
+        const EffectInstance& effect = candidate.effects[position];
+        trial.implausible = Implausibility(effect, trial.parameters.data(), record.traits);
+        needed_values = ImplausibleValues(effect, trial.parameters.data(), record.traits);
+        if (!trial.implausible.empty()) trial.refusal = Refusal::kImplausible;
         if (trial.implausible.empty() && model::effects::EffectTypeName(m.kind) == model::effects::Drift::kType &&
             m.schedules < 0) {
           trial.implausible = DriftIsInputShape(current, fit.parameters, record, model_rows, options.min_delta_bic);
         }
         if (const std::string claim = ClaimBeyondTheInput(m.kind);
             trial.implausible.empty() && !claim.empty() && m.schedules < 0) {
-          trial.implausible = CandidateIsInputShape(trial.type, claim, current, fit.parameters, candidate,
+          trial.implausible = CandidateIsInputShape(claim, current, fit.parameters, candidate,
                                                     scored.parameters, record, model_rows, options.min_delta_bic);
         }
+        if (!trial.implausible.empty() && trial.refusal == Refusal::kNone) trial.refusal = Refusal::kInputShape;
       }
-      trial.qualifies = improves && trial.implausible.empty() && WithinBudget(candidate, options);
+      trial.qualifies = !retry && improves && trial.implausible.empty() && WithinBudget(candidate, options);
       if (!trial.implausible.empty()) {
-        summary.refused.push_back({step + 1, trial.type, trial.implausible, scored.select_rmse, trial.delta_bic});
+        summary.refused.push_back({step + 1, trial.type, trial.refusal, trial.implausible, std::move(needed_values),
+                                   scored.select_rmse, trial.delta_bic});
+        refused_moves.insert(trial.type);
       }
+      if (retry) continue;
       scored_models.push_back({Describe(candidate), candidate.ParameterCount(), scored.select_rmse, m.test_rmse, false});
       if (trial.qualifies && (best < 0 || scored.select_rmse < best_fit.select_rmse)) {
         best = static_cast<int>(trials.size());
@@ -882,6 +900,10 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       }
       trials.push_back(trial);
     }
+    // The step that tried the refused moves against the final law: this one
+    // when nothing is added (or it is the re-try).
+    if (best < 0) summary.final_law_step = step + 1;
+    if (retry) break;
     if (best >= 0) trials[best].added = true;
     summary.steps.push_back(trials);
     if (best < 0) break;
@@ -1050,14 +1072,24 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
   summary.residual_after = DiagnoseResidual(record, summary.final_residual, summary.baseline_structure,
                                             summary.baseline_parameters, options.whiteness);
   const auto& w = summary.residual_after.whiteness;
-  std::string refused_text;
+  // A refusal counts only if it still matters against the final law: its
+  // move was refused again at final_law_step (fit/identify.h, step 2).
+  std::set<std::string> still_refused;
   for (const RefusedCandidate& r : summary.refused) {
-    if (current.Has(*model::effects::FindEffectType(r.type))) continue;
-    refused_text += (refused_text.empty() ? "" : "; ") + r.type + " (step " + std::to_string(r.step) +
-                    ") would have lowered the select RMSE to " + Format("%.4g", r.select_rmse) +
-                    " but needed " + r.needed;
+    if (r.step == summary.final_law_step) still_refused.insert(r.type);
   }
-  if (!w.white || !refused_text.empty()) {
+  std::string implausible_text, input_shape_text;
+  for (RefusedCandidate& r : summary.refused) {
+    r.still_better = still_refused.count(r.type) > 0;
+    if (r.step != summary.final_law_step) continue;
+    std::string& text = r.refusal == Refusal::kImplausible ? implausible_text : input_shape_text;
+    text += (text.empty() ? "" : "; ") + r.type + " (step " + std::to_string(r.step) +
+            (r.step > static_cast<int>(summary.steps.size()) ? ", re-tried against the final law" : "") +
+            ") would have lowered the select RMSE to " + Format("%.4g", r.select_rmse) +
+            (r.refusal == Refusal::kImplausible ? " but needed " : ", but ") + r.needed;
+  }
+  const bool refused_text = !implausible_text.empty() || !input_shape_text.empty();
+  if (!w.white || refused_text) {
     summary.structure_left_unexplained = true;
     const auto& where = summary.residual_after.where;
     std::string text = w.white ? std::string("structure left unexplained: the residual is white (Ljung-Box p = ") +
@@ -1071,7 +1103,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     }
     text += Format("; largest residual RMS for input in [%.4g, %.4g] (SI), %.2f x the overall RMS",
                    where.input_low, where.input_high, where.range_rms_ratio);
-    if (!refused_text.empty()) text += "; refused as implausible: " + refused_text;
+    if (!implausible_text.empty()) text += "; refused as implausible: " + implausible_text;
+    if (!input_shape_text.empty()) text += "; refused as an input shape: " + input_shape_text;
     summary.unexplained_text = text;
   }
   summary.warnings = summary.degree_selection.warnings;

@@ -29,8 +29,14 @@
 //    min_relative_improvement) times the current one AND its parameters are
 //    physically plausible for the component (fit/plausibility.h); the
 //    qualifying candidate with the lowest select RMSE is added. One that
-//    would have qualified but for plausibility is refused and reported as
-//    structure left unexplained, with the values it would have needed.
+//    would have qualified but for plausibility (or whose gain is a function
+//    of the input alone, fit/refusal.h) is refused. A refusal is structure
+//    left unexplained only if it still matters against the final law: the
+//    same move, tried against it, passes the addition rule and is refused
+//    again (the loop's last step tries every move against the final law when
+//    it stops because none qualifies; when it stops at max_effects, each
+//    refused move is tried once more). Then it is reported with the values
+//    it would have needed. A refusal a later addition made moot is not.
 //    After each addition the polynomial degree is chosen again (lowest
 //    model-row BIC over min_degree..max_degree, the law refitted jointly),
 //    since an effect can take over what extra degrees did, or expose what the
@@ -57,8 +63,8 @@
 //    stay unseen) and scored on the test rows; every parameter gets a
 //    standard error and interval with the residual-autocorrelation
 //    correction of fit/uncertainty.h; its residual is diagnosed
-//    (fit/diagnostics.h). If it is not white: "structure left unexplained",
-//    with where it is.
+//    (fit/diagnostics.h). If it is not white, or a refusal still matters
+//    against it (step 2): "structure left unexplained", with where it is.
 //
 // Statistics. On the fit and select rows of the final refit: rmse =
 // sqrt(SSE / (n - k)); r2 = 1 - SSE / SST; error_pct = 100 (1 - r2); bic =
@@ -78,6 +84,7 @@
 #include "fit/fold_refit.h"
 #include "fit/joint_fit.h"
 #include "fit/record.h"
+#include "fit/refusal.h"
 #include "fit/select.h"
 #include "fit/uncertainty.h"
 
@@ -166,7 +173,8 @@ struct CandidateTrial {
   double delta_bic = 0;      // current BIC - candidate BIC (positive: better)
   bool qualifies = false;
   bool added = false;
-  std::string implausible;   // non-empty: better, but only with these values (fit/plausibility.h)
+  std::string implausible;   // non-empty: better, but refused, and why (fit/plausibility.h, fit/refusal.h)
+  Refusal refusal = Refusal::kNone;
   std::vector<double> parameters;  // the effect's, SI (model-row fit)
 };
 
@@ -207,10 +215,16 @@ struct Removal {
 };
 
 struct RefusedCandidate {
-  int step = 0;         // 1-based
+  int step = 0;         // 1-based; steps.size() + 1: the re-try against the final law after max_effects
   std::string type;
-  std::string needed;   // what it would have needed, and why that is implausible
+  Refusal refusal = Refusal::kImplausible;
+  std::string needed;   // why it was refused: the values it would have needed and the rule, or the input-shape null
+  std::vector<NeededValue> needed_values;  // kImplausible: each parameter outside its rule
   double select_rmse = 0, delta_bic = 0;
+  // The same move, tried against the final law, passed the addition rule
+  // and was refused again: structure left unexplained. false: a later
+  // addition made it moot (or the move no longer applies).
+  bool still_better = false;
 };
 
 struct ParetoModel {
@@ -254,6 +268,11 @@ struct IdentifySummary {
   std::vector<DegreeChange> degree_changes;
   std::vector<Removal> removals;
   std::vector<RefusedCandidate> refused;
+  // The step that tried the moves against the final law (1-based): the last
+  // step when nothing qualified there, steps.size() + 1 for the re-try of the
+  // refused moves after max_effects; 0 when the loop stopped at max_effects
+  // with no refusal.
+  int final_law_step = 0;
   std::vector<ParetoModel> pareto;  // ascending parameters, each better on select than all smaller
   std::vector<std::string> warnings;
   bool structure_left_unexplained = false;

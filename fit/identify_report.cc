@@ -206,7 +206,10 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
         entry["delta_bic"] = Number(t.delta_bic);
         entry["qualifies"] = t.qualifies;
         entry["added"] = t.added;
-        if (!t.implausible.empty()) entry["implausible"] = t.implausible;
+        if (!t.implausible.empty()) {
+          entry["refusal"] = RefusalName(t.refusal);
+          entry["implausible"] = t.implausible;
+        }
       }
       list.push_back(entry);
     }
@@ -233,6 +236,8 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                    {"rms", Number(s.residual_after.rms / record.output_to_si)},
                    {"where", where(s.residual_after)},
                    {"structure_left_unexplained", s.structure_left_unexplained},
+                   {"refusals_tried_against_the_final_law_at_step",
+                    s.final_law_step > 0 ? json(s.final_law_step) : json(nullptr)},
                    {"statement", s.structure_left_unexplained ? s.unexplained_text : "the residual is white"},
                    {"before", {{"white", s.residual_before.whiteness.white},
                                {"whiteness", WhitenessJson(s.residual_before.whiteness)},
@@ -247,11 +252,21 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                         {"select_rmse_without", Number(r.select_rmse_without)}});
   }
   for (const auto& r : s.refused) {
+    json needed = json::array();
+    for (const NeededValue& v : r.needed_values) {
+      needed.push_back({{"name", v.name},
+                        {"value", Number(v.value)},
+                        {"unit", v.unit},
+                        {"plausible", json::array({Number(v.plausible[0]), Number(v.plausible[1])})}});
+    }
     refused.push_back({{"step", r.step},
                        {"type", r.type},
-                       {"needed", r.needed},
+                       {"refusal", RefusalName(r.refusal)},
+                       {"needed", needed},
+                       {"reason", r.needed},
                        {"select_rmse", Number(r.select_rmse)},
-                       {"delta_bic", Number(r.delta_bic)}});
+                       {"delta_bic", Number(r.delta_bic)},
+                       {"still_better", r.still_better}});
   }
   for (const auto& m : s.pareto) {
     pareto.push_back({{"model", m.description},
@@ -343,7 +358,9 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                                Format(100 * args.min_improvement) +
                                " % or more and physically plausible values; the largest select improvement is "
                                "added; after each addition an earlier effect this rule would no longer accept "
-                               "is removed (backward elimination)"}}},
+                               "is removed (backward elimination); a candidate refused (implausible values, or a "
+                               "gain that is a function of the input alone) is structure left unexplained only if "
+                               "the same move, tried against the final law, passes this rule and is refused again"}}},
           {"fit", ProtocolScoreJson(s.final.fit, s.baseline.fit, "fit and select rows (the final refit)", false)},
           {"select", ProtocolScoreJson(s.final.select, s.baseline.select,
                                        "every fold's held-out rows, each predicted by the law fitted without it", true)},
@@ -527,7 +544,11 @@ std::string IdentifySummaryText(const Identification& identification) {
       } else {
         std::snprintf(line, sizeof line, "  %4zu  %-20s  yes  %14s %9s  %s\n", step + 1, t.type.c_str(),
                       Format(t.select_rmse).c_str(), Format(t.delta_bic, "%.1f").c_str(),
-                      t.added ? "ADDED" : (t.qualifies ? "qualifies" : (t.implausible.empty() ? "-" : "implausible")));
+                      t.added ? "ADDED"
+                      : t.qualifies ? "qualifies"
+                      : t.refusal == Refusal::kImplausible ? "implausible"
+                      : t.refusal == Refusal::kInputShape ? "input shape"
+                                                          : "-");
       }
       out << line;
     }
@@ -558,7 +579,19 @@ std::string IdentifySummaryText(const Identification& identification) {
         << " " << u << " without)\n";
   }
   for (const auto& r : s.refused) {
-    out << "  refused " << r.type << " (step " << r.step << "): " << r.needed << "\n";
+    const bool retry = r.step > static_cast<int>(s.steps.size());
+    out << "  refused " << r.type << " (step " << r.step << (retry ? ", re-tried against the final law" : "") << ", "
+        << (r.refusal == Refusal::kImplausible ? "implausible" : "input shape") << "): ";
+    for (const NeededValue& v : r.needed_values) {
+      const std::string range = std::isinf(v.plausible[1]) ? ">= " + Format(v.plausible[0], "%.4g")
+                                : "in [" + Format(v.plausible[0], "%.4g") + ", " + Format(v.plausible[1], "%.4g") + "]";
+      out << "needed " << v.name << " = " << Format(v.value, "%.4g") << " " << v.unit << " (plausible " << range
+          << " " << v.unit << "); ";
+    }
+    if (r.refusal == Refusal::kInputShape) out << r.needed << "; ";
+    out << (r.still_better ? "still better against the final law: structure left unexplained"
+                           : "moot against the final law (the same move there does not pass the addition rule)")
+        << "\n";
   }
   out << "\nPareto list (fewest parameters for each select RMSE; test RMSE of the same fit-row law, reported "
          "only):\n  params  select RMSE    test RMSE  model\n";
@@ -630,6 +663,11 @@ std::string IdentifySummaryText(const Identification& identification) {
     out << " largest residual for input in [" << Format(where.input_low / input_unit.to_si) << ", "
         << Format(where.input_high / input_unit.to_si) << "] " << input_unit.symbol << " ("
         << Format(where.range_rms_ratio, "%.2f") << " x the overall RMS)\n";
+    std::string still;
+    for (const auto& r : s.refused) {
+      if (r.step == s.final_law_step) still += (still.empty() ? "" : ", ") + r.type;
+    }
+    if (!still.empty()) out << "  refused, and still better against the final law: " << still << "\n";
   }
   if (identification.joint) out << JointLawSummaryText(*identification.joint, units.y.symbol);
   return out.str();

@@ -47,10 +47,15 @@ bool Covers(const Rule& rule, ComponentKind kind) {
   return false;
 }
 
-}  // namespace
-
-std::string Implausibility(const EffectInstance& effect, const double* parameters, const RecordTraits& traits) {
-  std::string text;
+// Every parameter of `effect` outside a rule of the record's component, with
+// the rule it breaks.
+struct Breach {
+  const Rule* rule;
+  std::size_t parameter;
+  double limit;
+};
+std::vector<Breach> Breaches(const EffectInstance& effect, const double* parameters, const RecordTraits& traits) {
+  std::vector<Breach> breaches;
   for (const Rule& rule : Rules()) {
     if (rule.type != effect.type() || !Covers(rule, traits.component)) continue;
     for (std::size_t j = 0; j < effect.parameters.size(); ++j) {
@@ -59,21 +64,43 @@ std::string Implausibility(const EffectInstance& effect, const double* parameter
       const std::string& name = effect.parameters[j].name;
       if (name != rule.parameter && name.rfind(rule.parameter + "@", 0) != 0) continue;
       const double v = parameters[j], limit = rule.upper(traits);
-      const bool bad = (rule.non_negative && v < 0) || v > limit;
-      if (!bad) continue;
-      char line[320];
-      if (v > limit) {
-        std::snprintf(line, sizeof line, "%s.%s = %.4g %s: %s (plausible up to %.4g %s)", rule.type.c_str(),
-                      name.c_str(), v, effect.parameters[j].unit.c_str(), rule.violation.c_str(), limit,
-                      effect.parameters[j].unit.c_str());
-      } else {
-        std::snprintf(line, sizeof line, "%s.%s = %.4g %s: %s", rule.type.c_str(), name.c_str(), v,
-                      effect.parameters[j].unit.c_str(), rule.violation.c_str());
-      }
-      text += (text.empty() ? "" : "; ") + std::string(line);
+      if ((rule.non_negative && v < 0) || v > limit) breaches.push_back({&rule, j, limit});
     }
   }
+  return breaches;
+}
+
+}  // namespace
+
+std::string Implausibility(const EffectInstance& effect, const double* parameters, const RecordTraits& traits) {
+  std::string text;
+  for (const Breach& b : Breaches(effect, parameters, traits)) {
+    const Rule& rule = *b.rule;
+    const std::string& name = effect.parameters[b.parameter].name;
+    const std::string& unit = effect.parameters[b.parameter].unit;
+    const double v = parameters[b.parameter];
+    char line[320];
+    if (v > b.limit) {
+      std::snprintf(line, sizeof line, "%s.%s = %.4g %s: %s (plausible up to %.4g %s)", rule.type.c_str(),
+                    name.c_str(), v, unit.c_str(), rule.violation.c_str(), b.limit, unit.c_str());
+    } else {
+      std::snprintf(line, sizeof line, "%s.%s = %.4g %s: %s", rule.type.c_str(), name.c_str(), v, unit.c_str(),
+                    rule.violation.c_str());
+    }
+    text += (text.empty() ? "" : "; ") + std::string(line);
+  }
   return text;
+}
+
+std::vector<NeededValue> ImplausibleValues(const EffectInstance& effect, const double* parameters,
+                                           const RecordTraits& traits) {
+  std::vector<NeededValue> values;
+  for (const Breach& b : Breaches(effect, parameters, traits)) {
+    const model::effects::ParameterSpec& p = effect.parameters[b.parameter];
+    values.push_back({b.rule->type + "." + p.name, p.unit, parameters[b.parameter],
+                      {b.rule->non_negative ? 0.0 : -INFINITY, b.limit}});
+  }
+  return values;
 }
 
 std::vector<std::string> PlausibilityRules(ComponentKind component) {

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "fit/effect_model.h"
+#include "fit/refusal.h"
 #include "model/effects/effect.h"
 
 namespace qcar::fit {
@@ -32,6 +33,11 @@ namespace qcar::fit {
 // -2746 N/m: a negative stiffness on a damper".
 std::string Implausibility(const EffectInstance& effect, const double* parameters,
                            const model::effects::RecordTraits& traits);
+
+// The same check as values: each parameter outside its rule, with the rule's
+// range (empty when plausible).
+std::vector<NeededValue> ImplausibleValues(const EffectInstance& effect, const double* parameters,
+                                           const model::effects::RecordTraits& traits);
 
 // The rules for a component, one line each (for reports).
 std::vector<std::string> PlausibilityRules(model::ComponentKind component);

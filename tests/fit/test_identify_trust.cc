@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <random>
@@ -392,6 +393,114 @@ TEST(IdentifyParsimony, ImplausibleCandidateIsRefused) {
   const auto g = testing_identify::IdentifySynthetic(gas, units);
   ASSERT_EQ(AddedTypes(g), std::vector<std::string>{"position_dependence"});
   EXPECT_NEAR(g.effects_added[0].values[0], 4000, 400);
+}
+
+// A damper with seal friction (the README example's law, generated here) and
+// a small fluid inertia (5 kg, inside the damper's rule). Before both are in
+// the law, a negative stiffness imitates the inertia (refused: implausible),
+// and a Dahl hysteresis or a drift imitates the friction (refused: its gain is
+// a function of the input alone); once friction and the inertia are added,
+// those moves no longer pass the addition rule. Such refusals are moot, not
+// structure left unexplained, whether the loop stops because nothing qualifies
+// (its last step tried every move against the final law) or at max_effects
+// (the refused moves are then re-tried once against it).
+SyntheticSpec SealFrictionDyno(unsigned seed) {
+  SyntheticSpec s;
+  s.component = ComponentKind::kDamper;
+  s.polynomial = {0, 1500, 600, 900};
+  s.frequencies = {0.5, 1, 2, 4};
+  s.amplitudes = {0.025, 0.025, 0.025, 0.025};
+  s.cycles = 4;
+  s.sample_rate = 250;
+  s.noise_sigma = 10;
+  s.seed = seed;
+  s.effects = {{"coulomb_friction", {80, 0.03}}};
+  return s;
+}
+
+TEST(IdentifyParsimony, RefusalsALaterAdditionMadeMootAreNotUnexplained) {
+  SyntheticSpec spec = SealFrictionDyno(64);
+  spec.effects.push_back({"rate_dependence", {5}});
+  for (int max_effects : {6, 2}) {
+    fit::IdentifyOptions options;
+    options.max_effects = max_effects;
+    const auto s = testing_identify::IdentifySynthetic(spec, DamperUnits(), options);
+    std::vector<std::string> added = AddedTypes(s);
+    std::sort(added.begin(), added.end());
+    ASSERT_EQ(added, (std::vector<std::string>{"coulomb_friction", "rate_dependence"})) << testing_identify::Describe(s);
+    // The premise: refusals of both kinds at step 1, before both were in.
+    bool implausible = false, input_shape = false;
+    for (const auto& r : s.refused) {
+      if (r.step != 1) continue;
+      if (r.refusal == fit::Refusal::kImplausible) {
+        implausible = true;
+        ASSERT_EQ(r.type, "position_dependence");
+        ASSERT_EQ(r.needed_values.size(), 1u);
+        EXPECT_EQ(r.needed_values[0].name, "position_dependence.stiffness");
+        EXPECT_LT(r.needed_values[0].value, 0);
+        EXPECT_EQ(r.needed_values[0].plausible[0], 0);
+        EXPECT_TRUE(std::isinf(r.needed_values[0].plausible[1]));
+      }
+      if (r.refusal == fit::Refusal::kInputShape) {
+        input_shape = true;
+        EXPECT_TRUE(r.needed_values.empty());
+      }
+    }
+    ASSERT_TRUE(implausible && input_shape) << testing_identify::Describe(s);
+    for (const auto& r : s.refused) {
+      EXPECT_FALSE(r.still_better) << r.type << " (step " << r.step << "): " << r.needed;
+      EXPECT_NE(r.step, s.final_law_step) << r.type << ": refused again against the final law";
+    }
+    // Which step tried the moves against the final law: the last (nothing
+    // qualified there), or the re-try after the two effects allowed.
+    EXPECT_EQ(s.steps.size(), max_effects == 2 ? 2u : 3u);
+    EXPECT_EQ(s.final_law_step, 3) << max_effects;
+    EXPECT_TRUE(s.residual_after.whiteness.white);
+    EXPECT_FALSE(s.structure_left_unexplained) << s.unexplained_text;
+  }
+}
+
+// A damper with an inerter (force 60 kg times the acceleration, physics the
+// damper component lacks: its rule holds a fluid inertia to 10 % of the force
+// range at the peak rate) and seal friction. Friction is added;
+// rate_dependence would fit the inerter, but only with an implausible
+// inertia, and it still would against the final law: structure left
+// unexplained, with the value it needed.
+TEST(IdentifyParsimony, AnImplausibleCandidateStillBetterAgainstTheFinalLawIsUnexplained) {
+  SyntheticSpec spec = SealFrictionDyno(62);
+  spec.effects = {{"coulomb_friction", {80, 0.03}}, {"rate_dependence", {60}}};
+  const fit::Record record =
+      RecordFromCsv(ToCsv(fit::GenerateRecord(spec), DamperUnits()), spec.component, DamperUnits());
+  const auto s = fit::Identify(record, fit::IdentifyOptions{});
+  for (const auto& type : AddedTypes(s)) EXPECT_NE(type, "rate_dependence");
+  const fit::RefusedCandidate* last = nullptr;
+  for (const auto& r : s.refused) {
+    if (r.type == "rate_dependence" && r.step == s.final_law_step) last = &r;
+  }
+  ASSERT_NE(last, nullptr) << testing_identify::Describe(s);
+  EXPECT_TRUE(last->still_better);
+  EXPECT_EQ(last->refusal, fit::Refusal::kImplausible);
+  ASSERT_EQ(last->needed_values.size(), 1u);
+  const fit::NeededValue& needed = last->needed_values[0];
+  EXPECT_EQ(needed.name, "rate_dependence.coefficient");
+  EXPECT_EQ(needed.unit, "kg");
+  // The rule's range, computed here from its statement: [0, 0.1 x force
+  // range / peak acceleration]; the value needed is about the truth, 60 kg.
+  double y_low = record.y[0], y_high = record.y[0], peak_rate = 0;
+  for (std::size_t i = 0; i < record.y.size(); ++i) {
+    y_low = std::min(y_low, record.y[i]);
+    y_high = std::max(y_high, record.y[i]);
+    peak_rate = std::max(peak_rate, std::abs(record.samples[i].rate));
+  }
+  EXPECT_EQ(needed.plausible[0], 0);
+  EXPECT_NEAR(needed.plausible[1], 0.1 * (y_high - y_low) / peak_rate, 1e-6 * needed.plausible[1]);
+  EXPECT_GT(needed.value, needed.plausible[1]);
+  EXPECT_NEAR(needed.value, 60, 6);
+  EXPECT_TRUE(s.structure_left_unexplained);
+  EXPECT_NE(s.unexplained_text.find("refused as implausible: rate_dependence (step " +
+                                    std::to_string(s.final_law_step) + ")"),
+            std::string::npos)
+      << s.unexplained_text;
 }
 
 // The Pareto list runs from the baseline's size up, each entry better on
