@@ -405,15 +405,12 @@ TEST(IdentifyParsimony, ImplausibleCandidateIsRefused) {
 // (its last step tried every move against the final law) or at max_effects
 // (the refused moves are then re-tried once against it).
 SyntheticSpec SealFrictionDyno(unsigned seed) {
-  SyntheticSpec s;
-  s.component = ComponentKind::kDamper;
+  SyntheticSpec s = FrictionDyno(seed);  // a damper, 4 cycles per segment
   s.polynomial = {0, 1500, 600, 900};
   s.frequencies = {0.5, 1, 2, 4};
   s.amplitudes = {0.025, 0.025, 0.025, 0.025};
-  s.cycles = 4;
   s.sample_rate = 250;
   s.noise_sigma = 10;
-  s.seed = seed;
   s.effects = {{"coulomb_friction", {80, 0.03}}};
   return s;
 }
@@ -457,6 +454,21 @@ TEST(IdentifyParsimony, RefusalsALaterAdditionMadeMootAreNotUnexplained) {
     EXPECT_EQ(s.final_law_step, 3) << max_effects;
     EXPECT_TRUE(s.residual_after.whiteness.white);
     EXPECT_FALSE(s.structure_left_unexplained) << s.unexplained_text;
+  }
+  // The re-try after max_effects is the same at one and two threads.
+  fit::IdentifyOptions one, two;
+  one.max_effects = two.max_effects = 2;
+  one.threads = 1;
+  two.threads = 2;
+  const auto a = testing_identify::IdentifySynthetic(spec, DamperUnits(), one);
+  const auto b = testing_identify::IdentifySynthetic(spec, DamperUnits(), two);
+  EXPECT_EQ(a.final_parameters, b.final_parameters);
+  ASSERT_EQ(a.refused.size(), b.refused.size());
+  for (std::size_t i = 0; i < a.refused.size(); ++i) {
+    EXPECT_EQ(a.refused[i].type, b.refused[i].type);
+    EXPECT_EQ(a.refused[i].step, b.refused[i].step);
+    EXPECT_EQ(a.refused[i].select_rmse, b.refused[i].select_rmse);
+    EXPECT_EQ(a.refused[i].still_better, b.refused[i].still_better);
   }
 }
 
