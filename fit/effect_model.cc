@@ -57,17 +57,47 @@ int ModelStructure::Find(int kind) const {
   return -1;
 }
 
+// A scheduled effect's schedule is carried over: each end's values are
+// mapped on their own (Dahl to Bouc-Wen: alpha = rho k_w, beta_gamma = rho,
+// beta_delta = 0, nu = 1 at s_low and at s_high, so the new parameters are
+// scheduled too, equal at both ends). That is the special law at each end's
+// constant input, not everywhere: between the ends alpha is affine where
+// rho k_w is quadratic, and when s changes Bouc-Wen's force z follows at
+// rate alpha v where Dahl's k_w z_D jumps. The start is near the special
+// law, and the joint fit goes on from there.
 std::vector<double> GeneralizeEffect(const ModelStructure& structure, const std::vector<double>& parameters,
                                      int position, const EffectInstance& general, ModelStructure* out) {
+  const EffectInstance& special_instance = structure.effects[static_cast<std::size_t>(position)];
   const int offset = structure.EffectOffset(position);
-  const auto count = static_cast<long>(structure.effects[position].parameters.size());
-  const std::vector<double> special(parameters.begin() + offset, parameters.begin() + offset + count);
+  const int k = special_instance.EffectParameterCount();
+  const int ends = special_instance.scheduled ? 2 : 1;
+  EffectInstance replacement = general;
+  if (special_instance.scheduled) {
+    // Each end's values mapped on their own; the general form's parameters
+    // named as the special's ends are ("alpha@voltage=0 V", ScheduleEffect).
+    replacement.scheduled = true;
+    replacement.schedule_low = special_instance.schedule_low;
+    replacement.schedule_high = special_instance.schedule_high;
+    replacement.parameters.clear();
+    for (int end = 0; end < ends; ++end) {
+      const std::string& named = special_instance.parameters[static_cast<std::size_t>(end * k)].name;
+      const std::size_t at = named.find('@');
+      for (auto spec : general.parameters) {
+        spec.name += at == std::string::npos ? std::string() : named.substr(at);
+        replacement.parameters.push_back(spec);
+      }
+    }
+  }
   std::vector<double> result(parameters.begin(), parameters.begin() + offset);
-  const std::vector<double> mapped = model::effects::GeneralizeParameters(general.kind, special);
-  result.insert(result.end(), mapped.begin(), mapped.end());
-  result.insert(result.end(), parameters.begin() + offset + count, parameters.end());
+  for (int end = 0; end < ends; ++end) {
+    const auto first = parameters.begin() + offset + end * k;
+    const std::vector<double> mapped =
+        model::effects::GeneralizeParameters(general.kind, std::vector<double>(first, first + k));
+    result.insert(result.end(), mapped.begin(), mapped.end());
+  }
+  result.insert(result.end(), parameters.begin() + offset + ends * k, parameters.end());
   *out = structure;
-  out->effects[position] = general;
+  out->effects[static_cast<std::size_t>(position)] = replacement;
   return result;
 }
 

@@ -688,7 +688,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     SelectionFit best_fit;
     ModelStructure best_structure;
     int best_replaces = -1;
-    bool best_polynomial = false, best_lag = false;
+    bool best_polynomial = false, best_lag = false, best_generalization = false;
     // The moves: every effect type not in the law; with a scheduling input
     // also the scheduled form of every effect in the law (started at its
     // fit) and of every new effect (started at its plain initial fit).
@@ -752,13 +752,18 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
         replaces = GeneralizationTarget(
             kind, [&](int k) { return current.Find(k); }, "law", &trial.applicable, &trial.why_not);
         RequireAdditiveForPrefilter(kind, HasAdditiveEffect(current), &trial.applicable, &trial.why_not);
-        if (trial.applicable && replaces >= 0 && current.effects[static_cast<std::size_t>(replaces)].scheduled) {
-          trial.applicable = false;
-          trial.why_not = "the effect it generalizes is scheduled";
-        }
+        // In place of a scheduled effect it carries that schedule
+        // (GeneralizeEffect: each end mapped), so it is named scheduled; its
+        // fresh scheduled form is then the same move.
+        const bool carries_schedule =
+            replaces >= 0 && current.effects[static_cast<std::size_t>(replaces)].scheduled;
+        if (carries_schedule && !fresh_scheduled) trial.type = base_type + "@" + record.schedule_input;
         if (trial.applicable && replaces >= 0 && fresh_scheduled) {
           trial.applicable = false;
-          trial.why_not = "a generalization is scheduled after it is taken";
+          trial.why_not = carries_schedule ? "tried as the generalization of the scheduled " +
+                                                 current.effects[static_cast<std::size_t>(replaces)].type() +
+                                                 ", with its schedule"
+                                           : "a generalization is scheduled after it is taken";
         }
       }
       Move m;
@@ -877,6 +882,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
         best_fit = scored;
         best_structure = candidate;
         best_replaces = m.replaces;
+        best_generalization = m.replaces >= 0 && m.schedules < 0;
         best_polynomial = m.polynomial;
         best_lag = m.lag;
       }
@@ -909,6 +915,12 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       summary.schedule_lag_at_step = step + 1;
       summary.schedule_lag_delta_bic = added.delta_bic;
       summary.schedule_lag_select_rmse_after = added.select_rmse_after;
+    } else if (best_generalization) {
+      // effects_added follows the law's effects: the generalization takes the
+      // place of what it generalizes (with its schedule, "bouc_wen@voltage").
+      added.type = added.type.substr(0, added.type.find('@'));
+      added.generalizes = summary.effects_added[best_replaces].type;
+      summary.effects_added[best_replaces] = added;
     } else if (const std::size_t at = added.type.find('@'); at != std::string::npos && best_replaces >= 0) {
       // Scheduling an effect keeps its place (and what it generalized).
       added.type = added.type.substr(0, at);
@@ -918,10 +930,6 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     } else if (at != std::string::npos) {
       added.type = added.type.substr(0, at);  // a new effect, taken in its scheduled form
       summary.effects_added.push_back(added);
-    } else if (best_replaces >= 0) {
-      // effects_added follows the law's effects: the generalization takes the place of what it generalizes.
-      added.generalizes = summary.effects_added[best_replaces].type;
-      summary.effects_added[best_replaces] = added;
     } else {
       summary.effects_added.push_back(added);
     }

@@ -22,6 +22,7 @@ qcar_add_test(test_identify_trust SOURCES test_identify_trust.cc LIBS qcar_fit)
 # Scheduled effects (issue 12, several inputs): parameters affine in a voltage.
 qcar_add_test(test_identify_schedule SOURCES test_identify_schedule.cc LIBS qcar_fit)
 qcar_add_test(test_identify_schedule_lag SOURCES test_identify_schedule_lag.cc LIBS qcar_fit)
+qcar_add_test(test_identify_schedule_bouc_wen SOURCES test_identify_schedule_bouc_wen.cc LIBS qcar_fit)
 # The one-sweep Jacobian, the streamed uncertainty, threads (issue 15).
 qcar_add_test(test_identify_sweep SOURCES test_identify_sweep.cc LIBS qcar_fit)
 # A joint law in several regressors (issue 12, several inputs).

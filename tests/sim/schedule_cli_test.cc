@@ -70,6 +70,35 @@ json Damper(double force, double smoothing, const json& slopes) {
   return document;
 }
 
+// The same damper with a Bouc-Wen term in place of the friction (the
+// Spencer-type MR damper: the hysteretic stiffness alpha grows with the
+// voltage); `alpha_slope` null for version 2, else alpha's slope in N/(m V)
+// for version 4, the other three parameters' slopes 0.
+json BoucWenDamper(double alpha, const json& alpha_slope) {
+  json document = Damper(0, 1, nullptr);
+  const json names = {"alpha", "beta_gamma", "beta_delta", "nu"};
+  json effect = {{"type", "bouc_wen"},
+                 {"stage", "additive"},
+                 {"state_size", 1},
+                 {"parameters", {{"alpha", alpha}, {"beta_gamma", 150.0}, {"beta_delta", 50.0}, {"nu", 1.5}}},
+                 {"units", {{"alpha", "N/m"}, {"beta_gamma", "1/m"}, {"beta_delta", "1/m"}, {"nu", "1"}}},
+                 {"intervals", json::object()},
+                 {"settings", {{"reference_force", 500.0}}},
+                 {"settings_units", {{"reference_force", "N"}}}};
+  for (const auto& name : names) effect["intervals"][name.get<std::string>()] = {nullptr, nullptr};
+  if (!alpha_slope.is_null()) {
+    effect["schedule"] = {{"slopes", {{"alpha", alpha_slope}, {"beta_gamma", 0.0}, {"beta_delta", 0.0}, {"nu", 0.0}}},
+                          {"slope_units", {{"alpha", "(N/m)/V"}, {"beta_gamma", "(1/m)/V"}, {"beta_delta", "(1/m)/V"},
+                                           {"nu", "1/V"}}},
+                          {"slope_intervals", effect["intervals"]}};
+    document["version"] = 4;
+    document["schedule"] = {{"role", "voltage"}, {"name", "Y"}, {"unit", "V"}, {"convention", "as measured"},
+                            {"domain", {0.0, 2.0}}};
+  }
+  document["effects"] = json::array({effect});
+  return document;
+}
+
 class ScheduleCli : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -97,6 +126,24 @@ TEST_F(ScheduleCli, AtConstantVoltageTheScheduledDamperIsThePlainDamperAtThatVol
   // The friction matters: at 0 V (40 N) the run differs.
   const auto low = RunQcar(std::string("sim") + kRoad + " --damper " + Path("mr.json") +
                            " --schedule voltage=0:V --out " + Path("c.csv"));
+  ASSERT_EQ(low.exit_code, 0) << low.output;
+  EXPECT_NE(ReadText(dir_ / "a.csv"), ReadText(dir_ / "c.csv"));
+}
+
+// A scheduled Bouc-Wen (what `qcar identify` writes for bouc_wen@voltage)
+// runs: at 1.5 V it is the plain Bouc-Wen with alpha = 2e5 + 1e5 * 1.5 N/m
+// (by hand), byte for byte, and at 0 V the run differs.
+TEST_F(ScheduleCli, AScheduledBoucWenIsThePlainOneAtItsVoltage) {
+  WriteText(dir_ / "bw.json", BoucWenDamper(2e5, 1e5).dump(2));
+  WriteText(dir_ / "plain.json", BoucWenDamper(3.5e5, nullptr).dump(2));
+  const auto scheduled = RunQcar(std::string("sim") + kRoad + " --damper " + Path("bw.json") +
+                                 " --schedule voltage=1.5 --out " + Path("a.csv"));
+  ASSERT_EQ(scheduled.exit_code, 0) << scheduled.output;
+  const auto plain = RunQcar(std::string("sim") + kRoad + " --damper " + Path("plain.json") + " --out " + Path("b.csv"));
+  ASSERT_EQ(plain.exit_code, 0) << plain.output;
+  EXPECT_EQ(ReadText(dir_ / "a.csv"), ReadText(dir_ / "b.csv"));
+  const auto low = RunQcar(std::string("sim") + kRoad + " --damper " + Path("bw.json") +
+                           " --schedule voltage=0 --out " + Path("c.csv"));
   ASSERT_EQ(low.exit_code, 0) << low.output;
   EXPECT_NE(ReadText(dir_ / "a.csv"), ReadText(dir_ / "c.csv"));
 }
