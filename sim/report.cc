@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "model/version.h"
+#include "sim/default_step.h"
 
 namespace qcar::sim {
 namespace {
@@ -156,8 +157,8 @@ std::vector<QuarterCarSetup> CompareSetups(const model::Vehicle& vehicle, model:
 
 Comparison Compare(const std::vector<QuarterCarSetup>& setups, const Road& road, SimulationOptions options) {
   if (options.dt <= 0) {
-    double dt = DefaultTimeStep(setups[0].effective, road);
-    for (const auto& setup : setups) dt = std::min(dt, DefaultTimeStep(setup.effective, road));
+    double dt = DefaultTimeStep(setups[0], road);
+    for (const auto& setup : setups) dt = std::min(dt, DefaultTimeStep(setup, road));
     options.dt = dt;
   }
   Comparison comparison;

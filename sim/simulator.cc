@@ -10,6 +10,7 @@
 
 #include "model/error.h"
 #include "model/format_number.h"
+#include "sim/default_step.h"
 #include "sim/iso2631.h"
 #include "sim/schedule_check.h"
 
@@ -304,6 +305,12 @@ double DefaultTimeStep(const EffectiveParameters& effective, const Road& road) {
   if (f_max > 0) dt = std::min(dt, 1.0 / (50.0 * f_max));
   if (road.highest_frequency() > 0) dt = std::min(dt, 1.0 / (20.0 * road.highest_frequency()));
   return RoundDownNice(dt);
+}
+
+double DefaultTimeStep(const QuarterCarSetup& setup, const Road& road) {
+  const double dt = DefaultTimeStep(setup.effective, road);
+  const double tau = setup.effects.ShortestLag();
+  return std::isfinite(tau) ? std::min(dt, RoundDownNice(tau / 4)) : dt;
 }
 
 StepGrid ChooseStepGrid(double t_end, double requested, std::int64_t max_steps) {
@@ -610,7 +617,7 @@ SimulationSummary Simulate(const QuarterCarSetup& setup, const Road& road, const
   out.warnings = setup.warnings;
   out.t_end = options.t_end;
 
-  const double requested = options.dt > 0 ? options.dt : DefaultTimeStep(setup.effective, road);
+  const double requested = options.dt > 0 ? options.dt : DefaultTimeStep(setup, road);
   StepGrid grid;
   try {
     grid = ChooseStepGrid(options.t_end, requested, options.max_steps);

@@ -11,6 +11,7 @@
 #include "model/atomic_file.h"
 #include "model/error.h"
 #include "model/strict_json.h"
+#include "sim/default_step.h"
 
 namespace qcar::sim {
 namespace {
@@ -596,7 +597,7 @@ SweepBuilder::Run SweepBuilder::Build(const std::vector<SweepValue>& values) {
   if (!shared) shared = std::make_shared<const Road>(Road::Parse(road_text, t_end, spec_.road_csv));
   run.road = shared;
   run.t_end = t_end;
-  const double requested = dt > 0 ? dt : DefaultTimeStep(run.setup.effective, *shared);
+  const double requested = dt > 0 ? dt : DefaultTimeStep(run.setup, *shared);
   if (!(requested <= t_end)) throw model::InputError("", 0, "dt", "must not exceed t_end");
   run.grid = ChooseStepGrid(t_end, requested, max_steps_);
   return run;

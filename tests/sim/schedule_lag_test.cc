@@ -17,6 +17,7 @@
 
 #include "model/error.h"
 #include "model/vehicle.h"
+#include "sim/default_step.h"
 #include "sim/quarter_car_effects.h"
 #include "sim/runge_kutta.h"
 #include "sim/simulator.h"
@@ -177,6 +178,26 @@ TEST(SimScheduleLag, TheLagCountsAsAStateAndItsTimeConstantLimitsTheStep) {
   // One more state (a lag on the damper's force) does not fit: refused, not run unlagged.
   all.damper.effects.push_back(testing::Lag(0.01));
   EXPECT_THROW(BuildQuarterCar(all, ModelKind::kNonlinear, {}, {Ramp()}), model::InputError);
+}
+
+TEST(SimScheduleLag, TheDefaultStepIsAtMostAQuarterOfTheShortestLag) {
+  const double t_end = 0.5, fast = 2e-4;  // s; a lag far shorter than the car's periods
+  const Road sine = Road::Parse("sine:amplitude=0.01,frequency=2", t_end);
+  const QuarterCarSetup lagged = BuildQuarterCar(Car(fast), ModelKind::kNonlinear, {}, {Ramp()});
+  const QuarterCarSetup unlagged = BuildQuarterCar(Car(0), ModelKind::kNonlinear, {}, {Ramp()});
+  // Without a lag the default is the frequency rule's alone.
+  EXPECT_EQ(DefaultTimeStep(unlagged, sine), DefaultTimeStep(unlagged.effective, sine));
+  ASSERT_LT(fast / 4, DefaultTimeStep(lagged.effective, sine)) << "the lag would not limit the step";
+  SimulationOptions defaults = testing::FixedStepOptions(t_end, 0.0);
+  const SimulationSummary run = Simulate(lagged, sine, defaults);
+  // tau/4 rounded down to 1, 2 or 5 x 10^n: within (tau/10, tau/4].
+  EXPECT_LE(run.dt, fast / 4);
+  EXPECT_GT(run.dt, fast / 10);
+  for (const std::string& w : run.warnings) EXPECT_EQ(w.find("shortest lag time constant"), std::string::npos) << w;
+  ASSERT_FALSE(run.series.x_s.empty());
+  EXPECT_TRUE(std::isfinite(run.series.x_s.back()));
+  // The premise: the frequency rule's step alone is past the lag's stability limit.
+  EXPECT_GT(DefaultTimeStep(lagged.effective, sine), 2.78 * fast);
 }
 
 }  // namespace
