@@ -32,6 +32,11 @@ RUNS = [
     ("lag", "the loop with the voltage lag proposed (the default), no parameter budget", []),
     ("lag20", "the loop with the voltage lag and the target's budget (`--max-parameters 20`)",
      ["--max-parameters", "20"]),
+    # Added after the protocol above was fixed and lag20's scores were seen: a
+    # comparison, never the reported model. With --component damper the
+    # damper's sign and range rules (fit/plausibility.h) judge every candidate.
+    ("damper20", "the `lag20` run as a damper (`--component damper`: the damper's plausibility rules apply; "
+     "a comparison added after the protocol was fixed)", ["--max-parameters", "20", "--component", "damper"]),
 ]
 CHOSEN = "lag20"
 
@@ -211,6 +216,15 @@ def main():
              "so no sign or range rules (fit/plausibility.h) apply: the friction force at the low end of the "
              "voltage's range is negative, which `--component damper` would refuse; the voltage is below 0 V "
              "in few samples, and the Dahl and polynomial terms share the low-voltage force with it.")
+    damper = results.get("damper20")
+    if damper:
+        d = damper[1]
+        refused = sorted({r["type"] for r in d.get("refused", [])})
+        L.append(f"\nThe `damper20` run (the same options with `--component damper`) applies the damper's rules: "
+                 f"{describe(d)}, {d['final']['parameters']} parameters, test RMSE {fmt(d['test']['rmse'])} N "
+                 f"(`lag20`: {fmt(chosen['test']['rmse'])} N); candidates refused as implausible: "
+                 f"{', '.join(f'`{t}`' for t in refused) if refused else 'none'}. It was added after the "
+                 f"protocol was fixed and is a comparison only: the reported model stays `{CHOSEN}`.")
     model_file = os.path.join(a.work, CHOSEN + ".model.json")
     if os.path.exists(model_file):
         with open(model_file) as f:
