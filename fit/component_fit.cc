@@ -213,11 +213,18 @@ ComponentFit FitComponent(const ComponentFitData& data, const ComponentFitOption
 std::vector<Interval> ModelIntervals(const model::ComponentModel& m, const std::vector<double>& x,
                                      const IntervalOptions& options, const std::string& file) {
   if (!m.uncertainty) {
+    // An identify model file has each coefficient's stderr/ci95 (stats) but
+    // not their covariance, which a band of the curve needs: say so.
+    const std::string carried =
+        m.stats.ci95.empty() ? std::string()
+                             : "; its stats.stderr and stats.ci95 are each coefficient's own standard error and "
+                               "95 % interval, without the correlations a band of the curve needs";
     throw model::InputError(file, 0, "uncertainty",
                             std::string("the model carries no coefficient covariance, so it has no ") +
                                 ToString(options.kind) +
-                                " interval (a version-1 or -2 file, a law transcribed from a paper, or a fit "
-                                "without degrees of freedom); refit with qcar fit --json");
+                                " interval (a version-1, -2, -4, -5, -6 or -7 file, a law transcribed from a "
+                                "paper, or a fit without degrees of freedom" + carried +
+                                "); refit with qcar fit --json");
   }
   return EvaluateIntervals(m.scaled_coefficients, m.scaling, *m.uncertainty, x, options);
 }

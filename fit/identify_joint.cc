@@ -196,15 +196,8 @@ void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, doub
   model->stats.rank = p;
   // The pure part's raw coefficients (c0..cd, SI, first in the
   // uncertainty) in the file's units, like `coefficients`.
-  model->stats.stderr_raw.clear();
-  model->stats.ci95.clear();
-  const ParameterUncertainty& uncertainty = with_effects ? w.uncertainty : f.uncertainty;
-  for (int j = 0; j <= f.law.total_degree; ++j) {
-    const ParameterEstimate& c = uncertainty.parameters[static_cast<std::size_t>(j)];
-    const double to_file = std::pow(input_to_si, j) / output_to_si;
-    model->stats.stderr_raw.push_back(c.stderr_si * to_file);
-    model->stats.ci95.push_back({c.interval[0] * to_file, c.interval[1] * to_file});
-  }
+  SetCoefficientIntervals(with_effects ? w.uncertainty : f.uncertainty, f.law.total_degree, input_to_si, output_to_si,
+                          &model->stats);
   model->selection = "identify --joint: total degree " + std::to_string(f.law.total_degree) +
                      " by the lowest model-row BIC; " + joint.reason +
                      (with_effects ? "; with the loop's effects: " + w.reason : "");

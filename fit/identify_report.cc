@@ -159,6 +159,16 @@ json ScheduleLagJson(const IdentifySummary& s, const Record& record) {
                              {"unit", "s"}}}};
 }
 
+// Which law --model-out writes (the report's `model_written`): the loop's
+// final law unless a joint law was chosen (fit/identify_joint.h), which then
+// replaces it in the model file while `final`, `parameters` and `test`
+// still describe the loop's law.
+const char* ModelWritten(const Identification& identification) {
+  if (!identification.joint) return "loop";
+  if (identification.joint->with_effects.chosen) return "joint_law_with_effects";
+  return identification.joint->chosen ? "joint_law" : "loop";
+}
+
 json WhitenessJson(const WhitenessTest& w) {
   return {{"test", "Ljung-Box"}, {"q", Number(w.q)},          {"lags", w.lags},
           {"p_value", Number(w.p_value)}, {"level", w.level}, {"white", w.white}};
@@ -366,6 +376,7 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
           {"residual", residual},
           {"warnings", s.warnings},
           {"joint_law", identification.joint ? JointLawReportJson(*identification.joint, y_unit) : json(nullptr)},
+          {"model_written", ModelWritten(identification)},
           {"qcar_version", kVersion}};
 }
 
@@ -427,6 +438,24 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
   m.stats.cond = std::nan("");
   m.stats.rank = f.parameters;
   m.stats.cv_rmse = std::nan("");
+  if (!law.scheduled) {
+    SetCoefficientIntervals(s.uncertainty, law.degree, input_unit.to_si, y_to_si, &m.stats);
+  } else {
+    // `coefficients` are the intercepts (at s = 0): their intervals are the
+    // report's polynomial_schedule ones; the standard error is the
+    // half-width over the quantile the intervals were drawn with (that of
+    // the coefficient at the low end: half-width / stderr). The slopes'
+    // intervals are coefficient_schedule.slope_intervals_si; the file has
+    // no place for the slopes' standard errors.
+    const EffectSchedule& p = s.polynomial_schedule;
+    std::vector<double> stderr_si;
+    for (int j = 0; j <= law.degree; ++j) {
+      const ParameterEstimate& low = s.uncertainty.parameters[static_cast<std::size_t>(j)];
+      const double t = (low.interval[1] - low.value) / low.stderr_si;
+      stderr_si.push_back((p.intercept_intervals[j][1] - p.intercept_intervals[j][0]) / (2 * t));
+    }
+    SetCoefficientIntervals(stderr_si, p.intercept_intervals, input_unit.to_si, y_to_si, &m.stats);
+  }
   for (const auto& fitted : s.degree_selection.fits) {
     const auto& st = fitted.stats;
     m.degrees.push_back({fitted.degree, st.r2, st.adj_r2, st.rmse / y_to_si, st.error_pct, st.aic, st.bic,
@@ -503,7 +532,7 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
                           {"csv", source.csv_format},
                           {"assume_si", source.assume_si}};
   m.provenance.version = kVersion;
-  if (identification.joint && (identification.joint->chosen || identification.joint->with_effects.chosen)) {
+  if (std::string(ModelWritten(identification)) != "loop") {
     ApplyJointLaw(*identification.joint, input_unit.to_si, record.output_to_si, &m);
   }
   return m;
@@ -861,6 +890,28 @@ std::string ResidualCsv(const Identification& identification) {
 }
 
 // ---- fit/uncertainty_report.h (here, beside the helpers the rest of the report uses)
+
+void SetCoefficientIntervals(const std::vector<double>& stderr_si, const std::vector<std::array<double, 2>>& ci95_si,
+                             double input_to_si, double output_to_si, model::FitStatistics* stats) {
+  stats->stderr_raw.clear();
+  stats->ci95.clear();
+  for (std::size_t j = 0; j < stderr_si.size(); ++j) {
+    const double to_file = std::pow(input_to_si, static_cast<double>(j)) / output_to_si;
+    stats->stderr_raw.push_back(stderr_si[j] * to_file);
+    stats->ci95.push_back({ci95_si[j][0] * to_file, ci95_si[j][1] * to_file});
+  }
+}
+
+void SetCoefficientIntervals(const ParameterUncertainty& u, int degree, double input_to_si, double output_to_si,
+                             model::FitStatistics* stats) {
+  std::vector<double> stderr_si;
+  std::vector<std::array<double, 2>> ci95_si;
+  for (int j = 0; j <= degree; ++j) {
+    stderr_si.push_back(u.parameters[static_cast<std::size_t>(j)].stderr_si);
+    ci95_si.push_back(u.parameters[static_cast<std::size_t>(j)].interval);
+  }
+  SetCoefficientIntervals(stderr_si, ci95_si, input_to_si, output_to_si, stats);
+}
 
 json ParameterListJson(const ParameterUncertainty& u) {
   json list = json::array();

@@ -7,11 +7,17 @@
 // (fit/identify_joint.h), so a reader parses both alike. Defined in
 // fit/identify_report.cc with the rest of the report's formatting.
 
+#include <array>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "fit/uncertainty.h"
+
+namespace qcar::model {
+struct FitStatistics;
+}
 
 namespace qcar::fit {
 
@@ -23,5 +29,16 @@ nlohmann::json UncertaintyMethodJson(const ParameterUncertainty& u, const std::s
 
 // One line per parameter: name, value, unit, stderr, 95 % interval, flags.
 std::string ParameterTableText(const ParameterUncertainty& u);
+
+// A model file's `stats.stderr` and `stats.ci95`: the raw SI coefficients'
+// standard errors and intervals (c0..cd) in the file's units, converted as
+// `coefficients` are (c_j x input_to_si^j / output_to_si). One conversion
+// for the loop's law (fit/identify_report.h) and the joint laws
+// (fit/identify_joint.h). The second form takes c0..cd from `u`'s first
+// degree + 1 parameters.
+void SetCoefficientIntervals(const std::vector<double>& stderr_si, const std::vector<std::array<double, 2>>& ci95_si,
+                             double input_to_si, double output_to_si, model::FitStatistics* stats);
+void SetCoefficientIntervals(const ParameterUncertainty& u, int degree, double input_to_si, double output_to_si,
+                             model::FitStatistics* stats);
 
 }  // namespace qcar::fit

@@ -8,6 +8,9 @@ add_dependencies(test_cli_identify qcar)
 # `qcar identify --joint` (issue 12, a joint law in several regressors).
 qcar_add_test(test_cli_identify_joint SOURCES test_cli_identify_joint.cc LIBS qcar_fit qcar_model)
 add_dependencies(test_cli_identify_joint qcar)
+# `qcar identify --model-out`: the polynomial's stderr/ci95 in the file's units, `model_written`.
+qcar_add_test(test_cli_identify_model_intervals SOURCES test_cli_identify_model_intervals.cc LIBS qcar_fit qcar_model)
+add_dependencies(test_cli_identify_model_intervals qcar)
 # `qcar identify --model-out` with a lagged scheduling input (version 7) and `qcar sim` on it.
 qcar_add_test(test_cli_identify_schedule_lag SOURCES test_cli_identify_schedule_lag.cc LIBS qcar_fit qcar_model)
 add_dependencies(test_cli_identify_schedule_lag qcar)

@@ -61,6 +61,8 @@ TEST_F(IdentifyJointCli, ChosenJointLawIsReportedWrittenAsVersion6AndSimulated) 
   const nlohmann::json& joint = report["joint_law"];
   ASSERT_TRUE(joint.is_object()) << report.dump();
   EXPECT_TRUE(joint["chosen"].get<bool>()) << joint["reason"];
+  // The model file holds the joint law; `final` and `parameters` are still the loop's.
+  EXPECT_EQ(report["model_written"], "joint_law");
   EXPECT_EQ(joint["total_degree"], 2);
   ASSERT_EQ(joint["parameters"].size(), 6u);
   ASSERT_EQ(joint["correlation"].size(), 6u);
@@ -109,6 +111,7 @@ TEST_F(IdentifyJointCli, JointLawWithTheLoopsEffectsIsChosenWrittenAndSimulated)
   const nlohmann::json& with = report["joint_law"]["with_effects"];
   ASSERT_TRUE(with["tried"].get<bool>()) << with.dump();
   EXPECT_TRUE(with["chosen"].get<bool>()) << with["reason"];
+  EXPECT_EQ(report["model_written"], "joint_law_with_effects");
   EXPECT_EQ(with["held_by_joint"], nlohmann::json::array({"position_dependence"})) << with.dump();
   EXPECT_LT(with["test"]["rmse"].get<double>(), 6.0);  // the 5 N noise
   EXPECT_LT(with["test"]["rmse"].get<double>(), report["joint_law"]["test"]["rmse"].get<double>());
