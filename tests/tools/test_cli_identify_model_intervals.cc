@@ -1,7 +1,7 @@
 // `qcar identify --model-out` carries the report's uncertainty of the
 // polynomial: stats.stderr / stats.ci95 are the report's c0..cd standard
 // errors and 95 % intervals in the file's units (a coefficient of v^j in
-// N/(mm/s)^j is the SI one times 0.001^j), for the loop's plain law
+// kN/(mm/s)^j is the SI one times 0.001^j / 1000), for the loop's plain law
 // (version 2) and for a polynomial scheduled on a voltage (version 5: the
 // intercepts' intervals); the strict reader reads them back bit for bit;
 // `qcar eval --interval` refuses the file, saying what it carries; the
@@ -28,9 +28,9 @@ namespace {
 using qcar::testing::RunQcar;
 using RunResult = qcar::testing::CommandResult;
 
-// The velocity column is in mm/s and the force in N: a coefficient of v^j
-// in the file is the SI one times (1e-3)^j.
-double ToFile(int j) { return std::pow(1e-3, j); }
+// The velocity column is in mm/s, the force in N or kN: a coefficient of
+// v^j in the file is the SI one times (1e-3)^j / (1 or 1000).
+double ToFile(int j, double output_to_si = 1) { return std::pow(1e-3, j) / output_to_si; }
 
 void ExpectRelativelyEqual(double file, double si_times_factor, const std::string& what) {
   EXPECT_NEAR(file, si_times_factor, 1e-12 * std::abs(si_times_factor)) << what;
@@ -43,14 +43,14 @@ nlohmann::json ReadJson(const std::string& path) {
 
 class IdentifyModelIntervalsCli : public qcar::testing::TempDirTest {
  protected:
-  // A damper record in mm/s and N, 200 Hz for 20 s: v = 0.1 sin(2 pi t) +
+  // A damper record in mm/s and N (kN with `kilonewton`), 200 Hz for 20 s: v = 0.1 sin(2 pi t) +
   // 0.05 sin(2 pi 2.7 t + 0.3) m/s, a voltage u stepping through 1, 1.5,
   // ..., 3 V every 0.8 s (the volts column), force (1500 + damping_per_volt
   // u) v + friction tanh(v / 0.02) + N(0, 5 N), SI truth.
-  static std::string DamperCsv(double damping_per_volt, double friction) {
+  static std::string DamperCsv(double damping_per_volt, double friction, bool kilonewton = false) {
     std::mt19937 rng(4321);
     std::normal_distribution<double> noise(0.0, 5.0);
-    std::string csv = "time [s],velocity [mm/s],force [N],volts [V]\n";
+    std::string csv = std::string("time [s],velocity [mm/s],force [") + (kilonewton ? "kN" : "N") + "],volts [V]\n";
     char line[200];
     for (int i = 0; i < 4000; ++i) {
       const double t = i / 200.0;
@@ -58,7 +58,7 @@ class IdentifyModelIntervalsCli : public qcar::testing::TempDirTest {
           0.1 * std::sin(2 * std::numbers::pi * t) + 0.05 * std::sin(2 * std::numbers::pi * 2.7 * t + 0.3);
       const double u = 1 + 0.5 * static_cast<int>(std::fmod(t / 0.8, 5.0));
       const double force = (1500 + damping_per_volt * u) * v + friction * std::tanh(v / 0.02) + noise(rng);
-      std::snprintf(line, sizeof line, "%.4f,%.8f,%.6f,%.2f\n", t, 1000 * v, force, u);
+      std::snprintf(line, sizeof line, "%.4f,%.8f,%.9f,%.2f\n", t, 1000 * v, kilonewton ? force / 1000 : force, u);
       csv += line;
     }
     return csv;
@@ -81,7 +81,9 @@ class IdentifyModelIntervalsCli : public qcar::testing::TempDirTest {
 };
 
 TEST_F(IdentifyModelIntervalsCli, TheLoopsLawCarriesTheReportsCoefficientIntervalsInFileUnits) {
-  const std::string data = Write("damper.csv", DamperCsv(0, 60));  // the volts column not used
+  // The force in kN, so both units' conversions count; the volts column not used.
+  const std::string data = Write("damper.csv", DamperCsv(0, 60, true));
+  const double kN = 1000;
   const RunResult run = RunQcar("identify " + data + " --x velocity --y force --t time --component damper --report " +
                                 Path("r.json") + " --model-out " + Path("m.json"));
   ASSERT_EQ(run.exit_code, 0) << run.output;
@@ -101,10 +103,10 @@ TEST_F(IdentifyModelIntervalsCli, TheLoopsLawCarriesTheReportsCoefficientInterva
     ASSERT_EQ(c["name"], "c" + std::to_string(j));
     const std::string what = "c" + std::to_string(j);
     // The conversion is the one `coefficients` has.
-    ExpectRelativelyEqual(file["coefficients"][j].get<double>(), c["value"].get<double>() * ToFile(j), what);
-    ExpectRelativelyEqual(stats["stderr"][j].get<double>(), c["stderr"].get<double>() * ToFile(j), what);
-    ExpectRelativelyEqual(stats["ci95"][j][0].get<double>(), c["ci95"][0].get<double>() * ToFile(j), what);
-    ExpectRelativelyEqual(stats["ci95"][j][1].get<double>(), c["ci95"][1].get<double>() * ToFile(j), what);
+    ExpectRelativelyEqual(file["coefficients"][j].get<double>(), c["value"].get<double>() * ToFile(j, kN), what);
+    ExpectRelativelyEqual(stats["stderr"][j].get<double>(), c["stderr"].get<double>() * ToFile(j, kN), what);
+    ExpectRelativelyEqual(stats["ci95"][j][0].get<double>(), c["ci95"][0].get<double>() * ToFile(j, kN), what);
+    ExpectRelativelyEqual(stats["ci95"][j][1].get<double>(), c["ci95"][1].get<double>() * ToFile(j, kN), what);
     EXPECT_GT(stats["stderr"][j].get<double>(), 0) << what;
     EXPECT_LT(stats["ci95"][j][0].get<double>(), file["coefficients"][j].get<double>()) << what;
     EXPECT_GT(stats["ci95"][j][1].get<double>(), file["coefficients"][j].get<double>()) << what;
