@@ -887,6 +887,14 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
         }
         if (!trial.implausible.empty() && trial.refusal == Refusal::kNone) trial.refusal = Refusal::kInputShape;
       }
+      if (improves && trial.implausible.empty()) {
+        const int own = m.polynomial || m.lag ? -1 : position;
+        if (std::string why = LawImplausibility(candidate, scored.parameters, own, record.traits, &needed_values);
+            !why.empty()) {
+          trial.implausible = why + " (an effect already in the law, at this candidate's fit)";
+          trial.refusal = Refusal::kImplausible;
+        }
+      }
       trial.qualifies = !retry && improves && trial.implausible.empty() && WithinBudget(candidate, options);
       if (!trial.implausible.empty()) {
         summary.refused.push_back({step + 1, trial.type, trial.refusal, trial.implausible, std::move(needed_values),
@@ -1121,6 +1129,11 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
                                "): the law may want more, or the polynomial is absorbing an effect");
   }
   if (!final_fit.usable) summary.warnings.push_back("final joint fit not usable: " + final_fit.report);
+  // Every move was judged with the whole law plausible; a later degree
+  // reselection or elimination refit can still move a value past its rule.
+  if (const std::string why = LawImplausibility(current, summary.final_parameters, -1, record.traits); !why.empty()) {
+    summary.warnings.push_back("the final law breaks its component's rules after its last refit: " + why);
+  }
   return summary;
 }
 

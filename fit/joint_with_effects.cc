@@ -209,10 +209,7 @@ JointWithEffects FitJointLawWithEffects(const Record& record, const Record* test
   };
   const bool over_loop = beats(out.delta_bic_loop, loop.final.select_rmse);
   const bool over_joint = beats(out.delta_bic_joint, joint.select_rmse);
-  std::string implausible;
-  for (std::size_t i = 0; i < m.effects.size() && implausible.empty(); ++i) {
-    implausible = Implausibility(m.effects[i], c.parameters.data() + m.EffectOffset(static_cast<int>(i)), record.traits);
-  }
+  const std::string implausible = LawImplausibility(m, c.parameters, -1, record.traits);
   out.chosen = over_loop && over_joint && implausible.empty();
   const auto side = [&](const char* name, double delta_bic, double select_rmse, bool better) {
     return std::string("over ") + name + ": delta BIC " + Text(delta_bic) + ", select RMSE " + Text(out.select_rmse) +

@@ -111,4 +111,17 @@ std::vector<std::string> PlausibilityRules(ComponentKind component) {
   return lines;
 }
 
+std::string LawImplausibility(const ModelStructure& law, const std::vector<double>& parameters, int skip,
+                              const RecordTraits& traits, std::vector<NeededValue>* needed) {
+  for (int i = 0; i < static_cast<int>(law.effects.size()); ++i) {
+    if (i == skip) continue;
+    const double* values = parameters.data() + law.EffectOffset(i);
+    std::string why = Implausibility(law.effects[static_cast<std::size_t>(i)], values, traits);
+    if (why.empty()) continue;
+    if (needed) *needed = ImplausibleValues(law.effects[static_cast<std::size_t>(i)], values, traits);
+    return why;
+  }
+  return "";
+}
+
 }  // namespace qcar::fit

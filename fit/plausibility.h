@@ -39,6 +39,16 @@ std::string Implausibility(const EffectInstance& effect, const double* parameter
 std::vector<NeededValue> ImplausibleValues(const EffectInstance& effect, const double* parameters,
                                            const model::effects::RecordTraits& traits);
 
+// The whole law at one fit: the first effect other than `skip` (-1: none
+// skipped) whose values, at `parameters` (the law's full vector, SI), break
+// the component's rules, as Implausibility words it; empty when every effect
+// is plausible. A move can be better only by pushing an effect already in the
+// law past its rules (a lag that lets an earlier inertia grow); the loop
+// refuses that move like an implausible candidate, and checks its final law.
+// `needed`, when not null, receives that effect's ImplausibleValues.
+std::string LawImplausibility(const ModelStructure& law, const std::vector<double>& parameters, int skip,
+                              const model::effects::RecordTraits& traits, std::vector<NeededValue>* needed = nullptr);
+
 // The rules for a component, one line each (for reports).
 std::vector<std::string> PlausibilityRules(model::ComponentKind component);
 

@@ -46,3 +46,4 @@ qcar_add_test(test_joint_with_effects_intervals SOURCES test_joint_with_effects_
               FILTER "-*CoverageLong.*")
 gtest_discover_tests(test_joint_with_effects_intervals TEST_FILTER "*CoverageLong.*"
                      PROPERTIES LABELS long DISCOVERY_TIMEOUT 60)
+qcar_add_test(test_plausibility SOURCES test_plausibility.cc LIBS qcar_fit)
