@@ -20,7 +20,7 @@ qcar_source_with_avx512(orthogonal_kernel.cc)
 
 # --- Identification: effects, joint fit, the loop, the synthetic generator (issue 5) ---
 target_sources(qcar_fit PRIVATE differentiate.cc record.cc effect_model.cc joint_fit.cc
-               diagnostics.cc identify.cc identify_report.cc record_io.cc synthetic.cc lowpass.cc
+               diagnostics.cc identify.cc identify_report.cc aux_use.cc record_io.cc synthetic.cc lowpass.cc
                uncertainty.cc plausibility.cc bandwidth.cc confound.cc
                joint_law_fit.cc identify_joint.cc unschedule.cc joint_with_effects.cc)
 target_link_libraries(qcar_fit PRIVATE Ceres::ceres NLopt::nlopt)

@@ -13,6 +13,7 @@
 #include <Eigen/Dense>
 
 #include "fit/confound.h"
+#include "fit/elimination.h"
 #include "fit/generalization.h"
 #include "fit/plausibility.h"
 #include "fit/polyfit.h"
@@ -519,14 +520,6 @@ bool IdentifyOptions::IsValid(std::string* error) const {
 
 namespace {
 
-// What backward elimination may not take out: the last effect (the one
-// just added) and the term the step just added (a schedule of the
-// polynomial or of effects[effect_schedule], or the scheduling input's lag).
-struct KeptTerms {
-  bool polynomial_schedule = false, lag = false;
-  int effect_schedule = -1;
-};
-
 // One removal of an elimination and what it took out: an effect, or a
 // schedule (the term stays, constant in the scheduling input), or the lag.
 struct RemovedTerm {
@@ -549,12 +542,12 @@ double MeanSchedule(const Record& record, const std::vector<int>& rows) {
 
 // BackwardEliminate from a law already judged (`with`, cross-validated);
 // `with` ends as the judged fit of what is left. The terms tried out: every
-// effect but the last, every schedule (the polynomial's, each effect's: its
-// slopes dropped, the term kept constant) and the lag, except those in
-// `kept`; the last scheduled term is un-scheduled only once the lag is out
-// (the lag acts on the scheduled terms only).
+// effect, every schedule (the polynomial's, each effect's: its slopes
+// dropped, the term kept constant) and the lag, except the term the step
+// added (`kept`, fit/elimination.h); the last scheduled term is un-scheduled
+// only once the lag is out (the lag acts on the scheduled terms only).
 EliminationSteps Eliminate(const ModelStructure& structure, const Record& record, const Protocol& protocol,
-                           const IdentifyOptions& options, SelectionFit* judged, KeptTerms kept) {
+                           const IdentifyOptions& options, SelectionFit* judged, AddedTerm kept) {
   SelectionFit& with = *judged;
   EliminationSteps out{{structure, with.parameters, {}}, {}};
   ModelStructure& law = out.elimination.structure;
@@ -578,8 +571,8 @@ EliminationSteps Eliminate(const ModelStructure& structure, const Record& record
       return t;
     };
     const int last = static_cast<int>(law.effects.size()) - 1;
-    for (int i = 0; i < last; ++i) {
-      if (i == kept.effect_schedule) continue;  // just scheduled: its addition is not undone
+    for (int i = 0; i <= last; ++i) {
+      if (i == kept.effect) continue;  // just added, generalized or scheduled: the step is not undone
       Trial& t = add(RemovedTerm::kEffect, law.effects[static_cast<std::size_t>(i)].kind, i, law.effects[i].type());
       std::tie(t.reduced, t.start) = Without(law, parameters, i);
     }
@@ -592,7 +585,7 @@ EliminationSteps Eliminate(const ModelStructure& structure, const Record& record
     }
     for (int i = 0; i <= last; ++i) {
       const EffectInstance& e = law.effects[static_cast<std::size_t>(i)];
-      if (!e.scheduled || i == kept.effect_schedule || !may_unschedule) continue;
+      if (!e.scheduled || (kept.effect_schedule && i == kept.effect) || !may_unschedule) continue;
       Trial& t = add(RemovedTerm::kEffectSchedule, e.kind, i, e.type() + "@" + record.schedule_input);
       t.start = UnscheduleEffect(law, parameters, i, at, &t.reduced);
     }
@@ -614,7 +607,7 @@ EliminationSteps Eliminate(const ModelStructure& structure, const Record& record
     Trial& best = tried[static_cast<std::size_t>(remove)];
     out.elimination.removals.push_back({"", best.name, with.select_rmse, best.fit.select_rmse});
     out.terms.push_back(best.term);
-    if (best.term.what == RemovedTerm::kEffect && best.position < kept.effect_schedule) --kept.effect_schedule;
+    if (best.term.what == RemovedTerm::kEffect && best.position < kept.effect) --kept.effect;
     law = std::move(best.reduced);
     parameters = best.fit.parameters;
     with = std::move(best.fit);
@@ -631,13 +624,20 @@ IdentifyOptions ForSelection(const IdentifyOptions& given) {
 
 }  // namespace
 
-Elimination BackwardEliminate(const ModelStructure& structure, const std::vector<double>& parameters,
-                              const Record& record, const IdentifyOptions& given) {
+Elimination BackwardEliminateAfter(const ModelStructure& structure, const std::vector<double>& parameters,
+                                   const Record& record, const IdentifyOptions& given, const AddedTerm& added) {
   if (std::string error; !given.IsValid(&error)) throw std::invalid_argument(error);
   const IdentifyOptions options = ForSelection(given);
   const Protocol protocol = MakeProtocol(record);
   SelectionFit with = FitAndValidate(structure, parameters, record, protocol, options.joint, options.fold_refit);
-  return Eliminate(structure, record, protocol, options, &with, {}).elimination;
+  return Eliminate(structure, record, protocol, options, &with, added).elimination;
+}
+
+Elimination BackwardEliminate(const ModelStructure& structure, const std::vector<double>& parameters,
+                              const Record& record, const IdentifyOptions& given) {
+  AddedTerm last;
+  last.effect = static_cast<int>(structure.effects.size()) - 1;
+  return BackwardEliminateAfter(structure, parameters, record, given, last);
 }
 
 IdentifySummary Identify(const Record& record, const IdentifyOptions& given, const Record* test_record) {
@@ -941,11 +941,15 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     scored_models.push_back({Describe(current), current.ParameterCount(), fit.select_rmse,
                              TestRmse(current, fit.parameters, record, test_record), false});
     // A later term can make an earlier one redundant, an effect or a schedule.
-    KeptTerms kept;
+    // What the step added stays: a new effect is last, a generalization or
+    // a schedule sits where the effect it replaces was; after a polynomial
+    // schedule or the lag every effect is tried.
+    AddedTerm kept;
     kept.polynomial_schedule = best_polynomial;
     kept.lag = best_lag;
-    if (trials[best].type.find('@') != std::string::npos && !best_polynomial) {
-      kept.effect_schedule = best_replaces >= 0 ? best_replaces : static_cast<int>(current.effects.size()) - 1;
+    if (!best_polynomial && !best_lag) {
+      kept.effect = best_replaces >= 0 ? best_replaces : static_cast<int>(current.effects.size()) - 1;
+      kept.effect_schedule = trials[best].type.find('@') != std::string::npos;
     }
     const EliminationSteps elimination = Eliminate(current, record, protocol, options, &fit, kept);
     for (std::size_t r = 0; r < elimination.terms.size(); ++r) {

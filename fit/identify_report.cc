@@ -7,6 +7,7 @@
 #include <optional>
 #include <sstream>
 
+#include "fit/aux_use.h"
 #include "fit/plausibility.h"
 #include "fit/uncertainty_report.h"
 #include "model/effects/registry.h"
@@ -771,6 +772,16 @@ Identification RunIdentification(const RecordInput& input, const RecordUnits& un
   const Record& record = result.record;
   if (record.SelectRows().size() < 4 || record.FitRows().size() < 8 || (!test && record.TestRows().size() < 4)) {
     throw model::InputError(file, 0, units.x_name, "too few rows for the fit, select and test rows");
+  }
+  std::vector<std::string> aux_roles;
+  if (!input.displacement.empty()) aux_roles.push_back("displacement");
+  if (!input.schedule.empty()) aux_roles.push_back(input.schedule_input);
+  for (const std::string& role : aux_roles) {
+    if (const std::string why = UnreadAuxReason(role, record, settings, options); !why.empty()) {
+      std::string label = "aux " + role;
+      for (const auto& [named, as] : settings.aux_labels) label = named == role ? as : label;
+      throw model::OptionValueError(file, 0, label, why);  // a usage error (exit 1), as the other --aux errors
+    }
   }
   std::optional<Record> test_record;
   if (test) {

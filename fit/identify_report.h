@@ -8,6 +8,7 @@
 
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -59,6 +60,9 @@ struct IdentifySettings {
   // tried after the loop; empty: none. Its largest total degree.
   std::vector<std::string> joint;
   int joint_max_degree = 4;
+  // How the caller named each auxiliary input, for errors: {role, label},
+  // e.g. {"displacement", "--aux displacement=travel"}; unlisted: "aux ROLE".
+  std::vector<std::pair<std::string, std::string>> aux_labels;
 
   // The record and loop options these settings ask for, for a record with
   // or without time whose output unit is output_to_si SI units, with or
@@ -119,7 +123,8 @@ struct TestRecordInput {
 
 // The checks and the loop: enough distinct inputs, the differentiator's
 // bandwidth check (the automatic choice unless settings name one), enough
-// fit, select and test rows, then fit::Identify with `test` as the test
+// fit, select and test rows, every auxiliary input read by some part of the
+// run (fit/aux_use.h; else an InputError naming its aux_labels entry), then fit::Identify with `test` as the test
 // record when given (library errors rethrown as InputError naming `file`).
 // The summary's warnings end with model::PlausibilityWarnings of the
 // record's range (a unit read wrong).

@@ -591,8 +591,13 @@ py::tuple Identify(const std::optional<Array>& t, const Array& x, const Array& y
     }
     const fit::IdentifySource source{"", "", arrays.t.empty() ? "" : "t",
                                      std::vector<std::string>(aux.size(), "aux"), nullptr, assume_si};
+    fit::IdentifySettings settings = given;
+    for (std::size_t i = 0; i < aux.size(); ++i) {
+      settings.aux_labels.emplace_back(aux_roles.empty() ? "displacement" : aux_roles[i],
+                                       aux_roles.empty() ? "aux[" + std::to_string(i) + "]" : "aux['" + aux_roles[i] + "']");
+    }
     const fit::Identification identification =
-        fit::RunIdentification(input, units, given, record_options, options, "", test ? &*test : nullptr);
+        fit::RunIdentification(input, units, settings, record_options, options, "", test ? &*test : nullptr);
     report = fit::IdentifyReportJson(identification, given, source);
     model_document = model::ToJson(fit::IdentifiedModel(identification, given, source));
     summary_text = fit::IdentifySummaryText(identification);

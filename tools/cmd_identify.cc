@@ -144,6 +144,10 @@ int RunIdentify(const IdentifyArguments& args) {
   fit::IdentifySettings settings = args.settings;
   settings.component = columns.component;
   settings.x_is_position = args.x_is_position;
+  for (std::size_t i = 0; i < columns.aux.size(); ++i) {
+    settings.aux_labels.emplace_back(columns.aux_roles.empty() ? "displacement" : columns.aux_roles[i],
+                                     "--aux " + args.aux_columns[i]);
+  }
   fit::RecordOptions record_options;
   fit::IdentifyOptions options;
   std::string option, error;

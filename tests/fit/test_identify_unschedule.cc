@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "fit/elimination.h"
 #include "fit/identify.h"
 #include "fit/joint_fit.h"
 #include "fit/record.h"
@@ -178,17 +179,28 @@ struct HandLaw {
   std::vector<double> parameters;
 };
 
-HandLaw ScheduledFriction(const fit::Record& record, bool lagged) {
+// A straight line, then each of `effects` in turn (initialized, the whole
+// law refitted on the model rows).
+HandLaw LineThen(const fit::Record& record, const std::vector<const char*>& effects) {
   const std::vector<int> rows = record.ModelRows();
   const fit::JointFitOptions joint;
   HandLaw law;
   law.structure.degree = 1;
   law.structure.scaling = {0, record.traits.XScale()};
   law.parameters = fit::FitJointly(law.structure, record, rows, {0, 0}, joint).parameters;
-  const auto start = fit::InitializeEffect(*model::effects::FindEffectType("coulomb_friction"), law.structure,
-                                           law.parameters, record, rows, joint);
-  law.structure.effects.push_back(start.instance);
-  law.parameters = fit::FitJointly(law.structure, record, rows, start.parameters, joint).parameters;
+  for (const char* type : effects) {
+    const auto start = fit::InitializeEffect(*model::effects::FindEffectType(type), law.structure, law.parameters,
+                                             record, rows, joint);
+    law.structure.effects.push_back(start.instance);
+    law.parameters = fit::FitJointly(law.structure, record, rows, start.parameters, joint).parameters;
+  }
+  return law;
+}
+
+HandLaw ScheduledFriction(const fit::Record& record, bool lagged) {
+  const std::vector<int> rows = record.ModelRows();
+  const fit::JointFitOptions joint;
+  HandLaw law = LineThen(record, {"coulomb_friction"});
   fit::ModelStructure scheduled;
   std::vector<double> p = fit::ScheduleEffect(law.structure, law.parameters, 0, record.schedule_min,
                                               record.schedule_max, "voltage", "V", &scheduled);
@@ -256,6 +268,74 @@ TEST(IdentifyUnschedule, BackwardEliminationRemovesARedundantLagBeforeTheLastSch
   EXPECT_EQ(e.removals[0].removed, "voltage_lag");
   EXPECT_TRUE(e.structure.effects[0].scheduled);
   EXPECT_EQ(e.parameters.size(), 2u + 4u);
+}
+
+// ------------------------------------------ what the step added, and only it
+
+// A law built by hand: a straight line, `first` then `second` (LineThen),
+// then the polynomial scheduled (schedule_effect < 0) or the effect at
+// schedule_effect scheduled, refitted.
+HandLaw TwoEffectsThenSchedule(const fit::Record& record, const char* first, const char* second, int schedule_effect) {
+  const std::vector<int> rows = record.ModelRows();
+  const fit::JointFitOptions joint;
+  HandLaw law = LineThen(record, {first, second});
+  fit::ModelStructure scheduled;
+  const std::vector<double> p =
+      schedule_effect < 0
+          ? fit::SchedulePolynomial(law.structure, law.parameters, record.schedule_min, record.schedule_max,
+                                    &scheduled)
+          : fit::ScheduleEffect(law.structure, law.parameters, schedule_effect, record.schedule_min,
+                                record.schedule_max, "voltage", "V", &scheduled);
+  law.structure = scheduled;
+  law.parameters = fit::FitJointly(scheduled, record, rows, p, joint).parameters;
+  return law;
+}
+
+std::string Removals(const fit::Elimination& e) {
+  std::string text;
+  for (const auto& r : e.removals) text += r.removed + " ";
+  return text;
+}
+
+// The step's move schedules the polynomial (the damping is 1500 + 600 u N
+// s/m, there is no stiffness and no friction): the friction and the
+// stiffness added before it are redundant now, and the last of them too
+// must be tried and removed (elimination used to skip the last effect
+// whatever the move was). The schedule the step added stays.
+TEST(IdentifyElimination, AfterAPolynomialScheduleEveryEffectIsTried) {
+  Truth truth;
+  truth.c1_slope = 600;
+  const fit::Record record = fit::BuildRecord(Dyno(truth, 6), {});
+  const HandLaw law = TwoEffectsThenSchedule(record, "coulomb_friction", "position_dependence", -1);
+  fit::AddedTerm added;
+  added.polynomial_schedule = true;
+  const fit::Elimination e = fit::BackwardEliminateAfter(law.structure, law.parameters, record, {}, added);
+  EXPECT_TRUE(e.structure.scheduled);
+  EXPECT_TRUE(e.structure.effects.empty()) << Removals(e);
+  ASSERT_EQ(e.removals.size(), 2u) << Removals(e);
+  EXPECT_EQ(e.structure.ParameterCount(), 4);
+  // The premise: with the last effect kept (BackwardEliminate, the rule for
+  // a step that added it) the stiffness stays, so the test tells the two apart.
+  const fit::Elimination last_kept = fit::BackwardEliminate(law.structure, law.parameters, record, {});
+  ASSERT_EQ(last_kept.structure.effects.size(), 1u) << Removals(last_kept);
+  EXPECT_EQ(last_kept.structure.effects[0].type(), "position_dependence");
+}
+
+// The step's move schedules the friction, the first effect (60 + 80 u N,
+// no stiffness): the stiffness after it is redundant and goes; the friction,
+// which the step touched, and its schedule stay.
+TEST(IdentifyElimination, AfterAnEarlierEffectIsScheduledTheLastIsTried) {
+  const fit::Record record = fit::BuildRecord(Dyno(Friction(80), 7), {});
+  const HandLaw law = TwoEffectsThenSchedule(record, "coulomb_friction", "position_dependence", 0);
+  fit::AddedTerm added;
+  added.effect = 0;
+  added.effect_schedule = true;
+  const fit::Elimination e = fit::BackwardEliminateAfter(law.structure, law.parameters, record, {}, added);
+  ASSERT_EQ(e.removals.size(), 1u) << Removals(e);
+  EXPECT_EQ(e.removals[0].removed, "position_dependence");
+  ASSERT_EQ(e.structure.effects.size(), 1u);
+  EXPECT_EQ(e.structure.effects[0].type(), "coulomb_friction");
+  EXPECT_TRUE(e.structure.effects[0].scheduled);
 }
 
 // The inverse moves start the constant law at the affine law's value at the

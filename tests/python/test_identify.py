@@ -27,18 +27,20 @@ def record(tmp_path_factory):
     return path
 
 
-def cli_report(tmp_path, path, *options):
+# aux=False: without the travel column, for runs that would not read it (an
+# unread --aux column is an error, fit/aux_use.h).
+def cli_report(tmp_path, path, *options, aux=True):
     report, model = tmp_path / "r.json", tmp_path / "m.json"
-    run_qcar("identify", path, "--x", "velocity", "--y", "force", "--t", "t_s", "--aux", "travel",
+    run_qcar("identify", path, "--x", "velocity", "--y", "force", "--t", "t_s", *(["--aux", "travel"] if aux else []),
              "--component", "damper", "--report", report, "--model-out", model, *options)
     return read_json(report), read_json(model)
 
 
-def module_report(path, **settings):
+def module_report(path, aux=True, **settings):
     table = qcar.read_csv(path)
-    return qcar.identify(table["t_s"], table["velocity"], table["force"], aux=[table["travel"]],
+    return qcar.identify(table["t_s"], table["velocity"], table["force"], aux=[table["travel"]] if aux else None,
                          x_unit=table.units["velocity"], y_unit=table.units["force"], t_unit=table.units["t_s"],
-                         aux_units=["mm"],
+                         aux_units=["mm"] if aux else None,
                          component="damper", x_name="velocity", y_name="force", **settings)
 
 
@@ -80,8 +82,9 @@ def test_report_and_model_equal_the_cli(tmp_path, record):
 
 def test_protocol_options_equal_the_cli(tmp_path, record):
     options = ("--split", "0.6,0.2,0.2", "--min-improvement", "0.02", "--effects", "coulomb_friction,lag")
-    cli, _ = cli_report(tmp_path, record, *options)
-    result = module_report(record, split=[0.6, 0.2, 0.2], min_improvement=0.02, effects=["coulomb_friction", "lag"])
+    cli, _ = cli_report(tmp_path, record, *options, aux=False)
+    result = module_report(record, aux=False, split=[0.6, 0.2, 0.2], min_improvement=0.02,
+                           effects=["coulomb_friction", "lag"])
     assert without_source(result.report, "input") == without_source(cli, "input")
     assert result.report["protocol"]["method"].startswith("time-ordered split 0.6,0.2,0.2")
     assert "2 %" in result.report["protocol"]["acceptance"]
@@ -95,11 +98,10 @@ def test_a_validate_record_is_the_test_set_as_on_the_cli(tmp_path, record):
     fit_file, test_file = tmp_path / "fit.csv", tmp_path / "test.csv"
     fit_file.write_text("\n".join([head] + rows[:1200]) + "\n")
     test_file.write_text("\n".join([head] + rows[1200:]) + "\n")
-    cli, _ = cli_report(tmp_path, fit_file, "--validate", test_file, "--effects", "coulomb_friction")
+    cli, _ = cli_report(tmp_path, fit_file, "--validate", test_file, "--effects", "coulomb_friction", aux=False)
     other = qcar.read_csv(test_file)
-    result = module_report(fit_file, effects=["coulomb_friction"],
-                           validate={"t": other["t_s"], "x": other["velocity"], "y": other["force"],
-                                     "aux": [other["travel"]]})
+    result = module_report(fit_file, aux=False, effects=["coulomb_friction"],
+                           validate={"t": other["t_s"], "x": other["velocity"], "y": other["force"]})
     assert result.report["test"]["n"] == cli["test"]["n"] == 400
     for key in ("fit", "select", "test"):
         assert result.report[key]["rmse"] == pytest.approx(cli[key]["rmse"], rel=1e-12)
@@ -111,7 +113,7 @@ def test_a_validate_record_is_the_test_set_as_on_the_cli(tmp_path, record):
 
 
 def test_the_identified_damper_runs_in_a_vehicle(tmp_path, record):
-    result = module_report(record, effects=["coulomb_friction"])
+    result = module_report(record, aux=False, effects=["coulomb_friction"])
     car = qcar.Vehicle("light").replace(damper=result.model,
                                         damper_scaling={"method": "factors", "force_scale": 10, "input_scale": 1})
     run = qcar.simulate(car, "sine:amplitude=0.01,frequency=1.5", 2)
@@ -189,6 +191,18 @@ def test_a_voltage_schedules_the_friction_as_on_the_cli(tmp_path):
         qcar.identify(t, v, force, aux={"voltage": u}, aux_units={"voltage": "mm"}, component="damper",
                       x_unit="m/s", y_unit="N", t_unit="s")
     assert "voltage" in str(e.value)
+    # A role no part of the run reads is an error naming it, as `--aux` is
+    # on the CLI (fit/aux_use.h): here the voltage, with nothing to schedule.
+    with pytest.raises(qcar.InputError) as e:
+        qcar.identify(t, v, force, aux={"voltage": u}, aux_units={"voltage": "V"}, component="damper",
+                      x_unit="m/s", y_unit="N", t_unit="s", max_effects=0)
+    assert "aux['voltage']" in str(e.value) and "no part of this run reads the voltage" in str(e.value)
+
+
+def test_an_unread_displacement_is_an_error(record):
+    with pytest.raises(qcar.InputError) as e:
+        module_report(record, effects=["coulomb_friction"])
+    assert "aux[0]" in str(e.value) and "no part of this run reads the displacement" in str(e.value)
 
 
 def test_a_joint_law_is_chosen_and_simulated_as_on_the_cli(tmp_path):

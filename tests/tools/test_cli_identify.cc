@@ -60,6 +60,24 @@ class IdentifyCli : public qcar::testing::TempDirTest {
     }
     return csv;
   }
+
+  // A spring rig record from `spec` in mm and N; with `volts`, a voltage
+  // column stepping through 0, 0.5, ..., 2 V every 100 samples.
+  std::string SpringCsv(const fit::SyntheticSpec& spec, bool volts = false) {
+    const fit::SyntheticRecord r = fit::GenerateRecord(spec);
+    std::string csv = std::string("time [s],deflection [mm],force [N]") + (volts ? ",volts [V]\n" : "\n");
+    char line[160];
+    for (std::size_t i = 0; i < r.x.size(); ++i) {
+      std::snprintf(line, sizeof line, "%.6f,%.6f,%.6f", r.t[i], 1000 * r.x[i], r.y[i]);
+      csv += line;
+      if (volts) {
+        std::snprintf(line, sizeof line, ",%.2f", 0.5 * static_cast<double>(i / 100 % 5));
+        csv += line;
+      }
+      csv += "\n";
+    }
+    return csv;
+  }
 };
 
 TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
@@ -204,14 +222,7 @@ TEST_F(IdentifyCli, SpringModelWithALagRunsInSim) {
   spec.effects = {{"lag", {0.02}}};
   spec.noise_sigma = 5;
   spec.seed = 7;
-  const fit::SyntheticRecord r = fit::GenerateRecord(spec);
-  std::string csv = "time [s],deflection [mm],force [N]\n";
-  char line[160];
-  for (std::size_t i = 0; i < r.x.size(); ++i) {
-    std::snprintf(line, sizeof line, "%.6f,%.6f,%.6f\n", r.t[i], 1000 * r.x[i], r.y[i]);
-    csv += line;
-  }
-  const std::string data = Write("spring.csv", csv);
+  const std::string data = Write("spring.csv", SpringCsv(spec));
   const RunResult run = RunQcar("identify " + data + " --x deflection --y force --t time --component spring " +
                                 "--report " + Path("r.json") + " --model-out " + Path("m.json"));
   ASSERT_EQ(run.exit_code, 0) << run.output;
@@ -431,8 +442,10 @@ TEST_F(IdentifyCli, BackwardEliminationUnschedulesThePolynomial) {
 TEST_F(IdentifyCli, AVoltageSchedulesTheFrictionAndAuxColumnsAreChecked) {
   const std::string data = Write("mr.csv", MrDamperCsv());
   const std::string base = "identify " + data + " --x velocity --y force --t time --component damper ";
-  RunResult run = RunQcar(base + "--aux displacement=travel:mm --aux voltage=volts:V --effects coulomb_friction "
-                                 "--max-degree 5 --report " + Path("r.json"));
+  // Both roles at once (the displacement read by position_dependence, tried
+  // and not taken: the record has no stiffness).
+  RunResult run = RunQcar(base + "--aux displacement=travel:mm --aux voltage=volts:V "
+                                 "--effects coulomb_friction,position_dependence --max-degree 5 --report " + Path("r.json"));
   ASSERT_EQ(run.exit_code, 0) << run.output;
   std::ifstream in(Path("r.json"));
   const nlohmann::json report = nlohmann::json::parse(in);
@@ -524,6 +537,67 @@ TEST_F(IdentifyCli, AVoltageSchedulesTheFrictionAndAuxColumnsAreChecked) {
   EXPECT_NE(run.output.find("travel"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("voltage"), std::string::npos) << run.output;
   EXPECT_FALSE(std::filesystem::exists(Path("r3.json")));
+}
+
+// An --aux column that no part of the run reads is a usage error (exit 1)
+// naming the option and the column, before any fit (issue 12): on a spring
+// the displacement is the deflection itself; on a damper only
+// position_dependence, hysteresis, bouc_wen and --joint read it; a voltage
+// needs a move that can schedule something.
+TEST_F(IdentifyCli, AnAuxColumnNothingReadsIsAnError) {
+  fit::SyntheticSpec spec;
+  spec.component = model::ComponentKind::kSpring;
+  spec.polynomial = {0, 30000, 20000};
+  spec.x_low = 0.15;
+  spec.x_high = 0.25;
+  spec.frequencies = {0.5, 1.0};
+  spec.noise_sigma = 5;
+  spec.seed = 8;
+  const std::string spring = Write("spring.csv", SpringCsv(spec, true));
+  const std::string spring_base = "identify " + spring + " --x deflection --y force --t time --component spring ";
+  RunResult run = RunQcar(spring_base + "--aux displacement=deflection --report " + Path("r.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("'--aux displacement=deflection': no part of this run reads the displacement "
+                            "(position_dependence is not applicable: the input is not a velocity; --joint not given)"),
+            std::string::npos)
+      << run.output;
+  run = RunQcar(spring_base + "--aux voltage=volts:V --no-polynomial-schedule --effects position_dependence "
+                              "--report " + Path("r.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("'--aux voltage=volts:V': no part of this run reads the voltage (--no-polynomial-schedule; "
+                            "no effect to schedule: position_dependence is not applicable"),
+            std::string::npos)
+      << run.output;
+
+  const std::string damper = Write("damper.csv", DamperCsv());
+  const std::string damper_base = "identify " + damper + " --x velocity --y force --t time --component damper ";
+  run = RunQcar(damper_base + "--aux displacement=travel --effects coulomb_friction --report " + Path("r.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("'--aux displacement=travel': no part of this run reads the displacement "
+                            "(position_dependence is not in --effects; hysteresis is not in --effects; bouc_wen is "
+                            "not in --effects; --joint not given)"),
+            std::string::npos)
+      << run.output;
+  // The older form, COL alone, is the displacement: the same rule.
+  run = RunQcar(damper_base + "--aux travel --max-effects 0 --report " + Path("r.json"));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_NE(run.output.find("'--aux travel': no part of this run reads the displacement (position_dependence is not "
+                            "tried (--max-effects 0)"),
+            std::string::npos)
+      << run.output;
+  EXPECT_FALSE(std::filesystem::exists(Path("r.json")));
+
+  // Read: position_dependence is tried (and not taken: no stiffness in the record).
+  run = RunQcar(damper_base + "--aux displacement=travel --effects coulomb_friction,position_dependence --max-degree 3 "
+                              "--report " + Path("r.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream in(Path("r.json"));
+  const nlohmann::json report = nlohmann::json::parse(in);
+  bool tried = false;
+  for (const auto& trial : report["steps"][0]) {
+    tried = tried || (trial["type"] == "position_dependence" && trial["applicable"] == true);
+  }
+  EXPECT_TRUE(tried) << report["steps"].dump();
 }
 
 TEST_F(IdentifyCli, BadInputExitsWith2NamingFileLineAndColumn) {
