@@ -28,6 +28,7 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "model/component_model.h"
@@ -131,14 +132,18 @@ T EffectChainRest(int count, const LinkAt& link, const effects::BasicSample<S>& 
 // The sample a chain sees, in its file's coordinates, for a law at input q
 // with rate `rate` (springs, tires) and compression from static
 // `displacement` (dampers), k = s / b (see above). t = 0: drift runs as at
-// the start of the test record (the simulator has no test time).
-inline effects::Sample FileSample(double k, bool velocity_input, double q, double rate, double displacement) {
-  effects::Sample s;
+// the start of the test record (the simulator has no test time). S: double,
+// or a vector of lanes (LawEffectLanes::ForceOnLanes), whose sample leaves
+// motion_previous (a double) unset: the simulator forms never read it.
+template <typename S>
+effects::BasicSample<S> FileSampleOf(const S& k, bool velocity_input, const S& q, const S& rate,
+                                     const S& displacement) {
+  effects::BasicSample<S> s;
   s.t = 0;
   s.segment_start = false;
   s.x = k * q;
   if (velocity_input) {
-    s.rate = 0;
+    s.rate = S(0);
     s.motion = s.x;
     s.displacement = k * displacement;
   } else {
@@ -146,9 +151,19 @@ inline effects::Sample FileSample(double k, bool velocity_input, double q, doubl
     s.motion = s.rate;
     s.displacement = s.x;
   }
-  s.motion_previous = s.motion;
+  if constexpr (std::is_same_v<S, double>) s.motion_previous = s.motion;
   return s;
 }
+inline effects::Sample FileSample(double k, bool velocity_input, double q, double rate, double displacement) {
+  return FileSampleOf<double>(k, velocity_input, q, rate, displacement);
+}
+
+// The effects whose simulator form is plain arithmetic on any scalar and
+// that have no settings (lag, Dahl hysteresis): they run on lane vectors
+// (LawEffectLanes::ForceOnLanes).
+template <typename E>
+inline constexpr bool kRunsOnLaneVectors =
+    std::is_same_v<E, effects::Lag> || std::is_same_v<E, effects::Hysteresis>;
 
 // W chains of one structure (the same effect types in the same order, so the
 // same state offsets) with their own parameters, settings, signs and scales:
@@ -247,6 +262,61 @@ class LawEffectLanes {
       });
     }
     for (int l = 0; l < W; ++l) out[l] = force[l] * from_file_[l];
+  }
+
+  // Whether ForceOnLanes runs this chain: no joint term and only effects
+  // that run on lane vectors (kRunsOnLaneVectors).
+  bool RunsOnLaneVectors() const {
+    if (has_joint_) return false;
+    for (int i = 0; i < count_; ++i) {
+      if (!effects::VisitEffect(type_[i], [](auto e) { return kRunsOnLaneVectors<decltype(e)>; })) return false;
+    }
+    return true;
+  }
+
+  // Force on lanes [g, g + G) held in one lane vector V of G doubles (the
+  // caller's type: Load, Store, arithmetic, abs, KeepUnfused), for a chain
+  // that RunsOnLaneVectors: the same operations per lane as Force, in
+  // registers instead of arrays and with no per-lane loop, so that the
+  // whole chain inlines into the caller's right-hand side. Where Force
+  // passes a value from one loop to the next (the force into the chain,
+  // from one link to the next, out of the chain) the compiler cannot fuse
+  // a product into the next addition, and a fused multiply-add would round
+  // differently; KeepUnfused keeps those boundaries here.
+  template <typename V>
+  V ForceOnLanes(int g, const V& polynomial, const V& q, const V& rate, const V& displacement, const double* state,
+                 double* derivative) const {
+    if (count_ == 0) return polynomial;  // as Force: not mapped there and back
+    V force = polynomial * V::Load(to_file_ + g);
+    V::KeepUnfused(force);
+    const V k = V::Load(input_to_file_ + g);
+    for (int i = 0; i < count_; ++i) {
+      effects::VisitEffect(type_[i], [&](auto e) {
+        using E = decltype(e);
+        if constexpr (kRunsOnLaneVectors<E>) {
+          V parameters[kMaxEffectValues], z[E::kStateSize], dz[E::kStateSize];
+          for (int p = 0; p < kMaxEffectValues; ++p) parameters[p] = V::Load(parameters_[i][p] + g);
+          for (int j = 0; j < E::kStateSize; ++j) z[j] = V::Load(state + (offset_[i] + j) * W + g);
+          const effects::BasicSample<V> s = FileSampleOf<V>(k, velocity_input_, q, rate, displacement);
+          force = EffectLinkForce<E>(nullptr, parameters, s, z, dz, force);  // (no settings)
+          V::KeepUnfused(force);
+          for (int j = 0; j < E::kStateSize; ++j) {
+            V::KeepUnfused(dz[j]);
+            V::Store(derivative + (offset_[i] + j) * W + g, dz[j]);
+          }
+        }
+      });
+    }
+    V out = force * V::Load(from_file_ + g);
+    V::KeepUnfused(out);
+    return out;
+  }
+
+  // The effect states the chain holds.
+  int state_count() const {
+    int n = 0;
+    for (int i = 0; i < count_; ++i) n += effects::VisitEffect(type_[i], [](auto e) { return decltype(e)::kStateSize; });
+    return n;
   }
 
  private:

@@ -60,6 +60,7 @@
 #include <vector>
 
 #include "model/force_law.h"
+#include "sim/lane_vector.h"
 #include "sim/metrics.h"
 #include "sim/quarter_car.h"
 #include "sim/quarter_car_effects.h"
@@ -308,6 +309,8 @@ class BatchQuarterCarWithEffects {
     spring_offset_ = effects[0]->spring_offset;
     damper_offset_ = effects[0]->damper_offset;
     tire_offset_ = effects[0]->tire_offset;
+    on_lane_vectors_ = spring_.RunsOnLaneVectors() && damper_.RunsOnLaneVectors() && tire_.RunsOnLaneVectors() &&
+                       spring_.state_count() + damper_.state_count() + tire_.state_count() == S;
   }
 
   // Lane l's state as the scalar path holds it (the slots past S zero), and back.
@@ -328,6 +331,10 @@ class BatchQuarterCarWithEffects {
   // road point (road.height[l], road.slope[l]): QuarterCarWithEffects::
   // Derivative lane-wise.
   void Derivative(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt, BatchForces<W>& f) const {
+    if (on_lane_vectors_) {
+      DerivativeOnLaneVectors(y, road, dydt, f);
+      return;
+    }
     alignas(64) double polynomial[W], displacement[W], zero[W], tire_rate[W];
     mechanics_.Inputs(y, road.height, f.spring_compression, f.damper_rate, f.tire_compression);
     for (int i = 4 * W; i < (4 + S) * W; ++i) dydt[static_cast<std::size_t>(i)] = 0.0;
@@ -350,6 +357,38 @@ class BatchQuarterCarWithEffects {
     mechanics_.Accelerations(y, f, dydt);
   }
 
+  // Derivative for chains that run on lane vectors (lag, Dahl hysteresis;
+  // LawEffectLanes::ForceOnLanes): the chains in registers, G lanes at a
+  // time, between the polynomials' and the mechanics' lane loops. Every
+  // effect state belongs to a chain here (no clock), so each derivative slot
+  // is written by its effect and none needs zeroing first.
+  [[gnu::flatten]] void DerivativeOnLaneVectors(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt,
+                               BatchForces<W>& f) const {
+    constexpr int G = kLaneGroup<W>;
+    using V = LaneDouble<G>;
+    alignas(64) double spring[W], damper[W], tire[W];
+    mechanics_.Inputs(y, road.height, f.spring_compression, f.damper_rate, f.tire_compression);
+    mechanics_.spring()(f.spring_compression, spring);
+    mechanics_.damper()(f.damper_rate, damper);
+    mechanics_.tire()(f.tire_compression, tire);
+    const double* state = y.data();
+    double* d = dydt.data();
+    const V zero(0.0);  // the inputs a law does not read (Force's zero lanes)
+    for (int g = 0; g < W; g += G) {
+      const V x_s = V::Load(state + kSprungPosition * W + g), x_u = V::Load(state + kUnsprungPosition * W + g);
+      const V v_u = V::Load(state + kUnsprungVelocity * W + g);
+      const V rate = V::Load(f.damper_rate + g);
+      V::Store(f.spring_force + g, spring_.ForceOnLanes(g, V::Load(spring + g), V::Load(f.spring_compression + g), rate,
+                                                        zero, state + spring_offset_ * W, d + spring_offset_ * W));
+      V::Store(f.damper_force + g, damper_.ForceOnLanes(g, V::Load(damper + g), rate, zero, x_u - x_s,
+                                                        state + damper_offset_ * W, d + damper_offset_ * W));
+      V::Store(f.tire_force + g,
+               tire_.ForceOnLanes(g, V::Load(tire + g), V::Load(f.tire_compression + g),
+                                  V::Load(road.slope.data() + g) - v_u, zero, state + tire_offset_ * W, d + tire_offset_ * W));
+    }
+    mechanics_.Accelerations(y, f, dydt);
+  }
+
   void operator()(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt) const {
     BatchForces<W> unused;
     Derivative(y, road, dydt, unused);
@@ -369,6 +408,7 @@ class BatchQuarterCarWithEffects {
   BatchQuarterCar<W> mechanics_;
   model::LawEffectLanes<W> spring_, damper_, tire_;
   int spring_offset_ = 4, damper_offset_ = 4, tire_offset_ = 4;
+  bool on_lane_vectors_ = false;  // DerivativeOnLaneVectors runs the chains
   std::vector<QuarterCarWithEffects> cars_;  // built once per batch, not per step
 };
 

@@ -45,6 +45,34 @@ struct LaneVector {
   }
 };
 
+// G lanes as one number: a LaneVector with the arithmetic operators and
+// abs, so that code written for a scalar T (the effects' simulator forms,
+// model/law_effects.h ForceOnLanes) runs on G lanes at once, lane by lane
+// the same IEEE operations as on a double.
+template <int G>
+struct LaneDouble {
+  using Vector = typename LaneVector<G>::type;
+  Vector v;
+
+  LaneDouble() = default;
+  LaneDouble(double x) : v(LaneVector<G>::Splat(x)) {}  // NOLINT: a scalar is every lane's value
+  explicit LaneDouble(const Vector& x) : v(x) {}
+
+  static LaneDouble Load(const double* p) { return LaneDouble(LaneVector<G>::Load(p)); }
+  static void Store(double* p, const LaneDouble& x) { LaneVector<G>::Store(p, x.v); }
+  // Hides x's origin from the optimizer (no instruction): a product before
+  // this point is not fused into an addition after it, as where the scalar
+  // path computes the two in separate blocks.
+  static void KeepUnfused(LaneDouble& x) { asm("" : "+v"(x.v)); }
+
+  friend LaneDouble operator+(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v + b.v); }
+  friend LaneDouble operator-(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v - b.v); }
+  friend LaneDouble operator*(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v * b.v); }
+  friend LaneDouble operator/(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v / b.v); }
+  friend LaneDouble operator-(const LaneDouble& a) { return LaneDouble(-a.v); }
+  friend LaneDouble abs(const LaneDouble& a) { return LaneDouble(LaneVector<G>::Abs(a.v)); }
+};
+
 // The lane-vector width for a batch of W lanes.
 template <int W>
 inline constexpr int kLaneGroup = W < 8 ? W : 8;
