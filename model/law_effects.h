@@ -274,42 +274,56 @@ class LawEffectLanes {
     return true;
   }
 
-  // Force on lanes [g, g + G) held in one lane vector V of G doubles (the
-  // caller's type: Load, Store, arithmetic, abs, KeepUnfused), for a chain
-  // that RunsOnLaneVectors: the same operations per lane as Force, in
-  // registers instead of arrays and with no per-lane loop, so that the
-  // whole chain inlines into the caller's right-hand side. Where Force
-  // passes a value from one loop to the next (the force into the chain,
-  // from one link to the next, out of the chain) the compiler cannot fuse
-  // a product into the next addition, and a fused multiply-add would round
-  // differently; KeepUnfused keeps those boundaries here.
+  // Force for a chain that RunsOnLaneVectors, its lanes held G at a time in
+  // lane vectors V (the caller's type of G doubles: Load, Store, arithmetic,
+  // abs, KeepUnfused): the same operations per lane as Force, with the
+  // chain's force in registers and one dispatch per effect for all lanes, so
+  // that the caller can inline the whole chain into its right-hand side.
+  // Where Force passes a value from one loop to the next (the force into the
+  // chain, from one link to the next, out of the chain) the compiler cannot
+  // fuse a product into the next addition, and a fused multiply-add would
+  // round differently; KeepUnfused keeps those boundaries here.
   template <typename V>
-  V ForceOnLanes(int g, const V& polynomial, const V& q, const V& rate, const V& displacement, const double* state,
-                 double* derivative) const {
-    if (count_ == 0) return polynomial;  // as Force: not mapped there and back
-    V force = polynomial * V::Load(to_file_ + g);
-    V::KeepUnfused(force);
-    const V k = V::Load(input_to_file_ + g);
+  void ForceOnLanes(const double* polynomial, const double* q, const double* rate, const double* displacement,
+                    const double* state, double* derivative, double* out) const {
+    constexpr int G = static_cast<int>(sizeof(V) / sizeof(double));
+    static_assert(W % G == 0);
+    if (count_ == 0) {  // as Force: the polynomial itself, not mapped there and back
+      for (int l = 0; l < W; ++l) out[l] = polynomial[l];
+      return;
+    }
+    V force[W / G];
+    for (int n = 0; n < W / G; ++n) {
+      force[n] = V::Load(polynomial + n * G) * V::Load(to_file_ + n * G);
+      V::KeepUnfused(force[n]);
+    }
     for (int i = 0; i < count_; ++i) {
       effects::VisitEffect(type_[i], [&](auto e) {
         using E = decltype(e);
         if constexpr (kRunsOnLaneVectors<E>) {
-          V parameters[kMaxEffectValues], z[E::kStateSize], dz[E::kStateSize];
-          for (int p = 0; p < kMaxEffectValues; ++p) parameters[p] = V::Load(parameters_[i][p] + g);
-          for (int j = 0; j < E::kStateSize; ++j) z[j] = V::Load(state + (offset_[i] + j) * W + g);
-          const effects::BasicSample<V> s = FileSampleOf<V>(k, velocity_input_, q, rate, displacement);
-          force = EffectLinkForce<E>(nullptr, parameters, s, z, dz, force);  // (no settings)
-          V::KeepUnfused(force);
-          for (int j = 0; j < E::kStateSize; ++j) {
-            V::KeepUnfused(dz[j]);
-            V::Store(derivative + (offset_[i] + j) * W + g, dz[j]);
+          for (int n = 0; n < W / G; ++n) {
+            const int g = n * G;
+            V parameters[kMaxEffectValues], z[E::kStateSize], dz[E::kStateSize];
+            for (int p = 0; p < kMaxEffectValues; ++p) parameters[p] = V::Load(parameters_[i][p] + g);
+            for (int j = 0; j < E::kStateSize; ++j) z[j] = V::Load(state + (offset_[i] + j) * W + g);
+            const effects::BasicSample<V> s = FileSampleOf<V>(V::Load(input_to_file_ + g), velocity_input_,
+                                                              V::Load(q + g), V::Load(rate + g),
+                                                              V::Load(displacement + g));
+            force[n] = EffectLinkForce<E>(nullptr, parameters, s, z, dz, force[n]);  // (no settings)
+            V::KeepUnfused(force[n]);
+            for (int j = 0; j < E::kStateSize; ++j) {
+              V::KeepUnfused(dz[j]);
+              V::Store(derivative + (offset_[i] + j) * W + g, dz[j]);
+            }
           }
         }
       });
     }
-    V out = force * V::Load(from_file_ + g);
-    V::KeepUnfused(out);
-    return out;
+    for (int n = 0; n < W / G; ++n) {
+      V f = force[n] * V::Load(from_file_ + n * G);
+      V::KeepUnfused(f);
+      V::Store(out + n * G, f);
+    }
   }
 
   // The effect states the chain holds.

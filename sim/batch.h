@@ -358,34 +358,30 @@ class BatchQuarterCarWithEffects {
   }
 
   // Derivative for chains that run on lane vectors (lag, Dahl hysteresis;
-  // LawEffectLanes::ForceOnLanes): the chains in registers, G lanes at a
-  // time, between the polynomials' and the mechanics' lane loops. Every
-  // effect state belongs to a chain here (no clock), so each derivative slot
-  // is written by its effect and none needs zeroing first.
+  // LawEffectLanes::ForceOnLanes), inlined into one function. Every effect
+  // state belongs to a chain here (no clock), so each derivative slot is
+  // written by its effect and none needs zeroing first.
   [[gnu::flatten]] void DerivativeOnLaneVectors(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt,
-                               BatchForces<W>& f) const {
-    constexpr int G = kLaneGroup<W>;
-    using V = LaneDouble<G>;
-    alignas(64) double spring[W], damper[W], tire[W];
+                                                BatchForces<W>& f) const {
+    using V = LaneDouble<kLaneGroup<W>>;
+    alignas(64) double polynomial[W], displacement[W], tire_rate[W];
     mechanics_.Inputs(y, road.height, f.spring_compression, f.damper_rate, f.tire_compression);
-    mechanics_.spring()(f.spring_compression, spring);
-    mechanics_.damper()(f.damper_rate, damper);
-    mechanics_.tire()(f.tire_compression, tire);
+    for (int l = 0; l < W; ++l) {
+      displacement[l] = y[kUnsprungPosition * W + l] - y[kSprungPosition * W + l];
+      tire_rate[l] = road.slope[l] - y[kUnsprungVelocity * W + l];
+    }
     const double* state = y.data();
     double* d = dydt.data();
-    const V zero(0.0);  // the inputs a law does not read (Force's zero lanes)
-    for (int g = 0; g < W; g += G) {
-      const V x_s = V::Load(state + kSprungPosition * W + g), x_u = V::Load(state + kUnsprungPosition * W + g);
-      const V v_u = V::Load(state + kUnsprungVelocity * W + g);
-      const V rate = V::Load(f.damper_rate + g);
-      V::Store(f.spring_force + g, spring_.ForceOnLanes(g, V::Load(spring + g), V::Load(f.spring_compression + g), rate,
-                                                        zero, state + spring_offset_ * W, d + spring_offset_ * W));
-      V::Store(f.damper_force + g, damper_.ForceOnLanes(g, V::Load(damper + g), rate, zero, x_u - x_s,
-                                                        state + damper_offset_ * W, d + damper_offset_ * W));
-      V::Store(f.tire_force + g,
-               tire_.ForceOnLanes(g, V::Load(tire + g), V::Load(f.tire_compression + g),
-                                  V::Load(road.slope.data() + g) - v_u, zero, state + tire_offset_ * W, d + tire_offset_ * W));
-    }
+    const double* unread = polynomial;  // the input a law does not read (Force's zero lanes)
+    mechanics_.spring()(f.spring_compression, polynomial);
+    spring_.template ForceOnLanes<V>(polynomial, f.spring_compression, f.damper_rate, unread,
+                                     state + spring_offset_ * W, d + spring_offset_ * W, f.spring_force);
+    mechanics_.damper()(f.damper_rate, polynomial);
+    damper_.template ForceOnLanes<V>(polynomial, f.damper_rate, unread, displacement, state + damper_offset_ * W,
+                                     d + damper_offset_ * W, f.damper_force);
+    mechanics_.tire()(f.tire_compression, polynomial);
+    tire_.template ForceOnLanes<V>(polynomial, f.tire_compression, tire_rate, unread, state + tire_offset_ * W,
+                                   d + tire_offset_ * W, f.tire_force);
     mechanics_.Accelerations(y, f, dydt);
   }
 
