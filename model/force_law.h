@@ -74,7 +74,9 @@ class ForceLaw {
   // The straight line through (end, value) with `slope`, at q: the kLinear
   // rule. The batched engine (sim/batch.h) evaluates it for every lane and
   // selects per lane instead of branching, with this same arithmetic.
-  static double LinearContinuation(double value, double slope, double q, double end) {
+  // (T: double, or a vector of lanes.)
+  template <typename T>
+  static T LinearContinuation(const T& value, const T& slope, const T& q, const T& end) {
     return value + slope * (q - end);
   }
   // The value and slope the kLinear rule continues with at each end.

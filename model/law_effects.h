@@ -276,25 +276,26 @@ class LawEffectLanes {
 
   // Force for a chain that RunsOnLaneVectors, its lanes held G at a time in
   // lane vectors V (the caller's type of G doubles: Load, Store, arithmetic,
-  // abs, KeepUnfused): the same operations per lane as Force, with the
-  // chain's force in registers and one dispatch per effect for all lanes, so
-  // that the caller can inline the whole chain into its right-hand side.
-  // Where Force passes a value from one loop to the next (the force into the
-  // chain, from one link to the next, out of the chain) the compiler cannot
-  // fuse a product into the next addition, and a fused multiply-add would
-  // round differently; KeepUnfused keeps those boundaries here.
+  // abs, KeepUnfused): polynomial[n], q[n], ... hold lanes [n G, n G + G).
+  // The same operations per lane as Force, with the chain's force in
+  // registers and one dispatch per effect for all lanes, so that the caller
+  // can inline the whole chain into its right-hand side. Where Force passes
+  // a value from one loop to the next (the force into the chain, from one
+  // link to the next, out of the chain) the compiler cannot fuse a product
+  // into the next addition, and a fused multiply-add would round
+  // differently; KeepUnfused keeps those boundaries here.
   template <typename V>
-  void ForceOnLanes(const double* polynomial, const double* q, const double* rate, const double* displacement,
-                    const double* state, double* derivative, double* out) const {
+  void ForceOnLanes(const V* polynomial, const V* q, const V* rate, const V* displacement, const double* state,
+                    double* derivative, double* out) const {
     constexpr int G = static_cast<int>(sizeof(V) / sizeof(double));
     static_assert(W % G == 0);
     if (count_ == 0) {  // as Force: the polynomial itself, not mapped there and back
-      for (int l = 0; l < W; ++l) out[l] = polynomial[l];
+      for (int n = 0; n < W / G; ++n) V::Store(out + n * G, polynomial[n]);
       return;
     }
     V force[W / G];
     for (int n = 0; n < W / G; ++n) {
-      force[n] = V::Load(polynomial + n * G) * V::Load(to_file_ + n * G);
+      force[n] = polynomial[n] * V::Load(to_file_ + n * G);
       V::KeepUnfused(force[n]);
     }
     for (int i = 0; i < count_; ++i) {
@@ -306,9 +307,8 @@ class LawEffectLanes {
             V parameters[kMaxEffectValues], z[E::kStateSize], dz[E::kStateSize];
             for (int p = 0; p < kMaxEffectValues; ++p) parameters[p] = V::Load(parameters_[i][p] + g);
             for (int j = 0; j < E::kStateSize; ++j) z[j] = V::Load(state + (offset_[i] + j) * W + g);
-            const effects::BasicSample<V> s = FileSampleOf<V>(V::Load(input_to_file_ + g), velocity_input_,
-                                                              V::Load(q + g), V::Load(rate + g),
-                                                              V::Load(displacement + g));
+            const effects::BasicSample<V> s =
+                FileSampleOf<V>(V::Load(input_to_file_ + g), velocity_input_, q[n], rate[n], displacement[n]);
             force[n] = EffectLinkForce<E>(nullptr, parameters, s, z, dz, force[n]);  // (no settings)
             V::KeepUnfused(force[n]);
             for (int j = 0; j < E::kStateSize; ++j) {

@@ -110,6 +110,30 @@ struct BatchLaw {
     }
   }
 
+  // out[n] = F at q[n] for lane vectors T of G lanes, q[n] and out[n]
+  // holding lanes [n G, n G + G): operator()'s arithmetic in registers, one
+  // dispatch on the degree for all lanes.
+  template <typename T>
+  void AtLanes(const T* q, T* out) const {
+    switch (degree) {
+      case 0: HornerOnLanes<0>(q, out); break;
+      case 1: HornerOnLanes<1>(q, out); break;
+      case 2: HornerOnLanes<2>(q, out); break;
+      case 3: HornerOnLanes<3>(q, out); break;
+      case 4: HornerOnLanes<4>(q, out); break;
+      case 5: HornerOnLanes<5>(q, out); break;
+      case 6: HornerOnLanes<6>(q, out); break;
+      case 7: HornerOnLanes<7>(q, out); break;
+      case 8: HornerOnLanes<8>(q, out); break;
+      case 9: HornerOnLanes<9>(q, out); break;
+      default: HornerOnLanes<10>(q, out); break;
+    }
+    if (linear) {
+      constexpr int G = static_cast<int>(sizeof(T) / sizeof(double));
+      for (int n = 0; n < W / G; ++n) out[n] = ContinuedAt(n * G, q[n], out[n]);
+    }
+  }
+
   // out[l] = F_l(q[l]) for every lane, as ForceLaw::operator() computes it.
   void operator()(const double* q, double* out) const {
     switch (degree) {
@@ -126,11 +150,7 @@ struct BatchLaw {
       default: Horner<10>(q, out); break;
     }
     if (linear) {
-      for (int l = 0; l < W; ++l) {
-        const double below = model::ForceLaw::LinearContinuation(value_lower[l], slope_lower[l], q[l], lower[l]);
-        const double above = model::ForceLaw::LinearContinuation(value_upper[l], slope_upper[l], q[l], upper[l]);
-        out[l] = q[l] < lower[l] ? below : (q[l] > upper[l] ? above : out[l]);
-      }
+      for (int l = 0; l < W; ++l) out[l] = ContinuedAt(l, q[l], out[l]);
     }
   }
 
@@ -138,11 +158,26 @@ struct BatchLaw {
   static_assert(model::kMaxLawDegree == 10, "extend the degree switch");
   template <int D>
   void Horner(const double* q, double* out) const {
-    for (int l = 0; l < W; ++l) {
-      double sum = c[D][l];
-      for (int k = D - 1; k >= 0; --k) sum = sum * q[l] + c[k][l];
-      out[l] = sum;
-    }
+    for (int l = 0; l < W; ++l) out[l] = HornerAt<D>(l, q[l]);
+  }
+  template <int D, typename T>
+  void HornerOnLanes(const T* q, T* out) const {
+    constexpr int G = static_cast<int>(sizeof(T) / sizeof(double));
+    for (int n = 0; n < W / G; ++n) out[n] = HornerAt<D>(n * G, q[n]);
+  }
+  template <int D, typename T>
+  T HornerAt(int l, const T& q) const {
+    T sum = LoadLanes<T>(c[D] + l);
+    for (int k = D - 1; k >= 0; --k) sum = sum * q + LoadLanes<T>(c[k] + l);
+    return sum;
+  }
+  // The kLinear rule's select (the polynomial's value `inside` within the domain).
+  template <typename T>
+  T ContinuedAt(int l, const T& q, const T& inside) const {
+    const T low = LoadLanes<T>(lower + l), high = LoadLanes<T>(upper + l);
+    const T below = model::ForceLaw::LinearContinuation(LoadLanes<T>(value_lower + l), LoadLanes<T>(slope_lower + l), q, low);
+    const T above = model::ForceLaw::LinearContinuation(LoadLanes<T>(value_upper + l), LoadLanes<T>(slope_upper + l), q, high);
+    return Where(q < low, below, Where(q > high, above, inside));
   }
 };
 
@@ -199,10 +234,17 @@ class BatchQuarterCar {
   template <std::size_t N>
   void Inputs(const std::array<double, N>& y, const Lanes<W>& road, double* z, double* zdot, double* e) const {
     for (int l = 0; l < W; ++l) {
-      z[l] = spring_static_[l] + (y[kUnsprungPosition * W + l] - y[kSprungPosition * W + l]);
-      zdot[l] = y[kUnsprungVelocity * W + l] - y[kSprungVelocity * W + l];
-      e[l] = tire_static_[l] + (road[l] - y[kUnsprungPosition * W + l]);
+      InputsAt(l, y[kSprungPosition * W + l], y[kSprungVelocity * W + l], y[kUnsprungPosition * W + l],
+               y[kUnsprungVelocity * W + l], road[l], z[l], zdot[l], e[l]);
     }
+  }
+  // The same at lanes [l, l + G) held in a lane vector T (or lane l, T = double).
+  template <typename T>
+  void InputsAt(int l, const T& x_s, const T& v_s, const T& x_u, const T& v_u, const T& road, T& z, T& zdot,
+                T& e) const {
+    z = LoadLanes<T>(spring_static_ + l) + (x_u - x_s);
+    zdot = v_u - v_s;
+    e = LoadLanes<T>(tire_static_ + l) + (road - x_u);
   }
   // The polynomials:
   const BatchLaw<W>& spring() const { return spring_; }
@@ -358,30 +400,38 @@ class BatchQuarterCarWithEffects {
   }
 
   // Derivative for chains that run on lane vectors (lag, Dahl hysteresis;
-  // LawEffectLanes::ForceOnLanes), inlined into one function. Every effect
-  // state belongs to a chain here (no clock), so each derivative slot is
-  // written by its effect and none needs zeroing first.
+  // LawEffectLanes::ForceOnLanes), inlined into one function, G lanes per
+  // vector: the law inputs, polynomials and chains in registers, then the
+  // mechanics' lane loops. Every effect state belongs to a chain here (no
+  // clock), so each derivative slot is written by its effect and none needs
+  // zeroing first.
   [[gnu::flatten]] void DerivativeOnLaneVectors(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt,
                                                 BatchForces<W>& f) const {
-    using V = LaneDouble<kLaneGroup<W>>;
-    alignas(64) double polynomial[W], displacement[W], tire_rate[W];
-    mechanics_.Inputs(y, road.height, f.spring_compression, f.damper_rate, f.tire_compression);
-    for (int l = 0; l < W; ++l) {
-      displacement[l] = y[kUnsprungPosition * W + l] - y[kSprungPosition * W + l];
-      tire_rate[l] = road.slope[l] - y[kUnsprungVelocity * W + l];
-    }
+    constexpr int G = kLaneGroup<W>;
+    using V = LaneDouble<G>;
+    V z[W / G], zdot[W / G], e[W / G], displacement[W / G], tire_rate[W / G];
+    V spring[W / G], damper[W / G], tire[W / G], zero[W / G];
     const double* state = y.data();
     double* d = dydt.data();
-    const double* unread = polynomial;  // the input a law does not read (Force's zero lanes)
-    mechanics_.spring()(f.spring_compression, polynomial);
-    spring_.template ForceOnLanes<V>(polynomial, f.spring_compression, f.damper_rate, unread,
-                                     state + spring_offset_ * W, d + spring_offset_ * W, f.spring_force);
-    mechanics_.damper()(f.damper_rate, polynomial);
-    damper_.template ForceOnLanes<V>(polynomial, f.damper_rate, unread, displacement, state + damper_offset_ * W,
-                                     d + damper_offset_ * W, f.damper_force);
-    mechanics_.tire()(f.tire_compression, polynomial);
-    tire_.template ForceOnLanes<V>(polynomial, f.tire_compression, tire_rate, unread, state + tire_offset_ * W,
-                                   d + tire_offset_ * W, f.tire_force);
+    for (int n = 0; n < W / G; ++n) {
+      const int g = n * G;
+      const V x_s = V::Load(state + kSprungPosition * W + g), v_s = V::Load(state + kSprungVelocity * W + g);
+      const V x_u = V::Load(state + kUnsprungPosition * W + g), v_u = V::Load(state + kUnsprungVelocity * W + g);
+      mechanics_.InputsAt(g, x_s, v_s, x_u, v_u, V::Load(road.height.data() + g), z[n], zdot[n], e[n]);
+      V::Store(f.spring_compression + g, z[n]);
+      V::Store(f.damper_rate + g, zdot[n]);
+      V::Store(f.tire_compression + g, e[n]);
+      displacement[n] = x_u - x_s;
+      tire_rate[n] = V::Load(road.slope.data() + g) - v_u;
+      zero[n] = V(0.0);  // the input a law does not read (Force's zero lanes)
+    }
+    mechanics_.spring().AtLanes(z, spring);
+    mechanics_.damper().AtLanes(zdot, damper);
+    mechanics_.tire().AtLanes(e, tire);
+    spring_.ForceOnLanes(spring, z, zdot, zero, state + spring_offset_ * W, d + spring_offset_ * W, f.spring_force);
+    damper_.ForceOnLanes(damper, zdot, zero, displacement, state + damper_offset_ * W, d + damper_offset_ * W,
+                         f.damper_force);
+    tire_.ForceOnLanes(tire, e, tire_rate, zero, state + tire_offset_ * W, d + tire_offset_ * W, f.tire_force);
     mechanics_.Accelerations(y, f, dydt);
   }
 

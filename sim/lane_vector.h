@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 namespace qcar::sim {
 
@@ -71,7 +72,26 @@ struct LaneDouble {
   friend LaneDouble operator/(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v / b.v); }
   friend LaneDouble operator-(const LaneDouble& a) { return LaneDouble(-a.v); }
   friend LaneDouble abs(const LaneDouble& a) { return LaneDouble(LaneVector<G>::Abs(a.v)); }
+
+  // Lane-wise comparisons (all bits set where true) and the select on them.
+  using Mask = typename LaneVector<G>::mask;
+  friend Mask operator<(const LaneDouble& a, const LaneDouble& b) { return a.v < b.v; }
+  friend Mask operator>(const LaneDouble& a, const LaneDouble& b) { return a.v > b.v; }
+  friend LaneDouble Where(const Mask& m, const LaneDouble& a, const LaneDouble& b) { return LaneDouble(m ? a.v : b.v); }
 };
+
+// The same select for one lane.
+inline double Where(bool m, double a, double b) { return m ? a : b; }
+
+// The lanes starting at p as T: p[0] for one lane (double), else T::Load(p).
+template <typename T>
+T LoadLanes(const double* p) {
+  if constexpr (std::is_same_v<T, double>) {
+    return *p;
+  } else {
+    return T::Load(p);
+  }
+}
 
 // The lane-vector width for a batch of W lanes.
 template <int W>
