@@ -440,6 +440,10 @@ class BatchQuarterCarWithEffects {
     Derivative(y, road, dydt, unused);
   }
 
+  // Whether Derivative runs DerivativeOnLaneVectors (every chain of lag and
+  // Dahl hysteresis only, no joint term).
+  bool on_lane_vectors() const { return on_lane_vectors_; }
+
   // Lane l's own system (for the step across a road's jump).
   const QuarterCarWithEffects& lane(int l) const { return cars_[static_cast<std::size_t>(l)]; }
 

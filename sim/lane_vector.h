@@ -10,6 +10,7 @@
 // greater), Abs is std::abs (the sign bit cleared), so a lane's numbers do
 // not depend on G.
 
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <type_traits>
@@ -46,6 +47,15 @@ struct LaneVector {
   }
 };
 
+// The widest vector register of the target, bytes.
+#if defined(__AVX512F__)
+inline constexpr std::size_t kVectorRegisterBytes = 64;
+#elif defined(__AVX__)
+inline constexpr std::size_t kVectorRegisterBytes = 32;
+#else
+inline constexpr std::size_t kVectorRegisterBytes = 16;
+#endif
+
 // G lanes as one number: a LaneVector with the arithmetic operators and
 // abs, so that code written for a scalar T (the effects' simulator forms,
 // model/law_effects.h ForceOnLanes) runs on G lanes at once, lane by lane
@@ -61,10 +71,17 @@ struct LaneDouble {
 
   static LaneDouble Load(const double* p) { return LaneDouble(LaneVector<G>::Load(p)); }
   static void Store(double* p, const LaneDouble& x) { LaneVector<G>::Store(p, x.v); }
-  // Hides x's origin from the optimizer (no instruction): a product before
-  // this point is not fused into an addition after it, as where the scalar
-  // path computes the two in separate blocks.
-  static void KeepUnfused(LaneDouble& x) { asm("" : "+v"(x.v)); }
+  // Hides x's origin from the optimizer (no instruction while x fits one
+  // vector register, else a store and a load): a product before this point
+  // is not fused into an addition after it, as where the scalar path
+  // computes the two in separate blocks.
+  static void KeepUnfused(LaneDouble& x) {
+    if constexpr (sizeof(Vector) <= kVectorRegisterBytes) {
+      asm("" : "+v"(x.v));
+    } else {
+      asm("" : "+m"(x.v));
+    }
+  }
 
   friend LaneDouble operator+(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v + b.v); }
   friend LaneDouble operator-(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v - b.v); }

@@ -288,6 +288,102 @@ TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
   EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values (all within 1e-12 relative)";
 }
 
+// The right-hand side of a batch whose chains run on lane vectors
+// (DerivativeOnLaneVectors: lag and Dahl chains, inputs, polynomials and
+// chains in registers) against QuarterCarWithEffects::Derivative lane by
+// lane, at random states: every derivative component and every law input
+// and force bitwise, under both extrapolation policies (the linear rule's
+// lane select), velocities of both signs, law inputs beyond the domains; and
+// a batch with tire damping (rate_dependence: the lane-wise Force path) the
+// same way. The states come from a generator with a fixed seed.
+TEST(BatchEffects, LaneVectorRightHandSideMatchesScalarDerivativeBitwise) {
+  const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
+  std::mt19937 rng(20261224);
+  auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  compared = not_bitwise = 0;
+  struct Chains {
+    std::vector<model::EffectTerm> spring, damper, tire;
+    bool on_lanes;
+  };
+  const std::vector<Chains> structures = {
+      {{Lag(0.01)}, {Dahl(150, 400)}, {}, true},
+      {{}, {Lag(0.004), Dahl(120, 600)}, {}, true},
+      {{Lag(0.02)}, {Dahl(150, 400)}, {RateDependence(200)}, false},
+  };
+  for (const Chains& chains : structures) {
+    for (const model::Extrapolation policy : {model::Extrapolation::kPolynomial, model::Extrapolation::kLinear}) {
+      std::vector<QuarterCarSetup> setups;
+      for (int l = 0; l < W; ++l) {
+        model::Vehicle v = light;
+        v.sprung_mass *= uniform(0.8, 1.3);
+        v.spring.effects = chains.spring;
+        v.damper.effects = chains.damper;
+        v.tire.effects = chains.tire;
+        for (std::vector<model::EffectTerm>* t : {&v.spring.effects, &v.damper.effects}) {
+          for (model::EffectTerm& term : *t) {
+            for (double& p : term.parameters) p *= uniform(0.5, 2.0);
+          }
+        }
+        setups.push_back(BuildQuarterCar(v, ModelKind::kNonlinear, policy));
+      }
+      std::vector<const QuarterCarParameters*> parameters;
+      std::vector<const EffectLaws*> effects;
+      for (const QuarterCarSetup& s : setups) {
+        parameters.push_back(&s.parameters);
+        effects.push_back(&s.effects);
+      }
+      ASSERT_EQ(setups[0].effects.state_count(), 2);
+      const BatchQuarterCarWithEffects<W, 2> car(parameters, effects);
+      EXPECT_EQ(car.on_lane_vectors(), chains.on_lanes);
+      for (int trial = 0; trial < 50; ++trial) {
+        BatchEffectState<W, 2> y, dydt, rhs;
+        LaneRoadPoints<W> road;
+        for (int l = 0; l < W; ++l) {
+          EffectState lane = car.lane(l).InitialState();
+          lane[kSprungPosition] = uniform(-0.15, 0.15);  // beyond the laws' domains at times
+          lane[kSprungVelocity] = uniform(-2, 2);
+          lane[kUnsprungPosition] = uniform(-0.08, 0.08);
+          lane[kUnsprungVelocity] = uniform(-3, 3);
+          lane[4] += uniform(-300, 300);  // a lag's force or a Dahl z, then the second state
+          lane[5] = uniform(-1, 1);
+          BatchQuarterCarWithEffects<W, 2>::Scatter(y, l, lane);
+          road.height[static_cast<std::size_t>(l)] = uniform(-0.05, 0.05);
+          road.slope[static_cast<std::size_t>(l)] = uniform(-0.5, 0.5);
+        }
+        BatchForces<W> f;
+        car.Derivative(y, road, dydt, f);
+        car(y, road, rhs);
+        for (int l = 0; l < W; ++l) {
+          const std::string who = "trial " + std::to_string(trial) + " lane " + std::to_string(l);
+          EffectState lane_dydt;
+          const QuarterCarForces expected = car.lane(l).Derivative(BatchQuarterCarWithEffects<W, 2>::Gather(y, l),
+                                                                   {road.height[static_cast<std::size_t>(l)],
+                                                                    road.slope[static_cast<std::size_t>(l)]},
+                                                                   lane_dydt);
+          const EffectState got = BatchQuarterCarWithEffects<W, 2>::Gather(dydt, l);
+          const EffectState got_rhs = BatchQuarterCarWithEffects<W, 2>::Gather(rhs, l);
+          for (int c = 0; c < 6; ++c) {
+            ExpectSame(got[static_cast<std::size_t>(c)], lane_dydt[static_cast<std::size_t>(c)],
+                       who + " dydt " + std::to_string(c));
+            ExpectSame(got_rhs[static_cast<std::size_t>(c)], lane_dydt[static_cast<std::size_t>(c)],
+                       who + " operator() " + std::to_string(c));
+          }
+          const QuarterCarForces lane_forces = f.Lane(l);
+          ExpectSame(lane_forces.spring_compression, expected.spring_compression, who + " spring compression");
+          ExpectSame(lane_forces.damper_rate, expected.damper_rate, who + " damper rate");
+          ExpectSame(lane_forces.tire_compression, expected.tire_compression, who + " tire compression");
+          ExpectSame(lane_forces.spring_force, expected.spring_force, who + " spring force");
+          ExpectSame(lane_forces.damper_force, expected.damper_force, who + " damper force");
+          ExpectSame(lane_forces.tire_force, expected.tire_force, who + " tire force");
+        }
+      }
+    }
+  }
+  std::printf("%d values compared, %d not bitwise\n", compared, not_bitwise);
+  EXPECT_EQ(compared, 3 * 2 * 50 * W * 18);
+  EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values";
+}
+
 // The lane-wise metrics (LaneMetricsObserver<16>, lane-wise effect chains)
 // against the width-1 instantiation Simulate runs, on random members: a
 // generator (fixed seed, so the protocol is fixed before any result is seen)
