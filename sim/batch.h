@@ -42,6 +42,12 @@
 // BatchQuarterCarWithEffects below, in batches of their own (one structure of
 // effect chains per batch, so each chain runs lane-wise, and a state sized to
 // the chains' effect states), so this 4-state kernel is unchanged by them.
+// Chains of lag and Dahl hysteresis (the stateful effects `qcar identify`
+// finds) run in lane vectors (sim/lane_vector.h LaneDouble, 8 lanes per
+// AVX-512 register): the law inputs, polynomials, chains and their states'
+// derivatives of one stage in one inlined function, with the effects' own
+// simulator forms on the vector type, so each lane still performs the scalar
+// path's operations; other chains run lane-wise through LawEffectLanes::Force.
 //
 // No allocation and no virtual call happens per step. The metrics of a batch
 // are one LaneMetricsObserver<W> (sim/metrics.h), fed with each step's start
@@ -57,6 +63,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "model/force_law.h"
@@ -110,45 +117,25 @@ struct BatchLaw {
     }
   }
 
-  // out[n] = F at q[n] for lane vectors T of G lanes, q[n] and out[n]
-  // holding lanes [n G, n G + G): operator()'s arithmetic in registers, one
-  // dispatch on the degree for all lanes.
+  // out[n] = F at q[n] for lane vectors T of G lanes (sim/lane_vector.h), q[n]
+  // and out[n] holding lanes [n G, n G + G): operator()'s arithmetic in
+  // registers, one dispatch on the degree for all lanes.
   template <typename T>
   void AtLanes(const T* q, T* out) const {
-    switch (degree) {
-      case 0: HornerOnLanes<0>(q, out); break;
-      case 1: HornerOnLanes<1>(q, out); break;
-      case 2: HornerOnLanes<2>(q, out); break;
-      case 3: HornerOnLanes<3>(q, out); break;
-      case 4: HornerOnLanes<4>(q, out); break;
-      case 5: HornerOnLanes<5>(q, out); break;
-      case 6: HornerOnLanes<6>(q, out); break;
-      case 7: HornerOnLanes<7>(q, out); break;
-      case 8: HornerOnLanes<8>(q, out); break;
-      case 9: HornerOnLanes<9>(q, out); break;
-      default: HornerOnLanes<10>(q, out); break;
-    }
+    constexpr int G = static_cast<int>(sizeof(T) / sizeof(double));
+    WithDegree([&](auto d) {
+      for (int n = 0; n < W / G; ++n) out[n] = HornerAt<decltype(d)::value>(n * G, q[n]);
+    });
     if (linear) {
-      constexpr int G = static_cast<int>(sizeof(T) / sizeof(double));
       for (int n = 0; n < W / G; ++n) out[n] = ContinuedAt(n * G, q[n], out[n]);
     }
   }
 
   // out[l] = F_l(q[l]) for every lane, as ForceLaw::operator() computes it.
   void operator()(const double* q, double* out) const {
-    switch (degree) {
-      case 0: Horner<0>(q, out); break;
-      case 1: Horner<1>(q, out); break;
-      case 2: Horner<2>(q, out); break;
-      case 3: Horner<3>(q, out); break;
-      case 4: Horner<4>(q, out); break;
-      case 5: Horner<5>(q, out); break;
-      case 6: Horner<6>(q, out); break;
-      case 7: Horner<7>(q, out); break;
-      case 8: Horner<8>(q, out); break;
-      case 9: Horner<9>(q, out); break;
-      default: Horner<10>(q, out); break;
-    }
+    WithDegree([&](auto d) {
+      for (int l = 0; l < W; ++l) out[l] = HornerAt<decltype(d)::value>(l, q[l]);
+    });
     if (linear) {
       for (int l = 0; l < W; ++l) out[l] = ContinuedAt(l, q[l], out[l]);
     }
@@ -156,14 +143,22 @@ struct BatchLaw {
 
  private:
   static_assert(model::kMaxLawDegree == 10, "extend the degree switch");
-  template <int D>
-  void Horner(const double* q, double* out) const {
-    for (int l = 0; l < W; ++l) out[l] = HornerAt<D>(l, q[l]);
-  }
-  template <int D, typename T>
-  void HornerOnLanes(const T* q, T* out) const {
-    constexpr int G = static_cast<int>(sizeof(T) / sizeof(double));
-    for (int n = 0; n < W / G; ++n) out[n] = HornerAt<D>(n * G, q[n]);
+  // f(std::integral_constant<int, degree>{}): every degree unrolled.
+  template <typename F>
+  void WithDegree(F&& f) const {
+    switch (degree) {
+      case 0: f(std::integral_constant<int, 0>{}); break;
+      case 1: f(std::integral_constant<int, 1>{}); break;
+      case 2: f(std::integral_constant<int, 2>{}); break;
+      case 3: f(std::integral_constant<int, 3>{}); break;
+      case 4: f(std::integral_constant<int, 4>{}); break;
+      case 5: f(std::integral_constant<int, 5>{}); break;
+      case 6: f(std::integral_constant<int, 6>{}); break;
+      case 7: f(std::integral_constant<int, 7>{}); break;
+      case 8: f(std::integral_constant<int, 8>{}); break;
+      case 9: f(std::integral_constant<int, 9>{}); break;
+      default: f(std::integral_constant<int, 10>{}); break;
+    }
   }
   template <int D, typename T>
   T HornerAt(int l, const T& q) const {
