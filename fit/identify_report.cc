@@ -159,6 +159,16 @@ json ScheduleLagJson(const IdentifySummary& s, const Record& record) {
                              {"unit", "s"}}}};
 }
 
+// Which law --model-out writes (the report's `model_written`): the loop's
+// final law unless a joint law was chosen (fit/identify_joint.h), which then
+// replaces it in the model file while `final`, `parameters` and `test`
+// still describe the loop's law.
+const char* ModelWritten(const Identification& identification) {
+  if (!identification.joint) return "loop";
+  if (identification.joint->with_effects.chosen) return "joint_law_with_effects";
+  return identification.joint->chosen ? "joint_law" : "loop";
+}
+
 json WhitenessJson(const WhitenessTest& w) {
   return {{"test", "Ljung-Box"}, {"q", Number(w.q)},          {"lags", w.lags},
           {"p_value", Number(w.p_value)}, {"level", w.level}, {"white", w.white}};
@@ -206,7 +216,10 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
         entry["delta_bic"] = Number(t.delta_bic);
         entry["qualifies"] = t.qualifies;
         entry["added"] = t.added;
-        if (!t.implausible.empty()) entry["implausible"] = t.implausible;
+        if (!t.implausible.empty()) {
+          entry["refusal"] = RefusalName(t.refusal);
+          entry["implausible"] = t.implausible;
+        }
       }
       list.push_back(entry);
     }
@@ -233,6 +246,8 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                    {"rms", Number(s.residual_after.rms / record.output_to_si)},
                    {"where", where(s.residual_after)},
                    {"structure_left_unexplained", s.structure_left_unexplained},
+                   {"refusals_tried_against_the_final_law_at_step",
+                    s.final_law_step > 0 ? json(s.final_law_step) : json(nullptr)},
                    {"statement", s.structure_left_unexplained ? s.unexplained_text : "the residual is white"},
                    {"before", {{"white", s.residual_before.whiteness.white},
                                {"whiteness", WhitenessJson(s.residual_before.whiteness)},
@@ -247,11 +262,21 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                         {"select_rmse_without", Number(r.select_rmse_without)}});
   }
   for (const auto& r : s.refused) {
+    json needed = json::array();
+    for (const NeededValue& v : r.needed_values) {
+      needed.push_back({{"name", v.name},
+                        {"value", Number(v.value)},
+                        {"unit", v.unit},
+                        {"plausible", json::array({Number(v.plausible[0]), Number(v.plausible[1])})}});
+    }
     refused.push_back({{"step", r.step},
                        {"type", r.type},
-                       {"needed", r.needed},
+                       {"refusal", RefusalName(r.refusal)},
+                       {"needed", needed},
+                       {"reason", r.needed},
                        {"select_rmse", Number(r.select_rmse)},
-                       {"delta_bic", Number(r.delta_bic)}});
+                       {"delta_bic", Number(r.delta_bic)},
+                       {"still_better", r.still_better}});
   }
   for (const auto& m : s.pareto) {
     pareto.push_back({{"model", m.description},
@@ -343,7 +368,9 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                                Format(100 * args.min_improvement) +
                                " % or more and physically plausible values; the largest select improvement is "
                                "added; after each addition an earlier effect this rule would no longer accept "
-                               "is removed (backward elimination)"}}},
+                               "is removed (backward elimination); a candidate refused (implausible values, or a "
+                               "gain that is a function of the input alone) is structure left unexplained only if "
+                               "the same move, tried against the final law, passes this rule and is refused again"}}},
           {"fit", ProtocolScoreJson(s.final.fit, s.baseline.fit, "fit and select rows (the final refit)", false)},
           {"select", ProtocolScoreJson(s.final.select, s.baseline.select,
                                        "every fold's held-out rows, each predicted by the law fitted without it", true)},
@@ -366,6 +393,7 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
           {"residual", residual},
           {"warnings", s.warnings},
           {"joint_law", identification.joint ? JointLawReportJson(*identification.joint, y_unit) : json(nullptr)},
+          {"model_written", ModelWritten(identification)},
           {"qcar_version", kVersion}};
 }
 
@@ -427,6 +455,24 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
   m.stats.cond = std::nan("");
   m.stats.rank = f.parameters;
   m.stats.cv_rmse = std::nan("");
+  if (!law.scheduled) {
+    SetCoefficientIntervals(s.uncertainty, law.degree, input_unit.to_si, y_to_si, &m.stats);
+  } else {
+    // `coefficients` are the intercepts (at s = 0): their intervals are the
+    // report's polynomial_schedule ones; the standard error is the
+    // half-width over the quantile the intervals were drawn with (that of
+    // the coefficient at the low end: half-width / stderr). The slopes'
+    // intervals are coefficient_schedule.slope_intervals_si; the file has
+    // no place for the slopes' standard errors.
+    const EffectSchedule& p = s.polynomial_schedule;
+    std::vector<double> stderr_si;
+    for (int j = 0; j <= law.degree; ++j) {
+      const ParameterEstimate& low = s.uncertainty.parameters[static_cast<std::size_t>(j)];
+      const double t = (low.interval[1] - low.value) / low.stderr_si;
+      stderr_si.push_back((p.intercept_intervals[j][1] - p.intercept_intervals[j][0]) / (2 * t));
+    }
+    SetCoefficientIntervals(stderr_si, p.intercept_intervals, input_unit.to_si, y_to_si, &m.stats);
+  }
   for (const auto& fitted : s.degree_selection.fits) {
     const auto& st = fitted.stats;
     m.degrees.push_back({fitted.degree, st.r2, st.adj_r2, st.rmse / y_to_si, st.error_pct, st.aic, st.bic,
@@ -503,7 +549,7 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
                           {"csv", source.csv_format},
                           {"assume_si", source.assume_si}};
   m.provenance.version = kVersion;
-  if (identification.joint && (identification.joint->chosen || identification.joint->with_effects.chosen)) {
+  if (std::string(ModelWritten(identification)) != "loop") {
     ApplyJointLaw(*identification.joint, input_unit.to_si, record.output_to_si, &m);
   }
   return m;
@@ -527,7 +573,11 @@ std::string IdentifySummaryText(const Identification& identification) {
       } else {
         std::snprintf(line, sizeof line, "  %4zu  %-20s  yes  %14s %9s  %s\n", step + 1, t.type.c_str(),
                       Format(t.select_rmse).c_str(), Format(t.delta_bic, "%.1f").c_str(),
-                      t.added ? "ADDED" : (t.qualifies ? "qualifies" : (t.implausible.empty() ? "-" : "implausible")));
+                      t.added ? "ADDED"
+                      : t.qualifies ? "qualifies"
+                      : t.refusal == Refusal::kImplausible ? "implausible"
+                      : t.refusal == Refusal::kInputShape ? "input shape"
+                                                          : "-");
       }
       out << line;
     }
@@ -558,7 +608,19 @@ std::string IdentifySummaryText(const Identification& identification) {
         << " " << u << " without)\n";
   }
   for (const auto& r : s.refused) {
-    out << "  refused " << r.type << " (step " << r.step << "): " << r.needed << "\n";
+    const bool retry = r.step > static_cast<int>(s.steps.size());
+    out << "  refused " << r.type << " (step " << r.step << (retry ? ", re-tried against the final law" : "") << ", "
+        << (r.refusal == Refusal::kImplausible ? "implausible" : "input shape") << "): ";
+    for (const NeededValue& v : r.needed_values) {
+      const std::string range = std::isinf(v.plausible[1]) ? ">= " + Format(v.plausible[0], "%.4g")
+                                : "in [" + Format(v.plausible[0], "%.4g") + ", " + Format(v.plausible[1], "%.4g") + "]";
+      out << "needed " << v.name << " = " << Format(v.value, "%.4g") << " " << v.unit << " (plausible " << range
+          << " " << v.unit << "); ";
+    }
+    if (r.refusal == Refusal::kInputShape) out << r.needed << "; ";
+    out << (r.still_better ? "still better against the final law: structure left unexplained"
+                           : "moot against the final law (the same move there does not pass the addition rule)")
+        << "\n";
   }
   out << "\nPareto list (fewest parameters for each select RMSE; test RMSE of the same fit-row law, reported "
          "only):\n  params  select RMSE    test RMSE  model\n";
@@ -630,6 +692,11 @@ std::string IdentifySummaryText(const Identification& identification) {
     out << " largest residual for input in [" << Format(where.input_low / input_unit.to_si) << ", "
         << Format(where.input_high / input_unit.to_si) << "] " << input_unit.symbol << " ("
         << Format(where.range_rms_ratio, "%.2f") << " x the overall RMS)\n";
+    std::string still;
+    for (const auto& r : s.refused) {
+      if (r.step == s.final_law_step) still += (still.empty() ? "" : ", ") + r.type;
+    }
+    if (!still.empty()) out << "  refused, and still better against the final law: " << still << "\n";
   }
   if (identification.joint) out << JointLawSummaryText(*identification.joint, units.y.symbol);
   return out.str();
@@ -861,6 +928,28 @@ std::string ResidualCsv(const Identification& identification) {
 }
 
 // ---- fit/uncertainty_report.h (here, beside the helpers the rest of the report uses)
+
+void SetCoefficientIntervals(const std::vector<double>& stderr_si, const std::vector<std::array<double, 2>>& ci95_si,
+                             double input_to_si, double output_to_si, model::FitStatistics* stats) {
+  stats->stderr_raw.clear();
+  stats->ci95.clear();
+  for (std::size_t j = 0; j < stderr_si.size(); ++j) {
+    const double to_file = std::pow(input_to_si, static_cast<double>(j)) / output_to_si;
+    stats->stderr_raw.push_back(stderr_si[j] * to_file);
+    stats->ci95.push_back({ci95_si[j][0] * to_file, ci95_si[j][1] * to_file});
+  }
+}
+
+void SetCoefficientIntervals(const ParameterUncertainty& u, int degree, double input_to_si, double output_to_si,
+                             model::FitStatistics* stats) {
+  std::vector<double> stderr_si;
+  std::vector<std::array<double, 2>> ci95_si;
+  for (int j = 0; j <= degree; ++j) {
+    stderr_si.push_back(u.parameters[static_cast<std::size_t>(j)].stderr_si);
+    ci95_si.push_back(u.parameters[static_cast<std::size_t>(j)].interval);
+  }
+  SetCoefficientIntervals(stderr_si, ci95_si, input_to_si, output_to_si, stats);
+}
 
 json ParameterListJson(const ParameterUncertainty& u) {
   json list = json::array();

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "fit/effect_model.h"
+#include "fit/refusal.h"
 #include "model/effects/effect.h"
 
 namespace qcar::fit {
@@ -32,6 +33,21 @@ namespace qcar::fit {
 // -2746 N/m: a negative stiffness on a damper".
 std::string Implausibility(const EffectInstance& effect, const double* parameters,
                            const model::effects::RecordTraits& traits);
+
+// The same check as values: each parameter outside its rule, with the rule's
+// range (empty when plausible).
+std::vector<NeededValue> ImplausibleValues(const EffectInstance& effect, const double* parameters,
+                                           const model::effects::RecordTraits& traits);
+
+// The whole law at one fit: the first effect other than `skip` (-1: none
+// skipped) whose values, at `parameters` (the law's full vector, SI), break
+// the component's rules, as Implausibility words it; empty when every effect
+// is plausible. A move can be better only by pushing an effect already in the
+// law past its rules (a lag that lets an earlier inertia grow); the loop
+// refuses that move like an implausible candidate, and checks its final law.
+// `needed`, when not null, receives that effect's ImplausibleValues.
+std::string LawImplausibility(const ModelStructure& law, const std::vector<double>& parameters, int skip,
+                              const model::effects::RecordTraits& traits, std::vector<NeededValue>* needed = nullptr);
 
 // The rules for a component, one line each (for reports).
 std::vector<std::string> PlausibilityRules(model::ComponentKind component);

@@ -11,6 +11,7 @@
 #include "model/atomic_file.h"
 #include "model/error.h"
 #include "model/strict_json.h"
+#include "sim/default_step.h"
 
 namespace qcar::sim {
 namespace {
@@ -329,6 +330,15 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& path, std::
                               "the " + c->role + " law is scheduled by the " + c->schedule->role +
                                   ", and qcar sweep takes no schedule (run it with qcar sim --schedule)");
     }
+    // Nor does the batched engine run a damper's acceleration term (an
+    // inertance, model/law_effects.h): refused, never run without it.
+    for (std::size_t i = 0; i < vehicle.damper.effects.size(); ++i) {
+      if (vehicle.damper.effects[i].type != "rate_dependence") continue;
+      throw model::InputError(vehicle.damper.source, 0, "effects[" + std::to_string(i) + "].type",
+                              "rate_dependence on the damper's velocity is an inertance (a force proportional to "
+                              "the relative acceleration), which qcar sweep's batched engine does not run (qcar "
+                              "sim runs it)");
+    }
   } catch (const model::InputError& e) {
     Fail(path, "vehicle", e.what());
   }
@@ -587,7 +597,7 @@ SweepBuilder::Run SweepBuilder::Build(const std::vector<SweepValue>& values) {
   if (!shared) shared = std::make_shared<const Road>(Road::Parse(road_text, t_end, spec_.road_csv));
   run.road = shared;
   run.t_end = t_end;
-  const double requested = dt > 0 ? dt : DefaultTimeStep(run.setup.effective, *shared);
+  const double requested = dt > 0 ? dt : DefaultTimeStep(run.setup, *shared);
   if (!(requested <= t_end)) throw model::InputError("", 0, "dt", "must not exceed t_end");
   run.grid = ChooseStepGrid(t_end, requested, max_steps_);
   return run;
