@@ -28,6 +28,7 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "model/component_model.h"
@@ -132,9 +133,13 @@ T EffectChainRest(int count, const LinkAt& link, const effects::BasicSample<S>& 
 // with rate `rate` (springs, tires; a damper's is the relative acceleration,
 // read only by an acceleration term) and compression from static
 // `displacement` (dampers), k = s / b (see above). t = 0: drift runs as at
-// the start of the test record (the simulator has no test time).
-inline effects::Sample FileSample(double k, bool velocity_input, double q, double rate, double displacement) {
-  effects::Sample s;
+// the start of the test record (the simulator has no test time). S: double,
+// or a vector of lanes (LawEffectLanes::ForceOnLanes), whose sample leaves
+// motion_previous (a double) unset: the simulator forms never read it.
+template <typename S>
+effects::BasicSample<S> FileSampleOf(const S& k, bool velocity_input, const S& q, const S& rate,
+                                     const S& displacement) {
+  effects::BasicSample<S> s;
   s.t = 0;
   s.segment_start = false;
   s.x = k * q;
@@ -147,9 +152,19 @@ inline effects::Sample FileSample(double k, bool velocity_input, double q, doubl
     s.motion = s.rate;
     s.displacement = s.x;
   }
-  s.motion_previous = s.motion;
+  if constexpr (std::is_same_v<S, double>) s.motion_previous = s.motion;
   return s;
 }
+inline effects::Sample FileSample(double k, bool velocity_input, double q, double rate, double displacement) {
+  return FileSampleOf<double>(k, velocity_input, q, rate, displacement);
+}
+
+// The effects whose simulator form is plain arithmetic on any scalar and
+// that have no settings (lag, Dahl hysteresis): they run on lane vectors
+// (LawEffectLanes::ForceOnLanes).
+template <typename E>
+inline constexpr bool kRunsOnLaneVectors =
+    std::is_same_v<E, effects::Lag> || std::is_same_v<E, effects::Hysteresis>;
 
 // W chains of one structure (the same effect types in the same order, so the
 // same state offsets) with their own parameters, settings, signs and scales:
@@ -248,6 +263,75 @@ class LawEffectLanes {
       });
     }
     for (int l = 0; l < W; ++l) out[l] = force[l] * from_file_[l];
+  }
+
+  // Whether ForceOnLanes runs this chain: no joint term and only effects
+  // that run on lane vectors (kRunsOnLaneVectors).
+  bool RunsOnLaneVectors() const {
+    if (has_joint_) return false;
+    for (int i = 0; i < count_; ++i) {
+      if (!effects::VisitEffect(type_[i], [](auto e) { return kRunsOnLaneVectors<decltype(e)>; })) return false;
+    }
+    return true;
+  }
+
+  // Force for a chain that RunsOnLaneVectors, its lanes held G at a time in
+  // lane vectors V (the caller's type of G doubles: Load, Store, arithmetic,
+  // abs, KeepUnfused): polynomial[n], q[n], ... hold lanes [n G, n G + G).
+  // The same operations per lane as Force, with the chain's force in
+  // registers and one dispatch per effect for all lanes, so that the caller
+  // can inline the whole chain into its right-hand side. Where Force passes
+  // a value from one loop to the next (the force into the chain, from one
+  // link to the next, out of the chain) the compiler cannot fuse a product
+  // into the next addition, and a fused multiply-add would round
+  // differently; KeepUnfused keeps those boundaries here.
+  template <typename V>
+  void ForceOnLanes(const V* polynomial, const V* q, const V* rate, const V* displacement, const double* state,
+                    double* derivative, double* out) const {
+    constexpr int G = static_cast<int>(sizeof(V) / sizeof(double));
+    static_assert(W % G == 0);
+    if (count_ == 0) {  // as Force: the polynomial itself, not mapped there and back
+      for (int n = 0; n < W / G; ++n) V::Store(out + n * G, polynomial[n]);
+      return;
+    }
+    V force[W / G];
+    for (int n = 0; n < W / G; ++n) {
+      force[n] = polynomial[n] * V::Load(to_file_ + n * G);
+      V::KeepUnfused(force[n]);
+    }
+    for (int i = 0; i < count_; ++i) {
+      effects::VisitEffect(type_[i], [&](auto e) {
+        using E = decltype(e);
+        if constexpr (kRunsOnLaneVectors<E>) {
+          for (int n = 0; n < W / G; ++n) {
+            const int g = n * G;
+            V parameters[kMaxEffectValues], z[E::kStateSize], dz[E::kStateSize];
+            for (int p = 0; p < kMaxEffectValues; ++p) parameters[p] = V::Load(parameters_[i][p] + g);
+            for (int j = 0; j < E::kStateSize; ++j) z[j] = V::Load(state + (offset_[i] + j) * W + g);
+            const effects::BasicSample<V> s =
+                FileSampleOf<V>(V::Load(input_to_file_ + g), velocity_input_, q[n], rate[n], displacement[n]);
+            force[n] = EffectLinkForce<E>(nullptr, parameters, s, z, dz, force[n]);  // (no settings)
+            V::KeepUnfused(force[n]);
+            for (int j = 0; j < E::kStateSize; ++j) {
+              V::KeepUnfused(dz[j]);
+              V::Store(derivative + (offset_[i] + j) * W + g, dz[j]);
+            }
+          }
+        }
+      });
+    }
+    for (int n = 0; n < W / G; ++n) {
+      V f = force[n] * V::Load(from_file_ + n * G);
+      V::KeepUnfused(f);
+      V::Store(out + n * G, f);
+    }
+  }
+
+  // The effect states the chain holds.
+  int state_count() const {
+    int n = 0;
+    for (int i = 0; i < count_; ++i) n += effects::VisitEffect(type_[i], [](auto e) { return decltype(e)::kStateSize; });
+    return n;
   }
 
  private:

@@ -42,6 +42,12 @@
 // BatchQuarterCarWithEffects below, in batches of their own (one structure of
 // effect chains per batch, so each chain runs lane-wise, and a state sized to
 // the chains' effect states), so this 4-state kernel is unchanged by them.
+// Chains of lag and Dahl hysteresis (the stateful effects `qcar identify`
+// finds) run in lane vectors (sim/lane_vector.h LaneDouble, 8 lanes per
+// AVX-512 register): the law inputs, polynomials, chains and their states'
+// derivatives of one stage in one inlined function, with the effects' own
+// simulator forms on the vector type, so each lane still performs the scalar
+// path's operations; other chains run lane-wise through LawEffectLanes::Force.
 //
 // No allocation and no virtual call happens per step. The metrics of a batch
 // are one LaneMetricsObserver<W> (sim/metrics.h), fed with each step's start
@@ -57,9 +63,11 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "model/force_law.h"
+#include "sim/lane_vector.h"
 #include "sim/metrics.h"
 #include "sim/quarter_car.h"
 #include "sim/quarter_car_effects.h"
@@ -109,39 +117,62 @@ struct BatchLaw {
     }
   }
 
+  // out[n] = F at q[n] for lane vectors T of G lanes (sim/lane_vector.h), q[n]
+  // and out[n] holding lanes [n G, n G + G): operator()'s arithmetic in
+  // registers, one dispatch on the degree for all lanes.
+  template <typename T>
+  void AtLanes(const T* q, T* out) const {
+    constexpr int G = static_cast<int>(sizeof(T) / sizeof(double));
+    WithDegree([&](auto d) {
+      for (int n = 0; n < W / G; ++n) out[n] = HornerAt<decltype(d)::value>(n * G, q[n]);
+    });
+    if (linear) {
+      for (int n = 0; n < W / G; ++n) out[n] = ContinuedAt(n * G, q[n], out[n]);
+    }
+  }
+
   // out[l] = F_l(q[l]) for every lane, as ForceLaw::operator() computes it.
   void operator()(const double* q, double* out) const {
-    switch (degree) {
-      case 0: Horner<0>(q, out); break;
-      case 1: Horner<1>(q, out); break;
-      case 2: Horner<2>(q, out); break;
-      case 3: Horner<3>(q, out); break;
-      case 4: Horner<4>(q, out); break;
-      case 5: Horner<5>(q, out); break;
-      case 6: Horner<6>(q, out); break;
-      case 7: Horner<7>(q, out); break;
-      case 8: Horner<8>(q, out); break;
-      case 9: Horner<9>(q, out); break;
-      default: Horner<10>(q, out); break;
-    }
+    WithDegree([&](auto d) {
+      for (int l = 0; l < W; ++l) out[l] = HornerAt<decltype(d)::value>(l, q[l]);
+    });
     if (linear) {
-      for (int l = 0; l < W; ++l) {
-        const double below = model::ForceLaw::LinearContinuation(value_lower[l], slope_lower[l], q[l], lower[l]);
-        const double above = model::ForceLaw::LinearContinuation(value_upper[l], slope_upper[l], q[l], upper[l]);
-        out[l] = q[l] < lower[l] ? below : (q[l] > upper[l] ? above : out[l]);
-      }
+      for (int l = 0; l < W; ++l) out[l] = ContinuedAt(l, q[l], out[l]);
     }
   }
 
  private:
   static_assert(model::kMaxLawDegree == 10, "extend the degree switch");
-  template <int D>
-  void Horner(const double* q, double* out) const {
-    for (int l = 0; l < W; ++l) {
-      double sum = c[D][l];
-      for (int k = D - 1; k >= 0; --k) sum = sum * q[l] + c[k][l];
-      out[l] = sum;
+  // f(std::integral_constant<int, degree>{}): every degree unrolled.
+  template <typename F>
+  void WithDegree(F&& f) const {
+    switch (degree) {
+      case 0: f(std::integral_constant<int, 0>{}); break;
+      case 1: f(std::integral_constant<int, 1>{}); break;
+      case 2: f(std::integral_constant<int, 2>{}); break;
+      case 3: f(std::integral_constant<int, 3>{}); break;
+      case 4: f(std::integral_constant<int, 4>{}); break;
+      case 5: f(std::integral_constant<int, 5>{}); break;
+      case 6: f(std::integral_constant<int, 6>{}); break;
+      case 7: f(std::integral_constant<int, 7>{}); break;
+      case 8: f(std::integral_constant<int, 8>{}); break;
+      case 9: f(std::integral_constant<int, 9>{}); break;
+      default: f(std::integral_constant<int, 10>{}); break;
     }
+  }
+  template <int D, typename T>
+  T HornerAt(int l, const T& q) const {
+    T sum = LoadLanes<T>(c[D] + l);
+    for (int k = D - 1; k >= 0; --k) sum = sum * q + LoadLanes<T>(c[k] + l);
+    return sum;
+  }
+  // The kLinear rule's select (the polynomial's value `inside` within the domain).
+  template <typename T>
+  T ContinuedAt(int l, const T& q, const T& inside) const {
+    const T low = LoadLanes<T>(lower + l), high = LoadLanes<T>(upper + l);
+    const T below = model::ForceLaw::LinearContinuation(LoadLanes<T>(value_lower + l), LoadLanes<T>(slope_lower + l), q, low);
+    const T above = model::ForceLaw::LinearContinuation(LoadLanes<T>(value_upper + l), LoadLanes<T>(slope_upper + l), q, high);
+    return Where(q < low, below, Where(q > high, above, inside));
   }
 };
 
@@ -198,10 +229,17 @@ class BatchQuarterCar {
   template <std::size_t N>
   void Inputs(const std::array<double, N>& y, const Lanes<W>& road, double* z, double* zdot, double* e) const {
     for (int l = 0; l < W; ++l) {
-      z[l] = spring_static_[l] + (y[kUnsprungPosition * W + l] - y[kSprungPosition * W + l]);
-      zdot[l] = y[kUnsprungVelocity * W + l] - y[kSprungVelocity * W + l];
-      e[l] = tire_static_[l] + (road[l] - y[kUnsprungPosition * W + l]);
+      InputsAt(l, y[kSprungPosition * W + l], y[kSprungVelocity * W + l], y[kUnsprungPosition * W + l],
+               y[kUnsprungVelocity * W + l], road[l], z[l], zdot[l], e[l]);
     }
+  }
+  // The same at lanes [l, l + G) held in a lane vector T (or lane l, T = double).
+  template <typename T>
+  void InputsAt(int l, const T& x_s, const T& v_s, const T& x_u, const T& v_u, const T& road, T& z, T& zdot,
+                T& e) const {
+    z = LoadLanes<T>(spring_static_ + l) + (x_u - x_s);
+    zdot = v_u - v_s;
+    e = LoadLanes<T>(tire_static_ + l) + (road - x_u);
   }
   // The polynomials:
   const BatchLaw<W>& spring() const { return spring_; }
@@ -308,6 +346,8 @@ class BatchQuarterCarWithEffects {
     spring_offset_ = effects[0]->spring_offset;
     damper_offset_ = effects[0]->damper_offset;
     tire_offset_ = effects[0]->tire_offset;
+    on_lane_vectors_ = spring_.RunsOnLaneVectors() && damper_.RunsOnLaneVectors() && tire_.RunsOnLaneVectors() &&
+                       spring_.state_count() + damper_.state_count() + tire_.state_count() == S;
   }
 
   // Lane l's state as the scalar path holds it (the slots past S zero), and back.
@@ -328,6 +368,10 @@ class BatchQuarterCarWithEffects {
   // road point (road.height[l], road.slope[l]): QuarterCarWithEffects::
   // Derivative lane-wise.
   void Derivative(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt, BatchForces<W>& f) const {
+    if (on_lane_vectors_) {
+      DerivativeOnLaneVectors(y, road, dydt, f);
+      return;
+    }
     alignas(64) double polynomial[W], displacement[W], zero[W], tire_rate[W];
     mechanics_.Inputs(y, road.height, f.spring_compression, f.damper_rate, f.tire_compression);
     for (int i = 4 * W; i < (4 + S) * W; ++i) dydt[static_cast<std::size_t>(i)] = 0.0;
@@ -350,10 +394,50 @@ class BatchQuarterCarWithEffects {
     mechanics_.Accelerations(y, f, dydt);
   }
 
+  // Derivative for chains that run on lane vectors (lag, Dahl hysteresis;
+  // LawEffectLanes::ForceOnLanes), inlined into one function, G lanes per
+  // vector: the law inputs, polynomials and chains in registers, then the
+  // mechanics' lane loops. Every effect state belongs to a chain here (no
+  // clock), so each derivative slot is written by its effect and none needs
+  // zeroing first.
+  [[gnu::flatten]] void DerivativeOnLaneVectors(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt,
+                                                BatchForces<W>& f) const {
+    constexpr int G = kLaneGroup<W>;
+    using V = LaneDouble<G>;
+    V z[W / G], zdot[W / G], e[W / G], displacement[W / G], tire_rate[W / G];
+    V spring[W / G], damper[W / G], tire[W / G], zero[W / G];
+    const double* state = y.data();
+    double* d = dydt.data();
+    for (int n = 0; n < W / G; ++n) {
+      const int g = n * G;
+      const V x_s = V::Load(state + kSprungPosition * W + g), v_s = V::Load(state + kSprungVelocity * W + g);
+      const V x_u = V::Load(state + kUnsprungPosition * W + g), v_u = V::Load(state + kUnsprungVelocity * W + g);
+      mechanics_.InputsAt(g, x_s, v_s, x_u, v_u, V::Load(road.height.data() + g), z[n], zdot[n], e[n]);
+      V::Store(f.spring_compression + g, z[n]);
+      V::Store(f.damper_rate + g, zdot[n]);
+      V::Store(f.tire_compression + g, e[n]);
+      displacement[n] = x_u - x_s;
+      tire_rate[n] = V::Load(road.slope.data() + g) - v_u;
+      zero[n] = V(0.0);  // the input a law does not read (Force's zero lanes)
+    }
+    mechanics_.spring().AtLanes(z, spring);
+    mechanics_.damper().AtLanes(zdot, damper);
+    mechanics_.tire().AtLanes(e, tire);
+    spring_.ForceOnLanes(spring, z, zdot, zero, state + spring_offset_ * W, d + spring_offset_ * W, f.spring_force);
+    damper_.ForceOnLanes(damper, zdot, zero, displacement, state + damper_offset_ * W, d + damper_offset_ * W,
+                         f.damper_force);
+    tire_.ForceOnLanes(tire, e, tire_rate, zero, state + tire_offset_ * W, d + tire_offset_ * W, f.tire_force);
+    mechanics_.Accelerations(y, f, dydt);
+  }
+
   void operator()(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt) const {
     BatchForces<W> unused;
     Derivative(y, road, dydt, unused);
   }
+
+  // Whether Derivative runs DerivativeOnLaneVectors (every chain of lag and
+  // Dahl hysteresis only, no joint term).
+  bool on_lane_vectors() const { return on_lane_vectors_; }
 
   // Lane l's own system (for the step across a road's jump).
   const QuarterCarWithEffects& lane(int l) const { return cars_[static_cast<std::size_t>(l)]; }
@@ -369,6 +453,7 @@ class BatchQuarterCarWithEffects {
   BatchQuarterCar<W> mechanics_;
   model::LawEffectLanes<W> spring_, damper_, tire_;
   int spring_offset_ = 4, damper_offset_ = 4, tire_offset_ = 4;
+  bool on_lane_vectors_ = false;  // DerivativeOnLaneVectors runs the chains
   std::vector<QuarterCarWithEffects> cars_;  // built once per batch, not per step
 };
 

@@ -10,8 +10,10 @@
 // greater), Abs is std::abs (the sign bit cleared), so a lane's numbers do
 // not depend on G.
 
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 namespace qcar::sim {
 
@@ -44,6 +46,69 @@ struct LaneVector {
     return v;
   }
 };
+
+// The widest vector register of the target, bytes.
+#if defined(__AVX512F__)
+inline constexpr std::size_t kVectorRegisterBytes = 64;
+#elif defined(__AVX__)
+inline constexpr std::size_t kVectorRegisterBytes = 32;
+#else
+inline constexpr std::size_t kVectorRegisterBytes = 16;
+#endif
+
+// G lanes as one number: a LaneVector with the arithmetic operators and
+// abs, so that code written for a scalar T (the effects' simulator forms,
+// model/law_effects.h ForceOnLanes) runs on G lanes at once, lane by lane
+// the same IEEE operations as on a double.
+template <int G>
+struct LaneDouble {
+  using Vector = typename LaneVector<G>::type;
+  Vector v;
+
+  LaneDouble() = default;
+  LaneDouble(double x) : v(LaneVector<G>::Splat(x)) {}  // NOLINT: a scalar is every lane's value
+  explicit LaneDouble(const Vector& x) : v(x) {}
+
+  static LaneDouble Load(const double* p) { return LaneDouble(LaneVector<G>::Load(p)); }
+  static void Store(double* p, const LaneDouble& x) { LaneVector<G>::Store(p, x.v); }
+  // Hides x's origin from the optimizer (no instruction while x fits one
+  // vector register, else a store and a load): a product before this point
+  // is not fused into an addition after it, as where the scalar path
+  // computes the two in separate blocks.
+  static void KeepUnfused(LaneDouble& x) {
+    if constexpr (sizeof(Vector) <= kVectorRegisterBytes) {
+      asm("" : "+v"(x.v));
+    } else {
+      asm("" : "+m"(x.v));
+    }
+  }
+
+  friend LaneDouble operator+(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v + b.v); }
+  friend LaneDouble operator-(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v - b.v); }
+  friend LaneDouble operator*(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v * b.v); }
+  friend LaneDouble operator/(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v / b.v); }
+  friend LaneDouble operator-(const LaneDouble& a) { return LaneDouble(-a.v); }
+  friend LaneDouble abs(const LaneDouble& a) { return LaneDouble(LaneVector<G>::Abs(a.v)); }
+
+  // Lane-wise comparisons (all bits set where true) and the select on them.
+  using Mask = typename LaneVector<G>::mask;
+  friend Mask operator<(const LaneDouble& a, const LaneDouble& b) { return a.v < b.v; }
+  friend Mask operator>(const LaneDouble& a, const LaneDouble& b) { return a.v > b.v; }
+  friend LaneDouble Where(const Mask& m, const LaneDouble& a, const LaneDouble& b) { return LaneDouble(m ? a.v : b.v); }
+};
+
+// The same select for one lane.
+inline double Where(bool m, double a, double b) { return m ? a : b; }
+
+// The lanes starting at p as T: p[0] for one lane (double), else T::Load(p).
+template <typename T>
+T LoadLanes(const double* p) {
+  if constexpr (std::is_same_v<T, double>) {
+    return *p;
+  } else {
+    return T::Load(p);
+  }
+}
 
 // The lane-vector width for a batch of W lanes.
 template <int W>
