@@ -135,8 +135,8 @@ T IntegrateOverSample(const double* settings, const T* p, const model::effects::
   for (std::size_t i = 0; i < values.size(); ++i) values[i] = ScalarValue(p[i]);
   const int steps = E::Substeps(settings, values.data(), s, ScalarValue(state[0]));
   const double h = s.dt / steps;
+  model::effects::Sample at = s;  // the sample at each stage's velocity (copied once, not per stage)
   const auto rhs = [&](const std::array<T, kSize>& z, double motion, std::array<T, kSize>& dz) {
-    model::effects::Sample at = s;
     at.motion = motion;
     E::SimDerivative(settings, p, z.data(), at, force, dz.data());
   };
@@ -169,6 +169,57 @@ struct LocalJet<Jet<double, N>> {
   using type = Jet<double, 4>;
 };
 inline constexpr int kLocalWidth = 4;
+
+// Where a parameter's Jet is a seed: the one derivative equal to 1 (its
+// index), kZeroSeed when it has none (a parameter outside a sweep's column
+// block), kGeneralSeed otherwise. The chain rule of PredictEach then adds a
+// sparse term's derivative to that one entry; the sum is the same as the
+// full product's (x * 1 = x, x * 0 adds 0).
+inline constexpr int kZeroSeed = -1, kGeneralSeed = -2;
+template <typename Derivatives>
+int SeedIndex(const Derivatives& v) {
+  int index = kZeroSeed;
+  for (int i = 0; i < static_cast<int>(v.size()); ++i) {
+    if (v[i] == 0.0) continue;
+    if (v[i] != 1.0 || index != kZeroSeed) return kGeneralSeed;
+    index = i;
+  }
+  return index;
+}
+
+// A lag's step coefficients (model/effects/lag.h, Lag::StepOf) for each
+// distinct step length of a sweep, computed once each: a record sampled at
+// a fixed rate has a few distinct dt (to rounding), and the exponential and
+// the quotients need not be taken at every sample. At most kLagSteps are
+// kept; past that a step's are computed where needed.
+template <typename T>
+class LagSteps {
+ public:
+  const model::effects::Lag::Step<T>& At(const T& tau, double dt) {
+    if (last_ < dt_.size() && dt_[last_] == dt) return steps_[last_];
+    for (std::size_t i = 0; i < dt_.size(); ++i) {
+      if (dt_[i] == dt) {
+        last_ = i;
+        return steps_[i];
+      }
+    }
+    if (dt_.size() == kLagSteps) {
+      spare_ = model::effects::Lag::StepOf(tau, dt);
+      return spare_;
+    }
+    dt_.push_back(dt);
+    steps_.push_back(model::effects::Lag::StepOf(tau, dt));
+    last_ = dt_.size() - 1;
+    return steps_.back();
+  }
+
+ private:
+  static constexpr std::size_t kLagSteps = 32;
+  std::vector<double> dt_;
+  std::vector<model::effects::Lag::Step<T>> steps_;
+  model::effects::Lag::Step<T> spare_;
+  std::size_t last_ = 0;
+};
 }  // namespace internal
 
 // sink(k, F) with F the law's force at samples[k] (N), k ascending. Runs
@@ -210,6 +261,8 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
     std::vector<T> at;  // the scheduled parameters at the current sample
     bool sparse = false;              // evaluated on Local (see above)
     std::vector<Local> local, local_state;  // its parameters seeded 0..count-1, its state
+    std::vector<int> seeds;           // SeedIndex of each parameter's Jet, when sparse
+    internal::LagSteps<T> lag_steps;  // a plain lag's coefficients (when it is one)
   };
   std::vector<Active> ordered;
   int state_size = 0;
@@ -228,12 +281,16 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
       const int count = e.EffectParameterCount();
       ordered.push_back({e.kind, m.EffectOffset(static_cast<int>(i)), state_size, e.SettingValues(), e.scheduled,
                          e.schedule_low, e.schedule_high, count,
-                         std::vector<T>(e.scheduled ? static_cast<std::size_t>(count) : 0, T(0)), false, {}, {}});
+                         std::vector<T>(e.scheduled ? static_cast<std::size_t>(count) : 0, T(0)), false, {}, {}, {},
+                         {}});
       Active& a = ordered.back();
       if constexpr (kSparse) {
         a.sparse = stage == Stage::kAdditive && !e.scheduled && count <= internal::kLocalWidth;
         if (a.sparse) {
-          for (int j = 0; j < count; ++j) a.local.push_back(Local(p[a.offset + j].a, j));
+          for (int j = 0; j < count; ++j) {
+            a.local.push_back(Local(p[a.offset + j].a, j));
+            a.seeds.push_back(internal::SeedIndex(p[a.offset + j].v));
+          }
           a.local_state.assign(static_cast<std::size_t>(e.workspace_size()), Local(0));
         }
       }
@@ -247,13 +304,17 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
   // The scheduling input the scheduled terms see: s, or its lag u (a T: tau_s is fitted).
   T lagged(0);
   T lag_state[2] = {T(0), T(0)};
+  internal::LagSteps<T> schedule_lag_steps;
   const auto schedule_at = [&](std::size_t k) -> T {
     return m.schedule_lag ? lagged : T(schedule[k]);
   };
   for (std::size_t k = 0; k < samples.size(); ++k) {
     const auto& s = samples[k];
     if (m.schedule_lag) {
-      lagged = model::effects::Lag::Apply<T>(nullptr, p + m.ScheduleLagOffset(), s, lag_state, T(schedule[k]));
+      const T* tau = p + m.ScheduleLagOffset();
+      lagged = s.segment_start
+                   ? model::effects::Lag::Apply<T>(nullptr, tau, s, lag_state, T(schedule[k]))
+                   : model::effects::Lag::Advance(schedule_lag_steps.At(*tau, s.dt), s, lag_state, T(schedule[k]));
     }
     T force;
     if (base) {
@@ -281,7 +342,14 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
             }
           });
           force.a += term.a;
-          for (int j = 0; j < a.count; ++j) force.v += term.v[j] * p[a.offset + j].v;
+          for (int j = 0; j < a.count; ++j) {
+            const int seed = a.seeds[static_cast<std::size_t>(j)];
+            if (seed >= 0) {
+              force.v[seed] += term.v[j];
+            } else if (seed == internal::kGeneralSeed) {
+              force.v += term.v[j] * p[a.offset + j].v;
+            }
+          }
           continue;
         }
       }
@@ -295,6 +363,12 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
         using E = decltype(effect);
         if constexpr (model::effects::IsIntegrated<E>()) {
           return IntegrateOverSample<E>(a.settings.data(), q, s, state.data() + a.state_offset, force);
+        } else if constexpr (std::is_base_of_v<model::effects::Lag, E>) {
+          // A scheduled lag's tau changes from sample to sample: no steps kept.
+          if (s.segment_start || a.scheduled) {
+            return E::template Apply<T>(a.settings.data(), q, s, state.data() + a.state_offset, force);
+          }
+          return E::Advance(a.lag_steps.At(q[0], s.dt), s, state.data() + a.state_offset, force);
         } else {
           return E::template Apply<T>(a.settings.data(), q, s, state.data() + a.state_offset, force);
         }

@@ -34,17 +34,35 @@ struct Lag {
   static std::vector<Setting> Settings(const RecordTraits&) { return {}; }
   static double Signature(const Sample& s, const RecordTraits&, double*) { return -s.baseline_rate; }
 
+  // The recursion's coefficients over a step dt: e and the hold's tau / dt.
+  // They depend on tau and dt only, so a sweep through a record with few
+  // distinct steps may compute them once per step length
+  // (fit/effect_model.h) and Advance with them, the same numbers as Apply.
   template <typename T>
-  static T Apply(const double*, const T* p, const Sample& s, T* state, const T& force) {
+  struct Step {
+    T e, tau_over_dt, one_minus_e;
+  };
+  template <typename T>
+  static Step<T> StepOf(const T& tau, double dt) {
     using std::exp;
+    const T e = exp(-dt / tau);
+    return {e, tau / dt, 1.0 - e};
+  }
+  template <typename T>
+  static T Advance(const Step<T>& c, const Sample& s, T* state, const T& force) {
     if (s.segment_start) {
       state[0] = force;
     } else {
-      const T e = exp(-s.dt / p[0]);
-      state[0] = force + (state[0] - state[1]) * e - (force - state[1]) * (p[0] / s.dt) * (1.0 - e);
+      state[0] = force + (state[0] - state[1]) * c.e - (force - state[1]) * c.tau_over_dt * c.one_minus_e;
     }
     state[1] = force;
     return state[0];
+  }
+
+  template <typename T>
+  static T Apply(const double*, const T* p, const Sample& s, T* state, const T& force) {
+    if (s.segment_start) return Advance(Step<T>{}, s, state, force);
+    return Advance(StepOf(p[0], s.dt), s, state, force);
   }
 
   // Simulator form (sim/quarter_car_effects.h): the ODE the recursion above
