@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 #include <numbers>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <tuple>
@@ -70,8 +71,9 @@ SelectionFit FitModelRows(const ModelStructure& m, const std::vector<double>& st
   const JointFitSummary s = FitJointly(m, record, protocol.model, start, joint);
   fit.parameters = s.parameters;
   fit.trust_radius = s.trust_radius;
-  fit.bic = Bic(SumOfSquares(m, fit.parameters, record, protocol.model) / u2,
-                static_cast<int>(protocol.model.size()), m.ParameterCount());
+  // The fit's own sum when its last cost was swept on doubles (the same sum).
+  const double sse = std::isfinite(s.sse) ? s.sse : SumOfSquares(m, fit.parameters, record, protocol.model);
+  fit.bic = Bic(sse / u2, static_cast<int>(protocol.model.size()), m.ParameterCount());
   return fit;
 }
 
@@ -300,8 +302,11 @@ DegreeChoice RefitAtDegree(const ModelStructure& current, const SelectionFit& cu
   return {candidate, FitModelRows(candidate, start, record, protocol, options.joint)};
 }
 
+// `known`: a refit of `current` at a lower degree already made (the one
+// DescendDegree refused: the same start, so the same fit), not made again.
 DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& current_fit,
-                            const Record& record, const Protocol& protocol, const IdentifyOptions& options) {
+                            const Record& record, const Protocol& protocol, const IdentifyOptions& options,
+                            const std::optional<DegreeChoice>& known) {
   DegreeChoice best{current, current_fit};
   const int distinct = CountDistinct(record.X(), {}, kDistinctCountCap);
   std::vector<int> degrees;
@@ -329,13 +334,20 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
   std::vector<std::size_t> first, between;
   for (std::size_t i = 0; i < degrees.size(); ++i) {
     const bool highest = i + 1 == degrees.size() && degrees[i] > current.degree;
-    (degrees[i] < current.degree || highest ? first : between).push_back(i);
+    if (known && degrees[i] == known->structure.degree && degrees[i] < current.degree) {
+      tried[i] = *known;
+      fitted[i] = 1;
+    } else {
+      (degrees[i] < current.degree || highest ? first : between).push_back(i);
+    }
   }
   refit(first);
   if (!between.empty()) {
     const DegreeChoice& highest = tried.back();
     double best_bic = best.fit.bic;
-    for (std::size_t i : first) best_bic = std::min(best_bic, tried[i].fit.bic);
+    for (std::size_t i = 0; i < tried.size(); ++i) {
+      if (fitted[i]) best_bic = std::min(best_bic, tried[i].fit.bic);
+    }
     const double log_n = std::log(static_cast<double>(protocol.model.size()));
     const int per_degree = current.scheduled ? 2 : 1;
     std::vector<std::size_t> needed;
@@ -367,9 +379,11 @@ DegreeChoice ReselectDegree(const ModelStructure& current, const SelectionFit& c
 // `bic_to_beat` (the current law's) by more than min_delta_bic: then the
 // addition rule rejects it whatever its select RMSE, which is left NaN
 // (IdentifyOptions::cross_validate_rejected). Over the parameter budget it
-// walks down until the law fits the budget.
+// walks down until the law fits the budget. `refused` gets the lower degree's
+// fit that stopped the walk, if one did (ReselectDegree's `known`).
 DegreeChoice DescendDegree(const ModelStructure& candidate, const SelectionFit& candidate_fit, double bic_to_beat,
-                           const Record& record, const Protocol& protocol, const IdentifyOptions& options) {
+                           const Record& record, const Protocol& protocol, const IdentifyOptions& options,
+                           std::optional<DegreeChoice>* refused) {
   DegreeChoice best{candidate, candidate_fit};
   // Each degree less removes at most ln n from the BIC (its SSE cannot fall:
   // the lower polynomial nests in the higher). A candidate that could not
@@ -383,7 +397,10 @@ DegreeChoice DescendDegree(const ModelStructure& candidate, const SelectionFit& 
                         !(bic_to_beat - best_reachable > options.min_delta_bic);
   for (int degree = candidate.degree - 1; degree >= options.baseline.min_degree && !hopeless; --degree) {
     DegreeChoice lower = RefitAtDegree(best.structure, best.fit, degree, record, protocol, options);
-    if (!(lower.fit.bic < best.fit.bic) && WithinBudget(best.structure, options)) break;
+    if (!(lower.fit.bic < best.fit.bic) && WithinBudget(best.structure, options)) {
+      *refused = std::move(lower);
+      break;
+    }
     best = std::move(lower);
   }
   if (options.cross_validate_rejected || bic_to_beat - best.fit.bic > options.min_delta_bic) {
@@ -689,6 +706,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     ModelStructure best_structure;
     int best_replaces = -1;
     bool best_polynomial = false, best_lag = false;
+    std::optional<DegreeChoice> best_refused_degree;
     // The moves: every effect type not in the law; with a scheduling input
     // also the scheduled form of every effect in the law (started at its
     // fit) and of every new effect (started at its plain initial fit).
@@ -708,6 +726,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       // Results of the evaluation.
       ModelStructure candidate;
       SelectionFit scored;
+      std::optional<DegreeChoice> refused_degree;  // DescendDegree's
       int position = 0;
       double test_rmse = 0;
     };
@@ -827,7 +846,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
         }
       }
       DegreeChoice judged = DescendDegree(candidate, FitModelRows(candidate, start_parameters, record, protocol, joint),
-                                          fit.bic, record, protocol, options);
+                                          fit.bic, record, protocol, options, &m.refused_degree);
       candidate = std::move(judged.structure);
       m.scored = std::move(judged.fit);
       m.test_rmse = TestRmse(candidate, m.scored.parameters, record, test_record);
@@ -879,6 +898,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
         best_replaces = m.replaces;
         best_polynomial = m.polynomial;
         best_lag = m.lag;
+        best_refused_degree = m.refused_degree;
       }
       trials.push_back(trial);
     }
@@ -931,7 +951,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     current = best_structure;
     fit = best_fit;
     // An effect can take over what a higher (or need a lower) degree did.
-    const DegreeChoice choice = ReselectDegree(current, fit, record, protocol, options);
+    const DegreeChoice choice = ReselectDegree(current, fit, record, protocol, options, best_refused_degree);
     if (choice.structure.degree != current.degree) {
       summary.degree_changes.push_back({added.type, current.degree, choice.structure.degree});
       current = choice.structure;

@@ -44,6 +44,16 @@ T TransformResidual(const T& e, RobustLoss loss, double scale) {
   return e;
 }
 
+double SumOfSquaresOn(const std::vector<double>& predicted, const Record& record,
+                      const std::vector<int>& rows) {
+  double sse = 0;
+  for (int row : rows) {
+    const double e = record.y[row] - predicted[row];
+    sse += e * e;
+  }
+  return sse;
+}
+
 // The joint fit's cost: the residuals on `rows` and their Jacobian from one
 // forward sweep through the record (PredictEach on Jets of width B,
 // fit/effect_model.h): the effects' states carry their derivatives from
@@ -56,16 +66,22 @@ class SweepCost {
  public:
   SweepCost(const ModelStructure& structure, const Record& record, const std::vector<int>& rows, RobustLoss loss,
             double scale)
-      : structure_(structure), record_(record), loss_(loss), scale_(scale), rows_(static_cast<int>(rows.size())),
+      : structure_(structure), record_(record), rows_list_(rows), loss_(loss), scale_(scale),
+        rows_(static_cast<int>(rows.size())),
         position_(static_cast<std::size_t>(record.size()), -1) {
     for (std::size_t i = 0; i < rows.size(); ++i) position_[static_cast<std::size_t>(rows[i])] = static_cast<int>(i);
   }
 
+  bool squared() const { return loss_ == RobustLoss::kSquared; }
+
   // 0.5 * the sum of the squared (transformed) residuals at p, from one
-  // sweep on doubles; not finite where the law cannot be evaluated.
-  double Cost(const double* p) const {
+  // sweep on doubles; not finite where the law cannot be evaluated. With
+  // `forces`, the force at every sample goes there too (SumOfSquaresAt).
+  double Cost(const double* p, std::vector<double>* forces = nullptr) const {
     double sum = 0;
+    if (forces) forces->resize(record_.samples.size());
     PredictEach(structure_, p, record_.samples, record_.Schedule(), [&](std::size_t sample, double force) {
+      if (forces) (*forces)[sample] = force;
       if (position_[sample] >= 0) {
         const double r = TransformResidual(record_.y[sample] - force, loss_, scale_);
         sum += r * r;
@@ -73,6 +89,9 @@ class SweepCost {
     });
     return 0.5 * sum;
   }
+
+  // SumOfSquares on the rows from the forces Cost gave (the same sum: no sweep).
+  double SumOfSquaresAt(const std::vector<double>& forces) const { return SumOfSquaresOn(forces, record_, rows_list_); }
 
   // The R factor of [J | e] (k + 1 columns) at p, streamed from the sweep
   // (fit/streamed_qr.h), and the cost; false where the law cannot be
@@ -150,6 +169,7 @@ class SweepCost {
 
   const ModelStructure& structure_;
   const Record& record_;
+  const std::vector<int>& rows_list_;
   RobustLoss loss_;
   double scale_;
   int rows_;
@@ -270,6 +290,10 @@ JointFitSummary MinimizeLevenbergMarquardt(const SweepCost& cost, const Bounds& 
   Eigen::MatrixXd r = r_aug.topLeftCorner(std::min<Eigen::Index>(r_aug.rows(), k), k);
   Eigen::VectorXd qte = r_aug.col(k).head(r.rows());
   double radius = options.initial_trust_radius, decrease = 2;
+  // The forces Cost gave at x (x_forces_valid) and at the candidate: the
+  // fit's sum of squares at the end without another sweep (summary.sse).
+  std::vector<double> x_forces, candidate_forces;
+  bool x_forces_valid = false;
   int iterations = 0, invalid = 0;
   bool derivatives_next = true;  // evaluate the next candidate with its derivatives
   const char* why = "maximum iterations";
@@ -309,7 +333,7 @@ JointFitSummary MinimizeLevenbergMarquardt(const SweepCost& cost, const Bounds& 
     if (derivatives_next) {
       finite = cost.Linearize(candidate.data(), &candidate_r_aug, &candidate_cost);
     } else {
-      candidate_cost = cost.Cost(candidate.data());
+      candidate_cost = cost.Cost(candidate.data(), cost.squared() ? &candidate_forces : nullptr);
       finite = std::isfinite(candidate_cost);
     }
     if (!finite) {
@@ -329,6 +353,8 @@ JointFitSummary MinimizeLevenbergMarquardt(const SweepCost& cost, const Bounds& 
     if ((ratio > 1e-3 || tolerance_reached) && actual > 0) {
       xv = candidate;
       x_cost = candidate_cost;
+      x_forces_valid = !derivatives_next && cost.squared();
+      if (x_forces_valid) std::swap(x_forces, candidate_forces);
       if (tolerance_reached) {
         why = "converged (function tolerance)";
         break;
@@ -358,6 +384,7 @@ JointFitSummary MinimizeLevenbergMarquardt(const SweepCost& cost, const Bounds& 
   }
   summary.parameters.assign(xv.data(), xv.data() + k);
   summary.cost = x_cost;
+  if (x_forces_valid) summary.sse = cost.SumOfSquaresAt(x_forces);
   summary.iterations = iterations;
   summary.trust_radius = radius;
   summary.usable = true;
@@ -430,16 +457,6 @@ std::vector<double> Search(const std::vector<model::effects::ParameterSpec>& spe
   for (unsigned i = 0; i < dim; ++i) best[i] = FromSearch(specs[i], state.best_point[i]);
   *best_value = state.best;
   return best;
-}
-
-double SumOfSquaresOn(const std::vector<double>& predicted, const Record& record,
-                      const std::vector<int>& rows) {
-  double sse = 0;
-  for (int row : rows) {
-    const double e = record.y[row] - predicted[row];
-    sse += e * e;
-  }
-  return sse;
 }
 
 bool AllAdditive(const ModelStructure& structure) {
@@ -737,16 +754,16 @@ std::vector<FoldLaw> FitFolds(const ModelStructure& structure, const Record& rec
     for (double c : block_cost) linearized = linearized && std::isfinite(c);
   }
   // One Levenberg-Marquardt step at x from the R factor of [J | e] there
-  // (r, Q^T e; the cost at x is x_cost), projected on the box: the point, the
-  // decrease the linear model predicts, the force at every sample and the
-  // fold's cost there.
+  // (r, Q^T e; the cost at x is x_cost), projected on the box: the point and
+  // the decrease the linear model predicts; with `scored`, also the force at
+  // every sample and the fold's cost there (one sweep on doubles).
   struct StepResult {
     Eigen::VectorXd x;
     double predicted = 0, cost = 0;
     std::vector<double> predicted_force;
   };
   const auto TakeStep = [&](const Eigen::MatrixXd& r, const Eigen::VectorXd& qte, const Eigen::VectorXd& x,
-                            double x_cost, const std::vector<int>& fit_rows) {
+                            double x_cost, const std::vector<int>& fit_rows, bool scored) {
     StepResult out{x, 0, x_cost, {}};
     const Eigen::VectorXd gradient = r.transpose() * qte;
     if (ProjectedGradient(x, gradient, bounds) > 1e-10) {
@@ -755,6 +772,7 @@ std::vector<FoldLaw> FitFolds(const ModelStructure& structure, const Record& rec
       const Eigen::VectorXd taken = out.x - x;
       out.predicted = 0.5 * (qte.squaredNorm() - (qte + r * taken).squaredNorm());
     }
+    if (!scored) return out;
     out.predicted_force = PredictAll(structure, std::vector<double>(out.x.data(), out.x.data() + k), record.samples,
                                      record.Schedule());
     out.cost = 0;
@@ -790,28 +808,26 @@ std::vector<FoldLaw> FitFolds(const ModelStructure& structure, const Record& rec
     const Eigen::VectorXd qte = qr.matrixQR().col(k).head(top);
     Eigen::VectorXd xv(k);
     for (int j = 0; j < k; ++j) xv(j) = std::clamp(optimum[j], bounds.lower[j], bounds.upper[j]);
-    // Step 1, on the shared linearization at x*; it must lower the fold's cost.
-    StepResult first = TakeStep(r, qte, xv, x_cost, folds[f].fit);
-    bool kept = std::isfinite(first.cost) && first.cost <= x_cost;
-    // Step 2, on the fold's own linearization at step 1's end; kept when its
-    // gain ratio is within kTwoStepGainTolerance of 1.
+    // Step 1, on the shared linearization at x*; it must lower the fold's
+    // cost, which the fold's own linearization at its end (step 2's) gives.
+    const StepResult first = TakeStep(r, qte, xv, x_cost, folds[f].fit, false);
+    const SweepCost fold_cost(structure, record, folds[f].fit, options.loss, options.loss_scale);
+    Eigen::MatrixXd r_aug;
+    double cost = 0;
+    bool kept = fold_cost.Linearize(first.x.data(), &r_aug, &cost) && cost <= x_cost;
+    // Step 2, on that linearization; kept when its gain ratio is within
+    // kTwoStepGainTolerance of 1.
     FoldLaw& law = laws[f];
     if (kept) {
-      const SweepCost fold_cost(structure, record, folds[f].fit, options.loss, options.loss_scale);
-      Eigen::MatrixXd r_aug;
-      double cost = 0;
-      kept = fold_cost.Linearize(first.x.data(), &r_aug, &cost);
-      if (kept) {
-        const Eigen::Index rows2 = std::min<Eigen::Index>(r_aug.rows(), k);
-        const StepResult second =
-            TakeStep(r_aug.topLeftCorner(rows2, k), r_aug.col(k).head(rows2), first.x, cost, folds[f].fit);
-        const double actual = cost - second.cost;
-        kept = std::isfinite(second.cost) &&
-               std::abs(actual - second.predicted) <=
-                   std::max(kTwoStepGainTolerance * second.predicted, options.function_tolerance * cost);
-        law.parameters.assign(second.x.data(), second.x.data() + k);
-        law.predicted = second.predicted_force;
-      }
+      const Eigen::Index rows2 = std::min<Eigen::Index>(r_aug.rows(), k);
+      const StepResult second = TakeStep(r_aug.topLeftCorner(rows2, k), r_aug.col(k).head(rows2), first.x, cost,
+                                         folds[f].fit, true);
+      const double actual = cost - second.cost;
+      kept = std::isfinite(second.cost) &&
+             std::abs(actual - second.predicted) <=
+                 std::max(kTwoStepGainTolerance * second.predicted, options.function_tolerance * cost);
+      law.parameters.assign(second.x.data(), second.x.data() + k);
+      law.predicted = second.predicted_force;
     }
     law.stepped = kept;
     if (!kept) refit(f);

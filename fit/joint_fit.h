@@ -31,6 +31,7 @@
 // from the best point.
 
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -61,6 +62,9 @@ struct JointFitOptions {
 struct JointFitSummary {
   std::vector<double> parameters;
   double cost = 0;       // 0.5 * sum of (transformed) squared residuals at the end
+  // SumOfSquares at the end (SI) when the last cost came from a sweep on
+  // doubles with the squared loss (kept from that sweep); NaN otherwise.
+  double sse = std::numeric_limits<double>::quiet_NaN();
   int iterations = 0;
   double trust_radius = 0;  // Levenberg-Marquardt's at the end
   bool usable = false;   // false only when the law cannot be evaluated at the start
