@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "fit/uncertainty_report.h"
 #include "model/polynomial.h"
 
 namespace qcar::fit {
@@ -34,8 +35,12 @@ json WithEffectsJson(const JointWithEffects& w) {
     const EffectInstance& e = w.structure.effects[i];
     json values = json::object();
     for (std::size_t j = 0; j < e.parameters.size(); ++j) {
-      values[e.parameters[j].name] = {{"value", Num(w.parameters[static_cast<std::size_t>(w.structure.EffectOffset(static_cast<int>(i))) + j])},
-                                      {"unit", e.parameters[j].unit}};
+      const ParameterEstimate& p =
+          w.uncertainty.parameters[static_cast<std::size_t>(w.structure.EffectOffset(static_cast<int>(i))) + j];
+      values[e.parameters[j].name] = {{"value", Num(p.value)},
+                                      {"unit", e.parameters[j].unit},
+                                      {"stderr", Num(p.stderr_si)},
+                                      {"ci95", {Num(p.interval[0]), Num(p.interval[1])}}};
     }
     effects.push_back({{"type", e.type()}, {"parameters", std::move(values)}});
   }
@@ -46,7 +51,10 @@ json WithEffectsJson(const JointWithEffects& w) {
                                     ? json(std::vector<double>(w.parameters.begin(), w.parameters.begin() + w.structure.degree + 1))
                                     : json::array()},
           {"joint_scaled_coefficients", w.law.scaled_coefficients},
-          {"parameters", w.parameter_count},
+          {"parameter_count", w.parameter_count},
+          {"parameters", ParameterListJson(w.uncertainty)},
+          {"correlation", CorrelationJson(w.uncertainty)},
+          {"uncertainty", UncertaintyMethodJson(w.uncertainty, "fit and select rows (the model-row fit)")},
           {"rounds", w.rounds},
           {"fit", ScoreJson(w.fit_score, "fit rows (law fitted on the fit and select rows)")},
           {"select", ScoreJson(w.select_score, "select rows (law fitted on the fit and select rows)")},
@@ -54,8 +62,9 @@ json WithEffectsJson(const JointWithEffects& w) {
           {"test", ScoreJson(w.test_score, "test rows (no choice saw them)")},
           {"delta_bic_over_loop", Num(w.delta_bic_loop)},
           {"delta_bic_over_joint", Num(w.delta_bic_joint)},
-          {"units", "effect parameters SI; polynomial and joint coefficients in N, of monomials in the scaled regressors; "
-                    "no intervals (not computed for this fit)"},
+          {"units", "effect parameters SI; polynomial_scaled and joint_scaled_coefficients in N, of monomials in the "
+                    "scaled regressors; `parameters`: the pure part's raw SI coefficients c0..cd, the effects' "
+                    "(SI), the joint monomials' scaled coefficients (N), each with stderr and 95 % interval"},
           {"chosen", w.chosen},
           {"reason", w.reason}};
 }
@@ -65,7 +74,9 @@ json WithEffectsJson(const JointWithEffects& w) {
 JointLawIdentification IdentifyJointLaw(const Record& record, const Record* test_record, const IdentifySummary& loop,
                                         const JointLawOptions& joint, const IdentifyOptions& options) {
   JointLawIdentification out;
-  out.fit = FitJointLaw(record, joint);
+  JointLawOptions joint_options = joint;
+  joint_options.uncertainty = options.uncertainty;
+  out.fit = FitJointLaw(record, joint_options);
   out.predicted = PredictJointLaw(out.fit, record);
   out.fit_score = ScoreRows(out.predicted, record, record.FitRows());
   out.select_score = ScoreRows(out.predicted, record, record.SelectRows());
@@ -95,21 +106,6 @@ json JointLawReportJson(const JointLawIdentification& joint, const std::string& 
     regressors.push_back({{"role", r.role}, {"unit", r.unit}, {"center", r.center}, {"scale", r.scale},
                           {"domain", r.domain}});
   }
-  json parameters = json::array();
-  for (std::size_t j = 0; j < f.names.size(); ++j) {
-    parameters.push_back({{"name", f.names[j]},
-                          {"value", Num(f.values[j])},
-                          {"unit", "N (coefficient of a monomial in scaled regressors)"},
-                          {"stderr", Num(f.stderrs[j])},
-                          {"ci95", {Num(f.ci95[j][0]), Num(f.ci95[j][1])}},
-                          {"flags", f.flags[j]}});
-  }
-  json correlation = json::array();
-  for (const auto& row : f.correlation) {
-    json line = json::array();
-    for (double c : row) line.push_back(Num(c));
-    correlation.push_back(std::move(line));
-  }
   json degrees = json::array();
   for (const auto& d : f.degrees) {
     degrees.push_back({{"total_degree", d.degree}, {"parameters", d.parameters}, {"bic", Num(d.bic)},
@@ -120,9 +116,11 @@ json JointLawReportJson(const JointLawIdentification& joint, const std::string& 
           {"degree_selection", "lowest model-row BIC (the loop's reselection rule)"},
           {"degrees", std::move(degrees)},
           {"monomials", f.law.monomials},
-          {"parameters", std::move(parameters)},
-          {"correlation", std::move(correlation)},
-          {"units", "scores in " + output_unit + "; regressors SI; parameters in N"},
+          {"parameters", ParameterListJson(f.uncertainty)},
+          {"correlation", CorrelationJson(f.uncertainty)},
+          {"uncertainty", UncertaintyMethodJson(f.uncertainty, "fit and select rows (the model-row fit)")},
+          {"units", "scores in " + output_unit + "; regressors SI; parameters: the pure part's raw SI coefficients "
+                    "c0..cd, then the joint monomials' coefficients in N (of monomials in the scaled regressors)"},
           {"fit", ScoreJson(joint.fit_score, "fit rows (law fitted on the fit and select rows)")},
           {"select", ScoreJson(joint.select_score, "select rows (law fitted on the fit and select rows)")},
           {"select_rmse_cv", Num(f.select_rmse)},
@@ -159,8 +157,11 @@ void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, doub
       if (i < 0) continue;
       model::EffectTerm fitted = term;
       const auto offset = static_cast<std::size_t>(w.structure.EffectOffset(i));
-      for (std::size_t j = 0; j < fitted.parameters.size(); ++j) fitted.parameters[j] = w.parameters[offset + j];
       fitted.intervals.clear();
+      for (std::size_t j = 0; j < fitted.parameters.size(); ++j) {
+        fitted.parameters[j] = w.parameters[offset + j];
+        fitted.intervals.push_back(w.uncertainty.parameters[offset + j].interval);
+      }
       kept.push_back(std::move(fitted));
     }
     model->effects = std::move(kept);
@@ -193,8 +194,10 @@ void ApplyJointLaw(const JointLawIdentification& joint, double input_to_si, doub
   model->stats.adj_r2 = std::nan("");
   model->stats.sst = std::nan("");
   model->stats.rank = p;
-  model->stats.stderr_raw.clear();
-  model->stats.ci95.clear();
+  // The pure part's raw coefficients (c0..cd, SI, first in the
+  // uncertainty) in the file's units, like `coefficients`.
+  SetCoefficientIntervals(with_effects ? w.uncertainty : f.uncertainty, f.law.total_degree, input_to_si, output_to_si,
+                          &model->stats);
   model->selection = "identify --joint: total degree " + std::to_string(f.law.total_degree) +
                      " by the lowest model-row BIC; " + joint.reason +
                      (with_effects ? "; with the loop's effects: " + w.reason : "");
@@ -209,6 +212,8 @@ std::string JointLawSummaryText(const JointLawIdentification& joint, const std::
   text += "  select RMSE (cross-validated) " + Text(f.select_rmse) + " " + output_unit + " vs the loop's " +
           Text(joint.loop_select_rmse) + "; test RMSE " + Text(joint.test_score.rmse) + " " + output_unit + "\n";
   text += "  " + joint.reason + "\n";
+  const std::string table_head = "(SI; joint monomials of the scaled regressors in N; ";
+  if (joint.chosen) text += "  its parameters " + table_head + f.uncertainty.method + "):\n" + ParameterTableText(f.uncertainty);
   const JointWithEffects& w = joint.with_effects;
   std::string held;
   for (const std::string& type : w.held_by_joint) held += (held.empty() ? "" : ", ") + type;
@@ -219,6 +224,7 @@ std::string JointLawSummaryText(const JointLawIdentification& joint, const std::
     text += "  with the loop's effects (" + effects + ", " + std::to_string(w.parameter_count) +
             " parameters): select RMSE (cross-validated) " + Text(w.select_rmse) + " " + output_unit +
             "; test RMSE " + Text(w.test_score.rmse) + " " + output_unit + "\n  " + w.reason + "\n";
+    text += "  its parameters " + table_head + w.uncertainty.method + "):\n" + ParameterTableText(w.uncertainty);
   } else {
     text += "  with the loop's effects: " + w.reason + "\n";
   }

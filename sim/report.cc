@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "model/version.h"
+#include "sim/default_step.h"
 
 namespace qcar::sim {
 namespace {
@@ -96,7 +97,8 @@ json SummaryJson(const SimulationSummary& s, const model::Vehicle& vehicle) {
                 {"scaling", c.scaling},
                 {"force_scale", c.scale.force},
                 {"input_scale", c.scale.input},
-                {"rig_sense", model::ToString(c.rig_sense)}};
+                {"rig_sense", model::ToString(c.rig_sense)},
+                {"rig_sense_from", c.rig_sense_from}};
   };
   return {
       {"model", ToString(s.kind)},
@@ -155,8 +157,8 @@ std::vector<QuarterCarSetup> CompareSetups(const model::Vehicle& vehicle, model:
 
 Comparison Compare(const std::vector<QuarterCarSetup>& setups, const Road& road, SimulationOptions options) {
   if (options.dt <= 0) {
-    double dt = DefaultTimeStep(setups[0].effective, road);
-    for (const auto& setup : setups) dt = std::min(dt, DefaultTimeStep(setup.effective, road));
+    double dt = DefaultTimeStep(setups[0], road);
+    for (const auto& setup : setups) dt = std::min(dt, DefaultTimeStep(setup, road));
     options.dt = dt;
   }
   Comparison comparison;
