@@ -54,6 +54,9 @@ def run(qcar, data, work, name, extra, reuse):
         with open(report) as f, open(timing) as g:
             r = json.load(f)
             r.update(json.load(g))
+        # When the run was made (older timing files lack it: their time of writing), so that a
+        # report reusing runs of an earlier qcar says which.
+        r.setdefault("_utc", time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(os.path.getmtime(timing))))
         return r
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.time()
@@ -64,10 +67,11 @@ def run(qcar, data, work, name, extra, reuse):
     with open(report) as f:
         r = json.load(f)
     r["_cpu_s"], r["_wall_s"] = cpu, time.time() - start
+    r["_utc"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     r["_command"] = " ".join(["qcar", "identify", os.path.basename(data)] + TARGET + extra +
                              (["--model-out", name + ".model.json"] if name == CHOSEN else []))
     with open(timing, "w") as g:
-        json.dump({k: r[k] for k in ("_cpu_s", "_wall_s", "_command")}, g)
+        json.dump({k: r[k] for k in ("_cpu_s", "_wall_s", "_command", "_utc")}, g)
     return r
 
 
@@ -196,7 +200,8 @@ def main():
              f"parameters.\n")
     L.append("## Commands\n")
     for name, (desc, r) in results.items():
-        L.append(f"- `{name}`: {desc}, {r['_cpu_s']:.0f} CPU s, {r['_wall_s']:.0f} s wall:  \n  `{r['_command']}`")
+        L.append(f"- `{name}`: {desc}, {r['_cpu_s']:.0f} CPU s, {r['_wall_s']:.0f} s wall, run {r['_utc']}:  \n"
+                 f"  `{r['_command']}`")
     L.append(f"\nMachine: {platform.machine()} ({os.cpu_count()} vCPUs; AMD EPYC Zen 5, shared), load average when this report was written "
              f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f}.\n")
     L.append(f"## The reported model (`{CHOSEN}`)\n")
