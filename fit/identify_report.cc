@@ -298,8 +298,10 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                                      : ", block (s + 2) mod K of segment s selects") +
                 ", the rest fit";
   const bool central = identification.differentiator.central_differences;
+  // Version 2: refusals' `needed` is a list of values, the joint laws'
+  // `parameters` the loop's list, `model_written` added.
   return {{"schema", "qcar.identify_report"},
-          {"version", 1},
+          {"version", 2},
           {"units",
            {{"errors", "rmse, select_rmse, rms, sse: in the output column's unit (" + y_unit +
                            "; sse in its square); bic dimensionless, from SSE in that unit; a candidate's select_rmse is null "

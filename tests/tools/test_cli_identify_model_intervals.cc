@@ -89,6 +89,8 @@ TEST_F(IdentifyModelIntervalsCli, TheLoopsLawCarriesTheReportsCoefficientInterva
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const nlohmann::json report = ReadJson(Path("r.json"));
   const nlohmann::json file = ReadJson(Path("m.json"));
+  EXPECT_EQ(report["schema"], "qcar.identify_report");
+  EXPECT_EQ(report["version"], 2);
   EXPECT_EQ(report["model_written"], "loop");
   EXPECT_EQ(file["version"], 2) << file.dump();
   ASSERT_EQ(file["effects"].size(), 1u) << file["effects"].dump();
