@@ -170,6 +170,20 @@ struct LocalJet<Jet<double, N>> {
 };
 inline constexpr int kLocalWidth = 4;
 
+// On Jets of more than 9 derivatives, ScheduledLocalJet<T>::type is the Jet
+// of 9: a scheduled additive effect of at most 4 parameters, its 2 x 4 ends
+// and the scheduling input it sees (see PredictEach). T itself otherwise.
+template <typename T>
+struct ScheduledLocalJet {
+  using type = T;
+};
+template <template <typename, int> class Jet, int N>
+  requires(N > 9)
+struct ScheduledLocalJet<Jet<double, N>> {
+  using type = Jet<double, 9>;
+};
+inline constexpr int kScheduledLocalWidth = 9;
+
 // Where a parameter's Jet is a seed: the one derivative equal to 1 (its
 // index), kZeroSeed when it has none (a parameter outside a sweep's column
 // block), kGeneralSeed otherwise. The chain rule of PredictEach then adds a
@@ -238,9 +252,14 @@ class LagSteps {
 // with its own parameters, and its term is added by the chain rule,
 // dF/dtheta += sum_j dterm/dq_j dq_j/dtheta (dq_j/dtheta is q_j's seed). The
 // value and the derivatives are the same; a Bouc-Wen state's RK4 substeps
-// then carry 4 derivatives, not the whole law's. (A scheduled effect's
-// parameters vary from sample to sample, so its state's sensitivities do not
-// factor this way: it takes the whole-law Jets.)
+// then carry 4 derivatives, not the whole law's.
+//
+// A scheduled additive effect is sparse the same way, on a Jet of 9: its
+// parameters at a sample are affine in its 2k ends with the weight w of the
+// scheduling input, and w depends on no parameter but tau_s, the input's lag.
+// Its term and state therefore depend on its ends and tau_s alone: the ends
+// are seeded 0..2k-1 and tau_s 2k (w carries dw/dtau_s there). Not w itself:
+// a state's sensitivity to an earlier sample's w is not one to this one's.
 //
 // With `base` (one value per sample, N), base[k] takes the polynomial's
 // place and p's polynomial coefficients are not read: a search that holds
@@ -251,7 +270,9 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
                  const double* schedule, Sink&& sink, const double* base = nullptr) {
   using model::effects::Stage;
   using Local = typename internal::LocalJet<T>::type;
+  using ScheduledLocal = typename internal::ScheduledLocalJet<T>::type;
   constexpr bool kSparse = !std::is_same_v<Local, T>;
+  constexpr bool kScheduledSparse = !std::is_same_v<ScheduledLocal, T>;
   struct Active {
     int kind, offset, state_offset;
     std::vector<double> settings;
@@ -259,8 +280,10 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
     double low, high;
     int count;
     std::vector<T> at;  // the scheduled parameters at the current sample
-    bool sparse = false;              // evaluated on Local (see above)
+    // Evaluated on Local (plain) or ScheduledLocal (scheduled): see above.
+    bool sparse = false;
     std::vector<Local> local, local_state;  // its parameters seeded 0..count-1, its state
+    std::vector<ScheduledLocal> ends, at_local, scheduled_state;  // its ends seeded 0..2k-1, their values at w, its state
     std::vector<int> seeds;           // SeedIndex of each parameter's Jet, when sparse
     internal::LagSteps<T> lag_steps;  // a plain lag's coefficients (when it is one)
   };
@@ -279,25 +302,49 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
         throw std::invalid_argument("Predict: " + e.type() + " is scheduled and the record has no scheduling input");
       }
       const int count = e.EffectParameterCount();
-      ordered.push_back({e.kind, m.EffectOffset(static_cast<int>(i)), state_size, e.SettingValues(), e.scheduled,
-                         e.schedule_low, e.schedule_high, count,
-                         std::vector<T>(e.scheduled ? static_cast<std::size_t>(count) : 0, T(0)), false, {}, {}, {},
-                         {}});
-      Active& a = ordered.back();
+      Active& a = ordered.emplace_back();
+      a.kind = e.kind;
+      a.offset = m.EffectOffset(static_cast<int>(i));
+      a.state_offset = state_size;
+      a.settings = e.SettingValues();
+      a.scheduled = e.scheduled;
+      a.low = e.schedule_low;
+      a.high = e.schedule_high;
+      a.count = count;
+      a.at.assign(e.scheduled ? static_cast<std::size_t>(count) : 0, T(0));
+      const bool small_additive = stage == Stage::kAdditive && count <= internal::kLocalWidth;
+      const int seeded = e.scheduled ? 2 * count : count;
       if constexpr (kSparse) {
-        a.sparse = stage == Stage::kAdditive && !e.scheduled && count <= internal::kLocalWidth;
-        if (a.sparse) {
-          for (int j = 0; j < count; ++j) {
-            a.local.push_back(Local(p[a.offset + j].a, j));
-            a.seeds.push_back(internal::SeedIndex(p[a.offset + j].v));
-          }
+        if (small_additive && !e.scheduled) {
+          a.sparse = true;
+          for (int j = 0; j < count; ++j) a.local.push_back(Local(p[a.offset + j].a, j));
           a.local_state.assign(static_cast<std::size_t>(e.workspace_size()), Local(0));
+        }
+      }
+      if constexpr (kScheduledSparse) {
+        // A lagged input's weight w is seeded with tau_s: w at every sample depends on it alone.
+        const bool tau_seeded = !m.schedule_lag ||
+                                internal::SeedIndex(p[m.ScheduleLagOffset()].v) != internal::kGeneralSeed;
+        if (small_additive && e.scheduled && tau_seeded) {
+          a.sparse = true;
+          for (int j = 0; j < seeded; ++j) a.ends.push_back(ScheduledLocal(p[a.offset + j].a, j));
+          a.at_local.assign(static_cast<std::size_t>(count), ScheduledLocal(0));
+          a.scheduled_state.assign(static_cast<std::size_t>(e.workspace_size()), ScheduledLocal(0));
+        }
+      }
+      if constexpr (kSparse) {
+        if (a.sparse) {
+          for (int j = 0; j < seeded; ++j) a.seeds.push_back(internal::SeedIndex(p[a.offset + j].v));
         }
       }
       state_size += m.effects[i].workspace_size();
     }
   }
   std::vector<T> state(static_cast<std::size_t>(state_size), T(0));
+  int tau_seed = internal::kZeroSeed;  // the lagged input's tau_s seed, for the scheduled sparse effects
+  if constexpr (kScheduledSparse) {
+    if (m.schedule_lag) tau_seed = internal::SeedIndex(p[m.ScheduleLagOffset()].v);
+  }
   if (m.schedule_lag && schedule == nullptr) {
     throw std::invalid_argument("Predict: the scheduling input is lagged and the record has no scheduling input");
   }
@@ -333,24 +380,45 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
     for (Active& a : ordered) {
       if constexpr (kSparse) {
         if (a.sparse) {
-          const Local term = model::effects::VisitEffect(a.kind, [&](auto effect) -> Local {
-            using E = decltype(effect);
-            if constexpr (model::effects::IsIntegrated<E>()) {
-              return IntegrateOverSample<E>(a.settings.data(), a.local.data(), s, a.local_state.data(), Local(0));
-            } else {
-              return E::template Apply<Local>(a.settings.data(), a.local.data(), s, a.local_state.data(), Local(0));
+          // The additive term on its own Jet, then the chain rule into force.
+          const auto add = [&](auto* q, auto* local_state, int seeded) {
+            using L = std::remove_pointer_t<decltype(q)>;
+            const L term = model::effects::VisitEffect(a.kind, [&](auto effect) -> L {
+              using E = decltype(effect);
+              if constexpr (model::effects::IsIntegrated<E>()) {
+                return IntegrateOverSample<E>(a.settings.data(), q, s, local_state, L(0));
+              } else {
+                return E::template Apply<L>(a.settings.data(), q, s, local_state, L(0));
+              }
+            });
+            force.a += term.a;
+            for (int j = 0; j < seeded; ++j) {
+              const int seed = a.seeds[static_cast<std::size_t>(j)];
+              if (seed >= 0) {
+                force.v[seed] += term.v[j];
+              } else if (seed == internal::kGeneralSeed) {
+                force.v += term.v[j] * p[a.offset + j].v;
+              }
             }
-          });
-          force.a += term.a;
-          for (int j = 0; j < a.count; ++j) {
-            const int seed = a.seeds[static_cast<std::size_t>(j)];
-            if (seed >= 0) {
-              force.v[seed] += term.v[j];
-            } else if (seed == internal::kGeneralSeed) {
-              force.v += term.v[j] * p[a.offset + j].v;
-            }
+            return term;
+          };
+          if (!a.scheduled) {
+            add(a.local.data(), a.local_state.data(), a.count);
+            continue;
           }
-          continue;
+          if constexpr (kScheduledSparse) {
+            const T w = (schedule_at(k) - a.low) / (a.high - a.low);
+            const int slot = 2 * a.count;  // tau_s's seed, with a lagged input
+            ScheduledLocal local_w(w.a);
+            if (tau_seed >= 0) local_w.v[slot] = w.v[tau_seed];  // dw/dtau_s
+            for (int j = 0; j < a.count; ++j) {
+              const std::size_t low = static_cast<std::size_t>(j), high = low + static_cast<std::size_t>(a.count);
+              a.at_local[low] = a.ends[low] + (a.ends[high] - a.ends[low]) * local_w;
+            }
+            const ScheduledLocal term = add(a.at_local.data(), a.scheduled_state.data(), slot);
+            if (tau_seed >= 0) force.v[tau_seed] += term.v[slot];
+            continue;
+          }
         }
       }
       const T* q = p + a.offset;

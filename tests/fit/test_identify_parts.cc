@@ -126,6 +126,74 @@ TEST(EffectJacobians, AutodiffMatchesCentralDifferences) {
   }
 }
 
+// Each additive effect scheduled on a voltage-like input, with and without
+// the input's lag: on a Jet of 20 (where the effect's sensitivities are
+// carried on a Jet of its own, fit/effect_model.h) the derivative of every
+// predicted force with respect to every parameter (the polynomial, tau_s,
+// both ends of the effect) matches central differences of the double-valued
+// prediction with a relative step of 1e-6.
+TEST(EffectJacobians, ScheduledAdditiveEffectsMatchCentralDifferences) {
+  const auto samples = DamperSamples(400, 0.005);
+  std::vector<double> voltage(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) voltage[i] = 1.2 + 1.1 * std::sin(2 * kPi * 0.7 * samples[i].t);
+  model::effects::RecordTraits traits = DamperTraits();
+  traits.input = model::Dimension::kLength;
+  int checked = 0;
+  for (int kind = 0; kind < model::effects::kEffectCount; ++kind) {
+    fit::ModelStructure plain;
+    plain.degree = 2;
+    plain.scaling = {0.0, 0.5};
+    plain.effects = {fit::MakeEffectInstance(kind, traits)};
+    if (plain.effects[0].stage() != model::effects::Stage::kAdditive || plain.effects[0].parameters.size() > 4) continue;
+    std::vector<double> p = {30, 1200, 150};
+    const std::vector<double> effect = InteriorParameters(plain.effects[0]);
+    p.insert(p.end(), effect.begin(), effect.end());
+    if (plain.effects[0].type() == "bump_stop") p[4] = 0.1;  // threshold inside the data
+    fit::ModelStructure scheduled;
+    p = fit::ScheduleEffect(plain, p, 0, 0.0, 2.5, "voltage", "V", &scheduled);
+    // The high end away from the low one, inside the box.
+    const auto& specs = scheduled.effects[0].parameters;
+    const int count = scheduled.effects[0].EffectParameterCount();
+    for (int j = 0; j < count; ++j) {
+      const auto& spec = specs[static_cast<std::size_t>(count + j)];
+      double& high = p[static_cast<std::size_t>(3 + count + j)];
+      const bool logarithmic = spec.lower > 0 && spec.upper > 100 * spec.lower;
+      high = logarithmic ? high * std::pow(spec.upper / spec.lower, 0.1) : high + 0.21 * (spec.upper - spec.lower);
+    }
+    for (bool lagged : {false, true}) {
+      SCOPED_TRACE(model::effects::EffectTypeName(kind) + (lagged ? " with the input lagged" : ""));
+      fit::ModelStructure m = scheduled;
+      std::vector<double> q = p;
+      if (lagged) q = fit::LagSchedule(scheduled, p, 0.05, 1e-3, 1.0, &m);
+      const int k = static_cast<int>(q.size());
+      using Jet = ceres::Jet<double, 20>;
+      ASSERT_LE(k, 20);
+      std::vector<Jet> jq(k);
+      for (int j = 0; j < k; ++j) jq[j] = Jet(q[j], j);
+      std::vector<Jet> out(samples.size());
+      fit::Predict(m, jq.data(), samples, out.data(), voltage.data());
+      for (int j = 0; j < k; ++j) {
+        const double h = 1e-6 * std::max(std::abs(q[j]), 1e-3);
+        std::vector<double> plus = q, minus = q;
+        plus[j] += h;
+        minus[j] -= h;
+        const auto fp = fit::PredictAll(m, plus, samples, voltage.data());
+        const auto fm = fit::PredictAll(m, minus, samples, voltage.data());
+        double worst = 0, scale = 0;
+        for (std::size_t i = 0; i < samples.size(); ++i) {
+          const double numeric = (fp[i] - fm[i]) / (2 * h);
+          worst = std::max(worst, std::abs(numeric - out[i].v[j]));
+          scale = std::max(scale, std::abs(numeric));
+        }
+        EXPECT_LE(worst, 1e-5 * scale + 1e-9) << "parameter " << j;
+        EXPECT_GT(scale, 0) << "the force does not depend on parameter " << j;
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 2 * 4);  // Bouc-Wen, hysteresis, friction and rate_dependence at least, each both ways
+}
+
 // lag: a step of the static force relaxes as 1 - exp(-t / tau).
 TEST(EffectRecursions, LagStepResponseIsExponential) {
   fit::ModelStructure m;
