@@ -24,6 +24,14 @@ target_sources(qcar_fit PRIVATE differentiate.cc record.cc effect_model.cc joint
                uncertainty.cc plausibility.cc bandwidth.cc confound.cc
                joint_law_fit.cc identify_joint.cc unschedule.cc joint_with_effects.cc)
 target_link_libraries(qcar_fit PRIVATE Ceres::ceres NLopt::nlopt)
+# fit/joint_fit.cc instantiates the Jacobian sweep on every Jet width, which
+# uses up GCC's budget for inlining into one unit (--param inline-unit-growth,
+# 40 % by default). The Jets' small Eigen vector operations then stay calls;
+# on the Dyke record they were 60 % of a scheduled Bouc-Wen state's RK4
+# (README, Speed). At 80 all of them are inlined.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(joint_fit.cc PROPERTIES COMPILE_OPTIONS "--param=inline-unit-growth=80")
+endif()
 
 # --- System identification by simulation error (issue 10): fit/ uses sim/'s RK engine ---
 target_sources(qcar_fit PRIVATE covariance.cc system_record.cc oscillator_structure.cc system_fit.cc
