@@ -217,10 +217,12 @@ def main():
         ci = p.get("ci95") or [None, None]
         L.append(f"| `{p['name']}` | {p['value']:.6g} | {p['unit']} | [{fmt(ci[0], '.4g')}, {fmt(ci[1], '.4g')}] | "
                  f"{', '.join(p.get('flags', []))} |")
+    types = {e["type"] for e in chosen["effects_added"]}
+    hysteretic = "Bouc-Wen" if "bouc_wen" in types else "Dahl" if "hysteresis" in types else "effect"
     L.append("\nThe record is identified as a `generic` component (the target command gives no `--component`), "
              "so no sign or range rules (fit/plausibility.h) apply: the friction force at the low end of the "
              "voltage's range is negative, which `--component damper` would refuse; the voltage is below 0 V "
-             "in few samples, and the Dahl and polynomial terms share the low-voltage force with it.")
+             f"in few samples, and the {hysteretic} and polynomial terms share the low-voltage force with it.")
     damper = results.get("damper20")
     if damper:
         d = damper[1]
@@ -252,10 +254,11 @@ def main():
             f.readline()
             s0 = float(f.readline().split(",")[1])
         c0 = m["coefficients_si"][0] + (m["coefficient_schedule"]["slopes_si"][0] if m.get("coefficient_schedule") else 0) * s0
+        has_lag = any(e["type"] == "lag" for e in m["effects"])
         L.append(f"\nWith the sense declared (an assumption: the record does not say it; extension positive makes the "
                  f"law's force at rest, {c0:.0f} N in the record's sign at the schedule's first {s0:.3g} V, a push "
-                 f"between the ends, as a damper's gas charge pushes) and a step below the force lag's time "
-                 f"constant:\n")
+                 f"between the ends, as a damper's gas charge pushes) and a step of {SIM_DT} s"
+                 + (" (below the force lag's time constant)" if has_lag else "") + ":\n")
         L.append(f"`{shown}`\n")
         if code != 0:
             L.append(f"exits {code}: `{last}`")
@@ -269,8 +272,11 @@ def main():
                      f"\"{d['rig_sense_from']}\"). The light car's damper scaling (similarity to 1200 N*s/m at rest, "
                      f"from the law's polynomial part at the middle of its schedule's domain) multiplies the law's forces by {d['force_scale']:.4g}, so the "
                      f"rate_dependence term, {rd:.4g} kg on the rig, is an inertance b = {b:.4g} kg between body "
-                     f"and wheel; the law's lag follows it, so its state is the damper's force and the relative "
-                     f"acceleration is explicit at every RK stage (README, **Inertance**). Key outputs:\n")
+                     f"and wheel; "
+                     + ("the law's lag follows it, so its state is the damper's force and the relative "
+                        "acceleration is explicit at every RK stage" if has_lag else
+                        "only additive effects follow it, so b enters the mass matrix, solved at every RK stage")
+                     + " (README, **Inertance**). Key outputs:\n")
             L.append("| quantity | value |")
             L.append("|---|---|")
             L.append(f"| static damper force | {sim['static']['damper_force']:.4g} N |")
@@ -286,10 +292,12 @@ def main():
             def force_at(kind):  # an effect's force parameter (N, rig scale) at the schedule's first value
                 e = next(e for e in m["effects"] if e["type"] == kind)
                 return e["parameters"]["force"] + (e["schedule"]["slopes"]["force"] if e.get("schedule") else 0) * s0
+            forces = " and ".join(f"its {name} force {force_at(kind):.0f} N" for kind, name in
+                                  (("coulomb_friction", "friction"), ("hysteresis", "Dahl"))
+                                  if any(e["type"] == kind for e in m["effects"]))
             L.append(f"The suspension travel of {mt['suspension_travel_peak_to_peak'] * 1e3:.3g} mm p-p on a 20 mm "
                      f"p-p road says the scaled MR damper holds the suspension nearly rigid at the record's voltage: "
-                     f"at {s0:.3g} V its friction force is {force_at('coulomb_friction'):.0f} N and its Dahl force "
-                     f"{force_at('hysteresis'):.0f} N on the rig, times {d['force_scale']:.3g}, and its force at rest "
+                     f"at {s0:.3g} V {forces or 'its force terms'} on the rig, times {d['force_scale']:.3g}, and its force at rest "
                      f"({c0:.0f} N times {d['force_scale']:.3g}) carries {sim['static']['damper_force']:.0f} N of the "
                      f"body's weight. The similarity factor is taken from the polynomial's slope alone, which this "
                      f"law's friction terms dwarf; the run shows that the identified model runs, not how this "
