@@ -156,33 +156,22 @@ T IntegrateOverSample(const double* settings, const T* p, const model::effects::
 }
 
 namespace internal {
-// On Jets of more than 4 derivatives, LocalJet<T>::type is the Jet of 4:
-// the width an additive effect's own sensitivities are carried in (see
-// PredictEach). On doubles (and narrow Jets) it is T itself.
-template <typename T>
-struct LocalJet {
-  using type = T;
-};
-template <template <typename, int> class Jet, int N>
-  requires(N > 4)
-struct LocalJet<Jet<double, N>> {
-  using type = Jet<double, 4>;
-};
+// On Jets of more than W derivatives, NarrowJet<W, T>::type is the Jet of W;
+// on doubles (and Jets of at most W) it is T itself. The widths an additive
+// effect's own sensitivities are carried in (see PredictEach): kLocalWidth
+// for its parameters, kScheduledLocalWidth for a scheduled one of at most
+// kLocalWidth parameters (its 2 x 4 ends and the scheduling input it sees).
 inline constexpr int kLocalWidth = 4;
-
-// On Jets of more than 9 derivatives, ScheduledLocalJet<T>::type is the Jet
-// of 9: a scheduled additive effect of at most 4 parameters, its 2 x 4 ends
-// and the scheduling input it sees (see PredictEach). T itself otherwise.
-template <typename T>
-struct ScheduledLocalJet {
+inline constexpr int kScheduledLocalWidth = 2 * kLocalWidth + 1;
+template <int W, typename T>
+struct NarrowJet {
   using type = T;
 };
-template <template <typename, int> class Jet, int N>
-  requires(N > 9)
-struct ScheduledLocalJet<Jet<double, N>> {
-  using type = Jet<double, 9>;
+template <int W, template <typename, int> class Jet, int N>
+  requires(N > W)
+struct NarrowJet<W, Jet<double, N>> {
+  using type = Jet<double, W>;
 };
-inline constexpr int kScheduledLocalWidth = 9;
 
 // Where a parameter's Jet is a seed: the one derivative equal to 1 (its
 // index), kZeroSeed when it has none (a parameter outside a sweep's column
@@ -269,8 +258,8 @@ template <typename T, typename Sink>
 void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::effects::Sample>& samples,
                  const double* schedule, Sink&& sink, const double* base = nullptr) {
   using model::effects::Stage;
-  using Local = typename internal::LocalJet<T>::type;
-  using ScheduledLocal = typename internal::ScheduledLocalJet<T>::type;
+  using Local = typename internal::NarrowJet<internal::kLocalWidth, T>::type;
+  using ScheduledLocal = typename internal::NarrowJet<internal::kScheduledLocalWidth, T>::type;
   constexpr bool kSparse = !std::is_same_v<Local, T>;
   constexpr bool kScheduledSparse = !std::is_same_v<ScheduledLocal, T>;
   struct Active {
@@ -289,6 +278,10 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
   };
   std::vector<Active> ordered;
   int state_size = 0;
+  int tau_seed = internal::kZeroSeed;  // the lagged input's tau_s seed, for the scheduled sparse effects
+  if constexpr (kScheduledSparse) {
+    if (m.schedule_lag) tau_seed = internal::SeedIndex(p[m.ScheduleLagOffset()].v);
+  }
   if (m.scheduled && schedule == nullptr) {
     throw std::invalid_argument("Predict: the polynomial is scheduled and the record has no scheduling input");
   }
@@ -323,9 +316,7 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
       }
       if constexpr (kScheduledSparse) {
         // A lagged input's weight w is seeded with tau_s: w at every sample depends on it alone.
-        const bool tau_seeded = !m.schedule_lag ||
-                                internal::SeedIndex(p[m.ScheduleLagOffset()].v) != internal::kGeneralSeed;
-        if (small_additive && e.scheduled && tau_seeded) {
+        if (small_additive && e.scheduled && tau_seed != internal::kGeneralSeed) {
           a.sparse = true;
           for (int j = 0; j < seeded; ++j) a.ends.push_back(ScheduledLocal(p[a.offset + j].a, j));
           a.at_local.assign(static_cast<std::size_t>(count), ScheduledLocal(0));
@@ -341,10 +332,6 @@ void PredictEach(const ModelStructure& m, const T* p, const std::vector<model::e
     }
   }
   std::vector<T> state(static_cast<std::size_t>(state_size), T(0));
-  int tau_seed = internal::kZeroSeed;  // the lagged input's tau_s seed, for the scheduled sparse effects
-  if constexpr (kScheduledSparse) {
-    if (m.schedule_lag) tau_seed = internal::SeedIndex(p[m.ScheduleLagOffset()].v);
-  }
   if (m.schedule_lag && schedule == nullptr) {
     throw std::invalid_argument("Predict: the scheduling input is lagged and the record has no scheduling input");
   }

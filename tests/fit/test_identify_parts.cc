@@ -75,6 +75,40 @@ std::vector<double> InteriorParameters(const fit::EffectInstance& e) {
   return p;
 }
 
+// Predict's derivative of every force in each parameter, on a Jet of N
+// seeded 0..k-1, against central differences of the double-valued
+// prediction with a relative step of 1e-6; the force must depend on each
+// parameter from `first_dependent` on.
+template <int N>
+void ExpectJetMatchesCentralDifferences(const fit::ModelStructure& m, const std::vector<double>& q,
+                                        const std::vector<Sample>& samples, const double* schedule,
+                                        int first_dependent) {
+  const int k = static_cast<int>(q.size());
+  using Jet = ceres::Jet<double, N>;
+  ASSERT_LE(k, N);
+  std::vector<Jet> jq(k);
+  for (int j = 0; j < k; ++j) jq[j] = Jet(q[j], j);
+  std::vector<Jet> out(samples.size());
+  fit::Predict(m, jq.data(), samples, out.data(), schedule);
+  for (int j = 0; j < k; ++j) {
+    const double h = 1e-6 * std::max(std::abs(q[j]), 1e-3);
+    std::vector<double> plus = q, minus = q;
+    plus[j] += h;
+    minus[j] -= h;
+    const auto fp = fit::PredictAll(m, plus, samples, schedule), fm = fit::PredictAll(m, minus, samples, schedule);
+    double worst = 0, scale = 0;
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      const double numeric = (fp[i] - fm[i]) / (2 * h);
+      worst = std::max(worst, std::abs(numeric - out[i].v[j]));
+      scale = std::max(scale, std::abs(numeric));
+    }
+    EXPECT_LE(worst, 1e-5 * scale + 1e-9) << "parameter " << j;
+    if (j >= first_dependent) {
+      EXPECT_GT(scale, 0) << "the force does not depend on parameter " << j;
+    }
+  }
+}
+
 // For each effect, the autodiff derivative of every predicted force with
 // respect to every parameter (polynomial and effect) matches central
 // differences with a relative step of 1e-6.
@@ -99,30 +133,7 @@ TEST(EffectJacobians, AutodiffMatchesCentralDifferences) {
       p[4] = 0.1;  // threshold inside the data
     }
 
-    const int k = static_cast<int>(p.size());
-    using Jet = ceres::Jet<double, 12>;
-    ASSERT_LE(k, 12);
-    std::vector<Jet> jp(k);
-    for (int j = 0; j < k; ++j) jp[j] = Jet(p[j], j);
-    std::vector<Jet> out(samples.size());
-    fit::Predict(m, jp.data(), samples, out.data());
-    for (int j = 0; j < k; ++j) {
-      const double h = 1e-6 * std::max(std::abs(p[j]), 1e-3);
-      std::vector<double> plus = p, minus = p;
-      plus[j] += h;
-      minus[j] -= h;
-      const auto fp = fit::PredictAll(m, plus, samples), fm = fit::PredictAll(m, minus, samples);
-      double worst = 0, scale = 0;
-      for (std::size_t i = 0; i < samples.size(); ++i) {
-        const double numeric = (fp[i] - fm[i]) / (2 * h);
-        worst = std::max(worst, std::abs(numeric - out[i].v[j]));
-        scale = std::max(scale, std::abs(numeric));
-      }
-      EXPECT_LE(worst, 1e-5 * scale + 1e-9) << "parameter " << j;
-      if (j >= 3) {
-        EXPECT_GT(scale, 0) << "the force does not depend on effect parameter " << j;
-      }
-    }
+    ExpectJetMatchesCentralDifferences<12>(m, p, samples, nullptr, 3);  // the effect's parameters from 3 on
   }
 }
 
@@ -165,29 +176,7 @@ TEST(EffectJacobians, ScheduledAdditiveEffectsMatchCentralDifferences) {
       fit::ModelStructure m = scheduled;
       std::vector<double> q = p;
       if (lagged) q = fit::LagSchedule(scheduled, p, 0.05, 1e-3, 1.0, &m);
-      const int k = static_cast<int>(q.size());
-      using Jet = ceres::Jet<double, 20>;
-      ASSERT_LE(k, 20);
-      std::vector<Jet> jq(k);
-      for (int j = 0; j < k; ++j) jq[j] = Jet(q[j], j);
-      std::vector<Jet> out(samples.size());
-      fit::Predict(m, jq.data(), samples, out.data(), voltage.data());
-      for (int j = 0; j < k; ++j) {
-        const double h = 1e-6 * std::max(std::abs(q[j]), 1e-3);
-        std::vector<double> plus = q, minus = q;
-        plus[j] += h;
-        minus[j] -= h;
-        const auto fp = fit::PredictAll(m, plus, samples, voltage.data());
-        const auto fm = fit::PredictAll(m, minus, samples, voltage.data());
-        double worst = 0, scale = 0;
-        for (std::size_t i = 0; i < samples.size(); ++i) {
-          const double numeric = (fp[i] - fm[i]) / (2 * h);
-          worst = std::max(worst, std::abs(numeric - out[i].v[j]));
-          scale = std::max(scale, std::abs(numeric));
-        }
-        EXPECT_LE(worst, 1e-5 * scale + 1e-9) << "parameter " << j;
-        EXPECT_GT(scale, 0) << "the force does not depend on parameter " << j;
-      }
+      ExpectJetMatchesCentralDifferences<20>(m, q, samples, voltage.data(), 0);
       ++checked;
     }
   }
