@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -119,39 +120,108 @@ double ScalarValue(const T& x) {
 
 // Advances the state of an effect without a closed-form update per sample
 // (model/effects/registry.h, IsIntegrated) from the previous sample to `s`,
-// and returns its force: E::Substeps RK4 steps of its simulator form
-// (sim/runge_kutta.h, the project's one integrator) with the velocity linear
-// between the two samples and the force entering the effect held at its
-// value at `s`. At a segment start the state is put at rest.
+// and returns its force. Such a state is rate-independent, dz/dt =
+// |v| g(sign v, z) (E::DistanceRate), so it is integrated in the distance
+// travelled: over each stretch of the sample where the velocity, linear
+// between the two samples, keeps its sign (the sample split at its zero, as
+// Hysteresis::State is). In s the equation is autonomous, and RK4
+// (sim/runge_kutta.h, the project's one integrator) takes steps set on the
+// local linearization g ~ g'(z) (z - z*). With x = lambda h, lambda the
+// larger |g'| at z and where an Euler step would end (so that a slope
+// growing along the step, nu > 1 from z = 0, is seen), RK4's local error
+// on it is about x^4 |g| h / 120 (x^5 |z - z*| / 120 near z*), kept below
+// kStepTolerance * E::StateScale; x <= 2 where the flow contracts (RK4
+// stable, the deviation shrinking by R(2) = 1/3 a step) and 0.25 where it
+// does not. A state settled on its branch thus takes a few long steps, one
+// within kSettledTolerance of z* none (its error is at most that deviation,
+// which the flow only shrinks). At most kMaxSteps steps a stretch (bounded
+// time on any input), none shorter than 1 / kMaxSteps of it unless that
+// would put a contracting step past x = 2; a contracting state still short
+// of the stretch's end after them is held. Against a dopri5 oracle at 1e-11
+// on multi-sine velocities at 200 Hz and 3 kHz, with an MR damper's law at
+// five nu and a soft law at two, the state is within 1.2e-4 z_ref with 2
+// to 21 rate evaluations a sample (tests/fit/test_effect_integration.cc);
+// the fixed-step RK4 in time it replaced took 31-215 and was off by up to
+// 5e-3 z_ref on the Dyke record's first 3000 samples at the same five nu
+// (a scipy DOP853 reference, rtol 1e-12). The steps are chosen on the values
+// (ScalarValue), so the Jets of a sweep take the doubles' steps. At a
+// segment start the state is put at rest.
+inline constexpr double kStepTolerance = 1e-8;
+inline constexpr double kSettledTolerance = 1e-3;  // of the step tolerance: 1e-11 z_ref
+inline constexpr int kMaxSteps = 256;
+
+template <class E, typename T>
+void IntegrateStretch(const double* settings, const T* p, const double* values, double sigma, double distance,
+                      T& z) {
+  constexpr double kContractingX = 2.0, kOtherX = 0.25;
+  const double tolerance = kStepTolerance * std::abs(E::StateScale(settings));
+  const auto rhs = [&](const std::array<T, 1>& y, double direction, std::array<T, 1>& dy) {
+    dy[0] = E::DistanceRate(settings, p, direction, y[0]);
+  };
+  const double directions[sim::ClassicRk4::kStages] = {sigma, sigma, sigma, sigma};
+  const double least = distance / kMaxSteps;
+  // A step of x = lambda h fits where it is stable enough and its error on
+  // the local linearization, x^4 |g| h / 120 (= x^5 |z - z*| / 120 near z*),
+  // is within the tolerance.
+  const auto fits = [&](double h, double lambda, double rate, bool contracting) {
+    const double x = h * lambda;
+    return x <= (contracting ? kContractingX : kOtherX) && x * x * x * x * std::abs(rate) * h <= 120 * tolerance;
+  };
+  std::array<T, 1> y{z}, first;
+  double remaining = distance;
+  // The step is the stretch halved k times (k at most one less than the
+  // last step's): the steps then change with the parameters only where a k
+  // does, so the Jets (which hold h fixed) are the derivatives of the
+  // doubles' map.
+  double h = distance;
+  for (int step = 0; step < kMaxSteps && remaining > 0; ++step) {
+    rhs(y, sigma, first);
+    const double z0 = ScalarValue(y[0]), rate = ScalarValue(first[0]);
+    const double local = E::DistanceRateSlope(settings, values, sigma, z0);
+    if (local < 0.0 && std::isfinite(local) && std::abs(rate / local) <= kSettledTolerance * tolerance) {
+      break;  // within that of z* for the rest of the stretch
+    }
+    // An infinite slope (z = 0 for nu < 1) is integrable: judged at the step's end.
+    const double local_lambda = std::isfinite(local) ? std::abs(local) : 0.0;
+    h = std::min(2 * h, distance);
+    while (h > least && !fits(h, local_lambda, rate, local <= 0.0)) h *= 0.5;
+    for (;;) {  // the slope where an Euler step would end, so that one growing along the step is seen
+      const double end = E::DistanceRateSlope(settings, values, sigma, z0 + rate * std::min(h, remaining));
+      const double lambda = std::max(local_lambda, std::abs(end));
+      const bool contracting = local <= 0.0 && end <= 0.0;
+      if (fits(h, lambda, rate, contracting)) break;
+      const bool unstable = contracting && h * lambda > kContractingX;
+      if (!(h > 0x1p-60 * distance && (h > least || unstable))) break;
+      h *= 0.5;
+    }
+    const double taken = std::min(h, remaining);
+    sim::RungeKuttaStepFrom<sim::ClassicRk4>(rhs, directions, taken, y, first);
+    remaining -= taken;
+  }
+  z = y[0];
+}
+
 template <class E, typename T>
 T IntegrateOverSample(const double* settings, const T* p, const model::effects::Sample& s, T* state,
                       const T& force) {
-  constexpr std::size_t kSize = E::kStateSize;
+  static_assert(E::kStateSize == 1, "an integrated effect has one state");
   if (s.segment_start) {
     E::SimRest(settings, p, force, state);
     return E::SimForce(settings, p, static_cast<const T*>(state), s, force);
   }
   std::array<double, E::kParameterCount> values;
   for (std::size_t i = 0; i < values.size(); ++i) values[i] = ScalarValue(p[i]);
-  const int steps = E::Substeps(settings, values.data(), s, ScalarValue(state[0]));
-  const double h = s.dt / steps;
-  model::effects::Sample at = s;  // the sample at each stage's velocity (copied once, not per stage)
-  const auto rhs = [&](const std::array<T, kSize>& z, double motion, std::array<T, kSize>& dz) {
-    at.motion = motion;
-    E::SimDerivative(settings, p, z.data(), at, force, dz.data());
+  const double v0 = s.motion_previous, v1 = s.motion;
+  const auto stretch = [&](double v, double distance) {
+    if (v != 0.0 && distance > 0.0) IntegrateStretch<E>(settings, p, values.data(), v < 0 ? -1.0 : 1.0, distance, state[0]);
   };
-  std::array<T, kSize> z;
-  std::copy(state, state + kSize, z.begin());
-  std::array<T, kSize> dz;
-  double motion[sim::ClassicRk4::kStages];
-  for (int j = 0; j < steps; ++j) {
-    for (int i = 0; i < sim::ClassicRk4::kStages; ++i) {
-      const double fraction = (j + sim::ClassicRk4::C[i]) / steps;
-      motion[i] = s.motion_previous + fraction * (s.motion - s.motion_previous);
-    }
-    sim::RungeKuttaStep<sim::ClassicRk4>(rhs, motion, h, z, dz);
+  if (v0 * v1 >= 0) {
+    stretch(v0 + v1, 0.5 * std::abs(v0 + v1) * s.dt);
+  } else {
+    const double crossing = v0 / (v0 - v1);  // fraction of the sample before v = 0
+    stretch(v0, 0.5 * std::abs(v0) * crossing * s.dt);
+    stretch(v1, 0.5 * std::abs(v1) * (1 - crossing) * s.dt);
   }
-  std::copy(z.begin(), z.end(), state);
   return E::SimForce(settings, p, static_cast<const T*>(state), s, force);
 }
 

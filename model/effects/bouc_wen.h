@@ -26,18 +26,22 @@
 // term already in the law, started exactly at that Dahl law (Generalize), so
 // that the extra parameters must earn their place by the loop's criteria.
 //
-// Integration. There is no closed-form update per sample for general nu:
-// kIntegrated tells the component identification (fit/effect_model.h) to
-// integrate SimDerivative over each sample with the project's RK engine
-// (sim/runge_kutta.h), with the velocity linear over the sample, in
-// Substeps() RK4 steps: enough that the relaxation over one step, the
-// distance travelled times (|beta_gamma| + |beta_delta|) |z / z_ref|^(nu-1),
-// stays below 0.25 (where RK4's relative error per step on a relaxation is
-// below 1e-5), at most 64. The simulators integrate z as a state with the
-// mechanical ones. z = 0 at rest.
+// Integration. There is no closed-form update per sample for general nu, but
+// the rate is homogeneous of degree one in v: dz/dt = |v| g(sign v, z) with
+// g(sigma, z) = BoucWenRate at v = sigma (DistanceRate). In the distance
+// travelled s the state obeys dz/ds = g(sigma, z), autonomous while v keeps
+// its sign. kIntegrated tells the component identification (fit/
+// effect_model.h, IntegrateOverSample) to integrate that form over each
+// sample with the velocity linear over it, split at its zero as Dahl's exact
+// update is, by RK4 (sim/runge_kutta.h) with steps set from the local
+// linearization g ~ g'(z) (z - z*) (DistanceRateSlope): long where z has
+// settled on the loop's branch, short after a reversal. The simulators
+// integrate z in time as a state with the mechanical ones (SimDerivative).
+// z = 0 at rest.
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -90,14 +94,22 @@ struct BoucWen {
     return {dahl.at(1) * dahl.at(0), dahl.at(1), 0.0, 1.0};
   }
 
-  // RK4 steps for one sample of a measured record (see above).
-  static int Substeps(const double* settings, const double* p, const Sample& s, double z) {
-    const double distance = 0.5 * (std::abs(s.motion_previous) + std::abs(s.motion)) * s.dt;
-    double relax = std::abs(p[1]) + std::abs(p[2]);
-    if (p[3] != 1.0 && z != 0.0) relax *= std::pow(std::abs(z / settings[0]), p[3] - 1);
-    const double steps = std::ceil(4 * relax * distance);
-    return static_cast<int>(std::clamp(std::isfinite(steps) ? steps : 64.0, 1.0, 64.0));
+  // Identification form (see above): dz/ds with sigma = sign(v) = +-1, its
+  // slope dg/dz on doubles (the side z leaves 0 towards at z = 0; infinite
+  // there for nu < 1, zero for nu > 1), and the scale of z the integration's
+  // tolerance is relative to (z_ref).
+  template <typename T>
+  static T DistanceRate(const double* settings, const T* p, double sigma, const T& z) {
+    return BoucWenRate(p[0], p[1], p[2], p[3], settings[0], sigma, z);
   }
+  static double DistanceRateSlope(const double* settings, const double* p, double sigma, double z) {
+    const double side = z != 0.0 ? (z < 0.0 ? -1.0 : 1.0) : (sigma * p[0] < 0.0 ? -1.0 : 1.0);
+    const double c = p[1] + p[2] * sigma * side;  // g = sigma alpha - c |z/z_ref|^nu z_ref side
+    if (p[3] == 1.0 || c == 0.0) return -c;
+    if (z == 0.0) return p[3] < 1.0 ? -c * std::numeric_limits<double>::infinity() : 0.0;
+    return -p[3] * c * std::pow(std::abs(z / settings[0]), p[3] - 1.0);
+  }
+  static double StateScale(const double* settings) { return settings[0]; }
 
   template <typename T>
   static T Combine(const T& z, const T& force) {

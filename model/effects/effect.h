@@ -24,9 +24,11 @@
 // A stateful effect also has a simulator form (its state as an ODE,
 // integrated with the mechanical states by the RK engine):
 //   SimForce, SimDerivative, SimRest (templates over the scalar and sample).
-// Optional: kIntegrated (no closed-form per-sample update: Apply is absent
-// and the component identification integrates SimDerivative over each sample,
-// in Substeps() RK4 steps; kParameterCount gives the number of parameters), kGeneralizes + Generalize (the effect generalizes
+// Optional: kIntegrated (a rate-independent state with no closed-form
+// per-sample update: Apply is absent and the component identification
+// integrates DistanceRate, dz/ds, over each sample in the distance travelled,
+// steps set by DistanceRateSlope and StateScale, fit/effect_model.h;
+// kParameterCount gives the number of parameters), kGeneralizes + Generalize (the effect generalizes
 // another and is tried only from that one's fit; model/effects/registry.h).
 //
 // Everything is SI (model/units.h). The force of a model is built in stages:

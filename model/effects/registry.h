@@ -71,7 +71,7 @@ inline std::optional<int> FindEffectType(std::string_view type) {
 
 // Optional parts of the interface (model/effects/effect.h).
 // kIntegrated: the state has no closed-form update per sample; the
-// component identification integrates the simulator form instead.
+// component identification integrates its distance form instead.
 template <typename E>
 constexpr bool IsIntegrated() {
   if constexpr (requires { E::kIntegrated; }) {

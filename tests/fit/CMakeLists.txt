@@ -23,6 +23,8 @@ qcar_add_test(test_identify_trust SOURCES test_identify_trust.cc LIBS qcar_fit)
 qcar_add_test(test_identify_schedule SOURCES test_identify_schedule.cc LIBS qcar_fit)
 qcar_add_test(test_identify_schedule_lag SOURCES test_identify_schedule_lag.cc LIBS qcar_fit)
 qcar_add_test(test_identify_schedule_bouc_wen SOURCES test_identify_schedule_bouc_wen.cc LIBS qcar_fit)
+# A Bouc-Wen state's integration over a record against a dopri5 oracle (issue 15).
+qcar_add_test(test_effect_integration SOURCES test_effect_integration.cc LIBS qcar_fit)
 # The one-sweep Jacobian, the streamed uncertainty, threads (issue 15).
 qcar_add_test(test_identify_sweep SOURCES test_identify_sweep.cc LIBS qcar_fit)
 # A joint law in several regressors (issue 12, several inputs).

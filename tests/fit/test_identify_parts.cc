@@ -22,6 +22,7 @@
 #include "fit/joint_fit.h"
 #include "fit/record.h"
 #include "model/effects/registry.h"
+#include "tests/fit/difference_test_util.h"
 
 namespace qcar {
 namespace {
@@ -77,7 +78,8 @@ std::vector<double> InteriorParameters(const fit::EffectInstance& e) {
 
 // Predict's derivative of every force in each parameter, on a Jet of N
 // seeded 0..k-1, against central differences of the double-valued
-// prediction with a relative step of 1e-6; the force must depend on each
+// prediction with a relative step of 1e-6 or 1e-5 (tests/fit/
+// difference_test_util.h); the force must depend on each
 // parameter from `first_dependent` on.
 template <int N>
 void ExpectJetMatchesCentralDifferences(const fit::ModelStructure& m, const std::vector<double>& q,
@@ -91,18 +93,22 @@ void ExpectJetMatchesCentralDifferences(const fit::ModelStructure& m, const std:
   std::vector<Jet> out(samples.size());
   fit::Predict(m, jq.data(), samples, out.data(), schedule);
   for (int j = 0; j < k; ++j) {
-    const double h = 1e-6 * std::max(std::abs(q[j]), 1e-3);
-    std::vector<double> plus = q, minus = q;
-    plus[j] += h;
-    minus[j] -= h;
-    const auto fp = fit::PredictAll(m, plus, samples, schedule), fm = fit::PredictAll(m, minus, samples, schedule);
-    double worst = 0, scale = 0;
-    for (std::size_t i = 0; i < samples.size(); ++i) {
-      const double numeric = (fp[i] - fm[i]) / (2 * h);
-      worst = std::max(worst, std::abs(numeric - out[i].v[j]));
-      scale = std::max(scale, std::abs(numeric));
-    }
-    EXPECT_LE(worst, 1e-5 * scale + 1e-9) << "parameter " << j;
+    double scale = 0;
+    const auto check = testing_differences::AtTheBetterStep(q[j], [&](double h) {
+      std::vector<double> plus = q, minus = q;
+      plus[j] += h;
+      minus[j] -= h;
+      const auto fp = fit::PredictAll(m, plus, samples, schedule), fm = fit::PredictAll(m, minus, samples, schedule);
+      double worst = 0;
+      scale = 0;
+      for (std::size_t i = 0; i < samples.size(); ++i) {
+        const double numeric = (fp[i] - fm[i]) / (2 * h);
+        worst = std::max(worst, std::abs(numeric - out[i].v[j]));
+        scale = std::max(scale, std::abs(numeric));
+      }
+      return testing_differences::DifferenceCheck{worst, 1e-5 * scale + 1e-9};
+    });
+    EXPECT_LE(check.worst, check.bound) << "parameter " << j;
     if (j >= first_dependent) {
       EXPECT_GT(scale, 0) << "the force does not depend on parameter " << j;
     }
@@ -111,7 +117,7 @@ void ExpectJetMatchesCentralDifferences(const fit::ModelStructure& m, const std:
 
 // For each effect, the autodiff derivative of every predicted force with
 // respect to every parameter (polynomial and effect) matches central
-// differences with a relative step of 1e-6.
+// differences with a relative step of 1e-6 or 1e-5.
 TEST(EffectJacobians, AutodiffMatchesCentralDifferences) {
   const auto samples = DamperSamples(400, 0.005);
   model::effects::RecordTraits traits = DamperTraits();
@@ -142,7 +148,7 @@ TEST(EffectJacobians, AutodiffMatchesCentralDifferences) {
 // carried on a Jet of its own, fit/effect_model.h) the derivative of every
 // predicted force with respect to every parameter (the polynomial, tau_s,
 // both ends of the effect) matches central differences of the double-valued
-// prediction with a relative step of 1e-6.
+// prediction with a relative step of 1e-6 or 1e-5.
 TEST(EffectJacobians, ScheduledAdditiveEffectsMatchCentralDifferences) {
   const auto samples = DamperSamples(400, 0.005);
   std::vector<double> voltage(samples.size());

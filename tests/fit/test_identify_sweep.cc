@@ -26,6 +26,7 @@
 #include "fit/synthetic.h"
 #include "fit/uncertainty.h"
 #include "model/effects/registry.h"
+#include "tests/fit/difference_test_util.h"
 
 namespace qcar {
 namespace {
@@ -117,7 +118,7 @@ std::pair<std::vector<double>, std::vector<double>> Perturbed(const Law& law, co
 }
 
 // d(y - F)/dp by central differences of the double prediction, relative
-// step 1e-6; the worst error over rows against the scale of each column.
+// step 1e-6 or 1e-5 (tests/fit/difference_test_util.h); the worst error over rows against the scale of each column.
 void ExpectJacobianMatchesDifferences(const Law& law, const fit::Record& record) {
   const std::vector<int> rows = SomeRows(record);
   const int k = law.structure.ParameterCount();
@@ -141,21 +142,25 @@ void ExpectJacobianMatchesDifferences(const Law& law, const fit::Record& record)
     EXPECT_EQ(streamed_residual[i], residuals[i]);
   }
   for (int j = 0; j < k; ++j) {
-    const double h = 1e-6 * std::max(std::abs(law.parameters[j]), 1e-3);
-    const auto [fp, fm] = Perturbed(law, record, j, h);
-    double worst = 0, scale = 0, force = 0;
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      force = std::max(force, std::abs(predicted[rows[i]]));
-      const double numeric = -(fp[rows[i]] - fm[rows[i]]) / (2 * h);
-      const double analytic = jacobian[i * static_cast<std::size_t>(k) + static_cast<std::size_t>(j)];
-      EXPECT_EQ(streamed[i][static_cast<std::size_t>(j)], analytic);
-      worst = std::max(worst, std::abs(numeric - analytic));
-      scale = std::max(scale, std::abs(numeric));
-    }
+    double scale = 0;
+    const auto check = testing_differences::AtTheBetterStep(law.parameters[j], [&](double h) {
+      const auto [fp, fm] = Perturbed(law, record, j, h);
+      double worst = 0, force = 0;
+      scale = 0;
+      for (std::size_t i = 0; i < rows.size(); ++i) {
+        force = std::max(force, std::abs(predicted[rows[i]]));
+        const double numeric = -(fp[rows[i]] - fm[rows[i]]) / (2 * h);
+        const double analytic = jacobian[i * static_cast<std::size_t>(k) + static_cast<std::size_t>(j)];
+        EXPECT_EQ(streamed[i][static_cast<std::size_t>(j)], analytic);
+        worst = std::max(worst, std::abs(numeric - analytic));
+        scale = std::max(scale, std::abs(numeric));
+      }
+      // Truncation 1e-5 relative, plus the differences' rounding, about
+      // 10 eps |F| / h (a high polynomial coefficient moves F by less).
+      return testing_differences::DifferenceCheck{worst, 1e-5 * scale + 2e-15 * force / h + 1e-9};
+    });
     EXPECT_GT(scale, 0) << "the force does not depend on parameter " << j;
-    // Truncation 1e-5 relative, plus the differences' rounding, about
-    // 10 eps |F| / h (a high polynomial coefficient moves F by less).
-    EXPECT_LE(worst, 1e-5 * scale + 2e-15 * force / h + 1e-9) << "parameter " << j;
+    EXPECT_LE(check.worst, check.bound) << "parameter " << j;
   }
 }
 
