@@ -134,16 +134,18 @@ double ScalarValue(const T& x) {
 // stable, the deviation shrinking by R(2) = 1/3 a step) and 0.25 where it
 // does not. A state settled on its branch thus takes a few long steps, one
 // within kSettledTolerance of z* none (its error is at most that deviation,
-// which the flow only shrinks). At most kMaxSteps steps a stretch (bounded
+// which the flow only shrinks), and one near z* whose linearization holds
+// to the tolerance the linearization's exact solution for the rest of the
+// stretch (see below). At most kMaxSteps steps a stretch (bounded
 // time on any input), none shorter than 1 / kMaxSteps of it unless that
 // would put a contracting step past x = 2; a contracting state still short
 // of the stretch's end after them is held. Against a dopri5 oracle at 1e-11
 // on multi-sine velocities at 200 Hz and 3 kHz, with an MR damper's law at
-// five nu and a soft law at two, the state is within 1.2e-4 z_ref with 2
-// to 21 rate evaluations a sample (tests/fit/test_effect_integration.cc);
+// five nu and a soft law at two, the state is within 1.2e-4 z_ref with
+// 1.2-17 rate evaluations a sample (tests/fit/test_effect_integration.cc);
 // the fixed-step RK4 in time it replaced took 31-215 and was off by up to
 // 5e-3 z_ref on the Dyke record's first 3000 samples at the same five nu
-// (a scipy DOP853 reference, rtol 1e-12). The steps are chosen on the values
+// (experiments/identify/dyke/old_substeps_check.py). The steps are chosen on the values
 // (ScalarValue), so the Jets of a sweep take the doubles' steps. At a
 // segment start the state is put at rest.
 inline constexpr double kStepTolerance = 1e-8;
@@ -178,8 +180,25 @@ void IntegrateStretch(const double* settings, const T* p, const double* values, 
     rhs(y, sigma, first);
     const double z0 = ScalarValue(y[0]), rate = ScalarValue(first[0]);
     const double local = E::DistanceRateSlope(settings, values, sigma, z0);
-    if (local < 0.0 && std::isfinite(local) && std::abs(rate / local) <= kSettledTolerance * tolerance) {
-      break;  // within that of z* for the rest of the stretch
+    if (local < 0.0 && std::isfinite(local) && z0 != 0.0) {
+      const double deviation = std::abs(rate / local);
+      if (deviation <= kSettledTolerance * tolerance) break;  // within that of z* for the rest of the stretch
+      // Near z* the flow is its linearization at z to within about
+      // |dg'| |z - z*| / (2 lambda), dg' the change of the slope from z to
+      // the linearization's z* (on the same side of 0). Where that is within
+      // the tolerance the rest of the stretch is the linearization's exact
+      // solution, z + g (1 - e^(-lambda s)) / lambda, on T with lambda's own
+      // derivatives.
+      const double target = z0 - rate / local;
+      if ((target > 0.0) == (z0 > 0.0)) {
+        const double change = std::abs(E::DistanceRateSlope(settings, values, sigma, target) - local);
+        if (change * deviation <= 2 * -local * tolerance) {
+          const T lambda = -E::DistanceRateSlope(settings, p, sigma, y[0]);
+          using std::expm1;
+          y[0] = y[0] - first[0] * expm1(-lambda * remaining) / lambda;
+          break;
+        }
+      }
     }
     // An infinite slope (z = 0 for nu < 1) is integrable: judged at the step's end.
     const double local_lambda = std::isfinite(local) ? std::abs(local) : 0.0;

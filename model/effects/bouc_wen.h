@@ -43,6 +43,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "model/effects/bouc_wen_rate.h"
@@ -95,19 +96,26 @@ struct BoucWen {
   }
 
   // Identification form (see above): dz/ds with sigma = sign(v) = +-1, its
-  // slope dg/dz on doubles (the side z leaves 0 towards at z = 0; infinite
+  // slope dg/dz (on doubles at z = 0: the side z leaves 0 towards; infinite
   // there for nu < 1, zero for nu > 1), and the scale of z the integration's
   // tolerance is relative to (z_ref).
   template <typename T>
   static T DistanceRate(const double* settings, const T* p, double sigma, const T& z) {
     return BoucWenRate(p[0], p[1], p[2], p[3], settings[0], sigma, z);
   }
-  static double DistanceRateSlope(const double* settings, const double* p, double sigma, double z) {
-    const double side = z != 0.0 ? (z < 0.0 ? -1.0 : 1.0) : (sigma * p[0] < 0.0 ? -1.0 : 1.0);
-    const double c = p[1] + p[2] * sigma * side;  // g = sigma alpha - c |z/z_ref|^nu z_ref side
-    if (p[3] == 1.0 || c == 0.0) return -c;
-    if (z == 0.0) return p[3] < 1.0 ? -c * std::numeric_limits<double>::infinity() : 0.0;
-    return -p[3] * c * std::pow(std::abs(z / settings[0]), p[3] - 1.0);
+  template <typename T>
+  static T DistanceRateSlope(const double* settings, const T* p, double sigma, const T& z) {
+    const double side = z != T(0) ? (z < T(0) ? -1.0 : 1.0) : (sigma * p[0] < T(0) ? -1.0 : 1.0);
+    const T c = p[1] + p[2] * (sigma * side);  // g = sigma alpha - c |z/z_ref|^nu z_ref side
+    if constexpr (std::is_same_v<T, double>) {
+      if (p[3] == 1.0 || c == 0.0) return -c;
+      if (z == 0.0) return p[3] < 1.0 ? -c * std::numeric_limits<double>::infinity() : 0.0;
+      return -p[3] * c * std::pow(std::abs(z / settings[0]), p[3] - 1.0);
+    } else {
+      // A differentiated nu takes the power even at nu = 1 (its derivative
+      // there, -c ln|z/z_ref|, is not zero); 0 at z = 0.
+      return -p[3] * c * AbsPower(T(z / settings[0]), T(p[3] - 1.0));
+    }
   }
   static double StateScale(const double* settings) { return settings[0]; }
 

@@ -4,9 +4,10 @@
 // against an oracle that shares no code with it: Boost.Odeint's controlled
 // dopri5 at a relative tolerance of 1e-11, in time, on the benchmark's form
 // of the rate written out here, with the velocity linear over each sample.
-// The cost is checked as a count of rate evaluations per sample (not a
-// time; the fixed-step RK4 in time this replaced took 31-215 a sample on
-// the Dyke record's first 3000 samples, fit/effect_model.h).
+// The cost is checked as a count of rate evaluations per sample, not a
+// time (the fixed-step RK4 in time this replaced took 31-215 a sample on
+// the Dyke record's first 3000 samples: experiments/identify/dyke/
+// old_substeps_check.py).
 
 #include <gtest/gtest.h>
 
@@ -130,7 +131,7 @@ TEST(BoucWenIntegration, MatchesADopri5OracleOnMultiSineVelocities) {
       const Comparison c = Compare(law, v, rate_hz);
       SCOPED_TRACE(law.name + " at " + std::to_string(rate_hz) + " Hz");
       ASSERT_GT(c.z_peak, 1e-3 * law.z_ref) << "the state never moved";
-      // The bound: 2e-4 z_ref at any sample (measured up to 6e-5 z_ref).
+      // The bound: 2e-4 z_ref at any sample (measured up to 1.2e-4 z_ref).
       EXPECT_LE(c.max_error, 2e-4 * law.z_ref)
           << "max " << c.max_error << " rms " << c.rms_error << " peak |z| " << c.z_peak;
       // At most 48 rate evaluations a sample on average, 12 RK4 steps.
