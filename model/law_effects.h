@@ -486,26 +486,38 @@ class LawEffects {
   //   kLagged: a lag follows it in the chain. The law's force is then the
   //     lag's state F (explicit); only dF/dt = (F_in - F) / tau reads zddot,
   //     which the state (F included) gives at every RK stage.
-  //   kInertance: only additive effects follow it, so the force is
-  //     F0 + b zddot, affine in zddot with b = Inertance(s): b moves into a
-  //     2x2 mass matrix [[m_s + b, -b], [-b, m_u + b]] solved per stage.
-  // Anything else (a scale or bound effect after it with no lag between) is
-  // refused by Build, naming the file and the effect.
+  //   kInertance: only additive effects and drifts follow it, so the force
+  //     is F0 + b zddot, affine in zddot with b = Inertance(s) (a drift, run
+  //     at t = 0, scales b with the rest): b moves into a 2x2 mass matrix
+  //     [[m_s + b, -b], [-b, m_u + b]] solved per stage.
+  // Anything else (a bound effect after it with no lag between) is refused
+  // by Build, naming the file and the effect.
   enum class Acceleration { kNone, kLagged, kInertance };
   Acceleration acceleration() const { return acceleration_; }
   // The file's field of the (first) acceleration term, e.g. "effects[2]".
   const std::string& acceleration_field() const { return acceleration_field_; }
   // b (kg, vehicle scale, compression coordinates) at scheduling input s:
-  // the sum of the acceleration terms' c(s) times a / b_in. The sense
-  // cancels: the flip changes the sign of both the rate and the force.
+  // the sum of the acceleration terms' c(s) times a / b_in, and for
+  // kInertance times the factor of the drifts after them as the chain runs
+  // them (at t = 0). The sense cancels: the flip changes the sign of both
+  // the rate and the force.
   double Inertance(double s) const {
-    double c = 0;
+    double c = 0, scale = 1;
     for (int i = 0; i < count_; ++i) {
       const LawEffect& e = effects_[static_cast<std::size_t>(i)];
-      if (e.type != RateDependenceType()) continue;
-      c += e.parameters[0] + (scheduled_ ? e.slopes[0] * (s - schedule_at_rest_) : 0.0);
+      const bool drift = e.type == DriftType() && acceleration_ == Acceleration::kInertance;
+      if (e.type != RateDependenceType() && !drift) continue;
+      std::array<double, kMaxEffectValues> p = e.parameters;
+      if (scheduled_) {
+        for (int k = 0; k < kMaxEffectValues; ++k) p[k] += e.slopes[k] * (s - schedule_at_rest_);
+      }
+      if (drift) {
+        scale = effects::Drift::Apply<double, double>(e.settings.data(), p.data(), ToSample(LawMotion{}), nullptr, scale);
+      } else {
+        c += p[0];
+      }
     }
-    return c * lane_.from_file_[0] * lane_.input_to_file_[0];
+    return c * scale * lane_.from_file_[0] * lane_.input_to_file_[0];
   }
   // Whether some effect of the chain reads LawMotion::rate.
   bool reads_rate() const { return reads_rate_; }
@@ -562,7 +574,11 @@ class LawEffects {
 
  private:
   static int RateDependenceType() {
-    static const int index = *effects::FindEffectType("rate_dependence");
+    static const int index = *effects::FindEffectType(effects::RateDependence::kType);
+    return index;
+  }
+  static int DriftType() {
+    static const int index = *effects::FindEffectType(effects::Drift::kType);
     return index;
   }
 
@@ -589,6 +605,8 @@ class LawEffects {
         acceleration_ = Acceleration::kLagged;
         return;
       }
+      // A drift scales F0 + b zddot as a whole: still affine in zddot.
+      if (stage == effects::Stage::kScale && staged[k].effect.type == DriftType()) continue;
       if (stage != effects::Stage::kAdditive) {
         const int other = staged[k].term;
         throw InputError(file, 0, acceleration_field_ + ".type",
@@ -597,7 +615,7 @@ class LawEffects {
                              terms[static_cast<std::size_t>(other)].type +
                              ") with no lag between: the force would depend nonlinearly on the accelerations it "
                              "causes (implicit equations of motion), which qcar sim does not solve; it runs an "
-                             "inertance followed by additive effects only, or by a lag");
+                             "inertance followed by additive effects and drift only, or by a lag");
       }
     }
   }

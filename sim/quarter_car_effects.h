@@ -30,8 +30,8 @@
 //   kLagged (a lag after it): the damper's force is the lag's state, so the
 //     accelerations follow from the state; the damper's chain is then run
 //     a second time with that zddot, for the derivatives of its states.
-//   kInertance (additive effects after it): F_d = F0 + b zddot, F0 the
-//     chain at zddot = 0, so
+//   kInertance (additive effects and drifts after it): F_d = F0 + b zddot,
+//     F0 the chain at zddot = 0 and b with the drifts' factor, so
 //       (m_s + b) a_s - b a_u       = F_spring + F0 - m_s g
 //       -b a_s + (m_u + b) a_u      = F_tire - F_spring - F0 - m_u g,
 //     solved per stage (det = m_s m_u + b (m_s + m_u) > 0, checked when

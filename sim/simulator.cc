@@ -65,7 +65,7 @@ std::shared_ptr<const ScheduleSignal> SignalFor(const model::ComponentLaws& c,
 // mass matrix [[m_s + b, -b], [-b, m_u + b]] must stay positive definite,
 // 1 + b / mu > 0 with mu = m_s m_u / (m_s + m_u) (else no explicit motion
 // exists, and a lag after the term would grow instead of decay), at every
-// scheduling input the law may see (b is affine in it: the domain's ends).
+// scheduling input the law may see (below).
 // Sets the lag's speed-up 1 + b / mu for ShortestLag.
 void CheckDamperInertance(const model::Vehicle& vehicle, EffectLaws& e) {
   using Acceleration = model::LawEffects::Acceleration;
@@ -73,7 +73,16 @@ void CheckDamperInertance(const model::Vehicle& vehicle, EffectLaws& e) {
   const model::ComponentLaws& c = vehicle.damper;
   const double mu = vehicle.sprung_mass * vehicle.unsprung_mass / (vehicle.sprung_mass + vehicle.unsprung_mass);
   std::vector<double> inputs = {0.0};
-  if (c.schedule) inputs = {c.schedule->domain[0], c.schedule->domain[1]};
+  if (c.schedule) {
+    // b(s) is affine in s, or with a scheduled drift after it quadratic (a
+    // product of two affine factors): its ends and the parabola's vertex.
+    const double lo = c.schedule->domain[0], hi = c.schedule->domain[1];
+    const double mid = 0.5 * (lo + hi), half = 0.5 * (hi - lo);
+    inputs = {lo, hi};
+    const double at_lo = e.damper.Inertance(lo), at_mid = e.damper.Inertance(mid), at_hi = e.damper.Inertance(hi);
+    const double curvature = 0.5 * (at_lo + at_hi) - at_mid, slope = 0.5 * (at_hi - at_lo);  // in u = (s - mid) / half
+    if (curvature != 0 && std::abs(slope) < 2 * std::abs(curvature)) inputs.push_back(mid - half * slope / (2 * curvature));
+  }
   double speedup = 0;
   for (double s : inputs) {
     const double b = e.damper.Inertance(s);

@@ -4,7 +4,8 @@
 // Two oracles, neither sharing code with the simulator:
 //  - an inerter b between the masses of a linear car: the analytic
 //    steady-state response to a sine road, the 2x2 complex system written
-//    here (the inerter adds -w^2 b to the mass terms);
+//    here (the inerter adds -w^2 b to the mass terms), also with a drift
+//    after it (c and b both scaled);
 //  - a lag after the term (the Dyke MR-damper law's structure): the car's
 //    five equations (x_s, v_s, x_u, v_u and the lag's force F) with
 //    dF/dt = (c zdot + b zddot - F) / tau, zddot from the state, integrated
@@ -53,12 +54,12 @@ std::string Sci(double x) {
 // X_s / R of the linear car with an inerter b at road frequency f:
 //   [k + iwc - w^2 (m_s + b)      -(k + iwc - w^2 b)          ] [X_s]   [0   ]
 //   [-(k + iwc - w^2 b)           k + kt + iwc - w^2 (m_u + b)] [X_u] = [kt R]
-std::complex<double> SprungResponse(double b, double f) {
+std::complex<double> SprungResponse(double b, double f, double c = kC) {
   const double w = 2 * std::numbers::pi * f;
   const std::complex<double> i(0, 1);
-  const std::complex<double> link = kK + i * w * kC - w * w * b;
-  const std::complex<double> a11 = kK + i * w * kC - w * w * (kMs + b);
-  const std::complex<double> a22 = kK + kKt + i * w * kC - w * w * (kMus + b);
+  const std::complex<double> link = kK + i * w * c - w * w * b;
+  const std::complex<double> a11 = kK + i * w * c - w * w * (kMs + b);
+  const std::complex<double> a22 = kK + kKt + i * w * c - w * w * (kMus + b);
   const std::complex<double> det = a11 * a22 - link * link;
   return link * kKt / det;  // Cramer: X_s = -A12 kt R / det, A12 = -link
 }
@@ -84,6 +85,35 @@ TEST(SimInertance, AnInerterBetweenTheMassesMatchesTheAnalyticFrequencyResponse)
       // The inerter must matter far more than the tolerance.
       EXPECT_GT(std::abs(without - expected) / std::abs(expected), 1e-2) << f;
     }
+  }
+}
+
+// A drift after the term (the Dyke study's lag20 law: inertance, then drift,
+// no lag) scales the whole damper force, F = g (c zdot + b zddot), with g =
+// 1 + r (0 - t_ref) as qcar sim runs a drift (at t = 0): the analytic
+// response of the car with c and b both times g.
+TEST(SimInertance, ADriftAfterTheAccelerationTermScalesItWithTheWholeForce) {
+  const double b = 15, rate = 0.02, reference_time = 10, amplitude = 0.002, t_end = 12, dt = 1e-4;
+  const double g = 1 + rate * (0 - reference_time);  // 0.8
+  model::EffectTerm drift = testing::OneParameterTerm("drift", "rate", rate, "1/s");
+  drift.setting_names = {"reference_time"};
+  drift.settings = {reference_time};
+  drift.setting_units = {"s"};
+  for (double f : {2.0, 8.0}) {
+    const Road road = Road::Parse("sine:amplitude=" + std::to_string(amplitude) + ",frequency=" + std::to_string(f),
+                                  t_end);
+    const QuarterCarSetup setup = BuildQuarterCar(Car({drift, Inertance(b)}), ModelKind::kNonlinear, {});
+    ASSERT_EQ(setup.effects.damper.acceleration(), model::LawEffects::Acceleration::kInertance);
+    EXPECT_DOUBLE_EQ(setup.effects.damper.Inertance(0), g * b);
+    const SimulationSummary run = Simulate(setup, road, testing::FixedStepOptions(t_end, dt));
+    const auto samples = static_cast<std::size_t>(std::lround(4.0 / dt));
+    const std::complex<double> measured = testing::ProjectOnSine(run.series.t, run.series.x_s, f, samples) / amplitude;
+    const std::complex<double> expected = SprungResponse(g * b, f, g * kC);
+    const double error = std::abs(measured - expected) / std::abs(expected);
+    RecordProperty("relative_error_at_" + std::to_string(static_cast<int>(f)) + "_Hz", Sci(error));
+    EXPECT_LT(error, 1e-5) << "f " << f << " Hz: measured " << measured << ", expected " << expected;
+    // The drift's factor must matter far more than the tolerance.
+    EXPECT_GT(std::abs(SprungResponse(b, f) - expected) / std::abs(expected), 1e-2) << f;
   }
 }
 
@@ -191,6 +221,38 @@ TEST(SimInertance, WhatCannotBeRunExplicitlyIsRefusedNamingTheField) {
   EXPECT_EQ(field_of(Car({Inertance(-30)})), "(accepted)");  // non-passive, but the motion exists
   const std::string lagged = field_of(Car({testing::Lag(0.01), Inertance(-40)}));
   EXPECT_EQ(lagged.substr(0, lagged.find(" | ")), "effects[1].parameters.coefficient") << lagged;
+}
+
+// Both scheduled on a voltage s in [0, 2] V: b(s) = 40 s kg and a drift
+// with g(s) = 1 - t_ref r(s) = s - 2 (t_ref = 1 s, r(s) = 3 - s), so the
+// effective inertance b g = 40 s (s - 2) is 0 at both ends of the domain but
+// -40 kg at 1 V, below -m_s m_u / (m_s + m_u) = -35.3 kg: refused, with the
+// voltage where it fails; at half the inertance (-20 kg at 1 V) it runs.
+TEST(SimInertance, AScheduledDriftAfterTheTermIsCheckedInsideTheDomain) {
+  const auto field_of = [](double scale) -> std::string {
+    model::Vehicle v = Car({});
+    model::EffectTerm drift = testing::OneParameterTerm("drift", "rate", 3.0, "1/s");
+    drift.setting_names = {"reference_time"};
+    drift.settings = {1.0};
+    drift.setting_units = {"s"};
+    drift.slopes = {-1.0};
+    drift.slope_units = {"(1/s)/V"};
+    model::EffectTerm inertance = Inertance(0.0);
+    inertance.slopes = {40.0 * scale};
+    inertance.slope_units = {"kg/V"};
+    v.damper.effects = {inertance, drift};
+    v.damper.schedule = model::ScheduleInput{"voltage", "u", "V", "as measured", {0.0, 2.0}, std::nullopt};
+    try {
+      (void)BuildQuarterCar(v, ModelKind::kNonlinear, {}, {ScheduleSignal{"voltage", {}, {1.0}}});
+    } catch (const model::InputError& e) {
+      return e.field() + " | " + e.what();
+    }
+    return "(accepted)";
+  };
+  const std::string refused = field_of(1.0);
+  EXPECT_EQ(refused.substr(0, refused.find(" | ")), "effects[0].parameters.coefficient") << refused;
+  EXPECT_NE(refused.find("at voltage 1 V"), std::string::npos) << refused;
+  EXPECT_EQ(field_of(0.5), "(accepted)");
 }
 
 }  // namespace

@@ -83,6 +83,7 @@ def run(qcar, data, work, name, extra, reuse):
 # gas charge pushes), compression positive a pull. The other sense is run
 # too, to show how much the choice matters.
 SENSE = "extension"
+ROAD_AMPLITUDE = 0.01  # m: the sine road of the qcar sim runs, 20 mm peak to peak
 SIM_DT = "5e-5"  # s: the law's force lag is 0.16-0.39 ms; qcar sim's default 1 ms step is unstable for it
 
 
@@ -104,7 +105,7 @@ def voltage_schedule(data, work):
 def try_sim(qcar, volts, work, model_file, options):
     """`qcar sim` on the model file with `options` (a list): (command as shown, exit code, last line of its
     output, its --json document or None, CPU seconds)."""
-    tail = ["--road", "sine:amplitude=0.01,frequency=1.5", "--t-end", "2"] + options
+    tail = ["--road", f"sine:amplitude={ROAD_AMPLITUDE},frequency=1.5", "--t-end", "2"] + options
     metrics = os.path.join(work, "sim.json")
     if os.path.exists(metrics):
         os.remove(metrics)
@@ -255,6 +256,7 @@ def main():
             s0 = float(f.readline().split(",")[1])
         c0 = m["coefficients_si"][0] + (m["coefficient_schedule"]["slopes_si"][0] if m.get("coefficient_schedule") else 0) * s0
         has_lag = any(e["type"] == "lag" for e in m["effects"])
+        has_drift = any(e["type"] == "drift" for e in m["effects"])
         L.append(f"\nWith the sense declared (an assumption: the record does not say it; extension positive makes the "
                  f"law's force at rest, {c0:.0f} N in the record's sign at the schedule's first {s0:.3g} V, a push "
                  f"between the ends, as a damper's gas charge pushes) and a step of {SIM_DT} s"
@@ -275,7 +277,9 @@ def main():
                      f"and wheel; "
                      + ("the law's lag follows it, so its state is the damper's force and the relative "
                         "acceleration is explicit at every RK stage" if has_lag else
-                        "only additive effects follow it, so b enters the mass matrix, solved at every RK stage")
+                        "only additive effects" + (" and the drift (run as at t = 0, its factor scaling b with "
+                                                   "the rest)" if has_drift else "") +
+                        " follow it, so b enters the mass matrix, solved at every RK stage")
                      + " (README, **Inertance**). Key outputs:\n")
             L.append("| quantity | value |")
             L.append("|---|---|")
@@ -295,8 +299,13 @@ def main():
             forces = " and ".join(f"its {name} force {force_at(kind):.0f} N" for kind, name in
                                   (("coulomb_friction", "friction"), ("hysteresis", "Dahl"))
                                   if any(e["type"] == kind for e in m["effects"]))
-            L.append(f"The suspension travel of {mt['suspension_travel_peak_to_peak'] * 1e3:.3g} mm p-p on a 20 mm "
-                     f"p-p road says the scaled MR damper holds the suspension nearly rigid at the record's voltage: "
+            travel = mt['suspension_travel_peak_to_peak']
+            road = 2 * ROAD_AMPLITUDE
+            how = ("holds the suspension nearly rigid" if travel < 0.25 * road else
+                   "lets the suspension move less than the road does" if travel < road else
+                   "lets the suspension move more than the road does")
+            L.append(f"The suspension travel of {travel * 1e3:.3g} mm p-p on a {road * 1e3:.3g} mm "
+                     f"p-p road ({travel / road:.2g} of it) says the scaled MR damper {how} at the record's voltage: "
                      f"at {s0:.3g} V {forces or 'its force terms'} on the rig, times {d['force_scale']:.3g}, and its force at rest "
                      f"({c0:.0f} N times {d['force_scale']:.3g}) carries {sim['static']['damper_force']:.0f} N of the "
                      f"body's weight. The similarity factor is taken from the polynomial's slope alone, which this "
