@@ -132,7 +132,8 @@ double ScalarValue(const T& x) {
 // on it is about x^4 |g| h / 120 (x^5 |z - z*| / 120 near z*), kept below
 // kStepTolerance * E::StateScale; x <= 2 where the flow contracts (RK4
 // stable, the deviation shrinking by R(2) = 1/3 a step) and 0.25 where it
-// does not. A state settled on its branch thus takes a few long steps, one
+// does not; a step across z = 0 is kept shorter (below). A state settled
+// on its branch thus takes a few long steps, one
 // within kSettledTolerance of z* none (its error is at most that deviation,
 // which the flow only shrinks), and one near z* whose linearization holds
 // to the tolerance the linearization's exact solution for the rest of the
@@ -141,15 +142,15 @@ double ScalarValue(const T& x) {
 // would put a contracting step past x = 2; a contracting state still short
 // of the stretch's end after them is held. Against a dopri5 oracle at 1e-11
 // on multi-sine velocities at 200 Hz and 3 kHz, with an MR damper's law at
-// five nu and a soft law at two, the state is within 1.2e-4 z_ref with
-// 1.2-17 rate evaluations a sample (tests/fit/test_effect_integration.cc);
+// five nu and a soft law at two, the state is within 3.2e-6 z_ref with
+// 1.2-12 rate evaluations a sample (tests/fit/test_effect_integration.cc);
 // the fixed-step RK4 in time it replaced took 31-215 and was off by up to
 // 5e-3 z_ref on the Dyke record's first 3000 samples at the same five nu
 // (experiments/identify/dyke/old_substeps_check.py). The steps are chosen on the values
 // (ScalarValue), so the Jets of a sweep take the doubles' steps. At a
 // segment start the state is put at rest.
-inline constexpr double kStepTolerance = 1e-8;
-inline constexpr double kSettledTolerance = 1e-3;  // of the step tolerance: 1e-11 z_ref
+inline constexpr double kStepTolerance = 1e-7;
+inline constexpr double kSettledTolerance = 1e-3;  // of the step tolerance: 1e-10 z_ref
 inline constexpr int kMaxSteps = 256;
 
 template <class E, typename T>
@@ -205,10 +206,16 @@ void IntegrateStretch(const double* settings, const T* p, const double* values, 
     h = std::min(2 * h, distance);
     while (h > least && !fits(h, local_lambda, rate, local <= 0.0)) h *= 0.5;
     for (;;) {  // the slope where an Euler step would end, so that one growing along the step is seen
-      const double end = E::DistanceRateSlope(settings, values, sigma, z0 + rate * std::min(h, remaining));
+      const double reach = z0 + rate * std::min(h, remaining);
+      const double end = E::DistanceRateSlope(settings, values, sigma, reach);
       const double lambda = std::max(local_lambda, std::abs(end));
       const bool contracting = local <= 0.0 && end <= 0.0;
-      if (fits(h, lambda, rate, contracting)) break;
+      // A step across z = 0, where g' jumps (the beta_delta term's kink,
+      // |z|^nu's at a non-integer nu), is RK4 of low order: its error, about
+      // |g'(end) - g'(z)| |g| h^2, is kept within the tolerance too.
+      const bool crosses = z0 != 0.0 && (reach < 0.0) != (z0 < 0.0);
+      const bool across = !crosses || std::abs(end - local) * std::abs(rate) * h * h <= tolerance;
+      if (fits(h, lambda, rate, contracting) && across) break;
       const bool unstable = contracting && h * lambda > kContractingX;
       if (!(h > 0x1p-60 * distance && (h > least || unstable))) break;
       h *= 0.5;

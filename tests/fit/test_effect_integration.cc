@@ -131,7 +131,7 @@ TEST(BoucWenIntegration, MatchesADopri5OracleOnMultiSineVelocities) {
       const Comparison c = Compare(law, v, rate_hz);
       SCOPED_TRACE(law.name + " at " + std::to_string(rate_hz) + " Hz");
       ASSERT_GT(c.z_peak, 1e-3 * law.z_ref) << "the state never moved";
-      // The bound: 2e-4 z_ref at any sample (measured up to 1.2e-4 z_ref).
+      // The bound: 2e-4 z_ref at any sample (measured up to 3.2e-6 z_ref).
       EXPECT_LE(c.max_error, 2e-4 * law.z_ref)
           << "max " << c.max_error << " rms " << c.rms_error << " peak |z| " << c.z_peak;
       // At most 48 rate evaluations a sample on average, 12 RK4 steps.
