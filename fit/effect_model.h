@@ -123,8 +123,8 @@ double ScalarValue(const T& x) {
 // and returns its force. Such a state is rate-independent, dz/dt =
 // |v| g(sign v, z) (E::DistanceRate), so it is integrated in the distance
 // travelled: over each stretch of the sample where the velocity, linear
-// between the two samples, keeps its sign (the sample split at its zero, as
-// Hysteresis::State is). In s the equation is autonomous, and RK4
+// between the two samples, keeps its sign (model/effects/effect.h,
+// ForEachStretch, as Hysteresis::State). In s the equation is autonomous, and RK4
 // (sim/runge_kutta.h, the project's one integrator) takes steps set on the
 // local linearization g ~ g'(z) (z - z*). With x = lambda h, lambda the
 // larger |g'| at z and where an Euler step would end (so that a slope
@@ -194,7 +194,12 @@ void IntegrateStretch(const double* settings, const T* p, const double* values, 
       if ((target > 0.0) == (z0 > 0.0)) {
         const double change = std::abs(E::DistanceRateSlope(settings, values, sigma, target) - local);
         if (change * deviation <= 2 * -local * tolerance) {
-          const T lambda = -E::DistanceRateSlope(settings, p, sigma, y[0]);
+          T lambda;  // on doubles the slope already taken; on Jets with its derivatives
+          if constexpr (std::is_same_v<T, double>) {
+            lambda = -local;
+          } else {
+            lambda = -E::DistanceRateSlope(settings, p, sigma, y[0]);
+          }
           using std::expm1;
           y[0] = y[0] - first[0] * expm1(-lambda * remaining) / lambda;
           break;
@@ -237,17 +242,9 @@ T IntegrateOverSample(const double* settings, const T* p, const model::effects::
   }
   std::array<double, E::kParameterCount> values;
   for (std::size_t i = 0; i < values.size(); ++i) values[i] = ScalarValue(p[i]);
-  const double v0 = s.motion_previous, v1 = s.motion;
-  const auto stretch = [&](double v, double distance) {
-    if (v != 0.0 && distance > 0.0) IntegrateStretch<E>(settings, p, values.data(), v < 0 ? -1.0 : 1.0, distance, state[0]);
-  };
-  if (v0 * v1 >= 0) {
-    stretch(v0 + v1, 0.5 * std::abs(v0 + v1) * s.dt);
-  } else {
-    const double crossing = v0 / (v0 - v1);  // fraction of the sample before v = 0
-    stretch(v0, 0.5 * std::abs(v0) * crossing * s.dt);
-    stretch(v1, 0.5 * std::abs(v1) * (1 - crossing) * s.dt);
-  }
+  model::effects::ForEachStretch(s, [&](double sigma, double distance) {
+    if (sigma != 0.0 && distance > 0.0) IntegrateStretch<E>(settings, p, values.data(), sigma, distance, state[0]);
+  });
   return E::SimForce(settings, p, static_cast<const T*>(state), s, force);
 }
 

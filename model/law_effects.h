@@ -507,12 +507,14 @@ class LawEffects {
       const LawEffect& e = effects_[static_cast<std::size_t>(i)];
       const bool drift = e.type == DriftType() && acceleration_ == Acceleration::kInertance;
       if (e.type != RateDependenceType() && !drift) continue;
-      std::array<double, kMaxEffectValues> p = e.parameters;
+      const double* p = e.parameters.data();
+      std::array<double, kMaxEffectValues> at_s;  // a scheduled effect's parameters at s
       if (scheduled_) {
-        for (int k = 0; k < kMaxEffectValues; ++k) p[k] += e.slopes[k] * (s - schedule_at_rest_);
+        for (int k = 0; k < kMaxEffectValues; ++k) at_s[k] = e.parameters[k] + e.slopes[k] * (s - schedule_at_rest_);
+        p = at_s.data();
       }
       if (drift) {
-        scale = effects::Drift::Apply<double, double>(e.settings.data(), p.data(), ToSample(LawMotion{}), nullptr, scale);
+        scale = effects::Drift::Apply<double, double>(e.settings.data(), p, ToSample(LawMotion{}), nullptr, scale);
       } else {
         c += p[0];
       }

@@ -169,4 +169,21 @@ T Softplus(const T& u) {
 
 inline double Sign(double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0); }
 
+// The travel of a measured sample for a rate-independent state (Dahl's
+// exact update, an integrated effect's distance form), the velocity linear
+// from motion_previous to motion: stretch(sign, distance) for the part of
+// one velocity sign, twice when the velocity changes sign inside the sample
+// (split at its zero). sign is 0 where the velocity is 0 throughout.
+template <class Stretch>
+void ForEachStretch(const Sample& s, Stretch&& stretch) {
+  const double v0 = s.motion_previous, v1 = s.motion;
+  if (v0 * v1 >= 0) {
+    stretch(Sign(v0 + v1), 0.5 * std::abs(v0 + v1) * s.dt);
+  } else {
+    const double crossing = v0 / (v0 - v1);  // fraction of the sample before v = 0
+    stretch(Sign(v0), 0.5 * std::abs(v0) * crossing * s.dt);
+    stretch(Sign(v1), 0.5 * std::abs(v1) * (1 - crossing) * s.dt);
+  }
+}
+
 }  // namespace qcar::model::effects

@@ -53,17 +53,9 @@ struct Hysteresis {
       z[0] = T(0);
       return z[0];
     }
-    const double v0 = s.motion_previous, v1 = s.motion;
-    const auto relax = [&](double target, double distance) {
+    ForEachStretch(s, [&](double target, double distance) {
       if (target != 0 && distance > 0) z[0] = target + (z[0] - target) * exp(-rho * distance);
-    };
-    if (v0 * v1 >= 0) {
-      relax(Sign(v0 + v1), 0.5 * std::abs(v0 + v1) * s.dt);
-    } else {
-      const double crossing = v0 / (v0 - v1);  // fraction of the step before v = 0
-      relax(Sign(v0), 0.5 * std::abs(v0) * crossing * s.dt);
-      relax(Sign(v1), 0.5 * std::abs(v1) * (1 - crossing) * s.dt);
-    }
+    });
     return z[0];
   }
   static double Signature(const Sample& s, const RecordTraits& r, double* z) {
