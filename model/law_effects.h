@@ -29,6 +29,7 @@
 #include <optional>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "model/component_model.h"
@@ -134,7 +135,7 @@ T EffectChainRest(int count, const LinkAt& link, const effects::BasicSample<S>& 
 // read only by an acceleration term) and compression from static
 // `displacement` (dampers), k = s / b (see above). t = 0: drift runs as at
 // the start of the test record (the simulator has no test time). S: double,
-// or a vector of lanes (LawEffectLanes::ForceOnLanes), whose sample leaves
+// or a vector of lanes (LawEffectLanes::ForceOnGroup), whose sample leaves
 // motion_previous (a double) unset: the simulator forms never read it.
 template <typename S>
 effects::BasicSample<S> FileSampleOf(const S& k, bool velocity_input, const S& q, const S& rate,
@@ -161,10 +162,10 @@ inline effects::Sample FileSample(double k, bool velocity_input, double q, doubl
 
 // The effects whose simulator form is plain arithmetic on any scalar and
 // that have no settings (lag, Dahl hysteresis): they run on lane vectors
-// (LawEffectLanes::ForceOnLanes).
+// (LawEffectLanes::ForceOnGroup).
 template <typename E>
 inline constexpr bool kRunsOnLaneVectors =
-    std::is_same_v<E, effects::Lag> || std::is_same_v<E, effects::Hysteresis>;
+    std::is_same_v<E, effects::Lag> || std::is_same_v<E, effects::Hysteresis>;  // (LawEffectLanes::Link: these two)
 
 // W chains of one structure (the same effect types in the same order, so the
 // same state offsets) with their own parameters, settings, signs and scales:
@@ -265,7 +266,7 @@ class LawEffectLanes {
     for (int l = 0; l < W; ++l) out[l] = force[l] * from_file_[l];
   }
 
-  // Whether ForceOnLanes runs this chain: no joint term and only effects
+  // Whether ForceOnGroup runs this chain: no joint term and only effects
   // that run on lane vectors (kRunsOnLaneVectors).
   bool RunsOnLaneVectors() const {
     if (has_joint_) return false;
@@ -275,55 +276,33 @@ class LawEffectLanes {
     return true;
   }
 
-  // Force for a chain that RunsOnLaneVectors, its lanes held G at a time in
-  // lane vectors V (the caller's type of G doubles: Load, Store, arithmetic,
-  // abs, KeepUnfused): polynomial[n], q[n], ... hold lanes [n G, n G + G).
-  // The same operations per lane as Force, with the chain's force in
-  // registers and one dispatch per effect for all lanes, so that the caller
-  // can inline the whole chain into its right-hand side. Where Force passes
+  // Force for a chain that RunsOnLaneVectors, for the lanes [g, g + G) held
+  // in a lane vector V of G doubles (sim/lane_vector.h: Load, arithmetic,
+  // abs, KeepUnfused), its K effects (one state each, as lag and Dahl
+  // hysteresis have) known at compile time: z[i] and dz[i] are effect i's
+  // state and its derivative, so that a caller holding its lanes' whole
+  // state in registers keeps it there. The same operations per lane as
+  // Force, with one dispatch per effect for all G lanes. Where Force passes
   // a value from one loop to the next (the force into the chain, from one
   // link to the next, out of the chain) the compiler cannot fuse a product
   // into the next addition, and a fused multiply-add would round
   // differently; KeepUnfused keeps those boundaries here.
-  template <typename V>
-  void ForceOnLanes(const V* polynomial, const V* q, const V* rate, const V* displacement, const double* state,
-                    double* derivative, double* out) const {
-    constexpr int G = static_cast<int>(sizeof(V) / sizeof(double));
-    static_assert(W % G == 0);
-    if (count_ == 0) {  // as Force: the polynomial itself, not mapped there and back
-      for (int n = 0; n < W / G; ++n) V::Store(out + n * G, polynomial[n]);
-      return;
-    }
-    V force[W / G];
-    for (int n = 0; n < W / G; ++n) {
-      force[n] = polynomial[n] * V::Load(to_file_ + n * G);
-      V::KeepUnfused(force[n]);
-    }
-    for (int i = 0; i < count_; ++i) {
-      effects::VisitEffect(type_[i], [&](auto e) {
-        using E = decltype(e);
-        if constexpr (kRunsOnLaneVectors<E>) {
-          for (int n = 0; n < W / G; ++n) {
-            const int g = n * G;
-            V parameters[kMaxEffectValues], z[E::kStateSize], dz[E::kStateSize];
-            for (int p = 0; p < kMaxEffectValues; ++p) parameters[p] = V::Load(parameters_[i][p] + g);
-            for (int j = 0; j < E::kStateSize; ++j) z[j] = V::Load(state + (offset_[i] + j) * W + g);
-            const effects::BasicSample<V> s =
-                FileSampleOf<V>(V::Load(input_to_file_ + g), velocity_input_, q[n], rate[n], displacement[n]);
-            force[n] = EffectLinkForce<E>(nullptr, parameters, s, z, dz, force[n]);  // (no settings)
-            V::KeepUnfused(force[n]);
-            for (int j = 0; j < E::kStateSize; ++j) {
-              V::KeepUnfused(dz[j]);
-              V::Store(derivative + (offset_[i] + j) * W + g, dz[j]);
-            }
-          }
-        }
-      });
-    }
-    for (int n = 0; n < W / G; ++n) {
-      V f = force[n] * V::Load(from_file_ + n * G);
+  template <int K, typename V>
+  V ForceOnGroup(int g, const V& polynomial, const V& q, const V& rate, const V& displacement, const V* z,
+                 V* dz) const {
+    if constexpr (K == 0) {
+      return polynomial;
+    } else {
+      V force = polynomial * V::Load(to_file_ + g);
+      V::KeepUnfused(force);
+      const effects::BasicSample<V> s =
+          FileSampleOf<V>(V::Load(input_to_file_ + g), velocity_input_, q, rate, displacement);
+      [&]<int... I>(std::integer_sequence<int, I...>) {
+        (Link<I>(g, s, z, dz, force), ...);
+      }(std::make_integer_sequence<int, K>{});
+      V f = force * V::Load(from_file_ + g);
       V::KeepUnfused(f);
-      V::Store(out + n * G, f);
+      return f;
     }
   }
 
@@ -335,6 +314,27 @@ class LawEffectLanes {
   }
 
  private:
+  // Link I of ForceOnGroup: force becomes effect I's output. The chain
+  // RunsOnLaneVectors, so the link is a lag or a Dahl term (kRunsOnLaneVectors).
+  template <int I, typename V>
+  void Link(int g, const effects::BasicSample<V>& s, const V* z, V* dz, V& force) const {
+    if (type_[I] == effects::EffectIndex<effects::Lag>()) {
+      LinkOf<effects::Lag>(I, g, s, z, dz, force);
+    } else {
+      LinkOf<effects::Hysteresis>(I, g, s, z, dz, force);
+    }
+  }
+  template <typename E, typename V>
+  void LinkOf(int i, int g, const effects::BasicSample<V>& s, const V* z, V* dz, V& force) const {
+    static_assert(kRunsOnLaneVectors<E> && E::kStateSize == 1);
+    V parameters[kMaxEffectValues], state[1] = {z[i]}, rate[1];
+    for (int p = 0; p < kMaxEffectValues; ++p) parameters[p] = V::Load(parameters_[i][p] + g);
+    force = EffectLinkForce<E>(nullptr, parameters, s, state, rate, force);  // (no settings)
+    V::KeepUnfused(force);
+    V::KeepUnfused(rate[0]);
+    dz[i] = rate[0];
+  }
+
   template <int V>
   friend class LawEffectLanes;
   friend class LawEffects;

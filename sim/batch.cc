@@ -289,10 +289,21 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
       const double t = static_cast<double>(n) * h;
       // The sample at t_n: the first stage's derivative is the one the step
       // uses, evaluated once with the forces the observer reads.
-      car.Derivative(y, inputs[i * kStages], derivative, forces);
-      observe(t, y, derivative);
       if (n == next_jump) before = y;
-      RungeKuttaStepFrom<Method>(car, &inputs[i * kStages], h, y, derivative);
+      if constexpr (Effects) {
+        static_assert(std::is_same_v<Method, typename EffectsCar::StepMethod>);
+        SampleBlock& b = *pending;
+        const int at_n = b.count * W;
+        car.StepObserved(y, &inputs[i * kStages], h,
+                         {b.x_s + at_n, b.x_u + at_n, b.a_s + at_n, b.spring_compression + at_n, b.damper_rate + at_n,
+                          b.tire_compression + at_n, b.tire_force + at_n});
+        b.t[b.count++] = t;
+        if (b.count == kObserveBlock) flush();
+      } else {
+        car.Derivative(y, inputs[i * kStages], derivative, forces);
+        observe(t, y, derivative);
+        RungeKuttaStepFrom<Method>(car, &inputs[i * kStages], h, y, derivative);
+      }
       if (n == next_jump) step_jumping_lanes(n);
       if (!DivergedLanes<W, kComponents>(y.data(), limit.data(), diverged.data())) continue;
       flush();

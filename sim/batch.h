@@ -44,10 +44,13 @@
 // the chains' effect states), so this 4-state kernel is unchanged by them.
 // Chains of lag and Dahl hysteresis (the stateful effects `qcar identify`
 // finds) run in lane vectors (sim/lane_vector.h LaneDouble, 8 lanes per
-// AVX-512 register): the law inputs, polynomials, chains and their states'
-// derivatives of one stage in one inlined function, with the effects' own
-// simulator forms on the vector type, so each lane still performs the scalar
-// path's operations; other chains run lane-wise through LawEffectLanes::Force.
+// AVX-512 register), 8 lanes at a time through a whole RK step: the same
+// generic RungeKuttaStepFrom on an array of lane vectors, the law inputs,
+// polynomials, chains and mechanics inlined into it, the chains' lengths
+// compiled in, so that the 8 lanes' state stays in registers through the
+// step; the effects' own simulator forms run on the vector type, so each
+// lane still performs the scalar path's operations. Other chains run
+// lane-wise through LawEffectLanes::Force.
 //
 // No allocation and no virtual call happens per step. The metrics of a batch
 // are one LaneMetricsObserver<W> (sim/metrics.h), fed with each step's start
@@ -117,18 +120,13 @@ struct BatchLaw {
     }
   }
 
-  // out[n] = F at q[n] for lane vectors T of G lanes (sim/lane_vector.h), q[n]
-  // and out[n] holding lanes [n G, n G + G): operator()'s arithmetic in
-  // registers, one dispatch on the degree for all lanes.
+  // F at q for the lanes [l, l + G) held in a lane vector T of G lanes
+  // (sim/lane_vector.h): operator()'s arithmetic in registers.
   template <typename T>
-  void AtLanes(const T* q, T* out) const {
-    constexpr int G = static_cast<int>(sizeof(T) / sizeof(double));
-    WithDegree([&](auto d) {
-      for (int n = 0; n < W / G; ++n) out[n] = HornerAt<decltype(d)::value>(n * G, q[n]);
-    });
-    if (linear) {
-      for (int n = 0; n < W / G; ++n) out[n] = ContinuedAt(n * G, q[n], out[n]);
-    }
+  T At(int l, const T& q) const {
+    T out;
+    WithDegree([&](auto d) { out = HornerAt<decltype(d)::value>(l, q); });
+    return linear ? ContinuedAt(l, q, out) : out;
   }
 
   // out[l] = F_l(q[l]) for every lane, as ForceLaw::operator() computes it.
@@ -255,10 +253,8 @@ class BatchQuarterCar {
     for (int l = 0; l < W; ++l) {
       vs[l] = y[kSprungVelocity * W + l];
       vu[l] = y[kUnsprungVelocity * W + l];
-      tire[l] = QuarterCar::ContactFromLaw(f.tire_compression[l], f.tire_force[l]);
-      const double suspension = f.spring_force[l] + f.damper_force[l];
-      as[l] = suspension * inverse_sprung_[l] - gravity_[l];
-      au[l] = (tire[l] - suspension) * inverse_unsprung_[l] - gravity_[l];
+      AccelerationsAt(l, f.tire_compression[l], f.spring_force[l], f.damper_force[l], f.tire_force[l], tire[l], as[l],
+                      au[l]);
     }
     for (int l = 0; l < W; ++l) {
       f.tire_force[l] = tire[l];
@@ -267,6 +263,16 @@ class BatchQuarterCar {
       dydt[kUnsprungPosition * W + l] = vu[l];
       dydt[kUnsprungVelocity * W + l] = au[l];
     }
+  }
+  // The same at lanes [l, l + G) in a lane vector T (or lane l, T = double):
+  // the contact force from the tire law's value, and the accelerations.
+  template <typename T>
+  void AccelerationsAt(int l, const T& tire_compression, const T& spring_force, const T& damper_force,
+                       const T& tire_law_force, T& tire, T& a_s, T& a_u) const {
+    tire = QuarterCar::ContactFromLaw(tire_compression, tire_law_force);
+    const T suspension = spring_force + damper_force;
+    a_s = suspension * LoadLanes<T>(inverse_sprung_ + l) - LoadLanes<T>(gravity_ + l);
+    a_u = (tire - suspension) * LoadLanes<T>(inverse_unsprung_ + l) - LoadLanes<T>(gravity_ + l);
   }
 
  private:
@@ -346,8 +352,14 @@ class BatchQuarterCarWithEffects {
     spring_offset_ = effects[0]->spring_offset;
     damper_offset_ = effects[0]->damper_offset;
     tire_offset_ = effects[0]->tire_offset;
-    on_lane_vectors_ = spring_.RunsOnLaneVectors() && damper_.RunsOnLaneVectors() && tire_.RunsOnLaneVectors() &&
-                       spring_.state_count() + damper_.state_count() + tire_.state_count() == S;
+    // The group kernels take the laws' states one after the other from 4
+    // (EffectLaws' layout), no clock.
+    const int a = spring_.state_count(), b = damper_.state_count();
+    if (spring_.RunsOnLaneVectors() && damper_.RunsOnLaneVectors() && tire_.RunsOnLaneVectors() &&
+        a + b + tire_.state_count() == S && spring_offset_ == 4 && damper_offset_ == 4 + a &&
+        tire_offset_ == 4 + a + b) {
+      ChooseGroups<0, 0>(a, b);
+    }
   }
 
   // Lane l's state as the scalar path holds it (the slots past S zero), and back.
@@ -368,8 +380,8 @@ class BatchQuarterCarWithEffects {
   // road point (road.height[l], road.slope[l]): QuarterCarWithEffects::
   // Derivative lane-wise.
   void Derivative(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt, BatchForces<W>& f) const {
-    if (on_lane_vectors_) {
-      DerivativeOnLaneVectors(y, road, dydt, f);
+    if (derivative_on_groups_ != nullptr) {
+      (this->*derivative_on_groups_)(y, road, dydt, f);
       return;
     }
     alignas(64) double polynomial[W], displacement[W], zero[W], tire_rate[W];
@@ -394,40 +406,30 @@ class BatchQuarterCarWithEffects {
     mechanics_.Accelerations(y, f, dydt);
   }
 
-  // Derivative for chains that run on lane vectors (lag, Dahl hysteresis;
-  // LawEffectLanes::ForceOnLanes), inlined into one function, G lanes per
-  // vector: the law inputs, polynomials and chains in registers, then the
-  // mechanics' lane loops. Every effect state belongs to a chain here (no
-  // clock), so each derivative slot is written by its effect and none needs
-  // zeroing first.
-  [[gnu::flatten]] void DerivativeOnLaneVectors(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt,
-                                                BatchForces<W>& f) const {
-    constexpr int G = kLaneGroup<W>;
-    using V = LaneDouble<G>;
-    V z[W / G], zdot[W / G], e[W / G], displacement[W / G], tire_rate[W / G];
-    V spring[W / G], damper[W / G], tire[W / G], zero[W / G];
-    const double* state = y.data();
-    double* d = dydt.data();
-    for (int n = 0; n < W / G; ++n) {
-      const int g = n * G;
-      const V x_s = V::Load(state + kSprungPosition * W + g), v_s = V::Load(state + kSprungVelocity * W + g);
-      const V x_u = V::Load(state + kUnsprungPosition * W + g), v_u = V::Load(state + kUnsprungVelocity * W + g);
-      mechanics_.InputsAt(g, x_s, v_s, x_u, v_u, V::Load(road.height.data() + g), z[n], zdot[n], e[n]);
-      V::Store(f.spring_compression + g, z[n]);
-      V::Store(f.damper_rate + g, zdot[n]);
-      V::Store(f.tire_compression + g, e[n]);
-      displacement[n] = x_u - x_s;
-      tire_rate[n] = V::Load(road.slope.data() + g) - v_u;
-      zero[n] = V(0.0);  // the input a law does not read (Force's zero lanes)
+  using StepMethod = ClassicRk4;  // StepObserved's
+
+  // Where StepObserved writes the sample at a step's start: W lanes at each
+  // pointer (the state's x_s, x_u, the derivative's a_s, the law inputs and
+  // the contact force).
+  struct SampleSlots {
+    double *x_s, *x_u, *a_s, *spring_compression, *damper_rate, *tire_compression, *tire_force;
+  };
+
+  // One step of StepMethod of every lane from y, stage i's road at
+  // stage_inputs[i], writing the step's start sample to `out`: lane vector by
+  // lane vector for chains of lag and Dahl (on_lane_vectors()), each group's
+  // state in registers through the step; else Derivative and
+  // RungeKuttaStepFrom on the whole batch state.
+  void StepObserved(StateType& y, const LaneRoadPoints<W>* stage_inputs, double h, const SampleSlots& out) const {
+    if (step_on_groups_ != nullptr) {
+      (this->*step_on_groups_)(y, stage_inputs, h, out);
+      return;
     }
-    mechanics_.spring().AtLanes(z, spring);
-    mechanics_.damper().AtLanes(zdot, damper);
-    mechanics_.tire().AtLanes(e, tire);
-    spring_.ForceOnLanes(spring, z, zdot, zero, state + spring_offset_ * W, d + spring_offset_ * W, f.spring_force);
-    damper_.ForceOnLanes(damper, zdot, zero, displacement, state + damper_offset_ * W, d + damper_offset_ * W,
-                         f.damper_force);
-    tire_.ForceOnLanes(tire, e, tire_rate, zero, state + tire_offset_ * W, d + tire_offset_ * W, f.tire_force);
-    mechanics_.Accelerations(y, f, dydt);
+    StateType derivative;
+    BatchForces<W> f;
+    Derivative(y, stage_inputs[0], derivative, f);
+    WriteSample(y, derivative, f, out);
+    RungeKuttaStepFrom<StepMethod>(*this, stage_inputs, h, y, derivative);
   }
 
   void operator()(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt) const {
@@ -435,9 +437,9 @@ class BatchQuarterCarWithEffects {
     Derivative(y, road, dydt, unused);
   }
 
-  // Whether Derivative runs DerivativeOnLaneVectors (every chain of lag and
-  // Dahl hysteresis only, no joint term).
-  bool on_lane_vectors() const { return on_lane_vectors_; }
+  // Whether Derivative and StepObserved run lane vector by lane vector
+  // (every chain of lag and Dahl hysteresis only, no joint term).
+  bool on_lane_vectors() const { return derivative_on_groups_ != nullptr; }
 
   // Lane l's own system (for the step across a road's jump).
   const QuarterCarWithEffects& lane(int l) const { return cars_[static_cast<std::size_t>(l)]; }
@@ -450,10 +452,147 @@ class BatchQuarterCarWithEffects {
   }
 
  private:
+  // Chains that run on lane vectors (lag, Dahl hysteresis: one state per
+  // effect) are run a lane vector of G lanes at a time, with the chains'
+  // lengths A (spring), B (damper), C (tire) as template parameters, so that
+  // every state index is known at compile time and the G lanes' whole state
+  // stays in registers: through the right-hand side, and through the whole
+  // RK step (StepOnGroups, RungeKuttaStepFrom on lane vectors), which
+  // otherwise spends its time moving the (4 + S) W doubles of each stage
+  // through memory. Each lane performs the scalar path's operations; where
+  // that path passes a value through memory, KeepUnfused keeps a product
+  // from being fused into the next addition.
+  static constexpr int kGroup = kLaneGroup<W>;
+  using GroupDouble = LaneDouble<kGroup>;
+  using GroupState = std::array<GroupDouble, 4 + S>;
+  struct GroupRoad {
+    GroupDouble height, slope;
+  };
+  // The law inputs and forces of a group (BatchForces' fields).
+  struct GroupForces {
+    GroupDouble spring_compression, damper_rate, tire_compression, spring_force, damper_force, tire_force;
+  };
+
+  // dy/dt of lanes [g, g + kGroup) and their law inputs and forces.
+  template <int A, int B, int C>
+  void GroupDerivative(int g, const GroupState& y, const GroupRoad& road, GroupState& dydt, GroupForces& f) const {
+    static_assert(A + B + C == S);
+    using V = GroupDouble;
+    const V x_s = y[kSprungPosition], v_s = y[kSprungVelocity], x_u = y[kUnsprungPosition];
+    const V v_u = y[kUnsprungVelocity];
+    mechanics_.InputsAt(g, x_s, v_s, x_u, v_u, road.height, f.spring_compression, f.damper_rate, f.tire_compression);
+    const V displacement = x_u - x_s, tire_rate = road.slope - v_u;
+    const V zero(0.0);  // the input a law does not read (Force's zero lanes)
+    const V* z = y.data() + 4;
+    V* dz = dydt.data() + 4;
+    f.spring_force = spring_.template ForceOnGroup<A>(g, mechanics_.spring().At(g, f.spring_compression),
+                                                      f.spring_compression, f.damper_rate, zero, z, dz);
+    f.damper_force = damper_.template ForceOnGroup<B>(g, mechanics_.damper().At(g, f.damper_rate), f.damper_rate,
+                                                      zero, displacement, z + A, dz + A);
+    const V tire_law = tire_.template ForceOnGroup<C>(g, mechanics_.tire().At(g, f.tire_compression),
+                                                     f.tire_compression, tire_rate, zero, z + A + B, dz + A + B);
+    dydt[kSprungPosition] = v_s;
+    dydt[kUnsprungPosition] = v_u;
+    mechanics_.AccelerationsAt(g, f.tire_compression, f.spring_force, f.damper_force, tire_law, f.tire_force,
+                               dydt[kSprungVelocity], dydt[kUnsprungVelocity]);
+  }
+
+  // Derivative lane vector by lane vector (the chains of lag and Dahl only).
+  template <int A, int B, int C>
+  [[gnu::flatten]] void DerivativeOnGroups(const StateType& y, const LaneRoadPoints<W>& road, StateType& dydt,
+                                           BatchForces<W>& f) const {
+    for (int g = 0; g < W; g += kGroup) {
+      GroupState yg, dg;
+      GroupForces fg;
+      LoadGroup(y, g, yg);
+      const GroupRoad at{GroupDouble::Load(road.height.data() + g), GroupDouble::Load(road.slope.data() + g)};
+      GroupDerivative<A, B, C>(g, yg, at, dg, fg);
+      StoreGroup(dg, g, dydt);
+      StoreForces(fg, g, f);
+    }
+  }
+
+  static void LoadGroup(const StateType& y, int g, GroupState& out) {
+    for (int s = 0; s < 4 + S; ++s) out[static_cast<std::size_t>(s)] = GroupDouble::Load(y.data() + s * W + g);
+  }
+  static void StoreGroup(const GroupState& in, int g, StateType& y) {
+    for (int s = 0; s < 4 + S; ++s) GroupDouble::Store(y.data() + s * W + g, in[static_cast<std::size_t>(s)]);
+  }
+  static void StoreForces(const GroupForces& in, int g, BatchForces<W>& f) {
+    GroupDouble::Store(f.spring_compression + g, in.spring_compression);
+    GroupDouble::Store(f.damper_rate + g, in.damper_rate);
+    GroupDouble::Store(f.tire_compression + g, in.tire_compression);
+    GroupDouble::Store(f.spring_force + g, in.spring_force);
+    GroupDouble::Store(f.damper_force + g, in.damper_force);
+    GroupDouble::Store(f.tire_force + g, in.tire_force);
+  }
+  static void WriteSample(const StateType& y, const StateType& dydt, const BatchForces<W>& f, const SampleSlots& out) {
+    std::copy_n(&y[kSprungPosition * W], W, out.x_s);
+    std::copy_n(&y[kUnsprungPosition * W], W, out.x_u);
+    std::copy_n(&dydt[kSprungVelocity * W], W, out.a_s);
+    std::copy_n(f.spring_compression, W, out.spring_compression);
+    std::copy_n(f.damper_rate, W, out.damper_rate);
+    std::copy_n(f.tire_compression, W, out.tire_compression);
+    std::copy_n(f.tire_force, W, out.tire_force);
+  }
+
+  template <int A, int B, int C>
+  [[gnu::flatten]] void StepOnGroups(StateType& y, const LaneRoadPoints<W>* stage_inputs, double h,
+                                     const SampleSlots& out) const {
+    using V = GroupDouble;
+    constexpr int kStages = StepMethod::kStages;
+    for (int g = 0; g < W; g += kGroup) {
+      GroupState yg, first;
+      LoadGroup(y, g, yg);
+      GroupRoad road[kStages];
+      for (int i = 0; i < kStages; ++i) {
+        road[i] = {V::Load(stage_inputs[i].height.data() + g), V::Load(stage_inputs[i].slope.data() + g)};
+      }
+      GroupForces f;
+      GroupDerivative<A, B, C>(g, yg, road[0], first, f);
+      V::Store(out.x_s + g, yg[kSprungPosition]);
+      V::Store(out.x_u + g, yg[kUnsprungPosition]);
+      V::Store(out.a_s + g, first[kSprungVelocity]);
+      V::Store(out.spring_compression + g, f.spring_compression);
+      V::Store(out.damper_rate + g, f.damper_rate);
+      V::Store(out.tire_compression + g, f.tire_compression);
+      V::Store(out.tire_force + g, f.tire_force);
+      const auto system = [&](const GroupState& x, const GroupRoad& r, GroupState& dx) {
+        GroupForces unused;
+        GroupDerivative<A, B, C>(g, x, r, dx, unused);
+      };
+      RungeKuttaStepFrom<StepMethod>(system, road, h, yg, first);
+      StoreGroup(yg, g, y);
+    }
+  }
+
+  using DerivativeOnGroupsFunction = void (BatchQuarterCarWithEffects::*)(const StateType&, const LaneRoadPoints<W>&,
+                                                                          StateType&, BatchForces<W>&) const;
+  using StepOnGroupsFunction = void (BatchQuarterCarWithEffects::*)(StateType&, const LaneRoadPoints<W>*, double,
+                                                                    const SampleSlots&) const;
+  // The instantiations for chains of A, B and S - A - B effects.
+  template <int A, int B>
+  void ChooseGroups(int a, int b) {
+    if constexpr (A <= S && B <= S - A) {
+      if (a == A && b == B) {
+        derivative_on_groups_ = &BatchQuarterCarWithEffects::DerivativeOnGroups<A, B, S - A - B>;
+        step_on_groups_ = &BatchQuarterCarWithEffects::StepOnGroups<A, B, S - A - B>;
+        return;
+      }
+      if constexpr (B < S - A) {
+        ChooseGroups<A, B + 1>(a, b);
+      } else {
+        ChooseGroups<A + 1, 0>(a, b);
+      }
+    }
+  }
+
   BatchQuarterCar<W> mechanics_;
   model::LawEffectLanes<W> spring_, damper_, tire_;
   int spring_offset_ = 4, damper_offset_ = 4, tire_offset_ = 4;
-  bool on_lane_vectors_ = false;  // DerivativeOnLaneVectors runs the chains
+  // Set for chains of lag and Dahl only (on_lane_vectors()).
+  DerivativeOnGroupsFunction derivative_on_groups_ = nullptr;
+  StepOnGroupsFunction step_on_groups_ = nullptr;
   std::vector<QuarterCarWithEffects> cars_;  // built once per batch, not per step
 };
 

@@ -58,7 +58,7 @@ inline constexpr std::size_t kVectorRegisterBytes = 16;
 
 // G lanes as one number: a LaneVector with the arithmetic operators and
 // abs, so that code written for a scalar T (the effects' simulator forms,
-// model/law_effects.h ForceOnLanes) runs on G lanes at once, lane by lane
+// model/law_effects.h ForceOnGroup) runs on G lanes at once, lane by lane
 // the same IEEE operations as on a double.
 template <int G>
 struct LaneDouble {
@@ -88,6 +88,10 @@ struct LaneDouble {
   friend LaneDouble operator*(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v * b.v); }
   friend LaneDouble operator/(const LaneDouble& a, const LaneDouble& b) { return LaneDouble(a.v / b.v); }
   friend LaneDouble operator-(const LaneDouble& a) { return LaneDouble(-a.v); }
+  friend LaneDouble& operator+=(LaneDouble& a, const LaneDouble& b) {
+    a.v += b.v;
+    return a;
+  }
   friend LaneDouble abs(const LaneDouble& a) { return LaneDouble(LaneVector<G>::Abs(a.v)); }
 
   // Lane-wise comparisons (all bits set where true) and the select on them.

@@ -27,6 +27,7 @@
 // calls, and is what a batched engine replicates per sweep member.
 
 #include <array>
+#include <type_traits>
 
 #include "model/force_law.h"
 #include "sim/road_point.h"
@@ -71,8 +72,14 @@ class QuarterCar {
   // The contact rule given the law's value `force` at `compression`, as one
   // select: the branch-free form the batched engine (sim/batch.h) runs per
   // lane. Zero when the wheel is off the ground or the law would pull.
-  static double ContactFromLaw(double compression, double force) {
-    return (compression > 0.0 && force > 0.0) ? force : 0.0;
+  // T: double, or a vector of lanes (sim/lane_vector.h) with Where.
+  template <typename T>
+  static T ContactFromLaw(const T& compression, const T& force) {
+    if constexpr (std::is_same_v<T, double>) {
+      return (compression > 0.0 && force > 0.0) ? force : 0.0;
+    } else {
+      return Where((compression > T(0.0)) & (force > T(0.0)), force, T(0.0));
+    }
   }
 
   QuarterCarForces Forces(const State& y, double road) const {

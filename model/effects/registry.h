@@ -49,6 +49,16 @@ decltype(auto) VisitEffectImpl(int index, F&& f, std::index_sequence<I...>) {
 }
 }  // namespace internal
 
+// The registry index of effect type E.
+template <typename E>
+constexpr int EffectIndex() {
+  return []<std::size_t... I>(std::index_sequence<I...>) {
+    int index = -1;
+    ((index = std::is_same_v<E, std::tuple_element_t<I, EffectTypes>> ? static_cast<int>(I) : index), ...);
+    return index;
+  }(std::make_index_sequence<kEffectCount>{});
+}
+
 // Calls f(Effect{}) for the effect with registry index `index` (0..kEffectCount-1)
 // and returns its result; f must return the same type for every effect.
 template <typename F>

@@ -289,8 +289,8 @@ TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
 }
 
 // The right-hand side of a batch whose chains run on lane vectors
-// (DerivativeOnLaneVectors: lag and Dahl chains, inputs, polynomials and
-// chains in registers) against QuarterCarWithEffects::Derivative lane by
+// (DerivativeOnGroups: lag and Dahl chains, inputs, polynomials and chains
+// in registers) against QuarterCarWithEffects::Derivative lane by
 // lane, at random states: every derivative component and every law input
 // and force bitwise, under both extrapolation policies (the linear rule's
 // lane select), velocities of both signs, law inputs beyond the domains; and
@@ -381,6 +381,118 @@ TEST(BatchEffects, LaneVectorRightHandSideMatchesScalarDerivativeBitwise) {
   }
   std::printf("%d values compared, %d not bitwise\n", compared, not_bitwise);
   EXPECT_EQ(compared, 3 * 2 * 50 * W * 18);
+  EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values";
+}
+
+// Every structure of lag and Dahl chains the lane-vector kernel is compiled
+// for (A, B, C effects on spring, damper and tire, A + B + C = S states,
+// each chain alternating the two kinds, starting with either): a few steps
+// of StepObserved (each lane vector's state in registers through the RK
+// step) against QuarterCarWithEffects stepped by RungeKuttaStep lane by lane,
+// and the sample at each step's start against the scalar derivative there,
+// bitwise, at random states, parameters and stage roads (a generator with a
+// fixed seed).
+template <int S>
+void CheckEveryStructureOfSize(std::mt19937& rng, int& structures) {
+  auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
+  using Car = BatchQuarterCarWithEffects<W, S>;
+  for (int a = 0; a <= S; ++a) {
+    for (int b = 0; a + b <= S; ++b) {
+      for (const bool lag_first : {true, false}) {
+        const int counts[3] = {a, b, S - a - b};
+        std::vector<QuarterCarSetup> setups;
+        for (int l = 0; l < W; ++l) {
+          model::Vehicle v = light;
+          v.sprung_mass *= uniform(0.8, 1.3);
+          std::vector<model::EffectTerm>* chains[3] = {&v.spring.effects, &v.damper.effects, &v.tire.effects};
+          for (int law = 0; law < 3; ++law) {
+            for (int i = 0; i < counts[law]; ++i) {
+              chains[law]->push_back((i % 2 == 0) == lag_first ? Lag(uniform(0.003, 0.03))
+                                                               : Dahl(uniform(50, 300), uniform(100, 800)));
+            }
+          }
+          setups.push_back(BuildQuarterCar(v, ModelKind::kNonlinear,
+                                           l % 2 ? model::Extrapolation::kLinear : model::Extrapolation::kPolynomial));
+        }
+        std::vector<const QuarterCarParameters*> parameters;
+        std::vector<const EffectLaws*> effects;
+        for (const QuarterCarSetup& setup : setups) {
+          parameters.push_back(&setup.parameters);
+          effects.push_back(&setup.effects);
+        }
+        ASSERT_EQ(setups[0].effects.state_count(), S);
+        const Car car(parameters, effects);
+        ASSERT_TRUE(car.on_lane_vectors()) << a << " " << b << " " << S - a - b;
+        ++structures;
+        typename Car::StateType y{};
+        std::array<EffectState, W> lanes;
+        for (int l = 0; l < W; ++l) {
+          EffectState& lane = lanes[static_cast<std::size_t>(l)];
+          lane = car.lane(l).InitialState();
+          lane[kSprungPosition] = uniform(-0.15, 0.15);
+          lane[kSprungVelocity] = uniform(-2, 2);
+          lane[kUnsprungPosition] = uniform(-0.08, 0.08);
+          lane[kUnsprungVelocity] = uniform(-3, 3);
+          for (int s = 4; s < 4 + S; ++s) lane[static_cast<std::size_t>(s)] += uniform(-0.5, 0.5);
+          Car::Scatter(y, l, lane);
+        }
+        const std::string who = "chains " + std::to_string(a) + "/" + std::to_string(b) + "/" +
+                                std::to_string(S - a - b) + (lag_first ? " lag first" : " Dahl first");
+        for (int step = 0; step < 4; ++step) {
+          LaneRoadPoints<W> stages[ClassicRk4::kStages];
+          for (LaneRoadPoints<W>& stage : stages) {
+            for (int l = 0; l < W; ++l) {
+              stage.height[static_cast<std::size_t>(l)] = uniform(-0.05, 0.05);
+              stage.slope[static_cast<std::size_t>(l)] = uniform(-0.5, 0.5);
+            }
+          }
+          alignas(64) double x_s[W], x_u[W], a_s[W], spring_compression[W], damper_rate[W], tire_compression[W],
+              tire_force[W];
+          car.StepObserved(y, stages, 1e-3,
+                           {x_s, x_u, a_s, spring_compression, damper_rate, tire_compression, tire_force});
+          for (int l = 0; l < W; ++l) {
+            const std::string at = who + " step " + std::to_string(step) + " lane " + std::to_string(l);
+            EffectState& lane = lanes[static_cast<std::size_t>(l)];
+            RoadPoint points[ClassicRk4::kStages];
+            for (int i = 0; i < ClassicRk4::kStages; ++i) {
+              points[i] = {stages[i].height[static_cast<std::size_t>(l)], stages[i].slope[static_cast<std::size_t>(l)]};
+            }
+            EffectState start_dydt;
+            const QuarterCarForces start = car.lane(l).Derivative(lane, points[0], start_dydt);
+            ExpectSame(x_s[l], lane[kSprungPosition], at + " x_s");
+            ExpectSame(x_u[l], lane[kUnsprungPosition], at + " x_u");
+            ExpectSame(a_s[l], start_dydt[kSprungVelocity], at + " a_s");
+            ExpectSame(spring_compression[l], start.spring_compression, at + " spring compression");
+            ExpectSame(damper_rate[l], start.damper_rate, at + " damper rate");
+            ExpectSame(tire_compression[l], start.tire_compression, at + " tire compression");
+            ExpectSame(tire_force[l], start.tire_force, at + " tire force");
+            EffectState unused;
+            RungeKuttaStep<ClassicRk4>(car.lane(l), points, 1e-3, lane, unused);
+            const EffectState got = Car::Gather(y, l);
+            for (int c = 0; c < 4 + S; ++c) {
+              ExpectSame(got[static_cast<std::size_t>(c)], lane[static_cast<std::size_t>(c)],
+                         at + " state " + std::to_string(c));
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(BatchEffects, EveryLaneVectorChainStructureStepsAsTheScalarPath) {
+  std::mt19937 rng(20261225);
+  compared = not_bitwise = 0;
+  int structures = 0;
+  CheckEveryStructureOfSize<0>(rng, structures);
+  CheckEveryStructureOfSize<1>(rng, structures);
+  CheckEveryStructureOfSize<2>(rng, structures);
+  CheckEveryStructureOfSize<3>(rng, structures);
+  CheckEveryStructureOfSize<4>(rng, structures);
+  static_assert(kMaxEffectStates == 4, "check the larger structures too");
+  std::printf("%d structures, %d values compared, %d not bitwise\n", structures, compared, not_bitwise);
+  EXPECT_EQ(structures, 2 * (1 + 3 + 6 + 10 + 15));
   EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values";
 }
 
