@@ -72,18 +72,26 @@ RoadTable TabulateRoad(const Road& road, double h, std::int64_t steps) {
 constexpr std::size_t kRoadTableBytes = std::size_t{24} << 20;
 constexpr std::size_t kRoadTablesBytes = std::size_t{256} << 20;
 
-// Runs up to W members that share h and steps, in lockstep: Effects false on
-// BatchQuarterCar (no lane has effects), true on BatchQuarterCarWithEffects
-// with S effect states per lane. tables[l]: lane l's road tabulated over the
-// run (TabulateRoad), or null.
-template <bool Effects, int S = 0>
+// Whether a member's laws carry effects.
+bool HasEffects(const BatchRun& run) { return run.effects != nullptr && run.effects->any(); }
+// A member's effects; without any, the same empty chains for every such
+// member (they leave the polynomials as they are), so that they share batches.
+const EffectLaws& EffectsOf(const BatchRun& run) {
+  static const EffectLaws kNone{};
+  return HasEffects(run) ? *run.effects : kNone;
+}
+
+// Runs up to W members that share h, steps and the structure of their effect
+// chains (S effect states per lane), in lockstep on BatchQuarterCarWithEffects:
+// members without effects too, with empty chains (S = 0), so that every batch
+// takes BatchQuarterCarWithEffects::StepObserved's lane-vector step.
+// tables[l]: lane l's road tabulated over the run (TabulateRoad), or null.
+template <int S>
 void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTable* const> tables,
                  std::span<BatchResult* const> results) {
-  using EffectsCar = BatchQuarterCarWithEffects<W, S>;
-  using Car = std::conditional_t<Effects, EffectsCar, BatchQuarterCar<W>>;
-  using StateT = std::conditional_t<Effects, BatchEffectState<W, S>, BatchState<W>>;
-  // The stage input: heights, or heights and slopes (a tire's rate).
-  using InputT = std::conditional_t<Effects, LaneRoadPoints<W>, Lanes<W>>;
+  using Car = BatchQuarterCarWithEffects<W, S>;
+  using StateT = BatchEffectState<W, S>;
+  using InputT = LaneRoadPoints<W>;  // heights, and slopes (a tire's rate)
   const int count = static_cast<int>(lanes.size());
   const BatchRun& first = *lanes[0];
   const double h = first.h;
@@ -105,18 +113,12 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
   // Every lane on lane 0's road (a sweep over vehicle parameters): one
   // broadcast per stage instead of a copy per lane.
   const bool one_road = std::all_of(road_source.begin(), road_source.end(), [](int source) { return source == 0; });
-  const Car car = [&] {
-    if constexpr (Effects) {
-      std::array<const EffectLaws*, W> effects;
-      for (int l = 0; l < W; ++l) {
-        effects[static_cast<std::size_t>(l)] = lanes[static_cast<std::size_t>(l < count ? l : 0)]->effects;
-      }
-      return Car(std::span<const QuarterCarParameters* const>(parameters.data(), W),
-                 std::span<const EffectLaws* const>(effects.data(), W));
-    } else {
-      return Car(std::span<const QuarterCarParameters* const>(parameters.data(), W));
-    }
-  }();
+  std::array<const EffectLaws*, W> effects;
+  for (int l = 0; l < W; ++l) {
+    effects[static_cast<std::size_t>(l)] = &EffectsOf(*lanes[static_cast<std::size_t>(l < count ? l : 0)]);
+  }
+  const Car car(std::span<const QuarterCarParameters* const>(parameters.data(), W),
+                std::span<const EffectLaws* const>(effects.data(), W));
 
   LaneMetricsObserver<W> observer(h);
   std::array<bool, W> alive{};
@@ -126,22 +128,20 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
     limit[static_cast<std::size_t>(l)] = run.divergence_limit;
     if (l >= count) continue;
     observer.SetLane(l, *run.parameters, run.static_tire_force, run.road->step(),
-                     run.effects ? JointDomainsOf(*run.effects) : JointDomains{});
+                     JointDomainsOf(EffectsOf(run)));
     alive[static_cast<std::size_t>(l)] = true;
   }
   int living = count;
 
   for (BatchResult* r : results) r->warnings.clear();
-  StateT y{};
-  if constexpr (Effects) {
-    y = car.InitialState();
-    // As Simulate warns: RK4 is stable for a lag only while h/tau < ~2.78.
-    for (int l = 0; l < count; ++l) {
-      std::string why = LagStepWarning(*lanes[static_cast<std::size_t>(l)]->effects, h);
-      if (!why.empty()) results[static_cast<std::size_t>(l)]->warnings.push_back(std::move(why));
-      why = JumpSlopeWarning(*lanes[static_cast<std::size_t>(l)]->effects, *lanes[static_cast<std::size_t>(l)]->road);
-      if (!why.empty()) results[static_cast<std::size_t>(l)]->warnings.push_back(std::move(why));
-    }
+  StateT y = car.InitialState();
+  // As Simulate warns: RK4 is stable for a lag only while h/tau < ~2.78.
+  for (int l = 0; l < count; ++l) {
+    const BatchRun& run = *lanes[static_cast<std::size_t>(l)];
+    std::string why = LagStepWarning(EffectsOf(run), h);
+    if (!why.empty()) results[static_cast<std::size_t>(l)]->warnings.push_back(std::move(why));
+    why = JumpSlopeWarning(EffectsOf(run), *run.road);
+    if (!why.empty()) results[static_cast<std::size_t>(l)]->warnings.push_back(std::move(why));
   }
   StateT before, derivative;
   BatchForces<W> forces;
@@ -165,33 +165,22 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
       if (jump_step[lane] > n && (next_jump < 0 || jump_step[lane] < next_jump)) next_jump = jump_step[lane];
       if (jump_step[lane] != n || !alive[lane]) continue;
       const Road& road = *lanes[lane]->road;
-      if constexpr (Effects) {
-        EffectState y_lane = EffectsCar::Gather(before, l), unused;
-        StepAcrossJump<Method>(car.lane(l), road, t0, *road.jump_time(), t1, y_lane, unused);
-        EffectsCar::Scatter(y, l, y_lane);
-      } else {
-        State y_lane = LaneState<W>(before, l), unused;
-        StepAcrossJump<Method>(QuarterCar(*lanes[lane]->parameters), road, t0, *road.jump_time(), t1, y_lane, unused);
-        SetLaneState<W>(y, l, y_lane);
-      }
+      EffectState y_lane = Car::Gather(before, l), unused;
+      StepAcrossJump<Method>(car.lane(l), road, t0, *road.jump_time(), t1, y_lane, unused);
+      Car::Scatter(y, l, y_lane);
     }
   };
   std::vector<InputT> inputs(static_cast<std::size_t>(kBlock * kStages));  // slopes 0 unless read
   // Whether the lanes' tires read the road's slope (one structure per batch,
   // so all lanes or none): the slopes are evaluated only then.
-  [[maybe_unused]] bool reads_slope = false;
-  if constexpr (Effects) reads_slope = first.effects->tire.reads_rate();
+  const bool reads_slope = EffectsOf(first).tire.reads_rate();
 
   auto kill = [&](int l, std::string why) {
     alive[static_cast<std::size_t>(l)] = false;
     results[static_cast<std::size_t>(l)]->ok = false;
     results[static_cast<std::size_t>(l)]->error = std::move(why);
     // Keeps the dead lane's arithmetic finite.
-    if constexpr (Effects) {
-      EffectsCar::Scatter(y, l, EffectState{});
-    } else {
-      SetLaneState<W>(y, l, State{0, 0, 0, 0});
-    }
+    Car::Scatter(y, l, EffectState{});
     --living;
   };
   // The samples of up to kObserveBlock steps, observed together (the
@@ -257,13 +246,11 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
         for (int s = 0; s < kStages; ++s) {
           HeightsOf(inputs[i * kStages + static_cast<std::size_t>(s)])[static_cast<std::size_t>(l)] = heights[kStageSlot[s]];
         }
-        if constexpr (Effects) {
-          if (!reads_slope) continue;
-          double slopes[kDistinctStages];
-          StepSlopes(*lanes[lane]->road, n, h, slopes);
-          for (int s = 0; s < kStages; ++s) {
-            inputs[i * kStages + static_cast<std::size_t>(s)].slope[static_cast<std::size_t>(l)] = slopes[kStageSlot[s]];
-          }
+        if (!reads_slope) continue;
+        double slopes[kDistinctStages];
+        StepSlopes(*lanes[lane]->road, n, h, slopes);
+        for (int s = 0; s < kStages; ++s) {
+          inputs[i * kStages + static_cast<std::size_t>(s)].slope[static_cast<std::size_t>(l)] = slopes[kStageSlot[s]];
         }
       }
       for (int s = 0; s < kStages; ++s) {
@@ -273,37 +260,30 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
         } else {
           for (int l = 0; l < W; ++l) stage[static_cast<std::size_t>(l)] = stage[static_cast<std::size_t>(road_source[static_cast<std::size_t>(l)])];
         }
-        if constexpr (Effects) {
-          if (!reads_slope) continue;
-          Lanes<W>& slope = inputs[i * kStages + static_cast<std::size_t>(s)].slope;
-          if (one_road) {
-            slope.fill(slope[0]);
-          } else {
-            for (int l = 0; l < W; ++l) slope[static_cast<std::size_t>(l)] = slope[static_cast<std::size_t>(road_source[static_cast<std::size_t>(l)])];
-          }
+        if (!reads_slope) continue;
+        Lanes<W>& slope = inputs[i * kStages + static_cast<std::size_t>(s)].slope;
+        if (one_road) {
+          slope.fill(slope[0]);
+        } else {
+          for (int l = 0; l < W; ++l) slope[static_cast<std::size_t>(l)] = slope[static_cast<std::size_t>(road_source[static_cast<std::size_t>(l)])];
         }
       }
     }
     for (std::int64_t n = block_start; n < block_end && living > 0; ++n) {
       const auto i = static_cast<std::size_t>(n - block_start);
       const double t = static_cast<double>(n) * h;
-      // The sample at t_n: the first stage's derivative is the one the step
-      // uses, evaluated once with the forces the observer reads.
+      // The sample at t_n, written straight into the block: the step's
+      // first stage, whose derivative the step uses, gives the forces the
+      // observer reads, so observing costs no extra evaluation.
       if (n == next_jump) before = y;
-      if constexpr (Effects) {
-        static_assert(std::is_same_v<Method, typename EffectsCar::StepMethod>);
-        SampleBlock& b = *pending;
-        const int at_n = b.count * W;
-        car.StepObserved(y, &inputs[i * kStages], h,
-                         {b.x_s + at_n, b.x_u + at_n, b.a_s + at_n, b.spring_compression + at_n, b.damper_rate + at_n,
-                          b.tire_compression + at_n, b.tire_force + at_n});
-        b.t[b.count++] = t;
-        if (b.count == kObserveBlock) flush();
-      } else {
-        car.Derivative(y, inputs[i * kStages], derivative, forces);
-        observe(t, y, derivative);
-        RungeKuttaStepFrom<Method>(car, &inputs[i * kStages], h, y, derivative);
-      }
+      static_assert(std::is_same_v<Method, typename Car::StepMethod>);
+      SampleBlock& b = *pending;
+      const int at_n = b.count * W;
+      car.StepObserved(y, &inputs[i * kStages], h,
+                       {b.x_s + at_n, b.x_u + at_n, b.a_s + at_n, b.spring_compression + at_n, b.damper_rate + at_n,
+                        b.tire_compression + at_n, b.tire_force + at_n});
+      b.t[b.count++] = t;
+      if (b.count == kObserveBlock) flush();
       if (n == next_jump) step_jumping_lanes(n);
       if (!DivergedLanes<W, kComponents>(y.data(), limit.data(), diverged.data())) continue;
       flush();
@@ -318,7 +298,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
     for (int l = 0; l < W; ++l) {
       const Road& road = *lanes[static_cast<std::size_t>(l < count ? l : 0)]->road;
       HeightsOf(road_end)[static_cast<std::size_t>(l)] = road(first.t_end);
-      if constexpr (Effects) road_end.slope[static_cast<std::size_t>(l)] = reads_slope ? road.Slope(first.t_end) : 0.0;
+      road_end.slope[static_cast<std::size_t>(l)] = reads_slope ? road.Slope(first.t_end) : 0.0;
     }
     car.Derivative(y, road_end, derivative, forces);
     observe(first.t_end, y, derivative);
@@ -330,13 +310,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
     r.ok = true;
     r.error.clear();
     r.domains.clear();
-    if constexpr (Effects) {
-      r.final_state = EffectsCar::Gather(y, l);
-    } else {
-      const State mechanical = LaneState<W>(y, l);
-      r.final_state = EffectState{};
-      std::copy(mechanical.begin(), mechanical.end(), r.final_state.begin());
-    }
+    r.final_state = Car::Gather(y, l);
     observer.Finish(l, y[static_cast<std::size_t>(kSprungPosition * W + l)], first.t_end, steps + 1, r.metrics,
                     r.domains, r.warnings);
   }
@@ -391,15 +365,12 @@ void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, 
   if (results.size() != runs.size()) throw std::invalid_argument("RunBatches: one result per run");
   // Lockstep needs one h and one step count; equal degrees keep every lane on
   // exactly its own arithmetic (no zero padding).
-  // Members with effects run on their own kernel (BatchQuarterCarWithEffects),
-  // so they never share a batch with the 4-state ones.
-  auto has_effects = [](const BatchRun& r) { return r.effects != nullptr && r.effects->any(); };
-  // Members with effects share a batch only when their chains have the same
-  // structure (the lanes run each chain together): -1 without effects, else
-  // the index of the first chain of that structure.
+  // Members share a batch only when their chains have the same structure
+  // (the lanes run each chain together): -1 without effects, else the index
+  // of the first chain of that structure.
   std::vector<const EffectLaws*> structures;
   auto structure_of = [&](const BatchRun& r) {
-    if (!has_effects(r)) return -1;
+    if (!HasEffects(r)) return -1;
     for (std::size_t k = 0; k < structures.size(); ++k) {
       if (SameEffectStructure(*structures[k], *r.effects)) return static_cast<int>(k);
     }
@@ -410,18 +381,18 @@ void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, 
   std::map<Key, std::vector<std::size_t>> groups;
   for (std::size_t i = 0; i < runs.size(); ++i) {
     const BatchRun& r = runs[i];
-    groups[{has_effects(r), structure_of(r), r.h, r.steps, r.parameters->spring.degree(),
+    groups[{HasEffects(r), structure_of(r), r.h, r.steps, r.parameters->spring.degree(),
             r.parameters->damper.degree(), r.parameters->tire.degree()}]
         .push_back(i);
   }
   std::vector<std::vector<std::size_t>> batches;
-  std::vector<int> batch_effect_states;  // -1: no effects, else the effect states per lane
+  std::vector<int> batch_effect_states;  // the effect states per lane
   for (auto& [key, members] : groups) {
     for (std::size_t start = 0; start < members.size(); start += W) {
       const std::size_t end = std::min(members.size(), start + W);
       batches.emplace_back(members.begin() + static_cast<std::ptrdiff_t>(start),
                            members.begin() + static_cast<std::ptrdiff_t>(end));
-      batch_effect_states.push_back(std::get<0>(key) ? runs[members[start]].effects->state_count() : -1);
+      batch_effect_states.push_back(EffectsOf(runs[members[start]]).state_count());
     }
   }
   // The roads that more than one batch drives over (with the same h and
@@ -459,12 +430,11 @@ void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, 
     }
     static_assert(kMaxEffectStates == 4, "extend the state-count switch");
     switch (batch_effect_states[b]) {
-      case -1: RunLockstep<false>(lanes, lane_tables, out); break;
-      case 0: RunLockstep<true, 0>(lanes, lane_tables, out); break;
-      case 1: RunLockstep<true, 1>(lanes, lane_tables, out); break;
-      case 2: RunLockstep<true, 2>(lanes, lane_tables, out); break;
-      case 3: RunLockstep<true, 3>(lanes, lane_tables, out); break;
-      default: RunLockstep<true, 4>(lanes, lane_tables, out); break;
+      case 0: RunLockstep<0>(lanes, lane_tables, out); break;
+      case 1: RunLockstep<1>(lanes, lane_tables, out); break;
+      case 2: RunLockstep<2>(lanes, lane_tables, out); break;
+      case 3: RunLockstep<3>(lanes, lane_tables, out); break;
+      default: RunLockstep<4>(lanes, lane_tables, out); break;
     }
     if (done) {
       std::lock_guard<std::mutex> lock(done_mutex);

@@ -38,13 +38,16 @@
 // in degree (the shorter laws are padded with zero coefficients, which leaves
 // a finite result unchanged), but the sweep groups members by degree anyway.
 //
-// Effects. Members whose laws carry effects (version-2 models) run on
-// BatchQuarterCarWithEffects below, in batches of their own (one structure of
-// effect chains per batch, so each chain runs lane-wise, and a state sized to
-// the chains' effect states), so this 4-state kernel is unchanged by them.
-// Chains of lag and Dahl hysteresis (the stateful effects `qcar identify`
-// finds) run in lane vectors (sim/lane_vector.h LaneDouble, 8 lanes per
-// AVX-512 register), 8 lanes at a time through a whole RK step: the same
+// Effects. The sweep runner (RunBatches) runs every member on
+// BatchQuarterCarWithEffects below: members whose laws carry effects
+// (version-2 models) in batches of their own (one structure of effect chains
+// per batch, so each chain runs lane-wise, and a state sized to the chains'
+// effect states), the others with empty chains and 4 states. The 4-state
+// BatchQuarterCar is the bare engine (IntegrateBatchFixedStep) and the
+// mechanics of the other. Empty chains and chains of lag and Dahl
+// hysteresis (the stateful effects `qcar identify` finds) run in lane
+// vectors (sim/lane_vector.h LaneDouble, 8 lanes per AVX-512 register), 8
+// lanes at a time through a whole RK step: the same
 // generic RungeKuttaStepFrom on an array of lane vectors, the law inputs,
 // polynomials, chains and mechanics inlined into it, the chains' lengths
 // compiled in, so that the 8 lanes' state stays in registers through the
@@ -52,11 +55,12 @@
 // lane still performs the scalar path's operations. Other chains run
 // lane-wise through LawEffectLanes::Force.
 //
-// No allocation and no virtual call happens per step. The metrics of a batch
-// are one LaneMetricsObserver<W> (sim/metrics.h), fed with each step's start
-// and the forces of the step's first stage (RungeKuttaStepFrom: the RK4 step
-// reuses that derivative, so observing costs no extra law evaluation), in
-// blocks of LaneMetricsObserver<W>::kMaxBlock steps.
+// No allocation and no virtual call happens per step (one call through a
+// pointer to the step compiled for the batch's chains). The metrics of a
+// batch are one LaneMetricsObserver<W> (sim/metrics.h), fed with each step's
+// start and the forces of the step's first stage (RungeKuttaStepFrom: the RK4
+// step reuses that derivative, so observing costs no extra law evaluation),
+// in blocks of LaneMetricsObserver<W>::kMaxBlock steps.
 
 #include <algorithm>
 #include <array>
@@ -650,7 +654,7 @@ struct BatchRun {
   double t_end = 0.0;                                // s
   double divergence_limit = 10.0;                    // m
   // The laws' effects (QuarterCarSetup::effects); null or empty: none. Members
-  // with effects run on BatchQuarterCarWithEffects, batched apart.
+  // with effects are batched apart, by the structure of their chains.
   const EffectLaws* effects = nullptr;
 };
 
@@ -668,8 +672,9 @@ struct BatchResult {
 // Runs the members with the same metrics, divergence test and messages as
 // Simulate (without the step-doubling error estimate and the time series),
 // results[i] for runs[i]. Members are grouped by (h, steps), by law
-// degrees and by whether their laws carry effects (BatchRun::effects), cut
-// into batches of kBatchLanes, and the batches are spread over `threads` threads (0: all hardware threads). `done(first, count)` is called
+// degrees and by the structure of their laws' effect chains
+// (BatchRun::effects), cut into batches of kBatchLanes, and the batches are
+// spread over `threads` threads (0: all hardware threads). `done(first, count)` is called
 // (from a worker thread, serialized) after each batch with the indices that
 // batch finished; results of those indices are final then.
 void RunBatches(std::span<const BatchRun> runs, std::span<BatchResult> results, int threads,
