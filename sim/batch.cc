@@ -76,10 +76,11 @@ constexpr std::size_t kRoadTablesBytes = std::size_t{256} << 20;
 bool HasEffects(const BatchRun& run) { return run.effects != nullptr && run.effects->any(); }
 // A member's effects; without any, the same empty chains for every such
 // member (they leave the polynomials as they are), so that they share batches.
-const EffectLaws& EffectsOf(const BatchRun& run) {
+const EffectLaws& NoEffects() {
   static const EffectLaws kNone{};
-  return HasEffects(run) ? *run.effects : kNone;
+  return kNone;
 }
+const EffectLaws& EffectsOf(const BatchRun& run) { return HasEffects(run) ? *run.effects : NoEffects(); }
 
 // Runs up to W members that share h, steps and the structure of their effect
 // chains (S effect states per lane), in lockstep on BatchQuarterCarWithEffects:
@@ -233,7 +234,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
       const auto i = static_cast<std::size_t>(n - block_start);
       // Each distinct road once (StepHeights, or its table), then every
       // lane from its road's first lane.
-      for (int l = 0; l < W; ++l) {
+      for (int l = 0; l < (one_road ? 1 : W); ++l) {
         if (road_source[static_cast<std::size_t>(l)] != l) continue;
         const std::size_t lane = static_cast<std::size_t>(l < count ? l : 0);
         double computed[kDistinctStages];
@@ -323,8 +324,28 @@ BatchState<kBatchLanes> IntegrateBatchFixedStep(std::span<const QuarterCarParame
                                                 std::int64_t steps, const BatchState<kBatchLanes>& y0) {
   std::array<const QuarterCarParameters*, W> all;
   for (int l = 0; l < W; ++l) all[static_cast<std::size_t>(l)] = lanes[static_cast<std::size_t>(l) < lanes.size() ? static_cast<std::size_t>(l) : 0];
-  const BatchQuarterCar<W> car(std::span<const QuarterCarParameters* const>(all.data(), W));
-  return IntegrateBatchFixedStepT<Method>(car, road, t0, h, steps, y0);
+  std::array<const EffectLaws*, W> none;
+  none.fill(&NoEffects());
+  const BatchQuarterCarWithEffects<W, 0> car(std::span<const QuarterCarParameters* const>(all.data(), W),
+                                             std::span<const EffectLaws* const>(none.data(), W));
+  static_assert(std::is_same_v<Method, BatchQuarterCarWithEffects<W, 0>::StepMethod>);
+  BatchEffectState<W, 0> y = y0;
+  LaneRoadPoints<W> inputs[kStages] = {};  // slopes 0: no law reads them
+  alignas(64) double unobserved[7][W];     // the sample at each step's start
+  for (std::int64_t n = 0; n < steps; ++n) {
+    const double t = t0 + static_cast<double>(n) * h;
+    for (int i = 0; i < kStages; ++i) {
+      if (i > 0 && Method::C[i] == Method::C[i - 1]) {
+        inputs[i].height = inputs[i - 1].height;  // same stage time, same height
+      } else {
+        inputs[i].height.fill(road(t + Method::C[i] * h));
+      }
+    }
+    car.StepObserved(y, inputs, h,
+                     {unobserved[0], unobserved[1], unobserved[2], unobserved[3], unobserved[4], unobserved[5],
+                      unobserved[6]});
+  }
+  return y;
 }
 
 int ResolveThreads(int threads) {

@@ -2,19 +2,20 @@
 // The batched engine: many quarter cars integrated in lockstep, for sweeps.
 //
 // Layout. W sweep members ("lanes") are held as a structure of arrays: the
-// batch state is one std::array<double, 4 W> with component s of lane l at
-// [s W + l], and every law coefficient, mass and static compression is an
-// array over the lanes. Every loop in the right-hand side runs over the lanes
-// with no dependence between them, which the compiler turns into SIMD
-// instructions (-O3 -march=native, plus AVX-512 for sim/batch.cc where the
-// CPU has it: 8 lanes per instruction, so W = 16 keeps two independent chains
-// in flight per Horner step; with AVX2 four).
+// batch state is one std::array<double, (4 + S) W> with component s of lane
+// l at [s W + l] (S effect states), and every law coefficient, mass and
+// static compression is an array over the lanes. The lanes have no
+// dependence between them, so they run as SIMD vectors (sim/lane_vector.h
+// LaneDouble; -O3 -march=native, plus AVX-512 for sim/batch.cc where the CPU
+// has it: 8 lanes per instruction).
 //
-// One RK4. The step itself is sim/runge_kutta.h's RungeKuttaStep, unchanged:
-// its loops over "the N state components" simply run over 4 W of them, and
-// the system is BatchQuarterCar below. The road enters as one height per lane
-// per stage (Lanes<W>; with effects a height and a slope, LaneRoadPoints<W>),
-// tabulated outside the step loop; members that share a
+// One RK4. The step itself is sim/runge_kutta.h's RungeKuttaStepFrom,
+// unchanged: it runs on a std::array of 4 + S lane vectors, 8 lanes at a
+// time (BatchQuarterCarWithEffects::StepObserved), its loops over "the N
+// state components" unrolled over the lane vectors, which stay in registers
+// through the whole step, and the system is the right-hand side of those 8
+// lanes, inlined. The road enters as a height and a slope per lane per stage
+// (LaneRoadPoints<W>), tabulated outside the step loop; members that share a
 // road share its evaluations, also across batches (RunBatches tabulates a
 // road that several batches drive over once, for the whole run).
 //
@@ -38,22 +39,19 @@
 // in degree (the shorter laws are padded with zero coefficients, which leaves
 // a finite result unchanged), but the sweep groups members by degree anyway.
 //
-// Effects. The sweep runner (RunBatches) runs every member on
-// BatchQuarterCarWithEffects below: members whose laws carry effects
-// (version-2 models) in batches of their own (one structure of effect chains
-// per batch, so each chain runs lane-wise, and a state sized to the chains'
-// effect states), the others with empty chains and 4 states. The 4-state
-// BatchQuarterCar is the bare engine (IntegrateBatchFixedStep) and the
-// mechanics of the other. Empty chains and chains of lag and Dahl
-// hysteresis (the stateful effects `qcar identify` finds) run in lane
-// vectors (sim/lane_vector.h LaneDouble, 8 lanes per AVX-512 register), 8
-// lanes at a time through a whole RK step: the same
-// generic RungeKuttaStepFrom on an array of lane vectors, the law inputs,
-// polynomials, chains and mechanics inlined into it, the chains' lengths
-// compiled in, so that the 8 lanes' state stays in registers through the
-// step; the effects' own simulator forms run on the vector type, so each
-// lane still performs the scalar path's operations. Other chains run
-// lane-wise through LawEffectLanes::Force.
+// Effects. Every batch runs on BatchQuarterCarWithEffects below (the bare
+// engine IntegrateBatchFixedStep and the sweep runner RunBatches alike):
+// members whose laws carry effects (version-2 models) in batches of their
+// own (one structure of effect chains per batch, so each chain runs
+// lane-wise, and a state sized to the chains' effect states), the others
+// with empty chains and 4 states; BatchQuarterCar holds the mechanics (laws,
+// masses, contact). Empty chains and chains of lag and Dahl hysteresis (the
+// stateful effects `qcar identify` finds) take the lane-vector step above,
+// the chains' lengths compiled in so that every state index is known; the
+// effects' own simulator forms run on the vector type, so each lane still
+// performs the scalar path's operations. Other chains (memoryless effects,
+// joint laws, a schedule's clock) run lane-wise through
+// LawEffectLanes::Force, with the RK step over the whole batch state.
 //
 // No allocation and no virtual call happens per step (one call through a
 // pointer to the step compiled for the batch's chains). The metrics of a
@@ -190,7 +188,8 @@ struct BatchForces {
   }
 };
 
-// W quarter cars as one system for RungeKuttaStep.
+// The mechanics of W quarter cars: their laws, masses, static compressions
+// and the contact rule, lane-wise, for BatchQuarterCarWithEffects.
 template <int W>
 class BatchQuarterCar {
  public:
@@ -210,24 +209,8 @@ class BatchQuarterCar {
     }
   }
 
-  // dy/dt of every lane, lane l with road height road[l], and the law
-  // inputs and forces there (what the observers read at a step's start).
-  void Derivative(const BatchState<W>& y, const Lanes<W>& road, BatchState<W>& dydt, BatchForces<W>& f) const {
-    Inputs(y, road, f.spring_compression, f.damper_rate, f.tire_compression);
-    spring_(f.spring_compression, f.spring_force);
-    damper_(f.damper_rate, f.damper_force);
-    tire_(f.tire_compression, f.tire_force);
-    Accelerations(y, f, dydt);
-  }
-
-  // dy/dt of every lane, lane l with road height road[l].
-  void operator()(const BatchState<W>& y, const Lanes<W>& road, BatchState<W>& dydt) const {
-    BatchForces<W> unused;
-    Derivative(y, road, dydt, unused);
-  }
-
-  // The parts of Derivative, shared with BatchQuarterCarWithEffects (whose
-  // state has the same four mechanical components first). The law inputs:
+  // The parts of a right-hand side (BatchQuarterCarWithEffects, whose state
+  // has the four mechanical components first). The law inputs:
   template <std::size_t N>
   void Inputs(const std::array<double, N>& y, const Lanes<W>& road, double* z, double* zdot, double* e) const {
     for (int l = 0; l < W; ++l) {
@@ -612,31 +595,12 @@ void SetLaneState(std::array<double, N>& y, int l, const State& s) {
   for (int i = 0; i < 4; ++i) y[static_cast<std::size_t>(i * W + l)] = s[static_cast<std::size_t>(i)];
 }
 
-// The batched IntegrateFixedStep (sim/simulator.h): every lane over the same
-// road function, evaluated at the stage times exactly as the scalar loop
-// does, with the integration alone (no observers). Returns y(t0 + steps h).
-template <class Method, int W, class RoadFunction>
-BatchState<W> IntegrateBatchFixedStepT(const BatchQuarterCar<W>& system, const RoadFunction& road, double t0, double h,
-                                      std::int64_t steps, BatchState<W> y) {
-  BatchState<W> derivative;
-  Lanes<W> inputs[Method::kStages];
-  for (std::int64_t n = 0; n < steps; ++n) {
-    const double t = t0 + static_cast<double>(n) * h;
-    for (int i = 0; i < Method::kStages; ++i) {
-      if (i > 0 && Method::C[i] == Method::C[i - 1]) {
-        inputs[i] = inputs[i - 1];  // same stage time, same height
-      } else {
-        inputs[i].fill(road(t + Method::C[i] * h));
-      }
-    }
-    RungeKuttaStep<Method>(system, inputs, h, y, derivative);
-  }
-  return y;
-}
-
-// The engine's compiled entry point: IntegrateBatchFixedStepT with classic
-// RK4 and kBatchLanes lanes (lanes[l] in lane l; at most kBatchLanes), what
-// the benchmark drives. It lives in sim/batch.cc, the one translation unit
+// The bare engine: the batched IntegrateFixedStep (sim/simulator.h), every
+// lane over the same road function, evaluated at the stage times exactly as
+// the scalar loop does, with classic RK4 and kBatchLanes lanes (lanes[l] in
+// lane l; at most kBatchLanes) and the integration alone (no observers), on
+// BatchQuarterCarWithEffects with empty chains; what the benchmark drives.
+// Returns y(t0 + steps h). It lives in sim/batch.cc, the one translation unit
 // built with AVX-512 where the CPU has it (sim/CMakeLists.txt), so callers
 // get the wide kernel whatever their own flags. `road` is called once per
 // distinct stage time and shared by all lanes.
