@@ -66,7 +66,7 @@ inline Workload WithDegree(Workload w, int degree) {
 
 // The members of PaperWorkload with stateful effects: a first-order lag of
 // 10 ms on the spring and a Dahl hysteresis (150 N, rho 400 1/m) on the
-// damper, three extra states per member, as `qcar identify` writes them.
+// damper, two extra states per member, as `qcar identify` writes them.
 struct EffectsWorkload {
   std::vector<QuarterCarSetup> setups;
   std::int64_t steps = 10000;
