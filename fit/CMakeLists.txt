@@ -38,3 +38,11 @@ target_sources(qcar_fit PRIVATE covariance.cc system_record.cc oscillator_struct
                system_identify.cc synthetic_system.cc system_record_io.cc system_model_io.cc identify_system_report.cc
                loop_rules.cc rig_record.cc rig_identify.cc)
 target_link_libraries(qcar_fit PUBLIC qcar_sim)
+# The same for fit/system_fit.cc, which instantiates the simulated segments
+# on Jets of every parameter count: at the default its Jets' vector
+# operations stayed calls, 47 % of the Silverbox identification (README,
+# Speed); at 300 the hot ones are inlined (1000 gained nothing more, nor did
+# 300 for joint_fit.cc on the bench's identify records).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(system_fit.cc PROPERTIES COMPILE_OPTIONS "--param=inline-unit-growth=300")
+endif()

@@ -519,7 +519,7 @@ model::ComponentModel IdentifiedModel(const Identification& identification, cons
   if (!record.schedule.empty() && any_scheduled) {
     m.schedule = model::ScheduleInput{record.schedule_input, ScheduleColumn(source, record.schedule_input),
                                       record.schedule_unit, "as measured",
-                                      {record.schedule_min, record.schedule_max}};
+                                      {record.schedule_min, record.schedule_max}, std::nullopt};
     // (A lag with no scheduled term left would act on nothing: the law is the same without it.)
     if (law.schedule_lag) {  // version 7: tau of tau du/dt = s - u, with its 95 % interval
       const auto at = static_cast<std::size_t>(law.ScheduleLagOffset());

@@ -565,7 +565,9 @@ bool SimulationResiduals(const OscillatorStructure& structure, const SystemRecor
                    options.substeps, record.sample_period, scale.weight, 1.0, scale.limit, S};
   const SegmentCost cost(f, {P, S}, range.size());
   residuals->assign(static_cast<std::size_t>(range.size()), 0.0);
-  const double* blocks[] = {theta.data(), x0.data()};
+  // (No continuity block: the segment does not continue; the null third
+  // entry keeps GCC from warning about a read the `continues` test rules out.)
+  const double* blocks[] = {theta.data(), x0.data(), nullptr};
   if (!jacobian) return cost.Evaluate(blocks, residuals->data(), nullptr);
   std::vector<double> jt(static_cast<std::size_t>(range.size() * P)), jx(static_cast<std::size_t>(range.size() * S));
   double* jacobians[] = {jt.data(), jx.data()};
