@@ -245,7 +245,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
           StepHeights(*lanes[lane]->road, n, h, computed);
         }
         for (int s = 0; s < kStages; ++s) {
-          HeightsOf(inputs[i * kStages + static_cast<std::size_t>(s)])[static_cast<std::size_t>(l)] = heights[kStageSlot[s]];
+          inputs[i * kStages + static_cast<std::size_t>(s)].height[static_cast<std::size_t>(l)] = heights[kStageSlot[s]];
         }
         if (!reads_slope) continue;
         double slopes[kDistinctStages];
@@ -255,7 +255,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
         }
       }
       for (int s = 0; s < kStages; ++s) {
-        Lanes<W>& stage = HeightsOf(inputs[i * kStages + static_cast<std::size_t>(s)]);
+        Lanes<W>& stage = inputs[i * kStages + static_cast<std::size_t>(s)].height;
         if (one_road) {
           stage.fill(stage[0]);
         } else {
@@ -298,7 +298,7 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
     InputT road_end;
     for (int l = 0; l < W; ++l) {
       const Road& road = *lanes[static_cast<std::size_t>(l < count ? l : 0)]->road;
-      HeightsOf(road_end)[static_cast<std::size_t>(l)] = road(first.t_end);
+      road_end.height[static_cast<std::size_t>(l)] = road(first.t_end);
       road_end.slope[static_cast<std::size_t>(l)] = reads_slope ? road.Slope(first.t_end) : 0.0;
     }
     car.Derivative(y, road_end, derivative, forces);

@@ -287,21 +287,13 @@ template <int W, int S = kMaxEffectStates>
 using BatchEffectState = std::array<double, (4 + S) * W>;
 
 // Every lane's road point at one stage (RoadPoint lane-wise): the stage
-// input of the cars with effects, whose tire's rate needs the road's slope.
-// The 4-state kernel keeps taking the heights alone (Lanes<W>).
+// input of the batched cars, whose tire's rate (tire effects) needs the
+// road's slope.
 template <int W>
 struct LaneRoadPoints {
   alignas(64) Lanes<W> height;
   alignas(64) Lanes<W> slope;
 };
-template <std::size_t N>
-std::array<double, N>& HeightsOf(std::array<double, N>& road) {
-  return road;
-}
-template <int W>
-Lanes<W>& HeightsOf(LaneRoadPoints<W>& road) {
-  return road.height;
-}
 
 // Whether two members' effect chains have the same structure (the same
 // effect types in the same order on each law), so that they can share a batch.

@@ -238,7 +238,7 @@ TEST(BatchRunner, MembersWithEffectsMatchSimulateBitwise) {
         v.damper.effects = {Dahl(150, 400)};
         v.tire.effects = {RateDependence(150 + 10 * i)};
         break;
-      default: break;  // no effects: the 4-state kernel, batched apart
+      default: break;  // no effects: empty chains and 4 states, batched apart
     }
     // Odd members on their own sine, but members 5 and 9 on an ideal step at
     // t > 0 (the two-piece step on the effects kernel).
