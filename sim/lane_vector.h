@@ -114,8 +114,13 @@ T LoadLanes(const double* p) {
   }
 }
 
+// The doubles of one vector register: the lane-vector width that keeps a
+// whole state in registers (a wider LaneDouble is several registers, and
+// KeepUnfused then goes through memory).
+inline constexpr int kRegisterLanes = static_cast<int>(kVectorRegisterBytes / sizeof(double));
+
 // The lane-vector width for a batch of W lanes.
 template <int W>
-inline constexpr int kLaneGroup = W < 8 ? W : 8;
+inline constexpr int kLaneGroup = W < kRegisterLanes ? W : kRegisterLanes;
 
 }  // namespace qcar::sim
