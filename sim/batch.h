@@ -302,6 +302,14 @@ inline bool SameEffectStructure(const EffectLaws& a, const EffectLaws& b) {
          a.tire.lanes().SameStructure(b.tire.lanes());
 }
 
+// The lane-vector step is compiled for chains of at most this many effect
+// states together (the 10 structures of 0, 1 or 2 lag and Dahl states on
+// the three laws: the bench's lag + Dahl, and what `qcar identify` usually
+// finds); larger ones take the step over the whole batch state. Each
+// structure is a large inlined function (sim/batch.cc compiles in 33 s with
+// all 35 up to 4 states, and for minutes under the sanitizers).
+inline constexpr int kMaxGroupStates = 2;
+
 template <int W, int S = kMaxEffectStates>
 class BatchQuarterCarWithEffects {
   static_assert(0 <= S && S <= kMaxEffectStates);
@@ -334,10 +342,12 @@ class BatchQuarterCarWithEffects {
     // The group kernels take the laws' states one after the other from 4
     // (EffectLaws' layout), no clock.
     const int a = spring_.state_count(), b = damper_.state_count();
-    if (spring_.RunsOnLaneVectors() && damper_.RunsOnLaneVectors() && tire_.RunsOnLaneVectors() &&
-        a + b + tire_.state_count() == S && spring_offset_ == 4 && damper_offset_ == 4 + a &&
-        tire_offset_ == 4 + a + b) {
-      ChooseGroups<0, 0>(a, b);
+    if constexpr (S <= kMaxGroupStates) {
+      if (spring_.RunsOnLaneVectors() && damper_.RunsOnLaneVectors() && tire_.RunsOnLaneVectors() &&
+          a + b + tire_.state_count() == S && spring_offset_ == 4 && damper_offset_ == 4 + a &&
+          tire_offset_ == 4 + a + b) {
+        ChooseGroups<0, 0>(a, b);
+      }
     }
   }
 
@@ -417,7 +427,8 @@ class BatchQuarterCarWithEffects {
   }
 
   // Whether Derivative and StepObserved run lane vector by lane vector
-  // (every chain of lag and Dahl hysteresis only, no joint term).
+  // (every chain of lag and Dahl hysteresis only, no joint term, at most
+  // kMaxGroupStates effect states).
   bool on_lane_vectors() const { return derivative_on_groups_ != nullptr; }
 
   // Lane l's own system (for the step across a road's jump).

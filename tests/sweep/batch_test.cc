@@ -384,16 +384,16 @@ TEST(BatchEffects, LaneVectorRightHandSideMatchesScalarDerivativeBitwise) {
   EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values";
 }
 
-// Every structure of lag and Dahl chains the lane-vector kernel is compiled
-// for (A, B, C effects on spring, damper and tire, A + B + C = S states,
-// each chain alternating the two kinds, starting with either): a few steps
-// of StepObserved (each lane vector's state in registers through the RK
-// step) against QuarterCarWithEffects stepped by RungeKuttaStep lane by lane,
+// Every structure of lag and Dahl chains (A, B, C effects on spring, damper
+// and tire, A + B + C = S <= 4 states, each chain alternating the two kinds,
+// starting with either; the lane-vector kernel is compiled for S <= 2, the
+// others take the whole-state step): a few steps of StepObserved against
+// QuarterCarWithEffects stepped by RungeKuttaStep lane by lane,
 // and the sample at each step's start against the scalar derivative there,
 // bitwise, at random states, parameters and stage roads (a generator with a
 // fixed seed).
 template <int S>
-void CheckEveryStructureOfSize(std::mt19937& rng, int& structures) {
+void CheckEveryStructureOfSize(std::mt19937& rng, int& structures, int& on_groups) {
   auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
   const model::Vehicle light = model::ResolveVehicle(model::LoadVehicleDefinition("light"));
   using Car = BatchQuarterCarWithEffects<W, S>;
@@ -423,8 +423,10 @@ void CheckEveryStructureOfSize(std::mt19937& rng, int& structures) {
         }
         ASSERT_EQ(setups[0].effects.state_count(), S);
         const Car car(parameters, effects);
-        ASSERT_TRUE(car.on_lane_vectors()) << a << " " << b << " " << S - a - b;
+        // The larger structures take the whole-state step: checked the same way.
+        ASSERT_EQ(car.on_lane_vectors(), S <= kMaxGroupStates) << a << " " << b << " " << S - a - b;
         ++structures;
+        if (car.on_lane_vectors()) ++on_groups;
         typename Car::StateType y{};
         std::array<EffectState, W> lanes;
         for (int l = 0; l < W; ++l) {
@@ -484,15 +486,17 @@ void CheckEveryStructureOfSize(std::mt19937& rng, int& structures) {
 TEST(BatchEffects, EveryLaneVectorChainStructureStepsAsTheScalarPath) {
   std::mt19937 rng(20261225);
   compared = not_bitwise = 0;
-  int structures = 0;
-  CheckEveryStructureOfSize<0>(rng, structures);
-  CheckEveryStructureOfSize<1>(rng, structures);
-  CheckEveryStructureOfSize<2>(rng, structures);
-  CheckEveryStructureOfSize<3>(rng, structures);
-  CheckEveryStructureOfSize<4>(rng, structures);
-  static_assert(kMaxEffectStates == 4, "check the larger structures too");
-  std::printf("%d structures, %d values compared, %d not bitwise\n", structures, compared, not_bitwise);
+  int structures = 0, on_groups = 0;
+  CheckEveryStructureOfSize<0>(rng, structures, on_groups);
+  CheckEveryStructureOfSize<1>(rng, structures, on_groups);
+  CheckEveryStructureOfSize<2>(rng, structures, on_groups);
+  CheckEveryStructureOfSize<3>(rng, structures, on_groups);
+  CheckEveryStructureOfSize<4>(rng, structures, on_groups);
+  static_assert(kMaxEffectStates == 4 && kMaxGroupStates == 2, "check the larger structures too");
+  std::printf("%d structures (%d on the lane-vector step), %d values compared, %d not bitwise\n", structures,
+              on_groups, compared, not_bitwise);
   EXPECT_EQ(structures, 2 * (1 + 3 + 6 + 10 + 15));
+  EXPECT_EQ(on_groups, 2 * (1 + 3 + 6));
   EXPECT_EQ(not_bitwise, 0) << "of " << compared << " values";
 }
 
