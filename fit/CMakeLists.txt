@@ -42,7 +42,9 @@ target_link_libraries(qcar_fit PUBLIC qcar_sim)
 # on Jets of every parameter count: at the default its Jets' vector
 # operations stayed calls, 47 % of the Silverbox identification (README,
 # Speed); at 300 the hot ones are inlined (1000 gained nothing more, nor did
-# 300 for joint_fit.cc on the bench's identify records).
-if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+# 300 for joint_fit.cc on the bench's identify records). Not in the sanitizer
+# build (tools/sanitize.sh, which CI runs), where it only cost compile time:
+# 270 s instead of 157 s for this file.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
   set_source_files_properties(system_fit.cc PROPERTIES COMPILE_OPTIONS "--param=inline-unit-growth=300")
 endif()
