@@ -318,6 +318,9 @@ class LawEffectLanes {
   // RunsOnLaneVectors, so the link is a lag or a Dahl term (kRunsOnLaneVectors).
   template <int I, typename V>
   void Link(int g, const effects::BasicSample<V>& s, const V* z, V* dz, V& force) const {
+    static_assert([]<std::size_t... J>(std::index_sequence<J...>) {
+      return (int{kRunsOnLaneVectors<std::tuple_element_t<J, effects::EffectTypes>>} + ...) == 2;
+    }(std::make_index_sequence<effects::kEffectCount>{}), "Link chooses between lag and Dahl only");
     if (type_[I] == effects::EffectIndex<effects::Lag>()) {
       LinkOf<effects::Lag>(I, g, s, z, dz, force);
     } else {

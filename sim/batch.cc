@@ -213,18 +213,16 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
   };
   // The sample at time t of every lane: state `at`, its derivative and the
   // forces there.
-  auto observe = [&](double t, const StateT& at, const StateT& dydt) {
+  // The block's slots for its next sample, and that sample's time taken.
+  auto next_slots = [&](double t) -> typename Car::SampleSlots {
     SampleBlock& b = *pending;
-    const int at_n = b.count++ * W;
-    std::copy_n(&at[kSprungPosition * W], W, b.x_s + at_n);
-    std::copy_n(&at[kUnsprungPosition * W], W, b.x_u + at_n);
-    std::copy_n(&dydt[kSprungVelocity * W], W, b.a_s + at_n);
-    std::copy_n(forces.spring_compression, W, b.spring_compression + at_n);
-    std::copy_n(forces.damper_rate, W, b.damper_rate + at_n);
-    std::copy_n(forces.tire_compression, W, b.tire_compression + at_n);
-    std::copy_n(forces.tire_force, W, b.tire_force + at_n);
-    b.t[b.count - 1] = t;
-    if (b.count == kObserveBlock) flush();
+    const int at_n = b.count * W;
+    b.t[b.count++] = t;
+    return {b.x_s + at_n,         b.x_u + at_n,         b.a_s + at_n,       b.spring_compression + at_n,
+            b.damper_rate + at_n, b.tire_compression + at_n, b.tire_force + at_n};
+  };
+  auto flush_if_full = [&] {
+    if (pending->count == kObserveBlock) flush();
   };
   std::array<bool, W> diverged;
 
@@ -278,13 +276,8 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
       // observer reads, so observing costs no extra evaluation.
       if (n == next_jump) before = y;
       static_assert(std::is_same_v<Method, typename Car::StepMethod>);
-      SampleBlock& b = *pending;
-      const int at_n = b.count * W;
-      car.StepObserved(y, &inputs[i * kStages], h,
-                       {b.x_s + at_n, b.x_u + at_n, b.a_s + at_n, b.spring_compression + at_n, b.damper_rate + at_n,
-                        b.tire_compression + at_n, b.tire_force + at_n});
-      b.t[b.count++] = t;
-      if (b.count == kObserveBlock) flush();
+      car.StepObserved(y, &inputs[i * kStages], h, next_slots(t));
+      flush_if_full();
       if (n == next_jump) step_jumping_lanes(n);
       if (!DivergedLanes<W, kComponents>(y.data(), limit.data(), diverged.data())) continue;
       flush();
@@ -302,7 +295,8 @@ void RunLockstep(std::span<const BatchRun* const> lanes, std::span<const RoadTab
       road_end.slope[static_cast<std::size_t>(l)] = reads_slope ? road.Slope(first.t_end) : 0.0;
     }
     car.Derivative(y, road_end, derivative, forces);
-    observe(first.t_end, y, derivative);
+    Car::WriteSample(y, derivative, forces, next_slots(first.t_end));
+    flush_if_full();
   }
   flush();
   for (int l = 0; l < count; ++l) {

@@ -403,6 +403,16 @@ class BatchQuarterCarWithEffects {
   struct SampleSlots {
     double *x_s, *x_u, *a_s, *spring_compression, *damper_rate, *tire_compression, *tire_force;
   };
+  // The sample of state y with derivative dydt and forces f, into `out`.
+  static void WriteSample(const StateType& y, const StateType& dydt, const BatchForces<W>& f, const SampleSlots& out) {
+    std::copy_n(&y[kSprungPosition * W], W, out.x_s);
+    std::copy_n(&y[kUnsprungPosition * W], W, out.x_u);
+    std::copy_n(&dydt[kSprungVelocity * W], W, out.a_s);
+    std::copy_n(f.spring_compression, W, out.spring_compression);
+    std::copy_n(f.damper_rate, W, out.damper_rate);
+    std::copy_n(f.tire_compression, W, out.tire_compression);
+    std::copy_n(f.tire_force, W, out.tire_force);
+  }
 
   // One step of StepMethod of every lane from y, stage i's road at
   // stage_inputs[i], writing the step's start sample to `out`: lane vector by
@@ -515,15 +525,6 @@ class BatchQuarterCarWithEffects {
     GroupDouble::Store(f.spring_force + g, in.spring_force);
     GroupDouble::Store(f.damper_force + g, in.damper_force);
     GroupDouble::Store(f.tire_force + g, in.tire_force);
-  }
-  static void WriteSample(const StateType& y, const StateType& dydt, const BatchForces<W>& f, const SampleSlots& out) {
-    std::copy_n(&y[kSprungPosition * W], W, out.x_s);
-    std::copy_n(&y[kUnsprungPosition * W], W, out.x_u);
-    std::copy_n(&dydt[kSprungVelocity * W], W, out.a_s);
-    std::copy_n(f.spring_compression, W, out.spring_compression);
-    std::copy_n(f.damper_rate, W, out.damper_rate);
-    std::copy_n(f.tire_compression, W, out.tire_compression);
-    std::copy_n(f.tire_force, W, out.tire_force);
   }
 
   template <int A, int B, int C>
