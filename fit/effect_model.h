@@ -147,8 +147,15 @@ double ScalarValue(const T& x) {
 // the fixed-step RK4 in time it replaced took 31-215 and was off by up to
 // 5e-3 z_ref on the Dyke record's first 3000 samples at the same five nu
 // (experiments/identify/dyke/old_substeps_check.py). The steps are chosen on the values
-// (ScalarValue), so the Jets of a sweep take the doubles' steps. At a
-// segment start the state is put at rest.
+// (ScalarValue), so the Jets of a sweep take the doubles' steps. The slope
+// at z comes from the rate already taken there
+// (E::DistanceRateSlopeFromRate), and the checks on the slope at a step's
+// end or at z* decide on bounds of its change from that one
+// (E::SlopeChangeBounds) where they can, so that the steps are those of the
+// exact checks with few powers taken (in the test's two passes, doubles and
+// Jets, 0.02-0.09 a sample at 3 kHz where the exact checks took 2.5-5.6;
+// tests/fit/test_effect_integration.cc). At a segment start the state is
+// put at rest.
 inline constexpr double kStepTolerance = 1e-7;
 inline constexpr double kSettledTolerance = 1e-3;  // of the step tolerance: 1e-10 z_ref
 inline constexpr int kMaxSteps = 256;
@@ -180,7 +187,7 @@ void IntegrateStretch(const double* settings, const T* p, const double* values, 
   for (int step = 0; step < kMaxSteps && remaining > 0; ++step) {
     rhs(y, sigma, first);
     const double z0 = ScalarValue(y[0]), rate = ScalarValue(first[0]);
-    const double local = E::DistanceRateSlope(settings, values, sigma, z0);
+    const double local = E::DistanceRateSlopeFromRate(settings, values, sigma, z0, rate);
     if (local < 0.0 && std::isfinite(local) && z0 != 0.0) {
       const double deviation = std::abs(rate / local);
       if (deviation <= kSettledTolerance * tolerance) break;  // within that of z* for the rest of the stretch
@@ -192,16 +199,32 @@ void IntegrateStretch(const double* settings, const T* p, const double* values, 
       // derivatives.
       const double target = z0 - rate / local;
       if ((target > 0.0) == (z0 > 0.0)) {
-        const double change = std::abs(E::DistanceRateSlope(settings, values, sigma, target) - local);
-        if (change * deviation <= 2 * -local * tolerance) {
+        // The change bounded first (E::SlopeChangeBounds); the slope at
+        // target is taken only where the bounds do not decide.
+        const auto linearization_holds = [&](double change) { return change * deviation <= 2 * -local * tolerance; };
+        double lower, upper;
+        const bool bounded = target != 0.0 && E::SlopeChangeBounds(values, z0, target, &lower, &upper);
+        const auto holds = [&] {
+          if (bounded && linearization_holds(-local * upper)) return true;
+          if (bounded && !linearization_holds(-local * lower)) return false;
+          return linearization_holds(std::abs(E::DistanceRateSlope(settings, values, sigma, target) - local));
+        };
+        if (holds()) {
           T lambda;  // on doubles the slope already taken; on Jets with its derivatives
           if constexpr (std::is_same_v<T, double>) {
             lambda = -local;
           } else {
-            lambda = -E::DistanceRateSlope(settings, p, sigma, y[0]);
+            lambda = -E::DistanceRateSlopeFromRate(settings, p, sigma, y[0], first[0]);
           }
-          using std::expm1;
-          y[0] = y[0] - first[0] * expm1(-lambda * remaining) / lambda;
+          const T exponent = -lambda * remaining;
+          T decay;  // e^exponent - 1; on Jets its derivative e^exponent as 1 + that (no second exponential)
+          if constexpr (std::is_same_v<T, double>) {
+            decay = std::expm1(exponent);
+          } else {
+            decay = T(std::expm1(exponent.a));
+            decay.v = (1.0 + decay.a) * exponent.v;
+          }
+          y[0] = y[0] - first[0] * decay / lambda;
           break;
         }
       }
@@ -212,6 +235,16 @@ void IntegrateStretch(const double* settings, const T* p, const double* values, 
     while (h > least && !fits(h, local_lambda, rate, local <= 0.0)) h *= 0.5;
     for (;;) {  // the slope where an Euler step would end, so that one growing along the step is seen
       const double reach = z0 + rate * std::min(h, remaining);
+      // On z's side of 0 the end slope has the local one's sign and is
+      // within E::SlopeChangeBounds of it: a step that fits at the upper
+      // bound fits at the slope itself (fits grows stricter with lambda),
+      // which is then not taken.
+      double lower, upper;
+      if (std::isfinite(local) && z0 != 0.0 && reach != 0.0 && (reach < 0.0) == (z0 < 0.0) &&
+          E::SlopeChangeBounds(values, z0, reach, &lower, &upper) &&
+          fits(h, local_lambda * (1.0 + upper), rate, local <= 0.0)) {
+        break;
+      }
       const double end = E::DistanceRateSlope(settings, values, sigma, reach);
       const double lambda = std::max(local_lambda, std::abs(end));
       const bool contracting = local <= 0.0 && end <= 0.0;

@@ -101,7 +101,7 @@ struct BoucWen {
   // tolerance is relative to (z_ref).
   template <typename T>
   static T DistanceRate(const double* settings, const T* p, double sigma, const T& z) {
-    return BoucWenRate(p[0], p[1], p[2], p[3], settings[0], sigma, z);
+    return BoucWenDirectionRate(p[0], p[1], p[2], p[3], settings[0], sigma, z);
   }
   template <typename T>
   static T DistanceRateSlope(const double* settings, const T* p, double sigma, const T& z) {
@@ -117,7 +117,54 @@ struct BoucWen {
       return -p[3] * c * AbsPower(T(z / settings[0]), T(p[3] - 1.0));
     }
   }
+  // The slope at z from the rate g already taken there, with no power:
+  // g = sigma alpha - c side |z/z_ref|^nu z_ref gives
+  // g'(z) = -nu c |z/z_ref|^(nu-1) = -nu (sigma alpha - g) / z, on Jets with
+  // its derivatives (the identity holds in the parameters and z alike).
+  // Where sigma alpha - g cancels to within 2^-16 of alpha (z near 0) it
+  // would lose bits, and the power is taken (DistanceRateSlope), as it is
+  // at nu = 1 on doubles, where the slope is -c exactly.
+  template <typename T>
+  static T DistanceRateSlopeFromRate(const double* settings, const T* p, double sigma, const T& z, const T& rate) {
+    using std::abs;
+    if constexpr (std::is_same_v<T, double>) {
+      if (p[3] == 1.0) return DistanceRateSlope(settings, p, sigma, z);
+    }
+    const T excess = sigma * p[0] - rate;
+    if (z == T(0) || !(abs(excess) > 0x1p-16 * abs(p[0]))) return DistanceRateSlope(settings, p, sigma, z);
+    return -p[3] * excess / z;
+  }
   static double StateScale(const double* settings) { return settings[0]; }
+  // Bounds [*lower, *upper] on |g'(w) / g'(z) - 1| for w and z nonzero on
+  // the same side of 0, with no power taken. The ratio is r^a, r = |w/z|,
+  // a = nu - 1; with x = a ln r, |e^x - 1| lies between |x| e^min(x,0) and
+  // |x| e^max(x,0), |ln r| between |r - 1| min(1, 1/r) and |r - 1| max(1, 1/r),
+  // and r^a between 1 and b^n (b = r for a >= 0, else 1/r; n the integer at
+  // or above |a|), which also bounds |r^a - 1| by itself. Widened by 1e-9
+  // (relative and absolute), so they also hold the ratio of two slopes as
+  // the integration rounds them (DistanceRateSlope, DistanceRateSlopeFromRate).
+  // The step checks decide on them where they can and take the power only
+  // where they cannot (fit/effect_model.h). False where |a| > 4.
+  static bool SlopeChangeBounds(const double* p, double z, double w, double* lower, double* upper) {
+    constexpr double kWidening = 1e-9;
+    const double exponent = p[3] - 1.0, magnitude = std::abs(exponent), r = std::abs(w / z);
+    const double base = exponent >= 0.0 ? r : 1.0 / r;
+    if (!(magnitude <= 4.0) || !(r > 0.0) || !std::isfinite(r) || !std::isfinite(base)) return false;
+    if (magnitude == 0.0) {
+      *lower = 0.0;
+      *upper = kWidening;
+      return true;
+    }
+    double power = 1.0;
+    for (double k = 0.0; k < magnitude; k += 1.0) power *= base;
+    const double high = std::max(1.0, power), low = std::min(1.0, power), distance = std::abs(r - 1.0);
+    const double upper_bound = std::min(magnitude * distance * std::max(1.0, 1.0 / r) * high,
+                                        std::max(high - 1.0, 1.0 - low));
+    const double lower_bound = magnitude * distance * std::min(1.0, 1.0 / r) * low;
+    *upper = upper_bound * (1 + kWidening) + kWidening;
+    *lower = std::max(0.0, lower_bound * (1 - kWidening) - kWidening);
+    return std::isfinite(*upper);
+  }
 
   template <typename T>
   static T Combine(const T& z, const T& force) {

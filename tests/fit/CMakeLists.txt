@@ -6,6 +6,12 @@ find_package(benchmark REQUIRED)
 add_executable(bench_fit bench_fit.cc)
 qcar_target_defaults(bench_fit)
 target_link_libraries(bench_fit PRIVATE qcar_fit benchmark::benchmark)
+# BM_ScheduledBoucWenSweep runs the sweep's templates compiled here: with
+# fit/joint_fit.cc's inlining budget (fit/CMakeLists.txt), so that it
+# measures the code `qcar identify` runs (the Jets' Eigen loops inlined).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(bench_fit.cc PROPERTIES COMPILE_OPTIONS "--param=inline-unit-growth=80")
+endif()
 
 # Identification (issue 5): effects, joint fit, the loop on synthetic records.
 qcar_add_test(test_identify SOURCES test_identify.cc LIBS qcar_fit)

@@ -13,6 +13,7 @@
 
 #include <array>
 #include <boost/numeric/odeint.hpp>
+#include <ceres/jet.h>
 #include <cmath>
 #include <random>
 #include <string>
@@ -27,14 +28,24 @@ namespace {
 using model::effects::BoucWen;
 using model::effects::Sample;
 
-// BoucWen with its distance-form rate counted.
+// BoucWen with its distance-form rate and its slopes (each a power) counted.
 struct CountedBoucWen : BoucWen {
-  static inline long evaluations = 0;
+  static inline long evaluations = 0, slopes = 0;
   template <typename T>
   static T DistanceRate(const double* settings, const T* p, double sigma, const T& z) {
     ++evaluations;
     return BoucWen::DistanceRate(settings, p, sigma, z);
   }
+  template <typename T>
+  static T DistanceRateSlope(const double* settings, const T* p, double sigma, const T& z) {
+    ++slopes;
+    return BoucWen::DistanceRateSlope(settings, p, sigma, z);
+  }
+};
+
+// The same with no slope-ratio bounds: every step check takes its slopes.
+struct UnboundedBoucWen : CountedBoucWen {
+  static bool SlopeChangeBounds(const double*, double, double, double*, double*) { return false; }
 };
 
 struct Law {
@@ -139,6 +150,89 @@ TEST(BoucWenIntegration, MatchesADopri5OracleOnMultiSineVelocities) {
       std::printf("%-18s %7.1f Hz: max error %.2e z_ref, rms %.2e z_ref, %.1f rate evaluations a sample\n",
                   law.name.c_str(), rate_hz, c.max_error / law.z_ref, c.rms_error / law.z_ref,
                   c.evaluations_per_sample);
+    }
+  }
+}
+
+// The bounds hold |g'(w)/g'(z) - 1| with the two slopes as the integration
+// takes them (the local one from the rate, the other a power) and as
+// |w/z|^(nu-1) - 1 itself, for nu over its box and beyond, z and w on one
+// side of 0 up to 10^4 apart; none are given past |nu - 1| = 4.
+TEST(BoucWenIntegration, SlopeChangeBoundsHoldTheChange) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> nu_of(0.5, 6.0), log_z(-6.0, 1.0), log_r(-4.0, 4.0), near(-1e-3, 1e-3),
+      coin(0.0, 1.0);
+  const double settings[1] = {1886.57};
+  int bounded = 0, tight = 0;
+  for (int trial = 0; trial < 40000; ++trial) {
+    const double side = coin(rng) < 0.5 ? -1.0 : 1.0, sigma = coin(rng) < 0.5 ? -1.0 : 1.0;
+    const double z = side * settings[0] * std::pow(10.0, log_z(rng));
+    // Half the pairs near each other, as a settled state and its branch are.
+    const double w = z * (trial % 2 == 0 ? std::pow(10.0, log_r(rng)) : 1.0 + near(rng));
+    const double p[4] = {1.4918e7, 1.348e5, -7.96e4, trial < 100 ? 1.0 : nu_of(rng)};
+    double lower = 0, upper = 0;
+    if (!BoucWen::SlopeChangeBounds(p, z, w, &lower, &upper)) {
+      EXPECT_GT(std::abs(p[3] - 1.0), 4.0) << "nu " << p[3];
+      continue;
+    }
+    ++bounded;
+    const double rate = BoucWen::DistanceRate(settings, p, sigma, z);
+    const double change = std::abs(BoucWen::DistanceRateSlope(settings, p, sigma, w) /
+                                       BoucWen::DistanceRateSlopeFromRate(settings, p, sigma, z, rate) -
+                                   1.0);
+    const double exact = std::abs(std::pow(std::abs(w / z), p[3] - 1.0) - 1.0);
+    EXPECT_LE(lower, change) << "nu " << p[3] << " z " << z << " w " << w;
+    EXPECT_GE(upper, change) << "nu " << p[3] << " z " << z << " w " << w;
+    EXPECT_LE(lower, exact);
+    EXPECT_GE(upper, exact);
+    // Near each other the bounds are within a few times the change (they
+    // could not decide a step check otherwise).
+    if (trial % 2 == 1 && exact > 1e-6 && upper <= 4 * exact && lower >= exact / 4) ++tight;
+  }
+  EXPECT_GT(bounded, 28000);
+  EXPECT_GT(tight, 10000);
+}
+
+// The bounds only spare slopes: the integration takes the same steps with
+// and without them, the state bitwise the same at every sample (on doubles
+// and on Jets, value and derivatives), with fewer slopes taken.
+TEST(BoucWenIntegration, SlopeChangeBoundsChangeNoStep) {
+  using Jet = ceres::Jet<double, 4>;
+  for (const double rate_hz : {3004.8, 200.0}) {
+    const std::vector<double> v = Velocity(rate_hz, rate_hz > 1000 ? 1.0 : 4.0, 0.3, 11);
+    for (const Law& law : Laws()) {
+      SCOPED_TRACE(law.name + " at " + std::to_string(rate_hz) + " Hz");
+      const double settings[1] = {law.z_ref};
+      const double p[4] = {law.alpha, law.beta_gamma, law.beta_delta, law.nu};
+      std::array<Jet, 4> jets;
+      for (int i = 0; i < 4; ++i) jets[i] = Jet(p[i], i);
+      double bounded = 0, unbounded = 0;
+      Jet bounded_jet(0.0), unbounded_jet(0.0);
+      long bounded_slopes = 0, unbounded_slopes = 0;
+      int differing = 0;
+      for (std::size_t k = 0; k < v.size(); ++k) {
+        Sample s;
+        s.segment_start = k == 0;
+        s.dt = k == 0 ? 0 : 1 / rate_hz;
+        s.motion = v[k];
+        s.motion_previous = k == 0 ? v[k] : v[k - 1];
+        CountedBoucWen::slopes = 0;
+        IntegrateOverSample<CountedBoucWen>(settings, p, s, &bounded, 0.0);
+        IntegrateOverSample<CountedBoucWen>(settings, jets.data(), s, &bounded_jet, Jet(0.0));
+        bounded_slopes += CountedBoucWen::slopes;
+        CountedBoucWen::slopes = 0;
+        IntegrateOverSample<UnboundedBoucWen>(settings, p, s, &unbounded, 0.0);
+        IntegrateOverSample<UnboundedBoucWen>(settings, jets.data(), s, &unbounded_jet, Jet(0.0));
+        unbounded_slopes += CountedBoucWen::slopes;
+        bool same = bounded == unbounded && bounded_jet.a == unbounded_jet.a;
+        for (int i = 0; i < 4; ++i) same = same && bounded_jet.v[i] == unbounded_jet.v[i];
+        differing += same ? 0 : 1;
+      }
+      EXPECT_EQ(differing, 0);
+      EXPECT_LT(bounded_slopes, unbounded_slopes);
+      std::printf("%-18s %7.1f Hz: %.2f slopes a sample (%.2f without the bounds)\n", law.name.c_str(), rate_hz,
+                  static_cast<double>(bounded_slopes) / static_cast<double>(v.size()),
+                  static_cast<double>(unbounded_slopes) / static_cast<double>(v.size()));
     }
   }
 }
