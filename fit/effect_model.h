@@ -216,15 +216,8 @@ void IntegrateStretch(const double* settings, const T* p, const double* values, 
           } else {
             lambda = -E::DistanceRateSlopeFromRate(settings, p, sigma, y[0], first[0]);
           }
-          const T exponent = -lambda * remaining;
-          T decay;  // e^exponent - 1; on Jets its derivative e^exponent as 1 + that (no second exponential)
-          if constexpr (std::is_same_v<T, double>) {
-            decay = std::expm1(exponent);
-          } else {
-            decay = T(std::expm1(exponent.a));
-            decay.v = (1.0 + decay.a) * exponent.v;
-          }
-          y[0] = y[0] - first[0] * decay / lambda;
+          using std::expm1;
+          y[0] = y[0] - first[0] * expm1(-lambda * remaining) / lambda;
           break;
         }
       }

@@ -28,14 +28,16 @@
 //
 // Integration. There is no closed-form update per sample for general nu, but
 // the rate is homogeneous of degree one in v: dz/dt = |v| g(sign v, z) with
-// g(sigma, z) = BoucWenRate at v = sigma (DistanceRate). In the distance
+// g(sigma, z) the rate at v = sigma (DistanceRate, BoucWenDirectionRate). In the distance
 // travelled s the state obeys dz/ds = g(sigma, z), autonomous while v keeps
 // its sign. kIntegrated tells the component identification (fit/
 // effect_model.h, IntegrateOverSample) to integrate that form over each
 // sample with the velocity linear over it, split at its zero as Dahl's exact
 // update is, by RK4 (sim/runge_kutta.h) with steps set from the local
-// linearization g ~ g'(z) (z - z*) (DistanceRateSlope): long where z has
-// settled on the loop's branch, short after a reversal. The simulators
+// linearization g ~ g'(z) (z - z*) (DistanceRateSlopeFromRate at z; at a
+// step's end and at z* DistanceRateSlope, a power, where SlopeChangeBounds
+// cannot decide): long where z has settled on the loop's branch, short
+// after a reversal. The simulators
 // integrate z in time as a state with the mechanical ones (SimDerivative).
 // z = 0 at rest.
 

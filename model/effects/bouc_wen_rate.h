@@ -16,8 +16,9 @@ namespace qcar::model::effects {
 // derivative in nu, |z|^nu ln|z|, tends to 0 for nu > 0). On an automatic-
 // differentiation type with a value .a and derivatives .v (ceres::Jet) the
 // derivatives are written out, d|z|^nu = |z|^nu (nu dz / z + ln|z| dnu):
-// two scaled sums, where the type's log, product and exp take five vector
-// operations and a division. The value is the doubles' (the same operations).
+// one sum of two scaled vectors, where the type's abs, log, product and exp
+// take five vector operations. The value is the doubles' (the same
+// operations).
 template <typename T>
 T AbsPower(const T& z, const T& nu) {
   using std::abs;

@@ -27,7 +27,8 @@
 // Optional: kIntegrated (a rate-independent state with no closed-form
 // per-sample update: Apply is absent and the component identification
 // integrates DistanceRate, dz/ds, over each sample in the distance travelled,
-// steps set by DistanceRateSlope, SlopeChangeBounds and StateScale, fit/effect_model.h;
+// steps set by DistanceRateSlope, DistanceRateSlopeFromRate, SlopeChangeBounds and
+// StateScale, fit/effect_model.h;
 // kParameterCount gives the number of parameters), kGeneralizes + Generalize (the effect generalizes
 // another and is tried only from that one's fit; model/effects/registry.h).
 //
