@@ -1,5 +1,6 @@
-// Speed of FitPolynomial on large records, and of the identification loop
-// (fit/identify_benchmark.h). Run: build/tests/fit/bench_fit
+// Speed of FitPolynomial on large records, of the identification loop
+// (fit/identify_benchmark.h) and of one sweep of a scheduled Bouc-Wen law.
+// Run: build/tests/fit/bench_fit
 // The targets: 10^6 points at degree 10 well under a second;
 // identify on 10^5 damper samples <= 10 s with stateful effects, <= 2 s
 // with memoryless ones (1 core).
