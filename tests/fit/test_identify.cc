@@ -186,7 +186,9 @@ TEST(IdentifyUndeclared, LagOfThePolynomialWithDahlFrictionInParallel) {
   std::sort(types.begin(), types.end());
   EXPECT_EQ(types, (std::vector<std::string>{"hysteresis", "polynomial_lag"})) << Describe(s);
   for (const auto& e : s.effects_added) {
-    if (e.type == "polynomial_lag") EXPECT_EQ(e.generalizes, "lag");
+    if (e.type == "polynomial_lag") {
+      EXPECT_EQ(e.generalizes, "lag");
+    }
   }
   EXPECT_LE(s.final.rmse, 1.3 * 8) << Describe(s);
   ExpectTruthInIntervals(s, "polynomial_lag", {0.02});

@@ -183,8 +183,9 @@ TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
   // inertance) feeding lift_off with no lag between (tests/sim/inertance_test.cc;
   // the inertance alone, or with a lag after it, runs).
   model::ComponentModel inertia = m;
-  inertia.effects[0] = model::EffectTerm{"rate_dependence", {"coefficient"}, {0.5}, {"kg"}, {}, {}, {}, {}};
-  inertia.effects.push_back(model::EffectTerm{"lift_off", {"floor"}, {-5000}, {"N"}, {}, {"smoothing"}, {10}, {"N"}});
+  inertia.effects[0] = model::EffectTerm{"rate_dependence", {"coefficient"}, {0.5}, {"kg"}, {}, {}, {}, {}, {}, {}, {}};
+  inertia.effects.push_back(
+      model::EffectTerm{"lift_off", {"floor"}, {-5000}, {"N"}, {}, {"smoothing"}, {10}, {"N"}, {}, {}, {}});
   model::WriteComponentModel(Path("inertia.json"), inertia);
   const RunResult bad = RunQcar("sim --vehicle light --damper " + Path("inertia.json") +
                                 " --road sine:amplitude=0.01,frequency=1 --t-end 0.1");
