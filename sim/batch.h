@@ -10,11 +10,12 @@
 // has it: 8 lanes per instruction).
 //
 // One RK4. The step itself is sim/runge_kutta.h's RungeKuttaStepFrom,
-// unchanged: it runs on a std::array of 4 + S lane vectors, 8 lanes at a
-// time (BatchQuarterCarWithEffects::StepObserved), its loops over "the N
-// state components" unrolled over the lane vectors, which stay in registers
-// through the whole step, and the system is the right-hand side of those 8
-// lanes, inlined. The road enters as a height and a slope per lane per stage
+// unchanged: it runs on a std::array of 4 + S lane vectors, one vector
+// register's lanes at a time (kLaneGroup, sim/lane_vector.h: 8 with AVX-512,
+// 4 with AVX2; BatchQuarterCarWithEffects::StepObserved), its loops over
+// "the N state components" unrolled over the lane vectors, which stay in
+// registers through the whole step, and the system is the right-hand side
+// of those lanes, inlined. The road enters as a height and a slope per lane per stage
 // (LaneRoadPoints<W>), tabulated outside the step loop; members that share a
 // road share its evaluations, also across batches (RunBatches tabulates a
 // road that several batches drive over once, for the whole run).

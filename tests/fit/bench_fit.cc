@@ -107,9 +107,11 @@ void BM_ScheduledBoucWenSweep(benchmark::State& state) {
   plain.degree = 3;
   plain.effects = {qcar::fit::MakeEffectInstance(qcar::model::effects::EffectIndex<qcar::model::effects::BoucWen>(),
                                                  record.traits)};
-  const std::vector<double> dahl_end = {0, 5000, 0, 0, 1.777e7, 1.40158e5, -7.79318e4, 0.5};
+  // The plain law (polynomial, then Bouc-Wen at the low-voltage end);
+  // ScheduleEffect starts both ends there, then the high end is set.
+  const std::vector<double> low_end = {0, 5000, 0, 0, 1.777e7, 1.40158e5, -7.79318e4, 0.5};
   ModelStructure m;
-  std::vector<double> p = qcar::fit::ScheduleEffect(plain, dahl_end, 0, record.schedule_min, record.schedule_max,
+  std::vector<double> p = qcar::fit::ScheduleEffect(plain, low_end, 0, record.schedule_min, record.schedule_max,
                                                     "voltage", "V", &m);
   const double high_end[4] = {-1.10773e6, 1.63363e5, -1.45608e5, 2.55465};
   for (int i = 0; i < 4; ++i) p[static_cast<std::size_t>(m.EffectOffset(0) + 4 + i)] = high_end[i];
