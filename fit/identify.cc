@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -49,6 +50,13 @@ struct Protocol {
 };
 
 Protocol MakeProtocol(const Record& record) { return {record.ModelRows(), record.Folds()}; }
+
+// The screening windows (IdentifyOptions::screen_samples, fit/record.h
+// ScreeningCopy) and their protocol.
+struct Screen {
+  Record record;
+  Protocol protocol;
+};
 
 // A law fitted on the model rows, its BIC there and (once Validate has run)
 // its cross-validated select RMSE.
@@ -514,8 +522,8 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     if (error) *error = "selection_function_tolerance must be in (0, 1)";
     return false;
   }
-  if (initializer_samples < 0 || threads < 0 || max_parameters < 0) {
-    if (error) *error = "initializer_samples, threads and max_parameters must be >= 0";
+  if (initializer_samples < 0 || screen_samples < 0 || threads < 0 || max_parameters < 0) {
+    if (error) *error = "initializer_samples, screen_samples, threads and max_parameters must be >= 0";
     return false;
   }
   if (!(min_delta_bic >= 0)) {
@@ -564,7 +572,8 @@ double MeanSchedule(const Record& record, const std::vector<int>& rows) {
 // added (`kept`, fit/elimination.h); the last scheduled term is un-scheduled
 // only once the lag is out (the lag acts on the scheduled terms only).
 EliminationSteps Eliminate(const ModelStructure& structure, const Record& record, const Protocol& protocol,
-                           const IdentifyOptions& options, SelectionFit* judged, AddedTerm kept) {
+                           const IdentifyOptions& options, SelectionFit* judged, AddedTerm kept,
+                           const Screen* screen = nullptr) {
   SelectionFit& with = *judged;
   EliminationSteps out{{structure, with.parameters, {}}, {}};
   ModelStructure& law = out.elimination.structure;
@@ -611,11 +620,31 @@ EliminationSteps Eliminate(const ModelStructure& structure, const Record& record
       t.start = UnlagSchedule(law, parameters, &t.reduced);
     }
     // Each reduction refitted on its own thread, then compared in order.
+    // With screening windows a reduction is judged there first (against the
+    // law refitted there); one the rule still rejects there stays unjudged
+    // (its term stays), the others are judged on all model rows from the
+    // windows' optimum.
+    SelectionFit with_screen;
+    if (screen && !tried.empty()) {
+      with_screen = FitAndValidate(law, parameters, screen->record, screen->protocol, options.joint, options.fold_refit);
+    }
+    std::vector<char> judged_in_full(tried.size(), 1);
     sim::ParallelFor(tried.size(), options.threads, [&](std::size_t i) {
-      tried[i].fit = FitAndValidate(tried[i].reduced, tried[i].start, record, protocol, options.joint, options.fold_refit);
+      std::vector<double> start = tried[i].start;
+      if (screen) {
+        const SelectionFit windows = FitAndValidate(tried[i].reduced, start, screen->record, screen->protocol,
+                                                    options.joint, options.fold_refit);
+        if (Improves(with_screen, windows, options)) {
+          judged_in_full[i] = 0;
+          return;
+        }
+        start = windows.parameters;
+      }
+      tried[i].fit = FitAndValidate(tried[i].reduced, start, record, protocol, options.joint, options.fold_refit);
     });
     int remove = -1;
     for (int i = 0; i < static_cast<int>(tried.size()); ++i) {
+      if (!judged_in_full[static_cast<std::size_t>(i)]) continue;
       const SelectionFit& without = tried[static_cast<std::size_t>(i)].fit;
       if (Improves(with, without, options)) continue;
       if (remove < 0 || without.select_rmse < tried[static_cast<std::size_t>(remove)].fit.select_rmse) remove = i;
@@ -659,6 +688,8 @@ Elimination BackwardEliminate(const ModelStructure& structure, const std::vector
 
 IdentifySummary Identify(const Record& record, const IdentifyOptions& given, const Record* test_record) {
   if (std::string error; !given.IsValid(&error)) throw std::invalid_argument(error);
+  const auto processor_now = [] { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; };
+  const double started = processor_now();
   const IdentifyOptions options = ForSelection(given);
   IdentifySummary summary;
   const Protocol protocol = MakeProtocol(record);
@@ -685,6 +716,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
   SelectionFit fit = FitAndValidate(current, chosen.scaled_coefficients, record, protocol, joint, options.fold_refit);
   summary.baseline_parameters = fit.parameters;
   summary.baseline = ScoreModel(current, summary.baseline_parameters, record, fit, protocol, test_record);
+  summary.processor.baseline = processor_now() - started;
   std::vector<ParetoModel> scored_models = {
       {Describe(current), current.ParameterCount(), fit.select_rmse,
        TestRmse(current, fit.parameters, record, test_record), false}};
@@ -698,6 +730,13 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
   std::map<std::string, AddedEffect> before_scheduling;
   const Record coarse = ThinnedCopy(record, options.initializer_samples);
   const std::vector<int> coarse_train = coarse.ModelRows();
+  std::optional<Screen> screen;
+  if (options.screen_samples > 0 && static_cast<int>(model_rows.size()) > options.screen_samples) {
+    Record windows = ScreeningCopy(record, options.screen_samples);
+    Protocol windows_protocol = MakeProtocol(windows);
+    screen = Screen{std::move(windows), std::move(windows_protocol)};
+    summary.screen_rows = static_cast<int>(screen->protocol.model.size());
+  }
 
   // One step more than max_effects, only when the loop stops there with
   // refusals: each refused move tried once against the final law (nothing is
@@ -707,6 +746,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
   for (int step = 0; step <= options.max_effects; ++step) {
     const bool retry = step == options.max_effects;
     if (retry && refused_moves.empty()) break;
+    const double step_started = processor_now();
     std::vector<CandidateTrial> trials;
     int best = -1;
     SelectionFit best_fit;
@@ -732,7 +772,9 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       bool lag = false;         // the scheduling input's lag (position -1)
       // Results of the evaluation.
       ModelStructure candidate;
-      SelectionFit scored;
+      SelectionFit scored;  // on all model rows; the windows' when screened_out
+      bool screened_out = false;
+      double screen_delta_bic = 0;
       std::optional<DegreeChoice> refused_degree;  // DescendDegree's
       int position = 0;
       double test_rmse = 0;
@@ -827,6 +869,13 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     for (std::size_t i = 0; i < listed.size(); ++i) {
       if (listed[i].trial.applicable) applicable.push_back(i);
     }
+    // The current law refitted on the screening windows: what a candidate
+    // is screened against.
+    SelectionFit screen_reference;
+    if (screen && !applicable.empty()) {
+      screen_reference =
+          FitAndValidate(current, fit.parameters, screen->record, screen->protocol, joint, options.fold_refit);
+    }
     sim::ParallelFor(applicable.size(), options.threads, [&](std::size_t task) {
       Move& m = listed[applicable[task]];
       ModelStructure& candidate = m.candidate;
@@ -860,6 +909,26 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
                                             &candidate);
         }
       }
+      // Screened on the windows by the same rule; one that passes there is
+      // judged on all model rows from the windows' optimum (at the
+      // candidate's degree: a lower one the windows' descent took is padded).
+      if (screen) {
+        std::optional<DegreeChoice> unused;
+        DegreeChoice windows = DescendDegree(
+            candidate, FitModelRows(candidate, start_parameters, screen->record, screen->protocol, joint),
+            screen_reference.bic, screen->record, screen->protocol, options, &unused);
+        if (!Improves(windows.fit, screen_reference, options)) {
+          m.screened_out = true;
+          m.screen_delta_bic = screen_reference.bic - windows.fit.bic;
+          candidate = std::move(windows.structure);
+          m.scored = std::move(windows.fit);
+          return;
+        }
+        ModelStructure padded;
+        start_parameters = StartAtDegree(windows.structure, windows.fit.parameters, candidate.degree, record,
+                                         protocol.model, &padded);
+        candidate = std::move(padded);
+      }
       DegreeChoice judged = DescendDegree(candidate, FitModelRows(candidate, start_parameters, record, protocol, joint),
                                           fit.bic, record, protocol, options, &m.refused_degree);
       candidate = std::move(judged.structure);
@@ -885,6 +954,12 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       } else {
         const auto first = scored.parameters.begin() + candidate.EffectOffset(position);
         trial.parameters.assign(first, first + static_cast<long>(candidate.effects[position].parameters.size()));
+      }
+      if (m.screened_out) {  // neither judged in full nor scored for the Pareto list
+        trial.screened_out = true;
+        trial.delta_bic = m.screen_delta_bic;
+        trials.push_back(trial);
+        continue;
       }
       const bool improves = Improves(scored, fit, options);
       // A scheduled polynomial has no plausibility rules (fit/plausibility.h
@@ -934,6 +1009,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       }
       trials.push_back(trial);
     }
+    summary.processor.candidates += processor_now() - step_started;
     // The step that tried the refused moves against the final law: this one
     // when nothing is added (or it is the re-try).
     if (best < 0) summary.final_law_step = step + 1;
@@ -989,7 +1065,9 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
     current = best_structure;
     fit = best_fit;
     // An effect can take over what a higher (or need a lower) degree did.
+    const double reselection_started = processor_now();
     const DegreeChoice choice = ReselectDegree(current, fit, record, protocol, options, best_refused_degree);
+    summary.processor.reselection += processor_now() - reselection_started;
     if (choice.structure.degree != current.degree) {
       summary.degree_changes.push_back({added.type, current.degree, choice.structure.degree});
       current = choice.structure;
@@ -1009,7 +1087,10 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       kept.effect = best_replaces >= 0 ? best_replaces : static_cast<int>(current.effects.size()) - 1;
       kept.effect_schedule = trials[best].type.find('@') != std::string::npos;
     }
-    const EliminationSteps elimination = Eliminate(current, record, protocol, options, &fit, kept);
+    const double elimination_started = processor_now();
+    const EliminationSteps elimination =
+        Eliminate(current, record, protocol, options, &fit, kept, screen ? &*screen : nullptr);
+    summary.processor.elimination += processor_now() - elimination_started;
     for (std::size_t r = 0; r < elimination.terms.size(); ++r) {
       Removal removal = elimination.elimination.removals[r];
       removal.after = trials[best].type;  // the move, "coulomb_friction@voltage" for a scheduled one
@@ -1158,6 +1239,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
   if (const std::string why = LawImplausibility(current, summary.final_parameters, -1, record.traits); !why.empty()) {
     summary.warnings.push_back("the final law breaks its component's rules after its last refit: " + why);
   }
+  summary.processor.total = processor_now() - started;
   return summary;
 }
 

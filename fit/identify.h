@@ -24,7 +24,10 @@
 //    jointly on the model rows, and its BIC and cross-validated select RMSE
 //    are computed. (The initializer's global search runs on a thinned copy of
 //    the record, `initializer_samples`; the candidates are fitted in
-//    parallel, `threads`, and compared in their fixed order.) A candidate qualifies when its BIC is lower by more than
+//    parallel, `threads`, and compared in their fixed order. With
+//    `screen_samples` set, on a record of more model rows a candidate is
+//    first judged on screening windows and in full only if it passes there;
+//    so is each reduction of the backward elimination.) A candidate qualifies when its BIC is lower by more than
 //    min_delta_bic AND its select RMSE is lower than (1 -
 //    min_relative_improvement) times the current one AND its parameters are
 //    physically plausible for the component (fit/plausibility.h); the
@@ -104,6 +107,21 @@ struct IdentifyOptions {
   // of the record of at most this many samples (fit/record.h, ThinnedCopy);
   // the joint refit that follows it uses every sample. 0: the whole record.
   int initializer_samples = 20000;
+  // Screening (fit/record.h, ScreeningCopy): on a record of more model rows,
+  // each step's candidates and each elimination's reductions are first
+  // judged by the same rules on windows of about this many model rows (a
+  // window at the start of every run of one role and fold), against the
+  // current law refitted there; only those that pass there (a candidate the
+  // addition rule accepts, a reduction it no longer rejects) are judged on
+  // every model row, and the loop decides on those judgments alone. The
+  // windows cost a fraction of the time a stateful law takes on all rows;
+  // the price is that a move the windows reject is not judged in full, and
+  // windows shorter than the record's slow dynamics can reject a right move
+  // (README, Speed: a lag of the polynomial turned away on windows of 0.4 s
+  // of a 0.5 Hz test). So it is off by default. The system loop screens its
+  // candidates the same way (fit/system_identify.h, screen_samples).
+  // 0: every move judged on all model rows.
+  int screen_samples = 0;
   // Threads the candidates of one step (and the degrees of a reselection)
   // are evaluated on; 0: all hardware threads. The result does not depend on
   // it: each candidate is fitted on its own, and they are compared in order.
@@ -175,7 +193,11 @@ struct CandidateTrial {
   bool added = false;
   std::string implausible;   // non-empty: better, but refused, and why (fit/plausibility.h, fit/refusal.h)
   Refusal refusal = Refusal::kNone;
-  std::vector<double> parameters;  // the effect's, SI (model-row fit)
+  std::vector<double> parameters;  // the effect's, SI (model-row fit; the windows' when screened_out)
+  // Failed the addition rule on the screening windows (screen_samples), so
+  // not judged on all model rows: select_rmse and delta_bic are the
+  // windows' (against the current law refitted there).
+  bool screened_out = false;
 };
 
 // A scheduled effect's parameters as affine laws of the scheduling input s
@@ -242,6 +264,21 @@ inline constexpr const char* kScheduleLagSuffix = "_lag";
 
 struct IdentifySummary {
   ModelStructure baseline_structure, final_structure;
+  // Model rows in the screening windows (IdentifyOptions::screen_samples);
+  // 0 when the loop judged every move on all model rows.
+  int screen_rows = 0;
+  // Processor time of the identification's parts, s, all threads (std::clock
+  // around parts that run one after another): where a long record's time
+  // goes. `qcar identify` prints it; the JSON report leaves it out, so that
+  // the report is the same at any thread count.
+  struct ProcessorSeconds {
+    double baseline = 0;     // degree selection, the baseline's fit and validation
+    double candidates = 0;   // every step's candidates (with their screening)
+    double reselection = 0;  // the degree reselections after the additions
+    double elimination = 0;  // the backward eliminations after the additions
+    double total = 0;        // Identify from start to end (the rest: the final refit and its uncertainty)
+  };
+  ProcessorSeconds processor;
   std::vector<double> baseline_parameters;  // SI, polynomial refitted on the fit and select rows
   std::vector<double> final_parameters;     // SI, joint refit on the fit and select rows
   ModelScore baseline, final;

@@ -217,6 +217,7 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
         entry["delta_bic"] = Number(t.delta_bic);
         entry["qualifies"] = t.qualifies;
         entry["added"] = t.added;
+        entry["screened_out"] = t.screened_out;
         if (!t.implausible.empty()) {
           entry["refusal"] = RefusalName(t.refusal);
           entry["implausible"] = t.implausible;
@@ -360,6 +361,15 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
             {"select_rows", static_cast<int>(record.SelectRows().size())},
             {"test_rows", test_source.empty() ? static_cast<int>(record.TestRows().size()) : s.final.test.n},
             {"selection_folds", static_cast<int>(record.Folds().size())},
+            {"screen_rows", s.screen_rows},
+            {"screening",
+             s.screen_rows > 0
+                 ? json("each step's candidates and each elimination's reductions were first judged by the same "
+                        "rule on windows of " + std::to_string(s.screen_rows) +
+                        " model rows (the start of every run of one role and fold) against the law refitted "
+                        "there; only those that passed there were judged on all model rows, and only those "
+                        "judgments chose")
+                 : json(nullptr)},
             {"chosen_by", "select"},
             {"statement", "laws are fitted on the fit and select rows; the baseline degree, each effect and each "
                           "degree change were chosen by their BIC there and by the select RMSE cross-validated "
@@ -578,12 +588,17 @@ std::string IdentifySummaryText(const Identification& identification) {
                       Format(t.select_rmse).c_str(), Format(t.delta_bic, "%.1f").c_str(),
                       t.added ? "ADDED"
                       : t.qualifies ? "qualifies"
+                      : t.screened_out ? "screened out"
                       : t.refusal == Refusal::kImplausible ? "implausible"
                       : t.refusal == Refusal::kInputShape ? "input shape"
                                                           : "-");
       }
       out << line;
     }
+  }
+  if (s.screen_rows > 0) {
+    out << "  screened out: failed the rule on the screening windows (" << s.screen_rows
+        << " model rows, --screen-samples), so not judged on all rows; its select RMSE and dBIC are the windows'\n";
   }
   out << "\n              degree  params   fit RMSE  select RMSE    test RMSE   test R2  test rel. %  [" << u
       << "]\n";
@@ -702,6 +717,15 @@ std::string IdentifySummaryText(const Identification& identification) {
     if (!still.empty()) out << "  refused, and still better against the final law: " << still << "\n";
   }
   if (identification.joint) out << JointLawSummaryText(*identification.joint, units.y.symbol);
+  const IdentifySummary::ProcessorSeconds& p = s.processor;
+  const auto share = [&](const char* what, double seconds) {
+    return std::string(what) + " " + Format(seconds, "%.1f") + " s (" +
+           Format(p.total > 0 ? 100 * seconds / p.total : 0.0, "%.0f") + " %)";
+  };
+  out << "processor time " << Format(p.total, "%.1f") << " s: " << share("candidates", p.candidates) << ", "
+      << share("degree reselections", p.reselection) << ", " << share("eliminations", p.elimination) << ", "
+      << share("baseline", p.baseline) << ", "
+      << share("final law", p.total - p.baseline - p.candidates - p.reselection - p.elimination) << "\n";
   return out.str();
 }
 
@@ -775,6 +799,7 @@ bool IdentifySettings::ToOptions(bool has_time, double output_to_si, bool has_te
   options->min_relative_improvement = min_improvement;
   options->max_effects = max_effects;
   options->threads = threads;
+  options->screen_samples = screen_samples;
   options->allowed = effects;
   options->schedule_polynomial = schedule_polynomial;
   options->schedule_lag = schedule_lag;

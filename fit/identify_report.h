@@ -46,6 +46,7 @@ struct IdentifySettings {
   double min_improvement = 0.01;  // relative select-RMSE drop an addition needs
   int max_effects = 6;
   int threads = 0;  // candidate evaluation threads (0: all); the result does not depend on it
+  int screen_samples = 0;  // IdentifyOptions::screen_samples (0: no screening)
   std::vector<std::string> effects;  // types to try; empty: all
   bool schedule_polynomial = true;   // may propose the scheduled baseline (fit/identify.h)
   bool schedule_lag = true;          // may propose the scheduling input's lag (fit/identify.h)

@@ -354,18 +354,66 @@ Record BuildRecord(const RecordInput& in, const RecordOptions& options) {
   return record;
 }
 
-Record ThinnedCopy(const Record& record, int max_samples) {
-  const int n = record.size();
-  if (max_samples < 1 || n <= max_samples) return record;
-  const int factor = (n + max_samples - 1) / max_samples;
+namespace {
+// The record's traits, units, schedule and fold count, with no samples: what
+// a copy of some of its samples starts from.
+Record WithoutSamples(const Record& record) {
   Record out;
   out.traits = record.traits;
+  out.folds = record.folds;
   out.output_to_si = record.output_to_si;
   out.schedule_input = record.schedule_input;
   out.schedule_unit = record.schedule_unit;
   out.schedule_min = record.schedule_min;
   out.schedule_max = record.schedule_max;
-  out.folds = record.folds;
+  return out;
+}
+}  // namespace
+
+Record ScreeningCopy(const Record& record, int max_model_rows) {
+  const int n = record.size();
+  const auto model_rows =
+      static_cast<int>(std::count_if(record.role.begin(), record.role.end(), [](RowRole r) { return r != RowRole::kTest; }));
+  if (max_model_rows < 1 || model_rows <= max_model_rows) return record;
+  const double keep = static_cast<double>(max_model_rows) / model_rows;
+  const auto fold_of = [&](int i) { return record.fold.empty() ? 0 : record.fold[static_cast<std::size_t>(i)]; };
+  Record out = WithoutSamples(record);
+  for (int begin = 0; begin < n;) {
+    int end = begin + 1;
+    while (end < n && !record.samples[static_cast<std::size_t>(end)].segment_start &&
+           record.role[static_cast<std::size_t>(end)] == record.role[static_cast<std::size_t>(begin)] &&
+           fold_of(end) == fold_of(begin)) {
+      ++end;
+    }
+    if (record.role[static_cast<std::size_t>(begin)] != RowRole::kTest) {
+      const int length = end - begin;
+      const int take = std::min(length, std::max(2, static_cast<int>(std::ceil(keep * length))));
+      out.segment_starts.push_back(out.size());
+      for (int i = begin; i < begin + take; ++i) {
+        const auto at = static_cast<std::size_t>(i);
+        model::effects::Sample sample = record.samples[at];
+        if (i == begin) {  // as BuildRecord starts a segment
+          sample.segment_start = true;
+          sample.dt = 0;
+          sample.motion_previous = sample.motion;
+        }
+        out.samples.push_back(sample);
+        out.y.push_back(record.y[at]);
+        out.role.push_back(record.role[at]);
+        if (!record.fold.empty()) out.fold.push_back(record.fold[at]);
+        if (!record.schedule.empty()) out.schedule.push_back(record.schedule[at]);
+      }
+    }
+    begin = end;
+  }
+  return out;
+}
+
+Record ThinnedCopy(const Record& record, int max_samples) {
+  const int n = record.size();
+  if (max_samples < 1 || n <= max_samples) return record;
+  const int factor = (n + max_samples - 1) / max_samples;
+  Record out = WithoutSamples(record);
   int since = 0;  // samples since the last kept one of the segment
   for (int i = 0; i < n; ++i) {
     const model::effects::Sample& s = record.samples[static_cast<std::size_t>(i)];

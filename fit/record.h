@@ -136,6 +136,19 @@ struct Record {
 // max_samples is returned as it is.
 Record ThinnedCopy(const Record& record, int max_samples);
 
+// The screening windows of the identification loop (fit/identify.h,
+// IdentifyOptions::screen_samples): every run of consecutive samples of one
+// segment with the same role and fold keeps its first ceil(f * length)
+// samples (at least 2, at most the run), f = max_model_rows / model rows, and
+// each window is a segment of its own, so a stateful effect starts at rest
+// there as at any segment start. Test rows are dropped. Contiguous windows,
+// not every k-th sample: a stiff state (a Bouc-Wen term at 3 kHz) is
+// integrated in substeps whose number follows the time covered, so thinning
+// saves little, while shorter windows save in proportion. Every fold keeps
+// rows to fit and rows to hold out. A record with at most max_model_rows
+// model rows (or max_model_rows < 1) is returned as it is.
+Record ScreeningCopy(const Record& record, int max_model_rows);
+
 // Builds the record: segments from gaps and restarts in t; per segment the
 // rate (and, with x_is_position, the velocity and its rate) by Savitzky-Golay
 // at the segment's median step; the displacement from the auxiliary column,

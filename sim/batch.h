@@ -311,7 +311,9 @@ inline bool SameEffectStructure(const EffectLaws& a, const EffectLaws& b) {
 // all 35 up to 4 states, and for minutes under the sanitizers).
 inline constexpr int kMaxGroupStates = 2;
 
-template <int W, int S = kMaxEffectStates>
+// G, the lane-vector width: a template parameter for the reason
+// WkFilterLanes (sim/iso2631.h) gives.
+template <int W, int S = kMaxEffectStates, int G = kLaneGroup<W>>
 class BatchQuarterCarWithEffects {
   static_assert(0 <= S && S <= kMaxEffectStates);
 
@@ -463,7 +465,7 @@ class BatchQuarterCarWithEffects {
   // through memory. Each lane performs the scalar path's operations; where
   // that path passes a value through memory, KeepUnfused keeps a product
   // from being fused into the next addition.
-  static constexpr int kGroup = kLaneGroup<W>;
+  static constexpr int kGroup = G;
   using GroupDouble = LaneDouble<kGroup>;
   using GroupState = std::array<GroupDouble, 4 + S>;
   struct GroupRoad {

@@ -56,7 +56,11 @@ class WkSections {
 // one rate; W = 1 is the scalar filter below). Each lane runs exactly the
 // direct-form-II-transposed recurrence of every section, in the same order,
 // so a lane's output does not depend on W.
-template <int W>
+// G, the lane-vector width, is a template parameter (not kLaneGroup<W>
+// inside) so that units compiled for different register widths (sim/batch.cc
+// with AVX-512, the rest with AVX2) instantiate different classes, not one
+// class with two bodies.
+template <int W, int G = kLaneGroup<W>>
 class WkFilterLanes {
  public:
   explicit WkFilterLanes(double sample_rate_hz) : coefficients_(sample_rate_hz) {}
@@ -68,7 +72,6 @@ class WkFilterLanes {
   // (in and out may be the same): the sections' states of G lanes stay in
   // registers over the block (sim/lane_vector.h).
   void Filter(const double* in, double* out, int count) {
-    constexpr int G = kLaneGroup<W>;
     static_assert(W % G == 0);
     using V = LaneVector<G>;
     const auto& sections = coefficients_.sections();

@@ -105,7 +105,10 @@ struct JointDomains {
   double spring_rate_lower = 0, spring_rate_upper = 0;
 };
 
-template <int W>
+// G, the lane-vector width, as in WkFilterLanes (sim/iso2631.h): a template
+// parameter, so that units built for different register widths instantiate
+// different classes.
+template <int W, int G = kLaneGroup<W>>
 class DomainMonitorLanes {
  public:
   DomainMonitorLanes(const char* component, const char* quantity) : component_(component), quantity_(quantity) {
@@ -141,7 +144,6 @@ class DomainMonitorLanes {
   // `count` samples of every lane, sample n of lane l (at time t[n]) value[n W + l], each
   // counted for lanes where `use` is null or use[n W + l] > 0.
   void Observe(const double* value, const double* use, const double* t, int count, double dt) {
-    constexpr int G = kLaneGroup<W>;
     static_assert(W % G == 0);
     using V = LaneVector<G>;
     // Every lane's range, and whether some sample is outside its lane's
@@ -216,8 +218,8 @@ class DomainMonitorLanes {
 std::string DomainStopMessage(const std::string& component, const std::string& quantity, double lower, double upper,
                               double t, double value);
 
-template <int W>
-std::string DomainMonitorLanes<W>::StopMessage(int l) const {
+template <int W, int G>
+std::string DomainMonitorLanes<W, G>::StopMessage(int l) const {
   return DomainStopMessage(component_, quantity_, lower_[l], upper_[l], first_time_[l], first_value_[l]);
 }
 
@@ -229,7 +231,7 @@ std::string DomainMonitorLanes<W>::StopMessage(int l) const {
 // equal those of the same run observed at W = 1 (tests/sweep/batch_test.cc
 // checks bitwise, or 1e-12 relative should a compiler fuse a * b + c
 // differently in the two instantiations).
-template <int W>
+template <int W, int G = kLaneGroup<W>>  // G: as in DomainMonitorLanes
 class LaneMetricsObserver {
  public:
   explicit LaneMetricsObserver(double h) : h_(h), wk_(1.0 / h) {
@@ -281,7 +283,6 @@ class LaneMetricsObserver {
   // metrics are the same whether its samples come one at a time or in
   // blocks: each accumulator takes them in time order.
   void Observe(const double* t, const LaneSample& s, int count) {
-    constexpr int G = kLaneGroup<W>;
     static_assert(W % G == 0);
     using V = LaneVector<G>;
     using T = typename V::type;
@@ -372,8 +373,8 @@ class LaneMetricsObserver {
   // excursion among the stopping monitors (spring, damper, tire in that order
   // at the same time, as the scalar path checks them after each sample).
   std::string StopMessage(int l) const {
-    const DomainMonitorLanes<W>* first = nullptr;
-    for (const DomainMonitorLanes<W>* monitor : {&spring_, &damper_, &tire_, &stroke_, &rate_}) {
+    const DomainMonitorLanes<W, G>* first = nullptr;
+    for (const DomainMonitorLanes<W, G>* monitor : {&spring_, &damper_, &tire_, &stroke_, &rate_}) {
       if (monitor->Stopped(l) && (!first || monitor->first_time(l) < first->first_time(l))) first = monitor;
     }
     return first ? first->StopMessage(l) : "";
@@ -386,7 +387,7 @@ class LaneMetricsObserver {
 
  private:
   double h_;
-  WkFilterLanes<W> wk_;
+  WkFilterLanes<W, G> wk_;
   alignas(64) double static_tire_force_[W], step_height_[W], step_sign_[W], step_start_[W];
   bool has_step_[W];
   bool any_step_ = false;
@@ -395,11 +396,11 @@ class LaneMetricsObserver {
   alignas(64) double travel_min_[W], travel_max_[W], step_peak_[W], last_outside_band_[W];
   // Counts as doubles (exact below 2^53) so the lane loop stays in one type.
   alignas(64) double in_contact_[W], airborne_steps_[W], lift_off_events_[W], first_lift_off_[W];
-  DomainMonitorLanes<W> spring_{"spring", "compression [m]"};
-  DomainMonitorLanes<W> damper_{"damper", "shortening rate [m/s]"};
-  DomainMonitorLanes<W> tire_{"tire", "compression [m]"};
-  DomainMonitorLanes<W> stroke_{"damper", "compression from static, a joint-law regressor [m]"};
-  DomainMonitorLanes<W> rate_{"spring", "compression rate, a joint-law regressor [m/s]"};
+  DomainMonitorLanes<W, G> spring_{"spring", "compression [m]"};
+  DomainMonitorLanes<W, G> damper_{"damper", "shortening rate [m/s]"};
+  DomainMonitorLanes<W, G> tire_{"tire", "compression [m]"};
+  DomainMonitorLanes<W, G> stroke_{"damper", "compression from static, a joint-law regressor [m]"};
+  DomainMonitorLanes<W, G> rate_{"spring", "compression rate, a joint-law regressor [m/s]"};
   bool has_stroke_[W] = {}, has_rate_[W] = {};
   bool any_joint_ = false;
 };
@@ -419,8 +420,8 @@ void FinishMetrics(const LaneTotals& totals, double x_s_final, double t_end, std
                    std::vector<DomainExcursion> excursions, Metrics& metrics, std::vector<DomainExcursion>& domains,
                    std::vector<std::string>& warnings);
 
-template <int W>
-void LaneMetricsObserver<W>::Finish(int l, double x_s_final, double t_end, std::int64_t samples, Metrics& metrics,
+template <int W, int G>
+void LaneMetricsObserver<W, G>::Finish(int l, double x_s_final, double t_end, std::int64_t samples, Metrics& metrics,
                                     std::vector<DomainExcursion>& domains,
                                     std::vector<std::string>& warnings) const {
   const LaneTotals totals{h_,          static_tire_force_[l], has_step_[l],    step_height_[l],

@@ -294,6 +294,11 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
                   "fraction by which an addition must lower the select RMSE (default 0.01)")
       ->check(CLI::Range(0.0, 0.99));
   cmd->add_option("--max-effects", args->settings.max_effects, "most effects added (default 6)")->check(CLI::Range(0, 20));
+  cmd->add_option("--screen-samples", args->settings.screen_samples,
+                  "on a record of more model rows, judge each candidate and each elimination first on windows of "
+                  "about this many (the start of every run of one role and fold), and in full only those that pass "
+                  "there (default 0: every one in full; README, Speed, for when it pays)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("!--no-polynomial-schedule", args->settings.schedule_polynomial,
                 "with a scheduling input (--aux voltage=...), do not propose the scheduled baseline (polynomial "
                 "coefficients affine in it)");

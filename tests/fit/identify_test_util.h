@@ -119,7 +119,8 @@ inline std::string Describe(const fit::IdentifySummary& s) {
     for (const auto& t : s.steps[step]) {
       if (!t.applicable) continue;
       text += "  step " + std::to_string(step) + " " + t.type + ": select " + std::to_string(t.select_rmse) +
-              " dBIC " + std::to_string(t.delta_bic) + (t.added ? " ADDED" : "") + " [";
+              " dBIC " + std::to_string(t.delta_bic) + (t.added ? " ADDED" : "") +
+              (t.screened_out ? " (screened out)" : "") + " [";
       for (double p : t.parameters) text += std::to_string(p) + " ";
       text += "]\n";
     }

@@ -83,6 +83,68 @@ double Setting(const fit::IdentifySummary& s, const std::string& type, const std
   return 0;
 }
 
+using Identifier = fit::IdentifySummary (*)(const SyntheticSpec&, const CsvUnits&);
+
+fit::IdentifySummary IdentifyInFull(const SyntheticSpec& spec, const CsvUnits& units) {
+  return IdentifySynthetic(spec, units);
+}
+
+// The same records identified with every move screened on windows of a
+// third of the model rows (IdentifyOptions::screen_samples; fit/record.h,
+// ScreeningCopy): the same effects are named, their truth inside the
+// intervals, and the windows did turn candidates away (none of those added).
+// (Not the lagged-polynomial record: on its 86-sample windows the loop
+// misses polynomial_lag, README Speed, so screening is off by default.)
+fit::IdentifySummary IdentifyOnAThird(const SyntheticSpec& spec, const CsvUnits& units) {
+  const fit::Record record =
+      testing_identify::RecordFromCsv(testing_identify::ToCsv(fit::GenerateRecord(spec), units), spec.component, units);
+  fit::IdentifyOptions options;
+  options.screen_samples = static_cast<int>(record.ModelRows().size()) / 3;
+  const fit::IdentifySummary s = fit::Identify(record, options);
+  EXPECT_GT(s.screen_rows, 0);
+  // Each run of one role and fold (at most 5 blocks a segment) rounds up by
+  // at most 2 rows.
+  EXPECT_LE(s.screen_rows, options.screen_samples + 2 * 5 * static_cast<int>(record.segment_starts.size()));
+  int screened_out = 0;
+  for (const auto& step : s.steps) {
+    for (const auto& trial : step) {
+      if (!trial.screened_out) continue;
+      ++screened_out;
+      EXPECT_FALSE(trial.added || trial.qualifies) << trial.type;
+    }
+  }
+  EXPECT_GT(screened_out, 0) << Describe(s);
+  return s;
+}
+
+// A Dahl friction (200 N, rho 333 1/m) in an MR damper: named, and inside
+// its intervals.
+void DahlHysteresisIsFound(Identifier identify) {
+  SyntheticSpec spec = Dyno({0, 800, 0, 150}, 0.02, 8, 14);
+  spec.amplitudes = {0.02, 0.012, 0.008};
+  spec.effects = {{"hysteresis", {200, 333}}};
+  CsvUnits units;
+  units.x = "mm/s";
+  const auto s = identify(spec, units);
+  ExpectNamedAndWithinNoise(s, {"hysteresis"}, 8);
+  ExpectTruthInIntervals(s, "hysteresis", {200, 333});
+}
+
+// An asymmetry and a Coulomb friction in one damper: both found.
+void TwoEffectsAreFound(Identifier identify) {
+  SyntheticSpec spec = Dyno({0, 1600, 0, 700}, 0.05, 8, 20);
+  spec.effects = {{"asymmetry", {1200}}, {"coulomb_friction", {60, 0.025}}};
+  CsvUnits units;
+  units.x = "mm/s";
+  const auto s = identify(spec, units);
+  std::vector<std::string> types = AddedTypes(s);
+  std::sort(types.begin(), types.end());
+  EXPECT_EQ(types, (std::vector<std::string>{"asymmetry", "coulomb_friction"})) << Describe(s);
+  EXPECT_LE(s.final.rmse, 1.3 * 8) << Describe(s);
+  ExpectTruthInIntervals(s, "asymmetry", {1200});
+  ExpectTruthInIntervals(s, "coulomb_friction", {60, 0.025});
+}
+
 TEST(IdentifyUndeclared, CoulombFrictionInADamper) {
   SyntheticSpec spec = Dyno({10, 1500, 600, 900}, 0.05, 10, 11);
   spec.effects = {{"coulomb_friction", {80, 0.03}}};
@@ -119,16 +181,8 @@ TEST(IdentifyUndeclared, LagInADamper) {
   ExpectTruthInIntervals(s, "lag", {0.02});
 }
 
-TEST(IdentifyUndeclared, DahlHysteresisInAnMrDamper) {
-  SyntheticSpec spec = Dyno({0, 800, 0, 150}, 0.02, 8, 14);
-  spec.amplitudes = {0.02, 0.012, 0.008};
-  spec.effects = {{"hysteresis", {200, 333}}};
-  CsvUnits units;
-  units.x = "mm/s";
-  const auto s = IdentifySynthetic(spec, units);
-  ExpectNamedAndWithinNoise(s, {"hysteresis"}, 8);
-  ExpectTruthInIntervals(s, "hysteresis", {200, 333});
-}
+TEST(IdentifyUndeclared, DahlHysteresisInAnMrDamper) { DahlHysteresisIsFound(IdentifyInFull); }
+TEST(IdentifyScreened, DahlHysteresisInAnMrDamper) { DahlHysteresisIsFound(IdentifyOnAThird); }
 
 // The general Bouc-Wen (delta != 0): Dahl is found first, then generalized.
 TEST(IdentifyUndeclared, BoucWenHysteresisInAnMrDamper) {
@@ -254,19 +308,8 @@ TEST(IdentifyUndeclared, DriftOfADamperOverTheTest) {
   ExpectTruthInIntervals(s, "drift", {-0.01});
 }
 
-TEST(IdentifyUndeclared, TwoEffectsAreBothFound) {
-  SyntheticSpec spec = Dyno({0, 1600, 0, 700}, 0.05, 8, 20);
-  spec.effects = {{"asymmetry", {1200}}, {"coulomb_friction", {60, 0.025}}};
-  CsvUnits units;
-  units.x = "mm/s";
-  const auto s = IdentifySynthetic(spec, units);
-  std::vector<std::string> types = AddedTypes(s);
-  std::sort(types.begin(), types.end());
-  EXPECT_EQ(types, (std::vector<std::string>{"asymmetry", "coulomb_friction"})) << Describe(s);
-  EXPECT_LE(s.final.rmse, 1.3 * 8) << Describe(s);
-  ExpectTruthInIntervals(s, "asymmetry", {1200});
-  ExpectTruthInIntervals(s, "coulomb_friction", {60, 0.025});
-}
+TEST(IdentifyUndeclared, TwoEffectsAreBothFound) { TwoEffectsAreFound(IdentifyInFull); }
+TEST(IdentifyScreened, TwoEffectsAreBothFound) { TwoEffectsAreFound(IdentifyOnAThird); }
 
 TEST(IdentifyUndeclared, NullRecordAddsNothing) {
   SyntheticSpec spec = Strokes(ComponentKind::kSpring, {100, 25000, -40000, 3e5}, 0.01, 0.09, 4, 21);

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <map>
 #include <random>
 
 #include "fit/effect_model.h"
@@ -282,6 +283,52 @@ TEST(ThinnedCopy, KeepsEveryFactorthSampleOfEachSegment) {
       EXPECT_NEAR(s.dt, 5 / 200.0, 1e-12);
       EXPECT_EQ(s.motion_previous, thin.samples[i - 1].motion);
     }
+  }
+}
+
+// The screening windows: the first quarter of every block (each block of
+// 200 is one run of a role and fold), each its own segment, no test rows,
+// every sample otherwise the record's own; found by time, not by index.
+TEST(ScreeningCopy, KeepsTheStartOfEveryRunOfOneRoleAndFold) {
+  const fit::Record record = Dyno(1000, 5);  // 3 segments of 5 blocks of 200; the last block of each tests
+  ASSERT_EQ(record.ModelRows().size(), 2400u);
+  EXPECT_EQ(fit::ScreeningCopy(record, 2400).size(), record.size());
+  EXPECT_EQ(fit::ScreeningCopy(record, 0).size(), record.size());
+  const fit::Record windows = fit::ScreeningCopy(record, 600);
+  ASSERT_EQ(windows.size(), 600);
+  ASSERT_EQ(windows.segment_starts.size(), 12u);
+  std::map<double, int> by_time;
+  for (int i = 0; i < record.size(); ++i) by_time[record.samples[i].t] = i;
+  for (std::size_t w = 0; w < windows.segment_starts.size(); ++w) {
+    const int first = windows.segment_starts[w];
+    EXPECT_EQ(first, 50 * static_cast<int>(w));
+    for (int i = first; i < first + 50; ++i) {
+      const auto& s = windows.samples[i];
+      ASSERT_EQ(by_time.count(s.t), 1u);
+      const int source = by_time[s.t];
+      // A window starts where the record's block does.
+      if (i == first) {
+        EXPECT_EQ(source % 200, 0) << "window " << w;
+      } else {
+        EXPECT_EQ(source, by_time[windows.samples[i - 1].t] + 1);
+      }
+      EXPECT_EQ(s.segment_start, i == first);
+      EXPECT_EQ(s.dt, i == first ? 0.0 : record.samples[source].dt);
+      EXPECT_EQ(s.motion_previous, i == first ? s.motion : record.samples[source].motion_previous);
+      EXPECT_EQ(s.x, record.samples[source].x);
+      EXPECT_EQ(windows.y[i], record.y[source]);
+      EXPECT_EQ(windows.role[i], record.role[source]);
+      EXPECT_NE(windows.role[i], fit::RowRole::kTest);
+      EXPECT_EQ(windows.fold[i], record.fold[source]);
+      EXPECT_EQ(windows.schedule[i], record.schedule[source]);
+    }
+  }
+  // Every fold still fits and holds out, a quarter of the record's.
+  const auto folds = windows.Folds(), full = record.Folds();
+  ASSERT_EQ(folds.size(), full.size());
+  for (std::size_t f = 0; f < folds.size(); ++f) {
+    EXPECT_EQ(4 * folds[f].held_out.size(), full[f].held_out.size());
+    EXPECT_EQ(4 * folds[f].fit.size(), full[f].fit.size());
   }
 }
 

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -94,12 +95,22 @@ Truth OffsetStrokeDamper(double c1_slope) {
   return truth;
 }
 
-fit::IdentifySummary IdentifyOffsetStroke(const fit::Record& record, int threads = 0) {
+fit::IdentifySummary IdentifyOffsetStroke(const fit::Record& record, int threads = 0, int screen_samples = 0) {
   fit::IdentifyOptions options;
   options.allowed = {"coulomb_friction", "position_dependence"};
   options.baseline.max_degree = 5;
   options.threads = threads;
+  options.screen_samples = screen_samples;
   return fit::Identify(record, options);
+}
+
+// Whether the loop's first step added `type`.
+bool AddedFirst(const fit::IdentifySummary& s, const std::string& type) {
+  if (s.steps.empty()) return false;
+  for (const auto& trial : s.steps[0]) {
+    if (trial.type == type && trial.added) return true;
+  }
+  return false;
 }
 
 // The slopes of the scheduled polynomial, taken first because they imitate
@@ -110,10 +121,8 @@ TEST(IdentifyUnschedule, APolynomialScheduleLaterEffectsExplainIsDropped) {
   const fit::Record record = fit::BuildRecord(Dyno(OffsetStrokeDamper(0), 1), {});
   const fit::IdentifySummary s = IdentifyOffsetStroke(record, 1);
   // The premise: the loop took the scheduled polynomial before the effects.
-  ASSERT_FALSE(s.steps.empty());
-  bool first = false;
-  for (const auto& trial : s.steps[0]) first = first || (trial.type == "polynomial@voltage" && trial.added);
-  ASSERT_TRUE(first) << "the scheduled polynomial was not the first addition; law " << Law(s);
+  ASSERT_TRUE(AddedFirst(s, "polynomial@voltage")) << "the scheduled polynomial was not the first addition; law "
+                                                   << Law(s);
   // Elimination took its slopes out, by the rule (not worse by 1 % without).
   ASSERT_EQ(s.removals.size(), 1u) << Removed(s);
   EXPECT_EQ(s.removals[0].removed, "polynomial@voltage");
@@ -155,6 +164,40 @@ TEST(IdentifyUnschedule, APolynomialScheduleLaterEffectsExplainIsDropped) {
   EXPECT_EQ(two.removals[0].select_rmse_with, s.removals[0].select_rmse_with);
   EXPECT_EQ(two.removals[0].select_rmse_without, s.removals[0].select_rmse_without);
   EXPECT_EQ(two.final_parameters, s.final_parameters);
+}
+
+// The same loop on screening windows of 1200 of the 3200 model rows
+// (IdentifyOptions::screen_samples): the candidates and the reductions are
+// judged on the windows first, in full only where they pass there. The same
+// schedule is taken first and dropped by the same rule, and the law is the
+// truth's.
+TEST(IdentifyUnschedule, OnScreeningWindowsThePolynomialScheduleIsStillDropped) {
+  const fit::Record record = fit::BuildRecord(Dyno(OffsetStrokeDamper(0), 1), {});
+  const fit::IdentifySummary s = IdentifyOffsetStroke(record, 0, 1200);
+  EXPECT_EQ(s.screen_rows, 1200);  // 300 of each block of 800
+  EXPECT_TRUE(AddedFirst(s, "polynomial@voltage")) << "the scheduled polynomial was not the first addition; law "
+                                                   << Law(s);
+  ASSERT_EQ(s.removals.size(), 1u) << Removed(s);
+  EXPECT_EQ(s.removals[0].removed, "polynomial@voltage");
+  EXPECT_FALSE(s.final_structure.scheduled) << Law(s);
+  EXPECT_EQ(s.final_structure.degree, 1) << Law(s);
+  std::set<std::string> effects;
+  for (const auto& e : s.final_structure.effects) effects.insert(e.type() + (e.scheduled ? "@voltage" : ""));
+  EXPECT_EQ(effects, (std::set<std::string>{"position_dependence", "coulomb_friction@voltage"})) << Law(s);
+  EXPECT_LT(s.final.test.rmse, 6.0);  // noise 5 N
+  for (const auto& step : s.steps) {
+    for (const auto& trial : step) {
+      if (!trial.screened_out) continue;
+      EXPECT_FALSE(trial.added || trial.qualifies) << trial.type;
+      EXPECT_TRUE(std::isfinite(trial.delta_bic)) << trial.type;
+    }
+  }
+  // The parts' processor times: disjoint intervals of the same clock, so
+  // they add up to at most the whole.
+  const auto& p = s.processor;
+  for (double part : {p.baseline, p.candidates, p.reselection, p.elimination}) EXPECT_GE(part, 0);
+  EXPECT_GT(p.candidates, 0);
+  EXPECT_LE(p.baseline + p.candidates + p.reselection + p.elimination, p.total);
 }
 
 // The same record with a damping that does depend on the voltage, 1500 +

@@ -213,6 +213,48 @@ TEST_F(IdentifyCli, ReportIsTheSameAtOneAndTwoThreads) {
   EXPECT_EQ(reports[0], reports[1]);
 }
 
+// --screen-samples: the report states the windows' size and marks the
+// candidates they turned away (text and JSON); 0 turns screening off; a
+// negative count is a usage error.
+TEST_F(IdentifyCli, ScreenSamplesAreReported) {
+  const std::string data = Write("damper.csv", DamperCsv());
+  const std::string base = "identify " + data + " --x velocity --y force --t time --aux travel --component damper ";
+  const RunResult run = RunQcar(base + "--screen-samples 400 --report " + Path("s.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream in(Path("s.json"));
+  const nlohmann::json report = nlohmann::json::parse(in);
+  const int model_rows = report["protocol"]["fit_rows"].get<int>() + report["protocol"]["select_rows"].get<int>();
+  ASSERT_GT(model_rows, 400);
+  const int windows = report["protocol"]["screen_rows"].get<int>();
+  EXPECT_GE(windows, 400);
+  EXPECT_LT(windows, 500);
+  EXPECT_TRUE(report["protocol"]["screening"].is_string());
+  int screened_out = 0;
+  for (const auto& step : report["steps"]) {
+    for (const auto& trial : step) {
+      if (!trial["applicable"].get<bool>()) continue;
+      ASSERT_TRUE(trial["screened_out"].is_boolean()) << trial.dump();
+      if (trial["screened_out"].get<bool>()) {
+        ++screened_out;
+        EXPECT_FALSE(trial["added"].get<bool>()) << trial.dump();
+      }
+    }
+  }
+  EXPECT_GT(screened_out, 0) << report["steps"].dump();
+  EXPECT_NE(run.output.find("screened out"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("processor time"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("coulomb_friction"), std::string::npos) << run.output;
+
+  const RunResult off = RunQcar(base + "--screen-samples 0 --quiet --report " + Path("o.json"));
+  ASSERT_EQ(off.exit_code, 0) << off.output;
+  std::ifstream off_in(Path("o.json"));
+  const nlohmann::json off_report = nlohmann::json::parse(off_in);
+  EXPECT_EQ(off_report["protocol"]["screen_rows"].get<int>(), 0);
+  EXPECT_TRUE(off_report["protocol"]["screening"].is_null());
+  EXPECT_EQ(off_report["effects_added"].size(), report["effects_added"].size());
+  EXPECT_EQ(RunQcar(base + "--screen-samples -1 --report " + Path("x.json")).exit_code, 1);
+}
+
 TEST_F(IdentifyCli, SpringModelWithALagRunsInSim) {
   fit::SyntheticSpec spec;
   spec.component = model::ComponentKind::kSpring;

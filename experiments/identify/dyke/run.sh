@@ -9,8 +9,8 @@
 # Also writes the reported model to BUILD_DIR/identify-work/dyke/lag20.model.json
 # (version 7, the voltage lag in schedule.lag) and runs qcar sim on it with
 # the damper's sense declared (--sense damper=extension: the record names none).
-# Needs a built qcar in BUILD_DIR and Debian's python3. Takes about 21 CPU
-# minutes (four identifications of 74,068 samples; 2026-12-25, 2 cores: 12.5 min wall).
+# Needs a built qcar in BUILD_DIR and Debian's python3. Takes about 24 CPU
+# minutes (five identifications of 74,068 samples; 2026-12-25, 2 cores: 14 min wall).
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:-build}

@@ -37,6 +37,12 @@ RUNS = [
     # damper's sign and range rules (fit/plausibility.h) judge every candidate.
     ("damper20", "the `lag20` run as a damper (`--component damper`: the damper's plausibility rules apply; "
      "a comparison added after the protocol was fixed)", ["--max-parameters", "20", "--component", "damper"]),
+    # Added later still (issue 15, a speed comparison, never the reported
+    # model): the `lag20` run with every move screened on windows of 20 000
+    # model rows first (--screen-samples, README "Screening on windows").
+    ("lag20screen", "the `lag20` run screened on windows (`--screen-samples 20000`: each candidate and each "
+     "elimination judged first on windows of 20 000 model rows, in full only where it passes there; a speed "
+     "comparison added after the protocol was fixed)", ["--max-parameters", "20", "--screen-samples", "20000"]),
 ]
 CHOSEN = "lag20"
 
