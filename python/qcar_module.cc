@@ -1056,6 +1056,7 @@ PYBIND11_MODULE(_qcar, m) {
       .def_readwrite("min_delta_bic", &fit::IdentifySettings::min_delta_bic)
       .def_readwrite("min_improvement", &fit::IdentifySettings::min_improvement)
       .def_readwrite("max_effects", &fit::IdentifySettings::max_effects)
+      .def_readwrite("screen_samples", &fit::IdentifySettings::screen_samples)
       .def_readwrite("effects", &fit::IdentifySettings::effects)
       .def_readwrite("schedule_polynomial", &fit::IdentifySettings::schedule_polynomial)
       .def_readwrite("schedule_lag", &fit::IdentifySettings::schedule_lag)

@@ -287,7 +287,8 @@ def identify(t, x, y, *, aux=None, x_unit=None, y_unit=None, t_unit=None, aux_un
     smooth_y, lowpass_hz, lowpass_order, decimate, central_differences,
     trim_edges, sg_window, sg_order, max_rate_error, holdout_blocks,
     split (FIT, SELECT, TEST fractions), gap_factor, min_delta_bic,
-    min_improvement, max_effects, effects (a list of types),
+    min_improvement, max_effects, screen_samples (`--screen-samples`),
+    effects (a list of types),
     schedule_polynomial (False: `--no-polynomial-schedule`), loss,
     loss_scale, min_degree, max_degree, select, lb_lags, lb_level, joint (a
     list of regressor roles: `--joint`, the model is then version 6 when the

@@ -92,6 +92,14 @@ def test_protocol_options_equal_the_cli(tmp_path, record):
     assert abs(result.report["protocol"]["test_rows"] - 0.2 * n) <= 2
 
 
+def test_screening_windows_equal_the_cli(tmp_path, record):
+    cli, _ = cli_report(tmp_path, record, "--screen-samples", "400", aux=False)
+    result = module_report(record, aux=False, screen_samples=400)
+    assert without_source(result.report, "input") == without_source(cli, "input")
+    assert 400 <= result.report["protocol"]["screen_rows"] < 450
+    assert any(trial.get("screened_out") for step in result.report["steps"] for trial in step)
+
+
 def test_a_validate_record_is_the_test_set_as_on_the_cli(tmp_path, record):
     lines = open(record).read().splitlines()
     head, rows = lines[0], lines[1:]
