@@ -198,19 +198,26 @@ TEST_F(IdentifyCli, GoodRunWritesTheReportAndAVersion2Model) {
 // model with the lag, and qcar sim runs it with the lag as a simulator state.
 // The candidates of a step are fitted on --threads threads and compared in
 // order: the report is the same byte for byte at 1 and 2 threads.
+// Also with screening windows, whose judgments run on the same threads.
 TEST_F(IdentifyCli, ReportIsTheSameAtOneAndTwoThreads) {
   const std::string data = Write("damper.csv", DamperCsv());
-  std::string reports[2];
-  for (int threads : {1, 2}) {
-    const std::string report = Path("r" + std::to_string(threads) + ".json");
-    const RunResult run = RunQcar("identify " + data + " --x velocity --y force --t time --aux travel --component " +
-                                  "damper --quiet --threads " + std::to_string(threads) + " --report " + report);
-    ASSERT_EQ(run.exit_code, 0) << run.output;
-    std::ifstream in(report);
-    reports[threads - 1].assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  for (const char* screen : {"0", "400"}) {
+    std::string reports[2];
+    for (int threads : {1, 2}) {
+      std::string name = "r";  // (built in steps: GCC 12's -Wrestrict misfires on "r" + std::to_string here)
+      name += std::to_string(threads);
+      name += ".json";
+      const std::string report = Path(name);
+      const RunResult run = RunQcar("identify " + data + " --x velocity --y force --t time --aux travel --component " +
+                                    "damper --quiet --screen-samples " + std::string(screen) + " --threads " +
+                                    std::to_string(threads) + " --report " + report);
+      ASSERT_EQ(run.exit_code, 0) << run.output;
+      std::ifstream in(report);
+      reports[threads - 1].assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    EXPECT_FALSE(reports[0].empty());
+    EXPECT_EQ(reports[0], reports[1]) << "--screen-samples " << screen;
   }
-  EXPECT_FALSE(reports[0].empty());
-  EXPECT_EQ(reports[0], reports[1]);
 }
 
 // --screen-samples: the report states the windows' size and marks the
