@@ -917,7 +917,13 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
         DegreeChoice windows = DescendDegree(
             candidate, FitModelRows(candidate, start_parameters, screen->record, screen->protocol, joint),
             screen_reference.bic, screen->record, screen->protocol, options, &unused);
-        if (!Improves(windows.fit, screen_reference, options)) {
+        // Turned away only where the windows speak against it. A candidate
+        // nests the current law (its effect at rest is that law), so on
+        // enough rows it predicts held-out rows no worse; one that predicts
+        // the windows' held-out rows worse than the current law has
+        // parameters the windows do not pin down, and is judged in full.
+        const bool undetermined = windows.fit.select_rmse > screen_reference.select_rmse;
+        if (!Improves(windows.fit, screen_reference, options) && !undetermined) {
           m.screened_out = true;
           m.screen_delta_bic = screen_reference.bic - windows.fit.bic;
           candidate = std::move(windows.structure);

@@ -113,13 +113,16 @@ struct IdentifyOptions {
   // window at the start of every run of one role and fold), against the
   // current law refitted there; only those that pass there (a candidate the
   // addition rule accepts, a reduction it no longer rejects) are judged on
-  // every model row, and the loop decides on those judgments alone. The
-  // windows cost a fraction of the time a stateful law takes on all rows;
-  // the price is that a move the windows reject is not judged in full, and
-  // windows shorter than the record's slow dynamics can reject a right move
-  // (README, Speed: a lag of the polynomial turned away on windows of 0.4 s
-  // of a 0.5 Hz test). So it is off by default. The system loop screens its
-  // candidates the same way (fit/system_identify.h, screen_samples).
+  // every model row, and the loop decides on those judgments alone. A
+  // candidate that predicts the windows' held-out rows worse than the
+  // current law is judged in full too: it nests that law, so its parameters
+  // are merely not pinned down there. The windows cost a fraction of the
+  // time a stateful law takes on all rows; the price is that a move the
+  // windows reject is not judged in full, and windows shorter than the
+  // record's slow dynamics can mislead (README, Speed: before that rule a lag
+  // of the polynomial was turned away on windows of 0.4 s of a 0.5 Hz test).
+  // So it is off by default. The system loop screens its candidates the
+  // same way (fit/system_identify.h, screen_samples).
   // 0: every move judged on all model rows.
   int screen_samples = 0;
   // Threads the candidates of one step (and the degrees of a reselection)
@@ -194,7 +197,8 @@ struct CandidateTrial {
   std::string implausible;   // non-empty: better, but refused, and why (fit/plausibility.h, fit/refusal.h)
   Refusal refusal = Refusal::kNone;
   std::vector<double> parameters;  // the effect's, SI (model-row fit; the windows' when screened_out)
-  // Failed the addition rule on the screening windows (screen_samples), so
+  // Failed the addition rule on the screening windows (screen_samples),
+  // without predicting their held-out rows worse than the current law, so
   // not judged on all model rows: select_rmse and delta_bic are the
   // windows' (against the current law refitted there).
   bool screened_out = false;

@@ -367,8 +367,9 @@ json IdentifyReportJson(const Identification& identification, const IdentifySett
                  ? json("each step's candidates and each elimination's reductions were first judged by the same "
                         "rule on windows of " + std::to_string(s.screen_rows) +
                         " model rows (the start of every run of one role and fold) against the law refitted "
-                        "there; only those that passed there were judged on all model rows, and only those "
-                        "judgments chose")
+                        "there; only those that passed there (or, a candidate, predicted the windows' held-out "
+                        "rows worse than that law) were judged on all model rows, and only those judgments "
+                        "chose")
                  : json(nullptr)},
             {"chosen_by", "select"},
             {"statement", "laws are fitted on the fit and select rows; the baseline degree, each effect and each "
@@ -598,7 +599,8 @@ std::string IdentifySummaryText(const Identification& identification) {
   }
   if (s.screen_rows > 0) {
     out << "  screened out: failed the rule on the screening windows (" << s.screen_rows
-        << " model rows, --screen-samples), so not judged on all rows; its select RMSE and dBIC are the windows'\n";
+        << " model rows, --screen-samples) and predicted their held-out rows no worse than the current law, so\n"
+           "  not judged on all rows; its select RMSE and dBIC are the windows'\n";
   }
   out << "\n              degree  params   fit RMSE  select RMSE    test RMSE   test R2  test rel. %  [" << u
       << "]\n";

@@ -297,7 +297,8 @@ void AddIdentifyCommand(CLI::App& app, CommandAction& action) {
   cmd->add_option("--screen-samples", args->settings.screen_samples,
                   "on a record of more model rows, judge each candidate and each elimination first on windows of "
                   "about this many (the start of every run of one role and fold), and in full only those that pass "
-                  "there (default 0: every one in full; README, Speed, for when it pays)")
+                  "there or predict its held-out rows worse than the current law (default 0: every one in full; "
+                  "README, Speed, for when it pays)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag("!--no-polynomial-schedule", args->settings.schedule_polynomial,
                 "with a scheduling input (--aux voltage=...), do not propose the scheduled baseline (polynomial "

@@ -93,8 +93,6 @@ fit::IdentifySummary IdentifyInFull(const SyntheticSpec& spec, const CsvUnits& u
 // third of the model rows (IdentifyOptions::screen_samples; fit/record.h,
 // ScreeningCopy): the same effects are named, their truth inside the
 // intervals, and the windows did turn candidates away (none of those added).
-// (Not the lagged-polynomial record: on its 86-sample windows the loop
-// misses polynomial_lag, README Speed, so screening is off by default.)
 fit::IdentifySummary IdentifyOnAThird(const SyntheticSpec& spec, const CsvUnits& units) {
   const fit::Record record =
       testing_identify::RecordFromCsv(testing_identify::ToCsv(fit::GenerateRecord(spec), units), spec.component, units);
@@ -244,6 +242,29 @@ TEST(IdentifyUndeclared, LagOfThePolynomialWithDahlFrictionInParallel) {
       EXPECT_EQ(e.generalizes, "lag");
     }
   }
+  EXPECT_LE(s.final.rmse, 1.3 * 8) << Describe(s);
+  ExpectTruthInIntervals(s, "polynomial_lag", {0.02});
+  ExpectTruthInIntervals(s, "hysteresis", {200, 333});
+}
+
+// Protocol change, stated: this test failed as first written (windows of 86
+// samples, 0.43 s of a test whose slowest sine has a 2 s period: the
+// windows' fit of polynomial_lag ran to tau = 0.11 s, predicting the
+// windows' held-out rows far worse than the current law, and was turned
+// away). Since then a candidate that predicts them worse than the current
+// law is judged in full (fit/identify.cc: its parameters are not pinned
+// down there); the expectations are the unscreened test's, unchanged.
+TEST(IdentifyScreened, LagOfThePolynomialWithDahlFrictionInParallel) {
+  SyntheticSpec spec = Dyno({0, 800, 0, 150}, 0.02, 8, 23);
+  spec.amplitudes = {0.02, 0.012, 0.008};
+  spec.cycles = 6;
+  spec.effects = {{"lag", {0.02}}, {"hysteresis", {200, 333}}};
+  CsvUnits units;
+  units.x = "mm/s";
+  const auto s = IdentifyOnAThird(spec, units);
+  std::vector<std::string> types = AddedTypes(s);
+  std::sort(types.begin(), types.end());
+  EXPECT_EQ(types, (std::vector<std::string>{"hysteresis", "polynomial_lag"})) << Describe(s);
   EXPECT_LE(s.final.rmse, 1.3 * 8) << Describe(s);
   ExpectTruthInIntervals(s, "polynomial_lag", {0.02});
   ExpectTruthInIntervals(s, "hysteresis", {200, 333});

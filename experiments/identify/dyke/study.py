@@ -41,8 +41,9 @@ RUNS = [
     # model): the `lag20` run with every move screened on windows of 20 000
     # model rows first (--screen-samples, README "Screening on windows").
     ("lag20screen", "the `lag20` run screened on windows (`--screen-samples 20000`: each candidate and each "
-     "elimination judged first on windows of 20 000 model rows, in full only where it passes there; a speed "
-     "comparison added after the protocol was fixed)", ["--max-parameters", "20", "--screen-samples", "20000"]),
+     "elimination judged first on windows of 20 000 model rows, in full only where it passes there or, a "
+     "candidate, predicts the windows' held-out rows worse than the current law; a speed comparison added "
+     "after the protocol was fixed)", ["--max-parameters", "20", "--screen-samples", "20000"]),
 ]
 CHOSEN = "lag20"
 
