@@ -225,14 +225,14 @@ TEST(IdentifyUndeclared, BoucWenHysteresisInAnMrDamper) {
 // hysteresis and polynomial_lag (the latter generalizing lag), both
 // truths inside their intervals, the final RMSE within 1.3 sigma, and no
 // drift or other term.
-TEST(IdentifyUndeclared, LagOfThePolynomialWithDahlFrictionInParallel) {
+void LaggedPolynomialIsFound(Identifier identify) {
   SyntheticSpec spec = Dyno({0, 800, 0, 150}, 0.02, 8, 23);
   spec.amplitudes = {0.02, 0.012, 0.008};
   spec.cycles = 6;
   spec.effects = {{"lag", {0.02}}, {"hysteresis", {200, 333}}};
   CsvUnits units;
   units.x = "mm/s";
-  const auto s = IdentifySynthetic(spec, units);
+  const auto s = identify(spec, units);
   if (std::getenv("QCAR_VERBOSE")) std::cout << Describe(s);
   std::vector<std::string> types = AddedTypes(s);
   std::sort(types.begin(), types.end());
@@ -247,6 +247,8 @@ TEST(IdentifyUndeclared, LagOfThePolynomialWithDahlFrictionInParallel) {
   ExpectTruthInIntervals(s, "hysteresis", {200, 333});
 }
 
+TEST(IdentifyUndeclared, LagOfThePolynomialWithDahlFrictionInParallel) { LaggedPolynomialIsFound(IdentifyInFull); }
+
 // Protocol change, stated: this test failed as first written (windows of 86
 // samples, 0.43 s of a test whose slowest sine has a 2 s period: the
 // windows' fit of polynomial_lag ran to tau = 0.11 s, predicting the
@@ -254,21 +256,7 @@ TEST(IdentifyUndeclared, LagOfThePolynomialWithDahlFrictionInParallel) {
 // away). Since then a candidate that predicts them worse than the current
 // law is judged in full (fit/identify.cc: its parameters are not pinned
 // down there); the expectations are the unscreened test's, unchanged.
-TEST(IdentifyScreened, LagOfThePolynomialWithDahlFrictionInParallel) {
-  SyntheticSpec spec = Dyno({0, 800, 0, 150}, 0.02, 8, 23);
-  spec.amplitudes = {0.02, 0.012, 0.008};
-  spec.cycles = 6;
-  spec.effects = {{"lag", {0.02}}, {"hysteresis", {200, 333}}};
-  CsvUnits units;
-  units.x = "mm/s";
-  const auto s = IdentifyOnAThird(spec, units);
-  std::vector<std::string> types = AddedTypes(s);
-  std::sort(types.begin(), types.end());
-  EXPECT_EQ(types, (std::vector<std::string>{"hysteresis", "polynomial_lag"})) << Describe(s);
-  EXPECT_LE(s.final.rmse, 1.3 * 8) << Describe(s);
-  ExpectTruthInIntervals(s, "polynomial_lag", {0.02});
-  ExpectTruthInIntervals(s, "hysteresis", {200, 333});
-}
+TEST(IdentifyScreened, LagOfThePolynomialWithDahlFrictionInParallel) { LaggedPolynomialIsFound(IdentifyOnAThird); }
 
 TEST(IdentifyUndeclared, BumpStopInASpringInMillimetres) {
   SyntheticSpec spec = Strokes(ComponentKind::kSpring, {0, 20000, 50000}, 0.0, 0.1, 10, 15);
