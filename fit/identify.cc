@@ -774,7 +774,6 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       ModelStructure candidate;
       SelectionFit scored;  // on all model rows; the windows' when screened_out
       bool screened_out = false;
-      double screen_delta_bic = 0;
       std::optional<DegreeChoice> refused_degree;  // DescendDegree's
       int position = 0;
       double test_rmse = 0;
@@ -911,7 +910,8 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       }
       // Screened on the windows by the same rule; one that passes there is
       // judged on all model rows from the windows' optimum (at the
-      // candidate's degree: a lower one the windows' descent took is padded).
+      // candidate's degree: a lower one the windows' descent took is padded
+      // with zeros, exactly).
       if (screen) {
         std::optional<DegreeChoice> unused;
         DegreeChoice windows = DescendDegree(
@@ -925,14 +925,12 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
         const bool undetermined = windows.fit.select_rmse > screen_reference.select_rmse;
         if (!Improves(windows.fit, screen_reference, options) && !undetermined) {
           m.screened_out = true;
-          m.screen_delta_bic = screen_reference.bic - windows.fit.bic;
           candidate = std::move(windows.structure);
           m.scored = std::move(windows.fit);
           return;
         }
         ModelStructure padded;
-        start_parameters = StartAtDegree(windows.structure, windows.fit.parameters, candidate.degree, record,
-                                         protocol.model, &padded);
+        start_parameters = WithDegree(windows.structure, windows.fit.parameters, candidate.degree, &padded);
         candidate = std::move(padded);
       }
       DegreeChoice judged = DescendDegree(candidate, FitModelRows(candidate, start_parameters, record, protocol, joint),
@@ -963,7 +961,7 @@ IdentifySummary Identify(const Record& record, const IdentifyOptions& given, con
       }
       if (m.screened_out) {  // neither judged in full nor scored for the Pareto list
         trial.screened_out = true;
-        trial.delta_bic = m.screen_delta_bic;
+        trial.delta_bic = screen_reference.bic - scored.bic;  // the windows
         trials.push_back(trial);
         continue;
       }

@@ -599,8 +599,9 @@ std::string IdentifySummaryText(const Identification& identification) {
   }
   if (s.screen_rows > 0) {
     out << "  screened out: failed the rule on the screening windows (" << s.screen_rows
-        << " model rows, --screen-samples) and predicted their held-out rows no worse than the current law, so\n"
-           "  not judged on all rows; its select RMSE and dBIC are the windows'\n";
+        << " model rows, --screen-samples),\n"
+           "  predicting their held-out rows no worse than the current law; not judged on all rows, its\n"
+           "  select RMSE and dBIC are the windows'\n";
   }
   out << "\n              degree  params   fit RMSE  select RMSE    test RMSE   test R2  test rel. %  [" << u
       << "]\n";
