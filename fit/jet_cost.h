@@ -17,7 +17,16 @@
 // returning false when the residuals cannot be computed (a diverging
 // simulation): Ceres then rejects the step, and at the starting point the
 // whole fit fails cleanly.
+//
+// The residuals of the last evaluation without derivatives are kept with
+// its parameters and returned again for the same parameters (bit for bit):
+// on a problem with bounds Ceres evaluates every trust-region step's point
+// twice, first as its line search's first trial, then as the candidate
+// point, and each evaluation is a whole simulation. Ceres evaluates one
+// residual block from one thread at a time, so the cache needs no lock.
 
+#include <algorithm>
+#include <cstring>
 #include <utility>
 #include <vector>
 
@@ -35,7 +44,7 @@ class JetCostFunction final : public ceres::CostFunction {
   }
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    if (jacobians == nullptr) return functor_(parameters, residuals);
+    if (jacobians == nullptr) return EvaluateValues(parameters, residuals);
     int total = 0;
     for (int size : parameter_block_sizes()) total += size;
     if (total <= 4) return EvaluateJets<4>(parameters, residuals, jacobians);
@@ -52,6 +61,29 @@ class JetCostFunction final : public ceres::CostFunction {
   const Functor& functor() const { return functor_; }
 
  private:
+  bool EvaluateValues(double const* const* parameters, double* residuals) const {
+    const std::vector<int32_t>& sizes = parameter_block_sizes();
+    if (!cached_parameters_.empty()) {
+      bool same = true;
+      std::size_t k = 0;
+      for (std::size_t b = 0; b < sizes.size() && same; ++b) {
+        same = std::memcmp(parameters[b], cached_parameters_.data() + k, sizeof(double) * sizes[b]) == 0;
+        k += static_cast<std::size_t>(sizes[b]);
+      }
+      if (same) {
+        if (cached_ok_) std::copy(cached_residuals_.begin(), cached_residuals_.end(), residuals);
+        return cached_ok_;
+      }
+    }
+    cached_ok_ = functor_(parameters, residuals);
+    cached_parameters_.clear();
+    for (std::size_t b = 0; b < sizes.size(); ++b) {
+      cached_parameters_.insert(cached_parameters_.end(), parameters[b], parameters[b] + sizes[b]);
+    }
+    if (cached_ok_) cached_residuals_.assign(residuals, residuals + num_residuals());
+    return cached_ok_;
+  }
+
   template <int D>
   bool EvaluateJets(double const* const* parameters, double* residuals, double** jacobians) const {
     using Jet = ceres::Jet<double, D>;
@@ -82,6 +114,8 @@ class JetCostFunction final : public ceres::CostFunction {
   }
 
   Functor functor_;
+  mutable std::vector<double> cached_parameters_, cached_residuals_;
+  mutable bool cached_ok_ = false;
 };
 
 }  // namespace qcar::fit::internal

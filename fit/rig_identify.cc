@@ -10,6 +10,7 @@
 
 #include <ceres/ceres.h>
 
+#include "fit/bounded_solver.h"
 #include "fit/effect_model.h"
 #include "fit/generalization.h"
 #include "fit/identify.h"
@@ -404,15 +405,12 @@ class RigLoop {
         if (std::isfinite(f.lower)) problem.SetParameterLowerBound(theta.data(), static_cast<int>(i), f.lower / f.scale);
         if (std::isfinite(f.upper)) problem.SetParameterUpperBound(theta.data(), static_cast<int>(i), f.upper / f.scale);
       }
-      ceres::Solver::Options o;
+      ceres::Solver::Options o = internal::BoundedSolverOptions();
       o.linear_solver_type = ceres::DENSE_QR;
       o.max_num_iterations = iterations;
       o.function_tolerance = 1e-8;
       o.parameter_tolerance = 1e-8;
-      o.num_threads = 1;
-      o.logging_type = ceres::SILENT;
-      ceres::Solver::Summary summary;
-      ceres::Solve(o, &problem, &summary);
+      const ceres::Solver::Summary summary = internal::SolveBounded(o, &problem, theta.data()).last;
       if (!summary.IsSolutionUsable()) {
         out.message = summary.BriefReport();
         return out;

@@ -8,6 +8,7 @@
 
 #include <ceres/ceres.h>
 
+#include "fit/bounded_solver.h"
 #include "fit/covariance.h"
 #include "fit/jet_cost.h"
 
@@ -132,6 +133,26 @@ std::vector<double> GuessState(const OscillatorStructure& structure, const Syste
                                      RateAt(record.y, rows.begin, range, record.sample_period));
 }
 
+// The parameters' bounds on the problem (theta is in units of each
+// parameter's scale), theta moved inside them. A lower bound of 0 (the mass,
+// an effect's force) is kept strictly positive.
+void BoundTheta(const OscillatorStructure& structure, ceres::Problem* problem, std::vector<double>* theta) {
+  const std::vector<ParameterInfo> info = structure.Describe();
+  for (std::size_t i = 0; i < info.size(); ++i) {
+    const ParameterInfo& p = info[i];
+    double lower = -HUGE_VAL, upper = HUGE_VAL;
+    if (std::isfinite(p.lower)) {
+      lower = p.lower == 0 ? 1e-9 : p.lower / p.scale;
+      problem->SetParameterLowerBound(theta->data(), static_cast<int>(i), lower);
+    }
+    if (std::isfinite(p.upper)) {
+      upper = p.upper / p.scale;
+      problem->SetParameterUpperBound(theta->data(), static_cast<int>(i), upper);
+    }
+    (*theta)[i] = std::clamp((*theta)[i], lower, upper);
+  }
+}
+
 struct Solved {
   std::vector<double> theta;
   std::vector<std::vector<double>> states;
@@ -174,34 +195,27 @@ Solved Solve(const OscillatorStructure& structure, const SystemRecord& record, c
   if (hold_theta) {
     problem.SetParameterBlockConstant(theta.data());
   } else {
-    const std::vector<ParameterInfo> info = structure.Describe();
-    for (int i = 0; i < P; ++i) {
-      const ParameterInfo& p = info[static_cast<std::size_t>(i)];
-      // theta lives in units of p.scale; a lower bound of 0 (the mass) is kept strictly positive.
-      if (std::isfinite(p.lower)) {
-        const double lower = p.lower / p.scale;
-        problem.SetParameterLowerBound(theta.data(), i, lower == 0 ? 1e-9 : lower);
-      }
-      if (std::isfinite(p.upper)) problem.SetParameterUpperBound(theta.data(), i, p.upper / p.scale);
-      theta[static_cast<std::size_t>(i)] =
-          std::clamp(theta[static_cast<std::size_t>(i)], std::isfinite(p.lower) ? p.lower / p.scale : -HUGE_VAL,
-                     std::isfinite(p.upper) ? p.upper / p.scale : HUGE_VAL);
-    }
+    BoundTheta(structure, &problem, &theta);
   }
-  ceres::Solver::Options solver;
+  ceres::Solver::Options solver = internal::BoundedSolverOptions();
   solver.linear_solver_type = segments.size() > 2 ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
-  solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   solver.max_num_iterations = options.max_iterations;
   solver.function_tolerance = options.function_tolerance;
   solver.parameter_tolerance = options.parameter_tolerance;
   solver.gradient_tolerance = 1e-14;
-  solver.logging_type = ceres::SILENT;
-  solver.minimizer_progress_to_stdout = false;
   solver.num_threads = std::max(1, options.threads);
   ceres::Solver::Summary result;
-  ceres::Solve(solver, &problem, &result);
+  int iterations = 0;
+  if (hold_theta) {
+    ceres::Solve(solver, &problem, &result);
+    iterations = static_cast<int>(result.iterations.size());
+  } else {
+    const internal::BoundedSolveSummary bounded = internal::SolveBounded(solver, &problem, theta.data());
+    result = bounded.last;
+    iterations = bounded.iterations;
+  }
   Solved out;
-  out.iterations = static_cast<int>(result.iterations.size());
+  out.iterations = iterations;
   out.usable = result.IsSolutionUsable() && result.termination_type != ceres::FAILURE;
   out.message = result.BriefReport();
   out.theta = std::move(theta);
@@ -389,25 +403,16 @@ SimulationFitSummary FitByEquationError(const OscillatorStructure& structure, co
     problem.AddResidualBlock(new internal::JetCostFunction<EquationFunctor>(f, {P}, ranges[i].size()), nullptr,
                              theta.data());
   }
-  const std::vector<ParameterInfo> info = structure.Describe();
-  for (int i = 0; i < P; ++i) {
-    const ParameterInfo& p = info[static_cast<std::size_t>(i)];
-    if (std::isfinite(p.lower)) problem.SetParameterLowerBound(theta.data(), i, p.lower == 0 ? 1e-9 : p.lower / p.scale);
-    if (std::isfinite(p.upper)) problem.SetParameterUpperBound(theta.data(), i, p.upper / p.scale);
-    theta[static_cast<std::size_t>(i)] =
-        std::clamp(theta[static_cast<std::size_t>(i)], std::isfinite(p.lower) ? p.lower / p.scale : -HUGE_VAL,
-                   std::isfinite(p.upper) ? p.upper / p.scale : HUGE_VAL);
-  }
-  ceres::Solver::Options solver;
+  BoundTheta(structure, &problem, &theta);
+  ceres::Solver::Options solver = internal::BoundedSolverOptions();
   solver.linear_solver_type = ceres::DENSE_QR;
   solver.max_num_iterations = options.max_iterations;
   solver.function_tolerance = 1e-12;
   solver.parameter_tolerance = 1e-12;
-  solver.logging_type = ceres::SILENT;
-  ceres::Solver::Summary result;
-  ceres::Solve(solver, &problem, &result);
+  const internal::BoundedSolveSummary bounded = internal::SolveBounded(solver, &problem, theta.data());
+  const ceres::Solver::Summary& result = bounded.last;
   SimulationFitSummary summary;
-  summary.iterations = static_cast<int>(result.iterations.size());
+  summary.iterations = bounded.iterations;
   summary.usable = result.IsSolutionUsable();
   summary.message = result.BriefReport();
   summary.theta = theta;

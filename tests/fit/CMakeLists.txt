@@ -36,6 +36,7 @@ qcar_add_test(test_identify_sweep SOURCES test_identify_sweep.cc LIBS qcar_fit)
 # A joint law in several regressors (issue 12, several inputs).
 qcar_add_test(test_joint_law_fit SOURCES test_joint_law_fit.cc LIBS qcar_fit)
 qcar_add_test(test_system_fit SOURCES test_system_fit.cc LIBS qcar_fit)
+qcar_add_test(test_bounded_solver SOURCES test_bounded_solver.cc test_jet_cost.cc LIBS Ceres::ceres)
 
 # Speed of the system identification (not run by ctest): build/tests/fit/bench_system
 add_executable(bench_system bench_system.cc)

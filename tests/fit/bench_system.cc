@@ -96,6 +96,30 @@ void BM_JacobianTrainValDahl(benchmark::State& state) {
 }
 BENCHMARK(BM_JacobianTrainValDahl)->Arg(3)->Unit(benchmark::kMillisecond);
 
+// The same with Coulomb friction: memoryless (N = 2), its tanh on Jets.
+void BM_JacobianTrainValCoulomb(benchmark::State& state) {
+  const SystemRecord& r = Silverbox();
+  OscillatorStructure s = Cubic(r);
+  model::effects::RecordTraits traits;
+  traits.has_time = traits.has_motion = true;
+  traits.motion_scale = 0.2;
+  traits.y_min = -0.3;
+  traits.y_max = 0.3;
+  s.AddEffect(MakeEffectInstance(*model::effects::FindEffectType("coulomb_friction"), traits));
+  std::vector<double> theta = Theta();
+  theta.push_back(0.001);
+  theta.push_back(0.004);
+  SimulationFitOptions options;
+  options.substeps = static_cast<int>(state.range(0));
+  std::vector<double> residuals, jacobian;
+  for (auto _ : state) {
+    SimulationResiduals(s, r, kTrainVal, theta, {0.0, 0.0}, options, &residuals, &jacobian);
+    benchmark::DoNotOptimize(jacobian.data());
+  }
+  state.SetItemsProcessed(state.iterations() * kTrainVal.size());
+}
+BENCHMARK(BM_JacobianTrainValCoulomb)->Arg(3)->Unit(benchmark::kMillisecond);
+
 // The speed target: the whole identification of the Silverbox
 // training range, as experiments/benchmarks/run.sh runs it (one thread).
 void BM_SilverboxIdentify(benchmark::State& state) {
