@@ -18,12 +18,16 @@
 // simulation): Ceres then rejects the step, and at the starting point the
 // whole fit fails cleanly.
 //
-// The residuals of the last evaluation without derivatives are kept with
-// its parameters and returned again for the same parameters (bit for bit):
-// on a problem with bounds Ceres evaluates every trust-region step's point
+// The last evaluation without derivatives and the last one with them are
+// each kept with their parameters and returned again for the same
+// parameters (bit for bit; the values of a Jet pass are not taken for a
+// value request, since the two instantiations may round differently). On
+// a problem with bounds Ceres evaluates every trust-region step's point
 // twice, first as its line search's first trial, then as the candidate
-// point, and each evaluation is a whole simulation. Ceres evaluates one
-// residual block from one thread at a time, so the cache needs no lock.
+// point; fit/bounded_solver.h evaluates the gradient where Ceres then
+// evaluates its Jacobian. Each evaluation is a whole simulation. Ceres
+// evaluates one residual block from one thread at a time, so the caches
+// need no lock.
 
 #include <algorithm>
 #include <cstring>
@@ -44,48 +48,82 @@ class JetCostFunction final : public ceres::CostFunction {
   }
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    if (jacobians == nullptr) return EvaluateValues(parameters, residuals);
+    if (jacobians == nullptr) {
+      if (values_.Holds(parameters, parameter_block_sizes())) return values_.Give(residuals, nullptr, {});
+      values_.ok = functor_(parameters, residuals);
+      values_.Keep(parameters, parameter_block_sizes(), residuals, num_residuals(), nullptr, 0);
+      return values_.ok;
+    }
+    if (jets_.Holds(parameters, parameter_block_sizes())) return jets_.Give(residuals, jacobians, parameter_block_sizes());
     int total = 0;
     for (int size : parameter_block_sizes()) total += size;
-    if (total <= 4) return EvaluateJets<4>(parameters, residuals, jacobians);
-    if (total <= 8) return EvaluateJets<8>(parameters, residuals, jacobians);
-    if (total <= 12) return EvaluateJets<12>(parameters, residuals, jacobians);
-    if (total <= 16) return EvaluateJets<16>(parameters, residuals, jacobians);
-    if (total <= 24) return EvaluateJets<24>(parameters, residuals, jacobians);
-    if (total <= 32) return EvaluateJets<32>(parameters, residuals, jacobians);
-    if (total <= 48) return EvaluateJets<48>(parameters, residuals, jacobians);
-    if (total <= 64) return EvaluateJets<64>(parameters, residuals, jacobians);
-    return false;  // more than 64 parameters in one block set: not supported
+    std::vector<double> jacobian(static_cast<std::size_t>(num_residuals()) * static_cast<std::size_t>(total));
+    bool ok = false;
+    if (total <= 4) ok = EvaluateJets<4>(parameters, residuals, jacobian.data());
+    else if (total <= 8) ok = EvaluateJets<8>(parameters, residuals, jacobian.data());
+    else if (total <= 12) ok = EvaluateJets<12>(parameters, residuals, jacobian.data());
+    else if (total <= 16) ok = EvaluateJets<16>(parameters, residuals, jacobian.data());
+    else if (total <= 24) ok = EvaluateJets<24>(parameters, residuals, jacobian.data());
+    else if (total <= 32) ok = EvaluateJets<32>(parameters, residuals, jacobian.data());
+    else if (total <= 48) ok = EvaluateJets<48>(parameters, residuals, jacobian.data());
+    else if (total <= 64) ok = EvaluateJets<64>(parameters, residuals, jacobian.data());
+    else return false;  // more than 64 parameters in one block set: not supported
+    jets_.ok = ok;
+    jets_.Keep(parameters, parameter_block_sizes(), residuals, num_residuals(), jacobian.data(), total);
+    return ok && jets_.Give(residuals, jacobians, parameter_block_sizes());
   }
 
   const Functor& functor() const { return functor_; }
 
  private:
-  bool EvaluateValues(double const* const* parameters, double* residuals) const {
-    const std::vector<int32_t>& sizes = parameter_block_sizes();
-    if (!cached_parameters_.empty()) {
-      bool same = true;
+  // One evaluation: its parameters, residuals and (for a Jet pass) the
+  // Jacobian over every block, row r's entries at [r * total, (r + 1) * total).
+  struct Kept {
+    std::vector<double> parameters, residuals, jacobian;
+    int total = 0;
+    bool ok = false;
+    bool Holds(double const* const* p, const std::vector<int32_t>& sizes) const {
+      if (parameters.empty()) return false;
       std::size_t k = 0;
-      for (std::size_t b = 0; b < sizes.size() && same; ++b) {
-        same = std::memcmp(parameters[b], cached_parameters_.data() + k, sizeof(double) * sizes[b]) == 0;
+      for (std::size_t b = 0; b < sizes.size(); ++b) {
+        if (std::memcmp(p[b], parameters.data() + k, sizeof(double) * static_cast<std::size_t>(sizes[b])) != 0) {
+          return false;
+        }
         k += static_cast<std::size_t>(sizes[b]);
       }
-      if (same) {
-        if (cached_ok_) std::copy(cached_residuals_.begin(), cached_residuals_.end(), residuals);
-        return cached_ok_;
+      return true;
+    }
+    void Keep(double const* const* p, const std::vector<int32_t>& sizes, const double* r, int count,
+              const double* j, int columns) {
+      parameters.clear();
+      for (std::size_t b = 0; b < sizes.size(); ++b) parameters.insert(parameters.end(), p[b], p[b] + sizes[b]);
+      if (ok) residuals.assign(r, r + count);
+      if (ok && j) jacobian.assign(j, j + static_cast<std::size_t>(count) * static_cast<std::size_t>(columns));
+      total = columns;
+    }
+    // The kept residuals and the requested Jacobian blocks (row-major each).
+    bool Give(double* r, double** jacobians, const std::vector<int32_t>& sizes) const {
+      if (!ok) return false;
+      std::copy(residuals.begin(), residuals.end(), r);
+      if (jacobians == nullptr) return true;
+      const auto rows = static_cast<int>(residuals.size());
+      int offset = 0;
+      for (std::size_t b = 0; b < sizes.size(); ++b) {
+        if (jacobians[b] != nullptr) {
+          for (int row = 0; row < rows; ++row) {
+            const double* from = jacobian.data() + static_cast<std::size_t>(row) * static_cast<std::size_t>(total) + offset;
+            std::copy(from, from + sizes[b], jacobians[b] + static_cast<std::size_t>(row) * static_cast<std::size_t>(sizes[b]));
+          }
+        }
+        offset += sizes[b];
       }
+      return true;
     }
-    cached_ok_ = functor_(parameters, residuals);
-    cached_parameters_.clear();
-    for (std::size_t b = 0; b < sizes.size(); ++b) {
-      cached_parameters_.insert(cached_parameters_.end(), parameters[b], parameters[b] + sizes[b]);
-    }
-    if (cached_ok_) cached_residuals_.assign(residuals, residuals + num_residuals());
-    return cached_ok_;
-  }
+  };
 
+  // Residuals and the Jacobian over every block (row-major, `total` columns).
   template <int D>
-  bool EvaluateJets(double const* const* parameters, double* residuals, double** jacobians) const {
+  bool EvaluateJets(double const* const* parameters, double* residuals, double* jacobian) const {
     using Jet = ceres::Jet<double, D>;
     const std::vector<int32_t>& sizes = parameter_block_sizes();
     std::vector<std::vector<Jet>> blocks(sizes.size());
@@ -99,23 +137,17 @@ class JetCostFunction final : public ceres::CostFunction {
     }
     std::vector<Jet> out(static_cast<std::size_t>(num_residuals()));
     if (!functor_(pointers.data(), out.data())) return false;
-    for (int r = 0; r < num_residuals(); ++r) residuals[r] = out[static_cast<std::size_t>(r)].a;
-    offset = 0;
-    for (std::size_t b = 0; b < sizes.size(); ++b) {
-      if (jacobians[b] != nullptr) {
-        for (int r = 0; r < num_residuals(); ++r) {
-          const Jet& e = out[static_cast<std::size_t>(r)];
-          for (int i = 0; i < sizes[b]; ++i) jacobians[b][r * sizes[b] + i] = e.v[offset + i];
-        }
-      }
-      offset += sizes[b];
+    const auto total = static_cast<std::size_t>(offset);
+    for (int r = 0; r < num_residuals(); ++r) {
+      const Jet& e = out[static_cast<std::size_t>(r)];
+      residuals[r] = e.a;
+      for (std::size_t i = 0; i < total; ++i) jacobian[static_cast<std::size_t>(r) * total + i] = e.v[static_cast<Eigen::Index>(i)];
     }
     return true;
   }
 
   Functor functor_;
-  mutable std::vector<double> cached_parameters_, cached_residuals_;
-  mutable bool cached_ok_ = false;
+  mutable Kept values_, jets_;  // the last evaluation without derivatives, and with
 };
 
 }  // namespace qcar::fit::internal

@@ -68,15 +68,23 @@ void CheckRange(const std::vector<double>& u, std::size_t first, std::size_t cou
   if (first + count > u.size()) throw std::invalid_argument("TabulateStageInputs: range beyond the input");
 }
 
-// table[((k K + j) stages + i)] = at(k, (j + c[i]) / K).
+// table[((k K + j) stages + i)] = at(k, (j + c[i]) / K). An entry whose
+// argument equals the previous one's (RK4's two midpoint stages; a
+// substep's end and the next one's start) takes its value: half the
+// spline evaluations for RK4, the same values.
 template <class At>
 std::vector<double> Tabulate(std::size_t count, int substeps, const double* c, int stages, const At& at) {
   const std::size_t steps = count > 0 ? count - 1 : 0;
   std::vector<double> table(steps * static_cast<std::size_t>(substeps) * static_cast<std::size_t>(stages));
   std::size_t index = 0;
   for (std::size_t k = 0; k < steps; ++k) {
+    double previous = -1;
     for (int j = 0; j < substeps; ++j) {
-      for (int i = 0; i < stages; ++i, ++index) table[index] = at(k, (j + c[i]) / substeps);
+      for (int i = 0; i < stages; ++i, ++index) {
+        const double fraction = (j + c[i]) / substeps;
+        table[index] = fraction == previous ? table[index - 1] : at(k, fraction);
+        previous = fraction;
+      }
     }
   }
   return table;

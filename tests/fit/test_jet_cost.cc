@@ -1,7 +1,7 @@
 // fit/jet_cost.h: one pass of Jets gives the Jacobian (checked against
-// central differences of the values), and a repeated evaluation without
-// derivatives at the same parameters returns the same residuals without
-// running the functor again.
+// central differences of the values), and a repeated evaluation at the same
+// parameters (without derivatives, or with them) returns what the first
+// gave without running the functor again.
 
 #include "fit/jet_cost.h"
 
@@ -79,11 +79,55 @@ TEST(JetCostFunction, ARepeatedValueEvaluationIsNotRunAgain) {
   std::vector<double> reference(50);
   ASSERT_TRUE(fresh.Evaluate(p, reference.data(), nullptr));
   EXPECT_EQ(changed, reference);
-  // An evaluation with derivatives always runs.
-  std::vector<double> ja(100), jc(50);
+  // The first evaluation with derivatives there runs (a value evaluation
+  // does not stand for one); a repeated one gives the same residuals and
+  // Jacobian without running, also when one block's Jacobian is not asked.
+  std::vector<double> ja(100), jc(50), r(50);
   double* j[2] = {ja.data(), jc.data()};
-  ASSERT_TRUE(cost.Evaluate(p, changed.data(), j));
+  ASSERT_TRUE(cost.Evaluate(p, r.data(), j));
   EXPECT_EQ(runs, 3);
+  std::vector<double> ja2(100), jc2(50, -1.0), r2(50);
+  double* only_first[2] = {ja2.data(), nullptr};
+  ASSERT_TRUE(cost.Evaluate(p, r2.data(), only_first));
+  EXPECT_EQ(runs, 3);
+  EXPECT_EQ(r2, r);
+  EXPECT_EQ(ja2, ja);
+  double* both[2] = {ja2.data(), jc2.data()};
+  ASSERT_TRUE(cost.Evaluate(p, r2.data(), both));
+  EXPECT_EQ(jc2, jc);
+  EXPECT_EQ(runs, 3);
+  // And a Jet pass does not stand for a value evaluation: new parameters,
+  // derivatives first, then values, runs twice.
+  a[0] = 1.4;
+  ASSERT_TRUE(cost.Evaluate(p, r.data(), j));
+  ASSERT_TRUE(cost.Evaluate(p, r2.data(), nullptr));
+  EXPECT_EQ(runs, 5);
+}
+
+// A functor that fails: the failure is kept too, and nothing is written.
+struct Fails {
+  int* runs;
+  template <typename T>
+  bool operator()(T const* const*, T*) const {
+    ++*runs;
+    return false;
+  }
+};
+
+TEST(JetCostFunction, AFailedEvaluationIsKeptAsAFailure) {
+  int runs = 0;
+  const JetCostFunction<Fails> cost(Fails{&runs}, {1}, 3);
+  const double x[1] = {2.0};
+  const double* p[1] = {x};
+  std::vector<double> r(3, 7.0), jx(3, 7.0);
+  double* j[1] = {jx.data()};
+  EXPECT_FALSE(cost.Evaluate(p, r.data(), nullptr));
+  EXPECT_FALSE(cost.Evaluate(p, r.data(), nullptr));
+  EXPECT_FALSE(cost.Evaluate(p, r.data(), j));
+  EXPECT_FALSE(cost.Evaluate(p, r.data(), j));
+  EXPECT_EQ(runs, 2);
+  EXPECT_EQ(r, std::vector<double>(3, 7.0));
+  EXPECT_EQ(jx, std::vector<double>(3, 7.0));
 }
 
 }  // namespace
