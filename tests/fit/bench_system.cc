@@ -72,52 +72,36 @@ void BM_JacobianTrainVal(benchmark::State& state) {
 }
 BENCHMARK(BM_JacobianTrainVal)->Arg(1)->Arg(3)->Unit(benchmark::kMillisecond);
 
-// The same with a Dahl hysteresis term: one effect state (N = 6 in the law).
-void BM_JacobianTrainValDahl(benchmark::State& state) {
+// The Jacobian of the cubic model with one effect added (its parameters
+// after the cubic's, the initial state x0).
+void JacobianWithEffect(benchmark::State& state, const char* type, std::vector<double> effect_theta,
+                        std::vector<double> x0) {
   const SystemRecord& r = Silverbox();
   OscillatorStructure s = Cubic(r);
   model::effects::RecordTraits traits;
   traits.has_time = traits.has_motion = true;
-  traits.displacement_scale = 0.2;
+  traits.displacement_scale = traits.motion_scale = 0.2;
   traits.y_min = -0.3;
   traits.y_max = 0.3;
-  s.AddEffect(MakeEffectInstance(*model::effects::FindEffectType("hysteresis"), traits));
+  s.AddEffect(MakeEffectInstance(*model::effects::FindEffectType(type), traits));
   std::vector<double> theta = Theta();
-  theta.push_back(0.001);
-  theta.push_back(25.0);
+  theta.insert(theta.end(), effect_theta.begin(), effect_theta.end());
   SimulationFitOptions options;
   options.substeps = static_cast<int>(state.range(0));
   std::vector<double> residuals, jacobian;
   for (auto _ : state) {
-    SimulationResiduals(s, r, kTrainVal, theta, {0.0, 0.0, 0.0}, options, &residuals, &jacobian);
+    SimulationResiduals(s, r, kTrainVal, theta, x0, options, &residuals, &jacobian);
     benchmark::DoNotOptimize(jacobian.data());
   }
   state.SetItemsProcessed(state.iterations() * kTrainVal.size());
 }
+
+// A Dahl hysteresis term: one effect state (N = 3 in the simulation).
+void BM_JacobianTrainValDahl(benchmark::State& state) { JacobianWithEffect(state, "hysteresis", {0.001, 25.0}, {0, 0, 0}); }
 BENCHMARK(BM_JacobianTrainValDahl)->Arg(3)->Unit(benchmark::kMillisecond);
 
-// The same with Coulomb friction: memoryless (N = 2), its tanh on Jets.
-void BM_JacobianTrainValCoulomb(benchmark::State& state) {
-  const SystemRecord& r = Silverbox();
-  OscillatorStructure s = Cubic(r);
-  model::effects::RecordTraits traits;
-  traits.has_time = traits.has_motion = true;
-  traits.motion_scale = 0.2;
-  traits.y_min = -0.3;
-  traits.y_max = 0.3;
-  s.AddEffect(MakeEffectInstance(*model::effects::FindEffectType("coulomb_friction"), traits));
-  std::vector<double> theta = Theta();
-  theta.push_back(0.001);
-  theta.push_back(0.004);
-  SimulationFitOptions options;
-  options.substeps = static_cast<int>(state.range(0));
-  std::vector<double> residuals, jacobian;
-  for (auto _ : state) {
-    SimulationResiduals(s, r, kTrainVal, theta, {0.0, 0.0}, options, &residuals, &jacobian);
-    benchmark::DoNotOptimize(jacobian.data());
-  }
-  state.SetItemsProcessed(state.iterations() * kTrainVal.size());
-}
+// Coulomb friction: memoryless (N = 2), its tanh on Jets.
+void BM_JacobianTrainValCoulomb(benchmark::State& state) { JacobianWithEffect(state, "coulomb_friction", {0.001, 0.004}, {0, 0}); }
 BENCHMARK(BM_JacobianTrainValCoulomb)->Arg(3)->Unit(benchmark::kMillisecond);
 
 // The speed target: the whole identification of the Silverbox
