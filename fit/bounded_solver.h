@@ -22,7 +22,14 @@
 //    the active set of the bound-constrained problem (the Karush-Kuhn-Tucker
 //    sign): it is held on its bound while the others are fitted, and if at
 //    their optimum its gradient points inward it is released and the fit
-//    goes on with everything free.
+//    goes on with everything free, within the same iteration budget. Only
+//    the start is checked; a parameter that reaches a bound later is left
+//    to Ceres.
+//
+// Turning the line search off altogether (projected Levenberg-Marquardt)
+// was faster still but lost a multiple-shooting fit from a start 20 % off
+// (tests/fit/test_system_fit.cc, RecoversDuffingParametersWithinTheir-
+// Intervals), so the search stays.
 //
 // Measured on the Silverbox identification (experiments/benchmarks, one
 // thread): 14.4 s before, 10.7 s with 1, 13.5 s with 2, 7.8 s with both;

@@ -51,33 +51,37 @@ class JetCostFunction final : public ceres::CostFunction {
     if (jacobians == nullptr) {
       if (values_.Holds(parameters, parameter_block_sizes())) return values_.Give(residuals, nullptr, {});
       values_.ok = functor_(parameters, residuals);
-      values_.Keep(parameters, parameter_block_sizes(), residuals, num_residuals(), nullptr, 0);
+      values_.Keep(parameters, parameter_block_sizes(), residuals, num_residuals());
       return values_.ok;
     }
     if (jets_.Holds(parameters, parameter_block_sizes())) return jets_.Give(residuals, jacobians, parameter_block_sizes());
     int total = 0;
     for (int size : parameter_block_sizes()) total += size;
-    std::vector<double> jacobian(static_cast<std::size_t>(num_residuals()) * static_cast<std::size_t>(total));
+    // The Jacobian is written where it is kept (the buffer is reused).
+    jets_.total = total;
+    jets_.jacobian.resize(static_cast<std::size_t>(num_residuals()) * static_cast<std::size_t>(total));
+    double* jacobian = jets_.jacobian.data();
     bool ok = false;
-    if (total <= 4) ok = EvaluateJets<4>(parameters, residuals, jacobian.data());
-    else if (total <= 8) ok = EvaluateJets<8>(parameters, residuals, jacobian.data());
-    else if (total <= 12) ok = EvaluateJets<12>(parameters, residuals, jacobian.data());
-    else if (total <= 16) ok = EvaluateJets<16>(parameters, residuals, jacobian.data());
-    else if (total <= 24) ok = EvaluateJets<24>(parameters, residuals, jacobian.data());
-    else if (total <= 32) ok = EvaluateJets<32>(parameters, residuals, jacobian.data());
-    else if (total <= 48) ok = EvaluateJets<48>(parameters, residuals, jacobian.data());
-    else if (total <= 64) ok = EvaluateJets<64>(parameters, residuals, jacobian.data());
+    if (total <= 4) ok = EvaluateJets<4>(parameters, residuals, jacobian);
+    else if (total <= 8) ok = EvaluateJets<8>(parameters, residuals, jacobian);
+    else if (total <= 12) ok = EvaluateJets<12>(parameters, residuals, jacobian);
+    else if (total <= 16) ok = EvaluateJets<16>(parameters, residuals, jacobian);
+    else if (total <= 24) ok = EvaluateJets<24>(parameters, residuals, jacobian);
+    else if (total <= 32) ok = EvaluateJets<32>(parameters, residuals, jacobian);
+    else if (total <= 48) ok = EvaluateJets<48>(parameters, residuals, jacobian);
+    else if (total <= 64) ok = EvaluateJets<64>(parameters, residuals, jacobian);
     else return false;  // more than 64 parameters in one block set: not supported
     jets_.ok = ok;
-    jets_.Keep(parameters, parameter_block_sizes(), residuals, num_residuals(), jacobian.data(), total);
+    jets_.Keep(parameters, parameter_block_sizes(), residuals, num_residuals());
     return ok && jets_.Give(residuals, jacobians, parameter_block_sizes());
   }
 
   const Functor& functor() const { return functor_; }
 
  private:
-  // One evaluation: its parameters, residuals and (for a Jet pass) the
-  // Jacobian over every block, row r's entries at [r * total, (r + 1) * total).
+  // One evaluation: its parameters, residuals and (for a Jet pass, written
+  // in place) the Jacobian over every block, row r's entries at
+  // [r * total, (r + 1) * total).
   struct Kept {
     std::vector<double> parameters, residuals, jacobian;
     int total = 0;
@@ -93,13 +97,10 @@ class JetCostFunction final : public ceres::CostFunction {
       }
       return true;
     }
-    void Keep(double const* const* p, const std::vector<int32_t>& sizes, const double* r, int count,
-              const double* j, int columns) {
+    void Keep(double const* const* p, const std::vector<int32_t>& sizes, const double* r, int count) {
       parameters.clear();
       for (std::size_t b = 0; b < sizes.size(); ++b) parameters.insert(parameters.end(), p[b], p[b] + sizes[b]);
       if (ok) residuals.assign(r, r + count);
-      if (ok && j) jacobian.assign(j, j + static_cast<std::size_t>(count) * static_cast<std::size_t>(columns));
-      total = columns;
     }
     // The kept residuals and the requested Jacobian blocks (row-major each).
     bool Give(double* r, double** jacobians, const std::vector<int32_t>& sizes) const {
