@@ -57,6 +57,7 @@ class JetCostFunction final : public ceres::CostFunction {
     if (jets_.Holds(parameters, parameter_block_sizes())) return jets_.Give(residuals, jacobians, parameter_block_sizes());
     int total = 0;
     for (int size : parameter_block_sizes()) total += size;
+    if (total > 64) return false;  // more than 64 parameters in one block set: not supported
     // The Jacobian is written where it is kept (the buffer is reused).
     jets_.total = total;
     jets_.jacobian.resize(static_cast<std::size_t>(num_residuals()) * static_cast<std::size_t>(total));
@@ -69,8 +70,7 @@ class JetCostFunction final : public ceres::CostFunction {
     else if (total <= 24) ok = EvaluateJets<24>(parameters, residuals, jacobian);
     else if (total <= 32) ok = EvaluateJets<32>(parameters, residuals, jacobian);
     else if (total <= 48) ok = EvaluateJets<48>(parameters, residuals, jacobian);
-    else if (total <= 64) ok = EvaluateJets<64>(parameters, residuals, jacobian);
-    else return false;  // more than 64 parameters in one block set: not supported
+    else ok = EvaluateJets<64>(parameters, residuals, jacobian);
     jets_.ok = ok;
     jets_.Keep(parameters, parameter_block_sizes(), residuals, num_residuals());
     return ok && jets_.Give(residuals, jacobians, parameter_block_sizes());
