@@ -83,11 +83,16 @@ inline std::vector<double> BlockGradient(ceres::Problem* problem, double* block)
 }  // namespace bounded_detail
 
 // Solves `problem`, holding the parameters of `block` that start on a bound
-// the gradient pushes them past (see above). `block` must be in the problem
-// and not constant.
+// the gradient pushes them past (see above). `block` must be in the problem;
+// a constant one is solved for the other blocks as it is.
 inline BoundedSolveSummary SolveBounded(const ceres::Solver::Options& options, ceres::Problem* problem,
                                         double* block) {
   BoundedSolveSummary out;
+  if (problem->IsParameterBlockConstant(block)) {
+    ceres::Solve(options, problem, &out.last);
+    out.iterations = static_cast<int>(out.last.iterations.size());
+    return out;
+  }
   const int n = problem->ParameterBlockSize(block);
   const auto lower = [&](int i) { return problem->GetParameterLowerBound(block, i); };
   const auto upper = [&](int i) { return problem->GetParameterUpperBound(block, i); };

@@ -368,6 +368,18 @@ Record WithoutSamples(const Record& record) {
   out.schedule_max = record.schedule_max;
   return out;
 }
+
+// Row i of `record` appended to `out`, with `sample` for its sample (the
+// copy's own dt and segment start).
+void AppendRow(const Record& record, int i, const model::effects::Sample& sample, Record* out) {
+  const auto at = static_cast<std::size_t>(i);
+  if (sample.segment_start) out->segment_starts.push_back(out->size());
+  out->samples.push_back(sample);
+  out->y.push_back(record.y[at]);
+  out->role.push_back(record.role[at]);
+  if (!record.fold.empty()) out->fold.push_back(record.fold[at]);
+  if (!record.schedule.empty()) out->schedule.push_back(record.schedule[at]);
+}
 }  // namespace
 
 Record ScreeningCopy(const Record& record, int max_model_rows) {
@@ -388,20 +400,14 @@ Record ScreeningCopy(const Record& record, int max_model_rows) {
     if (record.role[static_cast<std::size_t>(begin)] != RowRole::kTest) {
       const int length = end - begin;
       const int take = std::min(length, std::max(2, static_cast<int>(std::ceil(keep * length))));
-      out.segment_starts.push_back(out.size());
       for (int i = begin; i < begin + take; ++i) {
-        const auto at = static_cast<std::size_t>(i);
-        model::effects::Sample sample = record.samples[at];
+        model::effects::Sample sample = record.samples[static_cast<std::size_t>(i)];
         if (i == begin) {  // as BuildRecord starts a segment
           sample.segment_start = true;
           sample.dt = 0;
           sample.motion_previous = sample.motion;
         }
-        out.samples.push_back(sample);
-        out.y.push_back(record.y[at]);
-        out.role.push_back(record.role[at]);
-        if (!record.fold.empty()) out.fold.push_back(record.fold[at]);
-        if (!record.schedule.empty()) out.schedule.push_back(record.schedule[at]);
+        AppendRow(record, i, sample, &out);
       }
     }
     begin = end;
@@ -429,12 +435,7 @@ Record ThinnedCopy(const Record& record, int max_samples) {
       kept.motion_previous = before.motion;
       since = 0;
     }
-    if (kept.segment_start) out.segment_starts.push_back(static_cast<int>(out.samples.size()));
-    out.samples.push_back(kept);
-    out.y.push_back(record.y[static_cast<std::size_t>(i)]);
-    out.role.push_back(record.role[static_cast<std::size_t>(i)]);
-    if (!record.fold.empty()) out.fold.push_back(record.fold[static_cast<std::size_t>(i)]);
-    if (!record.schedule.empty()) out.schedule.push_back(record.schedule[static_cast<std::size_t>(i)]);
+    AppendRow(record, i, kept, &out);
   }
   return out;
 }

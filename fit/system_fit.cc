@@ -204,18 +204,10 @@ Solved Solve(const OscillatorStructure& structure, const SystemRecord& record, c
   solver.parameter_tolerance = options.parameter_tolerance;
   solver.gradient_tolerance = 1e-14;
   solver.num_threads = std::max(1, options.threads);
-  ceres::Solver::Summary result;
-  int iterations = 0;
-  if (hold_theta) {
-    ceres::Solve(solver, &problem, &result);
-    iterations = static_cast<int>(result.iterations.size());
-  } else {
-    const internal::BoundedSolveSummary bounded = internal::SolveBounded(solver, &problem, theta.data());
-    result = bounded.last;
-    iterations = bounded.iterations;
-  }
+  const internal::BoundedSolveSummary bounded = internal::SolveBounded(solver, &problem, theta.data());
+  const ceres::Solver::Summary& result = bounded.last;
   Solved out;
-  out.iterations = iterations;
+  out.iterations = bounded.iterations;
   out.usable = result.IsSolutionUsable() && result.termination_type != ceres::FAILURE;
   out.message = result.BriefReport();
   out.theta = std::move(theta);
